@@ -1,0 +1,6 @@
+//! Syntax: the AST and the parser behind one [`parse`] boundary. Nothing else imports pest.
+
+pub mod ast;
+mod parser;
+
+pub use parser::{parse, SyntaxError, MAX_NESTING};
