@@ -1,5 +1,12 @@
 //! aro: a declarative modelling language for robust explicit MPC and process flowsheets.
+//!
+//! The pipeline is `syntax` (parse) -> `check` (resolve names, shapes, units; lower to SI) ->
+//! [`ir::Model`]. The library does no IO: files come in through [`check::imports::FileSystem`].
 
+pub mod check;
+pub mod diagnostics;
+pub mod error;
+pub mod ir;
 pub mod suggest;
 pub mod syntax;
 pub mod units;

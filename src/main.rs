@@ -1,5 +1,208 @@
-fn main() {
-    let p = std::env::args().nth(1).unwrap();
-    let s = std::fs::read_to_string(p).unwrap();
-    match aro::syntax::parse(0, &s) { Ok(m) => println!("{:?}", m.items), Err(e) => println!("{e:?}") }
+//! The `aro` command: argument parsing, file IO and exit codes. Everything else is the library.
+
+use aro::check::imports::{self, FileSystem};
+use aro::{check, diagnostics, ir};
+use clap::{Parser, Subcommand, ValueEnum};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "aro", version, about = "Check and run aro models: robust explicit MPC and process flowsheets")]
+struct Cli {
+    /// Directory of the standard library (default: $ARO_STDLIB, else the `stdlib` folder of this
+    /// installation).
+    #[arg(long, global = true, value_name = "DIR")]
+    stdlib: Option<PathBuf>,
+    /// When to colour diagnostics.
+    #[arg(long, global = true, value_enum, default_value_t = Color::Auto)]
+    color: Color,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Color {
+    Auto,
+    Always,
+    Never,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Emit {
+    /// The checked model in SI units, as JSON.
+    Ir,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Parse and check model files: names, shapes, dimensions and units.
+    Check {
+        /// Model files (`.aro`).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Print the result as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Check a model and print its lowered form.
+    Lower {
+        file: PathBuf,
+        /// What to print.
+        #[arg(long, value_enum, default_value_t = Emit::Ir)]
+        emit: Emit,
+    },
+    /// Check a model and report everything it declares, with sizes.
+    Run {
+        file: PathBuf,
+        /// Print the report as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+struct RealFs;
+
+impl FileSystem for RealFs {
+    fn read(&self, path: &Path) -> Option<String> {
+        std::fs::read_to_string(path).ok()
+    }
+}
+
+fn stdlib_dir(opt: Option<PathBuf>) -> PathBuf {
+    if let Some(p) = opt.or_else(|| std::env::var_os("ARO_STDLIB").map(PathBuf::from)) {
+        return p;
+    }
+    // An installed binary looks beside itself; a build in the source tree finds the tree's.
+    if let Ok(exe) = std::env::current_exe() {
+        for anc in exe.ancestors().skip(1).take(4) {
+            let cand = anc.join("stdlib");
+            if cand.join("mpc.aro").is_file() {
+                return cand;
+            }
+        }
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("stdlib")
+}
+
+/// Loads and checks; prints diagnostics. `Err(code)` when the run must stop.
+fn load_and_check(files: &[PathBuf], stdlib: &Path, color: bool, json: bool) -> Result<(ir::Model, imports::SourceMap, usize), ExitCode> {
+    let mut roots = Vec::new();
+    for f in files {
+        match std::fs::read_to_string(f) {
+            Ok(t) => roots.push((f.clone(), t)),
+            Err(e) => {
+                eprintln!("error: cannot read {}: {e}", f.display());
+                return Err(ExitCode::from(2));
+            }
+        }
+    }
+    let loaded = imports::load(&roots, stdlib, &RealFs);
+    let mut errors = loaded.errors;
+    let (model, check_errors) = check::check(&loaded.modules);
+    errors.extend(check_errors);
+    errors.sort_by_key(|e| (e.span.file, e.span.start));
+    if !errors.is_empty() {
+        if json {
+            let out = serde_json::json!({ "ok": false, "errors": diagnostics::to_json(&loaded.sources, &errors) });
+            println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+        } else {
+            eprint!("{}", diagnostics::render(&loaded.sources, &errors, color));
+            eprintln!("error: {} error{} found", errors.len(), if errors.len() == 1 { "" } else { "s" });
+        }
+        return Err(ExitCode::from(1));
+    }
+    let n = loaded.sources.files.len();
+    Ok((model, loaded.sources, n))
+}
+
+fn summary(m: &ir::Model) -> serde_json::Value {
+    use serde_json::json;
+    json!({
+        "constants": m.constants.len(),
+        "systems": m.systems.iter().map(|s| json!({"name": s.name, "states": s.states.size, "inputs": s.inputs.size, "disturbances": s.disturbances.size})).collect::<Vec<_>>(),
+        "uncertainty_sets": m.uncertainty_sets.iter().map(|u| json!({"name": u.name, "dimension": u.dim})).collect::<Vec<_>>(),
+        "controllers": m.controllers.iter().map(|c| json!({"name": c.name, "system": c.system, "control_horizon": c.control_horizon, "prediction_horizon": c.prediction_horizon})).collect::<Vec<_>>(),
+        "problems": m.problems.iter().map(|p| json!({"name": p.name, "variables": p.vars.len(), "constraints": p.constraints.len()})).collect::<Vec<_>>(),
+        "plants": m.plants.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
+        "scenarios": m.scenarios.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
+        "simulations": m.simulations.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
+        "components": m.components.iter().map(|c| c.name.clone()).collect::<Vec<_>>(),
+        "units": m.units.iter().map(|u| u.name.clone()).collect::<Vec<_>>(),
+        "flowsheets": m.flowsheets.iter().map(|f| json!({"name": f.name, "streams": f.streams.len(), "blocks": f.blocks.len(), "specs": f.specs.len()})).collect::<Vec<_>>(),
+        "studies": m.studies.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
+    })
+}
+
+fn print_report(m: &ir::Model) {
+    for s in &m.systems {
+        println!("system {}: {} states, {} inputs, {} disturbances", s.name, s.states.size, s.inputs.size, s.disturbances.size);
+    }
+    for u in &m.uncertainty_sets {
+        println!("uncertainty {}: over {} parameters", u.name, u.dim);
+    }
+    for c in &m.controllers {
+        println!("controller {}: {:?} on {}, M = {}, P = {}", c.name, c.kind, c.system, c.control_horizon, c.prediction_horizon);
+    }
+    for p in &m.problems {
+        println!("problem {}: {} variables, {} constraint blocks", p.name, p.vars.len(), p.constraints.len());
+    }
+    for p in &m.plants {
+        println!("plant {}", p.name);
+    }
+    for s in &m.simulations {
+        println!("simulation {}: {} steps, controllers {}, scenarios {}", s.name, s.steps, s.controllers.join(", "), s.scenarios.join(", "));
+    }
+    for f in &m.flowsheets {
+        println!("flowsheet {}: {} streams, {} blocks, {} specs, {} calculators", f.name, f.streams.len(), f.blocks.len(), f.specs.len(), f.calculators.len());
+    }
+    for s in &m.studies {
+        println!("study {} on {}", s.name, s.flowsheet);
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let stdlib = stdlib_dir(cli.stdlib);
+    let color = match cli.color {
+        Color::Always => true,
+        Color::Never => false,
+        Color::Auto => std::io::stderr().is_terminal(),
+    };
+    match cli.command {
+        Command::Check { files, json } => match load_and_check(&files, &stdlib, color, json) {
+            Ok((m, _, n)) => {
+                if json {
+                    let out = serde_json::json!({ "ok": true, "files": n, "errors": [], "summary": summary(&m) });
+                    println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+                } else {
+                    println!("ok: {n} file{} checked", if n == 1 { "" } else { "s" });
+                }
+                ExitCode::SUCCESS
+            }
+            Err(code) => code,
+        },
+        Command::Lower { file, emit: Emit::Ir } => match load_and_check(&[file], &stdlib, color, false) {
+            Ok((m, _, _)) => {
+                println!("{}", ir_dump(&m));
+                ExitCode::SUCCESS
+            }
+            Err(code) => code,
+        },
+        Command::Run { file, json } => match load_and_check(&[file], &stdlib, color, json) {
+            Ok((m, _, _)) => {
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&summary(&m)).unwrap_or_default());
+                } else {
+                    print_report(&m);
+                }
+                ExitCode::SUCCESS
+            }
+            Err(code) => code,
+        },
+    }
+}
+
+fn ir_dump(m: &ir::Model) -> String {
+    aro::ir::dump(m)
 }

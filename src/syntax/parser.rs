@@ -170,7 +170,7 @@ fn describe_rule(r: Rule) -> Option<&'static str> {
         Rule::unit | Rule::unit_factor | Rule::unit_group | Rule::unit_symbol => "a unit such as `kPa`",
         Rule::unit_mul_op | Rule::unit_group_op => "`*` or `/` between units",
         Rule::unit_exponent | Rule::unit_ratio | Rule::unit_int => "an exponent such as `^2` or `^(3/2)`",
-        Rule::ident => "a name",
+        Rule::ident | Rule::arg_name => "a name",
         Rule::kw_on => "`on`",
         Rule::kw_in => "`in`",
         Rule::kw_by => "`by`",
@@ -642,7 +642,7 @@ fn postfix(file: FileId, p: Pair<Rule>) -> Expr {
                         let mut value = None;
                         for r in a.into_inner() {
                             match r.as_rule() {
-                                Rule::ident => name = Some(ident(file, r)),
+                                Rule::arg_name => name = Some(ident(file, r)),
                                 Rule::binder => value = Some(ArgValue::Binder(binder(file, r))),
                                 _ => value = Some(ArgValue::Expr(expr(file, r))),
                             }

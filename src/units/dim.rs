@@ -100,6 +100,14 @@ impl Dim {
     pub fn pow(&self, e: Ratio) -> Dim {
         Dim(self.0.map(|a| a.mul(e)))
     }
+    /// The SI unit of the dimension as written in data files: `1` when dimensionless.
+    pub fn si(&self) -> String {
+        if self.is_none() {
+            "1".into()
+        } else {
+            self.to_string()
+        }
+    }
 }
 
 /// Names engineers use for common dimensions, with the unit they would write.
@@ -136,7 +144,7 @@ impl fmt::Display for Dim {
     /// Writes the dimension as an SI unit the way an engineer would: `J/(kg K)`, `m^3/s`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if self.is_none() {
-            return f.write_str("1 (dimensionless)");
+            return f.write_str("dimensionless units");
         }
         if let Some((_, name)) = NAMED.iter().find(|(e, _)| Dim::from_ints(*e) == *self) {
             return f.write_str(name);

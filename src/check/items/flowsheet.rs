@@ -1,0 +1,859 @@
+//! Components, unit operations, flowsheets and studies.
+
+use crate::check::eval::{FieldResolver, Scope, Sym, Ty, Val};
+use crate::check::value::Value;
+use crate::check::{Checker, Signature};
+use crate::error::{codes, Error};
+use crate::ir::{self, Block, Calculator, Component, DesignSpec, Distribution, FeedSpec, Flowsheet, Quantity, ShomateRange, Stream, Study, StudyVar, UnitOp, UnitParam, VaryKind};
+use crate::syntax::ast::{CmpOp, Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, Ident, Sense, Span, StmtKind, VaryRange};
+use crate::units::Dim;
+use std::collections::BTreeMap;
+
+fn dim(e: [i64; 8]) -> Dim {
+    Dim::from_ints(e)
+}
+const KG_PER_MOL: [i64; 8] = [0, 1, 0, 0, -1, 0, 0, 0];
+const J_PER_MOL: [i64; 8] = [2, 1, -2, 0, -1, 0, 0, 0];
+const PA: [i64; 8] = [-1, 1, -2, 0, 0, 0, 0, 0];
+const KG_PER_S: [i64; 8] = [0, 1, -1, 0, 0, 0, 0, 0];
+const MOL_PER_S: [i64; 8] = [0, 0, -1, 0, 1, 0, 0, 0];
+const W: [i64; 8] = [2, 1, -3, 0, 0, 0, 0, 0];
+
+fn block_of<'d>(c: &mut Checker, d: &'d Decl) -> Option<&'d [crate::syntax::ast::Stmt]> {
+    match &d.body {
+        DeclBody::Block(s) => Some(s),
+        DeclBody::Expr(e) => {
+            c.error(Error::new(codes::STRUCTURE, format!("a {} is declared with a block `{{ ... }}`", d.kind.word()), e.span).label("expected a block"));
+            None
+        }
+    }
+}
+
+const SHOMATE: Signature = &[("from", true), ("to", true), ("coeffs", true)];
+
+pub(super) fn check_component(c: &mut Checker, d: &Decl) -> bool {
+    let Some(stmts) = block_of(c, d) else { return false };
+    let mut ok = true;
+    let mut formula = None;
+    let mut molar_mass = None;
+    let mut hf = None;
+    let mut shomate = Vec::new();
+    const FIELDS: [&str; 4] = ["formula", "molar_mass", "formation_enthalpy", "shomate"];
+    for s in stmts {
+        let StmtKind::Assign { target, value } = &s.kind else {
+            c.error(Error::new(codes::STRUCTURE, "a component only sets its data, `field = value`", s.span).label("not allowed in a component").note(format!("a component sets {}", FIELDS.join(", "))));
+            ok = false;
+            continue;
+        };
+        let ExprKind::Name(id) = &target.kind else {
+            c.error(Error::new(codes::STRUCTURE, "expected a component field", target.span).label("cannot assign to this"));
+            ok = false;
+            continue;
+        };
+        match id.name.as_str() {
+            "formula" => formula = c.string_of(value, "`formula`"),
+            "molar_mass" => molar_mass = c.scalar_of(value, "`molar_mass`", &dim(KG_PER_MOL), false),
+            "formation_enthalpy" => hf = c.scalar_of(value, "`formation_enthalpy`", &dim(J_PER_MOL), false),
+            "shomate" => {
+                let calls: Vec<&Expr> = match &value.kind {
+                    ExprKind::Matrix(rows) => rows.iter().flatten().collect(),
+                    _ => vec![value],
+                };
+                for call in calls {
+                    let ExprKind::Call { callee, args } = &call.kind else {
+                        c.error(Error::new(codes::TYPE, "expected `shomate(from: ..., to: ..., coeffs: [A, B, C, D, E, F, G, H])`", call.span).label("not a Shomate range"));
+                        ok = false;
+                        continue;
+                    };
+                    let ExprKind::Name(f) = &callee.kind else { continue };
+                    if f.name != "shomate" {
+                        c.error(Error::new(codes::UNDEFINED, format!("expected `shomate(...)`, found `{}`", f.name), f.span).label("not a Shomate range"));
+                        ok = false;
+                        continue;
+                    }
+                    let Some(b) = c.bind(f, args, SHOMATE, call.span) else {
+                        ok = false;
+                        continue;
+                    };
+                    let t0 = b.get("from").and_then(|e| c.scalar_of(e, "`from`", &Dim::base(3), true));
+                    let t1 = b.get("to").and_then(|e| c.scalar_of(e, "`to`", &Dim::base(3), true));
+                    let co = b.get("coeffs").and_then(|e| c.vector_of(e, "the Shomate coefficients", Some(8), &Dim::NONE, false, None));
+                    match (t0, t1, co) {
+                        (Some(a), Some(z), Some(co)) if a < z => shomate.push(ShomateRange { t_min: a, t_max: z, coeffs: co }),
+                        (Some(_), Some(_), Some(_)) => {
+                            c.error(Error::new(codes::VALUE, "a Shomate range must have `from` below `to`", call.span).label("empty temperature range"));
+                            ok = false;
+                        }
+                        _ => ok = false,
+                    }
+                }
+            }
+            other => {
+                let hint = crate::suggest::closest(other, FIELDS).map(|s| format!("did you mean `{s}`?"));
+                c.error(Error::new(codes::UNKNOWN_FIELD, format!("a component has no field `{other}`"), id.span).label("unknown field").note(format!("a component sets {}", FIELDS.join(", "))).help_opt(hint));
+                ok = false;
+            }
+        }
+    }
+    let Some(molar_mass) = molar_mass else {
+        if ok {
+            c.error(Error::new(codes::MISSING_ARG, format!("component `{}` has no `molar_mass`", d.name.name), d.name.span).label("missing `molar_mass = ...`"));
+        }
+        return false;
+    };
+    if !ok {
+        return false;
+    }
+    c.model.components.push(Component { name: d.name.name.clone(), formula: formula.unwrap_or_else(|| d.name.name.clone()), molar_mass, formation_enthalpy: hf, shomate, span: d.name.span });
+    true
+}
+
+pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
+    let Some(stmts) = block_of(c, d) else { return false };
+    let mut ok = true;
+    let mut implementation = None;
+    let mut inlets = Vec::new();
+    let mut outlets = Vec::new();
+    let mut params: Vec<UnitParam> = Vec::new();
+    let mut results: Vec<UnitParam> = Vec::new();
+    let mut seen: BTreeMap<String, Span> = BTreeMap::new();
+    for s in stmts {
+        match &s.kind {
+            StmtKind::Assign { target, value } if matches!(&target.kind, ExprKind::Name(id) if id.name == "implementation") => {
+                implementation = c.string_of(value, "`implementation`");
+            }
+            StmtKind::Declare { kind, kind_span, items } => {
+                for it in items {
+                    if let Some(prev) = seen.get(&it.name.name) {
+                        c.error(Error::new(codes::DUPLICATE, format!("`{}` is declared twice", it.name.name), it.name.span).label("declared again").secondary(*prev, "first declared here"));
+                        ok = false;
+                        continue;
+                    }
+                    seen.insert(it.name.name.clone(), it.name.span);
+                    match kind {
+                        DeclareKind::Inlet => inlets.push(it.name.name.clone()),
+                        DeclareKind::Outlet => outlets.push(it.name.name.clone()),
+                        DeclareKind::Param | DeclareKind::Output => {
+                            let (dm, absolute, unit) = match &it.unit {
+                                Some(u) => match c.resolve_unit(u) {
+                                    Some(si) => (si.dim, si.absolute, si.dim.si()),
+                                    None => {
+                                        ok = false;
+                                        continue;
+                                    }
+                                },
+                                None => (Dim::NONE, false, "1".to_string()),
+                            };
+                            let default = match &it.value {
+                                Some(v) if *kind == DeclareKind::Param => {
+                                    let Some(n) = c.num(v) else {
+                                        ok = false;
+                                        continue;
+                                    };
+                                    if !c.check_dim(&format!("the default of `{}`", it.name.name), &dm, absolute, &n, v.span) {
+                                        ok = false;
+                                        continue;
+                                    }
+                                    Some(n.m)
+                                }
+                                Some(v) => {
+                                    c.error(Error::new(codes::STRUCTURE, "a unit's result has no value; the implementation computes it", v.span).label("not allowed here"));
+                                    ok = false;
+                                    continue;
+                                }
+                                None => None,
+                            };
+                            let p = UnitParam { name: it.name.name.clone(), unit, dim: dm, absolute, default };
+                            if *kind == DeclareKind::Param {
+                                params.push(p);
+                            } else {
+                                results.push(p);
+                            }
+                        }
+                        _ => {
+                            c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a unit", kind.word()), *kind_span).label("not allowed in a unit").note("a unit declares `inlet` and `outlet` ports, `param`s, `output` results and its `implementation`"));
+                            ok = false;
+                        }
+                    }
+                }
+            }
+            _ => {
+                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a unit", s.span).label("not allowed in a unit").note("a unit declares `inlet` and `outlet` ports, `param`s, `output` results and its `implementation`"));
+                ok = false;
+            }
+        }
+    }
+    let Some(implementation) = implementation else {
+        if ok {
+            c.error(Error::new(codes::MISSING_ARG, format!("unit `{}` does not name its implementation", d.name.name), d.name.span).label("missing `implementation = \"...\"`"));
+        }
+        return false;
+    };
+    if !ok {
+        return false;
+    }
+    c.model.units.push(UnitOp { name: d.name.name.clone(), implementation, inlets, outlets, params, results, span: d.name.span });
+    true
+}
+
+/// The streams and blocks of a flowsheet, for `s.T` and `B1.duty` in its expressions.
+struct FlowNames {
+    streams: Vec<(String, Span)>,
+    blocks: Vec<(String, UnitOp)>,
+    components: Vec<(String, f64)>,
+    outputs: Vec<String>,
+    quantities: Vec<Quantity>,
+}
+
+impl FlowNames {
+    fn slot(&mut self, q: Quantity) -> usize {
+        match self.quantities.iter().position(|x| *x == q) {
+            Some(i) => i,
+            None => {
+                self.quantities.push(q);
+                self.quantities.len() - 1
+            }
+        }
+    }
+
+    fn stream_attr(&self, attr: &str) -> Option<(Dim, bool)> {
+        Some(match attr {
+            "T" => (Dim::base(3), true),
+            "P" => (dim(PA), false),
+            "mass_flow" => (dim(KG_PER_S), false),
+            "molar_flow" => (dim(MOL_PER_S), false),
+            "vapor_fraction" => (Dim::NONE, false),
+            "enthalpy_flow" => (dim(W), false),
+            a if self.components.iter().any(|(n, _)| n == a) => (dim(MOL_PER_S), false),
+            a if a.strip_prefix("x_").or(a.strip_prefix("w_")).is_some_and(|n| self.components.iter().any(|(c, _)| c == n)) => (Dim::NONE, false),
+            _ => return None,
+        })
+    }
+
+    fn attr_names(&self) -> Vec<String> {
+        let mut v: Vec<String> = ["T", "P", "mass_flow", "molar_flow", "vapor_fraction", "enthalpy_flow"].map(String::from).to_vec();
+        for (c, _) in &self.components {
+            v.push(c.clone());
+            v.push(format!("x_{c}"));
+            v.push(format!("w_{c}"));
+        }
+        v
+    }
+}
+
+impl FieldResolver for FlowNames {
+    fn field(&mut self, base: &Ident, field: &Ident) -> Option<Result<Sym, Error>> {
+        if self.streams.iter().any(|(s, _)| *s == base.name) {
+            return Some(match self.stream_attr(&field.name) {
+                Some((dm, absolute)) => {
+                    let var = self.slot(Quantity::Stream { stream: base.name.clone(), attribute: field.name.clone() });
+                    Ok(Sym { e: ir::Expr::Var { var }, ty: Ty::scalar(dm, absolute) })
+                }
+                None => {
+                    let names = self.attr_names();
+                    let hint = crate::suggest::closest(&field.name, names.iter().map(String::as_str)).map(|s| format!("did you mean `{s}`?"));
+                    Err(Error::new(codes::UNKNOWN_FIELD, format!("a stream has no attribute `{}`", field.name), field.span)
+                        .label("unknown stream attribute")
+                        .note("streams have `T`, `P`, `mass_flow`, `molar_flow`, `vapor_fraction`, `enthalpy_flow`, and per component `C` (molar flow), `x_C` and `w_C` (mole and mass fractions)")
+                        .help_opt(hint))
+                }
+            });
+        }
+        let (_, unit) = self.blocks.iter().find(|(b, _)| *b == base.name)?.clone();
+        Some(match unit.params.iter().chain(unit.results.iter()).find(|p| p.name == field.name) {
+            Some(p) => {
+                let var = self.slot(Quantity::Block { block: base.name.clone(), field: field.name.clone() });
+                Ok(Sym { e: ir::Expr::Var { var }, ty: Ty::scalar(p.dim, p.absolute) })
+            }
+            None => {
+                let hint = crate::suggest::closest(&field.name, unit.params.iter().chain(unit.results.iter()).map(|p| p.name.as_str())).map(|s| format!("did you mean `{s}`?"));
+                Err(Error::new(codes::UNKNOWN_FIELD, format!("block `{}` (a `{}`) has no parameter or result `{}`", base.name, unit.name, field.name), field.span).label("unknown field").secondary(unit.span, format!("`{}` declared here", unit.name)).help_opt(hint))
+            }
+        })
+    }
+
+    fn names(&self) -> Vec<String> {
+        self.streams.iter().map(|s| s.0.clone()).chain(self.blocks.iter().map(|b| b.0.clone())).chain(self.outputs.iter().cloned()).collect()
+    }
+}
+
+const FEED: Signature = &[("T", true), ("P", true), ("mass_flow", false), ("molar_flow", false), ("mass_frac", false), ("mole_frac", false)];
+
+fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
+    let ExprKind::Call { callee, args } = &e.kind else {
+        c.error(Error::new(codes::TYPE, "a stream's value is a feed: `feed(T: ..., P: ..., mass_flow: ..., mole_frac: {...})`", e.span).label("not a feed"));
+        return None;
+    };
+    let ExprKind::Name(f) = &callee.kind else { return None };
+    if f.name != "feed" {
+        c.error(Error::new(codes::UNDEFINED, format!("expected `feed(...)`, found `{}`", f.name), f.span).label("not a feed"));
+        return None;
+    }
+    let b = c.bind(f, args, FEED, e.span)?;
+    let t = b.get("T").and_then(|x| c.scalar_of(x, "the feed temperature", &Dim::base(3), true));
+    let p = b.get("P").and_then(|x| c.scalar_of(x, "the feed pressure", &dim(PA), false));
+    let (flow, basis) = match (b.get("mass_flow"), b.get("molar_flow")) {
+        (Some(m), None) => (c.scalar_of(m, "`mass_flow`", &dim(KG_PER_S), false), "mass"),
+        (None, Some(n)) => (c.scalar_of(n, "`molar_flow`", &dim(MOL_PER_S), false), "mole"),
+        _ => {
+            c.error(Error::new(codes::MISSING_ARG, "a feed needs exactly one of `mass_flow` and `molar_flow`", e.span).label("give one flow"));
+            return None;
+        }
+    };
+    let frac_e = match (b.get("mass_frac"), b.get("mole_frac")) {
+        (Some(x), None) if basis == "mass" => x,
+        (None, Some(x)) if basis == "mole" => x,
+        _ => {
+            c.error(Error::new(codes::MISSING_ARG, format!("a feed given by {basis} flow needs `{}`", if basis == "mass" { "mass_frac" } else { "mole_frac" }), e.span).label("composition on the same basis as the flow"));
+            return None;
+        }
+    };
+    let fracs = match c.eval_const(frac_e, &mut Scope::default())? {
+        Value::Record(fields) => fields,
+        other => {
+            c.error(Error::new(codes::TYPE, "a composition is a record such as `{N2: 0.79, O2: 0.21}`", frac_e.span).label(format!("found {}", other.describe())));
+            return None;
+        }
+    };
+    let mut fractions = BTreeMap::new();
+    let ExprKind::Record(written) = &frac_e.kind else { return None };
+    let mut ok = true;
+    for (k, v) in fracs {
+        let sp = written.iter().find(|(n, _)| n.name == k).map_or(frac_e.span, |(n, _)| n.span);
+        if !names.components.iter().any(|(n, _)| *n == k) {
+            let hint = crate::suggest::closest(&k, names.components.iter().map(|(n, _)| n.as_str())).map(|s| format!("did you mean `{s}`?"));
+            c.error(Error::new(codes::UNDEFINED, format!("cannot find component `{k}`"), sp).label("not a declared component").help_opt(hint.or(Some("components come from `use stdlib::components`".into()))));
+            ok = false;
+            continue;
+        }
+        match v {
+            Value::Num(n) if n.m.is_scalar() && n.dim.is_none() && n.m.data[0] >= 0.0 => {
+                fractions.insert(k, n.m.data[0]);
+            }
+            other => {
+                c.error(Error::new(codes::VALUE, "a fraction must be a dimensionless number in [0, 1]", sp).label(format!("found {}", other.describe())));
+                ok = false;
+            }
+        }
+    }
+    let total: f64 = fractions.values().sum();
+    if ok && (total - 1.0).abs() > 1e-6 {
+        c.error(Error::new(codes::VALUE, format!("the fractions sum to {total}, not 1"), frac_e.span).label(format!("sum = {total}")));
+        ok = false;
+    }
+    let (t, p, flow) = (t?, p?, flow?);
+    ok.then(|| FeedSpec { temperature: t, pressure: p, flow, basis: basis.into(), fractions })
+}
+
+/// A quantity that a spec, calculator or study can set: a block parameter or a feed attribute.
+fn settable(c: &mut Checker, e: &Expr, names: &mut FlowNames, feeds: &[String]) -> Option<(Quantity, Dim, bool)> {
+    let mut sc = Scope { fields: Some(names), context: "flowsheet", ..Default::default() };
+    let v = c.eval(e, &mut sc)?;
+    let Val::S(Sym { e: ir::Expr::Var { var }, ty }) = v else {
+        c.error(Error::new(codes::TYPE, "expected a block parameter or a feed attribute, such as `B1.T_out` or `air.mass_flow`", e.span).label("not a settable quantity"));
+        return None;
+    };
+    let q = names.quantities[var].clone();
+    match &q {
+        Quantity::Block { block, field } => {
+            let unit = &names.blocks.iter().find(|(b, _)| b == block)?.1;
+            if unit.results.iter().any(|r| r.name == *field) {
+                c.error(Error::new(codes::STRUCTURE, format!("`{block}.{field}` is a result the unit computes; it cannot be varied or set"), e.span).label("a computed result").help("vary one of the unit's parameters instead"));
+                return None;
+            }
+        }
+        Quantity::Stream { stream, attribute } => {
+            if !feeds.contains(stream) || !["T", "P", "mass_flow", "molar_flow"].contains(&attribute.as_str()) {
+                c.error(Error::new(codes::STRUCTURE, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
+                return None;
+            }
+        }
+        _ => {}
+    }
+    Some((q, ty.dim, ty.absolute))
+}
+
+fn flow_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames) -> Option<Sym> {
+    let mut sc = Scope { fields: Some(names), context: "flowsheet", ..Default::default() };
+    let v = c.eval(e, &mut sc)?;
+    c.lift(v, e.span)
+}
+
+pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
+    let Some(stmts) = block_of(c, d) else { return false };
+    let mut ok = true;
+    let components: Vec<(String, f64)> = c.model.components.iter().map(|k| (k.name.clone(), k.molar_mass)).collect();
+    let mut names = FlowNames { streams: vec![], blocks: vec![], components, outputs: vec![], quantities: vec![] };
+    let mut seen: BTreeMap<String, Span> = BTreeMap::new();
+    let mut stream_decls = Vec::new();
+    let mut block_decls = Vec::new();
+    for s in stmts {
+        if let StmtKind::Declare { kind, kind_span, items } = &s.kind {
+            for it in items {
+                if let Some(prev) = seen.get(&it.name.name) {
+                    c.error(Error::new(codes::DUPLICATE, format!("`{}` is declared twice", it.name.name), it.name.span).label("declared again").secondary(*prev, "first declared here"));
+                    ok = false;
+                    continue;
+                }
+                seen.insert(it.name.name.clone(), it.name.span);
+                match kind {
+                    DeclareKind::Stream => {
+                        names.streams.push((it.name.name.clone(), it.name.span));
+                        stream_decls.push(it);
+                    }
+                    DeclareKind::Block => block_decls.push(it),
+                    _ => {
+                        c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a flowsheet", kind.word()), *kind_span).label("not allowed in a flowsheet").note("a flowsheet declares `stream`s and `block`s, `spec`s, `calc`ulators and named outputs"));
+                        ok = false;
+                    }
+                }
+            }
+        }
+    }
+    let mut streams = Vec::new();
+    let mut feeds = Vec::new();
+    for it in &stream_decls {
+        let f = match &it.value {
+            Some(v) => {
+                let f = feed(c, v, &names);
+                ok &= f.is_some();
+                feeds.push(it.name.name.clone());
+                f
+            }
+            None => None,
+        };
+        streams.push(Stream { name: it.name.name.clone(), feed: f, span: it.name.span });
+    }
+    // Blocks: each port bound to a stream; each stream made by at most one outlet and used by at
+    // most one inlet.
+    let mut producer: BTreeMap<String, Span> = BTreeMap::new();
+    let mut consumer: BTreeMap<String, Span> = BTreeMap::new();
+    let mut blocks = Vec::new();
+    for it in &block_decls {
+        let Some(Expr { kind: ExprKind::Call { callee, args }, span }) = &it.value else {
+            c.error(Error::new(codes::MISSING_ARG, format!("block `{}` needs a unit: `block {} = Unit(port: stream, param: value)`", it.name.name, it.name.name), it.name.span).label("no unit given"));
+            ok = false;
+            continue;
+        };
+        let Some(unit_name) = c.expect_ref(callee, DeclKind::Unit) else {
+            ok = false;
+            continue;
+        };
+        let Some(unit) = c.model.units.iter().find(|u| u.name == unit_name).cloned() else { continue };
+        let ExprKind::Name(f) = &callee.kind else { continue };
+        let sig: Vec<(&str, bool)> = unit
+            .inlets
+            .iter()
+            .chain(unit.outlets.iter())
+            .map(|p| (p.as_str(), true))
+            .chain(unit.params.iter().map(|p| (p.name.as_str(), p.default.is_none())))
+            .collect();
+        let Some(b) = c.bind(f, args, &sig, *span) else {
+            ok = false;
+            continue;
+        };
+        let mut connections = BTreeMap::new();
+        let mut params = BTreeMap::new();
+        for port in unit.inlets.iter().chain(unit.outlets.iter()) {
+            let Some(se) = b.get(port) else { continue };
+            let ExprKind::Name(sid) = &se.kind else {
+                c.error(Error::new(codes::TYPE, format!("port `{port}` takes a stream name"), se.span).label("not a stream"));
+                ok = false;
+                continue;
+            };
+            if !names.streams.iter().any(|(s, _)| *s == sid.name) {
+                let hint = crate::suggest::closest(&sid.name, names.streams.iter().map(|(s, _)| s.as_str())).map(|s| format!("did you mean `{s}`?"));
+                c.error(Error::new(codes::UNDEFINED, format!("cannot find stream `{}`", sid.name), sid.span).label("not a stream of this flowsheet").help_opt(hint.or(Some(format!("declare it with `stream {}`", sid.name)))));
+                ok = false;
+                continue;
+            }
+            let is_out = unit.outlets.contains(port);
+            let table = if is_out { &mut producer } else { &mut consumer };
+            if let Some(prev) = table.get(&sid.name) {
+                c.error(
+                    Error::new(codes::STRUCTURE, format!("stream `{}` is {} by two ports", sid.name, if is_out { "produced" } else { "consumed" }), sid.span)
+                        .label(if is_out { "second producer" } else { "second consumer" })
+                        .secondary(*prev, "first connected here")
+                        .help(if is_out { "each stream comes from one outlet; mix streams with a mixer block" } else { "each stream goes to one inlet; split it with a splitter block" }),
+                );
+                ok = false;
+                continue;
+            }
+            if is_out && feeds.contains(&sid.name) {
+                c.error(Error::new(codes::STRUCTURE, format!("feed stream `{}` cannot be produced by a block", sid.name), sid.span).label("a feed has its own conditions"));
+                ok = false;
+                continue;
+            }
+            table.insert(sid.name.clone(), sid.span);
+            connections.insert(port.clone(), sid.name.clone());
+        }
+        for p in &unit.params {
+            match b.get(&p.name) {
+                Some(v) => {
+                    let Some(n) = c.num(v) else {
+                        ok = false;
+                        continue;
+                    };
+                    if c.check_dim(&format!("`{}` of `{}`", p.name, unit.name), &p.dim, p.absolute, &n, v.span) {
+                        params.insert(p.name.clone(), n.m);
+                    } else {
+                        ok = false;
+                    }
+                }
+                None => {
+                    if let Some(dv) = &p.default {
+                        params.insert(p.name.clone(), dv.clone());
+                    }
+                }
+            }
+        }
+        names.blocks.push((it.name.name.clone(), unit.clone()));
+        blocks.push(Block { name: it.name.name.clone(), unit: unit.name.clone(), connections, params, span: it.name.span });
+    }
+    for (s, sp) in &names.streams {
+        if !producer.contains_key(s) && !consumer.contains_key(s) && !feeds.contains(s) {
+            c.error(Error::new(codes::STRUCTURE, format!("stream `{s}` is not connected to any block"), *sp).label("unused stream"));
+            ok = false;
+        } else if !producer.contains_key(s) && !feeds.contains(s) {
+            c.error(Error::new(codes::STRUCTURE, format!("stream `{s}` is neither a feed nor produced by a block"), *sp).label("nothing makes this stream").help(format!("give it feed conditions: `stream {s} = feed(...)`")));
+            ok = false;
+        }
+    }
+    let mut specs = Vec::new();
+    let mut calculators = Vec::new();
+    let mut outputs = Vec::new();
+    for s in stmts {
+        match &s.kind {
+            StmtKind::Declare { .. } => {}
+            StmtKind::Spec { target, vary, lo, hi } => {
+                let ExprKind::Compare(ops, cmp) = &target.kind else {
+                    c.error(Error::new(codes::STRUCTURE, "a design spec is an equality `a == b`", target.span).label("expected `==`"));
+                    ok = false;
+                    continue;
+                };
+                if cmp.len() != 1 || cmp[0].0 != CmpOp::Eq {
+                    c.error(Error::new(codes::STRUCTURE, "a design spec is one equality `a == b`", target.span).label("expected a single `==`"));
+                    ok = false;
+                    continue;
+                }
+                let l = flow_expr(c, &ops[0], &mut names);
+                let r = flow_expr(c, &ops[1], &mut names);
+                let v = settable(c, vary, &mut names, &feeds);
+                let (Some(l), Some(r), Some((q, vd, vabs))) = (l, r, v) else {
+                    ok = false;
+                    continue;
+                };
+                if l.ty.dim != r.ty.dim {
+                    c.error(Error::new(codes::DIMENSION, format!("the two sides of the spec are in {} and {}", l.ty.dim, r.ty.dim), cmp[0].1).label("dimensions differ").secondary(ops[0].span, format!("in {}", l.ty.dim)).secondary(ops[1].span, format!("in {}", r.ty.dim)));
+                    ok = false;
+                    continue;
+                }
+                let lo_v = c.scalar_of(lo, "the lower limit", &vd, vabs);
+                let hi_v = c.scalar_of(hi, "the upper limit", &vd, vabs);
+                let (Some(lo_v), Some(hi_v)) = (lo_v, hi_v) else {
+                    ok = false;
+                    continue;
+                };
+                if lo_v >= hi_v {
+                    c.error(Error::new(codes::VALUE, "the limits of a spec variable must be increasing", lo.span.to(hi.span)).label("empty interval"));
+                    ok = false;
+                    continue;
+                }
+                specs.push(DesignSpec { target: l.e, value: r.e, vary: q, lo: lo_v, hi: hi_v, span: s.span });
+            }
+            StmtKind::Calc { target, value } => {
+                let t = settable(c, target, &mut names, &feeds);
+                let v = flow_expr(c, value, &mut names);
+                let (Some((q, td, tabs)), Some(v)) = (t, v) else {
+                    ok = false;
+                    continue;
+                };
+                if v.ty.dim != td || (td.is_temperature() && v.ty.absolute != tabs) {
+                    c.error(Error::new(codes::DIMENSION, format!("the calculator sets a quantity in {td} to a value in {}", v.ty.dim), value.span).label(format!("in {}", v.ty.dim)).secondary(target.span, format!("in {td}")));
+                    ok = false;
+                    continue;
+                }
+                calculators.push(Calculator { target: q, value: v.e, span: s.span });
+            }
+            StmtKind::Assign { target, value } => {
+                let ExprKind::Name(id) = &target.kind else {
+                    c.error(Error::new(codes::STRUCTURE, "a flowsheet output is named: `profit = ...`", target.span).label("expected a name").help("set block parameters in the block's arguments, or with `calc`"));
+                    ok = false;
+                    continue;
+                };
+                if let Some(prev) = seen.get(&id.name) {
+                    c.error(Error::new(codes::DUPLICATE, format!("`{}` is declared twice", id.name), id.span).label("declared again").secondary(*prev, "first declared here"));
+                    ok = false;
+                    continue;
+                }
+                seen.insert(id.name.clone(), id.span);
+                match flow_expr(c, value, &mut names) {
+                    Some(v) => {
+                        c.output_dims.insert((d.name.name.clone(), id.name.clone()), v.ty.dim);
+                        names.outputs.push(id.name.clone());
+                        outputs.push((id.name.clone(), v.e));
+                    }
+                    None => ok = false,
+                }
+            }
+            _ => {
+                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a flowsheet", s.span).label("not allowed in a flowsheet").note("a flowsheet declares `stream`s and `block`s, `spec`s, `calc`ulators and named outputs"));
+                ok = false;
+            }
+        }
+    }
+    if !ok {
+        return false;
+    }
+    c.model.flowsheets.push(Flowsheet { name: d.name.name.clone(), quantities: names.quantities, streams, blocks, specs, calculators, outputs, span: d.name.span });
+    true
+}
+
+const NORMAL: Signature = &[("mean", true), ("sd", false), ("rsd", false)];
+const UNIFORM: Signature = &[("lo", true), ("hi", true)];
+const TRIANGULAR: Signature = &[("lo", true), ("mode", true), ("hi", true)];
+
+fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option<Distribution> {
+    let ExprKind::Call { callee, args } = &e.kind else {
+        c.error(Error::new(codes::TYPE, "expected a distribution: `normal(...)`, `uniform(...)` or `triangular(...)`", e.span).label("not a distribution"));
+        return None;
+    };
+    let ExprKind::Name(f) = &callee.kind else { return None };
+    let q = |c: &mut Checker, x: Option<&Expr>, what: &str| x.and_then(|x| c.scalar_of(x, what, want, absolute));
+    match f.name.as_str() {
+        "normal" => {
+            let b = c.bind(f, args, NORMAL, e.span)?;
+            let mean = q(c, b.get("mean"), "the mean")?;
+            let sd = match (b.get("sd"), b.get("rsd")) {
+                (Some(s), None) => c.scalar_of(s, "the standard deviation", want, false)?,
+                (None, Some(r)) => c.scalar_of(r, "the relative standard deviation", &Dim::NONE, false)? * mean.abs(),
+                _ => {
+                    c.error(Error::new(codes::MISSING_ARG, "`normal` needs exactly one of `sd` and `rsd`", e.span).label("give the spread one way"));
+                    return None;
+                }
+            };
+            if sd < 0.0 {
+                c.error(Error::new(codes::VALUE, "a standard deviation must not be negative", e.span).label(format!("sd = {sd}")));
+                return None;
+            }
+            Some(Distribution::Normal { mean, sd })
+        }
+        "uniform" => {
+            let b = c.bind(f, args, UNIFORM, e.span)?;
+            let lo = q(c, b.get("lo"), "`lo`")?;
+            let hi = q(c, b.get("hi"), "`hi`")?;
+            if lo > hi {
+                c.error(Error::new(codes::VALUE, "`lo` is above `hi`", e.span).label("empty range"));
+                return None;
+            }
+            Some(Distribution::Uniform { lo, hi })
+        }
+        "triangular" => {
+            let b = c.bind(f, args, TRIANGULAR, e.span)?;
+            let lo = q(c, b.get("lo"), "`lo`")?;
+            let mode = q(c, b.get("mode"), "`mode`")?;
+            let hi = q(c, b.get("hi"), "`hi`")?;
+            if !(lo <= mode && mode <= hi) {
+                c.error(Error::new(codes::VALUE, "a triangular distribution needs lo <= mode <= hi", e.span).label("out of order"));
+                return None;
+            }
+            Some(Distribution::Triangular { lo, mode, hi })
+        }
+        other => {
+            let hint = crate::suggest::closest(other, ["normal", "uniform", "triangular"]).map(|s| format!("did you mean `{s}`?"));
+            c.error(Error::new(codes::UNDEFINED, format!("`{other}` is not a distribution"), f.span).label("unknown distribution").help_opt(hint));
+            None
+        }
+    }
+}
+
+pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
+    let Some(stmts) = block_of(c, d) else { return false };
+    let Some(on) = &d.on else {
+        c.error(Error::new(codes::MISSING_ARG, format!("study `{}` does not say which flowsheet it studies", d.name.name), d.name.span).label(format!("write `study {} on flowsheet_name {{ ... }}`", d.name.name)));
+        return false;
+    };
+    let on_expr = Expr { kind: ExprKind::Name(on.clone()), span: on.span };
+    let Some(fs_name) = c.expect_ref(&on_expr, DeclKind::Flowsheet) else { return false };
+    let Some(fs) = c.model.flowsheets.iter().find(|f| f.name == fs_name).cloned() else { return false };
+    let components: Vec<(String, f64)> = c.model.components.iter().map(|k| (k.name.clone(), k.molar_mass)).collect();
+    let blocks = fs.blocks.iter().filter_map(|b| c.model.units.iter().find(|u| u.name == b.unit).map(|u| (b.name.clone(), u.clone()))).collect();
+    let mut names = FlowNames { streams: fs.streams.iter().map(|s| (s.name.clone(), s.span)).collect(), blocks, components, outputs: fs.outputs.iter().map(|o| o.0.clone()).collect(), quantities: vec![] };
+    let feeds: Vec<String> = fs.streams.iter().filter(|s| s.feed.is_some()).map(|s| s.name.clone()).collect();
+    let mut ok = true;
+    let mut study = Study { name: d.name.name.clone(), flowsheet: fs_name.clone(), quantities: vec![], vary: vec![], samples: vec![], objective: None, constraints: vec![], report: vec![], runs: None, seed: None, method: None, span: d.name.span };
+    for s in stmts {
+        match &s.kind {
+            StmtKind::Vary { target, range } => {
+                let Some((q, vd, vabs)) = settable(c, target, &mut names, &feeds) else {
+                    ok = false;
+                    continue;
+                };
+                let r = match range {
+                    VaryRange::Within(lo, hi) => {
+                        let (l, h) = (c.scalar_of(lo, "the lower limit", &vd, vabs), c.scalar_of(hi, "the upper limit", &vd, vabs));
+                        match (l, h) {
+                            (Some(l), Some(h)) if l < h => Some(VaryKind::Within { lo: l, hi: h }),
+                            (Some(_), Some(_)) => {
+                                c.error(Error::new(codes::VALUE, "the limits must be increasing", lo.span.to(hi.span)).label("empty interval"));
+                                None
+                            }
+                            _ => None,
+                        }
+                    }
+                    VaryRange::FromTo { from, to, steps } => {
+                        let f = c.scalar_of(from, "the start", &vd, vabs);
+                        let t = c.scalar_of(to, "the end", &vd, vabs);
+                        let n = match steps {
+                            Some(e) => c.count_of(e, "the number of steps", 2),
+                            None => Some(7),
+                        };
+                        match (f, t, n) {
+                            (Some(f), Some(t), Some(n)) => Some(VaryKind::Steps { from: f, to: t, steps: n }),
+                            _ => None,
+                        }
+                    }
+                };
+                match r {
+                    Some(range) => study.vary.push(StudyVar { target: q, range }),
+                    None => ok = false,
+                }
+            }
+            StmtKind::Sample { target, dist } => {
+                let (q, vd, vabs) = match &target.kind {
+                    ExprKind::Name(id) if c.global_kind(&id.name).as_deref() == Some("a constant") => {
+                        let mut sc = Scope::default();
+                        match c.eval_num(target, &mut sc) {
+                            Some(n) => (Quantity::Const { name: id.name.clone() }, n.dim, n.absolute),
+                            None => {
+                                ok = false;
+                                continue;
+                            }
+                        }
+                    }
+                    _ => match settable(c, target, &mut names, &feeds) {
+                        Some(x) => x,
+                        None => {
+                            ok = false;
+                            continue;
+                        }
+                    },
+                };
+                match distribution(c, dist, &vd, vabs) {
+                    Some(dd) => study.samples.push((q, dd)),
+                    None => ok = false,
+                }
+            }
+            StmtKind::Objective { sense, kind, expr } => {
+                if let Some((_, ksp)) = kind {
+                    c.error(Error::new(codes::STRUCTURE, "a flowsheet study's objective has no robust kind", *ksp).label("not allowed here"));
+                    ok = false;
+                    continue;
+                }
+                if study.objective.is_some() {
+                    c.error(Error::new(codes::DUPLICATE, "a study has one objective", s.span).label("second objective"));
+                    ok = false;
+                    continue;
+                }
+                match study_expr(c, expr, &mut names, &fs) {
+                    Some(v) => study.objective = Some((*sense == Sense::Maximize, v.e)),
+                    None => ok = false,
+                }
+            }
+            StmtKind::Constraint { label: _, binders, expr } if binders.is_empty() => {
+                let ExprKind::Compare(ops, cmp) = &expr.kind else {
+                    c.error(Error::new(codes::STRUCTURE, "expected a constraint such as `vent.x_SO2 <= 100 ppm`", expr.span).label("not a constraint"));
+                    ok = false;
+                    continue;
+                };
+                let vals: Vec<Option<Sym>> = ops.iter().map(|o| study_expr(c, o, &mut names, &fs)).collect();
+                for (k, (op, opsp)) in cmp.iter().enumerate() {
+                    let (Some(l), Some(r)) = (vals[k].clone(), vals[k + 1].clone()) else {
+                        ok = false;
+                        continue;
+                    };
+                    if l.ty.dim != r.ty.dim {
+                        c.error(Error::new(codes::DIMENSION, format!("cannot compare a quantity in {} with one in {}", l.ty.dim, r.ty.dim), *opsp).label("dimensions differ").secondary(ops[k].span, format!("in {}", l.ty.dim)).secondary(ops[k + 1].span, format!("in {}", r.ty.dim)));
+                        ok = false;
+                        continue;
+                    }
+                    match op {
+                        CmpOp::Le | CmpOp::Lt => study.constraints.push((l.e, r.e)),
+                        CmpOp::Ge | CmpOp::Gt => study.constraints.push((r.e, l.e)),
+                        _ => {
+                            c.error(Error::new(codes::UNSUPPORTED, "a study constraint is an inequality", *opsp).label("use `<=` or `>=`"));
+                            ok = false;
+                        }
+                    }
+                }
+            }
+            StmtKind::Report(es) => {
+                for e in es {
+                    match study_expr(c, e, &mut names, &fs) {
+                        Some(v) => study.report.push(v.e),
+                        None => ok = false,
+                    }
+                }
+            }
+            StmtKind::Assign { target, value } => {
+                let ExprKind::Name(id) = &target.kind else {
+                    c.error(Error::new(codes::STRUCTURE, "expected `runs`, `seed` or `method`", target.span).label("cannot assign to this"));
+                    ok = false;
+                    continue;
+                };
+                match id.name.as_str() {
+                    "runs" => study.runs = c.count_of(value, "`runs`", 1),
+                    "seed" => study.seed = c.count_of(value, "`seed`", 0).map(|s| s as u64),
+                    "method" => {
+                        let m = match &value.kind {
+                            ExprKind::Name(m) => Some(m.name.clone()),
+                            _ => c.string_of(value, "`method`"),
+                        };
+                        match m.as_deref() {
+                            Some("pattern_search") | Some("grid") | Some("monte_carlo") => study.method = m,
+                            Some(other) => {
+                                c.error(Error::new(codes::VALUE, format!("unknown study method `{other}`"), value.span).label("expected `pattern_search`, `grid` or `monte_carlo`"));
+                                ok = false;
+                            }
+                            None => ok = false,
+                        }
+                    }
+                    other => {
+                        let hint = crate::suggest::closest(other, ["runs", "seed", "method"]).map(|s| format!("did you mean `{s}`?"));
+                        c.error(Error::new(codes::UNKNOWN_FIELD, format!("a study has no setting `{other}`"), id.span).label("unknown setting").help_opt(hint));
+                        ok = false;
+                    }
+                }
+            }
+            _ => {
+                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a study", s.span).label("not allowed in a study").note("a study has `vary`, `sample`, an objective, constraints, `report`, and the settings `runs`, `seed`, `method`"));
+                ok = false;
+            }
+        }
+    }
+    if !ok {
+        return false;
+    }
+    study.quantities = names.quantities;
+    c.model.studies.push(study);
+    true
+}
+
+/// An expression of a study: flowsheet quantities, the flowsheet's named outputs, constants.
+fn study_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames, fs: &Flowsheet) -> Option<Sym> {
+    // Named outputs of the flowsheet are plain names here.
+    let outputs: Vec<String> = fs.outputs.iter().map(|o| o.0.clone()).collect();
+    let mut vars = Vec::new();
+    for o in &outputs {
+        let id = names.slot(Quantity::Output { name: o.clone() });
+        vars.push(crate::check::eval::LocalVar { name: o.clone(), ty: Ty::scalar(output_dim(c, fs, o), false), span: fs.span, id });
+    }
+    let mut sc = Scope { vars, fields: Some(names), context: "study", ..Default::default() };
+    let v = c.eval(e, &mut sc)?;
+    c.lift(v, e.span)
+}
+
+/// The dimension of a named flowsheet output, recorded when the flowsheet was checked.
+fn output_dim(c: &Checker, fs: &Flowsheet, name: &str) -> Dim {
+    c.output_dims.get(&(fs.name.clone(), name.to_string())).copied().unwrap_or(Dim::NONE)
+}

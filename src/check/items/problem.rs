@@ -1,0 +1,345 @@
+//! General robust problems: here-and-now (`var`), adjustable (`adjustable ... depends on ...`) and
+//! uncertain (`uncertain ... in set`) variables, constraints, and an objective.
+
+use crate::check::eval::{index_range, LocalVar, Scope, Ty, Val};
+use crate::check::value::Value;
+use crate::check::Checker;
+use crate::error::{codes, Error};
+use crate::ir::{self, IndexExpr, Loop, Problem, ProblemVar, Relation, Slice, VarRole};
+use crate::syntax::ast::{CmpOp, Decl, DeclBody, DeclKind, DeclareKind, Declarator, Depends, Dim as AstDim, Expr, ExprKind, ObjectiveKind, Sense, Span, StmtKind};
+use crate::units::Dim;
+
+struct VarDecl<'d> {
+    var: ProblemVar,
+    ty: Ty,
+    decl: &'d Declarator,
+}
+
+fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> Option<VarDecl<'d>> {
+    let role = match kind {
+        DeclareKind::Var => VarRole::HereAndNow,
+        DeclareKind::Adjustable => VarRole::Adjustable,
+        _ => VarRole::Uncertain,
+    };
+    let mut ok = true;
+    if d.dims.len() > 1 {
+        c.error(Error::new(codes::SHAPE, "problem variables are vectors and take one size", d.span).label(format!("{} sizes given", d.dims.len())));
+        ok = false;
+    }
+    let mut over = None;
+    let size = match d.dims.first() {
+        None => 1,
+        Some(AstDim::Size(e)) => c.count_of(e, &format!("the size of `{}`", d.name.name), 1).unwrap_or(0),
+        Some(AstDim::Binder(b)) => match c.eval_range(&b.domain, &mut Scope::default()) {
+            Some((lo, hi)) if lo == 1 && hi >= 1 => {
+                over = Some(Loop { binder: c.next_binder(), name: b.name.name.clone(), lo, hi });
+                hi as usize
+            }
+            Some((lo, hi)) => {
+                c.error(Error::new(codes::VALUE, format!("a variable's index range must start at 1, found {lo}..{hi}"), b.domain.span).label("indices start at 1"));
+                0
+            }
+            None => 0,
+        },
+    };
+    ok &= size > 0;
+    let (dim, absolute, unit) = match &d.unit {
+        None => (Dim::NONE, false, "1".to_string()),
+        Some(u) => match c.resolve_unit(u) {
+            Some(si) => (si.dim, si.absolute, si.dim.si()),
+            None => {
+                ok = false;
+                (Dim::NONE, false, "1".into())
+            }
+        },
+    };
+    if let Some(v) = &d.value {
+        c.error(Error::new(codes::STRUCTURE, "a problem variable has no value", v.span).label("not allowed here").help("fix a value with an equality constraint, or use a `const`"));
+        ok = false;
+    }
+    match (&role, &d.depends, &d.domain) {
+        (VarRole::Adjustable, None, _) => {
+            c.error(
+                Error::new(codes::MISSING_ARG, format!("adjustable `{}` does not say what it depends on", d.name.name), d.name.span)
+                    .label("missing `depends on ...`")
+                    .help("write its information set, e.g. `depends on d[1..t-1]`, or `depends on nothing`"),
+            );
+            ok = false;
+        }
+        (VarRole::HereAndNow | VarRole::Uncertain, Some(dep), _) => {
+            let sp = match dep {
+                Depends::Nothing(s) => *s,
+                Depends::On(es) => es.first().map_or(d.span, |e| e.span),
+            };
+            c.error(Error::new(codes::STRUCTURE, format!("only adjustable variables have `depends on`, not `{}`", kind.word()), sp).label("not allowed here"));
+            ok = false;
+        }
+        (VarRole::Uncertain, _, None) => {
+            c.error(Error::new(codes::MISSING_ARG, format!("uncertain `{}` has no uncertainty set", d.name.name), d.name.span).label("missing `in set`"));
+            ok = false;
+        }
+        (VarRole::HereAndNow | VarRole::Adjustable, _, Some(dom)) => {
+            c.error(Error::new(codes::STRUCTURE, "only uncertain parameters belong to a set", dom.span).label("not allowed here").help("bound decision variables with constraints"));
+            ok = false;
+        }
+        _ => {}
+    }
+    let mut set = None;
+    if let (VarRole::Uncertain, Some(dom)) = (&role, &d.domain) {
+        match c.expect_ref(dom, DeclKind::Uncertainty) {
+            Some(name) => {
+                if let Some(s) = c.model.uncertainty_sets.iter().find(|s| s.name == name) {
+                    let per_stage = over.is_some();
+                    let want = if per_stage { 1 } else { size };
+                    if matches!(s.set, ir::SetKind::BoundedFactor(_)) {
+                        c.error(Error::new(codes::UNSUPPORTED, "a bounded-factor set belongs to an `aro_mpc` controller", dom.span).label("not a set over a parameter vector").help("use `box`, `budget`, `ellipsoid`, `polyhedron` or `intersect`"));
+                        ok = false;
+                    } else if s.dim != want {
+                        c.error(
+                            Error::new(
+                                codes::SHAPE,
+                                if per_stage { format!("`{name}` is over {} parameters, but each stage of `{}` is one", s.dim, d.name.name) } else { format!("`{name}` is over {} parameters, but `{}` has {size}", s.dim, d.name.name) },
+                                dom.span,
+                            )
+                            .label(format!("a set over {}", s.dim))
+                            .secondary(d.name.span, format!("{want} per set")),
+                        );
+                        ok = false;
+                    }
+                }
+                set = Some(name);
+            }
+            None => ok = false,
+        }
+    }
+    let ty = Ty { rows: size.max(1), cols: 1, dim, absolute };
+    ok.then(|| VarDecl { var: ProblemVar { name: d.name.name.clone(), role, size, unit, over, depends_on: vec![], set, span: d.name.span }, ty, decl: d })
+}
+
+fn index_of(c: &mut Checker, e: &Expr, sc: &mut Scope) -> Option<IndexExpr> {
+    match c.eval(e, sc)? {
+        Val::I(ix) => Some(ix),
+        Val::C(Value::Num(n)) if n.m.is_scalar() && n.dim.is_none() && n.m.data[0].fract() == 0.0 => Some(IndexExpr { constant: n.m.data[0] as i64, terms: vec![] }),
+        other => {
+            let what = c.describe_val(&other);
+            c.error(Error::new(codes::TYPE, "expected a whole number or a loop index", e.span).label(what));
+            None
+        }
+    }
+}
+
+fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>> {
+    let Some(Depends::On(exprs)) = &v.decl.depends else { return Some(vec![]) };
+    let mut sc = Scope { context: "problem", ..Default::default() };
+    if let Some(l) = &v.var.over {
+        sc.binders.push((l.name.clone(), l.binder, l.lo, l.hi));
+    }
+    let mut out = Vec::new();
+    for e in exprs {
+        let (base, range) = match &e.kind {
+            ExprKind::Name(id) => (id, None),
+            ExprKind::Index { base, indices } if indices.len() == 1 => match &base.kind {
+                ExprKind::Name(id) => (id, Some(&indices[0])),
+                _ => {
+                    c.error(Error::new(codes::TYPE, "expected an uncertain parameter such as `d` or `d[1..t-1]`", e.span).label("not a parameter block"));
+                    return None;
+                }
+            },
+            _ => {
+                c.error(Error::new(codes::TYPE, "expected an uncertain parameter such as `d` or `d[1..t-1]`", e.span).label("not a parameter block"));
+                return None;
+            }
+        };
+        let Some(target) = vars.iter().find(|x| x.var.name == base.name) else {
+            let uncertain: Vec<&str> = vars.iter().filter(|x| x.var.role == VarRole::Uncertain).map(|x| x.var.name.as_str()).collect();
+            let hint = crate::suggest::closest(&base.name, uncertain).map(|s| format!("did you mean `{s}`?"));
+            c.error(Error::new(codes::UNDEFINED, format!("cannot find uncertain parameter `{}`", base.name), base.span).label("not declared in this problem").help_opt(hint));
+            return None;
+        };
+        if target.var.role != VarRole::Uncertain {
+            c.error(
+                Error::new(codes::WRONG_KIND, format!("`{}` is not uncertain; a decision rule depends only on uncertain parameters", base.name), base.span)
+                    .label("a decision variable")
+                    .secondary(target.var.span, "declared here"),
+            );
+            return None;
+        }
+        let size = target.var.size as i64;
+        let (lo, hi) = match range {
+            None => (IndexExpr { constant: 1, terms: vec![] }, IndexExpr { constant: size, terms: vec![] }),
+            Some(Expr { kind: ExprKind::Range(a, b), .. }) => (index_of(c, a, &mut sc)?, index_of(c, b, &mut sc)?),
+            Some(ix) => {
+                let i = index_of(c, ix, &mut sc)?;
+                (i.clone(), i)
+            }
+        };
+        let (lmin, _) = index_range(&lo, &sc.binders);
+        let (_, hmax) = index_range(&hi, &sc.binders);
+        if lmin < 1 || hmax > size {
+            c.error(
+                Error::new(codes::INDEX_RANGE, format!("`{}` has elements 1..{size}, but this block reaches {}..{}", base.name, lmin.min(1).max(lmin), hmax), range.map_or(e.span, |r| r.span))
+                    .label("out of range")
+                    .secondary(target.var.span, format!("`{}` has {size} elements", base.name)),
+            );
+            return None;
+        }
+        out.push(Slice { var: base.name.clone(), lo, hi });
+    }
+    Some(out)
+}
+
+fn relation(c: &mut Checker, op: CmpOp, span: Span) -> Option<(Relation, bool)> {
+    match op {
+        CmpOp::Le | CmpOp::Lt => Some((Relation::Le, false)),
+        CmpOp::Ge | CmpOp::Gt => Some((Relation::Le, true)),
+        CmpOp::Eq => Some((Relation::Eq, false)),
+        CmpOp::Ne => {
+            c.error(Error::new(codes::UNSUPPORTED, "`!=` is not a convex constraint", span).label("use `<=`, `>=` or `==`"));
+            None
+        }
+    }
+}
+
+pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
+    let DeclBody::Block(stmts) = &d.body else {
+        c.error(Error::new(codes::STRUCTURE, "a problem is declared with a block `{ ... }`", d.name.span).label("expected `{`"));
+        return false;
+    };
+    let mut ok = true;
+    let mut vars: Vec<VarDecl> = Vec::new();
+    for s in stmts {
+        let StmtKind::Declare { kind, kind_span, items } = &s.kind else { continue };
+        if !matches!(kind, DeclareKind::Var | DeclareKind::Adjustable | DeclareKind::Uncertain) {
+            c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a problem", kind.word()), *kind_span).label("not allowed in a problem").note("a problem declares `var`, `adjustable` and `uncertain` variables"));
+            ok = false;
+            continue;
+        }
+        for it in items {
+            if let Some(prev) = vars.iter().find(|v| v.var.name == it.name.name) {
+                c.error(Error::new(codes::DUPLICATE, format!("`{}` is declared twice", it.name.name), it.name.span).label("declared again").secondary(prev.var.span, "first declared here"));
+                ok = false;
+                continue;
+            }
+            match declare(c, *kind, it) {
+                Some(v) => vars.push(v),
+                None => ok = false,
+            }
+        }
+    }
+    let mut deps = Vec::new();
+    for v in &vars {
+        match depends(c, v, &vars) {
+            Some(dp) => deps.push(dp),
+            None => {
+                ok = false;
+                deps.push(vec![]);
+            }
+        }
+    }
+    let locals: Vec<LocalVar> = vars.iter().enumerate().map(|(i, v)| LocalVar { name: v.var.name.clone(), ty: v.ty.clone(), span: v.var.span, id: i }).collect();
+    let mut constraints = Vec::new();
+    let mut objective: Option<ir::Objective> = None;
+    let mut counter = 0;
+    for s in stmts {
+        match &s.kind {
+            StmtKind::Declare { .. } => {}
+            StmtKind::Constraint { label, binders, expr } => {
+                counter += 1;
+                let mut sc = Scope { vars: locals.clone(), context: "problem", ..Default::default() };
+                let mut good = true;
+                for b in binders {
+                    if b.name.name.is_empty() {
+                        c.error(Error::new(codes::STRUCTURE, "a constraint label takes binders such as `[t in 1..T]`", b.domain.span).label("expected `name in lo..hi`"));
+                        good = false;
+                        continue;
+                    }
+                    match c.eval_range(&b.domain, &mut sc) {
+                        Some((lo, hi)) => {
+                            let id = c.next_binder();
+                            sc.binders.push((b.name.name.clone(), id, lo, hi));
+                        }
+                        None => good = false,
+                    }
+                }
+                if !good {
+                    ok = false;
+                    continue;
+                }
+                let ExprKind::Compare(operands, ops) = &expr.kind else {
+                    c.error(Error::new(codes::STRUCTURE, "expected a constraint such as `a <= b` or `a == b`", expr.span).label("not a constraint"));
+                    ok = false;
+                    continue;
+                };
+                let name = label.as_ref().map_or_else(|| format!("constraint {counter}"), |l| l.name.clone());
+                let mut vals = Vec::new();
+                for o in operands {
+                    let v = c.eval(o, &mut sc).and_then(|v| c.lift(v, o.span));
+                    vals.push(v);
+                }
+                for (k, (op, op_span)) in ops.iter().enumerate() {
+                    let (Some(l), Some(r)) = (vals[k].clone(), vals[k + 1].clone()) else {
+                        ok = false;
+                        continue;
+                    };
+                    let Some((rel, flip)) = relation(c, *op, *op_span) else {
+                        ok = false;
+                        continue;
+                    };
+                    if l.ty.dim != r.ty.dim {
+                        c.error(
+                            Error::new(codes::DIMENSION, format!("cannot compare a quantity in {} with one in {}", l.ty.dim, r.ty.dim), *op_span)
+                                .label("the two sides differ in dimension")
+                                .secondary(operands[k].span, format!("in {}", l.ty.dim))
+                                .secondary(operands[k + 1].span, format!("in {}", r.ty.dim)),
+                        );
+                        ok = false;
+                        continue;
+                    }
+                    if l.ty.dim.is_temperature() && l.ty.absolute != r.ty.absolute {
+                        c.error(Error::new(codes::TEMPERATURE, "cannot compare an absolute temperature with a temperature difference", *op_span).label("one side is absolute, the other a difference"));
+                        ok = false;
+                        continue;
+                    }
+                    if let Err(e) = crate::check::value::broadcast(l.ty.shape(), r.ty.shape(), "compare") {
+                        c.error(e.at(*op_span).secondary(operands[k].span, "left side").secondary(operands[k + 1].span, "right side"));
+                        ok = false;
+                        continue;
+                    }
+                    let (lhs, rhs) = if flip { (r.e, l.e) } else { (l.e, r.e) };
+                    constraints.push(ir::Constraint { label: if ops.len() > 1 { format!("{name}.{}", k + 1) } else { name.clone() }, loops: sc.loops(), lhs, rel, rhs, span: expr.span });
+                }
+            }
+            StmtKind::Objective { sense, kind, expr } => {
+                if let Some(prev) = &objective {
+                    c.error(Error::new(codes::DUPLICATE, "a problem has one objective", s.span).label("second objective").secondary(prev.span, "first objective"));
+                    ok = false;
+                    continue;
+                }
+                let mut sc = Scope { vars: locals.clone(), context: "problem", ..Default::default() };
+                let Some(v) = c.eval(expr, &mut sc).and_then(|v| c.lift(v, expr.span)) else {
+                    ok = false;
+                    continue;
+                };
+                if v.ty.shape() != (1, 1) {
+                    c.error(Error::new(codes::SHAPE, format!("an objective must be a scalar, found {}", crate::check::value::shape_str(v.ty.rows, v.ty.cols)), expr.span).label("not a scalar").help("sum it with `sum(...)` or weight it with a row vector"));
+                    ok = false;
+                    continue;
+                }
+                objective = Some(ir::Objective { minimize: *sense == Sense::Minimize, kind: kind.map_or(ObjectiveKind::Nominal, |k| k.0), expr: v.e, span: s.span });
+            }
+            _ => {
+                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a problem", s.span).label("not allowed in a problem").note("a problem declares variables, constraints and one objective"));
+                ok = false;
+            }
+        }
+    }
+    if !ok {
+        return false;
+    }
+    let vars = vars.into_iter().zip(deps).map(|(mut v, dp)| {
+        v.var.depends_on = dp;
+        v.var
+    });
+    c.model.problems.push(Problem { name: d.name.name.clone(), vars: vars.collect(), constraints, objective, span: d.name.span });
+    true
+}

@@ -1,0 +1,257 @@
+//! Uncertainty sets: `box`, `budget`, `ellipsoid`, `polyhedron`, `bounded_factor`, `intersect`.
+
+use super::ShapeReason;
+use crate::check::eval::Scope;
+use crate::check::value::Value;
+use crate::check::{Checker, Signature};
+use crate::error::{codes, Error};
+use crate::ir::{BoundedFactor, Matrix, SetKind, UncertaintySet};
+use crate::syntax::ast::{Decl, DeclBody, DeclKind, Expr, ExprKind};
+use crate::units::Dim;
+
+pub(crate) const SET_CONSTRUCTORS: &[&str] = &["box", "budget", "ellipsoid", "polyhedron", "bounded_factor", "intersect"];
+
+const BOX: Signature = &[("lower", false), ("upper", false), ("interval", false), ("size", false)];
+const BUDGET: Signature = &[("radius", true), ("center", false), ("size", false)];
+const ELLIPSOID: Signature = &[("shape", true), ("center", false), ("radius", false)];
+const POLYHEDRON: Signature = &[("G", true), ("h", true)];
+const BOUNDED_FACTOR: Signature = &[("factors", true), ("beta", true), ("phi0", true), ("phi1", true), ("initial", true), ("error", true)];
+
+pub(super) fn check_uncertainty(c: &mut Checker, d: &Decl) -> bool {
+    let DeclBody::Expr(e) = &d.body else {
+        c.error(Error::new(codes::STRUCTURE, "an uncertainty set is declared with `= box(...)`, `= bounded_factor(...)` or another set constructor", d.name.span).label("expected `=`"));
+        return false;
+    };
+    let Some((set, dim)) = set_expr(c, e) else { return false };
+    c.model.uncertainty_sets.push(UncertaintySet { name: d.name.name.clone(), dim, set, span: d.name.span });
+    true
+}
+
+/// An interval `c +- h`, or `lo..hi` is not accepted; returns (lower, upper) of `len` (a scalar
+/// interval is repeated).
+fn interval_of(c: &mut Checker, e: &Expr, what: &str, len: Option<usize>) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    match c.eval_const(e, &mut Scope::default())? {
+        Value::Interval(centre, half) => {
+            if !centre.dim.is_none() {
+                c.dim_error(what, &Dim::NONE, &centre, e.span);
+                return None;
+            }
+            let n = len.unwrap_or(centre.m.len().max(half.m.len()));
+            let cv = c.vector_from(centre, e.span, what, Some(n), &Dim::NONE, false, None)?;
+            let hv = c.vector_from(half, e.span, what, Some(n), &Dim::NONE, false, None)?;
+            let lo = cv.iter().zip(&hv).map(|(a, b)| a - b).collect();
+            let hi = cv.iter().zip(&hv).map(|(a, b)| a + b).collect();
+            Some((cv, lo, hi))
+        }
+        other => {
+            c.error(Error::new(codes::TYPE, format!("{what} must be an interval such as `[1; 1] +- 0.05`"), e.span).label(format!("found {}", other.describe())));
+            None
+        }
+    }
+}
+
+/// A set written in place (`box(...)`) or by name.
+pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize)> {
+    let (f, args, span) = match &e.kind {
+        ExprKind::Name(_) => {
+            let name = c.expect_ref(e, DeclKind::Uncertainty)?;
+            let s = c.model.uncertainty_sets.iter().find(|s| s.name == name)?;
+            return Some((s.set.clone(), s.dim));
+        }
+        ExprKind::Call { callee, args } => match &callee.kind {
+            ExprKind::Name(f) if SET_CONSTRUCTORS.contains(&f.name.as_str()) => (f, args, e.span),
+            ExprKind::Name(f) => {
+                let hint = crate::suggest::closest(&f.name, SET_CONSTRUCTORS.iter().copied()).map(|s| format!("did you mean `{s}`?"));
+                c.error(
+                    Error::new(codes::UNDEFINED, format!("`{}` is not an uncertainty set constructor", f.name), f.span)
+                        .label("unknown set")
+                        .note("sets are built by `box`, `budget`, `ellipsoid`, `polyhedron`, `bounded_factor` and `intersect`")
+                        .help_opt(hint),
+                );
+                return None;
+            }
+            _ => {
+                c.error(Error::new(codes::TYPE, "expected an uncertainty set", e.span).label("not a set"));
+                return None;
+            }
+        },
+        _ => {
+            c.error(Error::new(codes::TYPE, "expected an uncertainty set", e.span).label("not a set").help("write a set such as `box(lower: -1, upper: 1, size: 2)` or the name of one"));
+            return None;
+        }
+    };
+    match f.name.as_str() {
+        "box" => {
+            let b = c.bind(f, args, BOX, span)?;
+            let size = match b.get("size") {
+                Some(s) => Some(c.count_of(s, "`size`", 1)?),
+                None => None,
+            };
+            let (lower, upper) = match (b.get("interval"), b.get("lower"), b.get("upper")) {
+                (Some(iv), None, None) => {
+                    let (_, lo, hi) = interval_of(c, iv, "`interval`", size)?;
+                    (lo, hi)
+                }
+                (None, Some(lo), Some(hi)) => {
+                    let lv = c.vector_of(lo, "`lower`", size, &Dim::NONE, false, None)?;
+                    let len = size.unwrap_or(lv.len());
+                    let hv = c.vector_of(hi, "`upper`", Some(len), &Dim::NONE, false, Some(&ShapeReason { text: format!("to match `lower`'s {len}"), span: Some(lo.span) }))?;
+                    let lv = if lv.len() == 1 && len > 1 { vec![lv[0]; len] } else { lv };
+                    (lv, hv)
+                }
+                _ => {
+                    c.error(Error::new(codes::MISSING_ARG, "`box` needs `lower` and `upper`, or an `interval`", span).label("give the bounds one way"));
+                    return None;
+                }
+            };
+            if let Some(i) = (0..lower.len()).find(|&i| lower[i] > upper[i]) {
+                c.error(Error::new(codes::VALUE, "the box is empty", span).label(format!("element {} has lower bound {} above upper bound {}", i + 1, lower[i], upper[i])));
+                return None;
+            }
+            let n = lower.len();
+            Some((SetKind::Box { lower, upper }, n))
+        }
+        "budget" => {
+            let b = c.bind(f, args, BUDGET, span)?;
+            let radius = c.scalar_of(b.get("radius")?, "`radius`", &Dim::NONE, false)?;
+            if radius < 0.0 {
+                c.error(Error::new(codes::VALUE, "a budget radius must not be negative", b.get("radius")?.span).label(format!("{radius}")));
+                return None;
+            }
+            let center = match (b.get("center"), b.get("size")) {
+                (Some(ce), size) => {
+                    let size = match size {
+                        Some(s) => Some(c.count_of(s, "`size`", 1)?),
+                        None => None,
+                    };
+                    c.vector_of(ce, "`center`", size, &Dim::NONE, false, None)?
+                }
+                (None, Some(s)) => vec![0.0; c.count_of(s, "`size`", 1)?],
+                (None, None) => {
+                    c.error(Error::new(codes::MISSING_ARG, "`budget` needs a `center` or a `size`", span).label("dimension unknown"));
+                    return None;
+                }
+            };
+            let n = center.len();
+            Some((SetKind::Budget { center, radius }, n))
+        }
+        "ellipsoid" => {
+            let b = c.bind(f, args, ELLIPSOID, span)?;
+            let shape_e = b.get("shape")?;
+            let shape = c.num(shape_e)?;
+            if shape.m.rows != shape.m.cols {
+                c.error(Error::new(codes::SHAPE, format!("an ellipsoid's `shape` must be square, found {} x {}", shape.m.rows, shape.m.cols), shape_e.span).label(format!("{} x {}", shape.m.rows, shape.m.cols)));
+                return None;
+            }
+            if !shape.dim.is_none() {
+                c.dim_error("`shape`", &Dim::NONE, &shape, shape_e.span);
+                return None;
+            }
+            let n = shape.m.rows;
+            let center = match b.get("center") {
+                Some(ce) => c.vector_of(ce, "`center`", Some(n), &Dim::NONE, false, Some(&ShapeReason { text: format!("for a {n} x {n} shape"), span: Some(shape_e.span) }))?,
+                None => vec![0.0; n],
+            };
+            let radius = match b.get("radius") {
+                Some(r) => c.scalar_of(r, "`radius`", &Dim::NONE, false)?,
+                None => 1.0,
+            };
+            if radius < 0.0 {
+                c.error(Error::new(codes::VALUE, "an ellipsoid radius must not be negative", b.get("radius")?.span).label(format!("{radius}")));
+                return None;
+            }
+            Some((SetKind::Ellipsoid { center, shape: shape.m, radius }, n))
+        }
+        "polyhedron" => {
+            let b = c.bind(f, args, POLYHEDRON, span)?;
+            let ge = b.get("G")?;
+            let g = c.num(ge)?;
+            if !g.dim.is_none() {
+                c.dim_error("`G`", &Dim::NONE, &g, ge.span);
+                return None;
+            }
+            let rows = g.m.rows;
+            let h = c.vector_of(b.get("h")?, "`h`", Some(rows), &Dim::NONE, false, Some(&ShapeReason { text: format!("for the {rows} rows of `G`"), span: Some(ge.span) }))?;
+            let n = g.m.cols;
+            Some((SetKind::Polyhedron { g: g.m, h }, n))
+        }
+        "bounded_factor" => bounded_factor(c, f, args, span),
+        _ => {
+            // intersect(a, b, ...)
+            if let Some(a) = args.iter().find(|a| a.name.is_some()) {
+                c.error(Error::new(codes::UNKNOWN_ARG, "`intersect` takes sets as positional arguments", a.span).label("unexpected name"));
+                return None;
+            }
+            if args.len() < 2 {
+                c.error(Error::new(codes::MISSING_ARG, "`intersect` needs at least two sets", span).label(format!("{} given", args.len())));
+                return None;
+            }
+            let mut parts = Vec::new();
+            let mut dim: Option<(usize, crate::syntax::ast::Span)> = None;
+            for a in args {
+                let crate::syntax::ast::ArgValue::Expr(ae) = &a.value else {
+                    c.error(Error::new(codes::TYPE, "expected a set", a.span).label("a binder here"));
+                    return None;
+                };
+                let (s, n) = set_expr(c, ae)?;
+                if matches!(s, SetKind::BoundedFactor(_)) {
+                    c.error(Error::new(codes::UNSUPPORTED, "a bounded-factor set cannot be intersected", ae.span).label("bounded-factor set").help("a bounded-factor set already intersects a box, a budget and the parameter bounds"));
+                    return None;
+                }
+                if let Some((d0, s0)) = dim {
+                    if d0 != n {
+                        c.error(Error::new(codes::SHAPE, format!("cannot intersect a set over {d0} parameters with one over {n}"), ae.span).label(format!("over {n}")).secondary(s0, format!("over {d0}")));
+                        return None;
+                    }
+                } else {
+                    dim = Some((n, ae.span));
+                }
+                match s {
+                    SetKind::Intersection { parts: p } => parts.extend(p),
+                    s => parts.push(s),
+                }
+            }
+            Some((SetKind::Intersection { parts }, dim.map_or(0, |d| d.0)))
+        }
+    }
+}
+
+fn bounded_factor(c: &mut Checker, f: &crate::syntax::ast::Ident, args: &[crate::syntax::ast::Arg], span: crate::syntax::ast::Span) -> Option<(SetKind, usize)> {
+    let b = c.bind(f, args, BOUNDED_FACTOR, span)?;
+    let fe = b.get("factors")?;
+    let factors = c.count_of(fe, "`factors`", 1);
+    let beta_e = b.get("beta")?;
+    let beta = c.scalar_of(beta_e, "`beta`", &Dim::NONE, false);
+    if let Some(bv) = beta {
+        if !(0.0..=1.0).contains(&bv) {
+            c.error(Error::new(codes::VALUE, format!("`beta` must lie in [0, 1], found {bv}"), beta_e.span).label("outside [0, 1]").note("eq. (6): the factor sum is bounded by beta F"));
+            return None;
+        }
+    }
+    let factors = factors?;
+    let beta = beta?;
+    let col_check = |c: &mut Checker, e: &Expr, what: &str| -> Option<Matrix> {
+        let m = c.num(e)?;
+        if !m.dim.is_none() {
+            c.dim_error(what, &Dim::NONE, &m, e.span);
+            return None;
+        }
+        if m.m.cols != factors {
+            c.error(
+                Error::new(codes::SHAPE, format!("{what} must have {factors} columns for {factors} factor{}, found {} x {}", if factors == 1 { "" } else { "s" }, m.m.rows, m.m.cols), e.span)
+                    .label(format!("{} x {}", m.m.rows, m.m.cols))
+                    .secondary(fe.span, format!("{factors} factor{}", if factors == 1 { "" } else { "s" })),
+            );
+            return None;
+        }
+        Some(m.m)
+    };
+    let phi0 = col_check(c, b.get("phi0")?, "`phi0`");
+    let phi1 = col_check(c, b.get("phi1")?, "`phi1`");
+    let (phi0, phi1) = (phi0?, phi1?);
+    let nx = phi0.rows;
+    let ne = phi1.rows;
+    let (x_nominal, x_lower, x_upper) = interval_of(c, b.get("initial")?, "`initial`", Some(nx))?;
+    let (_, e_lower, e_upper) = interval_of(c, b.get("error")?, "`error`", Some(ne))?;
+    Some((SetKind::BoundedFactor(BoundedFactor { factors, beta, phi0, phi1, x_nominal, x_lower, x_upper, e_lower, e_upper }), factors))
+}

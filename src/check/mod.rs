@@ -1,0 +1,365 @@
+//! Name resolution, shapes, dimensions and units: from parsed modules to the checked
+//! [`Model`]. Every independent error is collected; a failed item is left out of the model and
+//! does not cause follow-on errors where it is used.
+
+pub mod eval;
+pub mod imports;
+mod items;
+mod value;
+
+pub use value::{Num, Value};
+
+use crate::error::{codes, Error};
+use crate::ir::Model;
+use crate::syntax::ast::{Arg, ArgValue, Decl, DeclKind, Expr, ExprKind, Ident, ItemKind, Module, Span, UnitExpr};
+use eval::{Scope, Val};
+use std::collections::{BTreeMap, HashMap, HashSet};
+
+#[derive(Clone, Copy)]
+enum Global<'a> {
+    Const { name: &'a Ident, unit: Option<&'a UnitExpr>, value: &'a Expr },
+    Index { name: &'a Ident, value: &'a Expr },
+    Decl(&'a Decl),
+}
+
+impl Global<'_> {
+    fn span(&self) -> Span {
+        match self {
+            Global::Const { name, .. } | Global::Index { name, .. } => name.span,
+            Global::Decl(d) => d.name.span,
+        }
+    }
+    fn what(&self) -> String {
+        match self {
+            Global::Const { .. } => "a constant".into(),
+            Global::Index { .. } => "an index".into(),
+            Global::Decl(d) => format!("{} {}", article(d.kind.word()), d.kind.word()),
+        }
+    }
+}
+
+pub fn article(word: &str) -> &'static str {
+    if word.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    }
+}
+
+enum ConstState {
+    InProgress,
+    Done(Option<Value>),
+}
+
+/// What a constructor function builds, for messages when one is used as a value.
+pub fn constructor_kind(f: &str) -> Option<&'static str> {
+    Some(match f {
+        "box" | "budget" | "ellipsoid" | "polyhedron" | "bounded_factor" | "intersect" => "an uncertainty set",
+        "aro_mpc" | "mpc" => "a controller",
+        "linear" => "a plant",
+        "nominal" | "constant" | "switching" | "random" | "setpoints" => "a scenario",
+        "normal" | "uniform" | "triangular" => "a distribution for `sample`",
+        _ => return None,
+    })
+}
+
+pub struct Checker<'a> {
+    globals: BTreeMap<String, Global<'a>>,
+    consts: HashMap<String, ConstState>,
+    const_order: Vec<String>,
+    errors: Vec<Error>,
+    pub(crate) model: Model,
+    /// Items whose checking failed; references to them report nothing more.
+    failed: HashSet<String>,
+    /// Items being checked, to catch a set that refers to itself.
+    in_progress: HashSet<String>,
+    /// Items checked and added to the model.
+    checked: HashSet<String>,
+    binders: usize,
+    /// Dimensions of the named outputs of each flowsheet.
+    pub(crate) output_dims: HashMap<(String, String), crate::units::Dim>,
+}
+
+/// Checks loaded modules (in dependency order) and returns the model and every error found.
+pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
+    let mut c = Checker {
+        globals: BTreeMap::new(),
+        consts: HashMap::new(),
+        const_order: vec![],
+        errors: vec![],
+        model: Model::default(),
+        failed: HashSet::new(),
+        in_progress: HashSet::new(),
+        checked: HashSet::new(),
+        binders: 0,
+        output_dims: HashMap::new(),
+    };
+    let mut decls: Vec<&Decl> = Vec::new();
+    for m in modules {
+        for item in &m.items {
+            let (name, g) = match &item.kind {
+                ItemKind::Use { .. } => continue,
+                ItemKind::Const { name, unit, value } => (name, Global::Const { name, unit: unit.as_ref(), value }),
+                ItemKind::Index { name, value } => (name, Global::Index { name, value }),
+                ItemKind::Decl(d) => {
+                    decls.push(d);
+                    (&d.name, Global::Decl(d))
+                }
+            };
+            if let Some(prev) = c.globals.get(&name.name) {
+                let e = Error::new(codes::DUPLICATE, format!("`{}` is defined more than once", name.name), name.span)
+                    .label("defined again here")
+                    .secondary(prev.span(), format!("first defined here as {}", prev.what()));
+                c.errors.push(e);
+                continue;
+            }
+            if matches!(g, Global::Const { .. }) {
+                c.const_order.push(name.name.clone());
+            }
+            c.globals.insert(name.name.clone(), g);
+        }
+    }
+    for kind in [
+        DeclKind::Component,
+        DeclKind::Unit,
+        DeclKind::System,
+        DeclKind::Uncertainty,
+        DeclKind::Scenario,
+        DeclKind::Controller,
+        DeclKind::Plant,
+        DeclKind::Problem,
+        DeclKind::Simulation,
+        DeclKind::Flowsheet,
+        DeclKind::Study,
+    ] {
+        for d in decls.iter().filter(|d| d.kind == kind) {
+            c.check_decl(d);
+        }
+    }
+    for name in c.const_order.clone() {
+        let Some(Global::Const { name: id, .. }) = c.globals.get(&name).copied() else { continue };
+        if let Some(Value::Num(n)) = c.const_value(id) {
+            c.model.constants.push(crate::ir::Constant { name: name.clone(), value: n.m, unit: n.dim.si() });
+        }
+    }
+    c.errors.sort_by_key(|e| (e.span.file, e.span.start, e.span.end));
+    c.errors.dedup();
+    (c.model, c.errors)
+}
+
+impl<'a> Checker<'a> {
+    pub fn error(&mut self, e: Error) {
+        self.errors.push(e);
+    }
+
+    pub fn next_binder(&mut self) -> usize {
+        self.binders += 1;
+        self.binders
+    }
+
+    pub(crate) fn global_names(&self) -> Vec<String> {
+        self.globals.keys().cloned().collect()
+    }
+
+    pub(crate) fn global_kind(&self, name: &str) -> Option<String> {
+        self.globals.get(name).map(|g| g.what())
+    }
+
+    /// The value of a global name, or `None` if the name is not global. `Some(None)` means an
+    /// error was already reported.
+    pub(crate) fn global_value(&mut self, id: &Ident) -> Option<Option<Val>> {
+        let g = *self.globals.get(&id.name)?;
+        Some(match g {
+            Global::Const { .. } => self.const_value(id).map(Val::C),
+            Global::Index { value, .. } => {
+                let mut sc = Scope::default();
+                match self.eval_const(value, &mut sc) {
+                    Some(Value::Range(lo, hi)) => Some(Val::C(Value::Range(lo, hi))),
+                    Some(other) => {
+                        self.error(Error::new(codes::TYPE, "an index must be a range `lo..hi`", value.span).label(format!("found {}", other.describe())));
+                        None
+                    }
+                    None => None,
+                }
+            }
+            Global::Decl(d) => Some(Val::C(Value::Ref(d.kind, d.name.name.clone()))),
+        })
+    }
+
+    fn const_value(&mut self, id: &Ident) -> Option<Value> {
+        let Some(Global::Const { name, unit, value }) = self.globals.get(&id.name).copied() else { return None };
+        match self.consts.get(&id.name) {
+            Some(ConstState::Done(v)) => return v.clone(),
+            Some(ConstState::InProgress) => {
+                self.error(
+                    Error::new(codes::RECURSIVE, format!("the value of `{}` depends on itself", id.name), id.span)
+                        .label("used while it is being computed")
+                        .secondary(name.span, "defined here"),
+                );
+                self.consts.insert(id.name.clone(), ConstState::Done(None));
+                return None;
+            }
+            None => {}
+        }
+        self.consts.insert(id.name.clone(), ConstState::InProgress);
+        let mut sc = Scope::default();
+        let mut v = self.eval_const(value, &mut sc);
+        if let (Some(u), Some(Value::Num(n))) = (unit, &v) {
+            if let Some(si) = self.resolve_unit(u) {
+                if si.dim != n.dim {
+                    self.error(
+                        Error::new(codes::DIMENSION, format!("`{}` is declared in {} but its value is in {}", id.name, si.dim, n.dim), value.span)
+                            .label(format!("in {}", n.dim))
+                            .secondary(u.span, format!("declared in {}", si.dim)),
+                    );
+                    v = None;
+                }
+            }
+        }
+        if matches!(self.consts.get(&id.name), Some(ConstState::Done(None))) {
+            v = None;
+        }
+        self.consts.insert(id.name.clone(), ConstState::Done(v.clone()));
+        v
+    }
+
+    fn check_decl(&mut self, d: &'a Decl) {
+        if self.checked.contains(&d.name.name) || self.failed.contains(&d.name.name) {
+            return;
+        }
+        let before = self.errors.len();
+        self.in_progress.insert(d.name.name.clone());
+        let ok = items::check_item(self, d);
+        self.in_progress.remove(&d.name.name);
+        if !ok || self.errors.len() > before {
+            self.failed.insert(d.name.name.clone());
+        } else {
+            self.checked.insert(d.name.name.clone());
+        }
+    }
+
+    /// Resolves `e` as a reference to a declaration of `kind`, checking it first if needed.
+    /// `None` (after an error, or silently if the item itself failed) when it is not one.
+    pub fn expect_ref(&mut self, e: &Expr, kind: DeclKind) -> Option<String> {
+        let ExprKind::Name(id) = &e.kind else {
+            self.error(Error::new(codes::TYPE, format!("expected the name of {} {}", article(kind.word()), kind.word()), e.span).label("not a name"));
+            return None;
+        };
+        match self.globals.get(&id.name).copied() {
+            Some(Global::Decl(d)) if d.kind == kind => {
+                if self.in_progress.contains(&id.name) {
+                    self.error(Error::new(codes::RECURSIVE, format!("`{}` refers to itself", id.name), id.span).label("used inside its own definition"));
+                    return None;
+                }
+                self.check_decl(d);
+                if self.failed.contains(&id.name) {
+                    return None;
+                }
+                Some(id.name.clone())
+            }
+            Some(g) => {
+                self.error(
+                    Error::new(codes::WRONG_KIND, format!("expected {} {}, found {}", article(kind.word()), kind.word(), g.what()), id.span)
+                        .label(format!("`{}` is {}", id.name, g.what()))
+                        .secondary(g.span(), "declared here"),
+                );
+                None
+            }
+            None => {
+                let same_kind: Vec<&str> = self.globals.iter().filter(|(_, g)| matches!(g, Global::Decl(d) if d.kind == kind)).map(|(k, _)| k.as_str()).collect();
+                let hint = crate::suggest::closest(&id.name, same_kind).map(|s| format!("did you mean `{s}`?"));
+                self.error(Error::new(codes::UNDEFINED, format!("cannot find {} `{}`", kind.word(), id.name), id.span).label("not defined").help_opt(hint));
+                None
+            }
+        }
+    }
+
+    /// The span of the declaration named `name`.
+    pub fn decl_span(&self, name: &str) -> Option<Span> {
+        self.globals.get(name).map(|g| g.span())
+    }
+}
+
+/// Arguments bound to parameter names.
+pub struct Bound<'e> {
+    pub args: BTreeMap<String, &'e Expr>,
+    pub spans: BTreeMap<String, Span>,
+}
+
+impl<'e> Bound<'e> {
+    pub fn get(&self, k: &str) -> Option<&'e Expr> {
+        self.args.get(k).copied()
+    }
+}
+
+/// A constructor's parameters: (name, required).
+pub type Signature = &'static [(&'static str, bool)];
+type Sig<'s> = &'s [(&'s str, bool)];
+
+impl Checker<'_> {
+    /// Binds positional and keyword arguments to `sig`, reporting unknown, duplicate, missing
+    /// and surplus arguments.
+    pub fn bind<'e>(&mut self, func: &Ident, args: &'e [Arg], sig: Sig, call_span: Span) -> Option<Bound<'e>> {
+        let mut out = Bound { args: BTreeMap::new(), spans: BTreeMap::new() };
+        let mut ok = true;
+        let mut positional = 0;
+        for a in args {
+            let ArgValue::Expr(e) = &a.value else {
+                self.error(Error::new(codes::TYPE, format!("`{}` does not bind an index", func.name), a.span).label("unexpected binder"));
+                ok = false;
+                continue;
+            };
+            let name: &str = match &a.name {
+                None => {
+                    if out.args.len() > positional || positional >= sig.len() {
+                        let msg = if positional >= sig.len() {
+                            format!("`{}` takes at most {} arguments", func.name, sig.len())
+                        } else {
+                            "positional arguments must come before named ones".to_string()
+                        };
+                        self.error(Error::new(codes::TOO_MANY_ARGS, msg, a.span).label("unexpected argument"));
+                        ok = false;
+                        continue;
+                    }
+                    positional += 1;
+                    sig[positional - 1].0
+                }
+                Some(n) => match sig.iter().find(|(s, _)| *s == n.name) {
+                    Some((s, _)) => s,
+                    None => {
+                        let hint = crate::suggest::closest(&n.name, sig.iter().map(|(s, _)| *s)).map(|s| format!("did you mean `{s}`?"));
+                        let all: Vec<String> = sig.iter().map(|(s, _)| format!("`{s}`")).collect();
+                        self.error(
+                            Error::new(codes::UNKNOWN_ARG, format!("`{}` has no parameter `{}`", func.name, n.name), n.span)
+                                .label("unknown parameter")
+                                .note(format!("its parameters are {}", all.join(", ")))
+                                .help_opt(hint),
+                        );
+                        ok = false;
+                        continue;
+                    }
+                },
+            };
+            if let Some(prev) = out.spans.get(name) {
+                self.error(
+                    Error::new(codes::DUPLICATE_ARG, format!("`{name}` is given twice"), a.span)
+                        .label("given again here")
+                        .secondary(*prev, "first given here"),
+                );
+                ok = false;
+                continue;
+            }
+            out.args.insert(name.to_string(), e);
+            out.spans.insert(name.to_string(), a.span);
+        }
+        let missing: Vec<String> = sig.iter().filter(|(n, req)| *req && !out.args.contains_key(*n)).map(|(n, _)| format!("`{n}`")).collect();
+        if !missing.is_empty() {
+            self.error(
+                Error::new(codes::MISSING_ARG, format!("`{}` is missing {} {}", func.name, if missing.len() == 1 { "argument" } else { "arguments" }, missing.join(", ")), call_span)
+                    .label(format!("missing {}", missing.join(", "))),
+            );
+            ok = false;
+        }
+        ok.then_some(out)
+    }
+}

@@ -1,0 +1,602 @@
+//! The checked model: every name resolved, every shape and unit checked, every value in SI.
+//! The backends consume this and never the AST.
+//!
+//! **Invariant:** numbers here are SI (kg, m, s, K, mol, Pa, J, W, USD); absolute temperatures
+//! are kelvin.
+
+use crate::syntax::ast::{ObjectiveKind, Span};
+use crate::units::Dim;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// A dense matrix, row-major. Vectors are columns (`n x 1`), scalars `1 x 1`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Matrix {
+    pub rows: usize,
+    pub cols: usize,
+    pub data: Vec<f64>,
+}
+
+impl Matrix {
+    pub fn scalar(v: f64) -> Matrix {
+        Matrix { rows: 1, cols: 1, data: vec![v] }
+    }
+    pub fn filled(rows: usize, cols: usize, v: f64) -> Matrix {
+        Matrix { rows, cols, data: vec![v; rows * cols] }
+    }
+    pub fn column(data: Vec<f64>) -> Matrix {
+        Matrix { rows: data.len(), cols: 1, data }
+    }
+    pub fn identity(n: usize) -> Matrix {
+        let mut m = Matrix::filled(n, n, 0.0);
+        for i in 0..n {
+            m.data[i * n + i] = 1.0;
+        }
+        m
+    }
+    pub fn get(&self, r: usize, c: usize) -> f64 {
+        self.data[r * self.cols + c]
+    }
+    pub fn is_scalar(&self) -> bool {
+        self.rows == 1 && self.cols == 1
+    }
+    pub fn is_vector(&self) -> bool {
+        self.cols == 1 || self.rows == 1
+    }
+    pub fn len(&self) -> usize {
+        self.data.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+    pub fn shape(&self) -> (usize, usize) {
+        (self.rows, self.cols)
+    }
+}
+
+/// A vector of `n` bounds; infinite where the model sets none (written `"inf"` and `"-inf"` in
+/// JSON, which has no infinities).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Bounds {
+    #[serde(serialize_with = "finite_or_word")]
+    pub lower: Vec<f64>,
+    #[serde(serialize_with = "finite_or_word")]
+    pub upper: Vec<f64>,
+}
+
+fn finite_or_word<S: serde::Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeSeq;
+    let mut seq = s.serialize_seq(Some(v.len()))?;
+    for x in v {
+        if x.is_finite() {
+            seq.serialize_element(x)?;
+        } else if *x > 0.0 {
+            seq.serialize_element("inf")?;
+        } else {
+            seq.serialize_element("-inf")?;
+        }
+    }
+    seq.end()
+}
+
+impl Bounds {
+    pub fn free(n: usize) -> Bounds {
+        Bounds { lower: vec![f64::NEG_INFINITY; n], upper: vec![f64::INFINITY; n] }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Signal {
+    pub name: String,
+    pub size: usize,
+    /// The SI unit of the signal, written out (`m^3`), or `1`.
+    pub unit: String,
+    #[serde(skip)]
+    pub dim: Dim,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+/// A linear discrete-time system x+ = A x + B u + D d.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct System {
+    pub name: String,
+    pub states: Signal,
+    pub inputs: Signal,
+    /// The disturbance or model-error signal that `D` multiplies.
+    pub disturbances: Signal,
+    pub a: Matrix,
+    pub b: Matrix,
+    pub d: Matrix,
+    pub state_bounds: Bounds,
+    pub input_bounds: Bounds,
+    /// Sampling time in seconds, when the model gives one.
+    pub sample_time: Option<f64>,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+/// An uncertainty set over a vector of primitive uncertain parameters.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SetKind {
+    /// lower <= xi <= upper
+    Box { lower: Vec<f64>, upper: Vec<f64> },
+    /// ||xi - center||_1 <= radius
+    Budget { center: Vec<f64>, radius: f64 },
+    /// { center + shape u : ||u||_2 <= radius }
+    Ellipsoid { center: Vec<f64>, shape: Matrix, radius: f64 },
+    /// G xi <= h
+    Polyhedron { g: Matrix, h: Vec<f64> },
+    /// The bounded-factor set of the thesis's eq. (6), one stage set per sampling interval.
+    BoundedFactor(BoundedFactor),
+    Intersection { parts: Vec<SetKind> },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BoundedFactor {
+    pub factors: usize,
+    pub beta: f64,
+    pub phi0: Matrix,
+    pub phi1: Matrix,
+    pub x_nominal: Vec<f64>,
+    pub x_lower: Vec<f64>,
+    pub x_upper: Vec<f64>,
+    pub e_lower: Vec<f64>,
+    pub e_upper: Vec<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct UncertaintySet {
+    pub name: String,
+    /// Dimension of the uncertain vector the set is over (for a bounded-factor set: factors per
+    /// stage).
+    pub dim: usize,
+    pub set: SetKind,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// Explicit MPC by adjustable robust optimisation.
+    AroMpc,
+    /// Nominal online MPC, eqs. (1a)-(1f).
+    Mpc,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Controller {
+    pub name: String,
+    pub kind: ControllerKind,
+    pub system: String,
+    pub uncertainty: Option<String>,
+    pub control_horizon: usize,
+    pub prediction_horizon: usize,
+    pub q: Vec<f64>,
+    pub w: Vec<f64>,
+    pub r: Vec<f64>,
+    pub objective: ObjectiveKind,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+// ------------------------------------------------------------------------------------------
+// General robust problems
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VarRole {
+    HereAndNow,
+    Adjustable,
+    Uncertain,
+}
+
+/// An integer index expression affine in the loop binders: `constant + sum coeff * binder`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct IndexExpr {
+    pub constant: i64,
+    /// (binder id, coefficient), sorted by binder id.
+    pub terms: Vec<(usize, i64)>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Loop {
+    pub binder: usize,
+    pub name: String,
+    pub lo: i64,
+    pub hi: i64,
+}
+
+/// A block of a variable: `d[lo..hi]`, 1-based and inclusive, possibly in terms of binders.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Slice {
+    pub var: String,
+    pub lo: IndexExpr,
+    pub hi: IndexExpr,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ProblemVar {
+    pub name: String,
+    pub role: VarRole,
+    /// Element count (vectors only in this version).
+    pub size: usize,
+    pub unit: String,
+    /// For an adjustable variable declared over a binder: the binder and its range.
+    pub over: Option<Loop>,
+    /// The uncertain blocks the adjustable variable's decision rule may depend on.
+    pub depends_on: Vec<Slice>,
+    /// For an uncertain parameter: its set.
+    pub set: Option<String>,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "node", rename_all = "snake_case")]
+pub enum Expr {
+    Const { value: Matrix },
+    /// A whole variable, by index into the owner's variable table ([`Problem::vars`], the
+    /// plant's slots, the flowsheet's quantities).
+    Var { var: usize },
+    /// One element of a variable: `var[index]`, 1-based.
+    Elem { var: usize, index: IndexExpr },
+    /// A loop binder used as a number.
+    Binder { binder: usize },
+    Neg { arg: Box<Expr> },
+    Add { lhs: Box<Expr>, rhs: Box<Expr> },
+    Sub { lhs: Box<Expr>, rhs: Box<Expr> },
+    Mul { lhs: Box<Expr>, rhs: Box<Expr> },
+    Div { lhs: Box<Expr>, rhs: Box<Expr> },
+    ElemMul { lhs: Box<Expr>, rhs: Box<Expr> },
+    ElemDiv { lhs: Box<Expr>, rhs: Box<Expr> },
+    Pow { base: Box<Expr>, exp: f64 },
+    Call { func: String, args: Vec<Expr> },
+    Sum { binder: Loop, body: Box<Expr> },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Relation {
+    Le,
+    Eq,
+}
+
+/// `lhs rel rhs` for every value of the loops; `>=` is stored flipped as `<=`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Constraint {
+    pub label: String,
+    pub loops: Vec<Loop>,
+    pub lhs: Expr,
+    pub rel: Relation,
+    pub rhs: Expr,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Objective {
+    pub minimize: bool,
+    pub kind: ObjectiveKind,
+    pub expr: Expr,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Problem {
+    pub name: String,
+    pub vars: Vec<ProblemVar>,
+    pub constraints: Vec<Constraint>,
+    pub objective: Option<Objective>,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+// ------------------------------------------------------------------------------------------
+// Plants, scenarios, simulations
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum PlantKind {
+    /// x+ = A x + B u + D d with the plant's own D and disturbance bounds.
+    Linear { system: String, d: Matrix, disturbance: Bounds },
+    /// dx/dt = f(x, u, d), integrated between samples.
+    Ode(OdePlant),
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OdePlant {
+    pub states: Vec<Signal>,
+    pub inputs: Vec<Signal>,
+    pub disturbances: Vec<Signal>,
+    pub params: Vec<(String, f64)>,
+    /// Initial state (SI).
+    pub initial: Vec<f64>,
+    pub state_bounds: Bounds,
+    pub input_bounds: Bounds,
+    pub disturbance_bounds: Bounds,
+    /// One right-hand side per state, in SI per second. `Var { var }` is a slot: states, then
+    /// inputs, then disturbances, then parameters.
+    pub derivatives: Vec<Expr>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Plant {
+    pub name: String,
+    pub plant: PlantKind,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ScenarioKind {
+    /// Every disturbance at its nominal (zero) value.
+    Nominal,
+    Constant { value: Vec<f64> },
+    /// Switches between the lower and upper disturbance bound every `period` intervals.
+    Switching { period: usize },
+    /// `count` sequences drawn uniformly from the disturbance bounds, with initial states drawn
+    /// from the initial-state set.
+    Random { count: usize, seed: u64 },
+    /// Set-point changes: `values[k]` from interval `times[k]` on.
+    Setpoints { times: Vec<usize>, values: Matrix },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Scenario {
+    pub name: String,
+    pub scenario: ScenarioKind,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Simulation {
+    pub name: String,
+    pub controllers: Vec<String>,
+    pub plant: String,
+    pub steps: usize,
+    pub scenarios: Vec<String>,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+// ------------------------------------------------------------------------------------------
+// Flowsheets
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ShomateRange {
+    pub t_min: f64,
+    pub t_max: f64,
+    /// A..H of the NIST Shomate equation.
+    pub coeffs: Vec<f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Component {
+    pub name: String,
+    pub formula: String,
+    /// kg/mol
+    pub molar_mass: f64,
+    /// Standard enthalpy of formation at 298.15 K, J/mol.
+    pub formation_enthalpy: Option<f64>,
+    pub shomate: Vec<ShomateRange>,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct UnitParam {
+    pub name: String,
+    pub unit: String,
+    #[serde(skip)]
+    pub dim: Dim,
+    pub absolute: bool,
+    pub default: Option<Matrix>,
+}
+
+/// A unit operation: ports, typed parameters, and the Rust implementation behind it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct UnitOp {
+    pub name: String,
+    pub implementation: String,
+    pub inlets: Vec<String>,
+    pub outlets: Vec<String>,
+    pub params: Vec<UnitParam>,
+    pub results: Vec<UnitParam>,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FeedSpec {
+    pub temperature: f64,
+    pub pressure: f64,
+    /// kg/s or mol/s, per `basis`.
+    pub flow: f64,
+    pub basis: String,
+    /// Component fractions on the same basis, by component name.
+    pub fractions: BTreeMap<String, f64>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Stream {
+    pub name: String,
+    pub feed: Option<FeedSpec>,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Block {
+    pub name: String,
+    pub unit: String,
+    /// port -> stream
+    pub connections: BTreeMap<String, String>,
+    /// parameter -> SI value
+    pub params: BTreeMap<String, Matrix>,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+/// A quantity of the flowsheet: a stream attribute, a block parameter or result, a named output
+/// of the flowsheet, or a global constant (which a Monte-Carlo study may sample).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "of", rename_all = "snake_case")]
+pub enum Quantity {
+    Stream { stream: String, attribute: String },
+    Block { block: String, field: String },
+    Output { name: String },
+    Const { name: String },
+}
+
+/// "make `target` equal `value` by varying `vary` within [lo, hi]"
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DesignSpec {
+    pub target: Expr,
+    pub value: Expr,
+    pub vary: Quantity,
+    pub lo: f64,
+    pub hi: f64,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+/// "set `target` to `value`" evaluated during convergence.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Calculator {
+    pub target: Quantity,
+    pub value: Expr,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Flowsheet {
+    pub name: String,
+    /// The quantities that `Expr::Var { var }` in this flowsheet's expressions refer to.
+    pub quantities: Vec<Quantity>,
+    pub streams: Vec<Stream>,
+    pub blocks: Vec<Block>,
+    pub specs: Vec<DesignSpec>,
+    pub calculators: Vec<Calculator>,
+    /// Named quantities (`profit = ...`) reports and studies can use.
+    pub outputs: Vec<(String, Expr)>,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Distribution {
+    /// `sd` is absolute (SI); a relative `rsd` is converted to `sd = rsd * mean`.
+    Normal { mean: f64, sd: f64 },
+    Uniform { lo: f64, hi: f64 },
+    Triangular { lo: f64, mode: f64, hi: f64 },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum VaryKind {
+    Within { lo: f64, hi: f64 },
+    Steps { from: f64, to: f64, steps: usize },
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StudyVar {
+    pub target: Quantity,
+    pub range: VaryKind,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Study {
+    pub name: String,
+    pub flowsheet: String,
+    /// The quantities that `Expr::Var { var }` in this study's expressions refer to.
+    pub quantities: Vec<Quantity>,
+    pub vary: Vec<StudyVar>,
+    pub samples: Vec<(Quantity, Distribution)>,
+    pub objective: Option<(bool, Expr)>,
+    /// Constraints `lhs <= rhs`.
+    pub constraints: Vec<(Expr, Expr)>,
+    pub report: Vec<Expr>,
+    pub runs: Option<usize>,
+    pub seed: Option<u64>,
+    pub method: Option<String>,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Constant {
+    pub name: String,
+    pub value: Matrix,
+    pub unit: String,
+}
+
+/// Everything a set of files declares, in declaration order.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Model {
+    pub constants: Vec<Constant>,
+    pub systems: Vec<System>,
+    pub uncertainty_sets: Vec<UncertaintySet>,
+    pub controllers: Vec<Controller>,
+    pub problems: Vec<Problem>,
+    pub plants: Vec<Plant>,
+    pub scenarios: Vec<Scenario>,
+    pub simulations: Vec<Simulation>,
+    pub components: Vec<Component>,
+    pub units: Vec<UnitOp>,
+    pub flowsheets: Vec<Flowsheet>,
+    pub studies: Vec<Study>,
+}
+
+/// The canonical text form of a model: indented JSON with arrays of scalars on one line,
+/// deterministic for a given input.
+pub fn dump(m: &Model) -> String {
+    let v = serde_json::to_value(m).unwrap_or(serde_json::Value::Null);
+    let mut out = String::new();
+    write_json(&v, 0, &mut out);
+    out
+}
+
+fn write_json(v: &serde_json::Value, indent: usize, out: &mut String) {
+    use serde_json::Value as V;
+    let pad = |n: usize| "  ".repeat(n);
+    match v {
+        V::Array(a) if a.iter().all(|x| !x.is_array() && !x.is_object()) => {
+            let parts: Vec<String> = a.iter().map(|x| x.to_string()).collect();
+            out.push('[');
+            out.push_str(&parts.join(", "));
+            out.push(']');
+        }
+        V::Array(a) => {
+            out.push_str("[\n");
+            for (i, x) in a.iter().enumerate() {
+                out.push_str(&pad(indent + 1));
+                write_json(x, indent + 1, out);
+                out.push_str(if i + 1 < a.len() { ",\n" } else { "\n" });
+            }
+            out.push_str(&pad(indent));
+            out.push(']');
+        }
+        V::Object(o) if o.is_empty() => out.push_str("{}"),
+        V::Object(o) => {
+            out.push_str("{\n");
+            for (i, (k, x)) in o.iter().enumerate() {
+                out.push_str(&pad(indent + 1));
+                out.push_str(&serde_json::Value::String(k.clone()).to_string());
+                out.push_str(": ");
+                write_json(x, indent + 1, out);
+                out.push_str(if i + 1 < o.len() { ",\n" } else { "\n" });
+            }
+            out.push_str(&pad(indent));
+            out.push('}');
+        }
+        other => out.push_str(&other.to_string()),
+    }
+}
