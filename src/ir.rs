@@ -144,6 +144,12 @@ pub struct BoundedFactor {
     pub x_upper: Vec<f64>,
     pub e_lower: Vec<f64>,
     pub e_upper: Vec<f64>,
+    /// Dimensions of the initial state (and `phi0`) and of the model error (and `phi1`); the
+    /// factors themselves are dimensionless.
+    #[serde(skip)]
+    pub x_dim: Dim,
+    #[serde(skip)]
+    pub e_dim: Dim,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -152,6 +158,10 @@ pub struct UncertaintySet {
     /// Dimension of the uncertain vector the set is over (for a bounded-factor set: factors per
     /// stage).
     pub dim: usize,
+    /// The SI unit of the uncertain parameters (`1` for factors).
+    pub unit: String,
+    #[serde(skip)]
+    pub quantity: Dim,
     pub set: SetKind,
     #[serde(skip)]
     pub span: Span,
@@ -194,7 +204,7 @@ pub enum VarRole {
 }
 
 /// An integer index expression affine in the loop binders: `constant + sum coeff * binder`.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct IndexExpr {
     pub constant: i64,
     /// (binder id, coefficient), sorted by binder id.
@@ -210,11 +220,17 @@ pub struct Loop {
 }
 
 /// A block of a variable: `d[lo..hi]`, 1-based and inclusive, possibly in terms of binders.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Slice {
     pub var: String,
     pub lo: IndexExpr,
     pub hi: IndexExpr,
+}
+
+impl Serialize for Slice {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&format!("{}[{}..{}]", self.var, self.lo, self.hi))
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -234,8 +250,9 @@ pub struct ProblemVar {
     pub span: Span,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
-#[serde(tag = "node", rename_all = "snake_case")]
+/// A checked expression over an owner's variables. In dumps it is written in infix form:
+/// `#2` is variable 2 of the owner's table, `$3` is loop binder 3, `#2[$3 - 1]` an element.
+#[derive(Clone, Debug, PartialEq)]
 pub enum Expr {
     Const { value: Matrix },
     /// A whole variable, by index into the owner's variable table ([`Problem::vars`], the
@@ -255,6 +272,85 @@ pub enum Expr {
     Pow { base: Box<Expr>, exp: f64 },
     Call { func: String, args: Vec<Expr> },
     Sum { binder: Loop, body: Box<Expr> },
+}
+
+impl std::fmt::Display for IndexExpr {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut first = true;
+        for (b, c) in &self.terms {
+            let sign = if *c < 0 { "-" } else { "+" };
+            if first {
+                if *c < 0 {
+                    f.write_str("-")?;
+                }
+            } else {
+                write!(f, " {sign} ")?;
+            }
+            if c.abs() != 1 {
+                write!(f, "{}*", c.abs())?;
+            }
+            write!(f, "${b}")?;
+            first = false;
+        }
+        if first {
+            write!(f, "{}", self.constant)
+        } else if self.constant != 0 {
+            write!(f, " {} {}", if self.constant < 0 { "-" } else { "+" }, self.constant.abs())
+        } else {
+            Ok(())
+        }
+    }
+}
+
+fn fmt_num(x: f64) -> String {
+    if x.is_finite() {
+        serde_json::Number::from_f64(x).map_or_else(|| x.to_string(), |n| n.to_string())
+    } else if x > 0.0 {
+        "inf".into()
+    } else {
+        "-inf".into()
+    }
+}
+
+impl std::fmt::Display for Expr {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Expr::Const { value } if value.is_scalar() => f.write_str(&fmt_num(value.data[0])),
+            Expr::Const { value } => {
+                f.write_str("[")?;
+                for r in 0..value.rows {
+                    if r > 0 {
+                        f.write_str("; ")?;
+                    }
+                    let row: Vec<String> = (0..value.cols).map(|c| fmt_num(value.get(r, c))).collect();
+                    f.write_str(&row.join(", "))?;
+                }
+                f.write_str("]")
+            }
+            Expr::Var { var } => write!(f, "#{var}"),
+            Expr::Elem { var, index } => write!(f, "#{var}[{index}]"),
+            Expr::Binder { binder } => write!(f, "${binder}"),
+            Expr::Neg { arg } => write!(f, "-{arg}"),
+            Expr::Add { lhs, rhs } => write!(f, "({lhs} + {rhs})"),
+            Expr::Sub { lhs, rhs } => write!(f, "({lhs} - {rhs})"),
+            Expr::Mul { lhs, rhs } => write!(f, "({lhs} * {rhs})"),
+            Expr::Div { lhs, rhs } => write!(f, "({lhs} / {rhs})"),
+            Expr::ElemMul { lhs, rhs } => write!(f, "({lhs} .* {rhs})"),
+            Expr::ElemDiv { lhs, rhs } => write!(f, "({lhs} ./ {rhs})"),
+            Expr::Pow { base, exp } => write!(f, "({base} ^ {})", fmt_num(*exp)),
+            Expr::Call { func, args } => {
+                let a: Vec<String> = args.iter().map(|x| x.to_string()).collect();
+                write!(f, "{func}({})", a.join(", "))
+            }
+            Expr::Sum { binder, body } => write!(f, "sum(${} in {}..{}, {body})", binder.binder, binder.lo, binder.hi),
+        }
+    }
+}
+
+impl Serialize for Expr {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.to_string())
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -416,11 +512,12 @@ pub struct UnitOp {
 pub struct FeedSpec {
     pub temperature: f64,
     pub pressure: f64,
-    /// kg/s or mol/s, per `basis`.
+    /// kg/s or mol/s, per `basis` (`mass` or `mole`).
     pub flow: f64,
     pub basis: String,
-    /// Component fractions on the same basis, by component name.
+    /// Component fractions by component name, on `fraction_basis`.
     pub fractions: BTreeMap<String, f64>,
+    pub fraction_basis: String,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]

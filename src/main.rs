@@ -98,13 +98,14 @@ fn load_and_check(files: &[PathBuf], stdlib: &Path, color: bool, json: bool) -> 
         }
     }
     let loaded = imports::load(&roots, stdlib, &RealFs);
+    let json_file = files.first().map(|f| f.display().to_string()).unwrap_or_default();
     let mut errors = loaded.errors;
     let (model, check_errors) = check::check(&loaded.modules);
     errors.extend(check_errors);
     errors.sort_by_key(|e| (e.span.file, e.span.start));
     if !errors.is_empty() {
         if json {
-            let out = serde_json::json!({ "ok": false, "errors": diagnostics::to_json(&loaded.sources, &errors) });
+            let out = serde_json::json!({ "file": json_file, "ok": false, "errors": diagnostics::to_json(&loaded.sources, &errors) });
             println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
         } else {
             eprint!("{}", diagnostics::render(&loaded.sources, &errors, color));
@@ -170,18 +171,34 @@ fn main() -> ExitCode {
         Color::Auto => std::io::stderr().is_terminal(),
     };
     match cli.command {
-        Command::Check { files, json } => match load_and_check(&files, &stdlib, color, json) {
-            Ok((m, _, n)) => {
-                if json {
-                    let out = serde_json::json!({ "ok": true, "files": n, "errors": [], "summary": summary(&m) });
-                    println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
-                } else {
-                    println!("ok: {n} file{} checked", if n == 1 { "" } else { "s" });
+        Command::Check { files, json } => {
+            // Each file is its own model (with what it uses); one file's names do not clash
+            // with another's.
+            let mut worst = ExitCode::SUCCESS;
+            let mut failed = 0;
+            for f in &files {
+                match load_and_check(std::slice::from_ref(f), &stdlib, color, json) {
+                    Ok((m, _, n)) => {
+                        if json {
+                            let out = serde_json::json!({ "file": f.display().to_string(), "ok": true, "files": n, "errors": [], "summary": summary(&m) });
+                            println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+                        } else {
+                            println!("ok: {} ({n} file{} checked)", f.display(), if n == 1 { "" } else { "s" });
+                        }
+                    }
+                    Err(code) => {
+                        failed += 1;
+                        if code == ExitCode::from(2) || worst == ExitCode::SUCCESS {
+                            worst = code;
+                        }
+                    }
                 }
-                ExitCode::SUCCESS
             }
-            Err(code) => code,
-        },
+            if failed > 0 && files.len() > 1 && !json {
+                eprintln!("error: {failed} of {} files have errors", files.len());
+            }
+            worst
+        }
         Command::Lower { file, emit: Emit::Ir } => match load_and_check(&[file], &stdlib, color, false) {
             Ok((m, _, _)) => {
                 println!("{}", ir_dump(&m));

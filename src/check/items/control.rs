@@ -129,6 +129,16 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
             );
             good = false;
         }
+        if bf.x_dim != sys.states.dim || bf.e_dim != sys.disturbances.dim {
+            let (what, have, want) = if bf.x_dim != sys.states.dim { ("initial state and `phi0`", bf.x_dim, sys.states.dim) } else { ("model error and `phi1`", bf.e_dim, sys.disturbances.dim) };
+            c.error(
+                Error::new(codes::DIMENSION, format!("the {what} of `{uname}` are in {have}, but `{}` needs {want}", sys.name), ue.span)
+                    .label("units differ")
+                    .secondary(set.span, "set declared here")
+                    .help("the factors are dimensionless, so `phi0`, `phi1` and the bounds carry the units of the signals"),
+            );
+            good = false;
+        }
         if !good {
             return false;
         }
@@ -193,7 +203,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
                     _ => return false,
                 },
                 _ => match super::sets::set_expr(c, e) {
-                    Some((SetKind::Box { lower, upper }, k)) => {
+                    Some((SetKind::Box { lower, upper }, k, _)) => {
                         let (lower, upper) = if k == 1 && nd > 1 { (vec![lower[0]; nd], vec![upper[0]; nd]) } else { (lower, upper) };
                         if lower.len() != nd {
                             c.error(Error::new(codes::SHAPE, format!("the disturbance box has {k} elements but the plant's `D` has {nd} columns"), e.span).label(format!("{k} elements")));

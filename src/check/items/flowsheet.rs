@@ -300,11 +300,11 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
             return None;
         }
     };
-    let frac_e = match (b.get("mass_frac"), b.get("mole_frac")) {
-        (Some(x), None) if basis == "mass" => x,
-        (None, Some(x)) if basis == "mole" => x,
+    let (frac_e, fraction_basis) = match (b.get("mass_frac"), b.get("mole_frac")) {
+        (Some(x), None) => (x, "mass"),
+        (None, Some(x)) => (x, "mole"),
         _ => {
-            c.error(Error::new(codes::MISSING_ARG, format!("a feed given by {basis} flow needs `{}`", if basis == "mass" { "mass_frac" } else { "mole_frac" }), e.span).label("composition on the same basis as the flow"));
+            c.error(Error::new(codes::MISSING_ARG, "a feed needs exactly one of `mass_frac` and `mole_frac`", e.span).label("give the composition one way"));
             return None;
         }
     };
@@ -342,7 +342,7 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
         ok = false;
     }
     let (t, p, flow) = (t?, p?, flow?);
-    ok.then(|| FeedSpec { temperature: t, pressure: p, flow, basis: basis.into(), fractions })
+    ok.then(|| FeedSpec { temperature: t, pressure: p, flow, basis: basis.into(), fractions, fraction_basis: fraction_basis.into() })
 }
 
 /// A quantity that a spec, calculator or study can set: a block parameter or a feed attribute.
@@ -597,7 +597,8 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
                 }
             }
             _ => {
-                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a flowsheet", s.span).label("not allowed in a flowsheet").note("a flowsheet declares `stream`s and `block`s, `spec`s, `calc`ulators and named outputs"));
+                let hint = super::continuation_hint(s);
+                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a flowsheet", s.span).label("not allowed in a flowsheet").note("a flowsheet declares `stream`s and `block`s, `spec`s, `calc`ulators and named outputs").help_opt(hint));
                 ok = false;
             }
         }

@@ -201,7 +201,8 @@ pub(super) struct BoundTarget<'b> {
 /// Applies a bound statement such as `x >= -0.5`, `-10 <= u <= 10` or `x[2] <= 3`.
 pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]) {
     let ExprKind::Compare(operands, ops) = &e.kind else {
-        c.error(Error::new(codes::STRUCTURE, "expected a bound such as `x >= 0` or `-1 <= u <= 1`", e.span).label("not a bound"));
+        let hint = matches!(e.kind, ExprKind::Unary(..)).then(|| "a line that starts with an operator begins a new statement; to continue an expression, end the line before with the operator".to_string());
+        c.error(Error::new(codes::STRUCTURE, "expected a bound such as `x >= 0` or `-1 <= u <= 1`", e.span).label("not a bound").help_opt(hint));
         return;
     };
     // Find the one operand that names a signal.
@@ -281,5 +282,15 @@ pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]
             Error::new(codes::VALUE, format!("the bounds on `{name}` leave no feasible value"), e.span)
                 .label(format!("element {} must lie in [{}, {}]", i + 1, b.lower[i], b.upper[i])),
         );
+    }
+}
+
+/// A hint for a statement that is really the continuation of the line before it.
+pub(super) fn continuation_hint(s: &crate::syntax::ast::Stmt) -> Option<String> {
+    match &s.kind {
+        crate::syntax::ast::StmtKind::Constraint { label: None, binders, expr } if binders.is_empty() && matches!(expr.kind, ExprKind::Unary(..)) => {
+            Some("a line that starts with an operator begins a new statement; to continue an expression, end the line before with the operator".into())
+        }
+        _ => None,
     }
 }

@@ -94,6 +94,13 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> Option<
                     if matches!(s.set, ir::SetKind::BoundedFactor(_)) {
                         c.error(Error::new(codes::UNSUPPORTED, "a bounded-factor set belongs to an `aro_mpc` controller", dom.span).label("not a set over a parameter vector").help("use `box`, `budget`, `ellipsoid`, `polyhedron` or `intersect`"));
                         ok = false;
+                    } else if s.quantity != dim {
+                        c.error(
+                            Error::new(codes::DIMENSION, format!("`{name}` is a set of quantities in {}, but `{}` is in {}", s.quantity, d.name.name, dim), dom.span)
+                                .label(format!("in {}", s.quantity))
+                                .secondary(d.name.span, format!("in {dim}")),
+                        );
+                        ok = false;
                     } else if s.dim != want {
                         c.error(
                             Error::new(
@@ -266,7 +273,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
                     continue;
                 }
                 let ExprKind::Compare(operands, ops) = &expr.kind else {
-                    c.error(Error::new(codes::STRUCTURE, "expected a constraint such as `a <= b` or `a == b`", expr.span).label("not a constraint"));
+                    c.error(Error::new(codes::STRUCTURE, "expected a constraint such as `a <= b` or `a == b`", expr.span).label("not a constraint").help_opt(super::continuation_hint(s)));
                     ok = false;
                     continue;
                 };

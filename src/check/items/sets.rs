@@ -22,26 +22,23 @@ pub(super) fn check_uncertainty(c: &mut Checker, d: &Decl) -> bool {
         c.error(Error::new(codes::STRUCTURE, "an uncertainty set is declared with `= box(...)`, `= bounded_factor(...)` or another set constructor", d.name.span).label("expected `=`"));
         return false;
     };
-    let Some((set, dim)) = set_expr(c, e) else { return false };
-    c.model.uncertainty_sets.push(UncertaintySet { name: d.name.name.clone(), dim, set, span: d.name.span });
+    let Some((set, dim, quantity)) = set_expr(c, e) else { return false };
+    c.model.uncertainty_sets.push(UncertaintySet { name: d.name.name.clone(), dim, unit: quantity.si(), quantity, set, span: d.name.span });
     true
 }
 
-/// An interval `c +- h`, or `lo..hi` is not accepted; returns (lower, upper) of `len` (a scalar
-/// interval is repeated).
-fn interval_of(c: &mut Checker, e: &Expr, what: &str, len: Option<usize>) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+/// An interval `c +- h` of `len` elements (a scalar interval is repeated), in the dimension
+/// `want` or, when `want` is `None`, any dimension. Returns (centre, lower, upper, dimension).
+fn interval_of(c: &mut Checker, e: &Expr, what: &str, len: Option<usize>, want: Option<Dim>) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>, Dim)> {
     match c.eval_const(e, &mut Scope::default())? {
         Value::Interval(centre, half) => {
-            if !centre.dim.is_none() {
-                c.dim_error(what, &Dim::NONE, &centre, e.span);
-                return None;
-            }
+            let dim = want.unwrap_or(centre.dim);
             let n = len.unwrap_or(centre.m.len().max(half.m.len()));
-            let cv = c.vector_from(centre, e.span, what, Some(n), &Dim::NONE, false, None)?;
-            let hv = c.vector_from(half, e.span, what, Some(n), &Dim::NONE, false, None)?;
+            let cv = c.vector_from(centre, e.span, what, Some(n), &dim, false, None)?;
+            let hv = c.vector_from(half, e.span, what, Some(n), &dim, false, None)?;
             let lo = cv.iter().zip(&hv).map(|(a, b)| a - b).collect();
             let hi = cv.iter().zip(&hv).map(|(a, b)| a + b).collect();
-            Some((cv, lo, hi))
+            Some((cv, lo, hi, dim))
         }
         other => {
             c.error(Error::new(codes::TYPE, format!("{what} must be an interval such as `[1; 1] +- 0.05`"), e.span).label(format!("found {}", other.describe())));
@@ -50,13 +47,14 @@ fn interval_of(c: &mut Checker, e: &Expr, what: &str, len: Option<usize>) -> Opt
     }
 }
 
-/// A set written in place (`box(...)`) or by name.
-pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize)> {
+/// A set written in place (`box(...)`) or by name: the set, the number of parameters it is
+/// over, and their physical dimension.
+pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim)> {
     let (f, args, span) = match &e.kind {
         ExprKind::Name(_) => {
             let name = c.expect_ref(e, DeclKind::Uncertainty)?;
             let s = c.model.uncertainty_sets.iter().find(|s| s.name == name)?;
-            return Some((s.set.clone(), s.dim));
+            return Some((s.set.clone(), s.dim, s.quantity));
         }
         ExprKind::Call { callee, args } => match &callee.kind {
             ExprKind::Name(f) if SET_CONSTRUCTORS.contains(&f.name.as_str()) => (f, args, e.span),
@@ -87,17 +85,19 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize)> {
                 Some(s) => Some(c.count_of(s, "`size`", 1)?),
                 None => None,
             };
-            let (lower, upper) = match (b.get("interval"), b.get("lower"), b.get("upper")) {
+            let (lower, upper, qdim) = match (b.get("interval"), b.get("lower"), b.get("upper")) {
                 (Some(iv), None, None) => {
-                    let (_, lo, hi) = interval_of(c, iv, "`interval`", size)?;
-                    (lo, hi)
+                    let (_, lo, hi, qd) = interval_of(c, iv, "`interval`", size, None)?;
+                    (lo, hi, qd)
                 }
                 (None, Some(lo), Some(hi)) => {
-                    let lv = c.vector_of(lo, "`lower`", size, &Dim::NONE, false, None)?;
+                    let ln = c.num(lo)?;
+                    let qd = ln.dim;
+                    let lv = c.vector_from(ln, lo.span, "`lower`", size, &qd, false, None)?;
                     let len = size.unwrap_or(lv.len());
-                    let hv = c.vector_of(hi, "`upper`", Some(len), &Dim::NONE, false, Some(&ShapeReason { text: format!("to match `lower`'s {len}"), span: Some(lo.span) }))?;
+                    let hv = c.vector_of(hi, "`upper`", Some(len), &qd, false, Some(&ShapeReason { text: format!("to match `lower`'s {len}"), span: Some(lo.span) }))?;
                     let lv = if lv.len() == 1 && len > 1 { vec![lv[0]; len] } else { lv };
-                    (lv, hv)
+                    (lv, hv, qd)
                 }
                 _ => {
                     c.error(Error::new(codes::MISSING_ARG, "`box` needs `lower` and `upper`, or an `interval`", span).label("give the bounds one way"));
@@ -109,11 +109,14 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize)> {
                 return None;
             }
             let n = lower.len();
-            Some((SetKind::Box { lower, upper }, n))
+            Some((SetKind::Box { lower, upper }, n, qdim))
         }
         "budget" => {
             let b = c.bind(f, args, BUDGET, span)?;
-            let radius = c.scalar_of(b.get("radius")?, "`radius`", &Dim::NONE, false)?;
+            let re = b.get("radius")?;
+            let rn = c.num(re)?;
+            let qdim = rn.dim;
+            let radius = c.scalar_of(re, "`radius`", &qdim, false)?;
             if radius < 0.0 {
                 c.error(Error::new(codes::VALUE, "a budget radius must not be negative", b.get("radius")?.span).label(format!("{radius}")));
                 return None;
@@ -124,7 +127,7 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize)> {
                         Some(s) => Some(c.count_of(s, "`size`", 1)?),
                         None => None,
                     };
-                    c.vector_of(ce, "`center`", size, &Dim::NONE, false, None)?
+                    c.vector_of(ce, "`center`", size, &qdim, false, None)?
                 }
                 (None, Some(s)) => vec![0.0; c.count_of(s, "`size`", 1)?],
                 (None, None) => {
@@ -133,7 +136,7 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize)> {
                 }
             };
             let n = center.len();
-            Some((SetKind::Budget { center, radius }, n))
+            Some((SetKind::Budget { center, radius }, n, qdim))
         }
         "ellipsoid" => {
             let b = c.bind(f, args, ELLIPSOID, span)?;
@@ -143,13 +146,10 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize)> {
                 c.error(Error::new(codes::SHAPE, format!("an ellipsoid's `shape` must be square, found {} x {}", shape.m.rows, shape.m.cols), shape_e.span).label(format!("{} x {}", shape.m.rows, shape.m.cols)));
                 return None;
             }
-            if !shape.dim.is_none() {
-                c.dim_error("`shape`", &Dim::NONE, &shape, shape_e.span);
-                return None;
-            }
+            let qdim = shape.dim;
             let n = shape.m.rows;
             let center = match b.get("center") {
-                Some(ce) => c.vector_of(ce, "`center`", Some(n), &Dim::NONE, false, Some(&ShapeReason { text: format!("for a {n} x {n} shape"), span: Some(shape_e.span) }))?,
+                Some(ce) => c.vector_of(ce, "`center`", Some(n), &qdim, false, Some(&ShapeReason { text: format!("for a {n} x {n} shape"), span: Some(shape_e.span) }))?,
                 None => vec![0.0; n],
             };
             let radius = match b.get("radius") {
@@ -160,20 +160,20 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize)> {
                 c.error(Error::new(codes::VALUE, "an ellipsoid radius must not be negative", b.get("radius")?.span).label(format!("{radius}")));
                 return None;
             }
-            Some((SetKind::Ellipsoid { center, shape: shape.m, radius }, n))
+            Some((SetKind::Ellipsoid { center, shape: shape.m, radius }, n, qdim))
         }
         "polyhedron" => {
             let b = c.bind(f, args, POLYHEDRON, span)?;
             let ge = b.get("G")?;
             let g = c.num(ge)?;
-            if !g.dim.is_none() {
-                c.dim_error("`G`", &Dim::NONE, &g, ge.span);
-                return None;
-            }
             let rows = g.m.rows;
-            let h = c.vector_of(b.get("h")?, "`h`", Some(rows), &Dim::NONE, false, Some(&ShapeReason { text: format!("for the {rows} rows of `G`"), span: Some(ge.span) }))?;
+            let he = b.get("h")?;
+            let hn = c.num(he)?;
+            let hdim = hn.dim;
+            let h = c.vector_from(hn, he.span, "`h`", Some(rows), &hdim, false, Some(&ShapeReason { text: format!("for the {rows} rows of `G`"), span: Some(ge.span) }))?;
             let n = g.m.cols;
-            Some((SetKind::Polyhedron { g: g.m, h }, n))
+            // G xi <= h: the parameters are in h's dimension over G's.
+            Some((SetKind::Polyhedron { g: g.m, h }, n, hdim.div(&g.dim)))
         }
         "bounded_factor" => bounded_factor(c, f, args, span),
         _ => {
@@ -187,36 +187,41 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize)> {
                 return None;
             }
             let mut parts = Vec::new();
-            let mut dim: Option<(usize, crate::syntax::ast::Span)> = None;
+            let mut dim: Option<(usize, crate::syntax::ast::Span, Dim)> = None;
             for a in args {
                 let crate::syntax::ast::ArgValue::Expr(ae) = &a.value else {
                     c.error(Error::new(codes::TYPE, "expected a set", a.span).label("a binder here"));
                     return None;
                 };
-                let (s, n) = set_expr(c, ae)?;
+                let (s, n, qd) = set_expr(c, ae)?;
                 if matches!(s, SetKind::BoundedFactor(_)) {
                     c.error(Error::new(codes::UNSUPPORTED, "a bounded-factor set cannot be intersected", ae.span).label("bounded-factor set").help("a bounded-factor set already intersects a box, a budget and the parameter bounds"));
                     return None;
                 }
-                if let Some((d0, s0)) = dim {
+                if let Some((d0, s0, q0)) = dim {
                     if d0 != n {
                         c.error(Error::new(codes::SHAPE, format!("cannot intersect a set over {d0} parameters with one over {n}"), ae.span).label(format!("over {n}")).secondary(s0, format!("over {d0}")));
                         return None;
                     }
+                    if q0 != qd {
+                        c.error(Error::new(codes::DIMENSION, format!("cannot intersect a set of quantities in {q0} with one in {qd}"), ae.span).label(format!("in {qd}")).secondary(s0, format!("in {q0}")));
+                        return None;
+                    }
                 } else {
-                    dim = Some((n, ae.span));
+                    dim = Some((n, ae.span, qd));
                 }
                 match s {
                     SetKind::Intersection { parts: p } => parts.extend(p),
                     s => parts.push(s),
                 }
             }
-            Some((SetKind::Intersection { parts }, dim.map_or(0, |d| d.0)))
+            let (n, _, qd) = dim?;
+            Some((SetKind::Intersection { parts }, n, qd))
         }
     }
 }
 
-fn bounded_factor(c: &mut Checker, f: &crate::syntax::ast::Ident, args: &[crate::syntax::ast::Arg], span: crate::syntax::ast::Span) -> Option<(SetKind, usize)> {
+fn bounded_factor(c: &mut Checker, f: &crate::syntax::ast::Ident, args: &[crate::syntax::ast::Arg], span: crate::syntax::ast::Span) -> Option<(SetKind, usize, Dim)> {
     let b = c.bind(f, args, BOUNDED_FACTOR, span)?;
     let fe = b.get("factors")?;
     let factors = c.count_of(fe, "`factors`", 1);
@@ -230,12 +235,8 @@ fn bounded_factor(c: &mut Checker, f: &crate::syntax::ast::Ident, args: &[crate:
     }
     let factors = factors?;
     let beta = beta?;
-    let col_check = |c: &mut Checker, e: &Expr, what: &str| -> Option<Matrix> {
+    let col_check = |c: &mut Checker, e: &Expr, what: &str| -> Option<(Matrix, Dim)> {
         let m = c.num(e)?;
-        if !m.dim.is_none() {
-            c.dim_error(what, &Dim::NONE, &m, e.span);
-            return None;
-        }
         if m.m.cols != factors {
             c.error(
                 Error::new(codes::SHAPE, format!("{what} must have {factors} columns for {factors} factor{}, found {} x {}", if factors == 1 { "" } else { "s" }, m.m.rows, m.m.cols), e.span)
@@ -244,14 +245,15 @@ fn bounded_factor(c: &mut Checker, f: &crate::syntax::ast::Ident, args: &[crate:
             );
             return None;
         }
-        Some(m.m)
+        Some((m.m, m.dim))
     };
     let phi0 = col_check(c, b.get("phi0")?, "`phi0`");
     let phi1 = col_check(c, b.get("phi1")?, "`phi1`");
-    let (phi0, phi1) = (phi0?, phi1?);
+    let ((phi0, d0), (phi1, d1)) = (phi0?, phi1?);
     let nx = phi0.rows;
     let ne = phi1.rows;
-    let (x_nominal, x_lower, x_upper) = interval_of(c, b.get("initial")?, "`initial`", Some(nx))?;
-    let (_, e_lower, e_upper) = interval_of(c, b.get("error")?, "`error`", Some(ne))?;
-    Some((SetKind::BoundedFactor(BoundedFactor { factors, beta, phi0, phi1, x_nominal, x_lower, x_upper, e_lower, e_upper }), factors))
+    // The factors are dimensionless, so each Phi carries the unit of the signal it maps to.
+    let (x_nominal, x_lower, x_upper, x_dim) = interval_of(c, b.get("initial")?, "`initial`", Some(nx), Some(d0))?;
+    let (_, e_lower, e_upper, e_dim) = interval_of(c, b.get("error")?, "`error`", Some(ne), Some(d1))?;
+    Some((SetKind::BoundedFactor(BoundedFactor { factors, beta, phi0, phi1, x_nominal, x_lower, x_upper, e_lower, e_upper, x_dim, e_dim }), factors, Dim::NONE))
 }
