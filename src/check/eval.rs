@@ -141,6 +141,14 @@ fn ix_scale(a: &IndexExpr, k: i64) -> IndexExpr {
     IndexExpr { constant: a.constant * k, terms }
 }
 
+pub fn plural(n: usize, word: &str) -> String {
+    if n == 1 {
+        format!("1 {word}")
+    } else {
+        format!("{n} {word}s")
+    }
+}
+
 fn bx(e: ir::Expr) -> Box<ir::Expr> {
     Box::new(e)
 }
@@ -359,9 +367,9 @@ impl Checker<'_> {
             if r.len() != cols {
                 let sp = rows[i].first().map_or(span, |f| f.span.to(rows[i].last().map_or(f.span, |l| l.span)));
                 self.error(
-                    Error::new(codes::SHAPE, format!("row {} has {} elements but row 1 has {}", i + 1, r.len(), cols), sp)
-                        .label(format!("{} elements", r.len()))
-                        .secondary(rows[0].first().map_or(span, |f| f.span.to(rows[0].last().map_or(f.span, |l| l.span))), format!("{cols} elements")),
+                    Error::new(codes::SHAPE, format!("row {} has {} but row 1 has {}", i + 1, plural(r.len(), "element"), cols), sp)
+                        .label(plural(r.len(), "element"))
+                        .secondary(rows[0].first().map_or(span, |f| f.span.to(rows[0].last().map_or(f.span, |l| l.span))), plural(cols, "element")),
                 );
                 return None;
             }
@@ -448,14 +456,25 @@ impl Checker<'_> {
     }
 
     fn binary(&mut self, op: BinOp, a: Val, b: Val, span: Span, sa: Span, sb: Span) -> Option<Val> {
+        // Dimension and shape errors point at the right operand and label both sides.
+        let side = |v: &Val| -> Option<(String, Dim)> {
+            match v {
+                Val::C(Value::Num(n)) => Some((n.shape_str(), n.dim)),
+                Val::S(s) => Some((shape_str(s.ty.rows, s.ty.cols), s.ty.dim)),
+                Val::I(_) => Some(("a scalar".into(), Dim::NONE)),
+                Val::C(_) => None,
+            }
+        };
+        let (la, lb) = (side(&a), side(&b));
         let place = |e: OpError| {
             let code = e.code;
-            let mut err = e.at(span);
-            if code == codes::DIMENSION || code == codes::SHAPE {
-                err.secondary.push((sa, "left operand".into()));
-                err.secondary.push((sb, "right operand".into()));
+            match (&la, &lb) {
+                (Some((sha, da)), Some((shb, db))) if code == codes::DIMENSION || code == codes::SHAPE => {
+                    let (l, r) = if code == codes::DIMENSION { (format!("in {da}"), format!("in {db}")) } else { (sha.clone(), shb.clone()) };
+                    Error { code, message: e.message, span: sb, label: r, secondary: vec![(sa, l)], notes: vec![], help: e.help }
+                }
+                _ => e.at(span),
             }
-            err
         };
         match (a, b) {
             (Val::C(Value::Num(x)), Val::C(Value::Num(y))) => match value::binary(op, &x, &y) {

@@ -303,6 +303,8 @@ impl Checker<'_> {
         let mut out = Bound { args: BTreeMap::new(), spans: BTreeMap::new() };
         let mut ok = true;
         let mut positional = 0;
+        // Parameters that an unknown argument was probably meant to be; not reported missing.
+        let mut suggested: Vec<String> = Vec::new();
         for a in args {
             let ArgValue::Expr(e) = &a.value else {
                 self.error(Error::new(codes::TYPE, format!("`{}` does not bind an index", func.name), a.span).label("unexpected binder"));
@@ -327,7 +329,9 @@ impl Checker<'_> {
                 Some(n) => match sig.iter().find(|(s, _)| *s == n.name) {
                     Some((s, _)) => s,
                     None => {
-                        let hint = crate::suggest::closest(&n.name, sig.iter().map(|(s, _)| *s)).map(|s| format!("did you mean `{s}`?"));
+                        let close = crate::suggest::closest(&n.name, sig.iter().map(|(s, _)| *s));
+                        suggested.extend(close.clone());
+                        let hint = close.map(|s| format!("did you mean `{s}`?"));
                         let all: Vec<String> = sig.iter().map(|(s, _)| format!("`{s}`")).collect();
                         self.error(
                             Error::new(codes::UNKNOWN_ARG, format!("`{}` has no parameter `{}`", func.name, n.name), n.span)
@@ -352,11 +356,12 @@ impl Checker<'_> {
             out.args.insert(name.to_string(), e);
             out.spans.insert(name.to_string(), a.span);
         }
-        let missing: Vec<String> = sig.iter().filter(|(n, req)| *req && !out.args.contains_key(*n)).map(|(n, _)| format!("`{n}`")).collect();
+        let missing: Vec<String> = sig.iter().filter(|(n, req)| *req && !out.args.contains_key(*n) && !suggested.iter().any(|s| s == n)).map(|(n, _)| format!("`{n}`")).collect();
         if !missing.is_empty() {
             self.error(
-                Error::new(codes::MISSING_ARG, format!("`{}` is missing {} {}", func.name, if missing.len() == 1 { "argument" } else { "arguments" }, missing.join(", ")), call_span)
-                    .label(format!("missing {}", missing.join(", "))),
+                Error::new(codes::MISSING_ARG, format!("`{}` is missing {} {}", func.name, if missing.len() == 1 { "argument" } else { "arguments" }, missing.join(", ")), func.span)
+                    .label(format!("missing {}", missing.join(", ")))
+                    .secondary(call_span, "in this call"),
             );
             ok = false;
         }

@@ -17,6 +17,13 @@ pub struct SyntaxError {
     pub found: String,
     /// Set for errors found before pest runs (nesting too deep, for one).
     pub message: Option<String>,
+    /// Everything expected could only continue a complete expression: the expression is done
+    /// and something unexpected follows it.
+    pub after_expression: bool,
+    /// The innermost bracket still open at the error, if any.
+    pub unclosed: Option<(Span, char)>,
+    /// The error is at a `"` that is never closed on its line.
+    pub unterminated_string: bool,
 }
 
 /// Bracket nesting deeper than this is refused before parsing, so that no input can exhaust the
@@ -65,6 +72,9 @@ fn check_nesting(file: FileId, source: &str) -> Option<SyntaxError> {
                 message: Some(format!(
                     "expressions nest too deeply (more than {MAX_NESTING} levels of brackets and powers)"
                 )),
+                after_expression: false,
+                unclosed: None,
+                unterminated_string: false,
             });
         }
     }
@@ -76,18 +86,73 @@ fn to_syntax_error(file: FileId, source: &str, e: pest::error::Error<Rule>) -> S
         pest::error::InputLocation::Pos(p) => p,
         pest::error::InputLocation::Span((s, _)) => s,
     };
-    let rest = &source[pos.min(source.len())..];
+    let pos = pos.min(source.len());
+    let rest = &source[pos..];
     let found = describe_found(rest);
-    let end = pos + found_len(rest);
-    let mut expected: Vec<String> = match &e.variant {
-        pest::error::ErrorVariant::ParsingError { positives, .. } => {
-            positives.iter().filter_map(|r| describe_rule(*r)).map(str::to_string).collect()
-        }
-        pest::error::ErrorVariant::CustomError { message } => vec![message.clone()],
+    // A line end or the end of the file is shown as a point, not as a span across lines.
+    let end = if rest.starts_with(['\n', '\r']) { pos } else { pos + found_len(rest) };
+    let positives: Vec<Rule> = match &e.variant {
+        pest::error::ErrorVariant::ParsingError { positives, .. } => positives.clone(),
+        pest::error::ErrorVariant::CustomError { .. } => vec![],
     };
+    let after_expression = !positives.is_empty() && positives.iter().all(|r| CONTINUATIONS.contains(r) || *r == Rule::EOI);
+    let mut expected: Vec<String> = positives.iter().filter(|r| !after_expression || !CONTINUATIONS.contains(r)).filter_map(|r| describe_rule(*r)).map(str::to_string).collect();
+    if let pest::error::ErrorVariant::CustomError { message } = &e.variant {
+        expected.push(message.clone());
+    }
     expected.sort();
     expected.dedup();
-    SyntaxError { span: Span::new(file, pos, end.max(pos)), expected, found, message: None }
+    let unterminated_string = rest.starts_with('"') && !rest[1..].lines().next().unwrap_or("").contains('"');
+    SyntaxError {
+        span: Span::new(file, pos, end.max(pos)),
+        expected,
+        found,
+        message: None,
+        after_expression,
+        unclosed: unclosed_bracket(file, &source[..pos]),
+        unterminated_string,
+    }
+}
+
+/// Rules that can only continue an expression that is already complete.
+const CONTINUATIONS: &[Rule] = &[
+    Rule::call_args,
+    Rule::index_args,
+    Rule::field,
+    Rule::transpose,
+    Rule::mul_op,
+    Rule::add_op,
+    Rule::cmp_op,
+    Rule::pm_op,
+    Rule::unit,
+    Rule::unit_factor,
+    Rule::unit_mul_op,
+    Rule::unit_exponent,
+];
+
+/// The innermost bracket opened and not closed before the error.
+fn unclosed_bracket(file: FileId, before: &str) -> Option<(Span, char)> {
+    let mut stack: Vec<(usize, char)> = Vec::new();
+    let mut in_string = false;
+    let mut chars = before.char_indices().peekable();
+    while let Some((i, c)) = chars.next() {
+        match c {
+            '"' => in_string = !in_string,
+            '\n' => in_string = false,
+            _ if in_string => {}
+            '/' if chars.peek().is_some_and(|(_, n)| *n == '/') => {
+                while chars.peek().is_some_and(|(_, n)| *n != '\n') {
+                    chars.next();
+                }
+            }
+            '(' | '[' | '{' => stack.push((i, c)),
+            ')' | ']' | '}' => {
+                stack.pop();
+            }
+            _ => {}
+        }
+    }
+    stack.pop().map(|(i, c)| (Span::new(file, i, i + 1), c))
 }
 
 fn found_len(rest: &str) -> usize {

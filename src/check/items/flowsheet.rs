@@ -338,7 +338,8 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
     }
     let total: f64 = fractions.values().sum();
     if ok && (total - 1.0).abs() > 1e-6 {
-        c.error(Error::new(codes::VALUE, format!("the fractions sum to {total}, not 1"), frac_e.span).label(format!("sum = {total}")));
+        let t = crate::check::value::fmt_num(total);
+        c.error(Error::new(codes::VALUE, format!("the fractions sum to {t}, not 1"), frac_e.span).label(format!("sum = {t}")));
         ok = false;
     }
     let (t, p, flow) = (t?, p?, flow?);

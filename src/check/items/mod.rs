@@ -7,7 +7,7 @@ mod sets;
 mod simulation;
 mod system;
 
-use super::eval::Scope;
+use super::eval::{plural, Scope};
 use super::value::{Num, Value};
 use super::{article, Checker};
 use crate::error::{codes, Error};
@@ -141,10 +141,10 @@ impl Checker<'_> {
             Some(k) if n.m.len() != k => {
                 let mut err = Error::new(
                     codes::SHAPE,
-                    format!("{what} must have {k} elements{}, found {}", reason.map_or(String::new(), |r| format!(" {}", r.text)), n.m.len()),
+                    format!("{what} must have {}{}, found {}", plural(k, "element"), reason.map_or(String::new(), |r| format!(" {}", r.text)), n.m.len()),
                     span,
                 )
-                .label(format!("{} elements", n.m.len()));
+                .label(plural(n.m.len(), "element"));
                 if let Some(ShapeReason { span: Some(s), text }) = reason {
                     err = err.secondary(*s, text.trim_start_matches("for ").to_string());
                 }
@@ -280,7 +280,7 @@ pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]
     if let Some(i) = range.clone().find(|&i| b.lower[i] > b.upper[i]) {
         c.error(
             Error::new(codes::VALUE, format!("the bounds on `{name}` leave no feasible value"), e.span)
-                .label(format!("element {} must lie in [{}, {}]", i + 1, b.lower[i], b.upper[i])),
+                .label(format!("element {} must lie in [{}, {}]", i + 1, crate::check::value::fmt_num(b.lower[i]), crate::check::value::fmt_num(b.upper[i]))),
         );
     }
 }

@@ -15,7 +15,9 @@ struct VarDecl<'d> {
     decl: &'d Declarator,
 }
 
-fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> Option<VarDecl<'d>> {
+/// The declared variable (kept in scope even when its declaration has errors, so that its uses
+/// report nothing more) and whether the declaration was free of errors.
+fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDecl<'d>, bool) {
     let role = match kind {
         DeclareKind::Var => VarRole::HereAndNow,
         DeclareKind::Adjustable => VarRole::Adjustable,
@@ -120,7 +122,7 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> Option<
         }
     }
     let ty = Ty { rows: size.max(1), cols: 1, dim, absolute };
-    ok.then(|| VarDecl { var: ProblemVar { name: d.name.name.clone(), role, size, unit, over, depends_on: vec![], set, span: d.name.span }, ty, decl: d })
+    (VarDecl { var: ProblemVar { name: d.name.name.clone(), role, size: size.max(1), unit, over, depends_on: vec![], set, span: d.name.span }, ty, decl: d }, ok)
 }
 
 fn index_of(c: &mut Checker, e: &Expr, sc: &mut Scope) -> Option<IndexExpr> {
@@ -227,10 +229,9 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
                 ok = false;
                 continue;
             }
-            match declare(c, *kind, it) {
-                Some(v) => vars.push(v),
-                None => ok = false,
-            }
+            let (v, good) = declare(c, *kind, it);
+            ok &= good;
+            vars.push(v);
         }
     }
     let mut deps = Vec::new();

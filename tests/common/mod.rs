@@ -1,0 +1,43 @@
+//! Shared helpers for the integration tests: load and check a model through the library, with
+//! the repository's standard library.
+
+#![allow(dead_code)]
+
+use aro::check::imports::{self, FileSystem, SourceMap};
+use aro::error::Error;
+use aro::ir::Model;
+use std::path::{Path, PathBuf};
+
+pub struct RealFs;
+
+impl FileSystem for RealFs {
+    fn read(&self, path: &Path) -> Option<String> {
+        std::fs::read_to_string(path).ok()
+    }
+}
+
+/// Loads and checks `path` (relative to the crate root, as tests run there).
+pub fn check_file(path: &Path) -> (Model, SourceMap, Vec<Error>) {
+    let text = std::fs::read_to_string(path).expect("test input readable");
+    check_text(path, &text)
+}
+
+pub fn check_text(path: &Path, text: &str) -> (Model, SourceMap, Vec<Error>) {
+    let loaded = imports::load(&[(path.to_path_buf(), text.to_string())], Path::new("stdlib"), &RealFs);
+    let mut errors = loaded.errors;
+    let (model, more) = aro::check::check(&loaded.modules);
+    errors.extend(more);
+    errors.sort_by_key(|e| (e.span.file, e.span.start));
+    (model, loaded.sources, errors)
+}
+
+/// The `.aro` files directly in `dir`, sorted.
+pub fn aro_files(dir: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .expect("test folder exists")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "aro"))
+        .collect();
+    v.sort();
+    v
+}
