@@ -633,6 +633,8 @@ pub struct Constant {
     pub name: String,
     pub value: Matrix,
     pub unit: String,
+    /// An absolute temperature (kelvin), as opposed to a temperature difference.
+    pub absolute: bool,
 }
 
 /// Everything a set of files declares, in declaration order.

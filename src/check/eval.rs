@@ -192,6 +192,12 @@ impl Checker<'_> {
                 }
                 Some(Val::C(Value::Record(out)))
             }
+            ExprKind::Unary(UnOp::Neg, a) if matches!(a.kind, ExprKind::Number { .. }) => {
+                // `-40 degC` is a negative reading on the scale, not the negation of 40 degC.
+                let ExprKind::Number { value, unit } = &a.kind else { return None };
+                let neg = Expr { kind: ExprKind::Number { value: -value, unit: unit.clone() }, span: e.span };
+                self.eval(&neg, sc)
+            }
             ExprKind::Unary(op, a) => {
                 let v = self.eval(a, sc)?;
                 match (op, v) {

@@ -139,7 +139,7 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
     for name in c.const_order.clone() {
         let Some(Global::Const { name: id, .. }) = c.globals.get(&name).copied() else { continue };
         if let Some(Value::Num(n)) = c.const_value(id) {
-            c.model.constants.push(crate::ir::Constant { name: name.clone(), value: n.m, unit: n.dim.si() });
+            c.model.constants.push(crate::ir::Constant { name: name.clone(), value: n.m, unit: n.dim.si(), absolute: n.absolute });
         }
     }
     c.errors.sort_by_key(|e| (e.span.file, e.span.start, e.span.end));
