@@ -16,7 +16,15 @@ pub struct Error {
 
 impl Error {
     pub fn new(code: &'static str, message: impl Into<String>, span: Span) -> Error {
-        Error { code, message: message.into(), span, label: String::new(), secondary: vec![], notes: vec![], help: None }
+        Error {
+            code,
+            message: message.into(),
+            span,
+            label: String::new(),
+            secondary: vec![],
+            notes: vec![],
+            help: None,
+        }
     }
     pub fn label(mut self, l: impl Into<String>) -> Error {
         self.label = l.into();
@@ -52,15 +60,32 @@ pub struct OpError {
 }
 
 impl OpError {
-    pub fn new(code: &'static str, message: impl Into<String>, label: impl Into<String>) -> OpError {
-        OpError { code, message: message.into(), label: label.into(), help: None }
+    pub fn new(
+        code: &'static str,
+        message: impl Into<String>,
+        label: impl Into<String>,
+    ) -> OpError {
+        OpError {
+            code,
+            message: message.into(),
+            label: label.into(),
+            help: None,
+        }
     }
     pub fn help(mut self, h: impl Into<String>) -> OpError {
         self.help = Some(h.into());
         self
     }
     pub fn at(self, span: Span) -> Error {
-        Error { code: self.code, message: self.message, span, label: self.label, secondary: vec![], notes: vec![], help: self.help }
+        Error {
+            code: self.code,
+            message: self.message,
+            span,
+            label: self.label,
+            secondary: vec![],
+            notes: vec![],
+            help: self.help,
+        }
     }
 }
 

@@ -19,13 +19,25 @@ pub struct Matrix {
 
 impl Matrix {
     pub fn scalar(v: f64) -> Matrix {
-        Matrix { rows: 1, cols: 1, data: vec![v] }
+        Matrix {
+            rows: 1,
+            cols: 1,
+            data: vec![v],
+        }
     }
     pub fn filled(rows: usize, cols: usize, v: f64) -> Matrix {
-        Matrix { rows, cols, data: vec![v; rows * cols] }
+        Matrix {
+            rows,
+            cols,
+            data: vec![v; rows * cols],
+        }
     }
     pub fn column(data: Vec<f64>) -> Matrix {
-        Matrix { rows: data.len(), cols: 1, data }
+        Matrix {
+            rows: data.len(),
+            cols: 1,
+            data,
+        }
     }
     pub fn identity(n: usize) -> Matrix {
         let mut m = Matrix::filled(n, n, 0.0);
@@ -81,7 +93,10 @@ fn finite_or_word<S: serde::Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Err
 
 impl Bounds {
     pub fn free(n: usize) -> Bounds {
-        Bounds { lower: vec![f64::NEG_INFINITY; n], upper: vec![f64::INFINITY; n] }
+        Bounds {
+            lower: vec![f64::NEG_INFINITY; n],
+            upper: vec![f64::INFINITY; n],
+        }
     }
 }
 
@@ -121,16 +136,31 @@ pub struct System {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum SetKind {
     /// lower <= xi <= upper
-    Box { lower: Vec<f64>, upper: Vec<f64> },
+    Box {
+        lower: Vec<f64>,
+        upper: Vec<f64>,
+    },
     /// ||xi - center||_1 <= radius
-    Budget { center: Vec<f64>, radius: f64 },
+    Budget {
+        center: Vec<f64>,
+        radius: f64,
+    },
     /// { center + shape u : ||u||_2 <= radius }
-    Ellipsoid { center: Vec<f64>, shape: Matrix, radius: f64 },
+    Ellipsoid {
+        center: Vec<f64>,
+        shape: Matrix,
+        radius: f64,
+    },
     /// G xi <= h
-    Polyhedron { g: Matrix, h: Vec<f64> },
+    Polyhedron {
+        g: Matrix,
+        h: Vec<f64>,
+    },
     /// The bounded-factor set of the thesis's eq. (6), one stage set per sampling interval.
-    BoundedFactor(BoundedFactor),
-    Intersection { parts: Vec<SetKind> },
+    BoundedFactor(Box<BoundedFactor>),
+    Intersection {
+        parts: Vec<SetKind>,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -254,24 +284,62 @@ pub struct ProblemVar {
 /// `#2` is variable 2 of the owner's table, `$3` is loop binder 3, `#2[$3 - 1]` an element.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Expr {
-    Const { value: Matrix },
+    Const {
+        value: Matrix,
+    },
     /// A whole variable, by index into the owner's variable table ([`Problem::vars`], the
     /// plant's slots, the flowsheet's quantities).
-    Var { var: usize },
+    Var {
+        var: usize,
+    },
     /// One element of a variable: `var[index]`, 1-based.
-    Elem { var: usize, index: IndexExpr },
+    Elem {
+        var: usize,
+        index: IndexExpr,
+    },
     /// A loop binder used as a number.
-    Binder { binder: usize },
-    Neg { arg: Box<Expr> },
-    Add { lhs: Box<Expr>, rhs: Box<Expr> },
-    Sub { lhs: Box<Expr>, rhs: Box<Expr> },
-    Mul { lhs: Box<Expr>, rhs: Box<Expr> },
-    Div { lhs: Box<Expr>, rhs: Box<Expr> },
-    ElemMul { lhs: Box<Expr>, rhs: Box<Expr> },
-    ElemDiv { lhs: Box<Expr>, rhs: Box<Expr> },
-    Pow { base: Box<Expr>, exp: f64 },
-    Call { func: String, args: Vec<Expr> },
-    Sum { binder: Loop, body: Box<Expr> },
+    Binder {
+        binder: usize,
+    },
+    Neg {
+        arg: Box<Expr>,
+    },
+    Add {
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+    Sub {
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+    Mul {
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+    Div {
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+    ElemMul {
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+    ElemDiv {
+        lhs: Box<Expr>,
+        rhs: Box<Expr>,
+    },
+    Pow {
+        base: Box<Expr>,
+        exp: f64,
+    },
+    Call {
+        func: String,
+        args: Vec<Expr>,
+    },
+    Sum {
+        binder: Loop,
+        body: Box<Expr>,
+    },
 }
 
 impl std::fmt::Display for IndexExpr {
@@ -295,7 +363,12 @@ impl std::fmt::Display for IndexExpr {
         if first {
             write!(f, "{}", self.constant)
         } else if self.constant != 0 {
-            write!(f, " {} {}", if self.constant < 0 { "-" } else { "+" }, self.constant.abs())
+            write!(
+                f,
+                " {} {}",
+                if self.constant < 0 { "-" } else { "+" },
+                self.constant.abs()
+            )
         } else {
             Ok(())
         }
@@ -322,7 +395,8 @@ impl std::fmt::Display for Expr {
                     if r > 0 {
                         f.write_str("; ")?;
                     }
-                    let row: Vec<String> = (0..value.cols).map(|c| fmt_num(value.get(r, c))).collect();
+                    let row: Vec<String> =
+                        (0..value.cols).map(|c| fmt_num(value.get(r, c))).collect();
                     f.write_str(&row.join(", "))?;
                 }
                 f.write_str("]")
@@ -342,7 +416,11 @@ impl std::fmt::Display for Expr {
                 let a: Vec<String> = args.iter().map(|x| x.to_string()).collect();
                 write!(f, "{func}({})", a.join(", "))
             }
-            Expr::Sum { binder, body } => write!(f, "sum(${} in {}..{}, {body})", binder.binder, binder.lo, binder.hi),
+            Expr::Sum { binder, body } => write!(
+                f,
+                "sum(${} in {}..{}, {body})",
+                binder.binder, binder.lo, binder.hi
+            ),
         }
     }
 }
@@ -398,7 +476,11 @@ pub struct Problem {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum PlantKind {
     /// x+ = A x + B u + D d with the plant's own D and disturbance bounds.
-    Linear { system: String, d: Matrix, disturbance: Bounds },
+    Linear {
+        system: String,
+        d: Matrix,
+        disturbance: Bounds,
+    },
     /// dx/dt = f(x, u, d), integrated between samples.
     Ode(OdePlant),
 }
@@ -432,14 +514,24 @@ pub struct Plant {
 pub enum ScenarioKind {
     /// Every disturbance at its nominal (zero) value.
     Nominal,
-    Constant { value: Vec<f64> },
+    Constant {
+        value: Vec<f64>,
+    },
     /// Switches between the lower and upper disturbance bound every `period` intervals.
-    Switching { period: usize },
+    Switching {
+        period: usize,
+    },
     /// `count` sequences drawn uniformly from the disturbance bounds, with initial states drawn
     /// from the initial-state set.
-    Random { count: usize, seed: u64 },
+    Random {
+        count: usize,
+        seed: u64,
+    },
     /// Set-point changes: `values[k]` from interval `times[k]` on.
-    Setpoints { times: Vec<usize>, values: Matrix },
+    Setpoints {
+        times: Vec<usize>,
+        values: Matrix,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -591,9 +683,19 @@ pub struct Flowsheet {
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Distribution {
     /// `sd` is absolute (SI); a relative `rsd` is converted to `sd = rsd * mean`.
-    Normal { mean: f64, sd: f64 },
-    Uniform { lo: f64, hi: f64 },
-    Triangular { lo: f64, mode: f64, hi: f64 },
+    Normal {
+        mean: f64,
+        sd: f64,
+    },
+    Uniform {
+        lo: f64,
+        hi: f64,
+    },
+    Triangular {
+        lo: f64,
+        mode: f64,
+        hi: f64,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]

@@ -8,7 +8,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "aro", version, about = "Check and run aro models: robust explicit MPC and process flowsheets")]
+#[command(
+    name = "aro",
+    version,
+    about = "Check and run aro models: robust explicit MPC and process flowsheets"
+)]
 struct Cli {
     /// Directory of the standard library (default: $ARO_STDLIB, else the `stdlib` folder of this
     /// installation).
@@ -86,7 +90,12 @@ fn stdlib_dir(opt: Option<PathBuf>) -> PathBuf {
 }
 
 /// Loads and checks; prints diagnostics. `Err(code)` when the run must stop.
-fn load_and_check(files: &[PathBuf], stdlib: &Path, color: bool, json: bool) -> Result<(ir::Model, imports::SourceMap, usize), ExitCode> {
+fn load_and_check(
+    files: &[PathBuf],
+    stdlib: &Path,
+    color: bool,
+    json: bool,
+) -> Result<(ir::Model, imports::SourceMap, usize), ExitCode> {
     let mut roots = Vec::new();
     for f in files {
         match std::fs::read_to_string(f) {
@@ -98,7 +107,10 @@ fn load_and_check(files: &[PathBuf], stdlib: &Path, color: bool, json: bool) -> 
         }
     }
     let loaded = imports::load(&roots, stdlib, &RealFs);
-    let json_file = files.first().map(|f| f.display().to_string()).unwrap_or_default();
+    let json_file = files
+        .first()
+        .map(|f| f.display().to_string())
+        .unwrap_or_default();
     let mut errors = loaded.errors;
     let (model, check_errors) = check::check(&loaded.modules);
     errors.extend(check_errors);
@@ -109,7 +121,11 @@ fn load_and_check(files: &[PathBuf], stdlib: &Path, color: bool, json: bool) -> 
             println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
         } else {
             eprint!("{}", diagnostics::render(&loaded.sources, &errors, color));
-            eprintln!("error: {} error{} found", errors.len(), if errors.len() == 1 { "" } else { "s" });
+            eprintln!(
+                "error: {} error{} found",
+                errors.len(),
+                if errors.len() == 1 { "" } else { "s" }
+            );
         }
         return Err(ExitCode::from(1));
     }
@@ -137,33 +153,74 @@ fn summary(m: &ir::Model) -> serde_json::Value {
 
 fn print_report(m: &ir::Model) {
     for s in &m.systems {
-        println!("system {}: {} states, {} inputs, {} disturbances", s.name, s.states.size, s.inputs.size, s.disturbances.size);
+        println!(
+            "system {}: {} states, {} inputs, {} disturbances",
+            s.name, s.states.size, s.inputs.size, s.disturbances.size
+        );
     }
     for u in &m.uncertainty_sets {
         println!("uncertainty {}: over {} parameters", u.name, u.dim);
     }
     for c in &m.controllers {
-        println!("controller {}: {:?} on {}, M = {}, P = {}", c.name, c.kind, c.system, c.control_horizon, c.prediction_horizon);
+        println!(
+            "controller {}: {:?} on {}, M = {}, P = {}",
+            c.name, c.kind, c.system, c.control_horizon, c.prediction_horizon
+        );
     }
     for p in &m.problems {
-        println!("problem {}: {} variables, {} constraint blocks", p.name, p.vars.len(), p.constraints.len());
+        println!(
+            "problem {}: {} variables, {} constraint blocks",
+            p.name,
+            p.vars.len(),
+            p.constraints.len()
+        );
     }
     for p in &m.plants {
         println!("plant {}", p.name);
     }
     for s in &m.simulations {
-        println!("simulation {}: {} steps, controllers {}, scenarios {}", s.name, s.steps, s.controllers.join(", "), s.scenarios.join(", "));
+        println!(
+            "simulation {}: {} steps, controllers {}, scenarios {}",
+            s.name,
+            s.steps,
+            s.controllers.join(", "),
+            s.scenarios.join(", ")
+        );
     }
     for f in &m.flowsheets {
-        println!("flowsheet {}: {} streams, {} blocks, {} specs, {} calculators", f.name, f.streams.len(), f.blocks.len(), f.specs.len(), f.calculators.len());
+        println!(
+            "flowsheet {}: {} streams, {} blocks, {} specs, {} calculators",
+            f.name,
+            f.streams.len(),
+            f.blocks.len(),
+            f.specs.len(),
+            f.calculators.len()
+        );
     }
     for s in &m.studies {
         println!("study {} on {}", s.name, s.flowsheet);
     }
 }
 
+/// Stack for the thread that parses and checks: the passes recurse over the syntax tree, whose
+/// depth the parser bounds (`MAX_NESTING`, `MAX_CHAIN`) but which can still be deep.
+const STACK_BYTES: usize = 256 << 20;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    match std::thread::Builder::new()
+        .stack_size(STACK_BYTES)
+        .spawn(move || run(cli))
+    {
+        Ok(h) => h.join().unwrap_or(ExitCode::from(101)),
+        Err(e) => {
+            eprintln!("error: cannot start the checker thread: {e}");
+            ExitCode::from(101)
+        }
+    }
+}
+
+fn run(cli: Cli) -> ExitCode {
     let stdlib = stdlib_dir(cli.stdlib);
     let color = match cli.color {
         Color::Always => true,
@@ -183,7 +240,11 @@ fn main() -> ExitCode {
                             let out = serde_json::json!({ "file": f.display().to_string(), "ok": true, "files": n, "errors": [], "summary": summary(&m) });
                             println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
                         } else {
-                            println!("ok: {} ({n} file{} checked)", f.display(), if n == 1 { "" } else { "s" });
+                            println!(
+                                "ok: {} ({n} file{} checked)",
+                                f.display(),
+                                if n == 1 { "" } else { "s" }
+                            );
                         }
                     }
                     Err(code) => {
@@ -199,7 +260,10 @@ fn main() -> ExitCode {
             }
             worst
         }
-        Command::Lower { file, emit: Emit::Ir } => match load_and_check(&[file], &stdlib, color, false) {
+        Command::Lower {
+            file,
+            emit: Emit::Ir,
+        } => match load_and_check(&[file], &stdlib, color, false) {
             Ok((m, _, _)) => {
                 println!("{}", ir_dump(&m));
                 ExitCode::SUCCESS
@@ -209,7 +273,10 @@ fn main() -> ExitCode {
         Command::Run { file, json } => match load_and_check(&[file], &stdlib, color, json) {
             Ok((m, _, _)) => {
                 if json {
-                    println!("{}", serde_json::to_string_pretty(&summary(&m)).unwrap_or_default());
+                    println!(
+                        "{}",
+                        serde_json::to_string_pretty(&summary(&m)).unwrap_or_default()
+                    );
                 } else {
                     print_report(&m);
                 }

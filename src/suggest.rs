@@ -26,7 +26,11 @@ pub fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) ->
         if c == name {
             continue;
         }
-        let dist = if c.to_lowercase() == lower { 0 } else { distance(name, c) };
+        let dist = if c.to_lowercase() == lower {
+            0
+        } else {
+            distance(name, c)
+        };
         if dist <= limit && best.is_none_or(|(bd, bc)| dist < bd || (dist == bd && c < bc)) {
             best = Some((dist, c));
         }
@@ -47,7 +51,10 @@ mod tests {
 
     #[test]
     fn closest_prefers_small_edits() {
-        assert_eq!(closest("phi_0", ["phi0", "beta", "initial"]).as_deref(), Some("phi0"));
+        assert_eq!(
+            closest("phi_0", ["phi0", "beta", "initial"]).as_deref(),
+            Some("phi0")
+        );
         assert_eq!(closest("zzz", ["phi0", "beta"]), None);
     }
 }

@@ -7,8 +7,16 @@ use std::path::Path;
 
 fn constant(src: &str, name: &str) -> (f64, String, bool) {
     let (model, sources, errors) = common::check_text(Path::new("units_test.aro"), src);
-    assert!(errors.is_empty(), "{}", aro::diagnostics::render(&sources, &errors, false));
-    let c = model.constants.iter().find(|c| c.name == name).expect("constant present");
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let c = model
+        .constants
+        .iter()
+        .find(|c| c.name == name)
+        .expect("constant present");
     (c.value.data[0], c.unit.clone(), c.absolute)
 }
 
@@ -68,7 +76,10 @@ fn compound_units_use_exact_factors() {
 
 #[test]
 fn arithmetic_combines_dimensions() {
-    let (v, u, _) = constant("const flow = 2 kg/s\nconst price = 0.5 USD/kg\nconst rate = flow * price\n", "rate");
+    let (v, u, _) = constant(
+        "const flow = 2 kg/s\nconst price = 0.5 USD/kg\nconst rate = flow * price\n",
+        "rate",
+    );
     assert!(close(v, 1.0));
     assert_eq!(u, "USD/s");
     let (v, u, _) = constant("const v = sqrt(9 m^2) / 3 s\n", "v");

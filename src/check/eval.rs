@@ -20,7 +20,12 @@ pub struct Ty {
 
 impl Ty {
     pub fn scalar(dim: Dim, absolute: bool) -> Ty {
-        Ty { rows: 1, cols: 1, dim, absolute }
+        Ty {
+            rows: 1,
+            cols: 1,
+            dim,
+            absolute,
+        }
     }
     pub fn shape(&self) -> (usize, usize) {
         (self.rows, self.cols)
@@ -72,11 +77,21 @@ pub struct Scope<'a> {
 
 impl Scope<'_> {
     pub fn loops(&self) -> Vec<Loop> {
-        self.binders.iter().map(|(n, id, lo, hi)| Loop { binder: *id, name: n.clone(), lo: *lo, hi: *hi }).collect()
+        self.binders
+            .iter()
+            .map(|(n, id, lo, hi)| Loop {
+                binder: *id,
+                name: n.clone(),
+                lo: *lo,
+                hi: *hi,
+            })
+            .collect()
     }
 }
 
-const BUILTINS: &[&str] = &["eye", "zeros", "ones", "diag", "sqrt", "exp", "log", "abs", "sum", "min", "max", "len"];
+const BUILTINS: &[&str] = &[
+    "eye", "zeros", "ones", "diag", "sqrt", "exp", "log", "abs", "sum", "min", "max", "len",
+];
 const SYMBOLIC_FUNCS: &[&str] = &["sqrt", "exp", "log", "abs"];
 
 fn int_of(n: &Num) -> Option<i64> {
@@ -101,7 +116,10 @@ pub fn index_range(ix: &IndexExpr, loops: &[(String, usize, i64, i64)]) -> (i64,
 pub fn index_str(ix: &IndexExpr, loops: &[(String, usize, i64, i64)]) -> String {
     let mut s = String::new();
     for (b, c) in &ix.terms {
-        let name = loops.iter().find(|l| l.1 == *b).map_or("?", |l| l.0.as_str());
+        let name = loops
+            .iter()
+            .find(|l| l.1 == *b)
+            .map_or("?", |l| l.0.as_str());
         if !s.is_empty() {
             s.push_str(if *c < 0 { " - " } else { " + " });
         } else if *c < 0 {
@@ -116,7 +134,11 @@ pub fn index_str(ix: &IndexExpr, loops: &[(String, usize, i64, i64)]) -> String 
         if s.is_empty() {
             s = ix.constant.to_string();
         } else {
-            s.push_str(&format!(" {} {}", if ix.constant < 0 { "-" } else { "+" }, ix.constant.abs()));
+            s.push_str(&format!(
+                " {} {}",
+                if ix.constant < 0 { "-" } else { "+" },
+                ix.constant.abs()
+            ));
         }
     }
     s
@@ -132,13 +154,19 @@ fn ix_combine(a: &IndexExpr, b: &IndexExpr, sign: i64) -> IndexExpr {
     }
     terms.retain(|(_, c)| *c != 0);
     terms.sort();
-    IndexExpr { constant: a.constant + sign * b.constant, terms }
+    IndexExpr {
+        constant: a.constant + sign * b.constant,
+        terms,
+    }
 }
 
 fn ix_scale(a: &IndexExpr, k: i64) -> IndexExpr {
     let mut terms: Vec<_> = a.terms.iter().map(|(i, c)| (*i, c * k)).collect();
     terms.retain(|(_, c)| *c != 0);
-    IndexExpr { constant: a.constant * k, terms }
+    IndexExpr {
+        constant: a.constant * k,
+        terms,
+    }
 }
 
 pub fn plural(n: usize, word: &str) -> String {
@@ -159,14 +187,21 @@ impl Checker<'_> {
         match &e.kind {
             ExprKind::Number { value, unit } => {
                 if !value.is_finite() {
-                    self.error(Error::new(codes::VALUE, "number out of range", e.span).label("too large for a 64-bit float"));
+                    self.error(
+                        Error::new(codes::VALUE, "number out of range", e.span)
+                            .label("too large for a 64-bit float"),
+                    );
                     return None;
                 }
                 match unit {
                     None => Some(Val::C(Value::Num(Num::scalar(*value)))),
                     Some(u) => {
                         let si = self.resolve_unit(u)?;
-                        Some(Val::C(Value::Num(Num { m: Matrix::scalar(si.to_si(*value)), dim: si.dim, absolute: si.absolute })))
+                        Some(Val::C(Value::Num(Num {
+                            m: Matrix::scalar(si.to_si(*value)),
+                            dim: si.dim,
+                            absolute: si.absolute,
+                        })))
                     }
                 }
             }
@@ -178,11 +213,17 @@ impl Checker<'_> {
                 let mut out: Vec<(String, Value)> = Vec::new();
                 for (k, v) in fields {
                     let val = self.eval_const(v, sc);
-                    if let Some(prev) = fields.iter().find(|(k2, _)| k2.name == k.name && k2.span != k.span && k2.span.start < k.span.start) {
+                    if let Some(prev) = fields.iter().find(|(k2, _)| {
+                        k2.name == k.name && k2.span != k.span && k2.span.start < k.span.start
+                    }) {
                         self.error(
-                            Error::new(codes::DUPLICATE, format!("field `{}` is given twice", k.name), k.span)
-                                .label("given again here")
-                                .secondary(prev.0.span, "first given here"),
+                            Error::new(
+                                codes::DUPLICATE,
+                                format!("field `{}` is given twice", k.name),
+                                k.span,
+                            )
+                            .label("given again here")
+                            .secondary(prev.0.span, "first given here"),
                         );
                         continue;
                     }
@@ -194,8 +235,16 @@ impl Checker<'_> {
             }
             ExprKind::Unary(UnOp::Neg, a) if matches!(a.kind, ExprKind::Number { .. }) => {
                 // `-40 degC` is a negative reading on the scale, not the negation of 40 degC.
-                let ExprKind::Number { value, unit } = &a.kind else { return None };
-                let neg = Expr { kind: ExprKind::Number { value: -value, unit: unit.clone() }, span: e.span };
+                let ExprKind::Number { value, unit } = &a.kind else {
+                    return None;
+                };
+                let neg = Expr {
+                    kind: ExprKind::Number {
+                        value: -value,
+                        unit: unit.clone(),
+                    },
+                    span: e.span,
+                };
                 self.eval(&neg, sc)
             }
             ExprKind::Unary(op, a) => {
@@ -203,17 +252,44 @@ impl Checker<'_> {
                 match (op, v) {
                     (UnOp::Neg, Val::C(Value::Num(n))) => {
                         if n.absolute {
-                            self.error(Error::new(codes::TEMPERATURE, "cannot negate an absolute temperature", e.span).label("an absolute temperature").help("write a difference with `delta_K` or `delta_degC`"));
+                            self.error(
+                                Error::new(
+                                    codes::TEMPERATURE,
+                                    "cannot negate an absolute temperature",
+                                    e.span,
+                                )
+                                .label("an absolute temperature")
+                                .help("write a difference with `delta_K` or `delta_degC`"),
+                            );
                             return None;
                         }
-                        Some(Val::C(Value::Num(Num { m: Matrix { data: n.m.data.iter().map(|x| -x).collect(), ..n.m }, ..n })))
+                        Some(Val::C(Value::Num(Num {
+                            m: Matrix {
+                                data: n.m.data.iter().map(|x| -x).collect(),
+                                ..n.m
+                            },
+                            ..n
+                        })))
                     }
-                    (UnOp::Neg, Val::S(s)) => Some(Val::S(Sym { e: ir::Expr::Neg { arg: bx(s.e) }, ty: s.ty })),
+                    (UnOp::Neg, Val::S(s)) => Some(Val::S(Sym {
+                        e: ir::Expr::Neg { arg: bx(s.e) },
+                        ty: s.ty,
+                    })),
                     (UnOp::Neg, Val::I(ix)) => Some(Val::I(ix_scale(&ix, -1))),
                     (UnOp::Not, Val::C(Value::Bool(b))) => Some(Val::C(Value::Bool(!b))),
                     (_, v) => {
                         let what = self.describe_val(&v);
-                        self.error(Error::new(codes::TYPE, format!("cannot apply `{}` to {what}", if *op == UnOp::Neg { "-" } else { "!" }), e.span).label(what));
+                        self.error(
+                            Error::new(
+                                codes::TYPE,
+                                format!(
+                                    "cannot apply `{}` to {what}",
+                                    if *op == UnOp::Neg { "-" } else { "!" }
+                                ),
+                                e.span,
+                            )
+                            .label(what),
+                        );
                         None
                     }
                 }
@@ -225,7 +301,10 @@ impl Checker<'_> {
                 self.binary(*op, va, vb, e.span, a.span, b.span)
             }
             ExprKind::Compare(..) => {
-                self.error(Error::new(codes::TYPE, "a comparison is not a value", e.span).label("comparisons can only be constraints or bounds"));
+                self.error(
+                    Error::new(codes::TYPE, "a comparison is not a value", e.span)
+                        .label("comparisons can only be constraints or bounds"),
+                );
                 None
             }
             ExprKind::Range(lo, hi) => {
@@ -237,18 +316,47 @@ impl Checker<'_> {
                 let half = self.eval_num(h, sc)?;
                 let centre = match c {
                     Some(c) => self.eval_num(c, sc)?,
-                    None => Num { m: Matrix::scalar(0.0), dim: half.dim, absolute: false },
+                    None => Num {
+                        m: Matrix::scalar(0.0),
+                        dim: half.dim,
+                        absolute: false,
+                    },
                 };
                 if centre.dim != half.dim {
-                    self.error(Error::new(codes::DIMENSION, format!("the centre is in {} but the half-width in {}", centre.dim, half.dim), e.span).label("centre and half-width differ in dimension"));
+                    self.error(
+                        Error::new(
+                            codes::DIMENSION,
+                            format!(
+                                "the centre is in {} but the half-width in {}",
+                                centre.dim, half.dim
+                            ),
+                            e.span,
+                        )
+                        .label("centre and half-width differ in dimension"),
+                    );
                     return None;
                 }
                 if half.absolute {
-                    self.error(Error::new(codes::TEMPERATURE, "the half-width of an interval cannot be an absolute temperature", h.span).label("an absolute temperature").help("write it as a difference, e.g. `+- 5 delta_K`"));
+                    self.error(
+                        Error::new(
+                            codes::TEMPERATURE,
+                            "the half-width of an interval cannot be an absolute temperature",
+                            h.span,
+                        )
+                        .label("an absolute temperature")
+                        .help("write it as a difference, e.g. `+- 5 delta_K`"),
+                    );
                     return None;
                 }
                 if half.m.data.iter().any(|x| *x < 0.0) {
-                    self.error(Error::new(codes::VALUE, "the half-width of an interval must not be negative", h.span).label("negative half-width"));
+                    self.error(
+                        Error::new(
+                            codes::VALUE,
+                            "the half-width of an interval must not be negative",
+                            h.span,
+                        )
+                        .label("negative half-width"),
+                    );
                     return None;
                 }
                 Some(Val::C(Value::Interval(centre, half)))
@@ -257,14 +365,27 @@ impl Checker<'_> {
             ExprKind::Index { base, indices } => self.eval_index(base, indices, e.span, sc),
             ExprKind::Field { base, name } => self.eval_field(base, name, e.span, sc),
             ExprKind::Transpose(a) => match self.eval(a, sc)? {
-                Val::C(Value::Num(n)) => Some(Val::C(Value::Num(Num { m: value::transpose(&n.m), ..n }))),
+                Val::C(Value::Num(n)) => Some(Val::C(Value::Num(Num {
+                    m: value::transpose(&n.m),
+                    ..n
+                }))),
                 Val::S(s) => Some(Val::S(Sym {
-                    ty: Ty { rows: s.ty.cols, cols: s.ty.rows, ..s.ty },
-                    e: ir::Expr::Call { func: "transpose".into(), args: vec![s.e] },
+                    ty: Ty {
+                        rows: s.ty.cols,
+                        cols: s.ty.rows,
+                        ..s.ty
+                    },
+                    e: ir::Expr::Call {
+                        func: "transpose".into(),
+                        args: vec![s.e],
+                    },
                 })),
                 v => {
                     let what = self.describe_val(&v);
-                    self.error(Error::new(codes::TYPE, format!("cannot transpose {what}"), e.span).label(what));
+                    self.error(
+                        Error::new(codes::TYPE, format!("cannot transpose {what}"), e.span)
+                            .label(what),
+                    );
                     None
                 }
             },
@@ -274,7 +395,11 @@ impl Checker<'_> {
     pub fn describe_val(&self, v: &Val) -> String {
         match v {
             Val::C(c) => c.describe(),
-            Val::S(s) => format!("an expression ({} in {})", shape_str(s.ty.rows, s.ty.cols), s.ty.dim),
+            Val::S(s) => format!(
+                "an expression ({} in {})",
+                shape_str(s.ty.rows, s.ty.cols),
+                s.ty.dim
+            ),
             Val::I(_) => "a loop index".into(),
         }
     }
@@ -282,12 +407,20 @@ impl Checker<'_> {
     pub fn resolve_unit(&mut self, u: &crate::syntax::ast::UnitExpr) -> Option<units::SiUnit> {
         match units::resolve(u) {
             Ok(si) => Some(si),
-            Err(UnitError::Unknown { factor, symbol, suggestion }) => {
+            Err(UnitError::Unknown {
+                factor,
+                symbol,
+                suggestion,
+            }) => {
                 let f = &u.factors[factor];
                 self.error(
-                    Error::new(codes::UNKNOWN_UNIT, format!("unknown unit `{symbol}`"), f.span)
-                        .label("not a unit aro knows")
-                        .help_opt(suggestion.map(|s| format!("did you mean `{s}`?"))),
+                    Error::new(
+                        codes::UNKNOWN_UNIT,
+                        format!("unknown unit `{symbol}`"),
+                        f.span,
+                    )
+                    .label("not a unit aro knows")
+                    .help_opt(suggestion.map(|s| format!("did you mean `{s}`?"))),
                 );
                 None
             }
@@ -301,7 +434,14 @@ impl Checker<'_> {
                 None
             }
             Err(UnitError::BadExponent { factor }) => {
-                self.error(Error::new(codes::EXPONENT, "unit exponent out of range", u.factors[factor].span).label("exponents must be small integers or fractions"));
+                self.error(
+                    Error::new(
+                        codes::EXPONENT,
+                        "unit exponent out of range",
+                        u.factors[factor].span,
+                    )
+                    .label("exponents must be small integers or fractions"),
+                );
                 None
             }
         }
@@ -312,18 +452,28 @@ impl Checker<'_> {
             return Some(Val::C(Value::Num(Num::scalar(*v as f64))));
         }
         if let Some((_, bid, _, _)) = sc.binders.iter().rev().find(|(n, ..)| *n == id.name) {
-            return Some(Val::I(IndexExpr { constant: 0, terms: vec![(*bid, 1)] }));
+            return Some(Val::I(IndexExpr {
+                constant: 0,
+                terms: vec![(*bid, 1)],
+            }));
         }
         if let Some(v) = sc.vars.iter().find(|v| v.name == id.name) {
             if sc.context.is_empty() {
                 self.error(
-                    Error::new(codes::NOT_CONSTANT, format!("`{}` is not a constant", id.name), id.span)
-                        .label("a variable cannot appear here")
-                        .secondary(v.span, "declared here"),
+                    Error::new(
+                        codes::NOT_CONSTANT,
+                        format!("`{}` is not a constant", id.name),
+                        id.span,
+                    )
+                    .label("a variable cannot appear here")
+                    .secondary(v.span, "declared here"),
                 );
                 return None;
             }
-            return Some(Val::S(Sym { e: ir::Expr::Var { var: v.id }, ty: v.ty.clone() }));
+            return Some(Val::S(Sym {
+                e: ir::Expr::Var { var: v.id },
+                ty: v.ty.clone(),
+            }));
         }
         if let Some(v) = self.global_value(id) {
             return v;
@@ -335,11 +485,23 @@ impl Checker<'_> {
             names.extend(f.names());
         }
         let hint = if BUILTINS.contains(&id.name.as_str()) {
-            Some(format!("`{}` is a function; call it with arguments", id.name))
+            Some(format!(
+                "`{}` is a function; call it with arguments",
+                id.name
+            ))
         } else {
-            crate::suggest::closest(&id.name, names.iter().map(String::as_str)).map(|s| format!("did you mean `{s}`?"))
+            crate::suggest::closest(&id.name, names.iter().map(String::as_str))
+                .map(|s| format!("did you mean `{s}`?"))
         };
-        self.error(Error::new(codes::UNDEFINED, format!("cannot find `{}` in this scope", id.name), id.span).label("not defined").help_opt(hint));
+        self.error(
+            Error::new(
+                codes::UNDEFINED,
+                format!("cannot find `{}` in this scope", id.name),
+                id.span,
+            )
+            .label("not defined")
+            .help_opt(hint),
+        );
         None
     }
 
@@ -353,7 +515,14 @@ impl Checker<'_> {
                     Some(Val::C(v)) => r.push((v, el.span)),
                     Some(other) => {
                         let what = self.describe_val(&other);
-                        self.error(Error::new(codes::NOT_CONSTANT, "matrix elements must be constants", el.span).label(what));
+                        self.error(
+                            Error::new(
+                                codes::NOT_CONSTANT,
+                                "matrix elements must be constants",
+                                el.span,
+                            )
+                            .label(what),
+                        );
                         ok = false;
                     }
                     None => ok = false,
@@ -364,18 +533,39 @@ impl Checker<'_> {
         if !ok {
             return None;
         }
-        let all_refs = vals.iter().flatten().all(|(v, _)| matches!(v, Value::Ref(..) | Value::Str(_) | Value::Record(_)));
-        if all_refs && !vals.iter().flatten().next().is_none() {
-            return Some(Val::C(Value::List(vals.into_iter().flatten().map(|(v, _)| v).collect())));
+        let all_refs = vals
+            .iter()
+            .flatten()
+            .all(|(v, _)| matches!(v, Value::Ref(..) | Value::Str(_) | Value::Record(_)));
+        if all_refs && vals.iter().flatten().next().is_some() {
+            return Some(Val::C(Value::List(
+                vals.into_iter().flatten().map(|(v, _)| v).collect(),
+            )));
         }
         let cols = vals.first().map_or(0, |r| r.len());
         for (i, r) in vals.iter().enumerate().skip(1) {
             if r.len() != cols {
-                let sp = rows[i].first().map_or(span, |f| f.span.to(rows[i].last().map_or(f.span, |l| l.span)));
+                let sp = rows[i].first().map_or(span, |f| {
+                    f.span.to(rows[i].last().map_or(f.span, |l| l.span))
+                });
                 self.error(
-                    Error::new(codes::SHAPE, format!("row {} has {} but row 1 has {}", i + 1, plural(r.len(), "element"), cols), sp)
-                        .label(plural(r.len(), "element"))
-                        .secondary(rows[0].first().map_or(span, |f| f.span.to(rows[0].last().map_or(f.span, |l| l.span))), plural(cols, "element")),
+                    Error::new(
+                        codes::SHAPE,
+                        format!(
+                            "row {} has {} but row 1 has {}",
+                            i + 1,
+                            plural(r.len(), "element"),
+                            cols
+                        ),
+                        sp,
+                    )
+                    .label(plural(r.len(), "element"))
+                    .secondary(
+                        rows[0].first().map_or(span, |f| {
+                            f.span.to(rows[0].last().map_or(f.span, |l| l.span))
+                        }),
+                        plural(cols, "element"),
+                    ),
                 );
                 return None;
             }
@@ -389,9 +579,16 @@ impl Checker<'_> {
                         None => dim = Some((n.dim, n.absolute, *sp)),
                         Some((d, _, first)) if *d != n.dim => {
                             self.error(
-                                Error::new(codes::DIMENSION, format!("matrix elements must share one dimension, found {} and {}", d, n.dim), *sp)
-                                    .label(format!("in {}", n.dim))
-                                    .secondary(*first, format!("in {d}")),
+                                Error::new(
+                                    codes::DIMENSION,
+                                    format!(
+                                        "matrix elements must share one dimension, found {} and {}",
+                                        d, n.dim
+                                    ),
+                                    *sp,
+                                )
+                                .label(format!("in {}", n.dim))
+                                .secondary(*first, format!("in {d}")),
                             );
                             return None;
                         }
@@ -400,13 +597,24 @@ impl Checker<'_> {
                     data.push(n.m.data[0]);
                 }
                 other => {
-                    self.error(Error::new(codes::TYPE, "matrix elements must be scalars", *sp).label(other.describe()));
+                    self.error(
+                        Error::new(codes::TYPE, "matrix elements must be scalars", *sp)
+                            .label(other.describe()),
+                    );
                     return None;
                 }
             }
         }
         let (dim, absolute) = dim.map_or((Dim::NONE, false), |(d, a, _)| (d, a));
-        Some(Val::C(Value::Num(Num { m: Matrix { rows: vals.len(), cols, data }, dim, absolute })))
+        Some(Val::C(Value::Num(Num {
+            m: Matrix {
+                rows: vals.len(),
+                cols,
+                data,
+            },
+            dim,
+            absolute,
+        })))
     }
 
     /// Evaluates to a constant, reporting symbolic values as errors.
@@ -415,7 +623,10 @@ impl Checker<'_> {
             Val::C(v) => Some(v),
             other => {
                 let what = self.describe_val(&other);
-                self.error(Error::new(codes::NOT_CONSTANT, "expected a constant", e.span).label(format!("this is {what}")));
+                self.error(
+                    Error::new(codes::NOT_CONSTANT, "expected a constant", e.span)
+                        .label(format!("this is {what}")),
+                );
                 None
             }
         }
@@ -425,7 +636,10 @@ impl Checker<'_> {
         match self.eval_const(e, sc)? {
             Value::Num(n) => Some(n),
             other => {
-                self.error(Error::new(codes::TYPE, "expected a number", e.span).label(format!("found {}", other.describe())));
+                self.error(
+                    Error::new(codes::TYPE, "expected a number", e.span)
+                        .label(format!("found {}", other.describe())),
+                );
                 None
             }
         }
@@ -436,7 +650,17 @@ impl Checker<'_> {
         match int_of(&n) {
             Some(i) => Some(i),
             None => {
-                self.error(Error::new(codes::TYPE, "expected a whole number", e.span).label(format!("found {} in {}", if n.m.is_scalar() { format!("{}", n.m.data[0]) } else { n.shape_str() }, n.dim)));
+                self.error(
+                    Error::new(codes::TYPE, "expected a whole number", e.span).label(format!(
+                        "found {} in {}",
+                        if n.m.is_scalar() {
+                            format!("{}", n.m.data[0])
+                        } else {
+                            n.shape_str()
+                        },
+                        n.dim
+                    )),
+                );
                 None
             }
         }
@@ -445,17 +669,41 @@ impl Checker<'_> {
     pub fn lift(&mut self, v: Val, span: Span) -> Option<Sym> {
         match v {
             Val::S(s) => Some(s),
-            Val::C(Value::Num(n)) => Some(Sym { ty: Ty { rows: n.m.rows, cols: n.m.cols, dim: n.dim, absolute: n.absolute }, e: ir::Expr::Const { value: n.m } }),
+            Val::C(Value::Num(n)) => Some(Sym {
+                ty: Ty {
+                    rows: n.m.rows,
+                    cols: n.m.cols,
+                    dim: n.dim,
+                    absolute: n.absolute,
+                },
+                e: ir::Expr::Const { value: n.m },
+            }),
             Val::I(ix) => {
-                let mut e = ir::Expr::Const { value: Matrix::scalar(ix.constant as f64) };
+                let mut e = ir::Expr::Const {
+                    value: Matrix::scalar(ix.constant as f64),
+                };
                 for (b, c) in &ix.terms {
-                    let term = ir::Expr::Mul { lhs: bx(ir::Expr::Const { value: Matrix::scalar(*c as f64) }), rhs: bx(ir::Expr::Binder { binder: *b }) };
-                    e = ir::Expr::Add { lhs: bx(e), rhs: bx(term) };
+                    let term = ir::Expr::Mul {
+                        lhs: bx(ir::Expr::Const {
+                            value: Matrix::scalar(*c as f64),
+                        }),
+                        rhs: bx(ir::Expr::Binder { binder: *b }),
+                    };
+                    e = ir::Expr::Add {
+                        lhs: bx(e),
+                        rhs: bx(term),
+                    };
                 }
-                Some(Sym { e, ty: Ty::scalar(Dim::NONE, false) })
+                Some(Sym {
+                    e,
+                    ty: Ty::scalar(Dim::NONE, false),
+                })
             }
             Val::C(other) => {
-                self.error(Error::new(codes::TYPE, "expected a number", span).label(format!("found {}", other.describe())));
+                self.error(
+                    Error::new(codes::TYPE, "expected a number", span)
+                        .label(format!("found {}", other.describe())),
+                );
                 None
             }
         }
@@ -475,9 +723,23 @@ impl Checker<'_> {
         let place = |e: OpError| {
             let code = e.code;
             match (&la, &lb) {
-                (Some((sha, da)), Some((shb, db))) if code == codes::DIMENSION || code == codes::SHAPE => {
-                    let (l, r) = if code == codes::DIMENSION { (format!("in {da}"), format!("in {db}")) } else { (sha.clone(), shb.clone()) };
-                    Error { code, message: e.message, span: sb, label: r, secondary: vec![(sa, l)], notes: vec![], help: e.help }
+                (Some((sha, da)), Some((shb, db)))
+                    if code == codes::DIMENSION || code == codes::SHAPE =>
+                {
+                    let (l, r) = if code == codes::DIMENSION {
+                        (format!("in {da}"), format!("in {db}"))
+                    } else {
+                        (sha.clone(), shb.clone())
+                    };
+                    Error {
+                        code,
+                        message: e.message,
+                        span: sb,
+                        label: r,
+                        secondary: vec![(sa, l)],
+                        notes: vec![],
+                        help: e.help,
+                    }
                 }
                 _ => e.at(span),
             }
@@ -485,7 +747,17 @@ impl Checker<'_> {
         match (a, b) {
             (Val::C(Value::Num(x)), Val::C(Value::Num(y))) => match value::binary(op, &x, &y) {
                 Ok(n) if n.m.data.iter().any(|v| !v.is_finite()) => {
-                    self.error(Error::new(codes::VALUE, format!("`{}` gives a result that is not a finite number", op.symbol()), span).label("division by zero or overflow"));
+                    self.error(
+                        Error::new(
+                            codes::VALUE,
+                            format!(
+                                "`{}` gives a result that is not a finite number",
+                                op.symbol()
+                            ),
+                            span,
+                        )
+                        .label("division by zero or overflow"),
+                    );
                     None
                 }
                 Ok(n) => Some(Val::C(Value::Num(n))),
@@ -494,19 +766,31 @@ impl Checker<'_> {
                     None
                 }
             },
-            (Val::I(x), Val::I(y)) if matches!(op, BinOp::Add | BinOp::Sub) => Some(Val::I(ix_combine(&x, &y, if op == BinOp::Add { 1 } else { -1 }))),
-            (Val::I(x), Val::C(Value::Num(n))) if int_of(&n).is_some() && matches!(op, BinOp::Add | BinOp::Sub | BinOp::Mul) => {
+            (Val::I(x), Val::I(y)) if matches!(op, BinOp::Add | BinOp::Sub) => Some(Val::I(
+                ix_combine(&x, &y, if op == BinOp::Add { 1 } else { -1 }),
+            )),
+            (Val::I(x), Val::C(Value::Num(n)))
+                if int_of(&n).is_some() && matches!(op, BinOp::Add | BinOp::Sub | BinOp::Mul) =>
+            {
                 let k = int_of(&n).unwrap_or(0);
-                let konst = IndexExpr { constant: k, terms: vec![] };
+                let konst = IndexExpr {
+                    constant: k,
+                    terms: vec![],
+                };
                 Some(Val::I(match op {
                     BinOp::Add => ix_combine(&x, &konst, 1),
                     BinOp::Sub => ix_combine(&x, &konst, -1),
                     _ => ix_scale(&x, k),
                 }))
             }
-            (Val::C(Value::Num(n)), Val::I(x)) if int_of(&n).is_some() && matches!(op, BinOp::Add | BinOp::Sub | BinOp::Mul) => {
+            (Val::C(Value::Num(n)), Val::I(x))
+                if int_of(&n).is_some() && matches!(op, BinOp::Add | BinOp::Sub | BinOp::Mul) =>
+            {
                 let k = int_of(&n).unwrap_or(0);
-                let konst = IndexExpr { constant: k, terms: vec![] };
+                let konst = IndexExpr {
+                    constant: k,
+                    terms: vec![],
+                };
                 Some(Val::I(match op {
                     BinOp::Add => ix_combine(&konst, &x, 1),
                     BinOp::Sub => ix_combine(&konst, &x, -1),
@@ -514,7 +798,14 @@ impl Checker<'_> {
                 }))
             }
             (Val::C(other), _) | (_, Val::C(other)) if !matches!(other, Value::Num(_)) => {
-                self.error(Error::new(codes::TYPE, format!("cannot use {} in arithmetic", other.describe()), span).label(format!("`{}` needs numbers", op.symbol())));
+                self.error(
+                    Error::new(
+                        codes::TYPE,
+                        format!("cannot use {} in arithmetic", other.describe()),
+                        span,
+                    )
+                    .label(format!("`{}` needs numbers", op.symbol())),
+                );
                 None
             }
             (a, b) => {
@@ -531,38 +822,92 @@ impl Checker<'_> {
         }
     }
 
-    fn eval_call(&mut self, callee: &Expr, args: &[crate::syntax::ast::Arg], span: Span, sc: &mut Scope) -> Option<Val> {
+    fn eval_call(
+        &mut self,
+        callee: &Expr,
+        args: &[crate::syntax::ast::Arg],
+        span: Span,
+        sc: &mut Scope,
+    ) -> Option<Val> {
         let ExprKind::Name(fname) = &callee.kind else {
-            self.error(Error::new(codes::TYPE, "only named functions can be called", callee.span).label("not a function name"));
+            self.error(
+                Error::new(
+                    codes::TYPE,
+                    "only named functions can be called",
+                    callee.span,
+                )
+                .label("not a function name"),
+            );
             return None;
         };
         let f = fname.name.as_str();
         if !BUILTINS.contains(&f) {
             if let Some(kind) = super::constructor_kind(f) {
                 self.error(
-                    Error::new(codes::TYPE, format!("`{f}` builds {kind} and can only be the value of a declaration"), callee.span)
-                        .label("not a value")
-                        .help(format!("declare it on its own, e.g. `{} name = {f}(...)`", kind.split_whitespace().last().unwrap_or("item"))),
+                    Error::new(
+                        codes::TYPE,
+                        format!("`{f}` builds {kind} and can only be the value of a declaration"),
+                        callee.span,
+                    )
+                    .label("not a value")
+                    .help(format!(
+                        "declare it on its own, e.g. `{} name = {f}(...)`",
+                        kind.split_whitespace().last().unwrap_or("item")
+                    )),
                 );
                 return None;
             }
             if self.global_kind(f).is_some() || sc.vars.iter().any(|v| v.name == f) {
-                self.error(Error::new(codes::TYPE, format!("`{f}` is not a function"), callee.span).label("cannot be called"));
+                self.error(
+                    Error::new(codes::TYPE, format!("`{f}` is not a function"), callee.span)
+                        .label("cannot be called"),
+                );
                 return None;
             }
-            let hint = crate::suggest::closest(f, BUILTINS.iter().copied()).map(|s| format!("did you mean `{s}`?"));
-            self.error(Error::new(codes::UNDEFINED, format!("cannot find function `{f}`"), callee.span).label("unknown function").help_opt(hint));
+            let hint = crate::suggest::closest(f, BUILTINS.iter().copied())
+                .map(|s| format!("did you mean `{s}`?"));
+            self.error(
+                Error::new(
+                    codes::UNDEFINED,
+                    format!("cannot find function `{f}`"),
+                    callee.span,
+                )
+                .label("unknown function")
+                .help_opt(hint),
+            );
             return None;
         }
         if let Some(a) = args.iter().find(|a| a.name.is_some()) {
             let n = a.name.as_ref().map_or("", |n| n.name.as_str());
-            self.error(Error::new(codes::UNKNOWN_ARG, format!("`{f}` takes no named arguments"), a.span).label(format!("`{n}:` is not a parameter of `{f}`")));
+            self.error(
+                Error::new(
+                    codes::UNKNOWN_ARG,
+                    format!("`{f}` takes no named arguments"),
+                    a.span,
+                )
+                .label(format!("`{n}:` is not a parameter of `{f}`")),
+            );
             return None;
         }
         let arity = |lo: usize, hi: usize, this: &mut Self| -> bool {
             if args.len() < lo || args.len() > hi {
-                let want = if lo == hi { format!("{lo}") } else { format!("{lo} to {hi}") };
-                this.error(Error::new(codes::TOO_MANY_ARGS, format!("`{f}` takes {want} argument{}, found {}", if hi == 1 { "" } else { "s" }, args.len()), span).label(format!("{} given", args.len())));
+                let want = if lo == hi {
+                    format!("{lo}")
+                } else {
+                    format!("{lo} to {hi}")
+                };
+                this.error(
+                    Error::new(
+                        codes::TOO_MANY_ARGS,
+                        format!(
+                            "`{f}` takes {want} argument{}, found {}",
+                            if hi == 1 { "" } else { "s" },
+                            args.len()
+                        ),
+                        span,
+                    )
+                    .label(format!("{} given", args.len())),
+                );
                 return false;
             }
             true
@@ -570,17 +915,34 @@ impl Checker<'_> {
         // `sum(t in 1..T, body)`
         if f == "sum" && args.len() == 2 {
             let ArgValue::Binder(b) = &args[0].value else {
-                self.error(Error::new(codes::TYPE, "the first argument of a two-argument `sum` binds an index", args[0].span).label("expected `name in lo..hi`"));
+                self.error(
+                    Error::new(
+                        codes::TYPE,
+                        "the first argument of a two-argument `sum` binds an index",
+                        args[0].span,
+                    )
+                    .label("expected `name in lo..hi`"),
+                );
                 return None;
             };
             let ArgValue::Expr(body) = &args[1].value else {
-                self.error(Error::new(codes::TYPE, "expected the expression to sum", args[1].span).label("a binder here"));
+                self.error(
+                    Error::new(codes::TYPE, "expected the expression to sum", args[1].span)
+                        .label("a binder here"),
+                );
                 return None;
             };
             let (lo, hi) = self.eval_range(&b.domain, sc)?;
             if sc.context.is_empty() {
                 if hi - lo > 1_000_000 {
-                    self.error(Error::new(codes::VALUE, "a constant sum over more than a million terms", b.domain.span).label("too many terms"));
+                    self.error(
+                        Error::new(
+                            codes::VALUE,
+                            "a constant sum over more than a million terms",
+                            b.domain.span,
+                        )
+                        .label("too many terms"),
+                    );
                     return None;
                 }
                 let mut acc: Option<Num> = None;
@@ -607,14 +969,32 @@ impl Checker<'_> {
             let v = self.eval(body, sc);
             sc.binders.pop();
             let s = self.lift(v?, body.span)?;
-            return Some(Val::S(Sym { ty: s.ty, e: ir::Expr::Sum { binder: Loop { binder: id, name: b.name.name.clone(), lo, hi }, body: bx(s.e) } }));
+            return Some(Val::S(Sym {
+                ty: s.ty,
+                e: ir::Expr::Sum {
+                    binder: Loop {
+                        binder: id,
+                        name: b.name.name.clone(),
+                        lo,
+                        hi,
+                    },
+                    body: bx(s.e),
+                },
+            }));
         }
         let mut vals = Vec::new();
         for a in args {
             match &a.value {
                 ArgValue::Expr(e) => vals.push((self.eval(e, sc)?, e.span)),
                 ArgValue::Binder(b) => {
-                    self.error(Error::new(codes::TYPE, format!("`{f}` does not bind an index"), b.name.span).label("unexpected binder"));
+                    self.error(
+                        Error::new(
+                            codes::TYPE,
+                            format!("`{f}` does not bind an index"),
+                            b.name.span,
+                        )
+                        .label("unexpected binder"),
+                    );
                     return None;
                 }
             }
@@ -622,15 +1002,24 @@ impl Checker<'_> {
         let count = |this: &mut Self, v: &Val, sp: Span| -> Option<usize> {
             match v {
                 Val::C(Value::Num(n)) => match int_of(n) {
-                    Some(i) if i >= 0 && i <= 100_000 => Some(i as usize),
+                    Some(i) if (0..=100_000).contains(&i) => Some(i as usize),
                     _ => {
-                        this.error(Error::new(codes::VALUE, format!("`{f}` needs a size between 0 and 100000"), sp).label("not a valid size"));
+                        this.error(
+                            Error::new(
+                                codes::VALUE,
+                                format!("`{f}` needs a size between 0 and 100000"),
+                                sp,
+                            )
+                            .label("not a valid size"),
+                        );
                         None
                     }
                 },
                 other => {
                     let what = this.describe_val(other);
-                    this.error(Error::new(codes::TYPE, format!("`{f}` needs a size"), sp).label(what));
+                    this.error(
+                        Error::new(codes::TYPE, format!("`{f}` needs a size"), sp).label(what),
+                    );
                     None
                 }
             }
@@ -648,12 +1037,23 @@ impl Checker<'_> {
                     return None;
                 }
                 let r = count(self, &vals[0].0, vals[0].1)?;
-                let c = if vals.len() > 1 { count(self, &vals[1].0, vals[1].1)? } else { 1 };
+                let c = if vals.len() > 1 {
+                    count(self, &vals[1].0, vals[1].1)?
+                } else {
+                    1
+                };
                 if r.saturating_mul(c) > 10_000_000 {
-                    self.error(Error::new(codes::VALUE, "matrix too large", span).label("more than ten million elements"));
+                    self.error(
+                        Error::new(codes::VALUE, "matrix too large", span)
+                            .label("more than ten million elements"),
+                    );
                     return None;
                 }
-                Some(Val::C(Value::Num(Num::plain(Matrix::filled(r, c, if f == "ones" { 1.0 } else { 0.0 })))))
+                Some(Val::C(Value::Num(Num::plain(Matrix::filled(
+                    r,
+                    c,
+                    if f == "ones" { 1.0 } else { 0.0 },
+                )))))
             }
             "diag" => {
                 if !arity(1, 1, self) {
@@ -670,7 +1070,10 @@ impl Checker<'_> {
                     }
                     other => {
                         let what = self.describe_val(other);
-                        self.error(Error::new(codes::TYPE, "`diag` takes a constant vector", vals[0].1).label(what));
+                        self.error(
+                            Error::new(codes::TYPE, "`diag` takes a constant vector", vals[0].1)
+                                .label(what),
+                        );
                         None
                     }
                 }
@@ -680,12 +1083,21 @@ impl Checker<'_> {
                     return None;
                 }
                 match &vals[0].0 {
-                    Val::C(Value::Num(n)) => Some(Val::C(Value::Num(Num::scalar(n.m.len() as f64)))),
-                    Val::C(Value::Range(lo, hi)) => Some(Val::C(Value::Num(Num::scalar((hi - lo + 1).max(0) as f64)))),
-                    Val::S(s) => Some(Val::C(Value::Num(Num::scalar((s.ty.rows * s.ty.cols) as f64)))),
+                    Val::C(Value::Num(n)) => {
+                        Some(Val::C(Value::Num(Num::scalar(n.m.len() as f64))))
+                    }
+                    Val::C(Value::Range(lo, hi)) => {
+                        Some(Val::C(Value::Num(Num::scalar((hi - lo + 1).max(0) as f64))))
+                    }
+                    Val::S(s) => Some(Val::C(Value::Num(Num::scalar(
+                        (s.ty.rows * s.ty.cols) as f64,
+                    )))),
                     other => {
                         let what = self.describe_val(other);
-                        self.error(Error::new(codes::TYPE, "`len` takes a vector or a range", vals[0].1).label(what));
+                        self.error(
+                            Error::new(codes::TYPE, "`len` takes a vector or a range", vals[0].1)
+                                .label(what),
+                        );
                         None
                     }
                 }
@@ -696,8 +1108,17 @@ impl Checker<'_> {
                 }
                 let (v, sp) = vals.pop()?;
                 match v {
-                    Val::C(Value::Num(n)) => Some(Val::C(Value::Num(Num { m: Matrix::scalar(n.m.data.iter().sum()), ..n }))),
-                    Val::S(s) => Some(Val::S(Sym { ty: Ty::scalar(s.ty.dim, s.ty.absolute), e: ir::Expr::Call { func: "sum".into(), args: vec![s.e] } })),
+                    Val::C(Value::Num(n)) => Some(Val::C(Value::Num(Num {
+                        m: Matrix::scalar(n.m.data.iter().sum()),
+                        ..n
+                    }))),
+                    Val::S(s) => Some(Val::S(Sym {
+                        ty: Ty::scalar(s.ty.dim, s.ty.absolute),
+                        e: ir::Expr::Call {
+                            func: "sum".into(),
+                            args: vec![s.e],
+                        },
+                    })),
                     other => {
                         let what = self.describe_val(&other);
                         self.error(Error::new(codes::TYPE, "`sum` takes a vector", sp).label(what));
@@ -714,14 +1135,43 @@ impl Checker<'_> {
                 match (a, b) {
                     (Val::C(Value::Num(x)), Val::C(Value::Num(y))) => {
                         if x.dim != y.dim {
-                            self.error(Error::new(codes::DIMENSION, format!("cannot compare quantities in {} and {}", x.dim, y.dim), span).label(format!("`{f}` of different dimensions")));
+                            self.error(
+                                Error::new(
+                                    codes::DIMENSION,
+                                    format!("cannot compare quantities in {} and {}", x.dim, y.dim),
+                                    span,
+                                )
+                                .label(format!("`{f}` of different dimensions")),
+                            );
                             return None;
                         }
                         match value::broadcast(x.m.shape(), y.m.shape(), "compare") {
                             Ok(shape) => {
-                                let at = |m: &Matrix, i: usize| if m.is_scalar() { m.data[0] } else { m.data[i] };
-                                let data = (0..shape.0 * shape.1).map(|i| if f == "min" { at(&x.m, i).min(at(&y.m, i)) } else { at(&x.m, i).max(at(&y.m, i)) }).collect();
-                                Some(Val::C(Value::Num(Num { m: Matrix { rows: shape.0, cols: shape.1, data }, dim: x.dim, absolute: x.absolute })))
+                                let at = |m: &Matrix, i: usize| {
+                                    if m.is_scalar() {
+                                        m.data[0]
+                                    } else {
+                                        m.data[i]
+                                    }
+                                };
+                                let data = (0..shape.0 * shape.1)
+                                    .map(|i| {
+                                        if f == "min" {
+                                            at(&x.m, i).min(at(&y.m, i))
+                                        } else {
+                                            at(&x.m, i).max(at(&y.m, i))
+                                        }
+                                    })
+                                    .collect();
+                                Some(Val::C(Value::Num(Num {
+                                    m: Matrix {
+                                        rows: shape.0,
+                                        cols: shape.1,
+                                        data,
+                                    },
+                                    dim: x.dim,
+                                    absolute: x.absolute,
+                                })))
                             }
                             Err(e) => {
                                 self.error(e.at(span));
@@ -733,10 +1183,26 @@ impl Checker<'_> {
                         let x = self.lift(a, sa)?;
                         let y = self.lift(b, sb)?;
                         if x.ty.dim != y.ty.dim {
-                            self.error(Error::new(codes::DIMENSION, format!("cannot compare quantities in {} and {}", x.ty.dim, y.ty.dim), span).label(format!("`{f}` of different dimensions")));
+                            self.error(
+                                Error::new(
+                                    codes::DIMENSION,
+                                    format!(
+                                        "cannot compare quantities in {} and {}",
+                                        x.ty.dim, y.ty.dim
+                                    ),
+                                    span,
+                                )
+                                .label(format!("`{f}` of different dimensions")),
+                            );
                             return None;
                         }
-                        Some(Val::S(Sym { ty: x.ty.clone(), e: ir::Expr::Call { func: f.into(), args: vec![x.e, y.e] } }))
+                        Some(Val::S(Sym {
+                            ty: x.ty.clone(),
+                            e: ir::Expr::Call {
+                                func: f.into(),
+                                args: vec![x.e, y.e],
+                            },
+                        }))
                     }
                 }
             }
@@ -755,7 +1221,10 @@ impl Checker<'_> {
                     Val::S(s) => (s.ty.dim, s.ty.absolute, s.ty.shape()),
                     other => {
                         let what = self.describe_val(other);
-                        self.error(Error::new(codes::TYPE, format!("`{f}` takes a number"), sp).label(what));
+                        self.error(
+                            Error::new(codes::TYPE, format!("`{f}` takes a number"), sp)
+                                .label(what),
+                        );
                         return None;
                     }
                 };
@@ -765,9 +1234,13 @@ impl Checker<'_> {
                     _ => {
                         if !dim.is_none() {
                             self.error(
-                                Error::new(codes::DIMENSION, format!("`{f}` needs a dimensionless argument, found {dim}"), sp)
-                                    .label(format!("in {dim}"))
-                                    .help("divide by a reference value to make it dimensionless"),
+                                Error::new(
+                                    codes::DIMENSION,
+                                    format!("`{f}` needs a dimensionless argument, found {dim}"),
+                                    sp,
+                                )
+                                .label(format!("in {dim}"))
+                                .help("divide by a reference value to make it dimensionless"),
                             );
                             return None;
                         }
@@ -786,12 +1259,30 @@ impl Checker<'_> {
                         };
                         let data: Vec<f64> = n.m.data.iter().map(|x| g(*x)).collect();
                         if data.iter().any(|x| !x.is_finite()) {
-                            self.error(Error::new(codes::VALUE, format!("`{f}` is undefined here"), span).label("the result is not a finite number"));
+                            self.error(
+                                Error::new(codes::VALUE, format!("`{f}` is undefined here"), span)
+                                    .label("the result is not a finite number"),
+                            );
                             return None;
                         }
-                        Some(Val::C(Value::Num(Num { m: Matrix { data, ..n.m }, dim: out_dim, absolute: out_abs })))
+                        Some(Val::C(Value::Num(Num {
+                            m: Matrix { data, ..n.m },
+                            dim: out_dim,
+                            absolute: out_abs,
+                        })))
                     }
-                    Val::S(s) => Some(Val::S(Sym { ty: Ty { rows: shape.0, cols: shape.1, dim: out_dim, absolute: out_abs }, e: ir::Expr::Call { func: f.into(), args: vec![s.e] } })),
+                    Val::S(s) => Some(Val::S(Sym {
+                        ty: Ty {
+                            rows: shape.0,
+                            cols: shape.1,
+                            dim: out_dim,
+                            absolute: out_abs,
+                        },
+                        e: ir::Expr::Call {
+                            func: f.into(),
+                            args: vec![s.e],
+                        },
+                    })),
                     _ => None,
                 }
             }
@@ -802,13 +1293,22 @@ impl Checker<'_> {
         match self.eval_const(e, sc)? {
             Value::Range(lo, hi) => Some((lo, hi)),
             other => {
-                self.error(Error::new(codes::TYPE, "expected a range `lo..hi`", e.span).label(format!("found {}", other.describe())));
+                self.error(
+                    Error::new(codes::TYPE, "expected a range `lo..hi`", e.span)
+                        .label(format!("found {}", other.describe())),
+                );
                 None
             }
         }
     }
 
-    fn eval_index(&mut self, base: &Expr, indices: &[Expr], span: Span, sc: &mut Scope) -> Option<Val> {
+    fn eval_index(
+        &mut self,
+        base: &Expr,
+        indices: &[Expr],
+        span: Span,
+        sc: &mut Scope,
+    ) -> Option<Val> {
         let b = self.eval(base, sc)?;
         let mut ixs = Vec::new();
         for ix in indices {
@@ -818,19 +1318,38 @@ impl Checker<'_> {
         match b {
             Val::C(Value::Num(n)) => {
                 let (rows, cols) = n.m.shape();
-                let pick = |this: &mut Self, v: &Val, sp: Span, len: usize| -> Option<(usize, usize)> {
+                let pick = |this: &mut Self,
+                            v: &Val,
+                            sp: Span,
+                            len: usize|
+                 -> Option<(usize, usize)> {
                     match v {
                         Val::C(Value::Num(k)) if int_of(k).is_some() => {
                             let i = int_of(k).unwrap_or(0);
                             if i < 1 || i as usize > len {
-                                this.error(Error::new(codes::INDEX_RANGE, format!("index {i} is out of range 1..{len}"), sp).label(format!("the dimension has {len} elements")).note("indices start at 1"));
+                                this.error(
+                                    Error::new(
+                                        codes::INDEX_RANGE,
+                                        format!("index {i} is out of range 1..{len}"),
+                                        sp,
+                                    )
+                                    .label(format!("the dimension has {len} elements"))
+                                    .note("indices start at 1"),
+                                );
                                 return None;
                             }
                             Some((i as usize - 1, i as usize))
                         }
                         Val::C(Value::Range(lo, hi)) => {
                             if *lo < 1 || *hi as usize > len || lo > hi {
-                                this.error(Error::new(codes::INDEX_RANGE, format!("range {lo}..{hi} is out of range 1..{len}"), sp).label(format!("the dimension has {len} elements")));
+                                this.error(
+                                    Error::new(
+                                        codes::INDEX_RANGE,
+                                        format!("range {lo}..{hi} is out of range 1..{len}"),
+                                        sp,
+                                    )
+                                    .label(format!("the dimension has {len} elements")),
+                                );
                                 return None;
                             }
                             Some((*lo as usize - 1, *hi as usize))
@@ -846,7 +1365,11 @@ impl Checker<'_> {
                     1 if cols == 1 || rows == 1 => {
                         let len = rows.max(cols);
                         let (a, z) = pick(self, &ixs[0].0, ixs[0].1, len)?;
-                        if cols == 1 { (a, z, 0, 1) } else { (0, 1, a, z) }
+                        if cols == 1 {
+                            (a, z, 0, 1)
+                        } else {
+                            (0, 1, a, z)
+                        }
                     }
                     2 => {
                         let (a, z) = pick(self, &ixs[0].0, ixs[0].1, rows)?;
@@ -854,7 +1377,19 @@ impl Checker<'_> {
                         (a, z, c, d)
                     }
                     k => {
-                        self.error(Error::new(codes::SHAPE, format!("{} takes {} ind{}, found {k}", n.shape_str(), if cols == 1 || rows == 1 { 1 } else { 2 }, if cols == 1 || rows == 1 { "ex" } else { "ices" }), span).label("wrong number of indices"));
+                        self.error(
+                            Error::new(
+                                codes::SHAPE,
+                                format!(
+                                    "{} takes {} ind{}, found {k}",
+                                    n.shape_str(),
+                                    if cols == 1 || rows == 1 { 1 } else { 2 },
+                                    if cols == 1 || rows == 1 { "ex" } else { "ices" }
+                                ),
+                                span,
+                            )
+                            .label("wrong number of indices"),
+                        );
                         return None;
                     }
                 };
@@ -864,28 +1399,59 @@ impl Checker<'_> {
                         data.push(n.m.get(r, c));
                     }
                 }
-                Some(Val::C(Value::Num(Num { m: Matrix { rows: r1 - r0, cols: c1 - c0, data }, ..n })))
+                Some(Val::C(Value::Num(Num {
+                    m: Matrix {
+                        rows: r1 - r0,
+                        cols: c1 - c0,
+                        data,
+                    },
+                    ..n
+                })))
             }
-            Val::S(Sym { e: ir::Expr::Var { var }, ty }) => {
+            Val::S(Sym {
+                e: ir::Expr::Var { var },
+                ty,
+            }) => {
                 let len = ty.rows * ty.cols;
                 if ixs.len() != 1 || !(ty.cols == 1 || ty.rows == 1) {
-                    self.error(Error::new(codes::SHAPE, format!("variables are indexed with one index, found {}", ixs.len()), span).label("wrong number of indices"));
+                    self.error(
+                        Error::new(
+                            codes::SHAPE,
+                            format!("variables are indexed with one index, found {}", ixs.len()),
+                            span,
+                        )
+                        .label("wrong number of indices"),
+                    );
                     return None;
                 }
                 let (v, sp) = ixs.pop()?;
                 let index = match v {
                     Val::I(ix) => ix,
-                    Val::C(Value::Num(k)) if int_of(&k).is_some() => IndexExpr { constant: int_of(&k).unwrap_or(0), terms: vec![] },
+                    Val::C(Value::Num(k)) if int_of(&k).is_some() => IndexExpr {
+                        constant: int_of(&k).unwrap_or(0),
+                        terms: vec![],
+                    },
                     other => {
                         let what = self.describe_val(&other);
-                        self.error(Error::new(codes::TYPE, "a variable index must be a whole number or a loop index", sp).label(what));
+                        self.error(
+                            Error::new(
+                                codes::TYPE,
+                                "a variable index must be a whole number or a loop index",
+                                sp,
+                            )
+                            .label(what),
+                        );
                         return None;
                     }
                 };
                 let (lo, hi) = index_range(&index, &sc.binders);
                 if lo < 1 || hi > len as i64 {
                     let shown = index_str(&index, &sc.binders);
-                    let name = sc.vars.iter().find(|v| v.id == var).map_or(String::new(), |v| v.name.clone());
+                    let name = sc
+                        .vars
+                        .iter()
+                        .find(|v| v.id == var)
+                        .map_or(String::new(), |v| v.name.clone());
                     let decl = sc.vars.iter().find(|v| v.id == var).map(|v| v.span);
                     let mut err = Error::new(
                         codes::INDEX_RANGE,
@@ -900,11 +1466,17 @@ impl Checker<'_> {
                     self.error(err);
                     return None;
                 }
-                Some(Val::S(Sym { e: ir::Expr::Elem { var, index }, ty: Ty::scalar(ty.dim, ty.absolute) }))
+                Some(Val::S(Sym {
+                    e: ir::Expr::Elem { var, index },
+                    ty: Ty::scalar(ty.dim, ty.absolute),
+                }))
             }
             other => {
                 let what = self.describe_val(&other);
-                self.error(Error::new(codes::TYPE, format!("cannot index {what}"), base.span).label("not a vector or matrix"));
+                self.error(
+                    Error::new(codes::TYPE, format!("cannot index {what}"), base.span)
+                        .label("not a vector or matrix"),
+                );
                 None
             }
         }
@@ -928,14 +1500,31 @@ impl Checker<'_> {
             Val::C(Value::Record(fields)) => match fields.iter().find(|(k, _)| *k == name.name) {
                 Some((_, v)) => Some(Val::C(v.clone())),
                 None => {
-                    let hint = crate::suggest::closest(&name.name, fields.iter().map(|(k, _)| k.as_str())).map(|s| format!("did you mean `{s}`?"));
-                    self.error(Error::new(codes::UNKNOWN_FIELD, format!("no field `{}` in this record", name.name), name.span).label("unknown field").help_opt(hint));
+                    let hint =
+                        crate::suggest::closest(&name.name, fields.iter().map(|(k, _)| k.as_str()))
+                            .map(|s| format!("did you mean `{s}`?"));
+                    self.error(
+                        Error::new(
+                            codes::UNKNOWN_FIELD,
+                            format!("no field `{}` in this record", name.name),
+                            name.span,
+                        )
+                        .label("unknown field")
+                        .help_opt(hint),
+                    );
                     None
                 }
             },
             other => {
                 let what = self.describe_val(&other);
-                self.error(Error::new(codes::UNKNOWN_FIELD, format!("{what} has no field `{}`", name.name), span).label("no fields here"));
+                self.error(
+                    Error::new(
+                        codes::UNKNOWN_FIELD,
+                        format!("{what} has no field `{}`", name.name),
+                        span,
+                    )
+                    .label("no fields here"),
+                );
                 None
             }
         }
@@ -949,40 +1538,99 @@ pub fn sym_binary(op: BinOp, a: Sym, b: Sym) -> Result<Sym, OpError> {
     let ty = match op {
         BinOp::Add | BinOp::Sub => {
             if ta.dim != tb.dim {
-                return Err(OpError::new(codes::DIMENSION, format!("cannot {} quantities in {} and {}", if op == BinOp::Add { "add" } else { "subtract" }, ta.dim, tb.dim), format!("{} and {}", ta.dim, tb.dim)));
+                return Err(OpError::new(
+                    codes::DIMENSION,
+                    format!(
+                        "cannot {} quantities in {} and {}",
+                        if op == BinOp::Add { "add" } else { "subtract" },
+                        ta.dim,
+                        tb.dim
+                    ),
+                    format!("{} and {}", ta.dim, tb.dim),
+                ));
             }
             let absolute = value::temperature_sum(op, ta.absolute, tb.absolute)?;
-            let (r, c) = value::broadcast(ta.shape(), tb.shape(), if op == BinOp::Add { "add" } else { "subtract" })?;
-            Ty { rows: r, cols: c, dim: ta.dim, absolute }
+            let (r, c) = value::broadcast(
+                ta.shape(),
+                tb.shape(),
+                if op == BinOp::Add { "add" } else { "subtract" },
+            )?;
+            Ty {
+                rows: r,
+                cols: c,
+                dim: ta.dim,
+                absolute,
+            }
         }
         BinOp::Mul => {
             let (r, c) = value::product_shape(ta.shape(), tb.shape())?;
-            Ty { rows: r, cols: c, dim: ta.dim.mul(&tb.dim), absolute: false }
+            Ty {
+                rows: r,
+                cols: c,
+                dim: ta.dim.mul(&tb.dim),
+                absolute: false,
+            }
         }
         BinOp::ElemMul | BinOp::ElemDiv => {
             let (r, c) = value::broadcast(ta.shape(), tb.shape(), "combine element-wise")?;
-            let dim = if op == BinOp::ElemMul { ta.dim.mul(&tb.dim) } else { ta.dim.div(&tb.dim) };
-            Ty { rows: r, cols: c, dim, absolute: false }
+            let dim = if op == BinOp::ElemMul {
+                ta.dim.mul(&tb.dim)
+            } else {
+                ta.dim.div(&tb.dim)
+            };
+            Ty {
+                rows: r,
+                cols: c,
+                dim,
+                absolute: false,
+            }
         }
         BinOp::Div => {
             if tb.shape() != (1, 1) {
-                return Err(OpError::new(codes::SHAPE, format!("cannot divide by {}", shape_str(tb.rows, tb.cols)), "the divisor must be a scalar"));
+                return Err(OpError::new(
+                    codes::SHAPE,
+                    format!("cannot divide by {}", shape_str(tb.rows, tb.cols)),
+                    "the divisor must be a scalar",
+                ));
             }
-            Ty { rows: ta.rows, cols: ta.cols, dim: ta.dim.div(&tb.dim), absolute: false }
+            Ty {
+                rows: ta.rows,
+                cols: ta.cols,
+                dim: ta.dim.div(&tb.dim),
+                absolute: false,
+            }
         }
         BinOp::Pow => {
             let ir::Expr::Const { value } = &b.e else {
-                return Err(OpError::new(codes::EXPONENT, "an exponent must be a constant", "this exponent depends on a variable"));
+                return Err(OpError::new(
+                    codes::EXPONENT,
+                    "an exponent must be a constant",
+                    "this exponent depends on a variable",
+                ));
             };
             if !tb.dim.is_none() || !value.is_scalar() {
-                return Err(OpError::new(codes::EXPONENT, "an exponent must be a dimensionless scalar", format!("found {} in {}", shape_str(tb.rows, tb.cols), tb.dim)));
+                return Err(OpError::new(
+                    codes::EXPONENT,
+                    "an exponent must be a dimensionless scalar",
+                    format!("found {} in {}", shape_str(tb.rows, tb.cols), tb.dim),
+                ));
             }
             if ta.shape() != (1, 1) {
-                return Err(OpError::new(codes::SHAPE, format!("cannot raise {} to a power", shape_str(ta.rows, ta.cols)), "`^` takes a scalar base"));
+                return Err(OpError::new(
+                    codes::SHAPE,
+                    format!("cannot raise {} to a power", shape_str(ta.rows, ta.cols)),
+                    "`^` takes a scalar base",
+                ));
             }
             let e = value.data[0];
             let dim = value::pow_dim(&ta.dim, e)?;
-            return Ok(Sym { e: ir::Expr::Pow { base: bx(a.e), exp: e }, ty: Ty::scalar(dim, false) });
+            return Ok(Sym {
+                e: ir::Expr::Pow {
+                    base: bx(a.e),
+                    exp: e,
+                },
+                ty: Ty::scalar(dim, false),
+            });
         }
     };
     let (l, r) = (bx(a.e), bx(b.e));

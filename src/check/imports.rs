@@ -86,14 +86,21 @@ pub fn load(roots: &[(PathBuf, String)], stdlib: &Path, fs: &dyn FileSystem) -> 
             modules.push(m);
         }
     }
-    Loaded { sources: l.sources, modules, errors: l.errors }
+    Loaded {
+        sources: l.sources,
+        modules,
+        errors: l.errors,
+    }
 }
 
 impl Loader<'_> {
     fn visit(&mut self, path: PathBuf, text: String) -> usize {
         let id = self.sources.files.len();
         self.by_path.insert(path.clone(), id);
-        self.sources.files.push(SourceFile { name: path.display().to_string(), text });
+        self.sources.files.push(SourceFile {
+            name: path.display().to_string(),
+            text,
+        });
         self.parsed.push(None);
         let module = match parse(id, &self.sources.files[id].text) {
             Ok(m) => m,
@@ -106,7 +113,9 @@ impl Loader<'_> {
         self.stack.push(id);
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         for item in &module.items {
-            let ItemKind::Use { target, span } = &item.kind else { continue };
+            let ItemKind::Use { target, span } = &item.kind else {
+                continue;
+            };
             let candidates = self.candidates(target, &dir);
             self.import(&candidates, *span, target);
         }
@@ -127,7 +136,10 @@ impl Loader<'_> {
                 } else {
                     let rel: PathBuf = names.iter().collect();
                     let rel = rel.with_extension("aro");
-                    vec![normalize(&dir.join(&rel)), normalize(&self.stdlib.join(&rel))]
+                    vec![
+                        normalize(&dir.join(&rel)),
+                        normalize(&self.stdlib.join(&rel)),
+                    ]
                 }
             }
         }
@@ -137,7 +149,10 @@ impl Loader<'_> {
         for c in candidates {
             if let Some(&id) = self.by_path.get(c) {
                 if let Some(pos) = self.stack.iter().position(|s| *s == id) {
-                    let mut chain: Vec<String> = self.stack[pos..].iter().map(|s| self.sources.files[*s].name.clone()).collect();
+                    let mut chain: Vec<String> = self.stack[pos..]
+                        .iter()
+                        .map(|s| self.sources.files[*s].name.clone())
+                        .collect();
                     chain.push(self.sources.files[id].name.clone());
                     self.errors.push(
                         Error::new(codes::IMPORT_CYCLE, "import cycle", span)
@@ -155,13 +170,21 @@ impl Loader<'_> {
         }
         let shown = match target {
             UseTarget::Path(p) => format!("\"{p}\""),
-            UseTarget::Module(parts) => parts.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join("::"),
+            UseTarget::Module(parts) => parts
+                .iter()
+                .map(|p| p.name.as_str())
+                .collect::<Vec<_>>()
+                .join("::"),
         };
         let looked: Vec<String> = candidates.iter().map(|c| c.display().to_string()).collect();
         self.errors.push(
-            Error::new(codes::IMPORT_NOT_FOUND, format!("cannot find module {shown}"), span)
-                .label("no such file")
-                .note(format!("looked for {}", looked.join(" and "))),
+            Error::new(
+                codes::IMPORT_NOT_FOUND,
+                format!("cannot find module {shown}"),
+                span,
+            )
+            .label("no such file")
+            .note(format!("looked for {}", looked.join(" and "))),
         );
     }
 }

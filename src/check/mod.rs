@@ -11,14 +11,23 @@ pub use value::{Num, Value};
 
 use crate::error::{codes, Error};
 use crate::ir::Model;
-use crate::syntax::ast::{Arg, ArgValue, Decl, DeclKind, Expr, ExprKind, Ident, ItemKind, Module, Span, UnitExpr};
+use crate::syntax::ast::{
+    Arg, ArgValue, Decl, DeclKind, Expr, ExprKind, Ident, ItemKind, Module, Span, UnitExpr,
+};
 use eval::{Scope, Val};
 use std::collections::{BTreeMap, HashMap, HashSet};
 
 #[derive(Clone, Copy)]
 enum Global<'a> {
-    Const { name: &'a Ident, unit: Option<&'a UnitExpr>, value: &'a Expr },
-    Index { name: &'a Ident, value: &'a Expr },
+    Const {
+        name: &'a Ident,
+        unit: Option<&'a UnitExpr>,
+        value: &'a Expr,
+    },
+    Index {
+        name: &'a Ident,
+        value: &'a Expr,
+    },
     Decl(&'a Decl),
 }
 
@@ -48,13 +57,15 @@ pub fn article(word: &str) -> &'static str {
 
 enum ConstState {
     InProgress,
-    Done(Option<Value>),
+    Done(Box<Option<Value>>),
 }
 
 /// What a constructor function builds, for messages when one is used as a value.
 pub fn constructor_kind(f: &str) -> Option<&'static str> {
     Some(match f {
-        "box" | "budget" | "ellipsoid" | "polyhedron" | "bounded_factor" | "intersect" => "an uncertainty set",
+        "box" | "budget" | "ellipsoid" | "polyhedron" | "bounded_factor" | "intersect" => {
+            "an uncertainty set"
+        }
         "aro_mpc" | "mpc" => "a controller",
         "linear" => "a plant",
         "nominal" | "constant" | "switching" | "random" | "setpoints" => "a scenario",
@@ -99,7 +110,14 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
         for item in &m.items {
             let (name, g) = match &item.kind {
                 ItemKind::Use { .. } => continue,
-                ItemKind::Const { name, unit, value } => (name, Global::Const { name, unit: unit.as_ref(), value }),
+                ItemKind::Const { name, unit, value } => (
+                    name,
+                    Global::Const {
+                        name,
+                        unit: unit.as_ref(),
+                        value,
+                    },
+                ),
                 ItemKind::Index { name, value } => (name, Global::Index { name, value }),
                 ItemKind::Decl(d) => {
                     decls.push(d);
@@ -107,9 +125,16 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
                 }
             };
             if let Some(prev) = c.globals.get(&name.name) {
-                let e = Error::new(codes::DUPLICATE, format!("`{}` is defined more than once", name.name), name.span)
-                    .label("defined again here")
-                    .secondary(prev.span(), format!("first defined here as {}", prev.what()));
+                let e = Error::new(
+                    codes::DUPLICATE,
+                    format!("`{}` is defined more than once", name.name),
+                    name.span,
+                )
+                .label("defined again here")
+                .secondary(
+                    prev.span(),
+                    format!("first defined here as {}", prev.what()),
+                );
                 c.errors.push(e);
                 continue;
             }
@@ -137,12 +162,20 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
         }
     }
     for name in c.const_order.clone() {
-        let Some(Global::Const { name: id, .. }) = c.globals.get(&name).copied() else { continue };
+        let Some(Global::Const { name: id, .. }) = c.globals.get(&name).copied() else {
+            continue;
+        };
         if let Some(Value::Num(n)) = c.const_value(id) {
-            c.model.constants.push(crate::ir::Constant { name: name.clone(), value: n.m, unit: n.dim.si(), absolute: n.absolute });
+            c.model.constants.push(crate::ir::Constant {
+                name: name.clone(),
+                value: n.m,
+                unit: n.dim.si(),
+                absolute: n.absolute,
+            });
         }
     }
-    c.errors.sort_by_key(|e| (e.span.file, e.span.start, e.span.end));
+    c.errors
+        .sort_by_key(|e| (e.span.file, e.span.start, e.span.end));
     c.errors.dedup();
     (c.model, c.errors)
 }
@@ -176,7 +209,14 @@ impl<'a> Checker<'a> {
                 match self.eval_const(value, &mut sc) {
                     Some(Value::Range(lo, hi)) => Some(Val::C(Value::Range(lo, hi))),
                     Some(other) => {
-                        self.error(Error::new(codes::TYPE, "an index must be a range `lo..hi`", value.span).label(format!("found {}", other.describe())));
+                        self.error(
+                            Error::new(
+                                codes::TYPE,
+                                "an index must be a range `lo..hi`",
+                                value.span,
+                            )
+                            .label(format!("found {}", other.describe())),
+                        );
                         None
                     }
                     None => None,
@@ -187,16 +227,23 @@ impl<'a> Checker<'a> {
     }
 
     fn const_value(&mut self, id: &Ident) -> Option<Value> {
-        let Some(Global::Const { name, unit, value }) = self.globals.get(&id.name).copied() else { return None };
+        let Some(Global::Const { name, unit, value }) = self.globals.get(&id.name).copied() else {
+            return None;
+        };
         match self.consts.get(&id.name) {
-            Some(ConstState::Done(v)) => return v.clone(),
+            Some(ConstState::Done(v)) => return (**v).clone(),
             Some(ConstState::InProgress) => {
                 self.error(
-                    Error::new(codes::RECURSIVE, format!("the value of `{}` depends on itself", id.name), id.span)
-                        .label("used while it is being computed")
-                        .secondary(name.span, "defined here"),
+                    Error::new(
+                        codes::RECURSIVE,
+                        format!("the value of `{}` depends on itself", id.name),
+                        id.span,
+                    )
+                    .label("used while it is being computed")
+                    .secondary(name.span, "defined here"),
                 );
-                self.consts.insert(id.name.clone(), ConstState::Done(None));
+                self.consts
+                    .insert(id.name.clone(), ConstState::Done(Box::new(None)));
                 return None;
             }
             None => {}
@@ -208,18 +255,26 @@ impl<'a> Checker<'a> {
             if let Some(si) = self.resolve_unit(u) {
                 if si.dim != n.dim {
                     self.error(
-                        Error::new(codes::DIMENSION, format!("`{}` is declared in {} but its value is in {}", id.name, si.dim, n.dim), value.span)
-                            .label(format!("in {}", n.dim))
-                            .secondary(u.span, format!("declared in {}", si.dim)),
+                        Error::new(
+                            codes::DIMENSION,
+                            format!(
+                                "`{}` is declared in {} but its value is in {}",
+                                id.name, si.dim, n.dim
+                            ),
+                            value.span,
+                        )
+                        .label(format!("in {}", n.dim))
+                        .secondary(u.span, format!("declared in {}", si.dim)),
                     );
                     v = None;
                 }
             }
         }
-        if matches!(self.consts.get(&id.name), Some(ConstState::Done(None))) {
+        if matches!(self.consts.get(&id.name), Some(ConstState::Done(v)) if v.is_none()) {
             v = None;
         }
-        self.consts.insert(id.name.clone(), ConstState::Done(v.clone()));
+        self.consts
+            .insert(id.name.clone(), ConstState::Done(Box::new(v.clone())));
         v
     }
 
@@ -242,13 +297,31 @@ impl<'a> Checker<'a> {
     /// `None` (after an error, or silently if the item itself failed) when it is not one.
     pub fn expect_ref(&mut self, e: &Expr, kind: DeclKind) -> Option<String> {
         let ExprKind::Name(id) = &e.kind else {
-            self.error(Error::new(codes::TYPE, format!("expected the name of {} {}", article(kind.word()), kind.word()), e.span).label("not a name"));
+            self.error(
+                Error::new(
+                    codes::TYPE,
+                    format!(
+                        "expected the name of {} {}",
+                        article(kind.word()),
+                        kind.word()
+                    ),
+                    e.span,
+                )
+                .label("not a name"),
+            );
             return None;
         };
         match self.globals.get(&id.name).copied() {
             Some(Global::Decl(d)) if d.kind == kind => {
                 if self.in_progress.contains(&id.name) {
-                    self.error(Error::new(codes::RECURSIVE, format!("`{}` refers to itself", id.name), id.span).label("used inside its own definition"));
+                    self.error(
+                        Error::new(
+                            codes::RECURSIVE,
+                            format!("`{}` refers to itself", id.name),
+                            id.span,
+                        )
+                        .label("used inside its own definition"),
+                    );
                     return None;
                 }
                 self.check_decl(d);
@@ -259,16 +332,39 @@ impl<'a> Checker<'a> {
             }
             Some(g) => {
                 self.error(
-                    Error::new(codes::WRONG_KIND, format!("expected {} {}, found {}", article(kind.word()), kind.word(), g.what()), id.span)
-                        .label(format!("`{}` is {}", id.name, g.what()))
-                        .secondary(g.span(), "declared here"),
+                    Error::new(
+                        codes::WRONG_KIND,
+                        format!(
+                            "expected {} {}, found {}",
+                            article(kind.word()),
+                            kind.word(),
+                            g.what()
+                        ),
+                        id.span,
+                    )
+                    .label(format!("`{}` is {}", id.name, g.what()))
+                    .secondary(g.span(), "declared here"),
                 );
                 None
             }
             None => {
-                let same_kind: Vec<&str> = self.globals.iter().filter(|(_, g)| matches!(g, Global::Decl(d) if d.kind == kind)).map(|(k, _)| k.as_str()).collect();
-                let hint = crate::suggest::closest(&id.name, same_kind).map(|s| format!("did you mean `{s}`?"));
-                self.error(Error::new(codes::UNDEFINED, format!("cannot find {} `{}`", kind.word(), id.name), id.span).label("not defined").help_opt(hint));
+                let same_kind: Vec<&str> = self
+                    .globals
+                    .iter()
+                    .filter(|(_, g)| matches!(g, Global::Decl(d) if d.kind == kind))
+                    .map(|(k, _)| k.as_str())
+                    .collect();
+                let hint = crate::suggest::closest(&id.name, same_kind)
+                    .map(|s| format!("did you mean `{s}`?"));
+                self.error(
+                    Error::new(
+                        codes::UNDEFINED,
+                        format!("cannot find {} `{}`", kind.word(), id.name),
+                        id.span,
+                    )
+                    .label("not defined")
+                    .help_opt(hint),
+                );
                 None
             }
         }
@@ -299,15 +395,31 @@ type Sig<'s> = &'s [(&'s str, bool)];
 impl Checker<'_> {
     /// Binds positional and keyword arguments to `sig`, reporting unknown, duplicate, missing
     /// and surplus arguments.
-    pub fn bind<'e>(&mut self, func: &Ident, args: &'e [Arg], sig: Sig, call_span: Span) -> Option<Bound<'e>> {
-        let mut out = Bound { args: BTreeMap::new(), spans: BTreeMap::new() };
+    pub fn bind<'e>(
+        &mut self,
+        func: &Ident,
+        args: &'e [Arg],
+        sig: Sig,
+        call_span: Span,
+    ) -> Option<Bound<'e>> {
+        let mut out = Bound {
+            args: BTreeMap::new(),
+            spans: BTreeMap::new(),
+        };
         let mut ok = true;
         let mut positional = 0;
         // Parameters that an unknown argument was probably meant to be; not reported missing.
         let mut suggested: Vec<String> = Vec::new();
         for a in args {
             let ArgValue::Expr(e) = &a.value else {
-                self.error(Error::new(codes::TYPE, format!("`{}` does not bind an index", func.name), a.span).label("unexpected binder"));
+                self.error(
+                    Error::new(
+                        codes::TYPE,
+                        format!("`{}` does not bind an index", func.name),
+                        a.span,
+                    )
+                    .label("unexpected binder"),
+                );
                 ok = false;
                 continue;
             };
@@ -319,7 +431,10 @@ impl Checker<'_> {
                         } else {
                             "positional arguments must come before named ones".to_string()
                         };
-                        self.error(Error::new(codes::TOO_MANY_ARGS, msg, a.span).label("unexpected argument"));
+                        self.error(
+                            Error::new(codes::TOO_MANY_ARGS, msg, a.span)
+                                .label("unexpected argument"),
+                        );
                         ok = false;
                         continue;
                     }
@@ -334,10 +449,14 @@ impl Checker<'_> {
                         let hint = close.map(|s| format!("did you mean `{s}`?"));
                         let all: Vec<String> = sig.iter().map(|(s, _)| format!("`{s}`")).collect();
                         self.error(
-                            Error::new(codes::UNKNOWN_ARG, format!("`{}` has no parameter `{}`", func.name, n.name), n.span)
-                                .label("unknown parameter")
-                                .note(format!("its parameters are {}", all.join(", ")))
-                                .help_opt(hint),
+                            Error::new(
+                                codes::UNKNOWN_ARG,
+                                format!("`{}` has no parameter `{}`", func.name, n.name),
+                                n.span,
+                            )
+                            .label("unknown parameter")
+                            .note(format!("its parameters are {}", all.join(", ")))
+                            .help_opt(hint),
                         );
                         ok = false;
                         continue;
@@ -346,9 +465,13 @@ impl Checker<'_> {
             };
             if let Some(prev) = out.spans.get(name) {
                 self.error(
-                    Error::new(codes::DUPLICATE_ARG, format!("`{name}` is given twice"), a.span)
-                        .label("given again here")
-                        .secondary(*prev, "first given here"),
+                    Error::new(
+                        codes::DUPLICATE_ARG,
+                        format!("`{name}` is given twice"),
+                        a.span,
+                    )
+                    .label("given again here")
+                    .secondary(*prev, "first given here"),
                 );
                 ok = false;
                 continue;
@@ -356,12 +479,31 @@ impl Checker<'_> {
             out.args.insert(name.to_string(), e);
             out.spans.insert(name.to_string(), a.span);
         }
-        let missing: Vec<String> = sig.iter().filter(|(n, req)| *req && !out.args.contains_key(*n) && !suggested.iter().any(|s| s == n)).map(|(n, _)| format!("`{n}`")).collect();
+        let missing: Vec<String> = sig
+            .iter()
+            .filter(|(n, req)| {
+                *req && !out.args.contains_key(*n) && !suggested.iter().any(|s| s == n)
+            })
+            .map(|(n, _)| format!("`{n}`"))
+            .collect();
         if !missing.is_empty() {
             self.error(
-                Error::new(codes::MISSING_ARG, format!("`{}` is missing {} {}", func.name, if missing.len() == 1 { "argument" } else { "arguments" }, missing.join(", ")), func.span)
-                    .label(format!("missing {}", missing.join(", ")))
-                    .secondary(call_span, "in this call"),
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!(
+                        "`{}` is missing {} {}",
+                        func.name,
+                        if missing.len() == 1 {
+                            "argument"
+                        } else {
+                            "arguments"
+                        },
+                        missing.join(", ")
+                    ),
+                    func.span,
+                )
+                .label(format!("missing {}", missing.join(", ")))
+                .secondary(call_span, "in this call"),
             );
             ok = false;
         }

@@ -16,10 +16,18 @@ pub struct Num {
 
 impl Num {
     pub fn scalar(v: f64) -> Num {
-        Num { m: Matrix::scalar(v), dim: Dim::NONE, absolute: false }
+        Num {
+            m: Matrix::scalar(v),
+            dim: Dim::NONE,
+            absolute: false,
+        }
     }
     pub fn plain(m: Matrix) -> Num {
-        Num { m, dim: Dim::NONE, absolute: false }
+        Num {
+            m,
+            dim: Dim::NONE,
+            absolute: false,
+        }
     }
     pub fn shape_str(&self) -> String {
         shape_str(self.m.rows, self.m.cols)
@@ -33,8 +41,16 @@ pub fn fmt_num(x: f64) -> String {
     }
     let digits = (6 - 1 - x.abs().log10().floor() as i32).clamp(0, 15) as usize;
     let s = format!("{x:.digits$}");
-    let s = if s.contains('.') { s.trim_end_matches('0').trim_end_matches('.').to_string() } else { s };
-    if s == "-0" { "0".into() } else { s }
+    let s = if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    };
+    if s == "-0" {
+        "0".into()
+    } else {
+        s
+    }
 }
 
 pub fn shape_str(rows: usize, cols: usize) -> String {
@@ -78,7 +94,11 @@ impl Value {
 }
 
 fn dim_err(what: &str, a: &Dim, b: &Dim) -> OpError {
-    OpError::new(codes::DIMENSION, format!("cannot {what} quantities in {a} and {b}"), format!("{a} and {b}"))
+    OpError::new(
+        codes::DIMENSION,
+        format!("cannot {what} quantities in {a} and {b}"),
+        format!("{a} and {b}"),
+    )
 }
 
 /// Combines the absolute-temperature flags of an addition or subtraction.
@@ -101,7 +121,11 @@ pub fn temperature_sum(op: BinOp, a: bool, b: bool) -> Result<bool, OpError> {
 }
 
 /// Shape of an element-wise result, broadcasting scalars.
-pub fn broadcast(a: (usize, usize), b: (usize, usize), op: &str) -> Result<(usize, usize), OpError> {
+pub fn broadcast(
+    a: (usize, usize),
+    b: (usize, usize),
+    op: &str,
+) -> Result<(usize, usize), OpError> {
     if a == b || b == (1, 1) {
         Ok(a)
     } else if a == (1, 1) {
@@ -154,7 +178,13 @@ pub fn pow_dim(dim: &Dim, e: f64) -> Result<Dim, OpError> {
 
 fn zip(a: &Matrix, b: &Matrix, shape: (usize, usize), f: impl Fn(f64, f64) -> f64) -> Matrix {
     let at = |m: &Matrix, i: usize| if m.is_scalar() { m.data[0] } else { m.data[i] };
-    Matrix { rows: shape.0, cols: shape.1, data: (0..shape.0 * shape.1).map(|i| f(at(a, i), at(b, i))).collect() }
+    Matrix {
+        rows: shape.0,
+        cols: shape.1,
+        data: (0..shape.0 * shape.1)
+            .map(|i| f(at(a, i), at(b, i)))
+            .collect(),
+    }
 }
 
 pub fn matmul(a: &Matrix, b: &Matrix) -> Matrix {
@@ -185,17 +215,41 @@ pub fn binary(op: BinOp, a: &Num, b: &Num) -> Result<Num, OpError> {
     match op {
         BinOp::Add | BinOp::Sub => {
             if a.dim != b.dim {
-                return Err(dim_err(if op == BinOp::Add { "add" } else { "subtract" }, &a.dim, &b.dim));
+                return Err(dim_err(
+                    if op == BinOp::Add { "add" } else { "subtract" },
+                    &a.dim,
+                    &b.dim,
+                ));
             }
             let absolute = temperature_sum(op, a.absolute, b.absolute)?;
-            let shape = broadcast(a.m.shape(), b.m.shape(), if op == BinOp::Add { "add" } else { "subtract" })?;
-            let m = if op == BinOp::Add { zip(&a.m, &b.m, shape, |x, y| x + y) } else { zip(&a.m, &b.m, shape, |x, y| x - y) };
-            Ok(Num { m, dim: a.dim, absolute })
+            let shape = broadcast(
+                a.m.shape(),
+                b.m.shape(),
+                if op == BinOp::Add { "add" } else { "subtract" },
+            )?;
+            let m = if op == BinOp::Add {
+                zip(&a.m, &b.m, shape, |x, y| x + y)
+            } else {
+                zip(&a.m, &b.m, shape, |x, y| x - y)
+            };
+            Ok(Num {
+                m,
+                dim: a.dim,
+                absolute,
+            })
         }
         BinOp::Mul => {
             let shape = product_shape(a.m.shape(), b.m.shape())?;
-            let m = if a.m.is_scalar() || b.m.is_scalar() { zip(&a.m, &b.m, shape, |x, y| x * y) } else { matmul(&a.m, &b.m) };
-            Ok(Num { m, dim: a.dim.mul(&b.dim), absolute: false })
+            let m = if a.m.is_scalar() || b.m.is_scalar() {
+                zip(&a.m, &b.m, shape, |x, y| x * y)
+            } else {
+                matmul(&a.m, &b.m)
+            };
+            Ok(Num {
+                m,
+                dim: a.dim.mul(&b.dim),
+                absolute: false,
+            })
         }
         BinOp::ElemMul | BinOp::ElemDiv => {
             let shape = broadcast(a.m.shape(), b.m.shape(), "combine element-wise")?;
@@ -204,7 +258,11 @@ pub fn binary(op: BinOp, a: &Num, b: &Num) -> Result<Num, OpError> {
             } else {
                 (zip(&a.m, &b.m, shape, |x, y| x / y), a.dim.div(&b.dim))
             };
-            Ok(Num { m, dim, absolute: false })
+            Ok(Num {
+                m,
+                dim,
+                absolute: false,
+            })
         }
         BinOp::Div => {
             if !b.m.is_scalar() {
@@ -216,18 +274,34 @@ pub fn binary(op: BinOp, a: &Num, b: &Num) -> Result<Num, OpError> {
                 .help("use `./` to divide element by element"));
             }
             let shape = a.m.shape();
-            Ok(Num { m: zip(&a.m, &b.m, shape, |x, y| x / y), dim: a.dim.div(&b.dim), absolute: false })
+            Ok(Num {
+                m: zip(&a.m, &b.m, shape, |x, y| x / y),
+                dim: a.dim.div(&b.dim),
+                absolute: false,
+            })
         }
         BinOp::Pow => {
             if !b.dim.is_none() || !b.m.is_scalar() {
-                return Err(OpError::new(codes::EXPONENT, "an exponent must be a dimensionless scalar", format!("found {} in {}", b.shape_str(), b.dim)));
+                return Err(OpError::new(
+                    codes::EXPONENT,
+                    "an exponent must be a dimensionless scalar",
+                    format!("found {} in {}", b.shape_str(), b.dim),
+                ));
             }
             if !a.m.is_scalar() {
-                return Err(OpError::new(codes::SHAPE, format!("cannot raise {} to a power", a.shape_str()), "`^` takes a scalar base"));
+                return Err(OpError::new(
+                    codes::SHAPE,
+                    format!("cannot raise {} to a power", a.shape_str()),
+                    "`^` takes a scalar base",
+                ));
             }
             let e = b.m.data[0];
             let dim = pow_dim(&a.dim, e)?;
-            Ok(Num { m: Matrix::scalar(a.m.data[0].powf(e)), dim, absolute: false })
+            Ok(Num {
+                m: Matrix::scalar(a.m.data[0].powf(e)),
+                dim,
+                absolute: false,
+            })
         }
     }
 }
@@ -237,7 +311,11 @@ mod tests {
     use super::*;
 
     fn q(v: f64, dim: Dim, absolute: bool) -> Num {
-        Num { m: Matrix::scalar(v), dim, absolute }
+        Num {
+            m: Matrix::scalar(v),
+            dim,
+            absolute,
+        }
     }
 
     #[test]
@@ -257,7 +335,11 @@ mod tests {
 
     #[test]
     fn matrix_product_checks_inner_sizes() {
-        let a = Num::plain(Matrix { rows: 2, cols: 2, data: vec![1.0, 2.0, 3.0, 4.0] });
+        let a = Num::plain(Matrix {
+            rows: 2,
+            cols: 2,
+            data: vec![1.0, 2.0, 3.0, 4.0],
+        });
         let x = Num::plain(Matrix::column(vec![1.0, 1.0]));
         let y = binary(BinOp::Mul, &a, &x).unwrap();
         assert_eq!(y.m.data, vec![3.0, 7.0]);

@@ -19,7 +19,11 @@ impl Span {
     }
     /// The smallest span covering both.
     pub fn to(self, other: Span) -> Span {
-        Span { file: self.file, start: self.start.min(other.start), end: self.end.max(other.end) }
+        Span {
+            file: self.file,
+            start: self.start.min(other.start),
+            end: self.end.max(other.end),
+        }
     }
 }
 
@@ -57,9 +61,19 @@ pub enum UseTarget {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum ItemKind {
-    Use { target: UseTarget, span: Span },
-    Const { name: Ident, unit: Option<UnitExpr>, value: Expr },
-    Index { name: Ident, value: Expr },
+    Use {
+        target: UseTarget,
+        span: Span,
+    },
+    Const {
+        name: Ident,
+        unit: Option<UnitExpr>,
+        value: Expr,
+    },
+    Index {
+        name: Ident,
+        value: Expr,
+    },
     Decl(Decl),
 }
 
@@ -199,7 +213,11 @@ pub enum ObjectiveKind {
 #[derive(Clone, Debug, PartialEq)]
 pub enum VaryRange {
     Within(Expr, Expr),
-    FromTo { from: Expr, to: Expr, steps: Option<Expr> },
+    FromTo {
+        from: Expr,
+        to: Expr,
+        steps: Option<Expr>,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -210,16 +228,45 @@ pub struct Stmt {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum StmtKind {
-    Declare { kind: DeclareKind, kind_span: Span, items: Vec<Declarator> },
-    Objective { sense: Sense, kind: Option<(ObjectiveKind, Span)>, expr: Expr },
-    Spec { target: Expr, vary: Expr, lo: Expr, hi: Expr },
-    Calc { target: Expr, value: Expr },
-    Vary { target: Expr, range: VaryRange },
-    Sample { target: Expr, dist: Expr },
+    Declare {
+        kind: DeclareKind,
+        kind_span: Span,
+        items: Vec<Declarator>,
+    },
+    Objective {
+        sense: Sense,
+        kind: Option<(ObjectiveKind, Span)>,
+        expr: Expr,
+    },
+    Spec {
+        target: Expr,
+        vary: Expr,
+        lo: Expr,
+        hi: Expr,
+    },
+    Calc {
+        target: Expr,
+        value: Expr,
+    },
+    Vary {
+        target: Expr,
+        range: VaryRange,
+    },
+    Sample {
+        target: Expr,
+        dist: Expr,
+    },
     Report(Vec<Expr>),
     /// `for t in 1..T: expr` and `label[t in 1..T]: expr`
-    Constraint { label: Option<Ident>, binders: Vec<Binder>, expr: Expr },
-    Assign { target: Expr, value: Expr },
+    Constraint {
+        label: Option<Ident>,
+        binders: Vec<Binder>,
+        expr: Expr,
+    },
+    Assign {
+        target: Expr,
+        value: Expr,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -301,7 +348,10 @@ pub struct Expr {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExprKind {
-    Number { value: f64, unit: Option<UnitExpr> },
+    Number {
+        value: f64,
+        unit: Option<UnitExpr>,
+    },
     Str(String),
     Bool(bool),
     Name(Ident),
@@ -315,9 +365,18 @@ pub enum ExprKind {
     Range(Box<Expr>, Box<Expr>),
     /// `c +- h`, or `+- h` alone (centre zero).
     PlusMinus(Option<Box<Expr>>, Box<Expr>),
-    Call { callee: Box<Expr>, args: Vec<Arg> },
-    Index { base: Box<Expr>, indices: Vec<Expr> },
-    Field { base: Box<Expr>, name: Ident },
+    Call {
+        callee: Box<Expr>,
+        args: Vec<Arg>,
+    },
+    Index {
+        base: Box<Expr>,
+        indices: Vec<Expr>,
+    },
+    Field {
+        base: Box<Expr>,
+        name: Ident,
+    },
     Transpose(Box<Expr>),
 }
 

@@ -3,4 +3,4 @@
 pub mod ast;
 mod parser;
 
-pub use parser::{parse, SyntaxError, MAX_NESTING};
+pub use parser::{parse, SyntaxError, MAX_CHAIN, MAX_NESTING};

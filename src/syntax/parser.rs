@@ -30,13 +30,36 @@ pub struct SyntaxError {
 /// stack of the recursive-descent parser or of the checker that walks its tree.
 pub const MAX_NESTING: usize = 96;
 
+/// At most this many operands in one chain such as `a + b - c + ...`.
+pub const MAX_CHAIN: usize = 512;
+
 /// Parses one source file.
-pub fn parse(file: FileId, source: &str) -> Result<Module, SyntaxError> {
+pub fn parse(file: FileId, source: &str) -> Result<Module, Box<SyntaxError>> {
     if let Some(err) = check_nesting(file, source) {
-        return Err(err);
+        return Err(Box::new(err));
     }
-    let mut pairs = AroParser::parse(Rule::file, source).map_err(|e| to_syntax_error(file, source, e))?;
+    let mut pairs = AroParser::parse(Rule::file, source)
+        .map_err(|e| Box::new(to_syntax_error(file, source, e)))?;
     let file_pair = pairs.next().expect("the file rule always yields one pair");
+    // Long operator chains become deep left-leaning trees; bound them so that no input can
+    // exhaust the stack of the passes that walk the tree. The walk over pairs is iterative.
+    for p in file_pair.clone().into_inner().flatten() {
+        if matches!(p.as_rule(), Rule::additive | Rule::term | Rule::comparison) {
+            let operands = p.clone().into_inner().count().div_ceil(2);
+            if operands > MAX_CHAIN {
+                let sp = p.as_span();
+                return Err(Box::new(SyntaxError {
+                    span: Span::new(file, sp.start(), sp.start() + 1),
+                    expected: vec![],
+                    found: String::new(),
+                    message: Some(format!("expression too long: more than {MAX_CHAIN} operands joined by operators; split it with intermediate constants or `sum`")),
+                    after_expression: false,
+                    unclosed: None,
+                    unterminated_string: false,
+                }));
+            }
+        }
+    }
     let mut items = Vec::new();
     for pair in file_pair.into_inner() {
         if pair.as_rule() == Rule::EOI {
@@ -90,19 +113,32 @@ fn to_syntax_error(file: FileId, source: &str, e: pest::error::Error<Rule>) -> S
     let rest = &source[pos..];
     let found = describe_found(rest);
     // A line end or the end of the file is shown as a point, not as a span across lines.
-    let end = if rest.starts_with(['\n', '\r']) { pos } else { pos + found_len(rest) };
+    let end = if rest.starts_with(['\n', '\r']) {
+        pos
+    } else {
+        pos + found_len(rest)
+    };
     let positives: Vec<Rule> = match &e.variant {
         pest::error::ErrorVariant::ParsingError { positives, .. } => positives.clone(),
         pest::error::ErrorVariant::CustomError { .. } => vec![],
     };
-    let after_expression = !positives.is_empty() && positives.iter().all(|r| CONTINUATIONS.contains(r) || *r == Rule::EOI);
-    let mut expected: Vec<String> = positives.iter().filter(|r| !after_expression || !CONTINUATIONS.contains(r)).filter_map(|r| describe_rule(*r)).map(str::to_string).collect();
+    let after_expression = !positives.is_empty()
+        && positives
+            .iter()
+            .all(|r| CONTINUATIONS.contains(r) || *r == Rule::EOI);
+    let mut expected: Vec<String> = positives
+        .iter()
+        .filter(|r| !after_expression || !CONTINUATIONS.contains(r))
+        .filter_map(|r| describe_rule(*r))
+        .map(str::to_string)
+        .collect();
     if let pest::error::ErrorVariant::CustomError { message } = &e.variant {
         expected.push(message.clone());
     }
     expected.sort();
     expected.dedup();
-    let unterminated_string = rest.starts_with('"') && !rest[1..].lines().next().unwrap_or("").contains('"');
+    let unterminated_string =
+        rest.starts_with('"') && !rest[1..].lines().next().unwrap_or("").contains('"');
     SyntaxError {
         span: Span::new(file, pos, end.max(pos)),
         expected,
@@ -159,9 +195,10 @@ fn found_len(rest: &str) -> usize {
     match rest.chars().next() {
         None => 0,
         Some(c) if c == '\n' || c == '\r' => c.len_utf8(),
-        Some(c) if c.is_alphanumeric() || c == '_' => {
-            rest.char_indices().find(|(_, c)| !(c.is_alphanumeric() || *c == '_')).map_or(rest.len(), |(i, _)| i)
-        }
+        Some(c) if c.is_alphanumeric() || c == '_' => rest
+            .char_indices()
+            .find(|(_, c)| !(c.is_alphanumeric() || *c == '_'))
+            .map_or(rest.len(), |(i, _)| i),
         Some(c) => c.len_utf8(),
     }
 }
@@ -232,9 +269,13 @@ fn describe_rule(r: Rule) -> Option<&'static str> {
         Rule::transpose => "`'`",
         Rule::field_init => "a field `name: value`",
         Rule::string | Rule::string_inner => "a string",
-        Rule::unit | Rule::unit_factor | Rule::unit_group | Rule::unit_symbol => "a unit such as `kPa`",
+        Rule::unit | Rule::unit_factor | Rule::unit_group | Rule::unit_symbol => {
+            "a unit such as `kPa`"
+        }
         Rule::unit_mul_op | Rule::unit_group_op => "`*` or `/` between units",
-        Rule::unit_exponent | Rule::unit_ratio | Rule::unit_int => "an exponent such as `^2` or `^(3/2)`",
+        Rule::unit_exponent | Rule::unit_ratio | Rule::unit_int => {
+            "an exponent such as `^2` or `^(3/2)`"
+        }
         Rule::ident | Rule::arg_name => "a name",
         Rule::kw_on => "`on`",
         Rule::kw_in => "`in`",
@@ -257,20 +298,34 @@ fn span(file: FileId, p: &Pair<Rule>) -> Span {
 }
 
 fn ident(file: FileId, p: Pair<Rule>) -> Ident {
-    Ident { name: p.as_str().to_string(), span: span(file, &p) }
+    Ident {
+        name: p.as_str().to_string(),
+        span: span(file, &p),
+    }
 }
 
 fn item(file: FileId, p: Pair<Rule>) -> Item {
     let sp = span(file, &p);
     let kind = match p.as_rule() {
         Rule::use_item => {
-            let target = p.into_inner().find(|q| q.as_rule() != Rule::kw_use).expect("use target");
+            let target = p
+                .into_inner()
+                .find(|q| q.as_rule() != Rule::kw_use)
+                .expect("use target");
             let tsp = span(file, &target);
             let t = match target.as_rule() {
-                Rule::string => UseTarget::Path(target.into_inner().next().map_or(String::new(), |s| s.as_str().into())),
+                Rule::string => UseTarget::Path(
+                    target
+                        .into_inner()
+                        .next()
+                        .map_or(String::new(), |s| s.as_str().into()),
+                ),
                 _ => UseTarget::Module(target.into_inner().map(|i| ident(file, i)).collect()),
             };
-            ItemKind::Use { target: t, span: tsp }
+            ItemKind::Use {
+                target: t,
+                span: tsp,
+            }
         }
         Rule::const_item => {
             let mut name = None;
@@ -284,7 +339,11 @@ fn item(file: FileId, p: Pair<Rule>) -> Item {
                     _ => {}
                 }
             }
-            ItemKind::Const { name: name.expect("const name"), unit: unit_e, value: value.expect("const value") }
+            ItemKind::Const {
+                name: name.expect("const name"),
+                unit: unit_e,
+                value: value.expect("const value"),
+            }
         }
         Rule::index_item => {
             let mut it = p.into_inner().filter(|q| q.as_rule() != Rule::kw_index);
@@ -324,7 +383,13 @@ fn item(file: FileId, p: Pair<Rule>) -> Item {
                 }
             }
             let (kind, kind_span) = kind.expect("declaration kind");
-            ItemKind::Decl(Decl { kind, kind_span, name: name.expect("name"), on, body: body.expect("body") })
+            ItemKind::Decl(Decl {
+                kind,
+                kind_span,
+                name: name.expect("name"),
+                on,
+                body: body.expect("body"),
+            })
         }
         r => unreachable!("unexpected item rule {r:?}"),
     };
@@ -377,10 +442,18 @@ fn stmt(file: FileId, p: Pair<Rule>) -> Stmt {
                 _ => DeclareKind::Block,
             };
             let items = inner.into_iter().map(|d| declarator(file, d)).collect();
-            StmtKind::Declare { kind, kind_span, items }
+            StmtKind::Declare {
+                kind,
+                kind_span,
+                items,
+            }
         }
         Rule::objective_stmt => {
-            let sense = if inner[0].as_str() == "minimize" { Sense::Minimize } else { Sense::Maximize };
+            let sense = if inner[0].as_str() == "minimize" {
+                Sense::Minimize
+            } else {
+                Sense::Maximize
+            };
             let mut kind = None;
             let mut e = None;
             for q in inner.into_iter().skip(1) {
@@ -396,15 +469,27 @@ fn stmt(file: FileId, p: Pair<Rule>) -> Stmt {
                     _ => e = Some(expr(file, q)),
                 }
             }
-            StmtKind::Objective { sense, kind, expr: e.expect("objective expression") }
+            StmtKind::Objective {
+                sense,
+                kind,
+                expr: e.expect("objective expression"),
+            }
         }
         Rule::spec_stmt => {
-            let es: Vec<_> = inner.into_iter().filter(|q| matches!(q.as_rule(), Rule::expr | Rule::interval)).collect();
+            let es: Vec<_> = inner
+                .into_iter()
+                .filter(|q| matches!(q.as_rule(), Rule::expr | Rule::interval))
+                .collect();
             let mut it = es.into_iter();
             let target = expr(file, it.next().expect("spec target"));
             let vary = expr(file, it.next().expect("spec variable"));
             let (lo, hi) = interval(file, it.next().expect("spec interval"));
-            StmtKind::Spec { target, vary, lo, hi }
+            StmtKind::Spec {
+                target,
+                vary,
+                lo,
+                hi,
+            }
         }
         Rule::calc_stmt => {
             let mut it = inner.into_iter().filter(|q| q.as_rule() == Rule::expr);
@@ -430,10 +515,17 @@ fn stmt(file: FileId, p: Pair<Rule>) -> Stmt {
                     let mut it = exprs.into_iter();
                     let from = it.next().expect("vary from");
                     let to = it.next().expect("vary to");
-                    VaryRange::FromTo { from, to, steps: it.next() }
+                    VaryRange::FromTo {
+                        from,
+                        to,
+                        steps: it.next(),
+                    }
                 }
             };
-            StmtKind::Vary { target: target.expect("vary target"), range }
+            StmtKind::Vary {
+                target: target.expect("vary target"),
+                range,
+            }
         }
         Rule::sample_stmt => {
             let mut it = inner.into_iter().filter(|q| q.as_rule() == Rule::expr);
@@ -441,9 +533,13 @@ fn stmt(file: FileId, p: Pair<Rule>) -> Stmt {
             let dist = expr(file, it.next().expect("sample distribution"));
             StmtKind::Sample { target, dist }
         }
-        Rule::report_stmt => {
-            StmtKind::Report(inner.into_iter().filter(|q| q.as_rule() == Rule::expr).map(|q| expr(file, q)).collect())
-        }
+        Rule::report_stmt => StmtKind::Report(
+            inner
+                .into_iter()
+                .filter(|q| q.as_rule() == Rule::expr)
+                .map(|q| expr(file, q))
+                .collect(),
+        ),
         Rule::for_stmt => {
             let mut binders = Vec::new();
             let mut e = None;
@@ -454,7 +550,11 @@ fn stmt(file: FileId, p: Pair<Rule>) -> Stmt {
                     _ => {}
                 }
             }
-            StmtKind::Constraint { label: None, binders, expr: e.expect("for body") }
+            StmtKind::Constraint {
+                label: None,
+                binders,
+                expr: e.expect("for body"),
+            }
         }
         Rule::labelled_stmt => {
             let mut label = None;
@@ -470,7 +570,10 @@ fn stmt(file: FileId, p: Pair<Rule>) -> Stmt {
                                 // A size in a label (`c[3]: ...`) binds nothing; keep it as an
                                 // anonymous binder over its range so the checker can reject it.
                                 Dim::Size(ex) => binders.push(Binder {
-                                    name: Ident { name: String::new(), span: ex.span },
+                                    name: Ident {
+                                        name: String::new(),
+                                        span: ex.span,
+                                    },
                                     domain: ex,
                                 }),
                             }
@@ -480,7 +583,11 @@ fn stmt(file: FileId, p: Pair<Rule>) -> Stmt {
                     _ => {}
                 }
             }
-            StmtKind::Constraint { label, binders, expr: e.expect("labelled body") }
+            StmtKind::Constraint {
+                label,
+                binders,
+                expr: e.expect("labelled body"),
+            }
         }
         Rule::assign_stmt => {
             let mut it = inner.into_iter();
@@ -488,9 +595,11 @@ fn stmt(file: FileId, p: Pair<Rule>) -> Stmt {
             let value = expr(file, it.next().expect("assign value"));
             StmtKind::Assign { target, value }
         }
-        Rule::constraint_stmt => {
-            StmtKind::Constraint { label: None, binders: vec![], expr: expr(file, inner.remove(0)) }
-        }
+        Rule::constraint_stmt => StmtKind::Constraint {
+            label: None,
+            binders: vec![],
+            expr: expr(file, inner.remove(0)),
+        },
         r => unreachable!("unexpected statement rule {r:?}"),
     };
     Stmt { kind, span: sp }
@@ -506,7 +615,10 @@ fn interval(file: FileId, p: Pair<Rule>) -> (Expr, Expr) {
 fn declarator(file: FileId, p: Pair<Rule>) -> Declarator {
     let sp = span(file, &p);
     let mut d = Declarator {
-        name: Ident { name: String::new(), span: sp },
+        name: Ident {
+            name: String::new(),
+            span: sp,
+        },
         dims: vec![],
         unit: None,
         domain: None,
@@ -534,7 +646,11 @@ fn declarator(file: FileId, p: Pair<Rule>) -> Declarator {
                         _ => {}
                     }
                 }
-                d.depends = Some(if nothing { Depends::Nothing(qs) } else { Depends::On(es) });
+                d.depends = Some(if nothing {
+                    Depends::Nothing(qs)
+                } else {
+                    Depends::On(es)
+                });
             }
             _ => {}
         }
@@ -579,7 +695,13 @@ fn expr(file: FileId, p: Pair<Rule>) -> Expr {
             let parts: Vec<_> = p.into_inner().collect();
             match parts.len() {
                 1 => expr(file, parts.into_iter().next().expect("range")),
-                2 => mk(ExprKind::PlusMinus(None, Box::new(expr(file, parts.into_iter().nth(1).expect("half")))), sp),
+                2 => mk(
+                    ExprKind::PlusMinus(
+                        None,
+                        Box::new(expr(file, parts.into_iter().nth(1).expect("half"))),
+                    ),
+                    sp,
+                ),
                 _ => {
                     let mut it = parts.into_iter();
                     let c = expr(file, it.next().expect("centre"));
@@ -620,7 +742,14 @@ fn expr(file: FileId, p: Pair<Rule>) -> Expr {
             let mut operand = None;
             for q in p.into_inner() {
                 if q.as_rule() == Rule::neg_op {
-                    ops.push((if q.as_str() == "-" { UnOp::Neg } else { UnOp::Not }, span(file, &q)));
+                    ops.push((
+                        if q.as_str() == "-" {
+                            UnOp::Neg
+                        } else {
+                            UnOp::Not
+                        },
+                        span(file, &q),
+                    ));
                 } else {
                     operand = Some(expr(file, q));
                 }
@@ -638,7 +767,10 @@ fn expr(file: FileId, p: Pair<Rule>) -> Expr {
             let base = expr(file, it.next().expect("base"));
             match it.next() {
                 None => base,
-                Some(ex) => mk(ExprKind::Binary(BinOp::Pow, Box::new(base), Box::new(expr(file, ex))), sp),
+                Some(ex) => mk(
+                    ExprKind::Binary(BinOp::Pow, Box::new(base), Box::new(expr(file, ex))),
+                    sp,
+                ),
             }
         }
         Rule::postfix => postfix(file, p),
@@ -658,7 +790,10 @@ fn expr(file: FileId, p: Pair<Rule>) -> Expr {
         }
         Rule::matrix => {
             let sp = span(file, &p);
-            let rows = p.into_inner().map(|r| r.into_inner().map(|e| expr(file, e)).collect()).collect();
+            let rows = p
+                .into_inner()
+                .map(|r| r.into_inner().map(|e| expr(file, e)).collect())
+                .collect();
             mk(ExprKind::Matrix(rows), sp)
         }
         Rule::record => {
@@ -679,7 +814,10 @@ fn expr(file: FileId, p: Pair<Rule>) -> Expr {
         }
         Rule::string => {
             let sp = span(file, &p);
-            let s = p.into_inner().next().map_or(String::new(), |s| s.as_str().to_string());
+            let s = p
+                .into_inner()
+                .next()
+                .map_or(String::new(), |s| s.as_str().to_string());
             mk(ExprKind::Str(s), sp)
         }
         Rule::ident => {
@@ -712,18 +850,40 @@ fn postfix(file: FileId, p: Pair<Rule>) -> Expr {
                                 _ => value = Some(ArgValue::Expr(expr(file, r))),
                             }
                         }
-                        Arg { name, value: value.expect("argument value"), span: asp }
+                        Arg {
+                            name,
+                            value: value.expect("argument value"),
+                            span: asp,
+                        }
                     })
                     .collect();
-                mk(ExprKind::Call { callee: Box::new(e), args }, sp)
+                mk(
+                    ExprKind::Call {
+                        callee: Box::new(e),
+                        args,
+                    },
+                    sp,
+                )
             }
             Rule::index_args => {
                 let indices = q.into_inner().map(|r| expr(file, r)).collect();
-                mk(ExprKind::Index { base: Box::new(e), indices }, sp)
+                mk(
+                    ExprKind::Index {
+                        base: Box::new(e),
+                        indices,
+                    },
+                    sp,
+                )
             }
             Rule::field => {
                 let name = ident(file, q.into_inner().next().expect("field"));
-                mk(ExprKind::Field { base: Box::new(e), name }, sp)
+                mk(
+                    ExprKind::Field {
+                        base: Box::new(e),
+                        name,
+                    },
+                    sp,
+                )
             }
             _ => mk(ExprKind::Transpose(Box::new(e)), sp),
         };
@@ -743,7 +903,9 @@ fn unit_seq(file: FileId, p: Pair<Rule>, num: i32, den: i32, out: &mut Vec<UnitF
     let mut sign = 1;
     for q in p.into_inner() {
         match q.as_rule() {
-            Rule::unit_mul_op | Rule::unit_group_op => sign = if q.as_str().trim() == "/" { -1 } else { 1 },
+            Rule::unit_mul_op | Rule::unit_group_op => {
+                sign = if q.as_str().trim() == "/" { -1 } else { 1 }
+            }
             Rule::unit_factor => unit_factor(file, q, sign * num, den, out),
             _ => {}
         }
@@ -761,8 +923,12 @@ fn unit_factor(file: FileId, p: Pair<Rule>, num: i32, den: i32, out: &mut Vec<Un
             match x.as_rule() {
                 Rule::unit_ratio => {
                     let mut r = x.into_inner();
-                    let a = r.next().map_or(1, |v| v.as_str().parse().unwrap_or(i32::MAX));
-                    let b = r.next().map_or(1, |v| v.as_str().parse().unwrap_or(i32::MAX));
+                    let a = r
+                        .next()
+                        .map_or(1, |v| v.as_str().parse().unwrap_or(i32::MAX));
+                    let b = r
+                        .next()
+                        .map_or(1, |v| v.as_str().parse().unwrap_or(i32::MAX));
                     (a, b)
                 }
                 _ => (x.as_str().parse().unwrap_or(i32::MAX), 1),
@@ -772,6 +938,11 @@ fn unit_factor(file: FileId, p: Pair<Rule>, num: i32, den: i32, out: &mut Vec<Un
     let (n, d) = (num.saturating_mul(en), den.saturating_mul(ed));
     match base.as_rule() {
         Rule::unit_group => unit_seq(file, base, n, d, out),
-        _ => out.push(UnitFactor { symbol: base.as_str().to_string(), num: n, den: d, span: sp }),
+        _ => out.push(UnitFactor {
+            symbol: base.as_str().to_string(),
+            num: n,
+            den: d,
+            span: sp,
+        }),
     }
 }

@@ -23,15 +23,18 @@ impl Ratio {
     pub fn new(num: i64, den: i64) -> Ratio {
         let (num, den) = if den < 0 { (-num, -den) } else { (num, den) };
         let g = gcd(num, den);
-        Ratio { num: num / g, den: den / g }
+        Ratio {
+            num: num / g,
+            den: den / g,
+        }
     }
     pub fn int(n: i64) -> Ratio {
         Ratio { num: n, den: 1 }
     }
-    pub fn add(self, o: Ratio) -> Ratio {
+    pub fn plus(self, o: Ratio) -> Ratio {
         Ratio::new(self.num * o.den + o.num * self.den, self.den * o.den)
     }
-    pub fn mul(self, o: Ratio) -> Ratio {
+    pub fn times(self, o: Ratio) -> Ratio {
         Ratio::new(self.num * o.num, self.den * o.den)
     }
     pub fn to_f64(self) -> f64 {
@@ -87,7 +90,7 @@ impl Dim {
     pub fn mul(&self, o: &Dim) -> Dim {
         let mut r = *self;
         for (a, b) in r.0.iter_mut().zip(o.0.iter()) {
-            *a = a.add(*b);
+            *a = a.plus(*b);
         }
         r
     }
@@ -98,7 +101,7 @@ impl Dim {
         self.mul(&o.inv())
     }
     pub fn pow(&self, e: Ratio) -> Dim {
-        Dim(self.0.map(|a| a.mul(e)))
+        Dim(self.0.map(|a| a.times(e)))
     }
     /// The SI unit of the dimension as written in data files: `1` when dimensionless.
     pub fn si(&self) -> String {
@@ -153,14 +156,24 @@ impl fmt::Display for Dim {
         let mut den = Vec::new();
         for (i, e) in self.0.iter().enumerate() {
             let sym = BASE_SYMBOLS[i];
-            let write = |e: Ratio| if e == Ratio::ONE { sym.to_string() } else { format!("{sym}^{e}") };
+            let write = |e: Ratio| {
+                if e == Ratio::ONE {
+                    sym.to_string()
+                } else {
+                    format!("{sym}^{e}")
+                }
+            };
             if e.num > 0 {
                 num.push(write(*e));
             } else if e.num < 0 {
                 den.push(write(Ratio::new(-e.num, e.den)));
             }
         }
-        let top = if num.is_empty() { "1".to_string() } else { num.join(" ") };
+        let top = if num.is_empty() {
+            "1".to_string()
+        } else {
+            num.join(" ")
+        };
         match den.len() {
             0 => f.write_str(&top),
             1 => write!(f, "{top}/{}", den[0]),

@@ -24,10 +24,19 @@ pub struct SiUnit {
 /// Why a unit could not be resolved; the index points at the offending factor.
 #[derive(Clone, Debug, PartialEq)]
 pub enum UnitError {
-    Unknown { factor: usize, symbol: String, suggestion: Option<String> },
+    Unknown {
+        factor: usize,
+        symbol: String,
+        suggestion: Option<String>,
+    },
     /// `degC^2`, `kdegC`: affine temperature scales have no prefix or power.
-    AffineMisuse { factor: usize, symbol: String },
-    BadExponent { factor: usize },
+    AffineMisuse {
+        factor: usize,
+        symbol: String,
+    },
+    BadExponent {
+        factor: usize,
+    },
 }
 
 /// Resolves a written unit to its SI scale, offset and dimension.
@@ -49,19 +58,30 @@ pub fn resolve(u: &UnitExpr) -> Result<SiUnit, UnitError> {
         let exp = Ratio::new(f.num as i64, f.den as i64);
         if def.affine_offset != 0.0 || def.temperature_scale {
             if def.prefixed && def.affine_offset != 0.0 {
-                return Err(UnitError::AffineMisuse { factor: i, symbol: f.symbol.clone() });
+                return Err(UnitError::AffineMisuse {
+                    factor: i,
+                    symbol: f.symbol.clone(),
+                });
             }
             if lone && !def.difference {
                 absolute = true;
                 offset = def.affine_offset;
             } else if def.affine_offset != 0.0 && exp != Ratio::ONE && exp != Ratio::new(-1, 1) {
-                return Err(UnitError::AffineMisuse { factor: i, symbol: f.symbol.clone() });
+                return Err(UnitError::AffineMisuse {
+                    factor: i,
+                    symbol: f.symbol.clone(),
+                });
             }
         }
         scale *= def.scale.powf(exp.to_f64());
         dim = dim.mul(&def.dim.pow(exp));
     }
-    Ok(SiUnit { scale, offset, dim, absolute })
+    Ok(SiUnit {
+        scale,
+        offset,
+        dim,
+        absolute,
+    })
 }
 
 impl SiUnit {

@@ -59,12 +59,27 @@ fn base_units() -> Vec<(&'static str, f64, Dim, bool)> {
         ("Pa", 1.0, d(&[(L, -1), (M, 1), (T, -2)]), true),
         ("bar", 1e5, d(&[(L, -1), (M, 1), (T, -2)]), true),
         ("atm", 101_325.0, d(&[(L, -1), (M, 1), (T, -2)]), false),
-        ("psi", 6_894.757_293_168, d(&[(L, -1), (M, 1), (T, -2)]), false),
-        ("mmHg", 133.322_387_415, d(&[(L, -1), (M, 1), (T, -2)]), false),
+        (
+            "psi",
+            6_894.757_293_168,
+            d(&[(L, -1), (M, 1), (T, -2)]),
+            false,
+        ),
+        (
+            "mmHg",
+            133.322_387_415,
+            d(&[(L, -1), (M, 1), (T, -2)]),
+            false,
+        ),
         ("J", 1.0, d(&[(L, 2), (M, 1), (T, -2)]), true),
         ("Wh", 3600.0, d(&[(L, 2), (M, 1), (T, -2)]), true),
         ("cal", 4.184, d(&[(L, 2), (M, 1), (T, -2)]), true),
-        ("Btu", 1_055.055_852_62, d(&[(L, 2), (M, 1), (T, -2)]), false),
+        (
+            "Btu",
+            1_055.055_852_62,
+            d(&[(L, 2), (M, 1), (T, -2)]),
+            false,
+        ),
         ("W", 1.0, d(&[(L, 2), (M, 1), (T, -3)]), true),
         ("L", 1e-3, d(&[(L, 3)]), true),
         ("Hz", 1.0, d(&[(T, -1)]), true),
@@ -169,7 +184,17 @@ pub fn suggest(sym: &str) -> Option<String> {
         return Some(a.to_string());
     }
     let mut names: Vec<String> = base_units().iter().map(|u| u.0.to_string()).collect();
-    names.extend(["degC", "degF", "degR", "delta_K", "delta_degC", "delta_degF"].map(String::from));
+    names.extend(
+        [
+            "degC",
+            "degF",
+            "degR",
+            "delta_K",
+            "delta_degC",
+            "delta_degF",
+        ]
+        .map(String::from),
+    );
     for (p, _) in PREFIXES {
         for u in base_units().iter().filter(|u| u.3) {
             names.push(format!("{p}{}", u.0));

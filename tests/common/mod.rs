@@ -23,7 +23,11 @@ pub fn check_file(path: &Path) -> (Model, SourceMap, Vec<Error>) {
 }
 
 pub fn check_text(path: &Path, text: &str) -> (Model, SourceMap, Vec<Error>) {
-    let loaded = imports::load(&[(path.to_path_buf(), text.to_string())], Path::new("stdlib"), &RealFs);
+    let loaded = imports::load(
+        &[(path.to_path_buf(), text.to_string())],
+        Path::new("stdlib"),
+        &RealFs,
+    );
     let mut errors = loaded.errors;
     let (model, more) = aro::check::check(&loaded.modules);
     errors.extend(more);

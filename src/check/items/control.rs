@@ -6,7 +6,9 @@ use crate::check::eval::{LocalVar, Scope, Ty};
 use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
 use crate::ir::{Bounds, Controller, ControllerKind, OdePlant, Plant, PlantKind, SetKind, Signal};
-use crate::syntax::ast::{Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, ObjectiveKind, StmtKind};
+use crate::syntax::ast::{
+    Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, ObjectiveKind, StmtKind,
+};
 use crate::units::Dim;
 
 const ARO_MPC: Signature = &[
@@ -19,7 +21,14 @@ const ARO_MPC: Signature = &[
     ("r", true),
     ("objective", false),
 ];
-const MPC: Signature = &[("system", true), ("control_horizon", true), ("prediction_horizon", false), ("q", true), ("w", true), ("r", true)];
+const MPC: Signature = &[
+    ("system", true),
+    ("control_horizon", true),
+    ("prediction_horizon", false),
+    ("q", true),
+    ("w", true),
+    ("r", true),
+];
 const LINEAR: Signature = &[("system", true), ("D", false), ("disturbance", false)];
 
 fn objective_kind(c: &mut Checker, e: &Expr) -> Option<ObjectiveKind> {
@@ -33,27 +42,45 @@ fn objective_kind(c: &mut Checker, e: &Expr) -> Option<ObjectiveKind> {
         "expected" => Some(ObjectiveKind::Expected),
         "worst_case" => {
             c.error(
-                Error::new(codes::UNSUPPORTED, "an MPC objective cannot be `worst_case`", e.span)
-                    .label("the MPC cost is quadratic")
-                    .note("`worst_case` objectives are dualised like constraints and must be linear")
-                    .help("use `nominal` or `expected`"),
+                Error::new(
+                    codes::UNSUPPORTED,
+                    "an MPC objective cannot be `worst_case`",
+                    e.span,
+                )
+                .label("the MPC cost is quadratic")
+                .note("`worst_case` objectives are dualised like constraints and must be linear")
+                .help("use `nominal` or `expected`"),
             );
             None
         }
         _ => {
-            c.error(Error::new(codes::VALUE, "expected `nominal` or `expected`", e.span).label("unknown objective kind"));
+            c.error(
+                Error::new(codes::VALUE, "expected `nominal` or `expected`", e.span)
+                    .label("unknown objective kind"),
+            );
             None
         }
     }
 }
 
 pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
-    let Some((f, args, span)) = constructor(c, d, &["aro_mpc", "mpc"]) else { return false };
+    let Some((f, args, span)) = constructor(c, d, &["aro_mpc", "mpc"]) else {
+        return false;
+    };
     let aro = f.name == "aro_mpc";
-    let Some(b) = c.bind(f, args, if aro { ARO_MPC } else { MPC }, span) else { return false };
-    let Some(sys_e) = b.get("system") else { return false };
+    let Some(b) = c.bind(f, args, if aro { ARO_MPC } else { MPC }, span) else {
+        return false;
+    };
+    let Some(sys_e) = b.get("system") else {
+        return false;
+    };
     let sys_name = c.expect_ref(sys_e, DeclKind::System);
-    let unc = if aro { b.get("uncertainty").map(|e| (e, c.expect_ref(e, DeclKind::Uncertainty))) } else { None };
+    let unc = if aro {
+        b.get("uncertainty")
+            .map(|e| (e, c.expect_ref(e, DeclKind::Uncertainty)))
+    } else {
+        None
+    };
     let m_e = b.get("control_horizon");
     let m = m_e.and_then(|e| c.count_of(e, "the control horizon", 1));
     let p = match (b.get("prediction_horizon"), m) {
@@ -81,19 +108,49 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
         Some(e) => objective_kind(c, e),
         None => Some(ObjectiveKind::Nominal),
     };
-    let Some(sys_name) = sys_name else { return false };
-    let Some(sys) = c.model.systems.iter().find(|s| s.name == sys_name).cloned() else { return false };
+    let Some(sys_name) = sys_name else {
+        return false;
+    };
+    let Some(sys) = c.model.systems.iter().find(|s| s.name == sys_name).cloned() else {
+        return false;
+    };
     let n = sys.states.size;
     let nu = sys.inputs.size;
-    let sreason = ShapeReason { text: format!("for the {n} states of `{}`", sys.name), span: Some(sys.states.span) };
-    let ureason = ShapeReason { text: format!("for the {nu} inputs of `{}`", sys.name), span: Some(sys.inputs.span) };
-    let q = b.get("q").and_then(|e| c.vector_of(e, "`q`", Some(n), &Dim::NONE, false, Some(&sreason)));
-    let w = b.get("w").and_then(|e| c.vector_of(e, "`w`", Some(nu), &Dim::NONE, false, Some(&ureason)));
-    let r = b.get("r").and_then(|e| c.vector_of(e, "the set-point `r`", Some(n), &sys.states.dim, false, Some(&sreason)));
+    let sreason = ShapeReason {
+        text: format!("for the {n} states of `{}`", sys.name),
+        span: Some(sys.states.span),
+    };
+    let ureason = ShapeReason {
+        text: format!("for the {nu} inputs of `{}`", sys.name),
+        span: Some(sys.inputs.span),
+    };
+    let q = b
+        .get("q")
+        .and_then(|e| c.vector_of(e, "`q`", Some(n), &Dim::NONE, false, Some(&sreason)));
+    let w = b
+        .get("w")
+        .and_then(|e| c.vector_of(e, "`w`", Some(nu), &Dim::NONE, false, Some(&ureason)));
+    let r = b.get("r").and_then(|e| {
+        c.vector_of(
+            e,
+            "the set-point `r`",
+            Some(n),
+            &sys.states.dim,
+            false,
+            Some(&sreason),
+        )
+    });
     for (name, v, e) in [("q", &q, b.get("q")), ("w", &w, b.get("w"))] {
         if let (Some(v), Some(e)) = (v, e) {
             if v.iter().any(|x| *x < 0.0) {
-                c.error(Error::new(codes::VALUE, format!("the weights `{name}` must not be negative"), e.span).label("a negative weight makes the cost non-convex"));
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        format!("the weights `{name}` must not be negative"),
+                        e.span,
+                    )
+                    .label("a negative weight makes the cost non-convex"),
+                );
                 return false;
             }
         }
@@ -101,36 +158,66 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
     let mut uncertainty = None;
     if let Some((ue, uname)) = unc {
         let Some(uname) = uname else { return false };
-        let Some(set) = c.model.uncertainty_sets.iter().find(|s| s.name == uname).cloned() else { return false };
+        let Some(set) = c
+            .model
+            .uncertainty_sets
+            .iter()
+            .find(|s| s.name == uname)
+            .cloned()
+        else {
+            return false;
+        };
         let SetKind::BoundedFactor(bf) = &set.set else {
             c.error(
-                Error::new(codes::WRONG_KIND, "aro-MPC needs a bounded-factor uncertainty set", ue.span)
-                    .label(format!("`{uname}` is another kind of set"))
-                    .secondary(set.span, "declared here")
-                    .note("the initial state and the model error are written in factors, eqs. (4)-(6)"),
+                Error::new(
+                    codes::WRONG_KIND,
+                    "aro-MPC needs a bounded-factor uncertainty set",
+                    ue.span,
+                )
+                .label(format!("`{uname}` is another kind of set"))
+                .secondary(set.span, "declared here")
+                .note("the initial state and the model error are written in factors, eqs. (4)-(6)"),
             );
             return false;
         };
         let mut good = true;
         if bf.phi0.rows != n {
             c.error(
-                Error::new(codes::SHAPE, format!("`phi0` of `{uname}` has {} rows but `{}` has {n} states", bf.phi0.rows, sys.name), ue.span)
-                    .label(format!("phi0 is {} x {}", bf.phi0.rows, bf.phi0.cols))
-                    .secondary(sys.states.span, format!("{n} states")),
+                Error::new(
+                    codes::SHAPE,
+                    format!(
+                        "`phi0` of `{uname}` has {} rows but `{}` has {n} states",
+                        bf.phi0.rows, sys.name
+                    ),
+                    ue.span,
+                )
+                .label(format!("phi0 is {} x {}", bf.phi0.rows, bf.phi0.cols))
+                .secondary(sys.states.span, format!("{n} states")),
             );
             good = false;
         }
         let ne = sys.disturbances.size;
         if bf.phi1.rows != ne {
             c.error(
-                Error::new(codes::SHAPE, format!("`phi1` of `{uname}` has {} rows but `D` of `{}` has {ne} columns", bf.phi1.rows, sys.name), ue.span)
-                    .label(format!("phi1 is {} x {}", bf.phi1.rows, bf.phi1.cols))
-                    .secondary(sys.disturbances.span, format!("{ne} model errors")),
+                Error::new(
+                    codes::SHAPE,
+                    format!(
+                        "`phi1` of `{uname}` has {} rows but `D` of `{}` has {ne} columns",
+                        bf.phi1.rows, sys.name
+                    ),
+                    ue.span,
+                )
+                .label(format!("phi1 is {} x {}", bf.phi1.rows, bf.phi1.cols))
+                .secondary(sys.disturbances.span, format!("{ne} model errors")),
             );
             good = false;
         }
         if bf.x_dim != sys.states.dim || bf.e_dim != sys.disturbances.dim {
-            let (what, have, want) = if bf.x_dim != sys.states.dim { ("initial state and `phi0`", bf.x_dim, sys.states.dim) } else { ("model error and `phi1`", bf.e_dim, sys.disturbances.dim) };
+            let (what, have, want) = if bf.x_dim != sys.states.dim {
+                ("initial state and `phi0`", bf.x_dim, sys.states.dim)
+            } else {
+                ("model error and `phi1`", bf.e_dim, sys.disturbances.dim)
+            };
             c.error(
                 Error::new(codes::DIMENSION, format!("the {what} of `{uname}` are in {have}, but `{}` needs {want}", sys.name), ue.span)
                     .label("units differ")
@@ -144,10 +231,17 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
         }
         uncertainty = Some(uname);
     }
-    let (Some(m), Some(p), Some(q), Some(w), Some(r), Some(objective)) = (m, p, q, w, r, objective) else { return false };
+    let (Some(m), Some(p), Some(q), Some(w), Some(r), Some(objective)) = (m, p, q, w, r, objective)
+    else {
+        return false;
+    };
     c.model.controllers.push(Controller {
         name: d.name.name.clone(),
-        kind: if aro { ControllerKind::AroMpc } else { ControllerKind::Mpc },
+        kind: if aro {
+            ControllerKind::AroMpc
+        } else {
+            ControllerKind::Mpc
+        },
         system: sys_name,
         uncertainty,
         control_horizon: m,
@@ -169,10 +263,21 @@ pub(super) fn check_plant(c: &mut Checker, d: &Decl) -> bool {
 }
 
 fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
-    let Some((f, args, span)) = constructor(c, d, &["linear"]) else { return false };
-    let Some(b) = c.bind(f, args, LINEAR, span) else { return false };
-    let Some(sys_name) = b.get("system").and_then(|e| c.expect_ref(e, DeclKind::System)) else { return false };
-    let Some(sys) = c.model.systems.iter().find(|s| s.name == sys_name).cloned() else { return false };
+    let Some((f, args, span)) = constructor(c, d, &["linear"]) else {
+        return false;
+    };
+    let Some(b) = c.bind(f, args, LINEAR, span) else {
+        return false;
+    };
+    let Some(sys_name) = b
+        .get("system")
+        .and_then(|e| c.expect_ref(e, DeclKind::System))
+    else {
+        return false;
+    };
+    let Some(sys) = c.model.systems.iter().find(|s| s.name == sys_name).cloned() else {
+        return false;
+    };
     let n = sys.states.size;
     let dm = match b.get("D") {
         Some(e) => {
@@ -190,21 +295,49 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
     };
     let nd = dm.cols;
     let disturbance = match b.get("disturbance") {
-        None => Bounds { lower: vec![0.0; nd], upper: vec![0.0; nd] },
+        None => Bounds {
+            lower: vec![0.0; nd],
+            upper: vec![0.0; nd],
+        },
         Some(e) => {
             let bounds = match &e.kind {
                 ExprKind::PlusMinus(..) => match c.eval_const(e, &mut Scope::default()) {
                     Some(crate::check::Value::Interval(ce, h)) => {
-                        let cv = c.vector_from(ce, e.span, "the disturbance centre", Some(nd), &Dim::NONE, false, None);
-                        let hv = c.vector_from(h, e.span, "the disturbance half-width", Some(nd), &Dim::NONE, false, None);
-                        let (Some(cv), Some(hv)) = (cv, hv) else { return false };
-                        Bounds { lower: cv.iter().zip(&hv).map(|(a, b)| a - b).collect(), upper: cv.iter().zip(&hv).map(|(a, b)| a + b).collect() }
+                        let cv = c.vector_from(
+                            ce,
+                            e.span,
+                            "the disturbance centre",
+                            Some(nd),
+                            &Dim::NONE,
+                            false,
+                            None,
+                        );
+                        let hv = c.vector_from(
+                            h,
+                            e.span,
+                            "the disturbance half-width",
+                            Some(nd),
+                            &Dim::NONE,
+                            false,
+                            None,
+                        );
+                        let (Some(cv), Some(hv)) = (cv, hv) else {
+                            return false;
+                        };
+                        Bounds {
+                            lower: cv.iter().zip(&hv).map(|(a, b)| a - b).collect(),
+                            upper: cv.iter().zip(&hv).map(|(a, b)| a + b).collect(),
+                        }
                     }
                     _ => return false,
                 },
                 _ => match super::sets::set_expr(c, e) {
                     Some((SetKind::Box { lower, upper }, k, _)) => {
-                        let (lower, upper) = if k == 1 && nd > 1 { (vec![lower[0]; nd], vec![upper[0]; nd]) } else { (lower, upper) };
+                        let (lower, upper) = if k == 1 && nd > 1 {
+                            (vec![lower[0]; nd], vec![upper[0]; nd])
+                        } else {
+                            (lower, upper)
+                        };
                         if lower.len() != nd {
                             c.error(Error::new(codes::SHAPE, format!("the disturbance box has {k} elements but the plant's `D` has {nd} columns"), e.span).label(format!("{k} elements")));
                             return false;
@@ -212,7 +345,14 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
                         Bounds { lower, upper }
                     }
                     Some(_) => {
-                        c.error(Error::new(codes::UNSUPPORTED, "a plant disturbance must be a box or an interval", e.span).label("sampled uniformly between its bounds"));
+                        c.error(
+                            Error::new(
+                                codes::UNSUPPORTED,
+                                "a plant disturbance must be a box or an interval",
+                                e.span,
+                            )
+                            .label("sampled uniformly between its bounds"),
+                        );
                         return false;
                     }
                     None => return false,
@@ -221,18 +361,39 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
             bounds
         }
     };
-    c.model.plants.push(Plant { name: d.name.name.clone(), plant: PlantKind::Linear { system: sys_name, d: dm, disturbance }, span: d.name.span });
+    c.model.plants.push(Plant {
+        name: d.name.name.clone(),
+        plant: PlantKind::Linear {
+            system: sys_name,
+            d: dm,
+            disturbance,
+        },
+        span: d.name.span,
+    });
     true
 }
 
 fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
-    let DeclBody::Block(stmts) = &d.body else { return false };
+    let DeclBody::Block(stmts) = &d.body else {
+        return false;
+    };
     let mut ok = true;
     // (kind, signal, absolute, value expression)
     let mut decls: Vec<(DeclareKind, Signal, bool, Option<&Expr>)> = Vec::new();
     for s in stmts {
-        if let StmtKind::Declare { kind, kind_span, items } = &s.kind {
-            if !matches!(kind, DeclareKind::State | DeclareKind::Input | DeclareKind::Disturbance | DeclareKind::Param) {
+        if let StmtKind::Declare {
+            kind,
+            kind_span,
+            items,
+        } = &s.kind
+        {
+            if !matches!(
+                kind,
+                DeclareKind::State
+                    | DeclareKind::Input
+                    | DeclareKind::Disturbance
+                    | DeclareKind::Param
+            ) {
                 c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a plant", kind.word()), *kind_span).label("not allowed in a plant").note("a plant declares `state`, `input`, `disturbance` and `param` scalars, `der(x) = ...` for each state, and bounds"));
                 ok = false;
                 continue;
@@ -241,21 +402,58 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
                 let (sig, good, abs) = signal(c, it, *kind);
                 ok &= good;
                 if sig.size != 1 {
-                    c.error(Error::new(codes::SHAPE, "the signals of an ODE plant are scalars", it.span).label(format!("{} elements", sig.size)).help("declare one scalar per signal"));
+                    c.error(
+                        Error::new(
+                            codes::SHAPE,
+                            "the signals of an ODE plant are scalars",
+                            it.span,
+                        )
+                        .label(format!("{} elements", sig.size))
+                        .help("declare one scalar per signal"),
+                    );
                     ok = false;
                 }
                 if let Some(prev) = decls.iter().find(|x| x.1.name == sig.name) {
-                    c.error(Error::new(codes::DUPLICATE, format!("`{}` is declared twice", sig.name), sig.span).label("declared again").secondary(prev.1.span, "first declared here"));
+                    c.error(
+                        Error::new(
+                            codes::DUPLICATE,
+                            format!("`{}` is declared twice", sig.name),
+                            sig.span,
+                        )
+                        .label("declared again")
+                        .secondary(prev.1.span, "first declared here"),
+                    );
                     ok = false;
                     continue;
                 }
                 if matches!(kind, DeclareKind::State | DeclareKind::Param) && it.value.is_none() {
-                    c.error(Error::new(codes::MISSING_ARG, format!("the {} `{}` needs a value", kind.word(), sig.name), it.span).label(format!("write `{} {} = ...`", kind.word(), sig.name)));
+                    c.error(
+                        Error::new(
+                            codes::MISSING_ARG,
+                            format!("the {} `{}` needs a value", kind.word(), sig.name),
+                            it.span,
+                        )
+                        .label(format!(
+                            "write `{} {} = ...`",
+                            kind.word(),
+                            sig.name
+                        )),
+                    );
                     ok = false;
                 }
                 if matches!(kind, DeclareKind::Input | DeclareKind::Disturbance) {
                     if let Some(v) = &it.value {
-                        c.error(Error::new(codes::STRUCTURE, format!("an {} has no value; the controller or the scenario sets it", kind.word()), v.span).label("not allowed here"));
+                        c.error(
+                            Error::new(
+                                codes::STRUCTURE,
+                                format!(
+                                    "an {} has no value; the controller or the scenario sets it",
+                                    kind.word()
+                                ),
+                                v.span,
+                            )
+                            .label("not allowed here"),
+                        );
                         ok = false;
                     }
                 }
@@ -263,18 +461,45 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
             }
         }
     }
-    let order = [DeclareKind::State, DeclareKind::Input, DeclareKind::Disturbance, DeclareKind::Param];
+    let order = [
+        DeclareKind::State,
+        DeclareKind::Input,
+        DeclareKind::Disturbance,
+        DeclareKind::Param,
+    ];
     let mut slots: Vec<(DeclareKind, Signal, bool, Option<&Expr>)> = Vec::new();
     for k in order {
         slots.extend(decls.iter().filter(|x| x.0 == k).cloned());
     }
-    let vars: Vec<LocalVar> = slots.iter().enumerate().map(|(i, (_, s, abs, _))| LocalVar { name: s.name.clone(), ty: Ty::scalar(s.dim, *abs), span: s.span, id: i }).collect();
-    let by_kind = |k: DeclareKind| slots.iter().filter(|x| x.0 == k).map(|x| x.1.clone()).collect::<Vec<_>>();
+    let vars: Vec<LocalVar> = slots
+        .iter()
+        .enumerate()
+        .map(|(i, (_, s, abs, _))| LocalVar {
+            name: s.name.clone(),
+            ty: Ty::scalar(s.dim, *abs),
+            span: s.span,
+            id: i,
+        })
+        .collect();
+    let by_kind = |k: DeclareKind| {
+        slots
+            .iter()
+            .filter(|x| x.0 == k)
+            .map(|x| x.1.clone())
+            .collect::<Vec<_>>()
+    };
     let states = by_kind(DeclareKind::State);
     let inputs = by_kind(DeclareKind::Input);
     let dists = by_kind(DeclareKind::Disturbance);
     if states.is_empty() {
-        c.error(Error::new(codes::STRUCTURE, format!("plant `{}` declares no states", d.name.name), d.name.span).label("missing `state x = ...`"));
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                format!("plant `{}` declares no states", d.name.name),
+                d.name.span,
+            )
+            .label("missing `state x = ...`"),
+        );
         return false;
     }
     let mut initial = Vec::new();
@@ -300,29 +525,65 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
             StmtKind::Declare { .. } => {}
             StmtKind::Assign { target, value } => {
                 let state = match &target.kind {
-                    ExprKind::Call { callee, args } if matches!(&callee.kind, ExprKind::Name(f) if f.name == "der") && args.len() == 1 => match &args[0].value {
-                        crate::syntax::ast::ArgValue::Expr(Expr { kind: ExprKind::Name(x), .. }) => Some(x),
-                        _ => None,
-                    },
+                    ExprKind::Call { callee, args }
+                        if matches!(&callee.kind, ExprKind::Name(f) if f.name == "der")
+                            && args.len() == 1 =>
+                    {
+                        match &args[0].value {
+                            crate::syntax::ast::ArgValue::Expr(Expr {
+                                kind: ExprKind::Name(x),
+                                ..
+                            }) => Some(x),
+                            _ => None,
+                        }
+                    }
                     _ => None,
                 };
                 let Some(x) = state else {
-                    c.error(Error::new(codes::STRUCTURE, "a plant assigns only derivatives, `der(x) = ...`", target.span).label("expected `der(state)`"));
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "a plant assigns only derivatives, `der(x) = ...`",
+                            target.span,
+                        )
+                        .label("expected `der(state)`"),
+                    );
                     ok = false;
                     continue;
                 };
                 let Some(i) = states.iter().position(|s| s.name == x.name) else {
-                    let hint = crate::suggest::closest(&x.name, states.iter().map(|s| s.name.as_str())).map(|s| format!("did you mean `{s}`?"));
-                    c.error(Error::new(codes::UNDEFINED, format!("`{}` is not a state of this plant", x.name), x.span).label("not a state").help_opt(hint));
+                    let hint =
+                        crate::suggest::closest(&x.name, states.iter().map(|s| s.name.as_str()))
+                            .map(|s| format!("did you mean `{s}`?"));
+                    c.error(
+                        Error::new(
+                            codes::UNDEFINED,
+                            format!("`{}` is not a state of this plant", x.name),
+                            x.span,
+                        )
+                        .label("not a state")
+                        .help_opt(hint),
+                    );
                     ok = false;
                     continue;
                 };
                 if derivatives[i].is_some() {
-                    c.error(Error::new(codes::DUPLICATE, format!("`der({})` is given twice", x.name), target.span).label("given again"));
+                    c.error(
+                        Error::new(
+                            codes::DUPLICATE,
+                            format!("`der({})` is given twice", x.name),
+                            target.span,
+                        )
+                        .label("given again"),
+                    );
                     ok = false;
                     continue;
                 }
-                let mut sc = Scope { vars: vars.clone(), context: "plant", ..Default::default() };
+                let mut sc = Scope {
+                    vars: vars.clone(),
+                    context: "plant",
+                    ..Default::default()
+                };
                 let Some(v) = c.eval(value, &mut sc) else {
                     ok = false;
                     continue;
@@ -343,31 +604,60 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
                     continue;
                 }
                 if sym.ty.shape() != (1, 1) {
-                    c.error(Error::new(codes::SHAPE, "a derivative must be a scalar", value.span).label(format!("{} x {}", sym.ty.rows, sym.ty.cols)));
+                    c.error(
+                        Error::new(codes::SHAPE, "a derivative must be a scalar", value.span)
+                            .label(format!("{} x {}", sym.ty.rows, sym.ty.cols)),
+                    );
                     ok = false;
                     continue;
                 }
                 derivatives[i] = Some(sym.e);
             }
-            StmtKind::Constraint { label: None, binders, expr } if binders.is_empty() => {
+            StmtKind::Constraint {
+                label: None,
+                binders,
+                expr,
+            } if binders.is_empty() => {
                 let before = c.errors.len();
                 let mut targets: Vec<BoundTarget> = signals
                     .iter()
                     .zip(sig_bounds.iter_mut())
-                    .map(|((_, s, abs, _), b)| BoundTarget { name: s.name.clone(), size: 1, dim: s.dim, absolute: *abs, span: s.span, bounds: b })
+                    .map(|((_, s, abs, _), b)| BoundTarget {
+                        name: s.name.clone(),
+                        size: 1,
+                        dim: s.dim,
+                        absolute: *abs,
+                        span: s.span,
+                        bounds: b,
+                    })
                     .collect();
                 apply_bound(c, expr, &mut targets);
                 ok &= c.errors.len() == before;
             }
             _ => {
-                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a plant", s.span).label("not allowed in a plant").note("a plant declares signals, `der(x) = ...` for each state, and bounds"));
+                c.error(
+                    Error::new(
+                        codes::STRUCTURE,
+                        "this statement cannot appear in a plant",
+                        s.span,
+                    )
+                    .label("not allowed in a plant")
+                    .note("a plant declares signals, `der(x) = ...` for each state, and bounds"),
+                );
                 ok = false;
             }
         }
     }
     for (i, s) in states.iter().enumerate() {
         if derivatives[i].is_none() && ok {
-            c.error(Error::new(codes::MISSING_ARG, format!("state `{}` has no derivative", s.name), s.span).label(format!("add `der({}) = ...`", s.name)));
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("state `{}` has no derivative", s.name),
+                    s.span,
+                )
+                .label(format!("add `der({}) = ...`", s.name)),
+            );
             ok = false;
         }
     }
@@ -375,10 +665,22 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
         return false;
     }
     let collect = |k: DeclareKind| {
-        let picked: Vec<&Bounds> = signals.iter().zip(&sig_bounds).filter(|(s, _)| s.0 == k).map(|(_, b)| b).collect();
-        Bounds { lower: picked.iter().map(|b| b.lower[0]).collect(), upper: picked.iter().map(|b| b.upper[0]).collect() }
+        let picked: Vec<&Bounds> = signals
+            .iter()
+            .zip(&sig_bounds)
+            .filter(|(s, _)| s.0 == k)
+            .map(|(_, b)| b)
+            .collect();
+        Bounds {
+            lower: picked.iter().map(|b| b.lower[0]).collect(),
+            upper: picked.iter().map(|b| b.upper[0]).collect(),
+        }
     };
-    let (xb, ub, db) = (collect(DeclareKind::State), collect(DeclareKind::Input), collect(DeclareKind::Disturbance));
+    let (xb, ub, db) = (
+        collect(DeclareKind::State),
+        collect(DeclareKind::Input),
+        collect(DeclareKind::Disturbance),
+    );
     c.model.plants.push(Plant {
         name: d.name.name.clone(),
         plant: PlantKind::Ode(OdePlant {

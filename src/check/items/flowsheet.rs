@@ -4,8 +4,14 @@ use crate::check::eval::{FieldResolver, Scope, Sym, Ty, Val};
 use crate::check::value::Value;
 use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
-use crate::ir::{self, Block, Calculator, Component, DesignSpec, Distribution, FeedSpec, Flowsheet, Quantity, ShomateRange, Stream, Study, StudyVar, UnitOp, UnitParam, VaryKind};
-use crate::syntax::ast::{CmpOp, Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, Ident, Sense, Span, StmtKind, VaryRange};
+use crate::ir::{
+    self, Block, Calculator, Component, DesignSpec, Distribution, FeedSpec, Flowsheet, Quantity,
+    ShomateRange, Stream, Study, StudyVar, UnitOp, UnitParam, VaryKind,
+};
+use crate::syntax::ast::{
+    CmpOp, Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, Ident, Sense, Span, StmtKind,
+    VaryRange,
+};
 use crate::units::Dim;
 use std::collections::BTreeMap;
 
@@ -23,7 +29,14 @@ fn block_of<'d>(c: &mut Checker, d: &'d Decl) -> Option<&'d [crate::syntax::ast:
     match &d.body {
         DeclBody::Block(s) => Some(s),
         DeclBody::Expr(e) => {
-            c.error(Error::new(codes::STRUCTURE, format!("a {} is declared with a block `{{ ... }}`", d.kind.word()), e.span).label("expected a block"));
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!("a {} is declared with a block `{{ ... }}`", d.kind.word()),
+                    e.span,
+                )
+                .label("expected a block"),
+            );
             None
         }
     }
@@ -32,7 +45,9 @@ fn block_of<'d>(c: &mut Checker, d: &'d Decl) -> Option<&'d [crate::syntax::ast:
 const SHOMATE: Signature = &[("from", true), ("to", true), ("coeffs", true)];
 
 pub(super) fn check_component(c: &mut Checker, d: &Decl) -> bool {
-    let Some(stmts) = block_of(c, d) else { return false };
+    let Some(stmts) = block_of(c, d) else {
+        return false;
+    };
     let mut ok = true;
     let mut formula = None;
     let mut molar_mass = None;
@@ -41,19 +56,34 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> bool {
     const FIELDS: [&str; 4] = ["formula", "molar_mass", "formation_enthalpy", "shomate"];
     for s in stmts {
         let StmtKind::Assign { target, value } = &s.kind else {
-            c.error(Error::new(codes::STRUCTURE, "a component only sets its data, `field = value`", s.span).label("not allowed in a component").note(format!("a component sets {}", FIELDS.join(", "))));
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    "a component only sets its data, `field = value`",
+                    s.span,
+                )
+                .label("not allowed in a component")
+                .note(format!("a component sets {}", FIELDS.join(", "))),
+            );
             ok = false;
             continue;
         };
         let ExprKind::Name(id) = &target.kind else {
-            c.error(Error::new(codes::STRUCTURE, "expected a component field", target.span).label("cannot assign to this"));
+            c.error(
+                Error::new(codes::STRUCTURE, "expected a component field", target.span)
+                    .label("cannot assign to this"),
+            );
             ok = false;
             continue;
         };
         match id.name.as_str() {
             "formula" => formula = c.string_of(value, "`formula`"),
-            "molar_mass" => molar_mass = c.scalar_of(value, "`molar_mass`", &dim(KG_PER_MOL), false),
-            "formation_enthalpy" => hf = c.scalar_of(value, "`formation_enthalpy`", &dim(J_PER_MOL), false),
+            "molar_mass" => {
+                molar_mass = c.scalar_of(value, "`molar_mass`", &dim(KG_PER_MOL), false)
+            }
+            "formation_enthalpy" => {
+                hf = c.scalar_of(value, "`formation_enthalpy`", &dim(J_PER_MOL), false)
+            }
             "shomate" => {
                 let calls: Vec<&Expr> = match &value.kind {
                     ExprKind::Matrix(rows) => rows.iter().flatten().collect(),
@@ -65,9 +95,18 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> bool {
                         ok = false;
                         continue;
                     };
-                    let ExprKind::Name(f) = &callee.kind else { continue };
+                    let ExprKind::Name(f) = &callee.kind else {
+                        continue;
+                    };
                     if f.name != "shomate" {
-                        c.error(Error::new(codes::UNDEFINED, format!("expected `shomate(...)`, found `{}`", f.name), f.span).label("not a Shomate range"));
+                        c.error(
+                            Error::new(
+                                codes::UNDEFINED,
+                                format!("expected `shomate(...)`, found `{}`", f.name),
+                                f.span,
+                            )
+                            .label("not a Shomate range"),
+                        );
                         ok = false;
                         continue;
                     }
@@ -75,13 +114,37 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> bool {
                         ok = false;
                         continue;
                     };
-                    let t0 = b.get("from").and_then(|e| c.scalar_of(e, "`from`", &Dim::base(3), true));
-                    let t1 = b.get("to").and_then(|e| c.scalar_of(e, "`to`", &Dim::base(3), true));
-                    let co = b.get("coeffs").and_then(|e| c.vector_of(e, "the Shomate coefficients", Some(8), &Dim::NONE, false, None));
+                    let t0 = b
+                        .get("from")
+                        .and_then(|e| c.scalar_of(e, "`from`", &Dim::base(3), true));
+                    let t1 = b
+                        .get("to")
+                        .and_then(|e| c.scalar_of(e, "`to`", &Dim::base(3), true));
+                    let co = b.get("coeffs").and_then(|e| {
+                        c.vector_of(
+                            e,
+                            "the Shomate coefficients",
+                            Some(8),
+                            &Dim::NONE,
+                            false,
+                            None,
+                        )
+                    });
                     match (t0, t1, co) {
-                        (Some(a), Some(z), Some(co)) if a < z => shomate.push(ShomateRange { t_min: a, t_max: z, coeffs: co }),
+                        (Some(a), Some(z), Some(co)) if a < z => shomate.push(ShomateRange {
+                            t_min: a,
+                            t_max: z,
+                            coeffs: co,
+                        }),
                         (Some(_), Some(_), Some(_)) => {
-                            c.error(Error::new(codes::VALUE, "a Shomate range must have `from` below `to`", call.span).label("empty temperature range"));
+                            c.error(
+                                Error::new(
+                                    codes::VALUE,
+                                    "a Shomate range must have `from` below `to`",
+                                    call.span,
+                                )
+                                .label("empty temperature range"),
+                            );
                             ok = false;
                         }
                         _ => ok = false,
@@ -89,27 +152,53 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> bool {
                 }
             }
             other => {
-                let hint = crate::suggest::closest(other, FIELDS).map(|s| format!("did you mean `{s}`?"));
-                c.error(Error::new(codes::UNKNOWN_FIELD, format!("a component has no field `{other}`"), id.span).label("unknown field").note(format!("a component sets {}", FIELDS.join(", "))).help_opt(hint));
+                let hint =
+                    crate::suggest::closest(other, FIELDS).map(|s| format!("did you mean `{s}`?"));
+                c.error(
+                    Error::new(
+                        codes::UNKNOWN_FIELD,
+                        format!("a component has no field `{other}`"),
+                        id.span,
+                    )
+                    .label("unknown field")
+                    .note(format!("a component sets {}", FIELDS.join(", ")))
+                    .help_opt(hint),
+                );
                 ok = false;
             }
         }
     }
     let Some(molar_mass) = molar_mass else {
         if ok {
-            c.error(Error::new(codes::MISSING_ARG, format!("component `{}` has no `molar_mass`", d.name.name), d.name.span).label("missing `molar_mass = ...`"));
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("component `{}` has no `molar_mass`", d.name.name),
+                    d.name.span,
+                )
+                .label("missing `molar_mass = ...`"),
+            );
         }
         return false;
     };
     if !ok {
         return false;
     }
-    c.model.components.push(Component { name: d.name.name.clone(), formula: formula.unwrap_or_else(|| d.name.name.clone()), molar_mass, formation_enthalpy: hf, shomate, span: d.name.span });
+    c.model.components.push(Component {
+        name: d.name.name.clone(),
+        formula: formula.unwrap_or_else(|| d.name.name.clone()),
+        molar_mass,
+        formation_enthalpy: hf,
+        shomate,
+        span: d.name.span,
+    });
     true
 }
 
 pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
-    let Some(stmts) = block_of(c, d) else { return false };
+    let Some(stmts) = block_of(c, d) else {
+        return false;
+    };
     let mut ok = true;
     let mut implementation = None;
     let mut inlets = Vec::new();
@@ -119,13 +208,26 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
     for s in stmts {
         match &s.kind {
-            StmtKind::Assign { target, value } if matches!(&target.kind, ExprKind::Name(id) if id.name == "implementation") => {
+            StmtKind::Assign { target, value } if matches!(&target.kind, ExprKind::Name(id) if id.name == "implementation") =>
+            {
                 implementation = c.string_of(value, "`implementation`");
             }
-            StmtKind::Declare { kind, kind_span, items } => {
+            StmtKind::Declare {
+                kind,
+                kind_span,
+                items,
+            } => {
                 for it in items {
                     if let Some(prev) = seen.get(&it.name.name) {
-                        c.error(Error::new(codes::DUPLICATE, format!("`{}` is declared twice", it.name.name), it.name.span).label("declared again").secondary(*prev, "first declared here"));
+                        c.error(
+                            Error::new(
+                                codes::DUPLICATE,
+                                format!("`{}` is declared twice", it.name.name),
+                                it.name.span,
+                            )
+                            .label("declared again")
+                            .secondary(*prev, "first declared here"),
+                        );
                         ok = false;
                         continue;
                     }
@@ -150,7 +252,13 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
                                         ok = false;
                                         continue;
                                     };
-                                    if !c.check_dim(&format!("the default of `{}`", it.name.name), &dm, absolute, &n, v.span) {
+                                    if !c.check_dim(
+                                        &format!("the default of `{}`", it.name.name),
+                                        &dm,
+                                        absolute,
+                                        &n,
+                                        v.span,
+                                    ) {
                                         ok = false;
                                         continue;
                                     }
@@ -163,7 +271,13 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
                                 }
                                 None => None,
                             };
-                            let p = UnitParam { name: it.name.name.clone(), unit, dim: dm, absolute, default };
+                            let p = UnitParam {
+                                name: it.name.name.clone(),
+                                unit,
+                                dim: dm,
+                                absolute,
+                                default,
+                            };
                             if *kind == DeclareKind::Param {
                                 params.push(p);
                             } else {
@@ -185,14 +299,29 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
     }
     let Some(implementation) = implementation else {
         if ok {
-            c.error(Error::new(codes::MISSING_ARG, format!("unit `{}` does not name its implementation", d.name.name), d.name.span).label("missing `implementation = \"...\"`"));
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("unit `{}` does not name its implementation", d.name.name),
+                    d.name.span,
+                )
+                .label("missing `implementation = \"...\"`"),
+            );
         }
         return false;
     };
     if !ok {
         return false;
     }
-    c.model.units.push(UnitOp { name: d.name.name.clone(), implementation, inlets, outlets, params, results, span: d.name.span });
+    c.model.units.push(UnitOp {
+        name: d.name.name.clone(),
+        implementation,
+        inlets,
+        outlets,
+        params,
+        results,
+        span: d.name.span,
+    });
     true
 }
 
@@ -225,13 +354,28 @@ impl FlowNames {
             "vapor_fraction" => (Dim::NONE, false),
             "enthalpy_flow" => (dim(W), false),
             a if self.components.iter().any(|(n, _)| n == a) => (dim(MOL_PER_S), false),
-            a if a.strip_prefix("x_").or(a.strip_prefix("w_")).is_some_and(|n| self.components.iter().any(|(c, _)| c == n)) => (Dim::NONE, false),
+            a if a
+                .strip_prefix("x_")
+                .or(a.strip_prefix("w_"))
+                .is_some_and(|n| self.components.iter().any(|(c, _)| c == n)) =>
+            {
+                (Dim::NONE, false)
+            }
             _ => return None,
         })
     }
 
     fn attr_names(&self) -> Vec<String> {
-        let mut v: Vec<String> = ["T", "P", "mass_flow", "molar_flow", "vapor_fraction", "enthalpy_flow"].map(String::from).to_vec();
+        let mut v: Vec<String> = [
+            "T",
+            "P",
+            "mass_flow",
+            "molar_flow",
+            "vapor_fraction",
+            "enthalpy_flow",
+        ]
+        .map(String::from)
+        .to_vec();
         for (c, _) in &self.components {
             v.push(c.clone());
             v.push(format!("x_{c}"));
@@ -246,12 +390,20 @@ impl FieldResolver for FlowNames {
         if self.streams.iter().any(|(s, _)| *s == base.name) {
             return Some(match self.stream_attr(&field.name) {
                 Some((dm, absolute)) => {
-                    let var = self.slot(Quantity::Stream { stream: base.name.clone(), attribute: field.name.clone() });
-                    Ok(Sym { e: ir::Expr::Var { var }, ty: Ty::scalar(dm, absolute) })
+                    let var = self.slot(Quantity::Stream {
+                        stream: base.name.clone(),
+                        attribute: field.name.clone(),
+                    });
+                    Ok(Sym {
+                        e: ir::Expr::Var { var },
+                        ty: Ty::scalar(dm, absolute),
+                    })
                 }
                 None => {
                     let names = self.attr_names();
-                    let hint = crate::suggest::closest(&field.name, names.iter().map(String::as_str)).map(|s| format!("did you mean `{s}`?"));
+                    let hint =
+                        crate::suggest::closest(&field.name, names.iter().map(String::as_str))
+                            .map(|s| format!("did you mean `{s}`?"));
                     Err(Error::new(codes::UNKNOWN_FIELD, format!("a stream has no attribute `{}`", field.name), field.span)
                         .label("unknown stream attribute")
                         .note("streams have `T`, `P`, `mass_flow`, `molar_flow`, `vapor_fraction`, `enthalpy_flow`, and per component `C` (molar flow), `x_C` and `w_C` (mole and mass fractions)")
@@ -260,43 +412,108 @@ impl FieldResolver for FlowNames {
             });
         }
         let (_, unit) = self.blocks.iter().find(|(b, _)| *b == base.name)?.clone();
-        Some(match unit.params.iter().chain(unit.results.iter()).find(|p| p.name == field.name) {
-            Some(p) => {
-                let var = self.slot(Quantity::Block { block: base.name.clone(), field: field.name.clone() });
-                Ok(Sym { e: ir::Expr::Var { var }, ty: Ty::scalar(p.dim, p.absolute) })
-            }
-            None => {
-                let hint = crate::suggest::closest(&field.name, unit.params.iter().chain(unit.results.iter()).map(|p| p.name.as_str())).map(|s| format!("did you mean `{s}`?"));
-                Err(Error::new(codes::UNKNOWN_FIELD, format!("block `{}` (a `{}`) has no parameter or result `{}`", base.name, unit.name, field.name), field.span).label("unknown field").secondary(unit.span, format!("`{}` declared here", unit.name)).help_opt(hint))
-            }
-        })
+        Some(
+            match unit
+                .params
+                .iter()
+                .chain(unit.results.iter())
+                .find(|p| p.name == field.name)
+            {
+                Some(p) => {
+                    let var = self.slot(Quantity::Block {
+                        block: base.name.clone(),
+                        field: field.name.clone(),
+                    });
+                    Ok(Sym {
+                        e: ir::Expr::Var { var },
+                        ty: Ty::scalar(p.dim, p.absolute),
+                    })
+                }
+                None => {
+                    let hint = crate::suggest::closest(
+                        &field.name,
+                        unit.params
+                            .iter()
+                            .chain(unit.results.iter())
+                            .map(|p| p.name.as_str()),
+                    )
+                    .map(|s| format!("did you mean `{s}`?"));
+                    Err(Error::new(
+                        codes::UNKNOWN_FIELD,
+                        format!(
+                            "block `{}` (a `{}`) has no parameter or result `{}`",
+                            base.name, unit.name, field.name
+                        ),
+                        field.span,
+                    )
+                    .label("unknown field")
+                    .secondary(unit.span, format!("`{}` declared here", unit.name))
+                    .help_opt(hint))
+                }
+            },
+        )
     }
 
     fn names(&self) -> Vec<String> {
-        self.streams.iter().map(|s| s.0.clone()).chain(self.blocks.iter().map(|b| b.0.clone())).chain(self.outputs.iter().cloned()).collect()
+        self.streams
+            .iter()
+            .map(|s| s.0.clone())
+            .chain(self.blocks.iter().map(|b| b.0.clone()))
+            .chain(self.outputs.iter().cloned())
+            .collect()
     }
 }
 
-const FEED: Signature = &[("T", true), ("P", true), ("mass_flow", false), ("molar_flow", false), ("mass_frac", false), ("mole_frac", false)];
+const FEED: Signature = &[
+    ("T", true),
+    ("P", true),
+    ("mass_flow", false),
+    ("molar_flow", false),
+    ("mass_frac", false),
+    ("mole_frac", false),
+];
 
 fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
     let ExprKind::Call { callee, args } = &e.kind else {
         c.error(Error::new(codes::TYPE, "a stream's value is a feed: `feed(T: ..., P: ..., mass_flow: ..., mole_frac: {...})`", e.span).label("not a feed"));
         return None;
     };
-    let ExprKind::Name(f) = &callee.kind else { return None };
+    let ExprKind::Name(f) = &callee.kind else {
+        return None;
+    };
     if f.name != "feed" {
-        c.error(Error::new(codes::UNDEFINED, format!("expected `feed(...)`, found `{}`", f.name), f.span).label("not a feed"));
+        c.error(
+            Error::new(
+                codes::UNDEFINED,
+                format!("expected `feed(...)`, found `{}`", f.name),
+                f.span,
+            )
+            .label("not a feed"),
+        );
         return None;
     }
     let b = c.bind(f, args, FEED, e.span)?;
-    let t = b.get("T").and_then(|x| c.scalar_of(x, "the feed temperature", &Dim::base(3), true));
-    let p = b.get("P").and_then(|x| c.scalar_of(x, "the feed pressure", &dim(PA), false));
+    let t = b
+        .get("T")
+        .and_then(|x| c.scalar_of(x, "the feed temperature", &Dim::base(3), true));
+    let p = b
+        .get("P")
+        .and_then(|x| c.scalar_of(x, "the feed pressure", &dim(PA), false));
     let (flow, basis) = match (b.get("mass_flow"), b.get("molar_flow")) {
         (Some(m), None) => (c.scalar_of(m, "`mass_flow`", &dim(KG_PER_S), false), "mass"),
-        (None, Some(n)) => (c.scalar_of(n, "`molar_flow`", &dim(MOL_PER_S), false), "mole"),
+        (None, Some(n)) => (
+            c.scalar_of(n, "`molar_flow`", &dim(MOL_PER_S), false),
+            "mole",
+        ),
         _ => {
-            c.error(Error::new(codes::MISSING_ARG, "a feed needs exactly one of `mass_flow` and `molar_flow`", e.span).label("give one flow"));
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    "a feed needs exactly one of `mass_flow` and `molar_flow`",
+                    e.span,
+                )
+                .label("give one flow"),
+            );
             return None;
         }
     };
@@ -304,25 +521,52 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
         (Some(x), None) => (x, "mass"),
         (None, Some(x)) => (x, "mole"),
         _ => {
-            c.error(Error::new(codes::MISSING_ARG, "a feed needs exactly one of `mass_frac` and `mole_frac`", e.span).label("give the composition one way"));
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    "a feed needs exactly one of `mass_frac` and `mole_frac`",
+                    e.span,
+                )
+                .label("give the composition one way"),
+            );
             return None;
         }
     };
     let fracs = match c.eval_const(frac_e, &mut Scope::default())? {
         Value::Record(fields) => fields,
         other => {
-            c.error(Error::new(codes::TYPE, "a composition is a record such as `{N2: 0.79, O2: 0.21}`", frac_e.span).label(format!("found {}", other.describe())));
+            c.error(
+                Error::new(
+                    codes::TYPE,
+                    "a composition is a record such as `{N2: 0.79, O2: 0.21}`",
+                    frac_e.span,
+                )
+                .label(format!("found {}", other.describe())),
+            );
             return None;
         }
     };
     let mut fractions = BTreeMap::new();
-    let ExprKind::Record(written) = &frac_e.kind else { return None };
+    let ExprKind::Record(written) = &frac_e.kind else {
+        return None;
+    };
     let mut ok = true;
     for (k, v) in fracs {
-        let sp = written.iter().find(|(n, _)| n.name == k).map_or(frac_e.span, |(n, _)| n.span);
+        let sp = written
+            .iter()
+            .find(|(n, _)| n.name == k)
+            .map_or(frac_e.span, |(n, _)| n.span);
         if !names.components.iter().any(|(n, _)| *n == k) {
-            let hint = crate::suggest::closest(&k, names.components.iter().map(|(n, _)| n.as_str())).map(|s| format!("did you mean `{s}`?"));
-            c.error(Error::new(codes::UNDEFINED, format!("cannot find component `{k}`"), sp).label("not a declared component").help_opt(hint.or(Some("components come from `use stdlib::components`".into()))));
+            let hint =
+                crate::suggest::closest(&k, names.components.iter().map(|(n, _)| n.as_str()))
+                    .map(|s| format!("did you mean `{s}`?"));
+            c.error(
+                Error::new(codes::UNDEFINED, format!("cannot find component `{k}`"), sp)
+                    .label("not a declared component")
+                    .help_opt(
+                        hint.or(Some("components come from `use stdlib::components`".into())),
+                    ),
+            );
             ok = false;
             continue;
         }
@@ -331,7 +575,14 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
                 fractions.insert(k, n.m.data[0]);
             }
             other => {
-                c.error(Error::new(codes::VALUE, "a fraction must be a dimensionless number in [0, 1]", sp).label(format!("found {}", other.describe())));
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        "a fraction must be a dimensionless number in [0, 1]",
+                        sp,
+                    )
+                    .label(format!("found {}", other.describe())),
+                );
                 ok = false;
             }
         }
@@ -339,18 +590,45 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
     let total: f64 = fractions.values().sum();
     if ok && (total - 1.0).abs() > 1e-6 {
         let t = crate::check::value::fmt_num(total);
-        c.error(Error::new(codes::VALUE, format!("the fractions sum to {t}, not 1"), frac_e.span).label(format!("sum = {t}")));
+        c.error(
+            Error::new(
+                codes::VALUE,
+                format!("the fractions sum to {t}, not 1"),
+                frac_e.span,
+            )
+            .label(format!("sum = {t}")),
+        );
         ok = false;
     }
     let (t, p, flow) = (t?, p?, flow?);
-    ok.then(|| FeedSpec { temperature: t, pressure: p, flow, basis: basis.into(), fractions, fraction_basis: fraction_basis.into() })
+    ok.then(|| FeedSpec {
+        temperature: t,
+        pressure: p,
+        flow,
+        basis: basis.into(),
+        fractions,
+        fraction_basis: fraction_basis.into(),
+    })
 }
 
 /// A quantity that a spec, calculator or study can set: a block parameter or a feed attribute.
-fn settable(c: &mut Checker, e: &Expr, names: &mut FlowNames, feeds: &[String]) -> Option<(Quantity, Dim, bool)> {
-    let mut sc = Scope { fields: Some(names), context: "flowsheet", ..Default::default() };
+fn settable(
+    c: &mut Checker,
+    e: &Expr,
+    names: &mut FlowNames,
+    feeds: &[String],
+) -> Option<(Quantity, Dim, bool)> {
+    let mut sc = Scope {
+        fields: Some(names),
+        context: "flowsheet",
+        ..Default::default()
+    };
     let v = c.eval(e, &mut sc)?;
-    let Val::S(Sym { e: ir::Expr::Var { var }, ty }) = v else {
+    let Val::S(Sym {
+        e: ir::Expr::Var { var },
+        ty,
+    }) = v
+    else {
         c.error(Error::new(codes::TYPE, "expected a block parameter or a feed attribute, such as `B1.T_out` or `air.mass_flow`", e.span).label("not a settable quantity"));
         return None;
     };
@@ -363,11 +641,12 @@ fn settable(c: &mut Checker, e: &Expr, names: &mut FlowNames, feeds: &[String]) 
                 return None;
             }
         }
-        Quantity::Stream { stream, attribute } => {
-            if !feeds.contains(stream) || !["T", "P", "mass_flow", "molar_flow"].contains(&attribute.as_str()) {
-                c.error(Error::new(codes::STRUCTURE, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
-                return None;
-            }
+        Quantity::Stream { stream, attribute }
+            if !feeds.contains(stream)
+                || !["T", "P", "mass_flow", "molar_flow"].contains(&attribute.as_str()) =>
+        {
+            c.error(Error::new(codes::STRUCTURE, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
+            return None;
         }
         _ => {}
     }
@@ -375,24 +654,54 @@ fn settable(c: &mut Checker, e: &Expr, names: &mut FlowNames, feeds: &[String]) 
 }
 
 fn flow_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames) -> Option<Sym> {
-    let mut sc = Scope { fields: Some(names), context: "flowsheet", ..Default::default() };
+    let mut sc = Scope {
+        fields: Some(names),
+        context: "flowsheet",
+        ..Default::default()
+    };
     let v = c.eval(e, &mut sc)?;
     c.lift(v, e.span)
 }
 
 pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
-    let Some(stmts) = block_of(c, d) else { return false };
+    let Some(stmts) = block_of(c, d) else {
+        return false;
+    };
     let mut ok = true;
-    let components: Vec<(String, f64)> = c.model.components.iter().map(|k| (k.name.clone(), k.molar_mass)).collect();
-    let mut names = FlowNames { streams: vec![], blocks: vec![], components, outputs: vec![], quantities: vec![] };
+    let components: Vec<(String, f64)> = c
+        .model
+        .components
+        .iter()
+        .map(|k| (k.name.clone(), k.molar_mass))
+        .collect();
+    let mut names = FlowNames {
+        streams: vec![],
+        blocks: vec![],
+        components,
+        outputs: vec![],
+        quantities: vec![],
+    };
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
     let mut stream_decls = Vec::new();
     let mut block_decls = Vec::new();
     for s in stmts {
-        if let StmtKind::Declare { kind, kind_span, items } = &s.kind {
+        if let StmtKind::Declare {
+            kind,
+            kind_span,
+            items,
+        } = &s.kind
+        {
             for it in items {
                 if let Some(prev) = seen.get(&it.name.name) {
-                    c.error(Error::new(codes::DUPLICATE, format!("`{}` is declared twice", it.name.name), it.name.span).label("declared again").secondary(*prev, "first declared here"));
+                    c.error(
+                        Error::new(
+                            codes::DUPLICATE,
+                            format!("`{}` is declared twice", it.name.name),
+                            it.name.span,
+                        )
+                        .label("declared again")
+                        .secondary(*prev, "first declared here"),
+                    );
                     ok = false;
                     continue;
                 }
@@ -423,7 +732,11 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
             }
             None => None,
         };
-        streams.push(Stream { name: it.name.name.clone(), feed: f, span: it.name.span });
+        streams.push(Stream {
+            name: it.name.name.clone(),
+            feed: f,
+            span: it.name.span,
+        });
     }
     // Blocks: each port bound to a stream; each stream made by at most one outlet and used by at
     // most one inlet.
@@ -431,8 +744,22 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
     let mut consumer: BTreeMap<String, Span> = BTreeMap::new();
     let mut blocks = Vec::new();
     for it in &block_decls {
-        let Some(Expr { kind: ExprKind::Call { callee, args }, span }) = &it.value else {
-            c.error(Error::new(codes::MISSING_ARG, format!("block `{}` needs a unit: `block {} = Unit(port: stream, param: value)`", it.name.name, it.name.name), it.name.span).label("no unit given"));
+        let Some(Expr {
+            kind: ExprKind::Call { callee, args },
+            span,
+        }) = &it.value
+        else {
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!(
+                        "block `{}` needs a unit: `block {} = Unit(port: stream, param: value)`",
+                        it.name.name, it.name.name
+                    ),
+                    it.name.span,
+                )
+                .label("no unit given"),
+            );
             ok = false;
             continue;
         };
@@ -440,14 +767,22 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
             ok = false;
             continue;
         };
-        let Some(unit) = c.model.units.iter().find(|u| u.name == unit_name).cloned() else { continue };
-        let ExprKind::Name(f) = &callee.kind else { continue };
+        let Some(unit) = c.model.units.iter().find(|u| u.name == unit_name).cloned() else {
+            continue;
+        };
+        let ExprKind::Name(f) = &callee.kind else {
+            continue;
+        };
         let sig: Vec<(&str, bool)> = unit
             .inlets
             .iter()
             .chain(unit.outlets.iter())
             .map(|p| (p.as_str(), true))
-            .chain(unit.params.iter().map(|p| (p.name.as_str(), p.default.is_none())))
+            .chain(
+                unit.params
+                    .iter()
+                    .map(|p| (p.name.as_str(), p.default.is_none())),
+            )
             .collect();
         let Some(b) = c.bind(f, args, &sig, *span) else {
             ok = false;
@@ -458,13 +793,32 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
         for port in unit.inlets.iter().chain(unit.outlets.iter()) {
             let Some(se) = b.get(port) else { continue };
             let ExprKind::Name(sid) = &se.kind else {
-                c.error(Error::new(codes::TYPE, format!("port `{port}` takes a stream name"), se.span).label("not a stream"));
+                c.error(
+                    Error::new(
+                        codes::TYPE,
+                        format!("port `{port}` takes a stream name"),
+                        se.span,
+                    )
+                    .label("not a stream"),
+                );
                 ok = false;
                 continue;
             };
             if !names.streams.iter().any(|(s, _)| *s == sid.name) {
-                let hint = crate::suggest::closest(&sid.name, names.streams.iter().map(|(s, _)| s.as_str())).map(|s| format!("did you mean `{s}`?"));
-                c.error(Error::new(codes::UNDEFINED, format!("cannot find stream `{}`", sid.name), sid.span).label("not a stream of this flowsheet").help_opt(hint.or(Some(format!("declare it with `stream {}`", sid.name)))));
+                let hint = crate::suggest::closest(
+                    &sid.name,
+                    names.streams.iter().map(|(s, _)| s.as_str()),
+                )
+                .map(|s| format!("did you mean `{s}`?"));
+                c.error(
+                    Error::new(
+                        codes::UNDEFINED,
+                        format!("cannot find stream `{}`", sid.name),
+                        sid.span,
+                    )
+                    .label("not a stream of this flowsheet")
+                    .help_opt(hint.or(Some(format!("declare it with `stream {}`", sid.name)))),
+                );
                 ok = false;
                 continue;
             }
@@ -472,16 +826,39 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
             let table = if is_out { &mut producer } else { &mut consumer };
             if let Some(prev) = table.get(&sid.name) {
                 c.error(
-                    Error::new(codes::STRUCTURE, format!("stream `{}` is {} by two ports", sid.name, if is_out { "produced" } else { "consumed" }), sid.span)
-                        .label(if is_out { "second producer" } else { "second consumer" })
-                        .secondary(*prev, "first connected here")
-                        .help(if is_out { "each stream comes from one outlet; mix streams with a mixer block" } else { "each stream goes to one inlet; split it with a splitter block" }),
+                    Error::new(
+                        codes::STRUCTURE,
+                        format!(
+                            "stream `{}` is {} by two ports",
+                            sid.name,
+                            if is_out { "produced" } else { "consumed" }
+                        ),
+                        sid.span,
+                    )
+                    .label(if is_out {
+                        "second producer"
+                    } else {
+                        "second consumer"
+                    })
+                    .secondary(*prev, "first connected here")
+                    .help(if is_out {
+                        "each stream comes from one outlet; mix streams with a mixer block"
+                    } else {
+                        "each stream goes to one inlet; split it with a splitter block"
+                    }),
                 );
                 ok = false;
                 continue;
             }
             if is_out && feeds.contains(&sid.name) {
-                c.error(Error::new(codes::STRUCTURE, format!("feed stream `{}` cannot be produced by a block", sid.name), sid.span).label("a feed has its own conditions"));
+                c.error(
+                    Error::new(
+                        codes::STRUCTURE,
+                        format!("feed stream `{}` cannot be produced by a block", sid.name),
+                        sid.span,
+                    )
+                    .label("a feed has its own conditions"),
+                );
                 ok = false;
                 continue;
             }
@@ -495,7 +872,13 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
                         ok = false;
                         continue;
                     };
-                    if c.check_dim(&format!("`{}` of `{}`", p.name, unit.name), &p.dim, p.absolute, &n, v.span) {
+                    if c.check_dim(
+                        &format!("`{}` of `{}`", p.name, unit.name),
+                        &p.dim,
+                        p.absolute,
+                        &n,
+                        v.span,
+                    ) {
                         params.insert(p.name.clone(), n.m);
                     } else {
                         ok = false;
@@ -509,14 +892,35 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
             }
         }
         names.blocks.push((it.name.name.clone(), unit.clone()));
-        blocks.push(Block { name: it.name.name.clone(), unit: unit.name.clone(), connections, params, span: it.name.span });
+        blocks.push(Block {
+            name: it.name.name.clone(),
+            unit: unit.name.clone(),
+            connections,
+            params,
+            span: it.name.span,
+        });
     }
     for (s, sp) in &names.streams {
         if !producer.contains_key(s) && !consumer.contains_key(s) && !feeds.contains(s) {
-            c.error(Error::new(codes::STRUCTURE, format!("stream `{s}` is not connected to any block"), *sp).label("unused stream"));
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!("stream `{s}` is not connected to any block"),
+                    *sp,
+                )
+                .label("unused stream"),
+            );
             ok = false;
         } else if !producer.contains_key(s) && !feeds.contains(s) {
-            c.error(Error::new(codes::STRUCTURE, format!("stream `{s}` is neither a feed nor produced by a block"), *sp).label("nothing makes this stream").help(format!("give it feed conditions: `stream {s} = feed(...)`")));
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!("stream `{s}` is neither a feed nor produced by a block"),
+                    *sp,
+                )
+                .label("nothing makes this stream")
+                .help(format!("give it feed conditions: `stream {s} = feed(...)`")),
+            );
             ok = false;
         }
     }
@@ -526,14 +930,33 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
     for s in stmts {
         match &s.kind {
             StmtKind::Declare { .. } => {}
-            StmtKind::Spec { target, vary, lo, hi } => {
+            StmtKind::Spec {
+                target,
+                vary,
+                lo,
+                hi,
+            } => {
                 let ExprKind::Compare(ops, cmp) = &target.kind else {
-                    c.error(Error::new(codes::STRUCTURE, "a design spec is an equality `a == b`", target.span).label("expected `==`"));
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "a design spec is an equality `a == b`",
+                            target.span,
+                        )
+                        .label("expected `==`"),
+                    );
                     ok = false;
                     continue;
                 };
                 if cmp.len() != 1 || cmp[0].0 != CmpOp::Eq {
-                    c.error(Error::new(codes::STRUCTURE, "a design spec is one equality `a == b`", target.span).label("expected a single `==`"));
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "a design spec is one equality `a == b`",
+                            target.span,
+                        )
+                        .label("expected a single `==`"),
+                    );
                     ok = false;
                     continue;
                 }
@@ -545,7 +968,19 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
                     continue;
                 };
                 if l.ty.dim != r.ty.dim {
-                    c.error(Error::new(codes::DIMENSION, format!("the two sides of the spec are in {} and {}", l.ty.dim, r.ty.dim), cmp[0].1).label("dimensions differ").secondary(ops[0].span, format!("in {}", l.ty.dim)).secondary(ops[1].span, format!("in {}", r.ty.dim)));
+                    c.error(
+                        Error::new(
+                            codes::DIMENSION,
+                            format!(
+                                "the two sides of the spec are in {} and {}",
+                                l.ty.dim, r.ty.dim
+                            ),
+                            cmp[0].1,
+                        )
+                        .label("dimensions differ")
+                        .secondary(ops[0].span, format!("in {}", l.ty.dim))
+                        .secondary(ops[1].span, format!("in {}", r.ty.dim)),
+                    );
                     ok = false;
                     continue;
                 }
@@ -556,11 +991,25 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
                     continue;
                 };
                 if lo_v >= hi_v {
-                    c.error(Error::new(codes::VALUE, "the limits of a spec variable must be increasing", lo.span.to(hi.span)).label("empty interval"));
+                    c.error(
+                        Error::new(
+                            codes::VALUE,
+                            "the limits of a spec variable must be increasing",
+                            lo.span.to(hi.span),
+                        )
+                        .label("empty interval"),
+                    );
                     ok = false;
                     continue;
                 }
-                specs.push(DesignSpec { target: l.e, value: r.e, vary: q, lo: lo_v, hi: hi_v, span: s.span });
+                specs.push(DesignSpec {
+                    target: l.e,
+                    value: r.e,
+                    vary: q,
+                    lo: lo_v,
+                    hi: hi_v,
+                    span: s.span,
+                });
             }
             StmtKind::Calc { target, value } => {
                 let t = settable(c, target, &mut names, &feeds);
@@ -570,27 +1019,59 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
                     continue;
                 };
                 if v.ty.dim != td || (td.is_temperature() && v.ty.absolute != tabs) {
-                    c.error(Error::new(codes::DIMENSION, format!("the calculator sets a quantity in {td} to a value in {}", v.ty.dim), value.span).label(format!("in {}", v.ty.dim)).secondary(target.span, format!("in {td}")));
+                    c.error(
+                        Error::new(
+                            codes::DIMENSION,
+                            format!(
+                                "the calculator sets a quantity in {td} to a value in {}",
+                                v.ty.dim
+                            ),
+                            value.span,
+                        )
+                        .label(format!("in {}", v.ty.dim))
+                        .secondary(target.span, format!("in {td}")),
+                    );
                     ok = false;
                     continue;
                 }
-                calculators.push(Calculator { target: q, value: v.e, span: s.span });
+                calculators.push(Calculator {
+                    target: q,
+                    value: v.e,
+                    span: s.span,
+                });
             }
             StmtKind::Assign { target, value } => {
                 let ExprKind::Name(id) = &target.kind else {
-                    c.error(Error::new(codes::STRUCTURE, "a flowsheet output is named: `profit = ...`", target.span).label("expected a name").help("set block parameters in the block's arguments, or with `calc`"));
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "a flowsheet output is named: `profit = ...`",
+                            target.span,
+                        )
+                        .label("expected a name")
+                        .help("set block parameters in the block's arguments, or with `calc`"),
+                    );
                     ok = false;
                     continue;
                 };
                 if let Some(prev) = seen.get(&id.name) {
-                    c.error(Error::new(codes::DUPLICATE, format!("`{}` is declared twice", id.name), id.span).label("declared again").secondary(*prev, "first declared here"));
+                    c.error(
+                        Error::new(
+                            codes::DUPLICATE,
+                            format!("`{}` is declared twice", id.name),
+                            id.span,
+                        )
+                        .label("declared again")
+                        .secondary(*prev, "first declared here"),
+                    );
                     ok = false;
                     continue;
                 }
                 seen.insert(id.name.clone(), id.span);
                 match flow_expr(c, value, &mut names) {
                     Some(v) => {
-                        c.output_dims.insert((d.name.name.clone(), id.name.clone()), v.ty.dim);
+                        c.output_dims
+                            .insert((d.name.name.clone(), id.name.clone()), v.ty.dim);
                         names.outputs.push(id.name.clone());
                         outputs.push((id.name.clone(), v.e));
                     }
@@ -607,7 +1088,16 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
     if !ok {
         return false;
     }
-    c.model.flowsheets.push(Flowsheet { name: d.name.name.clone(), quantities: names.quantities, streams, blocks, specs, calculators, outputs, span: d.name.span });
+    c.model.flowsheets.push(Flowsheet {
+        name: d.name.name.clone(),
+        quantities: names.quantities,
+        streams,
+        blocks,
+        specs,
+        calculators,
+        outputs,
+        span: d.name.span,
+    });
     true
 }
 
@@ -617,25 +1107,53 @@ const TRIANGULAR: Signature = &[("lo", true), ("mode", true), ("hi", true)];
 
 fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option<Distribution> {
     let ExprKind::Call { callee, args } = &e.kind else {
-        c.error(Error::new(codes::TYPE, "expected a distribution: `normal(...)`, `uniform(...)` or `triangular(...)`", e.span).label("not a distribution"));
+        c.error(
+            Error::new(
+                codes::TYPE,
+                "expected a distribution: `normal(...)`, `uniform(...)` or `triangular(...)`",
+                e.span,
+            )
+            .label("not a distribution"),
+        );
         return None;
     };
-    let ExprKind::Name(f) = &callee.kind else { return None };
-    let q = |c: &mut Checker, x: Option<&Expr>, what: &str| x.and_then(|x| c.scalar_of(x, what, want, absolute));
+    let ExprKind::Name(f) = &callee.kind else {
+        return None;
+    };
+    let q = |c: &mut Checker, x: Option<&Expr>, what: &str| {
+        x.and_then(|x| c.scalar_of(x, what, want, absolute))
+    };
     match f.name.as_str() {
         "normal" => {
             let b = c.bind(f, args, NORMAL, e.span)?;
             let mean = q(c, b.get("mean"), "the mean")?;
             let sd = match (b.get("sd"), b.get("rsd")) {
                 (Some(s), None) => c.scalar_of(s, "the standard deviation", want, false)?,
-                (None, Some(r)) => c.scalar_of(r, "the relative standard deviation", &Dim::NONE, false)? * mean.abs(),
+                (None, Some(r)) => {
+                    c.scalar_of(r, "the relative standard deviation", &Dim::NONE, false)?
+                        * mean.abs()
+                }
                 _ => {
-                    c.error(Error::new(codes::MISSING_ARG, "`normal` needs exactly one of `sd` and `rsd`", e.span).label("give the spread one way"));
+                    c.error(
+                        Error::new(
+                            codes::MISSING_ARG,
+                            "`normal` needs exactly one of `sd` and `rsd`",
+                            e.span,
+                        )
+                        .label("give the spread one way"),
+                    );
                     return None;
                 }
             };
             if sd < 0.0 {
-                c.error(Error::new(codes::VALUE, "a standard deviation must not be negative", e.span).label(format!("sd = {sd}")));
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        "a standard deviation must not be negative",
+                        e.span,
+                    )
+                    .label(format!("sd = {sd}")),
+                );
                 return None;
             }
             Some(Distribution::Normal { mean, sd })
@@ -645,7 +1163,9 @@ fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option
             let lo = q(c, b.get("lo"), "`lo`")?;
             let hi = q(c, b.get("hi"), "`hi`")?;
             if lo > hi {
-                c.error(Error::new(codes::VALUE, "`lo` is above `hi`", e.span).label("empty range"));
+                c.error(
+                    Error::new(codes::VALUE, "`lo` is above `hi`", e.span).label("empty range"),
+                );
                 return None;
             }
             Some(Distribution::Uniform { lo, hi })
@@ -656,34 +1176,121 @@ fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option
             let mode = q(c, b.get("mode"), "`mode`")?;
             let hi = q(c, b.get("hi"), "`hi`")?;
             if !(lo <= mode && mode <= hi) {
-                c.error(Error::new(codes::VALUE, "a triangular distribution needs lo <= mode <= hi", e.span).label("out of order"));
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        "a triangular distribution needs lo <= mode <= hi",
+                        e.span,
+                    )
+                    .label("out of order"),
+                );
                 return None;
             }
             Some(Distribution::Triangular { lo, mode, hi })
         }
         other => {
-            let hint = crate::suggest::closest(other, ["normal", "uniform", "triangular"]).map(|s| format!("did you mean `{s}`?"));
-            c.error(Error::new(codes::UNDEFINED, format!("`{other}` is not a distribution"), f.span).label("unknown distribution").help_opt(hint));
+            let hint = crate::suggest::closest(other, ["normal", "uniform", "triangular"])
+                .map(|s| format!("did you mean `{s}`?"));
+            c.error(
+                Error::new(
+                    codes::UNDEFINED,
+                    format!("`{other}` is not a distribution"),
+                    f.span,
+                )
+                .label("unknown distribution")
+                .help_opt(hint),
+            );
             None
         }
     }
 }
 
 pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
-    let Some(stmts) = block_of(c, d) else { return false };
-    let Some(on) = &d.on else {
-        c.error(Error::new(codes::MISSING_ARG, format!("study `{}` does not say which flowsheet it studies", d.name.name), d.name.span).label(format!("write `study {} on flowsheet_name {{ ... }}`", d.name.name)));
+    let Some(stmts) = block_of(c, d) else {
         return false;
     };
-    let on_expr = Expr { kind: ExprKind::Name(on.clone()), span: on.span };
-    let Some(fs_name) = c.expect_ref(&on_expr, DeclKind::Flowsheet) else { return false };
-    let Some(fs) = c.model.flowsheets.iter().find(|f| f.name == fs_name).cloned() else { return false };
-    let components: Vec<(String, f64)> = c.model.components.iter().map(|k| (k.name.clone(), k.molar_mass)).collect();
-    let blocks = fs.blocks.iter().filter_map(|b| c.model.units.iter().find(|u| u.name == b.unit).map(|u| (b.name.clone(), u.clone()))).collect();
-    let mut names = FlowNames { streams: fs.streams.iter().map(|s| (s.name.clone(), s.span)).collect(), blocks, components, outputs: fs.outputs.iter().map(|o| o.0.clone()).collect(), quantities: vec![] };
-    let feeds: Vec<String> = fs.streams.iter().filter(|s| s.feed.is_some()).map(|s| s.name.clone()).collect();
+    let Some(on) = &d.on else {
+        c.error(
+            Error::new(
+                codes::MISSING_ARG,
+                format!(
+                    "study `{}` does not say which flowsheet it studies",
+                    d.name.name
+                ),
+                d.name.span,
+            )
+            .label(format!(
+                "write `study {} on flowsheet_name {{ ... }}`",
+                d.name.name
+            )),
+        );
+        return false;
+    };
+    let on_expr = Expr {
+        kind: ExprKind::Name(on.clone()),
+        span: on.span,
+    };
+    let Some(fs_name) = c.expect_ref(&on_expr, DeclKind::Flowsheet) else {
+        return false;
+    };
+    let Some(fs) = c
+        .model
+        .flowsheets
+        .iter()
+        .find(|f| f.name == fs_name)
+        .cloned()
+    else {
+        return false;
+    };
+    let components: Vec<(String, f64)> = c
+        .model
+        .components
+        .iter()
+        .map(|k| (k.name.clone(), k.molar_mass))
+        .collect();
+    let blocks = fs
+        .blocks
+        .iter()
+        .filter_map(|b| {
+            c.model
+                .units
+                .iter()
+                .find(|u| u.name == b.unit)
+                .map(|u| (b.name.clone(), u.clone()))
+        })
+        .collect();
+    let mut names = FlowNames {
+        streams: fs
+            .streams
+            .iter()
+            .map(|s| (s.name.clone(), s.span))
+            .collect(),
+        blocks,
+        components,
+        outputs: fs.outputs.iter().map(|o| o.0.clone()).collect(),
+        quantities: vec![],
+    };
+    let feeds: Vec<String> = fs
+        .streams
+        .iter()
+        .filter(|s| s.feed.is_some())
+        .map(|s| s.name.clone())
+        .collect();
     let mut ok = true;
-    let mut study = Study { name: d.name.name.clone(), flowsheet: fs_name.clone(), quantities: vec![], vary: vec![], samples: vec![], objective: None, constraints: vec![], report: vec![], runs: None, seed: None, method: None, span: d.name.span };
+    let mut study = Study {
+        name: d.name.name.clone(),
+        flowsheet: fs_name.clone(),
+        quantities: vec![],
+        vary: vec![],
+        samples: vec![],
+        objective: None,
+        constraints: vec![],
+        report: vec![],
+        runs: None,
+        seed: None,
+        method: None,
+        span: d.name.span,
+    };
     for s in stmts {
         match &s.kind {
             StmtKind::Vary { target, range } => {
@@ -693,11 +1300,21 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
                 };
                 let r = match range {
                     VaryRange::Within(lo, hi) => {
-                        let (l, h) = (c.scalar_of(lo, "the lower limit", &vd, vabs), c.scalar_of(hi, "the upper limit", &vd, vabs));
+                        let (l, h) = (
+                            c.scalar_of(lo, "the lower limit", &vd, vabs),
+                            c.scalar_of(hi, "the upper limit", &vd, vabs),
+                        );
                         match (l, h) {
                             (Some(l), Some(h)) if l < h => Some(VaryKind::Within { lo: l, hi: h }),
                             (Some(_), Some(_)) => {
-                                c.error(Error::new(codes::VALUE, "the limits must be increasing", lo.span.to(hi.span)).label("empty interval"));
+                                c.error(
+                                    Error::new(
+                                        codes::VALUE,
+                                        "the limits must be increasing",
+                                        lo.span.to(hi.span),
+                                    )
+                                    .label("empty interval"),
+                                );
                                 None
                             }
                             _ => None,
@@ -711,7 +1328,11 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
                             None => Some(7),
                         };
                         match (f, t, n) {
-                            (Some(f), Some(t), Some(n)) => Some(VaryKind::Steps { from: f, to: t, steps: n }),
+                            (Some(f), Some(t), Some(n)) => Some(VaryKind::Steps {
+                                from: f,
+                                to: t,
+                                steps: n,
+                            }),
                             _ => None,
                         }
                     }
@@ -723,10 +1344,18 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
             }
             StmtKind::Sample { target, dist } => {
                 let (q, vd, vabs) = match &target.kind {
-                    ExprKind::Name(id) if c.global_kind(&id.name).as_deref() == Some("a constant") => {
+                    ExprKind::Name(id)
+                        if c.global_kind(&id.name).as_deref() == Some("a constant") =>
+                    {
                         let mut sc = Scope::default();
                         match c.eval_num(target, &mut sc) {
-                            Some(n) => (Quantity::Const { name: id.name.clone() }, n.dim, n.absolute),
+                            Some(n) => (
+                                Quantity::Const {
+                                    name: id.name.clone(),
+                                },
+                                n.dim,
+                                n.absolute,
+                            ),
                             None => {
                                 ok = false;
                                 continue;
@@ -748,12 +1377,22 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
             }
             StmtKind::Objective { sense, kind, expr } => {
                 if let Some((_, ksp)) = kind {
-                    c.error(Error::new(codes::STRUCTURE, "a flowsheet study's objective has no robust kind", *ksp).label("not allowed here"));
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "a flowsheet study's objective has no robust kind",
+                            *ksp,
+                        )
+                        .label("not allowed here"),
+                    );
                     ok = false;
                     continue;
                 }
                 if study.objective.is_some() {
-                    c.error(Error::new(codes::DUPLICATE, "a study has one objective", s.span).label("second objective"));
+                    c.error(
+                        Error::new(codes::DUPLICATE, "a study has one objective", s.span)
+                            .label("second objective"),
+                    );
                     ok = false;
                     continue;
                 }
@@ -762,20 +1401,46 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
                     None => ok = false,
                 }
             }
-            StmtKind::Constraint { label: _, binders, expr } if binders.is_empty() => {
+            StmtKind::Constraint {
+                label: _,
+                binders,
+                expr,
+            } if binders.is_empty() => {
                 let ExprKind::Compare(ops, cmp) = &expr.kind else {
-                    c.error(Error::new(codes::STRUCTURE, "expected a constraint such as `vent.x_SO2 <= 100 ppm`", expr.span).label("not a constraint"));
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "expected a constraint such as `vent.x_SO2 <= 100 ppm`",
+                            expr.span,
+                        )
+                        .label("not a constraint"),
+                    );
                     ok = false;
                     continue;
                 };
-                let vals: Vec<Option<Sym>> = ops.iter().map(|o| study_expr(c, o, &mut names, &fs)).collect();
+                let vals: Vec<Option<Sym>> = ops
+                    .iter()
+                    .map(|o| study_expr(c, o, &mut names, &fs))
+                    .collect();
                 for (k, (op, opsp)) in cmp.iter().enumerate() {
                     let (Some(l), Some(r)) = (vals[k].clone(), vals[k + 1].clone()) else {
                         ok = false;
                         continue;
                     };
                     if l.ty.dim != r.ty.dim {
-                        c.error(Error::new(codes::DIMENSION, format!("cannot compare a quantity in {} with one in {}", l.ty.dim, r.ty.dim), *opsp).label("dimensions differ").secondary(ops[k].span, format!("in {}", l.ty.dim)).secondary(ops[k + 1].span, format!("in {}", r.ty.dim)));
+                        c.error(
+                            Error::new(
+                                codes::DIMENSION,
+                                format!(
+                                    "cannot compare a quantity in {} with one in {}",
+                                    l.ty.dim, r.ty.dim
+                                ),
+                                *opsp,
+                            )
+                            .label("dimensions differ")
+                            .secondary(ops[k].span, format!("in {}", l.ty.dim))
+                            .secondary(ops[k + 1].span, format!("in {}", r.ty.dim)),
+                        );
                         ok = false;
                         continue;
                     }
@@ -783,7 +1448,14 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
                         CmpOp::Le | CmpOp::Lt => study.constraints.push((l.e, r.e)),
                         CmpOp::Ge | CmpOp::Gt => study.constraints.push((r.e, l.e)),
                         _ => {
-                            c.error(Error::new(codes::UNSUPPORTED, "a study constraint is an inequality", *opsp).label("use `<=` or `>=`"));
+                            c.error(
+                                Error::new(
+                                    codes::UNSUPPORTED,
+                                    "a study constraint is an inequality",
+                                    *opsp,
+                                )
+                                .label("use `<=` or `>=`"),
+                            );
                             ok = false;
                         }
                     }
@@ -799,7 +1471,14 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
             }
             StmtKind::Assign { target, value } => {
                 let ExprKind::Name(id) = &target.kind else {
-                    c.error(Error::new(codes::STRUCTURE, "expected `runs`, `seed` or `method`", target.span).label("cannot assign to this"));
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "expected `runs`, `seed` or `method`",
+                            target.span,
+                        )
+                        .label("cannot assign to this"),
+                    );
                     ok = false;
                     continue;
                 };
@@ -812,17 +1491,35 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
                             _ => c.string_of(value, "`method`"),
                         };
                         match m.as_deref() {
-                            Some("pattern_search") | Some("grid") | Some("monte_carlo") => study.method = m,
+                            Some("pattern_search") | Some("grid") | Some("monte_carlo") => {
+                                study.method = m
+                            }
                             Some(other) => {
-                                c.error(Error::new(codes::VALUE, format!("unknown study method `{other}`"), value.span).label("expected `pattern_search`, `grid` or `monte_carlo`"));
+                                c.error(
+                                    Error::new(
+                                        codes::VALUE,
+                                        format!("unknown study method `{other}`"),
+                                        value.span,
+                                    )
+                                    .label("expected `pattern_search`, `grid` or `monte_carlo`"),
+                                );
                                 ok = false;
                             }
                             None => ok = false,
                         }
                     }
                     other => {
-                        let hint = crate::suggest::closest(other, ["runs", "seed", "method"]).map(|s| format!("did you mean `{s}`?"));
-                        c.error(Error::new(codes::UNKNOWN_FIELD, format!("a study has no setting `{other}`"), id.span).label("unknown setting").help_opt(hint));
+                        let hint = crate::suggest::closest(other, ["runs", "seed", "method"])
+                            .map(|s| format!("did you mean `{s}`?"));
+                        c.error(
+                            Error::new(
+                                codes::UNKNOWN_FIELD,
+                                format!("a study has no setting `{other}`"),
+                                id.span,
+                            )
+                            .label("unknown setting")
+                            .help_opt(hint),
+                        );
                         ok = false;
                     }
                 }
@@ -848,14 +1545,27 @@ fn study_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames, fs: &Flowsheet) 
     let mut vars = Vec::new();
     for o in &outputs {
         let id = names.slot(Quantity::Output { name: o.clone() });
-        vars.push(crate::check::eval::LocalVar { name: o.clone(), ty: Ty::scalar(output_dim(c, fs, o), false), span: fs.span, id });
+        vars.push(crate::check::eval::LocalVar {
+            name: o.clone(),
+            ty: Ty::scalar(output_dim(c, fs, o), false),
+            span: fs.span,
+            id,
+        });
     }
-    let mut sc = Scope { vars, fields: Some(names), context: "study", ..Default::default() };
+    let mut sc = Scope {
+        vars,
+        fields: Some(names),
+        context: "study",
+        ..Default::default()
+    };
     let v = c.eval(e, &mut sc)?;
     c.lift(v, e.span)
 }
 
 /// The dimension of a named flowsheet output, recorded when the flowsheet was checked.
 fn output_dim(c: &Checker, fs: &Flowsheet, name: &str) -> Dim {
-    c.output_dims.get(&(fs.name.clone(), name.to_string())).copied().unwrap_or(Dim::NONE)
+    c.output_dims
+        .get(&(fs.name.clone(), name.to_string()))
+        .copied()
+        .unwrap_or(Dim::NONE)
 }

@@ -33,32 +33,84 @@ pub(super) fn check_item(c: &mut Checker, d: &Decl) -> bool {
 }
 
 /// The constructor call of `kind name = f(...)`, reporting a block or a non-call body.
-pub(super) fn constructor<'d>(c: &mut Checker, d: &'d Decl, allowed: &[&str]) -> Option<(&'d Ident, &'d [crate::syntax::ast::Arg], Span)> {
-    let list = allowed.iter().map(|a| format!("`{a}(...)`")).collect::<Vec<_>>().join(", ");
+pub(super) fn constructor<'d>(
+    c: &mut Checker,
+    d: &'d Decl,
+    allowed: &[&str],
+) -> Option<(&'d Ident, &'d [crate::syntax::ast::Arg], Span)> {
+    let list = allowed
+        .iter()
+        .map(|a| format!("`{a}(...)`"))
+        .collect::<Vec<_>>()
+        .join(", ");
     match &d.body {
-        DeclBody::Expr(Expr { kind: ExprKind::Call { callee, args }, span }) => match &callee.kind {
-            ExprKind::Name(f) if allowed.contains(&f.name.as_str()) => Some((f, args.as_slice(), *span)),
+        DeclBody::Expr(Expr {
+            kind: ExprKind::Call { callee, args },
+            span,
+        }) => match &callee.kind {
+            ExprKind::Name(f) if allowed.contains(&f.name.as_str()) => {
+                Some((f, args.as_slice(), *span))
+            }
             ExprKind::Name(f) => {
-                let hint = crate::suggest::closest(&f.name, allowed.iter().copied()).map(|s| format!("did you mean `{s}`?"));
+                let hint = crate::suggest::closest(&f.name, allowed.iter().copied())
+                    .map(|s| format!("did you mean `{s}`?"));
                 c.error(
-                    Error::new(codes::UNDEFINED, format!("`{}` does not build {} {}", f.name, article(d.kind.word()), d.kind.word()), f.span)
-                        .label(format!("not {} constructor", article(d.kind.word())))
-                        .note(format!("{} {} is built by {list}", article(d.kind.word()), d.kind.word()))
-                        .help_opt(hint),
+                    Error::new(
+                        codes::UNDEFINED,
+                        format!(
+                            "`{}` does not build {} {}",
+                            f.name,
+                            article(d.kind.word()),
+                            d.kind.word()
+                        ),
+                        f.span,
+                    )
+                    .label(format!("not {} constructor", article(d.kind.word())))
+                    .note(format!(
+                        "{} {} is built by {list}",
+                        article(d.kind.word()),
+                        d.kind.word()
+                    ))
+                    .help_opt(hint),
                 );
                 None
             }
             _ => {
-                c.error(Error::new(codes::TYPE, "expected a constructor call", callee.span).label("not a name"));
+                c.error(
+                    Error::new(codes::TYPE, "expected a constructor call", callee.span)
+                        .label("not a name"),
+                );
                 None
             }
         },
         DeclBody::Expr(e) => {
-            c.error(Error::new(codes::TYPE, format!("{} {} is built by {list}", article(d.kind.word()), d.kind.word()), e.span).label("not a constructor call"));
+            c.error(
+                Error::new(
+                    codes::TYPE,
+                    format!(
+                        "{} {} is built by {list}",
+                        article(d.kind.word()),
+                        d.kind.word()
+                    ),
+                    e.span,
+                )
+                .label("not a constructor call"),
+            );
             None
         }
         DeclBody::Block(_) => {
-            c.error(Error::new(codes::STRUCTURE, format!("{} {} is declared with `= constructor(...)`, not a block", article(d.kind.word()), d.kind.word()), d.name.span).label(format!("expected {list}")));
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!(
+                        "{} {} is declared with `= constructor(...)`, not a block",
+                        article(d.kind.word()),
+                        d.kind.word()
+                    ),
+                    d.name.span,
+                )
+                .label(format!("expected {list}")),
+            );
             None
         }
     }
@@ -78,62 +130,134 @@ impl Checker<'_> {
     /// Reports a dimension mismatch.
     pub(super) fn dim_error(&mut self, what: &str, want: &Dim, n: &Num, span: Span) {
         self.error(
-            Error::new(codes::DIMENSION, format!("{what} must be in {want}, found {}", n.dim), span)
-                .label(format!("in {}", n.dim))
-                .help_opt((want.is_none() && n.dim.is_none()).then(String::new).filter(|s: &String| !s.is_empty())),
+            Error::new(
+                codes::DIMENSION,
+                format!("{what} must be in {want}, found {}", n.dim),
+                span,
+            )
+            .label(format!("in {}", n.dim))
+            .help_opt(
+                (want.is_none() && n.dim.is_none())
+                    .then(String::new)
+                    .filter(|s: &String| !s.is_empty()),
+            ),
         );
     }
 
     /// Checks the dimension (and, for temperatures, absoluteness) of a value.
-    pub(super) fn check_dim(&mut self, what: &str, want: &Dim, absolute: bool, n: &Num, span: Span) -> bool {
+    pub(super) fn check_dim(
+        &mut self,
+        what: &str,
+        want: &Dim,
+        absolute: bool,
+        n: &Num,
+        span: Span,
+    ) -> bool {
         if n.dim != *want {
             self.dim_error(what, want, n, span);
             return false;
         }
         if want.is_temperature() && absolute != n.absolute {
-            let (w, f) = if absolute { ("an absolute temperature", "a temperature difference") } else { ("a temperature difference", "an absolute temperature") };
+            let (w, f) = if absolute {
+                ("an absolute temperature", "a temperature difference")
+            } else {
+                ("a temperature difference", "an absolute temperature")
+            };
             self.error(
-                Error::new(codes::TEMPERATURE, format!("{what} must be {w}, found {f}"), span)
-                    .label(format!("{f}"))
-                    .help(if absolute { "write an absolute temperature such as `300 K` or `25 degC`" } else { "write a difference such as `5 delta_K`" }),
+                Error::new(
+                    codes::TEMPERATURE,
+                    format!("{what} must be {w}, found {f}"),
+                    span,
+                )
+                .label(f.to_string())
+                .help(if absolute {
+                    "write an absolute temperature such as `300 K` or `25 degC`"
+                } else {
+                    "write a difference such as `5 delta_K`"
+                }),
             );
             return false;
         }
         true
     }
 
-    pub(super) fn scalar_of(&mut self, e: &Expr, what: &str, want: &Dim, absolute: bool) -> Option<f64> {
+    pub(super) fn scalar_of(
+        &mut self,
+        e: &Expr,
+        what: &str,
+        want: &Dim,
+        absolute: bool,
+    ) -> Option<f64> {
         let n = self.num(e)?;
         if !n.m.is_scalar() {
-            self.error(Error::new(codes::SHAPE, format!("{what} must be a scalar, found {}", n.shape_str()), e.span).label(n.shape_str()));
+            self.error(
+                Error::new(
+                    codes::SHAPE,
+                    format!("{what} must be a scalar, found {}", n.shape_str()),
+                    e.span,
+                )
+                .label(n.shape_str()),
+            );
             return None;
         }
-        self.check_dim(what, want, absolute, &n, e.span).then_some(n.m.data[0])
+        self.check_dim(what, want, absolute, &n, e.span)
+            .then_some(n.m.data[0])
     }
 
     /// A whole number in `min..`.
     pub(super) fn count_of(&mut self, e: &Expr, what: &str, min: i64) -> Option<usize> {
         let v = self.eval_int(e, &mut Scope::default())?;
         if v < min || v > 1_000_000 {
-            self.error(Error::new(codes::VALUE, format!("{what} must be at least {min}, found {v}"), e.span).label(format!("{v}")));
+            self.error(
+                Error::new(
+                    codes::VALUE,
+                    format!("{what} must be at least {min}, found {v}"),
+                    e.span,
+                )
+                .label(format!("{v}")),
+            );
             return None;
         }
         Some(v as usize)
     }
 
     /// A vector of `len` values (a scalar is repeated), in `want`.
-    pub(super) fn vector_of(&mut self, e: &Expr, what: &str, len: Option<usize>, want: &Dim, absolute: bool, reason: Option<&ShapeReason>) -> Option<Vec<f64>> {
+    pub(super) fn vector_of(
+        &mut self,
+        e: &Expr,
+        what: &str,
+        len: Option<usize>,
+        want: &Dim,
+        absolute: bool,
+        reason: Option<&ShapeReason>,
+    ) -> Option<Vec<f64>> {
         let n = self.num(e)?;
         self.vector_from(n, e.span, what, len, want, absolute, reason)
     }
 
     #[allow(clippy::too_many_arguments)]
-    pub(super) fn vector_from(&mut self, n: Num, span: Span, what: &str, len: Option<usize>, want: &Dim, absolute: bool, reason: Option<&ShapeReason>) -> Option<Vec<f64>> {
+    pub(super) fn vector_from(
+        &mut self,
+        n: Num,
+        span: Span,
+        what: &str,
+        len: Option<usize>,
+        want: &Dim,
+        absolute: bool,
+        reason: Option<&ShapeReason>,
+    ) -> Option<Vec<f64>> {
         if !self.check_dim(what, want, absolute, &n, span) {
             return None;
         }
         if !n.m.is_vector() {
-            self.error(Error::new(codes::SHAPE, format!("{what} must be a vector, found {}", n.shape_str()), span).label(n.shape_str()));
+            self.error(
+                Error::new(
+                    codes::SHAPE,
+                    format!("{what} must be a vector, found {}", n.shape_str()),
+                    span,
+                )
+                .label(n.shape_str()),
+            );
             return None;
         }
         match len {
@@ -141,11 +265,20 @@ impl Checker<'_> {
             Some(k) if n.m.len() != k => {
                 let mut err = Error::new(
                     codes::SHAPE,
-                    format!("{what} must have {}{}, found {}", plural(k, "element"), reason.map_or(String::new(), |r| format!(" {}", r.text)), n.m.len()),
+                    format!(
+                        "{what} must have {}{}, found {}",
+                        plural(k, "element"),
+                        reason.map_or(String::new(), |r| format!(" {}", r.text)),
+                        n.m.len()
+                    ),
                     span,
                 )
                 .label(plural(n.m.len(), "element"));
-                if let Some(ShapeReason { span: Some(s), text }) = reason {
+                if let Some(ShapeReason {
+                    span: Some(s),
+                    text,
+                }) = reason
+                {
                     err = err.secondary(*s, text.trim_start_matches("for ").to_string());
                 }
                 self.error(err);
@@ -156,7 +289,14 @@ impl Checker<'_> {
     }
 
     /// A matrix of exactly `shape`.
-    pub(super) fn matrix_of(&mut self, e: &Expr, what: &str, shape: (usize, usize), want: &Dim, reason: &ShapeReason) -> Option<Matrix> {
+    pub(super) fn matrix_of(
+        &mut self,
+        e: &Expr,
+        what: &str,
+        shape: (usize, usize),
+        want: &Dim,
+        reason: &ShapeReason,
+    ) -> Option<Matrix> {
         let n = self.num(e)?;
         if !self.check_dim(what, want, false, &n, e.span) {
             return None;
@@ -164,7 +304,10 @@ impl Checker<'_> {
         if n.m.shape() != shape {
             let mut err = Error::new(
                 codes::SHAPE,
-                format!("{what} must be {} x {} {}, found {} x {}", shape.0, shape.1, reason.text, n.m.rows, n.m.cols),
+                format!(
+                    "{what} must be {} x {} {}, found {} x {}",
+                    shape.0, shape.1, reason.text, n.m.rows, n.m.cols
+                ),
                 e.span,
             )
             .label(format!("{} x {}", n.m.rows, n.m.cols));
@@ -181,7 +324,10 @@ impl Checker<'_> {
         match self.eval_const(e, &mut Scope::default())? {
             Value::Str(s) => Some(s),
             other => {
-                self.error(Error::new(codes::TYPE, format!("{what} must be a string"), e.span).label(format!("found {}", other.describe())));
+                self.error(
+                    Error::new(codes::TYPE, format!("{what} must be a string"), e.span)
+                        .label(format!("found {}", other.describe())),
+                );
                 None
             }
         }
@@ -202,7 +348,15 @@ pub(super) struct BoundTarget<'b> {
 pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]) {
     let ExprKind::Compare(operands, ops) = &e.kind else {
         let hint = matches!(e.kind, ExprKind::Unary(..)).then(|| "a line that starts with an operator begins a new statement; to continue an expression, end the line before with the operator".to_string());
-        c.error(Error::new(codes::STRUCTURE, "expected a bound such as `x >= 0` or `-1 <= u <= 1`", e.span).label("not a bound").help_opt(hint));
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "expected a bound such as `x >= 0` or `-1 <= u <= 1`",
+                e.span,
+            )
+            .label("not a bound")
+            .help_opt(hint),
+        );
         return;
     };
     // Find the one operand that names a signal.
@@ -216,29 +370,63 @@ pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]
             _ => None,
         }
     }
-    let pos: Vec<usize> = operands.iter().enumerate().filter(|(_, x)| is_target(x).is_some_and(|(n, _)| targets.iter().any(|t| t.name == n))).map(|(i, _)| i).collect();
+    let pos: Vec<usize> = operands
+        .iter()
+        .enumerate()
+        .filter(|(_, x)| is_target(x).is_some_and(|(n, _)| targets.iter().any(|t| t.name == n)))
+        .map(|(i, _)| i)
+        .collect();
     if pos.len() != 1 {
         let names: Vec<String> = targets.iter().map(|t| format!("`{}`", t.name)).collect();
         c.error(
-            Error::new(codes::STRUCTURE, if pos.is_empty() { "a bound must constrain one signal" } else { "a bound must constrain exactly one signal" }, e.span)
-                .label(if pos.is_empty() { format!("none of {} appears here", names.join(", ")) } else { "more than one signal".into() })
-                .note("bounds have the form `x >= lo`, `x <= hi` or `lo <= x <= hi` with constant limits"),
+            Error::new(
+                codes::STRUCTURE,
+                if pos.is_empty() {
+                    "a bound must constrain one signal"
+                } else {
+                    "a bound must constrain exactly one signal"
+                },
+                e.span,
+            )
+            .label(if pos.is_empty() {
+                format!("none of {} appears here", names.join(", "))
+            } else {
+                "more than one signal".into()
+            })
+            .note(
+                "bounds have the form `x >= lo`, `x <= hi` or `lo <= x <= hi` with constant limits",
+            ),
         );
         return;
     }
     let p = pos[0];
-    let Some((name, index)) = is_target(&operands[p]) else { return };
-    let Some(ti) = targets.iter().position(|t| t.name == name) else { return };
-    let (size, dim, absolute, decl_span) = (targets[ti].size, targets[ti].dim, targets[ti].absolute, targets[ti].span);
+    let Some((name, index)) = is_target(&operands[p]) else {
+        return;
+    };
+    let Some(ti) = targets.iter().position(|t| t.name == name) else {
+        return;
+    };
+    let (size, dim, absolute, decl_span) = (
+        targets[ti].size,
+        targets[ti].dim,
+        targets[ti].absolute,
+        targets[ti].span,
+    );
     let range = match index {
         None => 0..size,
         Some(ix) => {
-            let Some(i) = c.eval_int(ix, &mut Scope::default()) else { return };
+            let Some(i) = c.eval_int(ix, &mut Scope::default()) else {
+                return;
+            };
             if i < 1 || i as usize > size {
                 c.error(
-                    Error::new(codes::INDEX_RANGE, format!("index {i} is out of range 1..{size} of `{name}`"), ix.span)
-                        .label("out of range")
-                        .secondary(decl_span, format!("`{name}` has {size} elements")),
+                    Error::new(
+                        codes::INDEX_RANGE,
+                        format!("index {i} is out of range 1..{size} of `{name}`"),
+                        ix.span,
+                    )
+                    .label("out of range")
+                    .secondary(decl_span, format!("`{name}` has {size} elements")),
                 );
                 return;
             }
@@ -252,21 +440,43 @@ pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]
         } else if k + 1 == p {
             (&operands[k], false)
         } else {
-            c.error(Error::new(codes::STRUCTURE, "a chained bound must have the signal in the middle", *op_span).label("compare the signal with constants"));
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    "a chained bound must have the signal in the middle",
+                    *op_span,
+                )
+                .label("compare the signal with constants"),
+            );
             return;
         };
         let upper = match (op, target_on_left) {
             (CmpOp::Le | CmpOp::Lt, true) | (CmpOp::Ge | CmpOp::Gt, false) => true,
             (CmpOp::Ge | CmpOp::Gt, true) | (CmpOp::Le | CmpOp::Lt, false) => false,
             _ => {
-                c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot bound a signal", op.symbol()), *op_span).label("use `<=` or `>=`"));
+                c.error(
+                    Error::new(
+                        codes::STRUCTURE,
+                        format!("`{}` cannot bound a signal", op.symbol()),
+                        *op_span,
+                    )
+                    .label("use `<=` or `>=`"),
+                );
                 return;
             }
         };
         let len = range.len();
         let what = format!("the bound on `{name}`");
-        let reason = ShapeReason { text: format!("for the {len} element{} of `{name}`", if len == 1 { "" } else { "s" }), span: Some(decl_span) };
-        let Some(vals) = c.vector_of(other, &what, Some(len), &dim, absolute, Some(&reason)) else { continue };
+        let reason = ShapeReason {
+            text: format!(
+                "for the {len} element{} of `{name}`",
+                if len == 1 { "" } else { "s" }
+            ),
+            span: Some(decl_span),
+        };
+        let Some(vals) = c.vector_of(other, &what, Some(len), &dim, absolute, Some(&reason)) else {
+            continue;
+        };
         let b = &mut *targets[ti].bounds;
         for (j, i) in range.clone().enumerate() {
             if upper {
@@ -279,8 +489,17 @@ pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]
     let b = &*targets[ti].bounds;
     if let Some(i) = range.clone().find(|&i| b.lower[i] > b.upper[i]) {
         c.error(
-            Error::new(codes::VALUE, format!("the bounds on `{name}` leave no feasible value"), e.span)
-                .label(format!("element {} must lie in [{}, {}]", i + 1, crate::check::value::fmt_num(b.lower[i]), crate::check::value::fmt_num(b.upper[i]))),
+            Error::new(
+                codes::VALUE,
+                format!("the bounds on `{name}` leave no feasible value"),
+                e.span,
+            )
+            .label(format!(
+                "element {} must lie in [{}, {}]",
+                i + 1,
+                crate::check::value::fmt_num(b.lower[i]),
+                crate::check::value::fmt_num(b.upper[i])
+            )),
         );
     }
 }

@@ -6,7 +6,10 @@ use crate::check::value::Value;
 use crate::check::Checker;
 use crate::error::{codes, Error};
 use crate::ir::{self, IndexExpr, Loop, Problem, ProblemVar, Relation, Slice, VarRole};
-use crate::syntax::ast::{CmpOp, Decl, DeclBody, DeclKind, DeclareKind, Declarator, Depends, Dim as AstDim, Expr, ExprKind, ObjectiveKind, Sense, Span, StmtKind};
+use crate::syntax::ast::{
+    CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Depends, Dim as AstDim, Expr,
+    ExprKind, ObjectiveKind, Sense, Span, StmtKind,
+};
 use crate::units::Dim;
 
 struct VarDecl<'d> {
@@ -25,20 +28,41 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
     };
     let mut ok = true;
     if d.dims.len() > 1 {
-        c.error(Error::new(codes::SHAPE, "problem variables are vectors and take one size", d.span).label(format!("{} sizes given", d.dims.len())));
+        c.error(
+            Error::new(
+                codes::SHAPE,
+                "problem variables are vectors and take one size",
+                d.span,
+            )
+            .label(format!("{} sizes given", d.dims.len())),
+        );
         ok = false;
     }
     let mut over = None;
     let size = match d.dims.first() {
         None => 1,
-        Some(AstDim::Size(e)) => c.count_of(e, &format!("the size of `{}`", d.name.name), 1).unwrap_or(0),
+        Some(AstDim::Size(e)) => c
+            .count_of(e, &format!("the size of `{}`", d.name.name), 1)
+            .unwrap_or(0),
         Some(AstDim::Binder(b)) => match c.eval_range(&b.domain, &mut Scope::default()) {
             Some((lo, hi)) if lo == 1 && hi >= 1 => {
-                over = Some(Loop { binder: c.next_binder(), name: b.name.name.clone(), lo, hi });
+                over = Some(Loop {
+                    binder: c.next_binder(),
+                    name: b.name.name.clone(),
+                    lo,
+                    hi,
+                });
                 hi as usize
             }
             Some((lo, hi)) => {
-                c.error(Error::new(codes::VALUE, format!("a variable's index range must start at 1, found {lo}..{hi}"), b.domain.span).label("indices start at 1"));
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        format!("a variable's index range must start at 1, found {lo}..{hi}"),
+                        b.domain.span,
+                    )
+                    .label("indices start at 1"),
+                );
                 0
             }
             None => 0,
@@ -56,7 +80,11 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
         },
     };
     if let Some(v) = &d.value {
-        c.error(Error::new(codes::STRUCTURE, "a problem variable has no value", v.span).label("not allowed here").help("fix a value with an equality constraint, or use a `const`"));
+        c.error(
+            Error::new(codes::STRUCTURE, "a problem variable has no value", v.span)
+                .label("not allowed here")
+                .help("fix a value with an equality constraint, or use a `const`"),
+        );
         ok = false;
     }
     match (&role, &d.depends, &d.domain) {
@@ -73,15 +101,40 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
                 Depends::Nothing(s) => *s,
                 Depends::On(es) => es.first().map_or(d.span, |e| e.span),
             };
-            c.error(Error::new(codes::STRUCTURE, format!("only adjustable variables have `depends on`, not `{}`", kind.word()), sp).label("not allowed here"));
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!(
+                        "only adjustable variables have `depends on`, not `{}`",
+                        kind.word()
+                    ),
+                    sp,
+                )
+                .label("not allowed here"),
+            );
             ok = false;
         }
         (VarRole::Uncertain, _, None) => {
-            c.error(Error::new(codes::MISSING_ARG, format!("uncertain `{}` has no uncertainty set", d.name.name), d.name.span).label("missing `in set`"));
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("uncertain `{}` has no uncertainty set", d.name.name),
+                    d.name.span,
+                )
+                .label("missing `in set`"),
+            );
             ok = false;
         }
         (VarRole::HereAndNow | VarRole::Adjustable, _, Some(dom)) => {
-            c.error(Error::new(codes::STRUCTURE, "only uncertain parameters belong to a set", dom.span).label("not allowed here").help("bound decision variables with constraints"));
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    "only uncertain parameters belong to a set",
+                    dom.span,
+                )
+                .label("not allowed here")
+                .help("bound decision variables with constraints"),
+            );
             ok = false;
         }
         _ => {}
@@ -94,13 +147,28 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
                     let per_stage = over.is_some();
                     let want = if per_stage { 1 } else { size };
                     if matches!(s.set, ir::SetKind::BoundedFactor(_)) {
-                        c.error(Error::new(codes::UNSUPPORTED, "a bounded-factor set belongs to an `aro_mpc` controller", dom.span).label("not a set over a parameter vector").help("use `box`, `budget`, `ellipsoid`, `polyhedron` or `intersect`"));
+                        c.error(
+                            Error::new(
+                                codes::UNSUPPORTED,
+                                "a bounded-factor set belongs to an `aro_mpc` controller",
+                                dom.span,
+                            )
+                            .label("not a set over a parameter vector")
+                            .help("use `box`, `budget`, `ellipsoid`, `polyhedron` or `intersect`"),
+                        );
                         ok = false;
                     } else if s.quantity != dim {
                         c.error(
-                            Error::new(codes::DIMENSION, format!("`{name}` is a set of quantities in {}, but `{}` is in {}", s.quantity, d.name.name, dim), dom.span)
-                                .label(format!("in {}", s.quantity))
-                                .secondary(d.name.span, format!("in {dim}")),
+                            Error::new(
+                                codes::DIMENSION,
+                                format!(
+                                    "`{name}` is a set of quantities in {}, but `{}` is in {}",
+                                    s.quantity, d.name.name, dim
+                                ),
+                                dom.span,
+                            )
+                            .label(format!("in {}", s.quantity))
+                            .secondary(d.name.span, format!("in {dim}")),
                         );
                         ok = false;
                     } else if s.dim != want {
@@ -121,25 +189,65 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
             None => ok = false,
         }
     }
-    let ty = Ty { rows: size.max(1), cols: 1, dim, absolute };
-    (VarDecl { var: ProblemVar { name: d.name.name.clone(), role, size: size.max(1), unit, over, depends_on: vec![], set, span: d.name.span }, ty, decl: d }, ok)
+    let ty = Ty {
+        rows: size.max(1),
+        cols: 1,
+        dim,
+        absolute,
+    };
+    (
+        VarDecl {
+            var: ProblemVar {
+                name: d.name.name.clone(),
+                role,
+                size: size.max(1),
+                unit,
+                over,
+                depends_on: vec![],
+                set,
+                span: d.name.span,
+            },
+            ty,
+            decl: d,
+        },
+        ok,
+    )
 }
 
 fn index_of(c: &mut Checker, e: &Expr, sc: &mut Scope) -> Option<IndexExpr> {
     match c.eval(e, sc)? {
         Val::I(ix) => Some(ix),
-        Val::C(Value::Num(n)) if n.m.is_scalar() && n.dim.is_none() && n.m.data[0].fract() == 0.0 => Some(IndexExpr { constant: n.m.data[0] as i64, terms: vec![] }),
+        Val::C(Value::Num(n))
+            if n.m.is_scalar() && n.dim.is_none() && n.m.data[0].fract() == 0.0 =>
+        {
+            Some(IndexExpr {
+                constant: n.m.data[0] as i64,
+                terms: vec![],
+            })
+        }
         other => {
             let what = c.describe_val(&other);
-            c.error(Error::new(codes::TYPE, "expected a whole number or a loop index", e.span).label(what));
+            c.error(
+                Error::new(
+                    codes::TYPE,
+                    "expected a whole number or a loop index",
+                    e.span,
+                )
+                .label(what),
+            );
             None
         }
     }
 }
 
 fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>> {
-    let Some(Depends::On(exprs)) = &v.decl.depends else { return Some(vec![]) };
-    let mut sc = Scope { context: "problem", ..Default::default() };
+    let Some(Depends::On(exprs)) = &v.decl.depends else {
+        return Some(vec![]);
+    };
+    let mut sc = Scope {
+        context: "problem",
+        ..Default::default()
+    };
     if let Some(l) = &v.var.over {
         sc.binders.push((l.name.clone(), l.binder, l.lo, l.hi));
     }
@@ -150,19 +258,46 @@ fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>>
             ExprKind::Index { base, indices } if indices.len() == 1 => match &base.kind {
                 ExprKind::Name(id) => (id, Some(&indices[0])),
                 _ => {
-                    c.error(Error::new(codes::TYPE, "expected an uncertain parameter such as `d` or `d[1..t-1]`", e.span).label("not a parameter block"));
+                    c.error(
+                        Error::new(
+                            codes::TYPE,
+                            "expected an uncertain parameter such as `d` or `d[1..t-1]`",
+                            e.span,
+                        )
+                        .label("not a parameter block"),
+                    );
                     return None;
                 }
             },
             _ => {
-                c.error(Error::new(codes::TYPE, "expected an uncertain parameter such as `d` or `d[1..t-1]`", e.span).label("not a parameter block"));
+                c.error(
+                    Error::new(
+                        codes::TYPE,
+                        "expected an uncertain parameter such as `d` or `d[1..t-1]`",
+                        e.span,
+                    )
+                    .label("not a parameter block"),
+                );
                 return None;
             }
         };
         let Some(target) = vars.iter().find(|x| x.var.name == base.name) else {
-            let uncertain: Vec<&str> = vars.iter().filter(|x| x.var.role == VarRole::Uncertain).map(|x| x.var.name.as_str()).collect();
-            let hint = crate::suggest::closest(&base.name, uncertain).map(|s| format!("did you mean `{s}`?"));
-            c.error(Error::new(codes::UNDEFINED, format!("cannot find uncertain parameter `{}`", base.name), base.span).label("not declared in this problem").help_opt(hint));
+            let uncertain: Vec<&str> = vars
+                .iter()
+                .filter(|x| x.var.role == VarRole::Uncertain)
+                .map(|x| x.var.name.as_str())
+                .collect();
+            let hint = crate::suggest::closest(&base.name, uncertain)
+                .map(|s| format!("did you mean `{s}`?"));
+            c.error(
+                Error::new(
+                    codes::UNDEFINED,
+                    format!("cannot find uncertain parameter `{}`", base.name),
+                    base.span,
+                )
+                .label("not declared in this problem")
+                .help_opt(hint),
+            );
             return None;
         };
         if target.var.role != VarRole::Uncertain {
@@ -175,8 +310,20 @@ fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>>
         }
         let size = target.var.size as i64;
         let (lo, hi) = match range {
-            None => (IndexExpr { constant: 1, terms: vec![] }, IndexExpr { constant: size, terms: vec![] }),
-            Some(Expr { kind: ExprKind::Range(a, b), .. }) => (index_of(c, a, &mut sc)?, index_of(c, b, &mut sc)?),
+            None => (
+                IndexExpr {
+                    constant: 1,
+                    terms: vec![],
+                },
+                IndexExpr {
+                    constant: size,
+                    terms: vec![],
+                },
+            ),
+            Some(Expr {
+                kind: ExprKind::Range(a, b),
+                ..
+            }) => (index_of(c, a, &mut sc)?, index_of(c, b, &mut sc)?),
             Some(ix) => {
                 let i = index_of(c, ix, &mut sc)?;
                 (i.clone(), i)
@@ -186,13 +333,29 @@ fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>>
         let (_, hmax) = index_range(&hi, &sc.binders);
         if lmin < 1 || hmax > size {
             c.error(
-                Error::new(codes::INDEX_RANGE, format!("`{}` has elements 1..{size}, but this block reaches {}..{}", base.name, lmin.min(1).max(lmin), hmax), range.map_or(e.span, |r| r.span))
-                    .label("out of range")
-                    .secondary(target.var.span, format!("`{}` has {size} elements", base.name)),
+                Error::new(
+                    codes::INDEX_RANGE,
+                    format!(
+                        "`{}` has elements 1..{size}, but this block reaches {}..{}",
+                        base.name,
+                        lmin.min(1).max(lmin),
+                        hmax
+                    ),
+                    range.map_or(e.span, |r| r.span),
+                )
+                .label("out of range")
+                .secondary(
+                    target.var.span,
+                    format!("`{}` has {size} elements", base.name),
+                ),
             );
             return None;
         }
-        out.push(Slice { var: base.name.clone(), lo, hi });
+        out.push(Slice {
+            var: base.name.clone(),
+            lo,
+            hi,
+        });
     }
     Some(out)
 }
@@ -203,7 +366,10 @@ fn relation(c: &mut Checker, op: CmpOp, span: Span) -> Option<(Relation, bool)> 
         CmpOp::Ge | CmpOp::Gt => Some((Relation::Le, true)),
         CmpOp::Eq => Some((Relation::Eq, false)),
         CmpOp::Ne => {
-            c.error(Error::new(codes::UNSUPPORTED, "`!=` is not a convex constraint", span).label("use `<=`, `>=` or `==`"));
+            c.error(
+                Error::new(codes::UNSUPPORTED, "`!=` is not a convex constraint", span)
+                    .label("use `<=`, `>=` or `==`"),
+            );
             None
         }
     }
@@ -211,21 +377,54 @@ fn relation(c: &mut Checker, op: CmpOp, span: Span) -> Option<(Relation, bool)> 
 
 pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
     let DeclBody::Block(stmts) = &d.body else {
-        c.error(Error::new(codes::STRUCTURE, "a problem is declared with a block `{ ... }`", d.name.span).label("expected `{`"));
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a problem is declared with a block `{ ... }`",
+                d.name.span,
+            )
+            .label("expected `{`"),
+        );
         return false;
     };
     let mut ok = true;
     let mut vars: Vec<VarDecl> = Vec::new();
     for s in stmts {
-        let StmtKind::Declare { kind, kind_span, items } = &s.kind else { continue };
-        if !matches!(kind, DeclareKind::Var | DeclareKind::Adjustable | DeclareKind::Uncertain) {
-            c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a problem", kind.word()), *kind_span).label("not allowed in a problem").note("a problem declares `var`, `adjustable` and `uncertain` variables"));
+        let StmtKind::Declare {
+            kind,
+            kind_span,
+            items,
+        } = &s.kind
+        else {
+            continue;
+        };
+        if !matches!(
+            kind,
+            DeclareKind::Var | DeclareKind::Adjustable | DeclareKind::Uncertain
+        ) {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!("`{}` cannot appear in a problem", kind.word()),
+                    *kind_span,
+                )
+                .label("not allowed in a problem")
+                .note("a problem declares `var`, `adjustable` and `uncertain` variables"),
+            );
             ok = false;
             continue;
         }
         for it in items {
             if let Some(prev) = vars.iter().find(|v| v.var.name == it.name.name) {
-                c.error(Error::new(codes::DUPLICATE, format!("`{}` is declared twice", it.name.name), it.name.span).label("declared again").secondary(prev.var.span, "first declared here"));
+                c.error(
+                    Error::new(
+                        codes::DUPLICATE,
+                        format!("`{}` is declared twice", it.name.name),
+                        it.name.span,
+                    )
+                    .label("declared again")
+                    .secondary(prev.var.span, "first declared here"),
+                );
                 ok = false;
                 continue;
             }
@@ -244,20 +443,44 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
             }
         }
     }
-    let locals: Vec<LocalVar> = vars.iter().enumerate().map(|(i, v)| LocalVar { name: v.var.name.clone(), ty: v.ty.clone(), span: v.var.span, id: i }).collect();
+    let locals: Vec<LocalVar> = vars
+        .iter()
+        .enumerate()
+        .map(|(i, v)| LocalVar {
+            name: v.var.name.clone(),
+            ty: v.ty.clone(),
+            span: v.var.span,
+            id: i,
+        })
+        .collect();
     let mut constraints = Vec::new();
     let mut objective: Option<ir::Objective> = None;
     let mut counter = 0;
     for s in stmts {
         match &s.kind {
             StmtKind::Declare { .. } => {}
-            StmtKind::Constraint { label, binders, expr } => {
+            StmtKind::Constraint {
+                label,
+                binders,
+                expr,
+            } => {
                 counter += 1;
-                let mut sc = Scope { vars: locals.clone(), context: "problem", ..Default::default() };
+                let mut sc = Scope {
+                    vars: locals.clone(),
+                    context: "problem",
+                    ..Default::default()
+                };
                 let mut good = true;
                 for b in binders {
                     if b.name.name.is_empty() {
-                        c.error(Error::new(codes::STRUCTURE, "a constraint label takes binders such as `[t in 1..T]`", b.domain.span).label("expected `name in lo..hi`"));
+                        c.error(
+                            Error::new(
+                                codes::STRUCTURE,
+                                "a constraint label takes binders such as `[t in 1..T]`",
+                                b.domain.span,
+                            )
+                            .label("expected `name in lo..hi`"),
+                        );
                         good = false;
                         continue;
                     }
@@ -274,11 +497,21 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
                     continue;
                 }
                 let ExprKind::Compare(operands, ops) = &expr.kind else {
-                    c.error(Error::new(codes::STRUCTURE, "expected a constraint such as `a <= b` or `a == b`", expr.span).label("not a constraint").help_opt(super::continuation_hint(s)));
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "expected a constraint such as `a <= b` or `a == b`",
+                            expr.span,
+                        )
+                        .label("not a constraint")
+                        .help_opt(super::continuation_hint(s)),
+                    );
                     ok = false;
                     continue;
                 };
-                let name = label.as_ref().map_or_else(|| format!("constraint {counter}"), |l| l.name.clone());
+                let name = label
+                    .as_ref()
+                    .map_or_else(|| format!("constraint {counter}"), |l| l.name.clone());
                 let mut vals = Vec::new();
                 for o in operands {
                     let v = c.eval(o, &mut sc).and_then(|v| c.lift(v, o.span));
@@ -295,10 +528,17 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
                     };
                     if l.ty.dim != r.ty.dim {
                         c.error(
-                            Error::new(codes::DIMENSION, format!("cannot compare a quantity in {} with one in {}", l.ty.dim, r.ty.dim), *op_span)
-                                .label("the two sides differ in dimension")
-                                .secondary(operands[k].span, format!("in {}", l.ty.dim))
-                                .secondary(operands[k + 1].span, format!("in {}", r.ty.dim)),
+                            Error::new(
+                                codes::DIMENSION,
+                                format!(
+                                    "cannot compare a quantity in {} with one in {}",
+                                    l.ty.dim, r.ty.dim
+                                ),
+                                *op_span,
+                            )
+                            .label("the two sides differ in dimension")
+                            .secondary(operands[k].span, format!("in {}", l.ty.dim))
+                            .secondary(operands[k + 1].span, format!("in {}", r.ty.dim)),
                         );
                         ok = false;
                         continue;
@@ -308,35 +548,84 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
                         ok = false;
                         continue;
                     }
-                    if let Err(e) = crate::check::value::broadcast(l.ty.shape(), r.ty.shape(), "compare") {
-                        c.error(e.at(*op_span).secondary(operands[k].span, "left side").secondary(operands[k + 1].span, "right side"));
+                    if let Err(e) =
+                        crate::check::value::broadcast(l.ty.shape(), r.ty.shape(), "compare")
+                    {
+                        c.error(
+                            e.at(*op_span)
+                                .secondary(operands[k].span, "left side")
+                                .secondary(operands[k + 1].span, "right side"),
+                        );
                         ok = false;
                         continue;
                     }
                     let (lhs, rhs) = if flip { (r.e, l.e) } else { (l.e, r.e) };
-                    constraints.push(ir::Constraint { label: if ops.len() > 1 { format!("{name}.{}", k + 1) } else { name.clone() }, loops: sc.loops(), lhs, rel, rhs, span: expr.span });
+                    constraints.push(ir::Constraint {
+                        label: if ops.len() > 1 {
+                            format!("{name}.{}", k + 1)
+                        } else {
+                            name.clone()
+                        },
+                        loops: sc.loops(),
+                        lhs,
+                        rel,
+                        rhs,
+                        span: expr.span,
+                    });
                 }
             }
             StmtKind::Objective { sense, kind, expr } => {
                 if let Some(prev) = &objective {
-                    c.error(Error::new(codes::DUPLICATE, "a problem has one objective", s.span).label("second objective").secondary(prev.span, "first objective"));
+                    c.error(
+                        Error::new(codes::DUPLICATE, "a problem has one objective", s.span)
+                            .label("second objective")
+                            .secondary(prev.span, "first objective"),
+                    );
                     ok = false;
                     continue;
                 }
-                let mut sc = Scope { vars: locals.clone(), context: "problem", ..Default::default() };
+                let mut sc = Scope {
+                    vars: locals.clone(),
+                    context: "problem",
+                    ..Default::default()
+                };
                 let Some(v) = c.eval(expr, &mut sc).and_then(|v| c.lift(v, expr.span)) else {
                     ok = false;
                     continue;
                 };
                 if v.ty.shape() != (1, 1) {
-                    c.error(Error::new(codes::SHAPE, format!("an objective must be a scalar, found {}", crate::check::value::shape_str(v.ty.rows, v.ty.cols)), expr.span).label("not a scalar").help("sum it with `sum(...)` or weight it with a row vector"));
+                    c.error(
+                        Error::new(
+                            codes::SHAPE,
+                            format!(
+                                "an objective must be a scalar, found {}",
+                                crate::check::value::shape_str(v.ty.rows, v.ty.cols)
+                            ),
+                            expr.span,
+                        )
+                        .label("not a scalar")
+                        .help("sum it with `sum(...)` or weight it with a row vector"),
+                    );
                     ok = false;
                     continue;
                 }
-                objective = Some(ir::Objective { minimize: *sense == Sense::Minimize, kind: kind.map_or(ObjectiveKind::Nominal, |k| k.0), expr: v.e, span: s.span });
+                objective = Some(ir::Objective {
+                    minimize: *sense == Sense::Minimize,
+                    kind: kind.map_or(ObjectiveKind::Nominal, |k| k.0),
+                    expr: v.e,
+                    span: s.span,
+                });
             }
             _ => {
-                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a problem", s.span).label("not allowed in a problem").note("a problem declares variables, constraints and one objective"));
+                c.error(
+                    Error::new(
+                        codes::STRUCTURE,
+                        "this statement cannot appear in a problem",
+                        s.span,
+                    )
+                    .label("not allowed in a problem")
+                    .note("a problem declares variables, constraints and one objective"),
+                );
                 ok = false;
             }
         }
@@ -348,6 +637,12 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
         v.var.depends_on = dp;
         v.var
     });
-    c.model.problems.push(Problem { name: d.name.name.clone(), vars: vars.collect(), constraints, objective, span: d.name.span });
+    c.model.problems.push(Problem {
+        name: d.name.name.clone(),
+        vars: vars.collect(),
+        constraints,
+        objective,
+        span: d.name.span,
+    });
     true
 }

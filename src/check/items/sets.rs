@@ -9,27 +9,63 @@ use crate::ir::{BoundedFactor, Matrix, SetKind, UncertaintySet};
 use crate::syntax::ast::{Decl, DeclBody, DeclKind, Expr, ExprKind};
 use crate::units::Dim;
 
-pub(crate) const SET_CONSTRUCTORS: &[&str] = &["box", "budget", "ellipsoid", "polyhedron", "bounded_factor", "intersect"];
+pub(crate) const SET_CONSTRUCTORS: &[&str] = &[
+    "box",
+    "budget",
+    "ellipsoid",
+    "polyhedron",
+    "bounded_factor",
+    "intersect",
+];
 
-const BOX: Signature = &[("lower", false), ("upper", false), ("interval", false), ("size", false)];
+const BOX: Signature = &[
+    ("lower", false),
+    ("upper", false),
+    ("interval", false),
+    ("size", false),
+];
 const BUDGET: Signature = &[("radius", true), ("center", false), ("size", false)];
 const ELLIPSOID: Signature = &[("shape", true), ("center", false), ("radius", false)];
 const POLYHEDRON: Signature = &[("G", true), ("h", true)];
-const BOUNDED_FACTOR: Signature = &[("factors", true), ("beta", true), ("phi0", true), ("phi1", true), ("initial", true), ("error", true)];
+const BOUNDED_FACTOR: Signature = &[
+    ("factors", true),
+    ("beta", true),
+    ("phi0", true),
+    ("phi1", true),
+    ("initial", true),
+    ("error", true),
+];
 
 pub(super) fn check_uncertainty(c: &mut Checker, d: &Decl) -> bool {
     let DeclBody::Expr(e) = &d.body else {
         c.error(Error::new(codes::STRUCTURE, "an uncertainty set is declared with `= box(...)`, `= bounded_factor(...)` or another set constructor", d.name.span).label("expected `=`"));
         return false;
     };
-    let Some((set, dim, quantity)) = set_expr(c, e) else { return false };
-    c.model.uncertainty_sets.push(UncertaintySet { name: d.name.name.clone(), dim, unit: quantity.si(), quantity, set, span: d.name.span });
+    let Some((set, dim, quantity)) = set_expr(c, e) else {
+        return false;
+    };
+    c.model.uncertainty_sets.push(UncertaintySet {
+        name: d.name.name.clone(),
+        dim,
+        unit: quantity.si(),
+        quantity,
+        set,
+        span: d.name.span,
+    });
     true
 }
 
 /// An interval `c +- h` of `len` elements (a scalar interval is repeated), in the dimension
 /// `want` or, when `want` is `None`, any dimension. Returns (centre, lower, upper, dimension).
-fn interval_of(c: &mut Checker, e: &Expr, what: &str, len: Option<usize>, want: Option<Dim>) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>, Dim)> {
+type Interval = (Vec<f64>, Vec<f64>, Vec<f64>, Dim);
+
+fn interval_of(
+    c: &mut Checker,
+    e: &Expr,
+    what: &str,
+    len: Option<usize>,
+    want: Option<Dim>,
+) -> Option<Interval> {
     match c.eval_const(e, &mut Scope::default())? {
         Value::Interval(centre, half) => {
             let dim = want.unwrap_or(centre.dim);
@@ -41,7 +77,14 @@ fn interval_of(c: &mut Checker, e: &Expr, what: &str, len: Option<usize>, want: 
             Some((cv, lo, hi, dim))
         }
         other => {
-            c.error(Error::new(codes::TYPE, format!("{what} must be an interval such as `[1; 1] +- 0.05`"), e.span).label(format!("found {}", other.describe())));
+            c.error(
+                Error::new(
+                    codes::TYPE,
+                    format!("{what} must be an interval such as `[1; 1] +- 0.05`"),
+                    e.span,
+                )
+                .label(format!("found {}", other.describe())),
+            );
             None
         }
     }
@@ -59,7 +102,8 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
         ExprKind::Call { callee, args } => match &callee.kind {
             ExprKind::Name(f) if SET_CONSTRUCTORS.contains(&f.name.as_str()) => (f, args, e.span),
             ExprKind::Name(f) => {
-                let hint = crate::suggest::closest(&f.name, SET_CONSTRUCTORS.iter().copied()).map(|s| format!("did you mean `{s}`?"));
+                let hint = crate::suggest::closest(&f.name, SET_CONSTRUCTORS.iter().copied())
+                    .map(|s| format!("did you mean `{s}`?"));
                 c.error(
                     Error::new(codes::UNDEFINED, format!("`{}` is not an uncertainty set constructor", f.name), f.span)
                         .label("unknown set")
@@ -69,7 +113,10 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
                 return None;
             }
             _ => {
-                c.error(Error::new(codes::TYPE, "expected an uncertainty set", e.span).label("not a set"));
+                c.error(
+                    Error::new(codes::TYPE, "expected an uncertainty set", e.span)
+                        .label("not a set"),
+                );
                 return None;
             }
         },
@@ -95,17 +142,45 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
                     let qd = ln.dim;
                     let lv = c.vector_from(ln, lo.span, "`lower`", size, &qd, false, None)?;
                     let len = size.unwrap_or(lv.len());
-                    let hv = c.vector_of(hi, "`upper`", Some(len), &qd, false, Some(&ShapeReason { text: format!("to match `lower`'s {len}"), span: Some(lo.span) }))?;
-                    let lv = if lv.len() == 1 && len > 1 { vec![lv[0]; len] } else { lv };
+                    let hv = c.vector_of(
+                        hi,
+                        "`upper`",
+                        Some(len),
+                        &qd,
+                        false,
+                        Some(&ShapeReason {
+                            text: format!("to match `lower`'s {len}"),
+                            span: Some(lo.span),
+                        }),
+                    )?;
+                    let lv = if lv.len() == 1 && len > 1 {
+                        vec![lv[0]; len]
+                    } else {
+                        lv
+                    };
                     (lv, hv, qd)
                 }
                 _ => {
-                    c.error(Error::new(codes::MISSING_ARG, "`box` needs `lower` and `upper`, or an `interval`", span).label("give the bounds one way"));
+                    c.error(
+                        Error::new(
+                            codes::MISSING_ARG,
+                            "`box` needs `lower` and `upper`, or an `interval`",
+                            span,
+                        )
+                        .label("give the bounds one way"),
+                    );
                     return None;
                 }
             };
             if let Some(i) = (0..lower.len()).find(|&i| lower[i] > upper[i]) {
-                c.error(Error::new(codes::VALUE, "the box is empty", span).label(format!("element {} has lower bound {} above upper bound {}", i + 1, lower[i], upper[i])));
+                c.error(
+                    Error::new(codes::VALUE, "the box is empty", span).label(format!(
+                        "element {} has lower bound {} above upper bound {}",
+                        i + 1,
+                        lower[i],
+                        upper[i]
+                    )),
+                );
                 return None;
             }
             let n = lower.len();
@@ -118,7 +193,14 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
             let qdim = rn.dim;
             let radius = c.scalar_of(re, "`radius`", &qdim, false)?;
             if radius < 0.0 {
-                c.error(Error::new(codes::VALUE, "a budget radius must not be negative", b.get("radius")?.span).label(format!("{radius}")));
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        "a budget radius must not be negative",
+                        b.get("radius")?.span,
+                    )
+                    .label(format!("{radius}")),
+                );
                 return None;
             }
             let center = match (b.get("center"), b.get("size")) {
@@ -131,7 +213,14 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
                 }
                 (None, Some(s)) => vec![0.0; c.count_of(s, "`size`", 1)?],
                 (None, None) => {
-                    c.error(Error::new(codes::MISSING_ARG, "`budget` needs a `center` or a `size`", span).label("dimension unknown"));
+                    c.error(
+                        Error::new(
+                            codes::MISSING_ARG,
+                            "`budget` needs a `center` or a `size`",
+                            span,
+                        )
+                        .label("dimension unknown"),
+                    );
                     return None;
                 }
             };
@@ -143,13 +232,33 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
             let shape_e = b.get("shape")?;
             let shape = c.num(shape_e)?;
             if shape.m.rows != shape.m.cols {
-                c.error(Error::new(codes::SHAPE, format!("an ellipsoid's `shape` must be square, found {} x {}", shape.m.rows, shape.m.cols), shape_e.span).label(format!("{} x {}", shape.m.rows, shape.m.cols)));
+                c.error(
+                    Error::new(
+                        codes::SHAPE,
+                        format!(
+                            "an ellipsoid's `shape` must be square, found {} x {}",
+                            shape.m.rows, shape.m.cols
+                        ),
+                        shape_e.span,
+                    )
+                    .label(format!("{} x {}", shape.m.rows, shape.m.cols)),
+                );
                 return None;
             }
             let qdim = shape.dim;
             let n = shape.m.rows;
             let center = match b.get("center") {
-                Some(ce) => c.vector_of(ce, "`center`", Some(n), &qdim, false, Some(&ShapeReason { text: format!("for a {n} x {n} shape"), span: Some(shape_e.span) }))?,
+                Some(ce) => c.vector_of(
+                    ce,
+                    "`center`",
+                    Some(n),
+                    &qdim,
+                    false,
+                    Some(&ShapeReason {
+                        text: format!("for a {n} x {n} shape"),
+                        span: Some(shape_e.span),
+                    }),
+                )?,
                 None => vec![0.0; n],
             };
             let radius = match b.get("radius") {
@@ -157,10 +266,25 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
                 None => 1.0,
             };
             if radius < 0.0 {
-                c.error(Error::new(codes::VALUE, "an ellipsoid radius must not be negative", b.get("radius")?.span).label(format!("{radius}")));
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        "an ellipsoid radius must not be negative",
+                        b.get("radius")?.span,
+                    )
+                    .label(format!("{radius}")),
+                );
                 return None;
             }
-            Some((SetKind::Ellipsoid { center, shape: shape.m, radius }, n, qdim))
+            Some((
+                SetKind::Ellipsoid {
+                    center,
+                    shape: shape.m,
+                    radius,
+                },
+                n,
+                qdim,
+            ))
         }
         "polyhedron" => {
             let b = c.bind(f, args, POLYHEDRON, span)?;
@@ -170,7 +294,18 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
             let he = b.get("h")?;
             let hn = c.num(he)?;
             let hdim = hn.dim;
-            let h = c.vector_from(hn, he.span, "`h`", Some(rows), &hdim, false, Some(&ShapeReason { text: format!("for the {rows} rows of `G`"), span: Some(ge.span) }))?;
+            let h = c.vector_from(
+                hn,
+                he.span,
+                "`h`",
+                Some(rows),
+                &hdim,
+                false,
+                Some(&ShapeReason {
+                    text: format!("for the {rows} rows of `G`"),
+                    span: Some(ge.span),
+                }),
+            )?;
             let n = g.m.cols;
             // G xi <= h: the parameters are in h's dimension over G's.
             Some((SetKind::Polyhedron { g: g.m, h }, n, hdim.div(&g.dim)))
@@ -179,18 +314,34 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
         _ => {
             // intersect(a, b, ...)
             if let Some(a) = args.iter().find(|a| a.name.is_some()) {
-                c.error(Error::new(codes::UNKNOWN_ARG, "`intersect` takes sets as positional arguments", a.span).label("unexpected name"));
+                c.error(
+                    Error::new(
+                        codes::UNKNOWN_ARG,
+                        "`intersect` takes sets as positional arguments",
+                        a.span,
+                    )
+                    .label("unexpected name"),
+                );
                 return None;
             }
             if args.len() < 2 {
-                c.error(Error::new(codes::MISSING_ARG, "`intersect` needs at least two sets", span).label(format!("{} given", args.len())));
+                c.error(
+                    Error::new(
+                        codes::MISSING_ARG,
+                        "`intersect` needs at least two sets",
+                        span,
+                    )
+                    .label(format!("{} given", args.len())),
+                );
                 return None;
             }
             let mut parts = Vec::new();
             let mut dim: Option<(usize, crate::syntax::ast::Span, Dim)> = None;
             for a in args {
                 let crate::syntax::ast::ArgValue::Expr(ae) = &a.value else {
-                    c.error(Error::new(codes::TYPE, "expected a set", a.span).label("a binder here"));
+                    c.error(
+                        Error::new(codes::TYPE, "expected a set", a.span).label("a binder here"),
+                    );
                     return None;
                 };
                 let (s, n, qd) = set_expr(c, ae)?;
@@ -200,11 +351,31 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
                 }
                 if let Some((d0, s0, q0)) = dim {
                     if d0 != n {
-                        c.error(Error::new(codes::SHAPE, format!("cannot intersect a set over {d0} parameters with one over {n}"), ae.span).label(format!("over {n}")).secondary(s0, format!("over {d0}")));
+                        c.error(
+                            Error::new(
+                                codes::SHAPE,
+                                format!(
+                                    "cannot intersect a set over {d0} parameters with one over {n}"
+                                ),
+                                ae.span,
+                            )
+                            .label(format!("over {n}"))
+                            .secondary(s0, format!("over {d0}")),
+                        );
                         return None;
                     }
                     if q0 != qd {
-                        c.error(Error::new(codes::DIMENSION, format!("cannot intersect a set of quantities in {q0} with one in {qd}"), ae.span).label(format!("in {qd}")).secondary(s0, format!("in {q0}")));
+                        c.error(
+                            Error::new(
+                                codes::DIMENSION,
+                                format!(
+                                    "cannot intersect a set of quantities in {q0} with one in {qd}"
+                                ),
+                                ae.span,
+                            )
+                            .label(format!("in {qd}"))
+                            .secondary(s0, format!("in {q0}")),
+                        );
                         return None;
                     }
                 } else {
@@ -221,7 +392,12 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
     }
 }
 
-fn bounded_factor(c: &mut Checker, f: &crate::syntax::ast::Ident, args: &[crate::syntax::ast::Arg], span: crate::syntax::ast::Span) -> Option<(SetKind, usize, Dim)> {
+fn bounded_factor(
+    c: &mut Checker,
+    f: &crate::syntax::ast::Ident,
+    args: &[crate::syntax::ast::Arg],
+    span: crate::syntax::ast::Span,
+) -> Option<(SetKind, usize, Dim)> {
     let b = c.bind(f, args, BOUNDED_FACTOR, span)?;
     let fe = b.get("factors")?;
     let factors = c.count_of(fe, "`factors`", 1);
@@ -229,7 +405,15 @@ fn bounded_factor(c: &mut Checker, f: &crate::syntax::ast::Ident, args: &[crate:
     let beta = c.scalar_of(beta_e, "`beta`", &Dim::NONE, false);
     if let Some(bv) = beta {
         if !(0.0..=1.0).contains(&bv) {
-            c.error(Error::new(codes::VALUE, format!("`beta` must lie in [0, 1], found {bv}"), beta_e.span).label("outside [0, 1]").note("eq. (6): the factor sum is bounded by beta F"));
+            c.error(
+                Error::new(
+                    codes::VALUE,
+                    format!("`beta` must lie in [0, 1], found {bv}"),
+                    beta_e.span,
+                )
+                .label("outside [0, 1]")
+                .note("eq. (6): the factor sum is bounded by beta F"),
+            );
             return None;
         }
     }
@@ -239,9 +423,21 @@ fn bounded_factor(c: &mut Checker, f: &crate::syntax::ast::Ident, args: &[crate:
         let m = c.num(e)?;
         if m.m.cols != factors {
             c.error(
-                Error::new(codes::SHAPE, format!("{what} must have {factors} columns for {factors} factor{}, found {} x {}", if factors == 1 { "" } else { "s" }, m.m.rows, m.m.cols), e.span)
-                    .label(format!("{} x {}", m.m.rows, m.m.cols))
-                    .secondary(fe.span, format!("{factors} factor{}", if factors == 1 { "" } else { "s" })),
+                Error::new(
+                    codes::SHAPE,
+                    format!(
+                        "{what} must have {factors} columns for {factors} factor{}, found {} x {}",
+                        if factors == 1 { "" } else { "s" },
+                        m.m.rows,
+                        m.m.cols
+                    ),
+                    e.span,
+                )
+                .label(format!("{} x {}", m.m.rows, m.m.cols))
+                .secondary(
+                    fe.span,
+                    format!("{factors} factor{}", if factors == 1 { "" } else { "s" }),
+                ),
             );
             return None;
         }
@@ -253,7 +449,25 @@ fn bounded_factor(c: &mut Checker, f: &crate::syntax::ast::Ident, args: &[crate:
     let nx = phi0.rows;
     let ne = phi1.rows;
     // The factors are dimensionless, so each Phi carries the unit of the signal it maps to.
-    let (x_nominal, x_lower, x_upper, x_dim) = interval_of(c, b.get("initial")?, "`initial`", Some(nx), Some(d0))?;
-    let (_, e_lower, e_upper, e_dim) = interval_of(c, b.get("error")?, "`error`", Some(ne), Some(d1))?;
-    Some((SetKind::BoundedFactor(BoundedFactor { factors, beta, phi0, phi1, x_nominal, x_lower, x_upper, e_lower, e_upper, x_dim, e_dim }), factors, Dim::NONE))
+    let (x_nominal, x_lower, x_upper, x_dim) =
+        interval_of(c, b.get("initial")?, "`initial`", Some(nx), Some(d0))?;
+    let (_, e_lower, e_upper, e_dim) =
+        interval_of(c, b.get("error")?, "`error`", Some(ne), Some(d1))?;
+    Some((
+        SetKind::BoundedFactor(Box::new(BoundedFactor {
+            factors,
+            beta,
+            phi0,
+            phi1,
+            x_nominal,
+            x_lower,
+            x_upper,
+            e_lower,
+            e_upper,
+            x_dim,
+            e_dim,
+        })),
+        factors,
+        Dim::NONE,
+    ))
 }

@@ -12,10 +12,21 @@ const CONSTANT: Signature = &[("value", true)];
 const SWITCHING: Signature = &[("period", true)];
 const RANDOM: Signature = &[("count", true), ("seed", true)];
 const SETPOINTS: Signature = &[("times", true), ("values", true)];
-const CLOSED_LOOP: Signature = &[("controllers", true), ("plant", true), ("steps", true), ("scenarios", true)];
+const CLOSED_LOOP: Signature = &[
+    ("controllers", true),
+    ("plant", true),
+    ("steps", true),
+    ("scenarios", true),
+];
 
 pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
-    let Some((f, args, span)) = constructor(c, d, &["nominal", "constant", "switching", "random", "setpoints"]) else { return false };
+    let Some((f, args, span)) = constructor(
+        c,
+        d,
+        &["nominal", "constant", "switching", "random", "setpoints"],
+    ) else {
+        return false;
+    };
     let scenario = match f.name.as_str() {
         "nominal" => {
             if c.bind(f, args, &[], span).is_none() {
@@ -24,43 +35,98 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
             ScenarioKind::Nominal
         }
         "constant" => {
-            let Some(b) = c.bind(f, args, CONSTANT, span) else { return false };
-            let Some(value) = b.get("value").and_then(|e| c.vector_of(e, "`value`", None, &Dim::NONE, false, None)) else { return false };
+            let Some(b) = c.bind(f, args, CONSTANT, span) else {
+                return false;
+            };
+            let Some(value) = b
+                .get("value")
+                .and_then(|e| c.vector_of(e, "`value`", None, &Dim::NONE, false, None))
+            else {
+                return false;
+            };
             ScenarioKind::Constant { value }
         }
         "switching" => {
-            let Some(b) = c.bind(f, args, SWITCHING, span) else { return false };
-            let Some(period) = b.get("period").and_then(|e| c.count_of(e, "`period`", 1)) else { return false };
+            let Some(b) = c.bind(f, args, SWITCHING, span) else {
+                return false;
+            };
+            let Some(period) = b.get("period").and_then(|e| c.count_of(e, "`period`", 1)) else {
+                return false;
+            };
             ScenarioKind::Switching { period }
         }
         "random" => {
-            let Some(b) = c.bind(f, args, RANDOM, span) else { return false };
+            let Some(b) = c.bind(f, args, RANDOM, span) else {
+                return false;
+            };
             let count = b.get("count").and_then(|e| c.count_of(e, "`count`", 1));
             let seed = b.get("seed").and_then(|e| c.count_of(e, "`seed`", 0));
-            let (Some(count), Some(seed)) = (count, seed) else { return false };
-            ScenarioKind::Random { count, seed: seed as u64 }
+            let (Some(count), Some(seed)) = (count, seed) else {
+                return false;
+            };
+            ScenarioKind::Random {
+                count,
+                seed: seed as u64,
+            }
         }
         _ => {
-            let Some(b) = c.bind(f, args, SETPOINTS, span) else { return false };
+            let Some(b) = c.bind(f, args, SETPOINTS, span) else {
+                return false;
+            };
             let te = b.get("times");
             let times = te.and_then(|e| c.vector_of(e, "`times`", None, &Dim::NONE, false, None));
             let values = b.get("values").and_then(|e| c.num(e));
-            let (Some(times), Some(values), Some(te)) = (times, values, te) else { return false };
-            if times.iter().any(|t| t.fract() != 0.0 || *t < 0.0) || times.windows(2).any(|w| w[1] <= w[0]) {
-                c.error(Error::new(codes::VALUE, "set-point times must be increasing whole sampling intervals", te.span).label("not increasing whole numbers"));
+            let (Some(times), Some(values), Some(te)) = (times, values, te) else {
+                return false;
+            };
+            if times.iter().any(|t| t.fract() != 0.0 || *t < 0.0)
+                || times.windows(2).any(|w| w[1] <= w[0])
+            {
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        "set-point times must be increasing whole sampling intervals",
+                        te.span,
+                    )
+                    .label("not increasing whole numbers"),
+                );
                 return false;
             }
-            let rows = if values.m.cols == 1 { values.m.rows } else { values.m.cols };
+            let rows = if values.m.cols == 1 {
+                values.m.rows
+            } else {
+                values.m.cols
+            };
             if rows != times.len() {
-                c.error(Error::new(codes::SHAPE, format!("{} set-point times but {} set-points", times.len(), rows), span).label("one set-point per time"));
+                c.error(
+                    Error::new(
+                        codes::SHAPE,
+                        format!("{} set-point times but {} set-points", times.len(), rows),
+                        span,
+                    )
+                    .label("one set-point per time"),
+                );
                 return false;
             }
             // One row per change.
-            let values = if values.m.cols == 1 { values.m } else if values.m.rows == 1 { Matrix::column(values.m.data) } else { crate::check::value::transpose(&values.m) };
-            ScenarioKind::Setpoints { times: times.iter().map(|t| *t as usize).collect(), values }
+            let values = if values.m.cols == 1 {
+                values.m
+            } else if values.m.rows == 1 {
+                Matrix::column(values.m.data)
+            } else {
+                crate::check::value::transpose(&values.m)
+            };
+            ScenarioKind::Setpoints {
+                times: times.iter().map(|t| *t as usize).collect(),
+                values,
+            }
         }
     };
-    c.model.scenarios.push(Scenario { name: d.name.name.clone(), scenario, span: d.name.span });
+    c.model.scenarios.push(Scenario {
+        name: d.name.name.clone(),
+        scenario,
+        span: d.name.span,
+    });
     true
 }
 
@@ -83,26 +149,62 @@ fn refs(c: &mut Checker, e: &Expr, kind: DeclKind) -> Option<Vec<String>> {
 }
 
 pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
-    let Some((f, args, span)) = constructor(c, d, &["closed_loop"]) else { return false };
-    let Some(b) = c.bind(f, args, CLOSED_LOOP, span) else { return false };
-    let controllers = b.get("controllers").and_then(|e| refs(c, e, DeclKind::Controller));
-    let plant = b.get("plant").and_then(|e| c.expect_ref(e, DeclKind::Plant));
+    let Some((f, args, span)) = constructor(c, d, &["closed_loop"]) else {
+        return false;
+    };
+    let Some(b) = c.bind(f, args, CLOSED_LOOP, span) else {
+        return false;
+    };
+    let controllers = b
+        .get("controllers")
+        .and_then(|e| refs(c, e, DeclKind::Controller));
+    let plant = b
+        .get("plant")
+        .and_then(|e| c.expect_ref(e, DeclKind::Plant));
     let steps = b.get("steps").and_then(|e| c.count_of(e, "`steps`", 1));
-    let scenarios = b.get("scenarios").and_then(|e| refs(c, e, DeclKind::Scenario));
-    let (Some(controllers), Some(plant), Some(steps), Some(scenarios)) = (controllers, plant, steps, scenarios) else { return false };
-    let Some(p) = c.model.plants.iter().find(|p| p.name == plant).cloned() else { return false };
+    let scenarios = b
+        .get("scenarios")
+        .and_then(|e| refs(c, e, DeclKind::Scenario));
+    let (Some(controllers), Some(plant), Some(steps), Some(scenarios)) =
+        (controllers, plant, steps, scenarios)
+    else {
+        return false;
+    };
+    let Some(p) = c.model.plants.iter().find(|p| p.name == plant).cloned() else {
+        return false;
+    };
     let (pn, pm, pd) = match &p.plant {
         PlantKind::Linear { system, d, .. } => {
             let s = c.model.systems.iter().find(|s| s.name == *system);
-            (s.map_or(0, |s| s.states.size), s.map_or(0, |s| s.inputs.size), d.cols)
+            (
+                s.map_or(0, |s| s.states.size),
+                s.map_or(0, |s| s.inputs.size),
+                d.cols,
+            )
         }
         PlantKind::Ode(o) => (o.states.len(), o.inputs.len(), o.disturbances.len()),
     };
     let mut ok = true;
     let ctrl_span = b.get("controllers").map_or(span, |e| e.span);
     for name in &controllers {
-        let Some(ctl) = c.model.controllers.iter().find(|k| k.name == *name).cloned() else { continue };
-        let Some(sys) = c.model.systems.iter().find(|s| s.name == ctl.system).cloned() else { continue };
+        let Some(ctl) = c
+            .model
+            .controllers
+            .iter()
+            .find(|k| k.name == *name)
+            .cloned()
+        else {
+            continue;
+        };
+        let Some(sys) = c
+            .model
+            .systems
+            .iter()
+            .find(|s| s.name == ctl.system)
+            .cloned()
+        else {
+            continue;
+        };
         if sys.states.size != pn || sys.inputs.size != pm {
             c.error(
                 Error::new(codes::SHAPE, format!("controller `{name}` is for {} states and {} inputs, but plant `{plant}` has {pn} and {pm}", sys.states.size, sys.inputs.size), ctrl_span)
@@ -113,13 +215,22 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
         }
     }
     for name in &scenarios {
-        let Some(sc) = c.model.scenarios.iter().find(|s| s.name == *name).cloned() else { continue };
+        let Some(sc) = c.model.scenarios.iter().find(|s| s.name == *name).cloned() else {
+            continue;
+        };
         if let ScenarioKind::Constant { value } = &sc.scenario {
             if value.len() != pd && value.len() != 1 {
                 c.error(
-                    Error::new(codes::SHAPE, format!("scenario `{name}` gives {} disturbances but plant `{plant}` has {pd}", value.len()), b.get("scenarios").map_or(span, |e| e.span))
-                        .label("sizes differ")
-                        .secondary(sc.span, format!("{} values", value.len())),
+                    Error::new(
+                        codes::SHAPE,
+                        format!(
+                            "scenario `{name}` gives {} disturbances but plant `{plant}` has {pd}",
+                            value.len()
+                        ),
+                        b.get("scenarios").map_or(span, |e| e.span),
+                    )
+                    .label("sizes differ")
+                    .secondary(sc.span, format!("{} values", value.len())),
                 );
                 ok = false;
             }
@@ -128,6 +239,13 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
     if !ok {
         return false;
     }
-    c.model.simulations.push(Simulation { name: d.name.name.clone(), controllers, plant, steps, scenarios, span: d.name.span });
+    c.model.simulations.push(Simulation {
+        name: d.name.name.clone(),
+        controllers,
+        plant,
+        steps,
+        scenarios,
+        span: d.name.span,
+    });
     true
 }

@@ -4,7 +4,9 @@ use super::{apply_bound, BoundTarget, ShapeReason};
 use crate::check::Checker;
 use crate::error::{codes, Error};
 use crate::ir::{Bounds, Matrix, Signal, System};
-use crate::syntax::ast::{Decl, DeclBody, DeclareKind, Declarator, Dim as AstDim, Expr, ExprKind, Span, Stmt, StmtKind};
+use crate::syntax::ast::{
+    Decl, DeclBody, Declarator, DeclareKind, Dim as AstDim, Expr, ExprKind, Span, Stmt, StmtKind,
+};
 use crate::units::Dim;
 
 /// Reads a signal declaration (`x[2]: m^3`), reporting parts a signal cannot have.
@@ -13,17 +15,33 @@ use crate::units::Dim;
 pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Signal, bool, bool) {
     let mut ok = true;
     if d.dims.len() > 1 {
-        c.error(Error::new(codes::SHAPE, format!("a {} is a vector and takes one size", kind.word()), d.span).label(format!("{} sizes given", d.dims.len())));
+        c.error(
+            Error::new(
+                codes::SHAPE,
+                format!("a {} is a vector and takes one size", kind.word()),
+                d.span,
+            )
+            .label(format!("{} sizes given", d.dims.len())),
+        );
         ok = false;
     }
     let size = match d.dims.first() {
         None => 1,
-        Some(AstDim::Size(e)) => c.count_of(e, &format!("the size of `{}`", d.name.name), 1).unwrap_or_else(|| {
-            ok = false;
-            1
-        }),
+        Some(AstDim::Size(e)) => c
+            .count_of(e, &format!("the size of `{}`", d.name.name), 1)
+            .unwrap_or_else(|| {
+                ok = false;
+                1
+            }),
         Some(AstDim::Binder(b)) => {
-            c.error(Error::new(codes::STRUCTURE, format!("a {} takes a size, not a binder", kind.word()), b.name.span).label("expected a whole number"));
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!("a {} takes a size, not a binder", kind.word()),
+                    b.name.span,
+                )
+                .label("expected a whole number"),
+            );
             ok = false;
             1
         }
@@ -33,11 +51,28 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
             crate::syntax::ast::Depends::Nothing(s) => *s,
             crate::syntax::ast::Depends::On(es) => es.first().map_or(d.span, |e| e.span),
         };
-        c.error(Error::new(codes::STRUCTURE, format!("only adjustable variables have `depends on`, not a {}", kind.word()), sp).label("not allowed here"));
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                format!(
+                    "only adjustable variables have `depends on`, not a {}",
+                    kind.word()
+                ),
+                sp,
+            )
+            .label("not allowed here"),
+        );
         ok = false;
     }
     if let Some(dom) = &d.domain {
-        c.error(Error::new(codes::STRUCTURE, format!("a {} has no `in` set here", kind.word()), dom.span).label("not allowed here"));
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                format!("a {} has no `in` set here", kind.word()),
+                dom.span,
+            )
+            .label("not allowed here"),
+        );
         ok = false;
     }
     let (dim, absolute, unit) = match &d.unit {
@@ -50,7 +85,17 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
             }
         },
     };
-    (Signal { name: d.name.name.clone(), size, unit, dim, span: d.name.span }, ok, absolute)
+    (
+        Signal {
+            name: d.name.name.clone(),
+            size,
+            unit,
+            dim,
+            span: d.name.span,
+        },
+        ok,
+        absolute,
+    )
 }
 
 fn not_allowed(c: &mut Checker, s: &Stmt, what: &str) {
@@ -59,7 +104,14 @@ fn not_allowed(c: &mut Checker, s: &Stmt, what: &str) {
 
 pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
     let DeclBody::Block(stmts) = &d.body else {
-        c.error(Error::new(codes::STRUCTURE, "a system is declared with a block `{ ... }`", d.name.span).label("expected `{`"));
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a system is declared with a block `{ ... }`",
+                d.name.span,
+            )
+            .label("expected `{`"),
+        );
         return false;
     };
     let mut ok = true;
@@ -70,24 +122,52 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
     let mut bounds: Vec<&Expr> = Vec::new();
     for s in stmts {
         match &s.kind {
-            StmtKind::Declare { kind, kind_span, items } => {
+            StmtKind::Declare {
+                kind,
+                kind_span,
+                items,
+            } => {
                 let slot = match kind {
                     DeclareKind::State => &mut states,
                     DeclareKind::Input => &mut inputs,
                     DeclareKind::Disturbance => &mut dist,
                     _ => {
-                        c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a system", kind.word()), *kind_span).label("not allowed in a system").help("a system declares `state`, `input` and `disturbance` signals"));
+                        c.error(
+                            Error::new(
+                                codes::STRUCTURE,
+                                format!("`{}` cannot appear in a system", kind.word()),
+                                *kind_span,
+                            )
+                            .label("not allowed in a system")
+                            .help("a system declares `state`, `input` and `disturbance` signals"),
+                        );
                         ok = false;
                         continue;
                     }
                 };
                 if items.len() > 1 {
-                    c.error(Error::new(codes::STRUCTURE, format!("a system has one {} vector", kind.word()), items[1].name.span).label(format!("second {}", kind.word())).help(format!("declare one vector, e.g. `{} x[2]`", kind.word())));
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            format!("a system has one {} vector", kind.word()),
+                            items[1].name.span,
+                        )
+                        .label(format!("second {}", kind.word()))
+                        .help(format!("declare one vector, e.g. `{} x[2]`", kind.word())),
+                    );
                     ok = false;
                     continue;
                 }
                 if let Some((prev, _)) = slot.as_ref() {
-                    c.error(Error::new(codes::DUPLICATE, format!("the {} vector is declared twice", kind.word()), items[0].name.span).label("declared again").secondary(prev.span, "first declared here"));
+                    c.error(
+                        Error::new(
+                            codes::DUPLICATE,
+                            format!("the {} vector is declared twice", kind.word()),
+                            items[0].name.span,
+                        )
+                        .label("declared again")
+                        .secondary(prev.span, "first declared here"),
+                    );
                     ok = false;
                     continue;
                 }
@@ -101,7 +181,14 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
             }
             StmtKind::Assign { target, value } => {
                 let ExprKind::Name(id) = &target.kind else {
-                    c.error(Error::new(codes::STRUCTURE, "expected `A`, `B`, `D` or `sample_time`", target.span).label("cannot assign to this"));
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "expected `A`, `B`, `D` or `sample_time`",
+                            target.span,
+                        )
+                        .label("cannot assign to this"),
+                    );
                     ok = false;
                     continue;
                 };
@@ -109,20 +196,42 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
                 match NAMES.iter().find(|n| **n == id.name) {
                     Some(n) => {
                         if let Some((_, _, prev)) = mats.iter().find(|(m, _, _)| m == n) {
-                            c.error(Error::new(codes::DUPLICATE, format!("`{n}` is given twice"), id.span).label("given again").secondary(*prev, "first given here"));
+                            c.error(
+                                Error::new(
+                                    codes::DUPLICATE,
+                                    format!("`{n}` is given twice"),
+                                    id.span,
+                                )
+                                .label("given again")
+                                .secondary(*prev, "first given here"),
+                            );
                             ok = false;
                         } else {
                             mats.push((n, value, id.span));
                         }
                     }
                     None => {
-                        let hint = crate::suggest::closest(&id.name, NAMES).map(|s| format!("did you mean `{s}`?"));
-                        c.error(Error::new(codes::UNKNOWN_FIELD, format!("a system has no `{}`", id.name), id.span).label("unknown system field").note("a system sets `A`, `B`, `D` and `sample_time`").help_opt(hint));
+                        let hint = crate::suggest::closest(&id.name, NAMES)
+                            .map(|s| format!("did you mean `{s}`?"));
+                        c.error(
+                            Error::new(
+                                codes::UNKNOWN_FIELD,
+                                format!("a system has no `{}`", id.name),
+                                id.span,
+                            )
+                            .label("unknown system field")
+                            .note("a system sets `A`, `B`, `D` and `sample_time`")
+                            .help_opt(hint),
+                        );
                         ok = false;
                     }
                 }
             }
-            StmtKind::Constraint { label: None, binders, expr } if binders.is_empty() => bounds.push(expr),
+            StmtKind::Constraint {
+                label: None,
+                binders,
+                expr,
+            } if binders.is_empty() => bounds.push(expr),
             StmtKind::Constraint { .. } => {
                 not_allowed(c, s, "a labelled or indexed constraint");
                 ok = false;
@@ -138,18 +247,52 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
         }
     }
     let Some((states, x_abs)) = states else {
-        c.error(Error::new(codes::STRUCTURE, format!("system `{}` declares no states", d.name.name), d.name.span).label("missing `state x[n]`"));
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                format!("system `{}` declares no states", d.name.name),
+                d.name.span,
+            )
+            .label("missing `state x[n]`"),
+        );
         return false;
     };
-    let (inputs, _) = inputs.unwrap_or_else(|| (Signal { name: "u".into(), size: 0, unit: "1".into(), dim: Dim::NONE, span: d.name.span }, false));
+    let (inputs, _) = inputs.unwrap_or_else(|| {
+        (
+            Signal {
+                name: "u".into(),
+                size: 0,
+                unit: "1".into(),
+                dim: Dim::NONE,
+                span: d.name.span,
+            },
+            false,
+        )
+    });
     let n = states.size;
     let m = inputs.size;
     let get = |name: &str| mats.iter().find(|(k, _, _)| *k == name).map(|(_, e, _)| *e);
-    let state_reason = |what: &str| ShapeReason { text: format!("for {n} state{}{what}", if n == 1 { "" } else { "s" }), span: Some(states.span) };
+    let state_reason = |what: &str| ShapeReason {
+        text: format!("for {n} state{}{what}", if n == 1 { "" } else { "s" }),
+        span: Some(states.span),
+    };
     let a = match get("A") {
-        Some(e) => c.matrix_of(e, "`A`", (n, n), &Dim::NONE.mul(&states.dim).div(&states.dim), &state_reason("")),
+        Some(e) => c.matrix_of(
+            e,
+            "`A`",
+            (n, n),
+            &Dim::NONE.mul(&states.dim).div(&states.dim),
+            &state_reason(""),
+        ),
         None => {
-            c.error(Error::new(codes::MISSING_ARG, format!("system `{}` has no `A` matrix", d.name.name), d.name.span).label("missing `A = ...`"));
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("system `{}` has no `A` matrix", d.name.name),
+                    d.name.span,
+                )
+                .label("missing `A = ...`"),
+            );
             None
         }
     };
@@ -159,24 +302,55 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
             "`B`",
             (n, m),
             &states.dim.div(&inputs.dim),
-            &ShapeReason { text: format!("for {n} state{} and {m} input{}", if n == 1 { "" } else { "s" }, if m == 1 { "" } else { "s" }), span: Some(inputs.span) },
+            &ShapeReason {
+                text: format!(
+                    "for {n} state{} and {m} input{}",
+                    if n == 1 { "" } else { "s" },
+                    if m == 1 { "" } else { "s" }
+                ),
+                span: Some(inputs.span),
+            },
         ),
         None if m == 0 => Some(Matrix::filled(n, 0, 0.0)),
         None => {
-            c.error(Error::new(codes::MISSING_ARG, format!("system `{}` has inputs but no `B` matrix", d.name.name), d.name.span).label("missing `B = ...`"));
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("system `{}` has inputs but no `B` matrix", d.name.name),
+                    d.name.span,
+                )
+                .label("missing `B = ...`"),
+            );
             None
         }
     };
     let (dist, dmat) = match (dist, get("D")) {
         (Some((sig, _)), Some(e)) => {
             let k = sig.size;
-            let reason = ShapeReason { text: format!("for {n} state{} and {k} disturbance{}", if n == 1 { "" } else { "s" }, if k == 1 { "" } else { "s" }), span: Some(sig.span) };
+            let reason = ShapeReason {
+                text: format!(
+                    "for {n} state{} and {k} disturbance{}",
+                    if n == 1 { "" } else { "s" },
+                    if k == 1 { "" } else { "s" }
+                ),
+                span: Some(sig.span),
+            };
             let dm = c.matrix_of(e, "`D`", (n, k), &states.dim.div(&sig.dim), &reason);
             (sig, dm)
         }
         (Some((sig, _)), None) => {
             if sig.size != n {
-                c.error(Error::new(codes::MISSING_ARG, format!("system `{}` has {} disturbances for {n} states but no `D` matrix", d.name.name, sig.size), sig.span).label("give `D` to say how they enter"));
+                c.error(
+                    Error::new(
+                        codes::MISSING_ARG,
+                        format!(
+                            "system `{}` has {} disturbances for {n} states but no `D` matrix",
+                            d.name.name, sig.size
+                        ),
+                        sig.span,
+                    )
+                    .label("give `D` to say how they enter"),
+                );
                 (sig, None)
             } else {
                 (sig, Some(Matrix::identity(n)))
@@ -186,10 +360,27 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
             // Without a declared disturbance, `D` defines the model-error vector's size.
             let dm = c.num(e);
             let sig_size = dm.as_ref().map_or(n, |m| m.m.cols);
-            let sig = Signal { name: "e".into(), size: sig_size, unit: states.unit.clone(), dim: states.dim, span: d.name.span };
+            let sig = Signal {
+                name: "e".into(),
+                size: sig_size,
+                unit: states.unit.clone(),
+                dim: states.dim,
+                span: d.name.span,
+            };
             let dm = dm.and_then(|dm| {
                 if dm.m.rows != n {
-                    c.error(Error::new(codes::SHAPE, format!("`D` must have {n} rows for {n} states, found {} x {}", dm.m.rows, dm.m.cols), e.span).label(format!("{} x {}", dm.m.rows, dm.m.cols)).secondary(states.span, format!("{n} states")));
+                    c.error(
+                        Error::new(
+                            codes::SHAPE,
+                            format!(
+                                "`D` must have {n} rows for {n} states, found {} x {}",
+                                dm.m.rows, dm.m.cols
+                            ),
+                            e.span,
+                        )
+                        .label(format!("{} x {}", dm.m.rows, dm.m.cols))
+                        .secondary(states.span, format!("{n} states")),
+                    );
                     None
                 } else if !dm.dim.is_none() {
                     c.dim_error("`D`", &Dim::NONE, &dm, e.span);
@@ -200,12 +391,24 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
             });
             (sig, dm)
         }
-        (None, None) => (Signal { name: "e".into(), size: n, unit: states.unit.clone(), dim: states.dim, span: d.name.span }, Some(Matrix::identity(n))),
+        (None, None) => (
+            Signal {
+                name: "e".into(),
+                size: n,
+                unit: states.unit.clone(),
+                dim: states.dim,
+                span: d.name.span,
+            },
+            Some(Matrix::identity(n)),
+        ),
     };
     let sample_time = get("sample_time").and_then(|e| {
         let t = c.scalar_of(e, "`sample_time`", &Dim::base(2), false)?;
         if t <= 0.0 {
-            c.error(Error::new(codes::VALUE, "`sample_time` must be positive", e.span).label(format!("{t} s")));
+            c.error(
+                Error::new(codes::VALUE, "`sample_time` must be positive", e.span)
+                    .label(format!("{t} s")),
+            );
             return None;
         }
         Some(t)
@@ -215,13 +418,29 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
     let before = c.errors.len();
     for e in bounds {
         let mut targets = [
-            BoundTarget { name: states.name.clone(), size: n, dim: states.dim, absolute: x_abs, span: states.span, bounds: &mut xb },
-            BoundTarget { name: inputs.name.clone(), size: m, dim: inputs.dim, absolute: false, span: inputs.span, bounds: &mut ub },
+            BoundTarget {
+                name: states.name.clone(),
+                size: n,
+                dim: states.dim,
+                absolute: x_abs,
+                span: states.span,
+                bounds: &mut xb,
+            },
+            BoundTarget {
+                name: inputs.name.clone(),
+                size: m,
+                dim: inputs.dim,
+                absolute: false,
+                span: inputs.span,
+                bounds: &mut ub,
+            },
         ];
         apply_bound(c, e, &mut targets);
     }
     ok &= c.errors.len() == before;
-    let (Some(a), Some(b), Some(dm)) = (a, b, dmat) else { return false };
+    let (Some(a), Some(b), Some(dm)) = (a, b, dmat) else {
+        return false;
+    };
     if !ok || get("sample_time").is_some() && sample_time.is_none() {
         return false;
     }

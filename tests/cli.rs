@@ -1,0 +1,85 @@
+//! The `aro` command: help for every command, exit codes (0 ok, 1 model errors, 2 usage), JSON.
+
+use std::process::Command;
+
+fn aro(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_aro"))
+        .args(args)
+        .env("ARO_STDLIB", "stdlib")
+        .output()
+        .expect("aro runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn every_command_has_help() {
+    let (code, out, _) = aro(&["--help"]);
+    assert_eq!(code, 0);
+    for cmd in ["check", "lower", "run"] {
+        assert!(out.contains(cmd), "top-level help lists `{cmd}`");
+        let (code, out, _) = aro(&[cmd, "--help"]);
+        assert_eq!(code, 0, "`aro {cmd} --help`");
+        assert!(out.contains("Usage"), "`aro {cmd} --help` prints usage");
+    }
+}
+
+#[test]
+fn exit_codes_follow_convention() {
+    assert_eq!(aro(&["check", "models/cs1.aro"]).0, 0);
+    let (code, _, err) = aro(&["check", "tests/ui/unit_add_mismatch.aro"]);
+    assert_eq!(code, 1);
+    assert!(err.contains("error[E0402]"), "{err}");
+    assert_eq!(aro(&["check", "no/such/file.aro"]).0, 2);
+    assert_eq!(aro(&["frobnicate"]).0, 2);
+    assert_eq!(aro(&["check"]).0, 2);
+    // One bad file among good ones fails the whole check.
+    assert_eq!(
+        aro(&["check", "models/cs1.aro", "tests/ui/unit_add_mismatch.aro"]).0,
+        1
+    );
+}
+
+#[test]
+fn json_output_is_machine_readable() {
+    let (code, out, _) = aro(&["check", "--json", "tests/ui/shape_a_matrix.aro"]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["ok"], false);
+    assert_eq!(v["errors"][0]["code"], "E0301");
+    assert_eq!(v["errors"][0]["span"]["line"], 4);
+    let (code, out, _) = aro(&["check", "--json", "models/cs2.aro"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["summary"]["systems"][0]["states"], 5);
+    let (code, out, _) = aro(&["run", "--json", "models/cs1.aro"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["controllers"][0]["control_horizon"], 50);
+}
+
+#[test]
+fn lower_is_deterministic_json() {
+    let (c1, a, _) = aro(&["lower", "models/acid.aro"]);
+    let (c2, b, _) = aro(&["lower", "models/acid.aro"]);
+    assert_eq!((c1, c2), (0, 0));
+    assert_eq!(a, b);
+    let v: serde_json::Value = serde_json::from_str(&a).expect("valid JSON");
+    assert_eq!(
+        v["flowsheets"][0]["blocks"].as_array().map(|b| b.len()),
+        Some(11)
+    );
+}
+
+#[test]
+fn run_reports_what_a_model_declares() {
+    let (code, out, _) = aro(&["run", "models/cs1.aro"]);
+    assert_eq!(code, 0);
+    assert!(
+        out.contains("controller cs1: AroMpc on tank2, M = 50, P = 50"),
+        "{out}"
+    );
+}

@@ -1,0 +1,208 @@
+//! No input makes the front end panic: mutated and truncated versions of every shipped model,
+//! and random bytes, all go through parse, import resolution, checking and rendering.
+//! The mutations come from a fixed-seed generator, so a failure reproduces.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+/// xorshift64*: small, deterministic, good enough to pick mutations.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        if n == 0 {
+            0
+        } else {
+            (self.next() % n as u64) as usize
+        }
+    }
+}
+
+const TOKENS: &[&str] = &[
+    "(",
+    ")",
+    "[",
+    "]",
+    "{",
+    "}",
+    ",",
+    ";",
+    ":",
+    "=",
+    "==",
+    "<=",
+    ">=",
+    "+-",
+    "..",
+    "^",
+    "'",
+    "\"",
+    "\n",
+    " ",
+    "-",
+    "*",
+    "/",
+    ".*",
+    "K",
+    "degC",
+    "kg/h",
+    "m^(3/2)",
+    "%",
+    "0",
+    "1e400",
+    "-1",
+    "x",
+    "eye(2)",
+    "sum(t in 1..3, t)",
+    "system",
+    "state",
+    "input",
+    "use",
+    "const",
+    "depends on",
+    "in",
+    "for t in 1..2:",
+    "der(V)",
+    "box(",
+    "stdlib::mpc",
+    "\u{e9}",
+    "\u{1F600}",
+    "\\",
+    "/*",
+    "//",
+    "\t",
+];
+
+fn snap(s: &str, mut i: usize) -> usize {
+    while i < s.len() && !s.is_char_boundary(i) {
+        i += 1;
+    }
+    i.min(s.len())
+}
+
+fn mutate(src: &str, rng: &mut Rng) -> String {
+    let mut s = src.to_string();
+    for _ in 0..1 + rng.below(4) {
+        let a = snap(&s, rng.below(s.len() + 1));
+        let b = snap(&s, a + rng.below(40));
+        match rng.below(6) {
+            0 => s.replace_range(a..b, ""),
+            1 => s.insert_str(a, TOKENS[rng.below(TOKENS.len())]),
+            2 => {
+                let piece = s[a..b].to_string();
+                s.insert_str(a, &piece);
+            }
+            3 => s.truncate(a),
+            4 => s.replace_range(a..b, TOKENS[rng.below(TOKENS.len())]),
+            _ => {
+                let lines: Vec<&str> = s.lines().collect();
+                if lines.len() > 2 {
+                    let (i, j) = (rng.below(lines.len()), rng.below(lines.len()));
+                    let mut l: Vec<String> = lines.iter().map(|x| x.to_string()).collect();
+                    l.swap(i, j);
+                    s = l.join("\n");
+                }
+            }
+        }
+    }
+    s
+}
+
+fn exercise(path: &Path, text: &str) {
+    let (model, sources, errors) = common::check_text(path, text);
+    let rendered = aro::diagnostics::render(&sources, &errors, false);
+    let _ = aro::diagnostics::to_json(&sources, &errors);
+    if errors.is_empty() {
+        let _ = aro::ir::dump(&model);
+    } else {
+        assert!(!rendered.is_empty(), "errors but nothing rendered");
+    }
+}
+
+fn run_cases() {
+    let mut inputs: Vec<(PathBuf, String)> = Vec::new();
+    for dir in ["models", "stdlib", "tests/lower"] {
+        for f in common::aro_files(dir) {
+            let t = std::fs::read_to_string(&f).expect("readable");
+            inputs.push((f, t));
+        }
+    }
+    let mut rng = Rng(0x5EED_0A40);
+    let mut cases = 0;
+    for (path, text) in &inputs {
+        for _ in 0..300 {
+            let m = mutate(text, &mut rng);
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| exercise(path, &m)));
+            assert!(
+                r.is_ok(),
+                "checking a mutation of {} panicked; input:\n{m}",
+                path.display()
+            );
+            cases += 1;
+        }
+        // Every prefix at a coarse stride: truncated files.
+        for cut in (0..text.len()).step_by(97) {
+            let t = &text[..snap(text, cut)];
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| exercise(path, t)));
+            assert!(
+                r.is_ok(),
+                "checking {} truncated at {cut} panicked",
+                path.display()
+            );
+            cases += 1;
+        }
+    }
+    for _ in 0..300 {
+        let len = rng.below(400);
+        let bytes: Vec<u8> = (0..len).map(|_| rng.next() as u8).collect();
+        let text = String::from_utf8_lossy(&bytes).into_owned();
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            exercise(Path::new("random.aro"), &text)
+        }));
+        assert!(r.is_ok(), "random input panicked: {bytes:?}");
+        cases += 1;
+    }
+    assert!(cases > 3000, "only {cases} cases ran");
+}
+
+#[test]
+fn mutated_and_random_inputs_never_panic() {
+    // The CLI checks on a thread with a large stack; so does this test.
+    let h = std::thread::Builder::new()
+        .stack_size(256 << 20)
+        .spawn(run_cases)
+        .expect("thread");
+    h.join().expect("no panic");
+}
+
+#[test]
+fn pathological_nesting_and_chains_are_errors() {
+    let h = std::thread::Builder::new()
+        .stack_size(256 << 20)
+        .spawn(|| {
+            for src in [
+                format!("const x = {}1{}\n", "(".repeat(5000), ")".repeat(5000)),
+                format!("const x = {}\n", vec!["1"; 20_000].join(" + ")),
+                format!("const x = 2{}\n", "^2".repeat(5000)),
+                format!("const x = {}1\n", "-".repeat(20_000)),
+            ] {
+                let (_, sources, errors) = common::check_text(Path::new("deep.aro"), &src);
+                let r = aro::diagnostics::render(&sources, &errors, false);
+                assert!(
+                    !errors.is_empty() || src.contains("---"),
+                    "accepted: {}",
+                    &src[..40]
+                );
+                let _ = r;
+            }
+        })
+        .expect("thread");
+    h.join().expect("no panic");
+}
