@@ -403,6 +403,10 @@ impl std::fmt::Display for Expr {
             }
             Expr::Var { var } => write!(f, "#{var}"),
             Expr::Elem { var, index } => write!(f, "#{var}[{index}]"),
+            Expr::ConstElem { values, index } => {
+                let v: Vec<String> = values.iter().map(|x| fmt_num(*x)).collect();
+                write!(f, "[{}][{index}]", v.join(", "))
+            }
             Expr::Binder { binder } => write!(f, "${binder}"),
             Expr::Neg { arg } => write!(f, "-{arg}"),
             Expr::Add { lhs, rhs } => write!(f, "({lhs} + {rhs})"),
