@@ -297,6 +297,11 @@ pub enum Expr {
         var: usize,
         index: IndexExpr,
     },
+    /// One element of a constant vector picked by a loop index, 1-based.
+    ConstElem {
+        values: Vec<f64>,
+        index: IndexExpr,
+    },
     /// A loop binder used as a number.
     Binder {
         binder: usize,

@@ -1316,22 +1316,36 @@ impl Checker<'_> {
             ixs.push((v, ix.span));
         }
         match b {
-            Val::C(Value::Num(n)) if ixs.len() == 1 && n.m.is_vector() && matches!(ixs[0].0, Val::I(_)) => {
+            Val::C(Value::Num(n))
+                if ixs.len() == 1 && n.m.is_vector() && matches!(ixs[0].0, Val::I(_)) =>
+            {
                 // A constant vector picked by a loop index stays symbolic.
-                let (Val::I(index), sp) = ixs.pop()? else { return None };
+                let (Val::I(index), sp) = ixs.pop()? else {
+                    return None;
+                };
                 let len = n.m.len();
                 let (lo, hi) = index_range(&index, &sc.binders);
                 if lo < 1 || hi > len as i64 {
                     let shown = index_str(&index, &sc.binders);
                     self.error(
-                        Error::new(codes::INDEX_RANGE, format!("index `{shown}` takes values {lo}..{hi}, outside 1..{len}"), sp)
-                            .label("out of range")
-                            .secondary(base.span, plural(len, "element"))
-                            .note("indices start at 1"),
+                        Error::new(
+                            codes::INDEX_RANGE,
+                            format!("index `{shown}` takes values {lo}..{hi}, outside 1..{len}"),
+                            sp,
+                        )
+                        .label("out of range")
+                        .secondary(base.span, plural(len, "element"))
+                        .note("indices start at 1"),
                     );
                     return None;
                 }
-                Some(Val::S(Sym { e: ir::Expr::ConstElem { values: n.m.data, index }, ty: Ty::scalar(n.dim, n.absolute) }))
+                Some(Val::S(Sym {
+                    e: ir::Expr::ConstElem {
+                        values: n.m.data,
+                        index,
+                    },
+                    ty: Ty::scalar(n.dim, n.absolute),
+                }))
             }
             Val::C(Value::Num(n)) => {
                 let (rows, cols) = n.m.shape();
