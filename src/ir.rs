@@ -64,6 +64,22 @@ impl Matrix {
     pub fn shape(&self) -> (usize, usize) {
         (self.rows, self.cols)
     }
+    /// The matrix product; the caller guarantees `self.cols == other.rows`.
+    pub fn matmul(&self, other: &Matrix) -> Matrix {
+        let mut out = Matrix::filled(self.rows, other.cols, 0.0);
+        for i in 0..self.rows {
+            for k in 0..self.cols {
+                let x = self.get(i, k);
+                if x == 0.0 {
+                    continue;
+                }
+                for j in 0..other.cols {
+                    out.data[i * other.cols + j] += x * other.get(k, j);
+                }
+            }
+        }
+        out
+    }
 }
 
 /// A vector of `n` bounds; infinite where the model sets none (written `"inf"` and `"-inf"` in

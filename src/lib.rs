@@ -4,9 +4,12 @@
 //! [`ir::Model`]. The library does no IO: files come in through [`check::imports::FileSystem`].
 
 pub mod check;
+pub mod conic;
+pub mod control;
 pub mod diagnostics;
 pub mod error;
 pub mod ir;
+pub mod robust;
 pub mod suggest;
 pub mod syntax;
 pub mod units;

@@ -36,6 +36,25 @@ enum Color {
 enum Emit {
     /// The checked model in SI units, as JSON.
     Ir,
+    /// The conic program of every robust controller and problem, as canonical text.
+    Conic,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum DualisationArg {
+    /// Simplified sets: intersected boxes merged, implied rows dropped, l1 epigraphs for boxes.
+    Compact,
+    /// Every polyhedral set as `G xi <= h`, dualised by LP duality (thesis eq. 12).
+    Polyhedral,
+}
+
+impl From<DualisationArg> for aro::robust::Dualisation {
+    fn from(d: DualisationArg) -> Self {
+        match d {
+            DualisationArg::Compact => aro::robust::Dualisation::Compact,
+            DualisationArg::Polyhedral => aro::robust::Dualisation::Polyhedral,
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -55,6 +74,25 @@ enum Command {
         /// What to print.
         #[arg(long, value_enum, default_value_t = Emit::Ir)]
         emit: Emit,
+    },
+    /// Solve every robust controller of a model and write its explicit control laws.
+    Solve {
+        file: PathBuf,
+        /// How uncertainty sets are dualised.
+        #[arg(long, value_enum, default_value_t = DualisationArg::Compact)]
+        dualisation: DualisationArg,
+        /// Folder for the laws (`<controller>.laws.json`); default: print a summary only.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Print the laws as JSON on standard output.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Solve every robust controller, then check each robust constraint over its sets directly.
+    Certify {
+        file: PathBuf,
+        #[arg(long, value_enum, default_value_t = DualisationArg::Compact)]
+        dualisation: DualisationArg,
     },
     /// Check a model and report everything it declares, with sizes.
     Run {
@@ -260,14 +298,27 @@ fn run(cli: Cli) -> ExitCode {
             }
             worst
         }
-        Command::Lower {
-            file,
-            emit: Emit::Ir,
-        } => match load_and_check(&[file], &stdlib, color, false) {
+        Command::Lower { file, emit } => match load_and_check(&[file], &stdlib, color, false) {
             Ok((m, _, _)) => {
-                println!("{}", ir_dump(&m));
+                match emit {
+                    Emit::Ir => println!("{}", ir_dump(&m)),
+                    Emit::Conic => {
+                        for a in aro::control::aro_controllers(&m) {
+                            println!("# controller {}", a.name);
+                            print!("{}", a.program.lower(aro::robust::Dualisation::Compact).dump());
+                        }
+                    }
+                }
                 ExitCode::SUCCESS
             }
+            Err(code) => code,
+        },
+        Command::Solve { file, dualisation, out, json } => match load_and_check(&[file], &stdlib, color, false) {
+            Ok((m, _, _)) => solve_cmd(&m, dualisation.into(), out.as_deref(), json, false),
+            Err(code) => code,
+        },
+        Command::Certify { file, dualisation } => match load_and_check(&[file], &stdlib, color, false) {
+            Ok((m, _, _)) => solve_cmd(&m, dualisation.into(), None, false, true),
             Err(code) => code,
         },
         Command::Run { file, json } => match load_and_check(&[file], &stdlib, color, json) {
@@ -284,6 +335,79 @@ fn run(cli: Cli) -> ExitCode {
             }
             Err(code) => code,
         },
+    }
+}
+
+fn print_size(label: &str, r: &aro::control::aro_mpc::SolveReport) {
+    let s = &r.size;
+    println!(
+        "  {label}: {} variables, {} constraints ({} equalities, {} inequalities, {} second-order cones), {} nonzeros; {:?} in {} iterations, {:.3} s",
+        s.variables, s.constraints, s.equality_rows, s.inequality_rows, s.soc_cones, s.nonzeros, r.status, r.iterations, r.seconds
+    );
+}
+
+fn solve_cmd(m: &ir::Model, mode: aro::robust::Dualisation, out: Option<&Path>, json: bool, certify: bool) -> ExitCode {
+    let ctls = aro::control::aro_controllers(m);
+    if ctls.is_empty() {
+        eprintln!("error: the model declares no aro-MPC controller to solve");
+        return ExitCode::from(1);
+    }
+    let mut failed = false;
+    let mut all = Vec::new();
+    for a in &ctls {
+        let t0 = std::time::Instant::now();
+        match a.solve(mode) {
+            Ok((laws, z, report)) => {
+                if !json {
+                    println!("controller {}: M = {}, P = {}, objective {}", a.name, laws.control_horizon, laws.prediction_horizon, report.objective);
+                    print_size("solve", &report);
+                    if let Some(t) = &report.tie_break {
+                        print_size("tie-break", t);
+                    }
+                    println!("  total {:.3} s", t0.elapsed().as_secs_f64());
+                }
+                if certify {
+                    match aro::robust::certify::certify(&a.program, &z) {
+                        Ok(c) => {
+                            let v = c.violation();
+                            println!("  certificate: {} rows checked, largest violation {:.3e} ({})", c.rows_checked, v, if c.worst_inequality >= c.worst_equality_residual { &c.worst_inequality_row } else { &c.worst_equality_row });
+                            if v > 1e-7 {
+                                println!("  FAILED: a robust constraint is violated by more than 1e-7");
+                                failed = true;
+                            }
+                        }
+                        Err(e) => {
+                            eprintln!("error: certification failed: {e}");
+                            failed = true;
+                        }
+                    }
+                }
+                if let Some(dir) = out {
+                    let path = dir.join(format!("{}.laws.json", a.name));
+                    let text = serde_json::to_string_pretty(&laws).unwrap_or_default();
+                    if let Err(e) = std::fs::create_dir_all(dir).and_then(|_| std::fs::write(&path, text)) {
+                        eprintln!("error: cannot write {}: {e}", path.display());
+                        return ExitCode::from(2);
+                    }
+                    if !json {
+                        println!("  laws written to {}", path.display());
+                    }
+                }
+                all.push(laws);
+            }
+            Err(e) => {
+                eprintln!("error: controller {}: {e}", a.name);
+                failed = true;
+            }
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&all).unwrap_or_default());
+    }
+    if failed {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
     }
 }
 

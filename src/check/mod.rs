@@ -7,7 +7,7 @@ pub mod imports;
 mod items;
 mod value;
 
-pub use value::{Num, Value};
+pub use value::{fmt_num as fmt_number, Num, Value};
 
 use crate::error::{codes, Error};
 use crate::ir::Model;

@@ -187,19 +187,6 @@ fn zip(a: &Matrix, b: &Matrix, shape: (usize, usize), f: impl Fn(f64, f64) -> f6
     }
 }
 
-pub fn matmul(a: &Matrix, b: &Matrix) -> Matrix {
-    let mut out = Matrix::filled(a.rows, b.cols, 0.0);
-    for i in 0..a.rows {
-        for k in 0..a.cols {
-            let x = a.get(i, k);
-            for j in 0..b.cols {
-                out.data[i * b.cols + j] += x * b.get(k, j);
-            }
-        }
-    }
-    out
-}
-
 pub fn transpose(a: &Matrix) -> Matrix {
     let mut out = Matrix::filled(a.cols, a.rows, 0.0);
     for i in 0..a.rows {
@@ -243,7 +230,7 @@ pub fn binary(op: BinOp, a: &Num, b: &Num) -> Result<Num, OpError> {
             let m = if a.m.is_scalar() || b.m.is_scalar() {
                 zip(&a.m, &b.m, shape, |x, y| x * y)
             } else {
-                matmul(&a.m, &b.m)
+                a.m.matmul(&b.m)
             };
             Ok(Num {
                 m,

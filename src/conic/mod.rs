@@ -1,0 +1,258 @@
+//! The conic program in Clarabel's form: minimise 1/2 x'Px + q'x subject to Ax + s = b,
+//! s in K, with K a product of zero, nonnegative and second-order cones. Every column and every
+//! row keeps the model name it came from, so that solver output can be explained.
+
+mod solve;
+
+pub use solve::{solve, SolveStatus, Solution, SolverOptions};
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+/// A sparse affine function `constant + sum coeff * x[col]`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Lin {
+    pub terms: Vec<(usize, f64)>,
+    pub constant: f64,
+}
+
+impl Lin {
+    pub fn constant(c: f64) -> Lin {
+        Lin { terms: vec![], constant: c }
+    }
+    pub fn var(col: usize) -> Lin {
+        Lin { terms: vec![(col, 1.0)], constant: 0.0 }
+    }
+    pub fn is_constant(&self) -> bool {
+        self.terms.is_empty()
+    }
+    pub fn is_zero(&self) -> bool {
+        self.terms.is_empty() && self.constant == 0.0
+    }
+    pub fn add_scaled(&mut self, other: &Lin, k: f64) {
+        if k == 0.0 {
+            return;
+        }
+        self.constant += k * other.constant;
+        self.terms.extend(other.terms.iter().map(|(c, v)| (*c, v * k)));
+    }
+    pub fn scaled(&self, k: f64) -> Lin {
+        let mut l = Lin::default();
+        l.add_scaled(self, k);
+        l
+    }
+    /// Merges repeated columns and drops zero coefficients; sorts by column.
+    pub fn compact(mut self) -> Lin {
+        self.terms.sort_by_key(|t| t.0);
+        let mut out: Vec<(usize, f64)> = Vec::with_capacity(self.terms.len());
+        for (c, v) in self.terms {
+            match out.last_mut() {
+                Some((lc, lv)) if *lc == c => *lv += v,
+                _ => out.push((c, v)),
+            }
+        }
+        out.retain(|t| t.1 != 0.0);
+        Lin { terms: out, constant: self.constant }
+    }
+    pub fn eval(&self, x: &[f64]) -> f64 {
+        self.constant + self.terms.iter().map(|(c, v)| v * x[*c]).sum::<f64>()
+    }
+}
+
+/// Where a row came from: the source constraint, and for time-indexed models the step and the
+/// uncertain stage.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct RowOrigin {
+    pub constraint: String,
+    pub detail: String,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum ConeKind {
+    Zero,
+    Nonneg,
+    Soc,
+}
+
+#[derive(Clone, Debug)]
+struct Row {
+    /// `expr (== | <=) 0` for Zero / Nonneg; for SOC blocks, the rows `s = -expr` in order.
+    expr: Lin,
+    origin: usize,
+}
+
+#[derive(Clone, Debug)]
+struct SocBlock {
+    rows: Vec<Lin>,
+    origin: usize,
+}
+
+/// A conic program under construction.
+#[derive(Clone, Debug, Default)]
+pub struct ConicProgram {
+    pub col_names: Vec<String>,
+    zero: Vec<Row>,
+    nonneg: Vec<Row>,
+    soc: Vec<SocBlock>,
+    origins: Vec<RowOrigin>,
+    origin_index: BTreeMap<(String, String), usize>,
+    /// Upper triangle of P.
+    p: BTreeMap<(usize, usize), f64>,
+    q: BTreeMap<usize, f64>,
+    pub objective_constant: f64,
+}
+
+/// Sizes of a conic program, as the thesis reports them.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ProgramSize {
+    pub variables: usize,
+    pub constraints: usize,
+    pub equality_rows: usize,
+    pub inequality_rows: usize,
+    pub soc_cones: usize,
+    pub soc_rows: usize,
+    pub nonzeros: usize,
+}
+
+impl ConicProgram {
+    pub fn add_var(&mut self, name: impl Into<String>) -> usize {
+        self.col_names.push(name.into());
+        self.col_names.len() - 1
+    }
+    pub fn num_vars(&self) -> usize {
+        self.col_names.len()
+    }
+    fn origin(&mut self, o: &RowOrigin) -> usize {
+        let key = (o.constraint.clone(), o.detail.clone());
+        if let Some(i) = self.origin_index.get(&key) {
+            return *i;
+        }
+        self.origins.push(o.clone());
+        self.origin_index.insert(key, self.origins.len() - 1);
+        self.origins.len() - 1
+    }
+    /// `expr == 0`
+    pub fn add_eq(&mut self, expr: Lin, origin: &RowOrigin) {
+        let origin = self.origin(origin);
+        self.zero.push(Row { expr: expr.compact(), origin });
+    }
+    /// `expr <= 0`
+    pub fn add_le(&mut self, expr: Lin, origin: &RowOrigin) {
+        let origin = self.origin(origin);
+        self.nonneg.push(Row { expr: expr.compact(), origin });
+    }
+    /// `(t, v) in SOC`, i.e. `||v|| <= t`.
+    pub fn add_soc(&mut self, t: Lin, v: Vec<Lin>, origin: &RowOrigin) {
+        let origin = self.origin(origin);
+        let mut rows = vec![t.compact()];
+        rows.extend(v.into_iter().map(Lin::compact));
+        self.soc.push(SocBlock { rows, origin });
+    }
+    /// Adds `weight * expr^2` to the objective.
+    pub fn add_square(&mut self, weight: f64, expr: &Lin) {
+        if weight == 0.0 {
+            return;
+        }
+        let e = expr.clone().compact();
+        // weight (a'x + c)^2 = x'(w a a')x + 2 w c a'x + w c^2; Clarabel minimises 1/2 x'Px.
+        for (i, (ci, vi)) in e.terms.iter().enumerate() {
+            for (cj, vj) in &e.terms[i..] {
+                let (r, c) = if ci <= cj { (*ci, *cj) } else { (*cj, *ci) };
+                // Upper triangle of the symmetric P: 2 w a_i a_j on and off the diagonal.
+                *self.p.entry((r, c)).or_insert(0.0) += 2.0 * weight * vi * vj;
+            }
+            *self.q.entry(*ci).or_insert(0.0) += 2.0 * weight * e.constant * vi;
+        }
+        self.objective_constant += weight * e.constant * e.constant;
+    }
+    /// Adds `expr` (linear) to the objective.
+    pub fn add_linear(&mut self, expr: &Lin) {
+        for (c, v) in &expr.terms {
+            *self.q.entry(*c).or_insert(0.0) += v;
+        }
+        self.objective_constant += expr.constant;
+    }
+    pub fn clear_objective(&mut self) {
+        self.p.clear();
+        self.q.clear();
+        self.objective_constant = 0.0;
+    }
+
+    pub fn size(&self) -> ProgramSize {
+        let soc_rows: usize = self.soc.iter().map(|b| b.rows.len()).sum();
+        let nnz = self.zero.iter().chain(&self.nonneg).map(|r| r.expr.terms.len()).sum::<usize>()
+            + self.soc.iter().flat_map(|b| &b.rows).map(|r| r.terms.len()).sum::<usize>();
+        ProgramSize {
+            variables: self.num_vars(),
+            constraints: self.zero.len() + self.nonneg.len() + soc_rows,
+            equality_rows: self.zero.len(),
+            inequality_rows: self.nonneg.len(),
+            soc_cones: self.soc.len(),
+            soc_rows,
+            nonzeros: nnz,
+        }
+    }
+
+    /// The rows in solver order with their cone, origin and expression.
+    fn ordered_rows(&self) -> Vec<(ConeKind, usize, &Lin)> {
+        let mut v: Vec<(ConeKind, usize, &Lin)> = Vec::new();
+        v.extend(self.zero.iter().map(|r| (ConeKind::Zero, r.origin, &r.expr)));
+        v.extend(self.nonneg.iter().map(|r| (ConeKind::Nonneg, r.origin, &r.expr)));
+        for b in &self.soc {
+            v.extend(b.rows.iter().map(|r| (ConeKind::Soc, b.origin, r)));
+        }
+        v
+    }
+
+    /// The origin of each row in solver order.
+    pub fn row_origins(&self) -> Vec<&RowOrigin> {
+        self.ordered_rows().iter().map(|(_, o, _)| &self.origins[*o]).collect()
+    }
+
+    /// A canonical text form: variables, the objective, and the rows grouped by cone and
+    /// named by the source constraint they came from.
+    pub fn dump(&self) -> String {
+        let mut s = String::new();
+        let sz = self.size();
+        let _ = writeln!(s, "variables {}  constraints {}  nonzeros {}", sz.variables, sz.constraints, sz.nonzeros);
+        for (i, n) in self.col_names.iter().enumerate() {
+            let _ = writeln!(s, "  x{i} = {n}");
+        }
+        let _ = writeln!(s, "minimize 1/2 x'Px + q'x + {}", num(self.objective_constant));
+        for ((r, c), v) in &self.p {
+            let _ = writeln!(s, "  P[{r},{c}] = {}", num(*v));
+        }
+        for (c, v) in &self.q {
+            let _ = writeln!(s, "  q[{c}] = {}", num(*v));
+        }
+        let mut last: Option<(ConeKind, usize)> = None;
+        for (kind, o, e) in self.ordered_rows() {
+            if last != Some((kind, o)) {
+                let k = match kind {
+                    ConeKind::Zero => "== 0",
+                    ConeKind::Nonneg => "<= 0",
+                    ConeKind::Soc => "in SOC (t, v...)",
+                };
+                let og = &self.origins[o];
+                let _ = writeln!(s, "{k}: {} {}", og.constraint, og.detail);
+                last = Some((kind, o));
+            }
+            let _ = writeln!(s, "  {}", lin_str(e));
+        }
+        s
+    }
+}
+
+fn num(x: f64) -> String {
+    let r = (x * 1e12).round() / 1e12;
+    let r = if r == 0.0 { 0.0 } else { r };
+    format!("{r}")
+}
+
+fn lin_str(l: &Lin) -> String {
+    let mut parts: Vec<String> = l.terms.iter().map(|(c, v)| format!("{} x{c}", num(*v))).collect();
+    if l.constant != 0.0 || parts.is_empty() {
+        parts.push(num(l.constant));
+    }
+    parts.join(" + ").replace("+ -", "- ")
+}

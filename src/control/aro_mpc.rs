@@ -1,0 +1,325 @@
+//! The aro-MPC controller (thesis section 3.2 and appendix A) as a robust program.
+//!
+//! Robust model, eq. (3): x^_{i+1} = A x^_i + B u_i + D e_{i+1}, with x_t = x_nom + Phi0 xi_0
+//! and e_i = Phi1 xi_i (eqs. 4-5). Full-recourse affine rules, eqs. (7)-(10):
+//! u_i = v0_i + sum_{j<=i} U_{i,j} xi_j and x^_i = chi0_i + sum_{j<=i} X_{i,j} xi_j. Inputs are
+//! blocked after the control horizon, (1f)/(A7): u_i = u_{M-1} for i >= M, so those steps share
+//! the variables of step M-1. Per-stage factor sets are those of eq. (6).
+
+use super::laws::ControlLaws;
+use crate::conic::{self, ConicProgram, Lin, ProgramSize, RowOrigin, SolveStatus, SolverOptions};
+use crate::ir::{BoundedFactor, Controller, Matrix, System};
+use crate::robust::{compact, Dualisation, RobustProgram, RobustRow, RowKind, Stage, StageSet};
+use crate::syntax::ast::ObjectiveKind;
+
+/// Variable indices of the decision rules.
+#[derive(Clone, Debug)]
+pub struct Layout {
+    pub nx: usize,
+    pub nu: usize,
+    pub nf: usize,
+    pub m: usize,
+    pub p: usize,
+    /// v0[i][k], i in 0..M
+    pub v0: Vec<Vec<usize>>,
+    /// u_slope[i][j][k * nf + f], i in 0..M, j in 0..=i
+    pub u_slope: Vec<Vec<Vec<usize>>>,
+    /// chi0[i - 1][n], i in 1..=P
+    pub chi0: Vec<Vec<usize>>,
+    /// x_slope[i - 1][j][n * nf + f], j in 0..=i
+    pub x_slope: Vec<Vec<Vec<usize>>>,
+}
+
+/// An affine rule in the factors: intercept per component, slopes per stage and component.
+struct Rule {
+    c: Vec<Lin>,
+    /// s[j][comp * nf + f]
+    s: Vec<Vec<Lin>>,
+}
+
+pub struct AroMpc {
+    pub name: String,
+    pub program: RobustProgram,
+    pub layout: Layout,
+    pub objective: ObjectiveKind,
+    pub x_nominal: Vec<f64>,
+    pub set: BoundedFactor,
+    /// Weighted squares of the slopes with unit factor variance, for the tie-break.
+    slope_squares: Vec<(f64, Lin)>,
+}
+
+/// One solve's numbers, as the thesis reports them.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SolveReport {
+    pub size: ProgramSize,
+    pub status: SolveStatus,
+    pub objective: f64,
+    pub iterations: u32,
+    pub seconds: f64,
+    /// For a nominal objective: the tie-break solve that fixes the slopes.
+    pub tie_break: Option<Box<SolveReport>>,
+}
+
+#[derive(Clone, Debug)]
+pub enum AroError {
+    /// The robust problem is infeasible; the rows the certificate weighs most, heaviest first.
+    Infeasible { culprits: Vec<(String, f64)>, report: SolveReport },
+    Failed { report: SolveReport },
+}
+
+impl std::fmt::Display for AroError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AroError::Infeasible { culprits, .. } => {
+                writeln!(f, "the robust problem is infeasible: no affine control law keeps every constraint for every realisation in the set")?;
+                for (c, w) in culprits.iter().take(5) {
+                    writeln!(f, "  {c} (weight {w:.3})")?;
+                }
+                Ok(())
+            }
+            AroError::Failed { report } => write!(f, "the solver stopped with status {:?} after {} iterations", report.status, report.iterations),
+        }
+    }
+}
+
+/// The stage-0 and later stage sets of eq. (6).
+fn stage_sets(bf: &BoundedFactor) -> (StageSet, StageSet) {
+    let nf = bf.factors;
+    let unit_box = StageSet::Box { lower: vec![-1.0; nf], upper: vec![1.0; nf] };
+    let budget = {
+        let mut g = Matrix::filled(2, nf, 1.0);
+        for f in 0..nf {
+            g.data[nf + f] = -1.0;
+        }
+        StageSet::Polyhedron { g, h: vec![bf.beta * nf as f64, bf.beta * nf as f64] }
+    };
+    let bounds = |phi: &Matrix, lo: Vec<f64>, hi: Vec<f64>| {
+        let mut rows = Vec::new();
+        let mut h = Vec::new();
+        for r in 0..phi.rows {
+            if hi[r].is_finite() {
+                rows.extend((0..nf).map(|f| phi.get(r, f)));
+                h.push(hi[r]);
+            }
+            if lo[r].is_finite() {
+                rows.extend((0..nf).map(|f| -phi.get(r, f)));
+                h.push(-lo[r]);
+            }
+        }
+        StageSet::Polyhedron { g: Matrix { rows: h.len(), cols: nf, data: rows }, h }
+    };
+    // x_L <= x_nom + Phi0 xi <= x_U. The bounds keep their offsets from the nominal state when
+    // the controller is re-solved around a new one, so Phi0 xi stays in [x_L - x_nom, x_U - x_nom]
+    // of the declared set.
+    let x_lo: Vec<f64> = bf.x_lower.iter().zip(&bf.x_nominal).map(|(l, c)| l - c).collect();
+    let x_hi: Vec<f64> = bf.x_upper.iter().zip(&bf.x_nominal).map(|(u, c)| u - c).collect();
+    let s0 = StageSet::Intersection(vec![unit_box.clone(), budget.clone(), bounds(&bf.phi0, x_lo, x_hi)]);
+    let s1 = StageSet::Intersection(vec![unit_box, budget, bounds(&bf.phi1, bf.e_lower.clone(), bf.e_upper.clone())]);
+    (s0, s1)
+}
+
+impl AroMpc {
+    /// Builds the robust program for `ctl` around the nominal initial state `x_nom` (the set's
+    /// own for the first solve, the last prediction for later ones; the set keeps its width).
+    pub fn build(sys: &System, ctl: &Controller, bf: &BoundedFactor, x_nom: &[f64]) -> AroMpc {
+        let (nx, nu, nf, m, p) = (sys.states.size, sys.inputs.size, bf.factors, ctl.control_horizon, ctl.prediction_horizon);
+        let mut prog = RobustProgram::default();
+        let (s0, s1) = stage_sets(bf);
+        prog.stages.push(Stage { name: "xi_0".into(), set: s0 });
+        for j in 1..=p {
+            prog.stages.push(Stage { name: format!("xi_{j}"), set: s1.clone() });
+        }
+        let mut layout = Layout { nx, nu, nf, m, p, v0: vec![], u_slope: vec![], chi0: vec![], x_slope: vec![] };
+        for i in 0..m {
+            layout.v0.push((0..nu).map(|k| prog.add_var(format!("v0[{i}][{}]", k + 1))).collect());
+            layout.u_slope.push((0..=i).map(|j| (0..nu * nf).map(|kf| prog.add_var(format!("U[{i},{j}][{},{}]", kf / nf + 1, kf % nf + 1))).collect()).collect());
+        }
+        for i in 1..=p {
+            layout.chi0.push((0..nx).map(|n| prog.add_var(format!("chi0[{i}][{}]", n + 1))).collect());
+            layout.x_slope.push((0..=i).map(|j| (0..nx * nf).map(|nfi| prog.add_var(format!("X[{i},{j}][{},{}]", nfi / nf + 1, nfi % nf + 1))).collect()).collect());
+        }
+        let x_rule = |i: usize, layout: &Layout| -> Rule {
+            if i == 0 {
+                Rule {
+                    c: x_nom.iter().map(|v| Lin::constant(*v)).collect(),
+                    s: vec![(0..nx * nf).map(|nfi| Lin::constant(bf.phi0.get(nfi / nf, nfi % nf))).collect()],
+                }
+            } else {
+                Rule { c: layout.chi0[i - 1].iter().map(|&v| Lin::var(v)).collect(), s: layout.x_slope[i - 1].iter().map(|blk| blk.iter().map(|&v| Lin::var(v)).collect()).collect() }
+            }
+        };
+        let u_rule = |i: usize, layout: &Layout| -> Rule {
+            let b = i.min(m - 1);
+            Rule { c: layout.v0[b].iter().map(|&v| Lin::var(v)).collect(), s: layout.u_slope[b].iter().map(|blk| blk.iter().map(|&v| Lin::var(v)).collect()).collect() }
+        };
+        let dphi1 = sys.d.matmul(&bf.phi1);
+        // Eq. (3) by coefficient matching (A2).
+        for i in 0..p {
+            let xi = x_rule(i, &layout);
+            let ui = u_rule(i, &layout);
+            let xn = x_rule(i + 1, &layout);
+            for n in 0..nx {
+                let mut a0 = xn.c[n].clone();
+                for k in 0..nx {
+                    a0.add_scaled(&xi.c[k], -sys.a.get(n, k));
+                }
+                for k in 0..nu {
+                    a0.add_scaled(&ui.c[k], -sys.b.get(n, k));
+                }
+                let mut stages = Vec::new();
+                for j in 0..=i + 1 {
+                    let coefs: Vec<Lin> = (0..nf)
+                        .map(|f| {
+                            let mut l = xn.s.get(j).map_or(Lin::default(), |s| s[n * nf + f].clone());
+                            if let Some(sx) = xi.s.get(j) {
+                                for k in 0..nx {
+                                    l.add_scaled(&sx[k * nf + f], -sys.a.get(n, k));
+                                }
+                            }
+                            if let Some(su) = ui.s.get(j) {
+                                for k in 0..nu {
+                                    l.add_scaled(&su[k * nf + f], -sys.b.get(n, k));
+                                }
+                            }
+                            if j == i + 1 {
+                                l.constant -= dphi1.get(n, f);
+                            }
+                            l.compact()
+                        })
+                        .collect();
+                    stages.push((j, coefs));
+                }
+                prog.rows.push(RobustRow { a0: a0.compact(), stages, kind: RowKind::Eq, origin: RowOrigin { constraint: "model eq. (3)".into(), detail: format!("step {} state {}", i + 1, n + 1) } });
+            }
+        }
+        // Robust state bounds (1d), i = 1..P, and input bounds (1e), i = 0..M-1.
+        let bound_rows = |rule: &Rule, lo: &[f64], hi: &[f64], what: &str, name: &str, step: usize, prog: &mut RobustProgram| {
+            for (n, (l, h)) in lo.iter().zip(hi).enumerate() {
+                for (upper, limit) in [(false, *l), (true, *h)] {
+                    if !limit.is_finite() {
+                        continue;
+                    }
+                    let sign = if upper { 1.0 } else { -1.0 };
+                    let a0 = Lin { terms: vec![], constant: -sign * limit };
+                    let mut a0 = a0;
+                    a0.add_scaled(&rule.c[n], sign);
+                    let stages = rule.s.iter().enumerate().map(|(j, s)| (j, (0..nf).map(|f| s[n * nf + f].scaled(sign)).collect())).collect();
+                    let rel = if upper { "<=" } else { ">=" };
+                    prog.rows.push(RobustRow {
+                        a0,
+                        stages,
+                        kind: RowKind::Le,
+                        origin: RowOrigin { constraint: format!("the {what} bound {name}[{}] {rel} {}", n + 1, crate::check::fmt_number(limit)), detail: format!("at step {step}") },
+                    });
+                }
+            }
+        };
+        for i in 1..=p {
+            let r = x_rule(i, &layout);
+            bound_rows(&r, &sys.state_bounds.lower, &sys.state_bounds.upper, "state", &sys.states.name, i, &mut prog);
+        }
+        for i in 0..m {
+            let r = u_rule(i, &layout);
+            bound_rows(&r, &sys.input_bounds.lower, &sys.input_bounds.upper, "input", &sys.inputs.name, i, &mut prog);
+        }
+        // Objective (A1) on the intercepts, and the slope terms for `expected` and the tie-break.
+        let variances: Vec<Vec<f64>> = prog.stages.iter().map(|s| factor_variance(&s.set, nf)).collect();
+        let mut slope_squares = Vec::new();
+        let mut expected_squares = Vec::new();
+        for i in 1..=p {
+            for n in 0..nx {
+                let mut l = Lin::var(layout.chi0[i - 1][n]);
+                l.constant = -ctl.r[n];
+                prog.squares.push((ctl.q[n], l));
+                for j in 0..i {
+                    for f in 0..nf {
+                        let v = Lin::var(layout.x_slope[i - 1][j][n * nf + f]);
+                        slope_squares.push((ctl.q[n], v.clone()));
+                        expected_squares.push((ctl.q[n] * variances[j][f], v));
+                    }
+                }
+            }
+        }
+        for i in 1..m {
+            for k in 0..nu {
+                let mut l = Lin::var(layout.v0[i][k]);
+                l.add_scaled(&Lin::var(layout.v0[i - 1][k]), -1.0);
+                prog.squares.push((ctl.w[k], l));
+                for j in 0..=i {
+                    for f in 0..nf {
+                        let mut d = Lin::var(layout.u_slope[i][j][k * nf + f]);
+                        if j < i {
+                            d.add_scaled(&Lin::var(layout.u_slope[i - 1][j][k * nf + f]), -1.0);
+                        }
+                        slope_squares.push((ctl.w[k], d.clone()));
+                        expected_squares.push((ctl.w[k] * variances[j][f], d));
+                    }
+                }
+            }
+        }
+        if ctl.objective == ObjectiveKind::Expected {
+            prog.squares.extend(expected_squares);
+        }
+        AroMpc { name: ctl.name.clone(), program: prog, layout, objective: ctl.objective, x_nominal: x_nom.to_vec(), set: bf.clone(), slope_squares }
+    }
+
+    /// Lowers, solves, and for a nominal objective runs the tie-break solve.
+    pub fn solve(&self, mode: Dualisation) -> Result<(ControlLaws, Vec<f64>, SolveReport), AroError> {
+        let opts = SolverOptions::default();
+        let mut cp = self.program.lower(mode);
+        let sol = conic::solve(&cp, &opts);
+        let mut report = SolveReport { size: cp.size(), status: sol.status, objective: sol.objective, iterations: sol.iterations, seconds: sol.solve_seconds, tie_break: None };
+        match sol.status {
+            SolveStatus::Optimal | SolveStatus::AlmostOptimal => {}
+            SolveStatus::Infeasible => {
+                let culprits = culprits(&cp, &sol.z);
+                return Err(AroError::Infeasible { culprits, report });
+            }
+            _ => return Err(AroError::Failed { report }),
+        }
+        let mut x = sol.x;
+        if self.objective == ObjectiveKind::Nominal {
+            // The nominal cost involves only the intercepts; with q > 0 and w > 0 its optimal
+            // intercepts are unique, so the tie-break fixes them and picks the smallest
+            // weighted slopes among the laws that stay robust with them.
+            for &col in self.layout.v0.iter().flatten().chain(self.layout.chi0.iter().flatten()) {
+                cp.add_eq(Lin { terms: vec![(col, 1.0)], constant: -x[col] }, &RowOrigin { constraint: "nominal optimum".into(), detail: "tie-break".into() });
+            }
+            cp.clear_objective();
+            for (w, l) in &self.slope_squares {
+                cp.add_square(*w, l);
+            }
+            let sol2 = conic::solve(&cp, &opts);
+            let r2 = SolveReport { size: cp.size(), status: sol2.status, objective: sol2.objective, iterations: sol2.iterations, seconds: sol2.solve_seconds, tie_break: None };
+            let ok = matches!(sol2.status, SolveStatus::Optimal | SolveStatus::AlmostOptimal);
+            report.tie_break = Some(Box::new(r2));
+            if ok {
+                x = sol2.x;
+            }
+        }
+        let z = x[..self.program.vars.len()].to_vec();
+        Ok((ControlLaws::from_solution(self, &z), z, report))
+    }
+}
+
+/// Variance of each factor of a stage, for a factor uniform on the stage's (compacted) box;
+/// the unit box [-1, 1] when the set is not a box.
+fn factor_variance(set: &StageSet, nf: usize) -> Vec<f64> {
+    match compact(set) {
+        StageSet::Box { lower, upper } => lower.iter().zip(&upper).map(|(l, u)| (u - l).powi(2) / 12.0).collect(),
+        _ => vec![1.0 / 3.0; nf],
+    }
+}
+
+/// Source constraints weighted by the infeasibility certificate, heaviest first.
+pub fn culprits(cp: &ConicProgram, z: &[f64]) -> Vec<(String, f64)> {
+    let mut weight: std::collections::BTreeMap<String, f64> = std::collections::BTreeMap::new();
+    for (o, zi) in cp.row_origins().iter().zip(z) {
+        let key = format!("{} {}", o.constraint, o.detail.split(" [").next().unwrap_or(""));
+        *weight.entry(key.trim().to_string()).or_insert(0.0) += zi.abs();
+    }
+    let total: f64 = weight.values().sum::<f64>().max(1e-300);
+    let mut v: Vec<(String, f64)> = weight.into_iter().map(|(k, w)| (k, w / total)).filter(|(_, w)| *w > 1e-6).collect();
+    v.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    v
+}

@@ -1,0 +1,76 @@
+//! Explicit control laws: the result of an aro-MPC solve, written as JSON and evaluated online.
+
+use super::aro_mpc::AroMpc;
+use crate::ir::BoundedFactor;
+use serde::Serialize;
+
+/// A sequence of time-varying affine laws u_i = v0_i + sum_{j<=i} U_{i,j} xi_j (i = 0..M-1) and
+/// the predicted states x^_i = chi0_i + sum_{j<=i} X_{i,j} xi_j (i = 1..P). Slope matrices are
+/// row-major, inputs (or states) by factors.
+#[derive(Clone, Debug, Serialize)]
+pub struct ControlLaws {
+    pub controller: String,
+    pub states: usize,
+    pub inputs: usize,
+    pub factors: usize,
+    pub control_horizon: usize,
+    pub prediction_horizon: usize,
+    /// The nominal initial state the laws were computed for.
+    pub x_nominal: Vec<f64>,
+    /// v0_i, i = 0..M-1
+    pub input_intercepts: Vec<Vec<f64>>,
+    /// U_{i,j}, i = 0..M-1, j = 0..i
+    pub input_slopes: Vec<Vec<Vec<f64>>>,
+    /// chi0_i, i = 1..P (index 0 is step 1)
+    pub state_intercepts: Vec<Vec<f64>>,
+    /// X_{i,j}, i = 1..P, j = 0..i
+    pub state_slopes: Vec<Vec<Vec<f64>>>,
+    /// The factor set the laws are robust for.
+    pub uncertainty: BoundedFactor,
+}
+
+impl ControlLaws {
+    pub fn from_solution(a: &AroMpc, z: &[f64]) -> ControlLaws {
+        let l = &a.layout;
+        let pick = |ix: &[usize]| ix.iter().map(|&i| z[i]).collect::<Vec<f64>>();
+        ControlLaws {
+            controller: a.name.clone(),
+            states: l.nx,
+            inputs: l.nu,
+            factors: l.nf,
+            control_horizon: l.m,
+            prediction_horizon: l.p,
+            x_nominal: a.x_nominal.clone(),
+            input_intercepts: l.v0.iter().map(|v| pick(v)).collect(),
+            input_slopes: l.u_slope.iter().map(|row| row.iter().map(|b| pick(b)).collect()).collect(),
+            state_intercepts: l.chi0.iter().map(|v| pick(v)).collect(),
+            state_slopes: l.x_slope.iter().map(|row| row.iter().map(|b| pick(b)).collect()).collect(),
+            uncertainty: a.set.clone(),
+        }
+    }
+
+    /// u_i from the factors realised so far (`xi[j]` for j = 0..=i), in O(i Nu F).
+    pub fn input(&self, i: usize, xi: &[Vec<f64>]) -> Vec<f64> {
+        let b = i.min(self.control_horizon - 1);
+        let mut u = self.input_intercepts[b].clone();
+        for (j, s) in self.input_slopes[b].iter().enumerate() {
+            let Some(x) = xi.get(j) else { continue };
+            for (k, uk) in u.iter_mut().enumerate() {
+                *uk += (0..self.factors).map(|f| s[k * self.factors + f] * x[f]).sum::<f64>();
+            }
+        }
+        u
+    }
+
+    /// x^_i for i >= 1 from the factors `xi[j]`, j = 0..=i (missing ones count as zero).
+    pub fn state(&self, i: usize, xi: &[Vec<f64>]) -> Vec<f64> {
+        let mut x = self.state_intercepts[i - 1].clone();
+        for (j, s) in self.state_slopes[i - 1].iter().enumerate() {
+            let Some(f) = xi.get(j) else { continue };
+            for (n, xn) in x.iter_mut().enumerate() {
+                *xn += (0..self.factors).map(|k| s[n * self.factors + k] * f[k]).sum::<f64>();
+            }
+        }
+        x
+    }
+}

@@ -1,0 +1,118 @@
+//! The robust-problem IR and its lowering to a conic program.
+//!
+//! After decision rules are substituted, every row is
+//! `a0(z) + sum over stages s of xi_s' a_s(z)  (<= | ==)  0`, with each `a` affine in the solver
+//! variables `z`. Equalities become `a0 = 0` and `a_s = 0` (coefficient matching, thesis eq. 11).
+//! An inequality becomes `a0(z) + sum_s sigma_s(a_s(z)) <= 0` with `sigma_s` the support
+//! function of stage s's set, written with new variables and cones (thesis eq. 12 for
+//! polyhedra). Stage sets are independent, so worst cases separate by stage.
+//!
+//! **Invariant:** no uncertain symbol survives lowering: the conic program has only `z` and the
+//! auxiliary variables of the support functions.
+
+pub mod certify;
+mod support;
+
+pub use support::{compact, StageSet};
+
+use crate::conic::{ConicProgram, Lin, RowOrigin};
+
+#[derive(Clone, Debug)]
+pub struct Stage {
+    pub name: String,
+    pub set: StageSet,
+}
+
+impl Stage {
+    pub fn dim(&self) -> usize {
+        self.set.dim()
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RowKind {
+    Eq,
+    Le,
+}
+
+#[derive(Clone, Debug)]
+pub struct RobustRow {
+    pub a0: Lin,
+    /// (stage, one affine coefficient per parameter of the stage)
+    pub stages: Vec<(usize, Vec<Lin>)>,
+    pub kind: RowKind,
+    pub origin: RowOrigin,
+}
+
+/// How stage sets are dualised.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dualisation {
+    /// Simplify each set first (intersected boxes are one box, implied rows dropped) and use
+    /// l1 / l-infinity epigraphs where they are exact.
+    Compact,
+    /// Write every polyhedral set as `G xi <= h` and use LP duality (thesis eq. 12).
+    Polyhedral,
+}
+
+/// A robust problem over solver variables `z` (named in `vars`).
+#[derive(Clone, Debug, Default)]
+pub struct RobustProgram {
+    pub vars: Vec<String>,
+    pub stages: Vec<Stage>,
+    pub rows: Vec<RobustRow>,
+    /// Objective: sum of `weight * lin^2` plus `linear`, evaluated at the nominal parameters.
+    pub squares: Vec<(f64, Lin)>,
+    pub linear: Lin,
+}
+
+impl RobustProgram {
+    pub fn add_var(&mut self, name: impl Into<String>) -> usize {
+        self.vars.push(name.into());
+        self.vars.len() - 1
+    }
+
+    /// The conic program: variables `z` first (same indices), then auxiliaries.
+    pub fn lower(&self, mode: Dualisation) -> ConicProgram {
+        let mut cp = ConicProgram::default();
+        for v in &self.vars {
+            cp.add_var(v.clone());
+        }
+        let sets: Vec<StageSet> = self.stages.iter().map(|s| match mode {
+            Dualisation::Compact => compact(&s.set),
+            Dualisation::Polyhedral => s.set.as_polyhedral(),
+        }).collect();
+        for row in &self.rows {
+            match row.kind {
+                RowKind::Eq => {
+                    cp.add_eq(row.a0.clone(), &row.origin);
+                    for (s, coefs) in &row.stages {
+                        for (k, c) in coefs.iter().enumerate() {
+                            if c.is_zero() {
+                                continue;
+                            }
+                            let o = RowOrigin { constraint: row.origin.constraint.clone(), detail: format!("{} [{}: {}]", row.origin.detail, self.stages[*s].name, k + 1) };
+                            cp.add_eq(c.clone(), &o);
+                        }
+                    }
+                }
+                RowKind::Le => {
+                    let mut total = row.a0.clone();
+                    for (s, coefs) in &row.stages {
+                        if coefs.iter().all(Lin::is_zero) {
+                            continue;
+                        }
+                        let o = RowOrigin { constraint: row.origin.constraint.clone(), detail: format!("{} [worst case over {}]", row.origin.detail, self.stages[*s].name) };
+                        let bound = support::epigraph(&mut cp, &sets[*s], coefs, &o);
+                        total.add_scaled(&bound, 1.0);
+                    }
+                    cp.add_le(total, &row.origin);
+                }
+            }
+        }
+        for (w, l) in &self.squares {
+            cp.add_square(*w, l);
+        }
+        cp.add_linear(&self.linear);
+        cp
+    }
+}
