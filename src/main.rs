@@ -303,7 +303,7 @@ fn run(cli: Cli) -> ExitCode {
                 match emit {
                     Emit::Ir => println!("{}", ir_dump(&m)),
                     Emit::Conic => {
-                        for a in aro::control::aro_controllers(&m) {
+                        for a in aro::control::aro_controllers(&m, formulation()) {
                             println!("# controller {}", a.name);
                             print!("{}", a.program.lower(aro::robust::Dualisation::Compact).dump());
                         }
@@ -338,6 +338,15 @@ fn run(cli: Cli) -> ExitCode {
     }
 }
 
+/// `ARO_FORMULATION=condensed` substitutes the states out (slower on the case studies; kept as
+/// an independent cross-check of the sparse formulation's coefficient matching).
+fn formulation() -> aro::control::aro_mpc::Formulation {
+    match std::env::var("ARO_FORMULATION").as_deref() {
+        Ok("condensed") => aro::control::aro_mpc::Formulation::Condensed,
+        _ => aro::control::aro_mpc::Formulation::Sparse,
+    }
+}
+
 fn print_size(label: &str, r: &aro::control::aro_mpc::SolveReport) {
     let s = &r.size;
     println!(
@@ -347,7 +356,7 @@ fn print_size(label: &str, r: &aro::control::aro_mpc::SolveReport) {
 }
 
 fn solve_cmd(m: &ir::Model, mode: aro::robust::Dualisation, out: Option<&Path>, json: bool, certify: bool) -> ExitCode {
-    let ctls = aro::control::aro_controllers(m);
+    let ctls = aro::control::aro_controllers(m, formulation());
     if ctls.is_empty() {
         eprintln!("error: the model declares no aro-MPC controller to solve");
         return ExitCode::from(1);

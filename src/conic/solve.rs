@@ -96,6 +96,8 @@ pub fn solve(p: &ConicProgram, opts: &SolverOptions) -> Solution {
         .max_iter(opts.max_iter)
         .presolve_enable(false)
         .direct_solve_method(opts.linear_solver.to_string())
+        .iterative_refinement_enable(std::env::var_os("ARO_NO_REFINE").is_none())
+        .equilibrate_enable(std::env::var_os("ARO_NO_EQUIL").is_none())
         .build()
         .expect("valid solver settings");
     let start = std::time::Instant::now();

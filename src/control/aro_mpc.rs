@@ -24,17 +24,30 @@ pub struct Layout {
     pub v0: Vec<Vec<usize>>,
     /// u_slope[i][j][k * nf + f], i in 0..M, j in 0..=i
     pub u_slope: Vec<Vec<Vec<usize>>>,
-    /// chi0[i - 1][n], i in 1..=P
-    pub chi0: Vec<Vec<usize>>,
-    /// x_slope[i - 1][j][n * nf + f], j in 0..=i
-    pub x_slope: Vec<Vec<Vec<usize>>>,
+    /// The predicted states x^_i, i in 1..=P, as affine functions of the solver variables:
+    /// single variables in the sparse formulation, combinations of the input rules in the
+    /// condensed one.
+    pub states: Vec<Rule>,
 }
 
-/// An affine rule in the factors: intercept per component, slopes per stage and component.
-struct Rule {
-    c: Vec<Lin>,
+/// An affine rule in the factors: intercept per component, slopes per stage and component,
+/// each an affine function of the solver variables.
+#[derive(Clone, Debug)]
+pub struct Rule {
+    pub c: Vec<Lin>,
     /// s[j][comp * nf + f]
-    s: Vec<Vec<Lin>>,
+    pub s: Vec<Vec<Lin>>,
+}
+
+/// How the predicted states enter the program.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Formulation {
+    /// The thesis's: state intercepts and slopes are variables tied by the model equalities,
+    /// eqs. (11)/(A2), matched coefficient by coefficient.
+    Sparse,
+    /// The states are substituted out: x^_{i+1} = A x^_i + B u_i + D Phi1 xi_{i+1} is expanded
+    /// into the input rules, leaving no equalities.
+    Condensed,
 }
 
 pub struct AroMpc {
@@ -44,6 +57,7 @@ pub struct AroMpc {
     pub objective: ObjectiveKind,
     pub x_nominal: Vec<f64>,
     pub set: BoundedFactor,
+    pub formulation: Formulation,
     /// Weighted squares of the slopes with unit factor variance, for the tie-break.
     slope_squares: Vec<(f64, Lin)>,
 }
@@ -122,6 +136,10 @@ impl AroMpc {
     /// Builds the robust program for `ctl` around the nominal initial state `x_nom` (the set's
     /// own for the first solve, the last prediction for later ones; the set keeps its width).
     pub fn build(sys: &System, ctl: &Controller, bf: &BoundedFactor, x_nom: &[f64]) -> AroMpc {
+        AroMpc::build_with(sys, ctl, bf, x_nom, Formulation::Sparse)
+    }
+
+    pub fn build_with(sys: &System, ctl: &Controller, bf: &BoundedFactor, x_nom: &[f64], form: Formulation) -> AroMpc {
         let (nx, nu, nf, m, p) = (sys.states.size, sys.inputs.size, bf.factors, ctl.control_horizon, ctl.prediction_horizon);
         let mut prog = RobustProgram::default();
         let (s0, s1) = stage_sets(bf);
@@ -129,69 +147,94 @@ impl AroMpc {
         for j in 1..=p {
             prog.stages.push(Stage { name: format!("xi_{j}"), set: s1.clone() });
         }
-        let mut layout = Layout { nx, nu, nf, m, p, v0: vec![], u_slope: vec![], chi0: vec![], x_slope: vec![] };
+        let mut layout = Layout { nx, nu, nf, m, p, v0: vec![], u_slope: vec![], states: vec![] };
         for i in 0..m {
             layout.v0.push((0..nu).map(|k| prog.add_var(format!("v0[{i}][{}]", k + 1))).collect());
             layout.u_slope.push((0..=i).map(|j| (0..nu * nf).map(|kf| prog.add_var(format!("U[{i},{j}][{},{}]", kf / nf + 1, kf % nf + 1))).collect()).collect());
         }
-        for i in 1..=p {
-            layout.chi0.push((0..nx).map(|n| prog.add_var(format!("chi0[{i}][{}]", n + 1))).collect());
-            layout.x_slope.push((0..=i).map(|j| (0..nx * nf).map(|nfi| prog.add_var(format!("X[{i},{j}][{},{}]", nfi / nf + 1, nfi % nf + 1))).collect()).collect());
-        }
-        let x_rule = |i: usize, layout: &Layout| -> Rule {
-            if i == 0 {
-                Rule {
-                    c: x_nom.iter().map(|v| Lin::constant(*v)).collect(),
-                    s: vec![(0..nx * nf).map(|nfi| Lin::constant(bf.phi0.get(nfi / nf, nfi % nf))).collect()],
-                }
-            } else {
-                Rule { c: layout.chi0[i - 1].iter().map(|&v| Lin::var(v)).collect(), s: layout.x_slope[i - 1].iter().map(|blk| blk.iter().map(|&v| Lin::var(v)).collect()).collect() }
-            }
-        };
         let u_rule = |i: usize, layout: &Layout| -> Rule {
             let b = i.min(m - 1);
             Rule { c: layout.v0[b].iter().map(|&v| Lin::var(v)).collect(), s: layout.u_slope[b].iter().map(|blk| blk.iter().map(|&v| Lin::var(v)).collect()).collect() }
         };
         let dphi1 = sys.d.matmul(&bf.phi1);
-        // Eq. (3) by coefficient matching (A2).
-        for i in 0..p {
-            let xi = x_rule(i, &layout);
-            let ui = u_rule(i, &layout);
-            let xn = x_rule(i + 1, &layout);
-            for n in 0..nx {
-                let mut a0 = xn.c[n].clone();
-                for k in 0..nx {
-                    a0.add_scaled(&xi.c[k], -sys.a.get(n, k));
-                }
-                for k in 0..nu {
-                    a0.add_scaled(&ui.c[k], -sys.b.get(n, k));
-                }
-                let mut stages = Vec::new();
-                for j in 0..=i + 1 {
-                    let coefs: Vec<Lin> = (0..nf)
-                        .map(|f| {
-                            let mut l = xn.s.get(j).map_or(Lin::default(), |s| s[n * nf + f].clone());
+        // x^_0 = x_nom + Phi0 xi_0, eq. (4).
+        let x0 = Rule { c: x_nom.iter().map(|v| Lin::constant(*v)).collect(), s: vec![(0..nx * nf).map(|k| Lin::constant(bf.phi0.get(k / nf, k % nf))).collect()] };
+        // The right-hand side of eq. (3) for step i + 1 from the rules of step i.
+        let propagate = |xi: &Rule, ui: &Rule, i: usize| -> Rule {
+            let c = (0..nx)
+                .map(|n| {
+                    let mut l = Lin::default();
+                    for k in 0..nx {
+                        l.add_scaled(&xi.c[k], sys.a.get(n, k));
+                    }
+                    for k in 0..nu {
+                        l.add_scaled(&ui.c[k], sys.b.get(n, k));
+                    }
+                    l.compact()
+                })
+                .collect();
+            let s = (0..=i + 1)
+                .map(|j| {
+                    (0..nx * nf)
+                        .map(|k| {
+                            let (n, f) = (k / nf, k % nf);
+                            let mut l = Lin::default();
                             if let Some(sx) = xi.s.get(j) {
-                                for k in 0..nx {
-                                    l.add_scaled(&sx[k * nf + f], -sys.a.get(n, k));
+                                for q in 0..nx {
+                                    l.add_scaled(&sx[q * nf + f], sys.a.get(n, q));
                                 }
                             }
                             if let Some(su) = ui.s.get(j) {
-                                for k in 0..nu {
-                                    l.add_scaled(&su[k * nf + f], -sys.b.get(n, k));
+                                for q in 0..nu {
+                                    l.add_scaled(&su[q * nf + f], sys.b.get(n, q));
                                 }
                             }
                             if j == i + 1 {
-                                l.constant -= dphi1.get(n, f);
+                                l.constant += dphi1.get(n, f);
                             }
                             l.compact()
                         })
-                        .collect();
-                    stages.push((j, coefs));
+                        .collect()
+                })
+                .collect();
+            Rule { c, s }
+        };
+        let mut prev = x0;
+        for i in 0..p {
+            let rhs = propagate(&prev, &u_rule(i, &layout), i);
+            let next = match form {
+                Formulation::Condensed => rhs,
+                Formulation::Sparse => {
+                    // State variables, tied to the model by coefficient matching (A2).
+                    let step = i + 1;
+                    let var = Rule {
+                        c: (0..nx).map(|n| Lin::var(prog.add_var(format!("chi0[{step}][{}]", n + 1)))).collect(),
+                        s: (0..=step).map(|j| (0..nx * nf).map(|k| Lin::var(prog.add_var(format!("X[{step},{j}][{},{}]", k / nf + 1, k % nf + 1)))).collect()).collect(),
+                    };
+                    for n in 0..nx {
+                        let mut a0 = var.c[n].clone();
+                        a0.add_scaled(&rhs.c[n], -1.0);
+                        let stages = (0..=step)
+                            .map(|j| {
+                                let coefs = (0..nf)
+                                    .map(|f| {
+                                        let mut l = var.s[j][n * nf + f].clone();
+                                        l.add_scaled(&rhs.s[j][n * nf + f], -1.0);
+                                        l.compact()
+                                    })
+                                    .collect();
+                                (j, coefs)
+                            })
+                            .collect();
+                        prog.rows.push(RobustRow { a0: a0.compact(), stages, kind: RowKind::Eq, origin: RowOrigin { constraint: "model eq. (3)".into(), detail: format!("step {step} state {}", n + 1) } });
+                    }
+                    var
                 }
-                prog.rows.push(RobustRow { a0: a0.compact(), stages, kind: RowKind::Eq, origin: RowOrigin { constraint: "model eq. (3)".into(), detail: format!("step {} state {}", i + 1, n + 1) } });
-            }
+            };
+            layout.states.push(next.clone());
+            prev = next;
         }
+        let x_rule = |i: usize, layout: &Layout| -> Rule { layout.states[i - 1].clone() };
         // Robust state bounds (1d), i = 1..P, and input bounds (1e), i = 0..M-1.
         let bound_rows = |rule: &Rule, lo: &[f64], hi: &[f64], what: &str, name: &str, step: usize, prog: &mut RobustProgram| {
             for (n, (l, h)) in lo.iter().zip(hi).enumerate() {
@@ -228,12 +271,12 @@ impl AroMpc {
         let mut expected_squares = Vec::new();
         for i in 1..=p {
             for n in 0..nx {
-                let mut l = Lin::var(layout.chi0[i - 1][n]);
-                l.constant = -ctl.r[n];
+                let mut l = layout.states[i - 1].c[n].clone();
+                l.constant -= ctl.r[n];
                 prog.squares.push((ctl.q[n], l));
                 for j in 0..i {
                     for f in 0..nf {
-                        let v = Lin::var(layout.x_slope[i - 1][j][n * nf + f]);
+                        let v = layout.states[i - 1].s[j][n * nf + f].clone();
                         slope_squares.push((ctl.q[n], v.clone()));
                         expected_squares.push((ctl.q[n] * variances[j][f], v));
                     }
@@ -260,7 +303,7 @@ impl AroMpc {
         if ctl.objective == ObjectiveKind::Expected {
             prog.squares.extend(expected_squares);
         }
-        AroMpc { name: ctl.name.clone(), program: prog, layout, objective: ctl.objective, x_nominal: x_nom.to_vec(), set: bf.clone(), slope_squares }
+        AroMpc { name: ctl.name.clone(), program: prog, layout, objective: ctl.objective, x_nominal: x_nom.to_vec(), set: bf.clone(), formulation: form, slope_squares }
     }
 
     /// Lowers, solves, and for a nominal objective runs the tie-break solve.
@@ -282,8 +325,20 @@ impl AroMpc {
             // The nominal cost involves only the intercepts; with q > 0 and w > 0 its optimal
             // intercepts are unique, so the tie-break fixes them and picks the smallest
             // weighted slopes among the laws that stay robust with them.
-            for &col in self.layout.v0.iter().flatten().chain(self.layout.chi0.iter().flatten()) {
-                cp.add_eq(Lin { terms: vec![(col, 1.0)], constant: -x[col] }, &RowOrigin { constraint: "nominal optimum".into(), detail: "tie-break".into() });
+            let fixed = RowOrigin { constraint: "nominal optimum".into(), detail: "tie-break".into() };
+            for &col in self.layout.v0.iter().flatten() {
+                cp.add_eq(Lin { terms: vec![(col, 1.0)], constant: -x[col] }, &fixed);
+            }
+            // In the sparse formulation the state intercepts are variables of their own; in the
+            // condensed one the inputs fix them.
+            for rule in self.layout.states.iter().filter(|_| self.formulation == Formulation::Sparse) {
+                for c in &rule.c {
+                    let mut e = c.clone();
+                    e.constant -= c.eval(&x);
+                    if !e.is_constant() {
+                        cp.add_eq(e, &fixed);
+                    }
+                }
             }
             cp.clear_objective();
             for (w, l) in &self.slope_squares {

@@ -43,8 +43,8 @@ impl ControlLaws {
             x_nominal: a.x_nominal.clone(),
             input_intercepts: l.v0.iter().map(|v| pick(v)).collect(),
             input_slopes: l.u_slope.iter().map(|row| row.iter().map(|b| pick(b)).collect()).collect(),
-            state_intercepts: l.chi0.iter().map(|v| pick(v)).collect(),
-            state_slopes: l.x_slope.iter().map(|row| row.iter().map(|b| pick(b)).collect()).collect(),
+            state_intercepts: l.states.iter().map(|r| r.c.iter().map(|c| c.eval(z)).collect()).collect(),
+            state_slopes: l.states.iter().map(|r| r.s.iter().map(|b| b.iter().map(|c| c.eval(z)).collect()).collect()).collect(),
             uncertainty: a.set.clone(),
         }
     }

@@ -81,6 +81,7 @@ impl RobustProgram {
             Dualisation::Compact => compact(&s.set),
             Dualisation::Polyhedral => s.set.as_polyhedral(),
         }).collect();
+        let mut cache = support::AbsCache::default();
         for row in &self.rows {
             match row.kind {
                 RowKind::Eq => {
@@ -102,7 +103,7 @@ impl RobustProgram {
                             continue;
                         }
                         let o = RowOrigin { constraint: row.origin.constraint.clone(), detail: format!("{} [worst case over {}]", row.origin.detail, self.stages[*s].name) };
-                        let bound = support::epigraph(&mut cp, &sets[*s], coefs, &o);
+                        let bound = support::epigraph(&mut cp, &mut cache, &sets[*s], coefs, &o);
                         total.add_scaled(&bound, 1.0);
                     }
                     cp.add_le(total, &row.origin);

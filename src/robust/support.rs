@@ -170,9 +170,37 @@ fn flatten(set: &StageSet, out: &mut Vec<StageSet>) {
     }
 }
 
+/// Absolute-value epigraphs already built, by the (sign-normalised) affine function they bound:
+/// the lower and the upper bound of one signal need `|y|` of the same slope only once.
+#[derive(Default)]
+pub struct AbsCache {
+    map: std::collections::HashMap<(Vec<(usize, u64)>, u64), usize>,
+}
+
+impl AbsCache {
+    /// A variable `t >= |y|`, shared with every earlier request for `|y|` or `|-y|`.
+    fn abs(&mut self, cp: &mut ConicProgram, y: &Lin, origin: &RowOrigin) -> usize {
+        let flip = y.terms.first().is_some_and(|t| t.1 < 0.0);
+        let n = if flip { y.scaled(-1.0) } else { y.clone() };
+        let key = (n.terms.iter().map(|(c, v)| (*c, v.to_bits())).collect(), n.constant.to_bits());
+        if let Some(&t) = self.map.get(&key) {
+            return t;
+        }
+        let t = cp.add_var(format!("|{}| {}", origin.constraint, origin.detail));
+        let mut a = n.clone();
+        a.add_scaled(&Lin::var(t), -1.0);
+        cp.add_le(a, origin);
+        let mut b = n.scaled(-1.0);
+        b.add_scaled(&Lin::var(t), -1.0);
+        cp.add_le(b, origin);
+        self.map.insert(key, t);
+        t
+    }
+}
+
 /// Adds variables and rows to `cp` so that the returned affine function is at least
 /// `sup { y' xi : xi in set }` with `y` given, and equal to it at the optimum.
-pub fn epigraph(cp: &mut ConicProgram, set: &StageSet, y: &[Lin], origin: &RowOrigin) -> Lin {
+pub fn epigraph(cp: &mut ConicProgram, cache: &mut AbsCache, set: &StageSet, y: &[Lin], origin: &RowOrigin) -> Lin {
     match set {
         StageSet::Box { lower, upper } => {
             // sup = c'y + sum r_j |y_j|
@@ -187,13 +215,7 @@ pub fn epigraph(cp: &mut ConicProgram, set: &StageSet, y: &[Lin], origin: &RowOr
                     out.constant += r * yj.constant.abs();
                     continue;
                 }
-                let t = cp.add_var(format!("|{}| {}", origin.constraint, origin.detail));
-                let mut a = yj.clone();
-                a.add_scaled(&Lin::var(t), -1.0);
-                cp.add_le(a, origin);
-                let mut b = yj.scaled(-1.0);
-                b.add_scaled(&Lin::var(t), -1.0);
-                cp.add_le(b, origin);
+                let t = cache.abs(cp, yj, origin);
                 out.add_scaled(&Lin::var(t), r);
             }
             out
@@ -274,7 +296,7 @@ pub fn epigraph(cp: &mut ConicProgram, set: &StageSet, y: &[Lin], origin: &RowOr
                     }
                     vars
                 };
-                let b = epigraph(cp, part, &piece, origin);
+                let b = epigraph(cp, cache, part, &piece, origin);
                 out.add_scaled(&b, 1.0);
             }
             out
