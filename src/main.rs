@@ -299,13 +299,22 @@ fn run(cli: Cli) -> ExitCode {
             worst
         }
         Command::Lower { file, emit } => match load_and_check(&[file], &stdlib, color, false) {
-            Ok((m, _, _)) => {
+            Ok((m, src, _)) => {
                 match emit {
                     Emit::Ir => println!("{}", ir_dump(&m)),
                     Emit::Conic => {
                         for a in aro::control::aro_controllers(&m, formulation()) {
                             println!("# controller {}", a.name);
                             print!("{}", a.program.lower(aro::robust::Dualisation::Compact).dump());
+                        }
+                        for p in &m.problems {
+                            match aro::robust::problem::lower_problem(&m, p) {
+                                Ok(pp) => {
+                                    println!("# problem {}", p.name);
+                                    print!("{}", pp.program.lower(aro::robust::Dualisation::Compact).dump());
+                                }
+                                Err(e) => return lower_error(&e, &src),
+                            }
                         }
                     }
                 }
@@ -314,11 +323,11 @@ fn run(cli: Cli) -> ExitCode {
             Err(code) => code,
         },
         Command::Solve { file, dualisation, out, json } => match load_and_check(&[file], &stdlib, color, false) {
-            Ok((m, _, _)) => solve_cmd(&m, dualisation.into(), out.as_deref(), json, false),
+            Ok((m, src, _)) => solve_cmd(&m, &src, dualisation.into(), out.as_deref(), json, false),
             Err(code) => code,
         },
         Command::Certify { file, dualisation } => match load_and_check(&[file], &stdlib, color, false) {
-            Ok((m, _, _)) => solve_cmd(&m, dualisation.into(), None, false, true),
+            Ok((m, src, _)) => solve_cmd(&m, &src, dualisation.into(), None, false, true),
             Err(code) => code,
         },
         Command::Run { file, json } => match load_and_check(&[file], &stdlib, color, json) {
@@ -355,13 +364,61 @@ fn print_size(label: &str, r: &aro::control::aro_mpc::SolveReport) {
     );
 }
 
-fn solve_cmd(m: &ir::Model, mode: aro::robust::Dualisation, out: Option<&Path>, json: bool, certify: bool) -> ExitCode {
+fn solve_cmd(m: &ir::Model, sources: &imports::SourceMap, mode: aro::robust::Dualisation, out: Option<&Path>, json: bool, certify: bool) -> ExitCode {
     let ctls = aro::control::aro_controllers(m, formulation());
-    if ctls.is_empty() {
-        eprintln!("error: the model declares no aro-MPC controller to solve");
+    if ctls.is_empty() && m.problems.is_empty() {
+        eprintln!("error: the model declares no aro-MPC controller or robust problem to solve");
         return ExitCode::from(1);
     }
     let mut failed = false;
+    let mut solutions = Vec::new();
+    for p in &m.problems {
+        let pp = match aro::robust::problem::lower_problem(m, p) {
+            Ok(pp) => pp,
+            Err(e) => return lower_error(&e, sources),
+        };
+        let t0 = std::time::Instant::now();
+        let cp = pp.program.lower(mode);
+        let sol = aro::conic::solve(&cp, &aro::conic::SolverOptions::default());
+        let report = aro::control::aro_mpc::SolveReport { size: cp.size(), status: sol.status, objective: sol.objective, iterations: sol.iterations, seconds: sol.solve_seconds, tie_break: None };
+        match sol.status {
+            aro::conic::SolveStatus::Optimal | aro::conic::SolveStatus::AlmostOptimal => {
+                let z = &sol.x[..pp.program.vars.len()];
+                let ps = pp.solution(z, sol.objective);
+                if !json {
+                    println!("problem {}: objective {}", p.name, ps.objective);
+                    print_size("solve", &report);
+                    println!("  total {:.3} s", t0.elapsed().as_secs_f64());
+                    for (n, v) in &ps.here_and_now {
+                        println!("  {n} = {v:?}");
+                    }
+                }
+                if certify && !certify_report(&pp.program, z) {
+                    failed = true;
+                }
+                if let Some(dir) = out {
+                    let path = dir.join(format!("{}.solution.json", p.name));
+                    let text = serde_json::to_string_pretty(&ps).unwrap_or_default();
+                    if let Err(e) = std::fs::create_dir_all(dir).and_then(|_| std::fs::write(&path, text)) {
+                        eprintln!("error: cannot write {}: {e}", path.display());
+                        return ExitCode::from(2);
+                    }
+                }
+                solutions.push(serde_json::to_value(&ps).unwrap_or_default());
+            }
+            aro::conic::SolveStatus::Infeasible => {
+                eprintln!("error: problem {} is infeasible: no decision rules meet every constraint for every parameter in the sets", p.name);
+                for (c, w) in aro::control::aro_mpc::culprits(&cp, &sol.z).iter().take(5) {
+                    eprintln!("  {c} (weight {w:.3})");
+                }
+                failed = true;
+            }
+            s => {
+                eprintln!("error: problem {}: the solver stopped with status {s:?}", p.name);
+                failed = true;
+            }
+        }
+    }
     let mut all = Vec::new();
     for a in &ctls {
         let t0 = std::time::Instant::now();
@@ -375,21 +432,8 @@ fn solve_cmd(m: &ir::Model, mode: aro::robust::Dualisation, out: Option<&Path>, 
                     }
                     println!("  total {:.3} s", t0.elapsed().as_secs_f64());
                 }
-                if certify {
-                    match aro::robust::certify::certify(&a.program, &z) {
-                        Ok(c) => {
-                            let v = c.violation();
-                            println!("  certificate: {} rows checked, largest violation {:.3e} ({})", c.rows_checked, v, if c.worst_inequality >= c.worst_equality_residual { &c.worst_inequality_row } else { &c.worst_equality_row });
-                            if v > 1e-7 {
-                                println!("  FAILED: a robust constraint is violated by more than 1e-7");
-                                failed = true;
-                            }
-                        }
-                        Err(e) => {
-                            eprintln!("error: certification failed: {e}");
-                            failed = true;
-                        }
-                    }
+                if certify && !certify_report(&a.program, &z) {
+                    failed = true;
                 }
                 if let Some(dir) = out {
                     let path = dir.join(format!("{}.laws.json", a.name));
@@ -411,13 +455,41 @@ fn solve_cmd(m: &ir::Model, mode: aro::robust::Dualisation, out: Option<&Path>, 
         }
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&all).unwrap_or_default());
+        let out = serde_json::json!({ "controllers": all, "problems": solutions });
+        println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
     }
     if failed {
         ExitCode::from(1)
     } else {
         ExitCode::SUCCESS
     }
+}
+
+/// Prints the certificate of a solution; `false` when a robust constraint is violated.
+fn certify_report(prog: &aro::robust::RobustProgram, z: &[f64]) -> bool {
+    match aro::robust::certify::certify(prog, z) {
+        Ok(c) => {
+            let v = c.violation();
+            let row = if c.worst_inequality.max(0.0) >= c.worst_equality_residual { &c.worst_inequality_row } else { &c.worst_equality_row };
+            println!("  certificate: {} robust rows checked over their sets, largest violation {v:.3e} ({row})", c.rows_checked);
+            if v > 1e-7 {
+                println!("  FAILED: a robust constraint is violated by more than 1e-7");
+                return false;
+            }
+            true
+        }
+        Err(e) => {
+            eprintln!("error: certification failed: {e}");
+            false
+        }
+    }
+}
+
+/// A problem that checks but cannot be lowered (not affine in its uncertain parameters).
+fn lower_error(e: &aro::robust::problem::LowerError, sources: &imports::SourceMap) -> ExitCode {
+    let err = aro::error::Error::new(aro::error::codes::UNSUPPORTED, e.message.clone(), e.span).label("in this constraint");
+    eprint!("{}", diagnostics::render(sources, &[err], std::io::stderr().is_terminal()));
+    ExitCode::from(1)
 }
 
 fn ir_dump(m: &ir::Model) -> String {

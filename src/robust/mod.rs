@@ -11,6 +11,7 @@
 //! auxiliary variables of the support functions.
 
 pub mod certify;
+pub mod problem;
 mod support;
 
 pub use support::{compact, StageSet};
