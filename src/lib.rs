@@ -1,7 +1,11 @@
 //! aro: a declarative modelling language for robust explicit MPC and process flowsheets.
 //!
 //! The pipeline is `syntax` (parse) -> `check` (resolve names, shapes, units; lower to SI) ->
-//! [`ir::Model`]. The library does no IO: files come in through [`check::imports::FileSystem`].
+//! [`ir::Model`] -> backends (`robust`, `conic`, `control`). The library does no IO: files come
+//! in through [`check::imports::FileSystem`].
+
+// Numerical loops over matrix indices read better with explicit indices.
+#![allow(clippy::needless_range_loop)]
 
 pub mod check;
 pub mod conic;

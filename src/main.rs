@@ -305,13 +305,19 @@ fn run(cli: Cli) -> ExitCode {
                     Emit::Conic => {
                         for a in aro::control::aro_controllers(&m, formulation()) {
                             println!("# controller {}", a.name);
-                            print!("{}", a.program.lower(aro::robust::Dualisation::Compact).dump());
+                            print!(
+                                "{}",
+                                a.program.lower(aro::robust::Dualisation::Compact).dump()
+                            );
                         }
                         for p in &m.problems {
                             match aro::robust::problem::lower_problem(&m, p) {
                                 Ok(pp) => {
                                     println!("# problem {}", p.name);
-                                    print!("{}", pp.program.lower(aro::robust::Dualisation::Compact).dump());
+                                    print!(
+                                        "{}",
+                                        pp.program.lower(aro::robust::Dualisation::Compact).dump()
+                                    );
                                 }
                                 Err(e) => return lower_error(&e, &src),
                             }
@@ -322,14 +328,21 @@ fn run(cli: Cli) -> ExitCode {
             }
             Err(code) => code,
         },
-        Command::Solve { file, dualisation, out, json } => match load_and_check(&[file], &stdlib, color, false) {
+        Command::Solve {
+            file,
+            dualisation,
+            out,
+            json,
+        } => match load_and_check(&[file], &stdlib, color, false) {
             Ok((m, src, _)) => solve_cmd(&m, &src, dualisation.into(), out.as_deref(), json, false),
             Err(code) => code,
         },
-        Command::Certify { file, dualisation } => match load_and_check(&[file], &stdlib, color, false) {
-            Ok((m, src, _)) => solve_cmd(&m, &src, dualisation.into(), None, false, true),
-            Err(code) => code,
-        },
+        Command::Certify { file, dualisation } => {
+            match load_and_check(&[file], &stdlib, color, false) {
+                Ok((m, src, _)) => solve_cmd(&m, &src, dualisation.into(), None, false, true),
+                Err(code) => code,
+            }
+        }
         Command::Run { file, json } => match load_and_check(&[file], &stdlib, color, json) {
             Ok((m, _, _)) => {
                 if json {
@@ -364,7 +377,14 @@ fn print_size(label: &str, r: &aro::control::aro_mpc::SolveReport) {
     );
 }
 
-fn solve_cmd(m: &ir::Model, sources: &imports::SourceMap, mode: aro::robust::Dualisation, out: Option<&Path>, json: bool, certify: bool) -> ExitCode {
+fn solve_cmd(
+    m: &ir::Model,
+    sources: &imports::SourceMap,
+    mode: aro::robust::Dualisation,
+    out: Option<&Path>,
+    json: bool,
+    certify: bool,
+) -> ExitCode {
     let ctls = aro::control::aro_controllers(m, formulation());
     if ctls.is_empty() && m.problems.is_empty() {
         eprintln!("error: the model declares no aro-MPC controller or robust problem to solve");
@@ -380,7 +400,14 @@ fn solve_cmd(m: &ir::Model, sources: &imports::SourceMap, mode: aro::robust::Dua
         let t0 = std::time::Instant::now();
         let cp = pp.program.lower(mode);
         let sol = aro::conic::solve(&cp, &aro::conic::SolverOptions::default());
-        let report = aro::control::aro_mpc::SolveReport { size: cp.size(), status: sol.status, objective: sol.objective, iterations: sol.iterations, seconds: sol.solve_seconds, tie_break: None };
+        let report = aro::control::aro_mpc::SolveReport {
+            size: cp.size(),
+            status: sol.status,
+            objective: sol.objective,
+            iterations: sol.iterations,
+            seconds: sol.solve_seconds,
+            tie_break: None,
+        };
         match sol.status {
             aro::conic::SolveStatus::Optimal | aro::conic::SolveStatus::AlmostOptimal => {
                 let z = &sol.x[..pp.program.vars.len()];
@@ -399,7 +426,9 @@ fn solve_cmd(m: &ir::Model, sources: &imports::SourceMap, mode: aro::robust::Dua
                 if let Some(dir) = out {
                     let path = dir.join(format!("{}.solution.json", p.name));
                     let text = serde_json::to_string_pretty(&ps).unwrap_or_default();
-                    if let Err(e) = std::fs::create_dir_all(dir).and_then(|_| std::fs::write(&path, text)) {
+                    if let Err(e) =
+                        std::fs::create_dir_all(dir).and_then(|_| std::fs::write(&path, text))
+                    {
                         eprintln!("error: cannot write {}: {e}", path.display());
                         return ExitCode::from(2);
                     }
@@ -414,7 +443,10 @@ fn solve_cmd(m: &ir::Model, sources: &imports::SourceMap, mode: aro::robust::Dua
                 failed = true;
             }
             s => {
-                eprintln!("error: problem {}: the solver stopped with status {s:?}", p.name);
+                eprintln!(
+                    "error: problem {}: the solver stopped with status {s:?}",
+                    p.name
+                );
                 failed = true;
             }
         }
@@ -425,7 +457,10 @@ fn solve_cmd(m: &ir::Model, sources: &imports::SourceMap, mode: aro::robust::Dua
         match a.solve(mode) {
             Ok((laws, z, report)) => {
                 if !json {
-                    println!("controller {}: M = {}, P = {}, objective {}", a.name, laws.control_horizon, laws.prediction_horizon, report.objective);
+                    println!(
+                        "controller {}: M = {}, P = {}, objective {}",
+                        a.name, laws.control_horizon, laws.prediction_horizon, report.objective
+                    );
                     print_size("solve", &report);
                     if let Some(t) = &report.tie_break {
                         print_size("tie-break", t);
@@ -438,7 +473,9 @@ fn solve_cmd(m: &ir::Model, sources: &imports::SourceMap, mode: aro::robust::Dua
                 if let Some(dir) = out {
                     let path = dir.join(format!("{}.laws.json", a.name));
                     let text = serde_json::to_string_pretty(&laws).unwrap_or_default();
-                    if let Err(e) = std::fs::create_dir_all(dir).and_then(|_| std::fs::write(&path, text)) {
+                    if let Err(e) =
+                        std::fs::create_dir_all(dir).and_then(|_| std::fs::write(&path, text))
+                    {
                         eprintln!("error: cannot write {}: {e}", path.display());
                         return ExitCode::from(2);
                     }
@@ -470,7 +507,11 @@ fn certify_report(prog: &aro::robust::RobustProgram, z: &[f64]) -> bool {
     match aro::robust::certify::certify(prog, z) {
         Ok(c) => {
             let v = c.violation();
-            let row = if c.worst_inequality.max(0.0) >= c.worst_equality_residual { &c.worst_inequality_row } else { &c.worst_equality_row };
+            let row = if c.worst_inequality.max(0.0) >= c.worst_equality_residual {
+                &c.worst_inequality_row
+            } else {
+                &c.worst_equality_row
+            };
             println!("  certificate: {} robust rows checked over their sets, largest violation {v:.3e} ({row})", c.rows_checked);
             if v > 1e-7 {
                 println!("  FAILED: a robust constraint is violated by more than 1e-7");
@@ -487,8 +528,12 @@ fn certify_report(prog: &aro::robust::RobustProgram, z: &[f64]) -> bool {
 
 /// A problem that checks but cannot be lowered (not affine in its uncertain parameters).
 fn lower_error(e: &aro::robust::problem::LowerError, sources: &imports::SourceMap) -> ExitCode {
-    let err = aro::error::Error::new(aro::error::codes::UNSUPPORTED, e.message.clone(), e.span).label("in this constraint");
-    eprint!("{}", diagnostics::render(sources, &[err], std::io::stderr().is_terminal()));
+    let err = aro::error::Error::new(aro::error::codes::UNSUPPORTED, e.message.clone(), e.span)
+        .label("in this constraint");
+    eprint!(
+        "{}",
+        diagnostics::render(sources, &[err], std::io::stderr().is_terminal())
+    );
     ExitCode::from(1)
 }
 

@@ -4,7 +4,7 @@
 
 mod solve;
 
-pub use solve::{solve, SolveStatus, Solution, SolverOptions};
+pub use solve::{solve, Solution, SolveStatus, SolverOptions};
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -18,10 +18,16 @@ pub struct Lin {
 
 impl Lin {
     pub fn constant(c: f64) -> Lin {
-        Lin { terms: vec![], constant: c }
+        Lin {
+            terms: vec![],
+            constant: c,
+        }
     }
     pub fn var(col: usize) -> Lin {
-        Lin { terms: vec![(col, 1.0)], constant: 0.0 }
+        Lin {
+            terms: vec![(col, 1.0)],
+            constant: 0.0,
+        }
     }
     pub fn is_constant(&self) -> bool {
         self.terms.is_empty()
@@ -34,7 +40,8 @@ impl Lin {
             return;
         }
         self.constant += k * other.constant;
-        self.terms.extend(other.terms.iter().map(|(c, v)| (*c, v * k)));
+        self.terms
+            .extend(other.terms.iter().map(|(c, v)| (*c, v * k)));
     }
     pub fn scaled(&self, k: f64) -> Lin {
         let mut l = Lin::default();
@@ -52,7 +59,10 @@ impl Lin {
             }
         }
         out.retain(|t| t.1 != 0.0);
-        Lin { terms: out, constant: self.constant }
+        Lin {
+            terms: out,
+            constant: self.constant,
+        }
     }
     pub fn eval(&self, x: &[f64]) -> f64 {
         self.constant + self.terms.iter().map(|(c, v)| v * x[*c]).sum::<f64>()
@@ -134,12 +144,18 @@ impl ConicProgram {
     /// `expr == 0`
     pub fn add_eq(&mut self, expr: Lin, origin: &RowOrigin) {
         let origin = self.origin(origin);
-        self.zero.push(Row { expr: expr.compact(), origin });
+        self.zero.push(Row {
+            expr: expr.compact(),
+            origin,
+        });
     }
     /// `expr <= 0`
     pub fn add_le(&mut self, expr: Lin, origin: &RowOrigin) {
         let origin = self.origin(origin);
-        self.nonneg.push(Row { expr: expr.compact(), origin });
+        self.nonneg.push(Row {
+            expr: expr.compact(),
+            origin,
+        });
     }
     /// `(t, v) in SOC`, i.e. `||v|| <= t`.
     pub fn add_soc(&mut self, t: Lin, v: Vec<Lin>, origin: &RowOrigin) {
@@ -180,8 +196,18 @@ impl ConicProgram {
 
     pub fn size(&self) -> ProgramSize {
         let soc_rows: usize = self.soc.iter().map(|b| b.rows.len()).sum();
-        let nnz = self.zero.iter().chain(&self.nonneg).map(|r| r.expr.terms.len()).sum::<usize>()
-            + self.soc.iter().flat_map(|b| &b.rows).map(|r| r.terms.len()).sum::<usize>();
+        let nnz = self
+            .zero
+            .iter()
+            .chain(&self.nonneg)
+            .map(|r| r.expr.terms.len())
+            .sum::<usize>()
+            + self
+                .soc
+                .iter()
+                .flat_map(|b| &b.rows)
+                .map(|r| r.terms.len())
+                .sum::<usize>();
         ProgramSize {
             variables: self.num_vars(),
             constraints: self.zero.len() + self.nonneg.len() + soc_rows,
@@ -196,8 +222,16 @@ impl ConicProgram {
     /// The rows in solver order with their cone, origin and expression.
     fn ordered_rows(&self) -> Vec<(ConeKind, usize, &Lin)> {
         let mut v: Vec<(ConeKind, usize, &Lin)> = Vec::new();
-        v.extend(self.zero.iter().map(|r| (ConeKind::Zero, r.origin, &r.expr)));
-        v.extend(self.nonneg.iter().map(|r| (ConeKind::Nonneg, r.origin, &r.expr)));
+        v.extend(
+            self.zero
+                .iter()
+                .map(|r| (ConeKind::Zero, r.origin, &r.expr)),
+        );
+        v.extend(
+            self.nonneg
+                .iter()
+                .map(|r| (ConeKind::Nonneg, r.origin, &r.expr)),
+        );
         for b in &self.soc {
             v.extend(b.rows.iter().map(|r| (ConeKind::Soc, b.origin, r)));
         }
@@ -206,7 +240,10 @@ impl ConicProgram {
 
     /// The origin of each row in solver order.
     pub fn row_origins(&self) -> Vec<&RowOrigin> {
-        self.ordered_rows().iter().map(|(_, o, _)| &self.origins[*o]).collect()
+        self.ordered_rows()
+            .iter()
+            .map(|(_, o, _)| &self.origins[*o])
+            .collect()
     }
 
     /// A canonical text form: variables, the objective, and the rows grouped by cone and
@@ -214,11 +251,19 @@ impl ConicProgram {
     pub fn dump(&self) -> String {
         let mut s = String::new();
         let sz = self.size();
-        let _ = writeln!(s, "variables {}  constraints {}  nonzeros {}", sz.variables, sz.constraints, sz.nonzeros);
+        let _ = writeln!(
+            s,
+            "variables {}  constraints {}  nonzeros {}",
+            sz.variables, sz.constraints, sz.nonzeros
+        );
         for (i, n) in self.col_names.iter().enumerate() {
             let _ = writeln!(s, "  x{i} = {n}");
         }
-        let _ = writeln!(s, "minimize 1/2 x'Px + q'x + {}", num(self.objective_constant));
+        let _ = writeln!(
+            s,
+            "minimize 1/2 x'Px + q'x + {}",
+            num(self.objective_constant)
+        );
         for ((r, c), v) in &self.p {
             let _ = writeln!(s, "  P[{r},{c}] = {}", num(*v));
         }
@@ -250,7 +295,11 @@ fn num(x: f64) -> String {
 }
 
 fn lin_str(l: &Lin) -> String {
-    let mut parts: Vec<String> = l.terms.iter().map(|(c, v)| format!("{} x{c}", num(*v))).collect();
+    let mut parts: Vec<String> = l
+        .terms
+        .iter()
+        .map(|(c, v)| format!("{} x{c}", num(*v)))
+        .collect();
     if l.constant != 0.0 || parts.is_empty() {
         parts.push(num(l.constant));
     }

@@ -2,7 +2,9 @@
 
 use super::{ConeKind, ConicProgram};
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -26,7 +28,11 @@ pub struct SolverOptions {
 
 impl Default for SolverOptions {
     fn default() -> Self {
-        SolverOptions { tolerance: 1e-8, max_iter: 200, linear_solver: default_linear_solver() }
+        SolverOptions {
+            tolerance: 1e-8,
+            max_iter: 200,
+            linear_solver: default_linear_solver(),
+        }
     }
 }
 
@@ -104,7 +110,14 @@ pub fn solve(p: &ConicProgram, opts: &SolverOptions) -> Solution {
     let mut solver = match DefaultSolver::new(&pm, &q, &a, &b, &cones, settings) {
         Ok(s) => s,
         Err(_) => {
-            return Solution { status: SolveStatus::NumericalError, x: vec![0.0; n], z: vec![0.0; m], objective: f64::NAN, iterations: 0, solve_seconds: 0.0 };
+            return Solution {
+                status: SolveStatus::NumericalError,
+                x: vec![0.0; n],
+                z: vec![0.0; m],
+                objective: f64::NAN,
+                iterations: 0,
+                solve_seconds: 0.0,
+            };
         }
     };
     solver.solve();
@@ -112,7 +125,9 @@ pub fn solve(p: &ConicProgram, opts: &SolverOptions) -> Solution {
     let status = match sol.status {
         SolverStatus::Solved => SolveStatus::Optimal,
         SolverStatus::AlmostSolved => SolveStatus::AlmostOptimal,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => SolveStatus::Infeasible,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            SolveStatus::Infeasible
+        }
         SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => SolveStatus::Unbounded,
         SolverStatus::MaxIterations | SolverStatus::MaxTime => SolveStatus::IterationLimit,
         _ => SolveStatus::NumericalError,

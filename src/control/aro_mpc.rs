@@ -77,8 +77,13 @@ pub struct SolveReport {
 #[derive(Clone, Debug)]
 pub enum AroError {
     /// The robust problem is infeasible; the rows the certificate weighs most, heaviest first.
-    Infeasible { culprits: Vec<(String, f64)>, report: SolveReport },
-    Failed { report: SolveReport },
+    Infeasible {
+        culprits: Vec<(String, f64)>,
+        report: SolveReport,
+    },
+    Failed {
+        report: SolveReport,
+    },
 }
 
 impl std::fmt::Display for AroError {
@@ -91,7 +96,11 @@ impl std::fmt::Display for AroError {
                 }
                 Ok(())
             }
-            AroError::Failed { report } => write!(f, "the solver stopped with status {:?} after {} iterations", report.status, report.iterations),
+            AroError::Failed { report } => write!(
+                f,
+                "the solver stopped with status {:?} after {} iterations",
+                report.status, report.iterations
+            ),
         }
     }
 }
@@ -99,13 +108,19 @@ impl std::fmt::Display for AroError {
 /// The stage-0 and later stage sets of eq. (6).
 fn stage_sets(bf: &BoundedFactor) -> (StageSet, StageSet) {
     let nf = bf.factors;
-    let unit_box = StageSet::Box { lower: vec![-1.0; nf], upper: vec![1.0; nf] };
+    let unit_box = StageSet::Box {
+        lower: vec![-1.0; nf],
+        upper: vec![1.0; nf],
+    };
     let budget = {
         let mut g = Matrix::filled(2, nf, 1.0);
         for f in 0..nf {
             g.data[nf + f] = -1.0;
         }
-        StageSet::Polyhedron { g, h: vec![bf.beta * nf as f64, bf.beta * nf as f64] }
+        StageSet::Polyhedron {
+            g,
+            h: vec![bf.beta * nf as f64, bf.beta * nf as f64],
+        }
     };
     let bounds = |phi: &Matrix, lo: Vec<f64>, hi: Vec<f64>| {
         let mut rows = Vec::new();
@@ -120,15 +135,40 @@ fn stage_sets(bf: &BoundedFactor) -> (StageSet, StageSet) {
                 h.push(-lo[r]);
             }
         }
-        StageSet::Polyhedron { g: Matrix { rows: h.len(), cols: nf, data: rows }, h }
+        StageSet::Polyhedron {
+            g: Matrix {
+                rows: h.len(),
+                cols: nf,
+                data: rows,
+            },
+            h,
+        }
     };
     // x_L <= x_nom + Phi0 xi <= x_U. The bounds keep their offsets from the nominal state when
     // the controller is re-solved around a new one, so Phi0 xi stays in [x_L - x_nom, x_U - x_nom]
     // of the declared set.
-    let x_lo: Vec<f64> = bf.x_lower.iter().zip(&bf.x_nominal).map(|(l, c)| l - c).collect();
-    let x_hi: Vec<f64> = bf.x_upper.iter().zip(&bf.x_nominal).map(|(u, c)| u - c).collect();
-    let s0 = StageSet::Intersection(vec![unit_box.clone(), budget.clone(), bounds(&bf.phi0, x_lo, x_hi)]);
-    let s1 = StageSet::Intersection(vec![unit_box, budget, bounds(&bf.phi1, bf.e_lower.clone(), bf.e_upper.clone())]);
+    let x_lo: Vec<f64> = bf
+        .x_lower
+        .iter()
+        .zip(&bf.x_nominal)
+        .map(|(l, c)| l - c)
+        .collect();
+    let x_hi: Vec<f64> = bf
+        .x_upper
+        .iter()
+        .zip(&bf.x_nominal)
+        .map(|(u, c)| u - c)
+        .collect();
+    let s0 = StageSet::Intersection(vec![
+        unit_box.clone(),
+        budget.clone(),
+        bounds(&bf.phi0, x_lo, x_hi),
+    ]);
+    let s1 = StageSet::Intersection(vec![
+        unit_box,
+        budget,
+        bounds(&bf.phi1, bf.e_lower.clone(), bf.e_upper.clone()),
+    ]);
     (s0, s1)
 }
 
@@ -139,26 +179,78 @@ impl AroMpc {
         AroMpc::build_with(sys, ctl, bf, x_nom, Formulation::Sparse)
     }
 
-    pub fn build_with(sys: &System, ctl: &Controller, bf: &BoundedFactor, x_nom: &[f64], form: Formulation) -> AroMpc {
-        let (nx, nu, nf, m, p) = (sys.states.size, sys.inputs.size, bf.factors, ctl.control_horizon, ctl.prediction_horizon);
+    pub fn build_with(
+        sys: &System,
+        ctl: &Controller,
+        bf: &BoundedFactor,
+        x_nom: &[f64],
+        form: Formulation,
+    ) -> AroMpc {
+        let (nx, nu, nf, m, p) = (
+            sys.states.size,
+            sys.inputs.size,
+            bf.factors,
+            ctl.control_horizon,
+            ctl.prediction_horizon,
+        );
         let mut prog = RobustProgram::default();
         let (s0, s1) = stage_sets(bf);
-        prog.stages.push(Stage { name: "xi_0".into(), set: s0 });
+        prog.stages.push(Stage {
+            name: "xi_0".into(),
+            set: s0,
+        });
         for j in 1..=p {
-            prog.stages.push(Stage { name: format!("xi_{j}"), set: s1.clone() });
+            prog.stages.push(Stage {
+                name: format!("xi_{j}"),
+                set: s1.clone(),
+            });
         }
-        let mut layout = Layout { nx, nu, nf, m, p, v0: vec![], u_slope: vec![], states: vec![] };
+        let mut layout = Layout {
+            nx,
+            nu,
+            nf,
+            m,
+            p,
+            v0: vec![],
+            u_slope: vec![],
+            states: vec![],
+        };
         for i in 0..m {
-            layout.v0.push((0..nu).map(|k| prog.add_var(format!("v0[{i}][{}]", k + 1))).collect());
-            layout.u_slope.push((0..=i).map(|j| (0..nu * nf).map(|kf| prog.add_var(format!("U[{i},{j}][{},{}]", kf / nf + 1, kf % nf + 1))).collect()).collect());
+            layout.v0.push(
+                (0..nu)
+                    .map(|k| prog.add_var(format!("v0[{i}][{}]", k + 1)))
+                    .collect(),
+            );
+            layout.u_slope.push(
+                (0..=i)
+                    .map(|j| {
+                        (0..nu * nf)
+                            .map(|kf| {
+                                prog.add_var(format!("U[{i},{j}][{},{}]", kf / nf + 1, kf % nf + 1))
+                            })
+                            .collect()
+                    })
+                    .collect(),
+            );
         }
         let u_rule = |i: usize, layout: &Layout| -> Rule {
             let b = i.min(m - 1);
-            Rule { c: layout.v0[b].iter().map(|&v| Lin::var(v)).collect(), s: layout.u_slope[b].iter().map(|blk| blk.iter().map(|&v| Lin::var(v)).collect()).collect() }
+            Rule {
+                c: layout.v0[b].iter().map(|&v| Lin::var(v)).collect(),
+                s: layout.u_slope[b]
+                    .iter()
+                    .map(|blk| blk.iter().map(|&v| Lin::var(v)).collect())
+                    .collect(),
+            }
         };
         let dphi1 = sys.d.matmul(&bf.phi1);
         // x^_0 = x_nom + Phi0 xi_0, eq. (4).
-        let x0 = Rule { c: x_nom.iter().map(|v| Lin::constant(*v)).collect(), s: vec![(0..nx * nf).map(|k| Lin::constant(bf.phi0.get(k / nf, k % nf))).collect()] };
+        let x0 = Rule {
+            c: x_nom.iter().map(|v| Lin::constant(*v)).collect(),
+            s: vec![(0..nx * nf)
+                .map(|k| Lin::constant(bf.phi0.get(k / nf, k % nf)))
+                .collect()],
+        };
         // The right-hand side of eq. (3) for step i + 1 from the rules of step i.
         let propagate = |xi: &Rule, ui: &Rule, i: usize| -> Rule {
             let c = (0..nx)
@@ -208,8 +300,22 @@ impl AroMpc {
                     // State variables, tied to the model by coefficient matching (A2).
                     let step = i + 1;
                     let var = Rule {
-                        c: (0..nx).map(|n| Lin::var(prog.add_var(format!("chi0[{step}][{}]", n + 1)))).collect(),
-                        s: (0..=step).map(|j| (0..nx * nf).map(|k| Lin::var(prog.add_var(format!("X[{step},{j}][{},{}]", k / nf + 1, k % nf + 1)))).collect()).collect(),
+                        c: (0..nx)
+                            .map(|n| Lin::var(prog.add_var(format!("chi0[{step}][{}]", n + 1))))
+                            .collect(),
+                        s: (0..=step)
+                            .map(|j| {
+                                (0..nx * nf)
+                                    .map(|k| {
+                                        Lin::var(prog.add_var(format!(
+                                            "X[{step},{j}][{},{}]",
+                                            k / nf + 1,
+                                            k % nf + 1
+                                        )))
+                                    })
+                                    .collect()
+                            })
+                            .collect(),
                     };
                     for n in 0..nx {
                         let mut a0 = var.c[n].clone();
@@ -226,7 +332,15 @@ impl AroMpc {
                                 (j, coefs)
                             })
                             .collect();
-                        prog.rows.push(RobustRow { a0: a0.compact(), stages, kind: RowKind::Eq, origin: RowOrigin { constraint: "model eq. (3)".into(), detail: format!("step {step} state {}", n + 1) } });
+                        prog.rows.push(RobustRow {
+                            a0: a0.compact(),
+                            stages,
+                            kind: RowKind::Eq,
+                            origin: RowOrigin {
+                                constraint: "model eq. (3)".into(),
+                                detail: format!("step {step} state {}", n + 1),
+                            },
+                        });
                     }
                     var
                 }
@@ -236,37 +350,78 @@ impl AroMpc {
         }
         let x_rule = |i: usize, layout: &Layout| -> Rule { layout.states[i - 1].clone() };
         // Robust state bounds (1d), i = 1..P, and input bounds (1e), i = 0..M-1.
-        let bound_rows = |rule: &Rule, lo: &[f64], hi: &[f64], what: &str, name: &str, step: usize, prog: &mut RobustProgram| {
+        let bound_rows = |rule: &Rule,
+                          lo: &[f64],
+                          hi: &[f64],
+                          what: &str,
+                          name: &str,
+                          step: usize,
+                          prog: &mut RobustProgram| {
             for (n, (l, h)) in lo.iter().zip(hi).enumerate() {
                 for (upper, limit) in [(false, *l), (true, *h)] {
                     if !limit.is_finite() {
                         continue;
                     }
                     let sign = if upper { 1.0 } else { -1.0 };
-                    let a0 = Lin { terms: vec![], constant: -sign * limit };
+                    let a0 = Lin {
+                        terms: vec![],
+                        constant: -sign * limit,
+                    };
                     let mut a0 = a0;
                     a0.add_scaled(&rule.c[n], sign);
-                    let stages = rule.s.iter().enumerate().map(|(j, s)| (j, (0..nf).map(|f| s[n * nf + f].scaled(sign)).collect())).collect();
+                    let stages = rule
+                        .s
+                        .iter()
+                        .enumerate()
+                        .map(|(j, s)| (j, (0..nf).map(|f| s[n * nf + f].scaled(sign)).collect()))
+                        .collect();
                     let rel = if upper { "<=" } else { ">=" };
                     prog.rows.push(RobustRow {
                         a0,
                         stages,
                         kind: RowKind::Le,
-                        origin: RowOrigin { constraint: format!("the {what} bound {name}[{}] {rel} {}", n + 1, crate::check::fmt_number(limit)), detail: format!("at step {step}") },
+                        origin: RowOrigin {
+                            constraint: format!(
+                                "the {what} bound {name}[{}] {rel} {}",
+                                n + 1,
+                                crate::check::fmt_number(limit)
+                            ),
+                            detail: format!("at step {step}"),
+                        },
                     });
                 }
             }
         };
         for i in 1..=p {
             let r = x_rule(i, &layout);
-            bound_rows(&r, &sys.state_bounds.lower, &sys.state_bounds.upper, "state", &sys.states.name, i, &mut prog);
+            bound_rows(
+                &r,
+                &sys.state_bounds.lower,
+                &sys.state_bounds.upper,
+                "state",
+                &sys.states.name,
+                i,
+                &mut prog,
+            );
         }
         for i in 0..m {
             let r = u_rule(i, &layout);
-            bound_rows(&r, &sys.input_bounds.lower, &sys.input_bounds.upper, "input", &sys.inputs.name, i, &mut prog);
+            bound_rows(
+                &r,
+                &sys.input_bounds.lower,
+                &sys.input_bounds.upper,
+                "input",
+                &sys.inputs.name,
+                i,
+                &mut prog,
+            );
         }
         // Objective (A1) on the intercepts, and the slope terms for `expected` and the tie-break.
-        let variances: Vec<Vec<f64>> = prog.stages.iter().map(|s| factor_variance(&s.set, nf)).collect();
+        let variances: Vec<Vec<f64>> = prog
+            .stages
+            .iter()
+            .map(|s| factor_variance(&s.set, nf))
+            .collect();
         let mut slope_squares = Vec::new();
         let mut expected_squares = Vec::new();
         for i in 1..=p {
@@ -303,15 +458,34 @@ impl AroMpc {
         if ctl.objective == ObjectiveKind::Expected {
             prog.squares.extend(expected_squares);
         }
-        AroMpc { name: ctl.name.clone(), program: prog, layout, objective: ctl.objective, x_nominal: x_nom.to_vec(), set: bf.clone(), formulation: form, slope_squares }
+        AroMpc {
+            name: ctl.name.clone(),
+            program: prog,
+            layout,
+            objective: ctl.objective,
+            x_nominal: x_nom.to_vec(),
+            set: bf.clone(),
+            formulation: form,
+            slope_squares,
+        }
     }
 
     /// Lowers, solves, and for a nominal objective runs the tie-break solve.
-    pub fn solve(&self, mode: Dualisation) -> Result<(ControlLaws, Vec<f64>, SolveReport), AroError> {
+    pub fn solve(
+        &self,
+        mode: Dualisation,
+    ) -> Result<(ControlLaws, Vec<f64>, SolveReport), AroError> {
         let opts = SolverOptions::default();
         let mut cp = self.program.lower(mode);
         let sol = conic::solve(&cp, &opts);
-        let mut report = SolveReport { size: cp.size(), status: sol.status, objective: sol.objective, iterations: sol.iterations, seconds: sol.solve_seconds, tie_break: None };
+        let mut report = SolveReport {
+            size: cp.size(),
+            status: sol.status,
+            objective: sol.objective,
+            iterations: sol.iterations,
+            seconds: sol.solve_seconds,
+            tie_break: None,
+        };
         match sol.status {
             SolveStatus::Optimal | SolveStatus::AlmostOptimal => {}
             SolveStatus::Infeasible => {
@@ -325,13 +499,27 @@ impl AroMpc {
             // The nominal cost involves only the intercepts; with q > 0 and w > 0 its optimal
             // intercepts are unique, so the tie-break fixes them and picks the smallest
             // weighted slopes among the laws that stay robust with them.
-            let fixed = RowOrigin { constraint: "nominal optimum".into(), detail: "tie-break".into() };
+            let fixed = RowOrigin {
+                constraint: "nominal optimum".into(),
+                detail: "tie-break".into(),
+            };
             for &col in self.layout.v0.iter().flatten() {
-                cp.add_eq(Lin { terms: vec![(col, 1.0)], constant: -x[col] }, &fixed);
+                cp.add_eq(
+                    Lin {
+                        terms: vec![(col, 1.0)],
+                        constant: -x[col],
+                    },
+                    &fixed,
+                );
             }
             // In the sparse formulation the state intercepts are variables of their own; in the
             // condensed one the inputs fix them.
-            for rule in self.layout.states.iter().filter(|_| self.formulation == Formulation::Sparse) {
+            for rule in self
+                .layout
+                .states
+                .iter()
+                .filter(|_| self.formulation == Formulation::Sparse)
+            {
                 for c in &rule.c {
                     let mut e = c.clone();
                     e.constant -= c.eval(&x);
@@ -345,8 +533,18 @@ impl AroMpc {
                 cp.add_square(*w, l);
             }
             let sol2 = conic::solve(&cp, &opts);
-            let r2 = SolveReport { size: cp.size(), status: sol2.status, objective: sol2.objective, iterations: sol2.iterations, seconds: sol2.solve_seconds, tie_break: None };
-            let ok = matches!(sol2.status, SolveStatus::Optimal | SolveStatus::AlmostOptimal);
+            let r2 = SolveReport {
+                size: cp.size(),
+                status: sol2.status,
+                objective: sol2.objective,
+                iterations: sol2.iterations,
+                seconds: sol2.solve_seconds,
+                tie_break: None,
+            };
+            let ok = matches!(
+                sol2.status,
+                SolveStatus::Optimal | SolveStatus::AlmostOptimal
+            );
             report.tie_break = Some(Box::new(r2));
             if ok {
                 x = sol2.x;
@@ -361,7 +559,11 @@ impl AroMpc {
 /// the unit box [-1, 1] when the set is not a box.
 fn factor_variance(set: &StageSet, nf: usize) -> Vec<f64> {
     match compact(set) {
-        StageSet::Box { lower, upper } => lower.iter().zip(&upper).map(|(l, u)| (u - l).powi(2) / 12.0).collect(),
+        StageSet::Box { lower, upper } => lower
+            .iter()
+            .zip(&upper)
+            .map(|(l, u)| (u - l).powi(2) / 12.0)
+            .collect(),
         _ => vec![1.0 / 3.0; nf],
     }
 }
@@ -370,11 +572,19 @@ fn factor_variance(set: &StageSet, nf: usize) -> Vec<f64> {
 pub fn culprits(cp: &ConicProgram, z: &[f64]) -> Vec<(String, f64)> {
     let mut weight: std::collections::BTreeMap<String, f64> = std::collections::BTreeMap::new();
     for (o, zi) in cp.row_origins().iter().zip(z) {
-        let key = format!("{} {}", o.constraint, o.detail.split(" [").next().unwrap_or(""));
+        let key = format!(
+            "{} {}",
+            o.constraint,
+            o.detail.split(" [").next().unwrap_or("")
+        );
         *weight.entry(key.trim().to_string()).or_insert(0.0) += zi.abs();
     }
     let total: f64 = weight.values().sum::<f64>().max(1e-300);
-    let mut v: Vec<(String, f64)> = weight.into_iter().map(|(k, w)| (k, w / total)).filter(|(_, w)| *w > 1e-6).collect();
+    let mut v: Vec<(String, f64)> = weight
+        .into_iter()
+        .map(|(k, w)| (k, w / total))
+        .filter(|(_, w)| *w > 1e-6)
+        .collect();
     v.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
     v
 }

@@ -42,9 +42,25 @@ impl ControlLaws {
             prediction_horizon: l.p,
             x_nominal: a.x_nominal.clone(),
             input_intercepts: l.v0.iter().map(|v| pick(v)).collect(),
-            input_slopes: l.u_slope.iter().map(|row| row.iter().map(|b| pick(b)).collect()).collect(),
-            state_intercepts: l.states.iter().map(|r| r.c.iter().map(|c| c.eval(z)).collect()).collect(),
-            state_slopes: l.states.iter().map(|r| r.s.iter().map(|b| b.iter().map(|c| c.eval(z)).collect()).collect()).collect(),
+            input_slopes: l
+                .u_slope
+                .iter()
+                .map(|row| row.iter().map(|b| pick(b)).collect())
+                .collect(),
+            state_intercepts: l
+                .states
+                .iter()
+                .map(|r| r.c.iter().map(|c| c.eval(z)).collect())
+                .collect(),
+            state_slopes: l
+                .states
+                .iter()
+                .map(|r| {
+                    r.s.iter()
+                        .map(|b| b.iter().map(|c| c.eval(z)).collect())
+                        .collect()
+                })
+                .collect(),
             uncertainty: a.set.clone(),
         }
     }
@@ -56,7 +72,9 @@ impl ControlLaws {
         for (j, s) in self.input_slopes[b].iter().enumerate() {
             let Some(x) = xi.get(j) else { continue };
             for (k, uk) in u.iter_mut().enumerate() {
-                *uk += (0..self.factors).map(|f| s[k * self.factors + f] * x[f]).sum::<f64>();
+                *uk += (0..self.factors)
+                    .map(|f| s[k * self.factors + f] * x[f])
+                    .sum::<f64>();
             }
         }
         u
@@ -68,7 +86,9 @@ impl ControlLaws {
         for (j, s) in self.state_slopes[i - 1].iter().enumerate() {
             let Some(f) = xi.get(j) else { continue };
             for (n, xn) in x.iter_mut().enumerate() {
-                *xn += (0..self.factors).map(|k| s[n * self.factors + k] * f[k]).sum::<f64>();
+                *xn += (0..self.factors)
+                    .map(|k| s[n * self.factors + k] * f[k])
+                    .sum::<f64>();
             }
         }
         x

@@ -10,10 +10,24 @@ use crate::ir::{ControllerKind, Model, SetKind};
 /// initial state of its set.
 pub fn aro_controllers(model: &Model, form: aro_mpc::Formulation) -> Vec<aro_mpc::AroMpc> {
     let mut out = Vec::new();
-    for c in model.controllers.iter().filter(|c| c.kind == ControllerKind::AroMpc) {
-        let Some(sys) = model.systems.iter().find(|s| s.name == c.system) else { continue };
-        let Some(set) = c.uncertainty.as_ref().and_then(|u| model.uncertainty_sets.iter().find(|s| &s.name == u)) else { continue };
-        let SetKind::BoundedFactor(bf) = &set.set else { continue };
+    for c in model
+        .controllers
+        .iter()
+        .filter(|c| c.kind == ControllerKind::AroMpc)
+    {
+        let Some(sys) = model.systems.iter().find(|s| s.name == c.system) else {
+            continue;
+        };
+        let Some(set) = c
+            .uncertainty
+            .as_ref()
+            .and_then(|u| model.uncertainty_sets.iter().find(|s| &s.name == u))
+        else {
+            continue;
+        };
+        let SetKind::BoundedFactor(bf) = &set.set else {
+            continue;
+        };
         out.push(aro_mpc::AroMpc::build_with(sys, c, bf, &bf.x_nominal, form));
     }
     out

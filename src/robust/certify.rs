@@ -20,21 +20,39 @@ pub struct Certificate {
 impl Certificate {
     /// The largest violation of any robust constraint (0 when all hold).
     pub fn violation(&self) -> f64 {
-        self.worst_inequality.max(0.0).max(self.worst_equality_residual)
+        self.worst_inequality
+            .max(0.0)
+            .max(self.worst_equality_residual)
     }
 }
 
 /// `sup { y'xi : xi in set }`, computed on the primal side.
 pub fn max_linear(set: &StageSet, y: &[f64]) -> Result<f64, String> {
     match set {
-        StageSet::Box { lower, upper } => Ok(y.iter().zip(lower.iter().zip(upper)).map(|(a, (l, u))| (a * l).max(a * u)).sum()),
+        StageSet::Box { lower, upper } => Ok(y
+            .iter()
+            .zip(lower.iter().zip(upper))
+            .map(|(a, (l, u))| (a * l).max(a * u))
+            .sum()),
         StageSet::L1Ball { center, radius } => {
             let c: f64 = y.iter().zip(center).map(|(a, b)| a * b).sum();
             Ok(c + radius * y.iter().fold(0.0f64, |m, a| m.max(a.abs())))
         }
-        StageSet::Ellipsoid { center, shape, radius } => {
+        StageSet::Ellipsoid {
+            center,
+            shape,
+            radius,
+        } => {
             let c: f64 = y.iter().zip(center).map(|(a, b)| a * b).sum();
-            let norm: f64 = (0..shape.cols).map(|col| (0..shape.rows).map(|r| y[r] * shape.get(r, col)).sum::<f64>().powi(2)).sum::<f64>().sqrt();
+            let norm: f64 = (0..shape.cols)
+                .map(|col| {
+                    (0..shape.rows)
+                        .map(|r| y[r] * shape.get(r, col))
+                        .sum::<f64>()
+                        .powi(2)
+                })
+                .sum::<f64>()
+                .sqrt();
             Ok(c + radius * norm)
         }
         _ => {
@@ -47,7 +65,13 @@ pub fn max_linear(set: &StageSet, y: &[f64]) -> Result<f64, String> {
                 obj.add_scaled(&Lin::var(xi[j]), -a);
             }
             cp.add_linear(&obj);
-            let sol = conic::solve(&cp, &SolverOptions { tolerance: 1e-10, ..SolverOptions::default() });
+            let sol = conic::solve(
+                &cp,
+                &SolverOptions {
+                    tolerance: 1e-10,
+                    ..SolverOptions::default()
+                },
+            );
             match sol.status {
                 SolveStatus::Optimal | SolveStatus::AlmostOptimal => Ok(-sol.objective),
                 SolveStatus::Unbounded => Ok(f64::INFINITY),
@@ -58,36 +82,93 @@ pub fn max_linear(set: &StageSet, y: &[f64]) -> Result<f64, String> {
 }
 
 fn primal_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize]) {
-    let o = RowOrigin { constraint: "set".into(), detail: String::new() };
+    let o = RowOrigin {
+        constraint: "set".into(),
+        detail: String::new(),
+    };
     match set {
         StageSet::Box { lower, upper } => {
             for (j, &x) in xi.iter().enumerate() {
-                cp.add_le(Lin { terms: vec![(x, 1.0)], constant: -upper[j] }, &o);
-                cp.add_le(Lin { terms: vec![(x, -1.0)], constant: lower[j] }, &o);
+                cp.add_le(
+                    Lin {
+                        terms: vec![(x, 1.0)],
+                        constant: -upper[j],
+                    },
+                    &o,
+                );
+                cp.add_le(
+                    Lin {
+                        terms: vec![(x, -1.0)],
+                        constant: lower[j],
+                    },
+                    &o,
+                );
             }
         }
         StageSet::Polyhedron { g, h } => {
             for (i, hi) in h.iter().enumerate() {
-                let terms = xi.iter().enumerate().map(|(j, &x)| (x, g.get(i, j))).collect();
-                cp.add_le(Lin { terms, constant: -hi }, &o);
+                let terms = xi
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &x)| (x, g.get(i, j)))
+                    .collect();
+                cp.add_le(
+                    Lin {
+                        terms,
+                        constant: -hi,
+                    },
+                    &o,
+                );
             }
         }
         StageSet::L1Ball { center, radius } => {
             let t: Vec<usize> = xi.iter().map(|_| cp.add_var("t")).collect();
             for (j, &x) in xi.iter().enumerate() {
-                cp.add_le(Lin { terms: vec![(x, 1.0), (t[j], -1.0)], constant: -center[j] }, &o);
-                cp.add_le(Lin { terms: vec![(x, -1.0), (t[j], -1.0)], constant: center[j] }, &o);
+                cp.add_le(
+                    Lin {
+                        terms: vec![(x, 1.0), (t[j], -1.0)],
+                        constant: -center[j],
+                    },
+                    &o,
+                );
+                cp.add_le(
+                    Lin {
+                        terms: vec![(x, -1.0), (t[j], -1.0)],
+                        constant: center[j],
+                    },
+                    &o,
+                );
             }
-            cp.add_le(Lin { terms: t.iter().map(|&v| (v, 1.0)).collect(), constant: -radius }, &o);
+            cp.add_le(
+                Lin {
+                    terms: t.iter().map(|&v| (v, 1.0)).collect(),
+                    constant: -radius,
+                },
+                &o,
+            );
         }
-        StageSet::Ellipsoid { center, shape, radius } => {
+        StageSet::Ellipsoid {
+            center,
+            shape,
+            radius,
+        } => {
             let u: Vec<usize> = (0..shape.cols).map(|_| cp.add_var("u")).collect();
             for (r, &x) in xi.iter().enumerate() {
                 let mut terms = vec![(x, 1.0)];
                 terms.extend(u.iter().enumerate().map(|(c, &uc)| (uc, -shape.get(r, c))));
-                cp.add_eq(Lin { terms, constant: -center[r] }, &o);
+                cp.add_eq(
+                    Lin {
+                        terms,
+                        constant: -center[r],
+                    },
+                    &o,
+                );
             }
-            cp.add_soc(Lin::constant(*radius), u.iter().map(|&v| Lin::var(v)).collect(), &o);
+            cp.add_soc(
+                Lin::constant(*radius),
+                u.iter().map(|&v| Lin::var(v)).collect(),
+                &o,
+            );
         }
         StageSet::Intersection(parts) => parts.iter().for_each(|p| primal_constraints(cp, p, xi)),
     }
@@ -95,10 +176,20 @@ fn primal_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize]) {
 
 /// Checks every robust row of `prog` at `z`.
 pub fn certify(prog: &RobustProgram, z: &[f64]) -> Result<Certificate, String> {
-    let mut c = Certificate { worst_inequality: f64::NEG_INFINITY, worst_inequality_row: String::new(), worst_equality_residual: 0.0, worst_equality_row: String::new(), rows_checked: 0 };
+    let mut c = Certificate {
+        worst_inequality: f64::NEG_INFINITY,
+        worst_inequality_row: String::new(),
+        worst_equality_residual: 0.0,
+        worst_equality_row: String::new(),
+        rows_checked: 0,
+    };
     for row in &prog.rows {
         c.rows_checked += 1;
-        let name = || format!("{} {}", row.origin.constraint, row.origin.detail).trim().to_string();
+        let name = || {
+            format!("{} {}", row.origin.constraint, row.origin.detail)
+                .trim()
+                .to_string()
+        };
         match row.kind {
             RowKind::Eq => {
                 let mut worst = row.a0.eval(z).abs();

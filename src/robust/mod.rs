@@ -78,10 +78,14 @@ impl RobustProgram {
         for v in &self.vars {
             cp.add_var(v.clone());
         }
-        let sets: Vec<StageSet> = self.stages.iter().map(|s| match mode {
-            Dualisation::Compact => compact(&s.set),
-            Dualisation::Polyhedral => s.set.as_polyhedral(),
-        }).collect();
+        let sets: Vec<StageSet> = self
+            .stages
+            .iter()
+            .map(|s| match mode {
+                Dualisation::Compact => compact(&s.set),
+                Dualisation::Polyhedral => s.set.as_polyhedral(),
+            })
+            .collect();
         let mut cache = support::AbsCache::default();
         for row in &self.rows {
             match row.kind {
@@ -92,7 +96,15 @@ impl RobustProgram {
                             if c.is_zero() {
                                 continue;
                             }
-                            let o = RowOrigin { constraint: row.origin.constraint.clone(), detail: format!("{} [{}: {}]", row.origin.detail, self.stages[*s].name, k + 1) };
+                            let o = RowOrigin {
+                                constraint: row.origin.constraint.clone(),
+                                detail: format!(
+                                    "{} [{}: {}]",
+                                    row.origin.detail,
+                                    self.stages[*s].name,
+                                    k + 1
+                                ),
+                            };
                             cp.add_eq(c.clone(), &o);
                         }
                     }
@@ -103,7 +115,13 @@ impl RobustProgram {
                         if coefs.iter().all(Lin::is_zero) {
                             continue;
                         }
-                        let o = RowOrigin { constraint: row.origin.constraint.clone(), detail: format!("{} [worst case over {}]", row.origin.detail, self.stages[*s].name) };
+                        let o = RowOrigin {
+                            constraint: row.origin.constraint.clone(),
+                            detail: format!(
+                                "{} [worst case over {}]",
+                                row.origin.detail, self.stages[*s].name
+                            ),
+                        };
                         let bound = support::epigraph(&mut cp, &mut cache, &sets[*s], coefs, &o);
                         total.add_scaled(&bound, 1.0);
                     }

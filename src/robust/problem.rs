@@ -7,8 +7,8 @@
 use super::{RobustProgram, RobustRow, RowKind, Stage, StageSet};
 use crate::conic::{Lin, RowOrigin};
 use crate::ir::{Expr, IndexExpr, Model, Problem, Relation, SetKind, VarRole};
-use crate::syntax::ast::Span;
 use crate::syntax::ast::ObjectiveKind;
+use crate::syntax::ast::Span;
 use std::collections::BTreeMap;
 
 /// An expression affine in the uncertain parameters, with coefficients affine in the solver
@@ -21,7 +21,10 @@ struct Aff {
 
 impl Aff {
     fn constant(c: f64) -> Aff {
-        Aff { a0: Lin::constant(c), stages: BTreeMap::new() }
+        Aff {
+            a0: Lin::constant(c),
+            stages: BTreeMap::new(),
+        }
     }
     fn is_constant(&self) -> bool {
         self.a0.is_constant() && self.stages.values().all(|v| v.iter().all(Lin::is_zero))
@@ -32,7 +35,10 @@ impl Aff {
     fn add_scaled(&mut self, o: &Aff, k: f64) {
         self.a0.add_scaled(&o.a0, k);
         for (s, v) in &o.stages {
-            let e = self.stages.entry(*s).or_insert_with(|| vec![Lin::default(); v.len()]);
+            let e = self
+                .stages
+                .entry(*s)
+                .or_insert_with(|| vec![Lin::default(); v.len()]);
             for (a, b) in e.iter_mut().zip(v) {
                 a.add_scaled(b, k);
             }
@@ -55,7 +61,11 @@ struct Val {
 
 impl Val {
     fn scalar(a: Aff) -> Val {
-        Val { rows: 1, cols: 1, data: vec![a] }
+        Val {
+            rows: 1,
+            cols: 1,
+            data: vec![a],
+        }
     }
     fn constant_scalar(&self) -> Option<f64> {
         (self.data.len() == 1 && self.data[0].is_constant()).then(|| self.data[0].a0.constant)
@@ -113,20 +123,49 @@ pub struct LowerError {
 
 fn stage_set(set: &SetKind) -> Result<StageSet, String> {
     Ok(match set {
-        SetKind::Box { lower, upper } => StageSet::Box { lower: lower.clone(), upper: upper.clone() },
-        SetKind::Budget { center, radius } => StageSet::L1Ball { center: center.clone(), radius: *radius },
-        SetKind::Ellipsoid { center, shape, radius } => StageSet::Ellipsoid { center: center.clone(), shape: shape.clone(), radius: *radius },
-        SetKind::Polyhedron { g, h } => StageSet::Polyhedron { g: g.clone(), h: h.clone() },
-        SetKind::Intersection { parts } => StageSet::Intersection(parts.iter().map(stage_set).collect::<Result<_, _>>()?),
-        SetKind::BoundedFactor(_) => return Err("a bounded-factor set belongs to an aro_mpc controller".into()),
+        SetKind::Box { lower, upper } => StageSet::Box {
+            lower: lower.clone(),
+            upper: upper.clone(),
+        },
+        SetKind::Budget { center, radius } => StageSet::L1Ball {
+            center: center.clone(),
+            radius: *radius,
+        },
+        SetKind::Ellipsoid {
+            center,
+            shape,
+            radius,
+        } => StageSet::Ellipsoid {
+            center: center.clone(),
+            shape: shape.clone(),
+            radius: *radius,
+        },
+        SetKind::Polyhedron { g, h } => StageSet::Polyhedron {
+            g: g.clone(),
+            h: h.clone(),
+        },
+        SetKind::Intersection { parts } => {
+            StageSet::Intersection(parts.iter().map(stage_set).collect::<Result<_, _>>()?)
+        }
+        SetKind::BoundedFactor(_) => {
+            return Err("a bounded-factor set belongs to an aro_mpc controller".into())
+        }
     })
 }
 
 /// A point of the set to evaluate a nominal objective at: its centre.
 fn centre(set: &StageSet) -> Option<Vec<f64>> {
     match set {
-        StageSet::Box { lower, upper } => Some(lower.iter().zip(upper).map(|(l, u)| (l + u) / 2.0).collect()),
-        StageSet::L1Ball { center, .. } | StageSet::Ellipsoid { center, .. } => Some(center.clone()),
+        StageSet::Box { lower, upper } => Some(
+            lower
+                .iter()
+                .zip(upper)
+                .map(|(l, u)| (l + u) / 2.0)
+                .collect(),
+        ),
+        StageSet::L1Ball { center, .. } | StageSet::Ellipsoid { center, .. } => {
+            Some(center.clone())
+        }
         StageSet::Polyhedron { .. } => None,
         StageSet::Intersection(p) => p.iter().find_map(centre),
     }
@@ -135,7 +174,13 @@ fn centre(set: &StageSet) -> Option<Vec<f64>> {
 /// Per-parameter variance of a factor uniform on the set's box.
 fn variance(set: &StageSet) -> Option<Vec<f64>> {
     match super::compact(set) {
-        StageSet::Box { lower, upper } => Some(lower.iter().zip(&upper).map(|(l, u)| (u - l).powi(2) / 12.0).collect()),
+        StageSet::Box { lower, upper } => Some(
+            lower
+                .iter()
+                .zip(&upper)
+                .map(|(l, u)| (u - l).powi(2) / 12.0)
+                .collect(),
+        ),
         _ => None,
     }
 }
@@ -147,21 +192,37 @@ struct Lowerer<'a> {
     hn: BTreeMap<usize, Vec<usize>>,
     unc: BTreeMap<usize, Vec<(usize, usize)>>,
     adj: BTreeMap<usize, Vec<usize>>,
-    rules: Vec<(usize, Vec<((usize, usize), usize)>)>,
+    rules: Vec<RuleCols>,
 }
 
+/// A decision rule's intercept column and its slope columns by (stage, coordinate).
+type RuleCols = (usize, Vec<((usize, usize), usize)>);
+
 fn ix(index: &IndexExpr, env: &BTreeMap<usize, i64>) -> i64 {
-    index.constant + index.terms.iter().map(|(b, c)| c * env.get(b).copied().unwrap_or(0)).sum::<i64>()
+    index.constant
+        + index
+            .terms
+            .iter()
+            .map(|(b, c)| c * env.get(b).copied().unwrap_or(0))
+            .sum::<i64>()
 }
 
 impl Lowerer<'_> {
     fn element(&self, var: usize, e: usize, nstages: usize) -> Result<Aff, String> {
         let v = &self.problem.vars[var];
         if e >= v.size {
-            return Err(format!("index {} is out of range 1..{} of `{}`", e + 1, v.size, v.name));
+            return Err(format!(
+                "index {} is out of range 1..{} of `{}`",
+                e + 1,
+                v.size,
+                v.name
+            ));
         }
         Ok(match v.role {
-            VarRole::HereAndNow => Aff { a0: Lin::var(self.hn[&var][e]), stages: BTreeMap::new() },
+            VarRole::HereAndNow => Aff {
+                a0: Lin::var(self.hn[&var][e]),
+                stages: BTreeMap::new(),
+            },
             VarRole::Uncertain => {
                 let (s, k) = self.unc[&var][e];
                 let mut a = Aff::default();
@@ -172,10 +233,16 @@ impl Lowerer<'_> {
             }
             VarRole::Adjustable => {
                 let (intercept, slopes) = &self.rules[self.adj[&var][e]];
-                let mut a = Aff { a0: Lin::var(*intercept), stages: BTreeMap::new() };
+                let mut a = Aff {
+                    a0: Lin::var(*intercept),
+                    stages: BTreeMap::new(),
+                };
                 for ((s, k), col) in slopes {
                     let _ = nstages;
-                    let e = a.stages.entry(*s).or_insert_with(|| vec![Lin::default(); self.stage_dim(*s)]);
+                    let e = a
+                        .stages
+                        .entry(*s)
+                        .or_insert_with(|| vec![Lin::default(); self.stage_dim(*s)]);
                     e[*k].add_scaled(&Lin::var(*col), 1.0);
                 }
                 a
@@ -184,37 +251,65 @@ impl Lowerer<'_> {
     }
 
     fn stage_dim(&self, s: usize) -> usize {
-        self.unc.values().flatten().filter(|(st, _)| *st == s).count()
+        self.unc
+            .values()
+            .flatten()
+            .filter(|(st, _)| *st == s)
+            .count()
     }
 
     fn eval(&self, e: &Expr, env: &mut BTreeMap<usize, i64>) -> Result<Val, String> {
         use Expr as E;
         Ok(match e {
-            E::Const { value } => Val { rows: value.rows, cols: value.cols, data: value.data.iter().map(|v| Aff::constant(*v)).collect() },
+            E::Const { value } => Val {
+                rows: value.rows,
+                cols: value.cols,
+                data: value.data.iter().map(|v| Aff::constant(*v)).collect(),
+            },
             E::Var { var } => {
                 let n = self.problem.vars[*var].size;
-                let data = (0..n).map(|i| self.element(*var, i, self.stage_dim_of(*var))).collect::<Result<_, _>>()?;
-                Val { rows: n, cols: 1, data }
+                let data = (0..n)
+                    .map(|i| self.element(*var, i, self.stage_dim_of(*var)))
+                    .collect::<Result<_, _>>()?;
+                Val {
+                    rows: n,
+                    cols: 1,
+                    data,
+                }
             }
             E::Elem { var, index } => {
                 let i = ix(index, env);
                 if i < 1 {
-                    return Err(format!("index {i} is out of range of `{}`", self.problem.vars[*var].name));
+                    return Err(format!(
+                        "index {i} is out of range of `{}`",
+                        self.problem.vars[*var].name
+                    ));
                 }
                 Val::scalar(self.element(*var, (i - 1) as usize, self.stage_dim_of(*var))?)
             }
             E::ConstElem { values, index } => {
                 let i = ix(index, env);
-                let v = values.get((i - 1).max(0) as usize).ok_or_else(|| format!("index {i} is out of range 1..{}", values.len()))?;
+                let v = values
+                    .get((i - 1).max(0) as usize)
+                    .ok_or_else(|| format!("index {i} is out of range 1..{}", values.len()))?;
                 Val::scalar(Aff::constant(*v))
             }
-            E::Binder { binder } => Val::scalar(Aff::constant(env.get(binder).copied().unwrap_or(0) as f64)),
+            E::Binder { binder } => {
+                Val::scalar(Aff::constant(env.get(binder).copied().unwrap_or(0) as f64))
+            }
             E::Neg { arg } => {
                 let v = self.eval(arg, env)?;
-                Val { data: v.data.iter().map(|a| a.scaled(-1.0)).collect(), ..v }
+                Val {
+                    data: v.data.iter().map(|a| a.scaled(-1.0)).collect(),
+                    ..v
+                }
             }
             E::Add { lhs, rhs } | E::Sub { lhs, rhs } => {
-                let k = if matches!(e, E::Add { .. }) { 1.0 } else { -1.0 };
+                let k = if matches!(e, E::Add { .. }) {
+                    1.0
+                } else {
+                    -1.0
+                };
                 let (a, b) = (self.eval(lhs, env)?, self.eval(rhs, env)?);
                 broadcast(&a, &b, |x, y| {
                     let mut r = x.clone();
@@ -234,12 +329,19 @@ impl Lowerer<'_> {
                         for j in 0..b.cols {
                             let mut acc = Aff::default();
                             for k in 0..a.cols {
-                                acc.add_scaled(&b.data[k * b.cols + j], a.data[i * a.cols + k].a0.constant);
+                                acc.add_scaled(
+                                    &b.data[k * b.cols + j],
+                                    a.data[i * a.cols + k].a0.constant,
+                                );
                             }
                             data.push(acc);
                         }
                     }
-                    Val { rows: a.rows, cols: b.cols, data }
+                    Val {
+                        rows: a.rows,
+                        cols: b.cols,
+                        data,
+                    }
                 } else {
                     broadcast(&a, &b, product)?
                 }
@@ -258,11 +360,18 @@ impl Lowerer<'_> {
                 match b.constant_scalar() {
                     Some(c) => Val::scalar(Aff::constant(c.powf(*exp))),
                     None if *exp == 1.0 => b,
-                    None => return Err(format!("a power `^ {exp}` of a decision-dependent expression is not affine")),
+                    None => {
+                        return Err(format!(
+                            "a power `^ {exp}` of a decision-dependent expression is not affine"
+                        ))
+                    }
                 }
             }
             E::Call { func, args } => {
-                let vals: Vec<Val> = args.iter().map(|a| self.eval(a, env)).collect::<Result<_, _>>()?;
+                let vals: Vec<Val> = args
+                    .iter()
+                    .map(|a| self.eval(a, env))
+                    .collect::<Result<_, _>>()?;
                 match (func.as_str(), vals.as_slice()) {
                     ("sum", [v]) => {
                         let mut acc = Aff::default();
@@ -271,7 +380,13 @@ impl Lowerer<'_> {
                         }
                         Val::scalar(acc)
                     }
-                    ("transpose", [v]) => Val { rows: v.cols, cols: v.rows, data: (0..v.data.len()).map(|k| v.data[(k % v.rows) * v.cols + k / v.rows].clone()).collect() },
+                    ("transpose", [v]) => Val {
+                        rows: v.cols,
+                        cols: v.rows,
+                        data: (0..v.data.len())
+                            .map(|k| v.data[(k % v.rows) * v.cols + k / v.rows].clone())
+                            .collect(),
+                    },
                     (f, [v]) if v.is_constant() => {
                         let g: fn(f64) -> f64 = match f {
                             "sqrt" => f64::sqrt,
@@ -279,9 +394,20 @@ impl Lowerer<'_> {
                             "log" => f64::ln,
                             _ => f64::abs,
                         };
-                        Val { data: v.data.iter().map(|a| Aff::constant(g(a.a0.constant))).collect(), ..v.clone() }
+                        Val {
+                            data: v
+                                .data
+                                .iter()
+                                .map(|a| Aff::constant(g(a.a0.constant)))
+                                .collect(),
+                            ..v.clone()
+                        }
                     }
-                    (f, _) => return Err(format!("`{f}` of a decision-dependent expression is not affine")),
+                    (f, _) => {
+                        return Err(format!(
+                            "`{f}` of a decision-dependent expression is not affine"
+                        ))
+                    }
                 }
             }
             E::Sum { binder, body } => {
@@ -305,7 +431,10 @@ impl Lowerer<'_> {
     }
 
     fn stage_dim_of(&self, var: usize) -> usize {
-        self.unc.get(&var).and_then(|v| v.first()).map_or(0, |(s, _)| self.stage_dim(*s))
+        self.unc
+            .get(&var)
+            .and_then(|v| v.first())
+            .map_or(0, |(s, _)| self.stage_dim(*s))
     }
 }
 
@@ -321,14 +450,45 @@ fn product(x: &Aff, y: &Aff) -> Result<Aff, String> {
     }
 }
 
-fn broadcast(a: &Val, b: &Val, f: impl Fn(&Aff, &Aff) -> Result<Aff, String>) -> Result<Val, String> {
+fn broadcast(
+    a: &Val,
+    b: &Val,
+    f: impl Fn(&Aff, &Aff) -> Result<Aff, String>,
+) -> Result<Val, String> {
     if a.data.len() == 1 {
-        Ok(Val { rows: b.rows, cols: b.cols, data: b.data.iter().map(|y| f(&a.data[0], y)).collect::<Result<_, _>>()? })
+        Ok(Val {
+            rows: b.rows,
+            cols: b.cols,
+            data: b
+                .data
+                .iter()
+                .map(|y| f(&a.data[0], y))
+                .collect::<Result<_, _>>()?,
+        })
     } else if b.data.len() == 1 || a.data.len() == b.data.len() {
-        let pick = |i: usize| if b.data.len() == 1 { &b.data[0] } else { &b.data[i] };
-        Ok(Val { rows: a.rows, cols: a.cols, data: a.data.iter().enumerate().map(|(i, x)| f(x, pick(i))).collect::<Result<_, _>>()? })
+        let pick = |i: usize| {
+            if b.data.len() == 1 {
+                &b.data[0]
+            } else {
+                &b.data[i]
+            }
+        };
+        Ok(Val {
+            rows: a.rows,
+            cols: a.cols,
+            data: a
+                .data
+                .iter()
+                .enumerate()
+                .map(|(i, x)| f(x, pick(i)))
+                .collect::<Result<_, _>>()?,
+        })
     } else {
-        Err(format!("shapes {} and {} do not match", a.data.len(), b.data.len()))
+        Err(format!(
+            "shapes {} and {} do not match",
+            a.data.len(),
+            b.data.len()
+        ))
     }
 }
 
@@ -352,21 +512,42 @@ fn loops_product(loops: &[crate::ir::Loop]) -> Vec<BTreeMap<usize, i64>> {
 pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, LowerError> {
     let err = |m: String, span: Span| LowerError { message: m, span };
     let mut prog = RobustProgram::default();
-    let mut lw = Lowerer { problem: p, hn: BTreeMap::new(), unc: BTreeMap::new(), adj: BTreeMap::new(), rules: vec![] };
+    let mut lw = Lowerer {
+        problem: p,
+        hn: BTreeMap::new(),
+        unc: BTreeMap::new(),
+        adj: BTreeMap::new(),
+        rules: vec![],
+    };
     let mut here_and_now = Vec::new();
     // Stages: one per uncertain variable, or one per element when declared over an index.
-    for (vi, v) in p.vars.iter().enumerate().filter(|(_, v)| v.role == VarRole::Uncertain) {
-        let set = model.uncertainty_sets.iter().find(|s| Some(&s.name) == v.set.as_ref()).ok_or_else(|| err(format!("the set of `{}` is missing", v.name), v.span))?;
+    for (vi, v) in p
+        .vars
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.role == VarRole::Uncertain)
+    {
+        let set = model
+            .uncertainty_sets
+            .iter()
+            .find(|s| Some(&s.name) == v.set.as_ref())
+            .ok_or_else(|| err(format!("the set of `{}` is missing", v.name), v.span))?;
         let ss = stage_set(&set.set).map_err(|m| err(m, v.span))?;
         let mut coords = Vec::new();
         if v.over.is_some() {
             for e in 0..v.size {
                 coords.push((prog.stages.len(), 0));
-                prog.stages.push(Stage { name: format!("{}[{}]", v.name, e + 1), set: ss.clone() });
+                prog.stages.push(Stage {
+                    name: format!("{}[{}]", v.name, e + 1),
+                    set: ss.clone(),
+                });
             }
         } else {
             let s = prog.stages.len();
-            prog.stages.push(Stage { name: v.name.clone(), set: ss });
+            prog.stages.push(Stage {
+                name: v.name.clone(),
+                set: ss,
+            });
             coords.extend((0..v.size).map(|k| (s, k)));
         }
         lw.unc.insert(vi, coords);
@@ -374,7 +555,9 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
     for (vi, v) in p.vars.iter().enumerate() {
         match v.role {
             VarRole::HereAndNow => {
-                let cols: Vec<usize> = (0..v.size).map(|e| prog.add_var(format!("{}[{}]", v.name, e + 1))).collect();
+                let cols: Vec<usize> = (0..v.size)
+                    .map(|e| prog.add_var(format!("{}[{}]", v.name, e + 1)))
+                    .collect();
                 here_and_now.push((v.name.clone(), cols.clone()));
                 lw.hn.insert(vi, cols);
             }
@@ -388,11 +571,23 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                     }
                     let mut slopes = Vec::new();
                     for sl in &v.depends_on {
-                        let (dv, dvar) = p.vars.iter().enumerate().find(|(_, x)| x.name == sl.var).ok_or_else(|| err(format!("unknown parameter `{}`", sl.var), v.span))?;
+                        let (dv, dvar) = p
+                            .vars
+                            .iter()
+                            .enumerate()
+                            .find(|(_, x)| x.name == sl.var)
+                            .ok_or_else(|| {
+                                err(format!("unknown parameter `{}`", sl.var), v.span)
+                            })?;
                         let (lo, hi) = (ix(&sl.lo, &env), ix(&sl.hi, &env));
                         for k in lo..=hi {
                             let coord = lw.unc[&dv][(k - 1) as usize];
-                            let col = prog.add_var(format!("{}[{}] slope on {}[{k}]", v.name, e + 1, dvar.name));
+                            let col = prog.add_var(format!(
+                                "{}[{}] slope on {}[{k}]",
+                                v.name,
+                                e + 1,
+                                dvar.name
+                            ));
                             slopes.push((coord, col));
                         }
                     }
@@ -410,24 +605,61 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         .enumerate()
         .filter(|(_, v)| v.role == VarRole::Adjustable)
         .flat_map(|(vi, v)| {
-            lw.adj[&vi].iter().enumerate().map(|(e, r)| {
-                let (ic, sl) = &lw.rules[*r];
-                DecisionRule { variable: v.name.clone(), element: e + 1, intercept_col: *ic, slope_cols: sl.iter().map(|(_, c)| (prog.vars[*c].split(" slope on ").nth(1).unwrap_or("").to_string(), *c)).collect() }
-            }).collect::<Vec<_>>()
+            lw.adj[&vi]
+                .iter()
+                .enumerate()
+                .map(|(e, r)| {
+                    let (ic, sl) = &lw.rules[*r];
+                    DecisionRule {
+                        variable: v.name.clone(),
+                        element: e + 1,
+                        intercept_col: *ic,
+                        slope_cols: sl
+                            .iter()
+                            .map(|(_, c)| {
+                                (
+                                    prog.vars[*c]
+                                        .split(" slope on ")
+                                        .nth(1)
+                                        .unwrap_or("")
+                                        .to_string(),
+                                    *c,
+                                )
+                            })
+                            .collect(),
+                    }
+                })
+                .collect::<Vec<_>>()
         })
         .collect();
-    let finish = |a: Aff| -> (Lin, Vec<(usize, Vec<Lin>)>) { (a.a0.compact(), a.stages.into_iter().map(|(s, v)| (s, v.into_iter().map(Lin::compact).collect())).collect()) };
+    let finish = |a: Aff| -> (Lin, Vec<(usize, Vec<Lin>)>) {
+        (
+            a.a0.compact(),
+            a.stages
+                .into_iter()
+                .map(|(s, v)| (s, v.into_iter().map(Lin::compact).collect()))
+                .collect(),
+        )
+    };
     for c in &p.constraints {
         for mut env in loops_product(&c.loops) {
-            let l = lw.eval(&c.lhs, &mut env).map_err(|m| err(format!("in `{}`: {m}", c.label), c.span))?;
-            let r = lw.eval(&c.rhs, &mut env).map_err(|m| err(format!("in `{}`: {m}", c.label), c.span))?;
+            let l = lw
+                .eval(&c.lhs, &mut env)
+                .map_err(|m| err(format!("in `{}`: {m}", c.label), c.span))?;
+            let r = lw
+                .eval(&c.rhs, &mut env)
+                .map_err(|m| err(format!("in `{}`: {m}", c.label), c.span))?;
             let diff = broadcast(&l, &r, |x, y| {
                 let mut d = x.clone();
                 d.add_scaled(y, -1.0);
                 Ok(d)
             })
             .map_err(|m| err(m, c.span))?;
-            let at: Vec<String> = c.loops.iter().map(|lp| format!("{} = {}", lp.name, env[&lp.binder])).collect();
+            let at: Vec<String> = c
+                .loops
+                .iter()
+                .map(|lp| format!("{} = {}", lp.name, env[&lp.binder]))
+                .collect();
             for (k, d) in diff.data.into_iter().enumerate() {
                 let (a0, stages) = finish(d);
                 let detail = match (at.is_empty(), diff.rows * diff.cols > 1) {
@@ -436,21 +668,47 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                     (false, false) => format!("at {}", at.join(", ")),
                     (false, true) => format!("at {}, element {}", at.join(", "), k + 1),
                 };
-                let kind = if c.rel == Relation::Eq { RowKind::Eq } else { RowKind::Le };
-                prog.rows.push(RobustRow { a0, stages, kind, origin: RowOrigin { constraint: format!("`{}`", c.label), detail } });
+                let kind = if c.rel == Relation::Eq {
+                    RowKind::Eq
+                } else {
+                    RowKind::Le
+                };
+                prog.rows.push(RobustRow {
+                    a0,
+                    stages,
+                    kind,
+                    origin: RowOrigin {
+                        constraint: format!("`{}`", c.label),
+                        detail,
+                    },
+                });
             }
         }
     }
-    let (kind, minimize) = p.objective.as_ref().map_or((ObjectiveKind::Nominal, true), |o| (o.kind, o.minimize));
+    let (kind, minimize) = p
+        .objective
+        .as_ref()
+        .map_or((ObjectiveKind::Nominal, true), |o| (o.kind, o.minimize));
     if let Some(o) = &p.objective {
         let sign = if o.minimize { 1.0 } else { -1.0 };
         match o.kind {
             ObjectiveKind::WorstCase => {
-                let v = lw.eval(&o.expr, &mut BTreeMap::new()).map_err(|m| err(format!("in the objective: {m}"), o.span))?;
+                let v = lw
+                    .eval(&o.expr, &mut BTreeMap::new())
+                    .map_err(|m| err(format!("in the objective: {m}"), o.span))?;
                 let tau = prog.add_var("worst-case objective");
-                let (mut a0, stages) = finish(v.data.into_iter().next().unwrap_or_default().scaled(sign));
+                let (mut a0, stages) =
+                    finish(v.data.into_iter().next().unwrap_or_default().scaled(sign));
                 a0.add_scaled(&Lin::var(tau), -1.0);
-                prog.rows.push(RobustRow { a0, stages, kind: RowKind::Le, origin: RowOrigin { constraint: "the worst-case objective".into(), detail: String::new() } });
+                prog.rows.push(RobustRow {
+                    a0,
+                    stages,
+                    kind: RowKind::Le,
+                    origin: RowOrigin {
+                        constraint: "the worst-case objective".into(),
+                        detail: String::new(),
+                    },
+                });
                 prog.linear = Lin::var(tau).scaled(sign);
             }
             ObjectiveKind::Nominal | ObjectiveKind::Expected => {
@@ -462,11 +720,21 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                         Expr::Pow { base, exp } if *exp == 2.0 => (&**base, true),
                         other => (other, false),
                     };
-                    let v = lw.eval(base, &mut BTreeMap::new()).map_err(|m| err(format!("in the objective: {m}"), o.span))?;
+                    let v = lw
+                        .eval(base, &mut BTreeMap::new())
+                        .map_err(|m| err(format!("in the objective: {m}"), o.span))?;
                     let a = v.data.into_iter().next().unwrap_or_default();
                     let mut nominal = a.a0.clone();
                     for (s, coefs) in &a.stages {
-                        let c = centre(&prog.stages[*s].set).ok_or_else(|| err(format!("a nominal objective needs a centre of `{}`; use `worst_case`", prog.stages[*s].name), o.span))?;
+                        let c = centre(&prog.stages[*s].set).ok_or_else(|| {
+                            err(
+                                format!(
+                                    "a nominal objective needs a centre of `{}`; use `worst_case`",
+                                    prog.stages[*s].name
+                                ),
+                                o.span,
+                            )
+                        })?;
                         for (ck, l) in c.iter().zip(coefs) {
                             nominal.add_scaled(l, *ck);
                         }
@@ -478,7 +746,15 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                         prog.squares.push((sign * k, nominal));
                         if o.kind == ObjectiveKind::Expected {
                             for (s, coefs) in &a.stages {
-                                let var = variance(&prog.stages[*s].set).ok_or_else(|| err(format!("an expected objective needs a box set for `{}`", prog.stages[*s].name), o.span))?;
+                                let var = variance(&prog.stages[*s].set).ok_or_else(|| {
+                                    err(
+                                        format!(
+                                            "an expected objective needs a box set for `{}`",
+                                            prog.stages[*s].name
+                                        ),
+                                        o.span,
+                                    )
+                                })?;
                                 for (vk, l) in var.iter().zip(coefs) {
                                     prog.squares.push((sign * k * vk, l.clone()));
                                 }
@@ -492,7 +768,14 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         }
     }
     prog.linear = prog.linear.clone().compact();
-    Ok(ProblemProgram { name: p.name.clone(), program: prog, here_and_now, rules, kind, minimize })
+    Ok(ProblemProgram {
+        name: p.name.clone(),
+        program: prog,
+        here_and_now,
+        rules,
+        kind,
+        minimize,
+    })
 }
 
 /// Splits a sum into (coefficient, term), pulling out constant factors of squares.
@@ -507,7 +790,10 @@ fn split_terms<'e>(e: &'e Expr, k: f64, out: &mut Vec<(f64, &'e Expr)>) {
             split_terms(rhs, -k, out);
         }
         Expr::Neg { arg } => split_terms(arg, -k, out),
-        Expr::Mul { lhs, rhs } if matches!(&**lhs, Expr::Const { value } if value.is_scalar()) && matches!(&**rhs, Expr::Pow { .. }) => {
+        Expr::Mul { lhs, rhs }
+            if matches!(&**lhs, Expr::Const { value } if value.is_scalar())
+                && matches!(&**rhs, Expr::Pow { .. }) =>
+        {
             if let Expr::Const { value } = &**lhs {
                 split_terms(rhs, k * value.data[0], out);
             }
@@ -521,8 +807,25 @@ impl ProblemProgram {
         ProblemSolution {
             problem: self.name.clone(),
             objective: if self.minimize { objective } else { -objective },
-            here_and_now: self.here_and_now.iter().map(|(n, c)| (n.clone(), c.iter().map(|&i| z[i]).collect())).collect(),
-            decision_rules: self.rules.iter().map(|r| RuleValue { variable: r.variable.clone(), element: r.element, intercept: z[r.intercept_col], slopes: r.slope_cols.iter().map(|(n, c)| (n.clone(), z[*c])).collect() }).collect(),
+            here_and_now: self
+                .here_and_now
+                .iter()
+                .map(|(n, c)| (n.clone(), c.iter().map(|&i| z[i]).collect()))
+                .collect(),
+            decision_rules: self
+                .rules
+                .iter()
+                .map(|r| RuleValue {
+                    variable: r.variable.clone(),
+                    element: r.element,
+                    intercept: z[r.intercept_col],
+                    slopes: r
+                        .slope_cols
+                        .iter()
+                        .map(|(n, c)| (n.clone(), z[*c]))
+                        .collect(),
+                })
+                .collect(),
         }
     }
 }

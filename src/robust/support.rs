@@ -6,13 +6,26 @@ use crate::ir::Matrix;
 /// An uncertainty set over one stage's parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub enum StageSet {
-    Box { lower: Vec<f64>, upper: Vec<f64> },
+    Box {
+        lower: Vec<f64>,
+        upper: Vec<f64>,
+    },
     /// ||xi - center||_1 <= radius
-    L1Ball { center: Vec<f64>, radius: f64 },
+    L1Ball {
+        center: Vec<f64>,
+        radius: f64,
+    },
     /// { center + shape u : ||u||_2 <= radius }
-    Ellipsoid { center: Vec<f64>, shape: Matrix, radius: f64 },
+    Ellipsoid {
+        center: Vec<f64>,
+        shape: Matrix,
+        radius: f64,
+    },
     /// G xi <= h
-    Polyhedron { g: Matrix, h: Vec<f64> },
+    Polyhedron {
+        g: Matrix,
+        h: Vec<f64>,
+    },
     Intersection(Vec<StageSet>),
 }
 
@@ -45,7 +58,9 @@ impl StageSet {
             }
             StageSet::Intersection(parts) => {
                 let parts: Vec<StageSet> = parts.iter().map(StageSet::as_polyhedral).collect();
-                let (polys, other): (Vec<_>, Vec<_>) = parts.into_iter().partition(|p| matches!(p, StageSet::Polyhedron { .. }));
+                let (polys, other): (Vec<_>, Vec<_>) = parts
+                    .into_iter()
+                    .partition(|p| matches!(p, StageSet::Polyhedron { .. }));
                 let mut merged = other;
                 if !polys.is_empty() {
                     let k = polys[0].dim();
@@ -57,7 +72,14 @@ impl StageSet {
                             h.extend(hp);
                         }
                     }
-                    merged.push(StageSet::Polyhedron { g: Matrix { rows: h.len(), cols: k, data }, h });
+                    merged.push(StageSet::Polyhedron {
+                        g: Matrix {
+                            rows: h.len(),
+                            cols: k,
+                            data,
+                        },
+                        h,
+                    });
                 }
                 if merged.len() == 1 {
                     merged.pop().unwrap_or(StageSet::Intersection(vec![]))
@@ -115,18 +137,30 @@ pub fn compact(set: &StageSet) -> StageSet {
     if bounded {
         // Drop rows the box implies.
         rows.retain(|(g, h)| {
-            let worst: f64 = g.iter().zip(lower.iter().zip(&upper)).map(|(a, (l, u))| (a * l).max(a * u)).sum();
+            let worst: f64 = g
+                .iter()
+                .zip(lower.iter().zip(&upper))
+                .map(|(a, (l, u))| (a * l).max(a * u))
+                .sum();
             worst > *h + 1e-12 * h.abs().max(1.0)
         });
         rest.retain(|p| match p {
             StageSet::L1Ball { center, radius } => {
-                let worst: f64 = center.iter().zip(lower.iter().zip(&upper)).map(|(c, (l, u))| (c - l).abs().max((u - c).abs())).sum();
+                let worst: f64 = center
+                    .iter()
+                    .zip(lower.iter().zip(&upper))
+                    .map(|(c, (l, u))| (c - l).abs().max((u - c).abs()))
+                    .sum();
                 worst > *radius + 1e-12 * radius.abs().max(1.0)
             }
             _ => true,
         });
     }
-    if lower.iter().zip(&upper).any(|(l, u)| l.is_finite() || u.is_finite()) {
+    if lower
+        .iter()
+        .zip(&upper)
+        .any(|(l, u)| l.is_finite() || u.is_finite())
+    {
         if bounded {
             out.push(StageSet::Box { lower, upper });
         } else {
@@ -147,17 +181,34 @@ pub fn compact(set: &StageSet) -> StageSet {
                     h.push(-lower[j]);
                 }
             }
-            out.push(StageSet::Polyhedron { g: Matrix { rows: h.len(), cols: k, data: g }, h });
+            out.push(StageSet::Polyhedron {
+                g: Matrix {
+                    rows: h.len(),
+                    cols: k,
+                    data: g,
+                },
+                h,
+            });
         }
     }
     if !rows.is_empty() {
         let h: Vec<f64> = rows.iter().map(|r| r.1).collect();
         let data: Vec<f64> = rows.into_iter().flat_map(|r| r.0).collect();
-        out.push(StageSet::Polyhedron { g: Matrix { rows: h.len(), cols: k, data }, h });
+        out.push(StageSet::Polyhedron {
+            g: Matrix {
+                rows: h.len(),
+                cols: k,
+                data,
+            },
+            h,
+        });
     }
     out.extend(rest);
     match out.len() {
-        0 => StageSet::Polyhedron { g: Matrix::filled(0, k, 0.0), h: vec![] },
+        0 => StageSet::Polyhedron {
+            g: Matrix::filled(0, k, 0.0),
+            h: vec![],
+        },
         1 => out.pop().unwrap_or(StageSet::Intersection(vec![])),
         _ => StageSet::Intersection(out),
     }
@@ -182,7 +233,10 @@ impl AbsCache {
     fn abs(&mut self, cp: &mut ConicProgram, y: &Lin, origin: &RowOrigin) -> usize {
         let flip = y.terms.first().is_some_and(|t| t.1 < 0.0);
         let n = if flip { y.scaled(-1.0) } else { y.clone() };
-        let key = (n.terms.iter().map(|(c, v)| (*c, v.to_bits())).collect(), n.constant.to_bits());
+        let key = (
+            n.terms.iter().map(|(c, v)| (*c, v.to_bits())).collect(),
+            n.constant.to_bits(),
+        );
         if let Some(&t) = self.map.get(&key) {
             return t;
         }
@@ -200,7 +254,13 @@ impl AbsCache {
 
 /// Adds variables and rows to `cp` so that the returned affine function is at least
 /// `sup { y' xi : xi in set }` with `y` given, and equal to it at the optimum.
-pub fn epigraph(cp: &mut ConicProgram, cache: &mut AbsCache, set: &StageSet, y: &[Lin], origin: &RowOrigin) -> Lin {
+pub fn epigraph(
+    cp: &mut ConicProgram,
+    cache: &mut AbsCache,
+    set: &StageSet,
+    y: &[Lin],
+    origin: &RowOrigin,
+) -> Lin {
     match set {
         StageSet::Box { lower, upper } => {
             // sup = c'y + sum r_j |y_j|
@@ -238,7 +298,11 @@ pub fn epigraph(cp: &mut ConicProgram, cache: &mut AbsCache, set: &StageSet, y: 
             out.add_scaled(&Lin::var(tau), *radius);
             out
         }
-        StageSet::Ellipsoid { center, shape, radius } => {
+        StageSet::Ellipsoid {
+            center,
+            shape,
+            radius,
+        } => {
             // sup = c'y + radius * ||S'y||_2
             let mut out = Lin::default();
             for (j, yj) in y.iter().enumerate() {
@@ -262,7 +326,16 @@ pub fn epigraph(cp: &mut ConicProgram, cache: &mut AbsCache, set: &StageSet, y: 
         StageSet::Polyhedron { g, h } => {
             // sup { y'xi : G xi <= h } = min { h'lambda : G'lambda = y, lambda >= 0 }
             let m = g.rows;
-            let lam: Vec<usize> = (0..m).map(|i| cp.add_var(format!("dual {} {} row {}", origin.constraint, origin.detail, i + 1))).collect();
+            let lam: Vec<usize> = (0..m)
+                .map(|i| {
+                    cp.add_var(format!(
+                        "dual {} {} row {}",
+                        origin.constraint,
+                        origin.detail,
+                        i + 1
+                    ))
+                })
+                .collect();
             for &l in &lam {
                 cp.add_le(Lin::var(l).scaled(-1.0), origin);
             }
@@ -290,7 +363,17 @@ pub fn epigraph(cp: &mut ConicProgram, cache: &mut AbsCache, set: &StageSet, y: 
                 let piece: Vec<Lin> = if pi + 1 == parts.len() {
                     remaining.clone()
                 } else {
-                    let vars: Vec<Lin> = (0..y.len()).map(|j| Lin::var(cp.add_var(format!("split {} {} part {} [{}]", origin.constraint, origin.detail, pi + 1, j + 1)))).collect();
+                    let vars: Vec<Lin> = (0..y.len())
+                        .map(|j| {
+                            Lin::var(cp.add_var(format!(
+                                "split {} {} part {} [{}]",
+                                origin.constraint,
+                                origin.detail,
+                                pi + 1,
+                                j + 1
+                            )))
+                        })
+                        .collect();
                     for (r, v) in remaining.iter_mut().zip(&vars) {
                         r.add_scaled(v, -1.0);
                     }

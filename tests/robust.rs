@@ -1,0 +1,483 @@
+//! The robust compiler against independent computations: support functions against vertex
+//! enumeration and closed forms, the dualised adjustable robust counterpart against a
+//! brute-force vertex formulation, the two dualisations and the two aro-MPC formulations
+//! against each other, the explicit laws against a simulation of the robust model, and the
+//! certificate against a deliberately broken law.
+
+mod common;
+
+use aro::conic::{self, ConicProgram, Lin, RowOrigin, SolveStatus, SolverOptions};
+use aro::control::aro_mpc::{AroMpc, Formulation};
+use aro::ir::{Matrix, Model, SetKind};
+use aro::robust::{certify, Dualisation, RobustProgram, RobustRow, RowKind, Stage, StageSet};
+use std::path::Path;
+
+fn model(src: &str) -> Model {
+    let (m, sources, errors) = common::check_text(Path::new("models/test.aro"), src);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    m
+}
+
+/// Case study 1 with horizons M = P = `m`, a chosen objective and input bound.
+fn cs1(m: usize, objective: &str, umax: f64, alpha: f64) -> AroMpc {
+    cs1_with(m, objective, umax, alpha, "-0.5", Formulation::Sparse)
+}
+
+fn cs1_with(
+    m: usize,
+    objective: &str,
+    umax: f64,
+    alpha: f64,
+    xmin: &str,
+    form: Formulation,
+) -> AroMpc {
+    let src = format!(
+        "system tank2 {{\n  state x[2]\n  input u[1]\n  A = [0.7326, -0.0861; 0.1722, 0.9909]\n  B = [0.0609; 0.0064]\n  D = eye(2)\n  x >= {xmin}\n  -{umax} <= u <= {umax}\n}}\n\
+         uncertainty s = bounded_factor(factors: 2, beta: 1, phi0: eye(2), phi1: eye(2), initial: [1; 1] +- {alpha}, error: +- {alpha})\n\
+         controller c = aro_mpc(tank2, s, control_horizon: {m}, prediction_horizon: {m}, q: [1, 1], w: [1], r: [0; 0], objective: {objective})\n"
+    );
+    let m = model(&src);
+    let SetKind::BoundedFactor(bf) = &m.uncertainty_sets[0].set else {
+        panic!("bounded factor")
+    };
+    AroMpc::build_with(&m.systems[0], &m.controllers[0], bf, &bf.x_nominal, form)
+}
+
+fn solve_value(prog: &RobustProgram, mode: Dualisation) -> f64 {
+    let cp = prog.lower(mode);
+    let sol = conic::solve(&cp, &SolverOptions::default());
+    assert!(
+        matches!(sol.status, SolveStatus::Optimal),
+        "{mode:?}: {:?}",
+        sol.status
+    );
+    sol.objective
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / a.abs().max(b.abs()).max(1e-12)
+}
+
+/// The vertices of a box, as a list of points.
+fn vertices(lower: &[f64], upper: &[f64]) -> Vec<Vec<f64>> {
+    let k = lower.len();
+    (0..1usize << k)
+        .map(|mask| {
+            (0..k)
+                .map(|j| {
+                    if mask >> j & 1 == 1 {
+                        upper[j]
+                    } else {
+                        lower[j]
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The robust program with every inequality enforced at every vertex combination of the given
+/// stage boxes, instead of dualised; equalities matched coefficient by coefficient.
+fn brute_force(prog: &RobustProgram, boxes: &[(Vec<f64>, Vec<f64>)]) -> f64 {
+    let mut cp = ConicProgram::default();
+    for v in &prog.vars {
+        cp.add_var(v.clone());
+    }
+    let o = RowOrigin::default();
+    for row in &prog.rows {
+        match row.kind {
+            RowKind::Eq => {
+                cp.add_eq(row.a0.clone(), &o);
+                for (_, coefs) in &row.stages {
+                    for c in coefs {
+                        cp.add_eq(c.clone(), &o);
+                    }
+                }
+            }
+            RowKind::Le => {
+                let active: Vec<&(usize, Vec<Lin>)> = row
+                    .stages
+                    .iter()
+                    .filter(|(_, c)| c.iter().any(|l| !l.is_zero()))
+                    .collect();
+                let per_stage: Vec<Vec<Vec<f64>>> = active
+                    .iter()
+                    .map(|(s, _)| vertices(&boxes[*s].0, &boxes[*s].1))
+                    .collect();
+                let total: usize = per_stage.iter().map(Vec::len).product();
+                assert!(total <= 1 << 16, "too many vertices for brute force");
+                for mut idx in 0..total {
+                    let mut e = row.a0.clone();
+                    for (k, (_, coefs)) in active.iter().enumerate() {
+                        let n = per_stage[k].len();
+                        let v = &per_stage[k][idx % n];
+                        idx /= n;
+                        for (c, x) in coefs.iter().zip(v) {
+                            e.add_scaled(c, *x);
+                        }
+                    }
+                    cp.add_le(e, &o);
+                }
+            }
+        }
+    }
+    for (w, l) in &prog.squares {
+        cp.add_square(*w, l);
+    }
+    cp.add_linear(&prog.linear);
+    let sol = conic::solve(&cp, &SolverOptions::default());
+    assert_eq!(sol.status, SolveStatus::Optimal, "brute force");
+    sol.objective
+}
+
+#[test]
+fn support_functions_match_vertex_enumeration_and_closed_forms() {
+    let y = [0.7, -1.3, 0.4];
+    let dot = |v: &[f64]| v.iter().zip(&y).map(|(a, b)| a * b).sum::<f64>();
+    let max_over = |pts: &[Vec<f64>]| pts.iter().map(|p| dot(p)).fold(f64::NEG_INFINITY, f64::max);
+    // Vertices of each set, written out independently of the code under test.
+    let boxv = vertices(&[-1.0, 0.0, -2.0], &[1.0, 0.5, 1.0]);
+    let l1v: Vec<Vec<f64>> = (0..3)
+        .flat_map(|j| {
+            [1.0, -1.0].map(|s| {
+                let mut p = vec![0.2, -0.1, 0.0];
+                p[j] += s * 1.5;
+                p
+            })
+        })
+        .collect();
+    // Triangle x1 + x2 + x3 <= 1, x >= 0: vertices 0, e1, e2, e3.
+    let triv = vec![
+        vec![0.0; 3],
+        vec![1.0, 0.0, 0.0],
+        vec![0.0, 1.0, 0.0],
+        vec![0.0, 0.0, 1.0],
+    ];
+    // Box [-1,1]^3 within the l1 ball of radius 1.5: its vertices lie on the grid of step 0.5.
+    let grid: Vec<Vec<f64>> = (0..125)
+        .map(|i| {
+            vec![
+                (i % 5) as f64 * 0.5 - 1.0,
+                (i / 5 % 5) as f64 * 0.5 - 1.0,
+                (i / 25) as f64 * 0.5 - 1.0,
+            ]
+        })
+        .filter(|p| p.iter().map(|x: &f64| x.abs()).sum::<f64>() <= 1.5 + 1e-12)
+        .collect();
+    let shape = Matrix {
+        rows: 3,
+        cols: 3,
+        data: vec![2.0, 0.0, 0.0, 0.5, 1.0, 0.0, 0.0, 0.0, 0.3],
+    };
+    let st_y: Vec<f64> = (0..3)
+        .map(|c| (0..3).map(|r| y[r] * shape.get(r, c)).sum())
+        .collect();
+    let ell = 0.1 * y[0] + 0.5 * st_y.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let cases: Vec<(StageSet, f64)> = vec![
+        (
+            StageSet::Box {
+                lower: vec![-1.0, 0.0, -2.0],
+                upper: vec![1.0, 0.5, 1.0],
+            },
+            max_over(&boxv),
+        ),
+        (
+            StageSet::L1Ball {
+                center: vec![0.2, -0.1, 0.0],
+                radius: 1.5,
+            },
+            max_over(&l1v),
+        ),
+        (
+            StageSet::Polyhedron {
+                g: Matrix {
+                    rows: 4,
+                    cols: 3,
+                    data: vec![
+                        1.0, 1.0, 1.0, -1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0,
+                    ],
+                },
+                h: vec![1.0, 0.0, 0.0, 0.0],
+            },
+            max_over(&triv),
+        ),
+        (
+            StageSet::Ellipsoid {
+                center: vec![0.1, 0.0, 0.0],
+                shape,
+                radius: 0.5,
+            },
+            ell,
+        ),
+        (
+            StageSet::Intersection(vec![
+                StageSet::Box {
+                    lower: vec![-1.0; 3],
+                    upper: vec![1.0; 3],
+                },
+                StageSet::L1Ball {
+                    center: vec![0.0; 3],
+                    radius: 1.5,
+                },
+            ]),
+            max_over(&grid),
+        ),
+    ];
+    for (set, want) in cases {
+        // minimise tau subject to y'xi <= tau for every xi in the set.
+        let mut prog = RobustProgram::default();
+        let tau = prog.add_var("tau");
+        prog.stages.push(Stage {
+            name: "xi".into(),
+            set: set.clone(),
+        });
+        prog.rows.push(RobustRow {
+            a0: Lin::var(tau).scaled(-1.0),
+            stages: vec![(0, y.iter().map(|v| Lin::constant(*v)).collect())],
+            kind: RowKind::Le,
+            origin: RowOrigin::default(),
+        });
+        prog.linear = Lin::var(tau);
+        for mode in [Dualisation::Compact, Dualisation::Polyhedral] {
+            let got = solve_value(&prog, mode);
+            assert!(
+                (got - want).abs() < 1e-7,
+                "{set:?} {mode:?}: {got} against {want}"
+            );
+        }
+        let primal = certify::max_linear(&set, &y).expect("primal maximum");
+        assert!(
+            (primal - want).abs() < 1e-7,
+            "{set:?}: primal {primal} against {want}"
+        );
+    }
+}
+
+#[test]
+fn dualised_counterpart_equals_brute_force_vertex_formulation() {
+    for objective in ["nominal", "expected"] {
+        let a = cs1(2, objective, 10.0, 0.05);
+        // Stage sets of eq. (6) with Phi = I and beta = 1: the box [-alpha, alpha]^2.
+        let boxes = vec![(vec![-0.05; 2], vec![0.05; 2]); a.program.stages.len()];
+        let brute = brute_force(&a.program, &boxes);
+        let compact = solve_value(&a.program, Dualisation::Compact);
+        let poly = solve_value(&a.program, Dualisation::Polyhedral);
+        assert!(
+            rel(compact, brute) < 1e-6,
+            "{objective}: compact {compact} against brute force {brute}"
+        );
+        assert!(
+            rel(poly, brute) < 1e-6,
+            "{objective}: polyhedral {poly} against brute force {brute}"
+        );
+    }
+    // A binding case: a tight input bound makes the robustness cost something.
+    let a = cs1(3, "expected", 2.0, 0.1);
+    let boxes = vec![(vec![-0.1; 2], vec![0.1; 2]); a.program.stages.len()];
+    let brute = brute_force(&a.program, &boxes);
+    let nominal_only = {
+        let loose = cs1(3, "expected", 1e6, 0.1);
+        solve_value(&loose.program, Dualisation::Compact)
+    };
+    let compact = solve_value(&a.program, Dualisation::Compact);
+    assert!(
+        rel(compact, brute) < 1e-6,
+        "binding: compact {compact} against brute force {brute}"
+    );
+    assert!(
+        compact > nominal_only * (1.0 + 1e-4),
+        "the input bound binds: {compact} vs {nominal_only}"
+    );
+}
+
+#[test]
+fn compact_and_polyhedral_dualisations_agree_on_case_study_1() {
+    let a = cs1(50, "nominal", 10.0, 0.05);
+    let c = solve_value(&a.program, Dualisation::Compact);
+    let p = solve_value(&a.program, Dualisation::Polyhedral);
+    assert!(rel(c, p) < 1e-6, "compact {c}, polyhedral {p}");
+}
+
+#[test]
+fn sparse_and_condensed_formulations_agree() {
+    let s = cs1_with(12, "expected", 10.0, 0.1, "-0.5", Formulation::Sparse);
+    let c = cs1_with(12, "expected", 10.0, 0.1, "-0.5", Formulation::Condensed);
+    let (vs, vc) = (
+        solve_value(&s.program, Dualisation::Compact),
+        solve_value(&c.program, Dualisation::Compact),
+    );
+    assert!(rel(vs, vc) < 1e-6, "sparse {vs}, condensed {vc}");
+}
+
+/// xorshift64*, for reproducible factor draws.
+fn draws(seed: u64, n: usize) -> Vec<f64> {
+    let mut s = seed;
+    (0..n)
+        .map(|_| {
+            s ^= s >> 12;
+            s ^= s << 25;
+            s ^= s >> 27;
+            (s.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+        })
+        .collect()
+}
+
+#[test]
+fn laws_keep_the_robust_model_within_bounds_and_predict_it_exactly() {
+    let alpha = 0.05;
+    let a = cs1(50, "nominal", 10.0, alpha);
+    let (laws, z, report) = a.solve(Dualisation::Compact).expect("solves");
+    assert!(
+        report
+            .tie_break
+            .as_ref()
+            .is_some_and(|t| t.status == SolveStatus::Optimal),
+        "tie-break solved"
+    );
+    let cert = certify::certify(&a.program, &z).expect("certifies");
+    assert!(cert.violation() <= 1e-7, "violation {}", cert.violation());
+    let (am, bm) = ([0.7326, -0.0861, 0.1722, 0.9909], [0.0609, 0.0064]);
+    let mut worst_x = f64::INFINITY;
+    let mut worst_u: f64 = 0.0;
+    for run in 0..40u64 {
+        // Random factors in [-alpha, alpha]^2, and in the later runs the box's corners.
+        let r = draws(run + 1, 2 * 51);
+        let xi: Vec<Vec<f64>> = (0..51)
+            .map(|j| {
+                (0..2)
+                    .map(|f| {
+                        let u = r[2 * j + f];
+                        if run >= 20 {
+                            if u < 0.5 {
+                                -alpha
+                            } else {
+                                alpha
+                            }
+                        } else {
+                            alpha * (2.0 * u - 1.0)
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut x = [1.0 + xi[0][0], 1.0 + xi[0][1]];
+        for i in 0..50 {
+            let u = laws.input(i, &xi[..=i])[0];
+            worst_u = worst_u.max(u.abs());
+            let next = [
+                am[0] * x[0] + am[1] * x[1] + bm[0] * u + xi[i + 1][0],
+                am[2] * x[0] + am[3] * x[1] + bm[1] * u + xi[i + 1][1],
+            ];
+            let predicted = laws.state(i + 1, &xi[..=i + 1]);
+            for n in 0..2 {
+                assert!(
+                    (predicted[n] - next[n]).abs() < 1e-7,
+                    "run {run} step {}: law predicts {} but the model gives {}",
+                    i + 1,
+                    predicted[n],
+                    next[n]
+                );
+                worst_x = worst_x.min(next[n]);
+            }
+            x = next;
+        }
+    }
+    assert!(
+        worst_x >= -0.5 - 1e-7,
+        "a state went below its bound: {worst_x}"
+    );
+    assert!(
+        worst_u <= 10.0 + 1e-7,
+        "an input left its bounds: {worst_u}"
+    );
+}
+
+#[test]
+fn certificate_fails_on_a_broken_law() {
+    let a = cs1(10, "nominal", 10.0, 0.05);
+    let (_, mut z, _) = a.solve(Dualisation::Compact).expect("solves");
+    assert!(
+        certify::certify(&a.program, &z)
+            .expect("certifies")
+            .violation()
+            <= 1e-7
+    );
+    // Break the first law's slope: the input then leaves its bounds for some xi_0.
+    for &c in &a.layout.u_slope[0][0] {
+        z[c] += 500.0;
+    }
+    let bad = certify::certify(&a.program, &z).expect("certifies");
+    assert!(
+        bad.violation() > 1.0,
+        "a broken law passes: {}",
+        bad.violation()
+    );
+}
+
+#[test]
+fn an_infeasible_controller_names_the_constraints_it_cannot_meet() {
+    // The errors can push the states 0.3 per step; an input of at most 0.01 cannot hold x >= 0.9.
+    let a = cs1_with(5, "nominal", 0.01, 0.3, "0.9", Formulation::Sparse);
+    match a.solve(Dualisation::Compact) {
+        Err(aro::control::aro_mpc::AroError::Infeasible { culprits, .. }) => {
+            assert!(!culprits.is_empty());
+            assert!(
+                culprits.iter().take(3).any(|(c, _)| c.contains("bound")),
+                "culprits: {culprits:?}"
+            );
+        }
+        other => panic!(
+            "expected infeasibility, got {:?}",
+            other.map(|r| r.2.status)
+        ),
+    }
+}
+
+#[test]
+fn planning_problem_matches_brute_force_on_a_box() {
+    let src = "const T = 3\nuncertainty dem = box(lower: 60 kg, upper: 140 kg, size: T)\n\
+               problem plan {\n  uncertain d[T]: kg in dem\n  var cap: kg\n  adjustable p[t in 1..T]: kg depends on d[1..t-1]\n  adjustable s[t in 1..T]: kg depends on d[1..t]\n\
+               \x20 opening: s[1] == 80 kg + p[1] - d[1]\n  balance[t in 2..T]: s[t] == s[t-1] + p[t] - d[t]\n  production[t in 1..T]: 0 kg <= p[t] <= cap\n  store[t in 1..T]: 0 kg <= s[t] <= 250 kg\n\
+               \x20 minimize worst_case 0.05 * cap + sum(t in 1..T, 0.16 * p[t] + 0.02 * s[t])\n}\n";
+    let m = model(src);
+    let pp = aro::robust::problem::lower_problem(&m, &m.problems[0]).expect("lowers");
+    let boxes = vec![(vec![60.0; 3], vec![140.0; 3])];
+    let brute = brute_force(&pp.program, &boxes);
+    let dual = solve_value(&pp.program, Dualisation::Compact);
+    let poly = solve_value(&pp.program, Dualisation::Polyhedral);
+    assert!(
+        rel(dual, brute) < 1e-6 && rel(poly, brute) < 1e-6,
+        "dualised {dual} / {poly}, brute force {brute}"
+    );
+    // Adjustability pays: the same plan with production fixed in advance costs more (the stock
+    // stays adjustable: its balance is an equality in the demand).
+    let static_src = src.replace("depends on d[1..t-1]", "depends on nothing");
+    let ms = model(&static_src);
+    let ps = aro::robust::problem::lower_problem(&ms, &ms.problems[0]).expect("lowers");
+    let fixed = solve_value(&ps.program, Dualisation::Compact);
+    assert!(
+        fixed > dual + 1e-6,
+        "static {fixed} should cost more than adjustable {dual}"
+    );
+}
+
+#[test]
+fn shipped_robust_models_certify() {
+    for f in ["models/planning.aro"] {
+        let (m, _, errors) = common::check_file(Path::new(f));
+        assert!(errors.is_empty());
+        for p in &m.problems {
+            let pp = aro::robust::problem::lower_problem(&m, p).expect("lowers");
+            let cp = pp.program.lower(Dualisation::Compact);
+            let sol = conic::solve(&cp, &SolverOptions::default());
+            assert_eq!(sol.status, SolveStatus::Optimal);
+            let c =
+                certify::certify(&pp.program, &sol.x[..pp.program.vars.len()]).expect("certifies");
+            assert!(c.violation() <= 1e-7, "{f}: violation {}", c.violation());
+        }
+    }
+}
