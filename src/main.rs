@@ -302,27 +302,10 @@ fn run(cli: Cli) -> ExitCode {
             Ok((m, src, _)) => {
                 match emit {
                     Emit::Ir => println!("{}", ir_dump(&m)),
-                    Emit::Conic => {
-                        for a in aro::control::aro_controllers(&m, formulation()) {
-                            println!("# controller {}", a.name);
-                            print!(
-                                "{}",
-                                a.program.lower(aro::robust::Dualisation::Compact).dump()
-                            );
-                        }
-                        for p in &m.problems {
-                            match aro::robust::problem::lower_problem(&m, p) {
-                                Ok(pp) => {
-                                    println!("# problem {}", p.name);
-                                    print!(
-                                        "{}",
-                                        pp.program.lower(aro::robust::Dualisation::Compact).dump()
-                                    );
-                                }
-                                Err(e) => return lower_error(&e, &src),
-                            }
-                        }
-                    }
+                    Emit::Conic => match aro::robust::conic_dump(&m, formulation()) {
+                        Ok(text) => print!("{text}"),
+                        Err(e) => return lower_error(&e, &src),
+                    },
                 }
                 ExitCode::SUCCESS
             }

@@ -2,6 +2,8 @@
 //! - `tests/ui/*.aro`: each must fail to check; its rendered diagnostics must equal
 //!   `tests/ui/*.stderr`.
 //! - `tests/lower/*.aro`: each must check; its IR dump must equal `tests/lower/*.ir`.
+//! - `tests/conic/*.aro`: the conic programs of its robust controllers and problems must equal
+//!   `tests/conic/*.conic`.
 //!
 //! Regenerate every golden file with `UPDATE_GOLDEN=1 cargo test --release --test golden`.
 
@@ -111,6 +113,23 @@ fn lowered_ir_matches_goldens() {
         failures.len(),
         failures.join("\n")
     );
+}
+
+#[test]
+fn conic_programs_match_goldens() {
+    let files = common::aro_files("tests/conic");
+    assert!(files.len() >= 6);
+    let mut failures = Vec::new();
+    for f in &files {
+        let (model, sources, errors) = common::check_file(f);
+        assert!(errors.is_empty(), "{}", aro::diagnostics::render(&sources, &errors, false));
+        let text = aro::robust::conic_dump(&model, aro::control::aro_mpc::Formulation::Sparse).expect("lowers");
+        assert_eq!(text, aro::robust::conic_dump(&model, aro::control::aro_mpc::Formulation::Sparse).expect("lowers"), "deterministic");
+        if let Some(msg) = compare(&f.with_extension("conic"), &text) {
+            failures.push(msg);
+        }
+    }
+    assert!(failures.is_empty(), "{} conic case(s) failed:\n{}", failures.len(), failures.join("\n"));
 }
 
 #[test]

@@ -257,7 +257,7 @@ impl ConicProgram {
             sz.variables, sz.constraints, sz.nonzeros
         );
         for (i, n) in self.col_names.iter().enumerate() {
-            let _ = writeln!(s, "  x{i} = {n}");
+            let _ = writeln!(s, "{}", format!("  x{i} = {n}").trim_end());
         }
         let _ = writeln!(
             s,
@@ -279,7 +279,7 @@ impl ConicProgram {
                     ConeKind::Soc => "in SOC (t, v...)",
                 };
                 let og = &self.origins[o];
-                let _ = writeln!(s, "{k}: {} {}", og.constraint, og.detail);
+                let _ = writeln!(s, "{}", format!("{k}: {} {}", og.constraint, og.detail).trim_end());
                 last = Some((kind, o));
             }
             let _ = writeln!(s, "  {}", lin_str(e));

@@ -136,3 +136,19 @@ impl RobustProgram {
         cp
     }
 }
+
+/// The canonical text of the conic program of every robust controller and problem a model
+/// declares, in declaration order (compact dualisation).
+pub fn conic_dump(model: &crate::ir::Model, form: crate::control::aro_mpc::Formulation) -> Result<String, problem::LowerError> {
+    let mut out = String::new();
+    for a in crate::control::aro_controllers(model, form) {
+        out.push_str(&format!("# controller {}\n", a.name));
+        out.push_str(&a.program.lower(Dualisation::Compact).dump());
+    }
+    for p in &model.problems {
+        let pp = problem::lower_problem(model, p)?;
+        out.push_str(&format!("# problem {}\n", p.name));
+        out.push_str(&pp.program.lower(Dualisation::Compact).dump());
+    }
+    Ok(out)
+}
