@@ -122,14 +122,29 @@ fn conic_programs_match_goldens() {
     let mut failures = Vec::new();
     for f in &files {
         let (model, sources, errors) = common::check_file(f);
-        assert!(errors.is_empty(), "{}", aro::diagnostics::render(&sources, &errors, false));
-        let text = aro::robust::conic_dump(&model, aro::control::aro_mpc::Formulation::Sparse).expect("lowers");
-        assert_eq!(text, aro::robust::conic_dump(&model, aro::control::aro_mpc::Formulation::Sparse).expect("lowers"), "deterministic");
+        assert!(
+            errors.is_empty(),
+            "{}",
+            aro::diagnostics::render(&sources, &errors, false)
+        );
+        let text = aro::robust::conic_dump(&model, aro::control::aro_mpc::Formulation::Sparse)
+            .expect("lowers");
+        assert_eq!(
+            text,
+            aro::robust::conic_dump(&model, aro::control::aro_mpc::Formulation::Sparse)
+                .expect("lowers"),
+            "deterministic"
+        );
         if let Some(msg) = compare(&f.with_extension("conic"), &text) {
             failures.push(msg);
         }
     }
-    assert!(failures.is_empty(), "{} conic case(s) failed:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{} conic case(s) failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 #[test]

@@ -279,7 +279,11 @@ impl ConicProgram {
                     ConeKind::Soc => "in SOC (t, v...)",
                 };
                 let og = &self.origins[o];
-                let _ = writeln!(s, "{}", format!("{k}: {} {}", og.constraint, og.detail).trim_end());
+                let _ = writeln!(
+                    s,
+                    "{}",
+                    format!("{k}: {} {}", og.constraint, og.detail).trim_end()
+                );
                 last = Some((kind, o));
             }
             let _ = writeln!(s, "  {}", lin_str(e));

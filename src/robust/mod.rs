@@ -98,11 +98,9 @@ impl RobustProgram {
                             }
                             let o = RowOrigin {
                                 constraint: row.origin.constraint.clone(),
-                                detail: format!(
-                                    "{} [{}: {}]",
-                                    row.origin.detail,
-                                    self.stages[*s].name,
-                                    k + 1
+                                detail: join(
+                                    &row.origin.detail,
+                                    &format!("[{}: {}]", self.stages[*s].name, k + 1),
                                 ),
                             };
                             cp.add_eq(c.clone(), &o);
@@ -117,9 +115,9 @@ impl RobustProgram {
                         }
                         let o = RowOrigin {
                             constraint: row.origin.constraint.clone(),
-                            detail: format!(
-                                "{} [worst case over {}]",
-                                row.origin.detail, self.stages[*s].name
+                            detail: join(
+                                &row.origin.detail,
+                                &format!("[worst case over {}]", self.stages[*s].name),
                             ),
                         };
                         let bound = support::epigraph(&mut cp, &mut cache, &sets[*s], coefs, &o);
@@ -137,9 +135,20 @@ impl RobustProgram {
     }
 }
 
+fn join(a: &str, b: &str) -> String {
+    if a.is_empty() {
+        b.to_string()
+    } else {
+        format!("{a} {b}")
+    }
+}
+
 /// The canonical text of the conic program of every robust controller and problem a model
 /// declares, in declaration order (compact dualisation).
-pub fn conic_dump(model: &crate::ir::Model, form: crate::control::aro_mpc::Formulation) -> Result<String, problem::LowerError> {
+pub fn conic_dump(
+    model: &crate::ir::Model,
+    form: crate::control::aro_mpc::Formulation,
+) -> Result<String, problem::LowerError> {
     let mut out = String::new();
     for a in crate::control::aro_controllers(model, form) {
         out.push_str(&format!("# controller {}\n", a.name));
