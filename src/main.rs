@@ -94,6 +94,22 @@ enum Command {
         #[arg(long, value_enum, default_value_t = DualisationArg::Compact)]
         dualisation: DualisationArg,
     },
+    /// Time parsing, lowering and solving of a model's aro-MPC controllers against the control
+    /// horizon (M = P), or of generated systems against their number of states.
+    Bench {
+        /// A model with an aro-MPC controller; omit with `--states`.
+        file: Option<PathBuf>,
+        /// Control horizons to time (M = P).
+        #[arg(long, value_delimiter = ',', default_value = "10,20,30,40,50")]
+        horizons: Vec<usize>,
+        /// Instead of a file: generated systems with these numbers of states (and as many
+        /// inputs and factors), at the first horizon given.
+        #[arg(long, value_delimiter = ',')]
+        states: Vec<usize>,
+        /// Runs per point; the median is reported.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
+    },
     /// Check a model and report everything it declares, with sizes.
     Run {
         file: PathBuf,
@@ -326,6 +342,19 @@ fn run(cli: Cli) -> ExitCode {
                 Err(code) => code,
             }
         }
+        Command::Bench {
+            file,
+            horizons,
+            states,
+            repeat,
+        } => bench_cmd(
+            file.as_deref(),
+            &horizons,
+            &states,
+            repeat.max(1),
+            &stdlib,
+            color,
+        ),
         Command::Run { file, json } => match load_and_check(&[file], &stdlib, color, json) {
             Ok((m, _, _)) => {
                 if json {
@@ -518,6 +547,145 @@ fn lower_error(e: &aro::robust::problem::LowerError, sources: &imports::SourceMa
         diagnostics::render(sources, &[err], std::io::stderr().is_terminal())
     );
     ExitCode::from(1)
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+/// A stable n-state system with n inputs and a factor per state, as model text.
+fn generated_model(n: usize, m: usize) -> String {
+    let mat = |f: &dyn Fn(usize, usize) -> f64| {
+        (0..n)
+            .map(|i| {
+                (0..n)
+                    .map(|j| format!("{}", f(i, j)))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
+    let a = mat(&|i, j| {
+        if i == j {
+            0.8
+        } else if j == i + 1 {
+            0.1
+        } else if i == j + 1 {
+            -0.05
+        } else {
+            0.0
+        }
+    });
+    let b = mat(&|i, j| {
+        if i == j {
+            0.5
+        } else if j == i + 1 {
+            0.05
+        } else {
+            0.0
+        }
+    });
+    format!(
+        "system g {{\n  state x[{n}]\n  input u[{n}]\n  A = [{a}]\n  B = [{b}]\n  D = eye({n})\n  -0.5 <= x <= 10\n  -1.5 <= u <= 1.5\n}}\n\
+         uncertainty s = bounded_factor(factors: {n}, beta: 1, phi0: eye({n}), phi1: eye({n}), initial: ones({n}) +- 0.05, error: +- 0.05)\n\
+         controller c = aro_mpc(g, s, control_horizon: {m}, q: ones({n}), w: 0.1 * ones({n}), r: zeros({n}))\n"
+    )
+}
+
+fn bench_cmd(
+    file: Option<&Path>,
+    horizons: &[usize],
+    states: &[usize],
+    repeat: usize,
+    stdlib: &Path,
+    color: bool,
+) -> ExitCode {
+    // Each point: (label, model text, horizon override).
+    let mut points: Vec<(String, PathBuf, String, Option<usize>)> = Vec::new();
+    if !states.is_empty() {
+        let m = horizons.first().copied().unwrap_or(10);
+        for &n in states {
+            points.push((
+                format!("{n} states, M = {m}"),
+                PathBuf::from("generated.aro"),
+                generated_model(n, m),
+                None,
+            ));
+        }
+    } else if let Some(f) = file {
+        let text = match std::fs::read_to_string(f) {
+            Ok(t) => t,
+            Err(e) => {
+                eprintln!("error: cannot read {}: {e}", f.display());
+                return ExitCode::from(2);
+            }
+        };
+        for &m in horizons {
+            points.push((format!("M = {m}"), f.to_path_buf(), text.clone(), Some(m)));
+        }
+    } else {
+        eprintln!("error: give a model file or `--states`");
+        return ExitCode::from(2);
+    }
+    println!(
+        "{:<22} {:>10} {:>12} {:>10} {:>12} {:>9}",
+        "point", "variables", "constraints", "nonzeros", "median (s)", "ratio"
+    );
+    let mut base: Option<f64> = None;
+    for (label, path, text, horizon) in points {
+        let mut times = Vec::new();
+        let mut size = None;
+        for _ in 0..repeat {
+            let t0 = std::time::Instant::now();
+            let loaded = imports::load(&[(path.clone(), text.clone())], stdlib, &RealFs);
+            let (mut model, errors) = check::check(&loaded.modules);
+            if !loaded.errors.is_empty() || !errors.is_empty() {
+                let mut all = loaded.errors.clone();
+                all.extend(errors);
+                eprint!("{}", diagnostics::render(&loaded.sources, &all, color));
+                return ExitCode::from(1);
+            }
+            if let Some(m) = horizon {
+                for c in &mut model.controllers {
+                    c.control_horizon = m;
+                    c.prediction_horizon = m;
+                }
+            }
+            for a in aro::control::aro_controllers(&model, formulation()) {
+                match a.solve(aro::robust::Dualisation::Compact) {
+                    Ok((_, _, r)) => size = Some(r.size.clone()),
+                    Err(e) => {
+                        eprintln!("error: {e}");
+                        return ExitCode::from(1);
+                    }
+                }
+            }
+            times.push(t0.elapsed().as_secs_f64());
+        }
+        let med = median(times);
+        let ratio = med / *base.get_or_insert(med);
+        let s = size.unwrap_or(aro::conic::ProgramSize {
+            variables: 0,
+            constraints: 0,
+            equality_rows: 0,
+            inequality_rows: 0,
+            soc_cones: 0,
+            soc_rows: 0,
+            nonzeros: 0,
+        });
+        println!(
+            "{label:<22} {:>10} {:>12} {:>10} {:>12.3} {:>9.2}",
+            s.variables, s.constraints, s.nonzeros, med, ratio
+        );
+    }
+    ExitCode::SUCCESS
 }
 
 fn ir_dump(m: &ir::Model) -> String {

@@ -83,3 +83,18 @@ fn run_reports_what_a_model_declares() {
         "{out}"
     );
 }
+
+#[test]
+fn solve_and_certify_robust_problems() {
+    let (code, out, _) = aro(&["certify", "models/planning.aro"]);
+    assert_eq!(code, 0, "{out}");
+    assert!(out.contains("largest violation"), "{out}");
+    let (code, out, _) = aro(&["solve", "--json", "models/planning.aro"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert!(v["problems"][0]["here_and_now"]["cap"][0]
+        .as_f64()
+        .is_some());
+    let (code, _, err) = aro(&["solve", "models/acid.aro"]);
+    assert_eq!(code, 1, "nothing robust to solve: {err}");
+}

@@ -467,9 +467,24 @@ fn planning_problem_matches_brute_force_on_a_box() {
 
 #[test]
 fn shipped_robust_models_certify() {
-    for f in ["models/planning.aro"] {
+    for f in [
+        "models/cs1.aro",
+        "models/cs2.aro",
+        "models/cs3.aro",
+        "models/planning.aro",
+    ] {
         let (m, _, errors) = common::check_file(Path::new(f));
         assert!(errors.is_empty());
+        let mut solved = 0;
+        for a in aro::control::aro_controllers(&m, Formulation::Sparse) {
+            let (laws, z, _) = a
+                .solve(Dualisation::Compact)
+                .unwrap_or_else(|e| panic!("{f}: {e}"));
+            let c = certify::certify(&a.program, &z).expect("certifies");
+            assert!(c.violation() <= 1e-7, "{f}: violation {}", c.violation());
+            assert_eq!(laws.input_intercepts.len(), laws.control_horizon);
+            solved += 1;
+        }
         for p in &m.problems {
             let pp = aro::robust::problem::lower_problem(&m, p).expect("lowers");
             let cp = pp.program.lower(Dualisation::Compact);
@@ -478,6 +493,8 @@ fn shipped_robust_models_certify() {
             let c =
                 certify::certify(&pp.program, &sol.x[..pp.program.vars.len()]).expect("certifies");
             assert!(c.violation() <= 1e-7, "{f}: violation {}", c.violation());
+            solved += 1;
         }
+        assert!(solved > 0, "{f} has nothing to solve");
     }
 }
