@@ -21,6 +21,10 @@ struct Cli {
     /// When to colour diagnostics.
     #[arg(long, global = true, value_enum, default_value_t = Color::Auto)]
     color: Color,
+    /// How aro-MPC predicted states enter the program: `sparse` (state variables tied by the
+    /// model equalities, as the thesis does) or `condensed` (states substituted out).
+    #[arg(long, global = true, value_enum, default_value_t = FormulationArg::Sparse)]
+    formulation: FormulationArg,
     #[command(subcommand)]
     command: Command,
 }
@@ -39,6 +43,15 @@ enum Emit {
     /// The conic program of every robust controller and problem, as canonical text.
     Conic,
 }
+
+#[derive(Clone, Copy, ValueEnum)]
+enum FormulationArg {
+    Sparse,
+    Condensed,
+}
+
+static FORMULATION: std::sync::OnceLock<aro::control::aro_mpc::Formulation> =
+    std::sync::OnceLock::new();
 
 #[derive(Clone, Copy, ValueEnum)]
 enum DualisationArg {
@@ -275,6 +288,10 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> ExitCode {
+    let _ = FORMULATION.set(match cli.formulation {
+        FormulationArg::Sparse => aro::control::aro_mpc::Formulation::Sparse,
+        FormulationArg::Condensed => aro::control::aro_mpc::Formulation::Condensed,
+    });
     let stdlib = stdlib_dir(cli.stdlib);
     let color = match cli.color {
         Color::Always => true,
@@ -372,13 +389,12 @@ fn run(cli: Cli) -> ExitCode {
     }
 }
 
-/// `ARO_FORMULATION=condensed` substitutes the states out (slower on the case studies; kept as
-/// an independent cross-check of the sparse formulation's coefficient matching).
+/// The formulation chosen on the command line.
 fn formulation() -> aro::control::aro_mpc::Formulation {
-    match std::env::var("ARO_FORMULATION").as_deref() {
-        Ok("condensed") => aro::control::aro_mpc::Formulation::Condensed,
-        _ => aro::control::aro_mpc::Formulation::Sparse,
-    }
+    FORMULATION
+        .get()
+        .copied()
+        .unwrap_or(aro::control::aro_mpc::Formulation::Sparse)
 }
 
 fn print_size(label: &str, r: &aro::control::aro_mpc::SolveReport) {

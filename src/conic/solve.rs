@@ -36,9 +36,9 @@ impl Default for SolverOptions {
     }
 }
 
-/// The KKT solver. Clarabel's faer-based solver was measured against QDLDL on case study 1
-/// (M = 50) and was no faster (0.89 s against 0.91 s for the first solve), so the build uses
-/// QDLDL and does not compile faer.
+/// The KKT solver. Clarabel's faer-based solver was measured against QDLDL in one run each:
+/// case study 1 (M = 50) 0.60 s against 0.60 s for the first solve, case study 2 (M = 50)
+/// 26.0 s against 18.2 s. The build therefore uses QDLDL and does not compile faer.
 fn default_linear_solver() -> &'static str {
     "qdldl"
 }
@@ -102,8 +102,6 @@ pub fn solve(p: &ConicProgram, opts: &SolverOptions) -> Solution {
         .max_iter(opts.max_iter)
         .presolve_enable(false)
         .direct_solve_method(opts.linear_solver.to_string())
-        .iterative_refinement_enable(std::env::var_os("ARO_NO_REFINE").is_none())
-        .equilibrate_enable(std::env::var_os("ARO_NO_EQUIL").is_none())
         .build()
         .expect("valid solver settings");
     let start = std::time::Instant::now();
