@@ -219,6 +219,7 @@ fn summary(m: &ir::Model) -> serde_json::Value {
 }
 
 fn print_report(m: &ir::Model) {
+    use aro::check::eval::plural;
     for s in &m.systems {
         println!(
             "system {}: {} states, {} inputs, {} disturbances",
