@@ -222,8 +222,11 @@ fn print_report(m: &ir::Model) {
     use aro::check::eval::plural;
     for s in &m.systems {
         println!(
-            "system {}: {} states, {} inputs, {} disturbances",
-            s.name, s.states.size, s.inputs.size, s.disturbances.size
+            "system {}: {}, {}, {}",
+            s.name,
+            plural(s.states.size, "state"),
+            plural(s.inputs.size, "input"),
+            plural(s.disturbances.size, "disturbance")
         );
     }
     for u in &m.uncertainty_sets {
@@ -237,10 +240,10 @@ fn print_report(m: &ir::Model) {
     }
     for p in &m.problems {
         println!(
-            "problem {}: {} variables, {} constraint blocks",
+            "problem {}: {}, {}",
             p.name,
-            p.vars.len(),
-            p.constraints.len()
+            plural(p.vars.len(), "variable"),
+            plural(p.constraints.len(), "constraint block")
         );
     }
     for p in &m.plants {
@@ -257,12 +260,12 @@ fn print_report(m: &ir::Model) {
     }
     for f in &m.flowsheets {
         println!(
-            "flowsheet {}: {} streams, {} blocks, {} specs, {} calculators",
+            "flowsheet {}: {}, {}, {}, {}",
             f.name,
-            f.streams.len(),
-            f.blocks.len(),
-            f.specs.len(),
-            f.calculators.len()
+            plural(f.streams.len(), "stream"),
+            plural(f.blocks.len(), "block"),
+            plural(f.specs.len(), "spec"),
+            plural(f.calculators.len(), "calculator")
         );
     }
     for s in &m.studies {
