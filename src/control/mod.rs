@@ -2,6 +2,7 @@
 //! explicit control laws it yields.
 
 pub mod aro_mpc;
+pub mod closed_loop;
 pub mod laws;
 
 use crate::ir::{ControllerKind, Model, SetKind};
