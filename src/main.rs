@@ -496,6 +496,13 @@ fn solve_cmd(
                     print_size("solve", &report);
                     if let Some(t) = &report.tie_break {
                         print_size("tie-break", t);
+                        if !matches!(
+                            t.status,
+                            aro::conic::SolveStatus::Optimal
+                                | aro::conic::SolveStatus::AlmostOptimal
+                        ) {
+                            eprintln!("warning: controller {}: the tie-break solve failed; the laws keep the first solve's slopes", a.name);
+                        }
                     }
                     println!("  total {:.3} s", t0.elapsed().as_secs_f64());
                 }

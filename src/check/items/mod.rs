@@ -135,12 +135,7 @@ impl Checker<'_> {
                 format!("{what} must be in {want}, found {}", n.dim),
                 span,
             )
-            .label(format!("in {}", n.dim))
-            .help_opt(
-                (want.is_none() && n.dim.is_none())
-                    .then(String::new)
-                    .filter(|s: &String| !s.is_empty()),
-            ),
+            .label(format!("in {}", n.dim)),
         );
     }
 
