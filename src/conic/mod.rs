@@ -113,7 +113,7 @@ pub struct ConicProgram {
 }
 
 /// Sizes of a conic program, as the thesis reports them.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct ProgramSize {
     pub variables: usize,
     pub constraints: usize,

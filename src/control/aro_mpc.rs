@@ -72,6 +72,9 @@ pub struct SolveReport {
     pub seconds: f64,
     /// For a nominal objective: the tie-break solve that fixes the slopes.
     pub tie_break: Option<Box<SolveReport>>,
+    /// Conic solves behind this report, and row-generation rounds.
+    pub solves: usize,
+    pub rounds: usize,
 }
 
 #[derive(Clone, Debug)]
@@ -476,82 +479,117 @@ impl AroMpc {
         mode: Dualisation,
     ) -> Result<(ControlLaws, Vec<f64>, SolveReport), AroError> {
         let opts = SolverOptions::default();
-        let mut cp = self.program.lower(mode);
-        let sol = conic::solve(&cp, &opts);
-        let mut report = SolveReport {
-            size: cp.size(),
-            status: sol.status,
-            objective: sol.objective,
-            iterations: sol.iterations,
-            seconds: sol.solve_seconds,
-            tie_break: None,
-        };
-        match sol.status {
-            SolveStatus::Optimal | SolveStatus::AlmostOptimal => {}
-            SolveStatus::Infeasible => {
-                let culprits = culprits(&cp, &sol.z);
-                return Err(AroError::Infeasible { culprits, report });
+        let nz = self.program.vars.len();
+        let sets = self.program.compact_sets();
+        // Row generation: the equalities always, the robust inequalities once violated. Each
+        // round adds every row the primal-side check finds violated, so the last round's
+        // solution is optimal for the full counterpart (a relaxation's optimum that is
+        // feasible for every row).
+        let mut active: Vec<bool> = self.program.rows.iter().map(|r| r.kind == RowKind::Eq).collect();
+        let mut total = SolveReport::empty();
+        let mut rounds = 0;
+        let (x, cp) = loop {
+            rounds += 1;
+            let cp = self.program.lower_rows(mode, Some(&active));
+            let sol = conic::solve(&cp, &opts);
+            total.add(&cp, &sol);
+            match sol.status {
+                SolveStatus::Optimal | SolveStatus::AlmostOptimal => {}
+                SolveStatus::Infeasible => {
+                    let culprits = culprits(&cp, &sol.z);
+                    return Err(AroError::Infeasible { culprits, report: total });
+                }
+                _ => return Err(AroError::Failed { report: total }),
             }
-            _ => return Err(AroError::Failed { report }),
-        }
-        let mut x = sol.x;
+            if !activate_violated(&self.program, &sol.x[..nz], &sets, &mut active) {
+                break (sol.x, cp);
+            }
+        };
+        total.rounds = rounds;
+        let mut x = x;
         if self.objective == ObjectiveKind::Nominal {
             // The nominal cost involves only the intercepts; with q > 0 and w > 0 its optimal
             // intercepts are unique, so the tie-break fixes them and picks the smallest
             // weighted slopes among the laws that stay robust with them.
-            let fixed = RowOrigin {
-                constraint: "nominal optimum".into(),
-                detail: "tie-break".into(),
-            };
-            for &col in self.layout.v0.iter().flatten() {
-                cp.add_eq(
-                    Lin {
-                        terms: vec![(col, 1.0)],
-                        constant: -x[col],
-                    },
-                    &fixed,
-                );
+            let first = x.clone();
+            let mut tb = SolveReport::empty();
+            let mut rounds = 0;
+            let mut cp = cp;
+            loop {
+                rounds += 1;
+                self.fix_intercepts(&mut cp, &first);
+                let sol2 = conic::solve(&cp, &opts);
+                tb.add(&cp, &sol2);
+                if !matches!(sol2.status, SolveStatus::Optimal | SolveStatus::AlmostOptimal) {
+                    // Keep the first solve's laws, which are robust.
+                    x = first.clone();
+                    break;
+                }
+                x = sol2.x;
+                if !activate_violated(&self.program, &x[..nz], &sets, &mut active) {
+                    break;
+                }
+                cp = self.program.lower_rows(mode, Some(&active));
             }
-            // In the sparse formulation the state intercepts are variables of their own; in the
-            // condensed one the inputs fix them.
-            for rule in self
-                .layout
-                .states
-                .iter()
-                .filter(|_| self.formulation == Formulation::Sparse)
-            {
-                for c in &rule.c {
-                    let mut e = c.clone();
-                    e.constant -= c.eval(&x);
-                    if !e.is_constant() {
-                        cp.add_eq(e, &fixed);
-                    }
+            tb.rounds = rounds;
+            total.tie_break = Some(Box::new(tb));
+        }
+        let z = x[..nz].to_vec();
+        Ok((ControlLaws::from_solution(self, &z), z, total))
+    }
+
+    /// Adds rows fixing the intercepts at their values in `x`, and the slope objective.
+    fn fix_intercepts(&self, cp: &mut ConicProgram, x: &[f64]) {
+        let fixed = RowOrigin { constraint: "nominal optimum".into(), detail: "tie-break".into() };
+        for &col in self.layout.v0.iter().flatten() {
+            cp.add_eq(Lin { terms: vec![(col, 1.0)], constant: -x[col] }, &fixed);
+        }
+        // In the sparse formulation the state intercepts are variables of their own; in the
+        // condensed one the inputs fix them.
+        for rule in self.layout.states.iter().filter(|_| self.formulation == Formulation::Sparse) {
+            for c in &rule.c {
+                let mut e = c.clone();
+                e.constant -= c.eval(x);
+                if !e.is_constant() {
+                    cp.add_eq(e, &fixed);
                 }
             }
-            cp.clear_objective();
-            for (w, l) in &self.slope_squares {
-                cp.add_square(*w, l);
-            }
-            let sol2 = conic::solve(&cp, &opts);
-            let r2 = SolveReport {
-                size: cp.size(),
-                status: sol2.status,
-                objective: sol2.objective,
-                iterations: sol2.iterations,
-                seconds: sol2.solve_seconds,
-                tie_break: None,
-            };
-            let ok = matches!(
-                sol2.status,
-                SolveStatus::Optimal | SolveStatus::AlmostOptimal
-            );
-            report.tie_break = Some(Box::new(r2));
-            if ok {
-                x = sol2.x;
-            }
         }
-        let z = x[..self.program.vars.len()].to_vec();
-        Ok((ControlLaws::from_solution(self, &z), z, report))
+        cp.clear_objective();
+        for (w, l) in &self.slope_squares {
+            cp.add_square(*w, l);
+        }
+    }
+}
+
+/// Marks every inactive inequality row violated at `z`; `true` if any was. When a quarter or
+/// more of the inactive rows are violated at once, row generation would take many rounds, so
+/// every row is activated.
+fn activate_violated(prog: &RobustProgram, z: &[f64], sets: &[StageSet], active: &mut [bool]) -> bool {
+    let v = prog.row_violations(z, sets);
+    let inactive = active.iter().filter(|a| !**a).count();
+    let violated: Vec<usize> = (0..v.len()).filter(|&i| !active[i] && v[i] > 1e-9).collect();
+    if violated.len() * 4 >= inactive && !violated.is_empty() {
+        active.iter_mut().for_each(|a| *a = true);
+    } else {
+        violated.iter().for_each(|&i| active[i] = true);
+    }
+    !violated.is_empty()
+}
+
+impl SolveReport {
+    pub fn empty() -> SolveReport {
+        SolveReport { size: ProgramSize::default(), status: SolveStatus::Optimal, objective: 0.0, iterations: 0, seconds: 0.0, tie_break: None, solves: 0, rounds: 0 }
+    }
+
+    /// Accumulates one solve: the last program's size, the sum of iterations and times.
+    fn add(&mut self, cp: &ConicProgram, sol: &conic::Solution) {
+        self.size = cp.size();
+        self.status = sol.status;
+        self.objective = sol.objective;
+        self.iterations += sol.iterations;
+        self.seconds += sol.solve_seconds;
+        self.solves += 1;
     }
 }
 

@@ -74,6 +74,37 @@ impl RobustProgram {
 
     /// The conic program: variables `z` first (same indices), then auxiliaries.
     pub fn lower(&self, mode: Dualisation) -> ConicProgram {
+        self.lower_rows(mode, None)
+    }
+
+    /// The worst-case value of each inequality row at `z` (`> 0` is a violation), from the
+    /// simplified stage sets on the primal side; equality rows give 0.
+    pub fn row_violations(&self, z: &[f64], sets: &[StageSet]) -> Vec<f64> {
+        self.rows
+            .iter()
+            .map(|row| match row.kind {
+                RowKind::Eq => 0.0,
+                RowKind::Le => {
+                    let mut v = row.a0.eval(z);
+                    for (s, coefs) in &row.stages {
+                        let y: Vec<f64> = coefs.iter().map(|l| l.eval(z)).collect();
+                        if y.iter().any(|a| *a != 0.0) {
+                            v += certify::max_linear(&sets[*s], &y).unwrap_or(f64::INFINITY);
+                        }
+                    }
+                    v
+                }
+            })
+            .collect()
+    }
+
+    /// The simplified set of every stage.
+    pub fn compact_sets(&self) -> Vec<StageSet> {
+        self.stages.iter().map(|s| compact(&s.set)).collect()
+    }
+
+    /// The conic program of the rows marked in `include` (every row when `None`).
+    pub fn lower_rows(&self, mode: Dualisation, include: Option<&[bool]>) -> ConicProgram {
         let mut cp = ConicProgram::default();
         for v in &self.vars {
             cp.add_var(v.clone());
@@ -87,7 +118,10 @@ impl RobustProgram {
             })
             .collect();
         let mut cache = support::AbsCache::default();
-        for row in &self.rows {
+        for (ri, row) in self.rows.iter().enumerate() {
+            if include.is_some_and(|inc| !inc[ri]) {
+                continue;
+            }
             match row.kind {
                 RowKind::Eq => {
                     cp.add_eq(row.a0.clone(), &row.origin);
