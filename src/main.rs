@@ -403,7 +403,11 @@ fn formulation() -> aro::control::aro_mpc::Formulation {
 
 fn print_size(label: &str, r: &aro::control::aro_mpc::SolveReport) {
     let s = &r.size;
-    let rounds = if r.rounds > 1 { format!(" over {} row-generation rounds", r.rounds) } else { String::new() };
+    let rounds = if r.rounds > 1 {
+        format!(" over {} row-generation rounds", r.rounds)
+    } else {
+        String::new()
+    };
     println!(
         "  {label}: {} variables, {} constraints ({} equalities, {} inequalities, {} second-order cones), {} nonzeros; {:?} in {} iterations{rounds}, {:.3} s",
         s.variables, s.constraints, s.equality_rows, s.inequality_rows, s.soc_cones, s.nonzeros, r.status, r.iterations, r.seconds

@@ -303,6 +303,38 @@ fn compact_and_polyhedral_dualisations_agree_on_case_study_1() {
 }
 
 #[test]
+fn row_generation_reaches_the_full_optimum() {
+    for objective in ["nominal", "expected"] {
+        let a = cs1(20, objective, 3.0, 0.1);
+        let (_, z_full, full) = a
+            .solve_with(Dualisation::Compact, Some(false))
+            .expect("solves whole");
+        let (_, z_gen, generated) = a
+            .solve_with(Dualisation::Compact, Some(true))
+            .expect("solves by rows");
+        assert!(
+            generated.rounds > 1,
+            "{objective}: row generation ran {} round(s)",
+            generated.rounds
+        );
+        assert!(
+            rel(full.objective, generated.objective) < 1e-6,
+            "{objective}: whole {} against by rows {}",
+            full.objective,
+            generated.objective
+        );
+        for z in [&z_full, &z_gen] {
+            assert!(
+                certify::certify(&a.program, z)
+                    .expect("certifies")
+                    .violation()
+                    <= 1e-7
+            );
+        }
+    }
+}
+
+#[test]
 fn sparse_and_condensed_formulations_agree() {
     let s = cs1_with(12, "expected", 10.0, 0.1, "-0.5", Formulation::Sparse);
     let c = cs1_with(12, "expected", 10.0, 0.1, "-0.5", Formulation::Condensed);

@@ -478,6 +478,15 @@ impl AroMpc {
         &self,
         mode: Dualisation,
     ) -> Result<(ControlLaws, Vec<f64>, SolveReport), AroError> {
+        self.solve_with(mode, None)
+    }
+
+    /// As [`AroMpc::solve`], forcing row generation on or off (`None`: by size).
+    pub fn solve_with(
+        &self,
+        mode: Dualisation,
+        row_generation: Option<bool>,
+    ) -> Result<(ControlLaws, Vec<f64>, SolveReport), AroError> {
         let opts = SolverOptions::default();
         let nz = self.program.vars.len();
         let sets = self.program.compact_sets();
@@ -485,7 +494,23 @@ impl AroMpc {
         // round adds every row the primal-side check finds violated, so the last round's
         // solution is optimal for the full counterpart (a relaxation's optimum that is
         // feasible for every row).
-        let mut active: Vec<bool> = self.program.rows.iter().map(|r| r.kind == RowKind::Eq).collect();
+        // Small counterparts solve fastest whole; row generation pays off once many robust rows
+        // couple the stages (measured: case study 1, 300 rows, is faster whole; case study 2,
+        // 1,250 rows, is ten times faster by rows).
+        let generate = row_generation.unwrap_or_else(|| {
+            self.program
+                .rows
+                .iter()
+                .filter(|r| r.kind == RowKind::Le)
+                .count()
+                > ROW_GENERATION_FROM
+        });
+        let mut active: Vec<bool> = self
+            .program
+            .rows
+            .iter()
+            .map(|r| r.kind == RowKind::Eq || !generate)
+            .collect();
         let mut total = SolveReport::empty();
         let mut rounds = 0;
         let (x, cp) = loop {
@@ -497,7 +522,10 @@ impl AroMpc {
                 SolveStatus::Optimal | SolveStatus::AlmostOptimal => {}
                 SolveStatus::Infeasible => {
                     let culprits = culprits(&cp, &sol.z);
-                    return Err(AroError::Infeasible { culprits, report: total });
+                    return Err(AroError::Infeasible {
+                        culprits,
+                        report: total,
+                    });
                 }
                 _ => return Err(AroError::Failed { report: total }),
             }
@@ -520,7 +548,10 @@ impl AroMpc {
                 self.fix_intercepts(&mut cp, &first);
                 let sol2 = conic::solve(&cp, &opts);
                 tb.add(&cp, &sol2);
-                if !matches!(sol2.status, SolveStatus::Optimal | SolveStatus::AlmostOptimal) {
+                if !matches!(
+                    sol2.status,
+                    SolveStatus::Optimal | SolveStatus::AlmostOptimal
+                ) {
                     // Keep the first solve's laws, which are robust.
                     x = first.clone();
                     break;
@@ -540,13 +571,27 @@ impl AroMpc {
 
     /// Adds rows fixing the intercepts at their values in `x`, and the slope objective.
     fn fix_intercepts(&self, cp: &mut ConicProgram, x: &[f64]) {
-        let fixed = RowOrigin { constraint: "nominal optimum".into(), detail: "tie-break".into() };
+        let fixed = RowOrigin {
+            constraint: "nominal optimum".into(),
+            detail: "tie-break".into(),
+        };
         for &col in self.layout.v0.iter().flatten() {
-            cp.add_eq(Lin { terms: vec![(col, 1.0)], constant: -x[col] }, &fixed);
+            cp.add_eq(
+                Lin {
+                    terms: vec![(col, 1.0)],
+                    constant: -x[col],
+                },
+                &fixed,
+            );
         }
         // In the sparse formulation the state intercepts are variables of their own; in the
         // condensed one the inputs fix them.
-        for rule in self.layout.states.iter().filter(|_| self.formulation == Formulation::Sparse) {
+        for rule in self
+            .layout
+            .states
+            .iter()
+            .filter(|_| self.formulation == Formulation::Sparse)
+        {
             for c in &rule.c {
                 let mut e = c.clone();
                 e.constant -= c.eval(x);
@@ -562,24 +607,66 @@ impl AroMpc {
     }
 }
 
-/// Marks every inactive inequality row violated at `z`; `true` if any was. When a quarter or
-/// more of the inactive rows are violated at once, row generation would take many rounds, so
-/// every row is activated.
-fn activate_violated(prog: &RobustProgram, z: &[f64], sets: &[StageSet], active: &mut [bool]) -> bool {
+/// Robust inequality rows above which the counterpart is solved by row generation.
+const ROW_GENERATION_FROM: usize = 500;
+
+/// Marks every inactive inequality row violated at `z`, and the rows of the same bound within
+/// a few steps of it (bounds tend to be active over runs of steps, so this saves rounds);
+/// `true` if any row was violated. When a quarter or more of the inactive rows are violated at
+/// once, every row is activated.
+fn activate_violated(
+    prog: &RobustProgram,
+    z: &[f64],
+    sets: &[StageSet],
+    active: &mut [bool],
+) -> bool {
+    const WINDOW: usize = 3;
     let v = prog.row_violations(z, sets);
     let inactive = active.iter().filter(|a| !**a).count();
-    let violated: Vec<usize> = (0..v.len()).filter(|&i| !active[i] && v[i] > 1e-9).collect();
+    let violated: Vec<usize> = (0..v.len())
+        .filter(|&i| !active[i] && v[i] > 1e-9)
+        .collect();
     if violated.len() * 4 >= inactive && !violated.is_empty() {
         active.iter_mut().for_each(|a| *a = true);
-    } else {
-        violated.iter().for_each(|&i| active[i] = true);
+        return true;
+    }
+    for &i in &violated {
+        active[i] = true;
+        let key = &prog.rows[i].origin.constraint;
+        let step = |r: &RobustRow| {
+            r.origin
+                .detail
+                .strip_prefix("at step ")
+                .and_then(|n| n.parse::<usize>().ok())
+        };
+        let Some(si) = step(&prog.rows[i]) else {
+            continue;
+        };
+        for (j, r) in prog.rows.iter().enumerate() {
+            if !active[j]
+                && r.kind == RowKind::Le
+                && &r.origin.constraint == key
+                && step(r).is_some_and(|sj| sj.abs_diff(si) <= WINDOW)
+            {
+                active[j] = true;
+            }
+        }
     }
     !violated.is_empty()
 }
 
 impl SolveReport {
     pub fn empty() -> SolveReport {
-        SolveReport { size: ProgramSize::default(), status: SolveStatus::Optimal, objective: 0.0, iterations: 0, seconds: 0.0, tie_break: None, solves: 0, rounds: 0 }
+        SolveReport {
+            size: ProgramSize::default(),
+            status: SolveStatus::Optimal,
+            objective: 0.0,
+            iterations: 0,
+            seconds: 0.0,
+            tie_break: None,
+            solves: 0,
+            rounds: 0,
+        }
     }
 
     /// Accumulates one solve: the last program's size, the sum of iterations and times.
