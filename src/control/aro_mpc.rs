@@ -82,10 +82,10 @@ pub enum AroError {
     /// The robust problem is infeasible; the rows the certificate weighs most, heaviest first.
     Infeasible {
         culprits: Vec<(String, f64)>,
-        report: SolveReport,
+        report: Box<SolveReport>,
     },
     Failed {
-        report: SolveReport,
+        report: Box<SolveReport>,
     },
 }
 
@@ -494,17 +494,9 @@ impl AroMpc {
         // round adds every row the primal-side check finds violated, so the last round's
         // solution is optimal for the full counterpart (a relaxation's optimum that is
         // feasible for every row).
-        // Small counterparts solve fastest whole; row generation pays off once many robust rows
-        // couple the stages (measured: case study 1, 300 rows, is faster whole; case study 2,
-        // 1,250 rows, is ten times faster by rows).
-        let generate = row_generation.unwrap_or_else(|| {
-            self.program
-                .rows
-                .iter()
-                .filter(|r| r.kind == RowKind::Le)
-                .count()
-                > ROW_GENERATION_FROM
-        });
+        // Row generation pays off when few robust rows end up active (case study 2: ten times
+        // faster); when many do, `activate_violated` falls back to the whole counterpart.
+        let generate = row_generation.unwrap_or(true);
         let mut active: Vec<bool> = self
             .program
             .rows
@@ -524,10 +516,14 @@ impl AroMpc {
                     let culprits = culprits(&cp, &sol.z);
                     return Err(AroError::Infeasible {
                         culprits,
-                        report: total,
+                        report: Box::new(total),
                     });
                 }
-                _ => return Err(AroError::Failed { report: total }),
+                _ => {
+                    return Err(AroError::Failed {
+                        report: Box::new(total),
+                    })
+                }
             }
             if !activate_violated(&self.program, &sol.x[..nz], &sets, &mut active) {
                 break (sol.x, cp);
@@ -607,13 +603,11 @@ impl AroMpc {
     }
 }
 
-/// Robust inequality rows above which the counterpart is solved by row generation.
-const ROW_GENERATION_FROM: usize = 500;
-
 /// Marks every inactive inequality row violated at `z`, and the rows of the same bound within
 /// a few steps of it (bounds tend to be active over runs of steps, so this saves rounds);
 /// `true` if any row was violated. When a quarter or more of the inactive rows are violated at
-/// once, every row is activated.
+/// once, or a third of all rows would be active, every row is activated: generation then
+/// costs more rounds than it saves.
 fn activate_violated(
     prog: &RobustProgram,
     z: &[f64],
@@ -626,7 +620,11 @@ fn activate_violated(
     let violated: Vec<usize> = (0..v.len())
         .filter(|&i| !active[i] && v[i] > 1e-9)
         .collect();
-    if violated.len() * 4 >= inactive && !violated.is_empty() {
+    let rows = prog.rows.iter().filter(|r| r.kind == RowKind::Le).count();
+    let active_le = rows - inactive;
+    if !violated.is_empty()
+        && (violated.len() * 4 >= inactive || (active_le + violated.len()) * 3 >= rows)
+    {
         active.iter_mut().for_each(|a| *a = true);
         return true;
     }
