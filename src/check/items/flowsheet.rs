@@ -1427,20 +1427,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
                         ok = false;
                         continue;
                     };
-                    if l.ty.dim != r.ty.dim {
-                        c.error(
-                            Error::new(
-                                codes::DIMENSION,
-                                format!(
-                                    "cannot compare a quantity in {} with one in {}",
-                                    l.ty.dim, r.ty.dim
-                                ),
-                                *opsp,
-                            )
-                            .label("dimensions differ")
-                            .secondary(ops[k].span, format!("in {}", l.ty.dim))
-                            .secondary(ops[k + 1].span, format!("in {}", r.ty.dim)),
-                        );
+                    if !super::check_comparable(c, &l, &r, *opsp, ops[k].span, ops[k + 1].span) {
                         ok = false;
                         continue;
                     }

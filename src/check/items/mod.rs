@@ -508,3 +508,52 @@ pub(super) fn continuation_hint(s: &crate::syntax::ast::Stmt) -> Option<String> 
         _ => None,
     }
 }
+
+/// Checks that the two sides of a comparison can be compared: one dimension, both absolute
+/// temperatures or both differences, and shapes that broadcast. Reports and returns `false`
+/// otherwise.
+pub(super) fn check_comparable(
+    c: &mut Checker,
+    l: &super::eval::Sym,
+    r: &super::eval::Sym,
+    op_span: Span,
+    lspan: Span,
+    rspan: Span,
+) -> bool {
+    if l.ty.dim != r.ty.dim {
+        c.error(
+            Error::new(
+                codes::DIMENSION,
+                format!(
+                    "cannot compare a quantity in {} with one in {}",
+                    l.ty.dim, r.ty.dim
+                ),
+                op_span,
+            )
+            .label("the two sides differ in dimension")
+            .secondary(lspan, format!("in {}", l.ty.dim))
+            .secondary(rspan, format!("in {}", r.ty.dim)),
+        );
+        return false;
+    }
+    if l.ty.dim.is_temperature() && l.ty.absolute != r.ty.absolute {
+        c.error(
+            Error::new(
+                codes::TEMPERATURE,
+                "cannot compare an absolute temperature with a temperature difference",
+                op_span,
+            )
+            .label("one side is absolute, the other a difference"),
+        );
+        return false;
+    }
+    if let Err(e) = super::value::broadcast(l.ty.shape(), r.ty.shape(), "compare") {
+        c.error(
+            e.at(op_span)
+                .secondary(lspan, "left side")
+                .secondary(rspan, "right side"),
+        );
+        return false;
+    }
+    true
+}

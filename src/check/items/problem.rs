@@ -526,36 +526,14 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
                         ok = false;
                         continue;
                     };
-                    if l.ty.dim != r.ty.dim {
-                        c.error(
-                            Error::new(
-                                codes::DIMENSION,
-                                format!(
-                                    "cannot compare a quantity in {} with one in {}",
-                                    l.ty.dim, r.ty.dim
-                                ),
-                                *op_span,
-                            )
-                            .label("the two sides differ in dimension")
-                            .secondary(operands[k].span, format!("in {}", l.ty.dim))
-                            .secondary(operands[k + 1].span, format!("in {}", r.ty.dim)),
-                        );
-                        ok = false;
-                        continue;
-                    }
-                    if l.ty.dim.is_temperature() && l.ty.absolute != r.ty.absolute {
-                        c.error(Error::new(codes::TEMPERATURE, "cannot compare an absolute temperature with a temperature difference", *op_span).label("one side is absolute, the other a difference"));
-                        ok = false;
-                        continue;
-                    }
-                    if let Err(e) =
-                        crate::check::value::broadcast(l.ty.shape(), r.ty.shape(), "compare")
-                    {
-                        c.error(
-                            e.at(*op_span)
-                                .secondary(operands[k].span, "left side")
-                                .secondary(operands[k + 1].span, "right side"),
-                        );
+                    if !super::check_comparable(
+                        c,
+                        &l,
+                        &r,
+                        *op_span,
+                        operands[k].span,
+                        operands[k + 1].span,
+                    ) {
                         ok = false;
                         continue;
                     }
