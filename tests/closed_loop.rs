@@ -115,3 +115,82 @@ fn random_disturbances_never_violate_bounds_while_factors_stay_in_their_sets() {
         }
     }
 }
+
+#[test]
+fn online_mpc_equals_the_counterpart_without_uncertainty() {
+    // With alpha = 0 the factor sets are {0}, and the first law's intercept is the nominal MPC
+    // input: an independent route to the same QP optimum.
+    let text = std::fs::read_to_string("models/cs1.aro")
+        .expect("model")
+        .replace("const alpha = 0.05", "const alpha = 0")
+        .replace(
+            "control_horizon: 50, prediction_horizon: 50",
+            "control_horizon: 15, prediction_horizon: 15",
+        )
+        .replace(
+            "mpc(tank2, control_horizon: 50",
+            "mpc(tank2, control_horizon: 15",
+        );
+    let (m, sources, errors) = common::check_text(Path::new("models/cs1.aro"), &text);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let sys = &m.systems[0];
+    let SetKind::BoundedFactor(bf) = &m.uncertainty_sets[0].set else {
+        panic!()
+    };
+    let mut mpc = aro::control::online_mpc::OnlineMpc::new(sys, &m.controllers[1]).expect("builds");
+    for x0 in [[1.0, 1.0], [0.3, -0.2], [2.0, 0.5]] {
+        let mut set = bf.clone();
+        set.x_nominal = x0.to_vec();
+        set.x_lower = x0.to_vec();
+        set.x_upper = x0.to_vec();
+        let a = AroMpc::build(sys, &m.controllers[0], &set, &x0);
+        let (laws, _, _) = a.solve(Dualisation::Compact).expect("solves");
+        let (u, _) = mpc.input(&x0);
+        assert!(
+            (u[0] - laws.input_intercepts[0][0]).abs() < 1e-5,
+            "x0 {x0:?}: online MPC {} against the counterpart {}",
+            u[0],
+            laws.input_intercepts[0][0]
+        );
+    }
+}
+
+#[test]
+fn online_mpc_violates_the_state_bound_in_some_random_runs() {
+    // Thesis Figure 5a: nominal online MPC (M = 50) is not robust to the plant's disturbances.
+    let m = cs1(50);
+    let sys = &m.systems[0];
+    let mut mpc = aro::control::online_mpc::OnlineMpc::new(sys, &m.controllers[1]).expect("builds");
+    let dp = [0.1, 0.07];
+    let mut s: u64 = 0x5EED_F1_65;
+    let mut uniform = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut runs_violating = 0;
+    for _ in 0..20 {
+        let mut x: Vec<f64> = (0..2).map(|_| 0.95 + 0.1 * uniform()).collect();
+        let mut violated = false;
+        for _ in 0..100 {
+            let (u, _) = mpc.input(&x);
+            let d: Vec<f64> = (0..2).map(|_| -0.11 + 0.22 * uniform()).collect();
+            x = (0..2)
+                .map(|n| {
+                    sys.a.get(n, 0) * x[0]
+                        + sys.a.get(n, 1) * x[1]
+                        + sys.b.get(n, 0) * u[0]
+                        + dp[n] * d[n]
+                })
+                .collect();
+            violated |= x.iter().any(|v| *v < -0.5 - 1e-9);
+        }
+        runs_violating += usize::from(violated);
+    }
+    assert!(runs_violating > 0, "no run violated the state bound");
+}

@@ -54,7 +54,16 @@ pub struct Solution {
     pub solve_seconds: f64,
 }
 
-pub fn solve(p: &ConicProgram, opts: &SolverOptions) -> Solution {
+type Assembled = (
+    CscMatrix<f64>,
+    Vec<f64>,
+    CscMatrix<f64>,
+    Vec<f64>,
+    Vec<SupportedConeT<f64>>,
+);
+
+/// P, q, A, b and the cones in Clarabel's form.
+fn assemble(p: &ConicProgram) -> Assembled {
     let n = p.num_vars();
     let rows = p.ordered_rows();
     let m = rows.len();
@@ -63,7 +72,7 @@ pub fn solve(p: &ConicProgram, opts: &SolverOptions) -> Solution {
     let mut b = vec![0.0; m];
     for (i, (kind, _, e)) in rows.iter().enumerate() {
         // Zero / Nonneg: e(x) (==|<=) 0 is  a'x + s = -c with s in K.
-        // SOC rows: s_i = -e_i(x)... written as s = b - A x with A = -a, b = c.
+        // SOC rows: s = -e(x)... written as s = b - A x with A = -a, b = c.
         let (sign, rhs) = match kind {
             ConeKind::Soc => (-1.0, e.constant),
             _ => (1.0, -e.constant),
@@ -94,7 +103,11 @@ pub fn solve(p: &ConicProgram, opts: &SolverOptions) -> Solution {
     for blk in &p.soc {
         cones.push(SupportedConeT::SecondOrderConeT(blk.rows.len()));
     }
-    let settings = DefaultSettingsBuilder::default()
+    (pm, q, a, b, cones)
+}
+
+fn settings(opts: &SolverOptions) -> clarabel::solver::DefaultSettings<f64> {
+    DefaultSettingsBuilder::default()
         .verbose(false)
         .tol_gap_abs(opts.tolerance)
         .tol_gap_rel(opts.tolerance)
@@ -103,9 +116,28 @@ pub fn solve(p: &ConicProgram, opts: &SolverOptions) -> Solution {
         .presolve_enable(false)
         .direct_solve_method(opts.linear_solver.to_string())
         .build()
-        .expect("valid solver settings");
+        .expect("valid solver settings")
+}
+
+fn map_status(s: SolverStatus) -> SolveStatus {
+    match s {
+        SolverStatus::Solved => SolveStatus::Optimal,
+        SolverStatus::AlmostSolved => SolveStatus::AlmostOptimal,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            SolveStatus::Infeasible
+        }
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => SolveStatus::Unbounded,
+        SolverStatus::MaxIterations | SolverStatus::MaxTime => SolveStatus::IterationLimit,
+        _ => SolveStatus::NumericalError,
+    }
+}
+
+pub fn solve(p: &ConicProgram, opts: &SolverOptions) -> Solution {
+    let n = p.num_vars();
+    let (pm, q, a, b, cones) = assemble(p);
+    let m = b.len();
     let start = std::time::Instant::now();
-    let mut solver = match DefaultSolver::new(&pm, &q, &a, &b, &cones, settings) {
+    let mut solver = match DefaultSolver::new(&pm, &q, &a, &b, &cones, settings(opts)) {
         Ok(s) => s,
         Err(_) => {
             return Solution {
@@ -120,18 +152,8 @@ pub fn solve(p: &ConicProgram, opts: &SolverOptions) -> Solution {
     };
     solver.solve();
     let sol = &solver.solution;
-    let status = match sol.status {
-        SolverStatus::Solved => SolveStatus::Optimal,
-        SolverStatus::AlmostSolved => SolveStatus::AlmostOptimal,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            SolveStatus::Infeasible
-        }
-        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => SolveStatus::Unbounded,
-        SolverStatus::MaxIterations | SolverStatus::MaxTime => SolveStatus::IterationLimit,
-        _ => SolveStatus::NumericalError,
-    };
     Solution {
-        status,
+        status: map_status(sol.status),
         x: sol.x.clone(),
         z: sol.z.clone(),
         objective: sol.obj_val + p.objective_constant,
@@ -160,4 +182,56 @@ fn csc(m: usize, n: usize, cols: Vec<Vec<(usize, f64)>>) -> CscMatrix<f64> {
         colptr.push(rowval.len());
     }
     CscMatrix::new(m, n, colptr, rowval, nzval)
+}
+
+/// A solver kept across solves of one program whose right-hand side changes (online MPC):
+/// the KKT structure and its ordering are computed once.
+pub struct Persistent {
+    solver: DefaultSolver<f64>,
+    b: Vec<f64>,
+    n: usize,
+}
+
+impl Persistent {
+    /// Sets up the solver for `p`; `None` if Clarabel rejects the data.
+    pub fn new(p: &ConicProgram, opts: &SolverOptions) -> Option<Persistent> {
+        let (pm, q, a, b, cones) = assemble(p);
+        let settings = settings(opts);
+        let solver = DefaultSolver::new(&pm, &q, &a, &b, &cones, settings).ok()?;
+        Some(Persistent {
+            solver,
+            b,
+            n: p.num_vars(),
+        })
+    }
+
+    /// The right-hand side in solver row order, as assembled.
+    pub fn rhs(&self) -> &[f64] {
+        &self.b
+    }
+
+    /// Solves with a new right-hand side.
+    pub fn solve(&mut self, b: &[f64]) -> Solution {
+        let start = std::time::Instant::now();
+        if self.solver.update_b(&b.to_vec()).is_err() {
+            return Solution {
+                status: SolveStatus::NumericalError,
+                x: vec![0.0; self.n],
+                z: vec![],
+                objective: f64::NAN,
+                iterations: 0,
+                solve_seconds: 0.0,
+            };
+        }
+        self.solver.solve();
+        let sol = &self.solver.solution;
+        Solution {
+            status: map_status(sol.status),
+            x: sol.x.clone(),
+            z: sol.z.clone(),
+            objective: sol.obj_val,
+            iterations: sol.iterations,
+            solve_seconds: start.elapsed().as_secs_f64(),
+        }
+    }
 }
