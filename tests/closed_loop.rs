@@ -166,7 +166,7 @@ fn online_mpc_violates_the_state_bound_in_some_random_runs() {
     let sys = &m.systems[0];
     let mut mpc = aro::control::online_mpc::OnlineMpc::new(sys, &m.controllers[1]).expect("builds");
     let dp = [0.1, 0.07];
-    let mut s: u64 = 0x5EED_F1_65;
+    let mut s: u64 = 0x5EED_F165;
     let mut uniform = move || {
         s ^= s << 13;
         s ^= s >> 7;
