@@ -123,6 +123,17 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         repeat: usize,
     },
+    /// Run every `closed_loop` simulation of a model (linear plants) and report the thesis's
+    /// Table 2 metrics for each controller and scenario.
+    Simulate {
+        file: PathBuf,
+        /// Folder for `<simulation>.json` and `<simulation>.md`.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Print the results as JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Check a model and report everything it declares, with sizes.
     Run {
         file: PathBuf,
@@ -376,6 +387,12 @@ fn run(cli: Cli) -> ExitCode {
             &stdlib,
             color,
         ),
+        Command::Simulate { file, out, json } => {
+            match load_and_check(&[file], &stdlib, color, json) {
+                Ok((m, _, _)) => simulate_cmd(&m, out.as_deref(), json),
+                Err(code) => code,
+            }
+        }
         Command::Run { file, json } => match load_and_check(&[file], &stdlib, color, json) {
             Ok((m, _, _)) => {
                 if json {
@@ -581,6 +598,49 @@ fn lower_error(e: &aro::robust::problem::LowerError, sources: &imports::SourceMa
         diagnostics::render(sources, &[err], std::io::stderr().is_terminal())
     );
     ExitCode::from(1)
+}
+
+fn simulate_cmd(m: &ir::Model, out: Option<&Path>, json: bool) -> ExitCode {
+    if m.simulations.is_empty() {
+        eprintln!("error: the model declares no simulation");
+        return ExitCode::from(1);
+    }
+    let mut all = Vec::new();
+    for sim in &m.simulations {
+        let mut done = 0usize;
+        let mut progress = |what: &str| {
+            done += 1;
+            eprint!("\r{}: {done} runs ({what})            ", sim.name);
+        };
+        match aro::control::simulate::simulate(m, sim, &mut progress) {
+            Ok(rows) => {
+                eprintln!();
+                let md = aro::control::simulate::markdown(&rows);
+                if !json {
+                    println!("simulation {} ({} intervals)\n\n{md}", sim.name, sim.steps);
+                }
+                if let Some(dir) = out {
+                    let text = serde_json::to_string_pretty(&rows).unwrap_or_default();
+                    let res = std::fs::create_dir_all(dir)
+                        .and_then(|_| std::fs::write(dir.join(format!("{}.json", sim.name)), text))
+                        .and_then(|_| std::fs::write(dir.join(format!("{}.md", sim.name)), &md));
+                    if let Err(e) = res {
+                        eprintln!("error: cannot write to {}: {e}", dir.display());
+                        return ExitCode::from(2);
+                    }
+                }
+                all.push(serde_json::json!({ "simulation": sim.name, "rows": rows }));
+            }
+            Err(e) => {
+                eprintln!("\nerror: simulation {}: {e}", sim.name);
+                return ExitCode::from(1);
+            }
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string_pretty(&all).unwrap_or_default());
+    }
+    ExitCode::SUCCESS
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

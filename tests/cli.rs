@@ -98,3 +98,34 @@ fn solve_and_certify_robust_problems() {
     let (code, _, err) = aro(&["solve", "models/acid.aro"]);
     assert_eq!(code, 1, "nothing robust to solve: {err}");
 }
+
+#[test]
+fn simulate_reports_table_metrics() {
+    let text = std::fs::read_to_string("models/cs1.aro")
+        .expect("model")
+        .replace(
+            "control_horizon: 50, prediction_horizon: 50",
+            "control_horizon: 5, prediction_horizon: 5",
+        )
+        .replace(
+            "mpc(tank2, control_horizon: 50",
+            "mpc(tank2, control_horizon: 5",
+        )
+        .replace("steps: 100", "steps: 20");
+    let dir = std::env::temp_dir().join(format!("aro-sim-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let model = dir.join("cs1_small.aro");
+    std::fs::write(&model, text).expect("write model");
+    let (code, out, err) = aro(&["simulate", "--json", model.to_str().expect("path")]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    let rows = v[0]["rows"].as_array().expect("rows");
+    assert_eq!(rows.len(), 10, "five scenarios by two controllers");
+    for r in rows {
+        assert!(r["pm"].as_f64().is_some_and(|pm| pm > 0.0));
+        if r["controller"] == "cs1" {
+            assert_eq!(r["runs_with_violation"], 0, "aro-MPC violated a bound: {r}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -5,6 +5,7 @@ pub mod aro_mpc;
 pub mod closed_loop;
 pub mod laws;
 pub mod online_mpc;
+pub mod simulate;
 
 use crate::ir::{ControllerKind, Model, SetKind};
 
