@@ -15,7 +15,7 @@ impl Uniform {
     pub fn new(seed: u64) -> Uniform {
         Uniform(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1)
     }
-    pub fn next(&mut self) -> f64 {
+    pub fn sample(&mut self) -> f64 {
         self.0 ^= self.0 << 13;
         self.0 ^= self.0 >> 7;
         self.0 ^= self.0 << 17;
@@ -75,7 +75,7 @@ pub fn runs(
                     let x0 = x_lo
                         .iter()
                         .zip(x_hi)
-                        .map(|(l, h)| l + (h - l) * u.next())
+                        .map(|(l, h)| l + (h - l) * u.sample())
                         .collect();
                     let d = (0..steps)
                         .map(|_| {
@@ -83,7 +83,7 @@ pub fn runs(
                                 .lower
                                 .iter()
                                 .zip(&bounds.upper)
-                                .map(|(l, h)| l + (h - l) * u.next())
+                                .map(|(l, h)| l + (h - l) * u.sample())
                                 .collect()
                         })
                         .collect();
