@@ -194,3 +194,56 @@ fn online_mpc_violates_the_state_bound_in_some_random_runs() {
     }
     assert!(runs_violating > 0, "no run violated the state bound");
 }
+
+#[test]
+fn runge_kutta_matches_closed_form_solutions() {
+    use aro::control::ode::integrate;
+    // dx/dt = -x: x(2) = e^-2.
+    let x = integrate(
+        &|x: &[f64], out: &mut [f64]| out[0] = -x[0],
+        &[1.0],
+        2.0,
+        1e-10,
+    )
+    .expect("integrates");
+    assert!((x[0] - (-2.0f64).exp()).abs() < 1e-9, "{}", x[0]);
+    // x'' = -x over one period returns to the start.
+    let y = integrate(
+        &|x: &[f64], out: &mut [f64]| {
+            out[0] = x[1];
+            out[1] = -x[0];
+        },
+        &[1.0, 0.0],
+        2.0 * std::f64::consts::PI,
+        1e-10,
+    )
+    .expect("integrates");
+    assert!((y[0] - 1.0).abs() < 1e-8 && y[1].abs() < 1e-8, "{y:?}");
+}
+
+#[test]
+fn tank_plant_integrates_to_the_implicit_closed_form() {
+    // Case study 3's tank, dV/dt = c - k sqrt(V): with s = sqrt(V),
+    // t(s) = -2 s / k - (2 c / k^2) ln|c - k s| + const.
+    let (m, _, errors) = common::check_file(Path::new("models/cs3.aro"));
+    assert!(errors.is_empty());
+    let aro::ir::PlantKind::Ode(plant) = &m.plants[0].plant else {
+        panic!("an ODE plant")
+    };
+    let (fc, fh) = (0.9925 / 3600.0, 0.1 / 3600.0);
+    let k = 1.0 / 3600.0;
+    let c = fc + fh;
+    let v0 = 2.19;
+    let dt = 3600.0;
+    let v1 = aro::control::ode::step(plant, &[v0], &[fc], &[fh], dt).expect("integrates")[0];
+    let t = |v: f64| -2.0 * v.sqrt() / k - 2.0 * c / (k * k) * (c - k * v.sqrt()).abs().ln();
+    assert!(
+        ((t(v1) - t(v0)) - dt).abs() < 1e-3,
+        "elapsed {} s against {dt} s",
+        t(v1) - t(v0)
+    );
+    assert!(
+        v1 < v0 && v1 > (c / k).powi(2),
+        "drains towards the steady state"
+    );
+}

@@ -4,6 +4,7 @@
 pub mod aro_mpc;
 pub mod closed_loop;
 pub mod laws;
+pub mod ode;
 pub mod online_mpc;
 pub mod simulate;
 
