@@ -567,13 +567,35 @@ pub struct Scenario {
     pub span: Span,
 }
 
+/// What a simulation runs.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum SimulationKind {
+    /// Every controller on every scenario.
+    ClosedLoop,
+    /// Every controller on the scenario once per control horizon (with P = M).
+    HorizonSweep { horizons: Vec<usize> },
+}
+
+/// The plant's state, input and disturbance (SI) at which the controllers' linear model was
+/// obtained: controller state = plant state - `state`, plant input = controller input + `input`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OperatingPoint {
+    pub state: Vec<f64>,
+    pub input: Vec<f64>,
+    pub disturbance: Vec<f64>,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Simulation {
     pub name: String,
+    pub kind: SimulationKind,
     pub controllers: Vec<String>,
     pub plant: String,
     pub steps: usize,
     pub scenarios: Vec<String>,
+    /// The plant's operating point, when the controllers work in deviation variables from it.
+    pub operating_point: Option<OperatingPoint>,
     #[serde(skip)]
     pub span: Span,
 }

@@ -123,20 +123,24 @@ enum Command {
         #[arg(long, default_value_t = 3)]
         repeat: usize,
     },
-    /// Run every `closed_loop` simulation of a model (linear plants) and report the thesis's
-    /// Table 2 metrics for each controller and scenario.
+    /// Run every `closed_loop` and `horizon_sweep` simulation of a model (linear and ODE
+    /// plants) and report the thesis's Table 2 metrics for each controller and scenario.
     Simulate {
         file: PathBuf,
-        /// Folder for `<simulation>.json` and `<simulation>.md`.
+        /// Folder for `<simulation>.json`, `<simulation>.md` and the SVG figures.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Print the results as JSON.
         #[arg(long)]
         json: bool,
     },
-    /// Check a model and report everything it declares, with sizes.
+    /// Check a model, report everything it declares, and run its simulations, writing their
+    /// tables and figures (into `out/<model name>` unless `--out` says otherwise).
     Run {
         file: PathBuf,
+        /// Folder for the tables and figures.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
@@ -393,20 +397,39 @@ fn run(cli: Cli) -> ExitCode {
                 Err(code) => code,
             }
         }
-        Command::Run { file, json } => match load_and_check(&[file], &stdlib, color, json) {
-            Ok((m, _, _)) => {
-                if json {
-                    println!(
-                        "{}",
-                        serde_json::to_string_pretty(&summary(&m)).unwrap_or_default()
-                    );
-                } else {
-                    print_report(&m);
+        Command::Run { file, out, json } => {
+            match load_and_check(std::slice::from_ref(&file), &stdlib, color, json) {
+                Ok((m, _, _)) => {
+                    if !json {
+                        print_report(&m);
+                    }
+                    let mut results = Vec::new();
+                    if !m.simulations.is_empty() {
+                        let out = out.unwrap_or_else(|| {
+                            let stem = file.file_stem().map_or_else(
+                                || "model".to_string(),
+                                |s| s.to_string_lossy().into_owned(),
+                            );
+                            PathBuf::from("out").join(stem)
+                        });
+                        if !json {
+                            println!();
+                        }
+                        results = match simulations(&m, Some(&out), json) {
+                            Ok(r) => r,
+                            Err(code) => return code,
+                        };
+                    }
+                    if json {
+                        let mut v = summary(&m);
+                        v["results"] = serde_json::Value::Array(results);
+                        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+                    }
+                    ExitCode::SUCCESS
                 }
-                ExitCode::SUCCESS
+                Err(code) => code,
             }
-            Err(code) => code,
-        },
+        }
     }
 }
 
@@ -605,42 +628,93 @@ fn simulate_cmd(m: &ir::Model, out: Option<&Path>, json: bool) -> ExitCode {
         eprintln!("error: the model declares no simulation");
         return ExitCode::from(1);
     }
-    let mut all = Vec::new();
-    for sim in &m.simulations {
-        let mut done = 0usize;
-        let mut progress = |what: &str| {
-            done += 1;
-            eprint!("\r{}: {done} runs ({what})            ", sim.name);
-        };
-        match aro::control::simulate::simulate(m, sim, &mut progress) {
-            Ok(rows) => {
-                eprintln!();
-                let md = aro::control::simulate::markdown(&rows);
-                if !json {
-                    println!("simulation {} ({} intervals)\n\n{md}", sim.name, sim.steps);
-                }
-                if let Some(dir) = out {
-                    let text = serde_json::to_string_pretty(&rows).unwrap_or_default();
-                    let res = std::fs::create_dir_all(dir)
-                        .and_then(|_| std::fs::write(dir.join(format!("{}.json", sim.name)), text))
-                        .and_then(|_| std::fs::write(dir.join(format!("{}.md", sim.name)), &md));
-                    if let Err(e) = res {
-                        eprintln!("error: cannot write to {}: {e}", dir.display());
-                        return ExitCode::from(2);
-                    }
-                }
-                all.push(serde_json::json!({ "simulation": sim.name, "rows": rows }));
+    match simulations(m, out, json) {
+        Ok(all) => {
+            if json {
+                println!("{}", serde_json::to_string_pretty(&all).unwrap_or_default());
             }
+            ExitCode::SUCCESS
+        }
+        Err(code) => code,
+    }
+}
+
+/// Runs every simulation of `m`, printing its table unless `json`, and writing tables and
+/// figures into `out`; the results as JSON values.
+fn simulations(
+    m: &ir::Model,
+    out: Option<&Path>,
+    json: bool,
+) -> Result<Vec<serde_json::Value>, ExitCode> {
+    use aro::control::{figures, simulate};
+    let write = |dir: &Path, name: &str, text: &str| -> bool {
+        match std::fs::create_dir_all(dir).and_then(|_| std::fs::write(dir.join(name), text)) {
+            Ok(()) => true,
             Err(e) => {
-                eprintln!("\nerror: simulation {}: {e}", sim.name);
-                return ExitCode::from(1);
+                eprintln!("error: cannot write {}: {e}", dir.join(name).display());
+                false
             }
         }
+    };
+    let mut all = Vec::new();
+    for sim in &m.simulations {
+        let bar = indicatif::ProgressBar::new(simulate::run_count(m, sim) as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix} [{bar:30}] {pos}/{len} runs, {elapsed} (about {eta} left)",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        bar.set_prefix(sim.name.clone());
+        let progress = || bar.inc(1);
+        let outcome = simulate::simulate(m, sim, &progress);
+        bar.finish_and_clear();
+        let outcome = match outcome {
+            Ok(o) => o,
+            Err(e) => {
+                eprintln!("error: simulation {}: {e}", sim.name);
+                return Err(ExitCode::from(1));
+            }
+        };
+        let md = simulate::markdown(&outcome.rows);
+        if !json {
+            println!("simulation {} ({} intervals)\n\n{md}", sim.name, sim.steps);
+        }
+        if let Some(dir) = out {
+            let text = serde_json::to_string_pretty(&outcome.rows).unwrap_or_default();
+            let mut ok = write(dir, &format!("{}.json", sim.name), &text)
+                && write(dir, &format!("{}.md", sim.name), &md);
+            let svgs = match sim.kind {
+                ir::SimulationKind::ClosedLoop => figures::trajectories(&sim.name, &outcome),
+                ir::SimulationKind::HorizonSweep { .. } => {
+                    figures::sweep(&sim.name, &outcome.rows).map(|s| vec![(sim.name.clone(), s)])
+                }
+            };
+            match svgs {
+                Ok(svgs) => {
+                    for (stem, svg) in svgs {
+                        ok = ok && write(dir, &format!("{stem}.svg"), &svg);
+                        if ok && !json {
+                            println!("wrote {}", dir.join(format!("{stem}.svg")).display());
+                        }
+                    }
+                }
+                Err(e) => {
+                    eprintln!("error: simulation {}: {e}", sim.name);
+                    ok = false;
+                }
+            }
+            if !ok {
+                return Err(ExitCode::from(2));
+            }
+            if !json {
+                println!();
+            }
+        }
+        all.push(serde_json::json!({ "simulation": sim.name, "rows": outcome.rows }));
     }
-    if json {
-        println!("{}", serde_json::to_string_pretty(&all).unwrap_or_default());
-    }
-    ExitCode::SUCCESS
+    Ok(all)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

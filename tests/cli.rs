@@ -55,10 +55,34 @@ fn json_output_is_machine_readable() {
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
     assert_eq!(v["summary"]["systems"][0]["states"], 5);
-    let (code, out, _) = aro(&["run", "--json", "models/cs1.aro"]);
-    assert_eq!(code, 0);
-    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
-    assert_eq!(v["controllers"][0]["control_horizon"], 50);
+}
+
+#[test]
+fn run_writes_tables_and_figures_of_every_simulation() {
+    let dir = std::env::temp_dir().join(format!("aro-run-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let d = dir.to_string_lossy().into_owned();
+    let (code, out, err) = aro(&["run", "--json", "--out", &d, "models/cs3.aro"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("one valid JSON document");
+    assert_eq!(v["controllers"][0]["control_horizon"], 25);
+    assert_eq!(v["results"][0]["simulation"], "figure7");
+    assert_eq!(v["results"][0]["rows"][0]["runs"], 20);
+    for f in [
+        "figure7.json",
+        "figure7.md",
+        "figure7_random_20.svg",
+        "figure8.json",
+        "figure8_setpoint_changes.svg",
+    ] {
+        let text = std::fs::read_to_string(dir.join(f)).unwrap_or_else(|_| panic!("{f} written"));
+        if f.ends_with(".svg") {
+            assert!(text.starts_with("<svg") && text.contains("polyline"), "{f}");
+        }
+    }
+    let table = std::fs::read_to_string(dir.join("figure7.md")).expect("table");
+    assert!(table.contains("| random_20 | cs3 | 20 |"), "{table}");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -76,10 +100,10 @@ fn lower_is_deterministic_json() {
 
 #[test]
 fn run_reports_what_a_model_declares() {
-    let (code, out, _) = aro(&["run", "models/cs1.aro"]);
+    let (code, out, _) = aro(&["run", "models/planning.aro"]);
     assert_eq!(code, 0);
     assert!(
-        out.contains("controller cs1: AroMpc on tank2, M = 50, P = 50"),
+        out.contains("problem planning: 4 variables, 6 constraint blocks"),
         "{out}"
     );
 }

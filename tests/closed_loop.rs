@@ -32,7 +32,7 @@ fn nominal_closed_loop_follows_the_prediction_and_costs_the_objective() {
     };
     let a = AroMpc::build(sys, ctl, bf, &bf.x_nominal);
     let (laws, _, report) = a.solve(Dualisation::Compact).expect("solves");
-    let plant = LinearPlant {
+    let mut plant = LinearPlant {
         a: sys.a.clone(),
         b: sys.b.clone(),
         d: sys.d.clone(),
@@ -41,7 +41,7 @@ fn nominal_closed_loop_follows_the_prediction_and_costs_the_objective() {
         sys,
         ctl,
         bf,
-        &plant,
+        &mut plant,
         &bf.x_nominal,
         &[],
         20,
@@ -76,7 +76,7 @@ fn random_disturbances_never_violate_bounds_while_factors_stay_in_their_sets() {
         panic!()
     };
     // Eq. (13): the plant's own disturbance matrix and bounds.
-    let plant = LinearPlant {
+    let mut plant = LinearPlant {
         a: sys.a.clone(),
         b: sys.b.clone(),
         d: Matrix {
@@ -97,7 +97,17 @@ fn random_disturbances_never_violate_bounds_while_factors_stay_in_their_sets() {
         let dist: Vec<Vec<f64>> = (0..40)
             .map(|_| (0..2).map(|_| -0.11 + 0.22 * uniform()).collect())
             .collect();
-        let tr = run_aro(sys, ctl, bf, &plant, &x0, &dist, 40, Dualisation::Compact).expect("runs");
+        let tr = run_aro(
+            sys,
+            ctl,
+            bf,
+            &mut plant,
+            &x0,
+            &dist,
+            40,
+            Dualisation::Compact,
+        )
+        .expect("runs");
         assert_eq!(tr.solves, 4);
         assert!(
             tr.outside_set.is_empty(),
@@ -246,4 +256,87 @@ fn tank_plant_integrates_to_the_implicit_closed_form() {
         v1 < v0 && v1 > (c / k).powi(2),
         "drains towards the steady state"
     );
+}
+
+#[test]
+fn case_study_3_holds_its_bounds_on_the_nonlinear_tank_in_every_random_run() {
+    // Figure 7: 20 random F_h sequences on the ODE plant, controllers in deviation variables.
+    let (m, _, errors) = common::check_file(Path::new("models/cs3.aro"));
+    assert!(errors.is_empty());
+    let sim = m
+        .simulations
+        .iter()
+        .find(|s| s.name == "figure7")
+        .expect("figure7");
+    let out = aro::control::simulate::simulate(&m, sim, &|| {}).expect("simulates");
+    let aro = out
+        .rows
+        .iter()
+        .find(|r| r.controller == "cs3")
+        .expect("row");
+    assert!(aro.failure.is_none(), "{:?}", aro.failure);
+    assert_eq!(aro.runs, 20);
+    assert_eq!(aro.factors_outside_set, 0, "a factor left its set");
+    assert_eq!(
+        aro.runs_with_violation, 0,
+        "largest violation {}",
+        aro.largest_violation
+    );
+    // The trajectories are in the plant's own variables: V near V0 = 1.19 m^3 at the end, every
+    // run starting in V0 + (1 -+ 0.4) m^3.
+    let trace = out
+        .traces
+        .iter()
+        .find(|t| t.controller == "cs3")
+        .expect("trace");
+    for run in &trace.runs {
+        assert!(
+            (1.79 - 1e-9..=2.59 + 1e-9).contains(&run.x[0][0]),
+            "{}",
+            run.x[0][0]
+        );
+        assert!((run.x[100][0] - 1.19).abs() < 0.15, "{}", run.x[100][0]);
+        assert!(run.x.iter().all(|x| x[0] >= 0.9 - 1e-7));
+    }
+}
+
+#[test]
+fn set_point_changes_are_tracked_by_the_online_mpc_on_the_tank() {
+    // Figure 8: set-points 1.5, 1.7 and 2.2 m^3 from intervals 0, 30 and 60.
+    let (m, _, errors) = common::check_file(Path::new("models/cs3.aro"));
+    assert!(errors.is_empty());
+    let sim = m
+        .simulations
+        .iter()
+        .find(|s| s.name == "figure8")
+        .expect("figure8");
+    let out = aro::control::simulate::simulate(&m, sim, &|| {}).expect("simulates");
+    let mpc = out
+        .traces
+        .iter()
+        .find(|t| t.controller == "cs3_online")
+        .expect("trace");
+    let x = &mpc.runs[0].x;
+    // Offset-free up to the plant-model mismatch: close to each set-point before the next change.
+    for (k, r) in [(29, 1.5), (59, 1.7)] {
+        assert!(
+            (x[k][0] - r).abs() < 0.05,
+            "interval {k}: {} against {r}",
+            x[k][0]
+        );
+        assert!((mpc.reference[k][0] - r).abs() < 1e-12);
+    }
+    let aro = out
+        .rows
+        .iter()
+        .find(|r| r.controller == "cs3")
+        .expect("row");
+    assert!(aro.failure.is_none() && aro.runs_with_violation == 0);
+    // The counterpart is solved again at each change as well as every M = 25 intervals.
+    let trace = out
+        .traces
+        .iter()
+        .find(|t| t.controller == "cs3")
+        .expect("trace");
+    assert_eq!(trace.runs[0].solves, 6, "blocks 0, 25, 30, 55, 60, 85");
 }

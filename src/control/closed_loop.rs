@@ -5,8 +5,15 @@
 //! again around the last prediction.
 
 use super::aro_mpc::{AroError, AroMpc};
-use crate::ir::{BoundedFactor, Controller, Matrix, System};
+use super::online_mpc::OnlineMpc;
+use crate::ir::{BoundedFactor, Controller, Matrix, OdePlant, OperatingPoint, System};
 use crate::robust::{Dualisation, StageSet};
+
+/// A plant as the controller sees it: the next state from the state and input, in the
+/// controller's coordinates, and the plant's own disturbance over the interval.
+pub trait Plant {
+    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, String>;
+}
 
 /// x+ = A x + B u + D d
 #[derive(Clone, Debug)]
@@ -14,6 +21,53 @@ pub struct LinearPlant {
     pub a: Matrix,
     pub b: Matrix,
     pub d: Matrix,
+}
+
+impl Plant for LinearPlant {
+    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, String> {
+        let d = if d.is_empty() {
+            vec![0.0; self.d.cols]
+        } else {
+            d.to_vec()
+        };
+        let (ax, bu, dd) = (apply(&self.a, x), apply(&self.b, u), apply(&self.d, &d));
+        Ok((0..x.len()).map(|n| ax[n] + bu[n] + dd[n]).collect())
+    }
+}
+
+/// An ODE plant run by controllers in deviation variables from an operating point: the plant
+/// state is `x + op.state`, the plant input `u + op.input`; the disturbance is the plant's own.
+pub struct OdeAt<'a> {
+    pub plant: &'a OdePlant,
+    pub op: OperatingPoint,
+    /// Sampling time in seconds.
+    pub dt: f64,
+    /// Intervals integrated so far, for messages.
+    pub interval: usize,
+}
+
+impl Plant for OdeAt<'_> {
+    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, String> {
+        let xs: Vec<f64> = x.iter().zip(&self.op.state).map(|(a, b)| a + b).collect();
+        let us: Vec<f64> = u.iter().zip(&self.op.input).map(|(a, b)| a + b).collect();
+        let d = if d.is_empty() {
+            self.op.disturbance.clone()
+        } else {
+            d.to_vec()
+        };
+        self.interval += 1;
+        let next = super::ode::step(self.plant, &xs, &us, &d, self.dt).map_err(|e| {
+            format!(
+                "the plant's equations could not be integrated over interval {}: {e:?}",
+                self.interval
+            )
+        })?;
+        Ok(next
+            .iter()
+            .zip(&self.op.state)
+            .map(|(a, b)| a - b)
+            .collect())
+    }
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -107,18 +161,35 @@ fn apply(m: &Matrix, v: &[f64]) -> Vec<f64> {
 }
 
 /// Runs the explicit controller for `steps` intervals from `x0`, with plant disturbances
-/// `dist[k]` (missing ones zero).
+/// `dist[k]` (missing ones at the plant's nominal value).
 #[allow(clippy::too_many_arguments)]
 pub fn run_aro(
     sys: &System,
     ctl: &Controller,
     bf: &BoundedFactor,
-    plant: &LinearPlant,
+    plant: &mut dyn Plant,
     x0: &[f64],
     dist: &[Vec<f64>],
     steps: usize,
     mode: Dualisation,
-) -> Result<Trajectory, AroError> {
+) -> Result<Trajectory, String> {
+    run_aro_tracking(sys, ctl, bf, plant, x0, dist, steps, mode, &[])
+}
+
+/// As [`run_aro`], with set-point changes `(interval, r)`: at each change the counterpart is
+/// solved again around the current prediction with the new set-point.
+#[allow(clippy::too_many_arguments)]
+pub fn run_aro_tracking(
+    sys: &System,
+    ctl: &Controller,
+    bf: &BoundedFactor,
+    plant: &mut dyn Plant,
+    x0: &[f64],
+    dist: &[Vec<f64>],
+    steps: usize,
+    mode: Dualisation,
+    references: &[(usize, Vec<f64>)],
+) -> Result<Trajectory, String> {
     let mut tr = Trajectory {
         x: vec![x0.to_vec()],
         u: vec![],
@@ -131,16 +202,26 @@ pub fn run_aro(
     let dphi1 = sys.d.matmul(&bf.phi1);
     let mut x_nom = bf.x_nominal.clone();
     let mut x = x0.to_vec();
+    let mut ctl = ctl.clone();
     let mut k = 0;
     while k < steps {
+        if let Some((_, r)) = references.iter().rev().find(|(t, _)| *t <= k) {
+            ctl.r = r.clone();
+        }
+        // The block ends after M intervals or at the next set-point change.
+        let next_change = references
+            .iter()
+            .map(|(t, _)| *t)
+            .find(|t| *t > k)
+            .unwrap_or(usize::MAX);
         let t0 = std::time::Instant::now();
-        let a = AroMpc::build(sys, ctl, bf, &x_nom);
-        let (laws, _, _) = a.solve(mode)?;
+        let a = AroMpc::build(sys, &ctl, bf, &x_nom);
+        let (laws, _, _) = a.solve(mode).map_err(|e: AroError| e.to_string())?;
         tr.offline_seconds += t0.elapsed().as_secs_f64();
         tr.solves += 1;
         let mut xi: Vec<Vec<f64>> = Vec::new();
         for i in 0..ctl.control_horizon {
-            if k >= steps {
+            if k >= steps || k >= next_change {
                 break;
             }
             let t1 = std::time::Instant::now();
@@ -158,16 +239,8 @@ pub fn run_aro(
             xi.push(f);
             let u = laws.input(i, &xi);
             tr.online_seconds += t1.elapsed().as_secs_f64();
-            let d = dist
-                .get(k)
-                .cloned()
-                .unwrap_or_else(|| vec![0.0; plant.d.cols]);
-            let (ax, bu, dd) = (
-                apply(&plant.a, &x),
-                apply(&plant.b, &u),
-                apply(&plant.d, &d),
-            );
-            x = (0..x.len()).map(|n| ax[n] + bu[n] + dd[n]).collect();
+            let d = dist.get(k).map_or(&[][..], |d| &d[..]);
+            x = plant.step(&x, &u, d)?;
             tr.u.push(u);
             tr.xi.push(xi[i].clone());
             tr.x.push(x.clone());
@@ -179,13 +252,67 @@ pub fn run_aro(
     Ok(tr)
 }
 
+/// The online-MPC baseline in closed loop: the QP solved at every interval with the measured
+/// state; at a set-point change the QP is built again with the new set-point.
+pub fn run_mpc(
+    sys: &System,
+    ctl: &Controller,
+    plant: &mut dyn Plant,
+    x0: &[f64],
+    dist: &[Vec<f64>],
+    steps: usize,
+    references: &[(usize, Vec<f64>)],
+) -> Result<Trajectory, String> {
+    let mut tr = Trajectory {
+        x: vec![x0.to_vec()],
+        u: vec![],
+        xi: vec![],
+        outside_set: vec![],
+        solves: 0,
+        offline_seconds: 0.0,
+        online_seconds: 0.0,
+    };
+    let mut ctl = ctl.clone();
+    let build = |c: &Controller| {
+        OnlineMpc::new(sys, c).ok_or_else(|| "the online MPC could not be set up".to_string())
+    };
+    let t0 = std::time::Instant::now();
+    let mut mpc = build(&ctl)?;
+    tr.offline_seconds += t0.elapsed().as_secs_f64();
+    let mut x = x0.to_vec();
+    for k in 0..steps {
+        if let Some((_, r)) = references.iter().find(|(t, _)| *t == k) {
+            if *r != ctl.r {
+                ctl.r = r.clone();
+                let t0 = std::time::Instant::now();
+                mpc = build(&ctl)?;
+                tr.offline_seconds += t0.elapsed().as_secs_f64();
+            }
+        }
+        let (u, t) = mpc.input(&x);
+        tr.online_seconds += t;
+        tr.solves += 1;
+        let d = dist.get(k).map_or(&[][..], |d| &d[..]);
+        x = plant.step(&x, &u, d)?;
+        tr.u.push(u);
+        tr.x.push(x.clone());
+    }
+    Ok(tr)
+}
+
 /// The performance metric of eq. (15): sum_{k=1..T} q'(x_k - r)^2 + sum_{k=1..T-1} w'(u_k - u_{k-1})^2.
 pub fn performance(tr: &Trajectory, q: &[f64], w: &[f64], r: &[f64]) -> f64 {
+    performance_tracking(tr, q, w, &[r.to_vec()])
+}
+
+/// Eq. (15) with a set-point per interval: `r[k - 1]` is the set-point x_k is measured against.
+pub fn performance_tracking(tr: &Trajectory, q: &[f64], w: &[f64], r: &[Vec<f64>]) -> f64 {
     let mut pm = 0.0;
-    for x in tr.x.iter().skip(1) {
+    for (k, x) in tr.x.iter().enumerate().skip(1) {
+        let rk = &r[(k - 1).min(r.len() - 1)];
         pm += x
             .iter()
-            .zip(q.iter().zip(r))
+            .zip(q.iter().zip(rk))
             .map(|(xn, (qn, rn))| qn * (xn - rn).powi(2))
             .sum::<f64>();
     }

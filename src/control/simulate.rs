@@ -1,11 +1,16 @@
-//! Closed-loop simulations of a model's `closed_loop` declarations against linear plants:
-//! disturbance sequences from the scenarios, each controller run on each, and the metrics of
-//! the thesis's Table 2.
+//! Closed-loop simulations of a model's `closed_loop` and `horizon_sweep` declarations against
+//! linear and ODE plants: disturbance sequences from the scenarios, each controller run on
+//! each, and the metrics of the thesis's Table 2.
 
-use super::closed_loop::{performance, run_aro, LinearPlant, Trajectory};
-use super::online_mpc::OnlineMpc;
-use crate::ir::{Bounds, ControllerKind, Model, PlantKind, ScenarioKind, SetKind, Simulation};
+use super::closed_loop::{
+    performance_tracking, run_aro_tracking, run_mpc, LinearPlant, OdeAt, Plant, Trajectory,
+};
+use crate::ir::{
+    BoundedFactor, Bounds, Controller, ControllerKind, Model, OperatingPoint, PlantKind,
+    ScenarioKind, SetKind, Simulation, SimulationKind, System,
+};
 use crate::robust::Dualisation;
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// Deterministic uniform numbers in [0, 1) (xorshift64).
@@ -23,26 +28,30 @@ impl Uniform {
     }
 }
 
-/// One run of a scenario: an initial state (or the nominal one) and a disturbance per interval.
+/// One run of a scenario: an initial state (or the nominal one), a disturbance per interval
+/// and the set-point changes `(interval, r)` (none: the controller's own set-point).
 pub struct Run {
     pub x0: Option<Vec<f64>>,
     pub disturbances: Vec<Vec<f64>>,
+    pub references: Vec<(usize, Vec<f64>)>,
 }
 
-/// The runs of a scenario for a plant whose disturbances lie in `bounds`; random initial states
-/// come from `[x_lo, x_hi]`.
+/// The runs of a scenario for a plant whose disturbances lie in `bounds` with nominal value
+/// `nominal`; random initial states come from `[x_lo, x_hi]`.
 pub fn runs(
     s: &ScenarioKind,
     bounds: &Bounds,
+    nominal: &[f64],
     steps: usize,
     x_lo: &[f64],
     x_hi: &[f64],
-) -> Result<Vec<Run>, String> {
+) -> Vec<Run> {
     let nd = bounds.lower.len();
-    Ok(match s {
+    match s {
         ScenarioKind::Nominal => vec![Run {
             x0: None,
-            disturbances: vec![vec![0.0; nd]; steps],
+            disturbances: vec![nominal.to_vec(); steps],
+            references: vec![],
         }],
         ScenarioKind::Constant { value } => {
             let v = if value.len() == 1 {
@@ -53,6 +62,7 @@ pub fn runs(
             vec![Run {
                 x0: None,
                 disturbances: vec![v; steps],
+                references: vec![],
             }]
         }
         // The upper bound for `period` intervals, then the lower, and so on.
@@ -67,6 +77,7 @@ pub fn runs(
                     }
                 })
                 .collect(),
+            references: vec![],
         }],
         ScenarioKind::Random { count, seed } => {
             let mut u = Uniform::new(*seed);
@@ -90,23 +101,41 @@ pub fn runs(
                     Run {
                         x0: Some(x0),
                         disturbances: d,
+                        references: vec![],
                     }
                 })
                 .collect()
         }
-        ScenarioKind::Setpoints { .. } => {
-            return Err("set-point scenarios are not simulated against linear plants yet".into())
-        }
-    })
+        // The nominal disturbance, with the set-point changes.
+        ScenarioKind::Setpoints { times, values } => vec![Run {
+            x0: None,
+            disturbances: vec![nominal.to_vec(); steps],
+            references: times
+                .iter()
+                .enumerate()
+                .map(|(k, t)| {
+                    (
+                        *t,
+                        (0..values.cols)
+                            .map(|c| values.get(k, c))
+                            .collect::<Vec<_>>(),
+                    )
+                })
+                .collect(),
+        }],
+    }
 }
 
-/// Table 2's numbers for one controller and scenario.
+/// Table 2's numbers for one controller and scenario (and, in a sweep, one horizon).
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
     pub controller: String,
     pub scenario: String,
+    /// The control horizon M (= P) of a sweep point; absent outside sweeps.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub horizon: Option<usize>,
     pub runs: usize,
-    /// Mean performance metric of eq. (15) over the runs.
+    /// Mean performance metric of eq. (15) over the runs (null when a run failed).
     pub pm: f64,
     pub runs_with_violation: usize,
     pub intervals_with_violation: usize,
@@ -115,6 +144,39 @@ pub struct Row {
     pub factors_outside_set: usize,
     pub offline_seconds: f64,
     pub online_seconds: f64,
+    /// Why the runs stopped, when they did (e.g. no robust controller exists at this horizon).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
+}
+
+/// The trajectories of one controller on one scenario, in the plant's coordinates.
+#[derive(Clone, Debug, Serialize)]
+pub struct Trace {
+    pub controller: String,
+    pub scenario: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub horizon: Option<usize>,
+    pub runs: Vec<Trajectory>,
+    /// The set-point of every interval 0..T, in the plant's coordinates.
+    pub reference: Vec<Vec<f64>>,
+}
+
+/// What a simulation gives: its table and its trajectories.
+#[derive(Clone, Debug, Serialize)]
+pub struct Outcome {
+    pub rows: Vec<Row>,
+    #[serde(skip)]
+    pub traces: Vec<Trace>,
+    /// State and input bounds in the plant's coordinates, for figures.
+    #[serde(skip)]
+    pub state_bounds: Bounds,
+    #[serde(skip)]
+    pub input_bounds: Bounds,
+    /// Names of the plant's states and inputs, for figures.
+    #[serde(skip)]
+    pub state_names: Vec<String>,
+    #[serde(skip)]
+    pub input_names: Vec<String>,
 }
 
 fn violations(tr: &Trajectory, xb: &Bounds, ub: &Bounds) -> (usize, f64) {
@@ -138,152 +200,94 @@ fn violations(tr: &Trajectory, xb: &Bounds, ub: &Bounds) -> (usize, f64) {
     (count, worst)
 }
 
-/// Runs every controller of `sim` on every scenario. `progress` is told each finished run.
-pub fn simulate(
-    model: &Model,
-    sim: &Simulation,
-    progress: &mut dyn FnMut(&str),
-) -> Result<Vec<Row>, String> {
+fn shift(b: &Bounds, by: &[f64], sign: f64) -> Bounds {
+    Bounds {
+        lower: b.lower.iter().zip(by).map(|(l, o)| l + sign * o).collect(),
+        upper: b.upper.iter().zip(by).map(|(u, o)| u + sign * o).collect(),
+    }
+}
+
+/// Everything a simulation needs about its plant, in the controllers' coordinates.
+struct Setting<'m> {
+    kind: PlantSetting<'m>,
+    op: OperatingPoint,
+    /// Disturbance bounds and nominal disturbance, in the plant's own coordinates.
+    disturbance: Bounds,
+    /// State and input bounds of the plant, in the controllers' coordinates.
+    state_bounds: Bounds,
+    input_bounds: Bounds,
+}
+
+enum PlantSetting<'m> {
+    Linear(LinearPlant),
+    Ode(&'m crate::ir::OdePlant),
+}
+
+impl Setting<'_> {
+    fn plant(&self, sys: &System) -> Box<dyn Plant + '_> {
+        match &self.kind {
+            PlantSetting::Linear(lp) => Box::new(lp.clone()),
+            PlantSetting::Ode(o) => Box::new(OdeAt {
+                plant: o,
+                op: self.op.clone(),
+                dt: sys.sample_time.unwrap_or(1.0),
+                interval: 0,
+            }),
+        }
+    }
+}
+
+fn setting<'m>(model: &'m Model, sim: &Simulation) -> Result<Setting<'m>, String> {
     let plant = model
         .plants
         .iter()
         .find(|p| p.name == sim.plant)
         .ok_or("plant missing")?;
-    let PlantKind::Linear {
-        system,
-        d,
-        disturbance,
-    } = &plant.plant
-    else {
-        return Err(format!(
-            "plant `{}` is an ODE plant; only linear plants are simulated yet",
-            plant.name
-        ));
-    };
-    let psys = model
-        .systems
-        .iter()
-        .find(|s| s.name == *system)
-        .ok_or("plant system missing")?;
-    let lp = LinearPlant {
-        a: psys.a.clone(),
-        b: psys.b.clone(),
-        d: d.clone(),
-    };
-    // Initial states: the nominal state and the initial-state set of the first aro controller.
-    let first_set = sim
-        .controllers
-        .iter()
-        .filter_map(|c| model.controllers.iter().find(|k| k.name == *c))
-        .find_map(|c| {
-            let u = c.uncertainty.as_ref()?;
-            match &model.uncertainty_sets.iter().find(|s| &s.name == u)?.set {
-                SetKind::BoundedFactor(bf) => Some(bf.clone()),
-                _ => None,
-            }
-        });
-    let n = psys.states.size;
-    let (x_nom, x_lo, x_hi) = match &first_set {
-        Some(bf) => (bf.x_nominal.clone(), bf.x_lower.clone(), bf.x_upper.clone()),
-        None => (vec![0.0; n], vec![0.0; n], vec![0.0; n]),
-    };
-    let mut rows = Vec::new();
-    for sc_name in &sim.scenarios {
-        let sc = model
-            .scenarios
-            .iter()
-            .find(|s| s.name == *sc_name)
-            .ok_or("scenario missing")?;
-        let runs = runs(&sc.scenario, disturbance, sim.steps, &x_lo, &x_hi)?;
-        for c_name in &sim.controllers {
-            let ctl = model
-                .controllers
-                .iter()
-                .find(|c| c.name == *c_name)
-                .ok_or("controller missing")?;
-            let sys = model
+    Ok(match &plant.plant {
+        PlantKind::Linear {
+            system,
+            d,
+            disturbance,
+        } => {
+            let psys = model
                 .systems
                 .iter()
-                .find(|s| s.name == ctl.system)
-                .ok_or("system missing")?;
-            let mut row = Row {
-                controller: ctl.name.clone(),
-                scenario: sc.name.clone(),
-                runs: runs.len(),
-                pm: 0.0,
-                runs_with_violation: 0,
-                intervals_with_violation: 0,
-                largest_violation: 0.0,
-                factors_outside_set: 0,
-                offline_seconds: 0.0,
-                online_seconds: 0.0,
-            };
-            for run in &runs {
-                let x0 = run.x0.clone().unwrap_or_else(|| x_nom.clone());
-                let tr = match ctl.kind {
-                    ControllerKind::AroMpc => {
-                        let bf = first_set_of(model, ctl)
-                            .ok_or("aro-MPC without a bounded-factor set")?;
-                        run_aro(
-                            sys,
-                            ctl,
-                            &bf,
-                            &lp,
-                            &x0,
-                            &run.disturbances,
-                            sim.steps,
-                            Dualisation::Compact,
-                        )
-                        .map_err(|e| format!("controller {}: {e}", ctl.name))?
-                    }
-                    ControllerKind::Mpc => {
-                        let mut mpc =
-                            OnlineMpc::new(sys, ctl).ok_or("the online MPC could not be set up")?;
-                        let mut tr = Trajectory {
-                            x: vec![x0.clone()],
-                            u: vec![],
-                            xi: vec![],
-                            outside_set: vec![],
-                            solves: 0,
-                            offline_seconds: 0.0,
-                            online_seconds: 0.0,
-                        };
-                        let mut x = x0.clone();
-                        for k in 0..sim.steps {
-                            let (u, t) = mpc.input(&x);
-                            tr.online_seconds += t;
-                            tr.solves += 1;
-                            let dk = &run.disturbances[k];
-                            x = (0..n)
-                                .map(|i| {
-                                    (0..n).map(|j| lp.a.get(i, j) * x[j]).sum::<f64>()
-                                        + (0..u.len()).map(|j| lp.b.get(i, j) * u[j]).sum::<f64>()
-                                        + (0..dk.len()).map(|j| lp.d.get(i, j) * dk[j]).sum::<f64>()
-                                })
-                                .collect();
-                            tr.u.push(u);
-                            tr.x.push(x.clone());
-                        }
-                        tr
-                    }
-                };
-                row.pm += performance(&tr, &ctl.q, &ctl.w, &ctl.r) / runs.len() as f64;
-                let (cnt, worst) = violations(&tr, &sys.state_bounds, &sys.input_bounds);
-                row.runs_with_violation += usize::from(cnt > 0);
-                row.intervals_with_violation += cnt;
-                row.largest_violation = row.largest_violation.max(worst);
-                row.factors_outside_set += tr.outside_set.len();
-                row.offline_seconds += tr.offline_seconds;
-                row.online_seconds += tr.online_seconds;
-                progress(&format!("{} on {}: run done", ctl.name, sc.name));
+                .find(|s| s.name == *system)
+                .ok_or("plant system missing")?;
+            Setting {
+                kind: PlantSetting::Linear(LinearPlant {
+                    a: psys.a.clone(),
+                    b: psys.b.clone(),
+                    d: d.clone(),
+                }),
+                op: OperatingPoint {
+                    state: vec![0.0; psys.states.size],
+                    input: vec![0.0; psys.inputs.size],
+                    disturbance: vec![0.0; d.cols],
+                },
+                disturbance: disturbance.clone(),
+                state_bounds: psys.state_bounds.clone(),
+                input_bounds: psys.input_bounds.clone(),
             }
-            rows.push(row);
         }
-    }
-    Ok(rows)
+        PlantKind::Ode(o) => {
+            let op = sim.operating_point.clone().unwrap_or(OperatingPoint {
+                state: vec![0.0; o.states.len()],
+                input: vec![0.0; o.inputs.len()],
+                disturbance: vec![0.0; o.disturbances.len()],
+            });
+            Setting {
+                kind: PlantSetting::Ode(o),
+                state_bounds: shift(&o.state_bounds, &op.state, -1.0),
+                input_bounds: shift(&o.input_bounds, &op.input, -1.0),
+                disturbance: o.disturbance_bounds.clone(),
+                op,
+            }
+        }
+    })
 }
 
-fn first_set_of(model: &Model, ctl: &crate::ir::Controller) -> Option<crate::ir::BoundedFactor> {
+fn bounded_factor(model: &Model, ctl: &Controller) -> Option<BoundedFactor> {
     let u = ctl.uncertainty.as_ref()?;
     match &model.uncertainty_sets.iter().find(|s| &s.name == u)?.set {
         SetKind::BoundedFactor(bf) => Some((**bf).clone()),
@@ -291,14 +295,276 @@ fn first_set_of(model: &Model, ctl: &crate::ir::Controller) -> Option<crate::ir:
     }
 }
 
+/// One controller on the runs of one scenario: its row and its trajectories.
+#[allow(clippy::too_many_arguments)]
+fn evaluate(
+    model: &Model,
+    st: &Setting,
+    ctl: &Controller,
+    scenario: &str,
+    horizon: Option<usize>,
+    runs: &[Run],
+    x_nom: &[f64],
+    steps: usize,
+    progress: &(dyn Fn() + Sync),
+) -> Result<(Row, Trace), String> {
+    let sys = model
+        .systems
+        .iter()
+        .find(|s| s.name == ctl.system)
+        .ok_or("system missing")?;
+    let bf = bounded_factor(model, ctl);
+    let results: Vec<Result<Trajectory, String>> = runs
+        .par_iter()
+        .map(|run| {
+            let x0 = run.x0.clone().unwrap_or_else(|| x_nom.to_vec());
+            let mut plant = st.plant(sys);
+            let r = match ctl.kind {
+                ControllerKind::AroMpc => {
+                    let bf = bf.as_ref().ok_or("aro-MPC without a bounded-factor set")?;
+                    run_aro_tracking(
+                        sys,
+                        ctl,
+                        bf,
+                        plant.as_mut(),
+                        &x0,
+                        &run.disturbances,
+                        steps,
+                        Dualisation::Compact,
+                        &run.references,
+                    )
+                }
+                ControllerKind::Mpc => run_mpc(
+                    sys,
+                    ctl,
+                    plant.as_mut(),
+                    &x0,
+                    &run.disturbances,
+                    steps,
+                    &run.references,
+                ),
+            };
+            progress();
+            r
+        })
+        .collect();
+    let mut row = Row {
+        controller: ctl.name.clone(),
+        scenario: scenario.to_string(),
+        horizon,
+        runs: runs.len(),
+        pm: 0.0,
+        runs_with_violation: 0,
+        intervals_with_violation: 0,
+        largest_violation: 0.0,
+        factors_outside_set: 0,
+        offline_seconds: 0.0,
+        online_seconds: 0.0,
+        failure: None,
+    };
+    let reference_at = |run: &Run, k: usize| {
+        run.references
+            .iter()
+            .rev()
+            .find(|(t, _)| *t <= k)
+            .map_or_else(|| ctl.r.clone(), |(_, r)| r.clone())
+    };
+    let mut trace = Trace {
+        controller: ctl.name.clone(),
+        scenario: scenario.to_string(),
+        horizon,
+        runs: vec![],
+        reference: runs.first().map_or_else(Vec::new, |run| {
+            (0..=steps)
+                .map(|k| {
+                    reference_at(run, k)
+                        .iter()
+                        .zip(&st.op.state)
+                        .map(|(r, o)| r + o)
+                        .collect()
+                })
+                .collect()
+        }),
+    };
+    for (run, res) in runs.iter().zip(results) {
+        let tr = match res {
+            Ok(tr) => tr,
+            Err(e) => {
+                row.pm = f64::NAN;
+                row.failure = Some(e);
+                break;
+            }
+        };
+        let refs: Vec<Vec<f64>> = (0..steps).map(|k| reference_at(run, k)).collect();
+        row.pm += performance_tracking(&tr, &ctl.q, &ctl.w, &refs) / runs.len() as f64;
+        let (cnt, worst) = violations(&tr, &st.state_bounds, &st.input_bounds);
+        row.runs_with_violation += usize::from(cnt > 0);
+        row.intervals_with_violation += cnt;
+        row.largest_violation = row.largest_violation.max(worst);
+        row.factors_outside_set += tr.outside_set.len();
+        row.offline_seconds += tr.offline_seconds;
+        row.online_seconds += tr.online_seconds;
+        let mut tr = tr;
+        for x in &mut tr.x {
+            for (v, o) in x.iter_mut().zip(&st.op.state) {
+                *v += o;
+            }
+        }
+        for u in &mut tr.u {
+            for (v, o) in u.iter_mut().zip(&st.op.input) {
+                *v += o;
+            }
+        }
+        trace.runs.push(tr);
+    }
+    Ok((row, trace))
+}
+
+/// The number of closed-loop runs `sim` makes, for progress reports.
+pub fn run_count(model: &Model, sim: &Simulation) -> usize {
+    let per_scenario: usize = sim
+        .scenarios
+        .iter()
+        .filter_map(|n| model.scenarios.iter().find(|s| s.name == *n))
+        .map(|s| match s.scenario {
+            ScenarioKind::Random { count, .. } => count,
+            _ => 1,
+        })
+        .sum();
+    let points = match &sim.kind {
+        SimulationKind::ClosedLoop => 1,
+        SimulationKind::HorizonSweep { horizons } => horizons.len(),
+    };
+    per_scenario * sim.controllers.len() * points
+}
+
+/// Runs every controller of `sim` on every scenario (at every horizon of a sweep).
+/// `progress` is called once per finished run, possibly from several threads.
+pub fn simulate(
+    model: &Model,
+    sim: &Simulation,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Outcome, String> {
+    let st = setting(model, sim)?;
+    // Initial states: the nominal state and the initial-state set of the first aro controller.
+    let first_set = sim
+        .controllers
+        .iter()
+        .filter_map(|c| model.controllers.iter().find(|k| k.name == *c))
+        .find_map(|c| bounded_factor(model, c));
+    let n = st.state_bounds.lower.len();
+    let (x_nom, x_lo, x_hi) = match &first_set {
+        Some(bf) => (bf.x_nominal.clone(), bf.x_lower.clone(), bf.x_upper.clone()),
+        None => (vec![0.0; n], vec![0.0; n], vec![0.0; n]),
+    };
+    let horizons: Vec<Option<usize>> = match &sim.kind {
+        SimulationKind::ClosedLoop => vec![None],
+        SimulationKind::HorizonSweep { horizons } => horizons.iter().map(|h| Some(*h)).collect(),
+    };
+    let mut rows = Vec::new();
+    let mut traces = Vec::new();
+    for sc_name in &sim.scenarios {
+        let sc = model
+            .scenarios
+            .iter()
+            .find(|s| s.name == *sc_name)
+            .ok_or("scenario missing")?;
+        let runs = runs(
+            &sc.scenario,
+            &st.disturbance,
+            &st.op.disturbance,
+            sim.steps,
+            &x_lo,
+            &x_hi,
+        );
+        for c_name in &sim.controllers {
+            let base = model
+                .controllers
+                .iter()
+                .find(|c| c.name == *c_name)
+                .ok_or("controller missing")?;
+            for h in &horizons {
+                let mut ctl = base.clone();
+                if let Some(m) = h {
+                    ctl.control_horizon = *m;
+                    ctl.prediction_horizon = *m;
+                }
+                let (row, trace) = evaluate(
+                    model, &st, &ctl, &sc.name, *h, &runs, &x_nom, sim.steps, progress,
+                )?;
+                rows.push(row);
+                traces.push(trace);
+            }
+        }
+    }
+    let plant = model.plants.iter().find(|p| p.name == sim.plant);
+    let (state_names, input_names) = match plant.map(|p| &p.plant) {
+        Some(PlantKind::Ode(o)) => (
+            o.states
+                .iter()
+                .map(|s| format!("{} ({})", s.name, s.unit))
+                .collect(),
+            o.inputs
+                .iter()
+                .map(|s| format!("{} ({})", s.name, s.unit))
+                .collect(),
+        ),
+        _ => {
+            let sys = model
+                .controllers
+                .iter()
+                .find(|c| sim.controllers.contains(&c.name));
+            let sys = sys.and_then(|c| model.systems.iter().find(|s| s.name == c.system));
+            let names = |sig: Option<&crate::ir::Signal>| -> Vec<String> {
+                sig.map_or_else(Vec::new, |s| {
+                    (1..=s.size)
+                        .map(|k| {
+                            if s.size == 1 {
+                                s.name.clone()
+                            } else {
+                                format!("{}[{k}]", s.name)
+                            }
+                        })
+                        .collect()
+                })
+            };
+            (names(sys.map(|s| &s.states)), names(sys.map(|s| &s.inputs)))
+        }
+    };
+    Ok(Outcome {
+        rows,
+        traces,
+        state_bounds: shift(&st.state_bounds, &st.op.state, 1.0),
+        input_bounds: shift(&st.input_bounds, &st.op.input, 1.0),
+        state_names,
+        input_names,
+    })
+}
+
 /// The rows as a Markdown table.
 pub fn markdown(rows: &[Row]) -> String {
-    let mut s = String::from("| scenario | controller | runs | PM (mean) | runs with a violation | intervals with a violation | largest violation | factors outside their set | offline CPU (s) | online CPU (s) |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    let sweep = rows.iter().any(|r| r.horizon.is_some());
+    let mut s = String::from("| scenario | controller |");
+    if sweep {
+        s.push_str(" M |");
+    }
+    s.push_str(" runs | PM (mean) | runs with a violation | intervals with a violation | largest violation | factors outside their set | offline CPU (s) | online CPU (s) |\n|---|---|");
+    if sweep {
+        s.push_str("---|");
+    }
+    s.push_str("---|---|---|---|---|---|---|---|\n");
     for r in rows {
+        s.push_str(&format!("| {} | {} |", r.scenario, r.controller));
+        if let Some(h) = r.horizon {
+            s.push_str(&format!(" {h} |"));
+        }
+        if let Some(f) = &r.failure {
+            let f = f.split_whitespace().collect::<Vec<_>>().join(" ");
+            s.push_str(&format!(" {} | failed: {f} | | | | | | |\n", r.runs));
+            continue;
+        }
         s.push_str(&format!(
-            "| {} | {} | {} | {:.3} | {} | {} | {:.2e} | {} | {:.3} | {:.4} |\n",
-            r.scenario,
-            r.controller,
+            " {} | {:.3} | {} | {} | {:.2e} | {} | {:.3} | {:.4} |\n",
             r.runs,
             r.pm,
             r.runs_with_violation,

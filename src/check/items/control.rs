@@ -124,12 +124,16 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
         text: format!("for the {nu} inputs of `{}`", sys.name),
         span: Some(sys.inputs.span),
     };
+    // The cost is a number: a weight carries the inverse square of its signal's unit
+    // (`q: [1 m^-6]` for a volume in m^3), so that it says which unit it weighs the signal in.
+    let q_dim = sys.states.dim.pow(crate::units::Ratio::int(-2));
+    let w_dim = sys.inputs.dim.pow(crate::units::Ratio::int(-2));
     let q = b
         .get("q")
-        .and_then(|e| c.vector_of(e, "`q`", Some(n), &Dim::NONE, false, Some(&sreason)));
+        .and_then(|e| c.vector_of(e, "`q`", Some(n), &q_dim, false, Some(&sreason)));
     let w = b
         .get("w")
-        .and_then(|e| c.vector_of(e, "`w`", Some(nu), &Dim::NONE, false, Some(&ureason)));
+        .and_then(|e| c.vector_of(e, "`w`", Some(nu), &w_dim, false, Some(&ureason)));
     let r = b.get("r").and_then(|e| {
         c.vector_of(
             e,

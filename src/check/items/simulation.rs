@@ -4,7 +4,9 @@
 use super::constructor;
 use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
-use crate::ir::{Matrix, PlantKind, Scenario, ScenarioKind, Simulation};
+use crate::ir::{
+    Matrix, OperatingPoint, PlantKind, Scenario, ScenarioKind, Simulation, SimulationKind,
+};
 use crate::syntax::ast::{Decl, DeclKind, Expr, ExprKind};
 use crate::units::Dim;
 
@@ -17,6 +19,19 @@ const CLOSED_LOOP: Signature = &[
     ("plant", true),
     ("steps", true),
     ("scenarios", true),
+    ("operating_state", false),
+    ("operating_input", false),
+    ("operating_disturbance", false),
+];
+const HORIZON_SWEEP: Signature = &[
+    ("controllers", true),
+    ("plant", true),
+    ("steps", true),
+    ("scenario", true),
+    ("horizons", true),
+    ("operating_state", false),
+    ("operating_input", false),
+    ("operating_disturbance", false),
 ];
 
 pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
@@ -149,10 +164,16 @@ fn refs(c: &mut Checker, e: &Expr, kind: DeclKind) -> Option<Vec<String>> {
 }
 
 pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
-    let Some((f, args, span)) = constructor(c, d, &["closed_loop"]) else {
+    let Some((f, args, span)) = constructor(c, d, &["closed_loop", "horizon_sweep"]) else {
         return false;
     };
-    let Some(b) = c.bind(f, args, CLOSED_LOOP, span) else {
+    let sweep = f.name == "horizon_sweep";
+    let Some(b) = c.bind(
+        f,
+        args,
+        if sweep { HORIZON_SWEEP } else { CLOSED_LOOP },
+        span,
+    ) else {
         return false;
     };
     let controllers = b
@@ -162,9 +183,18 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
         .get("plant")
         .and_then(|e| c.expect_ref(e, DeclKind::Plant));
     let steps = b.get("steps").and_then(|e| c.count_of(e, "`steps`", 1));
+    let scenario_arg = if sweep { "scenario" } else { "scenarios" };
     let scenarios = b
-        .get("scenarios")
+        .get(scenario_arg)
         .and_then(|e| refs(c, e, DeclKind::Scenario));
+    let kind = if sweep {
+        let Some(h) = b.get("horizons").and_then(|e| horizons(c, e)) else {
+            return false;
+        };
+        SimulationKind::HorizonSweep { horizons: h }
+    } else {
+        SimulationKind::ClosedLoop
+    };
     let (Some(controllers), Some(plant), Some(steps), Some(scenarios)) =
         (controllers, plant, steps, scenarios)
     else {
@@ -213,6 +243,18 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
             );
             ok = false;
         }
+        if matches!(p.plant, PlantKind::Ode(_)) && sys.sample_time.is_none() {
+            c.error(
+                Error::new(
+                    codes::VALUE,
+                    format!("controller `{name}` runs an ODE plant, so its system `{}` needs a `sample_time`", sys.name),
+                    ctrl_span,
+                )
+                .label("no sampling time")
+                .secondary(sys.span, "add `sample_time = ...` here"),
+            );
+            ok = false;
+        }
     }
     for name in &scenarios {
         let Some(sc) = c.model.scenarios.iter().find(|s| s.name == *name).cloned() else {
@@ -227,7 +269,7 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
                             "scenario `{name}` gives {} disturbances but plant `{plant}` has {pd}",
                             value.len()
                         ),
-                        b.get("scenarios").map_or(span, |e| e.span),
+                        b.get(scenario_arg).map_or(span, |e| e.span),
                     )
                     .label("sizes differ")
                     .secondary(sc.span, format!("{} values", value.len())),
@@ -239,13 +281,113 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
     if !ok {
         return false;
     }
+    let operating_point = match operating_point(c, &b, &p, span) {
+        Ok(op) => op,
+        Err(()) => return false,
+    };
     c.model.simulations.push(Simulation {
         name: d.name.name.clone(),
+        kind,
         controllers,
         plant,
         steps,
         scenarios,
+        operating_point,
         span: d.name.span,
     });
     true
+}
+
+/// Control horizons: a range `2..50` or a vector of whole numbers, each at least 1.
+fn horizons(c: &mut Checker, e: &Expr) -> Option<Vec<usize>> {
+    let list: Vec<f64> = if let ExprKind::Range(..) = &e.kind {
+        let (lo, hi) = c.eval_range(e, &mut Default::default())?;
+        (lo..=hi).map(|v| v as f64).collect()
+    } else {
+        c.vector_of(e, "`horizons`", None, &Dim::NONE, false, None)?
+    };
+    if list.is_empty()
+        || list
+            .iter()
+            .any(|h| h.fract() != 0.0 || *h < 1.0 || *h > 10_000.0)
+    {
+        c.error(
+            Error::new(
+                codes::VALUE,
+                "control horizons must be whole numbers of intervals, at least 1",
+                e.span,
+            )
+            .label("not a list of horizons"),
+        );
+        return None;
+    }
+    Some(list.iter().map(|h| *h as usize).collect())
+}
+
+/// The optional operating point: each part one value per plant signal, in the plant's units.
+fn operating_point(
+    c: &mut Checker,
+    b: &crate::check::Bound<'_>,
+    p: &crate::ir::Plant,
+    span: crate::syntax::ast::Span,
+) -> Result<Option<OperatingPoint>, ()> {
+    let names = [
+        "operating_state",
+        "operating_input",
+        "operating_disturbance",
+    ];
+    if names.iter().all(|n| b.get(n).is_none()) {
+        return Ok(None);
+    }
+    let PlantKind::Ode(o) = &p.plant else {
+        c.error(
+            Error::new(
+                codes::VALUE,
+                format!(
+                    "an operating point is given, but plant `{}` is linear and shares the controllers' coordinates",
+                    p.name
+                ),
+                b.get(names[0])
+                    .or(b.get(names[1]))
+                    .or(b.get(names[2]))
+                    .map_or(span, |e| e.span),
+            )
+            .label("only ODE plants have an operating point"),
+        );
+        return Err(());
+    };
+    let mut parts = Vec::new();
+    for (name, signals) in names.iter().zip([&o.states, &o.inputs, &o.disturbances]) {
+        let Some(e) = b.get(name) else {
+            parts.push(vec![0.0; signals.len()]);
+            continue;
+        };
+        // One value per signal; the signals of a part share a unit when the part is given as one
+        // vector, so the first signal's unit is the one checked.
+        let dim = signals.first().map_or(Dim::NONE, |s| s.dim);
+        if signals.iter().any(|s| s.dim != dim) {
+            c.error(
+                Error::new(
+                    codes::DIMENSION,
+                    format!("the plant's signals for `{name}` have different units; give them in one unit"),
+                    e.span,
+                )
+                .label("mixed units"),
+            );
+            return Err(());
+        }
+        let what = format!("`{name}`");
+        let v = c
+            .vector_of(e, &what, Some(signals.len()), &dim, true, None)
+            .ok_or(())?;
+        parts.push(v);
+    }
+    let disturbance = parts.pop().unwrap_or_default();
+    let input = parts.pop().unwrap_or_default();
+    let state = parts.pop().unwrap_or_default();
+    Ok(Some(OperatingPoint {
+        state,
+        input,
+        disturbance,
+    }))
 }

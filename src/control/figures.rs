@@ -1,0 +1,334 @@
+//! SVG figures of simulations: closed-loop trajectories (states, inputs and, for set-point
+//! changes, the realised factors) per scenario, and performance and offline CPU against the
+//! control horizon for sweeps. Text is written as SVG text elements, so no font files are needed
+//! and the output depends only on the numbers.
+
+use super::simulate::{Outcome, Row, Trace};
+use plotters::prelude::*;
+
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(0x1f, 0x77, 0xb4),
+    RGBColor(0xd6, 0x27, 0x28),
+    RGBColor(0x2c, 0xa0, 0x2c),
+    RGBColor(0xff, 0x7f, 0x0e),
+    RGBColor(0x94, 0x67, 0xbd),
+    RGBColor(0x8c, 0x56, 0x4b),
+];
+
+fn err<E: std::fmt::Debug>(e: E) -> String {
+    format!("figure: {e:?}")
+}
+
+/// The range of `values` with a margin, never empty.
+fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in values.filter(|v| v.is_finite()) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.08).max(1e-6 * (1.0 + hi.abs()));
+    (lo - pad, hi + pad)
+}
+
+/// A labelled line: (legend label, colour index, points).
+type Line = (String, usize, Vec<(f64, f64)>);
+
+struct Panel<'a> {
+    title: String,
+    /// (label, colour index, points) per line; a label is shown once per colour.
+    lines: Vec<Line>,
+    /// Horizontal bound lines.
+    bounds: Vec<f64>,
+    /// The set-point, drawn dotted.
+    reference: Option<Vec<(f64, f64)>>,
+    x_desc: &'a str,
+    log_y: bool,
+}
+
+fn draw_panel(
+    area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+    p: &Panel,
+) -> Result<(), String> {
+    let xs = p.lines.iter().flat_map(|l| l.2.iter().map(|q| q.0));
+    let (x0, x1) = span(xs);
+    let mut ys: Vec<f64> = p
+        .lines
+        .iter()
+        .flat_map(|l| l.2.iter().map(|q| q.1))
+        .chain(p.bounds.iter().copied())
+        .collect();
+    if let Some(r) = &p.reference {
+        ys.extend(r.iter().map(|q| q.1));
+    }
+    let tf = |v: f64| if p.log_y { v.max(1e-6).log10() } else { v };
+    let (y0, y1) = span(ys.into_iter().map(tf));
+    let mut chart = ChartBuilder::on(area)
+        .caption(&p.title, ("sans-serif", 15))
+        .margin(8)
+        .x_label_area_size(32)
+        .y_label_area_size(56)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    // Small or large magnitudes (flows in m^3/s, say) in scientific notation.
+    let scale = y0.abs().max(y1.abs());
+    let y_fmt = |v: &f64| {
+        let v = if p.log_y { 10f64.powf(*v) } else { *v };
+        if p.log_y || (scale > 0.0 && !(1e-2..1e4).contains(&scale)) {
+            format!("{v:.2e}")
+        } else {
+            format!("{v:.3}")
+        }
+    };
+    chart
+        .configure_mesh()
+        .x_desc(p.x_desc)
+        .y_label_formatter(&y_fmt)
+        .light_line_style(WHITE)
+        .draw()
+        .map_err(err)?;
+    for b in &p.bounds {
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(x0, tf(*b)), (x1, tf(*b))],
+                6,
+                4,
+                BLACK.stroke_width(1),
+            ))
+            .map_err(err)?;
+    }
+    if let Some(r) = &p.reference {
+        chart
+            .draw_series(DashedLineSeries::new(
+                r.iter().map(|q| (q.0, tf(q.1))),
+                2,
+                3,
+                RGBColor(0x55, 0x55, 0x55).stroke_width(2),
+            ))
+            .map_err(err)?
+            .label("set-point")
+            .legend(|(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(0x55, 0x55, 0x55))
+            });
+    }
+    let mut labelled = vec![false; PALETTE.len()];
+    for (label, c, pts) in &p.lines {
+        let colour = PALETTE[c % PALETTE.len()];
+        let s = chart
+            .draw_series(LineSeries::new(
+                pts.iter().map(|q| (q.0, tf(q.1))),
+                colour.stroke_width(1),
+            ))
+            .map_err(err)?;
+        if !labelled[c % PALETTE.len()] {
+            labelled[c % PALETTE.len()] = true;
+            s.label(label.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour));
+        }
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    Ok(())
+}
+
+fn render(title: &str, panels: &[Panel], width: u32) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let height = 40 + 230 * panels.len() as u32;
+        let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let (top, rest) = root.split_vertically(36);
+        top.titled(title, ("sans-serif", 18)).map_err(err)?;
+        for (area, p) in rest.split_evenly((panels.len(), 1)).iter().zip(panels) {
+            draw_panel(area, p)?;
+        }
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
+
+fn finite(b: f64) -> Option<f64> {
+    b.is_finite().then_some(b)
+}
+
+/// One figure per scenario of a closed-loop simulation: `(file stem, SVG)`.
+pub fn trajectories(sim: &str, out: &Outcome) -> Result<Vec<(String, String)>, String> {
+    let mut figures = Vec::new();
+    let mut scenarios: Vec<&str> = Vec::new();
+    for t in &out.traces {
+        if !scenarios.contains(&t.scenario.as_str()) {
+            scenarios.push(&t.scenario);
+        }
+    }
+    for sc in scenarios {
+        let traces: Vec<&Trace> = out.traces.iter().filter(|t| t.scenario == sc).collect();
+        let label = |t: &Trace| match t.horizon {
+            Some(h) => format!("{} (M = {h})", t.controller),
+            None => t.controller.clone(),
+        };
+        let mut panels = Vec::new();
+        let tracking = traces
+            .first()
+            .is_some_and(|t| t.reference.windows(2).any(|w| w[0] != w[1]));
+        for (n, name) in out.state_names.iter().enumerate() {
+            panels.push(Panel {
+                title: format!("state {name}"),
+                lines: traces
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(c, t)| {
+                        t.runs.iter().map(move |r| {
+                            (
+                                label(t),
+                                c,
+                                r.x.iter()
+                                    .enumerate()
+                                    .map(|(k, x)| (k as f64, x[n]))
+                                    .collect(),
+                            )
+                        })
+                    })
+                    .collect(),
+                bounds: [out.state_bounds.lower[n], out.state_bounds.upper[n]]
+                    .into_iter()
+                    .filter_map(finite)
+                    .collect(),
+                reference: traces.first().map(|t| {
+                    t.reference
+                        .iter()
+                        .enumerate()
+                        .map(|(k, r)| (k as f64, r[n]))
+                        .collect()
+                }),
+                x_desc: "sampling interval",
+                log_y: false,
+            });
+        }
+        for (m, name) in out.input_names.iter().enumerate() {
+            panels.push(Panel {
+                title: format!("input {name}"),
+                lines: traces
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(c, t)| {
+                        t.runs.iter().map(move |r| {
+                            (
+                                label(t),
+                                c,
+                                r.u.iter()
+                                    .enumerate()
+                                    .map(|(k, u)| (k as f64, u[m]))
+                                    .collect(),
+                            )
+                        })
+                    })
+                    .collect(),
+                bounds: [out.input_bounds.lower[m], out.input_bounds.upper[m]]
+                    .into_iter()
+                    .filter_map(finite)
+                    .collect(),
+                reference: None,
+                x_desc: "sampling interval",
+                log_y: false,
+            });
+        }
+        // The realised factors, where a set-point changes (the thesis's Figure 8).
+        if tracking {
+            let nf = traces
+                .iter()
+                .find_map(|t| t.runs.first().and_then(|r| r.xi.first()).map(Vec::len))
+                .unwrap_or(0);
+            for f in 0..nf {
+                panels.push(Panel {
+                    title: format!("realised factor xi[{}]", f + 1),
+                    lines: traces
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, t)| t.runs.iter().any(|r| !r.xi.is_empty()))
+                        .flat_map(|(c, t)| {
+                            t.runs.iter().map(move |r| {
+                                (
+                                    label(t),
+                                    c,
+                                    r.xi.iter()
+                                        .enumerate()
+                                        .map(|(k, x)| (k as f64, x[f]))
+                                        .collect(),
+                                )
+                            })
+                        })
+                        .collect(),
+                    bounds: vec![-1.0, 1.0],
+                    reference: None,
+                    x_desc: "sampling interval",
+                    log_y: false,
+                });
+            }
+        }
+        let runs = traces.first().map_or(0, |t| t.runs.len());
+        let title = format!(
+            "{sim}: scenario {sc} ({runs} run{})",
+            if runs == 1 { "" } else { "s" }
+        );
+        figures.push((format!("{sim}_{sc}"), render(&title, &panels, 900)?));
+    }
+    Ok(figures)
+}
+
+/// Performance and offline CPU against the control horizon, one line per controller and
+/// scenario.
+pub fn sweep(sim: &str, rows: &[Row]) -> Result<String, String> {
+    let mut keys: Vec<(String, String)> = Vec::new();
+    for r in rows {
+        let k = (r.controller.clone(), r.scenario.clone());
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    let line = |f: &dyn Fn(&Row) -> f64| -> Vec<Line> {
+        keys.iter()
+            .enumerate()
+            .map(|(c, (ctl, sc))| {
+                (
+                    if keys.iter().all(|k| k.1 == *sc) {
+                        ctl.clone()
+                    } else {
+                        format!("{ctl} on {sc}")
+                    },
+                    c,
+                    rows.iter()
+                        .filter(|r| {
+                            r.controller == *ctl && r.scenario == *sc && r.failure.is_none()
+                        })
+                        .filter_map(|r| r.horizon.map(|h| (h as f64, f(r))))
+                        .collect(),
+                )
+            })
+            .collect()
+    };
+    let panels = [
+        Panel {
+            title: "performance metric PM, eq. (15)".into(),
+            lines: line(&|r| r.pm),
+            bounds: vec![],
+            reference: None,
+            x_desc: "control horizon M (= P)",
+            log_y: false,
+        },
+        Panel {
+            title: "offline CPU of all counterpart solves (s, log scale)".into(),
+            lines: line(&|r| r.offline_seconds),
+            bounds: vec![],
+            reference: None,
+            x_desc: "control horizon M (= P)",
+            log_y: true,
+        },
+    ];
+    render(&format!("{sim}: horizon sweep"), &panels, 900)
+}
