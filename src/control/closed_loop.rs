@@ -5,6 +5,7 @@
 //! again around the last prediction.
 
 use super::aro_mpc::{AroError, AroMpc};
+use super::laws::ControlLaws;
 use super::online_mpc::OnlineMpc;
 use crate::ir::{BoundedFactor, Controller, Matrix, OdePlant, OperatingPoint, System};
 use crate::robust::{Dualisation, StageSet};
@@ -219,37 +220,76 @@ pub fn run_aro_tracking(
         let (laws, _, _) = a.solve(mode).map_err(|e: AroError| e.to_string())?;
         tr.offline_seconds += t0.elapsed().as_secs_f64();
         tr.solves += 1;
-        let mut xi: Vec<Vec<f64>> = Vec::new();
+        let mut online = OnlineLaws::new(&laws, &bf.phi0, &dphi1);
         for i in 0..ctl.control_horizon {
             if k >= steps || k >= next_change {
                 break;
             }
             let t1 = std::time::Instant::now();
-            let f = if i == 0 {
-                let e: Vec<f64> = x.iter().zip(&x_nom).map(|(a, b)| a - b).collect();
-                lstsq(&bf.phi0, &e)
-            } else {
-                let pred = laws.state(i, &xi);
-                let e: Vec<f64> = x.iter().zip(&pred).map(|(a, b)| a - b).collect();
-                lstsq(&dphi1, &e)
-            };
-            if !contains(&a.program.stages[i].set, &f, 1e-9) {
+            let u = online.step(&x);
+            tr.online_seconds += t1.elapsed().as_secs_f64();
+            if !contains(&a.program.stages[i].set, &online.xi[i], 1e-9) {
                 tr.outside_set.push(k);
             }
-            xi.push(f);
-            let u = laws.input(i, &xi);
-            tr.online_seconds += t1.elapsed().as_secs_f64();
             let d = dist.get(k).map_or(&[][..], |d| &d[..]);
             x = plant.step(&x, &u, d)?;
             tr.u.push(u);
-            tr.xi.push(xi[i].clone());
+            tr.xi.push(online.xi[i].clone());
             tr.x.push(x.clone());
             k += 1;
         }
         // The next block is solved around the last prediction, with the unrealised factor at 0.
-        x_nom = laws.state(xi.len(), &xi);
+        x_nom = online.next_nominal();
     }
     Ok(tr)
+}
+
+/// The online part of Table 1 for one block of solved laws: each step takes the measured state
+/// and gives the input, in O(i (Nx + Nu) F) at interval i of the block.
+pub struct OnlineLaws<'a> {
+    pub laws: &'a ControlLaws,
+    phi0: &'a Matrix,
+    dphi1: &'a Matrix,
+    /// The factors realised so far in this block.
+    pub xi: Vec<Vec<f64>>,
+}
+
+impl<'a> OnlineLaws<'a> {
+    /// `dphi1` is D Phi1, the map from a stage's factors to its model error.
+    pub fn new(laws: &'a ControlLaws, phi0: &'a Matrix, dphi1: &'a Matrix) -> OnlineLaws<'a> {
+        OnlineLaws {
+            laws,
+            phi0,
+            dphi1,
+            xi: Vec::with_capacity(laws.control_horizon),
+        }
+    }
+
+    /// The input for the measured state `x`: the factor from eq. (4) at the first interval and
+    /// from the prediction error, eq. (5), later; then the law of this interval.
+    pub fn step(&mut self, x: &[f64]) -> Vec<f64> {
+        let i = self.xi.len();
+        let f = if i == 0 {
+            let e: Vec<f64> = x
+                .iter()
+                .zip(&self.laws.x_nominal)
+                .map(|(a, b)| a - b)
+                .collect();
+            lstsq(self.phi0, &e)
+        } else {
+            let pred = self.laws.state(i, &self.xi);
+            let e: Vec<f64> = x.iter().zip(&pred).map(|(a, b)| a - b).collect();
+            lstsq(self.dphi1, &e)
+        };
+        self.xi.push(f);
+        self.laws.input(i, &self.xi)
+    }
+
+    /// The prediction for the interval after the last step, with its factor at 0: the nominal
+    /// state of the next block.
+    pub fn next_nominal(&self) -> Vec<f64> {
+        self.laws.state(self.xi.len(), &self.xi)
+    }
 }
 
 /// The online-MPC baseline in closed loop: the QP solved at every interval with the measured

@@ -48,12 +48,8 @@ struct Panel<'a> {
     log_y: bool,
 }
 
-fn draw_panel(
-    area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
-    p: &Panel,
-) -> Result<(), String> {
-    let xs = p.lines.iter().flat_map(|l| l.2.iter().map(|q| q.0));
-    let (x0, x1) = span(xs);
+/// The y range a panel needs (in its plotted scale).
+fn y_span(p: &Panel) -> (f64, f64) {
     let mut ys: Vec<f64> = p
         .lines
         .iter()
@@ -64,7 +60,17 @@ fn draw_panel(
         ys.extend(r.iter().map(|q| q.1));
     }
     let tf = |v: f64| if p.log_y { v.max(1e-6).log10() } else { v };
-    let (y0, y1) = span(ys.into_iter().map(tf));
+    span(ys.into_iter().map(tf))
+}
+
+fn draw_panel(
+    area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+    p: &Panel,
+    (y0, y1): (f64, f64),
+) -> Result<(), String> {
+    let xs = p.lines.iter().flat_map(|l| l.2.iter().map(|q| q.0));
+    let (x0, x1) = span(xs);
+    let tf = |v: f64| if p.log_y { v.max(1e-6).log10() } else { v };
     let mut chart = ChartBuilder::on(area)
         .caption(&p.title, ("sans-serif", 15))
         .margin(8)
@@ -137,16 +143,25 @@ fn draw_panel(
     Ok(())
 }
 
-fn render(title: &str, panels: &[Panel], width: u32) -> Result<String, String> {
+/// Panels in rows; the panels of a row share their y range, so they compare at a glance.
+fn render(title: &str, rows: &[Vec<Panel>], width: u32) -> Result<String, String> {
     let mut svg = String::new();
     {
-        let height = 40 + 230 * panels.len() as u32;
+        let height = 40 + 230 * rows.len() as u32;
         let root = SVGBackend::with_string(&mut svg, (width, height)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         let (top, rest) = root.split_vertically(36);
         top.titled(title, ("sans-serif", 18)).map_err(err)?;
-        for (area, p) in rest.split_evenly((panels.len(), 1)).iter().zip(panels) {
-            draw_panel(area, p)?;
+        for (area, row) in rest.split_evenly((rows.len(), 1)).iter().zip(rows) {
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for p in row {
+                let (a, b) = y_span(p);
+                lo = lo.min(a);
+                hi = hi.max(b);
+            }
+            for (cell, p) in area.split_evenly((1, row.len().max(1))).iter().zip(row) {
+                draw_panel(cell, p, (lo, hi))?;
+            }
         }
         root.present().map_err(err)?;
     }
@@ -157,7 +172,78 @@ fn finite(b: f64) -> Option<f64> {
     b.is_finite().then_some(b)
 }
 
-/// One figure per scenario of a closed-loop simulation: `(file stem, SVG)`.
+/// The signal a panel shows.
+#[derive(Clone, Copy)]
+enum Signal {
+    State(usize),
+    Input(usize),
+    Factor(usize),
+}
+
+fn signal_panel(out: &Outcome, traces: &[(usize, &Trace)], sig: Signal) -> Panel<'static> {
+    let label = |t: &Trace| match t.horizon {
+        Some(h) => format!("{} (M = {h})", t.controller),
+        None => t.controller.clone(),
+    };
+    let series = |r: &super::closed_loop::Trajectory| -> Vec<(f64, f64)> {
+        let pick = |v: &[Vec<f64>], n: usize| -> Vec<(f64, f64)> {
+            v.iter()
+                .enumerate()
+                .map(|(k, x)| (k as f64, x[n]))
+                .collect()
+        };
+        match sig {
+            Signal::State(n) => pick(&r.x, n),
+            Signal::Input(m) => pick(&r.u, m),
+            Signal::Factor(f) => pick(&r.xi, f),
+        }
+    };
+    let lines = traces
+        .iter()
+        .filter(|(_, t)| !matches!(sig, Signal::Factor(_)) || t.runs.iter().any(|r| !r.xi.is_empty()))
+        .flat_map(|(c, t)| t.runs.iter().map(move |r| (label(t), *c, series(r))))
+        .collect();
+    let (title, bounds, reference) = match sig {
+        Signal::State(n) => (
+            format!("state {}", out.state_names[n]),
+            vec![out.state_bounds.lower[n], out.state_bounds.upper[n]],
+            traces.first().map(|(_, t)| {
+                t.reference
+                    .iter()
+                    .enumerate()
+                    .map(|(k, r)| (k as f64, r[n]))
+                    .collect()
+            }),
+        ),
+        Signal::Input(m) => (
+            format!("input {}", out.input_names[m]),
+            vec![out.input_bounds.lower[m], out.input_bounds.upper[m]],
+            None,
+        ),
+        Signal::Factor(f) => (
+            format!("realised factor xi[{}]", f + 1),
+            vec![-1.0, 1.0],
+            None,
+        ),
+    };
+    let title = if traces.len() == 1 {
+        format!("{}: {title}", label(traces[0].1))
+    } else {
+        title
+    };
+    Panel {
+        title,
+        lines,
+        bounds: bounds.into_iter().filter_map(finite).collect(),
+        reference,
+        x_desc: "sampling interval",
+        log_y: false,
+    }
+}
+
+/// One figure per scenario of a closed-loop simulation: `(file stem, SVG)`. With several runs
+/// per controller each controller gets its own column (as the thesis's Figures 5 and 7 do);
+/// with one run the controllers share each panel.
 pub fn trajectories(sim: &str, out: &Outcome) -> Result<Vec<(String, String)>, String> {
     let mut figures = Vec::new();
     let mut scenarios: Vec<&str> = Vec::new();
@@ -167,116 +253,47 @@ pub fn trajectories(sim: &str, out: &Outcome) -> Result<Vec<(String, String)>, S
         }
     }
     for sc in scenarios {
-        let traces: Vec<&Trace> = out.traces.iter().filter(|t| t.scenario == sc).collect();
-        let label = |t: &Trace| match t.horizon {
-            Some(h) => format!("{} (M = {h})", t.controller),
-            None => t.controller.clone(),
+        let traces: Vec<(usize, &Trace)> = out
+            .traces
+            .iter()
+            .filter(|t| t.scenario == sc)
+            .enumerate()
+            .collect();
+        let runs = traces.first().map_or(0, |t| t.1.runs.len());
+        let columns: Vec<Vec<(usize, &Trace)>> = if runs > 1 {
+            traces.iter().map(|t| vec![*t]).collect()
+        } else {
+            vec![traces.clone()]
         };
-        let mut panels = Vec::new();
         let tracking = traces
             .first()
-            .is_some_and(|t| t.reference.windows(2).any(|w| w[0] != w[1]));
-        for (n, name) in out.state_names.iter().enumerate() {
-            panels.push(Panel {
-                title: format!("state {name}"),
-                lines: traces
-                    .iter()
-                    .enumerate()
-                    .flat_map(|(c, t)| {
-                        t.runs.iter().map(move |r| {
-                            (
-                                label(t),
-                                c,
-                                r.x.iter()
-                                    .enumerate()
-                                    .map(|(k, x)| (k as f64, x[n]))
-                                    .collect(),
-                            )
-                        })
-                    })
-                    .collect(),
-                bounds: [out.state_bounds.lower[n], out.state_bounds.upper[n]]
-                    .into_iter()
-                    .filter_map(finite)
-                    .collect(),
-                reference: traces.first().map(|t| {
-                    t.reference
-                        .iter()
-                        .enumerate()
-                        .map(|(k, r)| (k as f64, r[n]))
-                        .collect()
-                }),
-                x_desc: "sampling interval",
-                log_y: false,
-            });
-        }
-        for (m, name) in out.input_names.iter().enumerate() {
-            panels.push(Panel {
-                title: format!("input {name}"),
-                lines: traces
-                    .iter()
-                    .enumerate()
-                    .flat_map(|(c, t)| {
-                        t.runs.iter().map(move |r| {
-                            (
-                                label(t),
-                                c,
-                                r.u.iter()
-                                    .enumerate()
-                                    .map(|(k, u)| (k as f64, u[m]))
-                                    .collect(),
-                            )
-                        })
-                    })
-                    .collect(),
-                bounds: [out.input_bounds.lower[m], out.input_bounds.upper[m]]
-                    .into_iter()
-                    .filter_map(finite)
-                    .collect(),
-                reference: None,
-                x_desc: "sampling interval",
-                log_y: false,
-            });
-        }
+            .is_some_and(|t| t.1.reference.windows(2).any(|w| w[0] != w[1]));
+        let mut signals: Vec<Signal> = (0..out.state_names.len()).map(Signal::State).collect();
+        signals.extend((0..out.input_names.len()).map(Signal::Input));
         // The realised factors, where a set-point changes (the thesis's Figure 8).
         if tracking {
             let nf = traces
                 .iter()
-                .find_map(|t| t.runs.first().and_then(|r| r.xi.first()).map(Vec::len))
+                .find_map(|t| t.1.runs.first().and_then(|r| r.xi.first()).map(Vec::len))
                 .unwrap_or(0);
-            for f in 0..nf {
-                panels.push(Panel {
-                    title: format!("realised factor xi[{}]", f + 1),
-                    lines: traces
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, t)| t.runs.iter().any(|r| !r.xi.is_empty()))
-                        .flat_map(|(c, t)| {
-                            t.runs.iter().map(move |r| {
-                                (
-                                    label(t),
-                                    c,
-                                    r.xi.iter()
-                                        .enumerate()
-                                        .map(|(k, x)| (k as f64, x[f]))
-                                        .collect(),
-                                )
-                            })
-                        })
-                        .collect(),
-                    bounds: vec![-1.0, 1.0],
-                    reference: None,
-                    x_desc: "sampling interval",
-                    log_y: false,
-                });
-            }
+            signals.extend((0..nf).map(Signal::Factor));
         }
-        let runs = traces.first().map_or(0, |t| t.runs.len());
+        let rows: Vec<Vec<Panel>> = signals
+            .iter()
+            .map(|sig| {
+                columns
+                    .iter()
+                    .map(|col| signal_panel(out, col, *sig))
+                    .filter(|p| !p.lines.is_empty())
+                    .collect()
+            })
+            .collect();
         let title = format!(
             "{sim}: scenario {sc} ({runs} run{})",
             if runs == 1 { "" } else { "s" }
         );
-        figures.push((format!("{sim}_{sc}"), render(&title, &panels, 900)?));
+        let width = 900 * columns.len().min(2) as u32;
+        figures.push((format!("{sim}_{sc}"), render(&title, &rows, width)?));
     }
     Ok(figures)
 }
@@ -322,13 +339,14 @@ pub fn sweep(sim: &str, rows: &[Row]) -> Result<String, String> {
             log_y: false,
         },
         Panel {
-            title: "offline CPU of all counterpart solves (s, log scale)".into(),
-            lines: line(&|r| r.offline_seconds),
+            title: "offline CPU per counterpart solve (s, mean, log scale)".into(),
+            lines: line(&|r| r.offline_seconds / r.offline_solves.max(1) as f64),
             bounds: vec![],
             reference: None,
             x_desc: "control horizon M (= P)",
             log_y: true,
         },
     ];
-    render(&format!("{sim}: horizon sweep"), &panels, 900)
+    let rows: Vec<Vec<Panel>> = panels.into_iter().map(|p| vec![p]).collect();
+    render(&format!("{sim}: horizon sweep"), &rows, 900)
 }

@@ -142,6 +142,8 @@ pub struct Row {
     pub largest_violation: f64,
     /// Realised factors outside their sets (aro-MPC only): the guarantee did not apply there.
     pub factors_outside_set: usize,
+    /// Counterpart solves (aro-MPC) or QP builds (online MPC) over all runs.
+    pub offline_solves: usize,
     pub offline_seconds: f64,
     pub online_seconds: f64,
     /// Why the runs stopped, when they did (e.g. no robust controller exists at this horizon).
@@ -358,6 +360,7 @@ fn evaluate(
         intervals_with_violation: 0,
         largest_violation: 0.0,
         factors_outside_set: 0,
+        offline_solves: 0,
         offline_seconds: 0.0,
         online_seconds: 0.0,
         failure: None,
@@ -404,6 +407,11 @@ fn evaluate(
         row.factors_outside_set += tr.outside_set.len();
         row.offline_seconds += tr.offline_seconds;
         row.online_seconds += tr.online_seconds;
+        row.offline_solves += if ctl.kind == ControllerKind::AroMpc {
+            tr.solves
+        } else {
+            1 + run.references.len().saturating_sub(1)
+        };
         let mut tr = tr;
         for x in &mut tr.x {
             for (v, o) in x.iter_mut().zip(&st.op.state) {
