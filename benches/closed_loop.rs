@@ -43,7 +43,13 @@ fn bench(c: &mut Criterion) {
         .iter()
         .find(|c| c.name == "cs1_online")
         .expect("cs1_online");
-    let bf = match &m.uncertainty_sets.iter().find(|s| s.name == "alpha05").expect("set").set {
+    let bf = match &m
+        .uncertainty_sets
+        .iter()
+        .find(|s| s.name == "alpha05")
+        .expect("set")
+        .set
+    {
         SetKind::BoundedFactor(bf) => (**bf).clone(),
         _ => panic!("a bounded-factor set"),
     };
@@ -104,19 +110,12 @@ fn bench(c: &mut Criterion) {
         let u = o.step(&x);
         x = plant.step(&x, &u, d).expect("steps");
     }
-    let xi49 = o.xi.clone();
+    // Each iteration drops the last factor and realises it again: the step as run online.
+    o.step(&x);
     g.bench_function("one law step at interval 49", |b| {
         b.iter(|| {
-            let mut o = OnlineLaws::new(&first, &bf.phi0, &dphi1);
-            o.xi.clone_from(&xi49);
+            o.xi.truncate(49);
             black_box(o.step(black_box(&x)))
-        })
-    });
-    g.bench_function("clone of the 49 realised factors (overhead of the above)", |b| {
-        b.iter(|| {
-            let mut o = OnlineLaws::new(&first, &bf.phi0, &dphi1);
-            o.xi.clone_from(&xi49);
-            black_box(o.xi.len())
         })
     });
     g.bench_function("100-interval closed loop, explicit laws", |b| {

@@ -200,7 +200,9 @@ fn signal_panel(out: &Outcome, traces: &[(usize, &Trace)], sig: Signal) -> Panel
     };
     let lines = traces
         .iter()
-        .filter(|(_, t)| !matches!(sig, Signal::Factor(_)) || t.runs.iter().any(|r| !r.xi.is_empty()))
+        .filter(|(_, t)| {
+            !matches!(sig, Signal::Factor(_)) || t.runs.iter().any(|r| !r.xi.is_empty())
+        })
         .flat_map(|(c, t)| t.runs.iter().map(move |r| (label(t), *c, series(r))))
         .collect();
     let (title, bounds, reference) = match sig {
@@ -331,12 +333,12 @@ pub fn sweep(sim: &str, rows: &[Row]) -> Result<String, String> {
     };
     let panels = [
         Panel {
-            title: "performance metric PM, eq. (15)".into(),
+            title: "performance metric PM, eq. (15) (log scale)".into(),
             lines: line(&|r| r.pm),
             bounds: vec![],
             reference: None,
             x_desc: "control horizon M (= P)",
-            log_y: false,
+            log_y: true,
         },
         Panel {
             title: "offline CPU per counterpart solve (s, mean, log scale)".into(),

@@ -567,7 +567,8 @@ pub fn markdown(rows: &[Row]) -> String {
             s.push_str(&format!(" {h} |"));
         }
         if let Some(f) = &r.failure {
-            let f = f.split_whitespace().collect::<Vec<_>>().join(" ");
+            // The first line; the JSON keeps the whole message.
+            let f = f.lines().next().unwrap_or_default().trim();
             s.push_str(&format!(" {} | failed: {f} | | | | | | |\n", r.runs));
             continue;
         }
