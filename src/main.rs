@@ -127,7 +127,7 @@ enum Command {
     /// plants) and report the thesis's Table 2 metrics for each controller and scenario.
     Simulate {
         file: PathBuf,
-        /// Folder for `<simulation>.json`, `<simulation>.md` and the SVG figures.
+        /// Folder for `<simulation>.json`, `.md`, `.trajectories.json` and the SVG figures.
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Print the results as JSON.
@@ -245,7 +245,11 @@ fn print_report(m: &ir::Model) {
         );
     }
     for u in &m.uncertainty_sets {
-        println!("uncertainty {}: over {} parameters", u.name, u.dim);
+        println!(
+            "uncertainty {}: over {}",
+            u.name,
+            plural(u.dim, "parameter")
+        );
     }
     for c in &m.controllers {
         println!(
@@ -683,8 +687,10 @@ fn simulations(
         }
         if let Some(dir) = out {
             let text = serde_json::to_string_pretty(&outcome.rows).unwrap_or_default();
+            let traces = serde_json::to_string(&outcome.traces).unwrap_or_default();
             let mut ok = write(dir, &format!("{}.json", sim.name), &text)
-                && write(dir, &format!("{}.md", sim.name), &md);
+                && write(dir, &format!("{}.md", sim.name), &md)
+                && write(dir, &format!("{}.trajectories.json", sim.name), &traces);
             let svgs = match sim.kind {
                 ir::SimulationKind::ClosedLoop => figures::trajectories(&sim.name, &outcome),
                 ir::SimulationKind::HorizonSweep { .. } => {
