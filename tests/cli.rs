@@ -125,8 +125,13 @@ fn solve_and_certify_robust_problems() {
 
 #[test]
 fn simulate_reports_table_metrics() {
-    let text = std::fs::read_to_string("models/cs1.aro")
-        .expect("model")
+    // Table 2 only: the studies after it sweep many horizons.
+    let full = std::fs::read_to_string("models/cs1.aro").expect("model");
+    let end = full
+        .find("// The objective kinds")
+        .expect("the studies follow Table 2");
+    let text = full[..end]
+        .to_string()
         .replace(
             "control_horizon: 50, prediction_horizon: 50",
             "control_horizon: 5, prediction_horizon: 5",
