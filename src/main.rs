@@ -122,6 +122,9 @@ enum Command {
         /// Runs per point; the median is reported.
         #[arg(long, default_value_t = 3)]
         repeat: usize,
+        /// The aro-MPC controller to time (default: the first one the file declares).
+        #[arg(long, value_name = "NAME")]
+        controller: Option<String>,
     },
     /// Run every `closed_loop` and `horizon_sweep` simulation of a model (linear and ODE
     /// plants) and report the thesis's Table 2 metrics for each controller and scenario.
@@ -387,11 +390,13 @@ fn run(cli: Cli) -> ExitCode {
             horizons,
             states,
             repeat,
+            controller,
         } => bench_cmd(
             file.as_deref(),
             &horizons,
             &states,
             repeat.max(1),
+            controller.as_deref(),
             &stdlib,
             color,
         ),
@@ -778,6 +783,7 @@ fn bench_cmd(
     horizons: &[usize],
     states: &[usize],
     repeat: usize,
+    controller: Option<&str>,
     stdlib: &Path,
     color: bool,
 ) -> ExitCode {
@@ -809,13 +815,21 @@ fn bench_cmd(
         return ExitCode::from(2);
     }
     println!(
-        "{:<22} {:>10} {:>12} {:>10} {:>12} {:>9}",
-        "point", "variables", "constraints", "nonzeros", "median (s)", "ratio"
+        "{:<22} {:>10} {:>12} {:>10} {:>10} {:>11} {:>12} {:>9}",
+        "point",
+        "variables",
+        "constraints",
+        "nonzeros",
+        "nnz(L)",
+        "factor (s)",
+        "median (s)",
+        "ratio"
     );
     let mut base: Option<f64> = None;
     for (label, path, text, horizon) in points {
         let mut times = Vec::new();
         let mut size = None;
+        let mut last = None;
         for _ in 0..repeat {
             let t0 = std::time::Instant::now();
             let loaded = imports::load(&[(path.clone(), text.clone())], stdlib, &RealFs);
@@ -826,6 +840,27 @@ fn bench_cmd(
                 eprint!("{}", diagnostics::render(&loaded.sources, &all, color));
                 return ExitCode::from(1);
             }
+            // One controller: the one named, or the first aro-MPC controller.
+            let Some(name) = controller.map(str::to_string).or_else(|| {
+                model
+                    .controllers
+                    .iter()
+                    .find(|c| c.kind == ir::ControllerKind::AroMpc)
+                    .map(|c| c.name.clone())
+            }) else {
+                eprintln!("error: {} declares no aro-MPC controller", path.display());
+                return ExitCode::from(1);
+            };
+            model
+                .controllers
+                .retain(|c| c.name == name && c.kind == ir::ControllerKind::AroMpc);
+            if model.controllers.is_empty() {
+                eprintln!(
+                    "error: no aro-MPC controller `{name}` in {}",
+                    path.display()
+                );
+                return ExitCode::from(1);
+            }
             if let Some(m) = horizon {
                 for c in &mut model.controllers {
                     c.control_horizon = m;
@@ -834,7 +869,10 @@ fn bench_cmd(
             }
             for a in aro::control::aro_controllers(&model, formulation()) {
                 match a.solve(aro::robust::Dualisation::Compact) {
-                    Ok((_, _, r)) => size = Some(r.size.clone()),
+                    Ok((_, _, r)) => {
+                        size = Some(r.size.clone());
+                        last = Some(a);
+                    }
                     Err(e) => {
                         eprintln!("error: {e}");
                         return ExitCode::from(1);
@@ -854,9 +892,15 @@ fn bench_cmd(
             soc_rows: 0,
             nonzeros: 0,
         });
+        // The KKT system of the whole counterpart: the factor's size and one factorisation.
+        let (nnz_l, factor) = last.map_or((0, 0.0), |a: aro::control::aro_mpc::AroMpc| {
+            let cp = a.program.lower(aro::robust::Dualisation::Compact);
+            let (_, _, l, t) = aro::conic::kkt_fill(&cp);
+            (l, t)
+        });
         println!(
-            "{label:<22} {:>10} {:>12} {:>10} {:>12.3} {:>9.2}",
-            s.variables, s.constraints, s.nonzeros, med, ratio
+            "{label:<22} {:>10} {:>12} {:>10} {:>10} {:>11.4} {:>12.3} {:>9.2}",
+            s.variables, s.constraints, s.nonzeros, nnz_l, factor, med, ratio
         );
     }
     ExitCode::SUCCESS

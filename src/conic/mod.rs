@@ -4,7 +4,7 @@
 
 mod solve;
 
-pub use solve::{solve, Persistent, Solution, SolveStatus, SolverOptions};
+pub use solve::{kkt_fill, solve, Persistent, Solution, SolveStatus, SolverOptions};
 
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

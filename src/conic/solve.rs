@@ -235,3 +235,49 @@ impl Persistent {
         }
     }
 }
+
+/// Diagnostics of the KKT system Clarabel factors for `p`: its dimension, the nonzeros of its
+/// upper triangle, the nonzeros of the LDL factor L under the AMD ordering, and the time of one
+/// numerical factorisation in seconds.
+pub fn kkt_fill(p: &ConicProgram) -> (usize, usize, usize, f64) {
+    let (pm, _, a, _, _) = assemble(p);
+    let (n, m) = (pm.n, a.m);
+    let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n + m];
+    for c in 0..n {
+        let mut diag = false;
+        for k in pm.colptr[c]..pm.colptr[c + 1] {
+            let r = pm.rowval[k];
+            if r <= c {
+                cols[c].push((r, pm.nzval[k] + if r == c { 1e-8 } else { 0.0 }));
+                diag |= r == c;
+            }
+        }
+        if !diag {
+            cols[c].push((c, 1e-8));
+        }
+    }
+    for c in 0..n {
+        for k in a.colptr[c]..a.colptr[c + 1] {
+            cols[n + a.rowval[k]].push((c, a.nzval[k]));
+        }
+    }
+    for i in 0..m {
+        cols[n + i].push((n + i, -1.0));
+    }
+    let kkt = csc(n + m, n + m, cols);
+    let nnz = kkt.nzval.len();
+    let mut signs = vec![1i8; n];
+    signs.extend(std::iter::repeat_n(-1i8, m));
+    let opts = clarabel::qdldl::QDLDLSettingsBuilder::default()
+        .Dsigns(signs)
+        .build()
+        .expect("settings");
+    match clarabel::qdldl::QDLDLFactorisation::new(&kkt, Some(opts)) {
+        Ok(mut f) => {
+            let t0 = std::time::Instant::now();
+            let _ = f.refactor();
+            (n + m, nnz, f.nnzL(), t0.elapsed().as_secs_f64())
+        }
+        Err(_) => (n + m, nnz, 0, 0.0),
+    }
+}
