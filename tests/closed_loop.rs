@@ -340,3 +340,32 @@ fn set_point_changes_are_tracked_by_the_online_mpc_on_the_tank() {
         .expect("trace");
     assert_eq!(trace.runs[0].solves, 6, "blocks 0, 25, 30, 55, 60, 85");
 }
+
+#[test]
+fn case_study_1_random_scenario_never_violates_a_bound_with_the_shipped_runs() {
+    // The shipped `random_20` scenario (20 seeded runs of 100 intervals, random initial states)
+    // through `simulate`, at M = P = 20 to keep the test short (five blocks per run).
+    let m = cs1(20);
+    let mut sim = m
+        .simulations
+        .iter()
+        .find(|s| s.name == "table2")
+        .expect("table2")
+        .clone();
+    sim.scenarios = vec!["random_20".into()];
+    let out = aro::control::simulate::simulate(&m, &sim, &|| {}).expect("simulates");
+    let aro = out.rows.iter().find(|r| r.controller == "cs1").expect("aro row");
+    assert!(aro.failure.is_none(), "{:?}", aro.failure);
+    assert_eq!((aro.runs, aro.offline_solves), (20, 100));
+    assert_eq!(aro.factors_outside_set, 0);
+    assert_eq!(aro.runs_with_violation, 0, "{}", aro.largest_violation);
+    // The runs start from different initial states in the initial-state set.
+    let trace = out.traces.iter().find(|t| t.controller == "cs1").expect("trace");
+    let starts: std::collections::BTreeSet<u64> =
+        trace.runs.iter().map(|r| r.x[0][0].to_bits()).collect();
+    assert_eq!(starts.len(), 20);
+    assert!(trace
+        .runs
+        .iter()
+        .all(|r| r.x[0].iter().all(|v| (0.95..=1.05).contains(v))));
+}
