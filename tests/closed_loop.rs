@@ -354,13 +354,21 @@ fn case_study_1_random_scenario_never_violates_a_bound_with_the_shipped_runs() {
         .clone();
     sim.scenarios = vec!["random_20".into()];
     let out = aro::control::simulate::simulate(&m, &sim, &|| {}).expect("simulates");
-    let aro = out.rows.iter().find(|r| r.controller == "cs1").expect("aro row");
+    let aro = out
+        .rows
+        .iter()
+        .find(|r| r.controller == "cs1")
+        .expect("aro row");
     assert!(aro.failure.is_none(), "{:?}", aro.failure);
     assert_eq!((aro.runs, aro.offline_solves), (20, 100));
     assert_eq!(aro.factors_outside_set, 0);
     assert_eq!(aro.runs_with_violation, 0, "{}", aro.largest_violation);
     // The runs start from different initial states in the initial-state set.
-    let trace = out.traces.iter().find(|t| t.controller == "cs1").expect("trace");
+    let trace = out
+        .traces
+        .iter()
+        .find(|t| t.controller == "cs1")
+        .expect("trace");
     let starts: std::collections::BTreeSet<u64> =
         trace.runs.iter().map(|r| r.x[0][0].to_bits()).collect();
     assert_eq!(starts.len(), 20);
@@ -368,4 +376,90 @@ fn case_study_1_random_scenario_never_violates_a_bound_with_the_shipped_runs() {
         .runs
         .iter()
         .all(|r| r.x[0].iter().all(|v| (0.95..=1.05).contains(v))));
+}
+
+#[test]
+fn derived_linearisation_equals_the_thesis_model_of_case_study_3() {
+    // Eq. (18) as the thesis writes it (`tank_linear`) against `linearize(tank, ...)`.
+    let (m, _, errors) = common::check_file(Path::new("models/cs3.aro"));
+    assert!(errors.is_empty());
+    let by = |n: &str| m.systems.iter().find(|s| s.name == n).expect(n);
+    let (given, derived) = (by("tank_linear"), by("tank_derived"));
+    for (g, d) in [
+        (&given.a, &derived.a),
+        (&given.b, &derived.b),
+        (&given.d, &derived.d),
+    ] {
+        assert_eq!((g.rows, g.cols), (d.rows, d.cols));
+        for (x, y) in g.data.iter().zip(&d.data) {
+            assert!((x - y).abs() <= 1e-12 * x.abs().max(1.0), "{x} against {y}");
+        }
+    }
+    let close = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| x == y || (x - y).abs() <= 1e-12 * x.abs().max(1e-3))
+    };
+    assert!(close(
+        &given.state_bounds.lower,
+        &derived.state_bounds.lower
+    ));
+    assert!(close(
+        &given.input_bounds.lower,
+        &derived.input_bounds.lower
+    ));
+    assert!(close(
+        &given.input_bounds.upper,
+        &derived.input_bounds.upper
+    ));
+    assert_eq!(given.sample_time, derived.sample_time);
+}
+
+#[test]
+fn linearize_matches_central_differences_of_a_nonlinear_plant() {
+    let text = "const tau = 10 s\n\
+                plant p {\n\
+                  state a = 1\n\
+                  state b = 2\n\
+                  input u\n\
+                  disturbance w\n\
+                  der(a) = (-a * a + u * b) / tau\n\
+                  der(b) = (sqrt(b) * a - exp(-b) + w / (1 + a^2)) / tau\n\
+                }\n\
+                system lin = linearize(p, state: [1.5, 2.5], input: [0.3], disturbance: [0.1], sample_time: 2 s)\n";
+    let (m, sources, errors) = common::check_text(Path::new("lin.aro"), text);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let aro::ir::PlantKind::Ode(plant) = &m.plants[0].plant else {
+        panic!("an ODE plant")
+    };
+    let sys = &m.systems[0];
+    let point = [1.5, 2.5, 0.3, 0.1];
+    let f = |slots: &[f64], i: usize| {
+        let mut s = slots.to_vec();
+        s.extend(plant.params.iter().map(|p| p.1));
+        aro::control::ode::eval(&plant.derivatives[i], &s)
+    };
+    let dt = 2.0;
+    for i in 0..2 {
+        for (j, (mat, col)) in [(&sys.a, 0), (&sys.a, 1), (&sys.b, 0), (&sys.d, 0)]
+            .into_iter()
+            .enumerate()
+        {
+            let h = 1e-6;
+            let (mut up, mut down) = (point, point);
+            up[j] += h;
+            down[j] -= h;
+            let fd = (f(&up, i) - f(&down, i)) / (2.0 * h);
+            let expect = f64::from(u8::from(j < 2 && i == j)) + dt * fd;
+            let got = mat.get(i, col);
+            assert!(
+                (got - expect).abs() < 1e-8,
+                "row {i}, slot {j}: {got} against {expect}"
+            );
+        }
+    }
 }

@@ -7,31 +7,7 @@ use crate::ir::{Expr, OdePlant};
 
 /// Evaluates a scalar plant expression at the slot values.
 pub fn eval(e: &Expr, slots: &[f64]) -> f64 {
-    match e {
-        Expr::Const { value } => value.data.first().copied().unwrap_or(0.0),
-        Expr::Var { var } | Expr::Elem { var, .. } => slots[*var],
-        Expr::ConstElem { values, .. } => values.first().copied().unwrap_or(0.0),
-        Expr::Binder { .. } => 0.0,
-        Expr::Neg { arg } => -eval(arg, slots),
-        Expr::Add { lhs, rhs } => eval(lhs, slots) + eval(rhs, slots),
-        Expr::Sub { lhs, rhs } => eval(lhs, slots) - eval(rhs, slots),
-        Expr::Mul { lhs, rhs } | Expr::ElemMul { lhs, rhs } => eval(lhs, slots) * eval(rhs, slots),
-        Expr::Div { lhs, rhs } | Expr::ElemDiv { lhs, rhs } => eval(lhs, slots) / eval(rhs, slots),
-        Expr::Pow { base, exp } => eval(base, slots).powf(*exp),
-        Expr::Call { func, args } => {
-            let a = args.first().map_or(0.0, |x| eval(x, slots));
-            match func.as_str() {
-                "sqrt" => a.sqrt(),
-                "exp" => a.exp(),
-                "log" => a.ln(),
-                "abs" => a.abs(),
-                "min" => a.min(args.get(1).map_or(a, |x| eval(x, slots))),
-                "max" => a.max(args.get(1).map_or(a, |x| eval(x, slots))),
-                _ => a,
-            }
-        }
-        Expr::Sum { body, .. } => eval(body, slots),
-    }
+    crate::ir::value_and_gradient(e, slots).0
 }
 
 /// Why an integration stopped.

@@ -557,3 +557,28 @@ pub(super) fn check_comparable(
     }
     true
 }
+
+/// One value per signal of an ODE plant (`[V0]`, in the signals' shared unit); `None` after an
+/// error. The signals of a part must share a unit to be given as one vector.
+pub(super) fn signal_values(
+    c: &mut Checker,
+    e: &Expr,
+    what: &str,
+    signals: &[crate::ir::Signal],
+) -> Option<Vec<f64>> {
+    let dim = signals.first().map_or(Dim::NONE, |s| s.dim);
+    if signals.iter().any(|s| s.dim != dim) {
+        c.error(
+            Error::new(
+                codes::DIMENSION,
+                format!(
+                    "the plant's signals for {what} have different units; give them in one unit"
+                ),
+                e.span,
+            )
+            .label("mixed units"),
+        );
+        return None;
+    }
+    c.vector_of(e, what, Some(signals.len()), &dim, true, None)
+}

@@ -362,24 +362,8 @@ fn operating_point(
             parts.push(vec![0.0; signals.len()]);
             continue;
         };
-        // One value per signal; the signals of a part share a unit when the part is given as one
-        // vector, so the first signal's unit is the one checked.
-        let dim = signals.first().map_or(Dim::NONE, |s| s.dim);
-        if signals.iter().any(|s| s.dim != dim) {
-            c.error(
-                Error::new(
-                    codes::DIMENSION,
-                    format!("the plant's signals for `{name}` have different units; give them in one unit"),
-                    e.span,
-                )
-                .label("mixed units"),
-            );
-            return Err(());
-        }
         let what = format!("`{name}`");
-        let v = c
-            .vector_of(e, &what, Some(signals.len()), &dim, true, None)
-            .ok_or(())?;
+        let v = super::signal_values(c, e, &what, signals).ok_or(())?;
         parts.push(v);
     }
     let disturbance = parts.pop().unwrap_or_default();

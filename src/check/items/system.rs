@@ -102,7 +102,141 @@ fn not_allowed(c: &mut Checker, s: &Stmt, what: &str) {
     c.error(Error::new(codes::STRUCTURE, format!("{what} cannot appear in a system"), s.span).label("not allowed in a system").note("a system declares `state`, `input` and `disturbance` signals, the matrices `A`, `B`, `D`, `sample_time`, and bounds"));
 }
 
+const LINEARIZE: crate::check::Signature = &[
+    ("plant", true),
+    ("state", true),
+    ("input", true),
+    ("disturbance", false),
+    ("sample_time", true),
+];
+
+/// `system s = linearize(plant, state:, input:, disturbance:, sample_time:)`: the ODE plant
+/// linearised at the operating point and discretised by forward Euler over the sampling time,
+/// in deviation variables: A = I + dt df/dx, B = dt df/du, D = dt df/dd, with the plant's bounds
+/// shifted by the operating point. The derivatives are exact (forward-mode differentiation of
+/// the right-hand sides as written). The operating point need not be a steady state; the
+/// residual dt f(x0, u0, d0) is left out of the model and shows up as model error.
+fn linearize(c: &mut Checker, d: &Decl) -> bool {
+    let Some((f, args, span)) = super::constructor(c, d, &["linearize"]) else {
+        return false;
+    };
+    let Some(b) = c.bind(f, args, LINEARIZE, span) else {
+        return false;
+    };
+    let Some(pname) = b
+        .get("plant")
+        .and_then(|e| c.expect_ref(e, crate::syntax::ast::DeclKind::Plant))
+    else {
+        return false;
+    };
+    let Some(plant) = c.model.plants.iter().find(|p| p.name == pname).cloned() else {
+        return false;
+    };
+    let crate::ir::PlantKind::Ode(o) = &plant.plant else {
+        c.error(
+            Error::new(
+                codes::VALUE,
+                format!("plant `{pname}` is already linear"),
+                b.get("plant").map_or(span, |e| e.span),
+            )
+            .label("`linearize` takes an ODE plant")
+            .secondary(plant.span, "declared here"),
+        );
+        return false;
+    };
+    let x0 = b
+        .get("state")
+        .and_then(|e| super::signal_values(c, e, "`state`", &o.states));
+    let u0 = b
+        .get("input")
+        .and_then(|e| super::signal_values(c, e, "`input`", &o.inputs));
+    let d0 = match b.get("disturbance") {
+        Some(e) => super::signal_values(c, e, "`disturbance`", &o.disturbances),
+        None => Some(vec![0.0; o.disturbances.len()]),
+    };
+    let dt = b
+        .get("sample_time")
+        .and_then(|e| c.scalar_of(e, "`sample_time`", &Dim::base(2), false));
+    let (Some(x0), Some(u0), Some(d0), Some(dt)) = (x0, u0, d0, dt) else {
+        return false;
+    };
+    if dt <= 0.0 {
+        c.error(
+            Error::new(codes::VALUE, "`sample_time` must be positive", span).label("not positive"),
+        );
+        return false;
+    }
+    let mut slots: Vec<f64> = x0.iter().chain(&u0).chain(&d0).copied().collect();
+    slots.extend(o.params.iter().map(|p| p.1));
+    let (nx, nu, nd) = (x0.len(), u0.len(), d0.len());
+    let mut a = Matrix::filled(nx, nx, 0.0);
+    let mut bm = Matrix::filled(nx, nu, 0.0);
+    let mut dm = Matrix::filled(nx, nd, 0.0);
+    for (i, rhs) in o.derivatives.iter().enumerate() {
+        let (v, g) = crate::ir::value_and_gradient(rhs, &slots);
+        if !v.is_finite() || g.iter().any(|x| !x.is_finite()) {
+            c.error(
+                Error::new(
+                    codes::VALUE,
+                    format!(
+                        "the right-hand side of `{}` cannot be differentiated at the operating point",
+                        o.states[i].name
+                    ),
+                    span,
+                )
+                .label("not finite there")
+                .secondary(plant.span, "in this plant"),
+            );
+            return false;
+        }
+        for j in 0..nx {
+            a.data[i * nx + j] = f64::from(u8::from(i == j)) + dt * g[j];
+        }
+        for j in 0..nu {
+            bm.data[i * nu + j] = dt * g[nx + j];
+        }
+        for j in 0..nd {
+            dm.data[i * nd + j] = dt * g[nx + nu + j];
+        }
+    }
+    let signal = |sigs: &[Signal], fallback: &str| -> Signal {
+        let first = sigs.first();
+        Signal {
+            name: if sigs.len() == 1 {
+                sigs[0].name.clone()
+            } else {
+                fallback.to_string()
+            },
+            size: sigs.len(),
+            unit: first.map_or_else(|| "1".to_string(), |s| s.unit.clone()),
+            dim: first.map_or(Dim::NONE, |s| s.dim),
+            span: first.map_or(plant.span, |s| s.span),
+        }
+    };
+    let shift = |bd: &Bounds, by: &[f64]| Bounds {
+        lower: bd.lower.iter().zip(by).map(|(l, o)| l - o).collect(),
+        upper: bd.upper.iter().zip(by).map(|(u, o)| u - o).collect(),
+    };
+    c.model.systems.push(System {
+        name: d.name.name.clone(),
+        states: signal(&o.states, "x"),
+        inputs: signal(&o.inputs, "u"),
+        disturbances: signal(&o.disturbances, "d"),
+        a,
+        b: bm,
+        d: dm,
+        state_bounds: shift(&o.state_bounds, &x0),
+        input_bounds: shift(&o.input_bounds, &u0),
+        sample_time: Some(dt),
+        span: d.name.span,
+    });
+    true
+}
+
 pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
+    if matches!(d.body, DeclBody::Expr(_)) {
+        return linearize(c, d);
+    }
     let DeclBody::Block(stmts) = &d.body else {
         c.error(
             Error::new(
