@@ -644,6 +644,9 @@ pub enum ScenarioKind {
 pub struct Scenario {
     pub name: String,
     pub scenario: ScenarioKind,
+    /// The unit of a constant disturbance or of the set-points (dimensionless otherwise).
+    #[serde(skip)]
+    pub dim: Dim,
     #[serde(skip)]
     pub span: Span,
 }

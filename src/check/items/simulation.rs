@@ -2,6 +2,7 @@
 //! simulations.
 
 use super::constructor;
+use crate::check::eval::plural;
 use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
 use crate::ir::{
@@ -42,6 +43,7 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
     ) else {
         return false;
     };
+    let mut dim = Dim::NONE;
     let scenario = match f.name.as_str() {
         "nominal" => {
             if c.bind(f, args, &[], span).is_none() {
@@ -53,12 +55,16 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
             let Some(b) = c.bind(f, args, CONSTANT, span) else {
                 return false;
             };
-            let Some(value) = b
-                .get("value")
-                .and_then(|e| c.vector_of(e, "`value`", None, &Dim::NONE, false, None))
-            else {
+            // In the unit of the plant's disturbances, checked by the simulations that use it.
+            let Some((value, d)) = b.get("value").and_then(|e| {
+                let n = c.num(e)?;
+                let d = n.dim;
+                c.vector_from(n, e.span, "`value`", None, &d, true, None)
+                    .map(|v| (v, d))
+            }) else {
                 return false;
             };
+            dim = d;
             ScenarioKind::Constant { value }
         }
         "switching" => {
@@ -91,6 +97,9 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
             let te = b.get("times");
             let times = te.and_then(|e| c.vector_of(e, "`times`", None, &Dim::NONE, false, None));
             let values = b.get("values").and_then(|e| c.num(e));
+            if let Some(v) = &values {
+                dim = v.dim;
+            }
             let (Some(times), Some(values), Some(te)) = (times, values, te) else {
                 return false;
             };
@@ -140,6 +149,7 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
     c.model.scenarios.push(Scenario {
         name: d.name.name.clone(),
         scenario,
+        dim,
         span: d.name.span,
     });
     true
@@ -260,6 +270,62 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
         let Some(sc) = c.model.scenarios.iter().find(|s| s.name == *name).cloned() else {
             continue;
         };
+        let sc_span = b.get(scenario_arg).map_or(span, |e| e.span);
+        // Units: a constant disturbance in the plant's, set-points in the controllers' states'.
+        let wanted = match &sc.scenario {
+            ScenarioKind::Constant { .. } => Some((
+                match &p.plant {
+                    PlantKind::Ode(o) => o.disturbances.first().map_or(Dim::NONE, |s| s.dim),
+                    PlantKind::Linear { .. } => Dim::NONE,
+                },
+                format!("the disturbances of plant `{plant}`"),
+            )),
+            ScenarioKind::Setpoints { .. } => controllers
+                .iter()
+                .filter_map(|n| c.model.controllers.iter().find(|k| k.name == *n))
+                .filter_map(|k| c.model.systems.iter().find(|s| s.name == k.system))
+                .map(|s| (s.states.dim, format!("the states of system `{}`", s.name)))
+                .next(),
+            _ => None,
+        };
+        if let Some((want, what)) = wanted {
+            if want != sc.dim {
+                c.error(
+                    Error::new(
+                        codes::DIMENSION,
+                        format!(
+                            "scenario `{name}` is in {} but {what} are in {}",
+                            sc.dim, want
+                        ),
+                        sc_span,
+                    )
+                    .label("units differ")
+                    .secondary(sc.span, format!("in {}", sc.dim)),
+                );
+                ok = false;
+            }
+        }
+        if let ScenarioKind::Setpoints { values, .. } = &sc.scenario {
+            if values.cols != pn {
+                c.error(
+                    Error::new(
+                        codes::SHAPE,
+                        format!(
+                            "scenario `{name}` gives set-points of {} but plant `{plant}` has {}",
+                            plural(values.cols, "state"),
+                            plural(pn, "state")
+                        ),
+                        sc_span,
+                    )
+                    .label("sizes differ")
+                    .secondary(
+                        sc.span,
+                        format!("{} per set-point", plural(values.cols, "value")),
+                    ),
+                );
+                ok = false;
+            }
+        }
         if let ScenarioKind::Constant { value } = &sc.scenario {
             if value.len() != pd && value.len() != 1 {
                 c.error(
