@@ -261,14 +261,7 @@ fn tank_plant_integrates_to_the_implicit_closed_form() {
 #[test]
 fn case_study_3_holds_its_bounds_on_the_nonlinear_tank_in_every_random_run() {
     // Figure 7: 20 random F_h sequences on the ODE plant, controllers in deviation variables.
-    let (m, _, errors) = common::check_file(Path::new("models/cs3.aro"));
-    assert!(errors.is_empty());
-    let sim = m
-        .simulations
-        .iter()
-        .find(|s| s.name == "figure7")
-        .expect("figure7");
-    let out = aro::control::simulate::simulate(&m, sim, &|| {}).expect("simulates");
+    let (_, out) = common::simulate_shipped("models/cs3.aro", "figure7");
     let aro = out
         .rows
         .iter()
@@ -303,14 +296,7 @@ fn case_study_3_holds_its_bounds_on_the_nonlinear_tank_in_every_random_run() {
 #[test]
 fn set_point_changes_are_tracked_by_the_online_mpc_on_the_tank() {
     // Figure 8: set-points 1.5, 1.7 and 2.2 m^3 from intervals 0, 30 and 60.
-    let (m, _, errors) = common::check_file(Path::new("models/cs3.aro"));
-    assert!(errors.is_empty());
-    let sim = m
-        .simulations
-        .iter()
-        .find(|s| s.name == "figure8")
-        .expect("figure8");
-    let out = aro::control::simulate::simulate(&m, sim, &|| {}).expect("simulates");
+    let (_, out) = common::simulate_shipped("models/cs3.aro", "figure8");
     let mpc = out
         .traces
         .iter()

@@ -86,6 +86,21 @@ pub struct Trajectory {
     pub online_seconds: f64,
 }
 
+impl Trajectory {
+    /// A trajectory at its initial state, before any interval.
+    pub fn start(x0: &[f64]) -> Trajectory {
+        Trajectory {
+            x: vec![x0.to_vec()],
+            u: vec![],
+            xi: vec![],
+            outside_set: vec![],
+            solves: 0,
+            offline_seconds: 0.0,
+            online_seconds: 0.0,
+        }
+    }
+}
+
 /// Least squares `min ||M x - b||` by the normal equations (M has full column rank).
 pub fn lstsq(m: &Matrix, b: &[f64]) -> Vec<f64> {
     let n = m.cols;
@@ -191,15 +206,7 @@ pub fn run_aro_tracking(
     mode: Dualisation,
     references: &[(usize, Vec<f64>)],
 ) -> Result<Trajectory, String> {
-    let mut tr = Trajectory {
-        x: vec![x0.to_vec()],
-        u: vec![],
-        xi: vec![],
-        outside_set: vec![],
-        solves: 0,
-        offline_seconds: 0.0,
-        online_seconds: 0.0,
-    };
+    let mut tr = Trajectory::start(x0);
     let dphi1 = sys.d.matmul(&bf.phi1);
     let mut x_nom = bf.x_nominal.clone();
     let mut x = x0.to_vec();
@@ -303,15 +310,7 @@ pub fn run_mpc(
     steps: usize,
     references: &[(usize, Vec<f64>)],
 ) -> Result<Trajectory, String> {
-    let mut tr = Trajectory {
-        x: vec![x0.to_vec()],
-        u: vec![],
-        xi: vec![],
-        outside_set: vec![],
-        solves: 0,
-        offline_seconds: 0.0,
-        online_seconds: 0.0,
-    };
+    let mut tr = Trajectory::start(x0);
     let mut ctl = ctl.clone();
     let build = |c: &Controller| {
         OnlineMpc::new(sys, c).ok_or_else(|| "the online MPC could not be set up".to_string())

@@ -45,3 +45,21 @@ pub fn aro_files(dir: &str) -> Vec<PathBuf> {
     v.sort();
     v
 }
+
+/// Checks a shipped model and runs its simulation `name`.
+pub fn simulate_shipped(path: &str, name: &str) -> (Model, aro::control::simulate::Outcome) {
+    let (m, sources, errors) = check_file(Path::new(path));
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let sim = m
+        .simulations
+        .iter()
+        .find(|s| s.name == name)
+        .unwrap_or_else(|| panic!("simulation {name} in {path}"))
+        .clone();
+    let out = aro::control::simulate::simulate(&m, &sim, &|| {}).expect("simulates");
+    (m, out)
+}
