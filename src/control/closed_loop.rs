@@ -82,6 +82,8 @@ pub struct Trajectory {
     /// Intervals whose realised factor lay outside its set: the guarantee did not hold there.
     pub outside_set: Vec<usize>,
     pub solves: usize,
+    /// Online MPC: intervals whose QP had no solution, where the last plan was applied.
+    pub unsolved: usize,
     pub offline_seconds: f64,
     pub online_seconds: f64,
 }
@@ -95,6 +97,7 @@ impl Trajectory {
             xi: vec![],
             outside_set: vec![],
             solves: 0,
+            unsolved: 0,
             offline_seconds: 0.0,
             online_seconds: 0.0,
         }
@@ -328,9 +331,11 @@ pub fn run_mpc(
                 tr.offline_seconds += t0.elapsed().as_secs_f64();
             }
         }
+        let before = mpc.infeasible_steps;
         let (u, t) = mpc.input(&x);
         tr.online_seconds += t;
         tr.solves += 1;
+        tr.unsolved += mpc.infeasible_steps - before;
         let d = dist.get(k).map_or(&[][..], |d| &d[..]);
         x = plant.step(&x, &u, d)?;
         tr.u.push(u);

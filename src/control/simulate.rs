@@ -142,6 +142,8 @@ pub struct Row {
     pub largest_violation: f64,
     /// Realised factors outside their sets (aro-MPC only): the guarantee did not apply there.
     pub factors_outside_set: usize,
+    /// Online MPC: intervals whose QP had no solution (the last plan was applied).
+    pub unsolved_qps: usize,
     /// Counterpart solves (aro-MPC) or QP builds (online MPC) over all runs.
     pub offline_solves: usize,
     pub offline_seconds: f64,
@@ -360,6 +362,7 @@ fn evaluate(
         intervals_with_violation: 0,
         largest_violation: 0.0,
         factors_outside_set: 0,
+        unsolved_qps: 0,
         offline_solves: 0,
         offline_seconds: 0.0,
         online_seconds: 0.0,
@@ -405,6 +408,7 @@ fn evaluate(
         row.intervals_with_violation += cnt;
         row.largest_violation = row.largest_violation.max(worst);
         row.factors_outside_set += tr.outside_set.len();
+        row.unsolved_qps += tr.unsolved;
         row.offline_seconds += tr.offline_seconds;
         row.online_seconds += tr.online_seconds;
         row.offline_solves += if ctl.kind == ControllerKind::AroMpc {
@@ -556,11 +560,11 @@ pub fn markdown(rows: &[Row]) -> String {
     if sweep {
         s.push_str(" M |");
     }
-    s.push_str(" runs | PM (mean) | runs with a violation | intervals with a violation | largest violation | factors outside their set | offline CPU (s) | online CPU (s) |\n|---|---|");
+    s.push_str(" runs | PM (mean) | runs with a violation | intervals with a violation | largest violation | factors outside their set | QPs without solution | offline CPU (s) | online CPU (s) |\n|---|---|");
     if sweep {
         s.push_str("---|");
     }
-    s.push_str("---|---|---|---|---|---|---|---|\n");
+    s.push_str("---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         s.push_str(&format!("| {} | {} |", r.scenario, r.controller));
         if let Some(h) = r.horizon {
@@ -569,17 +573,18 @@ pub fn markdown(rows: &[Row]) -> String {
         if let Some(f) = &r.failure {
             // The first line; the JSON keeps the whole message.
             let f = f.lines().next().unwrap_or_default().trim();
-            s.push_str(&format!(" {} | failed: {f} | | | | | | |\n", r.runs));
+            s.push_str(&format!(" {} | failed: {f} | | | | | | | |\n", r.runs));
             continue;
         }
         s.push_str(&format!(
-            " {} | {:.3} | {} | {} | {:.2e} | {} | {:.3} | {:.4} |\n",
+            " {} | {:.3} | {} | {} | {:.2e} | {} | {} | {:.3} | {:.4} |\n",
             r.runs,
             r.pm,
             r.runs_with_violation,
             r.intervals_with_violation,
             r.largest_violation,
             r.factors_outside_set,
+            r.unsolved_qps,
             r.offline_seconds,
             r.online_seconds
         ));
