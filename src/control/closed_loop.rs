@@ -84,6 +84,8 @@ pub struct Trajectory {
     pub solves: usize,
     /// Online MPC: intervals whose QP had no solution, where the last plan was applied.
     pub unsolved: usize,
+    /// Online MPC: times the QP was built (once, and at each set-point change).
+    pub builds: usize,
     pub offline_seconds: f64,
     pub online_seconds: f64,
 }
@@ -98,6 +100,7 @@ impl Trajectory {
             outside_set: vec![],
             solves: 0,
             unsolved: 0,
+            builds: 0,
             offline_seconds: 0.0,
             online_seconds: 0.0,
         }
@@ -315,12 +318,16 @@ pub fn run_mpc(
 ) -> Result<Trajectory, String> {
     let mut tr = Trajectory::start(x0);
     let mut ctl = ctl.clone();
+    if let Some((_, r)) = references.iter().find(|(t, _)| *t == 0) {
+        ctl.r = r.clone();
+    }
     let build = |c: &Controller| {
         OnlineMpc::new(sys, c).ok_or_else(|| "the online MPC could not be set up".to_string())
     };
     let t0 = std::time::Instant::now();
     let mut mpc = build(&ctl)?;
     tr.offline_seconds += t0.elapsed().as_secs_f64();
+    tr.builds += 1;
     let mut x = x0.to_vec();
     for k in 0..steps {
         if let Some((_, r)) = references.iter().find(|(t, _)| *t == k) {
@@ -329,6 +336,7 @@ pub fn run_mpc(
                 let t0 = std::time::Instant::now();
                 mpc = build(&ctl)?;
                 tr.offline_seconds += t0.elapsed().as_secs_f64();
+                tr.builds += 1;
             }
         }
         let before = mpc.infeasible_steps;

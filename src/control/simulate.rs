@@ -414,7 +414,7 @@ fn evaluate(
         row.offline_solves += if ctl.kind == ControllerKind::AroMpc {
             tr.solves
         } else {
-            1 + run.references.len().saturating_sub(1)
+            tr.builds
         };
         let mut tr = tr;
         for x in &mut tr.x {
