@@ -465,10 +465,19 @@ pub fn simulate(
         .filter_map(|c| model.controllers.iter().find(|k| k.name == *c))
         .find_map(|c| bounded_factor(model, c));
     let n = st.state_bounds.lower.len();
-    let (x_nom, x_lo, x_hi) = match &first_set {
+    let (mut x_nom, x_lo, x_hi) = match &first_set {
         Some(bf) => (bf.x_nominal.clone(), bf.x_lower.clone(), bf.x_upper.clone()),
         None => (vec![0.0; n], vec![0.0; n], vec![0.0; n]),
     };
+    // An ODE plant starts where it says; in the controllers' coordinates.
+    if let PlantSetting::Ode(o) = &st.kind {
+        x_nom = o
+            .initial
+            .iter()
+            .zip(&st.op.state)
+            .map(|(x, o)| x - o)
+            .collect();
+    }
     let horizons: Vec<Option<usize>> = match &sim.kind {
         SimulationKind::ClosedLoop => vec![None],
         SimulationKind::HorizonSweep { horizons } => horizons.iter().map(|h| Some(*h)).collect(),
