@@ -106,8 +106,14 @@ fn assemble(p: &ConicProgram) -> Assembled {
     (pm, q, a, b, cones)
 }
 
+/// Clarabel's settings. Iterative refinement stops after two steps instead of ten: on the
+/// shipped models the certificates and optima are unchanged (largest violations 1e-10 to 1e-9,
+/// objectives equal to 1e-11), and case studies 1 and 2 (M = 50) solve about 4 % and 3 %
+/// faster (`aro bench`, three alternating runs of each build: 2.10 s to 2.02 s and 2.71 s to
+/// 2.64 s).
 fn settings(opts: &SolverOptions) -> clarabel::solver::DefaultSettings<f64> {
     DefaultSettingsBuilder::default()
+        .iterative_refinement_max_iter(2)
         .verbose(false)
         .tol_gap_abs(opts.tolerance)
         .tol_gap_rel(opts.tolerance)
