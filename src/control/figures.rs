@@ -243,6 +243,25 @@ fn signal_panel(out: &Outcome, traces: &[(usize, &Trace)], sig: Signal) -> Panel
     }
 }
 
+/// The state and interval where any run of any trace comes closest to (or furthest past) a
+/// finite state bound.
+fn closest_approach(out: &Outcome, traces: &[(usize, &Trace)]) -> Option<(usize, usize)> {
+    let mut best: Option<(f64, usize, usize)> = None;
+    for (_, t) in traces {
+        for r in &t.runs {
+            for (k, x) in r.x.iter().enumerate() {
+                for (n, v) in x.iter().enumerate() {
+                    let margin = (v - out.state_bounds.lower[n]).min(out.state_bounds.upper[n] - v);
+                    if margin.is_finite() && best.is_none_or(|b| margin < b.0) {
+                        best = Some((margin, n, k));
+                    }
+                }
+            }
+        }
+    }
+    best.map(|b| (b.1, b.2))
+}
+
 /// One figure per scenario of a closed-loop simulation: `(file stem, SVG)`. With several runs
 /// per controller each controller gets its own column (as the thesis's Figures 5 and 7 do);
 /// with one run the controllers share each panel.
@@ -280,7 +299,7 @@ pub fn trajectories(sim: &str, out: &Outcome) -> Result<Vec<(String, String)>, S
                 .unwrap_or(0);
             signals.extend((0..nf).map(Signal::Factor));
         }
-        let rows: Vec<Vec<Panel>> = signals
+        let mut rows: Vec<Vec<Panel>> = signals
             .iter()
             .map(|sig| {
                 columns
@@ -290,6 +309,30 @@ pub fn trajectories(sim: &str, out: &Outcome) -> Result<Vec<(String, String)>, S
                     .collect()
             })
             .collect();
+        // With several runs, a close-up of the closest approach of any state to its bound (the
+        // thesis's Figure 5a enlarges intervals 3 to 10 for the same reason).
+        if let Some((n, k)) = closest_approach(out, &traces).filter(|_| runs > 1) {
+            let (lo, hi) = (k.saturating_sub(4), k + 4);
+            rows.push(
+                columns
+                    .iter()
+                    .map(|col| {
+                        let mut p = signal_panel(out, col, Signal::State(n));
+                        p.title = format!(
+                            "{}, intervals {lo} to {hi} (closest approach to a bound)",
+                            p.title
+                        );
+                        let keep = |q: &(f64, f64)| q.0 >= lo as f64 && q.0 <= hi as f64;
+                        for l in &mut p.lines {
+                            l.2.retain(keep);
+                        }
+                        // The set-point would set the scale; the bound is what matters here.
+                        p.reference = None;
+                        p
+                    })
+                    .collect(),
+            );
+        }
         let title = format!(
             "{sim}: scenario {sc} ({runs} run{})",
             if runs == 1 { "" } else { "s" }
