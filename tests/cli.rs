@@ -80,6 +80,11 @@ fn run_writes_tables_and_figures_of_every_simulation() {
             assert!(text.starts_with("<svg") && text.contains("polyline"), "{f}");
         }
     }
+    let fig7 = std::fs::read_to_string(dir.join("figure7_random_20.svg")).expect("figure");
+    assert!(
+        fig7.contains("closest approach to a bound"),
+        "multi-run figures enlarge the closest approach"
+    );
     let table = std::fs::read_to_string(dir.join("figure7.md")).expect("table");
     assert!(table.contains("| random_20 | cs3 | 20 |"), "{table}");
     let _ = std::fs::remove_dir_all(&dir);
