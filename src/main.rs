@@ -484,8 +484,7 @@ fn solve_cmd(
             Err(e) => return lower_error(&e, sources),
         };
         let t0 = std::time::Instant::now();
-        let cp = pp.program.lower(mode);
-        let sol = aro::conic::solve(&cp, &aro::conic::SolverOptions::default());
+        let (cp, sol) = pp.solve(mode);
         let report = aro::control::aro_mpc::SolveReport {
             size: cp.size(),
             status: sol.status,

@@ -519,8 +519,7 @@ fn shipped_robust_models_certify() {
         }
         for p in &m.problems {
             let pp = aro::robust::problem::lower_problem(&m, p).expect("lowers");
-            let cp = pp.program.lower(Dualisation::Compact);
-            let sol = conic::solve(&cp, &SolverOptions::default());
+            let (_, sol) = pp.solve(Dualisation::Compact);
             assert_eq!(sol.status, SolveStatus::Optimal);
             let c =
                 certify::certify(&pp.program, &sol.x[..pp.program.vars.len()]).expect("certifies");
