@@ -805,8 +805,8 @@ fn split_terms<'e>(e: &'e Expr, k: f64, out: &mut Vec<(f64, &'e Expr)>) {
 impl ProblemProgram {
     /// Lowers with `mode` and solves. General problems are small, and their worst-case
     /// epigraph rows carry objective-sized values, so they are solved to a tolerance of 1e-10:
-    /// at Clarabel's 1e-8 the planning model's certificate came within 1e-9 of the 1e-7 that
-    /// `aro certify` allows (9.9e-8); at 1e-10 it is 6e-10.
+    /// at 1e-8 the planning model's largest certified violation was 9.9e-8, next to the 1e-7
+    /// that `aro certify` allows; at 1e-10 it is 6e-10.
     pub fn solve(
         &self,
         mode: super::Dualisation,
