@@ -505,6 +505,7 @@ impl AroMpc {
             .collect();
         let mut total = SolveReport::empty();
         let mut rounds = 0;
+        let mut last_violated = None;
         let (x, cp) = loop {
             rounds += 1;
             let cp = self.program.lower_rows(mode, Some(&active));
@@ -525,7 +526,13 @@ impl AroMpc {
                     })
                 }
             }
-            if !activate_violated(&self.program, &sol.x[..nz], &sets, &mut active) {
+            if !activate_violated(
+                &self.program,
+                &sol.x[..nz],
+                &sets,
+                &mut active,
+                &mut last_violated,
+            ) {
                 break (sol.x, cp);
             }
         };
@@ -539,6 +546,8 @@ impl AroMpc {
             let mut tb = SolveReport::empty();
             let mut rounds = 0;
             let mut cp = cp;
+            // The tie-break's rounds are judged on their own.
+            last_violated = None;
             loop {
                 rounds += 1;
                 self.fix_intercepts(&mut cp, &first);
@@ -553,7 +562,13 @@ impl AroMpc {
                     break;
                 }
                 x = sol2.x;
-                if !activate_violated(&self.program, &x[..nz], &sets, &mut active) {
+                if !activate_violated(
+                    &self.program,
+                    &x[..nz],
+                    &sets,
+                    &mut active,
+                    &mut last_violated,
+                ) {
                     break;
                 }
                 cp = self.program.lower_rows(mode, Some(&active));
@@ -606,13 +621,16 @@ impl AroMpc {
 /// Marks every inactive inequality row violated at `z`, and the rows of the same bound within
 /// a few steps of it (bounds tend to be active over runs of steps, so this saves rounds);
 /// `true` if any row was violated. When a quarter or more of the inactive rows are violated at
-/// once, or a third of all rows would be active, every row is activated: generation then
-/// costs more rounds than it saves.
+/// once, or a third of all rows would be active, or more rows are violated than in the previous
+/// round (`last`: the relaxation keeps uncovering rows), every row is activated: generation
+/// then costs more rounds than it saves. Case study 1 (M = 50) violates 12, then 36 rows and
+/// ends with all 200 active; case study 2 violates 6, 4, then none and keeps 33 of 1,000.
 fn activate_violated(
     prog: &RobustProgram,
     z: &[f64],
     sets: &[StageSet],
     active: &mut [bool],
+    last: &mut Option<usize>,
 ) -> bool {
     const WINDOW: usize = 3;
     let v = prog.row_violations(z, sets);
@@ -622,8 +640,10 @@ fn activate_violated(
         .collect();
     let rows = prog.rows.iter().filter(|r| r.kind == RowKind::Le).count();
     let active_le = rows - inactive;
+    let growing = last.is_some_and(|l| violated.len() > l);
+    *last = Some(violated.len());
     if !violated.is_empty()
-        && (violated.len() * 4 >= inactive || (active_le + violated.len()) * 3 >= rows)
+        && (violated.len() * 4 >= inactive || (active_le + violated.len()) * 3 >= rows || growing)
     {
         active.iter_mut().for_each(|a| *a = true);
         return true;
