@@ -494,6 +494,7 @@ fn solve_cmd(
             tie_break: None,
             solves: 1,
             rounds: 1,
+            regrown: 0,
         };
         match sol.status {
             aro::conic::SolveStatus::Optimal | aro::conic::SolveStatus::AlmostOptimal => {

@@ -304,25 +304,58 @@ fn compact_and_polyhedral_dualisations_agree_on_case_study_1() {
 
 #[test]
 fn row_generation_reaches_the_full_optimum() {
-    for objective in ["nominal", "expected"] {
-        let a = cs1(20, objective, 3.0, 0.1);
+    // (M, objective, input bound, alpha); alpha = 0.2 at M = 10 makes the first relaxation's
+    // intercepts impossible to make robust, so the relaxation has to grow.
+    for (m, objective, umax, alpha) in [
+        (20, "nominal", 3.0, 0.1),
+        (20, "expected", 3.0, 0.1),
+        (10, "nominal", 10.0, 0.2),
+        (50, "nominal", 10.0, 0.05),
+    ] {
+        let a = cs1(m, objective, umax, alpha);
         let (_, z_full, full) = a
             .solve_with(Dualisation::Compact, Some(false))
             .expect("solves whole");
         let (_, z_gen, generated) = a
             .solve_with(Dualisation::Compact, Some(true))
             .expect("solves by rows");
+        let case = format!("M = {m}, {objective}, alpha = {alpha}");
         assert!(
             generated.rounds > 1,
-            "{objective}: row generation ran {} round(s)",
+            "{case}: row generation ran {} round(s)",
             generated.rounds
         );
+        if alpha == 0.2 {
+            assert!(generated.regrown > 0, "{case}: the relaxation never grew");
+        }
         assert!(
             rel(full.objective, generated.objective) < 1e-6,
-            "{objective}: whole {} against by rows {}",
+            "{case}: whole {} against by rows {}",
             full.objective,
             generated.objective
         );
+        // The tie-break has one optimum (strictly convex in the slopes of the inputs, which
+        // fix those of the states): the same laws either way.
+        if objective == "nominal" {
+            let (tf, tg) = (
+                full.tie_break.as_ref().expect("tie-break").objective,
+                generated.tie_break.as_ref().expect("tie-break").objective,
+            );
+            assert!(
+                rel(tf, tg) < 1e-5,
+                "{case}: tie-break whole {tf} against by rows {tg}"
+            );
+            let gap = z_full
+                .iter()
+                .zip(&z_gen)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            let scale = z_full.iter().map(|a| a.abs()).fold(1.0, f64::max);
+            assert!(
+                gap <= 1e-3 * scale,
+                "{case}: laws differ by {gap} (scale {scale})"
+            );
+        }
         for z in [&z_full, &z_gen] {
             assert!(
                 certify::certify(&a.program, z)

@@ -75,6 +75,9 @@ pub struct SolveReport {
     /// Conic solves behind this report, and row-generation rounds.
     pub solves: usize,
     pub rounds: usize,
+    /// Times the relaxation of a nominal objective grew because no robust slopes existed for
+    /// its intercepts.
+    pub regrown: usize,
 }
 
 #[derive(Clone, Debug)]
@@ -481,22 +484,34 @@ impl AroMpc {
         self.solve_with(mode, None)
     }
 
-    /// As [`AroMpc::solve`], forcing row generation on or off (`None`: by size).
+    /// As [`AroMpc::solve`], forcing row generation on or off (`None`: on).
     pub fn solve_with(
         &self,
         mode: Dualisation,
         row_generation: Option<bool>,
     ) -> Result<(ControlLaws, Vec<f64>, SolveReport), AroError> {
+        let generate = row_generation.unwrap_or(true);
+        let (z, report) = if generate && self.objective == ObjectiveKind::Nominal {
+            self.solve_nominal_by_rows(mode)?
+        } else {
+            self.solve_by_rounds(mode, generate)?
+        };
+        Ok((ControlLaws::from_solution(self, &z), z, report))
+    }
+
+    /// Row generation for objectives that determine the slopes (and the whole counterpart when
+    /// `generate` is off): the equalities always, the robust inequalities once violated. Each
+    /// round adds every row the primal-side check finds violated, so the last round's solution
+    /// is optimal for the full counterpart (a relaxation's optimum that is feasible for every
+    /// row). A nominal objective then gets its tie-break on the rows of the last round.
+    fn solve_by_rounds(
+        &self,
+        mode: Dualisation,
+        generate: bool,
+    ) -> Result<(Vec<f64>, SolveReport), AroError> {
         let opts = SolverOptions::default();
         let nz = self.program.vars.len();
         let sets = self.program.compact_sets();
-        // Row generation: the equalities always, the robust inequalities once violated. Each
-        // round adds every row the primal-side check finds violated, so the last round's
-        // solution is optimal for the full counterpart (a relaxation's optimum that is
-        // feasible for every row).
-        // Row generation pays off when few robust rows end up active (case study 2: ten times
-        // faster); when many do, `activate_violated` falls back to the whole counterpart.
-        let generate = row_generation.unwrap_or(true);
         let mut active: Vec<bool> = self
             .program
             .rows
@@ -504,80 +519,208 @@ impl AroMpc {
             .map(|r| r.kind == RowKind::Eq || !generate)
             .collect();
         let mut total = SolveReport::empty();
-        let mut rounds = 0;
         let mut last_violated = None;
         let (x, cp) = loop {
-            rounds += 1;
+            total.rounds += 1;
             let cp = self.program.lower_rows(mode, Some(&active));
             let sol = conic::solve(&cp, &opts);
             total.add(&cp, &sol);
-            match sol.status {
-                SolveStatus::Optimal | SolveStatus::AlmostOptimal => {}
-                SolveStatus::Infeasible => {
-                    let culprits = culprits(&cp, &sol.z);
-                    return Err(AroError::Infeasible {
-                        culprits,
-                        report: Box::new(total),
-                    });
-                }
-                _ => {
-                    return Err(AroError::Failed {
-                        report: Box::new(total),
-                    })
-                }
-            }
+            check_status(&cp, &sol, &total)?;
             if !activate_violated(
                 &self.program,
                 &sol.x[..nz],
                 &sets,
                 &mut active,
                 &mut last_violated,
+                true,
             ) {
                 break (sol.x, cp);
             }
         };
-        total.rounds = rounds;
         let mut x = x;
         if self.objective == ObjectiveKind::Nominal {
-            // The nominal cost involves only the intercepts; with q > 0 and w > 0 its optimal
-            // intercepts are unique, so the tie-break fixes them and picks the smallest
-            // weighted slopes among the laws that stay robust with them.
             let first = x.clone();
-            let mut tb = SolveReport::empty();
-            let mut rounds = 0;
-            let mut cp = cp;
-            // The tie-break's rounds are judged on their own.
-            last_violated = None;
-            loop {
-                rounds += 1;
-                self.fix_intercepts(&mut cp, &first);
-                let sol2 = conic::solve(&cp, &opts);
-                tb.add(&cp, &sol2);
-                if !matches!(
-                    sol2.status,
-                    SolveStatus::Optimal | SolveStatus::AlmostOptimal
-                ) {
-                    // Keep the first solve's laws, which are robust.
-                    x = first.clone();
-                    break;
-                }
-                x = sol2.x;
-                if !activate_violated(
-                    &self.program,
-                    &x[..nz],
-                    &sets,
-                    &mut active,
-                    &mut last_violated,
-                ) {
-                    break;
-                }
-                cp = self.program.lower_rows(mode, Some(&active));
-            }
-            tb.rounds = rounds;
+            let (tb, slopes) = self.tie_break(mode, cp, &first, &mut active, &sets);
             total.tie_break = Some(Box::new(tb));
+            x = slopes.unwrap_or(first);
         }
-        let z = x[..nz].to_vec();
-        Ok((ControlLaws::from_solution(self, &z), z, total))
+        Ok((x[..nz].to_vec(), total))
+    }
+
+    /// Row generation for the nominal objective. The nominal cost involves only the
+    /// intercepts, so a relaxation's slopes are arbitrary and say nothing about the rows left
+    /// out; the check is made at the tie-break's smallest slopes instead.
+    ///
+    /// 1. Seed: the nominal optimum without robust rows, with its smallest slopes (two
+    ///    equality-constrained solves); the rows violated there (and their neighbours) start
+    ///    the relaxation. None violated: that point is optimal for both solves.
+    /// 2. The relaxation's intercepts; its optimal cost is a lower bound of the counterpart's.
+    /// 3. The tie-break with those intercepts fixed, by rows of its own. Once it is feasible
+    ///    for every row, the intercepts are optimal for the whole counterpart (they reach the
+    ///    lower bound with robust laws) and the tie-break's slopes are its optimum too.
+    /// 4. If no slopes keep the tie-break's rows with those intercepts, those rows join the
+    ///    relaxation and step 2 is repeated (the relaxation grows every time, so this ends).
+    ///
+    /// Case study 1 (M = 50): the seed violates 51 of 200 rows (60 with their neighbours), the
+    /// relaxation over them has the counterpart's optimum, and one tie-break over every row
+    /// confirms it. The relaxation takes 15 interior-point iterations instead of the 42 that
+    /// generation from the relaxation's own slopes needed.
+    fn solve_nominal_by_rows(
+        &self,
+        mode: Dualisation,
+    ) -> Result<(Vec<f64>, SolveReport), AroError> {
+        let opts = SolverOptions::default();
+        let nz = self.program.vars.len();
+        let sets = self.program.compact_sets();
+        let rows = self.program.rows.len();
+        let equalities: Vec<bool> = self
+            .program
+            .rows
+            .iter()
+            .map(|r| r.kind == RowKind::Eq)
+            .collect();
+        let mut total = SolveReport::empty();
+        // 1. The seed.
+        total.rounds += 1;
+        let cp0 = self.program.lower_rows(mode, Some(&equalities));
+        let sol0 = conic::solve(&cp0, &opts);
+        total.add(&cp0, &sol0);
+        check_status(&cp0, &sol0, &total)?;
+        let mut cp0b = cp0.clone();
+        self.fix_intercepts(&mut cp0b, &sol0.x);
+        let sol0b = conic::solve(&cp0b, &opts);
+        let seed = if matches!(
+            sol0b.status,
+            SolveStatus::Optimal | SolveStatus::AlmostOptimal
+        ) {
+            sol0b.x.clone()
+        } else {
+            sol0.x.clone()
+        };
+        let mut relaxed = equalities.clone();
+        let mut unused = None;
+        if !activate_violated(
+            &self.program,
+            &seed[..nz],
+            &sets,
+            &mut relaxed,
+            &mut unused,
+            false,
+        ) {
+            let mut tb = SolveReport::empty();
+            tb.add(&cp0b, &sol0b);
+            tb.rounds = 1;
+            total.tie_break = Some(Box::new(tb));
+            return Ok((seed[..nz].to_vec(), total));
+        }
+        let inequalities = rows - equalities.iter().filter(|e| **e).count();
+        let mut tb = SolveReport::empty();
+        let mut last_own = None;
+        loop {
+            // 2. The relaxation.
+            total.rounds += 1;
+            let cp1 = self.program.lower_rows(mode, Some(&relaxed));
+            let sol1 = conic::solve(&cp1, &opts);
+            total.add(&cp1, &sol1);
+            check_status(&cp1, &sol1, &total)?;
+            // Rows violated at the relaxation's own slopes, while they are few and fewer
+            // than in the previous round, join it directly: they are the likeliest to bind.
+            let mut own = relaxed.clone();
+            let before = last_own;
+            if activate_violated(
+                &self.program,
+                &sol1.x[..nz],
+                &sets,
+                &mut own,
+                &mut last_own,
+                false,
+            ) {
+                let added = own
+                    .iter()
+                    .zip(&relaxed)
+                    .filter(|(o, r)| **o && !**r)
+                    .count();
+                let inactive = relaxed.iter().filter(|r| !**r).count();
+                if added * 4 < inactive && before.is_none_or(|b| last_own.is_some_and(|n| n < b)) {
+                    relaxed = own;
+                    continue;
+                }
+            }
+            // 3. The tie-break over the relaxation's rows, or over every row when they are
+            //    many already (its rounds would then cost more than they save).
+            let mut active = relaxed.clone();
+            let relaxed_rows = active.iter().filter(|a| **a).count() - (rows - inequalities);
+            if relaxed_rows * 4 >= inequalities {
+                active.iter_mut().for_each(|a| *a = true);
+            }
+            let cp = self.program.lower_rows(mode, Some(&active));
+            let (round, slopes) = self.tie_break(mode, cp, &sol1.x, &mut active, &sets);
+            tb.absorb(&round);
+            if let Some(x) = slopes {
+                total.tie_break = Some(Box::new(tb));
+                return Ok((x[..nz].to_vec(), total));
+            }
+            // 4. No robust slopes with these intercepts: the tie-break's rows join the
+            //    relaxation (they are more than its own, which its intercepts keep).
+            total.regrown += 1;
+            if active == relaxed {
+                if relaxed.iter().all(|a| *a) {
+                    // The tie-break failed on the whole counterpart: keep the relaxation's
+                    // laws, which are robust (it had every row).
+                    total.tie_break = Some(Box::new(tb));
+                    return Ok((sol1.x[..nz].to_vec(), total));
+                }
+                // A numerical failure on the relaxation's own rows: the whole counterpart.
+                relaxed.iter_mut().for_each(|a| *a = true);
+            } else {
+                relaxed = active;
+            }
+        }
+    }
+
+    /// The tie-break: the intercepts fixed at `first`, the smallest weighted slopes, by rows
+    /// starting from those of `cp` (marked in `active`). `None` when no robust laws exist with
+    /// those intercepts (or the solver fails).
+    fn tie_break(
+        &self,
+        mode: Dualisation,
+        cp: ConicProgram,
+        first: &[f64],
+        active: &mut [bool],
+        sets: &[StageSet],
+    ) -> (SolveReport, Option<Vec<f64>>) {
+        // The nominal cost involves only the intercepts; with q > 0 and w > 0 its optimal
+        // intercepts are unique, so the tie-break fixes them and picks the smallest
+        // weighted slopes among the laws that stay robust with them.
+        let opts = SolverOptions::default();
+        let nz = self.program.vars.len();
+        let mut tb = SolveReport::empty();
+        let mut cp = cp;
+        // The tie-break's rounds are judged on their own.
+        let mut last_violated = None;
+        loop {
+            tb.rounds += 1;
+            self.fix_intercepts(&mut cp, first);
+            let sol = conic::solve(&cp, &opts);
+            tb.add(&cp, &sol);
+            if !matches!(
+                sol.status,
+                SolveStatus::Optimal | SolveStatus::AlmostOptimal
+            ) {
+                return (tb, None);
+            }
+            if !activate_violated(
+                &self.program,
+                &sol.x[..nz],
+                sets,
+                active,
+                &mut last_violated,
+                true,
+            ) {
+                return (tb, Some(sol.x));
+            }
+            cp = self.program.lower_rows(mode, Some(active));
+        }
     }
 
     /// Adds rows fixing the intercepts at their values in `x`, and the slope objective.
@@ -618,19 +761,39 @@ impl AroMpc {
     }
 }
 
+/// An infeasible or failed solve as the error it is.
+fn check_status(
+    cp: &ConicProgram,
+    sol: &conic::Solution,
+    report: &SolveReport,
+) -> Result<(), AroError> {
+    match sol.status {
+        SolveStatus::Optimal | SolveStatus::AlmostOptimal => Ok(()),
+        SolveStatus::Infeasible => Err(AroError::Infeasible {
+            culprits: culprits(cp, &sol.z),
+            report: Box::new(report.clone()),
+        }),
+        _ => Err(AroError::Failed {
+            report: Box::new(report.clone()),
+        }),
+    }
+}
+
 /// Marks every inactive inequality row violated at `z`, and the rows of the same bound within
 /// a few steps of it (bounds tend to be active over runs of steps, so this saves rounds);
-/// `true` if any row was violated. When a quarter or more of the inactive rows are violated at
-/// once, or a third of all rows would be active, or more rows are violated than in the previous
-/// round (`last`: the relaxation keeps uncovering rows), every row is activated: generation
-/// then costs more rounds than it saves. Case study 1 (M = 50) violates 12, then 36 rows and
-/// ends with all 200 active; case study 2 violates 6, 4, then none and keeps 33 of 1,000.
+/// `true` if any row was violated. With `fallback`, when a quarter or more of the inactive
+/// rows are violated at once, or a third of all rows would be active, or more rows are
+/// violated than in the previous round (`last`: the relaxation keeps uncovering rows), every
+/// row is activated: generation then costs more rounds than it saves. With the nominal
+/// objective, case study 1 (M = 50) seeds its relaxation with 60 of 200 rows and runs its
+/// tie-break on all of them; case study 2 keeps 33 of 1,000 throughout.
 fn activate_violated(
     prog: &RobustProgram,
     z: &[f64],
     sets: &[StageSet],
     active: &mut [bool],
     last: &mut Option<usize>,
+    fallback: bool,
 ) -> bool {
     const WINDOW: usize = 3;
     let v = prog.row_violations(z, sets);
@@ -642,7 +805,8 @@ fn activate_violated(
     let active_le = rows - inactive;
     let growing = last.is_some_and(|l| violated.len() > l);
     *last = Some(violated.len());
-    if !violated.is_empty()
+    if fallback
+        && !violated.is_empty()
         && (violated.len() * 4 >= inactive || (active_le + violated.len()) * 3 >= rows || growing)
     {
         active.iter_mut().for_each(|a| *a = true);
@@ -684,7 +848,19 @@ impl SolveReport {
             tie_break: None,
             solves: 0,
             rounds: 0,
+            regrown: 0,
         }
+    }
+
+    /// Adds another report's solves, iterations and time; its program size and status.
+    fn absorb(&mut self, other: &SolveReport) {
+        self.size = other.size.clone();
+        self.status = other.status;
+        self.objective = other.objective;
+        self.iterations += other.iterations;
+        self.seconds += other.seconds;
+        self.solves += other.solves;
+        self.rounds += other.rounds;
     }
 
     /// Accumulates one solve: the last program's size, the sum of iterations and times.
