@@ -562,3 +562,54 @@ fn shipped_robust_models_certify() {
         assert!(solved > 0, "{f} has nothing to solve");
     }
 }
+
+#[test]
+fn a_shifted_program_has_the_same_optimum() {
+    // minimise (x0 - 1)^2 + 2 (x0 + x1)^2 + x2 subject to x0 + x1 + x2 = 3, x1 <= 0.5,
+    // ||(x0, x1)|| <= x2: every kind of row and a coupled quadratic.
+    let origin = RowOrigin {
+        constraint: "test".into(),
+        detail: String::new(),
+    };
+    let mut cp = ConicProgram::default();
+    let x: Vec<usize> = (0..3).map(|i| cp.add_var(format!("x{i}"))).collect();
+    let v = |i: usize| Lin::var(x[i]);
+    let mut sum = v(0);
+    sum.add_scaled(&v(1), 1.0);
+    let mut eq = sum.clone();
+    eq.add_scaled(&v(2), 1.0);
+    eq.constant = -3.0;
+    cp.add_eq(eq, &origin);
+    let mut le = v(1);
+    le.constant = -0.5;
+    cp.add_le(le, &origin);
+    cp.add_soc(v(2), vec![v(0), v(1)], &origin);
+    let mut a = v(0);
+    a.constant = -1.0;
+    cp.add_square(1.0, &a);
+    cp.add_square(2.0, &sum);
+    cp.add_linear(&v(2));
+    let opts = SolverOptions::default();
+    let direct = conic::solve(&cp, &opts);
+    assert_eq!(direct.status, SolveStatus::Optimal);
+    for x_ref in [[0.3, -2.0, 5.0], [10.0, 4.0, -7.0]] {
+        let mut shifted = cp.clone();
+        shifted.shift(&x_ref);
+        let s = conic::solve(&shifted, &opts);
+        assert_eq!(s.status, SolveStatus::Optimal);
+        assert!(
+            (s.objective - direct.objective).abs() < 1e-6,
+            "objective {} against {}",
+            s.objective,
+            direct.objective
+        );
+        for i in 0..3 {
+            let xi = s.x[i] + x_ref[i];
+            assert!(
+                (xi - direct.x[i]).abs() < 1e-5,
+                "x{i}: {xi} against {}",
+                direct.x[i]
+            );
+        }
+    }
+}

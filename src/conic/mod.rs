@@ -188,6 +188,38 @@ impl ConicProgram {
         }
         self.objective_constant += expr.constant;
     }
+    /// Rewrites the program in the deviation `d = x - x_ref` (columns beyond `x_ref` keep
+    /// their values): every row's constant absorbs its value at `x_ref`, and the objective is
+    /// re-expanded around it, so the optimum is `x_ref + d*` with the same objective value.
+    pub fn shift(&mut self, x_ref: &[f64]) {
+        let x = |c: usize| x_ref.get(c).copied().unwrap_or(0.0);
+        let at = |e: &Lin| -> f64 { e.terms.iter().map(|(c, v)| v * x(*c)).sum() };
+        for r in self.zero.iter_mut().chain(self.nonneg.iter_mut()) {
+            r.expr.constant += at(&r.expr);
+        }
+        for r in self.soc.iter_mut().flat_map(|b| b.rows.iter_mut()) {
+            r.constant += at(r);
+        }
+        // 1/2 (x + d)'P(x + d) + q'(x + d) = 1/2 d'Pd + (q + P x)'d + 1/2 x'Px + q'x, with P
+        // stored as its upper triangle.
+        let mut quad = 0.0;
+        let mut grad: Vec<(usize, f64)> = Vec::new();
+        for ((r, c), v) in &self.p {
+            grad.push((*r, v * x(*c)));
+            if r == c {
+                quad += 0.5 * v * x(*r) * x(*r);
+            } else {
+                grad.push((*c, v * x(*r)));
+                quad += v * x(*r) * x(*c);
+            }
+        }
+        let lin: f64 = self.q.iter().map(|(c, v)| v * x(*c)).sum();
+        for (c, v) in grad {
+            *self.q.entry(c).or_insert(0.0) += v;
+        }
+        self.objective_constant += quad + lin;
+    }
+
     pub fn clear_objective(&mut self) {
         self.p.clear();
         self.q.clear();

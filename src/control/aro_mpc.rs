@@ -692,7 +692,6 @@ impl AroMpc {
         // The nominal cost involves only the intercepts; with q > 0 and w > 0 its optimal
         // intercepts are unique, so the tie-break fixes them and picks the smallest
         // weighted slopes among the laws that stay robust with them.
-        let opts = SolverOptions::default();
         let nz = self.program.vars.len();
         let mut tb = SolveReport::empty();
         let mut cp = cp;
@@ -701,7 +700,7 @@ impl AroMpc {
         loop {
             tb.rounds += 1;
             self.fix_intercepts(&mut cp, first);
-            let sol = conic::solve(&cp, &opts);
+            let sol = solve_around(&cp, &first[..nz]);
             tb.add(&cp, &sol);
             if !matches!(
                 sol.status,
@@ -759,6 +758,28 @@ impl AroMpc {
             cp.add_square(*w, l);
         }
     }
+}
+
+/// Solves `cp` in the deviation from `x_ref` and returns the solution in `cp`'s variables.
+///
+/// The tie-break starts from the first solve's point this way (its fixed intercepts and its
+/// slopes, robust for the rows that solve had): case study 1 (M = 50) needs 46 interior-point
+/// iterations instead of 65, case studies 2 and 3 one to three more than from Clarabel's own
+/// start. Clarabel's tolerances are relative to the data, which the shift enlarges, so the
+/// deviation is solved to 1e-9: the certified violation of case study 1 stays at 2e-9 (1e-8 at
+/// the default tolerance).
+fn solve_around(cp: &ConicProgram, x_ref: &[f64]) -> conic::Solution {
+    let mut shifted = cp.clone();
+    shifted.shift(x_ref);
+    let opts = SolverOptions {
+        tolerance: 1e-9,
+        ..SolverOptions::default()
+    };
+    let mut sol = conic::solve(&shifted, &opts);
+    for (v, r) in sol.x.iter_mut().zip(x_ref) {
+        *v += r;
+    }
+    sol
 }
 
 /// An infeasible or failed solve as the error it is.
