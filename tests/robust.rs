@@ -603,8 +603,8 @@ fn a_shifted_program_has_the_same_optimum() {
             s.objective,
             direct.objective
         );
-        for i in 0..3 {
-            let xi = s.x[i] + x_ref[i];
+        for (i, (d, r)) in s.x.iter().zip(x_ref).enumerate() {
+            let xi = d + r;
             assert!(
                 (xi - direct.x[i]).abs() < 1e-5,
                 "x{i}: {xi} against {}",

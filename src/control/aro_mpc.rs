@@ -589,24 +589,22 @@ impl AroMpc {
         let mut cp0b = cp0.clone();
         self.fix_intercepts(&mut cp0b, &sol0.x);
         let sol0b = conic::solve(&cp0b, &opts);
-        let seed = if matches!(
+        let seeded = matches!(
             sol0b.status,
             SolveStatus::Optimal | SolveStatus::AlmostOptimal
-        ) {
-            sol0b.x.clone()
-        } else {
-            sol0.x.clone()
-        };
+        );
+        let seed = if seeded { &sol0b.x } else { &sol0.x };
         let mut relaxed = equalities.clone();
         let mut unused = None;
-        if !activate_violated(
+        let violated = activate_violated(
             &self.program,
             &seed[..nz],
             &sets,
             &mut relaxed,
             &mut unused,
             false,
-        ) {
+        );
+        if !violated && seeded {
             let mut tb = SolveReport::empty();
             tb.add(&cp0b, &sol0b);
             tb.rounds = 1;
