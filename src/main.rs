@@ -815,13 +815,14 @@ fn bench_cmd(
         return ExitCode::from(2);
     }
     println!(
-        "{:<22} {:>10} {:>12} {:>10} {:>10} {:>11} {:>12} {:>9}",
+        "{:<22} {:>10} {:>12} {:>10} {:>10} {:>11} {:>12} {:>12} {:>9}",
         "point",
         "variables",
         "constraints",
         "nonzeros",
         "nnz(L)",
         "factor (s)",
+        "iterations",
         "median (s)",
         "ratio"
     );
@@ -830,6 +831,8 @@ fn bench_cmd(
         let mut times = Vec::new();
         let mut size = None;
         let mut last = None;
+        // Interior-point iterations of the first solve and of the tie-break (deterministic).
+        let mut iterations = (0, 0);
         for _ in 0..repeat {
             let t0 = std::time::Instant::now();
             let loaded = imports::load(&[(path.clone(), text.clone())], stdlib, &RealFs);
@@ -871,6 +874,10 @@ fn bench_cmd(
                 match a.solve(aro::robust::Dualisation::Compact) {
                     Ok((_, _, r)) => {
                         size = Some(r.size.clone());
+                        iterations = (
+                            r.iterations,
+                            r.tie_break.as_ref().map_or(0, |t| t.iterations),
+                        );
                         last = Some(a);
                     }
                     Err(e) => {
@@ -898,9 +905,10 @@ fn bench_cmd(
             let (_, _, l, t) = aro::conic::kkt_fill(&cp);
             (l, t)
         });
+        let iters = format!("{} + {}", iterations.0, iterations.1);
         println!(
-            "{label:<22} {:>10} {:>12} {:>10} {:>10} {:>11.4} {:>12.3} {:>9.2}",
-            s.variables, s.constraints, s.nonzeros, nnz_l, factor, med, ratio
+            "{label:<22} {:>10} {:>12} {:>10} {:>10} {:>11.4} {:>12} {:>12.3} {:>9.2}",
+            s.variables, s.constraints, s.nonzeros, nnz_l, factor, iters, med, ratio
         );
     }
     ExitCode::SUCCESS
