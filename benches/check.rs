@@ -1,7 +1,7 @@
 //! Front-end speed on a generated 10,000-line model: parse alone (the baseline) and
 //! parse + import resolution + checking. Run with `cargo bench --bench check`.
 
-use aro::check::imports::{self, FileSystem};
+use aro::driver::FileSystem;
 use criterion::{criterion_group, criterion_main, Criterion};
 use std::path::Path;
 
@@ -39,17 +39,13 @@ fn bench(c: &mut Criterion) {
     let lines = src.lines().count();
     assert!(lines >= 10_000, "generated {lines} lines");
     let check = || {
-        let loaded = imports::load(
+        let checked = aro::driver::check(
             &[("gen.aro".into(), src.clone())],
             Path::new("stdlib"),
             &NoFs,
         );
-        let (model, errors) = aro::check::check(&loaded.modules);
-        assert!(
-            loaded.errors.is_empty() && errors.is_empty(),
-            "the generated model checks clean"
-        );
-        model
+        assert!(checked.ok(), "the generated model checks clean");
+        checked.model
     };
     let m = check();
     println!(

@@ -3,7 +3,6 @@
 //! laws of both blocks solved beforehand, against the same loop with a QP solved at every
 //! interval. Run with `cargo bench --bench closed_loop`.
 
-use aro::check::imports::{self, FileSystem};
 use aro::control::aro_mpc::AroMpc;
 use aro::control::closed_loop::{LinearPlant, OnlineLaws, Plant};
 use aro::control::laws::ControlLaws;
@@ -14,24 +13,15 @@ use aro::robust::Dualisation;
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use std::path::Path;
 
-struct RealFs;
-
-impl FileSystem for RealFs {
-    fn read(&self, path: &Path) -> Option<String> {
-        std::fs::read_to_string(path).ok()
-    }
-}
-
 fn model() -> Model {
-    let text = std::fs::read_to_string("models/cs1.aro").expect("models/cs1.aro");
-    let loaded = imports::load(
-        &[("models/cs1.aro".into(), text)],
+    let checked = aro::driver::check_file(
+        Path::new("models/cs1.aro"),
         Path::new("stdlib"),
-        &RealFs,
-    );
-    let (m, errors) = aro::check::check(&loaded.modules);
-    assert!(loaded.errors.is_empty() && errors.is_empty());
-    m
+        &aro::driver::RealFs,
+    )
+    .expect("models/cs1.aro");
+    assert!(checked.ok());
+    checked.model
 }
 
 fn bench(c: &mut Criterion) {

@@ -1,97 +1,10 @@
 //! The only place that renders errors (codespan-reporting).
 
-use crate::check::imports::SourceMap;
-use crate::error::{codes, Error};
-use crate::syntax::SyntaxError;
+use crate::base::SourceMap;
+use crate::error::Error;
 use codespan_reporting::diagnostic::{Diagnostic, Label};
 use codespan_reporting::files::SimpleFiles;
 use codespan_reporting::term::{self, termcolor};
-
-/// Turns a syntax error into an [`Error`] that says in words what was expected.
-pub fn syntax_error(e: &SyntaxError) -> Error {
-    if let Some(m) = &e.message {
-        let label = if m.starts_with("expression too long") {
-            "this expression"
-        } else {
-            "nested too deeply"
-        };
-        return Error::new(codes::SYNTAX, m.clone(), e.span).label(label);
-    }
-    if e.unterminated_string {
-        return Error::new(codes::SYNTAX, "unterminated string", e.span)
-            .label("this string is not closed on its line");
-    }
-    let closer = |c: char| match c {
-        '(' => ')',
-        '[' => ']',
-        _ => '}',
-    };
-    if e.found == "end of file" {
-        if let Some((sp, c)) = e.unclosed {
-            return Error::new(
-                codes::SYNTAX,
-                format!("unexpected end of file: `{c}` is never closed"),
-                e.span,
-            )
-            .label(format!(
-                "expected `{}` before the end of the file",
-                closer(c)
-            ))
-            .secondary(sp, "opened here");
-        }
-    }
-    let list = |v: &[String]| match v.len() {
-        0 => String::new(),
-        1 => v[0].clone(),
-        n => format!("{} or {}", v[..n - 1].join(", "), v[n - 1]),
-    };
-    if e.after_expression {
-        let mut err = Error::new(
-            codes::SYNTAX,
-            format!("unexpected {} after an expression", e.found),
-            e.span,
-        );
-        err = match e.unclosed.filter(|(_, c)| *c != '{') {
-            Some((sp, c)) => {
-                let inside = if c == '[' {
-                    "; separate matrix elements with `,` and rows with `;`"
-                } else {
-                    ""
-                };
-                err.label(format!(
-                    "expected an operator, `,` or `{}`{inside}",
-                    closer(c)
-                ))
-                .secondary(sp, format!("`{c}` opened here"))
-            }
-            None => err.label("expected an operator or the end of the statement"),
-        };
-        if e.found == "`=`" {
-            err = err.help(
-                "use `==` for an equality constraint; `=` assigns only at the start of a statement",
-            );
-        }
-        return err;
-    }
-    let expected = list(&e.expected);
-    let message = if expected.is_empty() {
-        format!("unexpected {}", e.found)
-    } else {
-        format!("expected {expected}, found {}", e.found)
-    };
-    let label = if expected.is_empty() {
-        "unexpected here".to_string()
-    } else {
-        format!("expected {expected}")
-    };
-    let mut err = Error::new(codes::SYNTAX, message, e.span).label(label);
-    if let Some((sp, c)) = e.unclosed {
-        if e.found == "end of line" || e.found == "end of file" {
-            err = err.secondary(sp, format!("`{c}` opened here is not closed"));
-        }
-    }
-    err
-}
 
 fn to_diagnostic(e: &Error) -> Diagnostic<usize> {
     let mut labels =
@@ -161,7 +74,7 @@ pub fn to_json(sources: &SourceMap, errors: &[Error]) -> serde_json::Value {
         let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
         (line, col)
     };
-    let span = |s: &crate::syntax::ast::Span| {
+    let span = |s: &crate::base::Span| {
         let (l, c) = pos(s.file, s.start);
         serde_json::json!({
             "file": sources.files.get(s.file).map_or("", |f| f.name.as_str()),

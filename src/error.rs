@@ -1,7 +1,7 @@
 //! Errors as data: a code, a message, the primary span and its label, secondary labels, notes
 //! and a hint. Only [`crate::diagnostics`] renders them.
 
-use crate::syntax::ast::Span;
+use crate::base::Span;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Error {
@@ -115,4 +115,16 @@ pub mod codes {
     pub const NOT_CONSTANT: &str = "E0503";
     pub const STRUCTURE: &str = "E0601";
     pub const UNSUPPORTED: &str = "E0602";
+    /// A robust program (controller or problem) has no solution.
+    pub const INFEASIBLE: &str = "E0701";
+    /// The conic solver stopped without an answer.
+    pub const SOLVER: &str = "E0702";
+    /// A solution violates a robust constraint when checked over the sets directly.
+    pub const CERTIFICATE: &str = "E0703";
+    /// A simulation could not be run.
+    pub const SIMULATION: &str = "E0704";
+    /// A benchmark point could not be timed.
+    pub const BENCH: &str = "E0705";
+    /// A result could not be serialised.
+    pub const OUTPUT: &str = "E0801";
 }

@@ -4,7 +4,7 @@
 //! **Invariant:** numbers here are SI (kg, m, s, K, mol, Pa, J, W, USD); absolute temperatures
 //! are kelvin.
 
-use crate::syntax::ast::{ObjectiveKind, Span};
+use crate::base::{ObjectiveKind, Span};
 use crate::units::Dim;
 use serde::Serialize;
 use std::collections::BTreeMap;

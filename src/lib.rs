@@ -7,13 +7,14 @@
 // Numerical loops over matrix indices read better with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+pub mod base;
 pub mod check;
 pub mod conic;
 pub mod control;
 pub mod diagnostics;
+pub mod driver;
 pub mod error;
 pub mod ir;
 pub mod robust;
-pub mod suggest;
 pub mod syntax;
 pub mod units;

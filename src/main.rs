@@ -1,7 +1,8 @@
 //! The `aro` command: argument parsing, file IO and exit codes. Everything else is the library.
 
-use aro::check::imports::{self, FileSystem};
-use aro::{check, diagnostics, ir};
+use aro::base::SourceMap;
+use aro::driver::{self, Settings};
+use aro::{diagnostics, ir};
 use clap::{Parser, Subcommand, ValueEnum};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -49,9 +50,6 @@ enum FormulationArg {
     Sparse,
     Condensed,
 }
-
-static FORMULATION: std::sync::OnceLock<aro::control::aro_mpc::Formulation> =
-    std::sync::OnceLock::new();
 
 #[derive(Clone, Copy, ValueEnum)]
 enum DualisationArg {
@@ -150,14 +148,6 @@ enum Command {
     },
 }
 
-struct RealFs;
-
-impl FileSystem for RealFs {
-    fn read(&self, path: &Path) -> Option<String> {
-        std::fs::read_to_string(path).ok()
-    }
-}
-
 fn stdlib_dir(opt: Option<PathBuf>) -> PathBuf {
     if let Some(p) = opt.or_else(|| std::env::var_os("ARO_STDLIB").map(PathBuf::from)) {
         return p;
@@ -174,124 +164,77 @@ fn stdlib_dir(opt: Option<PathBuf>) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("stdlib")
 }
 
-/// Loads and checks; prints diagnostics. `Err(code)` when the run must stop.
-fn load_and_check(
-    files: &[PathBuf],
-    stdlib: &Path,
+/// Where and how results and errors are printed.
+struct Output {
     color: bool,
     json: bool,
-) -> Result<(ir::Model, imports::SourceMap, usize), ExitCode> {
-    let mut roots = Vec::new();
-    for f in files {
-        match std::fs::read_to_string(f) {
-            Ok(t) => roots.push((f.clone(), t)),
-            Err(e) => {
-                eprintln!("error: cannot read {}: {e}", f.display());
-                return Err(ExitCode::from(2));
-            }
-        }
-    }
-    let loaded = imports::load(&roots, stdlib, &RealFs);
-    let json_file = files
-        .first()
-        .map(|f| f.display().to_string())
-        .unwrap_or_default();
-    let mut errors = loaded.errors;
-    let (model, check_errors) = check::check(&loaded.modules);
-    errors.extend(check_errors);
-    errors.sort_by_key(|e| (e.span.file, e.span.start));
-    if !errors.is_empty() {
-        if json {
-            let out = serde_json::json!({ "file": json_file, "ok": false, "errors": diagnostics::to_json(&loaded.sources, &errors) });
-            println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
+}
+
+impl Output {
+    /// Prints diagnostics: as one JSON document in the schema of `aro check --json`, or
+    /// rendered on standard error with a count.
+    fn errors(&self, file: &Path, sources: &SourceMap, errors: &[aro::error::Error]) {
+        if self.json {
+            let out = serde_json::json!({ "file": file.display().to_string(), "ok": false, "errors": diagnostics::to_json(sources, errors) });
+            self.json_out(&out);
         } else {
-            eprint!("{}", diagnostics::render(&loaded.sources, &errors, color));
+            eprint!("{}", diagnostics::render(sources, errors, self.color));
             eprintln!(
                 "error: {} error{} found",
                 errors.len(),
                 if errors.len() == 1 { "" } else { "s" }
             );
         }
-        return Err(ExitCode::from(1));
     }
-    let n = loaded.sources.files.len();
-    Ok((model, loaded.sources, n))
+
+    /// Prints a JSON document; a value that cannot be serialised is reported, never printed as
+    /// empty output.
+    fn json_out<T: serde::Serialize>(&self, v: &T) -> bool {
+        match driver::to_json(v) {
+            Ok(text) => {
+                println!("{text}");
+                true
+            }
+            Err(e) => {
+                eprintln!("error: {}", e.message);
+                false
+            }
+        }
+    }
 }
 
-fn summary(m: &ir::Model) -> serde_json::Value {
-    use serde_json::json;
-    json!({
-        "constants": m.constants.len(),
-        "systems": m.systems.iter().map(|s| json!({"name": s.name, "states": s.states.size, "inputs": s.inputs.size, "disturbances": s.disturbances.size})).collect::<Vec<_>>(),
-        "uncertainty_sets": m.uncertainty_sets.iter().map(|u| json!({"name": u.name, "dimension": u.dim})).collect::<Vec<_>>(),
-        "controllers": m.controllers.iter().map(|c| json!({"name": c.name, "system": c.system, "control_horizon": c.control_horizon, "prediction_horizon": c.prediction_horizon})).collect::<Vec<_>>(),
-        "problems": m.problems.iter().map(|p| json!({"name": p.name, "variables": p.vars.len(), "constraints": p.constraints.len()})).collect::<Vec<_>>(),
-        "plants": m.plants.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
-        "scenarios": m.scenarios.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
-        "simulations": m.simulations.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
-        "components": m.components.iter().map(|c| c.name.clone()).collect::<Vec<_>>(),
-        "units": m.units.iter().map(|u| u.name.clone()).collect::<Vec<_>>(),
-        "flowsheets": m.flowsheets.iter().map(|f| json!({"name": f.name, "streams": f.streams.len(), "blocks": f.blocks.len(), "specs": f.specs.len()})).collect::<Vec<_>>(),
-        "studies": m.studies.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
-    })
+/// Reads a model file; a file that cannot be read is a usage error (exit code 2).
+fn read_root(f: &Path) -> Result<(PathBuf, String), ExitCode> {
+    std::fs::read_to_string(f)
+        .map(|t| (f.to_path_buf(), t))
+        .map_err(|e| {
+            eprintln!("error: cannot read {}: {e}", f.display());
+            ExitCode::from(2)
+        })
 }
 
-fn print_report(m: &ir::Model) {
-    use aro::check::eval::plural;
-    for s in &m.systems {
-        println!(
-            "system {}: {}, {}, {}",
-            s.name,
-            plural(s.states.size, "state"),
-            plural(s.inputs.size, "input"),
-            plural(s.disturbances.size, "disturbance")
-        );
+/// Loads and checks one model file through the driver; prints diagnostics and gives the exit
+/// code when it does not check.
+fn load(f: &Path, stdlib: &Path, out: &Output) -> Result<driver::Checked, ExitCode> {
+    let root = read_root(f)?;
+    let checked = driver::check(&[root], stdlib, &driver::RealFs);
+    if checked.ok() {
+        Ok(checked)
+    } else {
+        out.errors(f, &checked.sources, &checked.errors);
+        Err(ExitCode::from(1))
     }
-    for u in &m.uncertainty_sets {
-        println!(
-            "uncertainty {}: over {}",
-            u.name,
-            plural(u.dim, "parameter")
-        );
-    }
-    for c in &m.controllers {
-        println!(
-            "controller {}: {:?} on {}, M = {}, P = {}",
-            c.name, c.kind, c.system, c.control_horizon, c.prediction_horizon
-        );
-    }
-    for p in &m.problems {
-        println!(
-            "problem {}: {}, {}",
-            p.name,
-            plural(p.vars.len(), "variable"),
-            plural(p.constraints.len(), "constraint block")
-        );
-    }
-    for p in &m.plants {
-        println!("plant {}", p.name);
-    }
-    for s in &m.simulations {
-        println!(
-            "simulation {}: {} steps, controllers {}, scenarios {}",
-            s.name,
-            s.steps,
-            s.controllers.join(", "),
-            s.scenarios.join(", ")
-        );
-    }
-    for f in &m.flowsheets {
-        println!(
-            "flowsheet {}: {}, {}, {}, {}",
-            f.name,
-            plural(f.streams.len(), "stream"),
-            plural(f.blocks.len(), "block"),
-            plural(f.specs.len(), "spec"),
-            plural(f.calculators.len(), "calculator")
-        );
-    }
-    for s in &m.studies {
-        println!("study {} on {}", s.name, s.flowsheet);
+}
+
+/// Writes a file into `dir`, creating it; reports a failure.
+fn write_file(dir: &Path, name: &str, text: &str) -> bool {
+    let path = dir.join(name);
+    match std::fs::create_dir_all(dir).and_then(|_| std::fs::write(&path, text)) {
+        Ok(()) => true,
+        Err(e) => {
+            eprintln!("error: cannot write {}: {e}", path.display());
+            false
+        }
     }
 }
 
@@ -314,74 +257,58 @@ fn main() -> ExitCode {
 }
 
 fn run(cli: Cli) -> ExitCode {
-    let _ = FORMULATION.set(match cli.formulation {
-        FormulationArg::Sparse => aro::control::aro_mpc::Formulation::Sparse,
-        FormulationArg::Condensed => aro::control::aro_mpc::Formulation::Condensed,
-    });
     let stdlib = stdlib_dir(cli.stdlib);
     let color = match cli.color {
         Color::Always => true,
         Color::Never => false,
         Color::Auto => std::io::stderr().is_terminal(),
     };
-    match cli.command {
-        Command::Check { files, json } => {
-            // Each file is its own model (with what it uses); one file's names do not clash
-            // with another's.
-            let mut worst = ExitCode::SUCCESS;
-            let mut failed = 0;
-            for f in &files {
-                match load_and_check(std::slice::from_ref(f), &stdlib, color, json) {
-                    Ok((m, _, n)) => {
-                        if json {
-                            let out = serde_json::json!({ "file": f.display().to_string(), "ok": true, "files": n, "errors": [], "summary": summary(&m) });
-                            println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
-                        } else {
-                            println!(
-                                "ok: {} ({n} file{} checked)",
-                                f.display(),
-                                if n == 1 { "" } else { "s" }
-                            );
-                        }
-                    }
-                    Err(code) => {
-                        failed += 1;
-                        if code == ExitCode::from(2) || worst == ExitCode::SUCCESS {
-                            worst = code;
-                        }
-                    }
-                }
-            }
-            if failed > 0 && files.len() > 1 && !json {
-                eprintln!("error: {failed} of {} files have errors", files.len());
-            }
-            worst
-        }
-        Command::Lower { file, emit } => match load_and_check(&[file], &stdlib, color, false) {
-            Ok((m, src, _)) => {
-                match emit {
-                    Emit::Ir => println!("{}", ir_dump(&m)),
-                    Emit::Conic => match aro::robust::conic_dump(&m, formulation()) {
-                        Ok(text) => print!("{text}"),
-                        Err(e) => return lower_error(&e, &src),
-                    },
-                }
-                ExitCode::SUCCESS
-            }
-            Err(code) => code,
+    let mut settings = Settings {
+        formulation: match cli.formulation {
+            FormulationArg::Sparse => aro::control::aro_mpc::Formulation::Sparse,
+            FormulationArg::Condensed => aro::control::aro_mpc::Formulation::Condensed,
         },
+        ..Settings::default()
+    };
+    let text = Output { color, json: false };
+    let json = Output { color, json: true };
+    let out_for = |j: bool| if j { &json } else { &text };
+    match cli.command {
+        Command::Check { files, json } => check_cmd(&files, &stdlib, out_for(json)),
+        Command::Lower { file, emit } => {
+            let checked = match load(&file, &stdlib, &text) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            match emit {
+                Emit::Ir => println!("{}", ir::dump(&checked.model)),
+                Emit::Conic => match driver::conic_dump(&checked.model, settings.formulation) {
+                    Ok(dump) => print!("{dump}"),
+                    Err(e) => {
+                        eprint!("{}", diagnostics::render(&checked.sources, &[*e], color));
+                        return ExitCode::from(1);
+                    }
+                },
+            }
+            ExitCode::SUCCESS
+        }
         Command::Solve {
             file,
             dualisation,
             out,
             json,
-        } => match load_and_check(&[file], &stdlib, color, false) {
-            Ok((m, src, _)) => solve_cmd(&m, &src, dualisation.into(), out.as_deref(), json, false),
-            Err(code) => code,
-        },
+        } => {
+            settings.dualisation = dualisation.into();
+            let o = out_for(json);
+            match load(&file, &stdlib, o) {
+                Ok(c) => solve_cmd(&file, &c, &settings, out.as_deref(), o, false),
+                Err(code) => code,
+            }
+        }
         Command::Certify { file, dualisation } => {
-            match load_and_check(&[file], &stdlib, color, false) {
-                Ok((m, src, _)) => solve_cmd(&m, &src, dualisation.into(), None, false, true),
+            settings.dualisation = dualisation.into();
+            match load(&file, &stdlib, &text) {
+                Ok(c) => solve_cmd(&file, &c, &settings, None, &text, true),
                 Err(code) => code,
             }
         }
@@ -398,59 +325,104 @@ fn run(cli: Cli) -> ExitCode {
             repeat.max(1),
             controller.as_deref(),
             &stdlib,
-            color,
+            &settings,
+            &text,
         ),
         Command::Simulate { file, out, json } => {
-            match load_and_check(&[file], &stdlib, color, json) {
-                Ok((m, _, _)) => simulate_cmd(&m, out.as_deref(), json),
-                Err(code) => code,
-            }
-        }
-        Command::Run { file, out, json } => {
-            match load_and_check(std::slice::from_ref(&file), &stdlib, color, json) {
-                Ok((m, _, _)) => {
-                    if !json {
-                        print_report(&m);
+            let o = out_for(json);
+            match load(&file, &stdlib, o) {
+                Ok(c) => {
+                    if c.model.simulations.is_empty() {
+                        eprintln!("error: the model declares no simulation");
+                        return ExitCode::from(1);
                     }
-                    let mut results = Vec::new();
-                    if !m.simulations.is_empty() {
-                        let out = out.unwrap_or_else(|| {
-                            let stem = file.file_stem().map_or_else(
-                                || "model".to_string(),
-                                |s| s.to_string_lossy().into_owned(),
-                            );
-                            PathBuf::from("out").join(stem)
-                        });
-                        if !json {
-                            println!();
+                    match simulations(&file, &c, out.as_deref(), o) {
+                        Ok(all) => {
+                            if json && !o.json_out(&all) {
+                                return ExitCode::from(2);
+                            }
+                            ExitCode::SUCCESS
                         }
-                        results = match simulations(&m, Some(&out), json) {
-                            Ok(r) => r,
-                            Err(code) => return code,
-                        };
+                        Err(code) => code,
                     }
-                    if json {
-                        let mut v = summary(&m);
-                        v["results"] = serde_json::Value::Array(results);
-                        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
-                    }
-                    ExitCode::SUCCESS
                 }
                 Err(code) => code,
             }
         }
+        Command::Run { file, out, json } => {
+            let o = out_for(json);
+            let c = match load(&file, &stdlib, o) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            if !json {
+                print!("{}", driver::report(&c.model));
+            }
+            let mut results = Vec::new();
+            if !c.model.simulations.is_empty() {
+                let out = out.unwrap_or_else(|| {
+                    let stem = file
+                        .file_stem()
+                        .map_or_else(|| "model".to_string(), |s| s.to_string_lossy().into_owned());
+                    PathBuf::from("out").join(stem)
+                });
+                if !json {
+                    println!();
+                }
+                results = match simulations(&file, &c, Some(&out), o) {
+                    Ok(r) => r,
+                    Err(code) => return code,
+                };
+            }
+            if json {
+                let mut v = driver::summary(&c.model);
+                v["results"] = serde_json::Value::Array(results);
+                if !o.json_out(&v) {
+                    return ExitCode::from(2);
+                }
+            }
+            ExitCode::SUCCESS
+        }
     }
 }
 
-/// The formulation chosen on the command line.
-fn formulation() -> aro::control::aro_mpc::Formulation {
-    FORMULATION
-        .get()
-        .copied()
-        .unwrap_or(aro::control::aro_mpc::Formulation::Sparse)
+/// `aro check`: each file is its own program (with what it uses); one file's names do not
+/// clash with another's.
+fn check_cmd(files: &[PathBuf], stdlib: &Path, o: &Output) -> ExitCode {
+    let mut worst = ExitCode::SUCCESS;
+    let mut failed = 0;
+    for f in files {
+        match load(f, stdlib, o) {
+            Ok(c) => {
+                let n = c.file_count();
+                if o.json {
+                    let out = serde_json::json!({ "file": f.display().to_string(), "ok": true, "files": n, "errors": [], "summary": driver::summary(&c.model) });
+                    if !o.json_out(&out) {
+                        worst = ExitCode::from(2);
+                    }
+                } else {
+                    println!(
+                        "ok: {} ({n} file{} checked)",
+                        f.display(),
+                        if n == 1 { "" } else { "s" }
+                    );
+                }
+            }
+            Err(code) => {
+                failed += 1;
+                if code == ExitCode::from(2) || worst == ExitCode::SUCCESS {
+                    worst = code;
+                }
+            }
+        }
+    }
+    if failed > 0 && files.len() > 1 && !o.json {
+        eprintln!("error: {failed} of {} files have errors", files.len());
+    }
+    worst
 }
 
-fn print_size(label: &str, r: &aro::control::aro_mpc::SolveReport) {
+fn print_size(label: &str, r: &aro::robust::SolveReport) {
     let s = &r.size;
     let rounds = if r.rounds > 1 {
         format!(" over {} row-generation rounds", r.rounds)
@@ -463,211 +435,173 @@ fn print_size(label: &str, r: &aro::control::aro_mpc::SolveReport) {
     );
 }
 
+/// Prints a certificate's line, and `FAILED` when it does not meet the tolerance.
+fn print_certification(c: &Option<driver::solve::Certification>) {
+    if let Some(c) = c {
+        println!(
+            "  certificate: {} robust rows checked over their sets, largest violation {:.3e} ({})",
+            c.certificate.rows_checked, c.violation, c.row
+        );
+        if !c.passed {
+            println!(
+                "  FAILED: a robust constraint is violated by more than {:e}",
+                c.tolerance
+            );
+        }
+    }
+}
+
+/// Prints the errors of a solve in words (culprits indented under the first).
+fn print_solve_errors(errors: &[aro::error::Error], culprits: &[(String, f64)]) {
+    for e in errors {
+        if e.code == aro::error::codes::CERTIFICATE
+            && !e.message.starts_with("certification failed")
+        {
+            // Already said by the FAILED line of the certificate.
+            continue;
+        }
+        eprintln!("error: {}", e.message);
+        if e.code == aro::error::codes::INFEASIBLE {
+            for (c, w) in culprits.iter().take(5) {
+                eprintln!("  {c} (weight {w:.3})");
+            }
+        }
+    }
+}
+
 fn solve_cmd(
-    m: &ir::Model,
-    sources: &imports::SourceMap,
-    mode: aro::robust::Dualisation,
+    file: &Path,
+    c: &driver::Checked,
+    settings: &Settings,
     out: Option<&Path>,
-    json: bool,
+    o: &Output,
     certify: bool,
 ) -> ExitCode {
-    let ctls = aro::control::aro_controllers(m, formulation());
+    use driver::solve;
+    let m = &c.model;
+    let ctls = solve::controllers(m, settings);
     if ctls.is_empty() && m.problems.is_empty() {
-        eprintln!("error: the model declares no aro-MPC controller or robust problem to solve");
+        let e = aro::error::Error::new(
+            aro::error::codes::STRUCTURE,
+            "the model declares no aro-MPC controller or robust problem to solve",
+            Default::default(),
+        );
+        if o.json {
+            o.errors(file, &c.sources, &[e]);
+        } else {
+            eprintln!("error: {}", e.message);
+        }
         return ExitCode::from(1);
     }
-    let mut failed = false;
-    let mut solutions = Vec::new();
-    for p in &m.problems {
-        let pp = match aro::robust::problem::lower_problem(m, p) {
-            Ok(pp) => pp,
-            Err(e) => return lower_error(&e, sources),
-        };
-        let t0 = std::time::Instant::now();
-        let (cp, sol) = pp.solve(mode);
-        let report = aro::control::aro_mpc::SolveReport {
-            size: cp.size(),
-            status: sol.status,
-            objective: sol.objective,
-            iterations: sol.iterations,
-            seconds: sol.solve_seconds,
-            tie_break: None,
-            solves: 1,
-            rounds: 1,
-            regrown: 0,
-        };
-        match sol.status {
-            aro::conic::SolveStatus::Optimal | aro::conic::SolveStatus::AlmostOptimal => {
-                let z = &sol.x[..pp.program.vars.len()];
-                let ps = pp.solution(z, sol.objective);
-                if !json {
-                    println!("problem {}: objective {}", p.name, ps.objective);
-                    print_size("solve", &report);
-                    println!("  total {:.3} s", t0.elapsed().as_secs_f64());
-                    for (n, v) in &ps.here_and_now {
-                        println!("  {n} = {v:?}");
-                    }
-                }
-                if certify && !certify_report(&pp.program, z) {
-                    failed = true;
-                }
-                if let Some(dir) = out {
-                    let path = dir.join(format!("{}.solution.json", p.name));
-                    let text = serde_json::to_string_pretty(&ps).unwrap_or_default();
-                    if let Err(e) =
-                        std::fs::create_dir_all(dir).and_then(|_| std::fs::write(&path, text))
-                    {
-                        eprintln!("error: cannot write {}: {e}", path.display());
-                        return ExitCode::from(2);
-                    }
-                }
-                solutions.push(serde_json::to_value(&ps).unwrap_or_default());
-            }
-            aro::conic::SolveStatus::Infeasible => {
-                eprintln!("error: problem {} is infeasible: no decision rules meet every constraint for every parameter in the sets", p.name);
-                for (c, w) in aro::control::aro_mpc::culprits(&cp, &sol.z).iter().take(5) {
-                    eprintln!("  {c} (weight {w:.3})");
-                }
-                failed = true;
-            }
-            s => {
-                eprintln!(
-                    "error: problem {}: the solver stopped with status {s:?}",
-                    p.name
-                );
-                failed = true;
-            }
-        }
-    }
-    let mut all = Vec::new();
-    for a in &ctls {
-        let t0 = std::time::Instant::now();
-        match a.solve(mode) {
-            Ok((laws, z, report)) => {
-                if !json {
-                    println!(
-                        "controller {}: M = {}, P = {}, objective {}",
-                        a.name, laws.control_horizon, laws.prediction_horizon, report.objective
-                    );
-                    print_size("solve", &report);
-                    if let Some(t) = &report.tie_break {
-                        print_size("tie-break", t);
-                        if !matches!(
-                            t.status,
-                            aro::conic::SolveStatus::Optimal
-                                | aro::conic::SolveStatus::AlmostOptimal
-                        ) {
-                            eprintln!("warning: controller {}: the tie-break solve failed; the laws keep the first solve's slopes", a.name);
-                        }
-                    }
-                    println!("  total {:.3} s", t0.elapsed().as_secs_f64());
-                }
-                if certify && !certify_report(&a.program, &z) {
-                    failed = true;
-                }
-                if let Some(dir) = out {
-                    let path = dir.join(format!("{}.laws.json", a.name));
-                    let text = serde_json::to_string_pretty(&laws).unwrap_or_default();
-                    if let Err(e) =
-                        std::fs::create_dir_all(dir).and_then(|_| std::fs::write(&path, text))
-                    {
-                        eprintln!("error: cannot write {}: {e}", path.display());
-                        return ExitCode::from(2);
-                    }
-                    if !json {
-                        println!("  laws written to {}", path.display());
-                    }
-                }
-                all.push(laws);
-            }
-            Err(e) => {
-                eprintln!("error: controller {}: {e}", a.name);
-                failed = true;
-            }
-        }
-    }
-    if json {
-        let out = serde_json::json!({ "controllers": all, "problems": solutions });
-        println!("{}", serde_json::to_string_pretty(&out).unwrap_or_default());
-    }
-    if failed {
-        ExitCode::from(1)
-    } else {
-        ExitCode::SUCCESS
-    }
-}
-
-/// Prints the certificate of a solution; `false` when a robust constraint is violated.
-fn certify_report(prog: &aro::robust::RobustProgram, z: &[f64]) -> bool {
-    match aro::robust::certify::certify(prog, z) {
-        Ok(c) => {
-            let v = c.violation();
-            let row = if c.worst_inequality.max(0.0) >= c.worst_equality_residual {
-                &c.worst_inequality_row
-            } else {
-                &c.worst_equality_row
-            };
-            println!("  certificate: {} robust rows checked over their sets, largest violation {v:.3e} ({row})", c.rows_checked);
-            if v > 1e-7 {
-                println!("  FAILED: a robust constraint is violated by more than 1e-7");
-                return false;
-            }
-            true
-        }
-        Err(e) => {
-            eprintln!("error: certification failed: {e}");
-            false
-        }
-    }
-}
-
-/// A problem that checks but cannot be lowered (not affine in its uncertain parameters).
-fn lower_error(e: &aro::robust::problem::LowerError, sources: &imports::SourceMap) -> ExitCode {
-    let err = aro::error::Error::new(aro::error::codes::UNSUPPORTED, e.message.clone(), e.span)
-        .label("in this constraint");
-    eprint!(
-        "{}",
-        diagnostics::render(sources, &[err], std::io::stderr().is_terminal())
-    );
-    ExitCode::from(1)
-}
-
-fn simulate_cmd(m: &ir::Model, out: Option<&Path>, json: bool) -> ExitCode {
-    if m.simulations.is_empty() {
-        eprintln!("error: the model declares no simulation");
-        return ExitCode::from(1);
-    }
-    match simulations(m, out, json) {
-        Ok(all) => {
-            if json {
-                println!("{}", serde_json::to_string_pretty(&all).unwrap_or_default());
-            }
-            ExitCode::SUCCESS
-        }
-        Err(code) => code,
-    }
-}
-
-/// Runs every simulation of `m`, printing its table unless `json`, and writing tables and
-/// figures into `out`; the results as JSON values.
-fn simulations(
-    m: &ir::Model,
-    out: Option<&Path>,
-    json: bool,
-) -> Result<Vec<serde_json::Value>, ExitCode> {
-    use aro::control::{figures, simulate};
-    let write = |dir: &Path, name: &str, text: &str| -> bool {
-        match std::fs::create_dir_all(dir).and_then(|_| std::fs::write(dir.join(name), text)) {
-            Ok(()) => true,
-            Err(e) => {
-                eprintln!("error: cannot write {}: {e}", dir.join(name).display());
-                false
-            }
-        }
+    let mut outcome = solve::SolveOutcome {
+        controllers: vec![],
+        problems: vec![],
     };
+    for p in &m.problems {
+        let ps = match solve::solve_problem(m, p, settings, certify) {
+            Ok(ps) => ps,
+            Err(e) => {
+                o.errors(file, &c.sources, &[*e]);
+                return ExitCode::from(1);
+            }
+        };
+        if let (Some(sol), false) = (&ps.solution, o.json) {
+            println!("problem {}: objective {}", p.name, sol.objective);
+            print_size("solve", &ps.report);
+            println!("  total {:.3} s", ps.total_seconds);
+            for (n, v) in &sol.here_and_now {
+                println!("  {n} = {v:?}");
+            }
+        }
+        print_certification(&ps.certification);
+        if !o.json {
+            print_solve_errors(&ps.errors, &ps.culprits);
+        }
+        if let (Some(dir), Some(sol)) = (out, &ps.solution) {
+            match driver::to_json(sol) {
+                Ok(text) => {
+                    if !write_file(dir, &format!("{}.solution.json", p.name), &text) {
+                        return ExitCode::from(2);
+                    }
+                }
+                Err(e) => {
+                    eprintln!("error: {}", e.message);
+                    return ExitCode::from(2);
+                }
+            }
+        }
+        outcome.problems.push(ps);
+    }
+    for (a, span) in &ctls {
+        let cs = solve::solve_controller(a, *span, settings, certify);
+        if let (Some(laws), false) = (&cs.laws, o.json) {
+            println!(
+                "controller {}: M = {}, P = {}, objective {}",
+                a.name, laws.control_horizon, laws.prediction_horizon, cs.report.objective
+            );
+            print_size("solve", &cs.report);
+            if let Some(t) = &cs.report.tie_break {
+                print_size("tie-break", t);
+                if cs.tie_break_failed {
+                    eprintln!("warning: controller {}: the tie-break solve failed; the laws keep the first solve's slopes", a.name);
+                }
+            }
+            println!("  total {:.3} s", cs.total_seconds);
+        }
+        print_certification(&cs.certification);
+        if !o.json {
+            print_solve_errors(&cs.errors, &cs.culprits);
+        }
+        if let (Some(dir), Some(laws)) = (out, &cs.laws) {
+            let path = dir.join(format!("{}.laws.json", a.name));
+            let ok = match driver::to_json(laws) {
+                Ok(text) => write_file(dir, &format!("{}.laws.json", a.name), &text),
+                Err(e) => {
+                    eprintln!("error: {}", e.message);
+                    false
+                }
+            };
+            if !ok {
+                return ExitCode::from(2);
+            }
+            if !o.json {
+                println!("  laws written to {}", path.display());
+            }
+        }
+        outcome.controllers.push(cs);
+    }
+    let errors = outcome.errors();
+    if o.json {
+        let v = serde_json::json!({
+            "file": file.display().to_string(),
+            "ok": errors.is_empty(),
+            "errors": diagnostics::to_json(&c.sources, &errors),
+            "controllers": outcome.controllers,
+            "problems": outcome.problems,
+        });
+        if !o.json_out(&v) {
+            return ExitCode::from(2);
+        }
+    }
+    if errors.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// Runs every simulation of the model, printing its table unless JSON is asked for, and
+/// writing tables and figures into `out`; the results as JSON values.
+fn simulations(
+    file: &Path,
+    c: &driver::Checked,
+    out: Option<&Path>,
+    o: &Output,
+) -> Result<Vec<serde_json::Value>, ExitCode> {
+    let m = &c.model;
     let mut all = Vec::new();
     for sim in &m.simulations {
-        let bar = indicatif::ProgressBar::new(simulate::run_count(m, sim) as u64);
+        let bar = indicatif::ProgressBar::new(aro::control::simulate::run_count(m, sim) as u64);
         bar.set_style(
             indicatif::ProgressStyle::with_template(
                 "{prefix} [{bar:30}] {pos}/{len} runs, {elapsed} (about {eta} left)",
@@ -677,107 +611,44 @@ fn simulations(
         );
         bar.set_prefix(sim.name.clone());
         let progress = || bar.inc(1);
-        let outcome = simulate::simulate(m, sim, &progress);
+        let result = driver::simulate(m, sim, &progress);
         bar.finish_and_clear();
-        let outcome = match outcome {
-            Ok(o) => o,
+        let result = match result {
+            Ok(r) => r,
             Err(e) => {
-                eprintln!("error: simulation {}: {e}", sim.name);
+                if o.json {
+                    o.errors(file, &c.sources, &[*e]);
+                } else {
+                    eprintln!("error: {}", e.message);
+                }
                 return Err(ExitCode::from(1));
             }
         };
-        let md = simulate::markdown(&outcome.rows);
-        if !json {
-            println!("simulation {} ({} intervals)\n\n{md}", sim.name, sim.steps);
+        if !o.json {
+            println!(
+                "simulation {} ({} intervals)\n\n{}",
+                result.name, result.steps, result.markdown
+            );
         }
         if let Some(dir) = out {
-            let text = serde_json::to_string_pretty(&outcome.rows).unwrap_or_default();
-            let traces = serde_json::to_string(&outcome.traces).unwrap_or_default();
-            let mut ok = write(dir, &format!("{}.json", sim.name), &text)
-                && write(dir, &format!("{}.md", sim.name), &md)
-                && write(dir, &format!("{}.trajectories.json", sim.name), &traces);
-            let svgs = match sim.kind {
-                ir::SimulationKind::ClosedLoop => figures::trajectories(&sim.name, &outcome),
-                ir::SimulationKind::HorizonSweep { .. } => {
-                    figures::sweep(&sim.name, &outcome.rows).map(|s| vec![(sim.name.clone(), s)])
+            for a in &result.artefacts {
+                if !write_file(dir, &a.name, &a.text) {
+                    return Err(ExitCode::from(2));
                 }
-            };
-            match svgs {
-                Ok(svgs) => {
-                    for (stem, svg) in svgs {
-                        ok = ok && write(dir, &format!("{stem}.svg"), &svg);
-                        if ok && !json {
-                            println!("wrote {}", dir.join(format!("{stem}.svg")).display());
-                        }
-                    }
-                }
-                Err(e) => {
-                    eprintln!("error: simulation {}: {e}", sim.name);
-                    ok = false;
+                if a.name.ends_with(".svg") && !o.json {
+                    println!("wrote {}", dir.join(&a.name).display());
                 }
             }
-            if !ok {
-                return Err(ExitCode::from(2));
-            }
-            if !json {
+            if !o.json {
                 println!();
             }
         }
-        all.push(serde_json::json!({ "simulation": sim.name, "rows": outcome.rows }));
+        all.push(serde_json::json!({ "simulation": result.name, "rows": result.rows }));
     }
     Ok(all)
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
-}
-
-/// A stable n-state system with n inputs and a factor per state, as model text.
-fn generated_model(n: usize, m: usize) -> String {
-    let mat = |f: &dyn Fn(usize, usize) -> f64| {
-        (0..n)
-            .map(|i| {
-                (0..n)
-                    .map(|j| format!("{}", f(i, j)))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            })
-            .collect::<Vec<_>>()
-            .join("; ")
-    };
-    let a = mat(&|i, j| {
-        if i == j {
-            0.8
-        } else if j == i + 1 {
-            0.1
-        } else if i == j + 1 {
-            -0.05
-        } else {
-            0.0
-        }
-    });
-    let b = mat(&|i, j| {
-        if i == j {
-            0.5
-        } else if j == i + 1 {
-            0.05
-        } else {
-            0.0
-        }
-    });
-    format!(
-        "system g {{\n  state x[{n}]\n  input u[{n}]\n  A = [{a}]\n  B = [{b}]\n  D = eye({n})\n  -0.5 <= x <= 10\n  -1.5 <= u <= 1.5\n}}\n\
-         uncertainty s = bounded_factor(factors: {n}, beta: 1, phi0: eye({n}), phi1: eye({n}), initial: ones({n}) +- 0.05, error: +- 0.05)\n\
-         controller c = aro_mpc(g, s, control_horizon: {m}, q: ones({n}), w: 0.1 * ones({n}), r: zeros({n}))\n"
-    )
-}
-
+#[allow(clippy::too_many_arguments)]
 fn bench_cmd(
     file: Option<&Path>,
     horizons: &[usize],
@@ -785,35 +656,26 @@ fn bench_cmd(
     repeat: usize,
     controller: Option<&str>,
     stdlib: &Path,
-    color: bool,
+    settings: &Settings,
+    o: &Output,
 ) -> ExitCode {
-    // Each point: (label, model text, horizon override).
-    let mut points: Vec<(String, PathBuf, String, Option<usize>)> = Vec::new();
-    if !states.is_empty() {
-        let m = horizons.first().copied().unwrap_or(10);
-        for &n in states {
-            points.push((
-                format!("{n} states, M = {m}"),
-                PathBuf::from("generated.aro"),
-                generated_model(n, m),
-                None,
-            ));
-        }
-    } else if let Some(f) = file {
-        let text = match std::fs::read_to_string(f) {
-            Ok(t) => t,
-            Err(e) => {
-                eprintln!("error: cannot read {}: {e}", f.display());
-                return ExitCode::from(2);
-            }
-        };
-        for &m in horizons {
-            points.push((format!("M = {m}"), f.to_path_buf(), text.clone(), Some(m)));
-        }
-    } else {
+    use driver::bench;
+    let root = match file {
+        Some(f) if states.is_empty() => match read_root(f) {
+            Ok(r) => Some(r),
+            Err(code) => return code,
+        },
+        _ => None,
+    };
+    if states.is_empty() && root.is_none() {
         eprintln!("error: give a model file or `--states`");
         return ExitCode::from(2);
     }
+    let points = bench::points(
+        root.as_ref().map(|(p, t)| (p.as_path(), t.as_str())),
+        horizons,
+        states,
+    );
     println!(
         "{:<22} {:>10} {:>12} {:>10} {:>10} {:>11} {:>12} {:>12} {:>9}",
         "point",
@@ -827,93 +689,35 @@ fn bench_cmd(
         "ratio"
     );
     let mut base: Option<f64> = None;
-    for (label, path, text, horizon) in points {
-        let mut times = Vec::new();
-        let mut size = None;
-        let mut last = None;
-        // Interior-point iterations of the first solve and of the tie-break (deterministic).
-        let mut iterations = (0, 0);
-        for _ in 0..repeat {
-            let t0 = std::time::Instant::now();
-            let loaded = imports::load(&[(path.clone(), text.clone())], stdlib, &RealFs);
-            let (mut model, errors) = check::check(&loaded.modules);
-            if !loaded.errors.is_empty() || !errors.is_empty() {
-                let mut all = loaded.errors.clone();
-                all.extend(errors);
-                eprint!("{}", diagnostics::render(&loaded.sources, &all, color));
+    for p in &points {
+        let row = match bench::time_point(p, controller, repeat, stdlib, &driver::RealFs, settings)
+        {
+            Ok(r) => r,
+            Err(bench::BenchError::Check(c)) => {
+                eprint!("{}", diagnostics::render(&c.sources, &c.errors, o.color));
                 return ExitCode::from(1);
             }
-            // One controller: the one named, or the first aro-MPC controller.
-            let Some(name) = controller.map(str::to_string).or_else(|| {
-                model
-                    .controllers
-                    .iter()
-                    .find(|c| c.kind == ir::ControllerKind::AroMpc)
-                    .map(|c| c.name.clone())
-            }) else {
-                eprintln!("error: {} declares no aro-MPC controller", path.display());
-                return ExitCode::from(1);
-            };
-            model
-                .controllers
-                .retain(|c| c.name == name && c.kind == ir::ControllerKind::AroMpc);
-            if model.controllers.is_empty() {
-                eprintln!(
-                    "error: no aro-MPC controller `{name}` in {}",
-                    path.display()
-                );
+            Err(bench::BenchError::Other(e)) => {
+                eprintln!("error: {}", e.message);
                 return ExitCode::from(1);
             }
-            if let Some(m) = horizon {
-                for c in &mut model.controllers {
-                    c.control_horizon = m;
-                    c.prediction_horizon = m;
-                }
-            }
-            for a in aro::control::aro_controllers(&model, formulation()) {
-                match a.solve(aro::robust::Dualisation::Compact) {
-                    Ok((_, _, r)) => {
-                        size = Some(r.size.clone());
-                        iterations = (
-                            r.iterations,
-                            r.tie_break.as_ref().map_or(0, |t| t.iterations),
-                        );
-                        last = Some(a);
-                    }
-                    Err(e) => {
-                        eprintln!("error: {e}");
-                        return ExitCode::from(1);
-                    }
-                }
-            }
-            times.push(t0.elapsed().as_secs_f64());
-        }
-        let med = median(times);
+        };
+        let med = row.median_seconds;
         let ratio = med / *base.get_or_insert(med);
-        let s = size.unwrap_or(aro::conic::ProgramSize {
-            variables: 0,
-            constraints: 0,
-            equality_rows: 0,
-            inequality_rows: 0,
-            soc_cones: 0,
-            soc_rows: 0,
-            nonzeros: 0,
-        });
-        // The KKT system of the whole counterpart: the factor's size and one factorisation.
-        let (nnz_l, factor) = last.map_or((0, 0.0), |a: aro::control::aro_mpc::AroMpc| {
-            let cp = a.program.lower(aro::robust::Dualisation::Compact);
-            let (_, _, l, t) = aro::conic::kkt_fill(&cp);
-            (l, t)
-        });
-        let iters = format!("{} + {}", iterations.0, iterations.1);
+        let s = &row.size;
+        let iters = format!("{} + {}", row.iterations.0, row.iterations.1);
         println!(
-            "{label:<22} {:>10} {:>12} {:>10} {:>10} {:>11.4} {:>12} {:>12.3} {:>9.2}",
-            s.variables, s.constraints, s.nonzeros, nnz_l, factor, iters, med, ratio
+            "{:<22} {:>10} {:>12} {:>10} {:>10} {:>11.4} {:>12} {:>12.3} {:>9.2}",
+            row.label,
+            s.variables,
+            s.constraints,
+            s.nonzeros,
+            row.nnz_l,
+            row.factor_seconds,
+            iters,
+            med,
+            ratio
         );
     }
     ExitCode::SUCCESS
-}
-
-fn ir_dump(m: &ir::Model) -> String {
-    aro::ir::dump(m)
 }

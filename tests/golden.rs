@@ -127,11 +127,11 @@ fn conic_programs_match_goldens() {
             "{}",
             aro::diagnostics::render(&sources, &errors, false)
         );
-        let text = aro::robust::conic_dump(&model, aro::control::aro_mpc::Formulation::Sparse)
+        let text = aro::driver::conic_dump(&model, aro::control::aro_mpc::Formulation::Sparse)
             .expect("lowers");
         assert_eq!(
             text,
-            aro::robust::conic_dump(&model, aro::control::aro_mpc::Formulation::Sparse)
+            aro::driver::conic_dump(&model, aro::control::aro_mpc::Formulation::Sparse)
                 .expect("lowers"),
             "deterministic"
         );

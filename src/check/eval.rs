@@ -169,13 +169,7 @@ fn ix_scale(a: &IndexExpr, k: i64) -> IndexExpr {
     }
 }
 
-pub fn plural(n: usize, word: &str) -> String {
-    if n == 1 {
-        format!("1 {word}")
-    } else {
-        format!("{n} {word}s")
-    }
-}
+pub use crate::base::fmt::plural;
 
 fn bx(e: ir::Expr) -> Box<ir::Expr> {
     Box::new(e)
@@ -490,7 +484,7 @@ impl Checker<'_> {
                 id.name
             ))
         } else {
-            crate::suggest::closest(&id.name, names.iter().map(String::as_str))
+            crate::base::suggest::closest(&id.name, names.iter().map(String::as_str))
                 .map(|s| format!("did you mean `{s}`?"))
         };
         self.error(
@@ -864,7 +858,7 @@ impl Checker<'_> {
                 );
                 return None;
             }
-            let hint = crate::suggest::closest(f, BUILTINS.iter().copied())
+            let hint = crate::base::suggest::closest(f, BUILTINS.iter().copied())
                 .map(|s| format!("did you mean `{s}`?"));
             self.error(
                 Error::new(
@@ -1531,9 +1525,11 @@ impl Checker<'_> {
             Val::C(Value::Record(fields)) => match fields.iter().find(|(k, _)| *k == name.name) {
                 Some((_, v)) => Some(Val::C(v.clone())),
                 None => {
-                    let hint =
-                        crate::suggest::closest(&name.name, fields.iter().map(|(k, _)| k.as_str()))
-                            .map(|s| format!("did you mean `{s}`?"));
+                    let hint = crate::base::suggest::closest(
+                        &name.name,
+                        fields.iter().map(|(k, _)| k.as_str()),
+                    )
+                    .map(|s| format!("did you mean `{s}`?"));
                     self.error(
                         Error::new(
                             codes::UNKNOWN_FIELD,

@@ -13,18 +13,7 @@ pub trait FileSystem {
     fn read(&self, path: &Path) -> Option<String>;
 }
 
-/// One loaded source file.
-#[derive(Clone, Debug)]
-pub struct SourceFile {
-    /// The path as shown in diagnostics.
-    pub name: String,
-    pub text: String,
-}
-
-#[derive(Clone, Debug, Default)]
-pub struct SourceMap {
-    pub files: Vec<SourceFile>,
-}
+pub use crate::base::{SourceFile, SourceMap};
 
 /// Everything `load` found: the sources, the parsed modules in dependency order (every module
 /// after the modules it uses), and errors.
@@ -105,7 +94,7 @@ impl Loader<'_> {
         let module = match parse(id, &self.sources.files[id].text) {
             Ok(m) => m,
             Err(e) => {
-                self.errors.push(crate::diagnostics::syntax_error(&e));
+                self.errors.push(e.to_error());
                 self.order.push(id);
                 return id;
             }

@@ -354,7 +354,7 @@ impl<'a> Checker<'a> {
                     .filter(|(_, g)| matches!(g, Global::Decl(d) if d.kind == kind))
                     .map(|(k, _)| k.as_str())
                     .collect();
-                let hint = crate::suggest::closest(&id.name, same_kind)
+                let hint = crate::base::suggest::closest(&id.name, same_kind)
                     .map(|s| format!("did you mean `{s}`?"));
                 self.error(
                     Error::new(
@@ -444,7 +444,8 @@ impl Checker<'_> {
                 Some(n) => match sig.iter().find(|(s, _)| *s == n.name) {
                     Some((s, _)) => s,
                     None => {
-                        let close = crate::suggest::closest(&n.name, sig.iter().map(|(s, _)| *s));
+                        let close =
+                            crate::base::suggest::closest(&n.name, sig.iter().map(|(s, _)| *s));
                         suggested.extend(close.clone());
                         let hint = close.map(|s| format!("did you mean `{s}`?"));
                         let all: Vec<String> = sig.iter().map(|(s, _)| format!("`{s}`")).collect();

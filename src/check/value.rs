@@ -34,24 +34,7 @@ impl Num {
     }
 }
 
-/// A number for a message: at most 6 significant digits, no trailing zeros.
-pub fn fmt_num(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        return format!("{x}");
-    }
-    let digits = (6 - 1 - x.abs().log10().floor() as i32).clamp(0, 15) as usize;
-    let s = format!("{x:.digits$}");
-    let s = if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    };
-    if s == "-0" {
-        "0".into()
-    } else {
-        s
-    }
-}
+pub use crate::base::fmt::fmt_number as fmt_num;
 
 pub fn shape_str(rows: usize, cols: usize) -> String {
     if rows == 1 && cols == 1 {

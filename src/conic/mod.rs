@@ -341,3 +341,24 @@ fn lin_str(l: &Lin) -> String {
     }
     parts.join(" + ").replace("+ -", "- ")
 }
+
+/// Source constraints weighted by the infeasibility certificate, heaviest first.
+pub fn culprits(cp: &ConicProgram, z: &[f64]) -> Vec<(String, f64)> {
+    let mut weight: std::collections::BTreeMap<String, f64> = std::collections::BTreeMap::new();
+    for (o, zi) in cp.row_origins().iter().zip(z) {
+        let key = format!(
+            "{} {}",
+            o.constraint,
+            o.detail.split(" [").next().unwrap_or("")
+        );
+        *weight.entry(key.trim().to_string()).or_insert(0.0) += zi.abs();
+    }
+    let total: f64 = weight.values().sum::<f64>().max(1e-300);
+    let mut v: Vec<(String, f64)> = weight
+        .into_iter()
+        .map(|(k, w)| (k, w / total))
+        .filter(|(_, w)| *w > 1e-6)
+        .collect();
+    v.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    v
+}

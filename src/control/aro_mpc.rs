@@ -7,10 +7,12 @@
 //! the variables of step M-1. Per-stage factor sets are those of eq. (6).
 
 use super::laws::ControlLaws;
-use crate::conic::{self, ConicProgram, Lin, ProgramSize, RowOrigin, SolveStatus, SolverOptions};
+use crate::base::ObjectiveKind;
+use crate::conic::{self, ConicProgram, Lin, RowOrigin, SolveStatus, SolverOptions};
 use crate::ir::{BoundedFactor, Controller, Matrix, System};
-use crate::robust::{compact, Dualisation, RobustProgram, RobustRow, RowKind, Stage, StageSet};
-use crate::syntax::ast::ObjectiveKind;
+use crate::robust::{
+    compact, Dualisation, RobustProgram, RobustRow, RowKind, SolveReport, Stage, StageSet,
+};
 
 /// Variable indices of the decision rules.
 #[derive(Clone, Debug)]
@@ -60,24 +62,6 @@ pub struct AroMpc {
     pub formulation: Formulation,
     /// Weighted squares of the slopes with unit factor variance, for the tie-break.
     slope_squares: Vec<(f64, Lin)>,
-}
-
-/// One solve's numbers, as the thesis reports them.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct SolveReport {
-    pub size: ProgramSize,
-    pub status: SolveStatus,
-    pub objective: f64,
-    pub iterations: u32,
-    pub seconds: f64,
-    /// For a nominal objective: the tie-break solve that fixes the slopes.
-    pub tie_break: Option<Box<SolveReport>>,
-    /// Conic solves behind this report, and row-generation rounds.
-    pub solves: usize,
-    pub rounds: usize,
-    /// Times the relaxation of a nominal objective grew because no robust slopes existed for
-    /// its intercepts.
-    pub regrown: usize,
 }
 
 #[derive(Clone, Debug)]
@@ -390,7 +374,7 @@ impl AroMpc {
                             constraint: format!(
                                 "the {what} bound {name}[{}] {rel} {}",
                                 n + 1,
-                                crate::check::fmt_number(limit)
+                                crate::base::fmt::fmt_number(limit)
                             ),
                             detail: format!("at step {step}"),
                         },
@@ -789,7 +773,7 @@ fn check_status(
     match sol.status {
         SolveStatus::Optimal | SolveStatus::AlmostOptimal => Ok(()),
         SolveStatus::Infeasible => Err(AroError::Infeasible {
-            culprits: culprits(cp, &sol.z),
+            culprits: conic::culprits(cp, &sol.z),
             report: Box::new(report.clone()),
         }),
         _ => Err(AroError::Failed {
@@ -856,43 +840,6 @@ fn activate_violated(
     !violated.is_empty()
 }
 
-impl SolveReport {
-    pub fn empty() -> SolveReport {
-        SolveReport {
-            size: ProgramSize::default(),
-            status: SolveStatus::Optimal,
-            objective: 0.0,
-            iterations: 0,
-            seconds: 0.0,
-            tie_break: None,
-            solves: 0,
-            rounds: 0,
-            regrown: 0,
-        }
-    }
-
-    /// Adds another report's solves, iterations and time; its program size and status.
-    fn absorb(&mut self, other: &SolveReport) {
-        self.size = other.size.clone();
-        self.status = other.status;
-        self.objective = other.objective;
-        self.iterations += other.iterations;
-        self.seconds += other.seconds;
-        self.solves += other.solves;
-        self.rounds += other.rounds;
-    }
-
-    /// Accumulates one solve: the last program's size, the sum of iterations and times.
-    fn add(&mut self, cp: &ConicProgram, sol: &conic::Solution) {
-        self.size = cp.size();
-        self.status = sol.status;
-        self.objective = sol.objective;
-        self.iterations += sol.iterations;
-        self.seconds += sol.solve_seconds;
-        self.solves += 1;
-    }
-}
-
 /// Variance of each factor of a stage, for a factor uniform on the stage's (compacted) box;
 /// the unit box [-1, 1] when the set is not a box.
 fn factor_variance(set: &StageSet, nf: usize) -> Vec<f64> {
@@ -904,25 +851,4 @@ fn factor_variance(set: &StageSet, nf: usize) -> Vec<f64> {
             .collect(),
         _ => vec![1.0 / 3.0; nf],
     }
-}
-
-/// Source constraints weighted by the infeasibility certificate, heaviest first.
-pub fn culprits(cp: &ConicProgram, z: &[f64]) -> Vec<(String, f64)> {
-    let mut weight: std::collections::BTreeMap<String, f64> = std::collections::BTreeMap::new();
-    for (o, zi) in cp.row_origins().iter().zip(z) {
-        let key = format!(
-            "{} {}",
-            o.constraint,
-            o.detail.split(" [").next().unwrap_or("")
-        );
-        *weight.entry(key.trim().to_string()).or_insert(0.0) += zi.abs();
-    }
-    let total: f64 = weight.values().sum::<f64>().max(1e-300);
-    let mut v: Vec<(String, f64)> = weight
-        .into_iter()
-        .map(|(k, w)| (k, w / total))
-        .filter(|(_, w)| *w > 1e-6)
-        .collect();
-    v.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-    v
 }

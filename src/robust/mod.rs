@@ -177,21 +177,57 @@ fn join(a: &str, b: &str) -> String {
     }
 }
 
-/// The canonical text of the conic program of every robust controller and problem a model
-/// declares, in declaration order (compact dualisation).
-pub fn conic_dump(
-    model: &crate::ir::Model,
-    form: crate::control::aro_mpc::Formulation,
-) -> Result<String, problem::LowerError> {
-    let mut out = String::new();
-    for a in crate::control::aro_controllers(model, form) {
-        out.push_str(&format!("# controller {}\n", a.name));
-        out.push_str(&a.program.lower(Dualisation::Compact).dump());
+/// One solve's numbers, as the thesis reports them.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SolveReport {
+    pub size: crate::conic::ProgramSize,
+    pub status: crate::conic::SolveStatus,
+    pub objective: f64,
+    pub iterations: u32,
+    pub seconds: f64,
+    /// For a nominal objective: the tie-break solve that fixes the slopes.
+    pub tie_break: Option<Box<SolveReport>>,
+    /// Conic solves behind this report, and row-generation rounds.
+    pub solves: usize,
+    pub rounds: usize,
+    /// Times the relaxation of a nominal objective grew because no robust slopes existed for
+    /// its intercepts.
+    pub regrown: usize,
+}
+
+impl SolveReport {
+    pub fn empty() -> SolveReport {
+        SolveReport {
+            size: crate::conic::ProgramSize::default(),
+            status: crate::conic::SolveStatus::Optimal,
+            objective: 0.0,
+            iterations: 0,
+            seconds: 0.0,
+            tie_break: None,
+            solves: 0,
+            rounds: 0,
+            regrown: 0,
+        }
     }
-    for p in &model.problems {
-        let pp = problem::lower_problem(model, p)?;
-        out.push_str(&format!("# problem {}\n", p.name));
-        out.push_str(&pp.program.lower(Dualisation::Compact).dump());
+
+    /// Adds another report's solves, iterations and time; its program size and status.
+    pub fn absorb(&mut self, other: &SolveReport) {
+        self.size = other.size.clone();
+        self.status = other.status;
+        self.objective = other.objective;
+        self.iterations += other.iterations;
+        self.seconds += other.seconds;
+        self.solves += other.solves;
+        self.rounds += other.rounds;
     }
-    Ok(out)
+
+    /// Accumulates one solve: the last program's size, the sum of iterations and times.
+    pub fn add(&mut self, cp: &crate::conic::ConicProgram, sol: &crate::conic::Solution) {
+        self.size = cp.size();
+        self.status = sol.status;
+        self.objective = sol.objective;
+        self.iterations += sol.iterations;
+        self.seconds += sol.solve_seconds;
+        self.solves += 1;
+    }
 }

@@ -5,9 +5,9 @@
 //! source constraint, never a silent nominal fallback.
 
 use super::{RobustProgram, RobustRow, RowKind, Stage, StageSet};
+use crate::base::ObjectiveKind;
 use crate::conic::{Lin, RowOrigin};
 use crate::ir::{Expr, IndexExpr, Model, Problem, Relation, SetKind, VarRole};
-use crate::syntax::ast::ObjectiveKind;
 use crate::syntax::ast::Span;
 use std::collections::BTreeMap;
 

@@ -2,30 +2,7 @@
 
 use std::fmt;
 
-/// Index of a source file in a [`crate::SourceMap`].
-pub type FileId = usize;
-
-/// A byte range in one source file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
-pub struct Span {
-    pub file: FileId,
-    pub start: usize,
-    pub end: usize,
-}
-
-impl Span {
-    pub fn new(file: FileId, start: usize, end: usize) -> Self {
-        Span { file, start, end }
-    }
-    /// The smallest span covering both.
-    pub fn to(self, other: Span) -> Span {
-        Span {
-            file: self.file,
-            start: self.start.min(other.start),
-            end: self.end.max(other.end),
-        }
-    }
-}
+pub use crate::base::{FileId, ObjectiveKind, Sense, Span};
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Ident {
@@ -194,20 +171,6 @@ pub struct Declarator {
     pub value: Option<Expr>,
     pub depends: Option<Depends>,
     pub span: Span,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Sense {
-    Minimize,
-    Maximize,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ObjectiveKind {
-    Nominal,
-    Expected,
-    WorstCase,
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -2,5 +2,6 @@
 
 pub mod ast;
 mod parser;
+mod words;
 
 pub use parser::{parse, SyntaxError, MAX_CHAIN, MAX_NESTING};

@@ -200,5 +200,5 @@ pub fn suggest(sym: &str) -> Option<String> {
             names.push(format!("{p}{}", u.0));
         }
     }
-    crate::suggest::closest(sym, names.iter().map(String::as_str))
+    crate::base::suggest::closest(sym, names.iter().map(String::as_str))
 }

@@ -3,18 +3,10 @@
 
 #![allow(dead_code)]
 
-use aro::check::imports::{self, FileSystem, SourceMap};
+use aro::base::SourceMap;
 use aro::error::Error;
 use aro::ir::Model;
 use std::path::{Path, PathBuf};
-
-pub struct RealFs;
-
-impl FileSystem for RealFs {
-    fn read(&self, path: &Path) -> Option<String> {
-        std::fs::read_to_string(path).ok()
-    }
-}
 
 /// Loads and checks `path` (relative to the crate root, as tests run there).
 pub fn check_file(path: &Path) -> (Model, SourceMap, Vec<Error>) {
@@ -23,16 +15,12 @@ pub fn check_file(path: &Path) -> (Model, SourceMap, Vec<Error>) {
 }
 
 pub fn check_text(path: &Path, text: &str) -> (Model, SourceMap, Vec<Error>) {
-    let loaded = imports::load(
+    let c = aro::driver::check(
         &[(path.to_path_buf(), text.to_string())],
         Path::new("stdlib"),
-        &RealFs,
+        &aro::driver::RealFs,
     );
-    let mut errors = loaded.errors;
-    let (model, more) = aro::check::check(&loaded.modules);
-    errors.extend(more);
-    errors.sort_by_key(|e| (e.span.file, e.span.start));
-    (model, loaded.sources, errors)
+    (c.model, c.sources, c.errors)
 }
 
 /// The `.aro` files directly in `dir`, sorted.

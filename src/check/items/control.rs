@@ -556,9 +556,11 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
                     continue;
                 };
                 let Some(i) = states.iter().position(|s| s.name == x.name) else {
-                    let hint =
-                        crate::suggest::closest(&x.name, states.iter().map(|s| s.name.as_str()))
-                            .map(|s| format!("did you mean `{s}`?"));
+                    let hint = crate::base::suggest::closest(
+                        &x.name,
+                        states.iter().map(|s| s.name.as_str()),
+                    )
+                    .map(|s| format!("did you mean `{s}`?"));
                     c.error(
                         Error::new(
                             codes::UNDEFINED,

@@ -152,8 +152,8 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> bool {
                 }
             }
             other => {
-                let hint =
-                    crate::suggest::closest(other, FIELDS).map(|s| format!("did you mean `{s}`?"));
+                let hint = crate::base::suggest::closest(other, FIELDS)
+                    .map(|s| format!("did you mean `{s}`?"));
                 c.error(
                     Error::new(
                         codes::UNKNOWN_FIELD,
@@ -401,9 +401,11 @@ impl FieldResolver for FlowNames {
                 }
                 None => {
                     let names = self.attr_names();
-                    let hint =
-                        crate::suggest::closest(&field.name, names.iter().map(String::as_str))
-                            .map(|s| format!("did you mean `{s}`?"));
+                    let hint = crate::base::suggest::closest(
+                        &field.name,
+                        names.iter().map(String::as_str),
+                    )
+                    .map(|s| format!("did you mean `{s}`?"));
                     Err(Error::new(codes::UNKNOWN_FIELD, format!("a stream has no attribute `{}`", field.name), field.span)
                         .label("unknown stream attribute")
                         .note("streams have `T`, `P`, `mass_flow`, `molar_flow`, `vapor_fraction`, `enthalpy_flow`, and per component `C` (molar flow), `x_C` and `w_C` (mole and mass fractions)")
@@ -430,7 +432,7 @@ impl FieldResolver for FlowNames {
                     })
                 }
                 None => {
-                    let hint = crate::suggest::closest(
+                    let hint = crate::base::suggest::closest(
                         &field.name,
                         unit.params
                             .iter()
@@ -558,7 +560,7 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
             .map_or(frac_e.span, |(n, _)| n.span);
         if !names.components.iter().any(|(n, _)| *n == k) {
             let hint =
-                crate::suggest::closest(&k, names.components.iter().map(|(n, _)| n.as_str()))
+                crate::base::suggest::closest(&k, names.components.iter().map(|(n, _)| n.as_str()))
                     .map(|s| format!("did you mean `{s}`?"));
             c.error(
                 Error::new(codes::UNDEFINED, format!("cannot find component `{k}`"), sp)
@@ -805,7 +807,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
                 continue;
             };
             if !names.streams.iter().any(|(s, _)| *s == sid.name) {
-                let hint = crate::suggest::closest(
+                let hint = crate::base::suggest::closest(
                     &sid.name,
                     names.streams.iter().map(|(s, _)| s.as_str()),
                 )
@@ -1189,7 +1191,7 @@ fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option
             Some(Distribution::Triangular { lo, mode, hi })
         }
         other => {
-            let hint = crate::suggest::closest(other, ["normal", "uniform", "triangular"])
+            let hint = crate::base::suggest::closest(other, ["normal", "uniform", "triangular"])
                 .map(|s| format!("did you mean `{s}`?"));
             c.error(
                 Error::new(
@@ -1496,7 +1498,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
                         }
                     }
                     other => {
-                        let hint = crate::suggest::closest(other, ["runs", "seed", "method"])
+                        let hint = crate::base::suggest::closest(other, ["runs", "seed", "method"])
                             .map(|s| format!("did you mean `{s}`?"));
                         c.error(
                             Error::new(

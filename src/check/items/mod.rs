@@ -52,7 +52,7 @@ pub(super) fn constructor<'d>(
                 Some((f, args.as_slice(), *span))
             }
             ExprKind::Name(f) => {
-                let hint = crate::suggest::closest(&f.name, allowed.iter().copied())
+                let hint = crate::base::suggest::closest(&f.name, allowed.iter().copied())
                     .map(|s| format!("did you mean `{s}`?"));
                 c.error(
                     Error::new(

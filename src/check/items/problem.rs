@@ -287,7 +287,7 @@ fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>>
                 .filter(|x| x.var.role == VarRole::Uncertain)
                 .map(|x| x.var.name.as_str())
                 .collect();
-            let hint = crate::suggest::closest(&base.name, uncertain)
+            let hint = crate::base::suggest::closest(&base.name, uncertain)
                 .map(|s| format!("did you mean `{s}`?"));
             c.error(
                 Error::new(

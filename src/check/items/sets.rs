@@ -102,7 +102,7 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
         ExprKind::Call { callee, args } => match &callee.kind {
             ExprKind::Name(f) if SET_CONSTRUCTORS.contains(&f.name.as_str()) => (f, args, e.span),
             ExprKind::Name(f) => {
-                let hint = crate::suggest::closest(&f.name, SET_CONSTRUCTORS.iter().copied())
+                let hint = crate::base::suggest::closest(&f.name, SET_CONSTRUCTORS.iter().copied())
                     .map(|s| format!("did you mean `{s}`?"));
                 c.error(
                     Error::new(codes::UNDEFINED, format!("`{}` is not an uncertainty set constructor", f.name), f.span)

@@ -345,7 +345,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
                         }
                     }
                     None => {
-                        let hint = crate::suggest::closest(&id.name, NAMES)
+                        let hint = crate::base::suggest::closest(&id.name, NAMES)
                             .map(|s| format!("did you mean `{s}`?"));
                         c.error(
                             Error::new(

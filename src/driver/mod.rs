@@ -1,0 +1,275 @@
+//! The driver: the one place that loads a program, checks it and hands the checked model to a
+//! backend. The command line, the tests and the benches call it; it does no IO of its own
+//! (files arrive through [`FileSystem`], artefacts leave as text for the caller to write).
+//!
+//! Settings (the aro-MPC formulation, the dualisation, the certification tolerance) are values
+//! passed in, never globals.
+
+pub mod bench;
+pub mod solve;
+
+pub use crate::check::imports::FileSystem;
+
+use crate::base::SourceMap;
+use crate::control::aro_mpc::Formulation;
+use crate::error::{codes, Error};
+use crate::ir;
+use crate::robust::Dualisation;
+use std::path::{Path, PathBuf};
+
+/// How robust programs are built, solved and certified.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    /// How aro-MPC predicted states enter the program.
+    pub formulation: Formulation,
+    /// How uncertainty sets are dualised.
+    pub dualisation: Dualisation,
+    /// The largest violation of a robust constraint that `certify` accepts.
+    pub certify_tolerance: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Settings {
+        Settings {
+            formulation: Formulation::Sparse,
+            dualisation: Dualisation::Compact,
+            certify_tolerance: 1e-7,
+        }
+    }
+}
+
+/// A checked program: the model (complete only when `errors` is empty), its sources and every
+/// diagnostic, sorted by position.
+pub struct Checked {
+    pub model: ir::Model,
+    pub sources: SourceMap,
+    pub errors: Vec<Error>,
+}
+
+impl Checked {
+    pub fn ok(&self) -> bool {
+        self.errors.is_empty()
+    }
+    /// Number of source files the program reached (the roots and everything they use).
+    pub fn file_count(&self) -> usize {
+        self.sources.files.len()
+    }
+}
+
+/// Loads `roots` (path and text) and everything they use, resolving `use` against the importing
+/// file and then `stdlib`, and checks the whole program.
+pub fn check(roots: &[(PathBuf, String)], stdlib: &Path, fs: &dyn FileSystem) -> Checked {
+    let loaded = crate::check::imports::load(roots, stdlib, fs);
+    let mut errors = loaded.errors;
+    let (model, more) = crate::check::check(&loaded.modules);
+    errors.extend(more);
+    errors.sort_by_key(|e| (e.span.file, e.span.start));
+    Checked {
+        model,
+        sources: loaded.sources,
+        errors,
+    }
+}
+
+/// Reads and checks one model file through `fs`.
+pub fn check_file(path: &Path, stdlib: &Path, fs: &dyn FileSystem) -> Result<Checked, String> {
+    let text = fs
+        .read(path)
+        .ok_or_else(|| format!("cannot read {}", path.display()))?;
+    Ok(check(&[(path.to_path_buf(), text)], stdlib, fs))
+}
+
+/// The files of the real file system.
+pub struct RealFs;
+
+impl FileSystem for RealFs {
+    fn read(&self, path: &Path) -> Option<String> {
+        std::fs::read_to_string(path).ok()
+    }
+}
+
+/// The canonical text of the conic program of every aro-MPC controller and robust problem.
+pub fn conic_dump(model: &ir::Model, form: Formulation) -> Result<String, Box<Error>> {
+    let mut out = String::new();
+    for a in crate::control::aro_controllers(model, form) {
+        out.push_str(&format!("# controller {}\n", a.name));
+        out.push_str(&a.program.lower(Dualisation::Compact).dump());
+    }
+    for p in &model.problems {
+        let pp = crate::robust::problem::lower_problem(model, p).map_err(lower_error)?;
+        out.push_str(&format!("# problem {}\n", p.name));
+        out.push_str(&pp.program.lower(Dualisation::Compact).dump());
+    }
+    Ok(out)
+}
+
+/// A problem that checks but cannot be lowered (not affine in its uncertain parameters).
+pub fn lower_error(e: crate::robust::problem::LowerError) -> Error {
+    Error::new(codes::UNSUPPORTED, e.message, e.span).label("in this constraint")
+}
+
+/// Serialises a result for output; a failure is an error, never empty output.
+pub fn to_json<T: serde::Serialize>(value: &T) -> Result<String, Box<Error>> {
+    serde_json::to_string_pretty(value).map_err(|e| {
+        Box::new(Error::new(
+            codes::OUTPUT,
+            format!("cannot write the result as JSON: {e}"),
+            crate::base::Span::default(),
+        ))
+    })
+}
+
+/// One file a run produces: its name inside the output folder and its text.
+pub struct Artefact {
+    pub name: String,
+    pub text: String,
+}
+
+/// One simulation's results: the rows of its table as JSON, the Markdown table, and the files
+/// to write (tables, trajectories, figures).
+pub struct SimulationResult {
+    pub name: String,
+    pub steps: usize,
+    pub rows: serde_json::Value,
+    pub markdown: String,
+    pub artefacts: Vec<Artefact>,
+}
+
+/// Runs one simulation and renders its tables and figures. `progress` is called after each run.
+pub fn simulate(
+    model: &ir::Model,
+    sim: &ir::Simulation,
+    progress: &(dyn Fn() + Sync),
+) -> Result<SimulationResult, Box<Error>> {
+    use crate::control::{figures, simulate};
+    let fail = |e: String| {
+        Error::new(
+            codes::SIMULATION,
+            format!("simulation {}: {e}", sim.name),
+            sim.span,
+        )
+        .label("this simulation")
+    };
+    let outcome = simulate::simulate(model, sim, progress).map_err(fail)?;
+    let markdown = simulate::markdown(&outcome.rows);
+    let rows = serde_json::to_value(&outcome.rows).map_err(|e| fail(e.to_string()))?;
+    let mut artefacts = vec![
+        Artefact {
+            name: format!("{}.json", sim.name),
+            text: to_json(&outcome.rows)?,
+        },
+        Artefact {
+            name: format!("{}.md", sim.name),
+            text: markdown.clone(),
+        },
+        Artefact {
+            name: format!("{}.trajectories.json", sim.name),
+            text: serde_json::to_string(&outcome.traces).map_err(|e| fail(e.to_string()))?,
+        },
+    ];
+    let svgs = match sim.kind {
+        ir::SimulationKind::ClosedLoop => figures::trajectories(&sim.name, &outcome),
+        ir::SimulationKind::HorizonSweep { .. } => {
+            figures::sweep(&sim.name, &outcome.rows).map(|s| vec![(sim.name.clone(), s)])
+        }
+    }
+    .map_err(fail)?;
+    for (stem, svg) in svgs {
+        artefacts.push(Artefact {
+            name: format!("{stem}.svg"),
+            text: svg,
+        });
+    }
+    Ok(SimulationResult {
+        name: sim.name.clone(),
+        steps: sim.steps,
+        rows,
+        markdown,
+        artefacts,
+    })
+}
+
+/// A summary of everything a model declares, as `aro check --json` and `aro run --json` print it.
+pub fn summary(m: &ir::Model) -> serde_json::Value {
+    use serde_json::json;
+    json!({
+        "constants": m.constants.len(),
+        "systems": m.systems.iter().map(|s| json!({"name": s.name, "states": s.states.size, "inputs": s.inputs.size, "disturbances": s.disturbances.size})).collect::<Vec<_>>(),
+        "uncertainty_sets": m.uncertainty_sets.iter().map(|u| json!({"name": u.name, "dimension": u.dim})).collect::<Vec<_>>(),
+        "controllers": m.controllers.iter().map(|c| json!({"name": c.name, "system": c.system, "control_horizon": c.control_horizon, "prediction_horizon": c.prediction_horizon})).collect::<Vec<_>>(),
+        "problems": m.problems.iter().map(|p| json!({"name": p.name, "variables": p.vars.len(), "constraints": p.constraints.len()})).collect::<Vec<_>>(),
+        "plants": m.plants.iter().map(|p| p.name.clone()).collect::<Vec<_>>(),
+        "scenarios": m.scenarios.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
+        "simulations": m.simulations.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
+        "components": m.components.iter().map(|c| c.name.clone()).collect::<Vec<_>>(),
+        "units": m.units.iter().map(|u| u.name.clone()).collect::<Vec<_>>(),
+        "flowsheets": m.flowsheets.iter().map(|f| json!({"name": f.name, "streams": f.streams.len(), "blocks": f.blocks.len(), "specs": f.specs.len()})).collect::<Vec<_>>(),
+        "studies": m.studies.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
+    })
+}
+
+/// A line per declaration, as `aro run` prints before running anything.
+pub fn report(m: &ir::Model) -> String {
+    use crate::base::fmt::plural;
+    let mut out = String::new();
+    let mut line = |s: String| {
+        out.push_str(&s);
+        out.push('\n');
+    };
+    for s in &m.systems {
+        line(format!(
+            "system {}: {}, {}, {}",
+            s.name,
+            plural(s.states.size, "state"),
+            plural(s.inputs.size, "input"),
+            plural(s.disturbances.size, "disturbance")
+        ));
+    }
+    for u in &m.uncertainty_sets {
+        line(format!(
+            "uncertainty {}: over {}",
+            u.name,
+            plural(u.dim, "parameter")
+        ));
+    }
+    for c in &m.controllers {
+        line(format!(
+            "controller {}: {:?} on {}, M = {}, P = {}",
+            c.name, c.kind, c.system, c.control_horizon, c.prediction_horizon
+        ));
+    }
+    for p in &m.problems {
+        line(format!(
+            "problem {}: {}, {}",
+            p.name,
+            plural(p.vars.len(), "variable"),
+            plural(p.constraints.len(), "constraint block")
+        ));
+    }
+    for p in &m.plants {
+        line(format!("plant {}", p.name));
+    }
+    for s in &m.simulations {
+        line(format!(
+            "simulation {}: {} steps, controllers {}, scenarios {}",
+            s.name,
+            s.steps,
+            s.controllers.join(", "),
+            s.scenarios.join(", ")
+        ));
+    }
+    for f in &m.flowsheets {
+        line(format!(
+            "flowsheet {}: {}, {}, {}, {}",
+            f.name,
+            plural(f.streams.len(), "stream"),
+            plural(f.blocks.len(), "block"),
+            plural(f.specs.len(), "spec"),
+            plural(f.calculators.len(), "calculator")
+        ));
+    }
+    for s in &m.studies {
+        line(format!("study {} on {}", s.name, s.flowsheet));
+    }
+    out
+}

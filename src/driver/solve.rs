@@ -1,0 +1,327 @@
+//! Solving a model's robust controllers and problems, with optional certification, as results
+//! the command line prints and serialises.
+
+use super::Settings;
+use crate::conic::SolveStatus;
+use crate::control::aro_mpc::{AroError, AroMpc};
+use crate::control::laws::ControlLaws;
+use crate::error::{codes, Error};
+use crate::ir;
+use crate::robust::certify::Certificate;
+use crate::robust::problem::ProblemSolution;
+use crate::robust::SolveReport;
+use serde::Serialize;
+
+/// A certificate and whether it meets the tolerance.
+#[derive(Clone, Debug, Serialize)]
+pub struct Certification {
+    #[serde(flatten)]
+    pub certificate: Certificate,
+    /// The largest violation of any robust constraint.
+    pub violation: f64,
+    /// The row of the largest violation.
+    pub row: String,
+    pub tolerance: f64,
+    pub passed: bool,
+}
+
+/// One aro-MPC controller's solve: its numbers always, its laws when it solved.
+#[derive(Clone, Debug, Serialize)]
+pub struct ControllerSolve {
+    pub name: String,
+    /// Status, objective, program size, iterations and time of the first solve; the tie-break
+    /// and row-generation counts inside.
+    #[serde(flatten)]
+    pub report: SolveReport,
+    /// Wall-clock seconds of building and solving.
+    pub total_seconds: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub certification: Option<Certification>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub laws: Option<ControlLaws>,
+    /// Why the controller has no laws, or why its certificate failed.
+    #[serde(skip)]
+    pub errors: Vec<Error>,
+    /// The source constraints an infeasibility certificate weighs most, heaviest first.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub culprits: Vec<(String, f64)>,
+    /// The tie-break solve failed and the laws keep the first solve's slopes.
+    #[serde(skip)]
+    pub tie_break_failed: bool,
+}
+
+/// One general robust problem's solve. In JSON its solution's fields (`problem`, `objective`,
+/// `here_and_now`, `decision_rules`) sit beside the solve's numbers.
+#[derive(Clone, Debug)]
+pub struct ProblemSolve {
+    pub name: String,
+    /// The solve's numbers; `objective` is in the problem's sense (a maximum, not its negative).
+    pub report: SolveReport,
+    pub total_seconds: f64,
+    pub certification: Option<Certification>,
+    /// The solution in the model's terms (here-and-now values, decision rules).
+    pub solution: Option<ProblemSolution>,
+    pub errors: Vec<Error>,
+    pub culprits: Vec<(String, f64)>,
+}
+
+impl Serialize for ProblemSolve {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::Error as _;
+        let value = |v: &dyn erased::ToValue| v.to_value().map_err(S::Error::custom);
+        let mut map = serde_json::Map::new();
+        map.insert("name".into(), self.name.clone().into());
+        if let serde_json::Value::Object(r) = value(&self.report)? {
+            map.extend(r);
+        }
+        map.insert("total_seconds".into(), value(&self.total_seconds)?);
+        if let Some(c) = &self.certification {
+            map.insert("certification".into(), value(c)?);
+        }
+        if !self.culprits.is_empty() {
+            map.insert("culprits".into(), value(&self.culprits)?);
+        }
+        if let Some(sol) = &self.solution {
+            if let serde_json::Value::Object(r) = value(sol)? {
+                map.extend(r);
+            }
+        }
+        serde_json::Value::Object(map).serialize(s)
+    }
+}
+
+mod erased {
+    /// Serialisation to a JSON value behind a trait object.
+    pub trait ToValue {
+        fn to_value(&self) -> serde_json::Result<serde_json::Value>;
+    }
+    impl<T: serde::Serialize> ToValue for T {
+        fn to_value(&self) -> serde_json::Result<serde_json::Value> {
+            serde_json::to_value(self)
+        }
+    }
+}
+
+fn solved(s: SolveStatus) -> bool {
+    matches!(s, SolveStatus::Optimal | SolveStatus::AlmostOptimal)
+}
+
+/// Certifies `z` against `prog` directly over its sets (never through the dualisation).
+fn certification(
+    prog: &crate::robust::RobustProgram,
+    z: &[f64],
+    settings: &Settings,
+    span: crate::base::Span,
+    errors: &mut Vec<Error>,
+) -> Option<Certification> {
+    match crate::robust::certify::certify(prog, z) {
+        Ok(c) => {
+            let violation = c.violation();
+            let row = if c.worst_inequality.max(0.0) >= c.worst_equality_residual {
+                c.worst_inequality_row.clone()
+            } else {
+                c.worst_equality_row.clone()
+            };
+            let passed = violation <= settings.certify_tolerance;
+            if !passed {
+                errors.push(
+                    Error::new(
+                        codes::CERTIFICATE,
+                        format!(
+                            "a robust constraint is violated by {violation:.3e}, more than {:e} ({row})",
+                            settings.certify_tolerance
+                        ),
+                        span,
+                    )
+                    .label("certified here"),
+                );
+            }
+            Some(Certification {
+                certificate: c,
+                violation,
+                row,
+                tolerance: settings.certify_tolerance,
+                passed,
+            })
+        }
+        Err(e) => {
+            errors.push(
+                Error::new(
+                    codes::CERTIFICATE,
+                    format!("certification failed: {e}"),
+                    span,
+                )
+                .label("certified here"),
+            );
+            None
+        }
+    }
+}
+
+/// Lowers, solves and (if asked) certifies one general robust problem. A problem that cannot be
+/// lowered is an error of the whole model (its span is the offending constraint).
+pub fn solve_problem(
+    model: &ir::Model,
+    p: &ir::Problem,
+    settings: &Settings,
+    certify: bool,
+) -> Result<ProblemSolve, Box<Error>> {
+    let pp = crate::robust::problem::lower_problem(model, p).map_err(super::lower_error)?;
+    let t0 = std::time::Instant::now();
+    let (cp, sol) = pp.solve(settings.dualisation);
+    let report = SolveReport {
+        size: cp.size(),
+        status: sol.status,
+        objective: sol.objective,
+        iterations: sol.iterations,
+        seconds: sol.solve_seconds,
+        tie_break: None,
+        solves: 1,
+        rounds: 1,
+        regrown: 0,
+    };
+    let mut out = ProblemSolve {
+        name: p.name.clone(),
+        report,
+        total_seconds: 0.0,
+        certification: None,
+        solution: None,
+        errors: vec![],
+        culprits: vec![],
+    };
+    if solved(sol.status) {
+        let z = &sol.x[..pp.program.vars.len()];
+        out.solution = Some(pp.solution(z, sol.objective));
+        out.report.objective = out.solution.as_ref().map_or(sol.objective, |s| s.objective);
+        if certify {
+            out.certification = certification(&pp.program, z, settings, p.span, &mut out.errors);
+        }
+    } else if sol.status == SolveStatus::Infeasible {
+        out.culprits = crate::conic::culprits(&cp, &sol.z);
+        out.errors.push(
+            Error::new(
+                codes::INFEASIBLE,
+                format!("problem {} is infeasible: no decision rules meet every constraint for every parameter in the sets", p.name),
+                p.span,
+            )
+            .label("this problem"),
+        );
+    } else {
+        out.errors.push(
+            Error::new(
+                codes::SOLVER,
+                format!(
+                    "problem {}: the solver stopped with status {:?}",
+                    p.name, sol.status
+                ),
+                p.span,
+            )
+            .label("this problem"),
+        );
+    }
+    out.total_seconds = t0.elapsed().as_secs_f64();
+    Ok(out)
+}
+
+/// Solves and (if asked) certifies one aro-MPC controller.
+pub fn solve_controller(
+    a: &AroMpc,
+    span: crate::base::Span,
+    settings: &Settings,
+    certify: bool,
+) -> ControllerSolve {
+    let t0 = std::time::Instant::now();
+    let mut out = ControllerSolve {
+        name: a.name.clone(),
+        report: SolveReport::empty(),
+        total_seconds: 0.0,
+        certification: None,
+        laws: None,
+        errors: vec![],
+        culprits: vec![],
+        tie_break_failed: false,
+    };
+    match a.solve(settings.dualisation) {
+        Ok((laws, z, report)) => {
+            out.tie_break_failed = report.tie_break.as_ref().is_some_and(|t| !solved(t.status));
+            out.report = report;
+            if certify {
+                out.certification = certification(&a.program, &z, settings, span, &mut out.errors);
+            }
+            out.laws = Some(laws);
+        }
+        Err(e) => {
+            let (code, report) = match &e {
+                AroError::Infeasible { culprits, report } => {
+                    out.culprits = culprits.clone();
+                    (codes::INFEASIBLE, report)
+                }
+                AroError::Failed { report } => (codes::SOLVER, report),
+            };
+            out.report = (**report).clone();
+            let text = e.to_string();
+            let first = text.lines().next().unwrap_or_default();
+            out.errors.push(
+                Error::new(code, format!("controller {}: {first}", a.name), span)
+                    .label("this controller"),
+            );
+        }
+    }
+    out.total_seconds = t0.elapsed().as_secs_f64();
+    out
+}
+
+/// Every robust problem and aro-MPC controller of a model, solved in declaration order
+/// (problems first).
+#[derive(Clone, Debug, Serialize)]
+pub struct SolveOutcome {
+    pub controllers: Vec<ControllerSolve>,
+    pub problems: Vec<ProblemSolve>,
+}
+
+impl SolveOutcome {
+    /// Every error of every solve, in order.
+    pub fn errors(&self) -> Vec<Error> {
+        self.problems
+            .iter()
+            .flat_map(|p| p.errors.iter())
+            .chain(self.controllers.iter().flat_map(|c| c.errors.iter()))
+            .cloned()
+            .collect()
+    }
+}
+
+/// The aro-MPC controllers of a model with the span of each declaration.
+pub fn controllers(model: &ir::Model, settings: &Settings) -> Vec<(AroMpc, crate::base::Span)> {
+    crate::control::aro_controllers(model, settings.formulation)
+        .into_iter()
+        .map(|a| {
+            let span = model
+                .controllers
+                .iter()
+                .find(|c| c.name == a.name)
+                .map_or_else(Default::default, |c| c.span);
+            (a, span)
+        })
+        .collect()
+}
+
+/// Solves everything robust in a model. `Err` when a problem cannot be lowered.
+pub fn solve_all(
+    model: &ir::Model,
+    settings: &Settings,
+    certify: bool,
+) -> Result<SolveOutcome, Box<Error>> {
+    let mut problems = Vec::new();
+    for p in &model.problems {
+        problems.push(solve_problem(model, p, settings, certify)?);
+    }
+    let controllers = controllers(model, settings)
+        .iter()
+        .map(|(a, span)| solve_controller(a, *span, settings, certify))
+        .collect();
+    Ok(SolveOutcome {
+        controllers,
+        problems,
+    })
+}
