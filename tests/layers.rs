@@ -36,7 +36,10 @@ fn layers_from_architecture() -> BTreeMap<String, u32> {
             ranks.insert(m.to_string(), rank);
         }
     }
-    assert!(ranks.len() >= 5, "the layers table lists the modules: {ranks:?}");
+    assert!(
+        ranks.len() >= 5,
+        "the layers table lists the modules: {ranks:?}"
+    );
     ranks
 }
 
@@ -178,7 +181,11 @@ fn edges_of_src() -> (Vec<Edge>, BTreeSet<String>) {
 
 /// Every broken rule: a module without a layer, an import that is not strictly downward, and
 /// any cycle among modules.
-fn violations(ranks: &BTreeMap<String, u32>, modules: &BTreeSet<String>, edges: &[Edge]) -> Vec<String> {
+fn violations(
+    ranks: &BTreeMap<String, u32>,
+    modules: &BTreeSet<String>,
+    edges: &[Edge],
+) -> Vec<String> {
     let mut out = Vec::new();
     for m in modules {
         if !ranks.contains_key(m) {
@@ -245,7 +252,10 @@ fn imports_go_down_the_layers() {
     assert!(v.is_empty(), "layer rules broken:\n{}", v.join("\n"));
     // Every layer of the table exists in src/ (a renamed module must be renamed there too).
     for m in ranks.keys() {
-        assert!(modules.contains(m), "ARCHITECTURE.md lists `{m}`, which src/ lacks");
+        assert!(
+            modules.contains(m),
+            "ARCHITECTURE.md lists `{m}`, which src/ lacks"
+        );
     }
 }
 
@@ -264,12 +274,20 @@ fn an_upward_import_and_a_cycle_are_caught() {
         .map(|(m, r)| (m.to_string(), r))
         .collect();
     let modules: BTreeSet<String> = ranks.keys().cloned().collect();
-    let good = [edge("check", "ir"), edge("ir", "base"), edge("robust", "ir")];
+    let good = [
+        edge("check", "ir"),
+        edge("ir", "base"),
+        edge("robust", "ir"),
+    ];
     assert!(violations(&ranks, &modules, &good).is_empty());
     // The IR reaching back into the checker.
     let up = [edge("check", "ir"), edge("ir", "check")];
     let v = violations(&ranks, &modules, &up);
-    assert!(v.iter().any(|s| s.contains("`ir` (layer 4) imports `check` (layer 5)")), "{v:?}");
+    assert!(
+        v.iter()
+            .any(|s| s.contains("`ir` (layer 4) imports `check` (layer 5)")),
+        "{v:?}"
+    );
     assert!(v.iter().any(|s| s.starts_with("import cycle: ")), "{v:?}");
     // Two backends of one layer importing each other.
     let side = [edge("robust", "check")];
@@ -289,7 +307,13 @@ fn crate_references_are_found_in_every_form() {
         ["check", "ir", "units"]
     );
     assert_eq!(crate_refs("let x = crate::conic::solve(&p);"), ["conic"]);
-    assert_eq!(crate_refs(&code_only("/// see [`crate::driver`]")), Vec::<String>::new());
-    assert_eq!(crate_refs(&code_only("let s = \"crate::x\";")), Vec::<String>::new());
+    assert_eq!(
+        crate_refs(&code_only("/// see [`crate::driver`]")),
+        Vec::<String>::new()
+    );
+    assert_eq!(
+        crate_refs(&code_only("let s = \"crate::x\";")),
+        Vec::<String>::new()
+    );
     assert_eq!(crate_refs("my_crate::ir"), Vec::<String>::new());
 }

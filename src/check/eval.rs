@@ -92,7 +92,6 @@ impl Scope<'_> {
 const BUILTINS: &[&str] = &[
     "eye", "zeros", "ones", "diag", "sqrt", "exp", "log", "abs", "sum", "min", "max", "len",
 ];
-const SYMBOLIC_FUNCS: &[&str] = &["sqrt", "exp", "log", "abs"];
 
 fn int_of(n: &Num) -> Option<i64> {
     (n.m.is_scalar() && n.dim.is_none() && n.m.data[0].fract() == 0.0 && n.m.data[0].abs() < 1e12)
@@ -370,7 +369,7 @@ impl Checker<'_> {
                         ..s.ty
                     },
                     e: ir::Expr::Call {
-                        func: "transpose".into(),
+                        func: ir::Func::Transpose,
                         args: vec![s.e],
                     },
                 })),
@@ -1109,7 +1108,7 @@ impl Checker<'_> {
                     Val::S(s) => Some(Val::S(Sym {
                         ty: Ty::scalar(s.ty.dim, s.ty.absolute),
                         e: ir::Expr::Call {
-                            func: "sum".into(),
+                            func: ir::Func::Sum,
                             args: vec![s.e],
                         },
                     })),
@@ -1193,7 +1192,11 @@ impl Checker<'_> {
                         Some(Val::S(Sym {
                             ty: x.ty.clone(),
                             e: ir::Expr::Call {
-                                func: f.into(),
+                                func: if f == "min" {
+                                    ir::Func::Min
+                                } else {
+                                    ir::Func::Max
+                                },
                                 args: vec![x.e, y.e],
                             },
                         }))
@@ -1242,15 +1245,21 @@ impl Checker<'_> {
                     }
                 };
                 let out_abs = f == "abs" && absolute;
-                debug_assert!(SYMBOLIC_FUNCS.contains(&f));
+                let Some((func, g)) =
+                    ir::Func::from_name(f).and_then(|func| func.unary().map(|g| (func, g)))
+                else {
+                    self.error(
+                        Error::new(
+                            codes::UNSUPPORTED,
+                            format!("`{f}` cannot be applied here"),
+                            span,
+                        )
+                        .label("not a function of one number"),
+                    );
+                    return None;
+                };
                 match v {
                     Val::C(Value::Num(n)) => {
-                        let g: fn(f64) -> f64 = match f {
-                            "sqrt" => f64::sqrt,
-                            "exp" => f64::exp,
-                            "log" => f64::ln,
-                            _ => f64::abs,
-                        };
                         let data: Vec<f64> = n.m.data.iter().map(|x| g(*x)).collect();
                         if data.iter().any(|x| !x.is_finite()) {
                             self.error(
@@ -1273,7 +1282,7 @@ impl Checker<'_> {
                             absolute: out_abs,
                         },
                         e: ir::Expr::Call {
-                            func: f.into(),
+                            func,
                             args: vec![s.e],
                         },
                     })),

@@ -5,9 +5,10 @@
 
 use crate::ir::{Expr, OdePlant};
 
-/// Evaluates a scalar plant expression at the slot values.
+/// Evaluates a scalar plant expression at the slot values. An expression without a value there
+/// gives NaN, which the integrator reports as a right-hand side that is not finite.
 pub fn eval(e: &Expr, slots: &[f64]) -> f64 {
-    crate::ir::value_and_gradient(e, slots).0
+    crate::ir::eval::value(e, slots).unwrap_or(f64::NAN)
 }
 
 /// Why an integration stopped.

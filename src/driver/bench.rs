@@ -126,7 +126,9 @@ pub fn time_point(
     fs: &dyn FileSystem,
     settings: &Settings,
 ) -> Result<Row, BenchError> {
-    let other = |msg: String| BenchError::Other(Box::new(Error::new(codes::BENCH, msg, Default::default())));
+    let other = |msg: String| {
+        BenchError::Other(Box::new(Error::new(codes::BENCH, msg, Default::default())))
+    };
     let mut times = Vec::new();
     let mut size = None;
     let mut last = None;

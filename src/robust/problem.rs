@@ -372,28 +372,24 @@ impl Lowerer<'_> {
                     .iter()
                     .map(|a| self.eval(a, env))
                     .collect::<Result<_, _>>()?;
-                match (func.as_str(), vals.as_slice()) {
-                    ("sum", [v]) => {
+                use crate::ir::Func;
+                match (*func, vals.as_slice()) {
+                    (Func::Sum, [v]) => {
                         let mut acc = Aff::default();
                         for a in &v.data {
                             acc.add_scaled(a, 1.0);
                         }
                         Val::scalar(acc)
                     }
-                    ("transpose", [v]) => Val {
+                    (Func::Transpose, [v]) => Val {
                         rows: v.cols,
                         cols: v.rows,
                         data: (0..v.data.len())
                             .map(|k| v.data[(k % v.rows) * v.cols + k / v.rows].clone())
                             .collect(),
                     },
-                    (f, [v]) if v.is_constant() => {
-                        let g: fn(f64) -> f64 = match f {
-                            "sqrt" => f64::sqrt,
-                            "exp" => f64::exp,
-                            "log" => f64::ln,
-                            _ => f64::abs,
-                        };
+                    (f, [v]) if v.is_constant() && f.unary().is_some() => {
+                        let g = f.unary().unwrap_or(f64::abs);
                         Val {
                             data: v
                                 .data
@@ -402,6 +398,16 @@ impl Lowerer<'_> {
                                 .collect(),
                             ..v.clone()
                         }
+                    }
+                    (f @ (Func::Min | Func::Max), [a, b]) if a.is_constant() && b.is_constant() => {
+                        broadcast(a, b, |x, y| {
+                            let (x, y) = (x.a0.constant, y.a0.constant);
+                            Ok(Aff::constant(if f == Func::Min {
+                                x.min(y)
+                            } else {
+                                x.max(y)
+                            }))
+                        })?
                     }
                     (f, _) => {
                         return Err(format!(

@@ -173,7 +173,24 @@ fn linearize(c: &mut Checker, d: &Decl) -> bool {
     let mut bm = Matrix::filled(nx, nu, 0.0);
     let mut dm = Matrix::filled(nx, nd, 0.0);
     for (i, rhs) in o.derivatives.iter().enumerate() {
-        let (v, g) = crate::ir::value_and_gradient(rhs, &slots);
+        let (v, g) = match crate::ir::eval::value_and_gradient(rhs, &slots) {
+            Ok(vg) => vg,
+            Err(e) => {
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        format!(
+                            "the right-hand side of `{}` cannot be evaluated at the operating point: {e}",
+                            o.states[i].name
+                        ),
+                        span,
+                    )
+                    .label("evaluated here")
+                    .secondary(plant.span, "in this plant"),
+                );
+                return false;
+            }
+        };
         if !v.is_finite() || g.iter().any(|x| !x.is_finite()) {
             c.error(
                 Error::new(

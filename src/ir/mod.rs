@@ -4,6 +4,10 @@
 //! **Invariant:** numbers here are SI (kg, m, s, K, mol, Pa, J, W, USD); absolute temperatures
 //! are kelvin.
 
+pub mod eval;
+
+pub use eval::{EvalError, Func};
+
 use crate::base::{ObjectiveKind, Span};
 use crate::units::Dim;
 use serde::Serialize;
@@ -354,7 +358,7 @@ pub enum Expr {
         exp: f64,
     },
     Call {
-        func: String,
+        func: Func,
         args: Vec<Expr>,
     },
     Sum {
@@ -508,87 +512,6 @@ pub enum PlantKind {
     },
     /// dx/dt = f(x, u, d), integrated between samples.
     Ode(OdePlant),
-}
-
-/// Evaluates a scalar expression over slot values (`Var { var }` is slot `var`) with its
-/// gradient with respect to every slot, by forward-mode differentiation: exact derivatives of
-/// the expression as written, for linearising ODE plants.
-pub fn value_and_gradient(e: &Expr, slots: &[f64]) -> (f64, Vec<f64>) {
-    let n = slots.len();
-    let zero = || vec![0.0; n];
-    let comb = |a: &[f64], ka: f64, b: &[f64], kb: f64| -> Vec<f64> {
-        a.iter().zip(b).map(|(x, y)| ka * x + kb * y).collect()
-    };
-    match e {
-        Expr::Const { value } => (value.data.first().copied().unwrap_or(0.0), zero()),
-        Expr::Var { var } | Expr::Elem { var, .. } => {
-            let mut g = zero();
-            if let Some(x) = g.get_mut(*var) {
-                *x = 1.0;
-            }
-            (slots.get(*var).copied().unwrap_or(0.0), g)
-        }
-        Expr::ConstElem { values, .. } => (values.first().copied().unwrap_or(0.0), zero()),
-        Expr::Binder { .. } => (0.0, zero()),
-        Expr::Neg { arg } => {
-            let (v, g) = value_and_gradient(arg, slots);
-            (-v, g.iter().map(|x| -x).collect())
-        }
-        Expr::Add { lhs, rhs } | Expr::Sub { lhs, rhs } => {
-            let (a, ga) = value_and_gradient(lhs, slots);
-            let (b, gb) = value_and_gradient(rhs, slots);
-            let k = if matches!(e, Expr::Add { .. }) {
-                1.0
-            } else {
-                -1.0
-            };
-            (a + k * b, comb(&ga, 1.0, &gb, k))
-        }
-        Expr::Mul { lhs, rhs } | Expr::ElemMul { lhs, rhs } => {
-            let (a, ga) = value_and_gradient(lhs, slots);
-            let (b, gb) = value_and_gradient(rhs, slots);
-            (a * b, comb(&ga, b, &gb, a))
-        }
-        Expr::Div { lhs, rhs } | Expr::ElemDiv { lhs, rhs } => {
-            let (a, ga) = value_and_gradient(lhs, slots);
-            let (b, gb) = value_and_gradient(rhs, slots);
-            (a / b, comb(&ga, 1.0 / b, &gb, -a / (b * b)))
-        }
-        Expr::Pow { base, exp } => {
-            let (a, ga) = value_and_gradient(base, slots);
-            let d = if *exp == 0.0 {
-                0.0
-            } else {
-                exp * a.powf(exp - 1.0)
-            };
-            (a.powf(*exp), ga.iter().map(|x| d * x).collect())
-        }
-        Expr::Call { func, args } => {
-            let (a, ga) = args
-                .first()
-                .map_or((0.0, zero()), |x| value_and_gradient(x, slots));
-            let scale = |k: f64| ga.iter().map(|x| k * x).collect::<Vec<f64>>();
-            match func.as_str() {
-                "sqrt" => (a.sqrt(), scale(0.5 / a.sqrt())),
-                "exp" => (a.exp(), scale(a.exp())),
-                "log" => (a.ln(), scale(1.0 / a)),
-                "abs" => (a.abs(), scale(if a < 0.0 { -1.0 } else { 1.0 })),
-                "min" | "max" => {
-                    let (b, gb) = args
-                        .get(1)
-                        .map_or((a, ga.clone()), |x| value_and_gradient(x, slots));
-                    let first = if func == "min" { a <= b } else { a >= b };
-                    if first {
-                        (a, ga)
-                    } else {
-                        (b, gb)
-                    }
-                }
-                _ => (a, ga),
-            }
-        }
-        Expr::Sum { body, .. } => value_and_gradient(body, slots),
-    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
