@@ -479,7 +479,13 @@ fn solve_cmd(
 ) -> ExitCode {
     use driver::solve;
     let m = &c.model;
-    let ctls = solve::controllers(m, settings);
+    let ctls = match solve::controllers(m, settings) {
+        Ok(c) => c,
+        Err(e) => {
+            o.errors(file, &c.sources, &[*e]);
+            return ExitCode::from(1);
+        }
+    };
     if ctls.is_empty() && m.problems.is_empty() {
         let e = aro::error::Error::new(
             aro::error::codes::STRUCTURE,

@@ -338,7 +338,7 @@ fn case_study_1_random_scenario_never_violates_a_bound_with_the_shipped_runs() {
         .find(|s| s.name == "table2")
         .expect("table2")
         .clone();
-    sim.scenarios = vec!["random_20".into()];
+    sim.scenarios = vec![m.find("random_20").expect("scenario random_20")];
     let out = aro::control::simulate::simulate(&m, &sim, &|| {}).expect("simulates");
     let aro = out
         .rows

@@ -541,7 +541,9 @@ fn shipped_robust_models_certify() {
         let (m, _, errors) = common::check_file(Path::new(f));
         assert!(errors.is_empty());
         let mut solved = 0;
-        for a in aro::control::aro_controllers(&m, Formulation::Sparse) {
+        for a in
+            aro::control::aro_controllers(&m, Formulation::Sparse).expect("aro-MPC controllers")
+        {
             let (laws, z, _) = a
                 .solve(Dualisation::Compact)
                 .unwrap_or_else(|e| panic!("{f}: {e}"));

@@ -9,31 +9,43 @@ pub mod ode;
 pub mod online_mpc;
 pub mod simulate;
 
-use crate::ir::{ControllerKind, Model, SetKind};
+use crate::ir::{Controller, ControllerKind, Model, SetKind};
 
-/// The robust programs of every aro-MPC controller a model declares, around the nominal
-/// initial state of its set.
-pub fn aro_controllers(model: &Model, form: aro_mpc::Formulation) -> Vec<aro_mpc::AroMpc> {
-    let mut out = Vec::new();
-    for c in model
+/// The robust program of one aro-MPC controller, around the nominal initial state of its set.
+/// `Err` when the controller is not an aro-MPC controller with a bounded-factor set (which the
+/// checker guarantees for every aro-MPC controller of a checked model).
+pub fn aro_controller(
+    model: &Model,
+    c: &Controller,
+    form: aro_mpc::Formulation,
+) -> Result<aro_mpc::AroMpc, String> {
+    if c.kind != ControllerKind::AroMpc {
+        return Err(format!("`{}` is not an aro-MPC controller", c.name));
+    }
+    let sys = model.get(&c.system);
+    let set = c
+        .uncertainty
+        .as_ref()
+        .map(|u| model.get(u))
+        .ok_or_else(|| format!("aro-MPC controller `{}` has no uncertainty set", c.name))?;
+    let SetKind::BoundedFactor(bf) = &set.set else {
+        return Err(format!(
+            "aro-MPC controller `{}` needs a bounded-factor set, and `{}` is not one",
+            c.name, set.name
+        ));
+    };
+    Ok(aro_mpc::AroMpc::build_with(sys, c, bf, &bf.x_nominal, form))
+}
+
+/// The robust programs of every aro-MPC controller a model declares, in declaration order.
+pub fn aro_controllers(
+    model: &Model,
+    form: aro_mpc::Formulation,
+) -> Result<Vec<aro_mpc::AroMpc>, String> {
+    model
         .controllers
         .iter()
         .filter(|c| c.kind == ControllerKind::AroMpc)
-    {
-        let Some(sys) = model.systems.iter().find(|s| s.name == c.system) else {
-            continue;
-        };
-        let Some(set) = c
-            .uncertainty
-            .as_ref()
-            .and_then(|u| model.uncertainty_sets.iter().find(|s| &s.name == u))
-        else {
-            continue;
-        };
-        let SetKind::BoundedFactor(bf) = &set.set else {
-            continue;
-        };
-        out.push(aro_mpc::AroMpc::build_with(sys, c, bf, &bf.x_nominal, form));
-    }
-    out
+        .map(|c| aro_controller(model, c, form))
+        .collect()
 }

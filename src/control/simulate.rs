@@ -242,22 +242,14 @@ impl Setting<'_> {
 }
 
 fn setting<'m>(model: &'m Model, sim: &Simulation) -> Result<Setting<'m>, String> {
-    let plant = model
-        .plants
-        .iter()
-        .find(|p| p.name == sim.plant)
-        .ok_or("plant missing")?;
+    let plant = model.get(&sim.plant);
     Ok(match &plant.plant {
         PlantKind::Linear {
             system,
             d,
             disturbance,
         } => {
-            let psys = model
-                .systems
-                .iter()
-                .find(|s| s.name == *system)
-                .ok_or("plant system missing")?;
+            let psys = model.get(system);
             Setting {
                 kind: PlantSetting::Linear(LinearPlant {
                     a: psys.a.clone(),
@@ -293,7 +285,7 @@ fn setting<'m>(model: &'m Model, sim: &Simulation) -> Result<Setting<'m>, String
 
 fn bounded_factor(model: &Model, ctl: &Controller) -> Option<BoundedFactor> {
     let u = ctl.uncertainty.as_ref()?;
-    match &model.uncertainty_sets.iter().find(|s| &s.name == u)?.set {
+    match &model.get(u).set {
         SetKind::BoundedFactor(bf) => Some((**bf).clone()),
         _ => None,
     }
@@ -312,11 +304,7 @@ fn evaluate(
     steps: usize,
     progress: &(dyn Fn() + Sync),
 ) -> Result<(Row, Trace), String> {
-    let sys = model
-        .systems
-        .iter()
-        .find(|s| s.name == ctl.system)
-        .ok_or("system missing")?;
+    let sys = model.get(&ctl.system);
     let bf = bounded_factor(model, ctl);
     let results: Vec<Result<Trajectory, String>> = runs
         .par_iter()
@@ -437,8 +425,7 @@ pub fn run_count(model: &Model, sim: &Simulation) -> usize {
     let per_scenario: usize = sim
         .scenarios
         .iter()
-        .filter_map(|n| model.scenarios.iter().find(|s| s.name == *n))
-        .map(|s| match s.scenario {
+        .map(|id| match model.get(id).scenario {
             ScenarioKind::Random { count, .. } => count,
             _ => 1,
         })
@@ -462,8 +449,7 @@ pub fn simulate(
     let first_set = sim
         .controllers
         .iter()
-        .filter_map(|c| model.controllers.iter().find(|k| k.name == *c))
-        .find_map(|c| bounded_factor(model, c));
+        .find_map(|c| bounded_factor(model, model.get(c)));
     let n = st.state_bounds.lower.len();
     let (mut x_nom, x_lo, x_hi) = match &first_set {
         Some(bf) => (bf.x_nominal.clone(), bf.x_lower.clone(), bf.x_upper.clone()),
@@ -484,12 +470,8 @@ pub fn simulate(
     };
     let mut rows = Vec::new();
     let mut traces = Vec::new();
-    for sc_name in &sim.scenarios {
-        let sc = model
-            .scenarios
-            .iter()
-            .find(|s| s.name == *sc_name)
-            .ok_or("scenario missing")?;
+    for sc_id in &sim.scenarios {
+        let sc = model.get(sc_id);
         let runs = runs(
             &sc.scenario,
             &st.disturbance,
@@ -498,12 +480,8 @@ pub fn simulate(
             &x_lo,
             &x_hi,
         );
-        for c_name in &sim.controllers {
-            let base = model
-                .controllers
-                .iter()
-                .find(|c| c.name == *c_name)
-                .ok_or("controller missing")?;
+        for c_id in &sim.controllers {
+            let base = model.get(c_id);
             for h in &horizons {
                 let mut ctl = base.clone();
                 if let Some(m) = h {
@@ -518,9 +496,8 @@ pub fn simulate(
             }
         }
     }
-    let plant = model.plants.iter().find(|p| p.name == sim.plant);
-    let (state_names, input_names) = match plant.map(|p| &p.plant) {
-        Some(PlantKind::Ode(o)) => (
+    let (state_names, input_names) = match &model.get(&sim.plant).plant {
+        PlantKind::Ode(o) => (
             o.states
                 .iter()
                 .map(|s| format!("{} ({})", s.name, s.unit))
@@ -531,11 +508,12 @@ pub fn simulate(
                 .collect(),
         ),
         _ => {
-            let sys = model
+            // The system of the first of the simulation's controllers the model declares.
+            let sys = sim
                 .controllers
                 .iter()
-                .find(|c| sim.controllers.contains(&c.name));
-            let sys = sys.and_then(|c| model.systems.iter().find(|s| s.name == c.system));
+                .min_by_key(|c| c.index)
+                .map(|c| model.get(&model.get(c).system));
             let names = |sig: Option<&crate::ir::Signal>| -> Vec<String> {
                 sig.map_or_else(Vec::new, |s| {
                     (1..=s.size)

@@ -139,7 +139,7 @@ pub fn time_point(
         if !checked.ok() {
             return Err(BenchError::Check(Box::new(checked)));
         }
-        let mut model = checked.model;
+        let model = checked.model;
         let Some(name) = controller.map(str::to_string).or_else(|| {
             model
                 .controllers
@@ -152,33 +152,32 @@ pub fn time_point(
                 p.path.display()
             )));
         };
-        model
+        let Some(mut c) = model
             .controllers
-            .retain(|c| c.name == name && c.kind == ir::ControllerKind::AroMpc);
-        if model.controllers.is_empty() {
+            .iter()
+            .find(|c| c.name == name && c.kind == ir::ControllerKind::AroMpc)
+            .cloned()
+        else {
             return Err(other(format!(
                 "no aro-MPC controller `{name}` in {}",
                 p.path.display()
             )));
-        }
+        };
         if let Some(m) = p.horizon {
-            for c in &mut model.controllers {
-                c.control_horizon = m;
-                c.prediction_horizon = m;
-            }
+            c.control_horizon = m;
+            c.prediction_horizon = m;
         }
-        for a in crate::control::aro_controllers(&model, settings.formulation) {
-            match a.solve(settings.dualisation) {
-                Ok((_, _, r)) => {
-                    iterations = (
-                        r.iterations,
-                        r.tie_break.as_ref().map_or(0, |t| t.iterations),
-                    );
-                    size = Some(r.size);
-                    last = Some(a);
-                }
-                Err(e) => return Err(other(e.to_string())),
+        let a = crate::control::aro_controller(&model, &c, settings.formulation).map_err(other)?;
+        match a.solve(settings.dualisation) {
+            Ok((_, _, r)) => {
+                iterations = (
+                    r.iterations,
+                    r.tie_break.as_ref().map_or(0, |t| t.iterations),
+                );
+                size = Some(r.size);
+                last = Some(a);
             }
+            Err(e) => return Err(other(e.to_string())),
         }
         times.push(t0.elapsed().as_secs_f64());
     }

@@ -91,7 +91,9 @@ impl FileSystem for RealFs {
 /// The canonical text of the conic program of every aro-MPC controller and robust problem.
 pub fn conic_dump(model: &ir::Model, form: Formulation) -> Result<String, Box<Error>> {
     let mut out = String::new();
-    for a in crate::control::aro_controllers(model, form) {
+    let controllers = crate::control::aro_controllers(model, form)
+        .map_err(|e| Box::new(Error::new(codes::STRUCTURE, e, Default::default())))?;
+    for a in controllers {
         out.push_str(&format!("# controller {}\n", a.name));
         out.push_str(&a.program.lower(Dualisation::Compact).dump());
     }
@@ -208,6 +210,13 @@ pub fn summary(m: &ir::Model) -> serde_json::Value {
     })
 }
 
+fn names<T>(ids: &[ir::Id<T>]) -> String {
+    ids.iter()
+        .map(|i| i.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// A line per declaration, as `aro run` prints before running anything.
 pub fn report(m: &ir::Model) -> String {
     use crate::base::fmt::plural;
@@ -254,8 +263,8 @@ pub fn report(m: &ir::Model) -> String {
             "simulation {}: {} steps, controllers {}, scenarios {}",
             s.name,
             s.steps,
-            s.controllers.join(", "),
-            s.scenarios.join(", ")
+            names(&s.controllers),
+            names(&s.scenarios)
         ));
     }
     for f in &m.flowsheets {

@@ -292,16 +292,18 @@ impl SolveOutcome {
 }
 
 /// The aro-MPC controllers of a model with the span of each declaration.
-pub fn controllers(model: &ir::Model, settings: &Settings) -> Vec<(AroMpc, crate::base::Span)> {
-    crate::control::aro_controllers(model, settings.formulation)
-        .into_iter()
-        .map(|a| {
-            let span = model
-                .controllers
-                .iter()
-                .find(|c| c.name == a.name)
-                .map_or_else(Default::default, |c| c.span);
-            (a, span)
+pub fn controllers(
+    model: &ir::Model,
+    settings: &Settings,
+) -> Result<Vec<(AroMpc, crate::base::Span)>, Box<Error>> {
+    model
+        .controllers
+        .iter()
+        .filter(|c| c.kind == ir::ControllerKind::AroMpc)
+        .map(|c| {
+            crate::control::aro_controller(model, c, settings.formulation)
+                .map(|a| (a, c.span))
+                .map_err(|e| Box::new(Error::new(codes::STRUCTURE, e, c.span)))
         })
         .collect()
 }
@@ -316,7 +318,7 @@ pub fn solve_all(
     for p in &model.problems {
         problems.push(solve_problem(model, p, settings, certify)?);
     }
-    let controllers = controllers(model, settings)
+    let controllers = controllers(model, settings)?
         .iter()
         .map(|(a, span)| solve_controller(a, *span, settings, certify))
         .collect();

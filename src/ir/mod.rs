@@ -8,10 +8,95 @@ pub mod eval;
 
 pub use eval::{EvalError, Func};
 
-use crate::base::{ObjectiveKind, Span};
+use crate::base::{ObjectiveKind, Sense, Span};
 use crate::units::Dim;
 use serde::Serialize;
 use std::collections::BTreeMap;
+
+/// A reference to an item: its index in the list that owns it (the model's list of its kind,
+/// or for streams and blocks their flowsheet's) and its name, for messages. Serialised as the
+/// name. **Invariant:** the checker creates an id only for an item it has pushed, and items are
+/// never removed, so an id of a checked model always indexes its list.
+pub struct Id<T> {
+    pub index: usize,
+    pub name: String,
+    kind: std::marker::PhantomData<fn() -> T>,
+}
+
+impl<T> Id<T> {
+    pub fn new(index: usize, name: impl Into<String>) -> Id<T> {
+        Id {
+            index,
+            name: name.into(),
+            kind: std::marker::PhantomData,
+        }
+    }
+}
+
+impl<T> Clone for Id<T> {
+    fn clone(&self) -> Self {
+        Id::new(self.index, self.name.clone())
+    }
+}
+
+impl<T> std::fmt::Debug for Id<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}#{}", self.name, self.index)
+    }
+}
+
+impl<T> PartialEq for Id<T> {
+    fn eq(&self, other: &Self) -> bool {
+        self.index == other.index && self.name == other.name
+    }
+}
+
+impl<T> Eq for Id<T> {}
+
+impl<T> std::fmt::Display for Id<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.name)
+    }
+}
+
+impl<T> Serialize for Id<T> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&self.name)
+    }
+}
+
+/// Items a model holds in a list of their kind, reachable by [`Model::get`].
+pub trait Item: Sized {
+    fn list(m: &Model) -> &[Self];
+    fn item_name(&self) -> &str;
+}
+
+macro_rules! items {
+    ($($t:ty => $field:ident),* $(,)?) => {
+        $(impl Item for $t {
+            fn list(m: &Model) -> &[Self] {
+                &m.$field
+            }
+            fn item_name(&self) -> &str {
+                &self.name
+            }
+        })*
+    };
+}
+
+items!(
+    System => systems,
+    UncertaintySet => uncertainty_sets,
+    Controller => controllers,
+    Problem => problems,
+    Plant => plants,
+    Scenario => scenarios,
+    Simulation => simulations,
+    Component => components,
+    UnitOp => units,
+    Flowsheet => flowsheets,
+    Study => studies,
+);
 
 /// A dense matrix, row-major. Vectors are columns (`n x 1`), scalars `1 x 1`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -230,8 +315,8 @@ pub enum ControllerKind {
 pub struct Controller {
     pub name: String,
     pub kind: ControllerKind,
-    pub system: String,
-    pub uncertainty: Option<String>,
+    pub system: Id<System>,
+    pub uncertainty: Option<Id<UncertaintySet>>,
     pub control_horizon: usize,
     pub prediction_horizon: usize,
     pub q: Vec<f64>,
@@ -272,7 +357,8 @@ pub struct Loop {
 /// A block of a variable: `d[lo..hi]`, 1-based and inclusive, possibly in terms of binders.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Slice {
-    pub var: String,
+    /// The uncertain parameter, by index into [`Problem::vars`].
+    pub var: Id<ProblemVar>,
     pub lo: IndexExpr,
     pub hi: IndexExpr,
 }
@@ -295,7 +381,7 @@ pub struct ProblemVar {
     /// The uncertain blocks the adjustable variable's decision rule may depend on.
     pub depends_on: Vec<Slice>,
     /// For an uncertain parameter: its set.
-    pub set: Option<String>,
+    pub set: Option<Id<UncertaintySet>>,
     #[serde(skip)]
     pub span: Span,
 }
@@ -481,7 +567,8 @@ pub struct Constraint {
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Objective {
-    pub minimize: bool,
+    #[serde(rename = "minimize", serialize_with = "is_minimize")]
+    pub sense: Sense,
     pub kind: ObjectiveKind,
     pub expr: Expr,
     #[serde(skip)]
@@ -506,7 +593,7 @@ pub struct Problem {
 pub enum PlantKind {
     /// x+ = A x + B u + D d with the plant's own D and disturbance bounds.
     Linear {
-        system: String,
+        system: Id<System>,
         d: Matrix,
         disturbance: Bounds,
     },
@@ -597,10 +684,10 @@ pub struct OperatingPoint {
 pub struct Simulation {
     pub name: String,
     pub kind: SimulationKind,
-    pub controllers: Vec<String>,
-    pub plant: String,
+    pub controllers: Vec<Id<Controller>>,
+    pub plant: Id<Plant>,
     pub steps: usize,
-    pub scenarios: Vec<String>,
+    pub scenarios: Vec<Id<Scenario>>,
     /// The plant's operating point, when the controllers work in deviation variables from it.
     pub operating_point: Option<OperatingPoint>,
     #[serde(skip)]
@@ -645,7 +732,7 @@ pub struct UnitParam {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct UnitOp {
     pub name: String,
-    pub implementation: String,
+    pub implementation: Implementation,
     pub inlets: Vec<String>,
     pub outlets: Vec<String>,
     pub params: Vec<UnitParam>,
@@ -658,12 +745,122 @@ pub struct UnitOp {
 pub struct FeedSpec {
     pub temperature: f64,
     pub pressure: f64,
-    /// kg/s or mol/s, per `basis` (`mass` or `mole`).
+    /// kg/s or mol/s, per `basis`.
     pub flow: f64,
-    pub basis: String,
-    /// Component fractions by component name, on `fraction_basis`.
-    pub fractions: BTreeMap<String, f64>,
-    pub fraction_basis: String,
+    pub basis: Basis,
+    /// Component fractions on `fraction_basis`, sorted by component name.
+    #[serde(serialize_with = "fractions_by_name")]
+    pub fractions: Vec<(Id<Component>, f64)>,
+    pub fraction_basis: Basis,
+}
+
+/// Mass or mole: the basis of a flow or of fractions.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Basis {
+    Mass,
+    Mole,
+}
+
+fn fractions_by_name<S: serde::Serializer>(
+    v: &[(Id<Component>, f64)],
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let sorted: BTreeMap<&str, f64> = v.iter().map(|(c, x)| (c.name.as_str(), *x)).collect();
+    let mut map = s.serialize_map(Some(sorted.len()))?;
+    for (k, x) in sorted {
+        map.serialize_entry(k, &x)?;
+    }
+    map.end()
+}
+
+fn is_minimize<S: serde::Serializer>(sense: &Sense, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_bool(*sense == Sense::Minimize)
+}
+
+/// The Rust implementations a `unit` declaration can name; the checker resolves a unit's
+/// `implementation = "..."` against this list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Implementation {
+    Heater,
+    Mixer,
+    Splitter,
+    SulfurBurner,
+    ConverterBed,
+    Absorber,
+    NaohScrubber,
+}
+
+impl Implementation {
+    pub const ALL: [Implementation; 7] = [
+        Implementation::Heater,
+        Implementation::Mixer,
+        Implementation::Splitter,
+        Implementation::SulfurBurner,
+        Implementation::ConverterBed,
+        Implementation::Absorber,
+        Implementation::NaohScrubber,
+    ];
+
+    /// The name a model writes.
+    pub fn name(self) -> &'static str {
+        match self {
+            Implementation::Heater => "heater",
+            Implementation::Mixer => "mixer",
+            Implementation::Splitter => "splitter",
+            Implementation::SulfurBurner => "sulfur_burner",
+            Implementation::ConverterBed => "converter_bed",
+            Implementation::Absorber => "absorber",
+            Implementation::NaohScrubber => "naoh_scrubber",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Implementation> {
+        Implementation::ALL.into_iter().find(|i| i.name() == name)
+    }
+}
+
+/// A computed or specified attribute of a stream.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StreamAttr {
+    /// Temperature (absolute, K).
+    T,
+    /// Pressure (Pa).
+    P,
+    MassFlow,
+    MolarFlow,
+    VaporFraction,
+    EnthalpyFlow,
+    /// A component's molar flow (mol/s), written as the component's name.
+    ComponentFlow(Id<Component>),
+    /// A component's mole fraction, `x_C`.
+    MoleFraction(Id<Component>),
+    /// A component's mass fraction, `w_C`.
+    MassFraction(Id<Component>),
+}
+
+impl std::fmt::Display for StreamAttr {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StreamAttr::T => f.write_str("T"),
+            StreamAttr::P => f.write_str("P"),
+            StreamAttr::MassFlow => f.write_str("mass_flow"),
+            StreamAttr::MolarFlow => f.write_str("molar_flow"),
+            StreamAttr::VaporFraction => f.write_str("vapor_fraction"),
+            StreamAttr::EnthalpyFlow => f.write_str("enthalpy_flow"),
+            StreamAttr::ComponentFlow(c) => write!(f, "{}", c.name),
+            StreamAttr::MoleFraction(c) => write!(f, "x_{}", c.name),
+            StreamAttr::MassFraction(c) => write!(f, "w_{}", c.name),
+        }
+    }
+}
+
+impl Serialize for StreamAttr {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -677,9 +874,9 @@ pub struct Stream {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Block {
     pub name: String,
-    pub unit: String,
-    /// port -> stream
-    pub connections: BTreeMap<String, String>,
+    pub unit: Id<UnitOp>,
+    /// port -> stream of the block's flowsheet
+    pub connections: BTreeMap<String, Id<Stream>>,
     /// parameter -> SI value
     pub params: BTreeMap<String, Matrix>,
     #[serde(skip)]
@@ -691,10 +888,20 @@ pub struct Block {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "of", rename_all = "snake_case")]
 pub enum Quantity {
-    Stream { stream: String, attribute: String },
-    Block { block: String, field: String },
-    Output { name: String },
-    Const { name: String },
+    Stream {
+        stream: Id<Stream>,
+        attribute: StreamAttr,
+    },
+    Block {
+        block: Id<Block>,
+        field: String,
+    },
+    Output {
+        name: String,
+    },
+    Const {
+        name: String,
+    },
 }
 
 /// "make `target` equal `value` by varying `vary` within [lo, hi]"
@@ -768,20 +975,58 @@ pub struct StudyVar {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Study {
     pub name: String,
-    pub flowsheet: String,
+    pub flowsheet: Id<Flowsheet>,
     /// The quantities that `Expr::Var { var }` in this study's expressions refer to.
     pub quantities: Vec<Quantity>,
     pub vary: Vec<StudyVar>,
     pub samples: Vec<(Quantity, Distribution)>,
-    pub objective: Option<(bool, Expr)>,
+    /// What the study optimises; serialised as `[maximize, expr]`.
+    #[serde(serialize_with = "study_objective")]
+    pub objective: Option<(Sense, Expr)>,
     /// Constraints `lhs <= rhs`.
     pub constraints: Vec<(Expr, Expr)>,
     pub report: Vec<Expr>,
     pub runs: Option<usize>,
     pub seed: Option<u64>,
-    pub method: Option<String>,
+    pub method: Option<StudyMethod>,
     #[serde(skip)]
     pub span: Span,
+}
+
+fn study_objective<S: serde::Serializer>(
+    o: &Option<(Sense, Expr)>,
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    o.as_ref()
+        .map(|(sense, e)| (*sense == Sense::Maximize, e))
+        .serialize(s)
+}
+
+/// How a study explores its inputs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StudyMethod {
+    Grid,
+    PatternSearch,
+    MonteCarlo,
+}
+
+impl StudyMethod {
+    pub const ALL: [StudyMethod; 3] = [
+        StudyMethod::Grid,
+        StudyMethod::PatternSearch,
+        StudyMethod::MonteCarlo,
+    ];
+    pub fn name(self) -> &'static str {
+        match self {
+            StudyMethod::Grid => "grid",
+            StudyMethod::PatternSearch => "pattern_search",
+            StudyMethod::MonteCarlo => "monte_carlo",
+        }
+    }
+    pub fn from_name(name: &str) -> Option<StudyMethod> {
+        StudyMethod::ALL.into_iter().find(|m| m.name() == name)
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -808,6 +1053,29 @@ pub struct Model {
     pub units: Vec<UnitOp>,
     pub flowsheets: Vec<Flowsheet>,
     pub studies: Vec<Study>,
+}
+
+impl Model {
+    /// The item an id refers to (ids of a checked model always index their list).
+    pub fn get<T: Item>(&self, id: &Id<T>) -> &T {
+        &T::list(self)[id.index]
+    }
+    /// The id of the item of kind `T` named `name`, if the model holds one.
+    pub fn find<T: Item>(&self, name: &str) -> Option<Id<T>> {
+        T::list(self)
+            .iter()
+            .position(|x| x.item_name() == name)
+            .map(|i| Id::new(i, name))
+    }
+}
+
+impl Flowsheet {
+    pub fn stream(&self, id: &Id<Stream>) -> &Stream {
+        &self.streams[id.index]
+    }
+    pub fn block(&self, id: &Id<Block>) -> &Block {
+        &self.blocks[id.index]
+    }
 }
 
 /// The canonical text form of a model: indented JSON with arrays of scalars on one line,

@@ -533,10 +533,10 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         .enumerate()
         .filter(|(_, v)| v.role == VarRole::Uncertain)
     {
-        let set = model
-            .uncertainty_sets
-            .iter()
-            .find(|s| Some(&s.name) == v.set.as_ref())
+        let set = v
+            .set
+            .as_ref()
+            .map(|id| model.get(id))
             .ok_or_else(|| err(format!("the set of `{}` is missing", v.name), v.span))?;
         let ss = stage_set(&set.set).map_err(|m| err(m, v.span))?;
         let mut coords = Vec::new();
@@ -577,14 +577,10 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                     }
                     let mut slopes = Vec::new();
                     for sl in &v.depends_on {
-                        let (dv, dvar) = p
-                            .vars
-                            .iter()
-                            .enumerate()
-                            .find(|(_, x)| x.name == sl.var)
-                            .ok_or_else(|| {
-                                err(format!("unknown parameter `{}`", sl.var), v.span)
-                            })?;
+                        let dv = sl.var.index;
+                        let dvar = p.vars.get(dv).ok_or_else(|| {
+                            err(format!("unknown parameter `{}`", sl.var), v.span)
+                        })?;
                         let (lo, hi) = (ix(&sl.lo, &env), ix(&sl.hi, &env));
                         for k in lo..=hi {
                             let coord = lw.unc[&dv][(k - 1) as usize];
@@ -694,9 +690,15 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
     let (kind, minimize) = p
         .objective
         .as_ref()
-        .map_or((ObjectiveKind::Nominal, true), |o| (o.kind, o.minimize));
+        .map_or((ObjectiveKind::Nominal, true), |o| {
+            (o.kind, o.sense == crate::base::Sense::Minimize)
+        });
     if let Some(o) = &p.objective {
-        let sign = if o.minimize { 1.0 } else { -1.0 };
+        let sign = if o.sense == crate::base::Sense::Minimize {
+            1.0
+        } else {
+            -1.0
+        };
         match o.kind {
             ObjectiveKind::WorstCase => {
                 let v = lw

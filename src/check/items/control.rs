@@ -111,9 +111,10 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
     let Some(sys_name) = sys_name else {
         return false;
     };
-    let Some(sys) = c.model.systems.iter().find(|s| s.name == sys_name).cloned() else {
+    let Some(sys_id) = c.model.find::<crate::ir::System>(&sys_name) else {
         return false;
     };
+    let sys = c.model.get(&sys_id).clone();
     let n = sys.states.size;
     let nu = sys.inputs.size;
     let sreason = ShapeReason {
@@ -233,7 +234,7 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
         if !good {
             return false;
         }
-        uncertainty = Some(uname);
+        uncertainty = c.model.find::<crate::ir::UncertaintySet>(&uname);
     }
     let (Some(m), Some(p), Some(q), Some(w), Some(r), Some(objective)) = (m, p, q, w, r, objective)
     else {
@@ -246,7 +247,7 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
         } else {
             ControllerKind::Mpc
         },
-        system: sys_name,
+        system: sys_id,
         uncertainty,
         control_horizon: m,
         prediction_horizon: p,
@@ -279,9 +280,10 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
     else {
         return false;
     };
-    let Some(sys) = c.model.systems.iter().find(|s| s.name == sys_name).cloned() else {
+    let Some(sys_id) = c.model.find::<crate::ir::System>(&sys_name) else {
         return false;
     };
+    let sys = c.model.get(&sys_id).clone();
     let n = sys.states.size;
     let dm = match b.get("D") {
         Some(e) => {
@@ -368,7 +370,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
     c.model.plants.push(Plant {
         name: d.name.name.clone(),
         plant: PlantKind::Linear {
-            system: sys_name,
+            system: sys_id,
             d: dm,
             disturbance,
         },

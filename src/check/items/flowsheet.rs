@@ -5,12 +5,12 @@ use crate::check::value::Value;
 use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
 use crate::ir::{
-    self, Block, Calculator, Component, DesignSpec, Distribution, FeedSpec, Flowsheet, Quantity,
-    ShomateRange, Stream, Study, StudyVar, UnitOp, UnitParam, VaryKind,
+    self, Basis, Block, Calculator, Component, DesignSpec, Distribution, FeedSpec, Flowsheet,
+    Implementation, Quantity, ShomateRange, Stream, StreamAttr, Study, StudyMethod, StudyVar,
+    UnitOp, UnitParam, VaryKind,
 };
 use crate::syntax::ast::{
-    CmpOp, Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, Ident, Sense, Span, StmtKind,
-    VaryRange,
+    CmpOp, Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, Ident, Span, StmtKind, VaryRange,
 };
 use crate::units::Dim;
 use std::collections::BTreeMap;
@@ -210,7 +210,9 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
         match &s.kind {
             StmtKind::Assign { target, value } if matches!(&target.kind, ExprKind::Name(id) if id.name == "implementation") =>
             {
-                implementation = c.string_of(value, "`implementation`");
+                implementation = c
+                    .string_of(value, "`implementation`")
+                    .map(|n| (n, value.span));
             }
             StmtKind::Declare {
                 kind,
@@ -297,7 +299,7 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
             }
         }
     }
-    let Some(implementation) = implementation else {
+    let Some((impl_name, impl_span)) = implementation else {
         if ok {
             c.error(
                 Error::new(
@@ -308,6 +310,25 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
                 .label("missing `implementation = \"...\"`"),
             );
         }
+        return false;
+    };
+    let Some(implementation) = Implementation::from_name(&impl_name) else {
+        let names = Implementation::ALL.map(Implementation::name);
+        let hint = crate::base::suggest::closest(&impl_name, names.iter().copied())
+            .map(|s| format!("did you mean `{s}`?"));
+        c.error(
+            Error::new(
+                codes::UNDEFINED,
+                format!("there is no unit-operation implementation `{impl_name}`"),
+                impl_span,
+            )
+            .label("not an implementation")
+            .note(format!(
+                "the implementations are {}",
+                names.map(|n| format!("`{n}`")).join(", ")
+            ))
+            .help_opt(hint),
+        );
         return false;
     };
     if !ok {
@@ -345,23 +366,35 @@ impl FlowNames {
         }
     }
 
-    fn stream_attr(&self, attr: &str) -> Option<(Dim, bool)> {
+    /// The component of this name, by its index among the model's components.
+    fn component(&self, name: &str) -> Option<ir::Id<ir::Component>> {
+        self.components
+            .iter()
+            .position(|(n, _)| n == name)
+            .map(|i| ir::Id::new(i, name))
+    }
+
+    /// A stream attribute as written (`T`, `x_SO2`), with its dimension and whether it is an
+    /// absolute temperature.
+    fn stream_attr(&self, attr: &str) -> Option<(StreamAttr, Dim, bool)> {
         Some(match attr {
-            "T" => (Dim::base(3), true),
-            "P" => (dim(PA), false),
-            "mass_flow" => (dim(KG_PER_S), false),
-            "molar_flow" => (dim(MOL_PER_S), false),
-            "vapor_fraction" => (Dim::NONE, false),
-            "enthalpy_flow" => (dim(W), false),
-            a if self.components.iter().any(|(n, _)| n == a) => (dim(MOL_PER_S), false),
-            a if a
-                .strip_prefix("x_")
-                .or(a.strip_prefix("w_"))
-                .is_some_and(|n| self.components.iter().any(|(c, _)| c == n)) =>
-            {
-                (Dim::NONE, false)
+            "T" => (StreamAttr::T, Dim::base(3), true),
+            "P" => (StreamAttr::P, dim(PA), false),
+            "mass_flow" => (StreamAttr::MassFlow, dim(KG_PER_S), false),
+            "molar_flow" => (StreamAttr::MolarFlow, dim(MOL_PER_S), false),
+            "vapor_fraction" => (StreamAttr::VaporFraction, Dim::NONE, false),
+            "enthalpy_flow" => (StreamAttr::EnthalpyFlow, dim(W), false),
+            a => {
+                if let Some(c) = self.component(a) {
+                    (StreamAttr::ComponentFlow(c), dim(MOL_PER_S), false)
+                } else if let Some(c) = a.strip_prefix("x_").and_then(|n| self.component(n)) {
+                    (StreamAttr::MoleFraction(c), Dim::NONE, false)
+                } else if let Some(c) = a.strip_prefix("w_").and_then(|n| self.component(n)) {
+                    (StreamAttr::MassFraction(c), Dim::NONE, false)
+                } else {
+                    return None;
+                }
             }
-            _ => return None,
         })
     }
 
@@ -387,12 +420,12 @@ impl FlowNames {
 
 impl FieldResolver for FlowNames {
     fn field(&mut self, base: &Ident, field: &Ident) -> Option<Result<Sym, Error>> {
-        if self.streams.iter().any(|(s, _)| *s == base.name) {
+        if let Some(index) = self.streams.iter().position(|(s, _)| *s == base.name) {
             return Some(match self.stream_attr(&field.name) {
-                Some((dm, absolute)) => {
+                Some((attribute, dm, absolute)) => {
                     let var = self.slot(Quantity::Stream {
-                        stream: base.name.clone(),
-                        attribute: field.name.clone(),
+                        stream: ir::Id::new(index, base.name.clone()),
+                        attribute,
                     });
                     Ok(Sym {
                         e: ir::Expr::Var { var },
@@ -413,7 +446,8 @@ impl FieldResolver for FlowNames {
                 }
             });
         }
-        let (_, unit) = self.blocks.iter().find(|(b, _)| *b == base.name)?.clone();
+        let index = self.blocks.iter().position(|(b, _)| *b == base.name)?;
+        let (_, unit) = self.blocks[index].clone();
         Some(
             match unit
                 .params
@@ -423,7 +457,7 @@ impl FieldResolver for FlowNames {
             {
                 Some(p) => {
                     let var = self.slot(Quantity::Block {
-                        block: base.name.clone(),
+                        block: ir::Id::new(index, base.name.clone()),
                         field: field.name.clone(),
                     });
                     Ok(Sym {
@@ -502,10 +536,13 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
         .get("P")
         .and_then(|x| c.scalar_of(x, "the feed pressure", &dim(PA), false));
     let (flow, basis) = match (b.get("mass_flow"), b.get("molar_flow")) {
-        (Some(m), None) => (c.scalar_of(m, "`mass_flow`", &dim(KG_PER_S), false), "mass"),
+        (Some(m), None) => (
+            c.scalar_of(m, "`mass_flow`", &dim(KG_PER_S), false),
+            Basis::Mass,
+        ),
         (None, Some(n)) => (
             c.scalar_of(n, "`molar_flow`", &dim(MOL_PER_S), false),
-            "mole",
+            Basis::Mole,
         ),
         _ => {
             c.error(
@@ -520,8 +557,8 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
         }
     };
     let (frac_e, fraction_basis) = match (b.get("mass_frac"), b.get("mole_frac")) {
-        (Some(x), None) => (x, "mass"),
-        (None, Some(x)) => (x, "mole"),
+        (Some(x), None) => (x, Basis::Mass),
+        (None, Some(x)) => (x, Basis::Mole),
         _ => {
             c.error(
                 Error::new(
@@ -548,7 +585,7 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
             return None;
         }
     };
-    let mut fractions = BTreeMap::new();
+    let mut fractions: Vec<(ir::Id<Component>, f64)> = Vec::new();
     let ExprKind::Record(written) = &frac_e.kind else {
         return None;
     };
@@ -558,7 +595,7 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
             .iter()
             .find(|(n, _)| n.name == k)
             .map_or(frac_e.span, |(n, _)| n.span);
-        if !names.components.iter().any(|(n, _)| *n == k) {
+        let Some(component) = names.component(&k) else {
             let hint =
                 crate::base::suggest::closest(&k, names.components.iter().map(|(n, _)| n.as_str()))
                     .map(|s| format!("did you mean `{s}`?"));
@@ -571,10 +608,10 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
             );
             ok = false;
             continue;
-        }
+        };
         match v {
             Value::Num(n) if n.m.is_scalar() && n.dim.is_none() && n.m.data[0] >= 0.0 => {
-                fractions.insert(k, n.m.data[0]);
+                fractions.push((component, n.m.data[0]));
             }
             other => {
                 c.error(
@@ -589,7 +626,7 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
             }
         }
     }
-    let total: f64 = fractions.values().sum();
+    let total: f64 = fractions.iter().map(|(_, x)| x).sum();
     if ok && (total - 1.0).abs() > 1e-6 {
         let t = crate::check::value::fmt_num(total);
         c.error(
@@ -603,13 +640,13 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
         ok = false;
     }
     let (t, p, flow) = (t?, p?, flow?);
-    ok.then(|| FeedSpec {
+    ok.then_some(FeedSpec {
         temperature: t,
         pressure: p,
         flow,
-        basis: basis.into(),
+        basis,
         fractions,
-        fraction_basis: fraction_basis.into(),
+        fraction_basis,
     })
 }
 
@@ -637,15 +674,18 @@ fn settable(
     let q = names.quantities[var].clone();
     match &q {
         Quantity::Block { block, field } => {
-            let unit = &names.blocks.iter().find(|(b, _)| b == block)?.1;
+            let unit = &names.blocks.get(block.index)?.1;
             if unit.results.iter().any(|r| r.name == *field) {
                 c.error(Error::new(codes::STRUCTURE, format!("`{block}.{field}` is a result the unit computes; it cannot be varied or set"), e.span).label("a computed result").help("vary one of the unit's parameters instead"));
                 return None;
             }
         }
         Quantity::Stream { stream, attribute }
-            if !feeds.contains(stream)
-                || !["T", "P", "mass_flow", "molar_flow"].contains(&attribute.as_str()) =>
+            if !feeds.contains(&stream.name)
+                || !matches!(
+                    attribute,
+                    StreamAttr::T | StreamAttr::P | StreamAttr::MassFlow | StreamAttr::MolarFlow
+                ) =>
         {
             c.error(Error::new(codes::STRUCTURE, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
             return None;
@@ -769,10 +809,14 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
             ok = false;
             continue;
         };
-        let Some(unit) = c.model.units.iter().find(|u| u.name == unit_name).cloned() else {
+        // A unit that failed its own check is already reported.
+        let Some(unit_id) = c.model.find::<UnitOp>(&unit_name) else {
+            ok = false;
             continue;
         };
+        let unit = c.model.get(&unit_id).clone();
         let ExprKind::Name(f) = &callee.kind else {
+            ok = false;
             continue;
         };
         let sig: Vec<(&str, bool)> = unit
@@ -806,7 +850,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
                 ok = false;
                 continue;
             };
-            if !names.streams.iter().any(|(s, _)| *s == sid.name) {
+            let Some(stream_index) = names.streams.iter().position(|(s, _)| *s == sid.name) else {
                 let hint = crate::base::suggest::closest(
                     &sid.name,
                     names.streams.iter().map(|(s, _)| s.as_str()),
@@ -823,7 +867,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
                 );
                 ok = false;
                 continue;
-            }
+            };
             let is_out = unit.outlets.contains(port);
             let table = if is_out { &mut producer } else { &mut consumer };
             if let Some(prev) = table.get(&sid.name) {
@@ -865,7 +909,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
                 continue;
             }
             table.insert(sid.name.clone(), sid.span);
-            connections.insert(port.clone(), sid.name.clone());
+            connections.insert(port.clone(), ir::Id::new(stream_index, sid.name.clone()));
         }
         for p in &unit.params {
             match b.get(&p.name) {
@@ -896,7 +940,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
         names.blocks.push((it.name.name.clone(), unit.clone()));
         blocks.push(Block {
             name: it.name.name.clone(),
-            unit: unit.name.clone(),
+            unit: unit_id,
             connections,
             params,
             span: it.name.span,
@@ -1235,15 +1279,10 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
     let Some(fs_name) = c.expect_ref(&on_expr, DeclKind::Flowsheet) else {
         return false;
     };
-    let Some(fs) = c
-        .model
-        .flowsheets
-        .iter()
-        .find(|f| f.name == fs_name)
-        .cloned()
-    else {
+    let Some(fs_id) = c.model.find::<Flowsheet>(&fs_name) else {
         return false;
     };
+    let fs = c.model.get(&fs_id).clone();
     let components: Vec<(String, f64)> = c
         .model
         .components
@@ -1253,13 +1292,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
     let blocks = fs
         .blocks
         .iter()
-        .filter_map(|b| {
-            c.model
-                .units
-                .iter()
-                .find(|u| u.name == b.unit)
-                .map(|u| (b.name.clone(), u.clone()))
-        })
+        .map(|b| (b.name.clone(), c.model.get(&b.unit).clone()))
         .collect();
     let mut names = FlowNames {
         streams: fs
@@ -1281,7 +1314,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
     let mut ok = true;
     let mut study = Study {
         name: d.name.name.clone(),
-        flowsheet: fs_name.clone(),
+        flowsheet: fs_id,
         quantities: vec![],
         vary: vec![],
         samples: vec![],
@@ -1399,7 +1432,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
                     continue;
                 }
                 match study_expr(c, expr, &mut names, &fs) {
-                    Some(v) => study.objective = Some((*sense == Sense::Maximize, v.e)),
+                    Some(v) => study.objective = Some((*sense, v.e)),
                     None => ok = false,
                 }
             }
@@ -1480,8 +1513,8 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
                             _ => c.string_of(value, "`method`"),
                         };
                         match m.as_deref() {
-                            Some("pattern_search") | Some("grid") | Some("monte_carlo") => {
-                                study.method = m
+                            Some(name) if StudyMethod::from_name(name).is_some() => {
+                                study.method = StudyMethod::from_name(name)
                             }
                             Some(other) => {
                                 c.error(

@@ -8,7 +8,7 @@ use crate::error::{codes, Error};
 use crate::ir::{self, IndexExpr, Loop, Problem, ProblemVar, Relation, Slice, VarRole};
 use crate::syntax::ast::{
     CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Depends, Dim as AstDim, Expr,
-    ExprKind, ObjectiveKind, Sense, Span, StmtKind,
+    ExprKind, ObjectiveKind, Span, StmtKind,
 };
 use crate::units::Dim;
 
@@ -184,7 +184,11 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
                         ok = false;
                     }
                 }
-                set = Some(name);
+                // A set that failed its own check is already reported.
+                set = c.model.find::<ir::UncertaintySet>(&name);
+                if set.is_none() {
+                    ok = false;
+                }
             }
             None => ok = false,
         }
@@ -281,7 +285,11 @@ fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>>
                 return None;
             }
         };
-        let Some(target) = vars.iter().find(|x| x.var.name == base.name) else {
+        let Some((target_index, target)) = vars
+            .iter()
+            .enumerate()
+            .find(|(_, x)| x.var.name == base.name)
+        else {
             let uncertain: Vec<&str> = vars
                 .iter()
                 .filter(|x| x.var.role == VarRole::Uncertain)
@@ -352,7 +360,7 @@ fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>>
             return None;
         }
         out.push(Slice {
-            var: base.name.clone(),
+            var: ir::Id::new(target_index, base.name.clone()),
             lo,
             hi,
         });
@@ -588,7 +596,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
                     continue;
                 }
                 objective = Some(ir::Objective {
-                    minimize: *sense == Sense::Minimize,
+                    sense: *sense,
                     kind: kind.map_or(ObjectiveKind::Nominal, |k| k.0),
                     expr: v.e,
                     span: s.span,

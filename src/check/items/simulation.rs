@@ -210,41 +210,38 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
     else {
         return false;
     };
-    let Some(p) = c.model.plants.iter().find(|p| p.name == plant).cloned() else {
+    // A referenced item that failed its own check is already reported.
+    let Some(plant_id) = c.model.find::<crate::ir::Plant>(&plant) else {
         return false;
     };
+    let Some(controller_ids) = controllers
+        .iter()
+        .map(|n| c.model.find::<crate::ir::Controller>(n))
+        .collect::<Option<Vec<_>>>()
+    else {
+        return false;
+    };
+    let Some(scenario_ids) = scenarios
+        .iter()
+        .map(|n| c.model.find::<crate::ir::Scenario>(n))
+        .collect::<Option<Vec<_>>>()
+    else {
+        return false;
+    };
+    let p = c.model.get(&plant_id).clone();
     let (pn, pm, pd) = match &p.plant {
         PlantKind::Linear { system, d, .. } => {
-            let s = c.model.systems.iter().find(|s| s.name == *system);
-            (
-                s.map_or(0, |s| s.states.size),
-                s.map_or(0, |s| s.inputs.size),
-                d.cols,
-            )
+            let s = c.model.get(system);
+            (s.states.size, s.inputs.size, d.cols)
         }
         PlantKind::Ode(o) => (o.states.len(), o.inputs.len(), o.disturbances.len()),
     };
     let mut ok = true;
     let ctrl_span = b.get("controllers").map_or(span, |e| e.span);
-    for name in &controllers {
-        let Some(ctl) = c
-            .model
-            .controllers
-            .iter()
-            .find(|k| k.name == *name)
-            .cloned()
-        else {
-            continue;
-        };
-        let Some(sys) = c
-            .model
-            .systems
-            .iter()
-            .find(|s| s.name == ctl.system)
-            .cloned()
-        else {
-            continue;
-        };
+    for id in &controller_ids {
+        let name = &id.name;
+        let ctl = c.model.get(id).clone();
+        let sys = c.model.get(&ctl.system).clone();
         if sys.states.size != pn || sys.inputs.size != pm {
             c.error(
                 Error::new(codes::SHAPE, format!("controller `{name}` is for {} states and {} inputs, but plant `{plant}` has {pn} and {pm}", sys.states.size, sys.inputs.size), ctrl_span)
@@ -266,10 +263,9 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
             ok = false;
         }
     }
-    for name in &scenarios {
-        let Some(sc) = c.model.scenarios.iter().find(|s| s.name == *name).cloned() else {
-            continue;
-        };
+    for id in &scenario_ids {
+        let name = &id.name;
+        let sc = c.model.get(id).clone();
         let sc_span = b.get(scenario_arg).map_or(span, |e| e.span);
         // Units: a constant disturbance in the plant's, set-points in the controllers' states'.
         let wanted = match &sc.scenario {
@@ -280,12 +276,10 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
                 },
                 format!("the disturbances of plant `{plant}`"),
             )),
-            ScenarioKind::Setpoints { .. } => controllers
-                .iter()
-                .filter_map(|n| c.model.controllers.iter().find(|k| k.name == *n))
-                .filter_map(|k| c.model.systems.iter().find(|s| s.name == k.system))
-                .map(|s| (s.states.dim, format!("the states of system `{}`", s.name)))
-                .next(),
+            ScenarioKind::Setpoints { .. } => controller_ids
+                .first()
+                .map(|k| c.model.get(&c.model.get(k).system))
+                .map(|s| (s.states.dim, format!("the states of system `{}`", s.name))),
             _ => None,
         };
         if let Some((want, what)) = wanted {
@@ -354,10 +348,10 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
     c.model.simulations.push(Simulation {
         name: d.name.name.clone(),
         kind,
-        controllers,
-        plant,
+        controllers: controller_ids,
+        plant: plant_id,
         steps,
-        scenarios,
+        scenarios: scenario_ids,
         operating_point,
         span: d.name.span,
     });
