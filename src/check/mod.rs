@@ -144,22 +144,11 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
             c.globals.insert(name.name.clone(), g);
         }
     }
-    for kind in [
-        DeclKind::Component,
-        DeclKind::Unit,
-        DeclKind::System,
-        DeclKind::Uncertainty,
-        DeclKind::Scenario,
-        DeclKind::Controller,
-        DeclKind::Plant,
-        DeclKind::Problem,
-        DeclKind::Simulation,
-        DeclKind::Flowsheet,
-        DeclKind::Study,
-    ] {
-        for d in decls.iter().filter(|d| d.kind == kind) {
-            c.check_decl(d);
-        }
+    // Declarations are checked kind by kind, in source order within a kind; a reference to a
+    // later declaration checks it on demand.
+    decls.sort_by_key(|d| check_order(d.kind));
+    for d in &decls {
+        c.check_decl(d);
     }
     for name in c.const_order.clone() {
         let Some(Global::Const { name: id, .. }) = c.globals.get(&name).copied() else {
@@ -178,6 +167,23 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
         .sort_by_key(|e| (e.span.file, e.span.start, e.span.end));
     c.errors.dedup();
     (c.model, c.errors)
+}
+
+/// The order in which kinds of declarations are checked: what others refer to comes first.
+fn check_order(kind: DeclKind) -> u8 {
+    match kind {
+        DeclKind::Component => 0,
+        DeclKind::Unit => 1,
+        DeclKind::System => 2,
+        DeclKind::Uncertainty => 3,
+        DeclKind::Scenario => 4,
+        DeclKind::Controller => 5,
+        DeclKind::Plant => 6,
+        DeclKind::Problem => 7,
+        DeclKind::Simulation => 8,
+        DeclKind::Flowsheet => 9,
+        DeclKind::Study => 10,
+    }
 }
 
 impl<'a> Checker<'a> {

@@ -776,9 +776,11 @@ fn check_status(
             culprits: conic::culprits(cp, &sol.z),
             report: Box::new(report.clone()),
         }),
-        _ => Err(AroError::Failed {
-            report: Box::new(report.clone()),
-        }),
+        SolveStatus::Unbounded | SolveStatus::IterationLimit | SolveStatus::NumericalError => {
+            Err(AroError::Failed {
+                report: Box::new(report.clone()),
+            })
+        }
     }
 }
 
@@ -849,6 +851,10 @@ fn factor_variance(set: &StageSet, nf: usize) -> Vec<f64> {
             .zip(&upper)
             .map(|(l, u)| (u - l).powi(2) / 12.0)
             .collect(),
-        _ => vec![1.0 / 3.0; nf],
+        // Factors uniform on [-1, 1] when the set is not a box.
+        StageSet::L1Ball { .. }
+        | StageSet::Ellipsoid { .. }
+        | StageSet::Polyhedron { .. }
+        | StageSet::Intersection(_) => vec![1.0 / 3.0; nf],
     }
 }

@@ -287,7 +287,11 @@ fn bounded_factor(model: &Model, ctl: &Controller) -> Option<BoundedFactor> {
     let u = ctl.uncertainty.as_ref()?;
     match &model.get(u).set {
         SetKind::BoundedFactor(bf) => Some((**bf).clone()),
-        _ => None,
+        SetKind::Box { .. }
+        | SetKind::Budget { .. }
+        | SetKind::Ellipsoid { .. }
+        | SetKind::Polyhedron { .. }
+        | SetKind::Intersection { .. } => None,
     }
 }
 
@@ -427,7 +431,10 @@ pub fn run_count(model: &Model, sim: &Simulation) -> usize {
         .iter()
         .map(|id| match model.get(id).scenario {
             ScenarioKind::Random { count, .. } => count,
-            _ => 1,
+            ScenarioKind::Nominal
+            | ScenarioKind::Constant { .. }
+            | ScenarioKind::Switching { .. }
+            | ScenarioKind::Setpoints { .. } => 1,
         })
         .sum();
     let points = match &sim.kind {
@@ -507,7 +514,7 @@ pub fn simulate(
                 .map(|s| format!("{} ({})", s.name, s.unit))
                 .collect(),
         ),
-        _ => {
+        PlantKind::Linear { .. } => {
             // The system of the first of the simulation's controllers the model declares.
             let sys = sim
                 .controllers

@@ -55,7 +55,7 @@ pub fn max_linear(set: &StageSet, y: &[f64]) -> Result<f64, String> {
                 .sqrt();
             Ok(c + radius * norm)
         }
-        _ => {
+        StageSet::Polyhedron { .. } | StageSet::Intersection(_) => {
             let k = set.dim();
             let mut cp = ConicProgram::default();
             let xi: Vec<usize> = (0..k).map(|j| cp.add_var(format!("xi{}", j + 1))).collect();

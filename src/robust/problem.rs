@@ -181,7 +181,10 @@ fn variance(set: &StageSet) -> Option<Vec<f64>> {
                 .map(|(l, u)| (u - l).powi(2) / 12.0)
                 .collect(),
         ),
-        _ => None,
+        StageSet::L1Ball { .. }
+        | StageSet::Ellipsoid { .. }
+        | StageSet::Polyhedron { .. }
+        | StageSet::Intersection(_) => None,
     }
 }
 

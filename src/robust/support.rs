@@ -153,7 +153,10 @@ pub fn compact(set: &StageSet) -> StageSet {
                     .sum();
                 worst > *radius + 1e-12 * radius.abs().max(1.0)
             }
-            _ => true,
+            StageSet::Box { .. }
+            | StageSet::Ellipsoid { .. }
+            | StageSet::Polyhedron { .. }
+            | StageSet::Intersection(_) => true,
         });
     }
     if lower

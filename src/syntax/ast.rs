@@ -71,6 +71,25 @@ pub enum DeclKind {
 }
 
 impl DeclKind {
+    pub const ALL: [DeclKind; 11] = [
+        DeclKind::System,
+        DeclKind::Uncertainty,
+        DeclKind::Controller,
+        DeclKind::Problem,
+        DeclKind::Plant,
+        DeclKind::Simulation,
+        DeclKind::Scenario,
+        DeclKind::Component,
+        DeclKind::Unit,
+        DeclKind::Flowsheet,
+        DeclKind::Study,
+    ];
+
+    /// The kind a keyword starts, if it starts one.
+    pub fn from_word(word: &str) -> Option<DeclKind> {
+        DeclKind::ALL.into_iter().find(|k| k.word() == word)
+    }
+
     pub fn word(self) -> &'static str {
         match self {
             DeclKind::System => "system",

@@ -360,18 +360,8 @@ fn item(file: FileId, p: Pair<Rule>) -> Item {
                 match q.as_rule() {
                     Rule::item_kind => {
                         let ksp = span(file, &q);
-                        let k = match q.as_str() {
-                            "system" => DeclKind::System,
-                            "uncertainty" => DeclKind::Uncertainty,
-                            "controller" => DeclKind::Controller,
-                            "problem" => DeclKind::Problem,
-                            "plant" => DeclKind::Plant,
-                            "simulation" => DeclKind::Simulation,
-                            "scenario" => DeclKind::Scenario,
-                            "component" => DeclKind::Component,
-                            "unit" => DeclKind::Unit,
-                            "flowsheet" => DeclKind::Flowsheet,
-                            _ => DeclKind::Study,
+                        let Some(k) = DeclKind::from_word(q.as_str()) else {
+                            unreachable!("the grammar's item kind `{}` has no DeclKind", q.as_str())
                         };
                         kind = Some((k, ksp));
                     }
@@ -944,5 +934,24 @@ fn unit_factor(file: FileId, p: Pair<Rule>, num: i32, den: i32, out: &mut Vec<Un
             den: d,
             span: sp,
         }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_declaration_keyword_parses_as_its_kind() {
+        for k in DeclKind::ALL {
+            let text = format!("{} x {{\n}}\n", k.word());
+            let m = parse(0, &text).unwrap_or_else(|e| panic!("`{}`: {e:?}", k.word()));
+            match &m.items[0].kind {
+                ItemKind::Decl(d) => assert_eq!(d.kind, k),
+                other => panic!("`{}` parsed as {other:?}", k.word()),
+            }
+            assert_eq!(DeclKind::from_word(k.word()), Some(k));
+        }
+        assert_eq!(DeclKind::from_word("studies"), None);
     }
 }
