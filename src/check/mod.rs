@@ -83,7 +83,10 @@ pub struct Checker<'a> {
     /// Items whose checking failed; references to them report nothing more.
     failed: HashSet<String>,
     /// Items being checked, to catch a set that refers to itself.
-    in_progress: HashSet<String>,
+    /// Declarations being checked, innermost last (a reference checks its target on demand).
+    in_progress: Vec<String>,
+    /// Declarations an error was reported for while they were being checked.
+    tainted: HashSet<String>,
     /// Items checked and added to the model.
     checked: HashSet<String>,
     binders: usize,
@@ -100,7 +103,8 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
         errors: vec![],
         model: Model::default(),
         failed: HashSet::new(),
-        in_progress: HashSet::new(),
+        in_progress: Vec::new(),
+        tainted: HashSet::new(),
         checked: HashSet::new(),
         binders: 0,
         output_dims: HashMap::new(),
@@ -169,6 +173,12 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
     (c.model, c.errors)
 }
 
+/// Every result, once all were computed (so that each has reported its errors); `None` if any
+/// failed.
+pub fn all<T>(results: Vec<Option<T>>) -> Option<Vec<T>> {
+    results.into_iter().collect()
+}
+
 /// The order in which kinds of declarations are checked: what others refer to comes first.
 fn check_order(kind: DeclKind) -> u8 {
     match kind {
@@ -187,8 +197,24 @@ fn check_order(kind: DeclKind) -> u8 {
 }
 
 impl<'a> Checker<'a> {
+    /// Reports an error; it fails the declaration being checked.
     pub fn error(&mut self, e: Error) {
+        if let Some(current) = self.in_progress.last() {
+            self.tainted.insert(current.clone());
+        }
         self.errors.push(e);
+    }
+
+    /// Reports the errors of a set of independent checks, all of them; `None` when there was
+    /// any, so that `c.report_all(problems)?` stops a declaration that failed one.
+    pub fn report_all(&mut self, problems: Vec<Error>) -> Option<()> {
+        if problems.is_empty() {
+            return Some(());
+        }
+        for e in problems {
+            self.error(e);
+        }
+        None
     }
 
     pub fn next_binder(&mut self) -> usize {
@@ -288,11 +314,11 @@ impl<'a> Checker<'a> {
         if self.checked.contains(&d.name.name) || self.failed.contains(&d.name.name) {
             return;
         }
-        let before = self.errors.len();
-        self.in_progress.insert(d.name.name.clone());
-        let ok = items::check_item(self, d);
-        self.in_progress.remove(&d.name.name);
-        if !ok || self.errors.len() > before {
+        self.in_progress.push(d.name.name.clone());
+        let built = items::check_item(self, d);
+        self.in_progress.pop();
+        // An error reported while checking a declaration fails it, whatever it returned.
+        if built.is_none() || self.tainted.contains(&d.name.name) {
             self.failed.insert(d.name.name.clone());
         } else {
             self.checked.insert(d.name.name.clone());

@@ -63,16 +63,16 @@ fn objective_kind(c: &mut Checker, e: &Expr) -> Option<ObjectiveKind> {
     }
 }
 
-pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
+pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> {
     let Some((f, args, span)) = constructor(c, d, &["aro_mpc", "mpc"]) else {
-        return false;
+        return None;
     };
     let aro = f.name == "aro_mpc";
     let Some(b) = c.bind(f, args, if aro { ARO_MPC } else { MPC }, span) else {
-        return false;
+        return None;
     };
     let Some(sys_e) = b.get("system") else {
-        return false;
+        return None;
     };
     let sys_name = c.expect_ref(sys_e, DeclKind::System);
     let unc = if aro {
@@ -109,10 +109,10 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
         None => Some(ObjectiveKind::Nominal),
     };
     let Some(sys_name) = sys_name else {
-        return false;
+        return None;
     };
     let Some(sys_id) = c.model.find::<crate::ir::System>(&sys_name) else {
-        return false;
+        return None;
     };
     let sys = c.model.get(&sys_id).clone();
     let n = sys.states.size;
@@ -156,13 +156,13 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
                     )
                     .label("a negative weight makes the cost non-convex"),
                 );
-                return false;
+                return None;
             }
         }
     }
     let mut uncertainty = None;
     if let Some((ue, uname)) = unc {
-        let Some(uname) = uname else { return false };
+        let Some(uname) = uname else { return None };
         let Some(set) = c
             .model
             .uncertainty_sets
@@ -170,7 +170,7 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
             .find(|s| s.name == uname)
             .cloned()
         else {
-            return false;
+            return None;
         };
         let SetKind::BoundedFactor(bf) = &set.set else {
             c.error(
@@ -183,7 +183,7 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
                 .secondary(set.span, "declared here")
                 .note("the initial state and the model error are written in factors, eqs. (4)-(6)"),
             );
-            return false;
+            return None;
         };
         let mut good = true;
         if bf.phi0.rows != n {
@@ -232,15 +232,15 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
             good = false;
         }
         if !good {
-            return false;
+            return None;
         }
         uncertainty = c.model.find::<crate::ir::UncertaintySet>(&uname);
     }
     let (Some(m), Some(p), Some(q), Some(w), Some(r), Some(objective)) = (m, p, q, w, r, objective)
     else {
-        return false;
+        return None;
     };
-    c.model.controllers.push(Controller {
+    Some(Controller {
         name: d.name.name.clone(),
         kind: if aro {
             ControllerKind::AroMpc
@@ -256,44 +256,43 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> bool {
         r,
         objective,
         span: d.name.span,
-    });
-    true
+    })
 }
 
-pub(super) fn check_plant(c: &mut Checker, d: &Decl) -> bool {
+pub(super) fn check_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
     match &d.body {
         DeclBody::Block(_) => ode_plant(c, d),
         DeclBody::Expr(_) => linear_plant(c, d),
     }
 }
 
-fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
+fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
     let Some((f, args, span)) = constructor(c, d, &["linear"]) else {
-        return false;
+        return None;
     };
     let Some(b) = c.bind(f, args, LINEAR, span) else {
-        return false;
+        return None;
     };
     let Some(sys_name) = b
         .get("system")
         .and_then(|e| c.expect_ref(e, DeclKind::System))
     else {
-        return false;
+        return None;
     };
     let Some(sys_id) = c.model.find::<crate::ir::System>(&sys_name) else {
-        return false;
+        return None;
     };
     let sys = c.model.get(&sys_id).clone();
     let n = sys.states.size;
     let dm = match b.get("D") {
         Some(e) => {
-            let Some(m) = c.num(e) else { return false };
+            let Some(m) = c.num(e) else { return None };
             if m.m.rows != n {
                 c.error(Error::new(codes::SHAPE, format!("the plant's `D` must have {n} rows for the {n} states of `{}`, found {} x {}", sys.name, m.m.rows, m.m.cols), e.span).label(format!("{} x {}", m.m.rows, m.m.cols)).secondary(sys.states.span, format!("{n} states")));
-                return false;
+                return None;
             }
             if !c.check_dim("the plant's `D`", &Dim::NONE, false, &m, e.span) {
-                return false;
+                return None;
             }
             m.m
         }
@@ -328,14 +327,14 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
                             None,
                         );
                         let (Some(cv), Some(hv)) = (cv, hv) else {
-                            return false;
+                            return None;
                         };
                         Bounds {
                             lower: cv.iter().zip(&hv).map(|(a, b)| a - b).collect(),
                             upper: cv.iter().zip(&hv).map(|(a, b)| a + b).collect(),
                         }
                     }
-                    _ => return false,
+                    _ => return None,
                 },
                 _ => match super::sets::set_expr(c, e) {
                     Some((SetKind::Box { lower, upper }, k, _)) => {
@@ -346,7 +345,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
                         };
                         if lower.len() != nd {
                             c.error(Error::new(codes::SHAPE, format!("the disturbance box has {k} elements but the plant's `D` has {nd} columns"), e.span).label(format!("{k} elements")));
-                            return false;
+                            return None;
                         }
                         Bounds { lower, upper }
                     }
@@ -359,15 +358,15 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
                             )
                             .label("sampled uniformly between its bounds"),
                         );
-                        return false;
+                        return None;
                     }
-                    None => return false,
+                    None => return None,
                 },
             };
             bounds
         }
     };
-    c.model.plants.push(Plant {
+    Some(Plant {
         name: d.name.name.clone(),
         plant: PlantKind::Linear {
             system: sys_id,
@@ -375,13 +374,12 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> bool {
             disturbance,
         },
         span: d.name.span,
-    });
-    true
+    })
 }
 
-fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
+fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
     let DeclBody::Block(stmts) = &d.body else {
-        return false;
+        return None;
     };
     let mut ok = true;
     // (kind, signal, absolute, value expression)
@@ -506,7 +504,7 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
             )
             .label("missing `state x = ...`"),
         );
-        return false;
+        return None;
     }
     let mut initial = Vec::new();
     let mut params = Vec::new();
@@ -670,7 +668,7 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
         }
     }
     if !ok {
-        return false;
+        return None;
     }
     let collect = |k: DeclareKind| {
         let picked: Vec<&Bounds> = signals
@@ -689,7 +687,7 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
         collect(DeclareKind::Input),
         collect(DeclareKind::Disturbance),
     );
-    c.model.plants.push(Plant {
+    Some(Plant {
         name: d.name.name.clone(),
         plant: PlantKind::Ode(OdePlant {
             states,
@@ -703,6 +701,5 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> bool {
             derivatives: derivatives.into_iter().flatten().collect(),
         }),
         span: d.name.span,
-    });
-    true
+    })
 }

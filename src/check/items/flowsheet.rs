@@ -44,9 +44,9 @@ fn block_of<'d>(c: &mut Checker, d: &'d Decl) -> Option<&'d [crate::syntax::ast:
 
 const SHOMATE: Signature = &[("from", true), ("to", true), ("coeffs", true)];
 
-pub(super) fn check_component(c: &mut Checker, d: &Decl) -> bool {
+pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
     let Some(stmts) = block_of(c, d) else {
-        return false;
+        return None;
     };
     let mut ok = true;
     let mut formula = None;
@@ -179,25 +179,24 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> bool {
                 .label("missing `molar_mass = ...`"),
             );
         }
-        return false;
+        return None;
     };
     if !ok {
-        return false;
+        return None;
     }
-    c.model.components.push(Component {
+    Some(Component {
         name: d.name.name.clone(),
         formula: formula.unwrap_or_else(|| d.name.name.clone()),
         molar_mass,
         formation_enthalpy: hf,
         shomate,
         span: d.name.span,
-    });
-    true
+    })
 }
 
-pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
+pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
     let Some(stmts) = block_of(c, d) else {
-        return false;
+        return None;
     };
     let mut ok = true;
     let mut implementation = None;
@@ -310,7 +309,7 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
                 .label("missing `implementation = \"...\"`"),
             );
         }
-        return false;
+        return None;
     };
     let Some(implementation) = Implementation::from_name(&impl_name) else {
         let names = Implementation::ALL.map(Implementation::name);
@@ -329,12 +328,12 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
             ))
             .help_opt(hint),
         );
-        return false;
+        return None;
     };
     if !ok {
-        return false;
+        return None;
     }
-    c.model.units.push(UnitOp {
+    Some(UnitOp {
         name: d.name.name.clone(),
         implementation,
         inlets,
@@ -342,8 +341,7 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> bool {
         params,
         results,
         span: d.name.span,
-    });
-    true
+    })
 }
 
 /// The streams and blocks of a flowsheet, for `s.T` and `B1.duty` in its expressions.
@@ -705,9 +703,9 @@ fn flow_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames) -> Option<Sym> {
     c.lift(v, e.span)
 }
 
-pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
+pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
     let Some(stmts) = block_of(c, d) else {
-        return false;
+        return None;
     };
     let mut ok = true;
     let components: Vec<(String, f64)> = c
@@ -1132,9 +1130,9 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
         }
     }
     if !ok {
-        return false;
+        return None;
     }
-    c.model.flowsheets.push(Flowsheet {
+    Some(Flowsheet {
         name: d.name.name.clone(),
         quantities: names.quantities,
         streams,
@@ -1143,8 +1141,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> bool {
         calculators,
         outputs,
         span: d.name.span,
-    });
-    true
+    })
 }
 
 const NORMAL: Signature = &[("mean", true), ("sd", false), ("rsd", false)];
@@ -1251,9 +1248,9 @@ fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option
     }
 }
 
-pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
+pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
     let Some(stmts) = block_of(c, d) else {
-        return false;
+        return None;
     };
     let Some(on) = &d.on else {
         c.error(
@@ -1270,17 +1267,17 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
                 d.name.name
             )),
         );
-        return false;
+        return None;
     };
     let on_expr = Expr {
         kind: ExprKind::Name(on.clone()),
         span: on.span,
     };
     let Some(fs_name) = c.expect_ref(&on_expr, DeclKind::Flowsheet) else {
-        return false;
+        return None;
     };
     let Some(fs_id) = c.model.find::<Flowsheet>(&fs_name) else {
-        return false;
+        return None;
     };
     let fs = c.model.get(&fs_id).clone();
     let components: Vec<(String, f64)> = c
@@ -1553,11 +1550,10 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> bool {
         }
     }
     if !ok {
-        return false;
+        return None;
     }
     study.quantities = names.quantities;
-    c.model.studies.push(study);
-    true
+    Some(study)
 }
 
 /// An expression of a study: flowsheet quantities, the flowsheet's named outputs, constants.

@@ -16,20 +16,56 @@ use crate::syntax::ast::{CmpOp, Decl, DeclBody, DeclKind, Expr, ExprKind, Ident,
 use crate::units::Dim;
 
 /// Checks one declaration and adds it to the model; `false` if it failed.
-pub(super) fn check_item(c: &mut Checker, d: &Decl) -> bool {
+/// Checks one declaration and adds what it declares to the model; `None` (with its errors
+/// reported) when it fails.
+pub(super) fn check_item(c: &mut Checker, d: &Decl) -> Option<()> {
     match d.kind {
-        DeclKind::System => system::check_system(c, d),
-        DeclKind::Uncertainty => sets::check_uncertainty(c, d),
-        DeclKind::Controller => control::check_controller(c, d),
-        DeclKind::Plant => control::check_plant(c, d),
-        DeclKind::Scenario => simulation::check_scenario(c, d),
-        DeclKind::Simulation => simulation::check_simulation(c, d),
-        DeclKind::Problem => problem::check_problem(c, d),
-        DeclKind::Component => flowsheet::check_component(c, d),
-        DeclKind::Unit => flowsheet::check_unit(c, d),
-        DeclKind::Flowsheet => flowsheet::check_flowsheet(c, d),
-        DeclKind::Study => flowsheet::check_study(c, d),
+        DeclKind::System => {
+            let x = system::check_system(c, d)?;
+            c.model.systems.push(x);
+        }
+        DeclKind::Uncertainty => {
+            let x = sets::check_uncertainty(c, d)?;
+            c.model.uncertainty_sets.push(x);
+        }
+        DeclKind::Controller => {
+            let x = control::check_controller(c, d)?;
+            c.model.controllers.push(x);
+        }
+        DeclKind::Plant => {
+            let x = control::check_plant(c, d)?;
+            c.model.plants.push(x);
+        }
+        DeclKind::Scenario => {
+            let x = simulation::check_scenario(c, d)?;
+            c.model.scenarios.push(x);
+        }
+        DeclKind::Simulation => {
+            let x = simulation::check_simulation(c, d)?;
+            c.model.simulations.push(x);
+        }
+        DeclKind::Problem => {
+            let x = problem::check_problem(c, d)?;
+            c.model.problems.push(x);
+        }
+        DeclKind::Component => {
+            let x = flowsheet::check_component(c, d)?;
+            c.model.components.push(x);
+        }
+        DeclKind::Unit => {
+            let x = flowsheet::check_unit(c, d)?;
+            c.model.units.push(x);
+        }
+        DeclKind::Flowsheet => {
+            let x = flowsheet::check_flowsheet(c, d)?;
+            c.model.flowsheets.push(x);
+        }
+        DeclKind::Study => {
+            let x = flowsheet::check_study(c, d)?;
+            c.model.studies.push(x);
+        }
     }
+    Some(())
 }
 
 /// The constructor call of `kind name = f(...)`, reporting a block or a non-call body.

@@ -383,7 +383,7 @@ fn relation(c: &mut Checker, op: CmpOp, span: Span) -> Option<(Relation, bool)> 
     }
 }
 
-pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
+pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
     let DeclBody::Block(stmts) = &d.body else {
         c.error(
             Error::new(
@@ -393,7 +393,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
             )
             .label("expected `{`"),
         );
-        return false;
+        return None;
     };
     let mut ok = true;
     let mut vars: Vec<VarDecl> = Vec::new();
@@ -617,18 +617,17 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> bool {
         }
     }
     if !ok {
-        return false;
+        return None;
     }
     let vars = vars.into_iter().zip(deps).map(|(mut v, dp)| {
         v.var.depends_on = dp;
         v.var
     });
-    c.model.problems.push(Problem {
+    Some(Problem {
         name: d.name.name.clone(),
         vars: vars.collect(),
         constraints,
         objective,
         span: d.name.span,
-    });
-    true
+    })
 }

@@ -36,23 +36,22 @@ const BOUNDED_FACTOR: Signature = &[
     ("error", true),
 ];
 
-pub(super) fn check_uncertainty(c: &mut Checker, d: &Decl) -> bool {
+pub(super) fn check_uncertainty(c: &mut Checker, d: &Decl) -> Option<UncertaintySet> {
     let DeclBody::Expr(e) = &d.body else {
         c.error(Error::new(codes::STRUCTURE, "an uncertainty set is declared with `= box(...)`, `= bounded_factor(...)` or another set constructor", d.name.span).label("expected `=`"));
-        return false;
+        return None;
     };
     let Some((set, dim, quantity)) = set_expr(c, e) else {
-        return false;
+        return None;
     };
-    c.model.uncertainty_sets.push(UncertaintySet {
+    Some(UncertaintySet {
         name: d.name.name.clone(),
         dim,
         unit: quantity.si(),
         quantity,
         set,
         span: d.name.span,
-    });
-    true
+    })
 }
 
 /// An interval `c +- h` of `len` elements (a scalar interval is repeated), in the dimension

@@ -35,25 +35,25 @@ const HORIZON_SWEEP: Signature = &[
     ("operating_disturbance", false),
 ];
 
-pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
+pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> Option<Scenario> {
     let Some((f, args, span)) = constructor(
         c,
         d,
         &["nominal", "constant", "switching", "random", "setpoints"],
     ) else {
-        return false;
+        return None;
     };
     let mut dim = Dim::NONE;
     let scenario = match f.name.as_str() {
         "nominal" => {
             if c.bind(f, args, &[], span).is_none() {
-                return false;
+                return None;
             }
             ScenarioKind::Nominal
         }
         "constant" => {
             let Some(b) = c.bind(f, args, CONSTANT, span) else {
-                return false;
+                return None;
             };
             // In the unit of the plant's disturbances, checked by the simulations that use it.
             let Some((value, d)) = b.get("value").and_then(|e| {
@@ -62,28 +62,28 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
                 c.vector_from(n, e.span, "`value`", None, &d, true, None)
                     .map(|v| (v, d))
             }) else {
-                return false;
+                return None;
             };
             dim = d;
             ScenarioKind::Constant { value }
         }
         "switching" => {
             let Some(b) = c.bind(f, args, SWITCHING, span) else {
-                return false;
+                return None;
             };
             let Some(period) = b.get("period").and_then(|e| c.count_of(e, "`period`", 1)) else {
-                return false;
+                return None;
             };
             ScenarioKind::Switching { period }
         }
         "random" => {
             let Some(b) = c.bind(f, args, RANDOM, span) else {
-                return false;
+                return None;
             };
             let count = b.get("count").and_then(|e| c.count_of(e, "`count`", 1));
             let seed = b.get("seed").and_then(|e| c.count_of(e, "`seed`", 0));
             let (Some(count), Some(seed)) = (count, seed) else {
-                return false;
+                return None;
             };
             ScenarioKind::Random {
                 count,
@@ -92,7 +92,7 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
         }
         _ => {
             let Some(b) = c.bind(f, args, SETPOINTS, span) else {
-                return false;
+                return None;
             };
             let te = b.get("times");
             let times = te.and_then(|e| c.vector_of(e, "`times`", None, &Dim::NONE, false, None));
@@ -101,7 +101,7 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
                 dim = v.dim;
             }
             let (Some(times), Some(values), Some(te)) = (times, values, te) else {
-                return false;
+                return None;
             };
             if times.iter().any(|t| t.fract() != 0.0 || *t < 0.0)
                 || times.windows(2).any(|w| w[1] <= w[0])
@@ -114,7 +114,7 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
                     )
                     .label("not increasing whole numbers"),
                 );
-                return false;
+                return None;
             }
             let rows = if values.m.cols == 1 {
                 values.m.rows
@@ -130,7 +130,7 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
                     )
                     .label("one set-point per time"),
                 );
-                return false;
+                return None;
             }
             // One row per change.
             let values = if values.m.cols == 1 {
@@ -146,36 +146,32 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> bool {
             }
         }
     };
-    c.model.scenarios.push(Scenario {
+    Some(Scenario {
         name: d.name.name.clone(),
         scenario,
         dim,
         span: d.name.span,
-    });
-    true
+    })
 }
 
 /// A list of references: `[a, b]` or a single name.
 fn refs(c: &mut Checker, e: &Expr, kind: DeclKind) -> Option<Vec<String>> {
     match &e.kind {
         ExprKind::Matrix(rows) => {
-            let mut out = Vec::new();
-            let mut ok = true;
-            for el in rows.iter().flatten() {
-                match c.expect_ref(el, kind) {
-                    Some(n) => out.push(n),
-                    None => ok = false,
-                }
-            }
-            ok.then_some(out)
+            let names = rows
+                .iter()
+                .flatten()
+                .map(|el| c.expect_ref(el, kind))
+                .collect();
+            crate::check::all(names)
         }
         _ => c.expect_ref(e, kind).map(|n| vec![n]),
     }
 }
 
-pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
+pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> Option<Simulation> {
     let Some((f, args, span)) = constructor(c, d, &["closed_loop", "horizon_sweep"]) else {
-        return false;
+        return None;
     };
     let sweep = f.name == "horizon_sweep";
     let Some(b) = c.bind(
@@ -184,7 +180,7 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
         if sweep { HORIZON_SWEEP } else { CLOSED_LOOP },
         span,
     ) else {
-        return false;
+        return None;
     };
     let controllers = b
         .get("controllers")
@@ -199,7 +195,7 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
         .and_then(|e| refs(c, e, DeclKind::Scenario));
     let kind = if sweep {
         let Some(h) = b.get("horizons").and_then(|e| horizons(c, e)) else {
-            return false;
+            return None;
         };
         SimulationKind::HorizonSweep { horizons: h }
     } else {
@@ -208,25 +204,25 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
     let (Some(controllers), Some(plant), Some(steps), Some(scenarios)) =
         (controllers, plant, steps, scenarios)
     else {
-        return false;
+        return None;
     };
     // A referenced item that failed its own check is already reported.
     let Some(plant_id) = c.model.find::<crate::ir::Plant>(&plant) else {
-        return false;
+        return None;
     };
     let Some(controller_ids) = controllers
         .iter()
         .map(|n| c.model.find::<crate::ir::Controller>(n))
         .collect::<Option<Vec<_>>>()
     else {
-        return false;
+        return None;
     };
     let Some(scenario_ids) = scenarios
         .iter()
         .map(|n| c.model.find::<crate::ir::Scenario>(n))
         .collect::<Option<Vec<_>>>()
     else {
-        return false;
+        return None;
     };
     let p = c.model.get(&plant_id).clone();
     let (pn, pm, pd) = match &p.plant {
@@ -236,22 +232,21 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
         }
         PlantKind::Ode(o) => (o.states.len(), o.inputs.len(), o.disturbances.len()),
     };
-    let mut ok = true;
+    let mut problems: Vec<Error> = Vec::new();
     let ctrl_span = b.get("controllers").map_or(span, |e| e.span);
     for id in &controller_ids {
         let name = &id.name;
         let ctl = c.model.get(id).clone();
         let sys = c.model.get(&ctl.system).clone();
         if sys.states.size != pn || sys.inputs.size != pm {
-            c.error(
+            problems.push(
                 Error::new(codes::SHAPE, format!("controller `{name}` is for {} states and {} inputs, but plant `{plant}` has {pn} and {pm}", sys.states.size, sys.inputs.size), ctrl_span)
                     .label("sizes differ")
                     .secondary(p.span, format!("{pn} states, {pm} inputs")),
             );
-            ok = false;
         }
         if matches!(p.plant, PlantKind::Ode(_)) && sys.sample_time.is_none() {
-            c.error(
+            problems.push(
                 Error::new(
                     codes::VALUE,
                     format!("controller `{name}` runs an ODE plant, so its system `{}` needs a `sample_time`", sys.name),
@@ -260,7 +255,6 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
                 .label("no sampling time")
                 .secondary(sys.span, "add `sample_time = ...` here"),
             );
-            ok = false;
         }
     }
     for id in &scenario_ids {
@@ -284,7 +278,7 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
         };
         if let Some((want, what)) = wanted {
             if want != sc.dim {
-                c.error(
+                problems.push(
                     Error::new(
                         codes::DIMENSION,
                         format!(
@@ -296,12 +290,11 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
                     .label("units differ")
                     .secondary(sc.span, format!("in {}", sc.dim)),
                 );
-                ok = false;
             }
         }
         if let ScenarioKind::Setpoints { values, .. } = &sc.scenario {
             if values.cols != pn {
-                c.error(
+                problems.push(
                     Error::new(
                         codes::SHAPE,
                         format!(
@@ -317,12 +310,11 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
                         format!("{} per set-point", plural(values.cols, "value")),
                     ),
                 );
-                ok = false;
             }
         }
         if let ScenarioKind::Constant { value } = &sc.scenario {
             if value.len() != pd && value.len() != 1 {
-                c.error(
+                problems.push(
                     Error::new(
                         codes::SHAPE,
                         format!(
@@ -334,18 +326,15 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
                     .label("sizes differ")
                     .secondary(sc.span, format!("{} values", value.len())),
                 );
-                ok = false;
             }
         }
     }
-    if !ok {
-        return false;
-    }
+    c.report_all(problems)?;
     let operating_point = match operating_point(c, &b, &p, span) {
         Ok(op) => op,
-        Err(()) => return false,
+        Err(()) => return None,
     };
-    c.model.simulations.push(Simulation {
+    Some(Simulation {
         name: d.name.name.clone(),
         kind,
         controllers: controller_ids,
@@ -354,8 +343,7 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> bool {
         scenarios: scenario_ids,
         operating_point,
         span: d.name.span,
-    });
-    true
+    })
 }
 
 /// Control horizons: a range `2..50` or a vector of whole numbers, each at least 1.

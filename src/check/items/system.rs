@@ -116,21 +116,21 @@ const LINEARIZE: crate::check::Signature = &[
 /// shifted by the operating point. The derivatives are exact (forward-mode differentiation of
 /// the right-hand sides as written). The operating point need not be a steady state; the
 /// residual dt f(x0, u0, d0) is left out of the model and shows up as model error.
-fn linearize(c: &mut Checker, d: &Decl) -> bool {
+fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
     let Some((f, args, span)) = super::constructor(c, d, &["linearize"]) else {
-        return false;
+        return None;
     };
     let Some(b) = c.bind(f, args, LINEARIZE, span) else {
-        return false;
+        return None;
     };
     let Some(pname) = b
         .get("plant")
         .and_then(|e| c.expect_ref(e, crate::syntax::ast::DeclKind::Plant))
     else {
-        return false;
+        return None;
     };
     let Some(plant) = c.model.plants.iter().find(|p| p.name == pname).cloned() else {
-        return false;
+        return None;
     };
     let crate::ir::PlantKind::Ode(o) = &plant.plant else {
         c.error(
@@ -142,7 +142,7 @@ fn linearize(c: &mut Checker, d: &Decl) -> bool {
             .label("`linearize` takes an ODE plant")
             .secondary(plant.span, "declared here"),
         );
-        return false;
+        return None;
     };
     let x0 = b
         .get("state")
@@ -158,13 +158,13 @@ fn linearize(c: &mut Checker, d: &Decl) -> bool {
         .get("sample_time")
         .and_then(|e| c.scalar_of(e, "`sample_time`", &Dim::base(2), false));
     let (Some(x0), Some(u0), Some(d0), Some(dt)) = (x0, u0, d0, dt) else {
-        return false;
+        return None;
     };
     if dt <= 0.0 {
         c.error(
             Error::new(codes::VALUE, "`sample_time` must be positive", span).label("not positive"),
         );
-        return false;
+        return None;
     }
     let mut slots: Vec<f64> = x0.iter().chain(&u0).chain(&d0).copied().collect();
     slots.extend(o.params.iter().map(|p| p.1));
@@ -188,7 +188,7 @@ fn linearize(c: &mut Checker, d: &Decl) -> bool {
                     .label("evaluated here")
                     .secondary(plant.span, "in this plant"),
                 );
-                return false;
+                return None;
             }
         };
         if !v.is_finite() || g.iter().any(|x| !x.is_finite()) {
@@ -204,7 +204,7 @@ fn linearize(c: &mut Checker, d: &Decl) -> bool {
                 .label("not finite there")
                 .secondary(plant.span, "in this plant"),
             );
-            return false;
+            return None;
         }
         for j in 0..nx {
             a.data[i * nx + j] = f64::from(u8::from(i == j)) + dt * g[j];
@@ -234,7 +234,7 @@ fn linearize(c: &mut Checker, d: &Decl) -> bool {
         lower: bd.lower.iter().zip(by).map(|(l, o)| l - o).collect(),
         upper: bd.upper.iter().zip(by).map(|(u, o)| u - o).collect(),
     };
-    c.model.systems.push(System {
+    Some(System {
         name: d.name.name.clone(),
         states: signal(&o.states, "x"),
         inputs: signal(&o.inputs, "u"),
@@ -246,11 +246,10 @@ fn linearize(c: &mut Checker, d: &Decl) -> bool {
         input_bounds: shift(&o.input_bounds, &u0),
         sample_time: Some(dt),
         span: d.name.span,
-    });
-    true
+    })
 }
 
-pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
+pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
     if matches!(d.body, DeclBody::Expr(_)) {
         return linearize(c, d);
     }
@@ -263,7 +262,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
             )
             .label("expected `{`"),
         );
-        return false;
+        return None;
     };
     let mut ok = true;
     let mut states: Option<(Signal, bool)> = None;
@@ -406,7 +405,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
             )
             .label("missing `state x[n]`"),
         );
-        return false;
+        return None;
     };
     let (inputs, _) = inputs.unwrap_or_else(|| {
         (
@@ -590,12 +589,12 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
     }
     ok &= c.errors.len() == before;
     let (Some(a), Some(b), Some(dm)) = (a, b, dmat) else {
-        return false;
+        return None;
     };
     if !ok || get("sample_time").is_some() && sample_time.is_none() {
-        return false;
+        return None;
     }
-    c.model.systems.push(System {
+    Some(System {
         name: d.name.name.clone(),
         states,
         inputs,
@@ -607,6 +606,5 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> bool {
         input_bounds: ub,
         sample_time,
         span: d.name.span,
-    });
-    true
+    })
 }
