@@ -64,16 +64,10 @@ fn objective_kind(c: &mut Checker, e: &Expr) -> Option<ObjectiveKind> {
 }
 
 pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> {
-    let Some((f, args, span)) = constructor(c, d, &["aro_mpc", "mpc"]) else {
-        return None;
-    };
+    let (f, args, span) = constructor(c, d, &["aro_mpc", "mpc"])?;
     let aro = f.name == "aro_mpc";
-    let Some(b) = c.bind(f, args, if aro { ARO_MPC } else { MPC }, span) else {
-        return None;
-    };
-    let Some(sys_e) = b.get("system") else {
-        return None;
-    };
+    let b = c.bind(f, args, if aro { ARO_MPC } else { MPC }, span)?;
+    let sys_e = b.get("system")?;
     let sys_name = c.expect_ref(sys_e, DeclKind::System);
     let unc = if aro {
         b.get("uncertainty")
@@ -108,12 +102,8 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
         Some(e) => objective_kind(c, e),
         None => Some(ObjectiveKind::Nominal),
     };
-    let Some(sys_name) = sys_name else {
-        return None;
-    };
-    let Some(sys_id) = c.model.find::<crate::ir::System>(&sys_name) else {
-        return None;
-    };
+    let sys_name = sys_name?;
+    let sys_id = c.model.find::<crate::ir::System>(&sys_name)?;
     let sys = c.model.get(&sys_id).clone();
     let n = sys.states.size;
     let nu = sys.inputs.size;
@@ -162,16 +152,13 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
     }
     let mut uncertainty = None;
     if let Some((ue, uname)) = unc {
-        let Some(uname) = uname else { return None };
-        let Some(set) = c
+        let uname = uname?;
+        let set = c
             .model
             .uncertainty_sets
             .iter()
             .find(|s| s.name == uname)
-            .cloned()
-        else {
-            return None;
-        };
+            .cloned()?;
         let SetKind::BoundedFactor(bf) = &set.set else {
             c.error(
                 Error::new(
@@ -267,26 +254,17 @@ pub(super) fn check_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
 }
 
 fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
-    let Some((f, args, span)) = constructor(c, d, &["linear"]) else {
-        return None;
-    };
-    let Some(b) = c.bind(f, args, LINEAR, span) else {
-        return None;
-    };
-    let Some(sys_name) = b
+    let (f, args, span) = constructor(c, d, &["linear"])?;
+    let b = c.bind(f, args, LINEAR, span)?;
+    let sys_name = b
         .get("system")
-        .and_then(|e| c.expect_ref(e, DeclKind::System))
-    else {
-        return None;
-    };
-    let Some(sys_id) = c.model.find::<crate::ir::System>(&sys_name) else {
-        return None;
-    };
+        .and_then(|e| c.expect_ref(e, DeclKind::System))?;
+    let sys_id = c.model.find::<crate::ir::System>(&sys_name)?;
     let sys = c.model.get(&sys_id).clone();
     let n = sys.states.size;
     let dm = match b.get("D") {
         Some(e) => {
-            let Some(m) = c.num(e) else { return None };
+            let m = c.num(e)?;
             if m.m.rows != n {
                 c.error(Error::new(codes::SHAPE, format!("the plant's `D` must have {n} rows for the {n} states of `{}`, found {} x {}", sys.name, m.m.rows, m.m.cols), e.span).label(format!("{} x {}", m.m.rows, m.m.cols)).secondary(sys.states.span, format!("{n} states")));
                 return None;

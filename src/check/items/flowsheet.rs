@@ -45,9 +45,7 @@ fn block_of<'d>(c: &mut Checker, d: &'d Decl) -> Option<&'d [crate::syntax::ast:
 const SHOMATE: Signature = &[("from", true), ("to", true), ("coeffs", true)];
 
 pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
-    let Some(stmts) = block_of(c, d) else {
-        return None;
-    };
+    let stmts = block_of(c, d)?;
     let mut ok = true;
     let mut formula = None;
     let mut molar_mass = None;
@@ -195,9 +193,7 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
 }
 
 pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
-    let Some(stmts) = block_of(c, d) else {
-        return None;
-    };
+    let stmts = block_of(c, d)?;
     let mut ok = true;
     let mut implementation = None;
     let mut inlets = Vec::new();
@@ -704,9 +700,7 @@ fn flow_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames) -> Option<Sym> {
 }
 
 pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
-    let Some(stmts) = block_of(c, d) else {
-        return None;
-    };
+    let stmts = block_of(c, d)?;
     let mut ok = true;
     let components: Vec<(String, f64)> = c
         .model
@@ -1249,9 +1243,7 @@ fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option
 }
 
 pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
-    let Some(stmts) = block_of(c, d) else {
-        return None;
-    };
+    let stmts = block_of(c, d)?;
     let Some(on) = &d.on else {
         c.error(
             Error::new(
@@ -1273,12 +1265,8 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
         kind: ExprKind::Name(on.clone()),
         span: on.span,
     };
-    let Some(fs_name) = c.expect_ref(&on_expr, DeclKind::Flowsheet) else {
-        return None;
-    };
-    let Some(fs_id) = c.model.find::<Flowsheet>(&fs_name) else {
-        return None;
-    };
+    let fs_name = c.expect_ref(&on_expr, DeclKind::Flowsheet)?;
+    let fs_id = c.model.find::<Flowsheet>(&fs_name)?;
     let fs = c.model.get(&fs_id).clone();
     let components: Vec<(String, f64)> = c
         .model

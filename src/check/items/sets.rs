@@ -41,9 +41,7 @@ pub(super) fn check_uncertainty(c: &mut Checker, d: &Decl) -> Option<Uncertainty
         c.error(Error::new(codes::STRUCTURE, "an uncertainty set is declared with `= box(...)`, `= bounded_factor(...)` or another set constructor", d.name.span).label("expected `=`"));
         return None;
     };
-    let Some((set, dim, quantity)) = set_expr(c, e) else {
-        return None;
-    };
+    let (set, dim, quantity) = set_expr(c, e)?;
     Some(UncertaintySet {
         name: d.name.name.clone(),
         dim,

@@ -36,50 +36,36 @@ const HORIZON_SWEEP: Signature = &[
 ];
 
 pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> Option<Scenario> {
-    let Some((f, args, span)) = constructor(
+    let (f, args, span) = constructor(
         c,
         d,
         &["nominal", "constant", "switching", "random", "setpoints"],
-    ) else {
-        return None;
-    };
+    )?;
     let mut dim = Dim::NONE;
     let scenario = match f.name.as_str() {
         "nominal" => {
-            if c.bind(f, args, &[], span).is_none() {
-                return None;
-            }
+            c.bind(f, args, &[], span)?;
             ScenarioKind::Nominal
         }
         "constant" => {
-            let Some(b) = c.bind(f, args, CONSTANT, span) else {
-                return None;
-            };
+            let b = c.bind(f, args, CONSTANT, span)?;
             // In the unit of the plant's disturbances, checked by the simulations that use it.
-            let Some((value, d)) = b.get("value").and_then(|e| {
+            let (value, d) = b.get("value").and_then(|e| {
                 let n = c.num(e)?;
                 let d = n.dim;
                 c.vector_from(n, e.span, "`value`", None, &d, true, None)
                     .map(|v| (v, d))
-            }) else {
-                return None;
-            };
+            })?;
             dim = d;
             ScenarioKind::Constant { value }
         }
         "switching" => {
-            let Some(b) = c.bind(f, args, SWITCHING, span) else {
-                return None;
-            };
-            let Some(period) = b.get("period").and_then(|e| c.count_of(e, "`period`", 1)) else {
-                return None;
-            };
+            let b = c.bind(f, args, SWITCHING, span)?;
+            let period = b.get("period").and_then(|e| c.count_of(e, "`period`", 1))?;
             ScenarioKind::Switching { period }
         }
         "random" => {
-            let Some(b) = c.bind(f, args, RANDOM, span) else {
-                return None;
-            };
+            let b = c.bind(f, args, RANDOM, span)?;
             let count = b.get("count").and_then(|e| c.count_of(e, "`count`", 1));
             let seed = b.get("seed").and_then(|e| c.count_of(e, "`seed`", 0));
             let (Some(count), Some(seed)) = (count, seed) else {
@@ -91,9 +77,7 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> Option<Scenario> {
             }
         }
         _ => {
-            let Some(b) = c.bind(f, args, SETPOINTS, span) else {
-                return None;
-            };
+            let b = c.bind(f, args, SETPOINTS, span)?;
             let te = b.get("times");
             let times = te.and_then(|e| c.vector_of(e, "`times`", None, &Dim::NONE, false, None));
             let values = b.get("values").and_then(|e| c.num(e));
@@ -170,18 +154,14 @@ fn refs(c: &mut Checker, e: &Expr, kind: DeclKind) -> Option<Vec<String>> {
 }
 
 pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> Option<Simulation> {
-    let Some((f, args, span)) = constructor(c, d, &["closed_loop", "horizon_sweep"]) else {
-        return None;
-    };
+    let (f, args, span) = constructor(c, d, &["closed_loop", "horizon_sweep"])?;
     let sweep = f.name == "horizon_sweep";
-    let Some(b) = c.bind(
+    let b = c.bind(
         f,
         args,
         if sweep { HORIZON_SWEEP } else { CLOSED_LOOP },
         span,
-    ) else {
-        return None;
-    };
+    )?;
     let controllers = b
         .get("controllers")
         .and_then(|e| refs(c, e, DeclKind::Controller));
@@ -194,9 +174,7 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> Option<Simulation> 
         .get(scenario_arg)
         .and_then(|e| refs(c, e, DeclKind::Scenario));
     let kind = if sweep {
-        let Some(h) = b.get("horizons").and_then(|e| horizons(c, e)) else {
-            return None;
-        };
+        let h = b.get("horizons").and_then(|e| horizons(c, e))?;
         SimulationKind::HorizonSweep { horizons: h }
     } else {
         SimulationKind::ClosedLoop
@@ -207,23 +185,15 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> Option<Simulation> 
         return None;
     };
     // A referenced item that failed its own check is already reported.
-    let Some(plant_id) = c.model.find::<crate::ir::Plant>(&plant) else {
-        return None;
-    };
-    let Some(controller_ids) = controllers
+    let plant_id = c.model.find::<crate::ir::Plant>(&plant)?;
+    let controller_ids = controllers
         .iter()
         .map(|n| c.model.find::<crate::ir::Controller>(n))
-        .collect::<Option<Vec<_>>>()
-    else {
-        return None;
-    };
-    let Some(scenario_ids) = scenarios
+        .collect::<Option<Vec<_>>>()?;
+    let scenario_ids = scenarios
         .iter()
         .map(|n| c.model.find::<crate::ir::Scenario>(n))
-        .collect::<Option<Vec<_>>>()
-    else {
-        return None;
-    };
+        .collect::<Option<Vec<_>>>()?;
     let p = c.model.get(&plant_id).clone();
     let (pn, pm, pd) = match &p.plant {
         PlantKind::Linear { system, d, .. } => {

@@ -117,21 +117,12 @@ const LINEARIZE: crate::check::Signature = &[
 /// the right-hand sides as written). The operating point need not be a steady state; the
 /// residual dt f(x0, u0, d0) is left out of the model and shows up as model error.
 fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
-    let Some((f, args, span)) = super::constructor(c, d, &["linearize"]) else {
-        return None;
-    };
-    let Some(b) = c.bind(f, args, LINEARIZE, span) else {
-        return None;
-    };
-    let Some(pname) = b
+    let (f, args, span) = super::constructor(c, d, &["linearize"])?;
+    let b = c.bind(f, args, LINEARIZE, span)?;
+    let pname = b
         .get("plant")
-        .and_then(|e| c.expect_ref(e, crate::syntax::ast::DeclKind::Plant))
-    else {
-        return None;
-    };
-    let Some(plant) = c.model.plants.iter().find(|p| p.name == pname).cloned() else {
-        return None;
-    };
+        .and_then(|e| c.expect_ref(e, crate::syntax::ast::DeclKind::Plant))?;
+    let plant = c.model.plants.iter().find(|p| p.name == pname).cloned()?;
     let crate::ir::PlantKind::Ode(o) = &plant.plant else {
         c.error(
             Error::new(
