@@ -205,6 +205,24 @@ impl<'a> Checker<'a> {
         self.errors.push(e);
     }
 
+    /// `None` once an error has been reported while checking the current declaration, or it
+    /// refers to one that failed: a declaration checker writes `c.stop_if_failed()?` where it
+    /// has reported every independent mistake and later checks would only repeat them.
+    pub fn stop_if_failed(&self) -> Option<()> {
+        match self.in_progress.last() {
+            Some(current) if self.tainted.contains(current) => None,
+            _ => Some(()),
+        }
+    }
+
+    /// Fails the current declaration without a message of its own: it refers to one that
+    /// failed, whose error is already reported.
+    fn fail_silently(&mut self) {
+        if let Some(current) = self.in_progress.last() {
+            self.tainted.insert(current.clone());
+        }
+    }
+
     /// Reports the errors of a set of independent checks, all of them; `None` when there was
     /// any, so that `c.report_all(problems)?` stops a declaration that failed one.
     pub fn report_all(&mut self, problems: Vec<Error>) -> Option<()> {
@@ -358,6 +376,7 @@ impl<'a> Checker<'a> {
                 }
                 self.check_decl(d);
                 if self.failed.contains(&id.name) {
+                    self.fail_silently();
                     return None;
                 }
                 Some(id.name.clone())

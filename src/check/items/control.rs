@@ -359,7 +359,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
     let DeclBody::Block(stmts) = &d.body else {
         return None;
     };
-    let mut ok = true;
     // (kind, signal, absolute, value expression)
     let mut decls: Vec<(DeclareKind, Signal, bool, Option<&Expr>)> = Vec::new();
     for s in stmts {
@@ -377,12 +376,10 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                     | DeclareKind::Param
             ) {
                 c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a plant", kind.word()), *kind_span).label("not allowed in a plant").note("a plant declares `state`, `input`, `disturbance` and `param` scalars, `der(x) = ...` for each state, and bounds"));
-                ok = false;
                 continue;
             }
             for it in items {
-                let (sig, good, abs) = signal(c, it, *kind);
-                ok &= good;
+                let (sig, abs) = signal(c, it, *kind);
                 if sig.size != 1 {
                     c.error(
                         Error::new(
@@ -393,7 +390,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                         .label(format!("{} elements", sig.size))
                         .help("declare one scalar per signal"),
                     );
-                    ok = false;
                 }
                 if let Some(prev) = decls.iter().find(|x| x.1.name == sig.name) {
                     c.error(
@@ -405,7 +401,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                         .label("declared again")
                         .secondary(prev.1.span, "first declared here"),
                     );
-                    ok = false;
                     continue;
                 }
                 if matches!(kind, DeclareKind::State | DeclareKind::Param) && it.value.is_none() {
@@ -421,7 +416,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                             sig.name
                         )),
                     );
-                    ok = false;
                 }
                 if matches!(kind, DeclareKind::Input | DeclareKind::Disturbance) {
                     if let Some(v) = &it.value {
@@ -436,7 +430,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                             )
                             .label("not allowed here"),
                         );
-                        ok = false;
                     }
                 }
                 decls.push((*kind, sig, abs, it.value.as_ref()));
@@ -495,7 +488,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                 _ => params.push((s.name.clone(), x)),
             }
         } else {
-            ok = false;
         }
     }
     let mut derivatives: Vec<Option<crate::ir::Expr>> = vec![None; states.len()];
@@ -530,7 +522,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                         )
                         .label("expected `der(state)`"),
                     );
-                    ok = false;
                     continue;
                 };
                 let Some(i) = states.iter().position(|s| s.name == x.name) else {
@@ -548,7 +539,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                         .label("not a state")
                         .help_opt(hint),
                     );
-                    ok = false;
                     continue;
                 };
                 if derivatives[i].is_some() {
@@ -560,7 +550,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                         )
                         .label("given again"),
                     );
-                    ok = false;
                     continue;
                 }
                 let mut sc = Scope {
@@ -569,11 +558,9 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                     ..Default::default()
                 };
                 let Some(v) = c.eval(value, &mut sc) else {
-                    ok = false;
                     continue;
                 };
                 let Some(sym) = c.lift(v, value.span) else {
-                    ok = false;
                     continue;
                 };
                 let want = states[i].dim.div(&Dim::base(2));
@@ -584,7 +571,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                             .secondary(states[i].span, format!("`{}` is in {}", x.name, states[i].dim))
                             .help("a coefficient with a unit can make the terms agree, e.g. `k * sqrt(V)` with `param k: m^(3/2)/h = 1 m^(3/2)/h`"),
                     );
-                    ok = false;
                     continue;
                 }
                 if sym.ty.shape() != (1, 1) {
@@ -592,7 +578,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                         Error::new(codes::SHAPE, "a derivative must be a scalar", value.span)
                             .label(format!("{} x {}", sym.ty.rows, sym.ty.cols)),
                     );
-                    ok = false;
                     continue;
                 }
                 derivatives[i] = Some(sym.e);
@@ -602,7 +587,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                 binders,
                 expr,
             } if binders.is_empty() => {
-                let before = c.errors.len();
                 let mut targets: Vec<BoundTarget> = signals
                     .iter()
                     .zip(sig_bounds.iter_mut())
@@ -616,7 +600,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                     })
                     .collect();
                 apply_bound(c, expr, &mut targets);
-                ok &= c.errors.len() == before;
             }
             _ => {
                 c.error(
@@ -628,12 +611,11 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                     .label("not allowed in a plant")
                     .note("a plant declares signals, `der(x) = ...` for each state, and bounds"),
                 );
-                ok = false;
             }
         }
     }
     for (i, s) in states.iter().enumerate() {
-        if derivatives[i].is_none() && ok {
+        if derivatives[i].is_none() && c.stop_if_failed().is_some() {
             c.error(
                 Error::new(
                     codes::MISSING_ARG,
@@ -642,12 +624,9 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                 )
                 .label(format!("add `der({}) = ...`", s.name)),
             );
-            ok = false;
         }
     }
-    if !ok {
-        return None;
-    }
+    c.stop_if_failed()?;
     let collect = |k: DeclareKind| {
         let picked: Vec<&Bounds> = signals
             .iter()

@@ -46,7 +46,6 @@ const SHOMATE: Signature = &[("from", true), ("to", true), ("coeffs", true)];
 
 pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
     let stmts = block_of(c, d)?;
-    let mut ok = true;
     let mut formula = None;
     let mut molar_mass = None;
     let mut hf = None;
@@ -63,7 +62,6 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
                 .label("not allowed in a component")
                 .note(format!("a component sets {}", FIELDS.join(", "))),
             );
-            ok = false;
             continue;
         };
         let ExprKind::Name(id) = &target.kind else {
@@ -71,7 +69,6 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
                 Error::new(codes::STRUCTURE, "expected a component field", target.span)
                     .label("cannot assign to this"),
             );
-            ok = false;
             continue;
         };
         match id.name.as_str() {
@@ -90,7 +87,6 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
                 for call in calls {
                     let ExprKind::Call { callee, args } = &call.kind else {
                         c.error(Error::new(codes::TYPE, "expected `shomate(from: ..., to: ..., coeffs: [A, B, C, D, E, F, G, H])`", call.span).label("not a Shomate range"));
-                        ok = false;
                         continue;
                     };
                     let ExprKind::Name(f) = &callee.kind else {
@@ -105,11 +101,9 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
                             )
                             .label("not a Shomate range"),
                         );
-                        ok = false;
                         continue;
                     }
                     let Some(b) = c.bind(f, args, SHOMATE, call.span) else {
-                        ok = false;
                         continue;
                     };
                     let t0 = b
@@ -143,9 +137,8 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
                                 )
                                 .label("empty temperature range"),
                             );
-                            ok = false;
                         }
-                        _ => ok = false,
+                        _ => {}
                     }
                 }
             }
@@ -162,12 +155,11 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
                     .note(format!("a component sets {}", FIELDS.join(", ")))
                     .help_opt(hint),
                 );
-                ok = false;
             }
         }
     }
     let Some(molar_mass) = molar_mass else {
-        if ok {
+        if c.stop_if_failed().is_some() {
             c.error(
                 Error::new(
                     codes::MISSING_ARG,
@@ -179,9 +171,7 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
         }
         return None;
     };
-    if !ok {
-        return None;
-    }
+    c.stop_if_failed()?;
     Some(Component {
         name: d.name.name.clone(),
         formula: formula.unwrap_or_else(|| d.name.name.clone()),
@@ -194,7 +184,6 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
 
 pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
     let stmts = block_of(c, d)?;
-    let mut ok = true;
     let mut implementation = None;
     let mut inlets = Vec::new();
     let mut outlets = Vec::new();
@@ -225,7 +214,6 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
                             .label("declared again")
                             .secondary(*prev, "first declared here"),
                         );
-                        ok = false;
                         continue;
                     }
                     seen.insert(it.name.name.clone(), it.name.span);
@@ -237,7 +225,6 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
                                 Some(u) => match c.resolve_unit(u) {
                                     Some(si) => (si.dim, si.absolute, si.dim.si()),
                                     None => {
-                                        ok = false;
                                         continue;
                                     }
                                 },
@@ -246,7 +233,6 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
                             let default = match &it.value {
                                 Some(v) if *kind == DeclareKind::Param => {
                                     let Some(n) = c.num(v) else {
-                                        ok = false;
                                         continue;
                                     };
                                     if !c.check_dim(
@@ -256,14 +242,12 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
                                         &n,
                                         v.span,
                                     ) {
-                                        ok = false;
                                         continue;
                                     }
                                     Some(n.m)
                                 }
                                 Some(v) => {
                                     c.error(Error::new(codes::STRUCTURE, "a unit's result has no value; the implementation computes it", v.span).label("not allowed here"));
-                                    ok = false;
                                     continue;
                                 }
                                 None => None,
@@ -283,19 +267,17 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
                         }
                         _ => {
                             c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a unit", kind.word()), *kind_span).label("not allowed in a unit").note("a unit declares `inlet` and `outlet` ports, `param`s, `output` results and its `implementation`"));
-                            ok = false;
                         }
                     }
                 }
             }
             _ => {
                 c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a unit", s.span).label("not allowed in a unit").note("a unit declares `inlet` and `outlet` ports, `param`s, `output` results and its `implementation`"));
-                ok = false;
             }
         }
     }
     let Some((impl_name, impl_span)) = implementation else {
-        if ok {
+        if c.stop_if_failed().is_some() {
             c.error(
                 Error::new(
                     codes::MISSING_ARG,
@@ -326,9 +308,7 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
         );
         return None;
     };
-    if !ok {
-        return None;
-    }
+    c.stop_if_failed()?;
     Some(UnitOp {
         name: d.name.name.clone(),
         implementation,
@@ -701,7 +681,6 @@ fn flow_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames) -> Option<Sym> {
 
 pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
     let stmts = block_of(c, d)?;
-    let mut ok = true;
     let components: Vec<(String, f64)> = c
         .model
         .components
@@ -736,7 +715,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         .label("declared again")
                         .secondary(*prev, "first declared here"),
                     );
-                    ok = false;
                     continue;
                 }
                 seen.insert(it.name.name.clone(), it.name.span);
@@ -748,7 +726,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                     DeclareKind::Block => block_decls.push(it),
                     _ => {
                         c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a flowsheet", kind.word()), *kind_span).label("not allowed in a flowsheet").note("a flowsheet declares `stream`s and `block`s, `spec`s, `calc`ulators and named outputs"));
-                        ok = false;
                     }
                 }
             }
@@ -760,7 +737,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
         let f = match &it.value {
             Some(v) => {
                 let f = feed(c, v, &names);
-                ok &= f.is_some();
                 feeds.push(it.name.name.clone());
                 f
             }
@@ -794,21 +770,17 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 )
                 .label("no unit given"),
             );
-            ok = false;
             continue;
         };
         let Some(unit_name) = c.expect_ref(callee, DeclKind::Unit) else {
-            ok = false;
             continue;
         };
         // A unit that failed its own check is already reported.
         let Some(unit_id) = c.model.find::<UnitOp>(&unit_name) else {
-            ok = false;
             continue;
         };
         let unit = c.model.get(&unit_id).clone();
         let ExprKind::Name(f) = &callee.kind else {
-            ok = false;
             continue;
         };
         let sig: Vec<(&str, bool)> = unit
@@ -823,7 +795,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
             )
             .collect();
         let Some(b) = c.bind(f, args, &sig, *span) else {
-            ok = false;
             continue;
         };
         let mut connections = BTreeMap::new();
@@ -839,7 +810,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                     )
                     .label("not a stream"),
                 );
-                ok = false;
                 continue;
             };
             let Some(stream_index) = names.streams.iter().position(|(s, _)| *s == sid.name) else {
@@ -857,7 +827,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                     .label("not a stream of this flowsheet")
                     .help_opt(hint.or(Some(format!("declare it with `stream {}`", sid.name)))),
                 );
-                ok = false;
                 continue;
             };
             let is_out = unit.outlets.contains(port);
@@ -885,7 +854,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         "each stream goes to one inlet; split it with a splitter block"
                     }),
                 );
-                ok = false;
                 continue;
             }
             if is_out && feeds.contains(&sid.name) {
@@ -897,7 +865,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                     )
                     .label("a feed has its own conditions"),
                 );
-                ok = false;
                 continue;
             }
             table.insert(sid.name.clone(), sid.span);
@@ -907,7 +874,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
             match b.get(&p.name) {
                 Some(v) => {
                     let Some(n) = c.num(v) else {
-                        ok = false;
                         continue;
                     };
                     if c.check_dim(
@@ -919,7 +885,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                     ) {
                         params.insert(p.name.clone(), n.m);
                     } else {
-                        ok = false;
                     }
                 }
                 None => {
@@ -948,7 +913,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 )
                 .label("unused stream"),
             );
-            ok = false;
         } else if !producer.contains_key(s) && !feeds.contains(s) {
             c.error(
                 Error::new(
@@ -959,7 +923,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 .label("nothing makes this stream")
                 .help(format!("give it feed conditions: `stream {s} = feed(...)`")),
             );
-            ok = false;
         }
     }
     let mut specs = Vec::new();
@@ -983,7 +946,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         )
                         .label("expected `==`"),
                     );
-                    ok = false;
                     continue;
                 };
                 if cmp.len() != 1 || cmp[0].0 != CmpOp::Eq {
@@ -995,14 +957,12 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         )
                         .label("expected a single `==`"),
                     );
-                    ok = false;
                     continue;
                 }
                 let l = flow_expr(c, &ops[0], &mut names);
                 let r = flow_expr(c, &ops[1], &mut names);
                 let v = settable(c, vary, &mut names, &feeds);
                 let (Some(l), Some(r), Some((q, vd, vabs))) = (l, r, v) else {
-                    ok = false;
                     continue;
                 };
                 if l.ty.dim != r.ty.dim {
@@ -1019,13 +979,11 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         .secondary(ops[0].span, format!("in {}", l.ty.dim))
                         .secondary(ops[1].span, format!("in {}", r.ty.dim)),
                     );
-                    ok = false;
                     continue;
                 }
                 let lo_v = c.scalar_of(lo, "the lower limit", &vd, vabs);
                 let hi_v = c.scalar_of(hi, "the upper limit", &vd, vabs);
                 let (Some(lo_v), Some(hi_v)) = (lo_v, hi_v) else {
-                    ok = false;
                     continue;
                 };
                 if lo_v >= hi_v {
@@ -1037,7 +995,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         )
                         .label("empty interval"),
                     );
-                    ok = false;
                     continue;
                 }
                 specs.push(DesignSpec {
@@ -1053,7 +1010,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 let t = settable(c, target, &mut names, &feeds);
                 let v = flow_expr(c, value, &mut names);
                 let (Some((q, td, tabs)), Some(v)) = (t, v) else {
-                    ok = false;
                     continue;
                 };
                 if v.ty.dim != td || (td.is_temperature() && v.ty.absolute != tabs) {
@@ -1069,7 +1025,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         .label(format!("in {}", v.ty.dim))
                         .secondary(target.span, format!("in {td}")),
                     );
-                    ok = false;
                     continue;
                 }
                 calculators.push(Calculator {
@@ -1089,7 +1044,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         .label("expected a name")
                         .help("set block parameters in the block's arguments, or with `calc`"),
                     );
-                    ok = false;
                     continue;
                 };
                 if let Some(prev) = seen.get(&id.name) {
@@ -1102,7 +1056,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         .label("declared again")
                         .secondary(*prev, "first declared here"),
                     );
-                    ok = false;
                     continue;
                 }
                 seen.insert(id.name.clone(), id.span);
@@ -1113,19 +1066,16 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         names.outputs.push(id.name.clone());
                         outputs.push((id.name.clone(), v.e));
                     }
-                    None => ok = false,
+                    None => {}
                 }
             }
             _ => {
                 let hint = super::continuation_hint(s);
                 c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a flowsheet", s.span).label("not allowed in a flowsheet").note("a flowsheet declares `stream`s and `block`s, `spec`s, `calc`ulators and named outputs").help_opt(hint));
-                ok = false;
             }
         }
     }
-    if !ok {
-        return None;
-    }
+    c.stop_if_failed()?;
     Some(Flowsheet {
         name: d.name.name.clone(),
         quantities: names.quantities,
@@ -1296,7 +1246,6 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
         .filter(|s| s.feed.is_some())
         .map(|s| s.name.clone())
         .collect();
-    let mut ok = true;
     let mut study = Study {
         name: d.name.name.clone(),
         flowsheet: fs_id,
@@ -1315,7 +1264,6 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
         match &s.kind {
             StmtKind::Vary { target, range } => {
                 let Some((q, vd, vabs)) = settable(c, target, &mut names, &feeds) else {
-                    ok = false;
                     continue;
                 };
                 let r = match range {
@@ -1359,7 +1307,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                 };
                 match r {
                     Some(range) => study.vary.push(StudyVar { target: q, range }),
-                    None => ok = false,
+                    None => {}
                 }
             }
             StmtKind::Sample { target, dist } => {
@@ -1377,7 +1325,6 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                                 n.absolute,
                             ),
                             None => {
-                                ok = false;
                                 continue;
                             }
                         }
@@ -1385,14 +1332,13 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                     _ => match settable(c, target, &mut names, &feeds) {
                         Some(x) => x,
                         None => {
-                            ok = false;
                             continue;
                         }
                     },
                 };
                 match distribution(c, dist, &vd, vabs) {
                     Some(dd) => study.samples.push((q, dd)),
-                    None => ok = false,
+                    None => {}
                 }
             }
             StmtKind::Objective { sense, kind, expr } => {
@@ -1405,7 +1351,6 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                         )
                         .label("not allowed here"),
                     );
-                    ok = false;
                     continue;
                 }
                 if study.objective.is_some() {
@@ -1413,12 +1358,11 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                         Error::new(codes::DUPLICATE, "a study has one objective", s.span)
                             .label("second objective"),
                     );
-                    ok = false;
                     continue;
                 }
                 match study_expr(c, expr, &mut names, &fs) {
                     Some(v) => study.objective = Some((*sense, v.e)),
-                    None => ok = false,
+                    None => {}
                 }
             }
             StmtKind::Constraint {
@@ -1435,7 +1379,6 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                         )
                         .label("not a constraint"),
                     );
-                    ok = false;
                     continue;
                 };
                 let vals: Vec<Option<Sym>> = ops
@@ -1444,11 +1387,9 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                     .collect();
                 for (k, (op, opsp)) in cmp.iter().enumerate() {
                     let (Some(l), Some(r)) = (vals[k].clone(), vals[k + 1].clone()) else {
-                        ok = false;
                         continue;
                     };
                     if !super::check_comparable(c, &l, &r, *opsp, ops[k].span, ops[k + 1].span) {
-                        ok = false;
                         continue;
                     }
                     match op {
@@ -1463,7 +1404,6 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                                 )
                                 .label("use `<=` or `>=`"),
                             );
-                            ok = false;
                         }
                     }
                 }
@@ -1472,7 +1412,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                 for e in es {
                     match study_expr(c, e, &mut names, &fs) {
                         Some(v) => study.report.push(v.e),
-                        None => ok = false,
+                        None => {}
                     }
                 }
             }
@@ -1486,7 +1426,6 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                         )
                         .label("cannot assign to this"),
                     );
-                    ok = false;
                     continue;
                 };
                 match id.name.as_str() {
@@ -1510,9 +1449,8 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                                     )
                                     .label("expected `pattern_search`, `grid` or `monte_carlo`"),
                                 );
-                                ok = false;
                             }
-                            None => ok = false,
+                            None => {}
                         }
                     }
                     other => {
@@ -1527,19 +1465,15 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                             .label("unknown setting")
                             .help_opt(hint),
                         );
-                        ok = false;
                     }
                 }
             }
             _ => {
                 c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a study", s.span).label("not allowed in a study").note("a study has `vary`, `sample`, an objective, constraints, `report`, and the settings `runs`, `seed`, `method`"));
-                ok = false;
             }
         }
     }
-    if !ok {
-        return None;
-    }
+    c.stop_if_failed()?;
     study.quantities = names.quantities;
     Some(study)
 }

@@ -20,13 +20,12 @@ struct VarDecl<'d> {
 
 /// The declared variable (kept in scope even when its declaration has errors, so that its uses
 /// report nothing more) and whether the declaration was free of errors.
-fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDecl<'d>, bool) {
+fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl<'d> {
     let role = match kind {
         DeclareKind::Var => VarRole::HereAndNow,
         DeclareKind::Adjustable => VarRole::Adjustable,
         _ => VarRole::Uncertain,
     };
-    let mut ok = true;
     if d.dims.len() > 1 {
         c.error(
             Error::new(
@@ -36,7 +35,6 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
             )
             .label(format!("{} sizes given", d.dims.len())),
         );
-        ok = false;
     }
     let mut over = None;
     let size = match d.dims.first() {
@@ -68,15 +66,11 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
             None => 0,
         },
     };
-    ok &= size > 0;
     let (dim, absolute, unit) = match &d.unit {
         None => (Dim::NONE, false, "1".to_string()),
         Some(u) => match c.resolve_unit(u) {
             Some(si) => (si.dim, si.absolute, si.dim.si()),
-            None => {
-                ok = false;
-                (Dim::NONE, false, "1".into())
-            }
+            None => (Dim::NONE, false, "1".into()),
         },
     };
     if let Some(v) = &d.value {
@@ -85,7 +79,6 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
                 .label("not allowed here")
                 .help("fix a value with an equality constraint, or use a `const`"),
         );
-        ok = false;
     }
     match (&role, &d.depends, &d.domain) {
         (VarRole::Adjustable, None, _) => {
@@ -94,7 +87,6 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
                     .label("missing `depends on ...`")
                     .help("write its information set, e.g. `depends on d[1..t-1]`, or `depends on nothing`"),
             );
-            ok = false;
         }
         (VarRole::HereAndNow | VarRole::Uncertain, Some(dep), _) => {
             let sp = match dep {
@@ -112,7 +104,6 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
                 )
                 .label("not allowed here"),
             );
-            ok = false;
         }
         (VarRole::Uncertain, _, None) => {
             c.error(
@@ -123,7 +114,6 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
                 )
                 .label("missing `in set`"),
             );
-            ok = false;
         }
         (VarRole::HereAndNow | VarRole::Adjustable, _, Some(dom)) => {
             c.error(
@@ -135,7 +125,6 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
                 .label("not allowed here")
                 .help("bound decision variables with constraints"),
             );
-            ok = false;
         }
         _ => {}
     }
@@ -156,7 +145,6 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
                             .label("not a set over a parameter vector")
                             .help("use `box`, `budget`, `ellipsoid`, `polyhedron` or `intersect`"),
                         );
-                        ok = false;
                     } else if s.quantity != dim {
                         c.error(
                             Error::new(
@@ -170,7 +158,6 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
                             .label(format!("in {}", s.quantity))
                             .secondary(d.name.span, format!("in {dim}")),
                         );
-                        ok = false;
                     } else if s.dim != want {
                         c.error(
                             Error::new(
@@ -181,16 +168,13 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
                             .label(format!("a set over {}", s.dim))
                             .secondary(d.name.span, format!("{want} per set")),
                         );
-                        ok = false;
                     }
                 }
                 // A set that failed its own check is already reported.
                 set = c.model.find::<ir::UncertaintySet>(&name);
-                if set.is_none() {
-                    ok = false;
-                }
+                if set.is_none() {}
             }
-            None => ok = false,
+            None => {}
         }
     }
     let ty = Ty {
@@ -199,23 +183,20 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> (VarDec
         dim,
         absolute,
     };
-    (
-        VarDecl {
-            var: ProblemVar {
-                name: d.name.name.clone(),
-                role,
-                size: size.max(1),
-                unit,
-                over,
-                depends_on: vec![],
-                set,
-                span: d.name.span,
-            },
-            ty,
-            decl: d,
+    VarDecl {
+        var: ProblemVar {
+            name: d.name.name.clone(),
+            role,
+            size: size.max(1),
+            unit,
+            over,
+            depends_on: vec![],
+            set,
+            span: d.name.span,
         },
-        ok,
-    )
+        ty,
+        decl: d,
+    }
 }
 
 fn index_of(c: &mut Checker, e: &Expr, sc: &mut Scope) -> Option<IndexExpr> {
@@ -395,7 +376,6 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
         );
         return None;
     };
-    let mut ok = true;
     let mut vars: Vec<VarDecl> = Vec::new();
     for s in stmts {
         let StmtKind::Declare {
@@ -419,7 +399,6 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                 .label("not allowed in a problem")
                 .note("a problem declares `var`, `adjustable` and `uncertain` variables"),
             );
-            ok = false;
             continue;
         }
         for it in items {
@@ -433,11 +412,9 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                     .label("declared again")
                     .secondary(prev.var.span, "first declared here"),
                 );
-                ok = false;
                 continue;
             }
-            let (v, good) = declare(c, *kind, it);
-            ok &= good;
+            let v = declare(c, *kind, it);
             vars.push(v);
         }
     }
@@ -446,7 +423,6 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
         match depends(c, v, &vars) {
             Some(dp) => deps.push(dp),
             None => {
-                ok = false;
                 deps.push(vec![]);
             }
         }
@@ -501,7 +477,6 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                     }
                 }
                 if !good {
-                    ok = false;
                     continue;
                 }
                 let ExprKind::Compare(operands, ops) = &expr.kind else {
@@ -514,7 +489,6 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                         .label("not a constraint")
                         .help_opt(super::continuation_hint(s)),
                     );
-                    ok = false;
                     continue;
                 };
                 let name = label
@@ -527,11 +501,9 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                 }
                 for (k, (op, op_span)) in ops.iter().enumerate() {
                     let (Some(l), Some(r)) = (vals[k].clone(), vals[k + 1].clone()) else {
-                        ok = false;
                         continue;
                     };
                     let Some((rel, flip)) = relation(c, *op, *op_span) else {
-                        ok = false;
                         continue;
                     };
                     if !super::check_comparable(
@@ -542,7 +514,6 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                         operands[k].span,
                         operands[k + 1].span,
                     ) {
-                        ok = false;
                         continue;
                     }
                     let (lhs, rhs) = if flip { (r.e, l.e) } else { (l.e, r.e) };
@@ -567,7 +538,6 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                             .label("second objective")
                             .secondary(prev.span, "first objective"),
                     );
-                    ok = false;
                     continue;
                 }
                 let mut sc = Scope {
@@ -576,7 +546,6 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                     ..Default::default()
                 };
                 let Some(v) = c.eval(expr, &mut sc).and_then(|v| c.lift(v, expr.span)) else {
-                    ok = false;
                     continue;
                 };
                 if v.ty.shape() != (1, 1) {
@@ -592,7 +561,6 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                         .label("not a scalar")
                         .help("sum it with `sum(...)` or weight it with a row vector"),
                     );
-                    ok = false;
                     continue;
                 }
                 objective = Some(ir::Objective {
@@ -612,13 +580,10 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                     .label("not allowed in a problem")
                     .note("a problem declares variables, constraints and one objective"),
                 );
-                ok = false;
             }
         }
     }
-    if !ok {
-        return None;
-    }
+    c.stop_if_failed()?;
     let vars = vars.into_iter().zip(deps).map(|(mut v, dp)| {
         v.var.depends_on = dp;
         v.var

@@ -12,8 +12,7 @@ use crate::units::Dim;
 /// Reads a signal declaration (`x[2]: m^3`), reporting parts a signal cannot have.
 /// Returns the signal, whether it was free of errors, and whether its unit is an absolute
 /// temperature.
-pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Signal, bool, bool) {
-    let mut ok = true;
+pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Signal, bool) {
     if d.dims.len() > 1 {
         c.error(
             Error::new(
@@ -23,16 +22,12 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
             )
             .label(format!("{} sizes given", d.dims.len())),
         );
-        ok = false;
     }
     let size = match d.dims.first() {
         None => 1,
         Some(AstDim::Size(e)) => c
             .count_of(e, &format!("the size of `{}`", d.name.name), 1)
-            .unwrap_or_else(|| {
-                ok = false;
-                1
-            }),
+            .unwrap_or_else(|| 1),
         Some(AstDim::Binder(b)) => {
             c.error(
                 Error::new(
@@ -42,7 +37,6 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
                 )
                 .label("expected a whole number"),
             );
-            ok = false;
             1
         }
     };
@@ -62,7 +56,6 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
             )
             .label("not allowed here"),
         );
-        ok = false;
     }
     if let Some(dom) = &d.domain {
         c.error(
@@ -73,16 +66,12 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
             )
             .label("not allowed here"),
         );
-        ok = false;
     }
     let (dim, absolute, unit) = match &d.unit {
         None => (Dim::NONE, false, "1".to_string()),
         Some(u) => match c.resolve_unit(u) {
             Some(si) => (si.dim, si.absolute, si.dim.si()),
-            None => {
-                ok = false;
-                (Dim::NONE, false, "1".into())
-            }
+            None => (Dim::NONE, false, "1".into()),
         },
     };
     (
@@ -93,7 +82,6 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
             dim,
             span: d.name.span,
         },
-        ok,
         absolute,
     )
 }
@@ -255,7 +243,6 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
         );
         return None;
     };
-    let mut ok = true;
     let mut states: Option<(Signal, bool)> = None;
     let mut inputs: Option<(Signal, bool)> = None;
     let mut dist: Option<(Signal, bool)> = None;
@@ -282,7 +269,6 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
                             .label("not allowed in a system")
                             .help("a system declares `state`, `input` and `disturbance` signals"),
                         );
-                        ok = false;
                         continue;
                     }
                 };
@@ -296,7 +282,6 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
                         .label(format!("second {}", kind.word()))
                         .help(format!("declare one vector, e.g. `{} x[2]`", kind.word())),
                     );
-                    ok = false;
                     continue;
                 }
                 if let Some((prev, _)) = slot.as_ref() {
@@ -309,15 +294,12 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
                         .label("declared again")
                         .secondary(prev.span, "first declared here"),
                     );
-                    ok = false;
                     continue;
                 }
-                let (sig, good, abs) = signal(c, &items[0], *kind);
-                ok &= good;
+                let (sig, abs) = signal(c, &items[0], *kind);
                 *slot = Some((sig, abs));
                 if let Some(v) = &items[0].value {
                     c.error(Error::new(codes::STRUCTURE, "a system signal has no value; set initial states in a plant or an uncertainty set", v.span).label("not allowed here"));
-                    ok = false;
                 }
             }
             StmtKind::Assign { target, value } => {
@@ -330,7 +312,6 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
                         )
                         .label("cannot assign to this"),
                     );
-                    ok = false;
                     continue;
                 };
                 const NAMES: [&str; 4] = ["A", "B", "D", "sample_time"];
@@ -346,7 +327,6 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
                                 .label("given again")
                                 .secondary(*prev, "first given here"),
                             );
-                            ok = false;
                         } else {
                             mats.push((n, value, id.span));
                         }
@@ -364,7 +344,6 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
                             .note("a system sets `A`, `B`, `D` and `sample_time`")
                             .help_opt(hint),
                         );
-                        ok = false;
                     }
                 }
             }
@@ -375,15 +354,12 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
             } if binders.is_empty() => bounds.push(expr),
             StmtKind::Constraint { .. } => {
                 not_allowed(c, s, "a labelled or indexed constraint");
-                ok = false;
             }
             StmtKind::Objective { .. } => {
                 not_allowed(c, s, "an objective");
-                ok = false;
             }
             _ => {
                 not_allowed(c, s, "this statement");
-                ok = false;
             }
         }
     }
@@ -556,7 +532,6 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
     });
     let mut xb = Bounds::free(n);
     let mut ub = Bounds::free(m);
-    let before = c.errors.len();
     for e in bounds {
         let mut targets = [
             BoundTarget {
@@ -578,11 +553,11 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
         ];
         apply_bound(c, e, &mut targets);
     }
-    ok &= c.errors.len() == before;
     let (Some(a), Some(b), Some(dm)) = (a, b, dmat) else {
         return None;
     };
-    if !ok || get("sample_time").is_some() && sample_time.is_none() {
+    c.stop_if_failed()?;
+    if get("sample_time").is_some() && sample_time.is_none() {
         return None;
     }
     Some(System {
