@@ -499,16 +499,16 @@ impl Checker<'_> {
     }
 
     fn eval_matrix(&mut self, rows: &[Vec<Expr>], span: Span, sc: &mut Scope) -> Option<Val> {
-        let mut vals: Vec<Vec<(Value, Span)>> = Vec::new();
-        let mut ok = true;
+        let mut problems: Vec<Error> = Vec::new();
+        let mut elements: Vec<Vec<Option<(Value, Span)>>> = Vec::new();
         for row in rows {
             let mut r = Vec::new();
             for el in row {
-                match self.eval(el, sc) {
-                    Some(Val::C(v)) => r.push((v, el.span)),
+                r.push(match self.eval(el, sc) {
+                    Some(Val::C(v)) => Some((v, el.span)),
                     Some(other) => {
                         let what = self.describe_val(&other);
-                        self.error(
+                        problems.push(
                             Error::new(
                                 codes::NOT_CONSTANT,
                                 "matrix elements must be constants",
@@ -516,16 +516,18 @@ impl Checker<'_> {
                             )
                             .label(what),
                         );
-                        ok = false;
+                        None
                     }
-                    None => ok = false,
-                }
+                    None => None,
+                });
             }
-            vals.push(r);
+            elements.push(r);
         }
-        if !ok {
-            return None;
-        }
+        self.report_all(problems)?;
+        let vals: Vec<Vec<(Value, Span)>> = elements
+            .into_iter()
+            .map(|r| r.into_iter().collect::<Option<Vec<_>>>())
+            .collect::<Option<Vec<_>>>()?;
         let all_refs = vals
             .iter()
             .flatten()

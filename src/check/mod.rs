@@ -457,13 +457,13 @@ impl Checker<'_> {
             args: BTreeMap::new(),
             spans: BTreeMap::new(),
         };
-        let mut ok = true;
+        let mut problems: Vec<Error> = Vec::new();
         let mut positional = 0;
         // Parameters that an unknown argument was probably meant to be; not reported missing.
         let mut suggested: Vec<String> = Vec::new();
         for a in args {
             let ArgValue::Expr(e) = &a.value else {
-                self.error(
+                problems.push(
                     Error::new(
                         codes::TYPE,
                         format!("`{}` does not bind an index", func.name),
@@ -471,7 +471,6 @@ impl Checker<'_> {
                     )
                     .label("unexpected binder"),
                 );
-                ok = false;
                 continue;
             };
             let name: &str = match &a.name {
@@ -482,11 +481,10 @@ impl Checker<'_> {
                         } else {
                             "positional arguments must come before named ones".to_string()
                         };
-                        self.error(
+                        problems.push(
                             Error::new(codes::TOO_MANY_ARGS, msg, a.span)
                                 .label("unexpected argument"),
                         );
-                        ok = false;
                         continue;
                     }
                     positional += 1;
@@ -500,7 +498,7 @@ impl Checker<'_> {
                         suggested.extend(close.clone());
                         let hint = close.map(|s| format!("did you mean `{s}`?"));
                         let all: Vec<String> = sig.iter().map(|(s, _)| format!("`{s}`")).collect();
-                        self.error(
+                        problems.push(
                             Error::new(
                                 codes::UNKNOWN_ARG,
                                 format!("`{}` has no parameter `{}`", func.name, n.name),
@@ -510,13 +508,12 @@ impl Checker<'_> {
                             .note(format!("its parameters are {}", all.join(", ")))
                             .help_opt(hint),
                         );
-                        ok = false;
                         continue;
                     }
                 },
             };
             if let Some(prev) = out.spans.get(name) {
-                self.error(
+                problems.push(
                     Error::new(
                         codes::DUPLICATE_ARG,
                         format!("`{name}` is given twice"),
@@ -525,7 +522,6 @@ impl Checker<'_> {
                     .label("given again here")
                     .secondary(*prev, "first given here"),
                 );
-                ok = false;
                 continue;
             }
             out.args.insert(name.to_string(), e);
@@ -539,7 +535,7 @@ impl Checker<'_> {
             .map(|(n, _)| format!("`{n}`"))
             .collect();
         if !missing.is_empty() {
-            self.error(
+            problems.push(
                 Error::new(
                     codes::MISSING_ARG,
                     format!(
@@ -557,8 +553,7 @@ impl Checker<'_> {
                 .label(format!("missing {}", missing.join(", ")))
                 .secondary(call_span, "in this call"),
             );
-            ok = false;
         }
-        ok.then_some(out)
+        self.report_all(problems).map(|()| out)
     }
 }

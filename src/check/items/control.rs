@@ -487,7 +487,6 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                 DeclareKind::State => initial.push(x),
                 _ => params.push((s.name.clone(), x)),
             }
-        } else {
         }
     }
     let mut derivatives: Vec<Option<crate::ir::Expr>> = vec![None; states.len()];

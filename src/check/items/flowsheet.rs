@@ -563,7 +563,7 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
     let ExprKind::Record(written) = &frac_e.kind else {
         return None;
     };
-    let mut ok = true;
+    let mut problems: Vec<Error> = Vec::new();
     for (k, v) in fracs {
         let sp = written
             .iter()
@@ -573,14 +573,13 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
             let hint =
                 crate::base::suggest::closest(&k, names.components.iter().map(|(n, _)| n.as_str()))
                     .map(|s| format!("did you mean `{s}`?"));
-            c.error(
+            problems.push(
                 Error::new(codes::UNDEFINED, format!("cannot find component `{k}`"), sp)
                     .label("not a declared component")
                     .help_opt(
                         hint.or(Some("components come from `use stdlib::components`".into())),
                     ),
             );
-            ok = false;
             continue;
         };
         match v {
@@ -588,7 +587,7 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
                 fractions.push((component, n.m.data[0]));
             }
             other => {
-                c.error(
+                problems.push(
                     Error::new(
                         codes::VALUE,
                         "a fraction must be a dimensionless number in [0, 1]",
@@ -596,14 +595,13 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
                     )
                     .label(format!("found {}", other.describe())),
                 );
-                ok = false;
             }
         }
     }
     let total: f64 = fractions.iter().map(|(_, x)| x).sum();
-    if ok && (total - 1.0).abs() > 1e-6 {
+    if problems.is_empty() && (total - 1.0).abs() > 1e-6 {
         let t = crate::check::value::fmt_num(total);
-        c.error(
+        problems.push(
             Error::new(
                 codes::VALUE,
                 format!("the fractions sum to {t}, not 1"),
@@ -611,10 +609,9 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
             )
             .label(format!("sum = {t}")),
         );
-        ok = false;
     }
     let (t, p, flow) = (t?, p?, flow?);
-    ok.then_some(FeedSpec {
+    c.report_all(problems).map(|()| FeedSpec {
         temperature: t,
         pressure: p,
         flow,
@@ -884,7 +881,6 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         v.span,
                     ) {
                         params.insert(p.name.clone(), n.m);
-                    } else {
                     }
                 }
                 None => {
@@ -1059,14 +1055,11 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                     continue;
                 }
                 seen.insert(id.name.clone(), id.span);
-                match flow_expr(c, value, &mut names) {
-                    Some(v) => {
-                        c.output_dims
-                            .insert((d.name.name.clone(), id.name.clone()), v.ty.dim);
-                        names.outputs.push(id.name.clone());
-                        outputs.push((id.name.clone(), v.e));
-                    }
-                    None => {}
+                if let Some(v) = flow_expr(c, value, &mut names) {
+                    c.output_dims
+                        .insert((d.name.name.clone(), id.name.clone()), v.ty.dim);
+                    names.outputs.push(id.name.clone());
+                    outputs.push((id.name.clone(), v.e));
                 }
             }
             _ => {
@@ -1305,9 +1298,8 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                         }
                     }
                 };
-                match r {
-                    Some(range) => study.vary.push(StudyVar { target: q, range }),
-                    None => {}
+                if let Some(range) = r {
+                    study.vary.push(StudyVar { target: q, range })
                 }
             }
             StmtKind::Sample { target, dist } => {
@@ -1336,9 +1328,8 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                         }
                     },
                 };
-                match distribution(c, dist, &vd, vabs) {
-                    Some(dd) => study.samples.push((q, dd)),
-                    None => {}
+                if let Some(dd) = distribution(c, dist, &vd, vabs) {
+                    study.samples.push((q, dd))
                 }
             }
             StmtKind::Objective { sense, kind, expr } => {
@@ -1360,9 +1351,8 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                     );
                     continue;
                 }
-                match study_expr(c, expr, &mut names, &fs) {
-                    Some(v) => study.objective = Some((*sense, v.e)),
-                    None => {}
+                if let Some(v) = study_expr(c, expr, &mut names, &fs) {
+                    study.objective = Some((*sense, v.e))
                 }
             }
             StmtKind::Constraint {
@@ -1410,9 +1400,8 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
             }
             StmtKind::Report(es) => {
                 for e in es {
-                    match study_expr(c, e, &mut names, &fs) {
-                        Some(v) => study.report.push(v.e),
-                        None => {}
+                    if let Some(v) = study_expr(c, e, &mut names, &fs) {
+                        study.report.push(v.e)
                     }
                 }
             }

@@ -130,51 +130,58 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
     }
     let mut set = None;
     if let (VarRole::Uncertain, Some(dom)) = (&role, &d.domain) {
-        match c.expect_ref(dom, DeclKind::Uncertainty) {
-            Some(name) => {
-                if let Some(s) = c.model.uncertainty_sets.iter().find(|s| s.name == name) {
-                    let per_stage = over.is_some();
-                    let want = if per_stage { 1 } else { size };
-                    if matches!(s.set, ir::SetKind::BoundedFactor(_)) {
-                        c.error(
-                            Error::new(
-                                codes::UNSUPPORTED,
-                                "a bounded-factor set belongs to an `aro_mpc` controller",
-                                dom.span,
-                            )
-                            .label("not a set over a parameter vector")
-                            .help("use `box`, `budget`, `ellipsoid`, `polyhedron` or `intersect`"),
-                        );
-                    } else if s.quantity != dim {
-                        c.error(
-                            Error::new(
-                                codes::DIMENSION,
+        if let Some(name) = c.expect_ref(dom, DeclKind::Uncertainty) {
+            if let Some(s) = c.model.uncertainty_sets.iter().find(|s| s.name == name) {
+                let per_stage = over.is_some();
+                let want = if per_stage { 1 } else { size };
+                if matches!(s.set, ir::SetKind::BoundedFactor(_)) {
+                    c.error(
+                        Error::new(
+                            codes::UNSUPPORTED,
+                            "a bounded-factor set belongs to an `aro_mpc` controller",
+                            dom.span,
+                        )
+                        .label("not a set over a parameter vector")
+                        .help("use `box`, `budget`, `ellipsoid`, `polyhedron` or `intersect`"),
+                    );
+                } else if s.quantity != dim {
+                    c.error(
+                        Error::new(
+                            codes::DIMENSION,
+                            format!(
+                                "`{name}` is a set of quantities in {}, but `{}` is in {}",
+                                s.quantity, d.name.name, dim
+                            ),
+                            dom.span,
+                        )
+                        .label(format!("in {}", s.quantity))
+                        .secondary(d.name.span, format!("in {dim}")),
+                    );
+                } else if s.dim != want {
+                    c.error(
+                        Error::new(
+                            codes::SHAPE,
+                            if per_stage {
                                 format!(
-                                    "`{name}` is a set of quantities in {}, but `{}` is in {}",
-                                    s.quantity, d.name.name, dim
-                                ),
-                                dom.span,
-                            )
-                            .label(format!("in {}", s.quantity))
-                            .secondary(d.name.span, format!("in {dim}")),
-                        );
-                    } else if s.dim != want {
-                        c.error(
-                            Error::new(
-                                codes::SHAPE,
-                                if per_stage { format!("`{name}` is over {} parameters, but each stage of `{}` is one", s.dim, d.name.name) } else { format!("`{name}` is over {} parameters, but `{}` has {size}", s.dim, d.name.name) },
-                                dom.span,
-                            )
-                            .label(format!("a set over {}", s.dim))
-                            .secondary(d.name.span, format!("{want} per set")),
-                        );
-                    }
+                                    "`{name}` is over {} parameters, but each stage of `{}` is one",
+                                    s.dim, d.name.name
+                                )
+                            } else {
+                                format!(
+                                    "`{name}` is over {} parameters, but `{}` has {size}",
+                                    s.dim, d.name.name
+                                )
+                            },
+                            dom.span,
+                        )
+                        .label(format!("a set over {}", s.dim))
+                        .secondary(d.name.span, format!("{want} per set")),
+                    );
                 }
-                // A set that failed its own check is already reported.
-                set = c.model.find::<ir::UncertaintySet>(&name);
-                if set.is_none() {}
             }
-            None => {}
+            // A set that failed its own check is already reported.
+            set = c.model.find::<ir::UncertaintySet>(&name);
+            if set.is_none() {}
         }
     }
     let ty = Ty {

@@ -27,7 +27,7 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
         None => 1,
         Some(AstDim::Size(e)) => c
             .count_of(e, &format!("the size of `{}`", d.name.name), 1)
-            .unwrap_or_else(|| 1),
+            .unwrap_or(1),
         Some(AstDim::Binder(b)) => {
             c.error(
                 Error::new(
