@@ -10,7 +10,8 @@ use crate::ir::{
     UnitOp, UnitParam, VaryKind,
 };
 use crate::syntax::ast::{
-    CmpOp, Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, Ident, Span, StmtKind, VaryRange,
+    CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Expr, ExprKind, Ident, Span,
+    StmtKind, VaryRange,
 };
 use crate::units::Dim;
 use std::collections::BTreeMap;
@@ -747,160 +748,16 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
     }
     // Blocks: each port bound to a stream; each stream made by at most one outlet and used by at
     // most one inlet.
-    let mut producer: BTreeMap<String, Span> = BTreeMap::new();
-    let mut consumer: BTreeMap<String, Span> = BTreeMap::new();
+    let mut ports = Ports::default();
     let mut blocks = Vec::new();
     for it in &block_decls {
-        let Some(Expr {
-            kind: ExprKind::Call { callee, args },
-            span,
-        }) = &it.value
-        else {
-            c.error(
-                Error::new(
-                    codes::MISSING_ARG,
-                    format!(
-                        "block `{}` needs a unit: `block {} = Unit(port: stream, param: value)`",
-                        it.name.name, it.name.name
-                    ),
-                    it.name.span,
-                )
-                .label("no unit given"),
-            );
-            continue;
-        };
-        let Some(unit_name) = c.expect_ref(callee, DeclKind::Unit) else {
-            continue;
-        };
-        // A unit that failed its own check is already reported.
-        let Some(unit_id) = c.model.find::<UnitOp>(&unit_name) else {
-            continue;
-        };
-        let unit = c.model.get(&unit_id).clone();
-        let ExprKind::Name(f) = &callee.kind else {
-            continue;
-        };
-        let sig: Vec<(&str, bool)> = unit
-            .inlets
-            .iter()
-            .chain(unit.outlets.iter())
-            .map(|p| (p.as_str(), true))
-            .chain(
-                unit.params
-                    .iter()
-                    .map(|p| (p.name.as_str(), p.default.is_none())),
-            )
-            .collect();
-        let Some(b) = c.bind(f, args, &sig, *span) else {
-            continue;
-        };
-        let mut connections = BTreeMap::new();
-        let mut params = BTreeMap::new();
-        for port in unit.inlets.iter().chain(unit.outlets.iter()) {
-            let Some(se) = b.get(port) else { continue };
-            let ExprKind::Name(sid) = &se.kind else {
-                c.error(
-                    Error::new(
-                        codes::TYPE,
-                        format!("port `{port}` takes a stream name"),
-                        se.span,
-                    )
-                    .label("not a stream"),
-                );
-                continue;
-            };
-            let Some(stream_index) = names.streams.iter().position(|(s, _)| *s == sid.name) else {
-                let hint = crate::base::suggest::closest(
-                    &sid.name,
-                    names.streams.iter().map(|(s, _)| s.as_str()),
-                )
-                .map(|s| format!("did you mean `{s}`?"));
-                c.error(
-                    Error::new(
-                        codes::UNDEFINED,
-                        format!("cannot find stream `{}`", sid.name),
-                        sid.span,
-                    )
-                    .label("not a stream of this flowsheet")
-                    .help_opt(hint.or(Some(format!("declare it with `stream {}`", sid.name)))),
-                );
-                continue;
-            };
-            let is_out = unit.outlets.contains(port);
-            let table = if is_out { &mut producer } else { &mut consumer };
-            if let Some(prev) = table.get(&sid.name) {
-                c.error(
-                    Error::new(
-                        codes::STRUCTURE,
-                        format!(
-                            "stream `{}` is {} by two ports",
-                            sid.name,
-                            if is_out { "produced" } else { "consumed" }
-                        ),
-                        sid.span,
-                    )
-                    .label(if is_out {
-                        "second producer"
-                    } else {
-                        "second consumer"
-                    })
-                    .secondary(*prev, "first connected here")
-                    .help(if is_out {
-                        "each stream comes from one outlet; mix streams with a mixer block"
-                    } else {
-                        "each stream goes to one inlet; split it with a splitter block"
-                    }),
-                );
-                continue;
-            }
-            if is_out && feeds.contains(&sid.name) {
-                c.error(
-                    Error::new(
-                        codes::STRUCTURE,
-                        format!("feed stream `{}` cannot be produced by a block", sid.name),
-                        sid.span,
-                    )
-                    .label("a feed has its own conditions"),
-                );
-                continue;
-            }
-            table.insert(sid.name.clone(), sid.span);
-            connections.insert(port.clone(), ir::Id::new(stream_index, sid.name.clone()));
+        if let Some(b) = block(c, it, &mut names, &feeds, &mut ports) {
+            blocks.push(b);
         }
-        for p in &unit.params {
-            match b.get(&p.name) {
-                Some(v) => {
-                    let Some(n) = c.num(v) else {
-                        continue;
-                    };
-                    if c.check_dim(
-                        &format!("`{}` of `{}`", p.name, unit.name),
-                        &p.dim,
-                        p.absolute,
-                        &n,
-                        v.span,
-                    ) {
-                        params.insert(p.name.clone(), n.m);
-                    }
-                }
-                None => {
-                    if let Some(dv) = &p.default {
-                        params.insert(p.name.clone(), dv.clone());
-                    }
-                }
-            }
-        }
-        names.blocks.push((it.name.name.clone(), unit.clone()));
-        blocks.push(Block {
-            name: it.name.name.clone(),
-            unit: unit_id,
-            connections,
-            params,
-            span: it.name.span,
-        });
     }
     for (s, sp) in &names.streams {
-        if !producer.contains_key(s) && !consumer.contains_key(s) && !feeds.contains(s) {
+        if !ports.producer.contains_key(s) && !ports.consumer.contains_key(s) && !feeds.contains(s)
+        {
             c.error(
                 Error::new(
                     codes::STRUCTURE,
@@ -909,7 +766,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 )
                 .label("unused stream"),
             );
-        } else if !producer.contains_key(s) && !feeds.contains(s) {
+        } else if !ports.producer.contains_key(s) && !feeds.contains(s) {
             c.error(
                 Error::new(
                     codes::STRUCTURE,
@@ -933,101 +790,10 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 lo,
                 hi,
             } => {
-                let ExprKind::Compare(ops, cmp) = &target.kind else {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            "a design spec is an equality `a == b`",
-                            target.span,
-                        )
-                        .label("expected `==`"),
-                    );
-                    continue;
-                };
-                if cmp.len() != 1 || cmp[0].0 != CmpOp::Eq {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            "a design spec is one equality `a == b`",
-                            target.span,
-                        )
-                        .label("expected a single `==`"),
-                    );
-                    continue;
-                }
-                let l = flow_expr(c, &ops[0], &mut names);
-                let r = flow_expr(c, &ops[1], &mut names);
-                let v = settable(c, vary, &mut names, &feeds);
-                let (Some(l), Some(r), Some((q, vd, vabs))) = (l, r, v) else {
-                    continue;
-                };
-                if l.ty.dim != r.ty.dim {
-                    c.error(
-                        Error::new(
-                            codes::DIMENSION,
-                            format!(
-                                "the two sides of the spec are in {} and {}",
-                                l.ty.dim, r.ty.dim
-                            ),
-                            cmp[0].1,
-                        )
-                        .label("dimensions differ")
-                        .secondary(ops[0].span, format!("in {}", l.ty.dim))
-                        .secondary(ops[1].span, format!("in {}", r.ty.dim)),
-                    );
-                    continue;
-                }
-                let lo_v = c.scalar_of(lo, "the lower limit", &vd, vabs);
-                let hi_v = c.scalar_of(hi, "the upper limit", &vd, vabs);
-                let (Some(lo_v), Some(hi_v)) = (lo_v, hi_v) else {
-                    continue;
-                };
-                if lo_v >= hi_v {
-                    c.error(
-                        Error::new(
-                            codes::VALUE,
-                            "the limits of a spec variable must be increasing",
-                            lo.span.to(hi.span),
-                        )
-                        .label("empty interval"),
-                    );
-                    continue;
-                }
-                specs.push(DesignSpec {
-                    target: l.e,
-                    value: r.e,
-                    vary: q,
-                    lo: lo_v,
-                    hi: hi_v,
-                    span: s.span,
-                });
+                specs.extend(design_spec(c, s, target, vary, lo, hi, &mut names, &feeds));
             }
             StmtKind::Calc { target, value } => {
-                let t = settable(c, target, &mut names, &feeds);
-                let v = flow_expr(c, value, &mut names);
-                let (Some((q, td, tabs)), Some(v)) = (t, v) else {
-                    continue;
-                };
-                if v.ty.dim != td || (td.is_temperature() && v.ty.absolute != tabs) {
-                    c.error(
-                        Error::new(
-                            codes::DIMENSION,
-                            format!(
-                                "the calculator sets a quantity in {td} to a value in {}",
-                                v.ty.dim
-                            ),
-                            value.span,
-                        )
-                        .label(format!("in {}", v.ty.dim))
-                        .secondary(target.span, format!("in {td}")),
-                    );
-                    continue;
-                }
-                calculators.push(Calculator {
-                    target: q,
-                    value: v.e,
-                    span: s.span,
-                });
+                calculators.extend(calculator(c, s, target, value, &mut names, &feeds));
             }
             StmtKind::Assign { target, value } => {
                 let ExprKind::Name(id) = &target.kind else {
@@ -1497,4 +1263,286 @@ fn output_dim(c: &Checker, fs: &Flowsheet, name: &str) -> Dim {
         .get(&(fs.name.clone(), name.to_string()))
         .copied()
         .unwrap_or(Dim::NONE)
+}
+
+/// The ports each stream is connected to, by stream name.
+#[derive(Default)]
+struct Ports {
+    producer: BTreeMap<String, Span>,
+    consumer: BTreeMap<String, Span>,
+}
+
+/// One block: its unit, each port bound to a stream of the flowsheet (each stream made by at
+/// most one outlet and used by at most one inlet), and its parameters in SI.
+fn block(
+    c: &mut Checker,
+    it: &Declarator,
+    names: &mut FlowNames,
+    feeds: &[String],
+    ports: &mut Ports,
+) -> Option<Block> {
+    let Some(Expr {
+        kind: ExprKind::Call { callee, args },
+        span,
+    }) = &it.value
+    else {
+        c.error(
+            Error::new(
+                codes::MISSING_ARG,
+                format!(
+                    "block `{}` needs a unit: `block {} = Unit(port: stream, param: value)`",
+                    it.name.name, it.name.name
+                ),
+                it.name.span,
+            )
+            .label("no unit given"),
+        );
+        return None;
+    };
+    let unit_name = c.expect_ref(callee, DeclKind::Unit)?;
+    // A unit that failed its own check is already reported.
+    let unit_id = c.model.find::<UnitOp>(&unit_name)?;
+    let unit = c.model.get(&unit_id).clone();
+    let ExprKind::Name(f) = &callee.kind else {
+        return None;
+    };
+    let sig: Vec<(&str, bool)> = unit
+        .inlets
+        .iter()
+        .chain(unit.outlets.iter())
+        .map(|p| (p.as_str(), true))
+        .chain(
+            unit.params
+                .iter()
+                .map(|p| (p.name.as_str(), p.default.is_none())),
+        )
+        .collect();
+    let b = c.bind(f, args, &sig, *span)?;
+    let mut connections = BTreeMap::new();
+    let mut params = BTreeMap::new();
+    for port in unit.inlets.iter().chain(unit.outlets.iter()) {
+        let Some(se) = b.get(port) else { continue };
+        let ExprKind::Name(sid) = &se.kind else {
+            c.error(
+                Error::new(
+                    codes::TYPE,
+                    format!("port `{port}` takes a stream name"),
+                    se.span,
+                )
+                .label("not a stream"),
+            );
+            continue;
+        };
+        let Some(stream_index) = names.streams.iter().position(|(s, _)| *s == sid.name) else {
+            let hint = crate::base::suggest::closest(
+                &sid.name,
+                names.streams.iter().map(|(s, _)| s.as_str()),
+            )
+            .map(|s| format!("did you mean `{s}`?"));
+            c.error(
+                Error::new(
+                    codes::UNDEFINED,
+                    format!("cannot find stream `{}`", sid.name),
+                    sid.span,
+                )
+                .label("not a stream of this flowsheet")
+                .help_opt(hint.or(Some(format!("declare it with `stream {}`", sid.name)))),
+            );
+            continue;
+        };
+        let is_out = unit.outlets.contains(port);
+        let table = if is_out {
+            &mut ports.producer
+        } else {
+            &mut ports.consumer
+        };
+        if let Some(prev) = table.get(&sid.name) {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!(
+                        "stream `{}` is {} by two ports",
+                        sid.name,
+                        if is_out { "produced" } else { "consumed" }
+                    ),
+                    sid.span,
+                )
+                .label(if is_out {
+                    "second producer"
+                } else {
+                    "second consumer"
+                })
+                .secondary(*prev, "first connected here")
+                .help(if is_out {
+                    "each stream comes from one outlet; mix streams with a mixer block"
+                } else {
+                    "each stream goes to one inlet; split it with a splitter block"
+                }),
+            );
+            continue;
+        }
+        if is_out && feeds.contains(&sid.name) {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!("feed stream `{}` cannot be produced by a block", sid.name),
+                    sid.span,
+                )
+                .label("a feed has its own conditions"),
+            );
+            continue;
+        }
+        table.insert(sid.name.clone(), sid.span);
+        connections.insert(port.clone(), ir::Id::new(stream_index, sid.name.clone()));
+    }
+    for p in &unit.params {
+        match b.get(&p.name) {
+            Some(v) => {
+                let Some(n) = c.num(v) else {
+                    continue;
+                };
+                if c.check_dim(
+                    &format!("`{}` of `{}`", p.name, unit.name),
+                    &p.dim,
+                    p.absolute,
+                    &n,
+                    v.span,
+                ) {
+                    params.insert(p.name.clone(), n.m);
+                }
+            }
+            None => {
+                if let Some(dv) = &p.default {
+                    params.insert(p.name.clone(), dv.clone());
+                }
+            }
+        }
+    }
+    names.blocks.push((it.name.name.clone(), unit.clone()));
+    Some(Block {
+        name: it.name.name.clone(),
+        unit: unit_id,
+        connections,
+        params,
+        span: it.name.span,
+    })
+}
+
+/// `calc target = value`: a settable quantity set to an expression of the same unit.
+fn calculator(
+    c: &mut Checker,
+    s: &crate::syntax::ast::Stmt,
+    target: &Expr,
+    value: &Expr,
+    names: &mut FlowNames,
+    feeds: &[String],
+) -> Option<Calculator> {
+    let t = settable(c, target, names, feeds);
+    let v = flow_expr(c, value, names);
+    let (Some((q, td, tabs)), Some(v)) = (t, v) else {
+        return None;
+    };
+    if v.ty.dim != td || (td.is_temperature() && v.ty.absolute != tabs) {
+        c.error(
+            Error::new(
+                codes::DIMENSION,
+                format!(
+                    "the calculator sets a quantity in {td} to a value in {}",
+                    v.ty.dim
+                ),
+                value.span,
+            )
+            .label(format!("in {}", v.ty.dim))
+            .secondary(target.span, format!("in {td}")),
+        );
+        return None;
+    }
+    Some(Calculator {
+        target: q,
+        value: v.e,
+        span: s.span,
+    })
+}
+
+/// `spec a == b by varying q within [lo, hi]`: one equality of quantities in the same unit,
+/// and a settable quantity with increasing limits.
+#[allow(clippy::too_many_arguments)]
+fn design_spec(
+    c: &mut Checker,
+    s: &crate::syntax::ast::Stmt,
+    target: &Expr,
+    vary: &Expr,
+    lo: &Expr,
+    hi: &Expr,
+    names: &mut FlowNames,
+    feeds: &[String],
+) -> Option<DesignSpec> {
+    let ExprKind::Compare(ops, cmp) = &target.kind else {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a design spec is an equality `a == b`",
+                target.span,
+            )
+            .label("expected `==`"),
+        );
+        return None;
+    };
+    if cmp.len() != 1 || cmp[0].0 != CmpOp::Eq {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a design spec is one equality `a == b`",
+                target.span,
+            )
+            .label("expected a single `==`"),
+        );
+        return None;
+    }
+    let l = flow_expr(c, &ops[0], names);
+    let r = flow_expr(c, &ops[1], names);
+    let v = settable(c, vary, names, feeds);
+    let (Some(l), Some(r), Some((q, vd, vabs))) = (l, r, v) else {
+        return None;
+    };
+    if l.ty.dim != r.ty.dim {
+        c.error(
+            Error::new(
+                codes::DIMENSION,
+                format!(
+                    "the two sides of the spec are in {} and {}",
+                    l.ty.dim, r.ty.dim
+                ),
+                cmp[0].1,
+            )
+            .label("dimensions differ")
+            .secondary(ops[0].span, format!("in {}", l.ty.dim))
+            .secondary(ops[1].span, format!("in {}", r.ty.dim)),
+        );
+        return None;
+    }
+    let lo_v = c.scalar_of(lo, "the lower limit", &vd, vabs);
+    let hi_v = c.scalar_of(hi, "the upper limit", &vd, vabs);
+    let (Some(lo_v), Some(hi_v)) = (lo_v, hi_v) else {
+        return None;
+    };
+    if lo_v >= hi_v {
+        c.error(
+            Error::new(
+                codes::VALUE,
+                "the limits of a spec variable must be increasing",
+                lo.span.to(hi.span),
+            )
+            .label("empty interval"),
+        );
+        return None;
+    }
+    Some(DesignSpec {
+        target: l.e,
+        value: r.e,
+        vary: q,
+        lo: lo_v,
+        hi: hi_v,
+        span: s.span,
+    })
 }
