@@ -837,40 +837,7 @@ impl Checker<'_> {
         };
         let f = fname.name.as_str();
         if !BUILTINS.contains(&f) {
-            if let Some(kind) = super::constructor_kind(f) {
-                self.error(
-                    Error::new(
-                        codes::TYPE,
-                        format!("`{f}` builds {kind} and can only be the value of a declaration"),
-                        callee.span,
-                    )
-                    .label("not a value")
-                    .help(format!(
-                        "declare it on its own, e.g. `{} name = {f}(...)`",
-                        kind.split_whitespace().last().unwrap_or("item")
-                    )),
-                );
-                return None;
-            }
-            if self.global_kind(f).is_some() || sc.vars.iter().any(|v| v.name == f) {
-                self.error(
-                    Error::new(codes::TYPE, format!("`{f}` is not a function"), callee.span)
-                        .label("cannot be called"),
-                );
-                return None;
-            }
-            let hint = crate::base::suggest::closest(f, BUILTINS.iter().copied())
-                .map(|s| format!("did you mean `{s}`?"));
-            self.error(
-                Error::new(
-                    codes::UNDEFINED,
-                    format!("cannot find function `{f}`"),
-                    callee.span,
-                )
-                .label("unknown function")
-                .help_opt(hint),
-            );
-            return None;
+            return self.unknown_function(f, callee, sc);
         }
         if let Some(a) = args.iter().find(|a| a.name.is_some()) {
             let n = a.name.as_ref().map_or("", |n| n.name.as_str());
@@ -909,73 +876,7 @@ impl Checker<'_> {
         };
         // `sum(t in 1..T, body)`
         if f == "sum" && args.len() == 2 {
-            let ArgValue::Binder(b) = &args[0].value else {
-                self.error(
-                    Error::new(
-                        codes::TYPE,
-                        "the first argument of a two-argument `sum` binds an index",
-                        args[0].span,
-                    )
-                    .label("expected `name in lo..hi`"),
-                );
-                return None;
-            };
-            let ArgValue::Expr(body) = &args[1].value else {
-                self.error(
-                    Error::new(codes::TYPE, "expected the expression to sum", args[1].span)
-                        .label("a binder here"),
-                );
-                return None;
-            };
-            let (lo, hi) = self.eval_range(&b.domain, sc)?;
-            if sc.context.is_empty() {
-                if hi - lo > 1_000_000 {
-                    self.error(
-                        Error::new(
-                            codes::VALUE,
-                            "a constant sum over more than a million terms",
-                            b.domain.span,
-                        )
-                        .label("too many terms"),
-                    );
-                    return None;
-                }
-                let mut acc: Option<Num> = None;
-                for i in lo..=hi {
-                    sc.unrolled.push((b.name.name.clone(), i));
-                    let v = self.eval_num(body, sc);
-                    sc.unrolled.pop();
-                    let v = v?;
-                    acc = Some(match acc {
-                        None => v,
-                        Some(a) => match value::binary(BinOp::Add, &a, &v) {
-                            Ok(s) => s,
-                            Err(e) => {
-                                self.error(e.at(body.span));
-                                return None;
-                            }
-                        },
-                    });
-                }
-                return Some(Val::C(Value::Num(acc.unwrap_or_else(|| Num::scalar(0.0)))));
-            }
-            let id = self.next_binder();
-            sc.binders.push((b.name.name.clone(), id, lo, hi));
-            let v = self.eval(body, sc);
-            sc.binders.pop();
-            let s = self.lift(v?, body.span)?;
-            return Some(Val::S(Sym {
-                ty: s.ty,
-                e: ir::Expr::Sum {
-                    binder: Loop {
-                        binder: id,
-                        name: b.name.name.clone(),
-                        lo,
-                        hi,
-                    },
-                    body: bx(s.e),
-                },
-            }));
+            return self.eval_sum_loop(args, sc);
         }
         let mut vals = Vec::new();
         for a in args {
@@ -1125,172 +1026,290 @@ impl Checker<'_> {
                 if !arity(2, 2, self) {
                     return None;
                 }
-                let (b, sb) = vals.pop()?;
-                let (a, sa) = vals.pop()?;
-                match (a, b) {
-                    (Val::C(Value::Num(x)), Val::C(Value::Num(y))) => {
-                        if x.dim != y.dim {
-                            self.error(
-                                Error::new(
-                                    codes::DIMENSION,
-                                    format!("cannot compare quantities in {} and {}", x.dim, y.dim),
-                                    span,
-                                )
-                                .label(format!("`{f}` of different dimensions")),
-                            );
-                            return None;
-                        }
-                        match value::broadcast(x.m.shape(), y.m.shape(), "compare") {
-                            Ok(shape) => {
-                                let at = |m: &Matrix, i: usize| {
-                                    if m.is_scalar() {
-                                        m.data[0]
-                                    } else {
-                                        m.data[i]
-                                    }
-                                };
-                                let data = (0..shape.0 * shape.1)
-                                    .map(|i| {
-                                        if f == "min" {
-                                            at(&x.m, i).min(at(&y.m, i))
-                                        } else {
-                                            at(&x.m, i).max(at(&y.m, i))
-                                        }
-                                    })
-                                    .collect();
-                                Some(Val::C(Value::Num(Num {
-                                    m: Matrix {
-                                        rows: shape.0,
-                                        cols: shape.1,
-                                        data,
-                                    },
-                                    dim: x.dim,
-                                    absolute: x.absolute,
-                                })))
-                            }
-                            Err(e) => {
-                                self.error(e.at(span));
-                                None
-                            }
-                        }
-                    }
-                    (a, b) => {
-                        let x = self.lift(a, sa)?;
-                        let y = self.lift(b, sb)?;
-                        if x.ty.dim != y.ty.dim {
-                            self.error(
-                                Error::new(
-                                    codes::DIMENSION,
-                                    format!(
-                                        "cannot compare quantities in {} and {}",
-                                        x.ty.dim, y.ty.dim
-                                    ),
-                                    span,
-                                )
-                                .label(format!("`{f}` of different dimensions")),
-                            );
-                            return None;
-                        }
-                        Some(Val::S(Sym {
-                            ty: x.ty.clone(),
-                            e: ir::Expr::Call {
-                                func: if f == "min" {
-                                    ir::Func::Min
-                                } else {
-                                    ir::Func::Max
-                                },
-                                args: vec![x.e, y.e],
-                            },
-                        }))
-                    }
-                }
+                self.eval_min_max(f, vals, span)
             }
             _ => {
                 // sqrt, exp, log, abs
                 if !arity(1, 1, self) {
                     return None;
                 }
-                let (v, sp) = vals.pop()?;
-                let v = match v {
-                    Val::I(_) => Val::S(self.lift(v, sp)?),
-                    v => v,
-                };
-                let (dim, absolute, shape) = match &v {
-                    Val::C(Value::Num(n)) => (n.dim, n.absolute, n.m.shape()),
-                    Val::S(s) => (s.ty.dim, s.ty.absolute, s.ty.shape()),
-                    other => {
-                        let what = self.describe_val(other);
-                        self.error(
-                            Error::new(codes::TYPE, format!("`{f}` takes a number"), sp)
-                                .label(what),
-                        );
-                        return None;
-                    }
-                };
-                let out_dim = match f {
-                    "sqrt" => dim.pow(units::Ratio::new(1, 2)),
-                    "abs" => dim,
-                    _ => {
-                        if !dim.is_none() {
-                            self.error(
-                                Error::new(
-                                    codes::DIMENSION,
-                                    format!("`{f}` needs a dimensionless argument, found {dim}"),
-                                    sp,
-                                )
-                                .label(format!("in {dim}"))
-                                .help("divide by a reference value to make it dimensionless"),
-                            );
+                self.eval_unary(f, vals, span)
+            }
+        }
+    }
+
+    /// Reports a call of something that is not a built-in function (a constructor, a variable, an
+    /// unknown name with a suggestion).
+    fn unknown_function(&mut self, f: &str, callee: &Expr, sc: &Scope) -> Option<Val> {
+        if let Some(kind) = super::constructor_kind(f) {
+            self.error(
+                Error::new(
+                    codes::TYPE,
+                    format!("`{f}` builds {kind} and can only be the value of a declaration"),
+                    callee.span,
+                )
+                .label("not a value")
+                .help(format!(
+                    "declare it on its own, e.g. `{} name = {f}(...)`",
+                    kind.split_whitespace().last().unwrap_or("item")
+                )),
+            );
+            return None;
+        }
+        if self.global_kind(f).is_some() || sc.vars.iter().any(|v| v.name == f) {
+            self.error(
+                Error::new(codes::TYPE, format!("`{f}` is not a function"), callee.span)
+                    .label("cannot be called"),
+            );
+            return None;
+        }
+        let hint = crate::base::suggest::closest(f, BUILTINS.iter().copied())
+            .map(|s| format!("did you mean `{s}`?"));
+        self.error(
+            Error::new(
+                codes::UNDEFINED,
+                format!("cannot find function `{f}`"),
+                callee.span,
+            )
+            .label("unknown function")
+            .help_opt(hint),
+        );
+        None
+    }
+
+    /// `sum(t in lo..hi, body)`: unrolled when constant, an `Expr::Sum` over a new binder
+    /// otherwise.
+    fn eval_sum_loop(&mut self, args: &[crate::syntax::ast::Arg], sc: &mut Scope) -> Option<Val> {
+        let ArgValue::Binder(b) = &args[0].value else {
+            self.error(
+                Error::new(
+                    codes::TYPE,
+                    "the first argument of a two-argument `sum` binds an index",
+                    args[0].span,
+                )
+                .label("expected `name in lo..hi`"),
+            );
+            return None;
+        };
+        let ArgValue::Expr(body) = &args[1].value else {
+            self.error(
+                Error::new(codes::TYPE, "expected the expression to sum", args[1].span)
+                    .label("a binder here"),
+            );
+            return None;
+        };
+        let (lo, hi) = self.eval_range(&b.domain, sc)?;
+        if sc.context.is_empty() {
+            if hi - lo > 1_000_000 {
+                self.error(
+                    Error::new(
+                        codes::VALUE,
+                        "a constant sum over more than a million terms",
+                        b.domain.span,
+                    )
+                    .label("too many terms"),
+                );
+                return None;
+            }
+            let mut acc: Option<Num> = None;
+            for i in lo..=hi {
+                sc.unrolled.push((b.name.name.clone(), i));
+                let v = self.eval_num(body, sc);
+                sc.unrolled.pop();
+                let v = v?;
+                acc = Some(match acc {
+                    None => v,
+                    Some(a) => match value::binary(BinOp::Add, &a, &v) {
+                        Ok(s) => s,
+                        Err(e) => {
+                            self.error(e.at(body.span));
                             return None;
                         }
-                        Dim::NONE
-                    }
-                };
-                let out_abs = f == "abs" && absolute;
-                let Some((func, g)) =
-                    ir::Func::from_name(f).and_then(|func| func.unary().map(|g| (func, g)))
-                else {
+                    },
+                });
+            }
+            return Some(Val::C(Value::Num(acc.unwrap_or_else(|| Num::scalar(0.0)))));
+        }
+        let id = self.next_binder();
+        sc.binders.push((b.name.name.clone(), id, lo, hi));
+        let v = self.eval(body, sc);
+        sc.binders.pop();
+        let s = self.lift(v?, body.span)?;
+        Some(Val::S(Sym {
+            ty: s.ty,
+            e: ir::Expr::Sum {
+                binder: Loop {
+                    binder: id,
+                    name: b.name.name.clone(),
+                    lo,
+                    hi,
+                },
+                body: bx(s.e),
+            },
+        }))
+    }
+
+    /// `min` and `max` of two arguments in the same unit, element by element.
+    fn eval_min_max(&mut self, f: &str, mut vals: Vec<(Val, Span)>, span: Span) -> Option<Val> {
+        let (b, sb) = vals.pop()?;
+        let (a, sa) = vals.pop()?;
+        match (a, b) {
+            (Val::C(Value::Num(x)), Val::C(Value::Num(y))) => {
+                if x.dim != y.dim {
                     self.error(
                         Error::new(
-                            codes::UNSUPPORTED,
-                            format!("`{f}` cannot be applied here"),
+                            codes::DIMENSION,
+                            format!("cannot compare quantities in {} and {}", x.dim, y.dim),
                             span,
                         )
-                        .label("not a function of one number"),
+                        .label(format!("`{f}` of different dimensions")),
                     );
                     return None;
-                };
-                match v {
-                    Val::C(Value::Num(n)) => {
-                        let data: Vec<f64> = n.m.data.iter().map(|x| g(*x)).collect();
-                        if data.iter().any(|x| !x.is_finite()) {
-                            self.error(
-                                Error::new(codes::VALUE, format!("`{f}` is undefined here"), span)
-                                    .label("the result is not a finite number"),
-                            );
-                            return None;
-                        }
+                }
+                match value::broadcast(x.m.shape(), y.m.shape(), "compare") {
+                    Ok(shape) => {
+                        let at = |m: &Matrix, i: usize| {
+                            if m.is_scalar() {
+                                m.data[0]
+                            } else {
+                                m.data[i]
+                            }
+                        };
+                        let data = (0..shape.0 * shape.1)
+                            .map(|i| {
+                                if f == "min" {
+                                    at(&x.m, i).min(at(&y.m, i))
+                                } else {
+                                    at(&x.m, i).max(at(&y.m, i))
+                                }
+                            })
+                            .collect();
                         Some(Val::C(Value::Num(Num {
-                            m: Matrix { data, ..n.m },
-                            dim: out_dim,
-                            absolute: out_abs,
+                            m: Matrix {
+                                rows: shape.0,
+                                cols: shape.1,
+                                data,
+                            },
+                            dim: x.dim,
+                            absolute: x.absolute,
                         })))
                     }
-                    Val::S(s) => Some(Val::S(Sym {
-                        ty: Ty {
-                            rows: shape.0,
-                            cols: shape.1,
-                            dim: out_dim,
-                            absolute: out_abs,
-                        },
-                        e: ir::Expr::Call {
-                            func,
-                            args: vec![s.e],
-                        },
-                    })),
-                    _ => None,
+                    Err(e) => {
+                        self.error(e.at(span));
+                        None
+                    }
                 }
             }
+            (a, b) => {
+                let x = self.lift(a, sa)?;
+                let y = self.lift(b, sb)?;
+                if x.ty.dim != y.ty.dim {
+                    self.error(
+                        Error::new(
+                            codes::DIMENSION,
+                            format!("cannot compare quantities in {} and {}", x.ty.dim, y.ty.dim),
+                            span,
+                        )
+                        .label(format!("`{f}` of different dimensions")),
+                    );
+                    return None;
+                }
+                Some(Val::S(Sym {
+                    ty: x.ty.clone(),
+                    e: ir::Expr::Call {
+                        func: if f == "min" {
+                            ir::Func::Min
+                        } else {
+                            ir::Func::Max
+                        },
+                        args: vec![x.e, y.e],
+                    },
+                }))
+            }
+        }
+    }
+
+    /// `sqrt`, `exp`, `log` and `abs` of one argument: element by element, with the dimension
+    /// rules of each (a square root halves the exponents; the others need a dimensionless number).
+    fn eval_unary(&mut self, f: &str, mut vals: Vec<(Val, Span)>, span: Span) -> Option<Val> {
+        let (v, sp) = vals.pop()?;
+        let v = match v {
+            Val::I(_) => Val::S(self.lift(v, sp)?),
+            v => v,
+        };
+        let (dim, absolute, shape) = match &v {
+            Val::C(Value::Num(n)) => (n.dim, n.absolute, n.m.shape()),
+            Val::S(s) => (s.ty.dim, s.ty.absolute, s.ty.shape()),
+            other => {
+                let what = self.describe_val(other);
+                self.error(
+                    Error::new(codes::TYPE, format!("`{f}` takes a number"), sp).label(what),
+                );
+                return None;
+            }
+        };
+        let out_dim = match f {
+            "sqrt" => dim.pow(units::Ratio::new(1, 2)),
+            "abs" => dim,
+            _ => {
+                if !dim.is_none() {
+                    self.error(
+                        Error::new(
+                            codes::DIMENSION,
+                            format!("`{f}` needs a dimensionless argument, found {dim}"),
+                            sp,
+                        )
+                        .label(format!("in {dim}"))
+                        .help("divide by a reference value to make it dimensionless"),
+                    );
+                    return None;
+                }
+                Dim::NONE
+            }
+        };
+        let out_abs = f == "abs" && absolute;
+        let Some((func, g)) =
+            ir::Func::from_name(f).and_then(|func| func.unary().map(|g| (func, g)))
+        else {
+            self.error(
+                Error::new(
+                    codes::UNSUPPORTED,
+                    format!("`{f}` cannot be applied here"),
+                    span,
+                )
+                .label("not a function of one number"),
+            );
+            return None;
+        };
+        match v {
+            Val::C(Value::Num(n)) => {
+                let data: Vec<f64> = n.m.data.iter().map(|x| g(*x)).collect();
+                if data.iter().any(|x| !x.is_finite()) {
+                    self.error(
+                        Error::new(codes::VALUE, format!("`{f}` is undefined here"), span)
+                            .label("the result is not a finite number"),
+                    );
+                    return None;
+                }
+                Some(Val::C(Value::Num(Num {
+                    m: Matrix { data, ..n.m },
+                    dim: out_dim,
+                    absolute: out_abs,
+                })))
+            }
+            Val::S(s) => Some(Val::S(Sym {
+                ty: Ty {
+                    rows: shape.0,
+                    cols: shape.1,
+                    dim: out_dim,
+                    absolute: out_abs,
+                },
+                e: ir::Expr::Call {
+                    func,
+                    args: vec![s.e],
+                },
+            })),
+            _ => None,
         }
     }
 
