@@ -1,8 +1,10 @@
 //! aro: a declarative modelling language for robust explicit MPC and process flowsheets.
 //!
 //! The pipeline is `syntax` (parse) -> `check` (resolve names, shapes, units; lower to SI) ->
-//! [`ir::Model`] -> backends (`robust`, `conic`, `control`). The library does no IO: files come
-//! in through [`check::imports::FileSystem`].
+//! [`ir::Model`] -> backends (`robust` -> `conic`, `control`), assembled by [`driver`]. Shared
+//! types live in [`base`]; the layers and what each may import are in ARCHITECTURE.md and
+//! enforced by `tests/layers.rs`. The library reads files only through the
+//! [`driver::FileSystem`] it is given and writes none.
 
 // Numerical loops over matrix indices read better with explicit indices.
 #![allow(clippy::needless_range_loop)]

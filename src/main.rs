@@ -203,12 +203,23 @@ impl Output {
     }
 }
 
-/// Reads a model file; a file that cannot be read is a usage error (exit code 2).
-fn read_root(f: &Path) -> Result<(PathBuf, String), ExitCode> {
+/// Reads a model file; a file that cannot be read is a usage error (exit code 2), reported as
+/// JSON when JSON is asked for.
+fn read_root(f: &Path, o: &Output) -> Result<(PathBuf, String), ExitCode> {
     std::fs::read_to_string(f)
         .map(|t| (f.to_path_buf(), t))
         .map_err(|e| {
-            eprintln!("error: cannot read {}: {e}", f.display());
+            let message = format!("cannot read {}: {e}", f.display());
+            if o.json {
+                let err = aro::error::Error::new(
+                    aro::error::codes::IMPORT_NOT_FOUND,
+                    message,
+                    Default::default(),
+                );
+                o.errors(f, &SourceMap::default(), &[err]);
+            } else {
+                eprintln!("error: {message}");
+            }
             ExitCode::from(2)
         })
 }
@@ -216,7 +227,7 @@ fn read_root(f: &Path) -> Result<(PathBuf, String), ExitCode> {
 /// Loads and checks one model file through the driver; prints diagnostics and gives the exit
 /// code when it does not check.
 fn load(f: &Path, stdlib: &Path, out: &Output) -> Result<driver::Checked, ExitCode> {
-    let root = read_root(f)?;
+    let root = read_root(f, out)?;
     let checked = driver::check(&[root], stdlib, &driver::RealFs);
     if checked.ok() {
         Ok(checked)
@@ -667,7 +678,7 @@ fn bench_cmd(
 ) -> ExitCode {
     use driver::bench;
     let root = match file {
-        Some(f) if states.is_empty() => match read_root(f) {
+        Some(f) if states.is_empty() => match read_root(f, o) {
             Ok(r) => Some(r),
             Err(code) => return code,
         },

@@ -163,3 +163,90 @@ fn simulate_reports_table_metrics() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Writes `text` into a fresh temporary model file.
+fn temp_model(name: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("aro-cli-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let path = dir.join(format!("{name}.aro"));
+    std::fs::write(&path, text).expect("write model");
+    path
+}
+
+const SMALL_CS1: &str = "system tank2 {\n  state x[2]\n  input u[1]\n  A = [0.7326, -0.0861; 0.1722, 0.9909]\n  B = [0.0609; 0.0064]\n  D = eye(2)\n  x >= XMIN\n  -UMAX <= u <= UMAX\n}\n\
+uncertainty s = bounded_factor(factors: 2, beta: 1, phi0: eye(2), phi1: eye(2), initial: [1; 1] +- 0.3, error: +- 0.3)\n\
+controller c = aro_mpc(tank2, s, control_horizon: 5, q: [1, 1], w: [1], r: [0; 0])\n";
+
+#[test]
+fn solve_json_reports_each_controllers_numbers() {
+    let path = temp_model(
+        "feasible",
+        &SMALL_CS1.replace("XMIN", "-0.5").replace("UMAX", "10"),
+    );
+    let (code, out, err) = aro(&["solve", "--json", path.to_str().expect("path")]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["ok"], true);
+    assert_eq!(v["errors"].as_array().map(Vec::len), Some(0));
+    let c = &v["controllers"][0];
+    assert_eq!(c["name"], "c");
+    assert_eq!(c["status"], "optimal");
+    assert!(c["objective"].as_f64().is_some_and(|o| o > 0.0), "{c}");
+    assert!(
+        c["size"]["variables"].as_u64().is_some_and(|n| n > 0),
+        "{c}"
+    );
+    assert!(c["iterations"].as_u64().is_some_and(|n| n > 0), "{c}");
+    assert!(c["seconds"].as_f64().is_some());
+    assert!(
+        c["tie_break"]["iterations"].as_u64().is_some(),
+        "nominal objective: {c}"
+    );
+    assert_eq!(
+        c["input_intercepts"].as_array().map(Vec::len),
+        Some(5),
+        "the laws"
+    );
+    let _ = std::fs::remove_dir_all(path.parent().expect("dir"));
+}
+
+#[test]
+fn every_json_mode_reports_failures_in_the_check_schema() {
+    // An infeasible controller: errors of 0.3 per step against an input of at most 0.01.
+    let path = temp_model(
+        "infeasible",
+        &SMALL_CS1.replace("XMIN", "0.9").replace("UMAX", "0.01"),
+    );
+    let p = path.to_str().expect("path");
+    let (code, out, _) = aro(&["solve", "--json", p]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["ok"], false);
+    assert_eq!(v["errors"][0]["code"], "E0701");
+    assert_eq!(
+        v["errors"][0]["span"]["line"], 11,
+        "at the controller: {}",
+        v["errors"][0]
+    );
+    assert_eq!(v["controllers"][0]["status"], "infeasible");
+    assert!(v["controllers"][0]["culprits"]
+        .as_array()
+        .is_some_and(|c| !c.is_empty()));
+    // A model that does not check: the same schema from `solve`, `simulate` and `run`.
+    for cmd in ["solve", "simulate", "run"] {
+        let (code, out, _) = aro(&[cmd, "--json", "tests/ui/shape_a_matrix.aro"]);
+        assert_eq!(code, 1, "{cmd}");
+        let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+        assert_eq!(v["ok"], false, "{cmd}");
+        assert_eq!(v["errors"][0]["code"], "E0301", "{cmd}");
+    }
+    // An unreadable file.
+    let (code, out, _) = aro(&["check", "--json", "no/such/file.aro"]);
+    assert_eq!(code, 2);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["ok"], false);
+    assert!(v["errors"][0]["message"]
+        .as_str()
+        .is_some_and(|m| m.contains("cannot read")));
+    let _ = std::fs::remove_dir_all(path.parent().expect("dir"));
+}

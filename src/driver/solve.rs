@@ -37,7 +37,8 @@ pub struct ControllerSolve {
     pub total_seconds: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub certification: Option<Certification>,
-    #[serde(skip_serializing_if = "Option::is_none")]
+    /// The explicit laws; in JSON their fields sit beside the solve's numbers.
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub laws: Option<ControlLaws>,
     /// Why the controller has no laws, or why its certificate failed.
     #[serde(skip)]
