@@ -243,126 +243,13 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
         );
         return None;
     };
-    let mut states: Option<(Signal, bool)> = None;
-    let mut inputs: Option<(Signal, bool)> = None;
-    let mut dist: Option<(Signal, bool)> = None;
-    let mut mats: Vec<(&str, &Expr, Span)> = Vec::new();
-    let mut bounds: Vec<&Expr> = Vec::new();
-    for s in stmts {
-        match &s.kind {
-            StmtKind::Declare {
-                kind,
-                kind_span,
-                items,
-            } => {
-                let slot = match kind {
-                    DeclareKind::State => &mut states,
-                    DeclareKind::Input => &mut inputs,
-                    DeclareKind::Disturbance => &mut dist,
-                    _ => {
-                        c.error(
-                            Error::new(
-                                codes::STRUCTURE,
-                                format!("`{}` cannot appear in a system", kind.word()),
-                                *kind_span,
-                            )
-                            .label("not allowed in a system")
-                            .help("a system declares `state`, `input` and `disturbance` signals"),
-                        );
-                        continue;
-                    }
-                };
-                if items.len() > 1 {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            format!("a system has one {} vector", kind.word()),
-                            items[1].name.span,
-                        )
-                        .label(format!("second {}", kind.word()))
-                        .help(format!("declare one vector, e.g. `{} x[2]`", kind.word())),
-                    );
-                    continue;
-                }
-                if let Some((prev, _)) = slot.as_ref() {
-                    c.error(
-                        Error::new(
-                            codes::DUPLICATE,
-                            format!("the {} vector is declared twice", kind.word()),
-                            items[0].name.span,
-                        )
-                        .label("declared again")
-                        .secondary(prev.span, "first declared here"),
-                    );
-                    continue;
-                }
-                let (sig, abs) = signal(c, &items[0], *kind);
-                *slot = Some((sig, abs));
-                if let Some(v) = &items[0].value {
-                    c.error(Error::new(codes::STRUCTURE, "a system signal has no value; set initial states in a plant or an uncertainty set", v.span).label("not allowed here"));
-                }
-            }
-            StmtKind::Assign { target, value } => {
-                let ExprKind::Name(id) = &target.kind else {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            "expected `A`, `B`, `D` or `sample_time`",
-                            target.span,
-                        )
-                        .label("cannot assign to this"),
-                    );
-                    continue;
-                };
-                const NAMES: [&str; 4] = ["A", "B", "D", "sample_time"];
-                match NAMES.iter().find(|n| **n == id.name) {
-                    Some(n) => {
-                        if let Some((_, _, prev)) = mats.iter().find(|(m, _, _)| m == n) {
-                            c.error(
-                                Error::new(
-                                    codes::DUPLICATE,
-                                    format!("`{n}` is given twice"),
-                                    id.span,
-                                )
-                                .label("given again")
-                                .secondary(*prev, "first given here"),
-                            );
-                        } else {
-                            mats.push((n, value, id.span));
-                        }
-                    }
-                    None => {
-                        let hint = crate::base::suggest::closest(&id.name, NAMES)
-                            .map(|s| format!("did you mean `{s}`?"));
-                        c.error(
-                            Error::new(
-                                codes::UNKNOWN_FIELD,
-                                format!("a system has no `{}`", id.name),
-                                id.span,
-                            )
-                            .label("unknown system field")
-                            .note("a system sets `A`, `B`, `D` and `sample_time`")
-                            .help_opt(hint),
-                        );
-                    }
-                }
-            }
-            StmtKind::Constraint {
-                label: None,
-                binders,
-                expr,
-            } if binders.is_empty() => bounds.push(expr),
-            StmtKind::Constraint { .. } => {
-                not_allowed(c, s, "a labelled or indexed constraint");
-            }
-            StmtKind::Objective { .. } => {
-                not_allowed(c, s, "an objective");
-            }
-            _ => {
-                not_allowed(c, s, "this statement");
-            }
-        }
-    }
+    let SystemParts {
+        states,
+        inputs,
+        dist,
+        mats,
+        bounds,
+    } = system_parts(c, stmts);
     let Some((states, x_abs)) = states else {
         c.error(
             Error::new(
@@ -441,7 +328,74 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
             None
         }
     };
-    let (dist, dmat) = match (dist, get("D")) {
+    let (dist, dmat) = disturbance(c, d, dist, get("D"), &states);
+    let sample_time = get("sample_time").and_then(|e| {
+        let t = c.scalar_of(e, "`sample_time`", &Dim::base(2), false)?;
+        if t <= 0.0 {
+            c.error(
+                Error::new(codes::VALUE, "`sample_time` must be positive", e.span)
+                    .label(format!("{t} s")),
+            );
+            return None;
+        }
+        Some(t)
+    });
+    let mut xb = Bounds::free(n);
+    let mut ub = Bounds::free(m);
+    for e in bounds {
+        let mut targets = [
+            BoundTarget {
+                name: states.name.clone(),
+                size: n,
+                dim: states.dim,
+                absolute: x_abs,
+                span: states.span,
+                bounds: &mut xb,
+            },
+            BoundTarget {
+                name: inputs.name.clone(),
+                size: m,
+                dim: inputs.dim,
+                absolute: false,
+                span: inputs.span,
+                bounds: &mut ub,
+            },
+        ];
+        apply_bound(c, e, &mut targets);
+    }
+    let (Some(a), Some(b), Some(dm)) = (a, b, dmat) else {
+        return None;
+    };
+    c.stop_if_failed()?;
+    if get("sample_time").is_some() && sample_time.is_none() {
+        return None;
+    }
+    Some(System {
+        name: d.name.name.clone(),
+        states,
+        inputs,
+        disturbances: dist,
+        a,
+        b,
+        d: dm,
+        state_bounds: xb,
+        input_bounds: ub,
+        sample_time,
+        span: d.name.span,
+    })
+}
+
+/// The disturbance (or model-error) signal and the `D` matrix it enters through: declared or
+/// of the states' size, and `D` given or the identity when the sizes allow.
+fn disturbance(
+    c: &mut Checker,
+    d: &Decl,
+    dist: Option<(Signal, bool)>,
+    d_expr: Option<&Expr>,
+    states: &Signal,
+) -> (Signal, Option<Matrix>) {
+    let n = states.size;
+    match (dist, d_expr) {
         (Some((sig, _)), Some(e)) => {
             let k = sig.size;
             let reason = ShapeReason {
@@ -518,59 +472,136 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
             },
             Some(Matrix::identity(n)),
         ),
-    };
-    let sample_time = get("sample_time").and_then(|e| {
-        let t = c.scalar_of(e, "`sample_time`", &Dim::base(2), false)?;
-        if t <= 0.0 {
-            c.error(
-                Error::new(codes::VALUE, "`sample_time` must be positive", e.span)
-                    .label(format!("{t} s")),
-            );
-            return None;
+    }
+}
+
+/// What the statements of a system block declare: its signals, its matrices and sampling time
+/// (by name, still unchecked) and its bounds.
+#[derive(Default)]
+struct SystemParts<'s> {
+    states: Option<(Signal, bool)>,
+    inputs: Option<(Signal, bool)>,
+    dist: Option<(Signal, bool)>,
+    mats: Vec<(&'static str, &'s Expr, Span)>,
+    bounds: Vec<&'s Expr>,
+}
+
+fn system_parts<'s>(c: &mut Checker, stmts: &'s [Stmt]) -> SystemParts<'s> {
+    let mut parts = SystemParts::default();
+    for s in stmts {
+        match &s.kind {
+            StmtKind::Declare {
+                kind,
+                kind_span,
+                items,
+            } => {
+                let slot = match kind {
+                    DeclareKind::State => &mut parts.states,
+                    DeclareKind::Input => &mut parts.inputs,
+                    DeclareKind::Disturbance => &mut parts.dist,
+                    _ => {
+                        c.error(
+                            Error::new(
+                                codes::STRUCTURE,
+                                format!("`{}` cannot appear in a system", kind.word()),
+                                *kind_span,
+                            )
+                            .label("not allowed in a system")
+                            .help("a system declares `state`, `input` and `disturbance` signals"),
+                        );
+                        continue;
+                    }
+                };
+                if items.len() > 1 {
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            format!("a system has one {} vector", kind.word()),
+                            items[1].name.span,
+                        )
+                        .label(format!("second {}", kind.word()))
+                        .help(format!("declare one vector, e.g. `{} x[2]`", kind.word())),
+                    );
+                    continue;
+                }
+                if let Some((prev, _)) = slot.as_ref() {
+                    c.error(
+                        Error::new(
+                            codes::DUPLICATE,
+                            format!("the {} vector is declared twice", kind.word()),
+                            items[0].name.span,
+                        )
+                        .label("declared again")
+                        .secondary(prev.span, "first declared here"),
+                    );
+                    continue;
+                }
+                let (sig, abs) = signal(c, &items[0], *kind);
+                *slot = Some((sig, abs));
+                if let Some(v) = &items[0].value {
+                    c.error(Error::new(codes::STRUCTURE, "a system signal has no value; set initial states in a plant or an uncertainty set", v.span).label("not allowed here"));
+                }
+            }
+            StmtKind::Assign { target, value } => {
+                let ExprKind::Name(id) = &target.kind else {
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "expected `A`, `B`, `D` or `sample_time`",
+                            target.span,
+                        )
+                        .label("cannot assign to this"),
+                    );
+                    continue;
+                };
+                const NAMES: [&str; 4] = ["A", "B", "D", "sample_time"];
+                match NAMES.iter().find(|n| **n == id.name) {
+                    Some(n) => {
+                        if let Some((_, _, prev)) = parts.mats.iter().find(|(m, _, _)| m == n) {
+                            c.error(
+                                Error::new(
+                                    codes::DUPLICATE,
+                                    format!("`{n}` is given twice"),
+                                    id.span,
+                                )
+                                .label("given again")
+                                .secondary(*prev, "first given here"),
+                            );
+                        } else {
+                            parts.mats.push((n, value, id.span));
+                        }
+                    }
+                    None => {
+                        let hint = crate::base::suggest::closest(&id.name, NAMES)
+                            .map(|s| format!("did you mean `{s}`?"));
+                        c.error(
+                            Error::new(
+                                codes::UNKNOWN_FIELD,
+                                format!("a system has no `{}`", id.name),
+                                id.span,
+                            )
+                            .label("unknown system field")
+                            .note("a system sets `A`, `B`, `D` and `sample_time`")
+                            .help_opt(hint),
+                        );
+                    }
+                }
+            }
+            StmtKind::Constraint {
+                label: None,
+                binders,
+                expr,
+            } if binders.is_empty() => parts.bounds.push(expr),
+            StmtKind::Constraint { .. } => {
+                not_allowed(c, s, "a labelled or indexed constraint");
+            }
+            StmtKind::Objective { .. } => {
+                not_allowed(c, s, "an objective");
+            }
+            _ => {
+                not_allowed(c, s, "this statement");
+            }
         }
-        Some(t)
-    });
-    let mut xb = Bounds::free(n);
-    let mut ub = Bounds::free(m);
-    for e in bounds {
-        let mut targets = [
-            BoundTarget {
-                name: states.name.clone(),
-                size: n,
-                dim: states.dim,
-                absolute: x_abs,
-                span: states.span,
-                bounds: &mut xb,
-            },
-            BoundTarget {
-                name: inputs.name.clone(),
-                size: m,
-                dim: inputs.dim,
-                absolute: false,
-                span: inputs.span,
-                bounds: &mut ub,
-            },
-        ];
-        apply_bound(c, e, &mut targets);
     }
-    let (Some(a), Some(b), Some(dm)) = (a, b, dmat) else {
-        return None;
-    };
-    c.stop_if_failed()?;
-    if get("sample_time").is_some() && sample_time.is_none() {
-        return None;
-    }
-    Some(System {
-        name: d.name.name.clone(),
-        states,
-        inputs,
-        disturbances: dist,
-        a,
-        b,
-        d: dm,
-        state_bounds: xb,
-        input_bounds: ub,
-        sample_time,
-        span: d.name.span,
-    })
+    parts
 }
