@@ -1022,51 +1022,9 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
     for s in stmts {
         match &s.kind {
             StmtKind::Vary { target, range } => {
-                let Some((q, vd, vabs)) = settable(c, target, &mut names, &feeds) else {
-                    continue;
-                };
-                let r = match range {
-                    VaryRange::Within(lo, hi) => {
-                        let (l, h) = (
-                            c.scalar_of(lo, "the lower limit", &vd, vabs),
-                            c.scalar_of(hi, "the upper limit", &vd, vabs),
-                        );
-                        match (l, h) {
-                            (Some(l), Some(h)) if l < h => Some(VaryKind::Within { lo: l, hi: h }),
-                            (Some(_), Some(_)) => {
-                                c.error(
-                                    Error::new(
-                                        codes::VALUE,
-                                        "the limits must be increasing",
-                                        lo.span.to(hi.span),
-                                    )
-                                    .label("empty interval"),
-                                );
-                                None
-                            }
-                            _ => None,
-                        }
-                    }
-                    VaryRange::FromTo { from, to, steps } => {
-                        let f = c.scalar_of(from, "the start", &vd, vabs);
-                        let t = c.scalar_of(to, "the end", &vd, vabs);
-                        let n = match steps {
-                            Some(e) => c.count_of(e, "the number of steps", 2),
-                            None => Some(7),
-                        };
-                        match (f, t, n) {
-                            (Some(f), Some(t), Some(n)) => Some(VaryKind::Steps {
-                                from: f,
-                                to: t,
-                                steps: n,
-                            }),
-                            _ => None,
-                        }
-                    }
-                };
-                if let Some(range) = r {
-                    study.vary.push(StudyVar { target: q, range })
-                }
+                study
+                    .vary
+                    .extend(study_vary(c, target, range, &mut names, &feeds));
             }
             StmtKind::Sample { target, dist } => {
                 let (q, vd, vabs) = match &target.kind {
@@ -1172,56 +1130,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                 }
             }
             StmtKind::Assign { target, value } => {
-                let ExprKind::Name(id) = &target.kind else {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            "expected `runs`, `seed` or `method`",
-                            target.span,
-                        )
-                        .label("cannot assign to this"),
-                    );
-                    continue;
-                };
-                match id.name.as_str() {
-                    "runs" => study.runs = c.count_of(value, "`runs`", 1),
-                    "seed" => study.seed = c.count_of(value, "`seed`", 0).map(|s| s as u64),
-                    "method" => {
-                        let m = match &value.kind {
-                            ExprKind::Name(m) => Some(m.name.clone()),
-                            _ => c.string_of(value, "`method`"),
-                        };
-                        match m.as_deref() {
-                            Some(name) if StudyMethod::from_name(name).is_some() => {
-                                study.method = StudyMethod::from_name(name)
-                            }
-                            Some(other) => {
-                                c.error(
-                                    Error::new(
-                                        codes::VALUE,
-                                        format!("unknown study method `{other}`"),
-                                        value.span,
-                                    )
-                                    .label("expected `pattern_search`, `grid` or `monte_carlo`"),
-                                );
-                            }
-                            None => {}
-                        }
-                    }
-                    other => {
-                        let hint = crate::base::suggest::closest(other, ["runs", "seed", "method"])
-                            .map(|s| format!("did you mean `{s}`?"));
-                        c.error(
-                            Error::new(
-                                codes::UNKNOWN_FIELD,
-                                format!("a study has no setting `{other}`"),
-                                id.span,
-                            )
-                            .label("unknown setting")
-                            .help_opt(hint),
-                        );
-                    }
-                }
+                study_setting(c, target, value, &mut study);
             }
             _ => {
                 c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a study", s.span).label("not allowed in a study").note("a study has `vary`, `sample`, an objective, constraints, `report`, and the settings `runs`, `seed`, `method`"));
@@ -1545,4 +1454,110 @@ fn design_spec(
         hi: hi_v,
         span: s.span,
     })
+}
+
+/// `vary q within [lo, hi]` or `vary q from a to b steps n`: a settable quantity and its range
+/// in the quantity's unit.
+fn study_vary(
+    c: &mut Checker,
+    target: &Expr,
+    range: &VaryRange,
+    names: &mut FlowNames,
+    feeds: &[String],
+) -> Option<StudyVar> {
+    let (q, vd, vabs) = settable(c, target, names, feeds)?;
+    let r = match range {
+        VaryRange::Within(lo, hi) => {
+            let (l, h) = (
+                c.scalar_of(lo, "the lower limit", &vd, vabs),
+                c.scalar_of(hi, "the upper limit", &vd, vabs),
+            );
+            match (l, h) {
+                (Some(l), Some(h)) if l < h => Some(VaryKind::Within { lo: l, hi: h }),
+                (Some(_), Some(_)) => {
+                    c.error(
+                        Error::new(
+                            codes::VALUE,
+                            "the limits must be increasing",
+                            lo.span.to(hi.span),
+                        )
+                        .label("empty interval"),
+                    );
+                    None
+                }
+                _ => None,
+            }
+        }
+        VaryRange::FromTo { from, to, steps } => {
+            let f = c.scalar_of(from, "the start", &vd, vabs);
+            let t = c.scalar_of(to, "the end", &vd, vabs);
+            let n = match steps {
+                Some(e) => c.count_of(e, "the number of steps", 2),
+                None => Some(7),
+            };
+            match (f, t, n) {
+                (Some(f), Some(t), Some(n)) => Some(VaryKind::Steps {
+                    from: f,
+                    to: t,
+                    steps: n,
+                }),
+                _ => None,
+            }
+        }
+    };
+    r.map(|range| StudyVar { target: q, range })
+}
+
+/// A study's settings: `runs`, `seed` and `method`.
+fn study_setting(c: &mut Checker, target: &Expr, value: &Expr, study: &mut Study) {
+    let ExprKind::Name(id) = &target.kind else {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "expected `runs`, `seed` or `method`",
+                target.span,
+            )
+            .label("cannot assign to this"),
+        );
+        return;
+    };
+    match id.name.as_str() {
+        "runs" => study.runs = c.count_of(value, "`runs`", 1),
+        "seed" => study.seed = c.count_of(value, "`seed`", 0).map(|s| s as u64),
+        "method" => {
+            let m = match &value.kind {
+                ExprKind::Name(m) => Some(m.name.clone()),
+                _ => c.string_of(value, "`method`"),
+            };
+            match m.as_deref() {
+                Some(name) if StudyMethod::from_name(name).is_some() => {
+                    study.method = StudyMethod::from_name(name)
+                }
+                Some(other) => {
+                    c.error(
+                        Error::new(
+                            codes::VALUE,
+                            format!("unknown study method `{other}`"),
+                            value.span,
+                        )
+                        .label("expected `pattern_search`, `grid` or `monte_carlo`"),
+                    );
+                }
+                None => {}
+            }
+        }
+        other => {
+            let hint = crate::base::suggest::closest(other, ["runs", "seed", "method"])
+                .map(|s| format!("did you mean `{s}`?"));
+            c.error(
+                Error::new(
+                    codes::UNKNOWN_FIELD,
+                    format!("a study has no setting `{other}`"),
+                    id.span,
+                )
+                .label("unknown setting")
+                .help_opt(hint),
+            );
+        }
+    }
 }
