@@ -6,9 +6,9 @@
 
 use super::{RobustProgram, RobustRow, RowKind, Stage, StageSet};
 use crate::base::ObjectiveKind;
+use crate::base::Span;
 use crate::conic::{Lin, RowOrigin};
 use crate::ir::{Expr, IndexExpr, Model, Problem, Relation, SetKind, VarRole};
-use crate::syntax::ast::Span;
 use std::collections::BTreeMap;
 
 /// An expression affine in the uncertain parameters, with coefficients affine in the solver

@@ -490,6 +490,10 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
         return None;
     };
     let ExprKind::Name(f) = &callee.kind else {
+        c.error(
+            Error::new(codes::TYPE, "expected `feed(...)`", callee.span)
+                .label("not the name `feed`"),
+        );
         return None;
     };
     if f.name != "feed" {
@@ -562,6 +566,14 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
     };
     let mut fractions: Vec<(ir::Id<Component>, f64)> = Vec::new();
     let ExprKind::Record(written) = &frac_e.kind else {
+        c.error(
+            Error::new(
+                codes::TYPE,
+                "write the composition out as a record, such as `{N2: 0.79, O2: 0.21}`",
+                frac_e.span,
+            )
+            .label("not a record written here"),
+        );
         return None;
     };
     let mut problems: Vec<Error> = Vec::new();
