@@ -176,7 +176,7 @@ impl Output {
     fn errors(&self, file: &Path, sources: &SourceMap, errors: &[aro::error::Error]) {
         if self.json {
             let out = serde_json::json!({ "file": file.display().to_string(), "ok": false, "errors": diagnostics::to_json(sources, errors) });
-            self.json_out(&out);
+            println!("{out:#}");
         } else {
             eprint!("{}", diagnostics::render(sources, errors, self.color));
             eprintln!(
@@ -189,17 +189,21 @@ impl Output {
 
     /// Prints a JSON document; a value that cannot be serialised is reported, never printed as
     /// empty output.
-    fn json_out<T: serde::Serialize>(&self, v: &T) -> bool {
-        match driver::to_json(v) {
-            Ok(text) => {
-                println!("{text}");
-                true
-            }
-            Err(e) => {
-                eprintln!("error: {}", e.message);
-                false
-            }
+    fn json_out<T: serde::Serialize>(&self, v: &T) -> Result<(), Box<aro::error::Error>> {
+        println!("{}", driver::to_json(v)?);
+        Ok(())
+    }
+
+    /// Reports an error that is not about a place in the sources (a file that cannot be
+    /// written, nothing to run): in words, or as JSON in the schema of `aro check --json`.
+    fn fail(&self, file: &Path, sources: &SourceMap, e: aro::error::Error, code: u8) -> ExitCode {
+        if self.json {
+            let out = serde_json::json!({ "file": file.display().to_string(), "ok": false, "errors": diagnostics::to_json(sources, &[e]) });
+            println!("{out:#}");
+        } else {
+            eprintln!("error: {}", e.message);
         }
+        ExitCode::from(code)
     }
 }
 
@@ -238,15 +242,17 @@ fn load(f: &Path, stdlib: &Path, out: &Output) -> Result<driver::Checked, ExitCo
 }
 
 /// Writes a file into `dir`, creating it; reports a failure.
-fn write_file(dir: &Path, name: &str, text: &str) -> bool {
+fn write_file(dir: &Path, name: &str, text: &str) -> Result<(), Box<aro::error::Error>> {
     let path = dir.join(name);
-    match std::fs::create_dir_all(dir).and_then(|_| std::fs::write(&path, text)) {
-        Ok(()) => true,
-        Err(e) => {
-            eprintln!("error: cannot write {}: {e}", path.display());
-            false
-        }
-    }
+    std::fs::create_dir_all(dir)
+        .and_then(|_| std::fs::write(&path, text))
+        .map_err(|e| {
+            Box::new(aro::error::Error::new(
+                aro::error::codes::OUTPUT,
+                format!("cannot write {}: {e}", path.display()),
+                Default::default(),
+            ))
+        })
 }
 
 /// Stack for the thread that parses and checks: the passes recurse over the syntax tree, whose
@@ -292,7 +298,17 @@ fn run(cli: Cli) -> ExitCode {
                 Err(code) => return code,
             };
             match emit {
-                Emit::Ir => println!("{}", ir::dump(&checked.model)),
+                Emit::Ir => match ir::dump(&checked.model) {
+                    Ok(dump) => println!("{dump}"),
+                    Err(e) => {
+                        let e = aro::error::Error::new(
+                            aro::error::codes::OUTPUT,
+                            format!("cannot write the model as JSON: {e}"),
+                            Default::default(),
+                        );
+                        return text.fail(&file, &checked.sources, e, 2);
+                    }
+                },
                 Emit::Conic => match driver::conic_dump(&checked.model, settings.formulation) {
                     Ok(dump) => print!("{dump}"),
                     Err(e) => {
@@ -344,13 +360,19 @@ fn run(cli: Cli) -> ExitCode {
             match load(&file, &stdlib, o) {
                 Ok(c) => {
                     if c.model.simulations.is_empty() {
-                        eprintln!("error: the model declares no simulation");
-                        return ExitCode::from(1);
+                        let e = aro::error::Error::new(
+                            aro::error::codes::STRUCTURE,
+                            "the model declares no simulation",
+                            Default::default(),
+                        );
+                        return o.fail(&file, &c.sources, e, 1);
                     }
                     match simulations(&file, &c, out.as_deref(), o) {
                         Ok(all) => {
-                            if json && !o.json_out(&all) {
-                                return ExitCode::from(2);
+                            if json {
+                                if let Err(e) = o.json_out(&all) {
+                                    return o.fail(&file, &c.sources, *e, 2);
+                                }
                             }
                             ExitCode::SUCCESS
                         }
@@ -388,8 +410,8 @@ fn run(cli: Cli) -> ExitCode {
             if json {
                 let mut v = driver::summary(&c.model);
                 v["results"] = serde_json::Value::Array(results);
-                if !o.json_out(&v) {
-                    return ExitCode::from(2);
+                if let Err(e) = o.json_out(&v) {
+                    return o.fail(&file, &c.sources, *e, 2);
                 }
             }
             ExitCode::SUCCESS
@@ -408,8 +430,8 @@ fn check_cmd(files: &[PathBuf], stdlib: &Path, o: &Output) -> ExitCode {
                 let n = c.file_count();
                 if o.json {
                     let out = serde_json::json!({ "file": f.display().to_string(), "ok": true, "files": n, "errors": [], "summary": driver::summary(&c.model) });
-                    if !o.json_out(&out) {
-                        worst = ExitCode::from(2);
+                    if let Err(e) = o.json_out(&out) {
+                        worst = o.fail(f, &c.sources, *e, 2);
                     }
                 } else {
                     println!(
@@ -462,13 +484,15 @@ fn print_certification(c: &Option<driver::solve::Certification>) {
     }
 }
 
-/// Prints the errors of a solve in words (culprits indented under the first).
-fn print_solve_errors(errors: &[aro::error::Error], culprits: &[(String, f64)]) {
+/// Prints the errors of a solve in words (culprits under an infeasibility). A violated
+/// certificate is already said by its `FAILED` line.
+fn print_solve_errors(
+    errors: &[aro::error::Error],
+    culprits: &[(String, f64)],
+    certification: &Option<driver::solve::Certification>,
+) {
     for e in errors {
-        if e.code == aro::error::codes::CERTIFICATE
-            && !e.message.starts_with("certification failed")
-        {
-            // Already said by the FAILED line of the certificate.
+        if e.code == aro::error::codes::CERTIFICATE && certification.is_some() {
             continue;
         }
         eprintln!("error: {}", e.message);
@@ -480,6 +504,61 @@ fn print_solve_errors(errors: &[aro::error::Error], culprits: &[(String, f64)]) 
     }
 }
 
+/// Prints one finished solve in words.
+fn print_solved(s: &driver::solve::Solved<'_>) {
+    use driver::solve::Solved;
+    match s {
+        Solved::Problem(ps) => {
+            if let Some(sol) = &ps.solution {
+                println!("problem {}: objective {}", ps.name, sol.objective);
+                print_size("solve", &ps.report);
+                println!("  total {:.3} s", ps.total_seconds);
+                for (n, v) in &sol.here_and_now {
+                    println!("  {n} = {v:?}");
+                }
+            }
+            print_certification(&ps.certification);
+            print_solve_errors(&ps.errors, &ps.culprits, &ps.certification);
+        }
+        Solved::Controller(cs) => {
+            if let Some(laws) = &cs.laws {
+                println!(
+                    "controller {}: M = {}, P = {}, objective {}",
+                    cs.name, laws.control_horizon, laws.prediction_horizon, cs.report.objective
+                );
+                print_size("solve", &cs.report);
+                if let Some(t) = &cs.report.tie_break {
+                    print_size("tie-break", t);
+                    if cs.tie_break_failed {
+                        eprintln!("warning: controller {}: the tie-break solve failed; the laws keep the first solve's slopes", cs.name);
+                    }
+                }
+                println!("  total {:.3} s", cs.total_seconds);
+            }
+            print_certification(&cs.certification);
+            print_solve_errors(&cs.errors, &cs.culprits, &cs.certification);
+        }
+    }
+}
+
+/// The file a finished solve writes into `--out`: laws of a controller, the solution of a
+/// problem.
+fn solved_artefact(
+    s: &driver::solve::Solved<'_>,
+) -> Option<Result<(String, String), Box<aro::error::Error>>> {
+    use driver::solve::Solved;
+    match s {
+        Solved::Problem(ps) => ps
+            .solution
+            .as_ref()
+            .map(|sol| driver::to_json(sol).map(|t| (format!("{}.solution.json", ps.name), t))),
+        Solved::Controller(cs) => cs
+            .laws
+            .as_ref()
+            .map(|laws| driver::to_json(laws).map(|t| (format!("{}.laws.json", cs.name), t))),
+    }
+}
+
 fn solve_cmd(
     file: &Path,
     c: &driver::Checked,
@@ -488,104 +567,39 @@ fn solve_cmd(
     o: &Output,
     certify: bool,
 ) -> ExitCode {
-    use driver::solve;
-    let m = &c.model;
-    let ctls = match solve::controllers(m, settings) {
-        Ok(c) => c,
+    // The first failure to write a file; nothing more is written after it.
+    let mut write_error: Option<Box<aro::error::Error>> = None;
+    let mut each = |s: driver::solve::Solved<'_>| {
+        if !o.json {
+            print_solved(&s);
+        }
+        let (Some(dir), None) = (out, &write_error) else {
+            return;
+        };
+        match solved_artefact(&s) {
+            Some(Ok((name, text))) => match write_file(dir, &name, &text) {
+                Ok(()) if !o.json => {
+                    if let driver::solve::Solved::Controller(_) = s {
+                        println!("  laws written to {}", dir.join(&name).display());
+                    }
+                }
+                Ok(()) => {}
+                Err(e) => write_error = Some(e),
+            },
+            Some(Err(e)) => write_error = Some(e),
+            None => {}
+        }
+    };
+    let outcome = match driver::solve::solve(&c.model, settings, certify, &mut each) {
+        Ok(outcome) => outcome,
+        Err(e) if e.span == Default::default() => return o.fail(file, &c.sources, *e, 1),
         Err(e) => {
             o.errors(file, &c.sources, &[*e]);
             return ExitCode::from(1);
         }
     };
-    if ctls.is_empty() && m.problems.is_empty() {
-        let e = aro::error::Error::new(
-            aro::error::codes::STRUCTURE,
-            "the model declares no aro-MPC controller or robust problem to solve",
-            Default::default(),
-        );
-        if o.json {
-            o.errors(file, &c.sources, &[e]);
-        } else {
-            eprintln!("error: {}", e.message);
-        }
-        return ExitCode::from(1);
-    }
-    let mut outcome = solve::SolveOutcome {
-        controllers: vec![],
-        problems: vec![],
-    };
-    for p in &m.problems {
-        let ps = match solve::solve_problem(m, p, settings, certify) {
-            Ok(ps) => ps,
-            Err(e) => {
-                o.errors(file, &c.sources, &[*e]);
-                return ExitCode::from(1);
-            }
-        };
-        if let (Some(sol), false) = (&ps.solution, o.json) {
-            println!("problem {}: objective {}", p.name, sol.objective);
-            print_size("solve", &ps.report);
-            println!("  total {:.3} s", ps.total_seconds);
-            for (n, v) in &sol.here_and_now {
-                println!("  {n} = {v:?}");
-            }
-        }
-        print_certification(&ps.certification);
-        if !o.json {
-            print_solve_errors(&ps.errors, &ps.culprits);
-        }
-        if let (Some(dir), Some(sol)) = (out, &ps.solution) {
-            match driver::to_json(sol) {
-                Ok(text) => {
-                    if !write_file(dir, &format!("{}.solution.json", p.name), &text) {
-                        return ExitCode::from(2);
-                    }
-                }
-                Err(e) => {
-                    eprintln!("error: {}", e.message);
-                    return ExitCode::from(2);
-                }
-            }
-        }
-        outcome.problems.push(ps);
-    }
-    for (a, span) in &ctls {
-        let cs = solve::solve_controller(a, *span, settings, certify);
-        if let (Some(laws), false) = (&cs.laws, o.json) {
-            println!(
-                "controller {}: M = {}, P = {}, objective {}",
-                a.name, laws.control_horizon, laws.prediction_horizon, cs.report.objective
-            );
-            print_size("solve", &cs.report);
-            if let Some(t) = &cs.report.tie_break {
-                print_size("tie-break", t);
-                if cs.tie_break_failed {
-                    eprintln!("warning: controller {}: the tie-break solve failed; the laws keep the first solve's slopes", a.name);
-                }
-            }
-            println!("  total {:.3} s", cs.total_seconds);
-        }
-        print_certification(&cs.certification);
-        if !o.json {
-            print_solve_errors(&cs.errors, &cs.culprits);
-        }
-        if let (Some(dir), Some(laws)) = (out, &cs.laws) {
-            let path = dir.join(format!("{}.laws.json", a.name));
-            let ok = match driver::to_json(laws) {
-                Ok(text) => write_file(dir, &format!("{}.laws.json", a.name), &text),
-                Err(e) => {
-                    eprintln!("error: {}", e.message);
-                    false
-                }
-            };
-            if !ok {
-                return ExitCode::from(2);
-            }
-            if !o.json {
-                println!("  laws written to {}", path.display());
-            }
-        }
-        outcome.controllers.push(cs);
+    if let Some(e) = write_error {
+        return o.fail(file, &c.sources, *e, 2);
     }
     let errors = outcome.errors();
     if o.json {
@@ -596,8 +610,8 @@ fn solve_cmd(
             "controllers": outcome.controllers,
             "problems": outcome.problems,
         });
-        if !o.json_out(&v) {
-            return ExitCode::from(2);
+        if let Err(e) = o.json_out(&v) {
+            return o.fail(file, &c.sources, *e, 2);
         }
     }
     if errors.is_empty() {
@@ -628,18 +642,11 @@ fn simulations(
         );
         bar.set_prefix(sim.name.clone());
         let progress = || bar.inc(1);
-        let result = driver::simulate(m, sim, &progress);
+        let result = driver::simulate(m, sim, &progress, out.is_some());
         bar.finish_and_clear();
         let result = match result {
             Ok(r) => r,
-            Err(e) => {
-                if o.json {
-                    o.errors(file, &c.sources, &[*e]);
-                } else {
-                    eprintln!("error: {}", e.message);
-                }
-                return Err(ExitCode::from(1));
-            }
+            Err(e) => return Err(o.fail(file, &c.sources, *e, 1)),
         };
         if !o.json {
             println!(
@@ -649,8 +656,8 @@ fn simulations(
         }
         if let Some(dir) = out {
             for a in &result.artefacts {
-                if !write_file(dir, &a.name, &a.text) {
-                    return Err(ExitCode::from(2));
+                if let Err(e) = write_file(dir, &a.name, &a.text) {
+                    return Err(o.fail(file, &c.sources, *e, 2));
                 }
                 if a.name.ends_with(".svg") && !o.json {
                     println!("wrote {}", dir.join(&a.name).display());

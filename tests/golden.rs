@@ -102,7 +102,7 @@ fn lowered_ir_matches_goldens() {
         }
         if let Some(msg) = compare(
             &f.with_extension("ir"),
-            &format!("{}\n", aro::ir::dump(&model)),
+            &format!("{}\n", aro::ir::dump(&model).expect("serialises")),
         ) {
             failures.push(msg);
         }
@@ -166,8 +166,8 @@ fn shipped_models_and_stdlib_check_clean() {
 #[test]
 fn dumps_are_deterministic() {
     for f in common::aro_files("models") {
-        let a = aro::ir::dump(&common::check_file(&f).0);
-        let b = aro::ir::dump(&common::check_file(&f).0);
+        let a = aro::ir::dump(&common::check_file(&f).0).expect("serialises");
+        let b = aro::ir::dump(&common::check_file(&f).0).expect("serialises");
         assert_eq!(a, b, "{} dumps differently on a second run", f.display());
     }
 }

@@ -120,7 +120,7 @@ fn exercise(path: &Path, text: &str) {
     let rendered = aro::diagnostics::render(&sources, &errors, false);
     let _ = aro::diagnostics::to_json(&sources, &errors);
     if errors.is_empty() {
-        let _ = aro::ir::dump(&model);
+        let _ = aro::ir::dump(&model).expect("serialises");
     } else {
         assert!(!rendered.is_empty(), "errors but nothing rendered");
     }

@@ -1697,7 +1697,14 @@ pub fn sym_binary(op: BinOp, a: Sym, b: Sym) -> Result<Sym, OpError> {
         BinOp::Mul => ir::Expr::Mul { lhs: l, rhs: r },
         BinOp::ElemMul => ir::Expr::ElemMul { lhs: l, rhs: r },
         BinOp::ElemDiv => ir::Expr::ElemDiv { lhs: l, rhs: r },
-        _ => ir::Expr::Div { lhs: l, rhs: r },
+        BinOp::Div => ir::Expr::Div { lhs: l, rhs: r },
+        BinOp::Pow => {
+            return Err(OpError::new(
+                codes::EXPONENT,
+                "an exponent must be a constant",
+                "this power cannot be formed",
+            ))
+        }
     };
     Ok(Sym { e, ty })
 }

@@ -75,7 +75,7 @@ fn assemble(p: &ConicProgram) -> Assembled {
         // SOC rows: s = -e(x)... written as s = b - A x with A = -a, b = c.
         let (sign, rhs) = match kind {
             ConeKind::Soc => (-1.0, e.constant),
-            _ => (1.0, -e.constant),
+            ConeKind::Zero | ConeKind::Nonneg => (1.0, -e.constant),
         };
         b[i] = rhs;
         for (c, v) in &e.terms {

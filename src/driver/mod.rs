@@ -91,9 +91,11 @@ impl FileSystem for RealFs {
 /// The canonical text of the conic program of every aro-MPC controller and robust problem.
 pub fn conic_dump(model: &ir::Model, form: Formulation) -> Result<String, Box<Error>> {
     let mut out = String::new();
-    let controllers = crate::control::aro_controllers(model, form)
-        .map_err(|e| Box::new(Error::new(codes::STRUCTURE, e, Default::default())))?;
-    for a in controllers {
+    let settings = Settings {
+        formulation: form,
+        ..Settings::default()
+    };
+    for (a, _) in solve::controllers(model, &settings)? {
         out.push_str(&format!("# controller {}\n", a.name));
         out.push_str(&a.program.lower(Dualisation::Compact).dump());
     }
@@ -137,11 +139,13 @@ pub struct SimulationResult {
     pub artefacts: Vec<Artefact>,
 }
 
-/// Runs one simulation and renders its tables and figures. `progress` is called after each run.
+/// Runs one simulation and gives its table; with `render`, also the files of its tables,
+/// trajectories and figures. `progress` is called after each run.
 pub fn simulate(
     model: &ir::Model,
     sim: &ir::Simulation,
     progress: &(dyn Fn() + Sync),
+    render: bool,
 ) -> Result<SimulationResult, Box<Error>> {
     use crate::control::{figures, simulate};
     let fail = |e: String| {
@@ -155,6 +159,15 @@ pub fn simulate(
     let outcome = simulate::simulate(model, sim, progress).map_err(fail)?;
     let markdown = simulate::markdown(&outcome.rows);
     let rows = serde_json::to_value(&outcome.rows).map_err(|e| fail(e.to_string()))?;
+    if !render {
+        return Ok(SimulationResult {
+            name: sim.name.clone(),
+            steps: sim.steps,
+            rows,
+            markdown,
+            artefacts: vec![],
+        });
+    }
     let mut artefacts = vec![
         Artefact {
             name: format!("{}.json", sim.name),

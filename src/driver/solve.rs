@@ -309,20 +309,42 @@ pub fn controllers(
         .collect()
 }
 
-/// Solves everything robust in a model. `Err` when a problem cannot be lowered.
-pub fn solve_all(
+/// One finished solve, as [`solve`] reports it.
+pub enum Solved<'a> {
+    Problem(&'a ProblemSolve),
+    Controller(&'a ControllerSolve),
+}
+
+/// Solves every general robust problem, then every aro-MPC controller, in declaration order,
+/// calling `each` as each one finishes. `Err` when the model has nothing robust to solve, when a
+/// problem cannot be lowered, or when a controller lacks its set; a solve without a solution is
+/// a result with its errors, not an `Err`.
+pub fn solve(
     model: &ir::Model,
     settings: &Settings,
     certify: bool,
+    each: &mut dyn FnMut(Solved<'_>),
 ) -> Result<SolveOutcome, Box<Error>> {
+    let ctls = controllers(model, settings)?;
+    if ctls.is_empty() && model.problems.is_empty() {
+        return Err(Box::new(Error::new(
+            codes::STRUCTURE,
+            "the model declares no aro-MPC controller or robust problem to solve",
+            Default::default(),
+        )));
+    }
     let mut problems = Vec::new();
     for p in &model.problems {
-        problems.push(solve_problem(model, p, settings, certify)?);
+        let ps = solve_problem(model, p, settings, certify)?;
+        each(Solved::Problem(&ps));
+        problems.push(ps);
     }
-    let controllers = controllers(model, settings)?
-        .iter()
-        .map(|(a, span)| solve_controller(a, *span, settings, certify))
-        .collect();
+    let mut controllers = Vec::new();
+    for (a, span) in &ctls {
+        let cs = solve_controller(a, *span, settings, certify);
+        each(Solved::Controller(&cs));
+        controllers.push(cs);
+    }
     Ok(SolveOutcome {
         controllers,
         problems,

@@ -24,7 +24,9 @@ pub struct Id<T> {
 }
 
 impl<T> Id<T> {
-    pub fn new(index: usize, name: impl Into<String>) -> Id<T> {
+    /// Ids are made by the checker (and [`Model::find`]), so that every id of a checked model
+    /// indexes its list.
+    pub(crate) fn new(index: usize, name: impl Into<String>) -> Id<T> {
         Id {
             index,
             name: name.into(),
@@ -1080,11 +1082,11 @@ impl Flowsheet {
 
 /// The canonical text form of a model: indented JSON with arrays of scalars on one line,
 /// deterministic for a given input.
-pub fn dump(m: &Model) -> String {
-    let v = serde_json::to_value(m).unwrap_or(serde_json::Value::Null);
+pub fn dump(m: &Model) -> Result<String, serde_json::Error> {
+    let v = serde_json::to_value(m)?;
     let mut out = String::new();
     write_json(&v, 0, &mut out);
-    out
+    Ok(out)
 }
 
 fn write_json(v: &serde_json::Value, indent: usize, out: &mut String) {

@@ -201,13 +201,16 @@ struct Lowerer<'a> {
 /// A decision rule's intercept column and its slope columns by (stage, coordinate).
 type RuleCols = (usize, Vec<((usize, usize), usize)>);
 
-fn ix(index: &IndexExpr, env: &BTreeMap<usize, i64>) -> i64 {
-    index.constant
-        + index
-            .terms
-            .iter()
-            .map(|(b, c)| c * env.get(b).copied().unwrap_or(0))
-            .sum::<i64>()
+/// An index at the loop binders' values; a binder outside its loop is an error.
+fn ix(index: &IndexExpr, env: &BTreeMap<usize, i64>) -> Result<i64, String> {
+    let mut v = index.constant;
+    for (b, c) in &index.terms {
+        let x = env
+            .get(b)
+            .ok_or_else(|| format!("loop index ${b} is used outside its loop"))?;
+        v += c * x;
+    }
+    Ok(v)
 }
 
 impl Lowerer<'_> {
@@ -281,7 +284,7 @@ impl Lowerer<'_> {
                 }
             }
             E::Elem { var, index } => {
-                let i = ix(index, env);
+                let i = ix(index, env)?;
                 if i < 1 {
                     return Err(format!(
                         "index {i} is out of range of `{}`",
@@ -291,14 +294,18 @@ impl Lowerer<'_> {
                 Val::scalar(self.element(*var, (i - 1) as usize, self.stage_dim_of(*var))?)
             }
             E::ConstElem { values, index } => {
-                let i = ix(index, env);
-                let v = values
-                    .get((i - 1).max(0) as usize)
+                let i = ix(index, env)?;
+                let v = usize::try_from(i - 1)
+                    .ok()
+                    .and_then(|k| values.get(k))
                     .ok_or_else(|| format!("index {i} is out of range 1..{}", values.len()))?;
                 Val::scalar(Aff::constant(*v))
             }
             E::Binder { binder } => {
-                Val::scalar(Aff::constant(env.get(binder).copied().unwrap_or(0) as f64))
+                let x = env
+                    .get(binder)
+                    .ok_or_else(|| format!("loop index ${binder} is used outside its loop"))?;
+                Val::scalar(Aff::constant(*x as f64))
             }
             E::Neg { arg } => {
                 let v = self.eval(arg, env)?;
@@ -584,9 +591,20 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                         let dvar = p.vars.get(dv).ok_or_else(|| {
                             err(format!("unknown parameter `{}`", sl.var), v.span)
                         })?;
-                        let (lo, hi) = (ix(&sl.lo, &env), ix(&sl.hi, &env));
+                        let (lo, hi) = (
+                            ix(&sl.lo, &env).map_err(|m| err(m, v.span))?,
+                            ix(&sl.hi, &env).map_err(|m| err(m, v.span))?,
+                        );
                         for k in lo..=hi {
-                            let coord = lw.unc[&dv][(k - 1) as usize];
+                            let coord = usize::try_from(k - 1)
+                                .ok()
+                                .and_then(|i| lw.unc.get(&dv)?.get(i).copied())
+                                .ok_or_else(|| {
+                                    err(
+                                        format!("`{}[{k}]` is outside the parameter", sl.var),
+                                        v.span,
+                                    )
+                                })?;
                             let col = prog.add_var(format!(
                                 "{}[{}] slope on {}[{k}]",
                                 v.name,
