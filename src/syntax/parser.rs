@@ -954,4 +954,23 @@ mod tests {
         }
         assert_eq!(DeclKind::from_word("studies"), None);
     }
+
+    #[test]
+    fn every_item_keyword_of_the_grammar_has_a_declaration_kind() {
+        let grammar = include_str!("../../grammar/aro.pest");
+        let start = grammar.find("\nitem_kind").expect("an item_kind rule");
+        let rule = grammar[start..].split('}').next().unwrap_or_default();
+        let words: Vec<&str> = rule
+            .split(|c: char| !(c.is_alphanumeric() || c == '_'))
+            .filter_map(|w| w.strip_prefix("kw_"))
+            .collect();
+        assert_eq!(
+            words.len(),
+            DeclKind::ALL.len(),
+            "item kinds in the grammar: {words:?}"
+        );
+        for w in words {
+            assert!(DeclKind::from_word(w).is_some(), "`{w}` has no DeclKind");
+        }
+    }
 }
