@@ -359,83 +359,7 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
     let DeclBody::Block(stmts) = &d.body else {
         return None;
     };
-    // (kind, signal, absolute, value expression)
-    let mut decls: Vec<(DeclareKind, Signal, bool, Option<&Expr>)> = Vec::new();
-    for s in stmts {
-        if let StmtKind::Declare {
-            kind,
-            kind_span,
-            items,
-        } = &s.kind
-        {
-            if !matches!(
-                kind,
-                DeclareKind::State
-                    | DeclareKind::Input
-                    | DeclareKind::Disturbance
-                    | DeclareKind::Param
-            ) {
-                c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a plant", kind.word()), *kind_span).label("not allowed in a plant").note("a plant declares `state`, `input`, `disturbance` and `param` scalars, `der(x) = ...` for each state, and bounds"));
-                continue;
-            }
-            for it in items {
-                let (sig, abs) = signal(c, it, *kind);
-                if sig.size != 1 {
-                    c.error(
-                        Error::new(
-                            codes::SHAPE,
-                            "the signals of an ODE plant are scalars",
-                            it.span,
-                        )
-                        .label(format!("{} elements", sig.size))
-                        .help("declare one scalar per signal"),
-                    );
-                }
-                if let Some(prev) = decls.iter().find(|x| x.1.name == sig.name) {
-                    c.error(
-                        Error::new(
-                            codes::DUPLICATE,
-                            format!("`{}` is declared twice", sig.name),
-                            sig.span,
-                        )
-                        .label("declared again")
-                        .secondary(prev.1.span, "first declared here"),
-                    );
-                    continue;
-                }
-                if matches!(kind, DeclareKind::State | DeclareKind::Param) && it.value.is_none() {
-                    c.error(
-                        Error::new(
-                            codes::MISSING_ARG,
-                            format!("the {} `{}` needs a value", kind.word(), sig.name),
-                            it.span,
-                        )
-                        .label(format!(
-                            "write `{} {} = ...`",
-                            kind.word(),
-                            sig.name
-                        )),
-                    );
-                }
-                if matches!(kind, DeclareKind::Input | DeclareKind::Disturbance) {
-                    if let Some(v) = &it.value {
-                        c.error(
-                            Error::new(
-                                codes::STRUCTURE,
-                                format!(
-                                    "an {} has no value; the controller or the scenario sets it",
-                                    kind.word()
-                                ),
-                                v.span,
-                            )
-                            .label("not allowed here"),
-                        );
-                    }
-                }
-                decls.push((*kind, sig, abs, it.value.as_ref()));
-            }
-        }
-    }
+    let decls = plant_declarations(c, stmts);
     let order = [
         DeclareKind::State,
         DeclareKind::Input,
@@ -658,4 +582,92 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         }),
         span: d.name.span,
     })
+}
+
+/// A plant's declared signal: its kind, the signal, whether it is an absolute temperature, and
+/// its value as written.
+type PlantDecl<'s> = (DeclareKind, Signal, bool, Option<&'s Expr>);
+
+/// The `state`, `input`, `disturbance` and `param` scalars of an ODE plant, in source order.
+fn plant_declarations<'s>(
+    c: &mut Checker,
+    stmts: &'s [crate::syntax::ast::Stmt],
+) -> Vec<PlantDecl<'s>> {
+    let mut decls: Vec<PlantDecl<'s>> = Vec::new();
+    for s in stmts {
+        if let StmtKind::Declare {
+            kind,
+            kind_span,
+            items,
+        } = &s.kind
+        {
+            if !matches!(
+                kind,
+                DeclareKind::State
+                    | DeclareKind::Input
+                    | DeclareKind::Disturbance
+                    | DeclareKind::Param
+            ) {
+                c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a plant", kind.word()), *kind_span).label("not allowed in a plant").note("a plant declares `state`, `input`, `disturbance` and `param` scalars, `der(x) = ...` for each state, and bounds"));
+                continue;
+            }
+            for it in items {
+                let (sig, abs) = signal(c, it, *kind);
+                if sig.size != 1 {
+                    c.error(
+                        Error::new(
+                            codes::SHAPE,
+                            "the signals of an ODE plant are scalars",
+                            it.span,
+                        )
+                        .label(format!("{} elements", sig.size))
+                        .help("declare one scalar per signal"),
+                    );
+                }
+                if let Some(prev) = decls.iter().find(|x| x.1.name == sig.name) {
+                    c.error(
+                        Error::new(
+                            codes::DUPLICATE,
+                            format!("`{}` is declared twice", sig.name),
+                            sig.span,
+                        )
+                        .label("declared again")
+                        .secondary(prev.1.span, "first declared here"),
+                    );
+                    continue;
+                }
+                if matches!(kind, DeclareKind::State | DeclareKind::Param) && it.value.is_none() {
+                    c.error(
+                        Error::new(
+                            codes::MISSING_ARG,
+                            format!("the {} `{}` needs a value", kind.word(), sig.name),
+                            it.span,
+                        )
+                        .label(format!(
+                            "write `{} {} = ...`",
+                            kind.word(),
+                            sig.name
+                        )),
+                    );
+                }
+                if matches!(kind, DeclareKind::Input | DeclareKind::Disturbance) {
+                    if let Some(v) = &it.value {
+                        c.error(
+                            Error::new(
+                                codes::STRUCTURE,
+                                format!(
+                                    "an {} has no value; the controller or the scenario sets it",
+                                    kind.word()
+                                ),
+                                v.span,
+                            )
+                            .label("not allowed here"),
+                        );
+                    }
+                }
+                decls.push((*kind, sig, abs, it.value.as_ref()));
+            }
+        }
+    }
+    decls
 }
