@@ -6,7 +6,7 @@ use crate::check::value::Value;
 use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
 use crate::ir::{BoundedFactor, Matrix, SetKind, UncertaintySet};
-use crate::syntax::ast::{Decl, DeclBody, DeclKind, Expr, ExprKind};
+use crate::syntax::ast::{Decl, DeclBody, DeclKind, Expr, ExprKind, Ident, Span};
 use crate::units::Dim;
 
 pub(crate) const SET_CONSTRUCTORS: &[&str] = &[
@@ -123,269 +123,12 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
         }
     };
     match f.name.as_str() {
-        "box" => {
-            let b = c.bind(f, args, BOX, span)?;
-            let size = match b.get("size") {
-                Some(s) => Some(c.count_of(s, "`size`", 1)?),
-                None => None,
-            };
-            let (lower, upper, qdim) = match (b.get("interval"), b.get("lower"), b.get("upper")) {
-                (Some(iv), None, None) => {
-                    let (_, lo, hi, qd) = interval_of(c, iv, "`interval`", size, None)?;
-                    (lo, hi, qd)
-                }
-                (None, Some(lo), Some(hi)) => {
-                    let ln = c.num(lo)?;
-                    let qd = ln.dim;
-                    let lv = c.vector_from(ln, lo.span, "`lower`", size, &qd, false, None)?;
-                    let len = size.unwrap_or(lv.len());
-                    let hv = c.vector_of(
-                        hi,
-                        "`upper`",
-                        Some(len),
-                        &qd,
-                        false,
-                        Some(&ShapeReason {
-                            text: format!("to match `lower`'s {len}"),
-                            span: Some(lo.span),
-                        }),
-                    )?;
-                    let lv = if lv.len() == 1 && len > 1 {
-                        vec![lv[0]; len]
-                    } else {
-                        lv
-                    };
-                    (lv, hv, qd)
-                }
-                _ => {
-                    c.error(
-                        Error::new(
-                            codes::MISSING_ARG,
-                            "`box` needs `lower` and `upper`, or an `interval`",
-                            span,
-                        )
-                        .label("give the bounds one way"),
-                    );
-                    return None;
-                }
-            };
-            if let Some(i) = (0..lower.len()).find(|&i| lower[i] > upper[i]) {
-                c.error(
-                    Error::new(codes::VALUE, "the box is empty", span).label(format!(
-                        "element {} has lower bound {} above upper bound {}",
-                        i + 1,
-                        lower[i],
-                        upper[i]
-                    )),
-                );
-                return None;
-            }
-            let n = lower.len();
-            Some((SetKind::Box { lower, upper }, n, qdim))
-        }
-        "budget" => {
-            let b = c.bind(f, args, BUDGET, span)?;
-            let re = b.get("radius")?;
-            let rn = c.num(re)?;
-            let qdim = rn.dim;
-            let radius = c.scalar_of(re, "`radius`", &qdim, false)?;
-            if radius < 0.0 {
-                c.error(
-                    Error::new(
-                        codes::VALUE,
-                        "a budget radius must not be negative",
-                        b.get("radius")?.span,
-                    )
-                    .label(format!("{radius}")),
-                );
-                return None;
-            }
-            let center = match (b.get("center"), b.get("size")) {
-                (Some(ce), size) => {
-                    let size = match size {
-                        Some(s) => Some(c.count_of(s, "`size`", 1)?),
-                        None => None,
-                    };
-                    c.vector_of(ce, "`center`", size, &qdim, false, None)?
-                }
-                (None, Some(s)) => vec![0.0; c.count_of(s, "`size`", 1)?],
-                (None, None) => {
-                    c.error(
-                        Error::new(
-                            codes::MISSING_ARG,
-                            "`budget` needs a `center` or a `size`",
-                            span,
-                        )
-                        .label("dimension unknown"),
-                    );
-                    return None;
-                }
-            };
-            let n = center.len();
-            Some((SetKind::Budget { center, radius }, n, qdim))
-        }
-        "ellipsoid" => {
-            let b = c.bind(f, args, ELLIPSOID, span)?;
-            let shape_e = b.get("shape")?;
-            let shape = c.num(shape_e)?;
-            if shape.m.rows != shape.m.cols {
-                c.error(
-                    Error::new(
-                        codes::SHAPE,
-                        format!(
-                            "an ellipsoid's `shape` must be square, found {} x {}",
-                            shape.m.rows, shape.m.cols
-                        ),
-                        shape_e.span,
-                    )
-                    .label(format!("{} x {}", shape.m.rows, shape.m.cols)),
-                );
-                return None;
-            }
-            let qdim = shape.dim;
-            let n = shape.m.rows;
-            let center = match b.get("center") {
-                Some(ce) => c.vector_of(
-                    ce,
-                    "`center`",
-                    Some(n),
-                    &qdim,
-                    false,
-                    Some(&ShapeReason {
-                        text: format!("for a {n} x {n} shape"),
-                        span: Some(shape_e.span),
-                    }),
-                )?,
-                None => vec![0.0; n],
-            };
-            let radius = match b.get("radius") {
-                Some(r) => c.scalar_of(r, "`radius`", &Dim::NONE, false)?,
-                None => 1.0,
-            };
-            if radius < 0.0 {
-                c.error(
-                    Error::new(
-                        codes::VALUE,
-                        "an ellipsoid radius must not be negative",
-                        b.get("radius")?.span,
-                    )
-                    .label(format!("{radius}")),
-                );
-                return None;
-            }
-            Some((
-                SetKind::Ellipsoid {
-                    center,
-                    shape: shape.m,
-                    radius,
-                },
-                n,
-                qdim,
-            ))
-        }
-        "polyhedron" => {
-            let b = c.bind(f, args, POLYHEDRON, span)?;
-            let ge = b.get("G")?;
-            let g = c.num(ge)?;
-            let rows = g.m.rows;
-            let he = b.get("h")?;
-            let hn = c.num(he)?;
-            let hdim = hn.dim;
-            let h = c.vector_from(
-                hn,
-                he.span,
-                "`h`",
-                Some(rows),
-                &hdim,
-                false,
-                Some(&ShapeReason {
-                    text: format!("for the {rows} rows of `G`"),
-                    span: Some(ge.span),
-                }),
-            )?;
-            let n = g.m.cols;
-            // G xi <= h: the parameters are in h's dimension over G's.
-            Some((SetKind::Polyhedron { g: g.m, h }, n, hdim.div(&g.dim)))
-        }
+        "box" => box_set(c, f, args, span),
+        "budget" => budget(c, f, args, span),
+        "ellipsoid" => ellipsoid(c, f, args, span),
+        "polyhedron" => polyhedron(c, f, args, span),
         "bounded_factor" => bounded_factor(c, f, args, span),
-        _ => {
-            // intersect(a, b, ...)
-            if let Some(a) = args.iter().find(|a| a.name.is_some()) {
-                c.error(
-                    Error::new(
-                        codes::UNKNOWN_ARG,
-                        "`intersect` takes sets as positional arguments",
-                        a.span,
-                    )
-                    .label("unexpected name"),
-                );
-                return None;
-            }
-            if args.len() < 2 {
-                c.error(
-                    Error::new(
-                        codes::MISSING_ARG,
-                        "`intersect` needs at least two sets",
-                        span,
-                    )
-                    .label(format!("{} given", args.len())),
-                );
-                return None;
-            }
-            let mut parts = Vec::new();
-            let mut dim: Option<(usize, crate::syntax::ast::Span, Dim)> = None;
-            for a in args {
-                let crate::syntax::ast::ArgValue::Expr(ae) = &a.value else {
-                    c.error(
-                        Error::new(codes::TYPE, "expected a set", a.span).label("a binder here"),
-                    );
-                    return None;
-                };
-                let (s, n, qd) = set_expr(c, ae)?;
-                if matches!(s, SetKind::BoundedFactor(_)) {
-                    c.error(Error::new(codes::UNSUPPORTED, "a bounded-factor set cannot be intersected", ae.span).label("bounded-factor set").help("a bounded-factor set already intersects a box, a budget and the parameter bounds"));
-                    return None;
-                }
-                if let Some((d0, s0, q0)) = dim {
-                    if d0 != n {
-                        c.error(
-                            Error::new(
-                                codes::SHAPE,
-                                format!(
-                                    "cannot intersect a set over {d0} parameters with one over {n}"
-                                ),
-                                ae.span,
-                            )
-                            .label(format!("over {n}"))
-                            .secondary(s0, format!("over {d0}")),
-                        );
-                        return None;
-                    }
-                    if q0 != qd {
-                        c.error(
-                            Error::new(
-                                codes::DIMENSION,
-                                format!(
-                                    "cannot intersect a set of quantities in {q0} with one in {qd}"
-                                ),
-                                ae.span,
-                            )
-                            .label(format!("in {qd}"))
-                            .secondary(s0, format!("in {q0}")),
-                        );
-                        return None;
-                    }
-                } else {
-                    dim = Some((n, ae.span, qd));
-                }
-                match s {
-                    SetKind::Intersection { parts: p } => parts.extend(p),
-                    s => parts.push(s),
-                }
-            }
-            let (n, _, qd) = dim?;
-            Some((SetKind::Intersection { parts }, n, qd))
-        }
+        _ => intersection(c, args, span),
     }
 }
 
@@ -467,4 +210,294 @@ fn bounded_factor(
         factors,
         Dim::NONE,
     ))
+}
+
+/// `intersect(a, b, ...)`: sets over the same parameters in the same unit.
+fn intersection(
+    c: &mut Checker,
+    args: &[crate::syntax::ast::Arg],
+    span: Span,
+) -> Option<(SetKind, usize, Dim)> {
+    // intersect(a, b, ...)
+    if let Some(a) = args.iter().find(|a| a.name.is_some()) {
+        c.error(
+            Error::new(
+                codes::UNKNOWN_ARG,
+                "`intersect` takes sets as positional arguments",
+                a.span,
+            )
+            .label("unexpected name"),
+        );
+        return None;
+    }
+    if args.len() < 2 {
+        c.error(
+            Error::new(
+                codes::MISSING_ARG,
+                "`intersect` needs at least two sets",
+                span,
+            )
+            .label(format!("{} given", args.len())),
+        );
+        return None;
+    }
+    let mut parts = Vec::new();
+    let mut dim: Option<(usize, crate::syntax::ast::Span, Dim)> = None;
+    for a in args {
+        let crate::syntax::ast::ArgValue::Expr(ae) = &a.value else {
+            c.error(Error::new(codes::TYPE, "expected a set", a.span).label("a binder here"));
+            return None;
+        };
+        let (s, n, qd) = set_expr(c, ae)?;
+        if matches!(s, SetKind::BoundedFactor(_)) {
+            c.error(Error::new(codes::UNSUPPORTED, "a bounded-factor set cannot be intersected", ae.span).label("bounded-factor set").help("a bounded-factor set already intersects a box, a budget and the parameter bounds"));
+            return None;
+        }
+        if let Some((d0, s0, q0)) = dim {
+            if d0 != n {
+                c.error(
+                    Error::new(
+                        codes::SHAPE,
+                        format!("cannot intersect a set over {d0} parameters with one over {n}"),
+                        ae.span,
+                    )
+                    .label(format!("over {n}"))
+                    .secondary(s0, format!("over {d0}")),
+                );
+                return None;
+            }
+            if q0 != qd {
+                c.error(
+                    Error::new(
+                        codes::DIMENSION,
+                        format!("cannot intersect a set of quantities in {q0} with one in {qd}"),
+                        ae.span,
+                    )
+                    .label(format!("in {qd}"))
+                    .secondary(s0, format!("in {q0}")),
+                );
+                return None;
+            }
+        } else {
+            dim = Some((n, ae.span, qd));
+        }
+        match s {
+            SetKind::Intersection { parts: p } => parts.extend(p),
+            s => parts.push(s),
+        }
+    }
+    let (n, _, qd) = dim?;
+    Some((SetKind::Intersection { parts }, n, qd))
+}
+
+/// `polyhedron(G:, h:)`: the rows G xi <= h.
+fn polyhedron(
+    c: &mut Checker,
+    f: &Ident,
+    args: &[crate::syntax::ast::Arg],
+    span: Span,
+) -> Option<(SetKind, usize, Dim)> {
+    let b = c.bind(f, args, POLYHEDRON, span)?;
+    let ge = b.get("G")?;
+    let g = c.num(ge)?;
+    let rows = g.m.rows;
+    let he = b.get("h")?;
+    let hn = c.num(he)?;
+    let hdim = hn.dim;
+    let h = c.vector_from(
+        hn,
+        he.span,
+        "`h`",
+        Some(rows),
+        &hdim,
+        false,
+        Some(&ShapeReason {
+            text: format!("for the {rows} rows of `G`"),
+            span: Some(ge.span),
+        }),
+    )?;
+    let n = g.m.cols;
+    // G xi <= h: the parameters are in h's dimension over G's.
+    Some((SetKind::Polyhedron { g: g.m, h }, n, hdim.div(&g.dim)))
+}
+
+/// `ellipsoid(shape:, center:, radius:)`.
+fn ellipsoid(
+    c: &mut Checker,
+    f: &Ident,
+    args: &[crate::syntax::ast::Arg],
+    span: Span,
+) -> Option<(SetKind, usize, Dim)> {
+    let b = c.bind(f, args, ELLIPSOID, span)?;
+    let shape_e = b.get("shape")?;
+    let shape = c.num(shape_e)?;
+    if shape.m.rows != shape.m.cols {
+        c.error(
+            Error::new(
+                codes::SHAPE,
+                format!(
+                    "an ellipsoid's `shape` must be square, found {} x {}",
+                    shape.m.rows, shape.m.cols
+                ),
+                shape_e.span,
+            )
+            .label(format!("{} x {}", shape.m.rows, shape.m.cols)),
+        );
+        return None;
+    }
+    let qdim = shape.dim;
+    let n = shape.m.rows;
+    let center = match b.get("center") {
+        Some(ce) => c.vector_of(
+            ce,
+            "`center`",
+            Some(n),
+            &qdim,
+            false,
+            Some(&ShapeReason {
+                text: format!("for a {n} x {n} shape"),
+                span: Some(shape_e.span),
+            }),
+        )?,
+        None => vec![0.0; n],
+    };
+    let radius = match b.get("radius") {
+        Some(r) => c.scalar_of(r, "`radius`", &Dim::NONE, false)?,
+        None => 1.0,
+    };
+    if radius < 0.0 {
+        c.error(
+            Error::new(
+                codes::VALUE,
+                "an ellipsoid radius must not be negative",
+                b.get("radius")?.span,
+            )
+            .label(format!("{radius}")),
+        );
+        return None;
+    }
+    Some((
+        SetKind::Ellipsoid {
+            center,
+            shape: shape.m,
+            radius,
+        },
+        n,
+        qdim,
+    ))
+}
+
+/// `budget(radius:, center:, size:)`: an l1 ball.
+fn budget(
+    c: &mut Checker,
+    f: &Ident,
+    args: &[crate::syntax::ast::Arg],
+    span: Span,
+) -> Option<(SetKind, usize, Dim)> {
+    let b = c.bind(f, args, BUDGET, span)?;
+    let re = b.get("radius")?;
+    let rn = c.num(re)?;
+    let qdim = rn.dim;
+    let radius = c.scalar_of(re, "`radius`", &qdim, false)?;
+    if radius < 0.0 {
+        c.error(
+            Error::new(
+                codes::VALUE,
+                "a budget radius must not be negative",
+                b.get("radius")?.span,
+            )
+            .label(format!("{radius}")),
+        );
+        return None;
+    }
+    let center = match (b.get("center"), b.get("size")) {
+        (Some(ce), size) => {
+            let size = match size {
+                Some(s) => Some(c.count_of(s, "`size`", 1)?),
+                None => None,
+            };
+            c.vector_of(ce, "`center`", size, &qdim, false, None)?
+        }
+        (None, Some(s)) => vec![0.0; c.count_of(s, "`size`", 1)?],
+        (None, None) => {
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    "`budget` needs a `center` or a `size`",
+                    span,
+                )
+                .label("dimension unknown"),
+            );
+            return None;
+        }
+    };
+    let n = center.len();
+    Some((SetKind::Budget { center, radius }, n, qdim))
+}
+
+/// `box(lower:, upper:)`, `box(interval:)`, with an optional `size`.
+fn box_set(
+    c: &mut Checker,
+    f: &Ident,
+    args: &[crate::syntax::ast::Arg],
+    span: Span,
+) -> Option<(SetKind, usize, Dim)> {
+    let b = c.bind(f, args, BOX, span)?;
+    let size = match b.get("size") {
+        Some(s) => Some(c.count_of(s, "`size`", 1)?),
+        None => None,
+    };
+    let (lower, upper, qdim) = match (b.get("interval"), b.get("lower"), b.get("upper")) {
+        (Some(iv), None, None) => {
+            let (_, lo, hi, qd) = interval_of(c, iv, "`interval`", size, None)?;
+            (lo, hi, qd)
+        }
+        (None, Some(lo), Some(hi)) => {
+            let ln = c.num(lo)?;
+            let qd = ln.dim;
+            let lv = c.vector_from(ln, lo.span, "`lower`", size, &qd, false, None)?;
+            let len = size.unwrap_or(lv.len());
+            let hv = c.vector_of(
+                hi,
+                "`upper`",
+                Some(len),
+                &qd,
+                false,
+                Some(&ShapeReason {
+                    text: format!("to match `lower`'s {len}"),
+                    span: Some(lo.span),
+                }),
+            )?;
+            let lv = if lv.len() == 1 && len > 1 {
+                vec![lv[0]; len]
+            } else {
+                lv
+            };
+            (lv, hv, qd)
+        }
+        _ => {
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    "`box` needs `lower` and `upper`, or an `interval`",
+                    span,
+                )
+                .label("give the bounds one way"),
+            );
+            return None;
+        }
+    };
+    if let Some(i) = (0..lower.len()).find(|&i| lower[i] > upper[i]) {
+        c.error(
+            Error::new(codes::VALUE, "the box is empty", span).label(format!(
+                "element {} has lower bound {} above upper bound {}",
+                i + 1,
+                lower[i],
+                upper[i]
+            )),
+        );
+        return None;
+    }
+    let n = lower.len();
+    Some((SetKind::Box { lower, upper }, n, qdim))
 }
