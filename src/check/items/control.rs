@@ -172,9 +172,9 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
             );
             return None;
         };
-        let mut good = true;
+        let mut problems: Vec<Error> = Vec::new();
         if bf.phi0.rows != n {
-            c.error(
+            problems.push(
                 Error::new(
                     codes::SHAPE,
                     format!(
@@ -186,11 +186,10 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
                 .label(format!("phi0 is {} x {}", bf.phi0.rows, bf.phi0.cols))
                 .secondary(sys.states.span, format!("{n} states")),
             );
-            good = false;
         }
         let ne = sys.disturbances.size;
         if bf.phi1.rows != ne {
-            c.error(
+            problems.push(
                 Error::new(
                     codes::SHAPE,
                     format!(
@@ -202,7 +201,6 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
                 .label(format!("phi1 is {} x {}", bf.phi1.rows, bf.phi1.cols))
                 .secondary(sys.disturbances.span, format!("{ne} model errors")),
             );
-            good = false;
         }
         if bf.x_dim != sys.states.dim || bf.e_dim != sys.disturbances.dim {
             let (what, have, want) = if bf.x_dim != sys.states.dim {
@@ -210,17 +208,14 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
             } else {
                 ("model error and `phi1`", bf.e_dim, sys.disturbances.dim)
             };
-            c.error(
+            problems.push(
                 Error::new(codes::DIMENSION, format!("the {what} of `{uname}` are in {have}, but `{}` needs {want}", sys.name), ue.span)
                     .label("units differ")
                     .secondary(set.span, "set declared here")
                     .help("the factors are dimensionless, so `phi0`, `phi1` and the bounds carry the units of the signals"),
             );
-            good = false;
         }
-        if !good {
-            return None;
-        }
+        c.report_all(problems)?;
         uncertainty = c.model.find::<crate::ir::UncertaintySet>(&uname);
     }
     let (Some(m), Some(p), Some(q), Some(w), Some(r), Some(objective)) = (m, p, q, w, r, objective)

@@ -461,29 +461,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                     context: "problem",
                     ..Default::default()
                 };
-                let mut good = true;
-                for b in binders {
-                    if b.name.name.is_empty() {
-                        c.error(
-                            Error::new(
-                                codes::STRUCTURE,
-                                "a constraint label takes binders such as `[t in 1..T]`",
-                                b.domain.span,
-                            )
-                            .label("expected `name in lo..hi`"),
-                        );
-                        good = false;
-                        continue;
-                    }
-                    match c.eval_range(&b.domain, &mut sc) {
-                        Some((lo, hi)) => {
-                            let id = c.next_binder();
-                            sc.binders.push((b.name.name.clone(), id, lo, hi));
-                        }
-                        None => good = false,
-                    }
-                }
-                if !good {
+                if constraint_loops(c, binders, &mut sc).is_none() {
                     continue;
                 }
                 let ExprKind::Compare(operands, ops) = &expr.kind else {
@@ -602,4 +580,34 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
         objective,
         span: d.name.span,
     })
+}
+
+/// The loop binders of a constraint (`[t in 1..T]`), each checked and added to the scope;
+/// `None` if any failed.
+fn constraint_loops(
+    c: &mut Checker,
+    binders: &[crate::syntax::ast::Binder],
+    sc: &mut Scope,
+) -> Option<()> {
+    let results: Vec<Option<()>> = binders
+        .iter()
+        .map(|b| {
+            if b.name.name.is_empty() {
+                c.error(
+                    Error::new(
+                        codes::STRUCTURE,
+                        "a constraint label takes binders such as `[t in 1..T]`",
+                        b.domain.span,
+                    )
+                    .label("expected `name in lo..hi`"),
+                );
+                return None;
+            }
+            let (lo, hi) = c.eval_range(&b.domain, sc)?;
+            let id = c.next_binder();
+            sc.binders.push((b.name.name.clone(), id, lo, hi));
+            Some(())
+        })
+        .collect();
+    crate::check::all(results).map(|_| ())
 }
