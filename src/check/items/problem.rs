@@ -456,65 +456,9 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                 expr,
             } => {
                 counter += 1;
-                let mut sc = Scope {
-                    vars: locals.clone(),
-                    context: "problem",
-                    ..Default::default()
-                };
-                if constraint_loops(c, binders, &mut sc).is_none() {
-                    continue;
-                }
-                let ExprKind::Compare(operands, ops) = &expr.kind else {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            "expected a constraint such as `a <= b` or `a == b`",
-                            expr.span,
-                        )
-                        .label("not a constraint")
-                        .help_opt(super::continuation_hint(s)),
-                    );
-                    continue;
-                };
-                let name = label
-                    .as_ref()
-                    .map_or_else(|| format!("constraint {counter}"), |l| l.name.clone());
-                let mut vals = Vec::new();
-                for o in operands {
-                    let v = c.eval(o, &mut sc).and_then(|v| c.lift(v, o.span));
-                    vals.push(v);
-                }
-                for (k, (op, op_span)) in ops.iter().enumerate() {
-                    let (Some(l), Some(r)) = (vals[k].clone(), vals[k + 1].clone()) else {
-                        continue;
-                    };
-                    let Some((rel, flip)) = relation(c, *op, *op_span) else {
-                        continue;
-                    };
-                    if !super::check_comparable(
-                        c,
-                        &l,
-                        &r,
-                        *op_span,
-                        operands[k].span,
-                        operands[k + 1].span,
-                    ) {
-                        continue;
-                    }
-                    let (lhs, rhs) = if flip { (r.e, l.e) } else { (l.e, r.e) };
-                    constraints.push(ir::Constraint {
-                        label: if ops.len() > 1 {
-                            format!("{name}.{}", k + 1)
-                        } else {
-                            name.clone()
-                        },
-                        loops: sc.loops(),
-                        lhs,
-                        rel,
-                        rhs,
-                        span: expr.span,
-                    });
-                }
+                constraints.extend(problem_constraints(
+                    c, s, label, binders, expr, &locals, counter,
+                ));
             }
             StmtKind::Objective { sense, kind, expr } => {
                 if let Some(prev) = &objective {
@@ -610,4 +554,72 @@ fn constraint_loops(
         })
         .collect();
     crate::check::all(results).map(|_| ())
+}
+
+/// One constraint statement of a problem, `[t in 1..T] label: a <= b <= c`: a constraint per
+/// comparison, over the statement's loops; those that fail are reported and left out.
+#[allow(clippy::too_many_arguments)]
+fn problem_constraints(
+    c: &mut Checker,
+    s: &crate::syntax::ast::Stmt,
+    label: &Option<crate::syntax::ast::Ident>,
+    binders: &[crate::syntax::ast::Binder],
+    expr: &Expr,
+    locals: &[LocalVar],
+    counter: usize,
+) -> Vec<ir::Constraint> {
+    let mut out = Vec::new();
+    let mut sc = Scope {
+        vars: locals.to_vec(),
+        context: "problem",
+        ..Default::default()
+    };
+    if constraint_loops(c, binders, &mut sc).is_none() {
+        return out;
+    }
+    let ExprKind::Compare(operands, ops) = &expr.kind else {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "expected a constraint such as `a <= b` or `a == b`",
+                expr.span,
+            )
+            .label("not a constraint")
+            .help_opt(super::continuation_hint(s)),
+        );
+        return out;
+    };
+    let name = label
+        .as_ref()
+        .map_or_else(|| format!("constraint {counter}"), |l| l.name.clone());
+    let mut vals = Vec::new();
+    for o in operands {
+        let v = c.eval(o, &mut sc).and_then(|v| c.lift(v, o.span));
+        vals.push(v);
+    }
+    for (k, (op, op_span)) in ops.iter().enumerate() {
+        let (Some(l), Some(r)) = (vals[k].clone(), vals[k + 1].clone()) else {
+            continue;
+        };
+        let Some((rel, flip)) = relation(c, *op, *op_span) else {
+            continue;
+        };
+        if !super::check_comparable(c, &l, &r, *op_span, operands[k].span, operands[k + 1].span) {
+            continue;
+        }
+        let (lhs, rhs) = if flip { (r.e, l.e) } else { (l.e, r.e) };
+        out.push(ir::Constraint {
+            label: if ops.len() > 1 {
+                format!("{name}.{}", k + 1)
+            } else {
+                name.clone()
+            },
+            loops: sc.loops(),
+            lhs,
+            rel,
+            rhs,
+            span: expr.span,
+        });
+    }
+    out
 }
