@@ -113,6 +113,8 @@ pub mod codes {
     pub const TYPE: &str = "E0501";
     pub const VALUE: &str = "E0502";
     pub const NOT_CONSTANT: &str = "E0503";
+    /// An uncertainty set without a point.
+    pub const EMPTY_SET: &str = "E0504";
     pub const STRUCTURE: &str = "E0601";
     pub const UNSUPPORTED: &str = "E0602";
     /// A robust program (controller or problem) has no solution.

@@ -615,3 +615,54 @@ fn a_shifted_program_has_the_same_optimum() {
         }
     }
 }
+
+#[test]
+fn emptiness_of_box_intersections_matches_the_closed_form() {
+    use aro::robust::certify::{emptiness, Emptiness};
+    use aro::robust::StageSet;
+    // Two boxes in the plane meet exactly when, on every axis, the larger lower bound is at most
+    // the smaller upper bound. Seeded pseudo-random boxes, both outcomes many times.
+    let mut s: u64 = 0x2545_F491_4F6C_DD1D;
+    let mut next = || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+    };
+    let (mut empty, mut nonempty) = (0, 0);
+    for _ in 0..200 {
+        let mut b = || {
+            let (a1, a2, b1, b2) = (next(), next(), next(), next());
+            StageSet::Box {
+                lower: vec![a1.min(a2), b1.min(b2)],
+                upper: vec![a1.max(a2), b1.max(b2)],
+            }
+        };
+        let (p, q) = (b(), b());
+        let meets = match (&p, &q) {
+            (
+                StageSet::Box {
+                    lower: l1,
+                    upper: u1,
+                },
+                StageSet::Box {
+                    lower: l2,
+                    upper: u2,
+                },
+            ) => (0..2).all(|j| l1[j].max(l2[j]) <= u1[j].min(u2[j])),
+            _ => unreachable!(),
+        };
+        let got = emptiness(&StageSet::Intersection(vec![p, q]));
+        if meets {
+            nonempty += 1;
+            assert_eq!(got, Emptiness::HasPoint);
+        } else {
+            empty += 1;
+            assert!(matches!(got, Emptiness::Empty { .. }), "{got:?}");
+        }
+    }
+    assert!(
+        empty > 20 && nonempty > 20,
+        "both outcomes: {empty} empty, {nonempty} not"
+    );
+}

@@ -96,7 +96,7 @@ impl std::fmt::Display for AroError {
 }
 
 /// The stage-0 and later stage sets of eq. (6).
-fn stage_sets(bf: &BoundedFactor) -> (StageSet, StageSet) {
+pub fn stage_sets(bf: &BoundedFactor) -> (StageSet, StageSet) {
     let nf = bf.factors;
     let unit_box = StageSet::Box {
         lower: vec![-1.0; nf],

@@ -63,12 +63,65 @@ pub fn check(roots: &[(PathBuf, String)], stdlib: &Path, fs: &dyn FileSystem) ->
     let mut errors = loaded.errors;
     let (model, more) = crate::check::check(&loaded.modules);
     errors.extend(more);
+    if errors.is_empty() {
+        errors.extend(validate(&model));
+    }
     errors.sort_by_key(|e| (e.span.file, e.span.start));
     Checked {
         model,
         sources: loaded.sources,
         errors,
     }
+}
+
+/// The checks of a checked model that need the solver: every uncertainty set has a point (a
+/// robust counterpart over an empty set is vacuous, and would solve as if it held).
+pub fn validate(model: &ir::Model) -> Vec<Error> {
+    use crate::robust::certify::{emptiness, Emptiness};
+    let mut out = Vec::new();
+    for u in &model.uncertainty_sets {
+        let parts: Vec<(String, crate::robust::StageSet)> = match &u.set {
+            ir::SetKind::BoundedFactor(bf) => {
+                let (s0, s1) = crate::control::aro_mpc::stage_sets(bf);
+                vec![
+                    (format!("the initial-state factors of `{}`", u.name), s0),
+                    (format!("the model-error factors of `{}`", u.name), s1),
+                ]
+            }
+            other => match crate::robust::problem::stage_set(other) {
+                Ok(s) => vec![(format!("uncertainty set `{}`", u.name), s)],
+                Err(m) => {
+                    out.push(Error::new(codes::UNSUPPORTED, m, u.span).label("this set"));
+                    continue;
+                }
+            },
+        };
+        for (what, set) in parts {
+            match emptiness(&set) {
+                Emptiness::HasPoint => {}
+                Emptiness::Empty { conflicting } => {
+                    let mut e = Error::new(codes::EMPTY_SET, format!("{what} is empty"), u.span)
+                        .label("no value of the parameters satisfies every constraint of this set");
+                    if !conflicting.is_empty() {
+                        let rows: Vec<String> = conflicting.iter().take(4).cloned().collect();
+                        e = e.note(format!("these conflict: {}", rows.join(", ")));
+                    }
+                    out.push(e.help(
+                        "a robust program over an empty set holds vacuously; widen the bounds that conflict",
+                    ));
+                }
+                Emptiness::Undecided(m) => out.push(
+                    Error::new(
+                        codes::EMPTY_SET,
+                        format!("cannot tell whether {what} has a point: {m}"),
+                        u.span,
+                    )
+                    .label("this set"),
+                ),
+            }
+        }
+    }
+    out
 }
 
 /// Reads and checks one model file through `fs`.

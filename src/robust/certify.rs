@@ -82,10 +82,21 @@ pub fn max_linear(set: &StageSet, y: &[f64]) -> Result<f64, String> {
 }
 
 fn primal_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize]) {
-    let o = RowOrigin {
-        constraint: "set".into(),
-        detail: String::new(),
+    labelled_constraints(cp, set, xi, "set");
+}
+
+/// The rows of `set` over `xi`, each with an origin that names it for a reader (`row 2 of the
+/// polyhedron`, `the box on xi[1]`), prefixed by `part` for the parts of an intersection.
+fn labelled_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize], part: &str) {
+    let origin = |what: String| RowOrigin {
+        constraint: String::new(),
+        detail: if part == "set" {
+            what
+        } else {
+            format!("{part}: {what}")
+        },
     };
+    let o = origin(String::new());
     match set {
         StageSet::Box { lower, upper } => {
             for (j, &x) in xi.iter().enumerate() {
@@ -94,14 +105,14 @@ fn primal_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize]) {
                         terms: vec![(x, 1.0)],
                         constant: -upper[j],
                     },
-                    &o,
+                    &origin(format!("upper bound of parameter {}", j + 1)),
                 );
                 cp.add_le(
                     Lin {
                         terms: vec![(x, -1.0)],
                         constant: lower[j],
                     },
-                    &o,
+                    &origin(format!("lower bound of parameter {}", j + 1)),
                 );
             }
         }
@@ -117,7 +128,7 @@ fn primal_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize]) {
                         terms,
                         constant: -hi,
                     },
-                    &o,
+                    &origin(format!("row {} of G xi <= h", i + 1)),
                 );
             }
         }
@@ -170,7 +181,97 @@ fn primal_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize]) {
                 &o,
             );
         }
-        StageSet::Intersection(parts) => parts.iter().for_each(|p| primal_constraints(cp, p, xi)),
+        StageSet::Intersection(parts) => {
+            for (k, p) in parts.iter().enumerate() {
+                let name = if part == "set" {
+                    format!("part {}", k + 1)
+                } else {
+                    format!("{part}, part {}", k + 1)
+                };
+                labelled_constraints(cp, p, xi, &name);
+            }
+        }
+    }
+}
+
+/// Whether `xi` satisfies every row of `set` to `tol` (an ellipsoid only at its centre).
+fn holds(set: &StageSet, xi: &[f64], tol: f64) -> bool {
+    match set {
+        StageSet::Box { lower, upper } => xi
+            .iter()
+            .zip(lower.iter().zip(upper))
+            .all(|(x, (l, u))| *x >= l - tol && *x <= u + tol),
+        StageSet::L1Ball { center, radius } => {
+            xi.iter()
+                .zip(center)
+                .map(|(x, c)| (x - c).abs())
+                .sum::<f64>()
+                <= radius + tol
+        }
+        StageSet::Polyhedron { g, h } => {
+            (0..g.rows).all(|i| (0..g.cols).map(|j| g.get(i, j) * xi[j]).sum::<f64>() <= h[i] + tol)
+        }
+        StageSet::Ellipsoid { center, radius, .. } => {
+            *radius >= 0.0 && xi.iter().zip(center).all(|(x, c)| (x - c).abs() <= tol)
+        }
+        StageSet::Intersection(parts) => parts.iter().all(|p| holds(p, xi, tol)),
+    }
+}
+
+/// Whether a set has a point.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Emptiness {
+    HasPoint,
+    /// No point satisfies every row; the rows the infeasibility certificate weighs most, as
+    /// `(which part, which row)`, heaviest first.
+    Empty {
+        conflicting: Vec<String>,
+    },
+    /// The feasibility solve did not decide.
+    Undecided(String),
+}
+
+/// Decides whether `set` has a point by a feasibility solve over its rows (on the primal side,
+/// as certification does), and names the rows that conflict when it has none.
+pub fn emptiness(set: &StageSet) -> Emptiness {
+    let k = set.dim();
+    // Most sets hold the origin or their centre: no solve needed.
+    let candidates = [Some(vec![0.0; k]), super::problem::centre(set)];
+    if candidates
+        .iter()
+        .flatten()
+        .any(|p| p.len() == k && holds(set, p, 1e-9))
+    {
+        return Emptiness::HasPoint;
+    }
+    let mut cp = ConicProgram::default();
+    let xi: Vec<usize> = (0..k).map(|j| cp.add_var(format!("xi{}", j + 1))).collect();
+    labelled_constraints(&mut cp, set, &xi, "set");
+    let sol = conic::solve(
+        &cp,
+        &SolverOptions {
+            tolerance: 1e-10,
+            ..SolverOptions::default()
+        },
+    );
+    match sol.status {
+        SolveStatus::Optimal | SolveStatus::AlmostOptimal => Emptiness::HasPoint,
+        SolveStatus::Infeasible => Emptiness::Empty {
+            // The certificate's weights, normalised to sum to 1; rows below a tenth of the
+            // heaviest are an interior-point solver's spread, not part of the conflict.
+            conflicting: {
+                let rows = conic::culprits(&cp, &sol.z);
+                let top = rows.first().map_or(0.0, |r| r.1);
+                rows.into_iter()
+                    .filter(|(_, w)| *w >= 0.1 * top)
+                    .map(|(row, _)| row)
+                    .collect()
+            },
+        },
+        s
+        @ (SolveStatus::Unbounded | SolveStatus::IterationLimit | SolveStatus::NumericalError) => {
+            Emptiness::Undecided(format!("the feasibility solve stopped with status {s:?}"))
+        }
     }
 }
 

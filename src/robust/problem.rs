@@ -121,7 +121,8 @@ pub struct LowerError {
     pub span: Span,
 }
 
-fn stage_set(set: &SetKind) -> Result<StageSet, String> {
+/// The stage set of a set that is not a bounded-factor set.
+pub fn stage_set(set: &SetKind) -> Result<StageSet, String> {
     Ok(match set {
         SetKind::Box { lower, upper } => StageSet::Box {
             lower: lower.clone(),
@@ -154,7 +155,7 @@ fn stage_set(set: &SetKind) -> Result<StageSet, String> {
 }
 
 /// A point of the set to evaluate a nominal objective at: its centre.
-fn centre(set: &StageSet) -> Option<Vec<f64>> {
+pub(crate) fn centre(set: &StageSet) -> Option<Vec<f64>> {
     match set {
         StageSet::Box { lower, upper } => Some(
             lower
