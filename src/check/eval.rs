@@ -180,9 +180,13 @@ impl Checker<'_> {
         match &e.kind {
             ExprKind::Number { value, unit } => {
                 if !value.is_finite() {
+                    let label = if value.is_nan() {
+                        "too small for a 64-bit float: it would be 0"
+                    } else {
+                        "too large for a 64-bit float"
+                    };
                     self.error(
-                        Error::new(codes::VALUE, "number out of range", e.span)
-                            .label("too large for a 64-bit float"),
+                        Error::new(codes::VALUE, "number out of range", e.span).label(label),
                     );
                     return None;
                 }

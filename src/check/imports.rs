@@ -84,6 +84,12 @@ pub fn load(roots: &[(PathBuf, String)], stdlib: &Path, fs: &dyn FileSystem) -> 
 
 impl Loader<'_> {
     fn visit(&mut self, path: PathBuf, text: String) -> usize {
+        // Editors may save UTF-8 with a byte-order mark; it is not part of the model (and the
+        // stored text is what spans point into).
+        let text = match text.strip_prefix('\u{feff}') {
+            Some(rest) => rest.to_string(),
+            None => text,
+        };
         let id = self.sources.files.len();
         self.by_path.insert(path.clone(), id);
         self.sources.files.push(SourceFile {

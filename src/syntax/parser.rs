@@ -774,7 +774,14 @@ fn expr(file: FileId, p: Pair<Rule>) -> Expr {
             let sp = span(file, &p);
             let mut it = p.into_inner();
             let n = it.next().expect("number");
-            let value: f64 = n.as_str().parse().unwrap_or(f64::INFINITY);
+            // Too large a literal is infinite; one too small, which would silently be 0, is NaN.
+            // The checker reports both.
+            let text = n.as_str();
+            let mut value: f64 = text.parse().unwrap_or(f64::INFINITY);
+            let mantissa = text.split(['e', 'E']).next().unwrap_or(text);
+            if value == 0.0 && mantissa.chars().any(|c| ('1'..='9').contains(&c)) {
+                value = f64::NAN;
+            }
             let u = it.next().map(|q| unit(file, q));
             mk(ExprKind::Number { value, unit: u }, sp)
         }
