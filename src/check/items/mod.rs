@@ -263,6 +263,16 @@ impl Checker<'_> {
         reason: Option<&ShapeReason>,
     ) -> Option<Vec<f64>> {
         let n = self.num(e)?;
+        // A scalar stands for every element; a vector written out, even of one element, has
+        // exactly the length required.
+        if let (ExprKind::Matrix(_), Some(k)) = (&e.kind, len) {
+            if n.m.is_scalar() && k != 1 {
+                self.error(length_error(what, k, 1, e.span, reason).help(format!(
+                    "write a scalar (without brackets) to give all {k} elements one value"
+                )));
+                return None;
+            }
+        }
         self.vector_from(n, e.span, what, len, want, absolute, reason)
     }
 
@@ -294,25 +304,7 @@ impl Checker<'_> {
         match len {
             Some(k) if n.m.is_scalar() => Some(vec![n.m.data[0]; k]),
             Some(k) if n.m.len() != k => {
-                let mut err = Error::new(
-                    codes::SHAPE,
-                    format!(
-                        "{what} must have {}{}, found {}",
-                        plural(k, "element"),
-                        reason.map_or(String::new(), |r| format!(" {}", r.text)),
-                        n.m.len()
-                    ),
-                    span,
-                )
-                .label(plural(n.m.len(), "element"));
-                if let Some(ShapeReason {
-                    span: Some(s),
-                    text,
-                }) = reason
-                {
-                    err = err.secondary(*s, text.trim_start_matches("for ").to_string());
-                }
-                self.error(err);
+                self.error(length_error(what, k, n.m.len(), span, reason));
                 None
             }
             _ => Some(n.m.data),
@@ -617,4 +609,33 @@ pub(super) fn signal_values(
         return None;
     }
     c.vector_of(e, what, Some(signals.len()), &dim, true, None)
+}
+
+/// "`q` must have 2 elements for the 2 states of `tank`, found 1", pointing at the declaration
+/// that fixes the length when there is one.
+fn length_error(
+    what: &str,
+    want: usize,
+    found: usize,
+    span: Span,
+    reason: Option<&ShapeReason>,
+) -> Error {
+    let mut err = Error::new(
+        codes::SHAPE,
+        format!(
+            "{what} must have {}{}, found {found}",
+            plural(want, "element"),
+            reason.map_or(String::new(), |r| format!(" {}", r.text)),
+        ),
+        span,
+    )
+    .label(plural(found, "element"));
+    if let Some(ShapeReason {
+        span: Some(s),
+        text,
+    }) = reason
+    {
+        err = err.secondary(*s, text.trim_start_matches("for ").to_string());
+    }
+    err
 }
