@@ -368,13 +368,13 @@ fn run(cli: Cli) -> ExitCode {
                         return o.fail(&file, &c.sources, e, 1);
                     }
                     match simulations(&file, &c, out.as_deref(), o) {
-                        Ok(all) => {
+                        Ok(sim) => {
                             if json {
-                                if let Err(e) = o.json_out(&all) {
+                                if let Err(e) = o.json_out(&sim.results) {
                                     return o.fail(&file, &c.sources, *e, 2);
                                 }
                             }
-                            ExitCode::SUCCESS
+                            report_failures(&sim.failures)
                         }
                         Err(code) => code,
                     }
@@ -392,6 +392,7 @@ fn run(cli: Cli) -> ExitCode {
                 print!("{}", driver::report(&c.model));
             }
             let mut results = Vec::new();
+            let mut failures = Vec::new();
             if !c.model.simulations.is_empty() {
                 let out = out.unwrap_or_else(|| {
                     let stem = file
@@ -402,19 +403,24 @@ fn run(cli: Cli) -> ExitCode {
                 if !json {
                     println!();
                 }
-                results = match simulations(&file, &c, Some(&out), o) {
-                    Ok(r) => r,
+                match simulations(&file, &c, Some(&out), o) {
+                    Ok(sim) => {
+                        results = sim.results;
+                        failures = sim.failures;
+                    }
                     Err(code) => return code,
                 };
             }
             if json {
                 let mut v = driver::summary(&c.model);
                 v["results"] = serde_json::Value::Array(results);
+                v["ok"] = serde_json::Value::Bool(failures.is_empty());
+                v["errors"] = diagnostics::to_json(&c.sources, &failures);
                 if let Err(e) = o.json_out(&v) {
                     return o.fail(&file, &c.sources, *e, 2);
                 }
             }
-            ExitCode::SUCCESS
+            report_failures(&failures)
         }
     }
 }
@@ -621,16 +627,26 @@ fn solve_cmd(
     }
 }
 
+/// What the simulations of a model gave: their results as JSON values, and the closed-loop
+/// runs that stopped, as errors at their simulation.
+struct Simulated {
+    results: Vec<serde_json::Value>,
+    failures: Vec<aro::error::Error>,
+}
+
 /// Runs every simulation of the model, printing its table unless JSON is asked for, and
-/// writing tables and figures into `out`; the results as JSON values.
+/// writing tables and figures into `out`. A closed-loop run that stopped is a failure (the
+/// cell of its table keeps the reason); the horizons of a sweep at which no robust controller
+/// exists are part of its result, and are noted.
 fn simulations(
     file: &Path,
     c: &driver::Checked,
     out: Option<&Path>,
     o: &Output,
-) -> Result<Vec<serde_json::Value>, ExitCode> {
+) -> Result<Simulated, ExitCode> {
     let m = &c.model;
     let mut all = Vec::new();
+    let mut failures = Vec::new();
     for sim in &m.simulations {
         let bar = indicatif::ProgressBar::new(aro::control::simulate::run_count(m, sim) as u64);
         bar.set_style(
@@ -667,9 +683,44 @@ fn simulations(
                 println!();
             }
         }
+        for f in &result.failures {
+            if result.sweep {
+                if !o.json {
+                    eprintln!("note: simulation {}: {}", result.name, f.line());
+                }
+            } else {
+                failures.push(
+                    aro::error::Error::new(
+                        aro::error::codes::SIMULATION,
+                        format!("simulation {}: {}", result.name, f.line()),
+                        sim.span,
+                    )
+                    .label("in this simulation"),
+                );
+            }
+        }
         all.push(serde_json::json!({ "simulation": result.name, "rows": result.rows }));
     }
-    Ok(all)
+    Ok(Simulated {
+        results: all,
+        failures,
+    })
+}
+
+/// Reports the closed-loop runs that stopped (after the results were printed and written).
+fn report_failures(failures: &[aro::error::Error]) -> ExitCode {
+    if failures.is_empty() {
+        return ExitCode::SUCCESS;
+    }
+    for f in failures {
+        eprintln!("error: {}", f.message);
+    }
+    eprintln!(
+        "error: {} closed-loop run{} stopped; the tables say why",
+        failures.len(),
+        if failures.len() == 1 { "" } else { "s" }
+    );
+    ExitCode::from(1)
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -250,3 +250,34 @@ fn every_json_mode_reports_failures_in_the_check_schema() {
         .is_some_and(|m| m.contains("cannot read")));
     let _ = std::fs::remove_dir_all(path.parent().expect("dir"));
 }
+
+#[test]
+fn a_closed_loop_whose_controller_has_no_solution_fails() {
+    let text = format!(
+        "use stdlib::mpc\n{}plant p = linear(system: tank2, D: diag([0.1, 0.07]), disturbance: +- 0.11)\n\
+         simulation loop = closed_loop(controllers: [c], plant: p, steps: 10, scenarios: [nominal_disturbance])\n",
+        SMALL_CS1.replace("XMIN", "0.9").replace("UMAX", "0.01")
+    );
+    let path = temp_model("closed_loop_infeasible", &text);
+    let p = path.to_str().expect("path");
+    let (code, out, err) = aro(&["simulate", p]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(out.contains("failed:"), "the table keeps the cell: {out}");
+    assert!(
+        err.contains("error: simulation loop: controller c on scenario nominal_disturbance"),
+        "{err}"
+    );
+    let (code, out, _) = aro(&[
+        "run",
+        "--json",
+        "--out",
+        path.parent().and_then(|d| d.to_str()).expect("dir"),
+        p,
+    ]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["ok"], false);
+    assert_eq!(v["errors"][0]["code"], "E0704");
+    assert!(v["results"][0]["rows"][0]["failure"].is_string(), "{v}");
+    let _ = std::fs::remove_dir_all(path.parent().expect("dir"));
+}

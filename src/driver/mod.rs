@@ -190,6 +190,34 @@ pub struct SimulationResult {
     pub rows: serde_json::Value,
     pub markdown: String,
     pub artefacts: Vec<Artefact>,
+    /// Rows whose runs stopped (no robust controller, an integration that failed). In a
+    /// closed-loop simulation each is a failure of the run; in a horizon sweep it is a finding
+    /// (the horizons at which no robust controller exists).
+    pub failures: Vec<RunFailure>,
+    pub sweep: bool,
+}
+
+/// One controller on one scenario (at one horizon of a sweep) whose runs stopped.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RunFailure {
+    pub controller: String,
+    pub scenario: String,
+    pub horizon: Option<usize>,
+    pub message: String,
+}
+
+impl RunFailure {
+    /// One line: `controller c on scenario s (M = 20): message`.
+    pub fn line(&self) -> String {
+        let at = self
+            .horizon
+            .map_or(String::new(), |m| format!(" (M = {m})"));
+        let first = self.message.lines().next().unwrap_or_default().trim();
+        format!(
+            "controller {} on scenario {}{at}: {first}",
+            self.controller, self.scenario
+        )
+    }
 }
 
 /// Runs one simulation and gives its table; with `render`, also the files of its tables,
@@ -211,6 +239,19 @@ pub fn simulate(
     };
     let outcome = simulate::simulate(model, sim, progress).map_err(fail)?;
     let markdown = simulate::markdown(&outcome.rows);
+    let failures: Vec<RunFailure> = outcome
+        .rows
+        .iter()
+        .filter_map(|r| {
+            r.failure.as_ref().map(|f| RunFailure {
+                controller: r.controller.clone(),
+                scenario: r.scenario.clone(),
+                horizon: r.horizon,
+                message: f.clone(),
+            })
+        })
+        .collect();
+    let sweep = matches!(sim.kind, ir::SimulationKind::HorizonSweep { .. });
     let rows = serde_json::to_value(&outcome.rows).map_err(|e| fail(e.to_string()))?;
     if !render {
         return Ok(SimulationResult {
@@ -219,6 +260,8 @@ pub fn simulate(
             rows,
             markdown,
             artefacts: vec![],
+            failures,
+            sweep,
         });
     }
     let mut artefacts = vec![
@@ -254,6 +297,8 @@ pub fn simulate(
         rows,
         markdown,
         artefacts,
+        failures,
+        sweep,
     })
 }
 
