@@ -683,11 +683,14 @@ fn simulations(
                 println!();
             }
         }
+        if result.sweep && !o.json {
+            for line in sweep_notes(&result.failures) {
+                eprintln!("note: simulation {}: {line}", result.name);
+            }
+        }
         for f in &result.failures {
             if result.sweep {
-                if !o.json {
-                    eprintln!("note: simulation {}: {}", result.name, f.line());
-                }
+                continue;
             } else {
                 failures.push(
                     aro::error::Error::new(
@@ -705,6 +708,47 @@ fn simulations(
         results: all,
         failures,
     })
+}
+
+/// The stopped points of a sweep, a line per controller and scenario with the horizons as
+/// ranges (`M = 10..21, 23`) and the first reason.
+fn sweep_notes(failures: &[driver::RunFailure]) -> Vec<String> {
+    let mut groups: Vec<(&str, &str, Vec<usize>, &str)> = Vec::new();
+    for f in failures {
+        let m = f.horizon.unwrap_or(0);
+        match groups
+            .iter_mut()
+            .find(|g| g.0 == f.controller && g.1 == f.scenario)
+        {
+            Some(g) => g.2.push(m),
+            None => groups.push((&f.controller, &f.scenario, vec![m], &f.message)),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(c, sc, mut ms, why)| {
+            ms.sort_unstable();
+            let mut ranges: Vec<String> = Vec::new();
+            let mut i = 0;
+            while i < ms.len() {
+                let mut j = i;
+                while j + 1 < ms.len() && ms[j + 1] == ms[j] + 1 {
+                    j += 1;
+                }
+                ranges.push(if j > i {
+                    format!("{}..{}", ms[i], ms[j])
+                } else {
+                    ms[i].to_string()
+                });
+                i = j + 1;
+            }
+            let why = why.lines().next().unwrap_or_default().trim();
+            format!(
+                "controller {c} on scenario {sc} at M = {}: {why}",
+                ranges.join(", ")
+            )
+        })
+        .collect()
 }
 
 /// Reports the closed-loop runs that stopped (after the results were printed and written).
