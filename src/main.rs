@@ -369,8 +369,20 @@ fn run(cli: Cli) -> ExitCode {
                     }
                     match simulations(&file, &c, out.as_deref(), o) {
                         Ok(sim) => {
+                            // The results as an array; with a run that stopped, the schema
+                            // of `aro check --json` with the results beside.
+                            let doc = if sim.failures.is_empty() {
+                                serde_json::Value::Array(sim.results)
+                            } else {
+                                serde_json::json!({
+                                    "file": file.display().to_string(),
+                                    "ok": false,
+                                    "errors": diagnostics::to_json(&c.sources, &sim.failures),
+                                    "results": sim.results,
+                                })
+                            };
                             if json {
-                                if let Err(e) = o.json_out(&sim.results) {
+                                if let Err(e) = o.json_out(&doc) {
                                     return o.fail(&file, &c.sources, *e, 2);
                                 }
                             }
@@ -414,6 +426,7 @@ fn run(cli: Cli) -> ExitCode {
             if json {
                 let mut v = driver::summary(&c.model);
                 v["results"] = serde_json::Value::Array(results);
+                v["file"] = serde_json::Value::String(file.display().to_string());
                 v["ok"] = serde_json::Value::Bool(failures.is_empty());
                 v["errors"] = diagnostics::to_json(&c.sources, &failures);
                 if let Err(e) = o.json_out(&v) {
@@ -683,24 +696,27 @@ fn simulations(
                 println!();
             }
         }
-        if result.sweep && !o.json {
-            for line in sweep_notes(&result.failures) {
+        // In a sweep, the horizons without a robust controller are a finding; anything else
+        // that stopped a run is a failure, as in a closed loop.
+        let (found, failed): (Vec<_>, Vec<_>) = result
+            .failures
+            .iter()
+            .cloned()
+            .partition(|f| result.sweep && f.infeasible());
+        if !o.json {
+            for line in sweep_notes(&found) {
                 eprintln!("note: simulation {}: {line}", result.name);
             }
         }
-        for f in &result.failures {
-            if result.sweep {
-                continue;
-            } else {
-                failures.push(
-                    aro::error::Error::new(
-                        aro::error::codes::SIMULATION,
-                        format!("simulation {}: {}", result.name, f.line()),
-                        sim.span,
-                    )
-                    .label("in this simulation"),
-                );
-            }
+        for f in &failed {
+            failures.push(
+                aro::error::Error::new(
+                    aro::error::codes::SIMULATION,
+                    format!("simulation {}: {}", result.name, f.line()),
+                    sim.span,
+                )
+                .label("in this simulation"),
+            );
         }
         all.push(serde_json::json!({ "simulation": result.name, "rows": result.rows }));
     }
@@ -718,7 +734,7 @@ fn sweep_notes(failures: &[driver::RunFailure]) -> Vec<String> {
         let m = f.horizon.unwrap_or(0);
         match groups
             .iter_mut()
-            .find(|g| g.0 == f.controller && g.1 == f.scenario)
+            .find(|g| g.0 == f.controller && g.1 == f.scenario && g.3 == f.message)
         {
             Some(g) => g.2.push(m),
             None => groups.push((&f.controller, &f.scenario, vec![m], &f.message)),

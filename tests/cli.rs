@@ -267,6 +267,13 @@ fn a_closed_loop_whose_controller_has_no_solution_fails() {
         err.contains("error: simulation loop: controller c on scenario nominal_disturbance"),
         "{err}"
     );
+    let (code, out, _) = aro(&["simulate", "--json", p]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["ok"], false);
+    assert_eq!(v["file"], p);
+    assert_eq!(v["errors"][0]["code"], "E0704");
+    assert!(v["results"][0]["rows"][0]["failure"].is_string(), "{v}");
     let (code, out, _) = aro(&[
         "run",
         "--json",
@@ -277,6 +284,7 @@ fn a_closed_loop_whose_controller_has_no_solution_fails() {
     assert_eq!(code, 1);
     let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
     assert_eq!(v["ok"], false);
+    assert_eq!(v["file"], p);
     assert_eq!(v["errors"][0]["code"], "E0704");
     assert!(v["results"][0]["rows"][0]["failure"].is_string(), "{v}");
     let _ = std::fs::remove_dir_all(path.parent().expect("dir"));

@@ -666,3 +666,96 @@ fn emptiness_of_box_intersections_matches_the_closed_form() {
         "both outcomes: {empty} empty, {nonempty} not"
     );
 }
+
+#[test]
+fn emptiness_of_polyhedra_ellipsoids_and_lower_dimensional_sets() {
+    use aro::robust::certify::{emptiness, Emptiness};
+    let poly = |g: Vec<f64>, h: Vec<f64>| StageSet::Polyhedron {
+        g: Matrix {
+            rows: h.len(),
+            cols: 2,
+            data: g,
+        },
+        h,
+    };
+    // The segment d1 + d2 = 3.2 (two inequalities) inside the box [1, 3]^2: no interior, and
+    // neither the origin nor the box's centre lies on it, so the solve decides.
+    let segment = StageSet::Intersection(vec![
+        poly(vec![1.0, 1.0, -1.0, -1.0], vec![3.2, -3.2]),
+        StageSet::Box {
+            lower: vec![1.0, 1.0],
+            upper: vec![3.0, 3.0],
+        },
+    ]);
+    assert_eq!(
+        emptiness(&segment),
+        Emptiness::HasPoint,
+        "a set without interior"
+    );
+    // Two boxes that touch at a corner have exactly one point.
+    let touching = StageSet::Intersection(vec![
+        StageSet::Box {
+            lower: vec![0.0, 0.0],
+            upper: vec![1.0, 1.0],
+        },
+        StageSet::Box {
+            lower: vec![1.0, 1.0],
+            upper: vec![2.0, 2.0],
+        },
+    ]);
+    assert_eq!(emptiness(&touching), Emptiness::HasPoint);
+    // An ellipse around (5, 5) with half-axes 2 and 1 reaches x = 3: it meets x <= 3.5 and
+    // misses x <= 2.5.
+    let ellipse = StageSet::Ellipsoid {
+        center: vec![5.0, 5.0],
+        shape: Matrix {
+            rows: 2,
+            cols: 2,
+            data: vec![2.0, 0.0, 0.0, 1.0],
+        },
+        radius: 1.0,
+    };
+    let meets = StageSet::Intersection(vec![ellipse.clone(), poly(vec![1.0, 0.0], vec![3.5])]);
+    assert_eq!(emptiness(&meets), Emptiness::HasPoint);
+    let misses = StageSet::Intersection(vec![ellipse, poly(vec![1.0, 0.0], vec![2.5])]);
+    match emptiness(&misses) {
+        Emptiness::Empty { conflicting } => {
+            assert!(
+                conflicting.iter().any(|r| r.contains("ellipsoid")),
+                "{conflicting:?}"
+            );
+            assert!(
+                conflicting.iter().any(|r| r.contains("row 1")),
+                "{conflicting:?}"
+            );
+        }
+        other => panic!("expected an empty set, got {other:?}"),
+    }
+    // A budget around (4, 4) of radius 1 against d2 <= 2, which it cannot meet.
+    let budget = StageSet::Intersection(vec![
+        StageSet::L1Ball {
+            center: vec![4.0, 4.0],
+            radius: 1.0,
+        },
+        poly(vec![0.0, 1.0], vec![2.0]),
+    ]);
+    assert!(matches!(emptiness(&budget), Emptiness::Empty { .. }));
+    // Tiny but not empty, and tiny and empty: decided exactly, without a tolerance.
+    let tiny = |a: f64, b: f64| {
+        StageSet::Intersection(vec![
+            StageSet::Box {
+                lower: vec![0.0],
+                upper: vec![a],
+            },
+            StageSet::Box {
+                lower: vec![b],
+                upper: vec![1e-9],
+            },
+        ])
+    };
+    assert_eq!(emptiness(&tiny(2e-10, 1e-10)), Emptiness::HasPoint);
+    assert!(matches!(
+        emptiness(&tiny(1e-10, 5e-10)),
+        Emptiness::Empty { .. }
+    ));
+}

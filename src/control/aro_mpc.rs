@@ -64,6 +64,10 @@ pub struct AroMpc {
     slope_squares: Vec<(f64, Lin)>,
 }
 
+/// How the message of an infeasible counterpart begins (a horizon sweep tells these points
+/// from failures by it).
+pub const INFEASIBLE: &str = "the robust problem is infeasible";
+
 #[derive(Clone, Debug)]
 pub enum AroError {
     /// The robust problem is infeasible; the rows the certificate weighs most, heaviest first.
@@ -80,7 +84,7 @@ impl std::fmt::Display for AroError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             AroError::Infeasible { culprits, .. } => {
-                writeln!(f, "the robust problem is infeasible: no affine control law keeps every constraint for every realisation in the set")?;
+                writeln!(f, "{INFEASIBLE}: no affine control law keeps every constraint for every realisation in the set")?;
                 for (c, w) in culprits.iter().take(5) {
                     writeln!(f, "  {c} (weight {w:.3})")?;
                 }

@@ -84,8 +84,8 @@ pub fn validate(model: &ir::Model) -> Vec<Error> {
             ir::SetKind::BoundedFactor(bf) => {
                 let (s0, s1) = crate::control::aro_mpc::stage_sets(bf);
                 vec![
-                    (format!("the initial-state factors of `{}`", u.name), s0),
-                    (format!("the model-error factors of `{}`", u.name), s1),
+                    (format!("the initial-state factor set of `{}`", u.name), s0),
+                    (format!("the model-error factor set of `{}`", u.name), s1),
                 ]
             }
             other => match crate::robust::problem::stage_set(other) {
@@ -103,8 +103,11 @@ pub fn validate(model: &ir::Model) -> Vec<Error> {
                     let mut e = Error::new(codes::EMPTY_SET, format!("{what} is empty"), u.span)
                         .label("no value of the parameters satisfies every constraint of this set");
                     if !conflicting.is_empty() {
-                        let rows: Vec<String> = conflicting.iter().take(4).cloned().collect();
-                        e = e.note(format!("these conflict: {}", rows.join(", ")));
+                        let mut rows: Vec<String> = conflicting.iter().take(6).cloned().collect();
+                        if conflicting.len() > 6 {
+                            rows.push(format!("and {} more", conflicting.len() - 6));
+                        }
+                        e = e.note(format!("these conflict: {}", rows.join("; ")));
                     }
                     out.push(e.help(
                         "a robust program over an empty set holds vacuously; widen the bounds that conflict",
@@ -207,6 +210,12 @@ pub struct RunFailure {
 }
 
 impl RunFailure {
+    /// No robust controller exists at this point (as opposed to a run that broke).
+    pub fn infeasible(&self) -> bool {
+        self.message
+            .starts_with(crate::control::aro_mpc::INFEASIBLE)
+    }
+
     /// One line: `controller c on scenario s (M = 20): message`.
     pub fn line(&self) -> String {
         let at = self

@@ -96,7 +96,6 @@ fn labelled_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize], par
             format!("{part}: {what}")
         },
     };
-    let o = origin(String::new());
     match set {
         StageSet::Box { lower, upper } => {
             for (j, &x) in xi.iter().enumerate() {
@@ -140,14 +139,14 @@ fn labelled_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize], par
                         terms: vec![(x, 1.0), (t[j], -1.0)],
                         constant: -center[j],
                     },
-                    &o,
+                    &origin("the budget (l1 ball)".into()),
                 );
                 cp.add_le(
                     Lin {
                         terms: vec![(x, -1.0), (t[j], -1.0)],
                         constant: center[j],
                     },
-                    &o,
+                    &origin("the budget (l1 ball)".into()),
                 );
             }
             cp.add_le(
@@ -155,7 +154,7 @@ fn labelled_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize], par
                     terms: t.iter().map(|&v| (v, 1.0)).collect(),
                     constant: -radius,
                 },
-                &o,
+                &origin("the budget (l1 ball)".into()),
             );
         }
         StageSet::Ellipsoid {
@@ -172,13 +171,13 @@ fn labelled_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize], par
                         terms,
                         constant: -center[r],
                     },
-                    &o,
+                    &origin("the ellipsoid".into()),
                 );
             }
             cp.add_soc(
                 Lin::constant(*radius),
                 u.iter().map(|&v| Lin::var(v)).collect(),
-                &o,
+                &origin("the ellipsoid".into()),
             );
         }
         StageSet::Intersection(parts) => {
@@ -234,13 +233,35 @@ pub enum Emptiness {
 /// Decides whether `set` has a point by a feasibility solve over its rows (on the primal side,
 /// as certification does), and names the rows that conflict when it has none.
 pub fn emptiness(set: &StageSet) -> Emptiness {
+    // Intersected boxes are one box: decided in closed form. Otherwise the rows are solved as
+    // written, so that a conflict names them as the model does.
+    if let StageSet::Box { lower, upper } = &super::compact(set) {
+        return if lower.iter().zip(upper).all(|(l, u)| l <= u) {
+            Emptiness::HasPoint
+        } else {
+            Emptiness::Empty {
+                conflicting: lower
+                    .iter()
+                    .zip(upper)
+                    .enumerate()
+                    .filter(|(_, (l, u))| l > u)
+                    .flat_map(|(j, _)| {
+                        [
+                            format!("lower bound of parameter {}", j + 1),
+                            format!("upper bound of parameter {}", j + 1),
+                        ]
+                    })
+                    .collect(),
+            }
+        };
+    }
     let k = set.dim();
     // Most sets hold the origin or their centre: no solve needed.
     let candidates = [Some(vec![0.0; k]), super::problem::centre(set)];
     if candidates
         .iter()
         .flatten()
-        .any(|p| p.len() == k && holds(set, p, 1e-9))
+        .any(|p| p.len() == k && holds(set, p, 0.0))
     {
         return Emptiness::HasPoint;
     }

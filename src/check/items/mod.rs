@@ -263,8 +263,21 @@ impl Checker<'_> {
         reason: Option<&ShapeReason>,
     ) -> Option<Vec<f64>> {
         let n = self.num(e)?;
-        // A scalar stands for every element; a vector written out, even of one element, has
-        // exactly the length required.
+        self.no_written_singleton(e, &n, what, len, reason)?;
+        self.vector_from(n, e.span, what, len, want, absolute, reason)
+    }
+
+    /// A scalar stands for every element; a vector written out in brackets, even of one
+    /// element, has exactly the length required: `None` (reported) for `[1]` where two are
+    /// needed.
+    pub(super) fn no_written_singleton(
+        &mut self,
+        e: &Expr,
+        n: &Num,
+        what: &str,
+        len: Option<usize>,
+        reason: Option<&ShapeReason>,
+    ) -> Option<()> {
         if let (ExprKind::Matrix(_), Some(k)) = (&e.kind, len) {
             if n.m.is_scalar() && k != 1 {
                 self.error(length_error(what, k, 1, e.span, reason).help(format!(
@@ -273,7 +286,7 @@ impl Checker<'_> {
                 return None;
             }
         }
-        self.vector_from(n, e.span, what, len, want, absolute, reason)
+        Some(())
     }
 
     #[allow(clippy::too_many_arguments)]

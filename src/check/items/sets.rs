@@ -304,6 +304,7 @@ fn polyhedron(
     let he = b.get("h")?;
     let hn = c.num(he)?;
     let hdim = hn.dim;
+    c.no_written_singleton(he, &hn, "`h`", Some(rows), None)?;
     let h = c.vector_from(
         hn,
         he.span,
@@ -455,6 +456,7 @@ fn box_set(
         (None, Some(lo), Some(hi)) => {
             let ln = c.num(lo)?;
             let qd = ln.dim;
+            c.no_written_singleton(lo, &ln, "`lower`", size, None)?;
             let lv = c.vector_from(ln, lo.span, "`lower`", size, &qd, false, None)?;
             let len = size.unwrap_or(lv.len());
             let hv = c.vector_of(
