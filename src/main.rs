@@ -729,12 +729,13 @@ fn simulations(
 /// The stopped points of a sweep, a line per controller and scenario with the horizons as
 /// ranges (`M = 10..21, 23`) and the first reason.
 fn sweep_notes(failures: &[driver::RunFailure]) -> Vec<String> {
+    let first = |m: &str| m.lines().next().unwrap_or_default().trim().to_string();
     let mut groups: Vec<(&str, &str, Vec<usize>, &str)> = Vec::new();
     for f in failures {
         let m = f.horizon.unwrap_or(0);
         match groups
             .iter_mut()
-            .find(|g| g.0 == f.controller && g.1 == f.scenario && g.3 == f.message)
+            .find(|g| g.0 == f.controller && g.1 == f.scenario && first(g.3) == first(&f.message))
         {
             Some(g) => g.2.push(m),
             None => groups.push((&f.controller, &f.scenario, vec![m], &f.message)),
