@@ -289,3 +289,28 @@ fn a_closed_loop_whose_controller_has_no_solution_fails() {
     assert!(v["results"][0]["rows"][0]["failure"].is_string(), "{v}");
     let _ = std::fs::remove_dir_all(path.parent().expect("dir"));
 }
+
+#[test]
+fn infeasible_horizons_of_a_sweep_are_noted_not_failures() {
+    // With errors of 0.3 per step, no robust controller exists from M = 13 on (20 intervals).
+    let text = format!(
+        "use stdlib::mpc\n{}plant p = linear(system: tank2, D: diag([0.1, 0.07]), disturbance: +- 0.11)\n\
+         simulation sweep = horizon_sweep(controllers: [c], plant: p, steps: 20, scenario: nominal_disturbance, horizons: 11..18)\n",
+        SMALL_CS1.replace("XMIN", "-0.5").replace("UMAX", "10")
+    );
+    let path = temp_model("sweep", &text);
+    let (code, out, err) = aro(&["simulate", path.to_str().expect("path")]);
+    assert_eq!(code, 0, "{err}");
+    let notes: Vec<&str> = err.lines().filter(|l| l.starts_with("note:")).collect();
+    assert_eq!(notes.len(), 1, "one line for the controller: {err}");
+    assert!(
+        notes[0].contains("controller c on scenario nominal_disturbance at M = "),
+        "{err}"
+    );
+    assert!(notes[0].contains(".."), "the horizons as a range: {err}");
+    assert!(
+        out.contains("failed: the robust problem is infeasible"),
+        "{out}"
+    );
+    let _ = std::fs::remove_dir_all(path.parent().expect("dir"));
+}
