@@ -8,7 +8,7 @@ use super::aro_mpc::{AroError, AroMpc};
 use super::laws::ControlLaws;
 use super::online_mpc::OnlineMpc;
 use crate::ir::{BoundedFactor, Controller, Matrix, OdePlant, OperatingPoint, System};
-use crate::robust::{Dualisation, StageSet};
+use crate::robust::{contains, lstsq, Dualisation};
 
 /// A plant as the controller sees it: the next state from the state and input, in the
 /// controller's coordinates, and the plant's own disturbance over the interval.
@@ -104,75 +104,6 @@ impl Trajectory {
             offline_seconds: 0.0,
             online_seconds: 0.0,
         }
-    }
-}
-
-/// Least squares `min ||M x - b||` by the normal equations (M has full column rank).
-pub fn lstsq(m: &Matrix, b: &[f64]) -> Vec<f64> {
-    let n = m.cols;
-    let mut a = vec![vec![0.0; n + 1]; n];
-    for i in 0..n {
-        for j in 0..n {
-            a[i][j] = (0..m.rows).map(|r| m.get(r, i) * m.get(r, j)).sum();
-        }
-        a[i][n] = (0..m.rows).map(|r| m.get(r, i) * b[r]).sum();
-    }
-    for c in 0..n {
-        let p = (c..n)
-            .max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))
-            .unwrap_or(c);
-        a.swap(c, p);
-        let d = a[c][c];
-        if d.abs() < 1e-300 {
-            continue;
-        }
-        for r in 0..n {
-            if r != c {
-                let f = a[r][c] / d;
-                for k in c..=n {
-                    a[r][k] -= f * a[c][k];
-                }
-            }
-        }
-    }
-    (0..n)
-        .map(|i| {
-            if a[i][i].abs() < 1e-300 {
-                0.0
-            } else {
-                a[i][n] / a[i][i]
-            }
-        })
-        .collect()
-}
-
-/// Whether `xi` lies in `set`, with a small tolerance.
-pub fn contains(set: &StageSet, xi: &[f64], tol: f64) -> bool {
-    match set {
-        StageSet::Box { lower, upper } => xi
-            .iter()
-            .zip(lower.iter().zip(upper))
-            .all(|(x, (l, u))| *x >= l - tol && *x <= u + tol),
-        StageSet::L1Ball { center, radius } => {
-            xi.iter()
-                .zip(center)
-                .map(|(x, c)| (x - c).abs())
-                .sum::<f64>()
-                <= radius + tol
-        }
-        StageSet::Polyhedron { g, h } => {
-            (0..g.rows).all(|i| (0..g.cols).map(|j| g.get(i, j) * xi[j]).sum::<f64>() <= h[i] + tol)
-        }
-        StageSet::Ellipsoid {
-            center,
-            shape,
-            radius,
-        } => {
-            let d: Vec<f64> = xi.iter().zip(center).map(|(x, c)| x - c).collect();
-            let u = lstsq(shape, &d);
-            u.iter().map(|v| v * v).sum::<f64>().sqrt() <= radius + tol
-        }
-        StageSet::Intersection(parts) => parts.iter().all(|p| contains(p, xi, tol)),
     }
 }
 

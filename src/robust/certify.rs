@@ -193,30 +193,6 @@ fn labelled_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize], par
     }
 }
 
-/// Whether `xi` satisfies every row of `set` to `tol` (an ellipsoid only at its centre).
-fn holds(set: &StageSet, xi: &[f64], tol: f64) -> bool {
-    match set {
-        StageSet::Box { lower, upper } => xi
-            .iter()
-            .zip(lower.iter().zip(upper))
-            .all(|(x, (l, u))| *x >= l - tol && *x <= u + tol),
-        StageSet::L1Ball { center, radius } => {
-            xi.iter()
-                .zip(center)
-                .map(|(x, c)| (x - c).abs())
-                .sum::<f64>()
-                <= radius + tol
-        }
-        StageSet::Polyhedron { g, h } => {
-            (0..g.rows).all(|i| (0..g.cols).map(|j| g.get(i, j) * xi[j]).sum::<f64>() <= h[i] + tol)
-        }
-        StageSet::Ellipsoid { center, radius, .. } => {
-            *radius >= 0.0 && xi.iter().zip(center).all(|(x, c)| (x - c).abs() <= tol)
-        }
-        StageSet::Intersection(parts) => parts.iter().all(|p| holds(p, xi, tol)),
-    }
-}
-
 /// Whether a set has a point.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Emptiness {
@@ -261,7 +237,7 @@ pub fn emptiness(set: &StageSet) -> Emptiness {
     if candidates
         .iter()
         .flatten()
-        .any(|p| p.len() == k && holds(set, p, 0.0))
+        .any(|p| p.len() == k && super::contains(set, p, 0.0))
     {
         return Emptiness::HasPoint;
     }

@@ -14,7 +14,7 @@ pub mod certify;
 pub mod problem;
 mod support;
 
-pub use support::{compact, StageSet};
+pub use support::{compact, contains, lstsq, StageSet};
 
 use crate::conic::{ConicProgram, Lin, RowOrigin};
 
