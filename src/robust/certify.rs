@@ -65,13 +65,7 @@ pub fn max_linear(set: &StageSet, y: &[f64]) -> Result<f64, String> {
                 obj.add_scaled(&Lin::var(xi[j]), -a);
             }
             cp.add_linear(&obj);
-            let sol = conic::solve(
-                &cp,
-                &SolverOptions {
-                    tolerance: 1e-10,
-                    ..SolverOptions::default()
-                },
-            );
+            let sol = solve_tight(&cp);
             match sol.status {
                 SolveStatus::Optimal | SolveStatus::AlmostOptimal => Ok(-sol.objective),
                 SolveStatus::Unbounded => Ok(f64::INFINITY),
@@ -79,6 +73,17 @@ pub fn max_linear(set: &StageSet, y: &[f64]) -> Result<f64, String> {
             }
         }
     }
+}
+
+/// Solves a program over a set's rows to 1e-10: certificates compare values near 0.
+fn solve_tight(cp: &ConicProgram) -> conic::Solution {
+    conic::solve(
+        cp,
+        &SolverOptions {
+            tolerance: 1e-10,
+            ..SolverOptions::default()
+        },
+    )
 }
 
 fn primal_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize]) {
@@ -244,13 +249,7 @@ pub fn emptiness(set: &StageSet) -> Emptiness {
     let mut cp = ConicProgram::default();
     let xi: Vec<usize> = (0..k).map(|j| cp.add_var(format!("xi{}", j + 1))).collect();
     labelled_constraints(&mut cp, set, &xi, "set");
-    let sol = conic::solve(
-        &cp,
-        &SolverOptions {
-            tolerance: 1e-10,
-            ..SolverOptions::default()
-        },
-    );
+    let sol = solve_tight(&cp);
     match sol.status {
         SolveStatus::Optimal | SolveStatus::AlmostOptimal => Emptiness::HasPoint,
         SolveStatus::Infeasible => Emptiness::Empty {
