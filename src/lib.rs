@@ -16,6 +16,7 @@ pub mod control;
 pub mod diagnostics;
 pub mod driver;
 pub mod error;
+pub mod flowsheet;
 pub mod ir;
 pub mod robust;
 pub mod syntax;

@@ -542,6 +542,36 @@ impl std::fmt::Display for Expr {
     }
 }
 
+impl Expr {
+    /// The variables (`Var` and `Elem`) the expression reads, each once, in increasing order.
+    pub fn vars(&self) -> Vec<usize> {
+        fn walk(e: &Expr, out: &mut Vec<usize>) {
+            match e {
+                Expr::Var { var } | Expr::Elem { var, .. } => out.push(*var),
+                Expr::Const { .. } | Expr::ConstElem { .. } | Expr::Binder { .. } => {}
+                Expr::Neg { arg } => walk(arg, out),
+                Expr::Pow { base, .. } => walk(base, out),
+                Expr::Sum { body, .. } => walk(body, out),
+                Expr::Add { lhs, rhs }
+                | Expr::Sub { lhs, rhs }
+                | Expr::Mul { lhs, rhs }
+                | Expr::Div { lhs, rhs }
+                | Expr::ElemMul { lhs, rhs }
+                | Expr::ElemDiv { lhs, rhs } => {
+                    walk(lhs, out);
+                    walk(rhs, out);
+                }
+                Expr::Call { args, .. } => args.iter().for_each(|a| walk(a, out)),
+            }
+        }
+        let mut out = Vec::new();
+        walk(self, &mut out);
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+}
+
 impl Serialize for Expr {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
         s.serialize_str(&self.to_string())
@@ -699,11 +729,26 @@ pub struct Simulation {
 // ------------------------------------------------------------------------------------------
 // Flowsheets
 
+/// The form of an ideal-gas heat-capacity polynomial.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GasForm {
+    /// NIST Shomate, A..H: `Cp = A + B t + C t^2 + D t^3 + E / t^2` J/(mol K), `t = T / 1000 K`;
+    /// `H - H(298.15 K) = A t + B t^2/2 + C t^3/3 + D t^4/4 - E/t + F - H` kJ/mol;
+    /// `S = A ln t + B t + C t^2/2 + D t^3/3 - E/(2 t^2) + G` J/(mol K).
+    Shomate,
+    /// NASA 7-coefficient, a1..a7: `Cp/R = a1 + a2 T + a3 T^2 + a4 T^3 + a5 T^4`;
+    /// `H/(R T) = a1 + a2 T/2 + a3 T^2/3 + a4 T^3/4 + a5 T^4/5 + a6/T`;
+    /// `S/R = a1 ln T + a2 T + a3 T^2/2 + a4 T^3/3 + a5 T^4/4 + a7`.
+    Nasa7,
+}
+
+/// One temperature range of a species' ideal-gas data.
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct ShomateRange {
+pub struct GasRange {
+    pub form: GasForm,
     pub t_min: f64,
     pub t_max: f64,
-    /// A..H of the NIST Shomate equation.
     pub coeffs: Vec<f64>,
 }
 
@@ -715,7 +760,8 @@ pub struct Component {
     pub molar_mass: f64,
     /// Standard enthalpy of formation at 298.15 K, J/mol.
     pub formation_enthalpy: Option<f64>,
-    pub shomate: Vec<ShomateRange>,
+    /// Ideal-gas data, sorted and contiguous in temperature.
+    pub ideal_gas: Vec<GasRange>,
     #[serde(skip)]
     pub span: Span,
 }
@@ -791,20 +837,62 @@ pub enum Implementation {
     Splitter,
     SulfurBurner,
     ConverterBed,
+    EquilibriumBed,
     Absorber,
     NaohScrubber,
 }
 
+/// What an implementation computes from and into: the ports, parameters and results a `unit`
+/// naming it must declare (parameters and results in SI, `absolute` for a temperature).
+pub struct Signature {
+    pub inlets: &'static [&'static str],
+    pub outlets: &'static [&'static str],
+    pub params: &'static [&'static str],
+    pub results: &'static [&'static str],
+}
+
 impl Implementation {
-    pub const ALL: [Implementation; 7] = [
+    pub const ALL: [Implementation; 8] = [
         Implementation::Heater,
         Implementation::Mixer,
         Implementation::Splitter,
         Implementation::SulfurBurner,
         Implementation::ConverterBed,
+        Implementation::EquilibriumBed,
         Implementation::Absorber,
         Implementation::NaohScrubber,
     ];
+
+    /// The ports, parameters and results of the implementation.
+    pub fn signature(self) -> Signature {
+        let s = |inlets, outlets, params, results| Signature {
+            inlets,
+            outlets,
+            params,
+            results,
+        };
+        match self {
+            Implementation::Heater => s(&["feed"], &["product"], &["T_out", "dp"], &["duty"]),
+            Implementation::Mixer => s(&["a", "b"], &["product"], &[], &[]),
+            Implementation::Splitter => s(&["feed"], &["a", "b"], &["fraction_a"], &[]),
+            Implementation::SulfurBurner => s(&["air", "sulfur"], &["gas"], &[], &["T_out"]),
+            Implementation::ConverterBed => s(
+                &["feed"],
+                &["product"],
+                &["activity", "catalyst", "bulk_density"],
+                &["conversion", "T_out", "equilibrium_conversion", "approach"],
+            ),
+            Implementation::EquilibriumBed => {
+                s(&["feed"], &["product"], &[], &["conversion", "T_out"])
+            }
+            Implementation::Absorber => {
+                s(&["gas", "acid"], &["vent", "product"], &["efficiency"], &[])
+            }
+            Implementation::NaohScrubber => {
+                s(&["gas", "caustic"], &["vent", "liquor"], &["efficiency"], &[])
+            }
+        }
+    }
 
     /// The name a model writes.
     pub fn name(self) -> &'static str {
@@ -814,6 +902,7 @@ impl Implementation {
             Implementation::Splitter => "splitter",
             Implementation::SulfurBurner => "sulfur_burner",
             Implementation::ConverterBed => "converter_bed",
+            Implementation::EquilibriumBed => "equilibrium_bed",
             Implementation::Absorber => "absorber",
             Implementation::NaohScrubber => "naoh_scrubber",
         }

@@ -6,13 +6,14 @@ use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
 use crate::ir::{
     self, Basis, Block, Calculator, Component, DesignSpec, Distribution, FeedSpec, Flowsheet,
-    Implementation, Quantity, ShomateRange, Stream, StreamAttr, Study, StudyMethod, StudyVar,
+    GasForm, GasRange, Implementation, Quantity, Stream, StreamAttr, Study, StudyMethod, StudyVar,
     UnitOp, UnitParam, VaryKind,
 };
 use crate::syntax::ast::{
     CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Expr, ExprKind, Ident, Span,
     StmtKind, VaryRange,
 };
+use crate::base::fmt::fmt_number;
 use crate::units::Dim;
 use std::collections::BTreeMap;
 
@@ -43,15 +44,109 @@ fn block_of<'d>(c: &mut Checker, d: &'d Decl) -> Option<&'d [crate::syntax::ast:
     }
 }
 
-const SHOMATE: Signature = &[("from", true), ("to", true), ("coeffs", true)];
+const GAS_RANGE: Signature = &[("from", true), ("to", true), ("coeffs", true)];
+
+/// One `shomate(from:, to:, coeffs: [A..H])` or `nasa7(from:, to:, coeffs: [a1..a7])` range.
+fn gas_range(c: &mut Checker, call: &Expr) -> Option<GasRange> {
+    const EXPECTED: &str = "expected `shomate(from: ..., to: ..., coeffs: [A, B, C, D, E, F, G, H])` or `nasa7(from: ..., to: ..., coeffs: [a1, ..., a7])`";
+    let ExprKind::Call { callee, args } = &call.kind else {
+        c.error(Error::new(codes::TYPE, EXPECTED, call.span).label("not an ideal-gas range"));
+        return None;
+    };
+    let ExprKind::Name(f) = &callee.kind else {
+        c.error(Error::new(codes::TYPE, EXPECTED, call.span).label("not an ideal-gas range"));
+        return None;
+    };
+    let (form, n) = match f.name.as_str() {
+        "shomate" => (GasForm::Shomate, 8),
+        "nasa7" => (GasForm::Nasa7, 7),
+        other => {
+            c.error(
+                Error::new(
+                    codes::UNDEFINED,
+                    format!("expected `shomate(...)` or `nasa7(...)`, found `{other}`"),
+                    f.span,
+                )
+                .label("not an ideal-gas range"),
+            );
+            return None;
+        }
+    };
+    let b = c.bind(f, args, GAS_RANGE, call.span)?;
+    let t0 = b
+        .get("from")
+        .and_then(|e| c.scalar_of(e, "`from`", &Dim::base(3), true));
+    let t1 = b
+        .get("to")
+        .and_then(|e| c.scalar_of(e, "`to`", &Dim::base(3), true));
+    let what = match form {
+        GasForm::Shomate => "the Shomate coefficients",
+        GasForm::Nasa7 => "the NASA coefficients",
+    };
+    let co = b
+        .get("coeffs")
+        .and_then(|e| c.vector_of(e, what, Some(n), &Dim::NONE, false, None));
+    let (t_min, t_max, coeffs) = (t0?, t1?, co?);
+    if t_min >= t_max {
+        c.error(
+            Error::new(
+                codes::VALUE,
+                "an ideal-gas range must have `from` below `to`",
+                call.span,
+            )
+            .label("empty temperature range"),
+        );
+        return None;
+    }
+    Some(GasRange {
+        form,
+        t_min,
+        t_max,
+        coeffs,
+    })
+}
+
+/// Sorts a component's ranges and requires each to start where the one before ends, so that
+/// the data cover one interval without a gap or an overlap.
+fn contiguous_ranges(c: &mut Checker, mut ranges: Vec<GasRange>, d: &Decl) -> Option<Vec<GasRange>> {
+    ranges.sort_by(|a, b| a.t_min.total_cmp(&b.t_min));
+    for w in ranges.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        if (a.t_max - b.t_min).abs() > 1e-9 {
+            let what = if a.t_max < b.t_min { "a gap" } else { "an overlap" };
+            c.error(
+                Error::new(
+                    codes::VALUE,
+                    format!(
+                        "the ideal-gas data of `{}` have {what} between {} K and {} K",
+                        d.name.name,
+                        fmt_number(a.t_max.min(b.t_min)),
+                        fmt_number(a.t_max.max(b.t_min))
+                    ),
+                    d.name.span,
+                )
+                .label("ranges must join end to start")
+                .help("let each range start at the temperature where the one before it ends"),
+            );
+            return None;
+        }
+    }
+    Some(ranges)
+}
 
 pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
     let stmts = block_of(c, d)?;
     let mut formula = None;
     let mut molar_mass = None;
     let mut hf = None;
-    let mut shomate = Vec::new();
-    const FIELDS: [&str; 4] = ["formula", "molar_mass", "formation_enthalpy", "shomate"];
+    let mut ranges = Vec::new();
+    const FIELDS: [&str; 5] = [
+        "formula",
+        "molar_mass",
+        "formation_enthalpy",
+        "ideal_gas",
+        "shomate",
+    ];
     for s in stmts {
         let StmtKind::Assign { target, value } = &s.kind else {
             c.error(
@@ -80,67 +175,13 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
             "formation_enthalpy" => {
                 hf = c.scalar_of(value, "`formation_enthalpy`", &dim(J_PER_MOL), false)
             }
-            "shomate" => {
+            "ideal_gas" | "shomate" => {
                 let calls: Vec<&Expr> = match &value.kind {
                     ExprKind::Matrix(rows) => rows.iter().flatten().collect(),
                     _ => vec![value],
                 };
                 for call in calls {
-                    let ExprKind::Call { callee, args } = &call.kind else {
-                        c.error(Error::new(codes::TYPE, "expected `shomate(from: ..., to: ..., coeffs: [A, B, C, D, E, F, G, H])`", call.span).label("not a Shomate range"));
-                        continue;
-                    };
-                    let ExprKind::Name(f) = &callee.kind else {
-                        continue;
-                    };
-                    if f.name != "shomate" {
-                        c.error(
-                            Error::new(
-                                codes::UNDEFINED,
-                                format!("expected `shomate(...)`, found `{}`", f.name),
-                                f.span,
-                            )
-                            .label("not a Shomate range"),
-                        );
-                        continue;
-                    }
-                    let Some(b) = c.bind(f, args, SHOMATE, call.span) else {
-                        continue;
-                    };
-                    let t0 = b
-                        .get("from")
-                        .and_then(|e| c.scalar_of(e, "`from`", &Dim::base(3), true));
-                    let t1 = b
-                        .get("to")
-                        .and_then(|e| c.scalar_of(e, "`to`", &Dim::base(3), true));
-                    let co = b.get("coeffs").and_then(|e| {
-                        c.vector_of(
-                            e,
-                            "the Shomate coefficients",
-                            Some(8),
-                            &Dim::NONE,
-                            false,
-                            None,
-                        )
-                    });
-                    match (t0, t1, co) {
-                        (Some(a), Some(z), Some(co)) if a < z => shomate.push(ShomateRange {
-                            t_min: a,
-                            t_max: z,
-                            coeffs: co,
-                        }),
-                        (Some(_), Some(_), Some(_)) => {
-                            c.error(
-                                Error::new(
-                                    codes::VALUE,
-                                    "a Shomate range must have `from` below `to`",
-                                    call.span,
-                                )
-                                .label("empty temperature range"),
-                            );
-                        }
-                        _ => {}
-                    }
+                    ranges.extend(gas_range(c, call));
                 }
             }
             other => {
@@ -173,12 +214,28 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
         return None;
     };
     c.stop_if_failed()?;
+    let ideal_gas = contiguous_ranges(c, ranges, d)?;
+    if !ideal_gas.is_empty() && hf.is_none() {
+        c.error(
+            Error::new(
+                codes::MISSING_ARG,
+                format!(
+                    "component `{}` has ideal-gas data but no `formation_enthalpy`",
+                    d.name.name
+                ),
+                d.name.span,
+            )
+            .label("missing `formation_enthalpy = ...`")
+            .note("every energy balance uses enthalpies of formation at 298.15 K as its reference"),
+        );
+        return None;
+    }
     Some(Component {
         name: d.name.name.clone(),
         formula: formula.unwrap_or_else(|| d.name.name.clone()),
         molar_mass,
         formation_enthalpy: hf,
-        shomate,
+        ideal_gas,
         span: d.name.span,
     })
 }
@@ -310,6 +367,8 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
         return None;
     };
     c.stop_if_failed()?;
+    signature_matches(c, d, implementation, impl_span, &inlets, &outlets, &params, &results);
+    c.stop_if_failed()?;
     Some(UnitOp {
         name: d.name.name.clone(),
         implementation,
@@ -319,6 +378,77 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
         results,
         span: d.name.span,
     })
+}
+
+/// A unit declares exactly the ports and parameters of its implementation, and only results
+/// the implementation computes (in any order).
+#[allow(clippy::too_many_arguments)]
+fn signature_matches(
+    c: &mut Checker,
+    d: &Decl,
+    imp: Implementation,
+    impl_span: Span,
+    inlets: &[String],
+    outlets: &[String],
+    params: &[UnitParam],
+    results: &[UnitParam],
+) {
+    let sig = imp.signature();
+    let param_names: Vec<String> = params.iter().map(|p| p.name.clone()).collect();
+    let result_names: Vec<String> = results.iter().map(|p| p.name.clone()).collect();
+    let groups: [(&str, &[String], &[&str], bool); 4] = [
+        ("inlet", inlets, sig.inlets, true),
+        ("outlet", outlets, sig.outlets, true),
+        ("param", &param_names, sig.params, true),
+        ("output", &result_names, sig.results, false),
+    ];
+    for (word, declared, wanted, all) in groups {
+        let missing: Vec<String> = wanted
+            .iter()
+            .filter(|w| all && !declared.iter().any(|x| x == *w))
+            .map(|w| format!("`{w}`"))
+            .collect();
+        let extra: Vec<String> = declared
+            .iter()
+            .filter(|x| !wanted.contains(&x.as_str()))
+            .map(|x| format!("`{x}`"))
+            .collect();
+        if missing.is_empty() && extra.is_empty() {
+            continue;
+        }
+        let mut e = Error::new(
+            codes::STRUCTURE,
+            format!(
+                "unit `{}` does not match implementation `{}`: {}",
+                d.name.name,
+                imp.name(),
+                [
+                    (!missing.is_empty()).then(|| format!("no {word} {}", missing.join(", "))),
+                    (!extra.is_empty()).then(|| format!("unknown {word} {}", extra.join(", "))),
+                ]
+                .into_iter()
+                .flatten()
+                .collect::<Vec<_>>()
+                .join("; ")
+            ),
+            d.name.span,
+        )
+        .secondary(impl_span, "the implementation named here");
+        e = e.label("declared here").note(format!(
+            "`{}` has {word}s {}",
+            imp.name(),
+            if wanted.is_empty() {
+                "none".to_string()
+            } else {
+                wanted
+                    .iter()
+                    .map(|w| format!("`{w}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            }
+        ));
+        c.error(e);
+    }
 }
 
 /// The streams and blocks of a flowsheet, for `s.T` and `B1.duty` in its expressions.

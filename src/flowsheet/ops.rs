@@ -1,0 +1,437 @@
+//! Unit operations: one Rust implementation per `ir::Implementation`, behind the
+//! [`UnitModel`] trait. Each computes its outlets and named results from its inlets and
+//! parameters; mass balances close exactly (component flows are moved, never rescaled) and
+//! energy balances close to the temperature solve's tolerance.
+
+use super::thermo::{Species, Thermo, ThermoError, P_STANDARD, R};
+use super::StreamState;
+use crate::ir::Implementation;
+use std::collections::BTreeMap;
+
+/// Why a unit could not be computed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum OpError {
+    Thermo(ThermoError),
+    /// A parameter outside what the unit accepts.
+    Param { name: String, reason: String },
+    /// A component the unit needs is not declared.
+    MissingComponent { component: &'static str },
+    /// The unit's model is not in this version of the backend.
+    NotAvailable { reason: &'static str },
+    /// Anything else, in words.
+    Failed(String),
+}
+
+impl From<ThermoError> for OpError {
+    fn from(e: ThermoError) -> OpError {
+        OpError::Thermo(e)
+    }
+}
+
+impl std::fmt::Display for OpError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            OpError::Thermo(e) => write!(f, "{e}"),
+            OpError::Param { name, reason } => write!(f, "parameter `{name}` {reason}"),
+            OpError::MissingComponent { component } => {
+                write!(f, "the unit needs component `{component}`, which the model does not declare")
+            }
+            OpError::NotAvailable { reason } => f.write_str(reason),
+            OpError::Failed(s) => f.write_str(s),
+        }
+    }
+}
+
+/// Parameters of one block, SI, by name (defaults applied by the checker).
+pub type Params = BTreeMap<String, f64>;
+
+fn param(p: &Params, name: &str) -> Result<f64, OpError> {
+    p.get(name).copied().ok_or_else(|| OpError::Param {
+        name: name.to_string(),
+        reason: "is not set".to_string(),
+    })
+}
+
+/// What a unit computed: outlets in the implementation's port order, and named results.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluated {
+    pub outlets: Vec<StreamState>,
+    pub results: Vec<(&'static str, f64)>,
+}
+
+/// A unit operation's model.
+pub trait UnitModel {
+    /// Outlets and results from the inlets (in the implementation's port order).
+    fn evaluate(&self, inlets: &[&StreamState], p: &Params, th: &Thermo)
+        -> Result<Evaluated, OpError>;
+}
+
+/// The model behind an implementation.
+pub fn model(i: Implementation) -> &'static dyn UnitModel {
+    match i {
+        Implementation::Heater => &Heater,
+        Implementation::Mixer => &Mixer,
+        Implementation::Splitter => &Splitter,
+        Implementation::ConverterBed => &KineticBed,
+        Implementation::EquilibriumBed => &EquilibriumBed,
+        Implementation::SulfurBurner => &Unavailable(
+            "the sulfur burner needs the enthalpy of molten sulfur, which the component data do not have yet",
+        ),
+        Implementation::Absorber => &Unavailable(
+            "the absorber needs liquid sulfuric-acid thermodynamics (heat of mixing), which the backend does not have yet",
+        ),
+        Implementation::NaohScrubber => &Unavailable(
+            "the NaOH scrubber needs liquid-phase thermodynamics of its solutions, which the backend does not have yet",
+        ),
+    }
+}
+
+struct Unavailable(&'static str);
+
+impl UnitModel for Unavailable {
+    fn evaluate(&self, _: &[&StreamState], _: &Params, _: &Thermo) -> Result<Evaluated, OpError> {
+        Err(OpError::NotAvailable { reason: self.0 })
+    }
+}
+
+/// Heater or cooler to an outlet temperature, with a pressure drop; its result is the duty.
+struct Heater;
+
+impl UnitModel for Heater {
+    fn evaluate(&self, i: &[&StreamState], p: &Params, th: &Thermo) -> Result<Evaluated, OpError> {
+        let feed = i[0];
+        let t_out = param(p, "T_out")?;
+        let dp = param(p, "dp")?;
+        if dp >= feed.p {
+            return Err(OpError::Param {
+                name: "dp".into(),
+                reason: format!(
+                    "({dp} Pa) is not below the inlet pressure ({} Pa)",
+                    feed.p
+                ),
+            });
+        }
+        let out = StreamState {
+            flows: feed.flows.clone(),
+            t: t_out,
+            p: feed.p - dp,
+        };
+        let duty = th.enthalpy_flow(&out.flows, out.t)? - th.enthalpy_flow(&feed.flows, feed.t)?;
+        Ok(Evaluated {
+            outlets: vec![out],
+            results: vec![("duty", duty)],
+        })
+    }
+}
+
+/// Adiabatic mixer at the lowest inlet pressure.
+struct Mixer;
+
+impl UnitModel for Mixer {
+    fn evaluate(&self, i: &[&StreamState], _: &Params, th: &Thermo) -> Result<Evaluated, OpError> {
+        let n = i[0].flows.len();
+        let mut flows = vec![0.0; n];
+        let mut h = 0.0;
+        let mut p = f64::INFINITY;
+        let mut guess = 0.0;
+        let mut total = 0.0;
+        for s in i {
+            for (a, b) in flows.iter_mut().zip(&s.flows) {
+                *a += b;
+            }
+            h += th.enthalpy_flow(&s.flows, s.t)?;
+            let m = s.total();
+            if m > 0.0 {
+                p = p.min(s.p);
+                guess += m * s.t;
+                total += m;
+            }
+        }
+        if total == 0.0 {
+            p = i.iter().map(|s| s.p).fold(f64::INFINITY, f64::min);
+            guess = i[0].t;
+        } else {
+            guess /= total;
+        }
+        let t = th.temperature(&flows, h, guess)?;
+        Ok(Evaluated {
+            outlets: vec![StreamState { flows, t, p }],
+            results: vec![],
+        })
+    }
+}
+
+/// A splitter: `fraction_a` of every component flow to outlet `a`, the rest to `b`.
+struct Splitter;
+
+impl UnitModel for Splitter {
+    fn evaluate(&self, i: &[&StreamState], p: &Params, _: &Thermo) -> Result<Evaluated, OpError> {
+        let f = param(p, "fraction_a")?;
+        if !(0.0..=1.0).contains(&f) {
+            return Err(OpError::Param {
+                name: "fraction_a".into(),
+                reason: format!("is {f}, outside [0, 1]"),
+            });
+        }
+        let feed = i[0];
+        let a: Vec<f64> = feed.flows.iter().map(|x| x * f).collect();
+        let b: Vec<f64> = feed.flows.iter().zip(&a).map(|(x, y)| x - y).collect();
+        Ok(Evaluated {
+            outlets: vec![
+                StreamState { flows: a, ..feed.clone() },
+                StreamState { flows: b, ..feed.clone() },
+            ],
+            results: vec![],
+        })
+    }
+}
+
+/// The species of SO2 + 1/2 O2 = SO3, by component index.
+struct Oxidation<'a> {
+    so2: usize,
+    o2: usize,
+    so3: usize,
+    th: &'a Thermo,
+}
+
+impl<'a> Oxidation<'a> {
+    fn new(th: &'a Thermo) -> Result<Oxidation<'a>, OpError> {
+        let find = |name: &'static str| {
+            th.species
+                .iter()
+                .position(|s| s.name == name)
+                .ok_or(OpError::MissingComponent { component: name })
+        };
+        Ok(Oxidation {
+            so2: find("SO2")?,
+            o2: find("O2")?,
+            so3: find("SO3")?,
+            th,
+        })
+    }
+
+    fn sp(&self, i: usize) -> &Species {
+        &self.th.species[i]
+    }
+
+    /// ln K of SO2 + 1/2 O2 = SO3 at `t`, standard state 1 bar.
+    fn ln_k(&self, t: f64) -> Result<f64, OpError> {
+        let dg = self.sp(self.so3).g(t)? - self.sp(self.so2).g(t)? - 0.5 * self.sp(self.o2).g(t)?;
+        Ok(-dg / (R * t))
+    }
+
+    /// Flows after extent `x` (mol/s) of the reaction.
+    fn advance(&self, n0: &[f64], x: f64) -> Vec<f64> {
+        let mut n = n0.to_vec();
+        n[self.so2] -= x;
+        n[self.o2] -= 0.5 * x;
+        n[self.so3] += x;
+        // The limiting species ends at zero, not at a rounding error below it.
+        for k in [self.so2, self.o2, self.so3] {
+            if n[k] < 0.0 && n[k] > -1e-12 * n0.iter().sum::<f64>().max(1e-300) {
+                n[k] = 0.0;
+            }
+        }
+        n
+    }
+
+    /// The extents the feed allows: SO3 all back to SO2, or the limiting reactant used up.
+    fn extent_bounds(&self, n0: &[f64]) -> (f64, f64) {
+        (-n0[self.so3], n0[self.so2].min(2.0 * n0[self.o2]))
+    }
+
+    /// ln K - ln Q at extent `x`, adiabatic from `feed` (Q on partial pressures over 1 bar).
+    fn gap(&self, feed: &StreamState, h: f64, x: f64, t_guess: &mut f64) -> Result<f64, OpError> {
+        let n = self.advance(&feed.flows, x);
+        let t = self.th.temperature(&n, h, *t_guess)?;
+        *t_guess = t;
+        let total: f64 = n.iter().sum();
+        let y = |k: usize| n[k] / total;
+        let ln_q = y(self.so3).ln()
+            - y(self.so2).ln()
+            - 0.5 * y(self.o2).ln()
+            - 0.5 * (feed.p / P_STANDARD).ln();
+        Ok(self.ln_k(t)? - ln_q)
+    }
+
+    /// The adiabatic equilibrium extent: the root of ln K - ln Q, which decreases strictly in
+    /// the extent (Q rises and, the reaction being exothermic, K falls), by bisection on the
+    /// open interval of allowed extents.
+    fn equilibrium(&self, feed: &StreamState, h: f64) -> Result<f64, OpError> {
+        let (mut lo, mut hi) = self.extent_bounds(&feed.flows);
+        if hi - lo <= 0.0 {
+            return Ok(0.0);
+        }
+        let mut t = feed.t;
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            let g = self.gap(feed, h, mid, &mut t)?;
+            if g > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-13 * feed.total() {
+                break;
+            }
+        }
+        Ok(0.5 * (lo + hi))
+    }
+}
+
+/// The results every bed reports: its conversion of SO2 and outlet temperature.
+fn bed_result(ox: &Oxidation, feed: &StreamState, x: f64, h: f64) -> Result<Evaluated, OpError> {
+    let n = ox.advance(&feed.flows, x);
+    let t = ox.th.temperature(&n, h, feed.t)?;
+    let conversion = if feed.flows[ox.so2] > 0.0 {
+        x / feed.flows[ox.so2]
+    } else {
+        0.0
+    };
+    Ok(Evaluated {
+        outlets: vec![StreamState {
+            flows: n,
+            t,
+            p: feed.p,
+        }],
+        results: vec![("conversion", conversion), ("T_out", t)],
+    })
+}
+
+/// An adiabatic catalytic bed run to the SO2 oxidation equilibrium.
+struct EquilibriumBed;
+
+impl UnitModel for EquilibriumBed {
+    fn evaluate(&self, i: &[&StreamState], _: &Params, th: &Thermo) -> Result<Evaluated, OpError> {
+        let ox = Oxidation::new(th)?;
+        let feed = i[0];
+        let h = th.enthalpy_flow(&feed.flows, feed.t)?;
+        let x = ox.equilibrium(feed, h)?;
+        bed_result(&ox, feed, x, h)
+    }
+}
+
+/// Pre-exponential and activation terms of the Eklund-type rate on V2O5 catalyst:
+/// `ln k1 = 12.07 - 31000 / (1.987 T)`, k1 in mol/(g s atm^1.5) (Eklund 1956, as used in
+/// public converter models; see the engineering notes of the repository's design).
+const EKLUND_LN_A: f64 = 12.07;
+const EKLUND_E_OVER_R: f64 = 31000.0 / 1.987;
+const ATM: f64 = 101_325.0;
+
+/// An adiabatic packed bed with the Eklund-type rate
+/// `r = a k1 (pSO2 pO2 - pSO3 sqrt(pO2) / Kp) / sqrt(pSO2)` (atm, mol per gram of catalyst per
+/// second), whose reverse term uses the equilibrium constant of the same data so that a long
+/// bed approaches the equilibrium bed. The rate is integrated along the catalyst volume in
+/// `y = -ln((x_eq - x) / (x_eq - x_0))`, the logarithm of the distance to the adiabatic
+/// equilibrium extent, which stays smooth where `dx/dV` vanishes; adaptive Bogacki-Shampine
+/// steps to 1e-10 in `y`.
+struct KineticBed;
+
+impl UnitModel for KineticBed {
+    fn evaluate(&self, i: &[&StreamState], p: &Params, th: &Thermo) -> Result<Evaluated, OpError> {
+        let ox = Oxidation::new(th)?;
+        let feed = i[0];
+        let activity = param(p, "activity")?;
+        let volume = param(p, "catalyst")?;
+        let rho = param(p, "bulk_density")?;
+        for (name, v) in [("activity", activity), ("catalyst", volume), ("bulk_density", rho)] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(OpError::Param {
+                    name: name.into(),
+                    reason: format!("is {v}, but must be a finite number >= 0"),
+                });
+            }
+        }
+        let h = th.enthalpy_flow(&feed.flows, feed.t)?;
+        let x_eq = ox.equilibrium(feed, h)?;
+        let mut res = {
+            let x0 = 0.0;
+            let span = x_eq - x0;
+            if span.abs() <= 1e-14 * feed.total() || activity * volume * rho == 0.0 {
+                bed_result(&ox, feed, 0.0, h)?
+            } else {
+                let mut t_guess = feed.t;
+                // dy/dV = rho a r(x) / (x_eq - x), with x = x_eq - span e^-y.
+                let mut rhs = |y: f64| -> Result<f64, OpError> {
+                    let gap = span * (-y).exp();
+                    let x = x_eq - gap;
+                    let n = ox.advance(&feed.flows, x);
+                    let t = th.temperature(&n, h, t_guess)?;
+                    t_guess = t;
+                    let total: f64 = n.iter().sum();
+                    let pa = |k: usize| n[k] / total * feed.p / ATM;
+                    let (p2, po, p3) = (pa(ox.so2), pa(ox.o2), pa(ox.so3));
+                    let k1 = (EKLUND_LN_A - EKLUND_E_OVER_R / t).exp();
+                    let kp_atm = (ox.ln_k(t)? + 0.5 * (ATM / P_STANDARD).ln()).exp();
+                    // per gram per second, per m^3 of bed: * rho [kg/m^3] * 1000 g/kg
+                    let r = if p2 > 0.0 {
+                        k1 * (p2 * po - p3 * po.sqrt() / kp_atm) / p2.sqrt()
+                    } else {
+                        0.0
+                    };
+                    let dxdv = activity * rho * 1000.0 * r;
+                    Ok(if gap.abs() > 0.0 { dxdv / gap } else { 0.0 })
+                };
+                let y = integrate(&mut rhs, volume, 1e-10)?;
+                bed_result(&ox, feed, x_eq - span * (-y).exp(), h)?
+            }
+        };
+        let conv = res.results[0].1;
+        let eq_conv = if feed.flows[ox.so2] > 0.0 {
+            x_eq / feed.flows[ox.so2]
+        } else {
+            0.0
+        };
+        res.results.push(("equilibrium_conversion", eq_conv));
+        res.results.push((
+            "approach",
+            if eq_conv > 0.0 { conv / eq_conv } else { 1.0 },
+        ));
+        Ok(res)
+    }
+}
+
+/// Integrates `dy/dV = f(y)` from `y(0) = 0` to `V = end` with the adaptive Bogacki-Shampine
+/// 3(2) pair, to the absolute tolerance `tol` in `y`.
+fn integrate(
+    f: &mut dyn FnMut(f64) -> Result<f64, OpError>,
+    end: f64,
+    tol: f64,
+) -> Result<f64, OpError> {
+    let mut v = 0.0;
+    let mut y = 0.0;
+    let mut k1 = f(y)?;
+    let mut h = if k1 > 0.0 {
+        (0.01 / k1).min(end)
+    } else {
+        end
+    };
+    for _ in 0..1_000_000 {
+        if v >= end {
+            return Ok(y);
+        }
+        h = h.min(end - v);
+        let k2 = f(y + 0.5 * h * k1)?;
+        let k3 = f(y + 0.75 * h * k2)?;
+        let y_new = y + h * (2.0 * k1 + 3.0 * k2 + 4.0 * k3) / 9.0;
+        let k4 = f(y_new)?;
+        let err = (h * (-5.0 * k1 / 72.0 + k2 / 12.0 + k3 / 9.0 - k4 / 8.0)).abs();
+        if err <= tol || h <= 1e-12 * end {
+            v += h;
+            y = y_new;
+            k1 = k4;
+        }
+        let factor = if err > 0.0 {
+            0.9 * (tol / err).powf(1.0 / 3.0)
+        } else {
+            5.0
+        };
+        h *= factor.clamp(0.2, 5.0);
+    }
+    Err(OpError::Failed(
+        "the bed's rate integration did not finish in 1,000,000 steps".into(),
+    ))
+}

@@ -1,0 +1,1053 @@
+//! Sequential-modular convergence: the flowsheet's components in calculation order, tears
+//! converged by direct substitution, bounded Wegstein or Broyden, calculators run in
+//! dependency order on every pass, design specs solved around the whole flowsheet (Brent's
+//! method for one, a bounded Newton iteration on finite differences for several), and a
+//! warm start from a previous solution.
+
+use super::graph::{self, Edge, Graph};
+use super::ops::{self, Params};
+use super::thermo::{Thermo, T_REF};
+use super::{Feed, FlowError, StreamState};
+use crate::ir::{self, Flowsheet, Model, Quantity};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// How tear streams are updated between passes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Method {
+    /// x <- g(x).
+    Direct,
+    /// Per variable `x <- q x + (1 - q) g(x)`, `q = s / (s - 1)` from the secant slope `s`,
+    /// clamped to `[q_min, q_max]`.
+    Wegstein { q_min: f64, q_max: f64 },
+    /// Broyden's (good) method on `g(x) - x`, starting from direct substitution.
+    Broyden,
+}
+
+/// Solver settings; every one has a default.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Options {
+    pub method: Method,
+    /// Tear tolerance: every component flow within `rtol` of the stream's total flow, T and P
+    /// within `rtol` relative.
+    pub rtol: f64,
+    pub max_iter: usize,
+    /// Spec tolerance, relative to the larger of the target and its value.
+    pub spec_rtol: f64,
+    pub spec_max_iter: usize,
+    /// Streams to tear when several tear sets are equally good.
+    pub preferred_tears: Vec<String>,
+}
+
+impl Default for Options {
+    fn default() -> Options {
+        Options {
+            method: Method::Wegstein {
+                q_min: -5.0,
+                q_max: 0.0,
+            },
+            rtol: 1e-9,
+            max_iter: 200,
+            spec_rtol: 1e-8,
+            spec_max_iter: 100,
+            preferred_tears: vec![],
+        }
+    }
+}
+
+/// One recycle loop (a strongly connected component with tears).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LoopReport {
+    pub blocks: Vec<String>,
+    pub tears: Vec<String>,
+    /// Simple cycles of the loop.
+    pub cycles: usize,
+    /// Whether the tear set was proven minimal by enumeration.
+    pub minimal_tears: bool,
+    pub converged: bool,
+    /// Passes of the last convergence.
+    pub iterations: usize,
+    /// Passes over every convergence (specs converge the loop many times).
+    pub total_iterations: usize,
+    /// Largest scaled tear residual per pass of the last convergence.
+    pub history: Vec<f64>,
+}
+
+/// One design spec.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SpecReport {
+    pub vary: String,
+    pub vary_value: f64,
+    pub value: f64,
+    pub target: f64,
+    pub error: f64,
+    pub tolerance: f64,
+    pub iterations: usize,
+    pub converged: bool,
+}
+
+/// A converged (or failed) flowsheet.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Solution {
+    pub flowsheet: String,
+    pub converged: bool,
+    pub streams: Vec<StreamState>,
+    /// Per block: its parameters as used and its results.
+    pub params: Vec<Params>,
+    pub results: Vec<BTreeMap<String, f64>>,
+    pub outputs: Vec<(String, f64)>,
+    pub loops: Vec<LoopReport>,
+    pub specs: Vec<SpecReport>,
+    /// Unit operations evaluated.
+    pub unit_evaluations: usize,
+    #[serde(skip)]
+    pub feeds: Vec<Option<Feed>>,
+    pub error: Option<FlowError>,
+}
+
+/// The working state of a solve.
+struct Work<'a> {
+    m: &'a Model,
+    fs: &'a Flowsheet,
+    th: &'a Thermo,
+    opt: &'a Options,
+    plan: Vec<graph::Component>,
+    /// Per block, its inlet and outlet streams in the implementation's port order.
+    ports: Vec<(Vec<usize>, Vec<usize>)>,
+    streams: Vec<StreamState>,
+    feeds: Vec<Option<Feed>>,
+    params: Vec<Params>,
+    results: Vec<BTreeMap<String, f64>>,
+    loops: Vec<LoopReport>,
+    evaluations: usize,
+    /// Flowsheet solves the specs asked for.
+    spec_evaluations: usize,
+}
+
+fn describe(fs: &Flowsheet, q: &Quantity) -> String {
+    match q {
+        Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
+        Quantity::Block { block, field } => format!("{}.{field}", block.name),
+        Quantity::Output { name } | Quantity::Const { name } => {
+            let _ = fs;
+            name.clone()
+        }
+    }
+}
+
+/// Each block's inlet and outlet streams, in its implementation's port order.
+fn ports_of(m: &Model, fs: &Flowsheet) -> Vec<(Vec<usize>, Vec<usize>)> {
+    fs.blocks
+        .iter()
+        .map(|b| {
+            let sig = m.get(&b.unit).implementation.signature();
+            let pick = |names: &[&str]| -> Vec<usize> {
+                names.iter().filter_map(|p| b.connections.get(*p)).map(|s| s.index).collect()
+            };
+            (pick(sig.inlets), pick(sig.outlets))
+        })
+        .collect()
+}
+
+/// The stream graph of a flowsheet: blocks are nodes `0..`, calculators follow.
+pub fn graph(m: &Model, fs: &Flowsheet) -> Graph {
+    graph_of(fs, &ports_of(m, fs))
+}
+
+impl<'a> Work<'a> {
+    fn new(m: &'a Model, fs: &'a Flowsheet, th: &'a Thermo, opt: &'a Options) -> Result<Work<'a>, FlowError> {
+        let n = m.components.len();
+        let ports = ports_of(m, fs);
+        let p_default = fs
+            .streams
+            .iter()
+            .filter_map(|s| s.feed.as_ref().map(|f| f.pressure))
+            .fold(101_325.0, f64::max);
+        let feeds: Vec<Option<Feed>> = fs
+            .streams
+            .iter()
+            .map(|s| s.feed.as_ref().map(|f| Feed::new(f, m)))
+            .collect();
+        let streams = feeds
+            .iter()
+            .map(|f| match f {
+                Some(f) => f.state(m),
+                None => StreamState::empty(n, T_REF, p_default),
+            })
+            .collect();
+        let params = fs
+            .blocks
+            .iter()
+            .map(|b| {
+                b.params
+                    .iter()
+                    .map(|(k, v)| (k.clone(), v.data.first().copied().unwrap_or(f64::NAN)))
+                    .collect()
+            })
+            .collect();
+        let g = graph_of(fs, &ports);
+        let preferred: Vec<usize> = opt
+            .preferred_tears
+            .iter()
+            .filter_map(|name| fs.streams.iter().position(|s| &s.name == name))
+            .collect();
+        let plan = g.plan(&preferred).map_err(|e| match e {
+            graph::GraphError::NoStreamInCycle { nodes } => FlowError::new(format!(
+                "a loop through {} carries no stream to tear: a calculator sets what it reads",
+                node_names(fs, &nodes)
+            )),
+        })?;
+        let mut loops = Vec::new();
+        for c in &plan {
+            if !c.tears.is_empty() {
+                loops.push(LoopReport {
+                    blocks: c.order.iter().map(|&v| node_name(fs, v)).collect(),
+                    tears: c.tears.iter().map(|&s| fs.streams[s].name.clone()).collect(),
+                    cycles: c.cycles,
+                    minimal_tears: c.exact,
+                    converged: false,
+                    iterations: 0,
+                    total_iterations: 0,
+                    history: vec![],
+                });
+            }
+        }
+        Ok(Work {
+            m,
+            fs,
+            th,
+            opt,
+            plan,
+            ports,
+            streams,
+            feeds,
+            params,
+            results: vec![BTreeMap::new(); fs.blocks.len()],
+            loops,
+            evaluations: 0,
+            spec_evaluations: 0,
+        })
+    }
+
+    /// The value of a flowsheet quantity.
+    fn quantity(&self, q: &Quantity) -> Result<f64, FlowError> {
+        match q {
+            Quantity::Stream { stream, attribute } => {
+                self.streams[stream.index].attribute(attribute, self.m, self.th)
+            }
+            Quantity::Block { block, field } => self.params[block.index]
+                .get(field)
+                .or_else(|| self.results[block.index].get(field))
+                .copied()
+                .ok_or_else(|| {
+                    FlowError::new(format!(
+                        "`{}.{field}` has no value: the block has not been computed",
+                        block.name
+                    ))
+                }),
+            Quantity::Output { name } => {
+                let (_, e) = self
+                    .fs
+                    .outputs
+                    .iter()
+                    .find(|(n, _)| n == name)
+                    .ok_or_else(|| FlowError::new(format!("no output `{name}`")))?;
+                self.expr(e)
+            }
+            Quantity::Const { name } => self
+                .m
+                .constants
+                .iter()
+                .find(|c| &c.name == name)
+                .and_then(|c| c.value.data.first().copied())
+                .ok_or_else(|| FlowError::new(format!("no constant `{name}`"))),
+        }
+    }
+
+    /// The value of an expression over the flowsheet's quantities.
+    fn expr(&self, e: &ir::Expr) -> Result<f64, FlowError> {
+        let mut slots = vec![f64::NAN; self.fs.quantities.len()];
+        for v in e.vars() {
+            slots[v] = self.quantity(&self.fs.quantities[v])?;
+        }
+        ir::eval::value(e, &slots).map_err(|err| FlowError::new(err.to_string()))
+    }
+
+    /// Sets a settable quantity (a feed attribute or a block parameter).
+    fn set(&mut self, q: &Quantity, v: f64) {
+        match q {
+            Quantity::Stream { stream, attribute } => {
+                if let Some(f) = &mut self.feeds[stream.index] {
+                    f.set(attribute, v, self.m);
+                    self.streams[stream.index] = f.state(self.m);
+                }
+            }
+            Quantity::Block { block, field } => {
+                self.params[block.index].insert(field.clone(), v);
+            }
+            Quantity::Output { .. } | Quantity::Const { .. } => {}
+        }
+    }
+
+    fn get(&self, q: &Quantity) -> Result<f64, FlowError> {
+        match q {
+            Quantity::Stream { stream, attribute } => match &self.feeds[stream.index] {
+                Some(f) => f
+                    .get(attribute, self.m)
+                    .ok_or_else(|| FlowError::new(format!("`{}` cannot be set", describe(self.fs, q)))),
+                None => Err(FlowError::new(format!(
+                    "`{}` is not a feed",
+                    stream.name
+                ))),
+            },
+            _ => self.quantity(q),
+        }
+    }
+
+    /// Runs one node: a block (unit operation) or a calculator.
+    fn exec(&mut self, node: usize) -> Result<(), FlowError> {
+        let nb = self.fs.blocks.len();
+        if node >= nb {
+            let c = &self.fs.calculators[node - nb];
+            let v = self.expr(&c.value).map_err(|e| {
+                FlowError::new(format!("the calculator for `{}` failed: {}", describe(self.fs, &c.target), e.message))
+                    .at(c.span, "this calculator")
+            })?;
+            let target = c.target.clone();
+            self.set(&target, v);
+            return Ok(());
+        }
+        let block = &self.fs.blocks[node];
+        let imp = self.m.get(&block.unit).implementation;
+        let (ins, outs) = &self.ports[node];
+        let inlets: Vec<&StreamState> = ins.iter().map(|&s| &self.streams[s]).collect();
+        self.evaluations += 1;
+        let r = ops::model(imp)
+            .evaluate(&inlets, &self.params[node], self.th)
+            .map_err(|e| {
+                FlowError::new(format!("block `{}` ({}) failed: {e}", block.name, imp.name()))
+                    .at(block.span, "this block")
+            })?;
+        for (s, st) in outs.iter().zip(r.outlets) {
+            if st.flows.iter().any(|x| !x.is_finite()) || !st.t.is_finite() || !st.p.is_finite() {
+                return Err(FlowError::new(format!(
+                    "block `{}` produced a non-finite value in stream `{}`",
+                    block.name, self.fs.streams[*s].name
+                ))
+                .at(block.span, "this block"));
+            }
+            self.streams[*s] = st;
+        }
+        let res = &mut self.results[node];
+        for (k, v) in r.results {
+            res.insert(k.to_string(), v);
+        }
+        Ok(())
+    }
+
+    fn pack(&self, tears: &[usize]) -> Vec<f64> {
+        let mut x = Vec::new();
+        for &s in tears {
+            let st = &self.streams[s];
+            x.extend_from_slice(&st.flows);
+            x.push(st.t);
+            x.push(st.p);
+        }
+        x
+    }
+
+    fn unpack(&mut self, tears: &[usize], x: &[f64]) {
+        let n = self.m.components.len();
+        for (k, &s) in tears.iter().enumerate() {
+            let c = &x[k * (n + 2)..(k + 1) * (n + 2)];
+            let st = &mut self.streams[s];
+            st.flows.copy_from_slice(&c[..n]);
+            st.t = c[n];
+            st.p = c[n + 1];
+        }
+    }
+
+    /// Largest scaled difference between two packed tear vectors.
+    fn residual(&self, x: &[f64], g: &[f64]) -> f64 {
+        let n = self.m.components.len();
+        let mut worst: f64 = 0.0;
+        for (a, b) in x.chunks(n + 2).zip(g.chunks(n + 2)) {
+            let total = a[..n].iter().sum::<f64>().max(b[..n].iter().sum::<f64>());
+            for i in 0..n {
+                let d = (a[i] - b[i]).abs();
+                if d > 0.0 {
+                    worst = worst.max(if total > 0.0 { d / total } else { f64::INFINITY });
+                }
+            }
+            for i in [n, n + 1] {
+                let d = (a[i] - b[i]).abs();
+                if d > 0.0 {
+                    worst = worst.max(d / a[i].abs().max(b[i].abs()));
+                }
+            }
+        }
+        worst
+    }
+
+    /// Keeps an accelerated tear physical: flows >= 0, T and P positive.
+    fn clamp(&self, x: &mut [f64], g: &[f64]) {
+        let n = self.m.components.len();
+        for (c, gc) in x.chunks_mut(n + 2).zip(g.chunks(n + 2)) {
+            for v in &mut c[..n] {
+                if *v < 0.0 {
+                    *v = 0.0;
+                }
+            }
+            for i in [n, n + 1] {
+                if !(c[i] > 0.0) {
+                    c[i] = gc[i];
+                }
+            }
+        }
+    }
+
+    /// Converges one component; its loop report is updated.
+    fn converge(&mut self, ci: usize, li: Option<usize>) -> Result<(), FlowError> {
+        let comp = self.plan[ci].clone();
+        if comp.tears.is_empty() {
+            for &v in &comp.order {
+                self.exec(v)?;
+            }
+            return Ok(());
+        }
+        let li = li.expect("a component with tears has a loop report");
+        let mut x = self.pack(&comp.tears);
+        let first = x.clone();
+        let mut history = Vec::new();
+        let mut prev: Option<(Vec<f64>, Vec<f64>)> = None;
+        let mut broyden: Option<Vec<Vec<f64>>> = None;
+        let dim = x.len();
+        for it in 1..=self.opt.max_iter {
+            self.unpack(&comp.tears, &x);
+            for &v in &comp.order {
+                self.exec(v)?;
+            }
+            let g = self.pack(&comp.tears);
+            let r = self.residual(&x, &g);
+            history.push(r);
+            let lr = &mut self.loops[li];
+            lr.iterations = it;
+            lr.total_iterations += 1;
+            if r <= self.opt.rtol {
+                lr.converged = true;
+                lr.history = history;
+                return Ok(());
+            }
+            if g.iter().any(|v| !v.is_finite()) {
+                break;
+            }
+            let mut next = match self.opt.method {
+                Method::Direct => g.clone(),
+                Method::Wegstein { q_min, q_max } => match &prev {
+                    None => g.clone(),
+                    Some((xp, gp)) => (0..dim)
+                        .map(|i| {
+                            let dx = x[i] - xp[i];
+                            let q = if dx.abs() > 1e-14 * x[i].abs().max(xp[i].abs()) {
+                                let s = (g[i] - gp[i]) / dx;
+                                if (s - 1.0).abs() < 1e-12 {
+                                    q_min
+                                } else {
+                                    (s / (s - 1.0)).clamp(q_min, q_max)
+                                }
+                            } else {
+                                0.0
+                            };
+                            q * x[i] + (1.0 - q) * g[i]
+                        })
+                        .collect(),
+                },
+                Method::Broyden => {
+                    let f: Vec<f64> = (0..dim).map(|i| g[i] - x[i]).collect();
+                    let h = broyden.get_or_insert_with(|| {
+                        (0..dim)
+                            .map(|i| (0..dim).map(|j| if i == j { -1.0 } else { 0.0 }).collect())
+                            .collect()
+                    });
+                    if let Some((xp, gp)) = &prev {
+                        let dx: Vec<f64> = (0..dim).map(|i| x[i] - xp[i]).collect();
+                        let df: Vec<f64> = (0..dim).map(|i| f[i] - (gp[i] - xp[i])).collect();
+                        let hdf: Vec<f64> = (0..dim)
+                            .map(|i| (0..dim).map(|j| h[i][j] * df[j]).sum())
+                            .collect();
+                        let dxh: Vec<f64> = (0..dim)
+                            .map(|j| (0..dim).map(|i| dx[i] * h[i][j]).sum())
+                            .collect();
+                        let den: f64 = (0..dim).map(|i| dx[i] * hdf[i]).sum();
+                        if den.abs() > 1e-300 {
+                            for i in 0..dim {
+                                for j in 0..dim {
+                                    h[i][j] += (dx[i] - hdf[i]) * dxh[j] / den;
+                                }
+                            }
+                        }
+                    }
+                    (0..dim)
+                        .map(|i| x[i] - (0..dim).map(|j| h[i][j] * f[j]).sum::<f64>())
+                        .collect()
+                }
+            };
+            self.clamp(&mut next, &g);
+            prev = Some((x, g));
+            x = next;
+        }
+        let lr = &mut self.loops[li];
+        lr.converged = false;
+        lr.history = history;
+        let last = prev.map(|(_, g)| g).unwrap_or_else(|| x.clone());
+        Err(self.divergence(&comp, li, &first, &last))
+    }
+
+    /// The error of a loop that did not converge: its tears, the last residual and the stream
+    /// that changed most.
+    fn divergence(&self, comp: &graph::Component, li: usize, first: &[f64], last: &[f64]) -> FlowError {
+        let n = self.m.components.len();
+        let lr = &self.loops[li];
+        let mut e = FlowError::new(format!(
+            "the loop through {} did not converge in {} iterations (tears {}; last residual {:.3e}, tolerance {:.0e})",
+            lr.blocks.iter().map(|b| format!("`{b}`")).collect::<Vec<_>>().join(", "),
+            lr.iterations,
+            lr.tears.iter().map(|b| format!("`{b}`")).collect::<Vec<_>>().join(", "),
+            lr.history.last().copied().unwrap_or(f64::NAN),
+            self.opt.rtol
+        ));
+        let mut growth: Vec<(f64, usize, f64, f64)> = Vec::new();
+        for (k, &s) in comp.tears.iter().enumerate() {
+            let a: f64 = first[k * (n + 2)..k * (n + 2) + n].iter().sum();
+            let b: f64 = last[k * (n + 2)..k * (n + 2) + n].iter().sum();
+            growth.push((b - a, s, a, b));
+        }
+        growth.sort_by(|p, q| q.0.total_cmp(&p.0));
+        if let Some(&(d, s, a, b)) = growth.first() {
+            if d > 0.0 && b > 2.0 * a.max(1e-300) {
+                e = e.note(format!(
+                    "stream `{}` keeps growing: {:.6e} mol/s at the start, {:.6e} mol/s after the last pass; a species that enters the loop and cannot leave it accumulates (add a purge or a reaction that consumes it)",
+                    self.fs.streams[s].name, a, b
+                ));
+            }
+        }
+        e
+    }
+
+    /// Converges every component in calculation order.
+    fn converge_all(&mut self) -> Result<(), FlowError> {
+        let mut li = 0;
+        for ci in 0..self.plan.len() {
+            let has_loop = !self.plan[ci].tears.is_empty();
+            self.converge(ci, has_loop.then_some(li))?;
+            if has_loop {
+                li += 1;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn node_name(fs: &Flowsheet, v: usize) -> String {
+    if v < fs.blocks.len() {
+        fs.blocks[v].name.clone()
+    } else {
+        format!("calc {}", describe(fs, &fs.calculators[v - fs.blocks.len()].target))
+    }
+}
+
+fn node_names(fs: &Flowsheet, nodes: &[usize]) -> String {
+    nodes
+        .iter()
+        .map(|&v| format!("`{}`", node_name(fs, v)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The quantities an expression reads, with outputs expanded to what they read.
+fn reads(fs: &Flowsheet, e: &ir::Expr, out: &mut Vec<Quantity>, depth: usize) {
+    for v in e.vars() {
+        let q = &fs.quantities[v];
+        if let (Quantity::Output { name }, true) = (q, depth < 64) {
+            if let Some((_, oe)) = fs.outputs.iter().find(|(n, _)| n == name) {
+                reads(fs, oe, out, depth + 1);
+            }
+        } else if !out.contains(q) {
+            out.push(q.clone());
+        }
+    }
+}
+
+/// The graph of a flowsheet given each block's ports (inlets, outlets).
+fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Graph {
+    let nb = fs.blocks.len();
+    let mut producer: BTreeMap<usize, usize> = BTreeMap::new();
+    let mut consumer: BTreeMap<usize, usize> = BTreeMap::new();
+    for (b, (ins, outs)) in ports.iter().enumerate() {
+        for &s in outs {
+            producer.insert(s, b);
+        }
+        for &s in ins {
+            consumer.insert(s, b);
+        }
+    }
+    // Feeds and parameters set by calculators.
+    let mut writer: BTreeMap<usize, usize> = BTreeMap::new();
+    let mut param_writer: BTreeMap<(usize, String), usize> = BTreeMap::new();
+    for (k, c) in fs.calculators.iter().enumerate() {
+        match &c.target {
+            Quantity::Stream { stream, .. } => {
+                writer.insert(stream.index, nb + k);
+            }
+            Quantity::Block { block, field } => {
+                param_writer.insert((block.index, field.clone()), nb + k);
+            }
+            _ => {}
+        }
+    }
+    let mut edges = Vec::new();
+    for (b, (ins, _)) in ports.iter().enumerate() {
+        for &s in ins {
+            if let Some(&p) = producer.get(&s) {
+                edges.push(Edge { from: p, to: b, stream: Some(s) });
+            }
+            if let Some(&w) = writer.get(&s) {
+                edges.push(Edge { from: w, to: b, stream: None });
+            }
+        }
+    }
+    for ((b, _), &k) in &param_writer {
+        edges.push(Edge { from: k, to: *b, stream: None });
+    }
+    for (k, c) in fs.calculators.iter().enumerate() {
+        let mut qs = Vec::new();
+        reads(fs, &c.value, &mut qs, 0);
+        for q in qs {
+            match q {
+                Quantity::Stream { stream, .. } => {
+                    if let Some(&p) = producer.get(&stream.index) {
+                        edges.push(Edge { from: p, to: nb + k, stream: Some(stream.index) });
+                    }
+                    if let Some(&w) = writer.get(&stream.index) {
+                        if w != nb + k {
+                            edges.push(Edge { from: w, to: nb + k, stream: None });
+                        }
+                    }
+                }
+                Quantity::Block { block, field } => {
+                    if let Some(&w) = param_writer.get(&(block.index, field.clone())) {
+                        edges.push(Edge { from: w, to: nb + k, stream: None });
+                    } else {
+                        edges.push(Edge { from: block.index, to: nb + k, stream: None });
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    edges.sort();
+    edges.dedup();
+    Graph {
+        nodes: nb + fs.calculators.len(),
+        edges,
+    }
+}
+
+/// Checks before anything is solved: a spec's target depends on what it varies, no quantity
+/// is varied by two specs, and no spec varies what a calculator sets.
+fn check_specs(w: &Work) -> Result<(), FlowError> {
+    let fs = w.fs;
+    let g = graph_of(fs, &w.ports);
+    let nb = fs.blocks.len();
+    for (i, s) in fs.specs.iter().enumerate() {
+        for t in &fs.specs[..i] {
+            if t.vary == s.vary {
+                return Err(FlowError::new(format!(
+                    "two specs vary `{}`",
+                    describe(fs, &s.vary)
+                ))
+                .at(s.span, "second spec varying it")
+                .note("each spec needs its own quantity to vary"));
+            }
+        }
+        if let Some(c) = fs.calculators.iter().find(|c| c.target == s.vary) {
+            return Err(FlowError::new(format!(
+                "a spec varies `{}`, which a calculator sets",
+                describe(fs, &s.vary)
+            ))
+            .at(s.span, "this spec")
+            .note(format!("the calculator at byte {} sets it on every pass", c.span.start)));
+        }
+        // Nodes the varied quantity reaches.
+        let start: Vec<usize> = match &s.vary {
+            Quantity::Stream { stream, .. } => w
+                .ports
+                .iter()
+                .enumerate()
+                .filter(|(_, (ins, _))| ins.contains(&stream.index))
+                .map(|(b, _)| b)
+                .chain(
+                    fs.calculators
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, c)| {
+                            let mut qs = Vec::new();
+                            reads(fs, &c.value, &mut qs, 0);
+                            qs.iter().any(|q| matches!(q, Quantity::Stream { stream: st, .. } if st.index == stream.index))
+                        })
+                        .map(|(k, _)| nb + k),
+                )
+                .collect(),
+            Quantity::Block { block, .. } => vec![block.index],
+            _ => vec![],
+        };
+        let mut reach = vec![false; g.nodes];
+        let mut stack = start;
+        while let Some(v) = stack.pop() {
+            if reach[v] {
+                continue;
+            }
+            reach[v] = true;
+            for e in g.edges.iter().filter(|e| e.from == v) {
+                stack.push(e.to);
+            }
+        }
+        let mut qs = Vec::new();
+        reads(fs, &s.target, &mut qs, 0);
+        reads(fs, &s.value, &mut qs, 0);
+        let depends = qs.iter().any(|q| match q {
+            Quantity::Stream { stream, .. } => {
+                matches!(&s.vary, Quantity::Stream { stream: v, .. } if v.index == stream.index)
+                    || w.ports
+                        .iter()
+                        .enumerate()
+                        .any(|(b, (_, outs))| reach[b] && outs.contains(&stream.index))
+                    || fs.calculators.iter().enumerate().any(|(k, c)| {
+                        reach[nb + k]
+                            && matches!(&c.target, Quantity::Stream { stream: t, .. } if t.index == stream.index)
+                    })
+            }
+            Quantity::Block { block, .. } => reach[block.index],
+            _ => false,
+        });
+        if !depends {
+            return Err(FlowError::new(format!(
+                "this spec's target does not depend on `{}`, which it varies",
+                describe(fs, &s.vary)
+            ))
+            .at(s.span, "nothing it measures is downstream of what it varies")
+            .note("vary a feed or a block parameter upstream of the quantity the spec sets"));
+        }
+    }
+    Ok(())
+}
+
+/// Converges a flowsheet of a model. `warm` starts the tears, the varied quantities and the
+/// blocks' parameters from a previous solution of the same flowsheet.
+pub fn solve(
+    m: &Model,
+    fs: &Flowsheet,
+    th: &Thermo,
+    opt: &Options,
+    warm: Option<&Solution>,
+) -> Result<Solution, FlowError> {
+    let mut w = Work::new(m, fs, th, opt)?;
+    check_specs(&w)?;
+    if let Some(prev) = warm {
+        if prev.streams.len() == w.streams.len() {
+            for (s, st) in prev.streams.iter().enumerate() {
+                if w.feeds[s].is_none() {
+                    w.streams[s] = st.clone();
+                }
+            }
+        }
+        for (spec, rep) in fs.specs.iter().zip(&prev.specs) {
+            if rep.vary_value.is_finite() {
+                w.set(&spec.vary, rep.vary_value);
+            }
+        }
+    }
+    let outcome = solve_specs(&mut w);
+    let mut specs = Vec::new();
+    let mut error = outcome.err();
+    for s in fs.specs.iter() {
+        let vary_value = w.get(&s.vary).unwrap_or(f64::NAN);
+        let value = w.expr(&s.target).unwrap_or(f64::NAN);
+        let target = w.expr(&s.value).unwrap_or(f64::NAN);
+        let tolerance = spec_tolerance(opt, value, target);
+        let err = value - target;
+        specs.push(SpecReport {
+            vary: describe(fs, &s.vary),
+            vary_value,
+            value,
+            target,
+            error: err,
+            tolerance,
+            iterations: w.spec_evaluations,
+            converged: err.abs() <= tolerance,
+        });
+    }
+    let mut outputs = Vec::new();
+    if error.is_none() {
+        for (name, e) in &fs.outputs {
+            match w.expr(e) {
+                Ok(v) => outputs.push((name.clone(), v)),
+                Err(e) => {
+                    error = Some(FlowError::new(format!("output `{name}`: {}", e.message)));
+                    break;
+                }
+            }
+        }
+    }
+    let converged = error.is_none()
+        && w.loops.iter().all(|l| l.converged)
+        && specs.iter().all(|s| s.converged);
+    if error.is_none() && !converged {
+        error = Some(FlowError::new("a design spec did not reach its target"));
+    }
+    Ok(Solution {
+        flowsheet: fs.name.clone(),
+        converged,
+        streams: w.streams,
+        params: w.params,
+        results: w.results,
+        outputs,
+        loops: w.loops,
+        specs,
+        unit_evaluations: w.evaluations,
+        feeds: w.feeds,
+        error,
+    })
+}
+
+fn spec_tolerance(opt: &Options, value: f64, target: f64) -> f64 {
+    opt.spec_rtol * value.abs().max(target.abs()).max(1e-300)
+}
+
+/// Every spec's residual `(value - target)` scaled by its tolerance unit.
+fn spec_residuals(w: &mut Work, x: &[f64]) -> Result<Vec<f64>, FlowError> {
+    for (s, &v) in w.fs.specs.iter().zip(x) {
+        w.set(&s.vary, v);
+    }
+    w.spec_evaluations += 1;
+    w.converge_all()?;
+    w.fs.specs
+        .iter()
+        .map(|s| Ok(w.expr(&s.target)? - w.expr(&s.value)?))
+        .collect()
+}
+
+/// Solves the design specs (if any) around the whole flowsheet.
+fn solve_specs(w: &mut Work) -> Result<(), FlowError> {
+    let specs = w.fs.specs.clone();
+    if specs.is_empty() {
+        return w.converge_all();
+    }
+    let x0: Vec<f64> = specs
+        .iter()
+        .map(|s| w.get(&s.vary).map(|v| v.clamp(s.lo, s.hi)))
+        .collect::<Result<_, _>>()?;
+    if specs.len() == 1 {
+        return brent(w, x0[0]);
+    }
+    newton(w, x0)
+}
+
+/// Brent's method on one spec over its bracket.
+fn brent(w: &mut Work, x0: f64) -> Result<(), FlowError> {
+    let s = w.fs.specs[0].clone();
+    let f = |w: &mut Work, x: f64| -> Result<f64, FlowError> { Ok(spec_residuals(w, &[x])?[0]) };
+    let tol_of = |w: &Work| -> f64 {
+        let value = w.expr(&s.target).unwrap_or(0.0);
+        let target = w.expr(&s.value).unwrap_or(0.0);
+        spec_tolerance(w.opt, value, target)
+    };
+    let f0 = f(w, x0)?;
+    if f0.abs() <= tol_of(w) {
+        return Ok(());
+    }
+    let (mut a, mut fa) = (s.lo, f(w, s.lo)?);
+    if fa.abs() <= tol_of(w) {
+        return Ok(());
+    }
+    let (mut b, mut fb) = (s.hi, f(w, s.hi)?);
+    if fb.abs() <= tol_of(w) {
+        return Ok(());
+    }
+    if fa.signum() == fb.signum() {
+        return Err(FlowError::new(format!(
+            "the spec cannot reach its target by varying `{}` within [{}, {}]: the target minus its value is {:.6e} at the low end and {:.6e} at the high end",
+            describe(w.fs, &s.vary),
+            s.lo,
+            s.hi,
+            fa,
+            fb
+        ))
+        .at(s.span, "this spec")
+        .note("widen the range, or check that the target is reachable"));
+    }
+    // Use the initial point to narrow the bracket.
+    if f0.signum() == fa.signum() {
+        a = x0;
+        fa = f0;
+    } else {
+        b = x0;
+        fb = f0;
+    }
+    let (mut c, mut fc) = (a, fa);
+    let mut d = b - a;
+    let mut e = d;
+    for _ in 0..w.opt.spec_max_iter {
+        if fb.signum() == fc.signum() {
+            c = a;
+            fc = fa;
+            d = b - a;
+            e = d;
+        }
+        if fc.abs() < fb.abs() {
+            a = b;
+            b = c;
+            c = a;
+            fa = fb;
+            fb = fc;
+            fc = fa;
+        }
+        let xtol = 2.0 * f64::EPSILON * b.abs() + 1e-300;
+        let mid = 0.5 * (c - b);
+        if fb.abs() <= tol_of(w) || mid.abs() <= xtol {
+            let _ = f(w, b)?;
+            return Ok(());
+        }
+        if e.abs() >= xtol && fa.abs() > fb.abs() {
+            let s_ = fb / fa;
+            let (mut p, mut q);
+            if a == c {
+                p = 2.0 * mid * s_;
+                q = 1.0 - s_;
+            } else {
+                let q0 = fa / fc;
+                let r = fb / fc;
+                p = s_ * (2.0 * mid * q0 * (q0 - r) - (b - a) * (r - 1.0));
+                q = (q0 - 1.0) * (r - 1.0) * (s_ - 1.0);
+            }
+            if p > 0.0 {
+                q = -q;
+            } else {
+                p = -p;
+            }
+            if 2.0 * p < (3.0 * mid * q - (xtol * q).abs()).min((e * q).abs()) {
+                e = d;
+                d = p / q;
+            } else {
+                d = mid;
+                e = d;
+            }
+        } else {
+            d = mid;
+            e = d;
+        }
+        a = b;
+        fa = fb;
+        b += if d.abs() > xtol { d } else { xtol.copysign(mid) };
+        fb = f(w, b)?;
+    }
+    Err(FlowError::new(format!(
+        "the spec varying `{}` did not converge in {} iterations",
+        describe(w.fs, &s.vary),
+        w.opt.spec_max_iter
+    ))
+    .at(s.span, "this spec"))
+}
+
+/// Several specs at once: Newton's method with a forward-difference Jacobian, steps kept inside
+/// the bounds and halved until the scaled residual falls.
+fn newton(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
+    let specs = w.fs.specs.clone();
+    let n = specs.len();
+    let scaled = |w: &Work, r: &[f64]| -> Vec<f64> {
+        specs
+            .iter()
+            .zip(r)
+            .map(|(s, ri)| {
+                let t = w.expr(&s.value).unwrap_or(1.0).abs().max(1e-300);
+                ri / t
+            })
+            .collect()
+    };
+    let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+    let mut r = spec_residuals(w, &x)?;
+    for _ in 0..w.opt.spec_max_iter {
+        let done = specs.iter().zip(&r).all(|(s, ri)| {
+            let value = w.expr(&s.target).unwrap_or(f64::NAN);
+            let target = w.expr(&s.value).unwrap_or(f64::NAN);
+            ri.abs() <= spec_tolerance(w.opt, value, target)
+        });
+        if done {
+            return Ok(());
+        }
+        let f0 = scaled(w, &r);
+        let mut jac = vec![vec![0.0; n]; n];
+        for j in 0..n {
+            let h = 1e-7 * (specs[j].hi - specs[j].lo).max(x[j].abs() * 1e-3);
+            let mut xj = x.clone();
+            xj[j] = if x[j] + h <= specs[j].hi { x[j] + h } else { x[j] - h };
+            let step = xj[j] - x[j];
+            let rj = spec_residuals(w, &xj)?;
+            let fj = scaled(w, &rj);
+            for i in 0..n {
+                jac[i][j] = (fj[i] - f0[i]) / step;
+            }
+        }
+        let dx = gauss(jac, f0.iter().map(|v| -v).collect()).ok_or_else(|| {
+            FlowError::new("the design specs are not independent: their Jacobian is singular")
+                .at(specs[0].span, "first of the specs")
+        })?;
+        let mut t = 1.0;
+        let base = norm(&f0);
+        loop {
+            let xt: Vec<f64> = (0..n)
+                .map(|i| (x[i] + t * dx[i]).clamp(specs[i].lo, specs[i].hi))
+                .collect();
+            let rt = spec_residuals(w, &xt)?;
+            if norm(&scaled(w, &rt)) < base || t < 1e-4 {
+                x = xt;
+                r = rt;
+                break;
+            }
+            t *= 0.5;
+        }
+    }
+    Err(FlowError::new(format!(
+        "the design specs did not converge in {} iterations",
+        w.opt.spec_max_iter
+    ))
+    .at(specs[0].span, "first of the specs"))
+}
+
+/// Solves `a x = b` by Gaussian elimination with partial pivoting.
+fn gauss(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let n = b.len();
+    for k in 0..n {
+        let p = (k..n).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
+        if a[p][k].abs() < 1e-300 {
+            return None;
+        }
+        a.swap(k, p);
+        b.swap(k, p);
+        for i in k + 1..n {
+            let f = a[i][k] / a[k][k];
+            for j in k..n {
+                a[i][j] -= f * a[k][j];
+            }
+            b[i] -= f * b[k];
+        }
+    }
+    let mut x = vec![0.0; n];
+    for k in (0..n).rev() {
+        let s: f64 = (k + 1..n).map(|j| a[k][j] * x[j]).sum();
+        x[k] = (b[k] - s) / a[k][k];
+    }
+    Some(x)
+}
+
