@@ -127,6 +127,8 @@ pub mod codes {
     pub const SIMULATION: &str = "E0704";
     /// A benchmark point could not be timed.
     pub const BENCH: &str = "E0705";
+    /// A flowsheet did not converge, or a unit of it could not be computed.
+    pub const FLOWSHEET: &str = "E0706";
     /// A result could not be serialised.
     pub const OUTPUT: &str = "E0801";
 }

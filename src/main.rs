@@ -405,13 +405,13 @@ fn run(cli: Cli) -> ExitCode {
             }
             let mut results = Vec::new();
             let mut failures = Vec::new();
+            let out = out.unwrap_or_else(|| {
+                let stem = file
+                    .file_stem()
+                    .map_or_else(|| "model".to_string(), |s| s.to_string_lossy().into_owned());
+                PathBuf::from("out").join(stem)
+            });
             if !c.model.simulations.is_empty() {
-                let out = out.unwrap_or_else(|| {
-                    let stem = file
-                        .file_stem()
-                        .map_or_else(|| "model".to_string(), |s| s.to_string_lossy().into_owned());
-                    PathBuf::from("out").join(stem)
-                });
                 if !json {
                     println!();
                 }
@@ -423,15 +423,45 @@ fn run(cli: Cli) -> ExitCode {
                     Err(code) => return code,
                 };
             }
+            let mut flow_failures = Vec::new();
+            if !c.model.flowsheets.is_empty() {
+                match flowsheets(&file, &c, &out, o) {
+                    Ok((res, errs)) => {
+                        results.extend(res);
+                        flow_failures = errs;
+                    }
+                    Err(code) => return code,
+                }
+            }
             if json {
+                let mut all = failures.clone();
+                all.extend(flow_failures.iter().cloned());
                 let mut v = driver::summary(&c.model);
                 v["results"] = serde_json::Value::Array(results);
                 v["file"] = serde_json::Value::String(file.display().to_string());
-                v["ok"] = serde_json::Value::Bool(failures.is_empty());
-                v["errors"] = diagnostics::to_json(&c.sources, &failures);
+                v["ok"] = serde_json::Value::Bool(all.is_empty());
+                v["errors"] = diagnostics::to_json(&c.sources, &all);
                 if let Err(e) = o.json_out(&v) {
                     return o.fail(&file, &c.sources, *e, 2);
                 }
+                return if all.is_empty() {
+                    ExitCode::SUCCESS
+                } else {
+                    ExitCode::from(1)
+                };
+            }
+            if !flow_failures.is_empty() {
+                eprint!(
+                    "{}",
+                    diagnostics::render(&c.sources, &flow_failures, o.color)
+                );
+                eprintln!(
+                    "error: {} flowsheet{} did not converge; the report above gives the last iterate",
+                    flow_failures.len(),
+                    if flow_failures.len() == 1 { "" } else { "s" }
+                );
+                report_failures(&failures);
+                return ExitCode::from(1);
             }
             report_failures(&failures)
         }
@@ -769,6 +799,46 @@ fn sweep_notes(failures: &[driver::RunFailure]) -> Vec<String> {
 }
 
 /// Reports the closed-loop runs that stopped (after the results were printed and written).
+/// Converges the model's flowsheets, prints their reports and writes `<flowsheet>.md`, `.json`
+/// and `.dot` into `out`. Returns the JSON results and the errors of flowsheets that failed.
+fn flowsheets(
+    file: &Path,
+    c: &driver::Checked,
+    out: &Path,
+    o: &Output,
+) -> Result<(Vec<serde_json::Value>, Vec<aro::error::Error>), ExitCode> {
+    let runs = driver::flowsheet::run_flowsheets(&c.model, &aro::flowsheet::Options::default());
+    let mut results = Vec::new();
+    let mut errors = Vec::new();
+    for r in runs {
+        if !o.json {
+            println!("\n{}", r.markdown);
+        }
+        let json_text = match serde_json::to_string_pretty(&r.json) {
+            Ok(t) => t + "\n",
+            Err(e) => {
+                let e = aro::error::Error::new(
+                    aro::error::codes::OUTPUT,
+                    format!("cannot write the flowsheet result as JSON: {e}"),
+                    Default::default(),
+                );
+                return Err(o.fail(file, &c.sources, e, 2));
+            }
+        };
+        for (ext, text) in [("md", &r.markdown), ("json", &json_text), ("dot", &r.dot)] {
+            if let Err(e) = write_file(out, &format!("{}.{ext}", r.name), text) {
+                return Err(o.fail(file, &c.sources, *e, 2));
+            }
+        }
+        if !o.json {
+            println!("wrote {}", out.join(format!("{}.md", r.name)).display());
+        }
+        results.push(r.json);
+        errors.extend(r.errors);
+    }
+    Ok((results, errors))
+}
+
 fn report_failures(failures: &[aro::error::Error]) -> ExitCode {
     if failures.is_empty() {
         return ExitCode::SUCCESS;

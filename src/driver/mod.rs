@@ -6,6 +6,7 @@
 //! passed in, never globals.
 
 pub mod bench;
+pub mod flowsheet;
 pub mod solve;
 
 pub use crate::check::imports::FileSystem;

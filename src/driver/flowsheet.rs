@@ -1,0 +1,297 @@
+//! Flowsheets converged and reported: the convergence report, the stream table, the unit
+//! summaries and a diagram, as Markdown, JSON and Graphviz DOT text.
+
+use crate::error::{codes, Error};
+use crate::flowsheet::thermo::Thermo;
+use crate::flowsheet::{self, FlowError, Options, Solution};
+use crate::ir::{Flowsheet, Model};
+use serde_json::{json, Value};
+
+/// One flowsheet's run: its solution (also when it did not converge: the last iterate) and
+/// the errors that make it a failure.
+pub struct FlowsheetRun {
+    pub name: String,
+    pub solution: Option<Solution>,
+    pub errors: Vec<Error>,
+    pub markdown: String,
+    pub json: Value,
+    pub dot: String,
+}
+
+impl FlowsheetRun {
+    pub fn converged(&self) -> bool {
+        self.errors.is_empty() && self.solution.as_ref().is_some_and(|s| s.converged)
+    }
+}
+
+fn to_error(fs: &Flowsheet, e: &FlowError) -> Error {
+    let mut err = Error::new(
+        codes::FLOWSHEET,
+        format!("flowsheet `{}`: {}", fs.name, e.message),
+        e.span.unwrap_or(fs.span),
+    )
+    .label(e.label.clone().unwrap_or_else(|| "in this flowsheet".into()));
+    for n in &e.notes {
+        err = err.note(n.clone());
+    }
+    err
+}
+
+/// Converges every flowsheet of the model.
+pub fn run_flowsheets(m: &Model, opt: &Options) -> Vec<FlowsheetRun> {
+    let th = Thermo::new(&m.components);
+    m.flowsheets
+        .iter()
+        .map(|fs| match flowsheet::solve(m, fs, &th, opt, None) {
+            Ok(sol) => {
+                let errors = sol.error.iter().map(|e| to_error(fs, e)).collect();
+                FlowsheetRun {
+                    name: fs.name.clone(),
+                    markdown: markdown(m, fs, &sol),
+                    json: to_json(m, fs, &sol),
+                    dot: dot(m, fs, Some(&sol)),
+                    solution: Some(sol),
+                    errors,
+                }
+            }
+            Err(e) => FlowsheetRun {
+                name: fs.name.clone(),
+                markdown: format!("# flowsheet {}\n\nnot solved: {}\n", fs.name, e.message),
+                json: json!({"flowsheet": fs.name, "converged": false, "error": e.message}),
+                dot: dot(m, fs, None),
+                solution: None,
+                errors: vec![to_error(fs, &e)],
+            },
+        })
+        .collect()
+}
+
+/// Six significant digits, deterministic.
+fn num(x: f64) -> String {
+    if x == 0.0 {
+        return "0".into();
+    }
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if (-3..6).contains(&mag) {
+        let decimals = (5 - mag).max(0) as usize;
+        let s = format!("{x:.decimals$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{x:.5e}")
+    }
+}
+
+/// The components with a flow somewhere in the flowsheet, in model order.
+fn present(sol: &Solution) -> Vec<usize> {
+    let n = sol.streams.first().map_or(0, |s| s.flows.len());
+    (0..n)
+        .filter(|&i| sol.streams.iter().any(|s| s.flows[i] > 0.0))
+        .collect()
+}
+
+/// The report: convergence, streams, units and outputs, in Markdown.
+pub fn markdown(m: &Model, fs: &Flowsheet, sol: &Solution) -> String {
+    let mut s = String::new();
+    let status = if sol.converged {
+        "converged"
+    } else {
+        "NOT CONVERGED"
+    };
+    s += &format!(
+        "# flowsheet {}: {status}\n\n{} unit evaluations\n\n",
+        fs.name, sol.unit_evaluations
+    );
+    if let Some(e) = &sol.error {
+        s += &format!("**error:** {}\n\n", e.message);
+        for n in &e.notes {
+            s += &format!("- {n}\n");
+        }
+        if !e.notes.is_empty() {
+            s.push('\n');
+        }
+    }
+    if !sol.loops.is_empty() {
+        s += "## Recycle loops\n\n| blocks | tears | cycles | converged | iterations (last, all) | last residual |\n|---|---|---|---|---|---|\n";
+        for l in &sol.loops {
+            s += &format!(
+                "| {} | {}{} | {} | {} | {}, {} | {} |\n",
+                l.blocks.join(", "),
+                l.tears.join(", "),
+                if l.minimal_tears { "" } else { " (greedy)" },
+                l.cycles,
+                if l.converged { "yes" } else { "**no**" },
+                l.iterations,
+                l.total_iterations,
+                l.history.last().map_or("-".into(), |r| format!("{r:.2e}"))
+            );
+        }
+        s.push('\n');
+    }
+    if !sol.specs.is_empty() {
+        s += "## Design specs\n\n| varies | to | value | target | error | met |\n|---|---|---|---|---|---|\n";
+        for p in &sol.specs {
+            s += &format!(
+                "| {} | {} | {} | {} | {:.2e} | {} |\n",
+                p.vary,
+                num(p.vary_value),
+                num(p.value),
+                num(p.target),
+                p.error,
+                if p.converged { "yes" } else { "**no**" }
+            );
+        }
+        s.push('\n');
+    }
+    let comps = present(sol);
+    s += "## Streams\n\nT in K, P in kPa, flows in kmol/h and kg/h, mole fractions.\n\n| stream | T | P | molar flow | mass flow |";
+    for &c in &comps {
+        s += &format!(" {} |", m.components[c].name);
+    }
+    s += "\n|---|---|---|---|---|";
+    for _ in &comps {
+        s += "---|";
+    }
+    s.push('\n');
+    for (st, decl) in sol.streams.iter().zip(&fs.streams) {
+        let total = st.total();
+        s += &format!(
+            "| {} | {} | {} | {} | {} |",
+            decl.name,
+            num(st.t),
+            num(st.p / 1e3),
+            num(total * 3.6),
+            num(st.mass_flow(m) * 3600.0)
+        );
+        for &c in &comps {
+            let x = if total > 0.0 { st.flows[c] / total } else { 0.0 };
+            s += &format!(" {} |", num(x));
+        }
+        s.push('\n');
+    }
+    s.push('\n');
+    let with_results: Vec<usize> = (0..fs.blocks.len())
+        .filter(|&b| !sol.results[b].is_empty())
+        .collect();
+    if !with_results.is_empty() {
+        s += "## Units\n\n| block | unit | results (SI) |\n|---|---|---|\n";
+        for b in with_results {
+            let r: Vec<String> = sol.results[b]
+                .iter()
+                .map(|(k, v)| format!("{k} = {}", num(*v)))
+                .collect();
+            s += &format!(
+                "| {} | {} | {} |\n",
+                fs.blocks[b].name,
+                fs.blocks[b].unit.name,
+                r.join(", ")
+            );
+        }
+        s.push('\n');
+    }
+    if !sol.outputs.is_empty() {
+        s += "## Outputs (SI)\n\n| output | value |\n|---|---|\n";
+        for (n, v) in &sol.outputs {
+            s += &format!("| {n} | {} |\n", num(*v));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// The solution as JSON, streams by name with component flows by name (SI).
+pub fn to_json(m: &Model, fs: &Flowsheet, sol: &Solution) -> Value {
+    let streams: serde_json::Map<String, Value> = sol
+        .streams
+        .iter()
+        .zip(&fs.streams)
+        .map(|(st, d)| {
+            let flows: serde_json::Map<String, Value> = st
+                .flows
+                .iter()
+                .zip(&m.components)
+                .filter(|(f, _)| **f > 0.0)
+                .map(|(f, c)| (c.name.clone(), json!(f)))
+                .collect();
+            (
+                d.name.clone(),
+                json!({"T": st.t, "P": st.p, "molar_flow": st.total(), "mass_flow": st.mass_flow(m), "component_flows": flows}),
+            )
+        })
+        .collect();
+    let blocks: serde_json::Map<String, Value> = fs
+        .blocks
+        .iter()
+        .enumerate()
+        .map(|(b, d)| {
+            (
+                d.name.clone(),
+                json!({"unit": d.unit.name, "params": sol.params[b], "results": sol.results[b]}),
+            )
+        })
+        .collect();
+    let outputs: serde_json::Map<String, Value> = sol
+        .outputs
+        .iter()
+        .map(|(n, v)| (n.clone(), json!(v)))
+        .collect();
+    json!({
+        "flowsheet": fs.name,
+        "converged": sol.converged,
+        "error": sol.error,
+        "unit_evaluations": sol.unit_evaluations,
+        "loops": sol.loops,
+        "specs": sol.specs,
+        "streams": streams,
+        "blocks": blocks,
+        "outputs": outputs,
+    })
+}
+
+/// The flowsheet as a Graphviz digraph: blocks as boxes, streams as edges (feeds and products
+/// from and to points), torn streams dashed.
+pub fn dot(m: &Model, fs: &Flowsheet, sol: Option<&Solution>) -> String {
+    let torn: Vec<&str> = sol
+        .map(|s| s.loops.iter().flat_map(|l| l.tears.iter().map(String::as_str)).collect())
+        .unwrap_or_default();
+    let mut producer = vec![None; fs.streams.len()];
+    let mut consumer = vec![None; fs.streams.len()];
+    for b in &fs.blocks {
+        let sig = m.get(&b.unit).implementation.signature();
+        for (port, s) in &b.connections {
+            if sig.outlets.contains(&port.as_str()) {
+                producer[s.index] = Some(b.name.clone());
+            } else {
+                consumer[s.index] = Some(b.name.clone());
+            }
+        }
+    }
+    let mut s = format!("digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box];\n", fs.name);
+    for b in &fs.blocks {
+        s += &format!("  \"{}\" [label=\"{}\\n{}\"];\n", b.name, b.name, b.unit.name);
+    }
+    for (i, st) in fs.streams.iter().enumerate() {
+        let from = producer[i].clone().unwrap_or_else(|| {
+            s += &format!("  \"in:{}\" [shape=point];\n", st.name);
+            format!("in:{}", st.name)
+        });
+        let to = consumer[i].clone().unwrap_or_else(|| {
+            s += &format!("  \"out:{}\" [shape=point];\n", st.name);
+            format!("out:{}", st.name)
+        });
+        let style = if torn.contains(&st.name.as_str()) {
+            ", style=dashed"
+        } else {
+            ""
+        };
+        s += &format!("  \"{from}\" -> \"{to}\" [label=\"{}\"{style}];\n", st.name);
+    }
+    s += "}\n";
+    s
+}
