@@ -30,7 +30,11 @@ fn to_error(fs: &Flowsheet, e: &FlowError) -> Error {
         format!("flowsheet `{}`: {}", fs.name, e.message),
         e.span.unwrap_or(fs.span),
     )
-    .label(e.label.clone().unwrap_or_else(|| "in this flowsheet".into()));
+    .label(
+        e.label
+            .clone()
+            .unwrap_or_else(|| "in this flowsheet".into()),
+    );
     for n in &e.notes {
         err = err.note(n.clone());
     }
@@ -170,7 +174,11 @@ pub fn markdown(m: &Model, fs: &Flowsheet, sol: &Solution) -> String {
             num(st.mass_flow(m) * 3600.0)
         );
         for &c in &comps {
-            let x = if total > 0.0 { st.flows[c] / total } else { 0.0 };
+            let x = if total > 0.0 {
+                st.flows[c] / total
+            } else {
+                0.0
+            };
             s += &format!(" {} |", num(x));
         }
         s.push('\n');
@@ -258,7 +266,12 @@ pub fn to_json(m: &Model, fs: &Flowsheet, sol: &Solution) -> Value {
 /// from and to points), torn streams dashed.
 pub fn dot(m: &Model, fs: &Flowsheet, sol: Option<&Solution>) -> String {
     let torn: Vec<&str> = sol
-        .map(|s| s.loops.iter().flat_map(|l| l.tears.iter().map(String::as_str)).collect())
+        .map(|s| {
+            s.loops
+                .iter()
+                .flat_map(|l| l.tears.iter().map(String::as_str))
+                .collect()
+        })
         .unwrap_or_default();
     let mut producer = vec![None; fs.streams.len()];
     let mut consumer = vec![None; fs.streams.len()];
@@ -272,9 +285,15 @@ pub fn dot(m: &Model, fs: &Flowsheet, sol: Option<&Solution>) -> String {
             }
         }
     }
-    let mut s = format!("digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box];\n", fs.name);
+    let mut s = format!(
+        "digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box];\n",
+        fs.name
+    );
     for b in &fs.blocks {
-        s += &format!("  \"{}\" [label=\"{}\\n{}\"];\n", b.name, b.name, b.unit.name);
+        s += &format!(
+            "  \"{}\" [label=\"{}\\n{}\"];\n",
+            b.name, b.name, b.unit.name
+        );
     }
     for (i, st) in fs.streams.iter().enumerate() {
         let from = producer[i].clone().unwrap_or_else(|| {

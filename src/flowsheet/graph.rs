@@ -273,7 +273,11 @@ impl Graph {
 
 /// The score of a tear set: (largest number of tears on one cycle, number of tears, minus the
 /// number of preferred streams); smaller is better.
-fn score(set: &[usize], cycles: &[BTreeSet<usize>], preferred: &[usize]) -> Option<(usize, usize, isize)> {
+fn score(
+    set: &[usize],
+    cycles: &[BTreeSet<usize>],
+    preferred: &[usize],
+) -> Option<(usize, usize, isize)> {
     let mut worst = 0;
     for c in cycles {
         let hits = set.iter().filter(|s| c.contains(s)).count();
@@ -348,7 +352,10 @@ pub fn choose_tears(cycles: &[BTreeSet<usize>], preferred: &[usize]) -> (Vec<usi
         }
     }
     let (_, set) = best.expect("tearing every candidate covers every cycle");
-    let tears = (0..m).filter(|i| set >> i & 1 == 1).map(|i| cand[i]).collect();
+    let tears = (0..m)
+        .filter(|i| set >> i & 1 == 1)
+        .map(|i| cand[i])
+        .collect();
     (tears, true)
 }
 

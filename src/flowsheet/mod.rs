@@ -134,7 +134,9 @@ impl Feed {
                 .collect(),
         };
         let s: f64 = raw.iter().sum();
-        raw.iter().map(|x| if s > 0.0 { x / s } else { 0.0 }).collect()
+        raw.iter()
+            .map(|x| if s > 0.0 { x / s } else { 0.0 })
+            .collect()
     }
 
     /// Mean molar mass, kg/mol.

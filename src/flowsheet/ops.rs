@@ -13,11 +13,18 @@ use std::collections::BTreeMap;
 pub enum OpError {
     Thermo(ThermoError),
     /// A parameter outside what the unit accepts.
-    Param { name: String, reason: String },
+    Param {
+        name: String,
+        reason: String,
+    },
     /// A component the unit needs is not declared.
-    MissingComponent { component: &'static str },
+    MissingComponent {
+        component: &'static str,
+    },
     /// The unit's model is not in this version of the backend.
-    NotAvailable { reason: &'static str },
+    NotAvailable {
+        reason: &'static str,
+    },
     /// Anything else, in words.
     Failed(String),
 }
@@ -34,7 +41,10 @@ impl std::fmt::Display for OpError {
             OpError::Thermo(e) => write!(f, "{e}"),
             OpError::Param { name, reason } => write!(f, "parameter `{name}` {reason}"),
             OpError::MissingComponent { component } => {
-                write!(f, "the unit needs component `{component}`, which the model does not declare")
+                write!(
+                    f,
+                    "the unit needs component `{component}`, which the model does not declare"
+                )
             }
             OpError::NotAvailable { reason } => f.write_str(reason),
             OpError::Failed(s) => f.write_str(s),
@@ -62,8 +72,12 @@ pub struct Evaluated {
 /// A unit operation's model.
 pub trait UnitModel {
     /// Outlets and results from the inlets (in the implementation's port order).
-    fn evaluate(&self, inlets: &[&StreamState], p: &Params, th: &Thermo)
-        -> Result<Evaluated, OpError>;
+    fn evaluate(
+        &self,
+        inlets: &[&StreamState],
+        p: &Params,
+        th: &Thermo,
+    ) -> Result<Evaluated, OpError>;
 }
 
 /// The model behind an implementation.
@@ -105,10 +119,7 @@ impl UnitModel for Heater {
         if dp >= feed.p {
             return Err(OpError::Param {
                 name: "dp".into(),
-                reason: format!(
-                    "({dp} Pa) is not below the inlet pressure ({} Pa)",
-                    feed.p
-                ),
+                reason: format!("({dp} Pa) is not below the inlet pressure ({} Pa)", feed.p),
             });
         }
         let out = StreamState {
@@ -178,8 +189,14 @@ impl UnitModel for Splitter {
         let b: Vec<f64> = feed.flows.iter().zip(&a).map(|(x, y)| x - y).collect();
         Ok(Evaluated {
             outlets: vec![
-                StreamState { flows: a, ..feed.clone() },
-                StreamState { flows: b, ..feed.clone() },
+                StreamState {
+                    flows: a,
+                    ..feed.clone()
+                },
+                StreamState {
+                    flows: b,
+                    ..feed.clone()
+                },
             ],
             results: vec![],
         })
@@ -337,7 +354,11 @@ impl UnitModel for KineticBed {
         let activity = param(p, "activity")?;
         let volume = param(p, "catalyst")?;
         let rho = param(p, "bulk_density")?;
-        for (name, v) in [("activity", activity), ("catalyst", volume), ("bulk_density", rho)] {
+        for (name, v) in [
+            ("activity", activity),
+            ("catalyst", volume),
+            ("bulk_density", rho),
+        ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(OpError::Param {
                     name: name.into(),
@@ -386,13 +407,14 @@ impl UnitModel for KineticBed {
             0.0
         };
         res.results.push(("equilibrium_conversion", eq_conv));
-        res.results.push((
-            "approach",
-            if eq_conv > 0.0 { conv / eq_conv } else { 1.0 },
-        ));
+        res.results
+            .push(("approach", if eq_conv > 0.0 { conv / eq_conv } else { 1.0 }));
         Ok(res)
     }
 }
+
+/// `y` at which a bed is at equilibrium: e^-23 is 1e-10 of the way from the inlet.
+const Y_EQUILIBRIUM: f64 = 23.0;
 
 /// Integrates `dy/dV = f(y)` from `y(0) = 0` to `V = end` with the adaptive Bogacki-Shampine
 /// 3(2) pair, to the absolute tolerance `tol` in `y`.
@@ -404,14 +426,12 @@ fn integrate(
     let mut v = 0.0;
     let mut y = 0.0;
     let mut k1 = f(y)?;
-    let mut h = if k1 > 0.0 {
-        (0.01 / k1).min(end)
-    } else {
-        end
-    };
+    let mut h = if k1 > 0.0 { (0.01 / k1).min(end) } else { end };
     for _ in 0..1_000_000 {
-        if v >= end {
-            return Ok(y);
+        // Past Y_EQUILIBRIUM the distance to equilibrium is below the precision of the
+        // equilibrium extent itself: the rest of the bed changes nothing.
+        if v >= end || y >= Y_EQUILIBRIUM {
+            return Ok(y.min(Y_EQUILIBRIUM));
         }
         h = h.min(end - v);
         let k2 = f(y + 0.5 * h * k1)?;

@@ -143,7 +143,11 @@ fn ports_of(m: &Model, fs: &Flowsheet) -> Vec<(Vec<usize>, Vec<usize>)> {
         .map(|b| {
             let sig = m.get(&b.unit).implementation.signature();
             let pick = |names: &[&str]| -> Vec<usize> {
-                names.iter().filter_map(|p| b.connections.get(*p)).map(|s| s.index).collect()
+                names
+                    .iter()
+                    .filter_map(|p| b.connections.get(*p))
+                    .map(|s| s.index)
+                    .collect()
             };
             (pick(sig.inlets), pick(sig.outlets))
         })
@@ -156,7 +160,12 @@ pub fn graph(m: &Model, fs: &Flowsheet) -> Graph {
 }
 
 impl<'a> Work<'a> {
-    fn new(m: &'a Model, fs: &'a Flowsheet, th: &'a Thermo, opt: &'a Options) -> Result<Work<'a>, FlowError> {
+    fn new(
+        m: &'a Model,
+        fs: &'a Flowsheet,
+        th: &'a Thermo,
+        opt: &'a Options,
+    ) -> Result<Work<'a>, FlowError> {
         let n = m.components.len();
         let ports = ports_of(m, fs);
         let p_default = fs
@@ -203,7 +212,11 @@ impl<'a> Work<'a> {
             if !c.tears.is_empty() {
                 loops.push(LoopReport {
                     blocks: c.order.iter().map(|&v| node_name(fs, v)).collect(),
-                    tears: c.tears.iter().map(|&s| fs.streams[s].name.clone()).collect(),
+                    tears: c
+                        .tears
+                        .iter()
+                        .map(|&s| fs.streams[s].name.clone())
+                        .collect(),
                     cycles: c.cycles,
                     minimal_tears: c.exact,
                     converged: false,
@@ -293,13 +306,10 @@ impl<'a> Work<'a> {
     fn get(&self, q: &Quantity) -> Result<f64, FlowError> {
         match q {
             Quantity::Stream { stream, attribute } => match &self.feeds[stream.index] {
-                Some(f) => f
-                    .get(attribute, self.m)
-                    .ok_or_else(|| FlowError::new(format!("`{}` cannot be set", describe(self.fs, q)))),
-                None => Err(FlowError::new(format!(
-                    "`{}` is not a feed",
-                    stream.name
-                ))),
+                Some(f) => f.get(attribute, self.m).ok_or_else(|| {
+                    FlowError::new(format!("`{}` cannot be set", describe(self.fs, q)))
+                }),
+                None => Err(FlowError::new(format!("`{}` is not a feed", stream.name))),
             },
             _ => self.quantity(q),
         }
@@ -311,8 +321,12 @@ impl<'a> Work<'a> {
         if node >= nb {
             let c = &self.fs.calculators[node - nb];
             let v = self.expr(&c.value).map_err(|e| {
-                FlowError::new(format!("the calculator for `{}` failed: {}", describe(self.fs, &c.target), e.message))
-                    .at(c.span, "this calculator")
+                FlowError::new(format!(
+                    "the calculator for `{}` failed: {}",
+                    describe(self.fs, &c.target),
+                    e.message
+                ))
+                .at(c.span, "this calculator")
             })?;
             let target = c.target.clone();
             self.set(&target, v);
@@ -326,8 +340,12 @@ impl<'a> Work<'a> {
         let r = ops::model(imp)
             .evaluate(&inlets, &self.params[node], self.th)
             .map_err(|e| {
-                FlowError::new(format!("block `{}` ({}) failed: {e}", block.name, imp.name()))
-                    .at(block.span, "this block")
+                FlowError::new(format!(
+                    "block `{}` ({}) failed: {e}",
+                    block.name,
+                    imp.name()
+                ))
+                .at(block.span, "this block")
             })?;
         for (s, st) in outs.iter().zip(r.outlets) {
             if st.flows.iter().any(|x| !x.is_finite()) || !st.t.is_finite() || !st.p.is_finite() {
@@ -377,7 +395,11 @@ impl<'a> Work<'a> {
             for i in 0..n {
                 let d = (a[i] - b[i]).abs();
                 if d > 0.0 {
-                    worst = worst.max(if total > 0.0 { d / total } else { f64::INFINITY });
+                    worst = worst.max(if total > 0.0 {
+                        d / total
+                    } else {
+                        f64::INFINITY
+                    });
                 }
             }
             for i in [n, n + 1] {
@@ -506,7 +528,13 @@ impl<'a> Work<'a> {
 
     /// The error of a loop that did not converge: its tears, the last residual and the stream
     /// that changed most.
-    fn divergence(&self, comp: &graph::Component, li: usize, first: &[f64], last: &[f64]) -> FlowError {
+    fn divergence(
+        &self,
+        comp: &graph::Component,
+        li: usize,
+        first: &[f64],
+        last: &[f64],
+    ) -> FlowError {
         let n = self.m.components.len();
         let lr = &self.loops[li];
         let mut e = FlowError::new(format!(
@@ -553,7 +581,10 @@ fn node_name(fs: &Flowsheet, v: usize) -> String {
     if v < fs.blocks.len() {
         fs.blocks[v].name.clone()
     } else {
-        format!("calc {}", describe(fs, &fs.calculators[v - fs.blocks.len()].target))
+        format!(
+            "calc {}",
+            describe(fs, &fs.calculators[v - fs.blocks.len()].target)
+        )
     }
 }
 
@@ -610,15 +641,27 @@ fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Graph {
     for (b, (ins, _)) in ports.iter().enumerate() {
         for &s in ins {
             if let Some(&p) = producer.get(&s) {
-                edges.push(Edge { from: p, to: b, stream: Some(s) });
+                edges.push(Edge {
+                    from: p,
+                    to: b,
+                    stream: Some(s),
+                });
             }
             if let Some(&w) = writer.get(&s) {
-                edges.push(Edge { from: w, to: b, stream: None });
+                edges.push(Edge {
+                    from: w,
+                    to: b,
+                    stream: None,
+                });
             }
         }
     }
     for ((b, _), &k) in &param_writer {
-        edges.push(Edge { from: k, to: *b, stream: None });
+        edges.push(Edge {
+            from: k,
+            to: *b,
+            stream: None,
+        });
     }
     for (k, c) in fs.calculators.iter().enumerate() {
         let mut qs = Vec::new();
@@ -627,19 +670,35 @@ fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Graph {
             match q {
                 Quantity::Stream { stream, .. } => {
                     if let Some(&p) = producer.get(&stream.index) {
-                        edges.push(Edge { from: p, to: nb + k, stream: Some(stream.index) });
+                        edges.push(Edge {
+                            from: p,
+                            to: nb + k,
+                            stream: Some(stream.index),
+                        });
                     }
                     if let Some(&w) = writer.get(&stream.index) {
                         if w != nb + k {
-                            edges.push(Edge { from: w, to: nb + k, stream: None });
+                            edges.push(Edge {
+                                from: w,
+                                to: nb + k,
+                                stream: None,
+                            });
                         }
                     }
                 }
                 Quantity::Block { block, field } => {
                     if let Some(&w) = param_writer.get(&(block.index, field.clone())) {
-                        edges.push(Edge { from: w, to: nb + k, stream: None });
+                        edges.push(Edge {
+                            from: w,
+                            to: nb + k,
+                            stream: None,
+                        });
                     } else {
-                        edges.push(Edge { from: block.index, to: nb + k, stream: None });
+                        edges.push(Edge {
+                            from: block.index,
+                            to: nb + k,
+                            stream: None,
+                        });
                     }
                 }
                 _ => {}
@@ -663,12 +722,11 @@ fn check_specs(w: &Work) -> Result<(), FlowError> {
     for (i, s) in fs.specs.iter().enumerate() {
         for t in &fs.specs[..i] {
             if t.vary == s.vary {
-                return Err(FlowError::new(format!(
-                    "two specs vary `{}`",
-                    describe(fs, &s.vary)
-                ))
-                .at(s.span, "second spec varying it")
-                .note("each spec needs its own quantity to vary"));
+                return Err(
+                    FlowError::new(format!("two specs vary `{}`", describe(fs, &s.vary)))
+                        .at(s.span, "second spec varying it")
+                        .note("each spec needs its own quantity to vary"),
+                );
             }
         }
         if let Some(c) = fs.calculators.iter().find(|c| c.target == s.vary) {
@@ -677,7 +735,10 @@ fn check_specs(w: &Work) -> Result<(), FlowError> {
                 describe(fs, &s.vary)
             ))
             .at(s.span, "this spec")
-            .note(format!("the calculator at byte {} sets it on every pass", c.span.start)));
+            .note(format!(
+                "the calculator at byte {} sets it on every pass",
+                c.span.start
+            )));
         }
         // Nodes the varied quantity reaches.
         let start: Vec<usize> = match &s.vary {
@@ -736,7 +797,10 @@ fn check_specs(w: &Work) -> Result<(), FlowError> {
                 "this spec's target does not depend on `{}`, which it varies",
                 describe(fs, &s.vary)
             ))
-            .at(s.span, "nothing it measures is downstream of what it varies")
+            .at(
+                s.span,
+                "nothing it measures is downstream of what it varies",
+            )
             .note("vary a feed or a block parameter upstream of the quantity the spec sets"));
         }
     }
@@ -800,9 +864,8 @@ pub fn solve(
             }
         }
     }
-    let converged = error.is_none()
-        && w.loops.iter().all(|l| l.converged)
-        && specs.iter().all(|s| s.converged);
+    let converged =
+        error.is_none() && w.loops.iter().all(|l| l.converged) && specs.iter().all(|s| s.converged);
     if error.is_none() && !converged {
         error = Some(FlowError::new("a design spec did not reach its target"));
     }
@@ -949,7 +1012,11 @@ fn brent(w: &mut Work, x0: f64) -> Result<(), FlowError> {
         }
         a = b;
         fa = fb;
-        b += if d.abs() > xtol { d } else { xtol.copysign(mid) };
+        b += if d.abs() > xtol {
+            d
+        } else {
+            xtol.copysign(mid)
+        };
         fb = f(w, b)?;
     }
     Err(FlowError::new(format!(
@@ -991,7 +1058,11 @@ fn newton(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
         for j in 0..n {
             let h = 1e-7 * (specs[j].hi - specs[j].lo).max(x[j].abs() * 1e-3);
             let mut xj = x.clone();
-            xj[j] = if x[j] + h <= specs[j].hi { x[j] + h } else { x[j] - h };
+            xj[j] = if x[j] + h <= specs[j].hi {
+                x[j] + h
+            } else {
+                x[j] - h
+            };
             let step = xj[j] - x[j];
             let rj = spec_residuals(w, &xj)?;
             let fj = scaled(w, &rj);
@@ -1050,4 +1121,3 @@ fn gauss(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
     }
     Some(x)
 }
-

@@ -79,7 +79,9 @@ impl Range {
             GasForm::Shomate => {
                 let x = t / 1000.0;
                 let cp = c[0] + c[1] * x + c[2] * x * x + c[3] * x.powi(3) + c[4] / (x * x);
-                let h = (c[0] * x + c[1] * x * x / 2.0 + c[2] * x.powi(3) / 3.0
+                let h = (c[0] * x
+                    + c[1] * x * x / 2.0
+                    + c[2] * x.powi(3) / 3.0
                     + c[3] * x.powi(4) / 4.0
                     - c[4] / x
                     + c[5]
@@ -142,15 +144,19 @@ impl Species {
             })
             .collect();
         if let (Some(hf), false) = (c.formation_enthalpy, ranges.is_empty()) {
-            // Anchor: the range holding 298.15 K (else the first) meets the enthalpy of
-            // formation there. A Shomate polynomial gives H - H(298.15 K), zero at 298.15 K by
-            // its definition, so its shift is the enthalpy of formation; a NASA polynomial
-            // already carries it and moves by a few J/mol at most.
+            // Anchor: the range holding 298.15 K (else the first). A Shomate polynomial gives
+            // H - H(298.15 K) of its phase, to which the enthalpy of formation is added (NIST's
+            // definition, also for a range that starts above 298.15 K); a NASA polynomial carries
+            // the enthalpy of formation itself and is moved (by a few J/mol for the shipped
+            // data) to meet the declared one at 298.15 K.
             let k = ranges
                 .iter()
                 .position(|r| r.t_min <= T_REF && T_REF <= r.t_max)
                 .unwrap_or(0);
-            ranges[k].dh = hf - ranges[k].raw(T_REF).1;
+            ranges[k].dh = match ranges[k].form {
+                GasForm::Shomate => hf,
+                GasForm::Nasa7 => hf - ranges[k].raw(T_REF).1,
+            };
             for j in k + 1..ranges.len() {
                 let t = ranges[j].t_min;
                 let (_, h0, s0) = ranges[j - 1].eval(t);

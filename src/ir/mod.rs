@@ -888,9 +888,12 @@ impl Implementation {
             Implementation::Absorber => {
                 s(&["gas", "acid"], &["vent", "product"], &["efficiency"], &[])
             }
-            Implementation::NaohScrubber => {
-                s(&["gas", "caustic"], &["vent", "liquor"], &["efficiency"], &[])
-            }
+            Implementation::NaohScrubber => s(
+                &["gas", "caustic"],
+                &["vent", "liquor"],
+                &["efficiency"],
+                &[],
+            ),
         }
     }
 

@@ -1,5 +1,6 @@
 //! Components, unit operations, flowsheets and studies.
 
+use crate::base::fmt::fmt_number;
 use crate::check::eval::{FieldResolver, Scope, Sym, Ty, Val};
 use crate::check::value::Value;
 use crate::check::{Checker, Signature};
@@ -13,7 +14,6 @@ use crate::syntax::ast::{
     CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Expr, ExprKind, Ident, Span,
     StmtKind, VaryRange,
 };
-use crate::base::fmt::fmt_number;
 use crate::units::Dim;
 use std::collections::BTreeMap;
 
@@ -108,12 +108,20 @@ fn gas_range(c: &mut Checker, call: &Expr) -> Option<GasRange> {
 
 /// Sorts a component's ranges and requires each to start where the one before ends, so that
 /// the data cover one interval without a gap or an overlap.
-fn contiguous_ranges(c: &mut Checker, mut ranges: Vec<GasRange>, d: &Decl) -> Option<Vec<GasRange>> {
+fn contiguous_ranges(
+    c: &mut Checker,
+    mut ranges: Vec<GasRange>,
+    d: &Decl,
+) -> Option<Vec<GasRange>> {
     ranges.sort_by(|a, b| a.t_min.total_cmp(&b.t_min));
     for w in ranges.windows(2) {
         let (a, b) = (&w[0], &w[1]);
         if (a.t_max - b.t_min).abs() > 1e-9 {
-            let what = if a.t_max < b.t_min { "a gap" } else { "an overlap" };
+            let what = if a.t_max < b.t_min {
+                "a gap"
+            } else {
+                "an overlap"
+            };
             c.error(
                 Error::new(
                     codes::VALUE,
@@ -367,7 +375,16 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
         return None;
     };
     c.stop_if_failed()?;
-    signature_matches(c, d, implementation, impl_span, &inlets, &outlets, &params, &results);
+    signature_matches(
+        c,
+        d,
+        implementation,
+        impl_span,
+        &inlets,
+        &outlets,
+        &params,
+        &results,
+    );
     c.stop_if_failed()?;
     Some(UnitOp {
         name: d.name.name.clone(),
