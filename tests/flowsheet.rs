@@ -340,3 +340,250 @@ fn kinetic_bed_matches_an_independent_integration_and_tends_to_equilibrium() {
     );
     assert!((s.results[0]["approach"] - 1.0).abs() < 1e-5);
 }
+
+const RECYCLE: &str = "
+use stdlib::components
+use stdlib::units
+flowsheet loop1 {
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream mixed, hot, rec, product
+  block M = Mixer(a: feed, b: rec, product: mixed)
+  block H = Heater(feed: mixed, product: hot, T_out: 400 K)
+  block S = Splitter(feed: hot, a: rec, b: product, fraction_a: RATIO)
+}
+";
+
+#[test]
+fn a_recycle_converges_to_its_closed_form_with_every_accelerator() {
+    let r = 0.9;
+    let m = load_text(&RECYCLE.replace("RATIO", &r.to_string()));
+    let th = Thermo::new(&m.components);
+    let fs = &m.flowsheets[0];
+    let idx = |n: &str| fs.streams.iter().position(|s| s.name == n).unwrap();
+    // Steady state: the loop carries F / (1 - r), the product F at 400 K; the mixer's
+    // temperature closes the energy balance of F at 300 K and rF / (1 - r) at 400 K.
+    let f = 100.0;
+    let total = f / (1.0 - r);
+    let y = |k: usize, n: f64| {
+        let mut v = vec![0.0; m.components.len()];
+        let c = |name: &str| m.components.iter().position(|c| c.name == name).unwrap();
+        v[c("N2")] = 0.79 * n;
+        v[c("O2")] = 0.21 * n;
+        let _ = k;
+        v
+    };
+    let h_mix = th.enthalpy_flow(&y(0, f), 300.0).unwrap()
+        + th.enthalpy_flow(&y(0, total - f), 400.0).unwrap();
+    let t_mix = th.temperature(&y(0, total), h_mix, 350.0).unwrap();
+    let mut iterations = Vec::new();
+    for method in [
+        flowsheet::Method::Direct,
+        flowsheet::Method::Wegstein {
+            q_min: -5.0,
+            q_max: 0.0,
+        },
+        flowsheet::Method::Broyden,
+    ] {
+        let opt = Options {
+            method,
+            max_iter: 1000,
+            ..Options::default()
+        };
+        let s = run(&m, "loop1", &opt);
+        assert!(s.converged, "{method:?}: {:?}", s.error);
+        assert_eq!(s.loops.len(), 1);
+        assert_eq!(s.loops[0].tears.len(), 1);
+        let mixed = &s.streams[idx("mixed")];
+        assert!(
+            (mixed.total() - total).abs() <= 1e-7 * total,
+            "{method:?}: {} against {total}",
+            mixed.total()
+        );
+        assert!(
+            (mixed.t - t_mix).abs() <= 1e-6,
+            "{method:?}: {} K against {t_mix} K",
+            mixed.t
+        );
+        assert!((s.streams[idx("product")].total() - f).abs() <= 1e-7 * f);
+        assert_balances(&m, "loop1", &s);
+        iterations.push(s.loops[0].iterations);
+    }
+    // Direct substitution needs many passes at r = 0.9 (the error shrinks by 0.9 a pass);
+    // Wegstein's q = s / (s - 1) = -9 is clamped to -5, which shrinks it by 0.4 a pass;
+    // Broyden's secant model of this linear loop is exact after a few passes.
+    assert!(iterations[0] > 150, "{iterations:?}");
+    assert!(iterations[1] * 4 < iterations[0], "{iterations:?}");
+    assert!(iterations[2] < 15, "{iterations:?}");
+}
+
+const NESTED: &str = "
+use stdlib::components
+use stdlib::units
+flowsheet nested {
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream m1, h1, m2, h2, r2, x, r1, product
+  block M1 = Mixer(a: feed, b: r1, product: m1)
+  block H1 = Heater(feed: m1, product: h1, T_out: 350 K)
+  block M2 = Mixer(a: h1, b: r2, product: m2)
+  block H2 = Heater(feed: m2, product: h2, T_out: 450 K)
+  block S2 = Splitter(feed: h2, a: r2, b: x, fraction_a: 0.5)
+  block S1 = Splitter(feed: x, a: r1, b: product, fraction_a: 0.3)
+  // The outer loop is set so that M1 carries three times the feed.
+  spec m1.molar_flow == 300 mol/s by varying S1.fraction_a within [0.1, 0.95]
+}
+";
+
+#[test]
+fn nested_recycles_with_a_spec_have_a_minimal_tear_set_and_one_answer() {
+    let m = load_text(NESTED);
+    let fs = &m.flowsheets[0];
+    let name = |s: usize| fs.streams[s].name.clone();
+    // The tear set against every subset of the loop's streams.
+    let g = flowsheet::solve::graph(&m, fs);
+    let comps = g.sccs();
+    let big: Vec<usize> = comps.into_iter().find(|c| c.len() > 1).expect("a loop");
+    let cycles = g.cycles(&big).unwrap().unwrap();
+    assert_eq!(cycles.len(), 2, "two cycles: {cycles:?}");
+    let (tears, exact) = flowsheet::graph::choose_tears(&cycles, &[]);
+    assert!(exact);
+    let streams: Vec<usize> = cycles
+        .iter()
+        .flatten()
+        .copied()
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let mut best = usize::MAX;
+    let mut all_valid = Vec::new();
+    for mask in 1u32..(1 << streams.len()) {
+        let set: Vec<usize> = (0..streams.len())
+            .filter(|i| mask >> i & 1 == 1)
+            .map(|i| streams[i])
+            .collect();
+        if flowsheet::graph::is_tear_set(&cycles, &set) {
+            let worst = cycles
+                .iter()
+                .map(|c| set.iter().filter(|s| c.contains(s)).count())
+                .max()
+                .unwrap();
+            if worst == 1 {
+                best = best.min(set.len());
+                all_valid.push(set);
+            }
+        }
+    }
+    assert_eq!(
+        tears.len(),
+        best,
+        "tears {:?}",
+        tears.iter().map(|&s| name(s)).collect::<Vec<_>>()
+    );
+    assert!(all_valid.contains(&tears));
+    // Converged with the default tears and with another minimal set preferred: one answer.
+    let s = run(&m, "nested", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    let spec = &s.specs[0];
+    assert!(spec.error.abs() <= spec.tolerance, "{spec:?}");
+    // Closed form: M1 carries F / (1 - f1) with f1 the fraction to r1, so f1 = 2/3.
+    assert!(
+        (spec.vary_value - 2.0 / 3.0).abs() < 1e-7,
+        "{}",
+        spec.vary_value
+    );
+    assert_balances(&m, "nested", &s);
+    let other = all_valid
+        .iter()
+        .find(|t| t.len() == best && **t != tears)
+        .expect("a second minimal tear set");
+    let opt = Options {
+        preferred_tears: other.iter().map(|&s| name(s)).collect(),
+        ..Options::default()
+    };
+    let s2 = run(&m, "nested", &opt);
+    assert!(s2.converged);
+    assert_eq!(s2.loops[0].tears, opt.preferred_tears);
+    for (a, b) in s.streams.iter().zip(&s2.streams) {
+        for (x, y) in a.flows.iter().zip(&b.flows) {
+            assert!(
+                (x - y).abs() <= 1e-6 * a.total().max(1e-12),
+                "{x} against {y}"
+            );
+        }
+        assert!((a.t - b.t).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn an_inert_without_a_purge_is_reported_as_a_growing_stream() {
+    let m = load_text(&RECYCLE.replace("RATIO", "1"));
+    let s = run(&m, "loop1", &Options::default());
+    assert!(!s.converged);
+    let e = s.error.expect("an error");
+    assert!(
+        e.message.contains("did not converge") && e.message.contains("`M`"),
+        "{}",
+        e.message
+    );
+    assert!(
+        e.notes.iter().any(|n| n.contains("keeps growing")),
+        "{:?}",
+        e.notes
+    );
+    assert!(!s.loops[0].converged);
+}
+
+#[test]
+fn a_spec_that_cannot_see_what_it_varies_is_refused_before_solving() {
+    let text = RECYCLE.replace("RATIO", "0.5").replace(
+        "  block S = ",
+        "  spec feed.T == 310 K by varying H.T_out within [300 K, 500 K]\n  block S = ",
+    );
+    let m = load_text(&text);
+    let fs = &m.flowsheets[0];
+    let th = Thermo::new(&m.components);
+    let e = flowsheet::solve(&m, fs, &th, &Options::default(), None).unwrap_err();
+    assert!(
+        e.message.contains("does not depend on `H.T_out`"),
+        "{}",
+        e.message
+    );
+    assert!(e.span.is_some());
+    let two = RECYCLE.replace("RATIO", "0.5").replace(
+        "  block S = ",
+        "  spec hot.T == 410 K by varying H.T_out within [300 K, 500 K]\n  spec product.T == 420 K by varying H.T_out within [300 K, 500 K]\n  block S = ",
+    );
+    let m = load_text(&two);
+    let e = flowsheet::solve(&m, &m.flowsheets[0], &th, &Options::default(), None).unwrap_err();
+    assert!(
+        e.message.contains("two specs vary `H.T_out`"),
+        "{}",
+        e.message
+    );
+}
+
+#[test]
+fn a_warm_start_from_a_neighbouring_solution_needs_fewer_unit_evaluations() {
+    let th_of = |m: &Model| Thermo::new(&m.components);
+    let opt = Options::default();
+    let m = load_text(NESTED);
+    let base = flowsheet::solve(&m, &m.flowsheets[0], &th_of(&m), &opt, None).unwrap();
+    let m2 = load_text(&NESTED.replace("fraction_a: 0.5)", "fraction_a: 0.52)"));
+    let fs2 = &m2.flowsheets[0];
+    let cold = flowsheet::solve(&m2, fs2, &th_of(&m2), &opt, None).unwrap();
+    let warm = flowsheet::solve(&m2, fs2, &th_of(&m2), &opt, Some(&base)).unwrap();
+    assert!(
+        cold.converged && warm.converged,
+        "{:?} {:?}",
+        cold.error,
+        warm.error
+    );
+    assert!(
+        2 * warm.unit_evaluations < cold.unit_evaluations,
+        "{} warm against {} cold",
+        warm.unit_evaluations,
+        cold.unit_evaluations
+    );
+    for (a, b) in cold.streams.iter().zip(&warm.streams) {
+        assert!((a.total() - b.total()).abs() <= 1e-6 * a.total().max(1e-12));
+    }
+}

@@ -47,7 +47,7 @@ impl Default for Options {
                 q_min: -5.0,
                 q_max: 0.0,
             },
-            rtol: 1e-9,
+            rtol: 1e-10,
             max_iter: 200,
             spec_rtol: 1e-8,
             spec_max_iter: 100,
@@ -459,6 +459,12 @@ impl<'a> Work<'a> {
             if r <= self.opt.rtol {
                 lr.converged = true;
                 lr.history = history;
+                // One more pass from the converged tears, so that every unit downstream of a
+                // tear sees the values its producer computed.
+                self.unpack(&comp.tears, &g);
+                for &v in &comp.order {
+                    self.exec(v)?;
+                }
                 return Ok(());
             }
             if g.iter().any(|v| !v.is_finite()) {
@@ -930,34 +936,72 @@ fn brent(w: &mut Work, x0: f64) -> Result<(), FlowError> {
     if f0.abs() <= tol_of(w) {
         return Ok(());
     }
-    let (mut a, mut fa) = (s.lo, f(w, s.lo)?);
-    if fa.abs() <= tol_of(w) {
+    // Secant probes from the starting point (a warm start is usually next to the root),
+    // each step at most four times the last, until the sign changes; the ends of the range
+    // only when the probes find no bracket.
+    let mut bracket = None;
+    let width = s.hi - s.lo;
+    let mut step = 1e-3 * width;
+    let dir = if x0 + step <= s.hi { 1.0 } else { -1.0 };
+    let (mut xp, mut fp) = (x0, f0);
+    let mut x1 = (x0 + dir * step).clamp(s.lo, s.hi);
+    let mut f1 = f(w, x1)?;
+    if f1.abs() <= tol_of(w) {
         return Ok(());
     }
-    let (mut b, mut fb) = (s.hi, f(w, s.hi)?);
-    if fb.abs() <= tol_of(w) {
-        return Ok(());
+    if f1.signum() != f0.signum() {
+        bracket = Some((x0, f0, x1, f1));
     }
-    if fa.signum() == fb.signum() {
-        return Err(FlowError::new(format!(
-            "the spec cannot reach its target by varying `{}` within [{}, {}]: the target minus its value is {:.6e} at the low end and {:.6e} at the high end",
-            describe(w.fs, &s.vary),
-            s.lo,
-            s.hi,
-            fa,
-            fb
-        ))
-        .at(s.span, "this spec")
-        .note("widen the range, or check that the target is reachable"));
+    for _ in 0..12 {
+        if bracket.is_some() {
+            break;
+        }
+        let slope = (f1 - fp) / (x1 - xp);
+        let guess = if slope.is_finite() && slope != 0.0 {
+            x1 - f1 / slope
+        } else {
+            x1 + dir * step
+        };
+        step *= 4.0;
+        let xn = (x1 + (guess - x1).clamp(-step, step)).clamp(s.lo, s.hi);
+        if xn == x1 {
+            break;
+        }
+        let fnew = f(w, xn)?;
+        if fnew.abs() <= tol_of(w) {
+            return Ok(());
+        }
+        if fnew.signum() != f1.signum() {
+            bracket = Some((x1, f1, xn, fnew));
+        }
+        (xp, fp, x1, f1) = (x1, f1, xn, fnew);
     }
-    // Use the initial point to narrow the bracket.
-    if f0.signum() == fa.signum() {
-        a = x0;
-        fa = f0;
-    } else {
-        b = x0;
-        fb = f0;
-    }
+    let (mut a, mut fa, mut b, mut fb) = match bracket {
+        Some(br) => br,
+        None => {
+            let fa = f(w, s.lo)?;
+            if fa.abs() <= tol_of(w) {
+                return Ok(());
+            }
+            let fb = f(w, s.hi)?;
+            if fb.abs() <= tol_of(w) {
+                return Ok(());
+            }
+            if fa.signum() == fb.signum() {
+                return Err(FlowError::new(format!(
+                    "the spec cannot reach its target by varying `{}` within [{}, {}]: its value minus the target is {:.6e} at the low end and {:.6e} at the high end",
+                    describe(w.fs, &s.vary),
+                    s.lo,
+                    s.hi,
+                    fa,
+                    fb
+                ))
+                .at(s.span, "this spec")
+                .note("widen the range, or check that the target is reachable"));
+            }
+            (s.lo, fa, s.hi, fb)
+        }
+    };
     let (mut c, mut fc) = (a, fa);
     let mut d = b - a;
     let mut e = d;
