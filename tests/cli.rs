@@ -314,3 +314,73 @@ fn infeasible_horizons_of_a_sweep_are_noted_not_failures() {
     );
     let _ = std::fs::remove_dir_all(path.parent().expect("dir"));
 }
+
+#[test]
+fn run_converges_a_flowsheet_and_writes_identical_reports_each_time() {
+    let dir = std::env::temp_dir().join(format!("aro-flowsheet-{}", std::process::id()));
+    let mut texts = Vec::new();
+    for _ in 0..2 {
+        let (code, out, err) = aro(&[
+            "run",
+            "models/converter.aro",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{out}\n{err}");
+        assert!(out.contains("# flowsheet converter: converged"), "{out}");
+        assert!(out.contains("| conversion_4 | 0.987878 |"), "{out}");
+        let read =
+            |ext: &str| std::fs::read_to_string(dir.join(format!("converter.{ext}"))).unwrap();
+        texts.push((read("md"), read("json"), read("dot")));
+    }
+    assert_eq!(texts[0], texts[1]);
+    let v: serde_json::Value = serde_json::from_str(&texts[0].1).unwrap();
+    assert_eq!(v["converged"], true);
+    assert!(texts[0].2.starts_with("digraph \"converter\""));
+    let (code, out, _) = aro(&[
+        "run",
+        "models/converter.aro",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["ok"], true);
+    assert_eq!(v["results"][0]["flowsheet"], "converter");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_flowsheet_that_does_not_converge_fails_and_names_the_loop_and_the_growing_stream() {
+    let dir = std::env::temp_dir().join(format!("aro-trap-{}", std::process::id()));
+    let (code, out, err) = aro(&[
+        "run",
+        "tests/models/inert_recycle.aro",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1, "{out}\n{err}");
+    assert!(out.contains("NOT CONVERGED"), "{out}");
+    assert!(
+        err.contains("E0706") && err.contains("did not converge"),
+        "{err}"
+    );
+    assert!(err.contains("keeps growing"), "{err}");
+    assert!(
+        err.contains("`M`") && err.contains("`H`") && err.contains("`S`"),
+        "{err}"
+    );
+    let (code, out, _) = aro(&[
+        "run",
+        "tests/models/inert_recycle.aro",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 1);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["ok"], false);
+    assert_eq!(v["results"][0]["converged"], false);
+    let _ = std::fs::remove_dir_all(&dir);
+}

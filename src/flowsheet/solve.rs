@@ -8,6 +8,7 @@ use super::graph::{self, Edge, Graph};
 use super::ops::{self, Params};
 use super::thermo::{Thermo, T_REF};
 use super::{Feed, FlowError, StreamState};
+use crate::base::fmt::fmt_number;
 use crate::ir::{self, Flowsheet, Model, Quantity};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -422,7 +423,7 @@ impl<'a> Work<'a> {
                 }
             }
             for i in [n, n + 1] {
-                if !(c[i] > 0.0) {
+                if c[i].is_nan() || c[i] <= 0.0 {
                     c[i] = gc[i];
                 }
             }
@@ -561,8 +562,8 @@ impl<'a> Work<'a> {
         if let Some(&(d, s, a, b)) = growth.first() {
             if d > 0.0 && b > 2.0 * a.max(1e-300) {
                 e = e.note(format!(
-                    "stream `{}` keeps growing: {:.6e} mol/s at the start, {:.6e} mol/s after the last pass; a species that enters the loop and cannot leave it accumulates (add a purge or a reaction that consumes it)",
-                    self.fs.streams[s].name, a, b
+                    "stream `{}` keeps growing: {} mol/s at the start, {} mol/s after the last pass; a species that enters the loop and cannot leave it accumulates (add a purge or a reaction that consumes it)",
+                    self.fs.streams[s].name, fmt_number(a), fmt_number(b)
                 ));
             }
         }

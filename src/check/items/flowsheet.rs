@@ -452,8 +452,9 @@ fn signature_matches(
         )
         .secondary(impl_span, "the implementation named here");
         e = e.label("declared here").note(format!(
-            "`{}` has {word}s {}",
+            "`{}` has {word}{} {}",
             imp.name(),
+            if wanted.len() == 1 { "" } else { "s" },
             if wanted.is_empty() {
                 "none".to_string()
             } else {
