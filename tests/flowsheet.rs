@@ -587,3 +587,73 @@ fn a_warm_start_from_a_neighbouring_solution_needs_fewer_unit_evaluations() {
         assert!((a.total() - b.total()).abs() <= 1e-6 * a.total().max(1e-12));
     }
 }
+
+#[test]
+fn the_generated_benchmark_train_converges_with_both_specs_and_minimal_tears() {
+    let m = load_text(&aro::driver::bench::generated_flowsheet(822.0));
+    let fs = &m.flowsheets[0];
+    assert_eq!(fs.blocks.len(), 30);
+    let s = run(&m, "train", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    assert_eq!(
+        s.loops.len(),
+        1,
+        "the three recycles interact: one component"
+    );
+    let l = &s.loops[0];
+    assert!(l.minimal_tears && l.cycles >= 3, "{l:?}");
+    // The tear set against enumerating all tear sets.
+    let g = flowsheet::solve::graph(&m, fs);
+    let big: Vec<usize> = g.sccs().into_iter().find(|c| c.len() > 1).unwrap();
+    let cycles = g.cycles(&big).unwrap().unwrap();
+    // Brute force over every subset of the loop's streams, as bit masks.
+    let streams: Vec<usize> = cycles
+        .iter()
+        .flatten()
+        .copied()
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    assert!(
+        streams.len() > 20 && streams.len() <= 30,
+        "{} streams",
+        streams.len()
+    );
+    let masks: Vec<u32> = cycles
+        .iter()
+        .map(|c| {
+            c.iter()
+                .map(|s| 1u32 << streams.iter().position(|x| x == s).unwrap())
+                .sum()
+        })
+        .collect();
+    let mut best = (u32::MAX, u32::MAX);
+    for set in 1u32..(1 << streams.len()) {
+        let mut worst = 0;
+        if masks.iter().all(|&c| {
+            let hits = (c & set).count_ones();
+            worst = worst.max(hits);
+            hits > 0
+        }) {
+            best = best.min((worst, set.count_ones()));
+        }
+    }
+    let tears: Vec<usize> = l
+        .tears
+        .iter()
+        .map(|t| fs.streams.iter().position(|s| &s.name == t).unwrap())
+        .collect();
+    let worst = cycles
+        .iter()
+        .map(|c| tears.iter().filter(|s| c.contains(s)).count())
+        .max()
+        .unwrap();
+    assert_eq!((worst as u32, tears.len() as u32), best, "{l:?}");
+    for spec in &s.specs {
+        assert!(
+            spec.converged && spec.error.abs() <= spec.tolerance,
+            "{spec:?}"
+        );
+    }
+    assert_balances(&m, "train", &s);
+}

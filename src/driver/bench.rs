@@ -7,6 +7,58 @@ use crate::error::{codes, Error};
 use crate::ir;
 use std::path::{Path, PathBuf};
 
+/// A 30-unit gas train for the flowsheet benchmark: six equilibrium beds with 18 coolers and
+/// heaters, and three interacting recycles (from splitters `SA`, `SB`, `SC` back to mixers
+/// `MA`, `MB`, `MC`, each loop overlapping the others), with two design specs solved together:
+/// the first mixer carries 1.5 times the feed (by `SA.fraction_a`) and bed `R3` leaves at
+/// 760 K (by `H5.T_out`). `flow` is the feed in kmol/h; a neighbouring case changes it.
+pub fn generated_flowsheet(flow: f64) -> String {
+    let heat = |name: &str, from: &str, to: &str, t: f64| {
+        format!("  block {name} = Heater(feed: {from}, product: {to}, T_out: {t} K)\n")
+    };
+    let mut s = String::from("use stdlib::components\nuse stdlib::units\n\nflowsheet train {\n");
+    s += &format!(
+        "  stream feed = feed(T: 700 K, P: 1.3 bar, molar_flow: {flow} kmol/h, mole_frac: {{SO2: 0.08, O2: 0.13, N2: 0.79}})\n"
+    );
+    s += "  stream sA0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, s13, s14, s15, s16\n";
+    s += "  stream s17, s18, s19, s20, s21, s22, s23, product\n";
+    s += "  stream rA0, rA1, rA, rB0, rB1, rB, rC0, rC\n";
+    s += "  block MA = Mixer(a: feed, b: rA, product: sA0)\n";
+    s += &heat("H1", "sA0", "s1", 700.0);
+    s += "  block R1 = EquilibriumBed(feed: s1, product: s2)\n";
+    s += &heat("H2", "s2", "s3", 680.0);
+    s += "  block MB = Mixer(a: s3, b: rB, product: s4)\n";
+    s += &heat("H3", "s4", "s5", 700.0);
+    s += "  block R2 = EquilibriumBed(feed: s5, product: s6)\n";
+    s += &heat("H4", "s6", "s7", 690.0);
+    s += "  block MC = Mixer(a: s7, b: rC, product: s8)\n";
+    s += &heat("H5", "s8", "s9", 720.0);
+    s += "  block R3 = EquilibriumBed(feed: s9, product: s10)\n";
+    s += &heat("H6", "s10", "s11", 700.0);
+    s += "  block SA = Splitter(feed: s11, a: rA0, b: s12, fraction_a: 0.3)\n";
+    s += &heat("H7", "rA0", "rA1", 650.0);
+    s += &heat("H8", "rA1", "rA", 700.0);
+    s += &heat("H9", "s12", "s13", 690.0);
+    s += "  block R4 = EquilibriumBed(feed: s13, product: s14)\n";
+    s += &heat("H10", "s14", "s15", 680.0);
+    s += "  block SB = Splitter(feed: s15, a: rB0, b: s16, fraction_a: 0.2)\n";
+    s += &heat("H11", "rB0", "rB1", 660.0);
+    s += &heat("H12", "rB1", "rB", 700.0);
+    s += &heat("H13", "s16", "s17", 690.0);
+    s += "  block R5 = EquilibriumBed(feed: s17, product: s18)\n";
+    s += &heat("H14", "s18", "s19", 680.0);
+    s += "  block SC = Splitter(feed: s19, a: rC0, b: s20, fraction_a: 0.15)\n";
+    s += &heat("H15", "rC0", "rC", 700.0);
+    s += &heat("H16", "s20", "s21", 690.0);
+    s += "  block R6 = EquilibriumBed(feed: s21, product: s22)\n";
+    s += &heat("H17", "s22", "s23", 600.0);
+    s += &heat("H18", "s23", "product", 450.0);
+    s += "  spec sA0.molar_flow == 1.5 * feed.molar_flow by varying SA.fraction_a within [0.05, 0.9]\n";
+    s += "  spec s10.T == 760 K by varying H5.T_out within [650 K, 780 K]\n";
+    s += "  conversion = 1 - product.SO2 / feed.SO2\n}\n";
+    s
+}
+
 /// A stable n-state system with n inputs and a factor per state, as model text, with an
 /// aro-MPC controller of control horizon `m`.
 pub fn generated_model(n: usize, m: usize) -> String {

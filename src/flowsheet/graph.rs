@@ -6,13 +6,14 @@
 //! calculator, a calculator setting a parameter or a feed). Tearing a stream cuts every edge it
 //! carries. The tear set of a component is chosen, as IDAES and FOQUS choose it, to tear each
 //! cycle as few times as possible and then to use as few streams as possible; among equals
-//! the one with the most preferred streams, then the first in stream order. The choice is
-//! exact (an enumeration of stream subsets by size) up to [`EXACT_LIMIT`] candidate streams,
-//! greedy beyond.
+//! the one with the most preferred streams, then the first in stream order. Streams that lie
+//! on the same cycles are interchangeable, so the search runs over one stream of each kind;
+//! it is exact (an enumeration of subsets by size) up to [`EXACT_LIMIT`] kinds, greedy beyond.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeMap, BTreeSet};
 
-/// Candidate streams in one component up to which the tear set is found by enumeration.
+/// Kinds of candidate streams (streams on the same cycles are one kind) in one component up to
+/// which the tear set is found by enumeration.
 pub const EXACT_LIMIT: usize = 20;
 /// Simple cycles of one component beyond which the search stops listing them.
 pub const CYCLE_LIMIT: usize = 20_000;
@@ -302,6 +303,21 @@ pub fn choose_tears(cycles: &[BTreeSet<usize>], preferred: &[usize]) -> (Vec<usi
     if cycles.is_empty() {
         return (vec![], true);
     }
+    // Streams on the same cycles are interchangeable: keep one of each kind (a preferred one
+    // if there is one, else the first), which makes the search exact for any number of
+    // streams when the cycles are few.
+    let mut kinds: BTreeMap<Vec<usize>, usize> = BTreeMap::new();
+    for &s in &cand {
+        let sig: Vec<usize> = (0..cycles.len())
+            .filter(|&k| cycles[k].contains(&s))
+            .collect();
+        let e = kinds.entry(sig).or_insert(s);
+        if preferred.contains(&s) && !preferred.contains(e) {
+            *e = s;
+        }
+    }
+    let mut cand: Vec<usize> = kinds.into_values().collect();
+    cand.sort_unstable();
     if cand.len() > EXACT_LIMIT {
         return (greedy(cycles, preferred), false);
     }
@@ -310,8 +326,9 @@ pub fn choose_tears(cycles: &[BTreeSet<usize>], preferred: &[usize]) -> (Vec<usi
     let masks: Vec<u64> = cycles
         .iter()
         .map(|c| {
-            c.iter()
-                .map(|s| 1u64 << cand.iter().position(|x| x == s).expect("candidate"))
+            (0..m)
+                .filter(|&i| c.contains(&cand[i]))
+                .map(|i| 1u64 << i)
                 .fold(0, |a, b| a | b)
         })
         .collect();

@@ -272,26 +272,55 @@ impl<'a> Oxidation<'a> {
     }
 
     /// The adiabatic equilibrium extent: the root of ln K - ln Q, which decreases strictly in
-    /// the extent (Q rises and, the reaction being exothermic, K falls), by bisection on the
-    /// open interval of allowed extents.
+    /// the extent (Q rises and, the reaction being exothermic, K falls) and is infinite at both
+    /// ends of the allowed extents. Bisection until both sides of the root have been seen,
+    /// then the Illinois variant of false position, which keeps the bracket; to 1e-12 in
+    /// ln K - ln Q or 1e-14 of the flow in the extent.
     fn equilibrium(&self, feed: &StreamState, h: f64) -> Result<f64, OpError> {
         let (mut lo, mut hi) = self.extent_bounds(&feed.flows);
         if hi - lo <= 0.0 {
             return Ok(0.0);
         }
+        let xtol = 1e-14 * feed.total();
         let mut t = feed.t;
-        for _ in 0..200 {
-            let mid = 0.5 * (lo + hi);
-            if mid <= lo || mid >= hi {
+        let (mut g_lo, mut g_hi): (Option<f64>, Option<f64>) = (None, None);
+        // Which end the last two false-position steps kept (for the Illinois halving).
+        let mut last_side = 0i8;
+        for _ in 0..300 {
+            let x = match (g_lo, g_hi) {
+                (Some(a), Some(b)) => {
+                    let x = lo + (hi - lo) * a / (a - b);
+                    if x > lo && x < hi {
+                        x
+                    } else {
+                        0.5 * (lo + hi)
+                    }
+                }
+                _ => 0.5 * (lo + hi),
+            };
+            if x <= lo || x >= hi {
                 break;
             }
-            let g = self.gap(feed, h, mid, &mut t)?;
-            if g > 0.0 {
-                lo = mid;
-            } else {
-                hi = mid;
+            let g = self.gap(feed, h, x, &mut t)?;
+            if g.abs() <= 1e-12 {
+                return Ok(x);
             }
-            if hi - lo <= 1e-13 * feed.total() {
+            if g > 0.0 {
+                lo = x;
+                g_lo = Some(g);
+                if last_side == 1 {
+                    g_hi = g_hi.map(|v| 0.5 * v);
+                }
+                last_side = 1;
+            } else {
+                hi = x;
+                g_hi = Some(g);
+                if last_side == -1 {
+                    g_lo = g_lo.map(|v| 0.5 * v);
+                }
+                last_side = -1;
+            }
+            if hi - lo <= xtol {
                 break;
             }
         }

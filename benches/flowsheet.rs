@@ -1,0 +1,100 @@
+//! Flowsheet convergence on the generated 30-unit train (three interacting recycles, two
+//! design specs solved together): cold from nothing, and warm from the solution of a
+//! neighbouring case (the feed 1 % higher), as studies run it. The baseline, timed in the same
+//! run, is the seven-unit equilibrium converter of `models/converter.aro` (no recycle, no
+//! spec). Medians over the repeats; `cargo bench --bench flowsheet`.
+
+use aro::flowsheet::{self, thermo::Thermo, Method, Options, Solution};
+use aro::ir::Model;
+use std::path::Path;
+use std::time::Instant;
+
+fn model(text: &str, path: &str) -> Model {
+    let c = aro::driver::check(
+        &[(Path::new(path).to_path_buf(), text.to_string())],
+        Path::new("stdlib"),
+        &aro::driver::RealFs,
+    );
+    assert!(
+        c.errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&c.sources, &c.errors, false)
+    );
+    c.model
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Median seconds of `f` over `n` runs, and the last result.
+fn time(n: usize, f: &mut dyn FnMut() -> Solution) -> (f64, Solution) {
+    let mut t = Vec::new();
+    let mut last = None;
+    for _ in 0..n {
+        let c = Instant::now();
+        let s = f();
+        t.push(c.elapsed().as_secs_f64());
+        last = Some(s);
+    }
+    (median(t), last.expect("at least one run"))
+}
+
+fn main() {
+    let n = 41;
+    let conv = model(
+        &std::fs::read_to_string("models/converter.aro").expect("shipped model"),
+        "models/converter.aro",
+    );
+    let th_c = Thermo::new(&conv.components);
+    let base = model(&aro::driver::bench::generated_flowsheet(822.0), "train.aro");
+    let next = model(
+        &aro::driver::bench::generated_flowsheet(830.22),
+        "train.aro",
+    );
+    let th = Thermo::new(&base.components);
+    let (t_base, _) = time(n, &mut || {
+        flowsheet::solve(&conv, &conv.flowsheets[0], &th_c, &Options::default(), None).unwrap()
+    });
+    println!(
+        "baseline: converter, 7 units, no loop: median {:.3} ms",
+        t_base * 1e3
+    );
+    for (label, method) in [
+        (
+            "wegstein",
+            Method::Wegstein {
+                q_min: -5.0,
+                q_max: 0.0,
+            },
+        ),
+        ("broyden", Method::Broyden),
+        ("direct", Method::Direct),
+    ] {
+        let opt = Options {
+            method,
+            ..Options::default()
+        };
+        let (t_cold, cold) = time(n, &mut || {
+            flowsheet::solve(&base, &base.flowsheets[0], &th, &opt, None).unwrap()
+        });
+        assert!(cold.converged, "{label}: {:?}", cold.error);
+        let (t_warm, warm) = time(n, &mut || {
+            flowsheet::solve(&next, &next.flowsheets[0], &th, &opt, Some(&cold)).unwrap()
+        });
+        assert!(warm.converged, "{label}: {:?}", warm.error);
+        println!(
+            "{label:>8}: cold median {:.3} ms ({:.1} x baseline, {} unit evaluations, {:.0} % in units), warm median {:.3} ms ({:.1} x baseline, {} unit evaluations, {:.0} % in units); warm / cold {:.2}",
+            t_cold * 1e3,
+            t_cold / t_base,
+            cold.unit_evaluations,
+            100.0 * cold.unit_seconds / t_cold,
+            t_warm * 1e3,
+            t_warm / t_base,
+            warm.unit_evaluations,
+            100.0 * warm.unit_seconds / t_warm,
+            t_warm / t_cold
+        );
+    }
+}
