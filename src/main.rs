@@ -807,7 +807,7 @@ fn flowsheets(
     out: &Path,
     o: &Output,
 ) -> Result<(Vec<serde_json::Value>, Vec<aro::error::Error>), ExitCode> {
-    let runs = driver::flowsheet::run_flowsheets(&c.model, &aro::flowsheet::Options::default());
+    let runs = driver::flowsheet::run_flowsheets(&c.model);
     let mut results = Vec::new();
     let mut errors = Vec::new();
     for r in runs {

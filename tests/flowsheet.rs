@@ -657,3 +657,38 @@ fn the_generated_benchmark_train_converges_with_both_specs_and_minimal_tears() {
     }
     assert_balances(&m, "train", &s);
 }
+
+#[test]
+fn solver_settings_written_in_the_flowsheet_are_used() {
+    let with = |settings: &str| {
+        load_text(
+            &RECYCLE
+                .replace("RATIO", "0.9")
+                .replace("  block S = ", &format!("{settings}\n  block S = ")),
+        )
+    };
+    let m = with("  solver.accelerator = direct\n  solver.max_iterations = 5");
+    let opt = Options::for_flowsheet(&m.flowsheets[0]);
+    assert_eq!(opt.method, flowsheet::Method::Direct);
+    let s = run(&m, "loop1", &opt);
+    assert!(!s.converged);
+    assert_eq!(s.loops[0].iterations, 5);
+    assert!(s
+        .error
+        .unwrap()
+        .message
+        .contains("did not converge in 5 iterations"));
+    let m = with("  solver.tear = [rec]\n  solver.tolerance = 1e-6\n  solver.accelerator = wegstein\n  solver.wegstein_bounds = [-10, 0]");
+    let opt = Options::for_flowsheet(&m.flowsheets[0]);
+    assert_eq!(
+        opt.method,
+        flowsheet::Method::Wegstein {
+            q_min: -10.0,
+            q_max: 0.0
+        }
+    );
+    let s = run(&m, "loop1", &opt);
+    assert!(s.converged);
+    assert_eq!(s.loops[0].tears, vec!["rec".to_string()]);
+    assert!(*s.loops[0].history.last().unwrap() <= 1e-6);
+}

@@ -41,32 +41,34 @@ fn to_error(fs: &Flowsheet, e: &FlowError) -> Error {
     err
 }
 
-/// Converges every flowsheet of the model.
-pub fn run_flowsheets(m: &Model, opt: &Options) -> Vec<FlowsheetRun> {
+/// Converges every flowsheet of the model, each with its own solver settings.
+pub fn run_flowsheets(m: &Model) -> Vec<FlowsheetRun> {
     let th = Thermo::new(&m.components);
     m.flowsheets
         .iter()
-        .map(|fs| match flowsheet::solve(m, fs, &th, opt, None) {
-            Ok(sol) => {
-                let errors = sol.error.iter().map(|e| to_error(fs, e)).collect();
-                FlowsheetRun {
-                    name: fs.name.clone(),
-                    markdown: markdown(m, fs, &sol),
-                    json: to_json(m, fs, &sol),
-                    dot: dot(m, fs, Some(&sol)),
-                    solution: Some(sol),
-                    errors,
+        .map(
+            |fs| match flowsheet::solve(m, fs, &th, &Options::for_flowsheet(fs), None) {
+                Ok(sol) => {
+                    let errors = sol.error.iter().map(|e| to_error(fs, e)).collect();
+                    FlowsheetRun {
+                        name: fs.name.clone(),
+                        markdown: markdown(m, fs, &sol),
+                        json: to_json(m, fs, &sol),
+                        dot: dot(m, fs, Some(&sol)),
+                        solution: Some(sol),
+                        errors,
+                    }
                 }
-            }
-            Err(e) => FlowsheetRun {
-                name: fs.name.clone(),
-                markdown: format!("# flowsheet {}\n\nnot solved: {}\n", fs.name, e.message),
-                json: json!({"flowsheet": fs.name, "converged": false, "error": e.message}),
-                dot: dot(m, fs, None),
-                solution: None,
-                errors: vec![to_error(fs, &e)],
+                Err(e) => FlowsheetRun {
+                    name: fs.name.clone(),
+                    markdown: format!("# flowsheet {}\n\nnot solved: {}\n", fs.name, e.message),
+                    json: json!({"flowsheet": fs.name, "converged": false, "error": e.message}),
+                    dot: dot(m, fs, None),
+                    solution: None,
+                    errors: vec![to_error(fs, &e)],
+                },
             },
-        })
+        )
         .collect()
 }
 

@@ -56,6 +56,28 @@ impl Default for Options {
     }
 }
 
+impl Options {
+    /// The defaults, changed by what the flowsheet's `solver.*` settings say.
+    pub fn for_flowsheet(fs: &Flowsheet) -> Options {
+        let d = Options::default();
+        let s = &fs.solver;
+        let (q_min, q_max) = s.wegstein_bounds.unwrap_or((-5.0, 0.0));
+        Options {
+            method: match s.accelerator {
+                None => d.method,
+                Some(ir::Accelerator::Broyden) => Method::Broyden,
+                Some(ir::Accelerator::Direct) => Method::Direct,
+                Some(ir::Accelerator::Wegstein) => Method::Wegstein { q_min, q_max },
+            },
+            rtol: s.tolerance.unwrap_or(d.rtol),
+            max_iter: s.max_iterations.unwrap_or(d.max_iter),
+            spec_rtol: s.spec_tolerance.unwrap_or(d.spec_rtol),
+            spec_max_iter: s.spec_max_iterations.unwrap_or(d.spec_max_iter),
+            preferred_tears: s.tears.iter().map(|t| t.name.clone()).collect(),
+        }
+    }
+}
+
 /// One recycle loop (a strongly connected component with tears).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct LoopReport {

@@ -1019,6 +1019,50 @@ pub struct Calculator {
     pub span: Span,
 }
 
+/// How a flowsheet's tears are accelerated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Accelerator {
+    Direct,
+    Wegstein,
+    Broyden,
+}
+
+impl Accelerator {
+    pub const ALL: [Accelerator; 3] = [
+        Accelerator::Direct,
+        Accelerator::Wegstein,
+        Accelerator::Broyden,
+    ];
+    pub fn name(self) -> &'static str {
+        match self {
+            Accelerator::Direct => "direct",
+            Accelerator::Wegstein => "wegstein",
+            Accelerator::Broyden => "broyden",
+        }
+    }
+    pub fn from_name(name: &str) -> Option<Accelerator> {
+        Accelerator::ALL.into_iter().find(|a| a.name() == name)
+    }
+}
+
+/// The solver settings a flowsheet writes (`solver.tolerance = 1e-8`); those it leaves out take
+/// the backend's defaults.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct SolverSettings {
+    /// Relative tear tolerance.
+    pub tolerance: Option<f64>,
+    pub max_iterations: Option<usize>,
+    pub accelerator: Option<Accelerator>,
+    /// Wegstein's `[q_min, q_max]`.
+    pub wegstein_bounds: Option<(f64, f64)>,
+    /// Streams to tear when several tear sets are equally good.
+    pub tears: Vec<Id<Stream>>,
+    /// Relative tolerance of the design specs.
+    pub spec_tolerance: Option<f64>,
+    pub spec_max_iterations: Option<usize>,
+}
+
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Flowsheet {
     pub name: String,
@@ -1030,6 +1074,7 @@ pub struct Flowsheet {
     pub calculators: Vec<Calculator>,
     /// Named quantities (`profit = ...`) reports and studies can use.
     pub outputs: Vec<(String, Expr)>,
+    pub solver: SolverSettings,
     #[serde(skip)]
     pub span: Span,
 }

@@ -941,6 +941,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
     let mut specs = Vec::new();
     let mut calculators = Vec::new();
     let mut outputs = Vec::new();
+    let mut solver = ir::SolverSettings::default();
     for s in stmts {
         match &s.kind {
             StmtKind::Declare { .. } => {}
@@ -956,6 +957,12 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 calculators.extend(calculator(c, s, target, value, &mut names, &feeds));
             }
             StmtKind::Assign { target, value } => {
+                if let ExprKind::Field { base, name } = &target.kind {
+                    if matches!(&base.kind, ExprKind::Name(b) if b.name == "solver") {
+                        solver_setting(c, name, value, &names, &mut solver);
+                        continue;
+                    }
+                }
                 let ExprKind::Name(id) = &target.kind else {
                     c.error(
                         Error::new(
@@ -1003,8 +1010,153 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
         specs,
         calculators,
         outputs,
+        solver,
         span: d.name.span,
     })
+}
+
+const SOLVER_SETTINGS: [&str; 7] = [
+    "tolerance",
+    "max_iterations",
+    "accelerator",
+    "wegstein_bounds",
+    "tear",
+    "spec_tolerance",
+    "spec_max_iterations",
+];
+
+/// `solver.NAME = value` in a flowsheet.
+fn solver_setting(
+    c: &mut Checker,
+    name: &Ident,
+    value: &Expr,
+    names: &FlowNames,
+    out: &mut ir::SolverSettings,
+) {
+    let tolerance = |c: &mut Checker, what: &str| -> Option<f64> {
+        let v = c.scalar_of(value, what, &Dim::NONE, false)?;
+        if !(v > 0.0 && v < 1.0) {
+            c.error(
+                Error::new(
+                    codes::VALUE,
+                    format!("{what} must be between 0 and 1, found {v}"),
+                    value.span,
+                )
+                .label("not a relative tolerance"),
+            );
+            return None;
+        }
+        Some(v)
+    };
+    match name.name.as_str() {
+        "tolerance" => out.tolerance = tolerance(c, "`solver.tolerance`"),
+        "spec_tolerance" => out.spec_tolerance = tolerance(c, "`solver.spec_tolerance`"),
+        "max_iterations" => out.max_iterations = c.count_of(value, "`solver.max_iterations`", 1),
+        "spec_max_iterations" => {
+            out.spec_max_iterations = c.count_of(value, "`solver.spec_max_iterations`", 1)
+        }
+        "accelerator" => {
+            let a = match &value.kind {
+                ExprKind::Name(m) => Some(m.name.clone()),
+                _ => c.string_of(value, "`solver.accelerator`"),
+            };
+            if let Some(a) = a {
+                match ir::Accelerator::from_name(&a) {
+                    Some(acc) => out.accelerator = Some(acc),
+                    None => {
+                        c.error(
+                            Error::new(
+                                codes::VALUE,
+                                format!("unknown accelerator `{a}`"),
+                                value.span,
+                            )
+                            .label("expected `broyden`, `wegstein` or `direct`"),
+                        );
+                    }
+                }
+            }
+        }
+        "wegstein_bounds" => {
+            let Some(v) = c.vector_of(
+                value,
+                "`solver.wegstein_bounds`",
+                Some(2),
+                &Dim::NONE,
+                false,
+                None,
+            ) else {
+                return;
+            };
+            if !(v[0] < v[1] && v[1] < 1.0) {
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        format!(
+                            "Wegstein's bounds must satisfy q_min < q_max < 1, found [{}, {}]",
+                            fmt_number(v[0]),
+                            fmt_number(v[1])
+                        ),
+                        value.span,
+                    )
+                    .label("not a bound on q")
+                    .note("q < 0 accelerates, 0 < q < 1 damps; the default is [-5, 0]"),
+                );
+                return;
+            }
+            out.wegstein_bounds = Some((v[0], v[1]));
+        }
+        "tear" => {
+            let items: Vec<&Expr> = match &value.kind {
+                ExprKind::Matrix(rows) => rows.iter().flatten().collect(),
+                _ => vec![value],
+            };
+            for it in items {
+                let ExprKind::Name(sid) = &it.kind else {
+                    c.error(
+                        Error::new(codes::TYPE, "`solver.tear` lists stream names", it.span)
+                            .label("not a stream"),
+                    );
+                    continue;
+                };
+                match names.streams.iter().position(|(s, _)| *s == sid.name) {
+                    Some(i) => out.tears.push(ir::Id::new(i, sid.name.clone())),
+                    None => {
+                        let hint = crate::base::suggest::closest(
+                            &sid.name,
+                            names.streams.iter().map(|(s, _)| s.as_str()),
+                        )
+                        .map(|s| format!("did you mean `{s}`?"));
+                        c.error(
+                            Error::new(
+                                codes::UNDEFINED,
+                                format!("cannot find stream `{}`", sid.name),
+                                sid.span,
+                            )
+                            .label("not a stream of this flowsheet")
+                            .help_opt(hint),
+                        );
+                    }
+                }
+            }
+        }
+        other => {
+            let hint = crate::base::suggest::closest(other, SOLVER_SETTINGS)
+                .map(|s| format!("did you mean `{s}`?"));
+            c.error(
+                Error::new(
+                    codes::UNKNOWN_FIELD,
+                    format!("the flowsheet solver has no setting `{other}`"),
+                    name.span,
+                )
+                .label("unknown setting")
+                .note(format!(
+                    "the settings are {}",
+                    SOLVER_SETTINGS.map(|s| format!("`{s}`")).join(", ")
+                ))
+                .help_opt(hint),
+            );
+        }
+    }
 }
 
 const NORMAL: Signature = &[("mean", true), ("sd", false), ("rsd", false)];
