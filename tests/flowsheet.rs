@@ -692,3 +692,49 @@ fn solver_settings_written_in_the_flowsheet_are_used() {
     assert_eq!(s.loops[0].tears, vec!["rec".to_string()]);
     assert!(*s.loops[0].history.last().unwrap() <= 1e-6);
 }
+
+#[test]
+fn parameters_stay_symbolic_in_flowsheets_and_fold_elsewhere() {
+    let text = "
+use stdlib::components
+use stdlib::units
+param loop_flow: mol/s = 300 mol/s
+param price = 2 USD/mol
+const limit = 450 K
+flowsheet p {
+  param boost: delta_K = 50 delta_K
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream mixed, hot, rec, product
+  block M = Mixer(a: feed, b: rec, product: mixed)
+  block H = Heater(feed: mixed, product: hot, T_out: limit)
+  block S = Splitter(feed: hot, a: rec, b: product, fraction_a: 0.5)
+  spec mixed.molar_flow == loop_flow by varying S.fraction_a within [0.1, 0.95]
+  value = price * product.molar_flow
+  warmer = hot.T + boost
+}
+system s {
+  state x[1]; input u[1]
+  A = [price / (1 USD/mol) * 0.25]
+  B = [1]
+}
+";
+    let m = load_text(text);
+    let fs = &m.flowsheets[0];
+    assert!(fs
+        .quantities
+        .iter()
+        .any(|q| matches!(q, aro::ir::Quantity::Param { name } if name == "loop_flow")));
+    assert!(fs
+        .quantities
+        .iter()
+        .any(|q| matches!(q, aro::ir::Quantity::Param { name } if name == "boost")));
+    let s = run(&m, "p", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    assert!((s.specs[0].vary_value - 2.0 / 3.0).abs() < 1e-7);
+    assert!((output(&s, "value") - 200.0).abs() < 1e-6);
+    assert!((output(&s, "warmer") - 500.0).abs() < 1e-9);
+    // Outside flowsheets and studies a parameter is its value.
+    assert_eq!(m.systems[0].a.data, vec![0.5]);
+    assert!(m.constants.iter().any(|c| c.name == "price" && c.param));
+    assert!(m.constants.iter().any(|c| c.name == "limit" && !c.param));
+}

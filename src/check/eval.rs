@@ -60,6 +60,15 @@ pub trait FieldResolver {
     /// `None` when `base` is not a name this resolver knows.
     fn field(&mut self, base: &Ident, field: &Ident) -> Option<Result<Sym, Error>>;
     fn names(&self) -> Vec<String>;
+    /// A name the resolver itself defines (a flowsheet's own parameter), as a symbol.
+    fn local(&mut self, _id: &Ident) -> Option<Sym> {
+        None
+    }
+    /// The variable standing for global parameter `name`, for resolvers that keep parameters
+    /// symbolic; `None` folds it like a constant.
+    fn param_slot(&mut self, _name: &str) -> Option<usize> {
+        None
+    }
 }
 
 /// Everything an expression may refer to besides the global items.
@@ -471,6 +480,34 @@ impl Checker<'_> {
                 e: ir::Expr::Var { var: v.id },
                 ty: v.ty.clone(),
             }));
+        }
+        if let Some(f) = sc.fields.as_mut() {
+            if let Some(s) = f.local(id) {
+                return Some(Val::S(s));
+            }
+        }
+        if self.is_param(&id.name) {
+            if let Some(var) = sc.fields.as_mut().and_then(|f| f.param_slot(&id.name)) {
+                let n = match self.global_value(id)?? {
+                    Val::C(Value::Num(n)) => n,
+                    _ => return None,
+                };
+                if !n.m.is_scalar() {
+                    self.error(
+                        Error::new(
+                            codes::SHAPE,
+                            format!("parameter `{}` is not a number", id.name),
+                            id.span,
+                        )
+                        .label("a flowsheet uses parameters that are numbers"),
+                    );
+                    return None;
+                }
+                return Some(Val::S(Sym {
+                    e: ir::Expr::Var { var },
+                    ty: Ty::scalar(n.dim, n.absolute),
+                }));
+            }
         }
         if let Some(v) = self.global_value(id) {
             return v;

@@ -23,6 +23,7 @@ enum Global<'a> {
         name: &'a Ident,
         unit: Option<&'a UnitExpr>,
         value: &'a Expr,
+        param: bool,
     },
     Index {
         name: &'a Ident,
@@ -40,6 +41,7 @@ impl Global<'_> {
     }
     fn what(&self) -> String {
         match self {
+            Global::Const { param: true, .. } => "a parameter".into(),
             Global::Const { .. } => "a constant".into(),
             Global::Index { .. } => "an index".into(),
             Global::Decl(d) => format!("{} {}", article(d.kind.word()), d.kind.word()),
@@ -114,12 +116,18 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
         for item in &m.items {
             let (name, g) = match &item.kind {
                 ItemKind::Use { .. } => continue,
-                ItemKind::Const { name, unit, value } => (
+                ItemKind::Const {
+                    name,
+                    unit,
+                    value,
+                    param,
+                } => (
                     name,
                     Global::Const {
                         name,
                         unit: unit.as_ref(),
                         value,
+                        param: *param,
                     },
                 ),
                 ItemKind::Index { name, value } => (name, Global::Index { name, value }),
@@ -155,7 +163,10 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
         c.check_decl(d);
     }
     for name in c.const_order.clone() {
-        let Some(Global::Const { name: id, .. }) = c.globals.get(&name).copied() else {
+        let Some(Global::Const {
+            name: id, param, ..
+        }) = c.globals.get(&name).copied()
+        else {
             continue;
         };
         if let Some(Value::Num(n)) = c.const_value(id) {
@@ -164,6 +175,8 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
                 value: n.m,
                 unit: n.dim.si(),
                 absolute: n.absolute,
+                param,
+                dim: n.dim,
             });
         }
     }
@@ -244,6 +257,14 @@ impl<'a> Checker<'a> {
         self.globals.keys().cloned().collect()
     }
 
+    /// Whether a global name is a `param`.
+    pub(crate) fn is_param(&self, name: &str) -> bool {
+        matches!(
+            self.globals.get(name),
+            Some(Global::Const { param: true, .. })
+        )
+    }
+
     pub(crate) fn global_kind(&self, name: &str) -> Option<String> {
         self.globals.get(name).map(|g| g.what())
     }
@@ -277,7 +298,10 @@ impl<'a> Checker<'a> {
     }
 
     fn const_value(&mut self, id: &Ident) -> Option<Value> {
-        let Some(Global::Const { name, unit, value }) = self.globals.get(&id.name).copied() else {
+        let Some(Global::Const {
+            name, unit, value, ..
+        }) = self.globals.get(&id.name).copied()
+        else {
             return None;
         };
         match self.consts.get(&id.name) {

@@ -150,13 +150,15 @@ struct Work<'a> {
     /// Flowsheet solves the specs asked for.
     spec_evaluations: usize,
     unit_seconds: f64,
+    /// Parameter values by name: the flowsheet's own over the model's.
+    param_values: BTreeMap<String, f64>,
 }
 
 fn describe(fs: &Flowsheet, q: &Quantity) -> String {
     match q {
         Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
         Quantity::Block { block, field } => format!("{}.{field}", block.name),
-        Quantity::Output { name } | Quantity::Const { name } => {
+        Quantity::Output { name } | Quantity::Param { name } => {
             let _ = fs;
             name.clone()
         }
@@ -268,6 +270,13 @@ impl<'a> Work<'a> {
             evaluations: 0,
             spec_evaluations: 0,
             unit_seconds: 0.0,
+            param_values: m
+                .constants
+                .iter()
+                .filter(|c| c.param)
+                .chain(&fs.params)
+                .filter_map(|c| Some((c.name.clone(), *c.value.data.first()?)))
+                .collect(),
         })
     }
 
@@ -296,13 +305,11 @@ impl<'a> Work<'a> {
                     .ok_or_else(|| FlowError::new(format!("no output `{name}`")))?;
                 self.expr(e)
             }
-            Quantity::Const { name } => self
-                .m
-                .constants
-                .iter()
-                .find(|c| &c.name == name)
-                .and_then(|c| c.value.data.first().copied())
-                .ok_or_else(|| FlowError::new(format!("no constant `{name}`"))),
+            Quantity::Param { name } => self
+                .param_values
+                .get(name)
+                .copied()
+                .ok_or_else(|| FlowError::new(format!("no parameter `{name}`"))),
         }
     }
 
@@ -327,7 +334,10 @@ impl<'a> Work<'a> {
             Quantity::Block { block, field } => {
                 self.params[block.index].insert(field.clone(), v);
             }
-            Quantity::Output { .. } | Quantity::Const { .. } => {}
+            Quantity::Param { name } => {
+                self.param_values.insert(name.clone(), v);
+            }
+            Quantity::Output { .. } => {}
         }
     }
 

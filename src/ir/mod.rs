@@ -993,7 +993,8 @@ pub enum Quantity {
     Output {
         name: String,
     },
-    Const {
+    /// A `param`: the flowsheet's own (`Flowsheet::params`), else the model's.
+    Param {
         name: String,
     },
 }
@@ -1074,6 +1075,8 @@ pub struct Flowsheet {
     pub calculators: Vec<Calculator>,
     /// Named quantities (`profit = ...`) reports and studies can use.
     pub outputs: Vec<(String, Expr)>,
+    /// Parameters declared in the flowsheet (`param x: unit = value`).
+    pub params: Vec<Constant>,
     pub solver: SolverSettings,
     #[serde(skip)]
     pub span: Span,
@@ -1175,6 +1178,11 @@ pub struct Constant {
     pub unit: String,
     /// An absolute temperature (kelvin), as opposed to a temperature difference.
     pub absolute: bool,
+    /// Declared with `param`: flowsheets and studies refer to it by name, so that a study can
+    /// change it.
+    pub param: bool,
+    #[serde(skip)]
+    pub dim: Dim,
 }
 
 /// Everything a set of files declares, in declaration order.

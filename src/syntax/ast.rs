@@ -42,10 +42,13 @@ pub enum ItemKind {
         target: UseTarget,
         span: Span,
     },
+    /// `const NAME = value` (folded where it is used) or `param NAME = value` (kept symbolic
+    /// in flowsheets and studies, so that they can change it).
     Const {
         name: Ident,
         unit: Option<UnitExpr>,
         value: Expr,
+        param: bool,
     },
     Index {
         name: Ident,

@@ -331,8 +331,10 @@ fn item(file: FileId, p: Pair<Rule>) -> Item {
             let mut name = None;
             let mut unit_e = None;
             let mut value = None;
+            let mut param = false;
             for q in p.into_inner() {
                 match q.as_rule() {
+                    Rule::kw_param => param = true,
                     Rule::ident => name = Some(ident(file, q)),
                     Rule::unit => unit_e = Some(unit(file, q)),
                     Rule::expr => value = Some(expr(file, q)),
@@ -343,6 +345,7 @@ fn item(file: FileId, p: Pair<Rule>) -> Item {
                 name: name.expect("const name"),
                 unit: unit_e,
                 value: value.expect("const value"),
+                param,
             }
         }
         Rule::index_item => {

@@ -475,6 +475,8 @@ struct FlowNames {
     blocks: Vec<(String, UnitOp)>,
     components: Vec<(String, f64)>,
     outputs: Vec<String>,
+    /// The flowsheet's own parameters: name, dimension, absolute temperature.
+    params: Vec<(String, Dim, bool)>,
     quantities: Vec<Quantity>,
 }
 
@@ -619,7 +621,25 @@ impl FieldResolver for FlowNames {
             .map(|s| s.0.clone())
             .chain(self.blocks.iter().map(|b| b.0.clone()))
             .chain(self.outputs.iter().cloned())
+            .chain(self.params.iter().map(|p| p.0.clone()))
             .collect()
+    }
+
+    fn local(&mut self, id: &Ident) -> Option<Sym> {
+        let (_, dm, absolute) = self.params.iter().find(|p| p.0 == id.name)?.clone();
+        let var = self.slot(Quantity::Param {
+            name: id.name.clone(),
+        });
+        Some(Sym {
+            e: ir::Expr::Var { var },
+            ty: Ty::scalar(dm, absolute),
+        })
+    }
+
+    fn param_slot(&mut self, name: &str) -> Option<usize> {
+        Some(self.slot(Quantity::Param {
+            name: name.to_string(),
+        }))
     }
 }
 
@@ -850,8 +870,10 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
         blocks: vec![],
         components,
         outputs: vec![],
+        params: vec![],
         quantities: vec![],
     };
+    let mut params: Vec<ir::Constant> = Vec::new();
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
     let mut stream_decls = Vec::new();
     let mut block_decls = Vec::new();
@@ -882,6 +904,12 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         stream_decls.push(it);
                     }
                     DeclareKind::Block => block_decls.push(it),
+                    DeclareKind::Param => {
+                        if let Some(p) = local_param(c, it) {
+                            names.params.push((p.name.clone(), p.dim, p.absolute));
+                            params.push(p);
+                        }
+                    }
                     _ => {
                         c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a flowsheet", kind.word()), *kind_span).label("not allowed in a flowsheet").note("a flowsheet declares `stream`s and `block`s, `spec`s, `calc`ulators and named outputs"));
                     }
@@ -1010,8 +1038,54 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
         specs,
         calculators,
         outputs,
+        params,
         solver,
         span: d.name.span,
+    })
+}
+
+/// `param NAME: unit = value` in a flowsheet: a number in the declared unit, kept symbolic.
+fn local_param(c: &mut Checker, it: &Declarator) -> Option<ir::Constant> {
+    let Some(v) = &it.value else {
+        c.error(
+            Error::new(
+                codes::MISSING_ARG,
+                format!("parameter `{}` has no value", it.name.name),
+                it.name.span,
+            )
+            .label("missing `= value`"),
+        );
+        return None;
+    };
+    let (dm, absolute) = match &it.unit {
+        Some(u) => {
+            let si = c.resolve_unit(u)?;
+            (si.dim, si.absolute)
+        }
+        None => (Dim::NONE, false),
+    };
+    let n = c.num(v)?;
+    if !n.m.is_scalar() {
+        c.error(
+            Error::new(
+                codes::SHAPE,
+                format!("parameter `{}` must be a number", it.name.name),
+                v.span,
+            )
+            .label(n.shape_str()),
+        );
+        return None;
+    }
+    if !c.check_dim(&format!("`{}`", it.name.name), &dm, absolute, &n, v.span) {
+        return None;
+    }
+    Some(ir::Constant {
+        name: it.name.name.clone(),
+        value: n.m,
+        unit: dm.si(),
+        absolute,
+        param: true,
+        dim: dm,
     })
 }
 
@@ -1309,6 +1383,11 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
         blocks,
         components,
         outputs: fs.outputs.iter().map(|o| o.0.clone()).collect(),
+        params: fs
+            .params
+            .iter()
+            .map(|p| (p.name.clone(), p.dim, p.absolute))
+            .collect(),
         quantities: vec![],
     };
     let feeds: Vec<String> = fs
@@ -1340,13 +1419,26 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
             }
             StmtKind::Sample { target, dist } => {
                 let (q, vd, vabs) = match &target.kind {
-                    ExprKind::Name(id)
-                        if c.global_kind(&id.name).as_deref() == Some("a constant") =>
-                    {
+                    ExprKind::Name(id) if names.params.iter().any(|p| p.0 == id.name) => {
+                        let (_, dm, absolute) = names
+                            .params
+                            .iter()
+                            .find(|p| p.0 == id.name)
+                            .cloned()
+                            .expect("found above");
+                        (
+                            Quantity::Param {
+                                name: id.name.clone(),
+                            },
+                            dm,
+                            absolute,
+                        )
+                    }
+                    ExprKind::Name(id) if c.is_param(&id.name) => {
                         let mut sc = Scope::default();
                         match c.eval_num(target, &mut sc) {
                             Some(n) => (
-                                Quantity::Const {
+                                Quantity::Param {
                                     name: id.name.clone(),
                                 },
                                 n.dim,
@@ -1356,6 +1448,20 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                                 continue;
                             }
                         }
+                    }
+                    ExprKind::Name(id)
+                        if c.global_kind(&id.name).as_deref() == Some("a constant") =>
+                    {
+                        c.error(
+                            Error::new(
+                                codes::STRUCTURE,
+                                format!("`{}` is a constant, which is folded where it is used; a study cannot change it", id.name),
+                                id.span,
+                            )
+                            .label("a constant")
+                            .help(format!("declare it `param {} = ...` to sample it", id.name)),
+                        );
+                        continue;
                     }
                     _ => match settable(c, target, &mut names, &feeds) {
                         Some(x) => x,
