@@ -93,7 +93,13 @@ fn assert_balances(m: &Model, name: &str, s: &Solution) {
         };
         let (m_in, h_in, s_in) = side(sig.inlets);
         let (m_out, h_out, s_out) = side(sig.outlets);
-        let duty = s.results[b].get("duty").copied().unwrap_or(0.0);
+        // Heat or work from outside the flowsheet: a heater's duty, a compressor's work; an
+        // exchanger's duty stays inside the block.
+        let duty = match m.get(&block.unit).implementation {
+            aro::ir::Implementation::Heater => s.results[b]["duty"],
+            aro::ir::Implementation::Compressor => s.results[b]["work"],
+            _ => 0.0,
+        };
         assert!(
             (m_in - m_out).abs() <= 1e-9 * m_in.max(1e-300),
             "{name}.{}: mass {m_in} in, {m_out} out",
@@ -737,4 +743,85 @@ system s {
     assert_eq!(m.systems[0].a.data, vec![0.5]);
     assert!(m.constants.iter().any(|c| c.name == "price" && c.param));
     assert!(m.constants.iter().any(|c| c.name == "limit" && !c.param));
+}
+
+const UNITS: &str = "
+use stdlib::components
+use stdlib::units
+flowsheet units {
+  stream air = feed(T: 300 K, P: 1 bar, molar_flow: 10 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream gas = feed(T: 900 K, P: 1.3 bar, molar_flow: 8 mol/s, mole_frac: {SO2: 0.1, O2: 0.11, N2: 0.79})
+  stream a1, a2, a3, a4, g1, a5, g2
+  block H1 = Heater(feed: air, product: a1, T_out: 450 K, dp: 2 kPa)
+  block H2 = Heater(feed: a1, product: a2, duty: -1 kW)
+  block C1 = Compressor(feed: a2, product: a3, P_out: 2.5 bar, efficiency: 0.8)
+  block C2 = Compressor(feed: a3, product: a4, ratio: 1.2)
+  block X1 = HeatExchanger(hot_in: gas, cold_in: a4, hot_out: g1, cold_out: a5, duty: 20 kW)
+  block X2 = HeatExchanger(hot_in: g1, cold_in: a5, hot_out: g2, cold_out: a6, UA: UAVALUE)
+  stream a6
+}
+";
+
+#[test]
+fn heaters_compressors_and_exchangers_close_their_balances_and_agree_with_second_methods() {
+    let m = load_text(&UNITS.replace("UAVALUE", "200 W/K"));
+    let s = run(&m, "units", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    assert_balances(&m, "units", &s);
+    let fs = &m.flowsheets[0];
+    let st = |n: &str| &s.streams[fs.streams.iter().position(|x| x.name == n).unwrap()];
+    let r = |b: &str, k: &str| s.results[fs.blocks.iter().position(|x| x.name == b).unwrap()][k];
+    let th = Thermo::new(&m.components);
+    // The heater by duty lands where the heater by temperature says that duty goes.
+    let a1 = st("a1");
+    assert!((a1.p - 0.98e5).abs() < 1e-6);
+    let h = th.enthalpy_flow(&a1.flows, a1.t).unwrap() - 1000.0;
+    assert!((th.enthalpy_flow(&a1.flows, r("H2", "T_out")).unwrap() - h).abs() < 1e-6);
+    // The isentropic outlet: integral of Cp/T from T1 to Ts equals n R ln(P2/P1) (Simpson).
+    let a2 = st("a2");
+    let ts = r("C1", "T_isentropic");
+    let steps = 2000;
+    let dt = (ts - a2.t) / steps as f64;
+    let f = |t: f64| th.cp_flow(&a2.flows, t).unwrap() / t;
+    let mut integral = f(a2.t) + f(ts);
+    for k in 1..steps {
+        integral += f(a2.t + k as f64 * dt) * if k % 2 == 1 { 4.0 } else { 2.0 };
+    }
+    integral *= dt / 3.0;
+    let want = a2.total() * aro::flowsheet::thermo::R * (2.5e5 / a2.p).ln();
+    assert!(
+        (integral - want).abs() < 1e-8 * want,
+        "{integral} against {want}"
+    );
+    // The work is the isentropic rise over the efficiency, and the outlet is hotter than Ts.
+    let ideal =
+        th.enthalpy_flow(&a2.flows, ts).unwrap() - th.enthalpy_flow(&a2.flows, a2.t).unwrap();
+    assert!((r("C1", "work") - ideal / 0.8).abs() < 1e-6 * ideal);
+    assert!(r("C1", "T_out") > ts && st("a4").p == 3e5);
+    // The exchanger by UA: its duty over its LMTD is the UA asked for; and the exchanger by
+    // that duty gives the same outlets.
+    let (q, lmtd) = (r("X2", "duty"), r("X2", "LMTD"));
+    assert!((q / lmtd - 200.0).abs() < 1e-6, "{q} / {lmtd}");
+    let m2 = load_text(&UNITS.replace("UA: UAVALUE", &format!("duty: {q} W")));
+    let s2 = run(&m2, "units", &Options::default());
+    let i = fs.streams.iter().position(|x| x.name == "g2").unwrap();
+    assert!((s2.streams[i].t - st("g2").t).abs() < 1e-6);
+}
+
+#[test]
+fn an_exchanger_with_a_temperature_cross_is_an_error_with_both_temperatures() {
+    let m = load_text(
+        &UNITS
+            .replace("duty: 20 kW", "hot_T_out: 350 K")
+            .replace("UAVALUE", "200 W/K"),
+    );
+    let s = run(&m, "units", &Options::default());
+    assert!(!s.converged);
+    let e = s.error.unwrap();
+    assert!(
+        e.message.contains("temperature cross") && e.message.contains("900.00 K"),
+        "{}",
+        e.message
+    );
+    assert!(e.message.contains("X1"), "{}", e.message);
 }

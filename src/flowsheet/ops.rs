@@ -84,6 +84,8 @@ pub trait UnitModel {
 pub fn model(i: Implementation) -> &'static dyn UnitModel {
     match i {
         Implementation::Heater => &Heater,
+        Implementation::Compressor => &Compressor,
+        Implementation::HeatExchanger => &HeatExchanger,
         Implementation::Mixer => &Mixer,
         Implementation::Splitter => &Splitter,
         Implementation::ConverterBed => &KineticBed,
@@ -108,29 +110,231 @@ impl UnitModel for Unavailable {
     }
 }
 
-/// Heater or cooler to an outlet temperature, with a pressure drop; its result is the duty.
+/// The outlet pressure after a pressure drop `dp` (named `name`), which must leave a positive
+/// pressure.
+fn after_drop(p_in: f64, p: &Params, name: &str) -> Result<f64, OpError> {
+    let dp = p.get(name).copied().unwrap_or(0.0);
+    if !(dp >= 0.0 && dp < p_in) {
+        return Err(OpError::Param {
+            name: name.into(),
+            reason: format!(
+                "({dp} Pa) must be at least 0 and below the inlet pressure ({p_in} Pa)"
+            ),
+        });
+    }
+    Ok(p_in - dp)
+}
+
+/// Heater or cooler, by outlet temperature or by duty, with a pressure drop; its results are
+/// the duty and the outlet temperature.
 struct Heater;
 
 impl UnitModel for Heater {
     fn evaluate(&self, i: &[&StreamState], p: &Params, th: &Thermo) -> Result<Evaluated, OpError> {
         let feed = i[0];
-        let t_out = param(p, "T_out")?;
-        let dp = param(p, "dp")?;
-        if dp >= feed.p {
-            return Err(OpError::Param {
-                name: "dp".into(),
-                reason: format!("({dp} Pa) is not below the inlet pressure ({} Pa)", feed.p),
-            });
-        }
+        let p_out = after_drop(feed.p, p, "dp")?;
+        let h_in = th.enthalpy_flow(&feed.flows, feed.t)?;
+        let (t_out, duty) = match (p.get("T_out"), p.get("duty")) {
+            (Some(&t), _) => (t, th.enthalpy_flow(&feed.flows, t)? - h_in),
+            (None, Some(&q)) => (th.temperature(&feed.flows, h_in + q, feed.t)?, q),
+            (None, None) => {
+                return Err(OpError::Param {
+                    name: "T_out".into(),
+                    reason: "or `duty` must be given".into(),
+                })
+            }
+        };
         let out = StreamState {
             flows: feed.flows.clone(),
             t: t_out,
-            p: feed.p - dp,
+            p: p_out,
         };
-        let duty = th.enthalpy_flow(&out.flows, out.t)? - th.enthalpy_flow(&feed.flows, feed.t)?;
         Ok(Evaluated {
             outlets: vec![out],
-            results: vec![("duty", duty)],
+            results: vec![("duty", duty), ("T_out", t_out)],
+        })
+    }
+}
+
+/// A compressor or blower of a gas: to an outlet pressure (or a pressure ratio) with an
+/// isentropic efficiency. The isentropic outlet keeps the inlet's entropy at the outlet
+/// pressure; the work is the isentropic enthalpy rise over the efficiency.
+struct Compressor;
+
+impl UnitModel for Compressor {
+    fn evaluate(&self, i: &[&StreamState], p: &Params, th: &Thermo) -> Result<Evaluated, OpError> {
+        let feed = i[0];
+        let p_out = match (p.get("P_out"), p.get("ratio")) {
+            (Some(&v), _) => v,
+            (None, Some(&r)) => r * feed.p,
+            (None, None) => {
+                return Err(OpError::Param {
+                    name: "P_out".into(),
+                    reason: "or `ratio` must be given".into(),
+                })
+            }
+        };
+        let eff = param(p, "efficiency")?;
+        if !(eff > 0.0 && eff <= 1.0) {
+            return Err(OpError::Param {
+                name: "efficiency".into(),
+                reason: format!("is {eff}, outside (0, 1]"),
+            });
+        }
+        if p_out.is_nan() || p_out < feed.p {
+            return Err(OpError::Param {
+                name: "P_out".into(),
+                reason: format!(
+                    "({p_out} Pa) is below the inlet pressure ({} Pa): a compressor raises the pressure",
+                    feed.p
+                ),
+            });
+        }
+        let h_in = th.enthalpy_flow(&feed.flows, feed.t)?;
+        let s_in = th.entropy_flow(&feed.flows, feed.t, feed.p)?;
+        let t_s = th.temperature_at_entropy(&feed.flows, p_out, s_in, feed.t)?;
+        let work = (th.enthalpy_flow(&feed.flows, t_s)? - h_in) / eff;
+        let t_out = th.temperature(&feed.flows, h_in + work, t_s)?;
+        Ok(Evaluated {
+            outlets: vec![StreamState {
+                flows: feed.flows.clone(),
+                t: t_out,
+                p: p_out,
+            }],
+            results: vec![("work", work), ("T_out", t_out), ("T_isentropic", t_s)],
+        })
+    }
+}
+
+/// A counter-current two-stream exchanger, by one outlet temperature, the duty, or UA (with
+/// the log-mean temperature difference). A temperature cross (at either end the hot stream
+/// not hotter than the cold one) is an error that gives both temperatures.
+struct HeatExchanger;
+
+/// Both outlets and the LMTD of an exchanger moving duty `q` from hot to cold.
+struct Exchange {
+    hot: StreamState,
+    cold: StreamState,
+    lmtd: f64,
+}
+
+impl HeatExchanger {
+    fn at_duty(
+        hot: &StreamState,
+        cold: &StreamState,
+        q: f64,
+        pressures: (f64, f64),
+        th: &Thermo,
+    ) -> Result<Exchange, OpError> {
+        let th_out = th.temperature(&hot.flows, th.enthalpy_flow(&hot.flows, hot.t)? - q, hot.t)?;
+        let tc_out = th.temperature(
+            &cold.flows,
+            th.enthalpy_flow(&cold.flows, cold.t)? + q,
+            cold.t,
+        )?;
+        let d1 = hot.t - tc_out;
+        let d2 = th_out - cold.t;
+        if q > 0.0 && (d1 <= 0.0 || d2 <= 0.0) {
+            return Err(OpError::Failed(format!(
+                "temperature cross: the hot side goes from {:.2} K to {:.2} K and the cold side from {:.2} K to {:.2} K; at each end of a counter-current exchanger the hot stream must stay hotter",
+                hot.t, th_out, cold.t, tc_out
+            )));
+        }
+        let lmtd = if (d1 - d2).abs() < 1e-9 * d1.abs().max(1e-300) {
+            d1
+        } else {
+            (d1 - d2) / (d1 / d2).ln()
+        };
+        Ok(Exchange {
+            hot: StreamState {
+                flows: hot.flows.clone(),
+                t: th_out,
+                p: pressures.0,
+            },
+            cold: StreamState {
+                flows: cold.flows.clone(),
+                t: tc_out,
+                p: pressures.1,
+            },
+            lmtd,
+        })
+    }
+
+    /// The duty at which `UA * LMTD` equals the duty: `UA * LMTD(q) - q` falls from positive
+    /// to negative on (0, q_max), the largest duty without a cross; bisection.
+    fn duty_for_ua(
+        hot: &StreamState,
+        cold: &StreamState,
+        ua: f64,
+        pressures: (f64, f64),
+        th: &Thermo,
+    ) -> Result<f64, OpError> {
+        let q_hot = th.enthalpy_flow(&hot.flows, hot.t)? - th.enthalpy_flow(&hot.flows, cold.t)?;
+        let q_cold =
+            th.enthalpy_flow(&cold.flows, hot.t)? - th.enthalpy_flow(&cold.flows, cold.t)?;
+        let q_max = q_hot.min(q_cold);
+        let (mut lo, mut hi) = (0.0, q_max * (1.0 - 1e-12));
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            let x = Self::at_duty(hot, cold, mid, pressures, th)?;
+            if ua * x.lmtd > mid {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-12 * q_max.abs().max(1e-300) {
+                break;
+            }
+        }
+        Ok(0.5 * (lo + hi))
+    }
+}
+
+impl UnitModel for HeatExchanger {
+    fn evaluate(&self, i: &[&StreamState], p: &Params, th: &Thermo) -> Result<Evaluated, OpError> {
+        let (hot, cold) = (i[0], i[1]);
+        let pressures = (
+            after_drop(hot.p, p, "hot_dp")?,
+            after_drop(cold.p, p, "cold_dp")?,
+        );
+        if hot.t <= cold.t {
+            return Err(OpError::Failed(format!(
+                "the hot inlet ({:.2} K) is not hotter than the cold inlet ({:.2} K)",
+                hot.t, cold.t
+            )));
+        }
+        let q = if let Some(&t) = p.get("hot_T_out") {
+            th.enthalpy_flow(&hot.flows, hot.t)? - th.enthalpy_flow(&hot.flows, t)?
+        } else if let Some(&t) = p.get("cold_T_out") {
+            th.enthalpy_flow(&cold.flows, t)? - th.enthalpy_flow(&cold.flows, cold.t)?
+        } else if let Some(&q) = p.get("duty") {
+            q
+        } else if let Some(&ua) = p.get("UA") {
+            if ua.is_nan() || ua < 0.0 {
+                return Err(OpError::Param {
+                    name: "UA".into(),
+                    reason: format!("is {ua}, below 0"),
+                });
+            }
+            Self::duty_for_ua(hot, cold, ua, pressures, th)?
+        } else {
+            return Err(OpError::Param {
+                name: "duty".into(),
+                reason: "or `hot_T_out`, `cold_T_out` or `UA` must be given".into(),
+            });
+        };
+        let x = Self::at_duty(hot, cold, q, pressures, th)?;
+        let ua = if x.lmtd > 0.0 { q / x.lmtd } else { 0.0 };
+        let results = vec![
+            ("duty", q),
+            ("hot_T_out", x.hot.t),
+            ("cold_T_out", x.cold.t),
+            ("UA", ua),
+            ("LMTD", x.lmtd),
+        ];
+        Ok(Evaluated {
+            outlets: vec![x.hot, x.cold],
+            results,
         })
     }
 }

@@ -264,6 +264,71 @@ impl Thermo {
         Ok(c)
     }
 
+    /// Entropy flow of an ideal-gas mixture at `t` and `p`, W/K:
+    /// `sum n_i (S_i(T) - R ln(y_i p / p_standard))`.
+    pub fn entropy_flow(&self, n: &[f64], t: f64, p: f64) -> Result<f64, ThermoError> {
+        let total: f64 = n.iter().sum();
+        let mut s = 0.0;
+        for (sp, &ni) in self.species.iter().zip(n) {
+            if ni > 0.0 {
+                s += ni * (sp.s(t)? - R * (ni / total * p / P_STANDARD).ln());
+            }
+        }
+        Ok(s)
+    }
+
+    /// The temperature at which flows `n` at pressure `p` have entropy flow `s` (W/K), by the
+    /// same safeguarded Newton as [`Thermo::temperature`] (`dS/dT = Cp / T`).
+    pub fn temperature_at_entropy(
+        &self,
+        n: &[f64],
+        p: f64,
+        s: f64,
+        guess: f64,
+    ) -> Result<f64, ThermoError> {
+        if n.iter().all(|&x| x == 0.0) {
+            return Ok(guess);
+        }
+        let (mut lo, mut hi) = self.common_range(n)?;
+        let (t_min, t_max) = (lo, hi);
+        if self.entropy_flow(n, lo, p)? > s {
+            return Err(ThermoError::NoTemperature {
+                t_min,
+                t_max,
+                below: true,
+            });
+        }
+        if self.entropy_flow(n, hi, p)? < s {
+            return Err(ThermoError::NoTemperature {
+                t_min,
+                t_max,
+                below: false,
+            });
+        }
+        let mut t = if guess > lo && guess < hi {
+            guess
+        } else {
+            0.5 * (lo + hi)
+        };
+        for _ in 0..200 {
+            let f = self.entropy_flow(n, t, p)? - s;
+            if f > 0.0 {
+                hi = t;
+            } else {
+                lo = t;
+            }
+            let mut next = t - f * t / self.cp_flow(n, t)?;
+            if !(next > lo && next < hi) {
+                next = 0.5 * (lo + hi);
+            }
+            if (next - t).abs() < 1e-9 || hi - lo < 1e-9 {
+                return Ok(next);
+            }
+            t = next;
+        }
+        Ok(t)
+    }
+
     /// The temperatures the data of every species with a flow cover.
     pub fn common_range(&self, n: &[f64]) -> Result<(f64, f64), ThermoError> {
         let mut lo = f64::NEG_INFINITY;

@@ -833,6 +833,8 @@ fn is_minimize<S: serde::Serializer>(sense: &Sense, s: S) -> Result<S::Ok, S::Er
 #[serde(rename_all = "snake_case")]
 pub enum Implementation {
     Heater,
+    Compressor,
+    HeatExchanger,
     Mixer,
     Splitter,
     SulfurBurner,
@@ -849,11 +851,23 @@ pub struct Signature {
     pub outlets: &'static [&'static str],
     pub params: &'static [&'static str],
     pub results: &'static [&'static str],
+    /// Groups of parameters of which a block gives exactly one (a heater by its outlet
+    /// temperature or by its duty): the unit's mode.
+    pub one_of: &'static [&'static [&'static str]],
+}
+
+impl Signature {
+    /// The group a parameter belongs to, if any.
+    pub fn group(&self, param: &str) -> Option<&'static [&'static str]> {
+        self.one_of.iter().copied().find(|g| g.contains(&param))
+    }
 }
 
 impl Implementation {
-    pub const ALL: [Implementation; 8] = [
+    pub const ALL: [Implementation; 10] = [
         Implementation::Heater,
+        Implementation::Compressor,
+        Implementation::HeatExchanger,
         Implementation::Mixer,
         Implementation::Splitter,
         Implementation::SulfurBurner,
@@ -870,9 +884,36 @@ impl Implementation {
             outlets,
             params,
             results,
+            one_of: &[],
         };
         match self {
-            Implementation::Heater => s(&["feed"], &["product"], &["T_out", "dp"], &["duty"]),
+            Implementation::Heater => Signature {
+                one_of: &[&["T_out", "duty"]],
+                ..s(
+                    &["feed"],
+                    &["product"],
+                    &["T_out", "duty", "dp"],
+                    &["duty", "T_out"],
+                )
+            },
+            Implementation::Compressor => Signature {
+                one_of: &[&["P_out", "ratio"]],
+                ..s(
+                    &["feed"],
+                    &["product"],
+                    &["P_out", "ratio", "efficiency"],
+                    &["work", "T_out", "T_isentropic"],
+                )
+            },
+            Implementation::HeatExchanger => Signature {
+                one_of: &[&["hot_T_out", "cold_T_out", "duty", "UA"]],
+                ..s(
+                    &["hot_in", "cold_in"],
+                    &["hot_out", "cold_out"],
+                    &["hot_T_out", "cold_T_out", "duty", "UA", "hot_dp", "cold_dp"],
+                    &["duty", "hot_T_out", "cold_T_out", "UA", "LMTD"],
+                )
+            },
             Implementation::Mixer => s(&["a", "b"], &["product"], &[], &[]),
             Implementation::Splitter => s(&["feed"], &["a", "b"], &["fraction_a"], &[]),
             Implementation::SulfurBurner => s(&["air", "sulfur"], &["gas"], &[], &["T_out"]),
@@ -901,6 +942,8 @@ impl Implementation {
     pub fn name(self) -> &'static str {
         match self {
             Implementation::Heater => "heater",
+            Implementation::Compressor => "compressor",
+            Implementation::HeatExchanger => "heat_exchanger",
             Implementation::Mixer => "mixer",
             Implementation::Splitter => "splitter",
             Implementation::SulfurBurner => "sulfur_burner",

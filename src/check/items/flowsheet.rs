@@ -477,6 +477,8 @@ struct FlowNames {
     outputs: Vec<String>,
     /// The flowsheet's own parameters: name, dimension, absolute temperature.
     params: Vec<(String, Dim, bool)>,
+    /// Per block, the parameters it has (given or by default): which of a mode group it uses.
+    given: Vec<Vec<String>>,
     quantities: Vec<Quantity>,
 }
 
@@ -831,6 +833,18 @@ fn settable(
                 c.error(Error::new(codes::STRUCTURE, format!("`{block}.{field}` is a result the unit computes; it cannot be varied or set"), e.span).label("a computed result").help("vary one of the unit's parameters instead"));
                 return None;
             }
+            let given = names.given.get(block.index)?;
+            if let Some(group) = unit.implementation.signature().group(field) {
+                if !given.contains(field) {
+                    let mode = group
+                        .iter()
+                        .find(|g| given.iter().any(|x| x == *g))
+                        .copied()
+                        .unwrap_or("another parameter");
+                    c.error(Error::new(codes::STRUCTURE, format!("`{block}.{field}` is computed: block `{block}` is set by `{mode}`"), e.span).label("computed in this block's mode").help(format!("a block's mode is the parameter it is given: give `{block}` `{field}` instead of `{mode}` to vary it")));
+                    return None;
+                }
+            }
         }
         Quantity::Stream { stream, attribute }
             if !feeds.contains(&stream.name)
@@ -871,6 +885,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
         components,
         outputs: vec![],
         params: vec![],
+        given: vec![],
         quantities: vec![],
     };
     let mut params: Vec<ir::Constant> = Vec::new();
@@ -1388,6 +1403,11 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
             .iter()
             .map(|p| (p.name.clone(), p.dim, p.absolute))
             .collect(),
+        given: fs
+            .blocks
+            .iter()
+            .map(|b| b.params.keys().cloned().collect())
+            .collect(),
         quantities: vec![],
     };
     let feeds: Vec<String> = fs
@@ -1633,18 +1653,64 @@ fn block(
     let ExprKind::Name(f) = &callee.kind else {
         return None;
     };
+    let modes = unit.implementation.signature();
     let sig: Vec<(&str, bool)> = unit
         .inlets
         .iter()
         .chain(unit.outlets.iter())
         .map(|p| (p.as_str(), true))
-        .chain(
-            unit.params
-                .iter()
-                .map(|p| (p.name.as_str(), p.default.is_none())),
-        )
+        .chain(unit.params.iter().map(|p| {
+            (
+                p.name.as_str(),
+                p.default.is_none() && modes.group(&p.name).is_none(),
+            )
+        }))
         .collect();
     let b = c.bind(f, args, &sig, *span)?;
+    // Exactly one parameter of each mode group.
+    for group in modes.one_of {
+        let given: Vec<&str> = group
+            .iter()
+            .copied()
+            .filter(|p| b.get(p).is_some())
+            .collect();
+        let list = group
+            .iter()
+            .map(|p| format!("`{p}`"))
+            .collect::<Vec<_>>()
+            .join(", ");
+        if given.len() != 1 {
+            let mut e = Error::new(
+                codes::MISSING_ARG,
+                if given.is_empty() {
+                    format!("block `{}` needs one of {list}", it.name.name)
+                } else {
+                    format!("block `{}` takes one of {list}, not several", it.name.name)
+                },
+                if given.is_empty() {
+                    *span
+                } else {
+                    b.get(given[1]).map_or(*span, |e| e.span)
+                },
+            )
+            .label(if given.is_empty() {
+                "no mode given"
+            } else {
+                "a second mode"
+            })
+            .note(format!(
+                "`{}` computes from exactly one of {list}",
+                unit.name
+            ));
+            if given.len() > 1 {
+                e = e.secondary(
+                    b.get(given[0]).map_or(*span, |e| e.span),
+                    "first given here",
+                );
+            }
+            c.error(e);
+        }
+    }
     let mut connections = BTreeMap::new();
     let mut params = BTreeMap::new();
     for port in unit.inlets.iter().chain(unit.outlets.iter()) {
@@ -1739,13 +1805,14 @@ fn block(
                 }
             }
             None => {
-                if let Some(dv) = &p.default {
+                if let (Some(dv), None) = (&p.default, modes.group(&p.name)) {
                     params.insert(p.name.clone(), dv.clone());
                 }
             }
         }
     }
     names.blocks.push((it.name.name.clone(), unit.clone()));
+    names.given.push(params.keys().cloned().collect());
     Some(Block {
         name: it.name.name.clone(),
         unit: unit_id,
