@@ -82,8 +82,8 @@ fn assert_balances(m: &Model, name: &str, s: &Solution) {
             let mut mass = 0.0;
             let mut h = 0.0;
             let mut scale = 0.0;
-            for p in ports {
-                let st = &s.streams[block.connections[*p].index];
+            for st in ports.iter().flat_map(|p| &block.connections[*p]) {
+                let st = &s.streams[st.index];
                 mass += st.mass_flow(m);
                 let hs = th.enthalpy_flow(&st.flows, st.t).expect("enthalpy");
                 h += hs;
@@ -353,7 +353,7 @@ use stdlib::units
 flowsheet loop1 {
   stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
   stream mixed, hot, rec, product
-  block M = Mixer(a: feed, b: rec, product: mixed)
+  block M = Mixer(feeds: [feed, rec], product: mixed)
   block H = Heater(feed: mixed, product: hot, T_out: 400 K)
   block S = Splitter(feed: hot, a: rec, b: product, fraction_a: RATIO)
 }
@@ -428,9 +428,9 @@ use stdlib::units
 flowsheet nested {
   stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
   stream m1, h1, m2, h2, r2, x, r1, product
-  block M1 = Mixer(a: feed, b: r1, product: m1)
+  block M1 = Mixer(feeds: [feed, r1], product: m1)
   block H1 = Heater(feed: m1, product: h1, T_out: 350 K)
-  block M2 = Mixer(a: h1, b: r2, product: m2)
+  block M2 = Mixer(feeds: [h1, r2], product: m2)
   block H2 = Heater(feed: m2, product: h2, T_out: 450 K)
   block S2 = Splitter(feed: h2, a: r2, b: x, fraction_a: 0.5)
   block S1 = Splitter(feed: x, a: r1, b: product, fraction_a: 0.3)
@@ -711,7 +711,7 @@ flowsheet p {
   param boost: delta_K = 50 delta_K
   stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
   stream mixed, hot, rec, product
-  block M = Mixer(a: feed, b: rec, product: mixed)
+  block M = Mixer(feeds: [feed, rec], product: mixed)
   block H = Heater(feed: mixed, product: hot, T_out: limit)
   block S = Splitter(feed: hot, a: rec, b: product, fraction_a: 0.5)
   spec mixed.molar_flow == loop_flow by varying S.fraction_a within [0.1, 0.95]
@@ -824,4 +824,34 @@ fn an_exchanger_with_a_temperature_cross_is_an_error_with_both_temperatures() {
         e.message
     );
     assert!(e.message.contains("X1"), "{}", e.message);
+}
+
+#[test]
+fn a_mixer_takes_any_number_of_feeds() {
+    let text = "
+use stdlib::components
+use stdlib::units
+flowsheet mix {
+  stream a = feed(T: 300 K, P: 2 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})
+  stream b = feed(T: 400 K, P: 1.5 bar, molar_flow: 2 mol/s, mole_frac: {O2: 1})
+  stream c = feed(T: 500 K, P: 3 bar, molar_flow: 3 mol/s, mole_frac: {N2: 0.5, O2: 0.5})
+  stream m
+  block M = Mixer(feeds: [a, b, c], product: m)
+}
+";
+    let m = load_text(text);
+    let s = run(&m, "mix", &Options::default());
+    assert!(s.converged);
+    assert_balances(&m, "mix", &s);
+    let out = &s.streams[3];
+    assert!((out.total() - 6.0).abs() < 1e-12);
+    assert_eq!(out.p, 1.5e5);
+    // Adiabatic: the outlet enthalpy is the sum of the three.
+    let th = Thermo::new(&m.components);
+    let h: f64 = s.streams[..3]
+        .iter()
+        .map(|x| th.enthalpy_flow(&x.flows, x.t).unwrap())
+        .sum();
+    assert!((th.enthalpy_flow(&out.flows, out.t).unwrap() - h).abs() < 1e-6);
+    assert!(out.t > 400.0 && out.t < 500.0);
 }

@@ -23,15 +23,15 @@ pub fn generated_flowsheet(flow: f64) -> String {
     s += "  stream sA0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, s13, s14, s15, s16\n";
     s += "  stream s17, s18, s19, s20, s21, s22, s23, product\n";
     s += "  stream rA0, rA1, rA, rB0, rB1, rB, rC0, rC\n";
-    s += "  block MA = Mixer(a: feed, b: rA, product: sA0)\n";
+    s += "  block MA = Mixer(feeds: [feed, rA], product: sA0)\n";
     s += &heat("H1", "sA0", "s1", 700.0);
     s += "  block R1 = EquilibriumBed(feed: s1, product: s2)\n";
     s += &heat("H2", "s2", "s3", 680.0);
-    s += "  block MB = Mixer(a: s3, b: rB, product: s4)\n";
+    s += "  block MB = Mixer(feeds: [s3, rB], product: s4)\n";
     s += &heat("H3", "s4", "s5", 700.0);
     s += "  block R2 = EquilibriumBed(feed: s5, product: s6)\n";
     s += &heat("H4", "s6", "s7", 690.0);
-    s += "  block MC = Mixer(a: s7, b: rC, product: s8)\n";
+    s += "  block MC = Mixer(feeds: [s7, rC], product: s8)\n";
     s += &heat("H5", "s8", "s9", 720.0);
     s += "  block R3 = EquilibriumBed(feed: s9, product: s10)\n";
     s += &heat("H6", "s10", "s11", 700.0);

@@ -279,11 +279,13 @@ pub fn dot(m: &Model, fs: &Flowsheet, sol: Option<&Solution>) -> String {
     let mut consumer = vec![None; fs.streams.len()];
     for b in &fs.blocks {
         let sig = m.get(&b.unit).implementation.signature();
-        for (port, s) in &b.connections {
-            if sig.outlets.contains(&port.as_str()) {
-                producer[s.index] = Some(b.name.clone());
-            } else {
-                consumer[s.index] = Some(b.name.clone());
+        for (port, streams) in &b.connections {
+            for s in streams {
+                if sig.outlets.contains(&port.as_str()) {
+                    producer[s.index] = Some(b.name.clone());
+                } else {
+                    consumer[s.index] = Some(b.name.clone());
+                }
             }
         }
     }

@@ -175,6 +175,7 @@ fn ports_of(m: &Model, fs: &Flowsheet) -> Vec<(Vec<usize>, Vec<usize>)> {
                 names
                     .iter()
                     .filter_map(|p| b.connections.get(*p))
+                    .flatten()
                     .map(|s| s.index)
                     .collect()
             };

@@ -854,6 +854,8 @@ pub struct Signature {
     /// Groups of parameters of which a block gives exactly one (a heater by its outlet
     /// temperature or by its duty): the unit's mode.
     pub one_of: &'static [&'static [&'static str]],
+    /// Ports that take a list of streams (a mixer's feeds).
+    pub many: &'static [&'static str],
 }
 
 impl Signature {
@@ -885,6 +887,7 @@ impl Implementation {
             params,
             results,
             one_of: &[],
+            many: &[],
         };
         match self {
             Implementation::Heater => Signature {
@@ -914,7 +917,10 @@ impl Implementation {
                     &["duty", "hot_T_out", "cold_T_out", "UA", "LMTD"],
                 )
             },
-            Implementation::Mixer => s(&["a", "b"], &["product"], &[], &[]),
+            Implementation::Mixer => Signature {
+                many: &["feeds"],
+                ..s(&["feeds"], &["product"], &[], &[])
+            },
             Implementation::Splitter => s(&["feed"], &["a", "b"], &["fraction_a"], &[]),
             Implementation::SulfurBurner => s(&["air", "sulfur"], &["gas"], &[], &["T_out"]),
             Implementation::ConverterBed => s(
@@ -1012,8 +1018,8 @@ pub struct Stream {
 pub struct Block {
     pub name: String,
     pub unit: Id<UnitOp>,
-    /// port -> stream of the block's flowsheet
-    pub connections: BTreeMap<String, Id<Stream>>,
+    /// port -> streams of the block's flowsheet (one, or a list for a port that takes several)
+    pub connections: BTreeMap<String, Vec<Id<Stream>>>,
     /// parameter -> SI value
     pub params: BTreeMap<String, Matrix>,
     #[serde(skip)]

@@ -1714,79 +1714,105 @@ fn block(
     let mut connections = BTreeMap::new();
     let mut params = BTreeMap::new();
     for port in unit.inlets.iter().chain(unit.outlets.iter()) {
-        let Some(se) = b.get(port) else { continue };
-        let ExprKind::Name(sid) = &se.kind else {
+        let Some(pe) = b.get(port) else { continue };
+        // A port of several streams takes a list `[s1, s2, ...]` (or one stream); any other
+        // port takes one stream.
+        let many = modes.many.contains(&port.as_str());
+        let items: Vec<&Expr> = match (&pe.kind, many) {
+            (ExprKind::Matrix(rows), true) => rows.iter().flatten().collect(),
+            _ => vec![pe],
+        };
+        if many && items.is_empty() {
             c.error(
                 Error::new(
-                    codes::TYPE,
-                    format!("port `{port}` takes a stream name"),
-                    se.span,
+                    codes::VALUE,
+                    format!("port `{port}` takes at least one stream"),
+                    pe.span,
                 )
-                .label("not a stream"),
-            );
-            continue;
-        };
-        let Some(stream_index) = names.streams.iter().position(|(s, _)| *s == sid.name) else {
-            let hint = crate::base::suggest::closest(
-                &sid.name,
-                names.streams.iter().map(|(s, _)| s.as_str()),
-            )
-            .map(|s| format!("did you mean `{s}`?"));
-            c.error(
-                Error::new(
-                    codes::UNDEFINED,
-                    format!("cannot find stream `{}`", sid.name),
-                    sid.span,
-                )
-                .label("not a stream of this flowsheet")
-                .help_opt(hint.or(Some(format!("declare it with `stream {}`", sid.name)))),
-            );
-            continue;
-        };
-        let is_out = unit.outlets.contains(port);
-        let table = if is_out {
-            &mut ports.producer
-        } else {
-            &mut ports.consumer
-        };
-        if let Some(prev) = table.get(&sid.name) {
-            c.error(
-                Error::new(
-                    codes::STRUCTURE,
-                    format!(
-                        "stream `{}` is {} by two ports",
-                        sid.name,
-                        if is_out { "produced" } else { "consumed" }
-                    ),
-                    sid.span,
-                )
-                .label(if is_out {
-                    "second producer"
-                } else {
-                    "second consumer"
-                })
-                .secondary(*prev, "first connected here")
-                .help(if is_out {
-                    "each stream comes from one outlet; mix streams with a mixer block"
-                } else {
-                    "each stream goes to one inlet; split it with a splitter block"
-                }),
+                .label("an empty list"),
             );
             continue;
         }
-        if is_out && feeds.contains(&sid.name) {
-            c.error(
-                Error::new(
-                    codes::STRUCTURE,
-                    format!("feed stream `{}` cannot be produced by a block", sid.name),
-                    sid.span,
+        let mut bound = Vec::new();
+        for se in items {
+            let ExprKind::Name(sid) = &se.kind else {
+                c.error(
+                    Error::new(
+                        codes::TYPE,
+                        if many {
+                            format!("port `{port}` takes a list of stream names")
+                        } else {
+                            format!("port `{port}` takes a stream name")
+                        },
+                        se.span,
+                    )
+                    .label("not a stream"),
+                );
+                continue;
+            };
+            let Some(stream_index) = names.streams.iter().position(|(s, _)| *s == sid.name) else {
+                let hint = crate::base::suggest::closest(
+                    &sid.name,
+                    names.streams.iter().map(|(s, _)| s.as_str()),
                 )
-                .label("a feed has its own conditions"),
-            );
-            continue;
+                .map(|s| format!("did you mean `{s}`?"));
+                c.error(
+                    Error::new(
+                        codes::UNDEFINED,
+                        format!("cannot find stream `{}`", sid.name),
+                        sid.span,
+                    )
+                    .label("not a stream of this flowsheet")
+                    .help_opt(hint.or(Some(format!("declare it with `stream {}`", sid.name)))),
+                );
+                continue;
+            };
+            let is_out = unit.outlets.contains(port);
+            let table = if is_out {
+                &mut ports.producer
+            } else {
+                &mut ports.consumer
+            };
+            if let Some(prev) = table.get(&sid.name) {
+                c.error(
+                    Error::new(
+                        codes::STRUCTURE,
+                        format!(
+                            "stream `{}` is {} by two ports",
+                            sid.name,
+                            if is_out { "produced" } else { "consumed" }
+                        ),
+                        sid.span,
+                    )
+                    .label(if is_out {
+                        "second producer"
+                    } else {
+                        "second consumer"
+                    })
+                    .secondary(*prev, "first connected here")
+                    .help(if is_out {
+                        "each stream comes from one outlet; mix streams with a mixer block"
+                    } else {
+                        "each stream goes to one inlet; split it with a splitter block"
+                    }),
+                );
+                continue;
+            }
+            if is_out && feeds.contains(&sid.name) {
+                c.error(
+                    Error::new(
+                        codes::STRUCTURE,
+                        format!("feed stream `{}` cannot be produced by a block", sid.name),
+                        sid.span,
+                    )
+                    .label("a feed has its own conditions"),
+                );
+                continue;
+            }
+            table.insert(sid.name.clone(), sid.span);
+            bound.push(ir::Id::new(stream_index, sid.name.clone()));
         }
-        table.insert(sid.name.clone(), sid.span);
-        connections.insert(port.clone(), ir::Id::new(stream_index, sid.name.clone()));
+        connections.insert(port.clone(), bound);
     }
     for p in &unit.params {
         match b.get(&p.name) {
