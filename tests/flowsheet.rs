@@ -334,7 +334,7 @@ fn kinetic_bed_matches_an_independent_integration_and_tends_to_equilibrium() {
             (conv - rk4).abs() < 1e-6,
             "activity {activity}: {conv} against RK4 {rk4}"
         );
-        assert!(conv > 0.05 && conv < s.results[1]["conversion"]);
+        assert!(conv > 0.05 && conv <= s.results[1]["conversion"] + 1e-12);
         assert_balances(&m, "bed", &s);
     }
     let m = load_text(&BED.replace("ACTIVITY", "1000"));
@@ -345,6 +345,19 @@ fn kinetic_bed_matches_an_independent_integration_and_tends_to_equilibrium() {
         "a very active bed reaches equilibrium: {kin} against {eq}"
     );
     assert!((s.results[0]["approach"] - 1.0).abs() < 1e-5);
+    // Fed straight from a furnace (1298 K), the bed is at its (small) equilibrium almost at
+    // once; the integration ends there instead of shrinking its steps without end.
+    let hot = BED
+        .replace("ACTIVITY", "2")
+        .replace("T: 700 K", "T: 1298 K");
+    let m = load_text(&hot);
+    let s = run(&m, "bed", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    let (kin, eq) = (s.results[0]["conversion"], s.results[1]["conversion"]);
+    assert!(
+        eq < 0.1 && (kin - eq).abs() < 1e-5 * eq,
+        "{kin} against {eq}"
+    );
 }
 
 const RECYCLE: &str = "
@@ -854,4 +867,60 @@ flowsheet mix {
         .sum();
     assert!((th.enthalpy_flow(&out.flows, out.t).unwrap() - h).abs() < 1e-6);
     assert!(out.t > 400.0 && out.t < 500.0);
+}
+
+const BURNER: &str = "
+use stdlib::components
+use stdlib::units
+flowsheet furnace {
+  stream air = feed(T: 300 K, P: 125.49 kPa, mass_flow: 24160 kg/h, mole_frac: {N2: 0.79, O2: 0.21})
+  stream sulfur = feed(T: 413 K, P: 125.49 kPa, mass_flow: SULFUR kg/h, mass_frac: {S: 1})
+  stream burnt
+  block H101 = SulfurBurner(air: air, sulfur: sulfur, gas: burnt)
+  strength = burnt.x_SO2
+}
+";
+
+#[test]
+fn the_sulfur_burner_burns_all_the_sulfur_and_closes_its_energy_balance() {
+    let m = load_text(&BURNER.replace("SULFUR", "3000"));
+    let s = run(&m, "furnace", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    assert_balances(&m, "furnace", &s);
+    let idx = |n: &str| m.components.iter().position(|c| c.name == n).unwrap();
+    let burnt = &s.streams[2];
+    let n_s = 3000.0 / 3600.0 / 0.03206;
+    assert_eq!(burnt.flows[idx("S")], 0.0);
+    assert!((burnt.flows[idx("SO2")] - n_s).abs() < 1e-9 * n_s);
+    // About 11 % SO2 leaves a furnace near 1,300 K (engineering notes); the heat released is
+    // the enthalpy of formation of SO2 less that of liquid sulfur, heating the gas.
+    let t = s.results[0]["T_out"];
+    assert!(output(&s, "strength") > 0.10 && output(&s, "strength") < 0.13);
+    assert!(t > 1200.0 && t < 1450.0, "{t} K");
+    // Too much sulfur for the air is an error, not a result.
+    let m = load_text(&BURNER.replace("SULFUR", "7000"));
+    let s = run(&m, "furnace", &Options::default());
+    assert!(!s.converged);
+    assert!(s.error.unwrap().message.contains("not enough oxygen"));
+}
+
+#[test]
+fn a_spec_sets_the_gas_strength_by_the_sulfur_feed() {
+    let text = BURNER.replace("SULFUR", "3000").replace(
+        "  strength = burnt.x_SO2",
+        "  strength = burnt.x_SO2\n  spec burnt.x_SO2 == 11.5 % by varying sulfur.mass_flow within [2000 kg/h, 4000 kg/h]",
+    );
+    let m = load_text(&text);
+    let s = run(&m, "furnace", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    assert!((output(&s, "strength") - 0.115).abs() <= 1e-8 * 0.115);
+    // Closed form: the sulfur that makes 11.5 % SO2 from air with 21 % O2 (moles are conserved
+    // by S + O2 -> SO2): n_S = 0.115 n_air.
+    let n_air = s.streams[0].total();
+    let n_s = s.streams[1].total();
+    assert!(
+        (n_s - 0.115 * n_air).abs() < 1e-7 * n_s,
+        "{n_s} against {}",
+        0.115 * n_air
+    );
 }

@@ -90,9 +90,7 @@ pub fn model(i: Implementation) -> &'static dyn UnitModel {
         Implementation::Splitter => &Splitter,
         Implementation::ConverterBed => &KineticBed,
         Implementation::EquilibriumBed => &EquilibriumBed,
-        Implementation::SulfurBurner => &Unavailable(
-            "the sulfur burner needs the enthalpy of molten sulfur, which the component data do not have yet",
-        ),
+        Implementation::SulfurBurner => &SulfurBurner,
         Implementation::Absorber => &Unavailable(
             "the absorber needs liquid sulfuric-acid thermodynamics (heat of mixing), which the backend does not have yet",
         ),
@@ -407,6 +405,57 @@ impl UnitModel for Splitter {
     }
 }
 
+/// A sulfur furnace: all the sulfur of both inlets burns to SO2 (S + O2 -> SO2) with the air's
+/// oxygen, adiabatically but for `heat_loss`; the gas leaves at the air's pressure. Not enough
+/// oxygen is an error; `excess_O2` is the oxygen left over the oxygen burnt.
+struct SulfurBurner;
+
+impl UnitModel for SulfurBurner {
+    fn evaluate(&self, i: &[&StreamState], p: &Params, th: &Thermo) -> Result<Evaluated, OpError> {
+        let find = |name: &'static str| {
+            th.species
+                .iter()
+                .position(|s| s.name == name)
+                .ok_or(OpError::MissingComponent { component: name })
+        };
+        let (s, o2, so2) = (find("S")?, find("O2")?, find("SO2")?);
+        let (air, sulfur) = (i[0], i[1]);
+        let mut n: Vec<f64> = air
+            .flows
+            .iter()
+            .zip(&sulfur.flows)
+            .map(|(a, b)| a + b)
+            .collect();
+        let burnt = n[s];
+        if n[o2] < burnt {
+            return Err(OpError::Failed(format!(
+                "not enough oxygen: {:.6} mol/s of O2 for {:.6} mol/s of sulfur",
+                n[o2], burnt
+            )));
+        }
+        let heat_loss = p.get("heat_loss").copied().unwrap_or(0.0);
+        let h = th.enthalpy_flow(&air.flows, air.t)? + th.enthalpy_flow(&sulfur.flows, sulfur.t)?
+            - heat_loss;
+        n[s] = 0.0;
+        n[o2] -= burnt;
+        n[so2] += burnt;
+        let t = th.temperature(&n, h, air.t.max(sulfur.t) + 500.0)?;
+        let excess = if burnt > 0.0 {
+            n[o2] / burnt
+        } else {
+            f64::INFINITY
+        };
+        Ok(Evaluated {
+            outlets: vec![StreamState {
+                flows: n,
+                t,
+                p: air.p,
+            }],
+            results: vec![("T_out", t), ("excess_O2", excess)],
+        })
+    }
+}
+
 /// The species of SO2 + 1/2 O2 = SO3, by component index.
 struct Oxidation<'a> {
     so2: usize,
@@ -478,14 +527,15 @@ impl<'a> Oxidation<'a> {
     /// The adiabatic equilibrium extent: the root of ln K - ln Q, which decreases strictly in
     /// the extent (Q rises and, the reaction being exothermic, K falls) and is infinite at both
     /// ends of the allowed extents. Bisection until both sides of the root have been seen,
-    /// then the Illinois variant of false position, which keeps the bracket; to 1e-12 in
-    /// ln K - ln Q or 1e-14 of the flow in the extent.
+    /// then the Illinois variant of false position, which keeps the bracket, down to a few
+    /// units in the last place of the extent: a kinetic bed integrates towards this extent,
+    /// and its error shows as a bias that grows as the bed nears equilibrium.
     fn equilibrium(&self, feed: &StreamState, h: f64) -> Result<f64, OpError> {
         let (mut lo, mut hi) = self.extent_bounds(&feed.flows);
         if hi - lo <= 0.0 {
             return Ok(0.0);
         }
-        let xtol = 1e-14 * feed.total();
+        let xtol = |lo: f64, hi: f64| 4.0 * f64::EPSILON * lo.abs().max(hi.abs()) + 1e-300;
         let mut t = feed.t;
         let (mut g_lo, mut g_hi): (Option<f64>, Option<f64>) = (None, None);
         // Which end the last two false-position steps kept (for the Illinois halving).
@@ -506,7 +556,7 @@ impl<'a> Oxidation<'a> {
                 break;
             }
             let g = self.gap(feed, h, x, &mut t)?;
-            if g.abs() <= 1e-12 {
+            if g == 0.0 {
                 return Ok(x);
             }
             if g > 0.0 {
@@ -524,7 +574,7 @@ impl<'a> Oxidation<'a> {
                 }
                 last_side = -1;
             }
-            if hi - lo <= xtol {
+            if hi - lo <= xtol(lo, hi) {
                 break;
             }
         }
@@ -629,7 +679,7 @@ impl UnitModel for KineticBed {
                     let dxdv = activity * rho * 1000.0 * r;
                     Ok(if gap.abs() > 0.0 { dxdv / gap } else { 0.0 })
                 };
-                let y = integrate(&mut rhs, volume, 1e-10)?;
+                let y = integrate(&mut rhs, volume, 1e-10, Y_EQUILIBRIUM)?;
                 bed_result(&ox, feed, x_eq - span * (-y).exp(), h)?
             }
         };
@@ -646,25 +696,31 @@ impl UnitModel for KineticBed {
     }
 }
 
-/// `y` at which a bed is at equilibrium: e^-23 is 1e-10 of the way from the inlet.
-const Y_EQUILIBRIUM: f64 = 23.0;
+/// `y` at which a bed counts as at equilibrium: within e^-12 (6e-6) of the way from the inlet
+/// extent to the equilibrium one, which the rest of the bed only approaches further. Closer
+/// in, the driving force `1 - Q / K` is so small that rounding in the rate shows (at e^-15 it
+/// is 1e-5 of it), and adaptive steps would shrink without end.
+const Y_EQUILIBRIUM: f64 = 12.0;
 
-/// Integrates `dy/dV = f(y)` from `y(0) = 0` to `V = end` with the adaptive Bogacki-Shampine
-/// 3(2) pair, to the absolute tolerance `tol` in `y`.
+/// Integrates `dy/dV = f(y)` from `y(0) = 0` to `V = end` (or until `y` reaches `y_max`) with
+/// the adaptive Bogacki-Shampine 3(2) pair, to the absolute tolerance `tol` in `y`.
 fn integrate(
     f: &mut dyn FnMut(f64) -> Result<f64, OpError>,
     end: f64,
     tol: f64,
+    y_max: f64,
 ) -> Result<f64, OpError> {
     let mut v = 0.0;
     let mut y = 0.0;
     let mut k1 = f(y)?;
     let mut h = if k1 > 0.0 { (0.01 / k1).min(end) } else { end };
     for _ in 0..1_000_000 {
-        // Past Y_EQUILIBRIUM the distance to equilibrium is below the precision of the
-        // equilibrium extent itself: the rest of the bed changes nothing.
-        if v >= end || y >= Y_EQUILIBRIUM {
-            return Ok(y.min(Y_EQUILIBRIUM));
+        // Past `y_max` the bed is at equilibrium: the outlet is the equilibrium extent.
+        if y >= y_max {
+            return Ok(f64::INFINITY);
+        }
+        if v >= end {
+            return Ok(y);
         }
         h = h.min(end - v);
         let k2 = f(y + 0.5 * h * k1)?;

@@ -10,7 +10,7 @@
 //! A property outside the data is an error naming the species and its range, never an
 //! extrapolation.
 
-use crate::ir::{Component, GasForm, GasRange};
+use crate::ir::{Component, ThermoForm, ThermoRange};
 
 /// The reference temperature of enthalpies of formation, K.
 pub const T_REF: f64 = 298.15;
@@ -40,7 +40,7 @@ impl std::fmt::Display for ThermoError {
         match self {
             ThermoError::NoData { component } => write!(
                 f,
-                "component `{component}` has no ideal-gas data (`ideal_gas = ...`), so its enthalpy is unknown"
+                "component `{component}` has no heat-capacity data (`ideal_gas = ...` or `liquid = ...`), so its enthalpy is unknown"
             ),
             ThermoError::OutOfRange {
                 component,
@@ -62,7 +62,7 @@ impl std::fmt::Display for ThermoError {
 
 #[derive(Clone, Debug)]
 struct Range {
-    form: GasForm,
+    form: ThermoForm,
     t_min: f64,
     t_max: f64,
     c: Vec<f64>,
@@ -76,7 +76,7 @@ impl Range {
     fn raw(&self, t: f64) -> (f64, f64, f64) {
         let c = &self.c;
         match self.form {
-            GasForm::Shomate => {
+            ThermoForm::Shomate => {
                 let x = t / 1000.0;
                 let cp = c[0] + c[1] * x + c[2] * x * x + c[3] * x.powi(3) + c[4] / (x * x);
                 let h = (c[0] * x
@@ -92,7 +92,7 @@ impl Range {
                     + c[6];
                 (cp, h, s)
             }
-            GasForm::Nasa7 => {
+            ThermoForm::Nasa7 => {
                 let cp = R * (c[0] + c[1] * t + c[2] * t * t + c[3] * t.powi(3) + c[4] * t.powi(4));
                 let h = R
                     * t
@@ -120,21 +120,35 @@ impl Range {
     }
 }
 
-/// One species: its molar mass and joined ideal-gas ranges (empty when it has none).
+/// The phase a species' data describe.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    Gas,
+    Liquid,
+}
+
+/// One species: its molar mass and joined ranges of one phase (empty when it has none). A
+/// species with ideal-gas data is a gas; one with liquid data only (molten sulfur) stays
+/// liquid wherever it flows.
 #[derive(Clone, Debug)]
 pub struct Species {
     pub name: String,
     /// kg/mol
     pub molar_mass: f64,
+    pub phase: Phase,
     ranges: Vec<Range>,
 }
 
 impl Species {
     fn new(c: &Component) -> Species {
-        let mut ranges: Vec<Range> = c
-            .ideal_gas
+        let (phase, data) = if c.ideal_gas.is_empty() && !c.liquid.is_empty() {
+            (Phase::Liquid, &c.liquid)
+        } else {
+            (Phase::Gas, &c.ideal_gas)
+        };
+        let mut ranges: Vec<Range> = data
             .iter()
-            .map(|r: &GasRange| Range {
+            .map(|r: &ThermoRange| Range {
                 form: r.form,
                 t_min: r.t_min,
                 t_max: r.t_max,
@@ -154,8 +168,8 @@ impl Species {
                 .position(|r| r.t_min <= T_REF && T_REF <= r.t_max)
                 .unwrap_or(0);
             ranges[k].dh = match ranges[k].form {
-                GasForm::Shomate => hf,
-                GasForm::Nasa7 => hf - ranges[k].raw(T_REF).1,
+                ThermoForm::Shomate => hf,
+                ThermoForm::Nasa7 => hf - ranges[k].raw(T_REF).1,
             };
             for j in k + 1..ranges.len() {
                 let t = ranges[j].t_min;
@@ -175,6 +189,7 @@ impl Species {
         Species {
             name: c.name.clone(),
             molar_mass: c.molar_mass,
+            phase,
             ranges,
         }
     }
@@ -264,14 +279,24 @@ impl Thermo {
         Ok(c)
     }
 
-    /// Entropy flow of an ideal-gas mixture at `t` and `p`, W/K:
-    /// `sum n_i (S_i(T) - R ln(y_i p / p_standard))`.
+    /// Entropy flow at `t` and `p`, W/K: for the gases of the stream
+    /// `sum n_i (S_i(T) - R ln(y_i p / p_standard))` with `y_i` over the gases, for liquids
+    /// `n_i S_i(T)` (incompressible, unmixed).
     pub fn entropy_flow(&self, n: &[f64], t: f64, p: f64) -> Result<f64, ThermoError> {
-        let total: f64 = n.iter().sum();
+        let gas: f64 = self
+            .species
+            .iter()
+            .zip(n)
+            .filter(|(sp, _)| sp.phase == Phase::Gas)
+            .map(|(_, x)| x)
+            .sum();
         let mut s = 0.0;
         for (sp, &ni) in self.species.iter().zip(n) {
             if ni > 0.0 {
-                s += ni * (sp.s(t)? - R * (ni / total * p / P_STANDARD).ln());
+                s += ni * sp.s(t)?;
+                if sp.phase == Phase::Gas {
+                    s -= ni * R * (ni / gas * p / P_STANDARD).ln();
+                }
             }
         }
         Ok(s)

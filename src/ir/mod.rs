@@ -732,7 +732,7 @@ pub struct Simulation {
 /// The form of an ideal-gas heat-capacity polynomial.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
-pub enum GasForm {
+pub enum ThermoForm {
     /// NIST Shomate, A..H: `Cp = A + B t + C t^2 + D t^3 + E / t^2` J/(mol K), `t = T / 1000 K`;
     /// `H - H(298.15 K) = A t + B t^2/2 + C t^3/3 + D t^4/4 - E/t + F - H` kJ/mol;
     /// `S = A ln t + B t + C t^2/2 + D t^3/3 - E/(2 t^2) + G` J/(mol K).
@@ -743,10 +743,10 @@ pub enum GasForm {
     Nasa7,
 }
 
-/// One temperature range of a species' ideal-gas data.
+/// One temperature range of a species' heat-capacity data (ideal gas or liquid).
 #[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct GasRange {
-    pub form: GasForm,
+pub struct ThermoRange {
+    pub form: ThermoForm,
     pub t_min: f64,
     pub t_max: f64,
     pub coeffs: Vec<f64>,
@@ -761,7 +761,10 @@ pub struct Component {
     /// Standard enthalpy of formation at 298.15 K, J/mol.
     pub formation_enthalpy: Option<f64>,
     /// Ideal-gas data, sorted and contiguous in temperature.
-    pub ideal_gas: Vec<GasRange>,
+    pub ideal_gas: Vec<ThermoRange>,
+    /// Liquid data (for a species the flowsheet keeps liquid, such as molten sulfur), sorted
+    /// and contiguous; `formation_enthalpy` is then the liquid's.
+    pub liquid: Vec<ThermoRange>,
     #[serde(skip)]
     pub span: Span,
 }
@@ -922,7 +925,12 @@ impl Implementation {
                 ..s(&["feeds"], &["product"], &[], &[])
             },
             Implementation::Splitter => s(&["feed"], &["a", "b"], &["fraction_a"], &[]),
-            Implementation::SulfurBurner => s(&["air", "sulfur"], &["gas"], &[], &["T_out"]),
+            Implementation::SulfurBurner => s(
+                &["air", "sulfur"],
+                &["gas"],
+                &["heat_loss"],
+                &["T_out", "excess_O2"],
+            ),
             Implementation::ConverterBed => s(
                 &["feed"],
                 &["product"],

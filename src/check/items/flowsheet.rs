@@ -7,8 +7,8 @@ use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
 use crate::ir::{
     self, Basis, Block, Calculator, Component, DesignSpec, Distribution, FeedSpec, Flowsheet,
-    GasForm, GasRange, Implementation, Quantity, Stream, StreamAttr, Study, StudyMethod, StudyVar,
-    UnitOp, UnitParam, VaryKind,
+    Implementation, Quantity, Stream, StreamAttr, Study, StudyMethod, StudyVar, ThermoForm,
+    ThermoRange, UnitOp, UnitParam, VaryKind,
 };
 use crate::syntax::ast::{
     CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Expr, ExprKind, Ident, Span,
@@ -47,7 +47,7 @@ fn block_of<'d>(c: &mut Checker, d: &'d Decl) -> Option<&'d [crate::syntax::ast:
 const GAS_RANGE: Signature = &[("from", true), ("to", true), ("coeffs", true)];
 
 /// One `shomate(from:, to:, coeffs: [A..H])` or `nasa7(from:, to:, coeffs: [a1..a7])` range.
-fn gas_range(c: &mut Checker, call: &Expr) -> Option<GasRange> {
+fn gas_range(c: &mut Checker, call: &Expr) -> Option<ThermoRange> {
     const EXPECTED: &str = "expected `shomate(from: ..., to: ..., coeffs: [A, B, C, D, E, F, G, H])` or `nasa7(from: ..., to: ..., coeffs: [a1, ..., a7])`";
     let ExprKind::Call { callee, args } = &call.kind else {
         c.error(Error::new(codes::TYPE, EXPECTED, call.span).label("not an ideal-gas range"));
@@ -58,8 +58,8 @@ fn gas_range(c: &mut Checker, call: &Expr) -> Option<GasRange> {
         return None;
     };
     let (form, n) = match f.name.as_str() {
-        "shomate" => (GasForm::Shomate, 8),
-        "nasa7" => (GasForm::Nasa7, 7),
+        "shomate" => (ThermoForm::Shomate, 8),
+        "nasa7" => (ThermoForm::Nasa7, 7),
         other => {
             c.error(
                 Error::new(
@@ -80,8 +80,8 @@ fn gas_range(c: &mut Checker, call: &Expr) -> Option<GasRange> {
         .get("to")
         .and_then(|e| c.scalar_of(e, "`to`", &Dim::base(3), true));
     let what = match form {
-        GasForm::Shomate => "the Shomate coefficients",
-        GasForm::Nasa7 => "the NASA coefficients",
+        ThermoForm::Shomate => "the Shomate coefficients",
+        ThermoForm::Nasa7 => "the NASA coefficients",
     };
     let co = b
         .get("coeffs")
@@ -98,7 +98,7 @@ fn gas_range(c: &mut Checker, call: &Expr) -> Option<GasRange> {
         );
         return None;
     }
-    Some(GasRange {
+    Some(ThermoRange {
         form,
         t_min,
         t_max,
@@ -110,9 +110,9 @@ fn gas_range(c: &mut Checker, call: &Expr) -> Option<GasRange> {
 /// the data cover one interval without a gap or an overlap.
 fn contiguous_ranges(
     c: &mut Checker,
-    mut ranges: Vec<GasRange>,
+    mut ranges: Vec<ThermoRange>,
     d: &Decl,
-) -> Option<Vec<GasRange>> {
+) -> Option<Vec<ThermoRange>> {
     ranges.sort_by(|a, b| a.t_min.total_cmp(&b.t_min));
     for w in ranges.windows(2) {
         let (a, b) = (&w[0], &w[1]);
@@ -148,12 +148,14 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
     let mut molar_mass = None;
     let mut hf = None;
     let mut ranges = Vec::new();
-    const FIELDS: [&str; 5] = [
+    let mut liquid_ranges = Vec::new();
+    const FIELDS: [&str; 6] = [
         "formula",
         "molar_mass",
         "formation_enthalpy",
         "ideal_gas",
         "shomate",
+        "liquid",
     ];
     for s in stmts {
         let StmtKind::Assign { target, value } = &s.kind else {
@@ -183,13 +185,18 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
             "formation_enthalpy" => {
                 hf = c.scalar_of(value, "`formation_enthalpy`", &dim(J_PER_MOL), false)
             }
-            "ideal_gas" | "shomate" => {
+            "ideal_gas" | "shomate" | "liquid" => {
                 let calls: Vec<&Expr> = match &value.kind {
                     ExprKind::Matrix(rows) => rows.iter().flatten().collect(),
                     _ => vec![value],
                 };
+                let into = if id.name == "liquid" {
+                    &mut liquid_ranges
+                } else {
+                    &mut ranges
+                };
                 for call in calls {
-                    ranges.extend(gas_range(c, call));
+                    into.extend(gas_range(c, call));
                 }
             }
             other => {
@@ -223,12 +230,13 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
     };
     c.stop_if_failed()?;
     let ideal_gas = contiguous_ranges(c, ranges, d)?;
-    if !ideal_gas.is_empty() && hf.is_none() {
+    let liquid = contiguous_ranges(c, liquid_ranges, d)?;
+    if !(ideal_gas.is_empty() && liquid.is_empty()) && hf.is_none() {
         c.error(
             Error::new(
                 codes::MISSING_ARG,
                 format!(
-                    "component `{}` has ideal-gas data but no `formation_enthalpy`",
+                    "component `{}` has heat-capacity data but no `formation_enthalpy`",
                     d.name.name
                 ),
                 d.name.span,
@@ -244,6 +252,7 @@ pub(super) fn check_component(c: &mut Checker, d: &Decl) -> Option<Component> {
         molar_mass,
         formation_enthalpy: hf,
         ideal_gas,
+        liquid,
         span: d.name.span,
     })
 }
