@@ -77,7 +77,7 @@ fn assert_balances(m: &Model, name: &str, s: &Solution) {
         .expect("flowsheet");
     let th = Thermo::new(&m.components);
     for (b, block) in fs.blocks.iter().enumerate() {
-        let sig = m.get(&block.unit).implementation.signature();
+        let (inlets, outlets) = m.get(&block.unit).ports();
         let side = |ports: &[&str]| -> (f64, f64, f64) {
             let mut mass = 0.0;
             let mut h = 0.0;
@@ -91,13 +91,15 @@ fn assert_balances(m: &Model, name: &str, s: &Solution) {
             }
             (mass, h, scale)
         };
-        let (m_in, h_in, s_in) = side(sig.inlets);
-        let (m_out, h_out, s_out) = side(sig.outlets);
+        let (m_in, h_in, s_in) = side(&inlets);
+        let (m_out, h_out, s_out) = side(&outlets);
         // Heat or work from outside the flowsheet: a heater's duty, a compressor's work; an
         // exchanger's duty stays inside the block.
         let duty = match m.get(&block.unit).implementation {
             aro::ir::Implementation::Heater => s.results[b]["duty"],
             aro::ir::Implementation::Compressor => s.results[b]["work"],
+            // A unit written in aro that declares a duty takes it from outside.
+            aro::ir::Implementation::Equations => s.results[b].get("duty").copied().unwrap_or(0.0),
             _ => 0.0,
         };
         assert!(
@@ -923,4 +925,92 @@ fn a_spec_sets_the_gas_strength_by_the_sulfur_feed() {
         "{n_s} against {}",
         0.115 * n_air
     );
+}
+
+/// Units written in aro beside the Rust units they restate.
+const WRITTEN: &str = "
+use stdlib::components
+use stdlib::units
+// A heater in equations: the outlet at T_out, its duty from the enthalpies.
+unit AroHeater {
+  inlet feed
+  outlet product
+  param T_out: K
+  output duty: W
+  product.T = T_out
+  duty = product.enthalpy_flow - feed.enthalpy_flow
+}
+// A splitter in equations: each outlet a share of the feed.
+unit AroSplitter {
+  inlet feed
+  outlet a, b
+  param fraction_a = 0.5
+  a.molar_flow = fraction_a * feed.molar_flow
+  b.molar_flow = (1 - fraction_a) * feed.molar_flow
+}
+// A converter with a fixed conversion of SO2 (no energy balance: isothermal).
+unit FixedConversion {
+  inlet feed
+  outlet product
+  param X
+  output converted: mol/s
+  converted = X * feed.SO2
+  product.SO2 = feed.SO2 - converted
+  product.O2 = feed.O2 - 0.5 * converted
+  product.SO3 = feed.SO3 + converted
+}
+flowsheet loopX {
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream mixed, hot, rec, product
+  block M = Mixer(feeds: [feed, rec], product: mixed)
+  block H = HEATER(feed: mixed, product: hot, T_out: 400 K)
+  block S = SPLITTER(feed: hot, a: rec, b: product, fraction_a: 0.7)
+  heat = H.duty
+}
+flowsheet conv {
+  stream gas = feed(T: 700 K, P: 1.3 bar, molar_flow: 10 mol/s, mole_frac: {SO2: 0.1, O2: 0.11, N2: 0.79})
+  stream out
+  block R = FixedConversion(feed: gas, product: out, X: 0.6)
+  left = out.SO2
+}
+";
+
+#[test]
+fn units_written_in_aro_give_the_same_flowsheet_as_the_rust_units() {
+    let rust = load_text(
+        &WRITTEN
+            .replace("HEATER", "Heater")
+            .replace("SPLITTER", "Splitter"),
+    );
+    let aro_ = load_text(
+        &WRITTEN
+            .replace("HEATER", "AroHeater")
+            .replace("SPLITTER", "AroSplitter"),
+    );
+    let a = run(&rust, "loopX", &Options::default());
+    let b = run(&aro_, "loopX", &Options::default());
+    assert!(a.converged && b.converged, "{:?} {:?}", a.error, b.error);
+    assert_eq!(
+        b.loops.len(),
+        1,
+        "the unit written in aro takes part in tearing"
+    );
+    for (x, y) in a.streams.iter().zip(&b.streams) {
+        assert!((x.t - y.t).abs() < 1e-8, "{} against {}", x.t, y.t);
+        for (p, q) in x.flows.iter().zip(&y.flows) {
+            assert!(
+                (p - q).abs() <= 1e-9 * x.total().max(1e-12),
+                "{p} against {q}"
+            );
+        }
+    }
+    assert!((output(&a, "heat") - output(&b, "heat")).abs() < 1e-6 * output(&a, "heat").abs());
+    assert_balances(&aro_, "loopX", &b);
+    // The fixed-conversion reactor: 60 % of 1 mol/s SO2 converted, mass conserved.
+    let c = run(&aro_, "conv", &Options::default());
+    assert!(c.converged, "{:?}", c.error);
+    assert!((output(&c, "left") - 0.4).abs() < 1e-12);
+    assert!((c.results[0]["converted"] - 0.6).abs() < 1e-12);
+    let (m_in, m_out) = (c.streams[0].mass_flow(&aro_), c.streams[1].mass_flow(&aro_));
+    assert!((m_in - m_out).abs() < 1e-12 * m_in);
 }

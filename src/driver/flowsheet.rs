@@ -278,10 +278,10 @@ pub fn dot(m: &Model, fs: &Flowsheet, sol: Option<&Solution>) -> String {
     let mut producer = vec![None; fs.streams.len()];
     let mut consumer = vec![None; fs.streams.len()];
     for b in &fs.blocks {
-        let sig = m.get(&b.unit).implementation.signature();
+        let (_, outlets) = m.get(&b.unit).ports();
         for (port, streams) in &b.connections {
             for s in streams {
-                if sig.outlets.contains(&port.as_str()) {
+                if outlets.contains(&port.as_str()) {
                     producer[s.index] = Some(b.name.clone());
                 } else {
                     consumer[s.index] = Some(b.name.clone());

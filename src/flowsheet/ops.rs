@@ -5,7 +5,7 @@
 
 use super::thermo::{Species, Thermo, ThermoError, P_STANDARD, R};
 use super::StreamState;
-use crate::ir::Implementation;
+use crate::ir::{Implementation, Quantity, StreamAttr, UnitEquations, UnitTarget};
 use std::collections::BTreeMap;
 
 /// Why a unit could not be computed.
@@ -67,6 +67,8 @@ fn param(p: &Params, name: &str) -> Result<f64, OpError> {
 pub struct Evaluated {
     pub outlets: Vec<StreamState>,
     pub results: Vec<(&'static str, f64)>,
+    /// Results a unit written in aro names itself.
+    pub named: Vec<(String, f64)>,
 }
 
 /// A unit operation's model.
@@ -97,7 +99,133 @@ pub fn model(i: Implementation) -> &'static dyn UnitModel {
         Implementation::NaohScrubber => &Unavailable(
             "the NaOH scrubber needs liquid-phase thermodynamics of its solutions, which the backend does not have yet",
         ),
+        // Evaluated by `equations`, which needs the unit's equations.
+        Implementation::Equations => &Unavailable("a unit written in aro is evaluated from its equations"),
     }
+}
+
+/// A stream attribute computed from the species' data (molar masses, enthalpies).
+fn attribute(st: &StreamState, a: &StreamAttr, th: &Thermo) -> Result<f64, OpError> {
+    let total = st.total();
+    let mass: f64 = st
+        .flows
+        .iter()
+        .zip(&th.species)
+        .map(|(n, s)| n * s.molar_mass)
+        .sum();
+    Ok(match a {
+        StreamAttr::T => st.t,
+        StreamAttr::P => st.p,
+        StreamAttr::MolarFlow => total,
+        StreamAttr::MassFlow => mass,
+        StreamAttr::ComponentFlow(c) => st.flows[c.index],
+        StreamAttr::MoleFraction(c) => {
+            if total > 0.0 {
+                st.flows[c.index] / total
+            } else {
+                0.0
+            }
+        }
+        StreamAttr::MassFraction(c) => {
+            if mass > 0.0 {
+                st.flows[c.index] * th.species[c.index].molar_mass / mass
+            } else {
+                0.0
+            }
+        }
+        StreamAttr::EnthalpyFlow => th.enthalpy_flow(&st.flows, st.t)?,
+        StreamAttr::VaporFraction => return Err(OpError::Failed(
+            "the vapour fraction needs phase equilibrium, which the backend does not compute yet"
+                .into(),
+        )),
+    })
+}
+
+/// Evaluates a unit written in aro: every outlet starts as a copy of the first inlet, then the
+/// equations run in order, each setting an outlet attribute or a result. Returns the outlets
+/// (in declared order) and the results.
+pub fn equations(
+    eq: &UnitEquations,
+    n_out: usize,
+    inlets: &[&StreamState],
+    p: &Params,
+    th: &Thermo,
+) -> Result<(Vec<StreamState>, Vec<(String, f64)>), OpError> {
+    let first = inlets
+        .first()
+        .ok_or_else(|| OpError::Failed("a unit written in equations needs an inlet".into()))?;
+    let mut outlets: Vec<StreamState> = vec![(*first).clone(); n_out];
+    let mut values: BTreeMap<String, f64> = p.clone();
+    let mut results = Vec::new();
+    for (k, (target, e)) in eq.steps.iter().enumerate() {
+        let mut slots = vec![f64::NAN; eq.quantities.len()];
+        for v in e.vars() {
+            slots[v] = match &eq.quantities[v] {
+                Quantity::Stream { stream, attribute } => {
+                    let st = if stream.index < inlets.len() {
+                        inlets[stream.index]
+                    } else {
+                        &outlets[stream.index - inlets.len()]
+                    };
+                    attribute_of(st, attribute, th)?
+                }
+                Quantity::Param { name } => *values.get(name).ok_or_else(|| {
+                    OpError::Failed(format!("equation {}: `{name}` has no value", k + 1))
+                })?,
+                Quantity::Block { .. } | Quantity::Output { .. } => f64::NAN,
+            };
+        }
+        let v = crate::ir::eval::value(e, &slots)
+            .map_err(|err| OpError::Failed(format!("equation {}: {err}", k + 1)))?;
+        if !v.is_finite() {
+            return Err(OpError::Failed(format!("equation {} gives {v}", k + 1)));
+        }
+        match target {
+            UnitTarget::Output { name } => {
+                values.insert(name.clone(), v);
+                results.push((name.clone(), v));
+            }
+            UnitTarget::Outlet { port, attribute } => {
+                let st = &mut outlets[*port];
+                let bad = |what: &str| {
+                    Err(OpError::Failed(format!(
+                        "equation {} sets {what} to {v}",
+                        k + 1
+                    )))
+                };
+                match attribute {
+                    StreamAttr::T if v > 0.0 => st.t = v,
+                    StreamAttr::P if v > 0.0 => st.p = v,
+                    StreamAttr::T => return bad("a temperature"),
+                    StreamAttr::P => return bad("a pressure"),
+                    StreamAttr::ComponentFlow(c) if v >= 0.0 => st.flows[c.index] = v,
+                    StreamAttr::ComponentFlow(_) => return bad("a component flow"),
+                    StreamAttr::MolarFlow | StreamAttr::MassFlow => {
+                        let now = attribute_of(st, attribute, th)?;
+                        if v < 0.0 {
+                            return bad("a flow");
+                        }
+                        if now == 0.0 && v > 0.0 {
+                            return Err(OpError::Failed(format!(
+                                "equation {} scales an empty stream to a flow of {v}",
+                                k + 1
+                            )));
+                        }
+                        let f = if now > 0.0 { v / now } else { 0.0 };
+                        for x in &mut st.flows {
+                            *x *= f;
+                        }
+                    }
+                    _ => return bad("an attribute it cannot set"),
+                }
+            }
+        }
+    }
+    Ok((outlets, results))
+}
+
+fn attribute_of(st: &StreamState, a: &StreamAttr, th: &Thermo) -> Result<f64, OpError> {
+    attribute(st, a, th)
 }
 
 struct Unavailable(&'static str);
@@ -150,6 +278,7 @@ impl UnitModel for Heater {
         Ok(Evaluated {
             outlets: vec![out],
             results: vec![("duty", duty), ("T_out", t_out)],
+            named: vec![],
         })
     }
 }
@@ -200,6 +329,7 @@ impl UnitModel for Compressor {
                 p: p_out,
             }],
             results: vec![("work", work), ("T_out", t_out), ("T_isentropic", t_s)],
+            named: vec![],
         })
     }
 }
@@ -333,6 +463,7 @@ impl UnitModel for HeatExchanger {
         Ok(Evaluated {
             outlets: vec![x.hot, x.cold],
             results,
+            named: vec![],
         })
     }
 }
@@ -370,6 +501,7 @@ impl UnitModel for Mixer {
         Ok(Evaluated {
             outlets: vec![StreamState { flows, t, p }],
             results: vec![],
+            named: vec![],
         })
     }
 }
@@ -401,6 +533,7 @@ impl UnitModel for Splitter {
                 },
             ],
             results: vec![],
+            named: vec![],
         })
     }
 }
@@ -452,6 +585,7 @@ impl UnitModel for SulfurBurner {
                 p: air.p,
             }],
             results: vec![("T_out", t), ("excess_O2", excess)],
+            named: vec![],
         })
     }
 }
@@ -598,6 +732,7 @@ fn bed_result(ox: &Oxidation, feed: &StreamState, x: f64, h: f64) -> Result<Eval
             p: feed.p,
         }],
         results: vec![("conversion", conversion), ("T_out", t)],
+        named: vec![],
     })
 }
 

@@ -170,7 +170,7 @@ fn ports_of(m: &Model, fs: &Flowsheet) -> Vec<(Vec<usize>, Vec<usize>)> {
     fs.blocks
         .iter()
         .map(|b| {
-            let sig = m.get(&b.unit).implementation.signature();
+            let (ins, outs) = m.get(&b.unit).ports();
             let pick = |names: &[&str]| -> Vec<usize> {
                 names
                     .iter()
@@ -179,7 +179,7 @@ fn ports_of(m: &Model, fs: &Flowsheet) -> Vec<(Vec<usize>, Vec<usize>)> {
                     .map(|s| s.index)
                     .collect()
             };
-            (pick(sig.inlets), pick(sig.outlets))
+            (pick(&ins), pick(&outs))
         })
         .collect()
 }
@@ -372,12 +372,22 @@ impl<'a> Work<'a> {
             return Ok(());
         }
         let block = &self.fs.blocks[node];
-        let imp = self.m.get(&block.unit).implementation;
+        let unit = self.m.get(&block.unit);
+        let imp = unit.implementation;
         let (ins, outs) = &self.ports[node];
         let inlets: Vec<&StreamState> = ins.iter().map(|&s| &self.streams[s]).collect();
         self.evaluations += 1;
         let clock = std::time::Instant::now();
-        let r = ops::model(imp).evaluate(&inlets, &self.params[node], self.th);
+        let r = match &unit.equations {
+            Some(eq) => ops::equations(eq, outs.len(), &inlets, &self.params[node], self.th).map(
+                |(outlets, results)| ops::Evaluated {
+                    outlets,
+                    results: vec![],
+                    named: results,
+                },
+            ),
+            None => ops::model(imp).evaluate(&inlets, &self.params[node], self.th),
+        };
         self.unit_seconds += clock.elapsed().as_secs_f64();
         let r = r.map_err(|e| {
             FlowError::new(format!(
@@ -400,6 +410,9 @@ impl<'a> Work<'a> {
         let res = &mut self.results[node];
         for (k, v) in r.results {
             res.insert(k.to_string(), v);
+        }
+        for (k, v) in r.named {
+            res.insert(k, v);
         }
         Ok(())
     }

@@ -779,7 +779,8 @@ pub struct UnitParam {
     pub default: Option<Matrix>,
 }
 
-/// A unit operation: ports, typed parameters, and the Rust implementation behind it.
+/// A unit operation: ports, typed parameters, and the Rust implementation behind it or its
+/// equations.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct UnitOp {
     pub name: String,
@@ -788,8 +789,48 @@ pub struct UnitOp {
     pub outlets: Vec<String>,
     pub params: Vec<UnitParam>,
     pub results: Vec<UnitParam>,
+    /// For a unit written in aro (`Implementation::Equations`).
+    pub equations: Option<UnitEquations>,
     #[serde(skip)]
     pub span: Span,
+}
+
+impl UnitOp {
+    /// Inlets and outlets in the order the backend passes them: the Rust implementation's, or
+    /// as declared for a unit written in aro.
+    pub fn ports(&self) -> (Vec<&str>, Vec<&str>) {
+        match self.implementation {
+            Implementation::Equations => (
+                self.inlets.iter().map(String::as_str).collect(),
+                self.outlets.iter().map(String::as_str).collect(),
+            ),
+            imp => {
+                let s = imp.signature();
+                (s.inlets.to_vec(), s.outlets.to_vec())
+            }
+        }
+    }
+}
+
+/// What one equation of a unit written in aro sets.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "sets", rename_all = "snake_case")]
+pub enum UnitTarget {
+    /// An outlet's attribute (`T`, `P`, a component's molar flow, or `molar_flow` /
+    /// `mass_flow`, which scale every component flow); `port` indexes `outlets`.
+    Outlet { port: usize, attribute: StreamAttr },
+    /// A declared result.
+    Output { name: String },
+}
+
+/// The equations of a unit written in aro, in the order they are evaluated. Each outlet starts
+/// as a copy of the first inlet. `Expr::Var` indexes `quantities`, where
+/// `Quantity::Stream { stream }` is a port (inlets first, then outlets) and `Quantity::Param`
+/// a parameter or an earlier result.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct UnitEquations {
+    pub quantities: Vec<Quantity>,
+    pub steps: Vec<(UnitTarget, Expr)>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -845,6 +886,9 @@ pub enum Implementation {
     EquilibriumBed,
     Absorber,
     NaohScrubber,
+    /// A unit written in aro: its outlets and results are its equations
+    /// ([`UnitOp::equations`]). Not a name a model can write.
+    Equations,
 }
 
 /// What an implementation computes from and into: the ports, parameters and results a `unit`
@@ -943,6 +987,8 @@ impl Implementation {
             Implementation::Absorber => {
                 s(&["gas", "acid"], &["vent", "product"], &["efficiency"], &[])
             }
+            // Its ports are the ones it declares; see `UnitOp::ports`.
+            Implementation::Equations => s(&[], &[], &[], &[]),
             Implementation::NaohScrubber => s(
                 &["gas", "caustic"],
                 &["vent", "liquor"],
@@ -965,6 +1011,7 @@ impl Implementation {
             Implementation::EquilibriumBed => "equilibrium_bed",
             Implementation::Absorber => "absorber",
             Implementation::NaohScrubber => "naoh_scrubber",
+            Implementation::Equations => "equations",
         }
     }
 

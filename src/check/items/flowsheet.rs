@@ -265,6 +265,7 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
     let mut params: Vec<UnitParam> = Vec::new();
     let mut results: Vec<UnitParam> = Vec::new();
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
+    let mut equations: Vec<(&Expr, &Expr)> = Vec::new();
     for s in stmts {
         match &s.kind {
             StmtKind::Assign { target, value } if matches!(&target.kind, ExprKind::Name(id) if id.name == "implementation") =>
@@ -273,6 +274,7 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
                     .string_of(value, "`implementation`")
                     .map(|n| (n, value.span));
             }
+            StmtKind::Assign { target, value } => equations.push((target, value)),
             StmtKind::Declare {
                 kind,
                 kind_span,
@@ -347,23 +349,51 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
                 }
             }
             _ => {
-                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a unit", s.span).label("not allowed in a unit").note("a unit declares `inlet` and `outlet` ports, `param`s, `output` results and its `implementation`"));
+                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a unit", s.span).label("not allowed in a unit").note("a unit declares `inlet` and `outlet` ports, `param`s, `output` results, and its `implementation` or the equations of its outlets and results"));
             }
         }
     }
     let Some((impl_name, impl_span)) = implementation else {
-        if c.stop_if_failed().is_some() {
-            c.error(
-                Error::new(
-                    codes::MISSING_ARG,
-                    format!("unit `{}` does not name its implementation", d.name.name),
-                    d.name.span,
-                )
-                .label("missing `implementation = \"...\"`"),
-            );
+        if equations.is_empty() {
+            if c.stop_if_failed().is_some() {
+                c.error(
+                    Error::new(
+                        codes::MISSING_ARG,
+                        format!("unit `{}` has neither an implementation nor equations", d.name.name),
+                        d.name.span,
+                    )
+                    .label("missing `implementation = \"...\"` or equations")
+                    .help("name a Rust implementation, or give its outlets and results by equations such as `product.T = feed.T + dT`"),
+                );
+            }
+            return None;
         }
-        return None;
+        c.stop_if_failed()?;
+        let eqs = unit_equations(c, &inlets, &outlets, &params, &results, &equations)?;
+        return Some(UnitOp {
+            name: d.name.name.clone(),
+            implementation: Implementation::Equations,
+            inlets,
+            outlets,
+            params,
+            results,
+            equations: Some(eqs),
+            span: d.name.span,
+        });
     };
+    if let Some((t, _)) = equations.first() {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a unit with a Rust implementation has no equations",
+                t.span,
+            )
+            .label("an equation")
+            .secondary(impl_span, "the implementation computes the outlets")
+            .help("remove the implementation to write the unit in equations"),
+        );
+        return None;
+    }
     let Some(implementation) = Implementation::from_name(&impl_name) else {
         let names = Implementation::ALL.map(Implementation::name);
         let hint = crate::base::suggest::closest(&impl_name, names.iter().copied())
@@ -402,7 +432,202 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
         outlets,
         params,
         results,
+        equations: None,
         span: d.name.span,
+    })
+}
+
+/// The equations of a unit written in aro: each sets an outlet attribute (`T`, `P`, a
+/// component's molar flow, or `molar_flow` / `mass_flow`, which scale the outlet) or a declared
+/// result, in the unit of what it sets, from inlet and outlet attributes, parameters and
+/// results set before. Every result must be set.
+fn unit_equations(
+    c: &mut Checker,
+    inlets: &[String],
+    outlets: &[String],
+    params: &[UnitParam],
+    results: &[UnitParam],
+    equations: &[(&Expr, &Expr)],
+) -> Option<ir::UnitEquations> {
+    let components: Vec<(String, f64)> = c
+        .model
+        .components
+        .iter()
+        .map(|k| (k.name.clone(), k.molar_mass))
+        .collect();
+    let span0 = equations.first().map(|e| e.0.span).unwrap_or_default();
+    if inlets.is_empty() {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a unit written in equations needs an inlet",
+                span0,
+            )
+            .label("its outlets start as copies of the first inlet"),
+        );
+        return None;
+    }
+    let mut names = FlowNames {
+        streams: inlets
+            .iter()
+            .chain(outlets)
+            .map(|p| (p.clone(), span0))
+            .collect(),
+        blocks: vec![],
+        components,
+        outputs: vec![],
+        params: params
+            .iter()
+            .map(|p| (p.name.clone(), p.dim, p.absolute))
+            .collect(),
+        given: vec![],
+        quantities: vec![],
+    };
+    let mut steps = Vec::new();
+    let mut set: Vec<String> = Vec::new();
+    for (target, value) in equations {
+        let t = match &target.kind {
+            ExprKind::Field { base, name } => {
+                let ExprKind::Name(port) = &base.kind else {
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "an equation sets an outlet attribute or a result",
+                            target.span,
+                        )
+                        .label("not an outlet attribute"),
+                    );
+                    continue;
+                };
+                let Some(k) = outlets.iter().position(|o| *o == port.name) else {
+                    let what = if inlets.contains(&port.name) {
+                        "an inlet is given to the unit; an equation sets an outlet"
+                    } else {
+                        "not a port of this unit"
+                    };
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            format!("`{}` is not an outlet of this unit", port.name),
+                            port.span,
+                        )
+                        .label(what),
+                    );
+                    continue;
+                };
+                let Some((attribute, dm, absolute)) = names.stream_attr(&name.name) else {
+                    c.error(
+                        Error::new(
+                            codes::UNKNOWN_FIELD,
+                            format!("a stream has no attribute `{}`", name.name),
+                            name.span,
+                        )
+                        .label("unknown stream attribute"),
+                    );
+                    continue;
+                };
+                if !matches!(
+                    attribute,
+                    StreamAttr::T
+                        | StreamAttr::P
+                        | StreamAttr::MolarFlow
+                        | StreamAttr::MassFlow
+                        | StreamAttr::ComponentFlow(_)
+                ) {
+                    c.error(Error::new(codes::STRUCTURE, format!("an equation cannot set `{}.{}`", port.name, name.name), name.span).label("not settable").note("an equation sets `T`, `P`, a component's molar flow, or `molar_flow` or `mass_flow` (which scale every component)"));
+                    continue;
+                }
+                (ir::UnitTarget::Outlet { port: k, attribute }, dm, absolute)
+            }
+            ExprKind::Name(id) => {
+                let Some(r) = results.iter().find(|r| r.name == id.name) else {
+                    c.error(
+                        Error::new(
+                            codes::UNDEFINED,
+                            format!("`{}` is not a result of this unit", id.name),
+                            id.span,
+                        )
+                        .label("not declared")
+                        .help(format!("declare it with `output {}: unit`", id.name)),
+                    );
+                    continue;
+                };
+                if set.contains(&id.name) {
+                    c.error(
+                        Error::new(
+                            codes::DUPLICATE,
+                            format!("result `{}` is set twice", id.name),
+                            id.span,
+                        )
+                        .label("set again"),
+                    );
+                    continue;
+                }
+                (
+                    ir::UnitTarget::Output {
+                        name: id.name.clone(),
+                    },
+                    r.dim,
+                    r.absolute,
+                )
+            }
+            _ => {
+                c.error(
+                    Error::new(
+                        codes::STRUCTURE,
+                        "an equation sets an outlet attribute or a result",
+                        target.span,
+                    )
+                    .label("not an outlet attribute or a result"),
+                );
+                continue;
+            }
+        };
+        let (target, td, tabs) = t;
+        let Some(v) = flow_expr(c, value, &mut names) else {
+            continue;
+        };
+        if v.ty.dim != td || (td.is_temperature() && v.ty.absolute != tabs) {
+            c.error(
+                Error::new(
+                    codes::DIMENSION,
+                    format!(
+                        "this equation sets a quantity in {td} to a value in {}",
+                        v.ty.dim
+                    ),
+                    value.span,
+                )
+                .label(format!("in {}", v.ty.dim)),
+            );
+            continue;
+        }
+        if let ir::UnitTarget::Output { name } = &target {
+            set.push(name.clone());
+            let r = results
+                .iter()
+                .find(|r| r.name == *name)
+                .expect("checked above");
+            names.params.push((name.clone(), r.dim, r.absolute));
+        }
+        steps.push((target, v.e));
+    }
+    for r in results {
+        if !set.contains(&r.name) {
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("result `{}` is declared but no equation sets it", r.name),
+                    span0,
+                )
+                .label("in these equations")
+                .help(format!("add `{} = ...`", r.name)),
+            );
+        }
+    }
+    c.stop_if_failed()?;
+    Some(ir::UnitEquations {
+        quantities: names.quantities,
+        steps,
     })
 }
 
