@@ -142,15 +142,15 @@ fn attribute(st: &StreamState, a: &StreamAttr, th: &Thermo) -> Result<f64, OpErr
 }
 
 /// Evaluates a unit written in aro: every outlet starts as a copy of the first inlet, then the
-/// equations run in order, each setting an outlet attribute or a result. Returns the outlets
-/// (in declared order) and the results.
+/// equations run in order, each setting an outlet attribute or a result. The outlets are in
+/// declared order and the results are `named`.
 pub fn equations(
     eq: &UnitEquations,
     n_out: usize,
     inlets: &[&StreamState],
     p: &Params,
     th: &Thermo,
-) -> Result<(Vec<StreamState>, Vec<(String, f64)>), OpError> {
+) -> Result<Evaluated, OpError> {
     let first = inlets
         .first()
         .ok_or_else(|| OpError::Failed("a unit written in equations needs an inlet".into()))?;
@@ -221,7 +221,11 @@ pub fn equations(
             }
         }
     }
-    Ok((outlets, results))
+    Ok(Evaluated {
+        outlets,
+        results: vec![],
+        named: results,
+    })
 }
 
 fn attribute_of(st: &StreamState, a: &StreamAttr, th: &Thermo) -> Result<f64, OpError> {

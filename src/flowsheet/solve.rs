@@ -379,13 +379,7 @@ impl<'a> Work<'a> {
         self.evaluations += 1;
         let clock = std::time::Instant::now();
         let r = match &unit.equations {
-            Some(eq) => ops::equations(eq, outs.len(), &inlets, &self.params[node], self.th).map(
-                |(outlets, results)| ops::Evaluated {
-                    outlets,
-                    results: vec![],
-                    named: results,
-                },
-            ),
+            Some(eq) => ops::equations(eq, outs.len(), &inlets, &self.params[node], self.th),
             None => ops::model(imp).evaluate(&inlets, &self.params[node], self.th),
         };
         self.unit_seconds += clock.elapsed().as_secs_f64();
