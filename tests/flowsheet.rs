@@ -1014,3 +1014,70 @@ fn units_written_in_aro_give_the_same_flowsheet_as_the_rust_units() {
     let (m_in, m_out) = (c.streams[0].mass_flow(&aro_), c.streams[1].mass_flow(&aro_));
     assert!((m_in - m_out).abs() < 1e-12 * m_in);
 }
+
+const RESIDUAL: &str = "
+use stdlib::components
+use stdlib::units
+// A heater by duty, in residual form: the outlet temperature is the unknown.
+unit DutyHeater {
+  inlet feed
+  outlet product
+  param Q: W
+  var T: K = 500 K
+  product.T = T
+  product.enthalpy_flow == feed.enthalpy_flow + Q
+}
+// An adiabatic reactor with a fixed conversion: the outlet temperature closes the energy
+// balance.
+unit AdiabaticConversion {
+  inlet feed
+  outlet product
+  param X
+  var T_ad: K = 800 K
+  output converted: mol/s
+  converted = X * feed.SO2
+  product.SO2 = feed.SO2 - converted
+  product.O2 = feed.O2 - 0.5 * converted
+  product.SO3 = feed.SO3 + converted
+  product.T = T_ad
+  product.enthalpy_flow == feed.enthalpy_flow
+}
+flowsheet r {
+  stream gas = feed(T: 700 K, P: 1.3 bar, molar_flow: 10 mol/s, mole_frac: {SO2: 0.1, O2: 0.11, N2: 0.79})
+  stream a = feed(T: 300 K, P: 1 bar, molar_flow: 5 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream out, b1, b2
+  block R = AdiabaticConversion(feed: gas, product: out, X: 0.6)
+  block H1 = DutyHeater(feed: a, product: b1, Q: 20 kW)
+  block H2 = Heater(feed: a2, product: b2, duty: 20 kW)
+  stream a2 = feed(T: 300 K, P: 1 bar, molar_flow: 5 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+}
+";
+
+#[test]
+fn residual_equations_in_an_aro_unit_are_solved_by_newton() {
+    let m = load_text(RESIDUAL);
+    let s = run(&m, "r", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    let fs = &m.flowsheets[0];
+    let st = |n: &str| &s.streams[fs.streams.iter().position(|x| x.name == n).unwrap()];
+    // The duty heater in equations lands where the Rust heater by duty does.
+    assert!(
+        (st("b1").t - st("b2").t).abs() < 1e-7,
+        "{} against {}",
+        st("b1").t,
+        st("b2").t
+    );
+    // The adiabatic temperature: the outlet's enthalpy equals the feed's (a second solve).
+    let th = Thermo::new(&m.components);
+    let gas = st("gas");
+    let out = st("out");
+    let h = th.enthalpy_flow(&gas.flows, gas.t).unwrap();
+    let t = th.temperature(&out.flows, h, 800.0).unwrap();
+    assert!((out.t - t).abs() < 1e-6, "{} against {t}", out.t);
+    assert!((s.results[0]["T_ad"] - out.t).abs() < 1e-12);
+    assert!(
+        out.t > gas.t + 100.0,
+        "the reaction heats the gas: {} K",
+        out.t
+    );
+}

@@ -104,116 +104,219 @@ pub fn model(i: Implementation) -> &'static dyn UnitModel {
     }
 }
 
-/// A stream attribute computed from the species' data (molar masses, enthalpies).
-fn attribute(st: &StreamState, a: &StreamAttr, th: &Thermo) -> Result<f64, OpError> {
-    let total = st.total();
-    let mass: f64 = st
-        .flows
-        .iter()
-        .zip(&th.species)
-        .map(|(n, s)| n * s.molar_mass)
-        .sum();
-    Ok(match a {
-        StreamAttr::T => st.t,
-        StreamAttr::P => st.p,
-        StreamAttr::MolarFlow => total,
-        StreamAttr::MassFlow => mass,
-        StreamAttr::ComponentFlow(c) => st.flows[c.index],
-        StreamAttr::MoleFraction(c) => {
-            if total > 0.0 {
-                st.flows[c.index] / total
-            } else {
-                0.0
-            }
-        }
-        StreamAttr::MassFraction(c) => {
-            if mass > 0.0 {
-                st.flows[c.index] * th.species[c.index].molar_mass / mass
-            } else {
-                0.0
-            }
-        }
-        StreamAttr::EnthalpyFlow => th.enthalpy_flow(&st.flows, st.t)?,
-        StreamAttr::VaporFraction => return Err(OpError::Failed(
-            "the vapour fraction needs phase equilibrium, which the backend does not compute yet"
-                .into(),
-        )),
-    })
+/// A stream state with its gradient with respect to a unit's unknowns (empty without any).
+#[derive(Clone)]
+struct DualStream {
+    st: StreamState,
+    flows: Vec<Vec<f64>>,
+    t: Vec<f64>,
+    p: Vec<f64>,
 }
 
-/// Evaluates a unit written in aro: every outlet starts as a copy of the first inlet, then the
-/// equations run in order, each setting an outlet attribute or a result. The outlets are in
-/// declared order and the results are `named`.
-pub fn equations(
+impl DualStream {
+    fn constant(st: &StreamState, nu: usize) -> DualStream {
+        DualStream {
+            flows: vec![vec![0.0; nu]; st.flows.len()],
+            t: vec![0.0; nu],
+            p: vec![0.0; nu],
+            st: st.clone(),
+        }
+    }
+
+    /// An attribute and its gradient.
+    fn attribute(&self, a: &StreamAttr, th: &Thermo) -> Result<(f64, Vec<f64>), OpError> {
+        let nu = self.t.len();
+        let st = &self.st;
+        let sum = |w: &dyn Fn(usize) -> f64| -> (f64, Vec<f64>) {
+            let mut v = 0.0;
+            let mut g = vec![0.0; nu];
+            for i in 0..st.flows.len() {
+                let wi = w(i);
+                v += wi * st.flows[i];
+                for k in 0..nu {
+                    g[k] += wi * self.flows[i][k];
+                }
+            }
+            (v, g)
+        };
+        let ratio = |(a, ga): (f64, Vec<f64>), (b, gb): (f64, Vec<f64>)| {
+            if b > 0.0 {
+                let g = (0..nu).map(|k| (ga[k] * b - a * gb[k]) / (b * b)).collect();
+                (a / b, g)
+            } else {
+                (0.0, vec![0.0; nu])
+            }
+        };
+        let mass = |i: usize| th.species[i].molar_mass;
+        Ok(match a {
+            StreamAttr::T => (st.t, self.t.clone()),
+            StreamAttr::P => (st.p, self.p.clone()),
+            StreamAttr::MolarFlow => sum(&|_| 1.0),
+            StreamAttr::MassFlow => sum(&mass),
+            StreamAttr::ComponentFlow(c) => (st.flows[c.index], self.flows[c.index].clone()),
+            StreamAttr::MoleFraction(c) => ratio(
+                (st.flows[c.index], self.flows[c.index].clone()),
+                sum(&|_| 1.0),
+            ),
+            StreamAttr::MassFraction(c) => {
+                let m = mass(c.index);
+                ratio(
+                    (
+                        m * st.flows[c.index],
+                        self.flows[c.index].iter().map(|g| m * g).collect(),
+                    ),
+                    sum(&mass),
+                )
+            }
+            StreamAttr::EnthalpyFlow => {
+                let mut v = 0.0;
+                let mut g = vec![0.0; nu];
+                for (i, sp) in th.species.iter().enumerate() {
+                    let moving = self.flows[i].iter().any(|x| *x != 0.0);
+                    if st.flows[i] == 0.0 && !moving {
+                        continue;
+                    }
+                    let (h, cp) = (sp.h(st.t)?, sp.cp(st.t)?);
+                    v += st.flows[i] * h;
+                    for k in 0..nu {
+                        g[k] += self.flows[i][k] * h + st.flows[i] * cp * self.t[k];
+                    }
+                }
+                (v, g)
+            }
+            StreamAttr::VaporFraction => {
+                return Err(OpError::Failed(
+                    "the vapour fraction needs phase equilibrium, which the backend does not compute yet"
+                        .into(),
+                ))
+            }
+        })
+    }
+}
+
+/// One pass over a unit's equations at unknowns `u`: outlets, results, and the residuals
+/// with their Jacobian (exact: forward-mode derivatives of every expression, chained through
+/// the outlets' flows, temperatures and enthalpies) and scales.
+struct Pass {
+    outlets: Vec<StreamState>,
+    results: Vec<(String, f64)>,
+    residuals: Vec<f64>,
+    jacobian: Vec<Vec<f64>>,
+    scales: Vec<f64>,
+}
+
+fn pass(
     eq: &UnitEquations,
     n_out: usize,
     inlets: &[&StreamState],
     p: &Params,
     th: &Thermo,
-) -> Result<Evaluated, OpError> {
+    u: &[f64],
+) -> Result<Pass, OpError> {
+    let nu = u.len();
     let first = inlets
         .first()
         .ok_or_else(|| OpError::Failed("a unit written in equations needs an inlet".into()))?;
-    let mut outlets: Vec<StreamState> = vec![(*first).clone(); n_out];
-    let mut values: BTreeMap<String, f64> = p.clone();
+    let ins: Vec<DualStream> = inlets.iter().map(|s| DualStream::constant(s, nu)).collect();
+    let mut outlets: Vec<DualStream> = vec![DualStream::constant(first, nu); n_out];
+    let mut values: BTreeMap<String, (f64, Vec<f64>)> = p
+        .iter()
+        .map(|(k, v)| (k.clone(), (*v, vec![0.0; nu])))
+        .collect();
+    for (k, (name, _)) in eq.unknowns.iter().enumerate() {
+        let mut g = vec![0.0; nu];
+        g[k] = 1.0;
+        values.insert(name.clone(), (u[k], g));
+    }
     let mut results = Vec::new();
-    for (k, (target, e)) in eq.steps.iter().enumerate() {
+    let eval = |e: &crate::ir::Expr,
+                values: &BTreeMap<String, (f64, Vec<f64>)>,
+                outlets: &[DualStream],
+                what: &str|
+     -> Result<(f64, Vec<f64>), OpError> {
         let mut slots = vec![f64::NAN; eq.quantities.len()];
+        let mut grads = vec![vec![0.0; nu]; eq.quantities.len()];
         for v in e.vars() {
-            slots[v] = match &eq.quantities[v] {
+            let (x, g) = match &eq.quantities[v] {
                 Quantity::Stream { stream, attribute } => {
-                    let st = if stream.index < inlets.len() {
-                        inlets[stream.index]
+                    let st = if stream.index < ins.len() {
+                        &ins[stream.index]
                     } else {
-                        &outlets[stream.index - inlets.len()]
+                        &outlets[stream.index - ins.len()]
                     };
-                    attribute_of(st, attribute, th)?
+                    st.attribute(attribute, th)?
                 }
-                Quantity::Param { name } => *values.get(name).ok_or_else(|| {
-                    OpError::Failed(format!("equation {}: `{name}` has no value", k + 1))
-                })?,
-                Quantity::Block { .. } | Quantity::Output { .. } => f64::NAN,
+                Quantity::Param { name } => values
+                    .get(name)
+                    .cloned()
+                    .ok_or_else(|| OpError::Failed(format!("{what}: `{name}` has no value")))?,
+                Quantity::Block { .. } | Quantity::Output { .. } => (f64::NAN, vec![0.0; nu]),
             };
+            slots[v] = x;
+            grads[v] = g;
         }
-        let v = crate::ir::eval::value(e, &slots)
-            .map_err(|err| OpError::Failed(format!("equation {}: {err}", k + 1)))?;
-        if !v.is_finite() {
-            return Err(OpError::Failed(format!("equation {} gives {v}", k + 1)));
+        let (x, de) = crate::ir::eval::value_and_gradient(e, &slots)
+            .map_err(|err| OpError::Failed(format!("{what}: {err}")))?;
+        if !x.is_finite() {
+            return Err(OpError::Failed(format!("{what} gives {x}")));
         }
+        let mut g = vec![0.0; nu];
+        for (s, d) in de.iter().enumerate() {
+            if *d != 0.0 {
+                for k in 0..nu {
+                    g[k] += d * grads[s][k];
+                }
+            }
+        }
+        Ok((x, g))
+    };
+    for (k, (target, e)) in eq.steps.iter().enumerate() {
+        let what = format!("equation {}", k + 1);
+        let (v, g) = eval(e, &values, &outlets, &what)?;
+        let bad = |q: &str| Err(OpError::Failed(format!("{what} sets {q} to {v}")));
         match target {
             UnitTarget::Output { name } => {
-                values.insert(name.clone(), v);
+                values.insert(name.clone(), (v, g));
                 results.push((name.clone(), v));
             }
             UnitTarget::Outlet { port, attribute } => {
-                let st = &mut outlets[*port];
-                let bad = |what: &str| {
-                    Err(OpError::Failed(format!(
-                        "equation {} sets {what} to {v}",
-                        k + 1
-                    )))
-                };
+                let o = &mut outlets[*port];
                 match attribute {
-                    StreamAttr::T if v > 0.0 => st.t = v,
-                    StreamAttr::P if v > 0.0 => st.p = v,
+                    StreamAttr::T if v > 0.0 => (o.st.t, o.t) = (v, g),
+                    StreamAttr::P if v > 0.0 => (o.st.p, o.p) = (v, g),
                     StreamAttr::T => return bad("a temperature"),
                     StreamAttr::P => return bad("a pressure"),
-                    StreamAttr::ComponentFlow(c) if v >= 0.0 => st.flows[c.index] = v,
+                    StreamAttr::ComponentFlow(c) if v >= 0.0 => {
+                        o.st.flows[c.index] = v;
+                        o.flows[c.index] = g;
+                    }
                     StreamAttr::ComponentFlow(_) => return bad("a component flow"),
                     StreamAttr::MolarFlow | StreamAttr::MassFlow => {
-                        let now = attribute_of(st, attribute, th)?;
+                        let (now, gnow) = o.attribute(attribute, th)?;
                         if v < 0.0 {
                             return bad("a flow");
                         }
                         if now == 0.0 && v > 0.0 {
                             return Err(OpError::Failed(format!(
-                                "equation {} scales an empty stream to a flow of {v}",
-                                k + 1
+                                "{what} scales an empty stream to a flow of {v}"
                             )));
                         }
                         let f = if now > 0.0 { v / now } else { 0.0 };
-                        for x in &mut st.flows {
-                            *x *= f;
+                        let gf: Vec<f64> = (0..nu)
+                            .map(|k| {
+                                if now > 0.0 {
+                                    (g[k] - f * gnow[k]) / now
+                                } else {
+                                    0.0
+                                }
+                            })
+                            .collect();
+                        for i in 0..o.st.flows.len() {
+                            let n = o.st.flows[i];
+                            for k in 0..nu {
+                                o.flows[i][k] = o.flows[i][k] * f + n * gf[k];
+                            }
+                            o.st.flows[i] = n * f;
                         }
                     }
                     _ => return bad("an attribute it cannot set"),
@@ -221,15 +324,132 @@ pub fn equations(
             }
         }
     }
-    Ok(Evaluated {
-        outlets,
-        results: vec![],
-        named: results,
+    let mut residuals = Vec::new();
+    let mut jacobian = Vec::new();
+    let mut scales = Vec::new();
+    for (j, r) in eq.residuals.iter().enumerate() {
+        let what = format!("residual equation {}", j + 1);
+        let (v, g) = eval(r, &values, &outlets, &what)?;
+        // The scale of `lhs - rhs`: the larger of its sides.
+        let scale = match r {
+            crate::ir::Expr::Sub { lhs, rhs } => {
+                let (a, _) = eval(lhs, &values, &outlets, &what)?;
+                let (b, _) = eval(rhs, &values, &outlets, &what)?;
+                a.abs().max(b.abs())
+            }
+            _ => v.abs(),
+        };
+        residuals.push(v);
+        jacobian.push(g);
+        scales.push(scale.max(1e-300));
+    }
+    Ok(Pass {
+        outlets: outlets.into_iter().map(|o| o.st).collect(),
+        results,
+        residuals,
+        jacobian,
+        scales,
     })
 }
 
-fn attribute_of(st: &StreamState, a: &StreamAttr, th: &Thermo) -> Result<f64, OpError> {
-    attribute(st, a, th)
+/// Evaluates a unit written in aro: every outlet starts as a copy of the first inlet, then the
+/// equations run in order, each setting an outlet attribute or a result. With unknowns,
+/// Newton's method (exact Jacobian, halving steps until the scaled residual falls) finds them
+/// so that every residual equation holds to 1e-10 of its terms. The outlets are in declared
+/// order and the results are `named`.
+pub fn equations(
+    eq: &UnitEquations,
+    n_out: usize,
+    inlets: &[&StreamState],
+    p: &Params,
+    th: &Thermo,
+) -> Result<Evaluated, OpError> {
+    let mut u: Vec<f64> = eq.unknowns.iter().map(|(_, g)| *g).collect();
+    let norm = |ps: &Pass| -> f64 {
+        ps.residuals
+            .iter()
+            .zip(&ps.scales)
+            .map(|(r, s)| (r / s).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let mut cur = pass(eq, n_out, inlets, p, th, &u)?;
+    for _ in 0..100 {
+        if cur
+            .residuals
+            .iter()
+            .zip(&cur.scales)
+            .all(|(r, s)| r.abs() <= 1e-10 * s)
+        {
+            let mut results = cur.results;
+            results.extend(
+                eq.unknowns
+                    .iter()
+                    .zip(&u)
+                    .map(|((n, _), v)| (n.clone(), *v)),
+            );
+            return Ok(Evaluated {
+                outlets: cur.outlets,
+                results: vec![],
+                named: results,
+            });
+        }
+        let step = solve_dense(
+            cur.jacobian.clone(),
+            cur.residuals.iter().map(|r| -r).collect(),
+        )
+        .ok_or_else(|| {
+            OpError::Failed("the unit's residual equations have a singular Jacobian".into())
+        })?;
+        let base = norm(&cur);
+        let mut t = 1.0;
+        loop {
+            let trial: Vec<f64> = u.iter().zip(&step).map(|(a, d)| a + t * d).collect();
+            match pass(eq, n_out, inlets, p, th, &trial) {
+                Ok(next) if norm(&next) < base => {
+                    (u, cur) = (trial, next);
+                    break;
+                }
+                // A step that leaves the data or does not improve is halved.
+                _ if t > 1e-6 => t *= 0.5,
+                Ok(next) => {
+                    (u, cur) = (trial, next);
+                    break;
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    }
+    Err(OpError::Failed(format!(
+        "the unit's residual equations did not converge in 100 Newton steps (scaled residual {:.3e})",
+        norm(&cur)
+    )))
+}
+
+/// Solves `a x = b` by Gaussian elimination with partial pivoting.
+fn solve_dense(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
+    let n = b.len();
+    for k in 0..n {
+        let p = (k..n).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
+        if a[p][k].abs() < 1e-300 {
+            return None;
+        }
+        a.swap(k, p);
+        b.swap(k, p);
+        for i in k + 1..n {
+            let f = a[i][k] / a[k][k];
+            for j in k..n {
+                a[i][j] -= f * a[k][j];
+            }
+            b[i] -= f * b[k];
+        }
+    }
+    let mut x = vec![0.0; n];
+    for k in (0..n).rev() {
+        let s: f64 = (k + 1..n).map(|j| a[k][j] * x[j]).sum();
+        x[k] = (b[k] - s) / a[k][k];
+    }
+    Some(x)
 }
 
 struct Unavailable(&'static str);
@@ -882,4 +1102,84 @@ fn integrate(
     Err(OpError::Failed(
         "the bed's rate integration did not finish in 1,000,000 steps".into(),
     ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ir::{Component, Id, ThermoForm, ThermoRange};
+
+    fn gas(name: &str, m: f64, hf: f64, c: [f64; 8]) -> Component {
+        Component {
+            name: name.into(),
+            formula: name.into(),
+            molar_mass: m,
+            formation_enthalpy: Some(hf),
+            ideal_gas: vec![ThermoRange {
+                form: ThermoForm::Shomate,
+                t_min: 100.0,
+                t_max: 2000.0,
+                coeffs: c.to_vec(),
+            }],
+            liquid: vec![],
+            span: Default::default(),
+        }
+    }
+
+    /// The gradients of stream attributes with respect to the unknowns, against central
+    /// differences of the same attributes.
+    #[test]
+    fn dual_attributes_match_central_differences() {
+        let th = Thermo::new(&[
+            gas(
+                "A",
+                0.028,
+                0.0,
+                [28.98, 1.85, -9.65, 16.6, 0.0001, -8.67, 226.4, 0.0],
+            ),
+            gas(
+                "B",
+                0.044,
+                -3.9e5,
+                [24.99, 55.2, -33.7, 7.95, -0.137, -403.6, 228.2, -393.5],
+            ),
+        ]);
+        // Two unknowns u: flows (1 + u0, 2 u1), temperature 500 + 40 u0 - 10 u1.
+        let at = |u: [f64; 2]| DualStream {
+            st: StreamState {
+                flows: vec![1.0 + u[0], 2.0 * u[1]],
+                t: 500.0 + 40.0 * u[0] - 10.0 * u[1],
+                p: 1e5,
+            },
+            flows: vec![vec![1.0, 0.0], vec![0.0, 2.0]],
+            t: vec![40.0, -10.0],
+            p: vec![0.0, 0.0],
+        };
+        let u = [0.3, 0.7];
+        let attrs = [
+            StreamAttr::EnthalpyFlow,
+            StreamAttr::MassFlow,
+            StreamAttr::MolarFlow,
+            StreamAttr::MoleFraction(Id::new(1, "B")),
+            StreamAttr::MassFraction(Id::new(0, "A")),
+        ];
+        for a in &attrs {
+            let (_, g) = at(u).attribute(a, &th).unwrap();
+            for k in 0..2 {
+                let h = 1e-6;
+                let mut up = u;
+                let mut dn = u;
+                up[k] += h;
+                dn[k] -= h;
+                let fd = (at(up).attribute(a, &th).unwrap().0
+                    - at(dn).attribute(a, &th).unwrap().0)
+                    / (2.0 * h);
+                assert!(
+                    (g[k] - fd).abs() <= 1e-6 * fd.abs().max(1.0),
+                    "{a:?} d/du{k}: {} against {fd}",
+                    g[k]
+                );
+            }
+        }
+    }
 }

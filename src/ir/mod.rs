@@ -831,6 +831,11 @@ pub enum UnitTarget {
 pub struct UnitEquations {
     pub quantities: Vec<Quantity>,
     pub steps: Vec<(UnitTarget, Expr)>,
+    /// Unknowns (`var T_ad: K = 900 K`: name and initial guess, SI), read as
+    /// `Quantity::Param`, found by Newton's method so that every residual is zero.
+    pub unknowns: Vec<(String, f64)>,
+    /// Residual equations `lhs == rhs`, as `lhs - rhs`, with the scale of their terms.
+    pub residuals: Vec<Expr>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]

@@ -266,6 +266,8 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
     let mut results: Vec<UnitParam> = Vec::new();
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
     let mut equations: Vec<(&Expr, &Expr)> = Vec::new();
+    let mut residuals: Vec<&Expr> = Vec::new();
+    let mut unknowns: Vec<&Declarator> = Vec::new();
     for s in stmts {
         match &s.kind {
             StmtKind::Assign { target, value } if matches!(&target.kind, ExprKind::Name(id) if id.name == "implementation") =>
@@ -275,6 +277,11 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
                     .map(|n| (n, value.span));
             }
             StmtKind::Assign { target, value } => equations.push((target, value)),
+            StmtKind::Constraint {
+                label: None,
+                binders,
+                expr,
+            } if binders.is_empty() => residuals.push(expr),
             StmtKind::Declare {
                 kind,
                 kind_span,
@@ -295,6 +302,7 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
                     }
                     seen.insert(it.name.name.clone(), it.name.span);
                     match kind {
+                        DeclareKind::Var => unknowns.push(it),
                         DeclareKind::Inlet => inlets.push(it.name.name.clone()),
                         DeclareKind::Outlet => outlets.push(it.name.name.clone()),
                         DeclareKind::Param | DeclareKind::Output => {
@@ -354,7 +362,7 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
         }
     }
     let Some((impl_name, impl_span)) = implementation else {
-        if equations.is_empty() {
+        if equations.is_empty() && residuals.is_empty() {
             if c.stop_if_failed().is_some() {
                 c.error(
                     Error::new(
@@ -369,7 +377,18 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
             return None;
         }
         c.stop_if_failed()?;
-        let eqs = unit_equations(c, &inlets, &outlets, &params, &results, &equations)?;
+        let eqs = unit_equations(
+            c,
+            &UnitDecl {
+                inlets: &inlets,
+                outlets: &outlets,
+                params: &params,
+                results: &results,
+            },
+            &equations,
+            &unknowns,
+            &residuals,
+        )?;
         return Some(UnitOp {
             name: d.name.name.clone(),
             implementation: Implementation::Equations,
@@ -381,7 +400,23 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
             span: d.name.span,
         });
     };
-    if let Some((t, _)) = equations.first() {
+    if let Some(u) = unknowns.first() {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a unit with a Rust implementation has no unknowns",
+                u.name.span,
+            )
+            .label("an unknown")
+            .secondary(impl_span, "the implementation computes the outlets"),
+        );
+        return None;
+    }
+    if let Some(t) = equations
+        .first()
+        .map(|e| e.0)
+        .or(residuals.first().copied())
+    {
         c.error(
             Error::new(
                 codes::STRUCTURE,
@@ -441,21 +476,33 @@ pub(super) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
 /// component's molar flow, or `molar_flow` / `mass_flow`, which scale the outlet) or a declared
 /// result, in the unit of what it sets, from inlet and outlet attributes, parameters and
 /// results set before. Every result must be set.
+/// The declared parts of a unit written in aro.
+struct UnitDecl<'a> {
+    inlets: &'a [String],
+    outlets: &'a [String],
+    params: &'a [UnitParam],
+    results: &'a [UnitParam],
+}
+
 fn unit_equations(
     c: &mut Checker,
-    inlets: &[String],
-    outlets: &[String],
-    params: &[UnitParam],
-    results: &[UnitParam],
+    decl: &UnitDecl,
     equations: &[(&Expr, &Expr)],
+    unknowns: &[&Declarator],
+    residuals: &[&Expr],
 ) -> Option<ir::UnitEquations> {
+    let (inlets, outlets, params, results) = (decl.inlets, decl.outlets, decl.params, decl.results);
     let components: Vec<(String, f64)> = c
         .model
         .components
         .iter()
         .map(|k| (k.name.clone(), k.molar_mass))
         .collect();
-    let span0 = equations.first().map(|e| e.0.span).unwrap_or_default();
+    let span0 = equations
+        .first()
+        .map(|e| e.0.span)
+        .or(residuals.first().map(|e| e.span))
+        .unwrap_or_default();
     if inlets.is_empty() {
         c.error(
             Error::new(
@@ -483,6 +530,60 @@ fn unit_equations(
         given: vec![],
         quantities: vec![],
     };
+    // Unknowns: a name, a unit and an initial guess each.
+    let mut guesses = Vec::new();
+    for u in unknowns {
+        let (dm, absolute) = match &u.unit {
+            Some(un) => match c.resolve_unit(un) {
+                Some(si) => (si.dim, si.absolute),
+                None => continue,
+            },
+            None => (Dim::NONE, false),
+        };
+        let Some(v) = &u.value else {
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("unknown `{}` has no initial guess", u.name.name),
+                    u.name.span,
+                )
+                .label("missing `= guess`")
+                .help(format!("write `var {}: unit = guess`", u.name.name)),
+            );
+            continue;
+        };
+        let Some(n) = c.num(v) else { continue };
+        if !n.m.is_scalar()
+            || !c.check_dim(
+                &format!("the guess of `{}`", u.name.name),
+                &dm,
+                absolute,
+                &n,
+                v.span,
+            )
+        {
+            continue;
+        }
+        names.params.push((u.name.name.clone(), dm, absolute));
+        guesses.push((u.name.name.clone(), n.m.data[0]));
+    }
+    if guesses.len() != residuals.len() {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                format!(
+                    "{} residual equation{} for {} unknown{}",
+                    residuals.len(),
+                    if residuals.len() == 1 { "" } else { "s" },
+                    guesses.len(),
+                    if guesses.len() == 1 { "" } else { "s" }
+                ),
+                residuals.first().map_or(span0, |r| r.span),
+            )
+            .label("here")
+            .note("a unit solves as many residual equations `lhs == rhs` as it declares unknowns `var x: unit = guess`"),
+        );
+    }
     let mut steps = Vec::new();
     let mut set: Vec<String> = Vec::new();
     for (target, value) in equations {
@@ -611,6 +712,55 @@ fn unit_equations(
         }
         steps.push((target, v.e));
     }
+    let mut res_exprs = Vec::new();
+    for r in residuals {
+        let ExprKind::Compare(parts, ops) = &r.kind else {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    "a residual equation is `lhs == rhs`",
+                    r.span,
+                )
+                .label("not an equation"),
+            );
+            continue;
+        };
+        if ops.len() != 1 || ops[0].0 != CmpOp::Eq {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    "a residual equation is one `lhs == rhs`",
+                    r.span,
+                )
+                .label("not an equation"),
+            );
+            continue;
+        }
+        let (Some(l), Some(rr)) = (
+            flow_expr(c, &parts[0], &mut names),
+            flow_expr(c, &parts[1], &mut names),
+        ) else {
+            continue;
+        };
+        if l.ty.dim != rr.ty.dim {
+            c.error(
+                Error::new(
+                    codes::DIMENSION,
+                    format!(
+                        "this equation sets a quantity in {} equal to one in {}",
+                        l.ty.dim, rr.ty.dim
+                    ),
+                    r.span,
+                )
+                .label("the two sides differ in unit"),
+            );
+            continue;
+        }
+        res_exprs.push(ir::Expr::Sub {
+            lhs: Box::new(l.e),
+            rhs: Box::new(rr.e),
+        });
+    }
     for r in results {
         if !set.contains(&r.name) {
             c.error(
@@ -628,6 +778,8 @@ fn unit_equations(
     Some(ir::UnitEquations {
         quantities: names.quantities,
         steps,
+        unknowns: guesses,
+        residuals: res_exprs,
     })
 }
 
