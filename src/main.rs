@@ -807,6 +807,14 @@ fn flowsheets(
     out: &Path,
     o: &Output,
 ) -> Result<(Vec<serde_json::Value>, Vec<aro::error::Error>), ExitCode> {
+    if !o.json {
+        for fs in c.model.flowsheets.iter().filter(|f| f.is_template()) {
+            println!(
+                "\nflowsheet {} has an inlet without feed conditions: it runs inside the flowsheets that use it as a block",
+                fs.name
+            );
+        }
+    }
     let runs = driver::flowsheet::run_flowsheets(&c.model);
     let mut results = Vec::new();
     let mut errors = Vec::new();

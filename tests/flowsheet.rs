@@ -1081,3 +1081,83 @@ fn residual_equations_in_an_aro_unit_are_solved_by_newton() {
         out.t
     );
 }
+
+const HIERARCHY: &str = "
+use stdlib::components
+use stdlib::units
+// A recycle section with an inlet and an outlet; run alone, its inlet has feed conditions.
+flowsheet section {
+  inlet feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  outlet product
+  param ratio = 0.5
+  param T_hot: K = 400 K
+  stream mixed, hot, rec
+  block M = Mixer(feeds: [feed, rec], product: mixed)
+  block H = Heater(feed: mixed, product: hot, T_out: T_hot)
+  block S = Splitter(feed: hot, a: rec, b: product, fraction_a: ratio)
+  loop_flow = mixed.molar_flow
+}
+// Two sections in series.
+flowsheet works {
+  stream air = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream middle, out
+  block F1 = section(feed: air, product: middle, ratio: 0.8)
+  block F2 = section(feed: middle, product: out, T_hot: 450 K)
+}
+// The same plant written flat.
+flowsheet flat {
+  stream air = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream m1, h1, r1, middle, m2, h2, r2, out
+  block M1 = Mixer(feeds: [air, r1], product: m1)
+  block H1 = Heater(feed: m1, product: h1, T_out: 400 K)
+  block S1 = Splitter(feed: h1, a: r1, b: middle, fraction_a: 0.8)
+  block M2 = Mixer(feeds: [middle, r2], product: m2)
+  block H2 = Heater(feed: m2, product: h2, T_out: 450 K)
+  block S2 = Splitter(feed: h2, a: r2, b: out, fraction_a: 0.5)
+}
+";
+
+#[test]
+fn a_flowsheet_used_as_a_block_gives_the_flat_flowsheet_with_qualified_names() {
+    let m = load_text(HIERARCHY);
+    let plant = m.flowsheets.iter().find(|f| f.name == "works").unwrap();
+    let names: Vec<&str> = plant.streams.iter().map(|s| s.name.as_str()).collect();
+    assert!(
+        names.contains(&"F1.mixed") && names.contains(&"F2.rec"),
+        "{names:?}"
+    );
+    assert!(plant.blocks.iter().any(|b| b.name == "F2.H"));
+    assert!(!plant.is_template() && !m.flowsheets[0].is_template());
+    let a = run(&m, "works", &Options::default());
+    let b = run(&m, "flat", &Options::default());
+    assert!(a.converged && b.converged, "{:?} {:?}", a.error, b.error);
+    assert_eq!(a.loops.len(), 2);
+    let st = |s: &Solution, fs: &str, n: &str| {
+        let f = m.flowsheets.iter().find(|f| f.name == fs).unwrap();
+        s.streams[f.streams.iter().position(|x| x.name == n).unwrap()].clone()
+    };
+    for (p, f) in [
+        ("middle", "middle"),
+        ("out", "out"),
+        ("F1.mixed", "m1"),
+        ("F2.mixed", "m2"),
+        ("F2.hot", "h2"),
+    ] {
+        let (x, y) = (st(&a, "works", p), st(&b, "flat", f));
+        assert!(
+            (x.total() - y.total()).abs() < 1e-7 * y.total(),
+            "{p}: {} against {}",
+            x.total(),
+            y.total()
+        );
+        assert!((x.t - y.t).abs() < 1e-6, "{p}: {} K against {} K", x.t, y.t);
+    }
+    // The outputs of a section come with its name: F1 carries 100 / (1 - 0.8) mol/s.
+    assert!((output(&a, "F1.loop_flow") - 500.0).abs() < 1e-6);
+    assert!((output(&a, "F2.loop_flow") - 200.0).abs() < 1e-6);
+    // Run alone, the section uses its inlet's feed conditions.
+    let alone = run(&m, "section", &Options::default());
+    assert!(alone.converged);
+    assert!((output(&alone, "loop_flow") - 200.0).abs() < 1e-6);
+    assert_balances(&m, "works", &a);
+}

@@ -46,6 +46,7 @@ pub fn run_flowsheets(m: &Model) -> Vec<FlowsheetRun> {
     let th = Thermo::new(&m.components);
     m.flowsheets
         .iter()
+        .filter(|fs| !fs.is_template())
         .map(
             |fs| match flowsheet::solve(m, fs, &th, &Options::for_flowsheet(fs), None) {
                 Ok(sol) => {

@@ -542,7 +542,66 @@ impl std::fmt::Display for Expr {
     }
 }
 
+impl Flowsheet {
+    /// A flowsheet with an inlet that has no feed conditions runs only inside another.
+    pub fn is_template(&self) -> bool {
+        self.inlets
+            .iter()
+            .any(|s| self.streams[s.index].feed.is_none())
+    }
+}
+
 impl Expr {
+    /// The expression with every variable index `v` replaced by `f(v)`.
+    pub fn map_vars(&self, f: &dyn Fn(usize) -> usize) -> Expr {
+        let b = |e: &Expr| Box::new(e.map_vars(f));
+        match self {
+            Expr::Var { var } => Expr::Var { var: f(*var) },
+            Expr::Elem { var, index } => Expr::Elem {
+                var: f(*var),
+                index: index.clone(),
+            },
+            Expr::Const { .. } | Expr::ConstElem { .. } | Expr::Binder { .. } => self.clone(),
+            Expr::Neg { arg } => Expr::Neg { arg: b(arg) },
+            Expr::Pow { base, exp } => Expr::Pow {
+                base: b(base),
+                exp: *exp,
+            },
+            Expr::Sum { binder, body } => Expr::Sum {
+                binder: binder.clone(),
+                body: b(body),
+            },
+            Expr::Add { lhs, rhs } => Expr::Add {
+                lhs: b(lhs),
+                rhs: b(rhs),
+            },
+            Expr::Sub { lhs, rhs } => Expr::Sub {
+                lhs: b(lhs),
+                rhs: b(rhs),
+            },
+            Expr::Mul { lhs, rhs } => Expr::Mul {
+                lhs: b(lhs),
+                rhs: b(rhs),
+            },
+            Expr::Div { lhs, rhs } => Expr::Div {
+                lhs: b(lhs),
+                rhs: b(rhs),
+            },
+            Expr::ElemMul { lhs, rhs } => Expr::ElemMul {
+                lhs: b(lhs),
+                rhs: b(rhs),
+            },
+            Expr::ElemDiv { lhs, rhs } => Expr::ElemDiv {
+                lhs: b(lhs),
+                rhs: b(rhs),
+            },
+            Expr::Call { func, args } => Expr::Call {
+                func: *func,
+                args: args.iter().map(|a| a.map_vars(f)).collect(),
+            },
+        }
+    }
+
     /// The variables (`Var` and `Elem`) the expression reads, each once, in increasing order.
     pub fn vars(&self) -> Vec<usize> {
         fn walk(e: &Expr, out: &mut Vec<usize>) {
@@ -1186,6 +1245,10 @@ pub struct Flowsheet {
     pub outputs: Vec<(String, Expr)>,
     /// Parameters declared in the flowsheet (`param x: unit = value`).
     pub params: Vec<Constant>,
+    /// Streams a parent flowsheet connects when it uses this one as a block (`inlet air`,
+    /// `outlet gas`). An inlet may carry feed conditions for running the flowsheet alone.
+    pub inlets: Vec<Id<Stream>>,
+    pub outlets: Vec<Id<Stream>>,
     pub solver: SolverSettings,
     #[serde(skip)]
     pub span: Span,

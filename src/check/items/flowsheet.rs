@@ -1277,6 +1277,9 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
     let mut params: Vec<ir::Constant> = Vec::new();
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
     let mut stream_decls = Vec::new();
+    // Interface streams (`inlet air`, `outlet gas`) by name.
+    let mut inlet_names: Vec<String> = Vec::new();
+    let mut outlet_names: Vec<String> = Vec::new();
     let mut block_decls = Vec::new();
     for s in stmts {
         if let StmtKind::Declare {
@@ -1300,9 +1303,19 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 }
                 seen.insert(it.name.name.clone(), it.name.span);
                 match kind {
-                    DeclareKind::Stream => {
+                    DeclareKind::Stream | DeclareKind::Inlet | DeclareKind::Outlet => {
                         names.streams.push((it.name.name.clone(), it.name.span));
                         stream_decls.push(it);
+                        match kind {
+                            DeclareKind::Inlet => inlet_names.push(it.name.name.clone()),
+                            DeclareKind::Outlet => {
+                                if let Some(v) = &it.value {
+                                    c.error(Error::new(codes::STRUCTURE, "an outlet of a flowsheet is made by its blocks; it has no feed conditions", v.span).label("not allowed here"));
+                                }
+                                outlet_names.push(it.name.name.clone())
+                            }
+                            _ => {}
+                        }
                     }
                     DeclareKind::Block => block_decls.push(it),
                     DeclareKind::Param => {
@@ -1339,12 +1352,20 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
     // most one inlet.
     let mut ports = Ports::default();
     let mut blocks = Vec::new();
+    let mut subs = Vec::new();
+    let mut implicit = Vec::new();
     for it in &block_decls {
-        if let Some(b) = block(c, it, &mut names, &feeds, &mut ports) {
-            blocks.push(b);
+        match block(c, it, &mut names, &feeds, &mut ports, &mut implicit) {
+            Some(Bound::Block(b)) => blocks.push(b),
+            Some(Bound::Sub(s)) => subs.push(s),
+            None => {}
         }
     }
     for (s, sp) in &names.streams {
+        // An inlet without feed conditions is supplied by the flowsheet that uses this one.
+        if inlet_names.contains(s) && !feeds.contains(s) {
+            continue;
+        }
         if !ports.producer.contains_key(s) && !ports.consumer.contains_key(s) && !feeds.contains(s)
         {
             c.error(
@@ -1368,7 +1389,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
         }
     }
     let mut specs = Vec::new();
-    let mut calculators = Vec::new();
+    let mut calculators = implicit;
     let mut outputs = Vec::new();
     let mut solver = ir::SolverSettings::default();
     for s in stmts {
@@ -1431,7 +1452,35 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
         }
     }
     c.stop_if_failed()?;
-    Some(Flowsheet {
+    let index_of = |n: &String| {
+        let i = streams
+            .iter()
+            .position(|s: &Stream| &s.name == n)
+            .expect("declared stream");
+        ir::Id::new(i, n.clone())
+    };
+    let inlets = inlet_names.iter().map(index_of).collect();
+    let outlets = outlet_names.iter().map(index_of).collect();
+    for o in &outlet_names {
+        if !ports.producer.contains_key(o) {
+            let sp = names
+                .streams
+                .iter()
+                .find(|s| &s.0 == o)
+                .map(|s| s.1)
+                .unwrap_or(d.name.span);
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!("outlet `{o}` is not made by any block"),
+                    sp,
+                )
+                .label("nothing makes this outlet"),
+            );
+        }
+    }
+    c.stop_if_failed()?;
+    let mut fs = Flowsheet {
         name: d.name.name.clone(),
         quantities: names.quantities,
         streams,
@@ -1440,9 +1489,219 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
         calculators,
         outputs,
         params,
+        inlets,
+        outlets,
         solver,
         span: d.name.span,
-    })
+    };
+    for sub in subs {
+        flatten(c, &mut fs, sub);
+    }
+    c.stop_if_failed()?;
+    Some(fs)
+}
+
+/// Whether an expression names a parameter, a stream or a block (so that its value can change
+/// while the flowsheet is solved or studied), rather than only constants.
+fn mentions_flowsheet_names(c: &Checker, e: &Expr, names: &FlowNames) -> bool {
+    match &e.kind {
+        ExprKind::Name(id) => {
+            c.is_param(&id.name)
+                || names.params.iter().any(|p| p.0 == id.name)
+                || names.streams.iter().any(|s| s.0 == id.name)
+        }
+        ExprKind::Field { .. } => true,
+        ExprKind::Number { .. } | ExprKind::Str(_) => false,
+        ExprKind::Unary(_, a) | ExprKind::Transpose(a) => mentions_flowsheet_names(c, a, names),
+        ExprKind::Binary(_, a, b) => {
+            mentions_flowsheet_names(c, a, names) || mentions_flowsheet_names(c, b, names)
+        }
+        ExprKind::Call { args, .. } => args.iter().any(|a| match &a.value {
+            crate::syntax::ast::ArgValue::Expr(x) => mentions_flowsheet_names(c, x, names),
+            crate::syntax::ast::ArgValue::Binder(_) => true,
+        }),
+        ExprKind::Matrix(rows) => rows
+            .iter()
+            .flatten()
+            .any(|x| mentions_flowsheet_names(c, x, names)),
+        _ => true,
+    }
+}
+
+/// A block of a flowsheet that is another flowsheet: its interface bound to this one's
+/// streams and its parameters set.
+struct SubFlowsheet {
+    name: String,
+    child: ir::Id<Flowsheet>,
+    connections: BTreeMap<String, Vec<ir::Id<Stream>>>,
+    params: BTreeMap<String, ir::Matrix>,
+    span: Span,
+}
+
+/// What a block declaration binds: a unit operation, or a flowsheet used as a block.
+enum Bound {
+    Block(Block),
+    Sub(SubFlowsheet),
+}
+
+/// Copies a flowsheet used as block `sub.name` into `fs`: its interface streams become the
+/// streams they are bound to, its other streams, blocks, parameters and outputs are added
+/// under qualified names (`F.s1`, `F.B1`), and its specs, calculators and preferred tears come
+/// along with their quantities mapped.
+fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
+    let child = c.model.get(&sub.child).clone();
+    let q = |n: &str| format!("{}.{n}", sub.name);
+    // Streams.
+    let mut stream_map = Vec::new();
+    for (k, st) in child.streams.iter().enumerate() {
+        let port = child
+            .inlets
+            .iter()
+            .chain(&child.outlets)
+            .find(|p| p.index == k);
+        match port
+            .and_then(|p| sub.connections.get(&p.name))
+            .and_then(|v| v.first())
+        {
+            Some(bound) => stream_map.push(bound.clone()),
+            None => {
+                fs.streams.push(Stream {
+                    name: q(&st.name),
+                    feed: st.feed.clone(),
+                    span: st.span,
+                });
+                stream_map.push(ir::Id::new(fs.streams.len() - 1, q(&st.name)));
+            }
+        }
+    }
+    // Blocks.
+    let first_block = fs.blocks.len();
+    for b in &child.blocks {
+        fs.blocks.push(Block {
+            name: q(&b.name),
+            unit: b.unit.clone(),
+            connections: b
+                .connections
+                .iter()
+                .map(|(p, v)| {
+                    (
+                        p.clone(),
+                        v.iter().map(|s| stream_map[s.index].clone()).collect(),
+                    )
+                })
+                .collect(),
+            params: b.params.clone(),
+            span: b.span,
+        });
+    }
+    // Parameters, with the values the block gives.
+    for p in &child.params {
+        let mut p = p.clone();
+        if let Some(v) = sub.params.get(&p.name) {
+            p.value = v.clone();
+        }
+        p.name = q(&p.name);
+        fs.params.push(p);
+    }
+    let local: Vec<&str> = child.params.iter().map(|p| p.name.as_str()).collect();
+    let outputs: Vec<&str> = child.outputs.iter().map(|o| o.0.as_str()).collect();
+    let map_q = |x: &Quantity| -> Quantity {
+        match x {
+            Quantity::Stream { stream, attribute } => Quantity::Stream {
+                stream: stream_map[stream.index].clone(),
+                attribute: attribute.clone(),
+            },
+            Quantity::Block { block, field } => Quantity::Block {
+                block: ir::Id::new(first_block + block.index, q(&block.name)),
+                field: field.clone(),
+            },
+            Quantity::Output { name } if outputs.contains(&name.as_str()) => {
+                Quantity::Output { name: q(name) }
+            }
+            Quantity::Param { name } if local.contains(&name.as_str()) => {
+                Quantity::Param { name: q(name) }
+            }
+            other => other.clone(),
+        }
+    };
+    // Quantities: each of the child's, mapped, as a slot of the parent.
+    let mut slot_map = Vec::new();
+    for x in &child.quantities {
+        let m = map_q(x);
+        let i = match fs.quantities.iter().position(|y| *y == m) {
+            Some(i) => i,
+            None => {
+                fs.quantities.push(m);
+                fs.quantities.len() - 1
+            }
+        };
+        slot_map.push(i);
+    }
+    let re = |e: &ir::Expr| e.map_vars(&|v| slot_map[v]);
+    let is_bound_port = |x: &Quantity| match x {
+        Quantity::Stream { stream, .. } => child
+            .inlets
+            .iter()
+            .any(|p| p.index == stream.index && sub.connections.contains_key(&p.name)),
+        _ => false,
+    };
+    for s in &child.specs {
+        if is_bound_port(&s.vary) {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!(
+                        "a spec of `{}` varies one of its inlets, which `{}` supplies",
+                        child.name, fs.name
+                    ),
+                    s.span,
+                )
+                .label("varies an inlet")
+                .secondary(sub.span, "the flowsheet is used as a block here")
+                .help("vary the feed or block in the flowsheet that makes this stream"),
+            );
+            continue;
+        }
+        fs.specs.push(ir::DesignSpec {
+            target: re(&s.target),
+            value: re(&s.value),
+            vary: map_q(&s.vary),
+            lo: s.lo,
+            hi: s.hi,
+            span: s.span,
+        });
+    }
+    for k in &child.calculators {
+        if is_bound_port(&k.target) {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!(
+                        "a calculator of `{}` sets one of its inlets, which `{}` supplies",
+                        child.name, fs.name
+                    ),
+                    k.span,
+                )
+                .label("sets an inlet")
+                .secondary(sub.span, "the flowsheet is used as a block here"),
+            );
+            continue;
+        }
+        fs.calculators.push(ir::Calculator {
+            target: map_q(&k.target),
+            value: re(&k.value),
+            span: k.span,
+        });
+    }
+    for (n, e) in &child.outputs {
+        fs.outputs.push((q(n), re(e)));
+    }
+    for t in &child.solver.tears {
+        let m = stream_map[t.index].clone();
+        if !fs.solver.tears.contains(&m) {
+            fs.solver.tears.push(m);
+        }
+    }
 }
 
 /// `param NAME: unit = value` in a flowsheet: a number in the declared unit, kept symbolic.
@@ -2013,7 +2272,9 @@ fn block(
     names: &mut FlowNames,
     feeds: &[String],
     ports: &mut Ports,
-) -> Option<Block> {
+    implicit: &mut Vec<Calculator>,
+) -> Option<Bound> {
+    let mut symbolic: Vec<String> = Vec::new();
     let Some(Expr {
         kind: ExprKind::Call { callee, args },
         span,
@@ -2032,10 +2293,41 @@ fn block(
         );
         return None;
     };
-    let unit_name = c.expect_ref(callee, DeclKind::Unit)?;
-    // A unit that failed its own check is already reported.
-    let unit_id = c.model.find::<UnitOp>(&unit_name)?;
-    let unit = c.model.get(&unit_id).clone();
+    let is_flowsheet = matches!(&callee.kind, ExprKind::Name(n) if c.global_kind(&n.name).as_deref() == Some("a flowsheet"));
+    let (unit, unit_id, child) = if is_flowsheet {
+        let name = c.expect_ref(callee, DeclKind::Flowsheet)?;
+        // A flowsheet that failed its own check is already reported.
+        let child_id = c.model.find::<Flowsheet>(&name)?;
+        let child = c.model.get(&child_id);
+        // Its interface as a unit: inlets and outlets, and its own parameters with their values
+        // as defaults.
+        let unit = UnitOp {
+            name: child.name.clone(),
+            implementation: Implementation::Equations,
+            inlets: child.inlets.iter().map(|s| s.name.clone()).collect(),
+            outlets: child.outlets.iter().map(|s| s.name.clone()).collect(),
+            params: child
+                .params
+                .iter()
+                .map(|p| UnitParam {
+                    name: p.name.clone(),
+                    unit: p.unit.clone(),
+                    dim: p.dim,
+                    absolute: p.absolute,
+                    default: Some(p.value.clone()),
+                })
+                .collect(),
+            results: vec![],
+            equations: None,
+            span: child.span,
+        };
+        (unit, None, Some(child_id))
+    } else {
+        let unit_name = c.expect_ref(callee, DeclKind::Unit)?;
+        // A unit that failed its own check is already reported.
+        let unit_id = c.model.find::<UnitOp>(&unit_name)?;
+        (c.model.get(&unit_id).clone(), Some(unit_id), None)
+    };
     let ExprKind::Name(f) = &callee.kind else {
         return None;
     };
@@ -2202,7 +2494,7 @@ fn block(
     }
     for p in &unit.params {
         match b.get(&p.name) {
-            Some(v) => {
+            Some(v) if !mentions_flowsheet_names(c, v, names) => {
                 let Some(n) = c.num(v) else {
                     continue;
                 };
@@ -2216,6 +2508,50 @@ fn block(
                     params.insert(p.name.clone(), n.m);
                 }
             }
+            Some(v) => {
+                let Some(sym) = flow_expr(c, v, names) else {
+                    continue;
+                };
+                let as_num = crate::check::value::Num {
+                    m: ir::Matrix::scalar(0.0),
+                    dim: sym.ty.dim,
+                    absolute: sym.ty.absolute,
+                };
+                if !c.check_dim(
+                    &format!("`{}` of `{}`", p.name, unit.name),
+                    &p.dim,
+                    p.absolute,
+                    &as_num,
+                    v.span,
+                ) {
+                    continue;
+                }
+                match sym.e {
+                    ir::Expr::Const { value } => {
+                        params.insert(p.name.clone(), value);
+                    }
+                    // A value that depends on parameters (or streams) is set before the block
+                    // runs, on every pass, by a calculator.
+                    e => {
+                        let target = if child.is_some() {
+                            Quantity::Param {
+                                name: format!("{}.{}", it.name.name, p.name),
+                            }
+                        } else {
+                            Quantity::Block {
+                                block: ir::Id::new(names.blocks.len(), it.name.name.clone()),
+                                field: p.name.clone(),
+                            }
+                        };
+                        implicit.push(Calculator {
+                            target,
+                            value: e,
+                            span: v.span,
+                        });
+                        symbolic.push(p.name.clone());
+                    }
+                }
+            }
             None => {
                 if let (Some(dv), None) = (&p.default, modes.group(&p.name)) {
                     params.insert(p.name.clone(), dv.clone());
@@ -2223,15 +2559,26 @@ fn block(
             }
         }
     }
+    if let Some(child) = child {
+        return Some(Bound::Sub(SubFlowsheet {
+            name: it.name.name.clone(),
+            child,
+            connections,
+            params,
+            span: it.name.span,
+        }));
+    }
     names.blocks.push((it.name.name.clone(), unit.clone()));
-    names.given.push(params.keys().cloned().collect());
-    Some(Block {
+    names
+        .given
+        .push(params.keys().cloned().chain(symbolic).collect());
+    Some(Bound::Block(Block {
         name: it.name.name.clone(),
-        unit: unit_id,
+        unit: unit_id?,
         connections,
         params,
         span: it.name.span,
-    })
+    }))
 }
 
 /// `calc target = value`: a settable quantity set to an expression of the same unit.
