@@ -11,6 +11,7 @@ pub mod graph;
 pub mod ops;
 
 pub mod solve;
+pub mod steam;
 pub mod thermo;
 
 use crate::base::Span;
