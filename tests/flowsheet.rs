@@ -1161,3 +1161,60 @@ fn a_flowsheet_used_as_a_block_gives_the_flat_flowsheet_with_qualified_names() {
     assert!((output(&alone, "loop_flow") - 200.0).abs() < 1e-6);
     assert_balances(&m, "works", &a);
 }
+
+const REACTOR_LOOP: &str = "
+use stdlib::components
+use stdlib::units
+// A reactor converting a fixed share of the SO2 it receives, isothermal: its duty is the heat
+// the reaction gives off.
+unit Reactor {
+  inlet feed
+  outlet product
+  param X
+  output duty: W
+  product.SO2 = feed.SO2 * (1 - X)
+  product.O2 = feed.O2 - 0.5 * X * feed.SO2
+  product.SO3 = feed.SO3 + X * feed.SO2
+  duty = product.enthalpy_flow - feed.enthalpy_flow
+}
+// A separator taking all the SO3 out; the rest goes on.
+unit Separator {
+  inlet feed
+  outlet rest, product
+  rest.SO3 = 0 mol/s
+  product.SO2 = 0 mol/s
+  product.O2 = 0 mol/s
+  product.N2 = 0 mol/s
+}
+flowsheet mrs {
+  stream fresh = feed(T: 700 K, P: 1.3 bar, molar_flow: 10 mol/s, mole_frac: {SO2: 0.1, O2: 0.11, N2: 0.79})
+  stream mixed, reacted, rest, acid, recycle, purge
+  block M = Mixer(feeds: [fresh, recycle], product: mixed)
+  block R = Reactor(feed: mixed, product: reacted, X: 0.6)
+  block S = Separator(feed: reacted, rest: rest, product: acid)
+  block P = Splitter(feed: rest, a: recycle, b: purge, fraction_a: 0.9)
+}
+";
+
+#[test]
+fn a_mixer_reactor_separator_recycle_reaches_its_closed_form() {
+    let m = load_text(REACTOR_LOOP);
+    let s = run(&m, "mrs", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    let fs = &m.flowsheets[0];
+    let st = |n: &str| s.streams[fs.streams.iter().position(|x| x.name == n).unwrap()].clone();
+    let c = |n: &str| m.components.iter().position(|x| x.name == n).unwrap();
+    // SO2 into the reactor: S = F + r (1 - X) S, so S = F / (1 - r (1 - X)); the SO3 made is
+    // X S, and N2 (inert) builds up to F_N2 / (1 - r).
+    let (f, x, r) = (1.0, 0.6, 0.9);
+    let so2_in = f / (1.0 - r * (1.0 - x));
+    assert!((st("mixed").flows[c("SO2")] - so2_in).abs() < 1e-8 * so2_in);
+    assert!((st("acid").flows[c("SO3")] - x * so2_in).abs() < 1e-8 * so2_in);
+    let n2 = 7.9 / (1.0 - r);
+    assert!((st("mixed").flows[c("N2")] - n2).abs() < 1e-8 * n2);
+    // Sulfur is conserved overall: what comes in as SO2 leaves as SO3 or in the purge.
+    let out =
+        st("acid").flows[c("SO3")] + st("purge").flows[c("SO2")] + st("purge").flows[c("SO3")];
+    assert!((out - f).abs() < 1e-9);
+    assert_balances(&m, "mrs", &s);
+}

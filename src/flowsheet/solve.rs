@@ -1183,7 +1183,7 @@ fn newton(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
                 jac[i][j] = (fj[i] - f0[i]) / step;
             }
         }
-        let dx = gauss(jac, f0.iter().map(|v| -v).collect()).ok_or_else(|| {
+        let dx = super::solve_linear(jac, f0.iter().map(|v| -v).collect()).ok_or_else(|| {
             FlowError::new("the design specs are not independent: their Jacobian is singular")
                 .at(specs[0].span, "first of the specs")
         })?;
@@ -1207,30 +1207,4 @@ fn newton(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
         w.opt.spec_max_iter
     ))
     .at(specs[0].span, "first of the specs"))
-}
-
-/// Solves `a x = b` by Gaussian elimination with partial pivoting.
-fn gauss(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
-    let n = b.len();
-    for k in 0..n {
-        let p = (k..n).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))?;
-        if a[p][k].abs() < 1e-300 {
-            return None;
-        }
-        a.swap(k, p);
-        b.swap(k, p);
-        for i in k + 1..n {
-            let f = a[i][k] / a[k][k];
-            for j in k..n {
-                a[i][j] -= f * a[k][j];
-            }
-            b[i] -= f * b[k];
-        }
-    }
-    let mut x = vec![0.0; n];
-    for k in (0..n).rev() {
-        let s: f64 = (k + 1..n).map(|j| a[k][j] * x[j]).sum();
-        x[k] = (b[k] - s) / a[k][k];
-    }
-    Some(x)
 }
