@@ -1218,3 +1218,59 @@ fn a_mixer_reactor_separator_recycle_reaches_its_closed_form() {
     assert!((out - f).abs() < 1e-9);
     assert_balances(&m, "mrs", &s);
 }
+
+/// Odd but checkable flowsheets: every one converges or fails with an error, never a panic or
+/// a non-finite number in a converged result.
+#[test]
+fn odd_flowsheets_end_in_a_result_or_an_error() {
+    let head = "use stdlib::components\nuse stdlib::units\nflowsheet odd {\n";
+    let cases = [
+        // No flow at all through each unit.
+        "stream a = feed(T: 700 K, P: 1 bar, molar_flow: 0 mol/s, mole_frac: {SO2: 0.1, O2: 0.11, N2: 0.79})\n stream b, c, d, e, f, g\n block R = ConverterBed(feed: a, product: b, catalyst: 1 m^3)\n block Q = EquilibriumBed(feed: b, product: c)\n block H = Heater(feed: c, product: d, duty: 1 kW)\n block C = Compressor(feed: d, product: e, ratio: 2)\n block S = Splitter(feed: e, a: f, b: g)",
+        // A heater beyond every species' data.
+        "stream a = feed(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n stream b\n block H = Heater(feed: a, product: b, T_out: 2500 K)",
+        // A duty that would need a temperature below the data.
+        "stream a = feed(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n stream b\n block H = Heater(feed: a, product: b, duty: -1 MW)",
+        // A pressure drop larger than the pressure.
+        "stream a = feed(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n stream b\n block H = Heater(feed: a, product: b, T_out: 400 K, dp: 2 bar)",
+        // A splitter fraction outside [0, 1].
+        "stream a = feed(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n stream b, c\n block S = Splitter(feed: a, a: b, b: c, fraction_a: 1.5)",
+        // A compressor asked to lower the pressure, an exchanger with the cold side hotter.
+        "stream a = feed(T: 300 K, P: 2 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n stream b\n block C = Compressor(feed: a, product: b, P_out: 1 bar)",
+        "stream h = feed(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n stream c = feed(T: 400 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n stream h2, c2\n block X = HeatExchanger(hot_in: h, cold_in: c, hot_out: h2, cold_out: c2, UA: 10 W/K)",
+        // Sulfur with no air, a bed with no oxygen.
+        "stream a = feed(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n stream s = feed(T: 413 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {S: 1})\n stream g\n block B = SulfurBurner(air: a, sulfur: s, gas: g)",
+        "stream a = feed(T: 700 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {SO2: 0.5, N2: 0.5})\n stream b, c\n block R = ConverterBed(feed: a, product: b, catalyst: 1 m^3)\n block Q = EquilibriumBed(feed: b, product: c)",
+        // Water vapour below its data.
+        "stream a = feed(T: 150 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {H2O: 1})\n stream b\n block H = Heater(feed: a, product: b, T_out: 300 K)",
+        // A spec whose range cannot reach its target.
+        "stream a = feed(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n stream b\n block H = Heater(feed: a, product: b, T_out: 400 K)\n spec b.T == 900 K by varying H.T_out within [350 K, 450 K]",
+    ];
+    for (k, body) in cases.iter().enumerate() {
+        let text = format!("{head} {body}\n}}\n");
+        let m = load_text(&text);
+        let th = Thermo::new(&m.components);
+        let r = std::panic::catch_unwind(|| {
+            flowsheet::solve(&m, &m.flowsheets[0], &th, &Options::default(), None)
+        });
+        let r = r.unwrap_or_else(|_| panic!("case {k} panicked"));
+        match r {
+            Ok(s) if s.converged => {
+                for st in &s.streams {
+                    assert!(
+                        st.t.is_finite()
+                            && st.p.is_finite()
+                            && st.flows.iter().all(|x| x.is_finite()),
+                        "case {k}"
+                    );
+                }
+                assert!(s.error.is_none());
+            }
+            Ok(s) => assert!(
+                s.error.is_some(),
+                "case {k}: not converged without an error"
+            ),
+            Err(e) => assert!(!e.message.is_empty(), "case {k}"),
+        }
+    }
+}
