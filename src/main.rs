@@ -833,7 +833,16 @@ fn flowsheets(
                 return Err(o.fail(file, &c.sources, e, 2));
             }
         };
-        for (ext, text) in [("md", &r.markdown), ("json", &json_text), ("dot", &r.dot)] {
+        let svg = r.svg.clone().unwrap_or_default();
+        for (ext, text) in [
+            ("md", &r.markdown),
+            ("json", &json_text),
+            ("dot", &r.dot),
+            ("svg", &svg),
+        ] {
+            if ext == "svg" && r.svg.is_none() {
+                continue;
+            }
             if let Err(e) = write_file(out, &format!("{}.{ext}", r.name), text) {
                 return Err(o.fail(file, &c.sources, *e, 2));
             }

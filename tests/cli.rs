@@ -331,12 +331,13 @@ fn run_converges_a_flowsheet_and_writes_identical_reports_each_time() {
         assert!(out.contains("| conversion_4 | 0.987878 |"), "{out}");
         let read =
             |ext: &str| std::fs::read_to_string(dir.join(format!("converter.{ext}"))).unwrap();
-        texts.push((read("md"), read("json"), read("dot")));
+        texts.push((read("md"), read("json"), read("dot"), read("svg")));
     }
     assert_eq!(texts[0], texts[1]);
     let v: serde_json::Value = serde_json::from_str(&texts[0].1).unwrap();
     assert_eq!(v["converged"], true);
     assert!(texts[0].2.starts_with("digraph \"converter\""));
+    assert!(texts[0].3.starts_with("<?xml") && texts[0].3.contains(">EquilibriumBed</tspan>"));
     let (code, out, _) = aro(&[
         "run",
         "models/converter.aro",

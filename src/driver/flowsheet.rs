@@ -16,6 +16,8 @@ pub struct FlowsheetRun {
     pub markdown: String,
     pub json: Value,
     pub dot: String,
+    /// The diagram laid out as SVG (layout-rs), when the layout succeeds.
+    pub svg: Option<String>,
 }
 
 impl FlowsheetRun {
@@ -51,23 +53,29 @@ pub fn run_flowsheets(m: &Model) -> Vec<FlowsheetRun> {
             |fs| match flowsheet::solve(m, fs, &th, &Options::for_flowsheet(fs), None) {
                 Ok(sol) => {
                     let errors = sol.error.iter().map(|e| to_error(fs, e)).collect();
+                    let diagram = dot(m, fs, Some(&sol));
                     FlowsheetRun {
                         name: fs.name.clone(),
                         markdown: markdown(m, fs, &sol),
                         json: to_json(m, fs, &sol),
-                        dot: dot(m, fs, Some(&sol)),
+                        svg: svg(&diagram),
+                        dot: diagram,
                         solution: Some(sol),
                         errors,
                     }
                 }
-                Err(e) => FlowsheetRun {
-                    name: fs.name.clone(),
-                    markdown: format!("# flowsheet {}\n\nnot solved: {}\n", fs.name, e.message),
-                    json: json!({"flowsheet": fs.name, "converged": false, "error": e.message}),
-                    dot: dot(m, fs, None),
-                    solution: None,
-                    errors: vec![to_error(fs, &e)],
-                },
+                Err(e) => {
+                    let diagram = dot(m, fs, None);
+                    FlowsheetRun {
+                        name: fs.name.clone(),
+                        markdown: format!("# flowsheet {}\n\nnot solved: {}\n", fs.name, e.message),
+                        json: json!({"flowsheet": fs.name, "converged": false, "error": e.message}),
+                        svg: svg(&diagram),
+                        dot: diagram,
+                        solution: None,
+                        errors: vec![to_error(fs, &e)],
+                    }
+                }
             },
         )
         .collect()
@@ -263,6 +271,25 @@ pub fn to_json(m: &Model, fs: &Flowsheet, sol: &Solution) -> Value {
         "blocks": blocks,
         "outputs": outputs,
     })
+}
+
+/// The DOT diagram laid out and drawn as SVG by layout-rs (deterministic: the same graph gives
+/// the same picture). `None` if the layout fails, which never stops a run.
+pub fn svg(dot: &str) -> Option<String> {
+    use layout::backends::svg::SVGWriter;
+    use layout::gv::{DotParser, GraphBuilder};
+    let dot = dot.to_string();
+    std::panic::catch_unwind(move || {
+        let tree = DotParser::new(&dot).process().ok()?;
+        let mut gb = GraphBuilder::new();
+        gb.visit_graph(&tree);
+        let mut graph = gb.get();
+        let mut out = SVGWriter::new();
+        graph.do_it(false, false, false, &mut out);
+        Some(out.finalize())
+    })
+    .ok()
+    .flatten()
 }
 
 /// The flowsheet as a Graphviz digraph: blocks as boxes, streams as edges (feeds and products
