@@ -329,6 +329,11 @@ fn run_converges_a_flowsheet_and_writes_identical_reports_each_time() {
         assert_eq!(code, 0, "{out}\n{err}");
         assert!(out.contains("# flowsheet converter: converged"), "{out}");
         assert!(out.contains("| conversion_4 | 0.987878 |"), "{out}");
+        // The stream table in the units the model asks for (degC, bar).
+        assert!(
+            out.contains("T in degC, P in bar") && out.contains("| gas | 420 | 1.3 | 822 |"),
+            "{out}"
+        );
         let read =
             |ext: &str| std::fs::read_to_string(dir.join(format!("converter.{ext}"))).unwrap();
         texts.push((read("md"), read("json"), read("dot"), read("svg")));

@@ -165,7 +165,22 @@ pub fn markdown(m: &Model, fs: &Flowsheet, sol: &Solution) -> String {
         s.push('\n');
     }
     let comps = present(sol);
-    s += "## Streams\n\nT in K, P in kPa, flows in kmol/h and kg/h, mole fractions.\n\n| stream | T | P | molar flow | mass flow |";
+    // Each column in the unit the flowsheet asks for (`table.T = degC`), else the default.
+    let col = |name: &str, unit: &str, scale: f64| -> (String, f64, f64) {
+        fs.table
+            .iter()
+            .find(|t| t.column == name)
+            .map_or((unit.to_string(), scale, 0.0), |t| {
+                (t.unit.clone(), t.scale, t.offset)
+            })
+    };
+    let (tu, ts, to) = col("T", "K", 1.0);
+    let (pu, ps, po) = col("P", "kPa", 1e3);
+    let (nu, ns, no) = col("molar_flow", "kmol/h", 1.0 / 3.6);
+    let (mu, ms, mo) = col("mass_flow", "kg/h", 1.0 / 3600.0);
+    s += &format!(
+        "## Streams\n\nT in {tu}, P in {pu}, molar flow in {nu}, mass flow in {mu}; mole fractions.\n\n| stream | T | P | molar flow | mass flow |"
+    );
     for &c in &comps {
         s += &format!(" {} |", m.components[c].name);
     }
@@ -179,10 +194,10 @@ pub fn markdown(m: &Model, fs: &Flowsheet, sol: &Solution) -> String {
         s += &format!(
             "| {} | {} | {} | {} | {} |",
             decl.name,
-            num(st.t),
-            num(st.p / 1e3),
-            num(total * 3.6),
-            num(st.mass_flow(m) * 3600.0)
+            num(st.t / ts - to),
+            num(st.p / ps - po),
+            num(total / ns - no),
+            num(st.mass_flow(m) / ms - mo)
         );
         for &c in &comps {
             let x = if total > 0.0 {

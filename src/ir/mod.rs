@@ -1215,6 +1215,15 @@ impl Accelerator {
     }
 }
 
+/// The unit a stream-table column is shown in: `shown = si / scale - offset`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TableUnit {
+    pub column: String,
+    pub unit: String,
+    pub scale: f64,
+    pub offset: f64,
+}
+
 /// The solver settings a flowsheet writes (`solver.tolerance = 1e-8`); those it leaves out take
 /// the backend's defaults.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
@@ -1250,6 +1259,9 @@ pub struct Flowsheet {
     pub inlets: Vec<Id<Stream>>,
     pub outlets: Vec<Id<Stream>>,
     pub solver: SolverSettings,
+    /// Units of the stream table's columns (`table.T = degC`), in column order `T`, `P`,
+    /// `molar_flow`, `mass_flow`; a column not given keeps its default (K, kPa, kmol/h, kg/h).
+    pub table: Vec<TableUnit>,
     #[serde(skip)]
     pub span: Span,
 }

@@ -1392,6 +1392,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
     let mut calculators = implicit;
     let mut outputs = Vec::new();
     let mut solver = ir::SolverSettings::default();
+    let mut table: Vec<ir::TableUnit> = Vec::new();
     for s in stmts {
         match &s.kind {
             StmtKind::Declare { .. } => {}
@@ -1410,6 +1411,10 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 if let ExprKind::Field { base, name } = &target.kind {
                     if matches!(&base.kind, ExprKind::Name(b) if b.name == "solver") {
                         solver_setting(c, name, value, &names, &mut solver);
+                        continue;
+                    }
+                    if matches!(&base.kind, ExprKind::Name(b) if b.name == "table") {
+                        table.extend(table_unit(c, name, value));
                         continue;
                     }
                 }
@@ -1492,6 +1497,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
         inlets,
         outlets,
         solver,
+        table,
         span: d.name.span,
     };
     for sub in subs {
@@ -1746,6 +1752,102 @@ fn local_param(c: &mut Checker, it: &Declarator) -> Option<ir::Constant> {
         absolute,
         param: true,
         dim: dm,
+    })
+}
+
+/// `table.COLUMN = unit`: the unit a stream-table column is shown in, written as a unit
+/// (`degC`, `bar`, `t/h`, `kmol/h`).
+fn table_unit(c: &mut Checker, column: &Ident, value: &Expr) -> Option<ir::TableUnit> {
+    const COLUMNS: [&str; 4] = ["T", "P", "molar_flow", "mass_flow"];
+    let (want, absolute) = match column.name.as_str() {
+        "T" => (Dim::base(3), true),
+        "P" => (dim(PA), false),
+        "molar_flow" => (dim(MOL_PER_S), false),
+        "mass_flow" => (dim(KG_PER_S), false),
+        other => {
+            let hint = crate::base::suggest::closest(other, COLUMNS)
+                .map(|s| format!("did you mean `{s}`?"));
+            c.error(
+                Error::new(
+                    codes::UNKNOWN_FIELD,
+                    format!("the stream table has no column `{other}`"),
+                    column.span,
+                )
+                .label("unknown column")
+                .note("the columns with units are `T`, `P`, `molar_flow`, `mass_flow`")
+                .help_opt(hint),
+            );
+            return None;
+        }
+    };
+    // The value is a unit written as an expression of unit symbols.
+    fn factors(e: &Expr, sign: i32, out: &mut Vec<crate::syntax::ast::UnitFactor>) -> bool {
+        use crate::syntax::ast::BinOp;
+        match &e.kind {
+            ExprKind::Name(id) => {
+                out.push(crate::syntax::ast::UnitFactor {
+                    symbol: id.name.clone(),
+                    num: sign,
+                    den: 1,
+                    span: id.span,
+                });
+                true
+            }
+            ExprKind::Binary(BinOp::Mul, a, b) => factors(a, sign, out) && factors(b, sign, out),
+            ExprKind::Binary(BinOp::Div, a, b) => factors(a, sign, out) && factors(b, -sign, out),
+            ExprKind::Binary(BinOp::Pow, a, b) => match (&a.kind, &b.kind) {
+                (ExprKind::Name(id), ExprKind::Number { value, unit: None })
+                    if value.fract() == 0.0 =>
+                {
+                    out.push(crate::syntax::ast::UnitFactor {
+                        symbol: id.name.clone(),
+                        num: sign * (*value as i32),
+                        den: 1,
+                        span: id.span,
+                    });
+                    true
+                }
+                _ => false,
+            },
+            _ => false,
+        }
+    }
+    let mut fs = Vec::new();
+    if !factors(value, 1, &mut fs) {
+        c.error(
+            Error::new(
+                codes::TYPE,
+                "expected a unit, such as `degC`, `bar` or `t/h`",
+                value.span,
+            )
+            .label("not a unit"),
+        );
+        return None;
+    }
+    let u = crate::syntax::ast::UnitExpr {
+        factors: fs,
+        span: value.span,
+    };
+    let si = c.resolve_unit(&u)?;
+    if si.dim != want || (want.is_temperature() && si.absolute != absolute) {
+        c.error(
+            Error::new(
+                codes::DIMENSION,
+                format!(
+                    "column `{}` is in {}, but `{u}` is in {}",
+                    column.name, want, si.dim
+                ),
+                value.span,
+            )
+            .label("a unit of another quantity"),
+        );
+        return None;
+    }
+    Some(ir::TableUnit {
+        column: column.name.clone(),
+        unit: u.to_string(),
+        scale: si.scale,
+        offset: si.offset,
     })
 }
 
