@@ -28,17 +28,21 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
-/// Median seconds of `f` over `n` runs, and the last result.
-fn time(n: usize, f: &mut dyn FnMut() -> Solution) -> (f64, Solution) {
+/// Median seconds of `f` over `n` runs, the median share of each run spent inside unit
+/// operations, and the last result.
+fn time(n: usize, f: &mut dyn FnMut() -> Solution) -> (f64, f64, Solution) {
     let mut t = Vec::new();
+    let mut share = Vec::new();
     let mut last = None;
     for _ in 0..n {
         let c = Instant::now();
         let s = f();
-        t.push(c.elapsed().as_secs_f64());
+        let dt = c.elapsed().as_secs_f64();
+        t.push(dt);
+        share.push(s.unit_seconds / dt);
         last = Some(s);
     }
-    (median(t), last.expect("at least one run"))
+    (median(t), median(share), last.expect("at least one run"))
 }
 
 fn main() {
@@ -54,7 +58,7 @@ fn main() {
         "train.aro",
     );
     let th = Thermo::new(&base.components);
-    let (t_base, _) = time(n, &mut || {
+    let (t_base, _, _) = time(n, &mut || {
         flowsheet::solve(&conv, &conv.flowsheets[0], &th_c, &Options::default(), None).unwrap()
     });
     println!(
@@ -76,11 +80,11 @@ fn main() {
             method,
             ..Options::default()
         };
-        let (t_cold, cold) = time(n, &mut || {
+        let (t_cold, u_cold, cold) = time(n, &mut || {
             flowsheet::solve(&base, &base.flowsheets[0], &th, &opt, None).unwrap()
         });
         assert!(cold.converged, "{label}: {:?}", cold.error);
-        let (t_warm, warm) = time(n, &mut || {
+        let (t_warm, u_warm, warm) = time(n, &mut || {
             flowsheet::solve(&next, &next.flowsheets[0], &th, &opt, Some(&cold)).unwrap()
         });
         assert!(warm.converged, "{label}: {:?}", warm.error);
@@ -89,11 +93,11 @@ fn main() {
             t_cold * 1e3,
             t_cold / t_base,
             cold.unit_evaluations,
-            100.0 * cold.unit_seconds / t_cold,
+            100.0 * u_cold,
             t_warm * 1e3,
             t_warm / t_base,
             warm.unit_evaluations,
-            100.0 * warm.unit_seconds / t_warm,
+            100.0 * u_warm,
             t_warm / t_cold
         );
     }
