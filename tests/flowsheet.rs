@@ -1274,3 +1274,57 @@ fn odd_flowsheets_end_in_a_result_or_an_error() {
         }
     }
 }
+
+#[test]
+fn a_sub_flowsheet_parameter_given_by_an_expression_reaches_its_blocks() {
+    // `ratio: r` with a parameter: set by a calculator before the section's own calculators.
+    let text = HIERARCHY
+        .replace(
+            "block F1 = section(feed: air, product: middle, ratio: 0.8)",
+            "block F1 = section(feed: air, product: middle, ratio: r)",
+        )
+        .replace(
+            "// Two sections in series.",
+            "param r = 0.8\n// Two sections in series.",
+        );
+    let m = load_text(&text);
+    let s = run(&m, "works", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    assert!(
+        (output(&s, "F1.loop_flow") - 500.0).abs() < 1e-6,
+        "{}",
+        output(&s, "F1.loop_flow")
+    );
+}
+
+#[test]
+fn a_spec_with_a_zero_target_converges_on_the_scale_of_its_terms() {
+    // The heater outlet equal to the feed temperature: `b.T - a.T == 0 K`.
+    let text = "
+use stdlib::components
+use stdlib::units
+flowsheet z {
+  stream a = feed(T: 350 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})
+  stream b
+  block H = Heater(feed: a, product: b, T_out: 400 K)
+  spec b.T - a.T == 0 K by varying H.T_out within [300 K, 450 K]
+}
+";
+    let m = load_text(text);
+    let s = run(&m, "z", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    assert!((s.specs[0].vary_value - 350.0).abs() < 1e-5);
+    assert!(s.specs[0].tolerance > 0.0 && s.specs[0].error.abs() <= s.specs[0].tolerance);
+}
+
+#[test]
+fn an_exchanger_does_not_move_heat_from_cold_to_hot() {
+    let m = load_text(
+        &UNITS
+            .replace("duty: 20 kW", "duty: -5 kW")
+            .replace("UAVALUE", "200 W/K"),
+    );
+    let s = run(&m, "units", &Options::default());
+    assert!(!s.converged);
+    assert!(s.error.unwrap().message.contains("from the cold stream"));
+}

@@ -649,6 +649,12 @@ impl UnitModel for HeatExchanger {
                 reason: "or `hot_T_out`, `cold_T_out` or `UA` must be given".into(),
             });
         };
+        if q < 0.0 {
+            return Err(OpError::Failed(format!(
+                "the duty asked for ({q:.6e} W) would move heat from the cold stream ({:.2} K) to the hot one ({:.2} K)",
+                cold.t, hot.t
+            )));
+        }
         let x = Self::at_duty(hot, cold, q, pressures, th)?;
         let ua = if x.lmtd > 0.0 { q / x.lmtd } else { 0.0 };
         let results = vec![
@@ -816,6 +822,17 @@ impl<'a> Oxidation<'a> {
         &self.th.species[i]
     }
 
+    /// The total flow of the gases: partial pressures are over the gas phase alone.
+    fn gas_total(&self, n: &[f64]) -> f64 {
+        self.th
+            .species
+            .iter()
+            .zip(n)
+            .filter(|(s, _)| s.phase == super::thermo::Phase::Gas)
+            .map(|(_, x)| x)
+            .sum()
+    }
+
     /// ln K of SO2 + 1/2 O2 = SO3 at `t`, standard state 1 bar.
     fn ln_k(&self, t: f64) -> Result<f64, OpError> {
         let dg = self.sp(self.so3).g(t)? - self.sp(self.so2).g(t)? - 0.5 * self.sp(self.o2).g(t)?;
@@ -847,7 +864,7 @@ impl<'a> Oxidation<'a> {
         let n = self.advance(&feed.flows, x);
         let t = self.th.temperature(&n, h, *t_guess)?;
         *t_guess = t;
-        let total: f64 = n.iter().sum();
+        let total = self.gas_total(&n);
         let y = |k: usize| n[k] / total;
         let ln_q = y(self.so3).ln()
             - y(self.so2).ln()
@@ -998,7 +1015,7 @@ impl UnitModel for KineticBed {
                     let n = ox.advance(&feed.flows, x);
                     let t = th.temperature(&n, h, t_guess)?;
                     t_guess = t;
-                    let total: f64 = n.iter().sum();
+                    let total = ox.gas_total(&n);
                     let pa = |k: usize| n[k] / total * feed.p / ATM;
                     let (p2, po, p3) = (pa(ox.so2), pa(ox.o2), pa(ox.so3));
                     let k1 = (EKLUND_LN_A - EKLUND_E_OVER_R / t).exp();

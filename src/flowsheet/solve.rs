@@ -441,6 +441,9 @@ impl<'a> Work<'a> {
             let total = a[..n].iter().sum::<f64>().max(b[..n].iter().sum::<f64>());
             for i in 0..n {
                 let d = (a[i] - b[i]).abs();
+                if d.is_nan() {
+                    return f64::INFINITY;
+                }
                 if d > 0.0 {
                     worst = worst.max(if total > 0.0 {
                         d / total
@@ -700,6 +703,8 @@ fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Graph {
     // Feeds and parameters set by calculators.
     let mut writer: BTreeMap<usize, usize> = BTreeMap::new();
     let mut param_writer: BTreeMap<(usize, String), usize> = BTreeMap::new();
+    // `param`s set by calculators (a sub-flowsheet's parameter given by an expression).
+    let mut named_writer: BTreeMap<String, usize> = BTreeMap::new();
     for (k, c) in fs.calculators.iter().enumerate() {
         match &c.target {
             Quantity::Stream { stream, .. } => {
@@ -708,7 +713,10 @@ fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Graph {
             Quantity::Block { block, field } => {
                 param_writer.insert((block.index, field.clone()), nb + k);
             }
-            _ => {}
+            Quantity::Param { name } => {
+                named_writer.insert(name.clone(), nb + k);
+            }
+            Quantity::Output { .. } => {}
         }
     }
     let mut edges = Vec::new();
@@ -775,7 +783,18 @@ fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Graph {
                         });
                     }
                 }
-                _ => {}
+                Quantity::Param { name } => {
+                    if let Some(&w) = named_writer.get(&name) {
+                        if w != nb + k {
+                            edges.push(Edge {
+                                from: w,
+                                to: nb + k,
+                                stream: None,
+                            });
+                        }
+                    }
+                }
+                Quantity::Output { .. } => {}
             }
         }
     }
@@ -835,7 +854,18 @@ fn check_specs(w: &Work) -> Result<(), FlowError> {
                 )
                 .collect(),
             Quantity::Block { block, .. } => vec![block.index],
-            _ => vec![],
+            Quantity::Param { .. } => fs
+                .calculators
+                .iter()
+                .enumerate()
+                .filter(|(_, c)| {
+                    let mut qs = Vec::new();
+                    reads(fs, &c.value, &mut qs, 0);
+                    qs.contains(&s.vary)
+                })
+                .map(|(k, _)| nb + k)
+                .collect(),
+            Quantity::Output { .. } => vec![],
         };
         let mut reach = vec![false; g.nodes];
         let mut stack = start;
@@ -864,7 +894,8 @@ fn check_specs(w: &Work) -> Result<(), FlowError> {
                     })
             }
             Quantity::Block { block, .. } => reach[block.index],
-            _ => false,
+            Quantity::Param { .. } => *q == s.vary,
+            Quantity::Output { .. } => false,
         });
         if !depends {
             return Err(FlowError::new(format!(
@@ -881,8 +912,8 @@ fn check_specs(w: &Work) -> Result<(), FlowError> {
     Ok(())
 }
 
-/// Converges a flowsheet of a model. `warm` starts the tears, the varied quantities and the
-/// blocks' parameters from a previous solution of the same flowsheet.
+/// Converges a flowsheet of a model. `warm` starts the computed streams (the tears among them)
+/// and the quantities the specs vary from a previous solution of the same flowsheet.
 pub fn solve(
     m: &Model,
     fs: &Flowsheet,
@@ -913,7 +944,7 @@ pub fn solve(
         let vary_value = w.get(&s.vary).unwrap_or(f64::NAN);
         let value = w.expr(&s.target).unwrap_or(f64::NAN);
         let target = w.expr(&s.value).unwrap_or(f64::NAN);
-        let tolerance = spec_tolerance(opt, value, target);
+        let tolerance = w.spec_tolerance(s);
         let err = value - target;
         specs.push(SpecReport {
             vary: describe(fs, &s.vary),
@@ -959,8 +990,32 @@ pub fn solve(
     })
 }
 
-fn spec_tolerance(opt: &Options, value: f64, target: f64) -> f64 {
-    opt.spec_rtol * value.abs().max(target.abs()).max(1e-300)
+impl Work<'_> {
+    /// The scale of a spec: the largest of its value, its target and every quantity they read
+    /// (so that a target of zero, `a.T - b.T == 0 K`, has the scale of the temperatures).
+    fn spec_scale(&self, s: &ir::DesignSpec) -> f64 {
+        let mut qs = Vec::new();
+        reads(self.fs, &s.target, &mut qs, 0);
+        reads(self.fs, &s.value, &mut qs, 0);
+        let mut scale = self
+            .expr(&s.target)
+            .unwrap_or(0.0)
+            .abs()
+            .max(self.expr(&s.value).unwrap_or(0.0).abs());
+        for q in &qs {
+            if let Ok(v) = self.quantity(q) {
+                if v.is_finite() {
+                    scale = scale.max(v.abs());
+                }
+            }
+        }
+        scale.max(1e-300)
+    }
+
+    /// A spec is met when its value is within `spec_rtol` of its scale of its target.
+    fn spec_tolerance(&self, s: &ir::DesignSpec) -> f64 {
+        self.opt.spec_rtol * self.spec_scale(s)
+    }
 }
 
 /// Every spec's residual `(value - target)` scaled by its tolerance unit.
@@ -996,11 +1051,7 @@ fn solve_specs(w: &mut Work) -> Result<(), FlowError> {
 fn brent(w: &mut Work, x0: f64) -> Result<(), FlowError> {
     let s = w.fs.specs[0].clone();
     let f = |w: &mut Work, x: f64| -> Result<f64, FlowError> { Ok(spec_residuals(w, &[x])?[0]) };
-    let tol_of = |w: &Work| -> f64 {
-        let value = w.expr(&s.target).unwrap_or(0.0);
-        let target = w.expr(&s.value).unwrap_or(0.0);
-        spec_tolerance(w.opt, value, target)
-    };
+    let tol_of = |w: &Work| -> f64 { w.spec_tolerance(&s) };
     let f0 = f(w, x0)?;
     if f0.abs() <= tol_of(w) {
         return Ok(());
@@ -1149,20 +1200,16 @@ fn newton(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
         specs
             .iter()
             .zip(r)
-            .map(|(s, ri)| {
-                let t = w.expr(&s.value).unwrap_or(1.0).abs().max(1e-300);
-                ri / t
-            })
+            .map(|(s, ri)| ri / w.spec_scale(s))
             .collect()
     };
     let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
     let mut r = spec_residuals(w, &x)?;
     for _ in 0..w.opt.spec_max_iter {
-        let done = specs.iter().zip(&r).all(|(s, ri)| {
-            let value = w.expr(&s.target).unwrap_or(f64::NAN);
-            let target = w.expr(&s.value).unwrap_or(f64::NAN);
-            ri.abs() <= spec_tolerance(w.opt, value, target)
-        });
+        let done = specs
+            .iter()
+            .zip(&r)
+            .all(|(s, ri)| ri.abs() <= w.spec_tolerance(s));
         if done {
             return Ok(());
         }

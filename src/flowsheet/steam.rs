@@ -105,7 +105,7 @@ pub fn t_ph(p: f64, h: f64) -> Result<f64, SteamError> {
     in_range(p, t0)?;
     // Inside the two-phase region T is the saturation temperature; elsewhere, Newton on the
     // forward enthalpy with a numerical heat capacity.
-    if p <= P_CRIT {
+    if (P_TRIPLE..=P_CRIT).contains(&p) {
         let ts = t_sat(p)?;
         let (hl, hv) = (h_px(p, 0.0)?, h_px(p, 1.0)?);
         if h >= hl && h <= hv {
