@@ -19,5 +19,6 @@ pub mod error;
 pub mod flowsheet;
 pub mod ir;
 pub mod robust;
+pub mod study;
 pub mod syntax;
 pub mod units;

@@ -145,7 +145,49 @@ enum Command {
         /// Print the report as JSON.
         #[arg(long)]
         json: bool,
+        /// Run only these studies (default: every study).
+        #[arg(long, value_name = "NAME", value_delimiter = ',')]
+        study: Vec<String>,
+        /// Run no study: only the simulations and flowsheets.
+        #[arg(long)]
+        no_studies: bool,
+        /// Evaluate shard k of n of each sweep and Monte-Carlo study (every n-th chunk of
+        /// samples), for `aro merge` to combine.
+        #[arg(long, value_name = "K/N")]
+        shard: Option<String>,
+        /// Worker threads for studies (default: one per core).
+        #[arg(long)]
+        threads: Option<usize>,
     },
+    /// Combine the records files of the shards of a study (`aro run --shard k/n`) into its
+    /// result, as one unsharded run would have written it.
+    Merge {
+        file: PathBuf,
+        /// The study.
+        #[arg(long)]
+        study: String,
+        /// The shards' records files (`<study>.shard-k-of-n.records.jsonl`).
+        #[arg(required = true)]
+        records: Vec<PathBuf>,
+        /// Folder for the result (default: `out/<model>`).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+    },
+}
+
+/// `k/n` with 1 <= k <= n.
+fn parse_shard(s: &str) -> Result<aro::study::Shard, String> {
+    let (k, n) = s
+        .split_once('/')
+        .ok_or_else(|| format!("`--shard {s}`: write k/n, for example 2/8"))?;
+    let (k, n): (usize, usize) = match (k.trim().parse(), n.trim().parse()) {
+        (Ok(k), Ok(n)) => (k, n),
+        _ => return Err(format!("`--shard {s}`: k and n are whole numbers")),
+    };
+    if k == 0 || k > n {
+        return Err(format!("`--shard {s}`: k runs from 1 to n"));
+    }
+    Ok(aro::study::Shard { k: k - 1, n })
 }
 
 fn stdlib_dir(opt: Option<PathBuf>) -> PathBuf {
@@ -394,8 +436,80 @@ fn run(cli: Cli) -> ExitCode {
                 Err(code) => code,
             }
         }
-        Command::Run { file, out, json } => {
+        Command::Merge {
+            file,
+            study,
+            records,
+            out,
+        } => {
+            let c = match load(&file, &stdlib, &text) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            let Some(st) = c.model.studies.iter().find(|s| s.name == study) else {
+                eprintln!("error: {} has no study `{study}`", file.display());
+                return ExitCode::from(2);
+            };
+            let mut texts = Vec::new();
+            for r in &records {
+                match std::fs::read_to_string(r) {
+                    Ok(t) => texts.push((r.clone(), t)),
+                    Err(e) => {
+                        eprintln!("error: cannot read {}: {e}", r.display());
+                        return ExitCode::from(2);
+                    }
+                }
+            }
+            let out = out.unwrap_or_else(|| default_out(&file));
+            match driver::study::merge(&c.model, st, &texts) {
+                Ok(res) => {
+                    let path = out.join(driver::study::records_name(st, aro::study::Shard::ALL));
+                    let recs = driver::study::records_text(
+                        &c.model,
+                        st,
+                        aro::study::Shard::ALL,
+                        &res.records,
+                    );
+                    if let Err(e) = write_file(
+                        &out,
+                        &driver::study::records_name(st, aro::study::Shard::ALL),
+                        &recs,
+                    ) {
+                        return text.fail(&file, &c.sources, *e, 2);
+                    }
+                    study_done(&res, &out, &path, &text)
+                }
+                Err(e) => text.fail(&file, &c.sources, e, 1),
+            }
+        }
+        Command::Run {
+            file,
+            out,
+            json,
+            study,
+            no_studies,
+            shard,
+            threads,
+        } => {
             let o = out_for(json);
+            let shard = match shard.as_deref().map(parse_shard).transpose() {
+                Ok(s) => s.unwrap_or(aro::study::Shard::ALL),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            if let Some(t) = threads {
+                if t == 0
+                    || rayon::ThreadPoolBuilder::new()
+                        .num_threads(t)
+                        .build_global()
+                        .is_err()
+                {
+                    eprintln!("error: `--threads {t}`: give one or more threads");
+                    return ExitCode::from(2);
+                }
+            }
             let c = match load(&file, &stdlib, o) {
                 Ok(c) => c,
                 Err(code) => return code,
@@ -405,12 +519,13 @@ fn run(cli: Cli) -> ExitCode {
             }
             let mut results = Vec::new();
             let mut failures = Vec::new();
-            let out = out.unwrap_or_else(|| {
-                let stem = file
-                    .file_stem()
-                    .map_or_else(|| "model".to_string(), |s| s.to_string_lossy().into_owned());
-                PathBuf::from("out").join(stem)
-            });
+            let out = out.unwrap_or_else(|| default_out(&file));
+            for name in &study {
+                if !c.model.studies.iter().any(|s| &s.name == name) {
+                    eprintln!("error: {} has no study `{name}`", file.display());
+                    return ExitCode::from(2);
+                }
+            }
             if !c.model.simulations.is_empty() {
                 if !json {
                     println!();
@@ -433,9 +548,37 @@ fn run(cli: Cli) -> ExitCode {
                     Err(code) => return code,
                 }
             }
+            let mut study_failures = Vec::new();
+            if !no_studies {
+                for st in c
+                    .model
+                    .studies
+                    .iter()
+                    .filter(|s| study.is_empty() || study.contains(&s.name))
+                {
+                    let records = out.join(driver::study::records_name(st, shard));
+                    let ro = driver::study::RunOptions {
+                        shard,
+                        records: Some(records.clone()),
+                        progress: !json,
+                    };
+                    match driver::study::run_study(&c.model, st, &ro) {
+                        Ok(res) => {
+                            if !json {
+                                println!();
+                            }
+                            let (v, errs) = study_result(&res, &out, &records, st, o);
+                            results.push(v);
+                            study_failures.extend(errs);
+                        }
+                        Err(e) => study_failures.push(e),
+                    }
+                }
+            }
             if json {
                 let mut all = failures.clone();
                 all.extend(flow_failures.iter().cloned());
+                all.extend(study_failures.iter().cloned());
                 let mut v = driver::summary(&c.model);
                 v["results"] = serde_json::Value::Array(results);
                 v["file"] = serde_json::Value::String(file.display().to_string());
@@ -463,8 +606,123 @@ fn run(cli: Cli) -> ExitCode {
                 report_failures(&failures);
                 return ExitCode::from(1);
             }
+            if !study_failures.is_empty() {
+                eprint!(
+                    "{}",
+                    diagnostics::render(&c.sources, &study_failures, o.color)
+                );
+                eprintln!(
+                    "error: {} stud{} failed or met failures; the reports above say which points",
+                    study_failures.len(),
+                    if study_failures.len() == 1 {
+                        "y"
+                    } else {
+                        "ies"
+                    }
+                );
+                report_failures(&failures);
+                return ExitCode::from(1);
+            }
             report_failures(&failures)
         }
+    }
+}
+
+fn default_out(file: &Path) -> PathBuf {
+    let stem = file
+        .file_stem()
+        .map_or_else(|| "model".to_string(), |s| s.to_string_lossy().into_owned());
+    PathBuf::from("out").join(stem)
+}
+
+/// Prints and writes a study's result; returns its JSON and an error when it met failures or
+/// found no feasible point.
+fn study_result(
+    res: &aro::study::StudyResult,
+    out: &Path,
+    records: &Path,
+    st: &ir::Study,
+    o: &Output,
+) -> (serde_json::Value, Vec<aro::error::Error>) {
+    let mut errors = Vec::new();
+    if !o.json {
+        print!("{}", aro::study::report::markdown(res));
+    }
+    match driver::study::write(out, res) {
+        Ok(paths) => {
+            if !o.json {
+                println!(
+                    "wrote {} and {}",
+                    paths
+                        .first()
+                        .map_or(String::new(), |p| p.display().to_string()),
+                    records.display()
+                );
+            }
+        }
+        Err(e) => errors.push(aro::error::Error::new(
+            aro::error::codes::OUTPUT,
+            e,
+            st.span,
+        )),
+    }
+    if !res.failures.is_empty() {
+        errors.push(
+            aro::error::Error::new(
+                aro::error::codes::FLOWSHEET,
+                format!(
+                    "study `{}`: {} of its flowsheet solves failed",
+                    res.study,
+                    res.failures.len()
+                ),
+                st.span,
+            )
+            .label("this study")
+            .note("the failed points and samples are listed in its report, with their inputs"),
+        );
+    }
+    if let Some(sr) = &res.search {
+        if !sr.found {
+            errors.push(
+                aro::error::Error::new(
+                    aro::error::codes::FLOWSHEET,
+                    format!("study `{}`: {}", res.study, sr.status),
+                    st.span,
+                )
+                .label("this study"),
+            );
+        }
+    }
+    (aro::study::report::json(res), errors)
+}
+
+fn study_done(res: &aro::study::StudyResult, out: &Path, records: &Path, o: &Output) -> ExitCode {
+    print!("{}", aro::study::report::markdown(res));
+    match driver::study::write(out, res) {
+        Ok(paths) => {
+            println!(
+                "wrote {} and {}",
+                paths
+                    .first()
+                    .map_or(String::new(), |p| p.display().to_string()),
+                records.display()
+            );
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    }
+    let _ = o;
+    if res.failures.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!(
+            "error: study `{}`: {} of its flowsheet solves failed; the report lists them",
+            res.study,
+            res.failures.len()
+        );
+        ExitCode::from(1)
     }
 }
 

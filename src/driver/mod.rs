@@ -8,6 +8,7 @@
 pub mod bench;
 pub mod flowsheet;
 pub mod solve;
+pub mod study;
 
 pub use crate::check::imports::FileSystem;
 

@@ -136,7 +136,42 @@ pub struct Solution {
     pub unit_seconds: f64,
     #[serde(skip)]
     pub feeds: Vec<Option<Feed>>,
+    /// The parameters' values as solved (model and flowsheet parameters, by name).
+    #[serde(skip)]
+    pub param_values: BTreeMap<String, f64>,
     pub error: Option<FlowError>,
+}
+
+impl Solution {
+    /// The value of a quantity of the solved flowsheet: a stream attribute, a block parameter
+    /// or result, a named output or a parameter.
+    pub fn quantity(&self, m: &Model, th: &Thermo, q: &Quantity) -> Result<f64, FlowError> {
+        match q {
+            Quantity::Stream {
+                stream,
+                attribute: StreamAttr::Power,
+            } => Ok(self.power[stream.index]),
+            Quantity::Stream { stream, attribute } => {
+                self.streams[stream.index].attribute(attribute, m, th)
+            }
+            Quantity::Block { block, field } => self.params[block.index]
+                .get(field)
+                .or_else(|| self.results[block.index].get(field))
+                .copied()
+                .ok_or_else(|| FlowError::new(format!("`{}.{field}` has no value", block.name))),
+            Quantity::Output { name } => self
+                .outputs
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|o| o.1)
+                .ok_or_else(|| FlowError::new(format!("output `{name}` has no value"))),
+            Quantity::Param { name } => self
+                .param_values
+                .get(name)
+                .copied()
+                .ok_or_else(|| FlowError::new(format!("no parameter `{name}`"))),
+        }
+    }
 }
 
 /// The working state of a solve.
@@ -1132,6 +1167,19 @@ pub fn solve(
     opt: &Options,
     warm: Option<&Solution>,
 ) -> Result<Solution, FlowError> {
+    solve_with(m, fs, th, opt, warm, &[])
+}
+
+/// [`solve`] with some inputs set first: feed attributes, block parameters and parameters, as
+/// a study's point or sample sets them.
+pub fn solve_with(
+    m: &Model,
+    fs: &Flowsheet,
+    th: &Thermo,
+    opt: &Options,
+    warm: Option<&Solution>,
+    inputs: &[(Quantity, f64)],
+) -> Result<Solution, FlowError> {
     let mut w = Work::new(m, fs, th, opt)?;
     check_specs(&w)?;
     if let Some(prev) = warm {
@@ -1148,6 +1196,9 @@ pub fn solve(
                 w.set(&spec.vary, rep.vary_value);
             }
         }
+    }
+    for (q, v) in inputs {
+        w.set(q, *v);
     }
     let outcome = solve_specs(&mut w);
     let mut specs = Vec::new();
@@ -1220,6 +1271,7 @@ pub fn solve(
         unit_evaluations: w.evaluations,
         unit_seconds: w.unit_seconds,
         feeds: w.feeds,
+        param_values: w.param_values,
         error,
     })
 }

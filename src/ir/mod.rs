@@ -1387,10 +1387,21 @@ pub struct Flowsheet {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Distribution {
-    /// `sd` is absolute (SI); a relative `rsd` is converted to `sd = rsd * mean`.
+    /// `sd` is absolute (SI); a relative `rsd` is converted to `sd = rsd * mean`. Truncated
+    /// to `[min, max]` (by default `[0, inf)` when the mean is positive, else unbounded).
     Normal {
         mean: f64,
         sd: f64,
+        min: f64,
+        max: f64,
+    },
+    /// A lognormal with this mean and standard deviation (of the quantity, not of its
+    /// logarithm), truncated to `[min, max]`.
+    Lognormal {
+        mean: f64,
+        sd: f64,
+        min: f64,
+        max: f64,
     },
     Uniform {
         lo: f64,
@@ -1433,8 +1444,75 @@ pub struct Study {
     pub runs: Option<usize>,
     pub seed: Option<u64>,
     pub method: Option<StudyMethod>,
+    /// Statistics over the samples (`mean(profit)`, `prob(vent.x_SO2 > 100 ppm)`), each read
+    /// by the objective and constraints through its own slot of `quantities`.
+    pub statistics: Vec<Statistic>,
+    /// Samples by Latin hypercube rather than independent draws (`sampling = latin_hypercube`).
+    pub latin_hypercube: bool,
+    /// Named operating points (`case OP1 { air.mass_flow = 23730 kg/h }`).
+    pub cases: Vec<Case>,
+    /// The case the sweep or the search starts from (`start = OP1`); default the flowsheet's
+    /// own values.
+    pub start: Option<usize>,
     #[serde(skip)]
     pub span: Span,
+}
+
+/// A named operating point of a study: values for some of its inputs.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Case {
+    pub name: String,
+    pub values: Vec<(Quantity, f64)>,
+    #[serde(skip)]
+    pub span: Span,
+}
+
+/// A statistic of an expression over a study's samples.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Statistic {
+    /// The slot of `Study::quantities` that stands for it.
+    pub slot: usize,
+    pub kind: StatKind,
+    /// Per sample; for `prob`, the margin `a - b` of `a > b`.
+    pub expr: Expr,
+    /// The probability of `quantile` and `cvar`.
+    pub p: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StatKind {
+    Mean,
+    Std,
+    Quantile,
+    /// The mean beyond the `p`-quantile, on the side of the nearer tail: below it for
+    /// `p < 0.5` (the worst outcomes of a profit), above it otherwise (of a cost).
+    Cvar,
+    /// The fraction of samples in which the margin is positive.
+    Prob,
+}
+
+impl StatKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            StatKind::Mean => "mean",
+            StatKind::Std => "std",
+            StatKind::Quantile => "quantile",
+            StatKind::Cvar => "cvar",
+            StatKind::Prob => "prob",
+        }
+    }
+    pub fn from_name(n: &str) -> Option<StatKind> {
+        [
+            StatKind::Mean,
+            StatKind::Std,
+            StatKind::Quantile,
+            StatKind::Cvar,
+            StatKind::Prob,
+        ]
+        .into_iter()
+        .find(|k| k.name() == n)
+    }
 }
 
 fn study_objective<S: serde::Serializer>(
@@ -1450,23 +1528,39 @@ fn study_objective<S: serde::Serializer>(
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum StudyMethod {
+    /// Each input over its levels with the others at the base point (the default sweep).
+    OneAtATime,
+    /// Every combination of the inputs' levels.
     Grid,
+    /// Generalized pattern search (the default optimiser).
     PatternSearch,
+    /// COBYLA, for smooth problems.
+    Cobyla,
+    /// The samples at the base point and at each case (the default with samples and no
+    /// objective).
     MonteCarlo,
 }
 
 impl StudyMethod {
-    pub const ALL: [StudyMethod; 3] = [
+    pub const ALL: [StudyMethod; 5] = [
+        StudyMethod::OneAtATime,
         StudyMethod::Grid,
         StudyMethod::PatternSearch,
+        StudyMethod::Cobyla,
         StudyMethod::MonteCarlo,
     ];
     pub fn name(self) -> &'static str {
         match self {
+            StudyMethod::OneAtATime => "one_at_a_time",
             StudyMethod::Grid => "grid",
             StudyMethod::PatternSearch => "pattern_search",
+            StudyMethod::Cobyla => "cobyla",
             StudyMethod::MonteCarlo => "monte_carlo",
         }
+    }
+    /// Whether the method optimises an objective.
+    pub fn optimises(self) -> bool {
+        matches!(self, StudyMethod::PatternSearch | StudyMethod::Cobyla)
     }
     pub fn from_name(name: &str) -> Option<StudyMethod> {
         StudyMethod::ALL.into_iter().find(|m| m.name() == name)

@@ -595,6 +595,7 @@ fn unit_equations(
         quantities: vec![],
         subs: vec![],
         energy: vec![],
+        statistics: None,
     };
     // Unknowns: a name, a unit and an initial guess each.
     let mut guesses = Vec::new();
@@ -938,6 +939,8 @@ struct FlowNames {
     subs: Vec<SubNames>,
     /// The energy streams (`stream q: W`), by name.
     energy: Vec<String>,
+    /// A study's statistics over its samples; `None` where statistics cannot appear.
+    statistics: Option<Vec<ir::Statistic>>,
 }
 
 /// What a flowsheet used as a block shows its parent: its own streams and blocks (under their
@@ -1024,6 +1027,28 @@ impl FlowNames {
 }
 
 impl FieldResolver for FlowNames {
+    fn statistic(
+        &mut self,
+        kind: ir::StatKind,
+        expr: ir::Expr,
+        p: f64,
+    ) -> Option<Result<usize, &'static str>> {
+        let stats = self.statistics.as_ref()?;
+        if stats.iter().any(|st| expr.vars().contains(&st.slot)) {
+            return Some(Err("a statistic of a statistic"));
+        }
+        let k = stats.len();
+        let slot = self.slot(Quantity::Output {
+            name: format!("#statistic{k}"),
+        });
+        self.statistics.as_mut()?.push(ir::Statistic {
+            slot,
+            kind,
+            expr,
+            p,
+        });
+        Some(Ok(slot))
+    }
     fn path(&mut self, path: &[&Ident]) -> Option<Result<Sym, Error>> {
         let (field, bases) = path.split_last()?;
         let joined = bases
@@ -1633,6 +1658,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
         quantities: vec![],
         subs: vec![],
         energy: vec![],
+        statistics: None,
     };
     let mut params: Vec<ir::Constant> = Vec::new();
     let mut seen: BTreeMap<String, Span> = BTreeMap::new();
@@ -2527,16 +2553,23 @@ fn solver_setting(
     }
 }
 
-const NORMAL: Signature = &[("mean", true), ("sd", false), ("rsd", false)];
+const NORMAL: Signature = &[
+    ("mean", true),
+    ("sd", false),
+    ("rsd", false),
+    ("min", false),
+    ("max", false),
+];
 const UNIFORM: Signature = &[("lo", true), ("hi", true)];
 const TRIANGULAR: Signature = &[("lo", true), ("mode", true), ("hi", true)];
+const DISTRIBUTIONS: [&str; 4] = ["normal", "lognormal", "uniform", "triangular"];
 
 fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option<Distribution> {
     let ExprKind::Call { callee, args } = &e.kind else {
         c.error(
             Error::new(
                 codes::TYPE,
-                "expected a distribution: `normal(...)`, `uniform(...)` or `triangular(...)`",
+                "expected a distribution: `normal(...)`, `lognormal(...)`, `uniform(...)` or `triangular(...)`",
                 e.span,
             )
             .label("not a distribution"),
@@ -2550,7 +2583,7 @@ fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option
         x.and_then(|x| c.scalar_of(x, what, want, absolute))
     };
     match f.name.as_str() {
-        "normal" => {
+        name @ ("normal" | "lognormal") => {
             let b = c.bind(f, args, NORMAL, e.span)?;
             let mean = q(c, b.get("mean"), "the mean")?;
             let sd = match (b.get("sd"), b.get("rsd")) {
@@ -2563,7 +2596,7 @@ fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option
                     c.error(
                         Error::new(
                             codes::MISSING_ARG,
-                            "`normal` needs exactly one of `sd` and `rsd`",
+                            format!("`{name}` needs exactly one of `sd` and `rsd`"),
                             e.span,
                         )
                         .label("give the spread one way"),
@@ -2582,7 +2615,48 @@ fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option
                 );
                 return None;
             }
-            Some(Distribution::Normal { mean, sd })
+            // A positive mean means a quantity that cannot change sign (a price, a flow, an
+            // activity, an absolute temperature): its normal is truncated at zero unless the
+            // model gives `min`.
+            let lognormal = name == "lognormal";
+            let default_min = if lognormal || mean > 0.0 {
+                0.0
+            } else {
+                f64::NEG_INFINITY
+            };
+            let min = match b.get("min") {
+                Some(x) => c.scalar_of(x, "`min`", want, absolute)?,
+                None => default_min,
+            };
+            let max = match b.get("max") {
+                Some(x) => c.scalar_of(x, "`max`", want, absolute)?,
+                None => f64::INFINITY,
+            };
+            if lognormal && mean <= 0.0 {
+                c.error(
+                    Error::new(codes::VALUE, "a lognormal needs a positive mean", e.span)
+                        .label(format!("mean = {mean}"))
+                        .help("a quantity that can be zero or negative is `normal`"),
+                );
+                return None;
+            }
+            if min >= max || (sd > 0.0 && !(min < mean + 8.0 * sd && max > mean - 8.0 * sd)) {
+                c.error(
+                    Error::new(codes::VALUE, "the truncation leaves no probability", e.span)
+                        .label(format!(
+                            "[{min}, {max}] in SI units, against mean {mean} and sd {sd}"
+                        ))
+                        .note(
+                            "`min` and `max` bound the samples; they must overlap the distribution",
+                        ),
+                );
+                return None;
+            }
+            Some(if lognormal {
+                Distribution::Lognormal { mean, sd, min, max }
+            } else {
+                Distribution::Normal { mean, sd, min, max }
+            })
         }
         "uniform" => {
             let b = c.bind(f, args, UNIFORM, e.span)?;
@@ -2615,7 +2689,7 @@ fn distribution(c: &mut Checker, e: &Expr, want: &Dim, absolute: bool) -> Option
             Some(Distribution::Triangular { lo, mode, hi })
         }
         other => {
-            let hint = crate::base::suggest::closest(other, ["normal", "uniform", "triangular"])
+            let hint = crate::base::suggest::closest(other, DISTRIBUTIONS)
                 .map(|s| format!("did you mean `{s}`?"));
             c.error(
                 Error::new(
@@ -2695,6 +2769,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
             .filter(|x| x.energy)
             .map(|x| x.name.clone())
             .collect(),
+        statistics: Some(vec![]),
     };
     let feeds: Vec<String> = fs
         .streams
@@ -2714,6 +2789,10 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
         runs: None,
         seed: None,
         method: None,
+        statistics: vec![],
+        latin_hypercube: false,
+        cases: vec![],
+        start: None,
         span: d.name.span,
     };
     for s in stmts {
@@ -2862,8 +2941,151 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
         }
     }
     c.stop_if_failed()?;
+    study.statistics = names.statistics.take().unwrap_or_default();
     study.quantities = names.quantities;
+    check_study_shape(c, &mut study, &fs);
+    c.stop_if_failed()?;
     Some(study)
+}
+
+/// The rules that tie a study's parts together (ARCHITECTURE.md, "Studies"): what its method
+/// needs, and where statistics over the samples belong.
+fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet) {
+    let sp = study.span;
+    let stat_slots: Vec<usize> = study.statistics.iter().map(|s| s.slot).collect();
+    let kinds = |e: &ir::Expr| -> (bool, bool) {
+        let vars = e.vars();
+        (
+            vars.iter().any(|v| stat_slots.contains(v)),
+            vars.iter().any(|v| !stat_slots.contains(v)),
+        )
+    };
+    let sampled = !study.samples.is_empty();
+    let method = study.method.unwrap_or(if study.objective.is_some() {
+        StudyMethod::PatternSearch
+    } else if sampled {
+        StudyMethod::MonteCarlo
+    } else {
+        StudyMethod::OneAtATime
+    });
+    study.method = Some(method);
+    let fail = |c: &mut Checker, msg: String, help: &str| {
+        c.error(
+            Error::new(codes::STRUCTURE, msg, sp)
+                .label("in this study")
+                .help(help.to_string()),
+        );
+    };
+    if let Some((_, obj)) = &study.objective {
+        if !method.optimises() {
+            fail(
+                c,
+                format!("a study with an objective searches, but its method is `{}`", method.name()),
+                "write `method = pattern_search` or `method = cobyla`, or drop the objective to sweep",
+            );
+        }
+        let (stats, plain) = kinds(obj);
+        if sampled && plain {
+            fail(
+                c,
+                "with samples, the objective is a statistic over them".into(),
+                "write `maximize mean(profit)`, `minimize std(profit)`, `maximize mean(profit) - 2 * std(profit)` or `maximize quantile(profit, 5 %)`",
+            );
+        }
+        if !sampled && stats {
+            fail(
+                c,
+                "the objective takes a statistic, but the study samples nothing".into(),
+                "add `sample` lines, or optimise the quantity itself",
+            );
+        }
+        if study.vary.is_empty() {
+            fail(
+                c,
+                "an optimisation needs decision variables".into(),
+                "add `vary x within [lo, hi]`",
+            );
+        }
+    } else {
+        if method.optimises() {
+            fail(
+                c,
+                format!(
+                    "method `{}` optimises, but the study has no objective",
+                    method.name()
+                ),
+                "add `maximize ...` or `minimize ...`",
+            );
+        }
+        if method == StudyMethod::MonteCarlo && !sampled {
+            fail(
+                c,
+                "a Monte-Carlo study samples something".into(),
+                "add `sample x ~ normal(mean: ..., rsd: ...)`",
+            );
+        }
+        if !sampled && study.vary.is_empty() && study.cases.is_empty() {
+            fail(
+                c,
+                "this study varies and samples nothing".into(),
+                "add `vary x from a to b steps n`, `sample x ~ ...` or a `case`",
+            );
+        }
+        for v in &study.vary {
+            if matches!(v.range, ir::VaryKind::Within { .. }) {
+                fail(
+                    c,
+                    "a sweep evaluates levels: `vary ... within [lo, hi]` gives none".into(),
+                    "write `vary x from lo to hi steps n` (n levels, both ends included)",
+                );
+                break;
+            }
+        }
+    }
+    for (lhs, rhs) in &study.constraints {
+        let (s1, p1) = kinds(lhs);
+        let (s2, p2) = kinds(rhs);
+        if (s1 || s2) && (p1 || p2) {
+            fail(
+                c,
+                "a constraint mixes a statistic with a per-sample quantity".into(),
+                "a constraint holds in every sample (`vent.x_SO2 <= 100 ppm`) or on statistics (`prob(vent.x_SO2 > 100 ppm) <= 5 %`)",
+            );
+        }
+    }
+    for r in &study.report {
+        if kinds(r).0 {
+            fail(
+                c,
+                "a report lists per-sample quantities; their statistics are reported for each"
+                    .into(),
+                "report `profit`: the study gives its mean, standard deviation, quantiles and CVaR",
+            );
+        }
+    }
+    if !sampled && !study.statistics.is_empty() && study.objective.is_none() {
+        fail(c, "a statistic needs samples".into(), "add `sample` lines");
+    }
+    // A study may not set what a design spec adjusts.
+    for v in study
+        .vary
+        .iter()
+        .map(|v| &v.target)
+        .chain(study.samples.iter().map(|s| &s.0))
+    {
+        if let Some(spec) = fs.specs.iter().find(|s| s.vary == *v) {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    "the study sets a quantity that a design spec adjusts",
+                    sp,
+                )
+                .label("in this study")
+                .secondary(spec.span, "this spec varies it")
+                .help("vary the spec's target instead, or drop the spec"),
+            );
+        }
+    }
 }
 
 /// An expression of a study: flowsheet quantities, the flowsheet's named outputs, constants.
@@ -3475,6 +3697,27 @@ fn study_setting(c: &mut Checker, target: &Expr, value: &Expr, study: &mut Study
     };
     match id.name.as_str() {
         "runs" => study.runs = c.count_of(value, "`runs`", 1),
+        "sampling" => {
+            let m = match &value.kind {
+                ExprKind::Name(m) => Some(m.name.clone()),
+                _ => c.string_of(value, "`sampling`"),
+            };
+            match m.as_deref() {
+                Some("random") => study.latin_hypercube = false,
+                Some("latin_hypercube") => study.latin_hypercube = true,
+                Some(other) => {
+                    c.error(
+                        Error::new(
+                            codes::VALUE,
+                            format!("unknown sampling `{other}`"),
+                            value.span,
+                        )
+                        .label("expected `random` or `latin_hypercube`"),
+                    );
+                }
+                None => {}
+            }
+        }
         "seed" => study.seed = c.count_of(value, "`seed`", 0).map(|s| s as u64),
         "method" => {
             let m = match &value.kind {
@@ -3492,14 +3735,26 @@ fn study_setting(c: &mut Checker, target: &Expr, value: &Expr, study: &mut Study
                             format!("unknown study method `{other}`"),
                             value.span,
                         )
-                        .label("expected `pattern_search`, `grid` or `monte_carlo`"),
+                        .label(format!(
+                            "expected one of {}",
+                            StudyMethod::ALL
+                                .map(|m| format!("`{}`", m.name()))
+                                .join(", ")
+                        ))
+                        .help_opt(
+                            crate::base::suggest::closest(
+                                other,
+                                StudyMethod::ALL.map(|m| m.name()),
+                            )
+                            .map(|s| format!("did you mean `{s}`?")),
+                        ),
                     );
                 }
                 None => {}
             }
         }
         other => {
-            let hint = crate::base::suggest::closest(other, ["runs", "seed", "method"])
+            let hint = crate::base::suggest::closest(other, ["runs", "seed", "method", "sampling"])
                 .map(|s| format!("did you mean `{s}`?"));
             c.error(
                 Error::new(

@@ -1,0 +1,331 @@
+//! Studies run and written: the records file that an interrupted run resumes from and that
+//! shards are merged from, the result as JSON and Markdown, and the figures.
+//!
+//! The records file (`<study>.records.jsonl`, or `<study>.shard-k-of-n.records.jsonl`) starts
+//! with a header line naming the study, a fingerprint of the flowsheet and study as checked,
+//! and the shard; then one record per line, appended as chunks finish. A run that finds a
+//! records file with the same fingerprint reuses the chunks it holds. At the end the file is
+//! rewritten in sample order, so that it is deterministic.
+
+use crate::error::{codes, Error};
+use crate::flowsheet::FlowError;
+use crate::ir::{Model, Study};
+use crate::study::{self, Record, Runner, Shard, StudyResult};
+use serde_json::json;
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+fn error(study: &Study, message: String) -> Error {
+    Error::new(codes::FLOWSHEET, message, study.span).label("this study")
+}
+
+fn flow_error(study: &Study, e: FlowError) -> Error {
+    let mut err = Error::new(
+        codes::FLOWSHEET,
+        format!("study `{}`: {}", study.name, e.message),
+        e.span.unwrap_or(study.span),
+    )
+    .label(e.label.unwrap_or_else(|| "this study".into()));
+    for n in e.notes {
+        err = err.note(n);
+    }
+    err
+}
+
+/// FNV-1a of the flowsheet and the study as checked: records computed for another version of
+/// either are not reused.
+pub fn fingerprint(m: &Model, st: &Study) -> String {
+    let fs = m.get(&st.flowsheet);
+    let text = format!(
+        "{}\n{}\n{}",
+        serde_json::to_string(fs).unwrap_or_default(),
+        serde_json::to_string(st).unwrap_or_default(),
+        serde_json::to_string(&m.components).unwrap_or_default()
+    );
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The name of a study's records file.
+pub fn records_name(st: &Study, shard: Shard) -> String {
+    if shard.n == 1 {
+        format!("{}.records.jsonl", st.name)
+    } else {
+        format!(
+            "{}.shard-{}-of-{}.records.jsonl",
+            st.name,
+            shard.k + 1,
+            shard.n
+        )
+    }
+}
+
+fn header(m: &Model, st: &Study, shard: Shard) -> String {
+    json!({
+        "aro_study": st.name,
+        "fingerprint": fingerprint(m, st),
+        "shard": [shard.k + 1, shard.n],
+    })
+    .to_string()
+}
+
+/// A records file's header (study, fingerprint, shard) and records.
+pub fn parse_records(text: &str) -> Result<(String, String, Shard, Vec<Record>), String> {
+    let mut lines = text.lines();
+    let head: serde_json::Value = lines
+        .next()
+        .and_then(|l| serde_json::from_str(l).ok())
+        .ok_or("not a records file: the first line is not its header")?;
+    let name = head["aro_study"].as_str().ok_or("no study in the header")?;
+    let fp = head["fingerprint"]
+        .as_str()
+        .ok_or("no fingerprint in the header")?;
+    let k = head["shard"][0].as_u64().ok_or("no shard in the header")? as usize;
+    let n = head["shard"][1].as_u64().ok_or("no shard in the header")? as usize;
+    if k == 0 || k > n {
+        return Err(format!("shard {k} of {n} in the header"));
+    }
+    let mut recs = Vec::new();
+    for (i, l) in lines.enumerate() {
+        if l.trim().is_empty() {
+            continue;
+        }
+        // A line cut short by an interruption is the last one: it is dropped.
+        match serde_json::from_str::<Record>(l) {
+            Ok(r) => recs.push(r),
+            Err(e) if i + 2 == text.lines().count() => {
+                let _ = e;
+            }
+            Err(e) => return Err(format!("line {}: {e}", i + 2)),
+        }
+    }
+    Ok((
+        name.to_string(),
+        fp.to_string(),
+        Shard { k: k - 1, n },
+        recs,
+    ))
+}
+
+/// The records file, sorted.
+pub fn records_text(m: &Model, st: &Study, shard: Shard, records: &[Record]) -> String {
+    let mut s = header(m, st, shard);
+    s.push('\n');
+    let mut sorted: Vec<&Record> = records.iter().collect();
+    sorted.sort_by_key(|r| (r.point, r.sample));
+    for r in sorted {
+        s.push_str(&serde_json::to_string(r).unwrap_or_default());
+        s.push('\n');
+    }
+    s
+}
+
+/// How a study is run.
+pub struct RunOptions {
+    pub shard: Shard,
+    /// The records file to resume from and append to; `None` keeps records in memory.
+    pub records: Option<PathBuf>,
+    /// Show a progress bar on a terminal when the study takes longer than a second.
+    pub progress: bool,
+}
+
+/// Runs a study: converges its base point, reuses what the records file holds, and appends
+/// records to it as chunks finish.
+pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, Error> {
+    let runner = Runner::new(m, st).map_err(|e| flow_error(st, e))?;
+    if o.shard.n > 1 && runner.method().optimises() {
+        return Err(error(
+            st,
+            format!(
+                "study `{}` searches, one step after another: only sweeps and Monte-Carlo studies are sharded",
+                st.name
+            ),
+        ));
+    }
+    let fp = fingerprint(m, st);
+    let mut known = BTreeMap::new();
+    if let Some(path) = &o.records {
+        if let Ok(text) = std::fs::read_to_string(path) {
+            if let Ok((name, f, sh, recs)) = parse_records(&text) {
+                if name == st.name && f == fp && sh == o.shard {
+                    for r in recs {
+                        known.insert((r.point, r.sample), r);
+                    }
+                }
+            }
+        }
+    }
+    let file = match &o.records {
+        Some(path) => {
+            let io = |e: std::io::Error| error(st, format!("cannot write {}: {e}", path.display()));
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir).map_err(io)?;
+            }
+            // Start the file again with what is kept.
+            let kept: Vec<Record> = known.values().cloned().collect();
+            std::fs::write(path, records_text(m, st, o.shard, &kept)).map_err(io)?;
+            let f = std::fs::OpenOptions::new()
+                .append(true)
+                .open(path)
+                .map_err(io)?;
+            Some(Mutex::new(f))
+        }
+        None => None,
+    };
+    let total = if runner.method().optimises() {
+        0
+    } else {
+        let pts = runner.sweep_points().len();
+        pts * runner.runs().max(1) / o.shard.n
+    };
+    let bar = indicatif::ProgressBar::hidden();
+    bar.set_length(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} solves, {eta} left")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(format!("study {}", st.name));
+    let started = std::time::Instant::now();
+    let shown = std::sync::atomic::AtomicBool::new(false);
+    let write_failed = std::sync::atomic::AtomicBool::new(false);
+    let done = |recs: &[Record]| {
+        if let Some(f) = &file {
+            let mut text = String::new();
+            for r in recs {
+                text.push_str(&serde_json::to_string(r).unwrap_or_default());
+                text.push('\n');
+            }
+            let mut g = f.lock().unwrap_or_else(|e| e.into_inner());
+            if g.write_all(text.as_bytes())
+                .and_then(|_| g.flush())
+                .is_err()
+            {
+                write_failed.store(true, std::sync::atomic::Ordering::Relaxed);
+            }
+        }
+        if o.progress && total > 0 {
+            bar.inc(recs.len() as u64);
+            if started.elapsed().as_secs_f64() > 1.0
+                && !shown.swap(true, std::sync::atomic::Ordering::Relaxed)
+            {
+                bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            }
+        }
+    };
+    let result = study::run(&runner, o.shard, &known, &done);
+    bar.finish_and_clear();
+    if write_failed.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(error(st, "cannot append to the records file".into()));
+    }
+    if let Some(path) = &o.records {
+        std::fs::write(path, records_text(m, st, o.shard, &result.records))
+            .map_err(|e| error(st, format!("cannot write {}: {e}", path.display())))?;
+    }
+    Ok(result)
+}
+
+/// Combines the records files of every shard of a study into the study's result.
+pub fn merge(m: &Model, st: &Study, texts: &[(PathBuf, String)]) -> Result<StudyResult, Error> {
+    let fp = fingerprint(m, st);
+    let mut n_shards = None;
+    let mut seen = BTreeMap::new();
+    let mut records = Vec::new();
+    for (path, text) in texts {
+        let (name, f, sh, recs) =
+            parse_records(text).map_err(|e| error(st, format!("{}: {e}", path.display())))?;
+        if name != st.name {
+            return Err(error(
+                st,
+                format!("{} holds study `{name}`, not `{}`", path.display(), st.name),
+            ));
+        }
+        if f != fp {
+            return Err(error(
+                st,
+                format!(
+                    "{} was computed for another version of the model or study",
+                    path.display()
+                ),
+            ));
+        }
+        if *n_shards.get_or_insert(sh.n) != sh.n {
+            return Err(error(
+                st,
+                "the files come from different numbers of shards".into(),
+            ));
+        }
+        if let Some(other) = seen.insert(sh.k, path.clone()) {
+            return Err(error(
+                st,
+                format!(
+                    "shard {} of {} is given twice: {} and {}",
+                    sh.k + 1,
+                    sh.n,
+                    other.display(),
+                    path.display()
+                ),
+            ));
+        }
+        records.extend(recs);
+    }
+    let n = n_shards.unwrap_or(1);
+    let missing: Vec<String> = (0..n)
+        .filter(|k| !seen.contains_key(k))
+        .map(|k| (k + 1).to_string())
+        .collect();
+    if !missing.is_empty() {
+        return Err(error(
+            st,
+            format!("shard {} of {n} is missing", missing.join(", ")),
+        ));
+    }
+    let runner = Runner::new(m, st).map_err(|e| flow_error(st, e))?;
+    let expected = runner
+        .chunks(&runner.sweep_points(), 0)
+        .iter()
+        .map(Vec::len)
+        .sum::<usize>();
+    let result = study::assemble(&runner, records);
+    if result.records.len() != expected {
+        return Err(error(
+            st,
+            format!(
+                "the shards hold {} of the study's {expected} solves: a shard was interrupted; run it again to complete it",
+                result.records.len()
+            ),
+        ));
+    }
+    Ok(result)
+}
+
+/// The files a study writes: `<study>.md`, `<study>.json` and its figures.
+pub fn files(r: &StudyResult) -> Vec<(String, String)> {
+    let mut out = vec![
+        (format!("{}.md", r.study), study::report::markdown(r)),
+        (
+            format!("{}.json", r.study),
+            serde_json::to_string_pretty(&study::report::json(r)).unwrap_or_default() + "\n",
+        ),
+    ];
+    out.extend(study::report::figures(r));
+    out
+}
+
+/// Writes a study's files into `dir`.
+pub fn write(dir: &Path, r: &StudyResult) -> Result<Vec<PathBuf>, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let mut paths = Vec::new();
+    for (name, text) in files(r) {
+        let p = dir.join(&name);
+        std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        paths.push(p);
+    }
+    Ok(paths)
+}

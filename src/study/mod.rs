@@ -1,0 +1,761 @@
+//! Studies on flowsheets: sweeps (one input at a time around a base point, or a full grid),
+//! optimisation (generalized pattern search, COBYLA), Monte-Carlo over sampled inputs, and
+//! optimisation of statistics over the samples with common random numbers.
+//!
+//! Every evaluation is one flowsheet solve with some inputs set. Evaluations are grouped in
+//! chunks of consecutive samples (or points) whose composition depends on the study alone; a
+//! chunk runs on one thread, each solve warm-started from the previous converged one (the first
+//! from the base point), so that results are the same whatever the number of threads, and a
+//! shard (`--shard k/n`) is every n-th chunk. Semantics: ARCHITECTURE.md, "Studies".
+
+pub mod report;
+pub mod sample;
+pub mod search;
+pub mod stats;
+
+use crate::flowsheet::solve::solve_with;
+use crate::flowsheet::thermo::Thermo;
+use crate::flowsheet::{FlowError, Options, Solution};
+use crate::ir::{self, Flowsheet, Model, Quantity, StatKind, StudyMethod, VaryKind};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Samples (or sweep points) per chunk.
+pub const CHUNK: usize = 16;
+
+/// A study input that `vary` sets.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Input {
+    pub name: String,
+    #[serde(skip)]
+    pub quantity: Quantity,
+    /// The flowsheet's own value (or the starting case's).
+    pub base: f64,
+    pub lo: f64,
+    pub hi: f64,
+    /// The sweep's levels (`from a to b steps n`); empty for `within`.
+    pub levels: Vec<f64>,
+}
+
+/// One flowsheet solve of a study.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Record {
+    pub point: usize,
+    pub sample: Option<usize>,
+    /// The values of the inputs (`vary`), then of the sampled quantities.
+    #[serde(with = "nan_vec")]
+    pub inputs: Vec<f64>,
+    pub converged: bool,
+    pub error: Option<String>,
+    /// The objective, when it is not a statistic.
+    #[serde(with = "nan_vec")]
+    pub objective: Vec<f64>,
+    /// `lhs - rhs` of each constraint that holds per sample (NaN for those on statistics).
+    #[serde(with = "nan_vec")]
+    pub constraints: Vec<f64>,
+    /// The `rhs` of each such constraint, its limit.
+    #[serde(with = "nan_vec")]
+    pub limits: Vec<f64>,
+    #[serde(with = "nan_vec")]
+    pub report: Vec<f64>,
+    /// The per-sample value under each statistic.
+    #[serde(with = "nan_vec")]
+    pub statistics: Vec<f64>,
+    pub unit_evaluations: usize,
+}
+
+impl Record {
+    fn failed(job: &Job, inputs: Vec<f64>, why: String) -> Record {
+        Record {
+            point: job.point,
+            sample: job.sample,
+            inputs,
+            converged: false,
+            error: Some(why),
+            objective: vec![],
+            constraints: vec![],
+            limits: vec![],
+            report: vec![],
+            statistics: vec![],
+            unit_evaluations: 0,
+        }
+    }
+}
+
+/// NaN and infinities as JSON `null`, and back as NaN.
+mod nan_vec {
+    use serde::{Deserialize, Deserializer, Serializer};
+    pub fn serialize<S: Serializer>(v: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(v.iter().map(|x| x.is_finite().then_some(*x)))
+    }
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        let v: Vec<Option<f64>> = Vec::deserialize(d)?;
+        Ok(v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+    }
+}
+
+/// One evaluation to make: a point (values of the inputs) and, with samples, a sample index.
+#[derive(Clone, Debug)]
+pub struct Job {
+    pub point: usize,
+    pub sample: Option<usize>,
+    pub x: Vec<f64>,
+}
+
+/// Which chunks this process evaluates: `k` of `n` (0-based), every n-th chunk.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Shard {
+    pub k: usize,
+    pub n: usize,
+}
+
+impl Shard {
+    pub const ALL: Shard = Shard { k: 0, n: 1 };
+    fn takes(self, chunk: usize) -> bool {
+        chunk % self.n == self.k
+    }
+}
+
+/// A study ready to run: its flowsheet converged at the base point.
+pub struct Runner<'a> {
+    pub m: &'a Model,
+    pub fs: &'a Flowsheet,
+    pub study: &'a ir::Study,
+    pub th: Thermo,
+    pub opt: Options,
+    pub inputs: Vec<Input>,
+    /// The sampled quantities' names.
+    pub sampled: Vec<String>,
+    pub base: Solution,
+    /// The case values applied at every point (the starting case).
+    pub case: Vec<(Quantity, f64)>,
+    stat_slot: Vec<bool>,
+    sampler: Option<sample::Sampler>,
+}
+
+pub fn describe(q: &Quantity) -> String {
+    match q {
+        Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
+        Quantity::Block { block, field } => format!("{}.{field}", block.name),
+        Quantity::Output { name } | Quantity::Param { name } => name.clone(),
+    }
+}
+
+/// Evenly spaced levels from `a` to `b`, both included.
+pub fn levels(from: f64, to: f64, n: usize) -> Vec<f64> {
+    if n < 2 {
+        return vec![from];
+    }
+    (0..n)
+        .map(|k| {
+            if k + 1 == n {
+                to
+            } else {
+                from + (to - from) * k as f64 / (n - 1) as f64
+            }
+        })
+        .collect()
+}
+
+impl<'a> Runner<'a> {
+    /// Converges the flowsheet at the base point (the starting case, if any).
+    pub fn new(m: &'a Model, study: &'a ir::Study) -> Result<Runner<'a>, FlowError> {
+        let fs = m.get(&study.flowsheet);
+        let th = Thermo::new(&m.components);
+        let opt = Options::for_flowsheet(fs);
+        let case: Vec<(Quantity, f64)> = study
+            .start
+            .map(|c| study.cases[c].values.clone())
+            .unwrap_or_default();
+        let base = solve_with(m, fs, &th, &opt, None, &case)?;
+        if !base.converged {
+            let why = base
+                .error
+                .as_ref()
+                .map_or("it did not converge".to_string(), |e| e.message.clone());
+            return Err(
+                FlowError::new(format!("the study's base point does not converge: {why}"))
+                    .at(study.span, "this study"),
+            );
+        }
+        let mut inputs = Vec::new();
+        for v in &study.vary {
+            let base_v = base.quantity(m, &th, &v.target)?;
+            let (lo, hi, lv) = match v.range {
+                VaryKind::Within { lo, hi } => (lo, hi, vec![]),
+                VaryKind::Steps { from, to, steps } => {
+                    (from.min(to), from.max(to), levels(from, to, steps))
+                }
+            };
+            inputs.push(Input {
+                name: describe(&v.target),
+                quantity: v.target.clone(),
+                base: base_v,
+                lo,
+                hi,
+                levels: lv,
+            });
+        }
+        let mut stat_slot = vec![false; study.quantities.len()];
+        for s in &study.statistics {
+            stat_slot[s.slot] = true;
+        }
+        let sampler = (!study.samples.is_empty()).then(|| {
+            sample::Sampler::new(
+                study.seed.unwrap_or(1),
+                study.runs.unwrap_or(1000),
+                study.samples.iter().map(|s| s.1.clone()).collect(),
+                if study.latin_hypercube {
+                    sample::Design::LatinHypercube
+                } else {
+                    sample::Design::Random
+                },
+            )
+        });
+        Ok(Runner {
+            m,
+            fs,
+            study,
+            th,
+            opt,
+            inputs,
+            sampled: study.samples.iter().map(|s| describe(&s.0)).collect(),
+            base,
+            case,
+            stat_slot,
+            sampler,
+        })
+    }
+
+    pub fn method(&self) -> StudyMethod {
+        self.study.method.unwrap_or(StudyMethod::OneAtATime)
+    }
+
+    pub fn runs(&self) -> usize {
+        if self.study.samples.is_empty() {
+            0
+        } else {
+            self.study.runs.unwrap_or(1000)
+        }
+    }
+
+    /// The base point's input values.
+    pub fn base_x(&self) -> Vec<f64> {
+        self.inputs.iter().map(|i| i.base).collect()
+    }
+
+    /// One solve: the point's inputs, the sample's values, warm-started from `warm`.
+    pub fn evaluate(&self, job: &Job, warm: &Solution) -> (Record, Option<Solution>) {
+        let mut set: Vec<(Quantity, f64)> = self.case.clone();
+        let mut inputs = job.x.clone();
+        for (inp, &v) in self.inputs.iter().zip(&job.x) {
+            set.push((inp.quantity.clone(), v));
+        }
+        if let (Some(s), Some(k)) = (&self.sampler, job.sample) {
+            let vals = s.sample(k);
+            for ((q, _), &v) in self.study.samples.iter().zip(&vals) {
+                set.push((q.clone(), v));
+            }
+            inputs.extend(vals);
+        }
+        let sol = match solve_with(self.m, self.fs, &self.th, &self.opt, Some(warm), &set) {
+            Ok(s) => s,
+            Err(e) => return (Record::failed(job, inputs, e.message), None),
+        };
+        if !sol.converged {
+            let why = sol
+                .error
+                .as_ref()
+                .map_or("did not converge".to_string(), |e| e.message.clone());
+            return (Record::failed(job, inputs, why), None);
+        }
+        match self.values(&sol) {
+            Ok(mut r) => {
+                r.point = job.point;
+                r.sample = job.sample;
+                r.inputs = inputs;
+                r.unit_evaluations = sol.unit_evaluations;
+                (r, Some(sol))
+            }
+            Err(e) => (Record::failed(job, inputs, e.message), None),
+        }
+    }
+
+    /// The study's expressions on a converged solution.
+    fn values(&self, sol: &Solution) -> Result<Record, FlowError> {
+        let st = self.study;
+        let mut slots = vec![f64::NAN; st.quantities.len()];
+        for (k, q) in st.quantities.iter().enumerate() {
+            if !self.stat_slot[k] {
+                slots[k] = sol.quantity(self.m, &self.th, q)?;
+            }
+        }
+        let ev = |e: &ir::Expr| -> Result<f64, FlowError> {
+            ir::eval::value(e, &slots).map_err(|err| FlowError::new(err.to_string()))
+        };
+        let per_sample = |e: &ir::Expr| e.vars().iter().all(|&v| !self.stat_slot[v]);
+        let mut objective = vec![];
+        if let Some((_, e)) = &st.objective {
+            if per_sample(e) {
+                objective.push(ev(e)?);
+            }
+        }
+        let mut constraints = vec![];
+        let mut limits = vec![];
+        for (l, r) in &st.constraints {
+            if per_sample(l) && per_sample(r) {
+                let (a, b) = (ev(l)?, ev(r)?);
+                constraints.push(a - b);
+                limits.push(b);
+            } else {
+                constraints.push(f64::NAN);
+                limits.push(f64::NAN);
+            }
+        }
+        Ok(Record {
+            point: 0,
+            sample: None,
+            inputs: vec![],
+            converged: true,
+            error: None,
+            objective,
+            constraints,
+            limits,
+            report: st.report.iter().map(ev).collect::<Result<_, _>>()?,
+            statistics: st
+                .statistics
+                .iter()
+                .map(|s| ev(&s.expr))
+                .collect::<Result<_, _>>()?,
+            unit_evaluations: 0,
+        })
+    }
+
+    /// Runs chunks of jobs in parallel, each chunk in order with warm starts; `done` receives
+    /// each chunk's records as it finishes. Chunks whose every job is in `known` are not run
+    /// again; chunks outside `shard` are skipped.
+    pub fn run_chunks(
+        &self,
+        chunks: &[Vec<Job>],
+        shard: Shard,
+        known: &BTreeMap<(usize, Option<usize>), Record>,
+        done: &(dyn Fn(&[Record]) + Sync),
+        warm: &Solution,
+    ) -> Vec<Record> {
+        let out: Vec<Vec<Record>> = chunks
+            .par_iter()
+            .enumerate()
+            .filter(|(c, _)| shard.takes(*c))
+            .map(|(_, jobs)| {
+                if let Some(recs) = jobs
+                    .iter()
+                    .map(|j| known.get(&(j.point, j.sample)).cloned())
+                    .collect::<Option<Vec<Record>>>()
+                {
+                    return recs;
+                }
+                let mut last: Option<Solution> = None;
+                let mut recs = Vec::with_capacity(jobs.len());
+                for j in jobs {
+                    let (r, sol) = self.evaluate(j, last.as_ref().unwrap_or(warm));
+                    if sol.is_some() {
+                        last = sol;
+                    }
+                    recs.push(r);
+                }
+                done(&recs);
+                recs
+            })
+            .collect();
+        out.into_iter().flatten().collect()
+    }
+
+    /// The points of a sweep: the base point first, then one input at a time over its levels
+    /// (or every combination for `method = grid`), then the cases.
+    pub fn sweep_points(&self) -> Vec<Vec<f64>> {
+        let base = self.base_x();
+        let mut pts = vec![base.clone()];
+        match self.method() {
+            StudyMethod::Grid => {
+                let mut all: Vec<Vec<f64>> = vec![vec![]];
+                for inp in &self.inputs {
+                    all = all
+                        .into_iter()
+                        .flat_map(|p| {
+                            inp.levels.iter().map(move |&l| {
+                                let mut q = p.clone();
+                                q.push(l);
+                                q
+                            })
+                        })
+                        .collect();
+                }
+                if !self.inputs.is_empty() {
+                    pts.extend(all);
+                }
+            }
+            _ => {
+                for (i, inp) in self.inputs.iter().enumerate() {
+                    for &l in &inp.levels {
+                        let mut p = base.clone();
+                        p[i] = l;
+                        pts.push(p);
+                    }
+                }
+            }
+        }
+        pts
+    }
+
+    /// Jobs for these points, in chunks: with samples, `runs` samples per point in chunks of
+    /// [`CHUNK`] consecutive samples; without, [`CHUNK`] consecutive points.
+    pub fn chunks(&self, points: &[Vec<f64>], first_point: usize) -> Vec<Vec<Job>> {
+        let runs = self.runs();
+        if runs == 0 {
+            points
+                .chunks(CHUNK)
+                .enumerate()
+                .map(|(c, ps)| {
+                    ps.iter()
+                        .enumerate()
+                        .map(|(k, x)| Job {
+                            point: first_point + c * CHUNK + k,
+                            sample: None,
+                            x: x.clone(),
+                        })
+                        .collect()
+                })
+                .collect()
+        } else {
+            let mut out = Vec::new();
+            for (p, x) in points.iter().enumerate() {
+                for start in (0..runs).step_by(CHUNK) {
+                    out.push(
+                        (start..(start + CHUNK).min(runs))
+                            .map(|s| Job {
+                                point: first_point + p,
+                                sample: Some(s),
+                                x: x.clone(),
+                            })
+                            .collect(),
+                    );
+                }
+            }
+            out
+        }
+    }
+
+    /// What the records of one point say: with samples, statistics over them.
+    pub fn summarise(&self, point: usize, x: &[f64], recs: &[&Record]) -> PointSummary {
+        let st = self.study;
+        let ok: Vec<&&Record> = recs.iter().filter(|r| r.converged).collect();
+        let failed: Vec<Failure> = recs
+            .iter()
+            .filter(|r| !r.converged)
+            .map(|r| Failure {
+                point: r.point,
+                sample: r.sample,
+                inputs: r.inputs.clone(),
+                error: r.error.clone().unwrap_or_default(),
+            })
+            .collect();
+        let column = |f: &dyn Fn(&Record) -> f64| -> Vec<f64> { ok.iter().map(|r| f(r)).collect() };
+        let mut slots = vec![f64::NAN; st.quantities.len()];
+        let mut stat_values = Vec::new();
+        for (k, s) in st.statistics.iter().enumerate() {
+            let v = stats::statistic(s.kind, &column(&|r: &Record| r.statistics[k]), s.p);
+            slots[s.slot] = v;
+            stat_values.push(v);
+        }
+        let ev = |e: &ir::Expr| ir::eval::value(e, &slots).unwrap_or(f64::NAN);
+        let sampled = recs.iter().any(|r| r.sample.is_some());
+        let objective = match &st.objective {
+            None => f64::NAN,
+            Some((_, e)) if e.vars().iter().any(|&v| self.stat_slot[v]) => ev(e),
+            Some(_) => {
+                let v = column(&|r: &Record| r.objective.first().copied().unwrap_or(f64::NAN));
+                if sampled {
+                    stats::mean(&v)
+                } else {
+                    v.first().copied().unwrap_or(f64::NAN)
+                }
+            }
+        };
+        // Per constraint: the margin on statistics, or the share of samples that break it.
+        let mut constraints = Vec::new();
+        let mut scales = Vec::new();
+        let mut broken = Vec::new();
+        for (k, (l, r)) in st.constraints.iter().enumerate() {
+            let per_sample = !l.vars().iter().chain(&r.vars()).any(|&v| self.stat_slot[v]);
+            if per_sample {
+                let m = column(&|rec: &Record| rec.constraints[k]);
+                let worst = m.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                constraints.push(if m.is_empty() { f64::NAN } else { worst });
+                scales.push(
+                    ok.iter()
+                        .map(|rec| {
+                            let (m, b) = (rec.constraints[k], rec.limits[k]);
+                            (m + b).abs().max(b.abs())
+                        })
+                        .fold(0.0, f64::max),
+                );
+                broken.push(if m.is_empty() {
+                    f64::NAN
+                } else {
+                    m.iter().filter(|&&v| v > 0.0).count() as f64 / m.len() as f64
+                });
+            } else {
+                let v = ev(l) - ev(r);
+                constraints.push(v);
+                scales.push(ev(l).abs().max(ev(r).abs()));
+                broken.push(if v > 0.0 { 1.0 } else { 0.0 });
+            }
+        }
+        let feasible = failed.is_empty()
+            && !ok.is_empty()
+            && constraints
+                .iter()
+                .zip(&scales)
+                .all(|(&c, &s)| c <= 1e-9 * s.max(1e-300))
+            && (st.objective.is_none() || objective.is_finite());
+        PointSummary {
+            point,
+            x: x.to_vec(),
+            evaluated: recs.len(),
+            converged: ok.len(),
+            failed,
+            objective,
+            constraints,
+            scales,
+            broken,
+            feasible,
+            statistics: stat_values,
+            report: (0..st.report.len())
+                .map(|k| stats::summary(&column(&|r: &Record| r.report[k])))
+                .collect(),
+        }
+    }
+}
+
+/// A sample or point that did not converge, with what was set.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Failure {
+    pub point: usize,
+    pub sample: Option<usize>,
+    pub inputs: Vec<f64>,
+    pub error: String,
+}
+
+/// One point of a study, over its samples when it has them.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PointSummary {
+    pub point: usize,
+    pub x: Vec<f64>,
+    pub evaluated: usize,
+    pub converged: usize,
+    pub failed: Vec<Failure>,
+    /// The objective (its statistic, or its mean over the samples).
+    pub objective: f64,
+    /// Per constraint, `lhs - rhs` (for a per-sample constraint, its largest over the samples).
+    pub constraints: Vec<f64>,
+    /// Per constraint, its scale (the larger of `|lhs|` and `|rhs|`).
+    pub scales: Vec<f64>,
+    /// Per constraint, the share of samples that break it.
+    pub broken: Vec<f64>,
+    /// Converged everywhere and within every constraint.
+    pub feasible: bool,
+    pub statistics: Vec<f64>,
+    /// Per report expression: its value, or its statistics over the samples.
+    pub report: Vec<stats::Summary>,
+}
+
+/// Everything a study found.
+#[derive(Clone, Debug, Serialize)]
+pub struct StudyResult {
+    pub study: String,
+    pub flowsheet: String,
+    pub method: String,
+    pub inputs: Vec<Input>,
+    pub sampled: Vec<String>,
+    pub runs: usize,
+    pub seed: Option<u64>,
+    pub report: Vec<String>,
+    pub constraints: Vec<String>,
+    pub objective: Option<String>,
+    /// The evaluated points: for a sweep, the base point then the levels; for a search, every
+    /// candidate in the order evaluated.
+    pub points: Vec<PointSummary>,
+    pub search: Option<search::SearchReport>,
+    /// Every sample and point that failed, never dropped.
+    pub failures: Vec<Failure>,
+    /// The per-sample records (with samples).
+    #[serde(skip)]
+    pub records: Vec<Record>,
+    /// False for one shard of a study: its statistics cover that shard only.
+    pub complete: bool,
+}
+
+impl StudyResult {
+    pub fn ok(&self) -> bool {
+        self.failures.is_empty() && self.search.as_ref().is_none_or(|s| s.found)
+    }
+}
+
+/// An expression of the study as text, its quantities by name (constants in SI units).
+pub fn label(study: &ir::Study, e: &ir::Expr) -> String {
+    let text = e.to_string();
+    let mut out = String::new();
+    let mut chars = text.chars().peekable();
+    while let Some(ch) = chars.next() {
+        if ch == '#' {
+            let mut digits = String::new();
+            while let Some(d) = chars.peek().filter(|d| d.is_ascii_digit()) {
+                digits.push(*d);
+                chars.next();
+            }
+            let slot: usize = digits.parse().unwrap_or(usize::MAX);
+            match study.statistics.iter().find(|s| s.slot == slot) {
+                Some(s) => {
+                    let inner = label(study, &s.expr);
+                    out.push_str(&match s.kind {
+                        StatKind::Quantile | StatKind::Cvar => {
+                            format!("{}({inner}, {})", s.kind.name(), s.p)
+                        }
+                        StatKind::Prob => format!("prob({inner} > 0)"),
+                        k => format!("{}({inner})", k.name()),
+                    });
+                }
+                None => match study.quantities.get(slot) {
+                    Some(q) => out.push_str(&describe(q)),
+                    None => out.push_str(&format!("#{digits}")),
+                },
+            }
+        } else {
+            out.push(ch);
+        }
+    }
+    // An outer pair of brackets says nothing.
+    if out.starts_with('(') && out.ends_with(')') && balanced(&out[1..out.len() - 1]) {
+        out = out[1..out.len() - 1].to_string();
+    }
+    out
+}
+
+fn balanced(s: &str) -> bool {
+    let mut depth = 0i32;
+    for ch in s.chars() {
+        match ch {
+            '(' => depth += 1,
+            ')' => depth -= 1,
+            _ => {}
+        }
+        if depth < 0 {
+            return false;
+        }
+    }
+    depth == 0
+}
+
+fn names(study: &ir::Study) -> (Vec<String>, Vec<String>, Option<String>) {
+    let rep = study.report.iter().map(|e| label(study, e)).collect();
+    let con = study
+        .constraints
+        .iter()
+        .map(|(l, r)| format!("{} <= {}", label(study, l), label(study, r)))
+        .collect();
+    let obj = study.objective.as_ref().map(|(s, e)| {
+        let sense = if *s == crate::base::Sense::Maximize {
+            "maximize"
+        } else {
+            "minimize"
+        };
+        format!("{sense} {}", label(study, e))
+    });
+    (rep, con, obj)
+}
+
+/// Runs a study. `known` records (from an interrupted run of the same study) are reused;
+/// `done` receives records as chunks finish.
+pub fn run(
+    runner: &Runner,
+    shard: Shard,
+    known: &BTreeMap<(usize, Option<usize>), Record>,
+    done: &(dyn Fn(&[Record]) + Sync),
+) -> StudyResult {
+    let mut result = run_nothing(runner);
+    result.complete = shard.n == 1;
+    if runner.method().optimises() {
+        let (rep, points, records) = search::optimise(runner, done);
+        result.search = Some(rep);
+        result.points = points;
+        result.records = records;
+    } else {
+        let pts = runner.sweep_points();
+        let chunks = runner.chunks(&pts, 0);
+        let records = runner.run_chunks(&chunks, shard, known, done, &runner.base);
+        result.points = summarise_all(runner, &pts, &records);
+        result.records = records;
+    }
+    result.failures = result
+        .points
+        .iter()
+        .flat_map(|p| p.failed.iter().cloned())
+        .collect();
+    result
+}
+
+/// The result of a sweep or Monte-Carlo from its records (those of every shard, merged).
+pub fn assemble(runner: &Runner, mut records: Vec<Record>) -> StudyResult {
+    records.sort_by_key(|r| (r.point, r.sample));
+    records.dedup_by_key(|r| (r.point, r.sample));
+    let mut r = run_nothing(runner);
+    let pts = runner.sweep_points();
+    r.points = summarise_all(runner, &pts, &records);
+    r.failures = r
+        .points
+        .iter()
+        .flat_map(|p| p.failed.iter().cloned())
+        .collect();
+    r.records = records;
+    r
+}
+
+/// A result with nothing evaluated yet.
+fn run_nothing(runner: &Runner) -> StudyResult {
+    let st = runner.study;
+    let (report, constraints, objective) = names(st);
+    StudyResult {
+        study: st.name.clone(),
+        flowsheet: runner.fs.name.clone(),
+        method: runner.method().name().to_string(),
+        inputs: runner.inputs.clone(),
+        sampled: runner.sampled.clone(),
+        runs: runner.runs(),
+        seed: (!st.samples.is_empty()).then(|| st.seed.unwrap_or(1)),
+        report,
+        constraints,
+        objective,
+        points: vec![],
+        search: None,
+        failures: vec![],
+        records: vec![],
+        complete: true,
+    }
+}
+
+/// The summaries of points from their records (points without records are left out: another
+/// shard has them).
+pub fn summarise_all(runner: &Runner, pts: &[Vec<f64>], records: &[Record]) -> Vec<PointSummary> {
+    let mut by_point: BTreeMap<usize, Vec<&Record>> = BTreeMap::new();
+    for r in records {
+        by_point.entry(r.point).or_default().push(r);
+    }
+    by_point
+        .into_iter()
+        .map(|(p, mut recs)| {
+            recs.sort_by_key(|r| r.sample);
+            runner.summarise(p, &pts[p], &recs)
+        })
+        .collect()
+}

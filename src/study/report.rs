@@ -1,0 +1,465 @@
+//! A study's result as Markdown tables and deterministic SVG figures.
+
+use super::StudyResult;
+use crate::base::fmt::fmt_number;
+
+fn num(x: f64) -> String {
+    if x.is_finite() {
+        fmt_number(x)
+    } else {
+        "-".into()
+    }
+}
+
+/// The result as Markdown.
+pub fn markdown(r: &StudyResult) -> String {
+    let mut s = format!("# study {} on {} ({})\n\n", r.study, r.flowsheet, r.method);
+    if !r.complete {
+        s.push_str("One shard of the study: merge the shards for its statistics.\n\n");
+    }
+    if r.runs > 0 {
+        s.push_str(&format!(
+            "{} samples per point of {} (seed {}).\n\n",
+            r.runs,
+            r.sampled.join(", "),
+            r.seed.unwrap_or(1)
+        ));
+    }
+    if let Some(sr) = &r.search {
+        s.push_str(&format!(
+            "## {}\n\n{}: {}\n\n",
+            r.objective.clone().unwrap_or_default(),
+            sr.method,
+            sr.status
+        ));
+        if sr.found {
+            s.push_str("| input | optimum |\n|---|---|\n");
+            for (i, x) in r.inputs.iter().zip(&sr.x) {
+                s.push_str(&format!("| {} | {} |\n", i.name, num(*x)));
+            }
+            s.push_str(&format!("\nobjective {}\n\n", num(sr.objective)));
+        } else {
+            s.push_str("**No feasible point was found.**\n\n");
+        }
+        s.push_str(&format!(
+            "{} points ({} flowsheet solves): {} infeasible, {} with a failed solve.\n\n",
+            sr.points, sr.flowsheet_solves, sr.infeasible, sr.unconverged
+        ));
+        if sr.active.is_empty() {
+            s.push_str("No constraint is active at the optimum.\n\n");
+        } else {
+            s.push_str(&format!(
+                "Active constraints: {}.\n\n",
+                sr.active.join("; ")
+            ));
+        }
+    }
+    // The points table.
+    let mut head = vec!["point".to_string()];
+    head.extend(r.inputs.iter().map(|i| i.name.clone()));
+    if r.objective.is_some() {
+        head.push("objective".into());
+    }
+    let sampled = r.runs > 0;
+    for name in &r.report {
+        if sampled {
+            head.push(format!("{name} mean"));
+            head.push(format!("{name} std"));
+        } else {
+            head.push(name.clone());
+        }
+    }
+    for c in &r.constraints {
+        head.push(if sampled {
+            format!("P[{c} broken]")
+        } else {
+            format!("{c} (lhs - rhs)")
+        });
+    }
+    head.push("status".into());
+    s.push_str("## points\n\n");
+    s.push_str(&format!("| {} |\n", head.join(" | ")));
+    s.push_str(&format!("|{}\n", "---|".repeat(head.len())));
+    for p in &r.points {
+        let mut row = vec![p.point.to_string()];
+        row.extend(p.x.iter().map(|x| num(*x)));
+        if r.objective.is_some() {
+            row.push(num(p.objective));
+        }
+        for sm in &p.report {
+            row.push(num(sm.mean));
+            if sampled {
+                row.push(num(sm.std));
+            }
+        }
+        for (k, c) in p.constraints.iter().enumerate() {
+            row.push(if sampled { num(p.broken[k]) } else { num(*c) });
+        }
+        row.push(if !p.failed.is_empty() {
+            format!("{} of {} failed", p.failed.len(), p.evaluated)
+        } else if p.feasible || r.constraints.is_empty() {
+            "ok".into()
+        } else {
+            "infeasible".into()
+        });
+        s.push_str(&format!("| {} |\n", row.join(" | ")));
+    }
+    if sampled {
+        s.push_str("\n## statistics\n\n| point | quantity | mean | std | sem | p05 | p50 | p95 | CVaR low 5 % | CVaR high 5 % |\n|---|---|---|---|---|---|---|---|---|---|\n");
+        for p in &r.points {
+            for (name, sm) in r.report.iter().zip(&p.report) {
+                s.push_str(&format!(
+                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                    p.point,
+                    name,
+                    num(sm.mean),
+                    num(sm.std),
+                    num(sm.sem),
+                    num(sm.p05),
+                    num(sm.p50),
+                    num(sm.p95),
+                    num(sm.cvar05_low),
+                    num(sm.cvar95_high)
+                ));
+            }
+        }
+    }
+    if !r.failures.is_empty() {
+        s.push_str(&format!(
+            "\n## failed ({})\n\n| point | sample | inputs | error |\n|---|---|---|---|\n",
+            r.failures.len()
+        ));
+        for f in &r.failures {
+            let inputs: Vec<String> = f.inputs.iter().map(|x| num(*x)).collect();
+            s.push_str(&format!(
+                "| {} | {} | {} | {} |\n",
+                f.point,
+                f.sample.map_or("-".into(), |k| k.to_string()),
+                inputs.join(", "),
+                f.error.replace('|', "/")
+            ));
+        }
+    }
+    s
+}
+
+/// The result as JSON (non-finite numbers as `null`).
+pub fn json(r: &StudyResult) -> serde_json::Value {
+    serde_json::to_value(r).unwrap_or(serde_json::Value::Null)
+}
+
+use plotters::prelude::*;
+
+const PALETTE: [RGBColor; 6] = [
+    RGBColor(0x1f, 0x77, 0xb4),
+    RGBColor(0xd6, 0x27, 0x28),
+    RGBColor(0x2c, 0xa0, 0x2c),
+    RGBColor(0xff, 0x7f, 0x0e),
+    RGBColor(0x94, 0x67, 0xbd),
+    RGBColor(0x8c, 0x56, 0x4b),
+];
+
+fn err<E: std::fmt::Debug>(e: E) -> String {
+    format!("figure: {e:?}")
+}
+
+fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for x in v.filter(|x| x.is_finite()) {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    if !lo.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.08).max(1e-9 * (1.0 + hi.abs()));
+    (lo - pad, hi + pad)
+}
+
+fn label_fmt(v: &f64, scale: f64) -> String {
+    if scale > 0.0 && !(1e-2..1e5).contains(&scale) {
+        format!("{v:.2e}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+/// One chart: lines (label, points), dots, vertical marks (label, x), in an SVG.
+struct Chart<'a> {
+    title: String,
+    x_desc: &'a str,
+    y_desc: String,
+    lines: Vec<(String, Vec<(f64, f64)>)>,
+    dots: Vec<(f64, f64)>,
+    marks: Vec<(String, f64)>,
+}
+
+fn draw(c: &Chart) -> Result<String, String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (720, 440)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let xs = c
+            .lines
+            .iter()
+            .flat_map(|l| l.1.iter().map(|p| p.0))
+            .chain(c.dots.iter().map(|p| p.0))
+            .chain(c.marks.iter().map(|m| m.1));
+        let ys = c
+            .lines
+            .iter()
+            .flat_map(|l| l.1.iter().map(|p| p.1))
+            .chain(c.dots.iter().map(|p| p.1));
+        let (x0, x1) = range(xs);
+        let (y0, y1) = range(ys);
+        let mut chart = ChartBuilder::on(&root)
+            .caption(&c.title, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(err)?;
+        let (xs, ys) = (x0.abs().max(x1.abs()), y0.abs().max(y1.abs()));
+        chart
+            .configure_mesh()
+            .x_desc(c.x_desc)
+            .y_desc(c.y_desc.as_str())
+            .x_label_formatter(&|v| label_fmt(v, xs))
+            .y_label_formatter(&|v| label_fmt(v, ys))
+            .light_line_style(WHITE)
+            .draw()
+            .map_err(err)?;
+        for (k, (name, x)) in c.marks.iter().enumerate() {
+            let s = chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(*x, y0), (*x, y1)],
+                    6,
+                    4,
+                    BLACK.stroke_width(1),
+                ))
+                .map_err(err)?;
+            if k == 0 {
+                s.label(name.as_str())
+                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK));
+            }
+        }
+        if !c.dots.is_empty() {
+            chart
+                .draw_series(
+                    c.dots
+                        .iter()
+                        .map(|p| Circle::new(*p, 3, RGBColor(0x88, 0x88, 0x88).filled())),
+                )
+                .map_err(err)?
+                .label("evaluated")
+                .legend(|(x, y)| Circle::new((x + 9, y), 3, RGBColor(0x88, 0x88, 0x88).filled()));
+        }
+        for (k, (name, pts)) in c.lines.iter().enumerate() {
+            let colour = PALETTE[k % PALETTE.len()];
+            chart
+                .draw_series(LineSeries::new(pts.iter().copied(), colour.stroke_width(2)))
+                .map_err(err)?
+                .label(name.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour));
+            chart
+                .draw_series(pts.iter().map(|p| Circle::new(*p, 2, colour.filled())))
+                .map_err(err)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    Ok(svg)
+}
+
+/// A histogram as a step outline: (x, y) corners.
+fn steps(x: &[f64], bins: usize, lo: f64, hi: f64) -> Vec<(f64, f64)> {
+    let width = ((hi - lo) / bins as f64).max(1e-300);
+    let mut counts = vec![0usize; bins];
+    for v in x {
+        let k = (((v - lo) / width).floor().max(0.0) as usize).min(bins - 1);
+        counts[k] += 1;
+    }
+    let mut pts = vec![(lo, 0.0)];
+    for (k, &c) in counts.iter().enumerate() {
+        let (a, b) = (lo + k as f64 * width, lo + (k + 1) as f64 * width);
+        pts.push((a, c as f64));
+        pts.push((b, c as f64));
+    }
+    pts.push((hi, 0.0));
+    pts
+}
+
+/// The figures of a study, as (file name, SVG).
+pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let sampled = r.runs > 0;
+    let base = r.points.first();
+    // Sensitivity: each report quantity against the change of each input from the base point.
+    if !sampled && r.search.is_none() && r.method == "one_at_a_time" {
+        if let Some(b) = base {
+            for (k, name) in r.report.iter().enumerate() {
+                let mut lines = Vec::new();
+                for (i, inp) in r.inputs.iter().enumerate() {
+                    let mut pts: Vec<(f64, f64)> = r
+                        .points
+                        .iter()
+                        .filter(|p| {
+                            p.failed.is_empty()
+                                && p.x.iter().enumerate().all(|(j, v)| j == i || *v == b.x[j])
+                        })
+                        .map(|p| {
+                            let pct = if b.x[i] != 0.0 {
+                                100.0 * (p.x[i] - b.x[i]) / b.x[i].abs()
+                            } else {
+                                p.x[i]
+                            };
+                            (pct, p.report[k].mean)
+                        })
+                        .collect();
+                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    pts.dedup_by(|a, b| a.0 == b.0);
+                    lines.push((inp.name.clone(), pts));
+                }
+                let c = Chart {
+                    title: format!("{}: {name}", r.study),
+                    x_desc: "change of the input from the base point, %",
+                    y_desc: name.clone(),
+                    lines,
+                    dots: vec![],
+                    marks: vec![],
+                };
+                if let Ok(svg) = draw(&c) {
+                    out.push((format!("{}.sensitivity-{}.svg", r.study, k + 1), svg));
+                }
+            }
+        }
+    }
+    // The search path: every evaluated point and the incumbent.
+    if let Some(sr) = &r.search {
+        let dots: Vec<(f64, f64)> = r
+            .points
+            .iter()
+            .filter(|p| p.feasible)
+            .map(|p| (p.point as f64, p.objective))
+            .collect();
+        let mut path = Vec::new();
+        let mut best: Option<f64> = None;
+        let maximise = r
+            .objective
+            .as_deref()
+            .is_some_and(|o| o.starts_with("maximize"));
+        for p in r.points.iter().filter(|p| p.feasible) {
+            let better = best.is_none_or(|b| {
+                if maximise {
+                    p.objective > b
+                } else {
+                    p.objective < b
+                }
+            });
+            if better {
+                best = Some(p.objective);
+            }
+            path.push((p.point as f64, best.unwrap_or(f64::NAN)));
+        }
+        let c = Chart {
+            title: format!(
+                "{}: {} ({})",
+                r.study,
+                r.objective.clone().unwrap_or_default(),
+                sr.method
+            ),
+            x_desc: "point evaluated",
+            y_desc: "objective".into(),
+            lines: vec![("best so far".into(), path)],
+            dots,
+            marks: vec![],
+        };
+        if let Ok(svg) = draw(&c) {
+            out.push((format!("{}.search.svg", r.study), svg));
+        }
+    }
+    // Distributions: at each point of a Monte-Carlo (or at the start and the optimum of a
+    // search), with constraint limits marked.
+    if sampled {
+        let shown: Vec<usize> = match &r.search {
+            Some(sr) => {
+                let mut v = vec![0];
+                if let Some(k) = sr.optimum.filter(|&k| k != 0) {
+                    v.push(k);
+                }
+                v
+            }
+            None => r
+                .points
+                .iter()
+                .map(|p| p.point)
+                .take(PALETTE.len())
+                .collect(),
+        };
+        let values = |pt: usize, f: &dyn Fn(&super::Record) -> f64| -> Vec<f64> {
+            r.records
+                .iter()
+                .filter(|x| x.point == pt && x.converged)
+                .map(f)
+                .filter(|v| v.is_finite())
+                .collect()
+        };
+        let mut series: Vec<(String, Box<dyn Fn(&super::Record) -> f64>, Option<f64>)> = Vec::new();
+        for (k, name) in r.report.iter().enumerate() {
+            series.push((
+                name.clone(),
+                Box::new(move |x: &super::Record| x.report[k]),
+                None,
+            ));
+        }
+        for (k, name) in r.constraints.iter().enumerate() {
+            let limit = r
+                .records
+                .iter()
+                .find(|x| x.converged && x.limits.get(k).is_some_and(|v| v.is_finite()))
+                .map(|x| x.limits[k]);
+            if let Some(l) = limit {
+                series.push((
+                    name.clone(),
+                    Box::new(move |x: &super::Record| x.constraints[k] + x.limits[k]),
+                    Some(l),
+                ));
+            }
+        }
+        for (k, (name, f, limit)) in series.iter().enumerate() {
+            let all: Vec<Vec<f64>> = shown.iter().map(|&p| values(p, f.as_ref())).collect();
+            let (lo, hi) = range(all.iter().flatten().copied().chain(limit.iter().copied()));
+            let lines = shown
+                .iter()
+                .zip(&all)
+                .filter(|(_, v)| !v.is_empty())
+                .map(|(p, v)| {
+                    let what = match &r.search {
+                        Some(sr) if Some(*p) == sr.optimum => "optimum".to_string(),
+                        Some(_) => "start".to_string(),
+                        None => format!("point {p}"),
+                    };
+                    (what, steps(v, 40, lo, hi))
+                })
+                .collect();
+            let c = Chart {
+                title: format!("{}: {name}", r.study),
+                x_desc: "value (SI units)",
+                y_desc: "samples per bin".into(),
+                lines,
+                dots: vec![],
+                marks: limit.iter().map(|l| ("limit".to_string(), *l)).collect(),
+            };
+            if let Ok(svg) = draw(&c) {
+                out.push((format!("{}.distribution-{}.svg", r.study, k + 1), svg));
+            }
+        }
+    }
+    out
+}

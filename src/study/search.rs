@@ -1,0 +1,475 @@
+//! Optimisation over a study's inputs, in variables scaled to [0, 1] by their bounds.
+//!
+//! - Generalized pattern search (Torczon 1997; Audet & Dennis 2003): a search step that repeats
+//!   the last successful move, then a complete poll of the 2n coordinate directions on the
+//!   current mesh, all poll points solved in parallel; a failed poll halves the mesh. Infeasible
+//!   and unconverged points are rejected (extreme barrier) and counted. The initial mesh is an
+//!   input's sweep step when it has one (`from a to b steps n`), else a quarter of its range.
+//! - COBYLA (Powell 1994), through the `cobyla` crate, for smooth problems: constraints scaled
+//!   by their magnitude at the start; an unconverged point is given a large objective and a
+//!   broken constraint, and counted.
+//!
+//! With samples every candidate is evaluated on the same samples (common random numbers), so
+//! that two candidates differ by the decision alone.
+
+use super::{PointSummary, Record, Runner, Shard};
+use crate::base::Sense;
+use crate::ir::StudyMethod;
+use serde::Serialize;
+use std::cell::RefCell;
+use std::collections::{BTreeMap, HashMap};
+
+/// One step of the search path.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Step {
+    pub iteration: usize,
+    /// `start`, `search`, `poll` (a move) or `refine` (a failed poll: the mesh halves).
+    pub kind: String,
+    pub x: Vec<f64>,
+    pub objective: f64,
+    /// The mesh size relative to each input's range.
+    pub mesh: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SearchReport {
+    pub method: String,
+    /// A feasible point was found.
+    pub found: bool,
+    /// Why the search stopped.
+    pub status: String,
+    /// The optimum's index among the study's points.
+    pub optimum: Option<usize>,
+    pub x: Vec<f64>,
+    pub objective: f64,
+    /// Distinct points evaluated (each over every sample when the study has samples).
+    pub points: usize,
+    pub flowsheet_solves: usize,
+    pub infeasible: usize,
+    pub unconverged: usize,
+    /// Constraints at their limit at the optimum: broken at a neighbouring point of the final
+    /// mesh (pattern search) or within 1e-6 of their scale (COBYLA).
+    pub active: Vec<String>,
+    pub history: Vec<Step>,
+}
+
+/// The study's points evaluated so far, their records, and a cache by position.
+struct Evals<'r, 'a> {
+    runner: &'r Runner<'a>,
+    points: Vec<PointSummary>,
+    records: Vec<Record>,
+    cache: HashMap<Vec<i64>, usize>,
+    /// The solution at the incumbent, to warm-start from.
+    warm: crate::flowsheet::Solution,
+    done: &'r (dyn Fn(&[Record]) + Sync),
+}
+
+/// Feasible within a relative tolerance of each constraint's scale.
+fn feasible(p: &PointSummary) -> bool {
+    p.failed.is_empty()
+        && p.converged > 0
+        && p.objective.is_finite()
+        && p.constraints
+            .iter()
+            .zip(&p.scales)
+            .all(|(&c, &s)| c <= 1e-9 * s.max(1e-300))
+}
+
+impl Evals<'_, '_> {
+    fn key(u: &[f64]) -> Vec<i64> {
+        u.iter().map(|v| (v * 1e9).round() as i64).collect()
+    }
+
+    fn to_x(&self, u: &[f64]) -> Vec<f64> {
+        self.runner
+            .inputs
+            .iter()
+            .zip(u)
+            .map(|(i, &v)| i.lo + v.clamp(0.0, 1.0) * (i.hi - i.lo))
+            .collect()
+    }
+
+    /// The minimised value of a point: the objective (negated to maximise), +inf when the
+    /// point is infeasible or failed.
+    fn f(&self, k: usize) -> f64 {
+        let p = &self.points[k];
+        if !feasible(p) {
+            return f64::INFINITY;
+        }
+        match self.runner.study.objective.as_ref().map(|o| o.0) {
+            Some(Sense::Maximize) => -p.objective,
+            _ => p.objective,
+        }
+    }
+
+    /// Evaluates the points not yet known, in parallel; returns their indices.
+    fn eval(&mut self, us: &[Vec<f64>]) -> Vec<usize> {
+        let mut new: Vec<Vec<f64>> = Vec::new();
+        let mut new_keys: Vec<Vec<i64>> = Vec::new();
+        for u in us {
+            let k = Self::key(u);
+            if !self.cache.contains_key(&k) && !new_keys.contains(&k) {
+                new_keys.push(k);
+                new.push(self.to_x(u));
+            }
+        }
+        if !new.is_empty() {
+            let first = self.points.len();
+            let chunks = if self.runner.runs() == 0 {
+                // One point per chunk: the poll points run in parallel.
+                self.runner
+                    .chunks(&new, first)
+                    .into_iter()
+                    .flat_map(|c| c.into_iter().map(|j| vec![j]))
+                    .collect()
+            } else {
+                self.runner.chunks(&new, first)
+            };
+            let recs = self.runner.run_chunks(
+                &chunks,
+                Shard::ALL,
+                &BTreeMap::new(),
+                self.done,
+                &self.warm,
+            );
+            for (i, x) in new.iter().enumerate() {
+                let p = first + i;
+                let mine: Vec<&Record> = recs.iter().filter(|r| r.point == p).collect();
+                let s = self.runner.summarise(p, x, &mine);
+                self.points.push(s);
+            }
+            self.records.extend(recs);
+            for (i, k) in new_keys.into_iter().enumerate() {
+                self.cache.insert(k, first + i);
+            }
+        }
+        us.iter().map(|u| self.cache[&Self::key(u)]).collect()
+    }
+
+    /// Moves the warm start to a point's solution (solved again, quickly, from the last one).
+    fn recentre(&mut self, k: usize) {
+        if self.runner.runs() > 0 {
+            return;
+        }
+        let job = super::Job {
+            point: k,
+            sample: None,
+            x: self.points[k].x.clone(),
+        };
+        if let (_, Some(sol)) = self.runner.evaluate(&job, &self.warm) {
+            self.warm = sol;
+        }
+    }
+}
+
+/// Runs the study's optimiser.
+pub fn optimise(
+    runner: &Runner,
+    done: &(dyn Fn(&[Record]) + Sync),
+) -> (SearchReport, Vec<PointSummary>, Vec<Record>) {
+    let mut ev = Evals {
+        runner,
+        points: vec![],
+        records: vec![],
+        cache: HashMap::new(),
+        warm: runner.base.clone(),
+        done,
+    };
+    let n = runner.inputs.len();
+    let u0: Vec<f64> = runner
+        .inputs
+        .iter()
+        .map(|i| ((i.base - i.lo) / (i.hi - i.lo)).clamp(0.0, 1.0))
+        .collect();
+    let method = runner.method();
+    let mut report = match method {
+        StudyMethod::Cobyla => cobyla(&mut ev, &u0),
+        _ => pattern_search(&mut ev, &u0),
+    };
+    report.method = method.name().to_string();
+    report.points = ev.points.len();
+    report.flowsheet_solves = ev.records.len();
+    report.infeasible = ev
+        .points
+        .iter()
+        .filter(|p| p.failed.is_empty() && p.converged > 0 && !feasible(p))
+        .count();
+    report.unconverged = ev.points.iter().filter(|p| !p.failed.is_empty()).count();
+    if let Some(k) = report.optimum {
+        report.found = feasible(&ev.points[k]);
+        report.x = ev.points[k].x.clone();
+        report.objective = ev.points[k].objective;
+    }
+    if !report.found {
+        report.status = format!("no feasible point found ({})", report.status);
+    }
+    let _ = n;
+    (report, ev.points, ev.records)
+}
+
+fn empty_report() -> SearchReport {
+    SearchReport {
+        method: String::new(),
+        found: false,
+        status: String::new(),
+        optimum: None,
+        x: vec![],
+        objective: f64::NAN,
+        points: 0,
+        flowsheet_solves: 0,
+        infeasible: 0,
+        unconverged: 0,
+        active: vec![],
+        history: vec![],
+    }
+}
+
+/// The pattern search, from `u0` in scaled variables.
+fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
+    let n = u0.len();
+    // Initial mesh per input, relative to its range.
+    let step: Vec<f64> = ev
+        .runner
+        .inputs
+        .iter()
+        .map(|i| {
+            if i.levels.len() >= 2 {
+                1.0 / (i.levels.len() - 1) as f64
+            } else {
+                0.25
+            }
+        })
+        .collect();
+    let min_mesh = 1e-4;
+    let max_points = 100 + 60 * n;
+    let mut rep = empty_report();
+    let mut u = u0.to_vec();
+    let mut k = ev.eval(std::slice::from_ref(&u))[0];
+    let mut fk = ev.f(k);
+    let mut delta = 1.0;
+    let mut last_move: Option<Vec<f64>> = None;
+    let mut it = 0;
+    rep.history.push(Step {
+        iteration: 0,
+        kind: "start".into(),
+        x: ev.points[k].x.clone(),
+        objective: ev.points[k].objective,
+        mesh: delta,
+    });
+    let mut final_poll: Vec<usize> = vec![];
+    rep.status = loop {
+        it += 1;
+        if ev.points.len() >= max_points {
+            break format!("stopped after {} points", ev.points.len());
+        }
+        // Search: repeat the last successful move.
+        if let Some(d) = &last_move {
+            let cand: Vec<f64> = u
+                .iter()
+                .zip(d)
+                .map(|(a, b)| (a + b).clamp(0.0, 1.0))
+                .collect();
+            if cand != u {
+                let c = ev.eval(std::slice::from_ref(&cand))[0];
+                if ev.f(c) < fk {
+                    u = cand;
+                    k = c;
+                    fk = ev.f(c);
+                    ev.recentre(k);
+                    rep.history.push(Step {
+                        iteration: it,
+                        kind: "search".into(),
+                        x: ev.points[k].x.clone(),
+                        objective: ev.points[k].objective,
+                        mesh: delta,
+                    });
+                    continue;
+                }
+            }
+        }
+        // Poll: the 2n coordinate directions.
+        let mut polls = Vec::new();
+        for i in 0..n {
+            for sgn in [1.0, -1.0] {
+                let mut p = u.clone();
+                p[i] = (p[i] + sgn * delta * step[i]).clamp(0.0, 1.0);
+                if p != u {
+                    polls.push(p);
+                }
+            }
+        }
+        let idx = ev.eval(&polls);
+        final_poll = idx.clone();
+        // The best poll point; ties go to the first in poll order.
+        let mut best: Option<(usize, f64, usize)> = None;
+        for (j, &c) in idx.iter().enumerate() {
+            let fc = ev.f(c);
+            if fc < fk && best.is_none_or(|b| fc < b.1) {
+                best = Some((j, fc, c));
+            }
+        }
+        match best {
+            Some((j, fc, c)) => {
+                last_move = Some(polls[j].iter().zip(&u).map(|(a, b)| a - b).collect());
+                u = polls[j].clone();
+                k = c;
+                fk = fc;
+                ev.recentre(k);
+                rep.history.push(Step {
+                    iteration: it,
+                    kind: "poll".into(),
+                    x: ev.points[k].x.clone(),
+                    objective: ev.points[k].objective,
+                    mesh: delta,
+                });
+            }
+            None => {
+                last_move = None;
+                delta /= 2.0;
+                rep.history.push(Step {
+                    iteration: it,
+                    kind: "refine".into(),
+                    x: ev.points[k].x.clone(),
+                    objective: ev.points[k].objective,
+                    mesh: delta,
+                });
+                if step.iter().all(|s| delta * s < min_mesh) {
+                    break format!("the mesh is below {min_mesh} of every input's range");
+                }
+            }
+        }
+    };
+    rep.optimum = Some(k);
+    // Active: broken at a point of the final poll while the optimum meets it.
+    let opt = &ev.points[k];
+    for (c, name) in ev.runner_constraint_names().iter().enumerate() {
+        let at_limit = final_poll.iter().any(|&q| {
+            let p = &ev.points[q];
+            p.constraints
+                .get(c)
+                .is_some_and(|&m| m > 1e-9 * p.scales[c].max(1e-300))
+        });
+        if at_limit && opt.constraints.get(c).is_some_and(|&m| m <= 0.0) {
+            rep.active.push(name.clone());
+        }
+    }
+    rep
+}
+
+impl Evals<'_, '_> {
+    fn runner_constraint_names(&self) -> Vec<String> {
+        super::names(self.runner.study).1
+    }
+}
+
+/// COBYLA from `u0`.
+fn cobyla(ev: &mut Evals, u0: &[f64]) -> SearchReport {
+    let n = u0.len();
+    let mut rep = empty_report();
+    let k0 = ev.eval(&[u0.to_vec()])[0];
+    let sense = match ev.runner.study.objective.as_ref().map(|o| o.0) {
+        Some(Sense::Maximize) => -1.0,
+        _ => 1.0,
+    };
+    let f_scale = ev.points[k0].objective.abs().max(1e-300);
+    let nc = ev.runner.study.constraints.len();
+    let c_scale: Vec<f64> = (0..nc)
+        .map(|c| {
+            let s = ev.points[k0].scales[c];
+            if s.is_finite() && s > 0.0 {
+                s
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let cell = RefCell::new((ev, Vec::<(Vec<f64>, f64)>::new()));
+    let point = |u: &[f64]| -> usize {
+        let mut b = cell.borrow_mut();
+        b.0.eval(&[u.to_vec()])[0]
+    };
+    let obj = |u: &[f64], _: &mut ()| -> f64 {
+        let k = point(u);
+        let b = cell.borrow();
+        let p = &b.0.points[k];
+        if p.failed.is_empty() && p.objective.is_finite() {
+            sense * p.objective / f_scale
+        } else {
+            1e6
+        }
+    };
+    let cons: Vec<Box<dyn Fn(&[f64], &mut ()) -> f64>> = (0..nc)
+        .map(|c| {
+            let point = &point;
+            let cell = &cell;
+            let scale = c_scale[c];
+            Box::new(move |u: &[f64], _: &mut ()| -> f64 {
+                let k = point(u);
+                let b = cell.borrow();
+                let p = &b.0.points[k];
+                let m = p.constraints[c];
+                if p.failed.is_empty() && m.is_finite() {
+                    -m / scale
+                } else {
+                    -1.0
+                }
+            }) as Box<dyn Fn(&[f64], &mut ()) -> f64>
+        })
+        .collect();
+    let cons_ref: Vec<&dyn cobyla::Func<()>> =
+        cons.iter().map(|c| c as &dyn cobyla::Func<()>).collect();
+    let bounds = vec![(0.0, 1.0); n];
+    let tol = cobyla::StopTols {
+        xtol_abs: vec![1e-6; n],
+        ..Default::default()
+    };
+    let out = cobyla::minimize(
+        obj,
+        u0,
+        &bounds,
+        &cons_ref,
+        (),
+        150 + 60 * n,
+        cobyla::RhoBeg::All(0.25),
+        Some(tol),
+    );
+    let (status, u) = match out {
+        Ok((s, u, _)) => (format!("{s:?}"), u),
+        Err((s, u, _)) => (format!("stopped: {s:?}"), u),
+    };
+    drop(cons);
+    let (ev, _) = cell.into_inner();
+    let k = ev.eval(&[u])[0];
+    // COBYLA's last point may be slightly outside a constraint: the best feasible point seen.
+    let best = (0..ev.points.len())
+        .filter(|&q| ev.f(q).is_finite())
+        .min_by(|&a, &b| ev.f(a).total_cmp(&ev.f(b)).then(a.cmp(&b)));
+    let chosen = if ev.f(k).is_finite() {
+        k
+    } else {
+        best.unwrap_or(k)
+    };
+    rep.optimum = Some(chosen);
+    rep.status = status;
+    for q in 0..ev.points.len() {
+        rep.history.push(Step {
+            iteration: q,
+            kind: if q == 0 {
+                "start".into()
+            } else {
+                "iterate".into()
+            },
+            x: ev.points[q].x.clone(),
+            objective: ev.points[q].objective,
+            mesh: f64::NAN,
+        });
+    }
+    let names = ev.runner_constraint_names();
+    let p = &ev.points[chosen];
+    for (c, name) in names.iter().enumerate() {
+        if p.constraints[c].abs() <= 1e-6 * p.scales[c].max(1e-300) {
+            rep.active.push(name.clone());
+        }
+    }
+    rep
+}
