@@ -582,6 +582,10 @@ pub struct StudyResult {
     pub seed: Option<u64>,
     pub report: Vec<String>,
     pub constraints: Vec<String>,
+    /// Per constraint, whether it holds in each sample (rather than on statistics).
+    pub per_sample: Vec<bool>,
+    /// What each statistic is taken of (for `prob(a > b)`, of the margin `a - b`).
+    pub statistics: Vec<String>,
     pub objective: Option<String>,
     /// The evaluated points: for a sweep, the base point then the levels; for a search, every
     /// candidate in the order evaluated.
@@ -604,42 +608,48 @@ impl StudyResult {
 
 /// An expression of the study as text, its quantities by name (constants in SI units).
 pub fn label(study: &ir::Study, e: &ir::Expr) -> String {
-    let text = e.to_string();
-    let mut out = String::new();
-    let mut chars = text.chars().peekable();
-    while let Some(ch) = chars.next() {
-        if ch == '#' {
-            let mut digits = String::new();
-            while let Some(d) = chars.peek().filter(|d| d.is_ascii_digit()) {
-                digits.push(*d);
-                chars.next();
-            }
-            let slot: usize = digits.parse().unwrap_or(usize::MAX);
-            match study.statistics.iter().find(|s| s.slot == slot) {
-                Some(s) => {
-                    let inner = label(study, &s.expr);
-                    out.push_str(&match s.kind {
-                        StatKind::Quantile | StatKind::Cvar => {
-                            format!("{}({inner}, {})", s.kind.name(), s.p)
-                        }
-                        StatKind::Prob => format!("prob({inner} > 0)"),
-                        k => format!("{}({inner})", k.name()),
-                    });
-                }
-                None => match study.quantities.get(slot) {
-                    Some(q) => out.push_str(&describe(q)),
-                    None => out.push_str(&format!("#{digits}")),
-                },
-            }
-        } else {
-            out.push(ch);
-        }
-    }
+    let out = fmt_expr(study, e);
     // An outer pair of brackets says nothing.
     if out.starts_with('(') && out.ends_with(')') && balanced(&out[1..out.len() - 1]) {
-        out = out[1..out.len() - 1].to_string();
+        out[1..out.len() - 1].to_string()
+    } else {
+        out
     }
-    out
+}
+
+fn fmt_expr(study: &ir::Study, e: &ir::Expr) -> String {
+    use ir::Expr as E;
+    let f = |x: &E| fmt_expr(study, x);
+    match e {
+        E::Const { value } if value.is_scalar() => crate::base::fmt::fmt_number(value.data[0]),
+        E::Var { var } => match study.statistics.iter().find(|s| s.slot == *var) {
+            Some(s) => match (s.kind, &s.expr) {
+                (StatKind::Quantile | StatKind::Cvar, x) => {
+                    format!("{}({}, {})", s.kind.name(), label(study, x), s.p)
+                }
+                (StatKind::Prob, E::Sub { lhs, rhs }) => {
+                    format!("prob({} > {})", label(study, lhs), label(study, rhs))
+                }
+                (StatKind::Prob, x) => format!("prob({} > 0)", label(study, x)),
+                (k, x) => format!("{}({})", k.name(), label(study, x)),
+            },
+            None => study
+                .quantities
+                .get(*var)
+                .map_or_else(|| format!("#{var}"), describe),
+        },
+        E::Neg { arg } => format!("-{}", f(arg)),
+        E::Add { lhs, rhs } => format!("({} + {})", f(lhs), f(rhs)),
+        E::Sub { lhs, rhs } => format!("({} - {})", f(lhs), f(rhs)),
+        E::Mul { lhs, rhs } => format!("({} * {})", f(lhs), f(rhs)),
+        E::Div { lhs, rhs } => format!("({} / {})", f(lhs), f(rhs)),
+        E::Pow { base, exp } => format!("({} ^ {})", f(base), crate::base::fmt::fmt_number(*exp)),
+        E::Call { func, args } => {
+            let a: Vec<String> = args.iter().map(f).collect();
+            format!("{func}({})", a.join(", "))
+        }
+        other => other.to_string(),
+    }
 }
 
 fn balanced(s: &str) -> bool {
@@ -735,7 +745,25 @@ fn run_nothing(runner: &Runner) -> StudyResult {
         seed: (!st.samples.is_empty()).then(|| st.seed.unwrap_or(1)),
         report,
         constraints,
+        per_sample: st
+            .constraints
+            .iter()
+            .map(|(l, r)| {
+                !l.vars()
+                    .iter()
+                    .chain(&r.vars())
+                    .any(|&v| runner.stat_slot[v])
+            })
+            .collect(),
         objective,
+        statistics: st
+            .statistics
+            .iter()
+            .map(|s| match s.kind {
+                StatKind::Prob => format!("{} (the margin of prob)", label(st, &s.expr)),
+                _ => label(st, &s.expr),
+            })
+            .collect(),
         points: vec![],
         search: None,
         failures: vec![],

@@ -69,8 +69,8 @@ pub fn markdown(r: &StudyResult) -> String {
             head.push(name.clone());
         }
     }
-    for c in &r.constraints {
-        head.push(if sampled {
+    for (k, c) in r.constraints.iter().enumerate() {
+        head.push(if sampled && r.per_sample[k] {
             format!("P[{c} broken]")
         } else {
             format!("{c} (lhs - rhs)")
@@ -93,7 +93,11 @@ pub fn markdown(r: &StudyResult) -> String {
             }
         }
         for (k, c) in p.constraints.iter().enumerate() {
-            row.push(if sampled { num(p.broken[k]) } else { num(*c) });
+            row.push(if sampled && r.per_sample[k] {
+                num(p.broken[k])
+            } else {
+                num(*c)
+            });
         }
         row.push(if !p.failed.is_empty() {
             format!("{} of {} failed", p.failed.len(), p.evaluated)
@@ -180,7 +184,13 @@ fn label_fmt(v: &f64, scale: f64) -> String {
     if scale > 0.0 && !(1e-2..1e5).contains(&scale) {
         format!("{v:.2e}")
     } else {
-        format!("{v:.3}")
+        let s = format!("{v:.3}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" {
+            "0".into()
+        } else {
+            s.to_string()
+        }
     }
 }
 
@@ -192,6 +202,8 @@ struct Chart<'a> {
     lines: Vec<(String, Vec<(f64, f64)>)>,
     dots: Vec<(f64, f64)>,
     marks: Vec<(String, f64)>,
+    /// Mark the lines' points (not for histogram outlines).
+    markers: bool,
 }
 
 fn draw(c: &Chart) -> Result<String, String> {
@@ -261,9 +273,11 @@ fn draw(c: &Chart) -> Result<String, String> {
                 .map_err(err)?
                 .label(name.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour));
-            chart
-                .draw_series(pts.iter().map(|p| Circle::new(*p, 2, colour.filled())))
-                .map_err(err)?;
+            if c.markers {
+                chart
+                    .draw_series(pts.iter().map(|p| Circle::new(*p, 2, colour.filled())))
+                    .map_err(err)?;
+            }
         }
         chart
             .configure_series_labels()
@@ -333,6 +347,7 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
                     lines,
                     dots: vec![],
                     marks: vec![],
+                    markers: true,
                 };
                 if let Ok(svg) = draw(&c) {
                     out.push((format!("{}.sensitivity-{}.svg", r.study, k + 1), svg));
@@ -379,6 +394,7 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
             lines: vec![("best so far".into(), path)],
             dots,
             marks: vec![],
+            markers: true,
         };
         if let Ok(svg) = draw(&c) {
             out.push((format!("{}.search.svg", r.study), svg));
@@ -418,6 +434,13 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
                 None,
             ));
         }
+        for (k, name) in r.statistics.iter().enumerate() {
+            series.push((
+                name.clone(),
+                Box::new(move |x: &super::Record| x.statistics[k]),
+                name.ends_with("(the margin of prob)").then_some(0.0),
+            ));
+        }
         for (k, name) in r.constraints.iter().enumerate() {
             let limit = r
                 .records
@@ -455,6 +478,7 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
                 lines,
                 dots: vec![],
                 marks: limit.iter().map(|l| ("limit".to_string(), *l)).collect(),
+                markers: false,
             };
             if let Ok(svg) = draw(&c) {
                 out.push((format!("{}.distribution-{}.svg", r.study, k + 1), svg));

@@ -240,7 +240,7 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
             }
         })
         .collect();
-    let min_mesh = 1e-4;
+    let min_mesh = 1e-6;
     let max_points = 100 + 60 * n;
     let mut rep = empty_report();
     let mut u = u0.to_vec();

@@ -1,0 +1,426 @@
+//! Studies on a small recycle flowsheet whose answers are known in closed form: the mixer's
+//! flow is F / (1 - r) for a feed F and a recycle fraction r.
+
+mod common;
+
+use aro::driver::study::{self, RunOptions};
+use aro::ir::Model;
+use aro::study::{Shard, StudyResult};
+use std::path::Path;
+
+const MODEL: &str = "
+use stdlib::components
+use stdlib::units
+
+param w = 1
+
+flowsheet loop1 {
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream mixed, hot, rec, product
+  block M = Mixer(feeds: [feed, rec], product: mixed)
+  block H = Heater(feed: mixed, product: hot, T_out: 400 K)
+  block S = Splitter(feed: hot, a: rec, b: product, fraction_a: 0.5)
+  J = w * mixed.molar_flow / (1 mol/s) + 400 / S.fraction_a + (hot.T - 420 K)^2 / (1 K^2)
+}
+
+study sweep on loop1 {
+  vary S.fraction_a from 0.1 to 0.7 steps 7
+  vary H.T_out from 380 K to 440 K steps 4
+  report mixed.molar_flow, J
+}
+
+study grid on loop1 {
+  vary S.fraction_a from 0.1 to 0.7 steps 3
+  vary H.T_out from 380 K to 440 K steps 2
+  report J
+  method = grid
+}
+
+study best on loop1 {
+  minimize J
+  vary S.fraction_a within [0.2, 0.9]
+  vary H.T_out within [350 K, 480 K]
+  mixed.molar_flow <= 250 mol/s
+}
+
+study best_cobyla on loop1 {
+  minimize J
+  vary S.fraction_a within [0.2, 0.9]
+  vary H.T_out within [350 K, 480 K]
+  mixed.molar_flow <= 250 mol/s
+  method = cobyla
+}
+
+study dense on loop1 {
+  vary S.fraction_a from 0.2 to 0.9 steps 37
+  vary H.T_out from 350 K to 480 K steps 28
+  report J, mixed.molar_flow
+  method = grid
+}
+
+study mc on loop1 {
+  sample feed.molar_flow ~ normal(mean: 100 mol/s, sd: 10 mol/s)
+  report mixed.molar_flow, product.molar_flow
+  runs = 5000
+  seed = 7
+}
+
+study mc_seed on loop1 {
+  sample feed.molar_flow ~ normal(mean: 100 mol/s, sd: 10 mol/s)
+  report mixed.molar_flow, product.molar_flow
+  runs = 5000
+  seed = 8
+}
+
+study mc_lhs on loop1 {
+  sample feed.molar_flow ~ uniform(lo: 80 mol/s, hi: 120 mol/s)
+  sample w ~ triangular(lo: 0.5, mode: 1, hi: 2)
+  report mixed.molar_flow, J
+  runs = 400
+  sampling = latin_hypercube
+}
+
+study fails on loop1 {
+  sample S.fraction_a ~ uniform(lo: 0.5, hi: 1.2)
+  report product.molar_flow
+  runs = 40
+}
+
+study ouu on loop1 {
+  minimize mean(J)
+  vary S.fraction_a within [0.2, 0.9]
+  sample w ~ normal(mean: 1, sd: 0.2)
+  runs = 300
+}
+
+study chance on loop1 {
+  minimize mean(J)
+  vary S.fraction_a within [0.2, 0.9]
+  sample feed.molar_flow ~ normal(mean: 100 mol/s, sd: 10 mol/s)
+  prob(mixed.molar_flow > 250 mol/s) <= 10 %
+  runs = 1000
+}
+";
+
+fn model() -> Model {
+    let (m, sources, errors) = common::check_text(Path::new("studies.aro"), MODEL);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    m
+}
+
+fn run(m: &Model, name: &str) -> StudyResult {
+    run_shard(m, name, Shard::ALL, None)
+}
+
+fn run_shard(m: &Model, name: &str, shard: Shard, records: Option<&Path>) -> StudyResult {
+    let st = m.studies.iter().find(|s| s.name == name).expect("study");
+    study::run_study(
+        m,
+        st,
+        &RunOptions {
+            shard,
+            records: records.map(Path::to_path_buf),
+            progress: false,
+        },
+    )
+    .unwrap_or_else(|e| panic!("{}", e.message))
+}
+
+/// J of the model in closed form.
+fn j(r: f64, t: f64, w: f64, f: f64) -> f64 {
+    w * f / (1.0 - r) + 400.0 / r + (t - 420.0).powi(2)
+}
+
+#[test]
+fn a_one_at_a_time_sweep_reproduces_the_closed_form_around_the_base_point() {
+    let m = model();
+    let r = run(&m, "sweep");
+    // The base point, then 7 levels of r and 4 of T, each with the other at its base value.
+    assert_eq!(r.points.len(), 1 + 7 + 4);
+    assert_eq!(r.points[0].x, vec![0.5, 400.0]);
+    for p in &r.points {
+        assert!(p.failed.is_empty());
+        let (rr, t) = (p.x[0], p.x[1]);
+        assert!(rr == 0.5 || t == 400.0, "one input at a time: {:?}", p.x);
+        let mixed = 100.0 / (1.0 - rr);
+        assert!((p.report[0].mean - mixed).abs() <= 1e-8 * mixed);
+        let want = j(rr, t, 1.0, 100.0);
+        assert!(
+            (p.report[1].mean - want).abs() <= 1e-7 * want,
+            "{} {want}",
+            p.report[1].mean
+        );
+    }
+    // The levels include both ends, evenly spaced.
+    let rs: Vec<f64> = r.points[1..8].iter().map(|p| p.x[0]).collect();
+    for (k, v) in rs.iter().enumerate() {
+        assert!((v - (0.1 + 0.1 * k as f64)).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn a_grid_evaluates_every_combination_of_levels() {
+    let m = model();
+    let r = run(&m, "grid");
+    assert_eq!(r.points.len(), 1 + 3 * 2);
+    let mut combos: Vec<(f64, f64)> = r.points[1..].iter().map(|p| (p.x[0], p.x[1])).collect();
+    combos.dedup();
+    assert_eq!(combos.len(), 6);
+    for p in &r.points {
+        let want = j(p.x[0], p.x[1], 1.0, 100.0);
+        assert!((p.report[0].mean - want).abs() <= 1e-7 * want);
+    }
+}
+
+#[test]
+fn both_optimisers_find_the_constrained_optimum_and_beat_a_dense_grid() {
+    let m = model();
+    // r = 0.6 puts the mixer at its limit of 250 mol/s; T = 420 K removes the last term.
+    let want = j(0.6, 420.0, 1.0, 100.0);
+    // A grid of 37 x 28 levels (the optimum falls between them).
+    let dense = run(&m, "dense");
+    let best_grid = dense
+        .points
+        .iter()
+        .filter(|p| p.report[1].mean <= 250.0 * (1.0 + 1e-9))
+        .map(|p| p.report[0].mean)
+        .fold(f64::INFINITY, f64::min);
+    for name in ["best", "best_cobyla"] {
+        let r = run(&m, name);
+        let s = r.search.as_ref().expect("a search");
+        assert!(s.found, "{name}: {}", s.status);
+        assert!((s.x[0] - 0.6).abs() < 2e-3, "{name}: r = {}", s.x[0]);
+        assert!((s.x[1] - 420.0).abs() < 0.5, "{name}: T = {}", s.x[1]);
+        assert!(
+            (s.objective - want).abs() < 1e-3 * want,
+            "{name}: {}",
+            s.objective
+        );
+        assert!(
+            s.objective <= best_grid * (1.0 + 1e-9),
+            "{name}: {} against the grid's {best_grid}",
+            s.objective
+        );
+        assert_eq!(
+            s.active.len(),
+            1,
+            "{name}: the flow limit is active: {:?}",
+            s.active
+        );
+        assert!(s.active[0].contains("mixed.molar_flow"));
+        assert_eq!(s.unconverged, 0);
+    }
+}
+
+#[test]
+fn monte_carlo_moments_of_a_linear_response_match_their_analytic_values() {
+    let m = model();
+    let a = run(&m, "mc");
+    let b = run(&m, "mc_seed");
+    assert_eq!(a.points.len(), 1);
+    let (ma, mb) = (&a.points[0].report, &b.points[0].report);
+    // mixed = F / (1 - 0.5): mean 200, sd 20; product = F: mean 100, sd 10.
+    for (k, (mean, sd)) in [(200.0, 20.0), (100.0, 10.0)].into_iter().enumerate() {
+        let s = &ma[k];
+        assert_eq!(s.n, 5000);
+        assert!(
+            (s.mean - mean).abs() < 4.0 * sd / 5000f64.sqrt(),
+            "mean {}",
+            s.mean
+        );
+        // The standard error of a standard deviation is about sd / sqrt(2 n), 1 %.
+        assert!((s.std - sd).abs() < 0.04 * sd, "sd {}", s.std);
+        assert!((s.mean - mb[k].mean).abs() < 0.01 * mean);
+        assert!((s.std - mb[k].std).abs() < 0.05 * sd);
+        // Quantiles of a normal.
+        assert!((s.p95 - (mean + 1.644_854 * sd)).abs() < 0.1 * sd);
+    }
+    assert_ne!(ma[0].mean, mb[0].mean, "two seeds give two samples");
+}
+
+#[test]
+fn latin_hypercube_moments_match_the_distributions() {
+    let m = model();
+    let r = run(&m, "mc_lhs");
+    let p = &r.points[0];
+    // mixed = F / 0.5 with F uniform on [80, 120]: mean 200, sd 40 / sqrt(12) * 2.
+    let sd = 2.0 * 40.0 / 12f64.sqrt();
+    assert!(
+        (p.report[0].mean - 200.0).abs() < 0.05,
+        "{}",
+        p.report[0].mean
+    );
+    assert!(
+        (p.report[0].std - sd).abs() < 0.01 * sd,
+        "{}",
+        p.report[0].std
+    );
+    // J = w F / 0.5 + 800 + 400 with w and F independent: mean 2 E[w] E[F] + 1200.
+    let ew = (0.5 + 1.0 + 2.0) / 3.0;
+    let want = 2.0 * ew * 100.0 + 1200.0;
+    assert!(
+        (p.report[1].mean - want).abs() < 0.002 * want,
+        "{} {want}",
+        p.report[1].mean
+    );
+}
+
+#[test]
+fn one_and_two_threads_give_byte_identical_results() {
+    let m = model();
+    let files = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| {
+            let mut out = Vec::new();
+            for name in ["mc_lhs", "best", "fails"] {
+                out.extend(study::files(&run(&m, name)));
+            }
+            out
+        })
+    };
+    let one = files(1);
+    let two = files(2);
+    assert_eq!(one.len(), two.len());
+    for (a, b) in one.iter().zip(&two) {
+        assert_eq!(a.0, b.0);
+        assert!(a.1 == b.1, "{} differs between one and two threads", a.0);
+    }
+}
+
+#[test]
+fn shards_merged_equal_the_unsharded_run_byte_for_byte() {
+    let m = model();
+    let st = m.studies.iter().find(|s| s.name == "mc_lhs").unwrap();
+    let dir = std::env::temp_dir().join(format!("aro-shards-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let whole_path = dir.join(study::records_name(st, Shard::ALL));
+    let whole = run_shard(&m, "mc_lhs", Shard::ALL, Some(&whole_path));
+    let mut texts = Vec::new();
+    for k in [2, 0, 1] {
+        let sh = Shard { k, n: 3 };
+        let path = dir.join(study::records_name(st, sh));
+        let part = run_shard(&m, "mc_lhs", sh, Some(&path));
+        assert!(!part.complete);
+        texts.push((path.clone(), std::fs::read_to_string(&path).unwrap()));
+    }
+    let merged = study::merge(&m, st, &texts).unwrap_or_else(|e| panic!("{}", e.message));
+    assert_eq!(study::files(&merged), study::files(&whole));
+    assert_eq!(
+        study::records_text(&m, st, Shard::ALL, &merged.records),
+        std::fs::read_to_string(&whole_path).unwrap()
+    );
+    // A missing shard is an error, not a smaller study.
+    let err = study::merge(&m, st, &texts[..2]).unwrap_err();
+    assert!(err.message.contains("missing"), "{}", err.message);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn an_interrupted_study_resumes_from_its_records() {
+    let m = model();
+    let st = m.studies.iter().find(|s| s.name == "mc_lhs").unwrap();
+    let dir = std::env::temp_dir().join(format!("aro-resume-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let path = dir.join(study::records_name(st, Shard::ALL));
+    let whole = run_shard(&m, "mc_lhs", Shard::ALL, Some(&path));
+    // Keep the header and the first 100 records, and cut the next line in half.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let mut cut = lines[..101].join("\n");
+    cut.push('\n');
+    cut.push_str(&lines[101][..lines[101].len() / 2]);
+    std::fs::write(&path, cut).unwrap();
+    let resumed = run_shard(&m, "mc_lhs", Shard::ALL, Some(&path));
+    assert_eq!(study::files(&resumed), study::files(&whole));
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn failed_samples_are_counted_and_listed_and_the_study_completes() {
+    let m = model();
+    let r = run(&m, "fails");
+    let p = &r.points[0];
+    assert_eq!(p.evaluated, 40);
+    // Fractions above 1 fail; the others converge to product = F.
+    let bad: Vec<f64> = r
+        .records
+        .iter()
+        .filter(|x| x.inputs[0] > 1.0)
+        .map(|x| x.inputs[0])
+        .collect();
+    assert!(!bad.is_empty());
+    assert_eq!(r.failures.len(), bad.len());
+    assert_eq!(p.converged, 40 - bad.len());
+    for f in &r.failures {
+        assert!(f.inputs[0] > 1.0);
+        assert!(f.error.contains("fraction_a"), "{}", f.error);
+    }
+    assert!((p.report[0].mean - 100.0).abs() < 1e-6);
+    assert!(!r.ok());
+    let md = aro::study::report::markdown(&r);
+    assert!(md.contains(&format!("## failed ({})", bad.len())));
+}
+
+#[test]
+fn a_mean_objective_with_common_random_numbers_has_the_sample_means_optimum() {
+    let m = model();
+    let r = run(&m, "ouu");
+    let s = r.search.as_ref().unwrap();
+    assert!(s.found);
+    // J = w 100 / (1 - r) + 400 / r + 400: the mean is minimal where r / (1 - r) = 2 / sqrt(w̄),
+    // with w̄ the mean of the samples every candidate shares.
+    let ws: Vec<f64> = r
+        .records
+        .iter()
+        .filter(|x| x.point == 0)
+        .map(|x| x.inputs[1])
+        .collect();
+    assert_eq!(ws.len(), 300);
+    let wbar = ws.iter().sum::<f64>() / 300.0;
+    let q = 2.0 / wbar.sqrt();
+    let want = q / (1.0 + q);
+    assert!((s.x[0] - want).abs() < 1e-3, "{} against {want}", s.x[0]);
+    // Every candidate saw the same samples.
+    for x in r.records.iter().filter(|x| x.point == 1) {
+        let same = r
+            .records
+            .iter()
+            .find(|y| y.point == 0 && y.sample == x.sample)
+            .unwrap();
+        assert_eq!(x.inputs[1], same.inputs[1]);
+    }
+}
+
+#[test]
+fn a_chance_constraint_holds_at_the_optimum_and_binds_at_the_sample_quantile() {
+    let m = model();
+    let r = run(&m, "chance");
+    let s = r.search.as_ref().unwrap();
+    assert!(s.found, "{}", s.status);
+    let mut f: Vec<f64> = r
+        .records
+        .iter()
+        .filter(|x| x.point == 0)
+        .map(|x| x.inputs[1])
+        .collect();
+    f.sort_by(f64::total_cmp);
+    // At most 100 of the 1000 samples may exceed 250 (1 - r): r <= 1 - F(900) / 250, with F(900)
+    // the 900th smallest sample.
+    let r_max = 1.0 - f[899] / 250.0;
+    assert!(s.x[0] <= r_max + 1e-9, "{} above {r_max}", s.x[0]);
+    assert!(s.x[0] > r_max - 2e-3, "{} well below {r_max}", s.x[0]);
+    // Against the distribution: 1 - (100 + 1.2816 * 10) / 250.
+    assert!((s.x[0] - 0.548_74).abs() < 0.01);
+    assert_eq!(s.active.len(), 1);
+    let opt = &r.points[s.optimum.unwrap()];
+    assert!(opt.statistics[1] <= 0.1);
+}
