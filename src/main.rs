@@ -479,7 +479,7 @@ fn run(cli: Cli) -> ExitCode {
                     }
                     study_done(&res, &out, &path, &text)
                 }
-                Err(e) => text.fail(&file, &c.sources, e, 1),
+                Err(e) => text.fail(&file, &c.sources, *e, 1),
             }
         }
         Command::Run {
@@ -571,7 +571,7 @@ fn run(cli: Cli) -> ExitCode {
                             results.push(v);
                             study_failures.extend(errs);
                         }
-                        Err(e) => study_failures.push(e),
+                        Err(e) => study_failures.push(*e),
                     }
                 }
             }

@@ -1170,7 +1170,7 @@ impl Checker<'_> {
         let p = if want == 2 {
             let n = self.eval_num(exprs[1], sc)?;
             let v = n.m.data.first().copied().unwrap_or(f64::NAN);
-            if !n.dim.is_none() || !n.m.is_scalar() || !(v > 0.0 && v < 1.0) {
+            if !(n.dim.is_none() && n.m.is_scalar() && v > 0.0 && v < 1.0) {
                 self.error(
                     Error::new(
                         codes::VALUE,

@@ -17,11 +17,11 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
-fn error(study: &Study, message: String) -> Error {
-    Error::new(codes::FLOWSHEET, message, study.span).label("this study")
+fn error(study: &Study, message: String) -> Box<Error> {
+    Box::new(Error::new(codes::FLOWSHEET, message, study.span).label("this study"))
 }
 
-fn flow_error(study: &Study, e: FlowError) -> Error {
+fn flow_error(study: &Study, e: FlowError) -> Box<Error> {
     let mut err = Error::new(
         codes::FLOWSHEET,
         format!("study `{}`: {}", study.name, e.message),
@@ -31,7 +31,7 @@ fn flow_error(study: &Study, e: FlowError) -> Error {
     for n in e.notes {
         err = err.note(n);
     }
-    err
+    Box::new(err)
 }
 
 /// FNV-1a of the flowsheet and the study as checked: records computed for another version of
@@ -137,7 +137,7 @@ pub struct RunOptions {
 
 /// Runs a study: converges its base point, reuses what the records file holds, and appends
 /// records to it as chunks finish.
-pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, Error> {
+pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, Box<Error>> {
     let runner = Runner::new(m, st).map_err(|e| flow_error(st, e))?;
     if o.shard.n > 1 && runner.method().optimises() {
         return Err(error(
@@ -232,7 +232,11 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, E
 }
 
 /// Combines the records files of every shard of a study into the study's result.
-pub fn merge(m: &Model, st: &Study, texts: &[(PathBuf, String)]) -> Result<StudyResult, Error> {
+pub fn merge(
+    m: &Model,
+    st: &Study,
+    texts: &[(PathBuf, String)],
+) -> Result<StudyResult, Box<Error>> {
     let fp = fingerprint(m, st);
     let mut n_shards = None;
     let mut seen = BTreeMap::new();

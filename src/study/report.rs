@@ -309,6 +309,9 @@ fn steps(x: &[f64], bins: usize, lo: f64, hi: f64) -> Vec<(f64, f64)> {
     pts
 }
 
+/// A quantity to histogram: its name, its value in a record, the limit to mark.
+type Series = (String, Box<dyn Fn(&super::Record) -> f64>, Option<f64>);
+
 /// The figures of a study, as (file name, SVG).
 pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
     let mut out = Vec::new();
@@ -426,7 +429,7 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
                 .filter(|v| v.is_finite())
                 .collect()
         };
-        let mut series: Vec<(String, Box<dyn Fn(&super::Record) -> f64>, Option<f64>)> = Vec::new();
+        let mut series: Vec<Series> = Vec::new();
         for (k, name) in r.report.iter().enumerate() {
             series.push((
                 name.clone(),

@@ -362,6 +362,9 @@ impl Evals<'_, '_> {
     }
 }
 
+/// A COBYLA constraint, non-negative when met.
+type Constraint<'a> = Box<dyn Fn(&[f64], &mut ()) -> f64 + 'a>;
+
 /// COBYLA from `u0`.
 fn cobyla(ev: &mut Evals, u0: &[f64]) -> SearchReport {
     let n = u0.len();
@@ -398,7 +401,7 @@ fn cobyla(ev: &mut Evals, u0: &[f64]) -> SearchReport {
             1e6
         }
     };
-    let cons: Vec<Box<dyn Fn(&[f64], &mut ()) -> f64>> = (0..nc)
+    let cons: Vec<Constraint> = (0..nc)
         .map(|c| {
             let point = &point;
             let cell = &cell;
@@ -413,7 +416,7 @@ fn cobyla(ev: &mut Evals, u0: &[f64]) -> SearchReport {
                 } else {
                     -1.0
                 }
-            }) as Box<dyn Fn(&[f64], &mut ()) -> f64>
+            }) as Constraint
         })
         .collect();
     let cons_ref: Vec<&dyn cobyla::Func<()>> =

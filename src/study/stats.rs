@@ -52,10 +52,10 @@ pub fn cvar(x: &[f64], p: f64) -> f64 {
         return f64::NAN;
     }
     if p < 0.5 {
-        let k = ((p * s.len() as f64).ceil() as usize).clamp(1, s.len());
+        let k = ((p * s.len() as f64 - 1e-9).ceil() as usize).clamp(1, s.len());
         mean(&s[..k])
     } else {
-        let k = (((1.0 - p) * s.len() as f64).ceil() as usize).clamp(1, s.len());
+        let k = (((1.0 - p) * s.len() as f64 - 1e-9).ceil() as usize).clamp(1, s.len());
         mean(&s[s.len() - k..])
     }
 }
