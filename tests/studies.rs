@@ -93,6 +93,30 @@ study ouu on loop1 {
   runs = 300
 }
 
+study cases on loop1 {
+  case low { S.fraction_a = 0.2 }
+  case hot {
+    S.fraction_a = 0.3
+    H.T_out = 450 K; w = 2
+  }
+  vary S.fraction_a from 0.4 to 0.6 steps 3
+  report J
+}
+
+study from_case on loop1 {
+  case hot { S.fraction_a = 0.3; H.T_out = 450 K }
+  start = hot
+  vary S.fraction_a from 0.4 to 0.6 steps 3
+  report J
+}
+
+study mc_cases on loop1 {
+  case low { S.fraction_a = 0.2 }
+  sample feed.molar_flow ~ normal(mean: 100 mol/s, sd: 10 mol/s)
+  report mixed.molar_flow
+  runs = 200
+}
+
 study chance on loop1 {
   minimize mean(J)
   vary S.fraction_a within [0.2, 0.9]
@@ -423,4 +447,137 @@ fn a_chance_constraint_holds_at_the_optimum_and_binds_at_the_sample_quantile() {
     assert_eq!(s.active.len(), 1);
     let opt = &r.points[s.optimum.unwrap()];
     assert!(opt.statistics[1] <= 0.1);
+}
+
+#[test]
+fn cases_are_evaluated_after_the_sweep_and_can_be_its_base_point() {
+    let m = model();
+    let r = run(&m, "cases");
+    let xs: Vec<(Option<&str>, f64)> = r
+        .points
+        .iter()
+        .map(|p| (p.name.as_deref(), p.x[0]))
+        .collect();
+    assert_eq!(
+        xs,
+        vec![
+            (Some("base"), 0.5),
+            (None, 0.4),
+            (None, 0.5),
+            (None, 0.6),
+            (Some("low"), 0.2),
+            (Some("hot"), 0.3)
+        ]
+    );
+    let jv = |k: usize| r.points[k].report[0].mean;
+    assert!((jv(4) - j(0.2, 400.0, 1.0, 100.0)).abs() < 1e-7 * jv(4));
+    // A case sets quantities the study does not vary too: the heater and the parameter w.
+    assert!((jv(5) - j(0.3, 450.0, 2.0, 100.0)).abs() < 1e-7 * jv(5));
+
+    let r = run(&m, "from_case");
+    assert_eq!(r.points[0].name.as_deref(), Some("hot"));
+    assert_eq!(r.points[0].x, vec![0.3]);
+    for p in &r.points {
+        let want = j(p.x[0], 450.0, 1.0, 100.0);
+        assert!((p.report[0].mean - want).abs() < 1e-7 * want);
+    }
+}
+
+#[test]
+fn every_case_sees_the_same_samples() {
+    let m = model();
+    let r = run(&m, "mc_cases");
+    assert_eq!(r.points.len(), 2);
+    // mixed = F / (1 - r) on common samples: the means stand exactly as 1 / 0.5 to 1 / 0.8.
+    let (a, b) = (r.points[0].report[0].mean, r.points[1].report[0].mean);
+    assert!((b / a - 0.5 / 0.8).abs() < 1e-9, "{a} {b}");
+}
+
+#[test]
+fn the_command_line_runs_shards_merges_them_and_fails_on_failed_samples() {
+    let exe = env!("CARGO_BIN_EXE_aro");
+    let dir = std::env::temp_dir().join(format!("aro-cli-studies-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("m.aro");
+    std::fs::write(&model, MODEL).unwrap();
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(exe)
+            .args(args)
+            .env("ARO_STDLIB", std::fs::canonicalize("stdlib").unwrap())
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
+    };
+    let m = model.to_str().unwrap();
+    let d = |s: &str| dir.join(s).to_str().unwrap().to_string();
+    let (code, _, err) = run(&["run", m, "--study", "mc_lhs", "--out", &d("whole")]);
+    assert_eq!(code, Some(0), "{err}");
+    for k in 1..=2 {
+        let (code, _, err) = run(&[
+            "run",
+            m,
+            "--study",
+            "mc_lhs",
+            "--shard",
+            &format!("{k}/2"),
+            "--out",
+            &d("parts"),
+        ]);
+        assert_eq!(code, Some(0), "{err}");
+    }
+    let (code, out, err) = run(&[
+        "merge",
+        m,
+        "--study",
+        "mc_lhs",
+        "--out",
+        &d("merged"),
+        &d("parts/mc_lhs.shard-1-of-2.records.jsonl"),
+        &d("parts/mc_lhs.shard-2-of-2.records.jsonl"),
+    ]);
+    assert_eq!(code, Some(0), "{out}{err}");
+    for f in [
+        "mc_lhs.md",
+        "mc_lhs.json",
+        "mc_lhs.records.jsonl",
+        "mc_lhs.distribution-1.svg",
+    ] {
+        let a = std::fs::read(dir.join("whole").join(f)).unwrap();
+        let b = std::fs::read(dir.join("merged").join(f)).unwrap();
+        assert!(
+            a == b,
+            "{f} differs between the merged shards and the whole run"
+        );
+    }
+    // A study with failed samples writes its report and exits 1.
+    let (code, out, err) = run(&["run", m, "--study", "fails", "--out", &d("fails")]);
+    assert_eq!(code, Some(1));
+    assert!(out.contains("## failed ("), "{out}");
+    assert!(err.contains("study `fails`"), "{err}");
+    assert!(dir.join("fails/fails.md").is_file());
+    // A search cannot be sharded.
+    let (code, _, err) = run(&[
+        "run",
+        m,
+        "--study",
+        "best",
+        "--shard",
+        "1/2",
+        "--out",
+        &d("x"),
+    ]);
+    assert_eq!(code, Some(1));
+    assert!(
+        err.contains("only sweeps and Monte-Carlo studies are sharded"),
+        "{err}"
+    );
+    let (code, _, err) = run(&["run", m, "--shard", "3/2"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("k runs from 1 to n"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
 }

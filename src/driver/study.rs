@@ -292,7 +292,7 @@ pub fn merge(
     }
     let runner = Runner::new(m, st).map_err(|e| flow_error(st, e))?;
     let expected = runner
-        .chunks(&runner.sweep_points(), 0)
+        .sweep_chunks(&runner.sweep_points())
         .iter()
         .map(Vec::len)
         .sum::<usize>();

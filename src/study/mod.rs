@@ -101,6 +101,8 @@ pub struct Job {
     pub point: usize,
     pub sample: Option<usize>,
     pub x: Vec<f64>,
+    /// The case whose values the point also sets.
+    pub case: Option<usize>,
 }
 
 /// Which chunks this process evaluates: `k` of `n` (0-based), every n-th chunk.
@@ -251,6 +253,9 @@ impl<'a> Runner<'a> {
         let mut inputs = job.x.clone();
         for (inp, &v) in self.inputs.iter().zip(&job.x) {
             set.push((inp.quantity.clone(), v));
+        }
+        if let Some(k) = job.case {
+            set.extend(self.study.cases[k].values.iter().cloned());
         }
         if let (Some(s), Some(k)) = (&self.sampler, job.sample) {
             let vals = s.sample(k);
@@ -405,12 +410,45 @@ impl<'a> Runner<'a> {
                 }
             }
         }
+        // The cases: their values of the varied inputs, the base point's for the others.
+        for case in &self.study.cases {
+            let mut p = base.clone();
+            for (inp, v) in self.inputs.iter().zip(p.iter_mut()) {
+                if let Some((_, cv)) = case.values.iter().find(|(q, _)| *q == inp.quantity) {
+                    *v = *cv;
+                }
+            }
+            pts.push(p);
+        }
         pts
+    }
+
+    /// The case of a sweep point, if it is one (the cases are the sweep's last points).
+    pub fn case_of(&self, point: usize, n_points: usize) -> Option<usize> {
+        let n = self.study.cases.len();
+        (point + n >= n_points && point < n_points).then(|| point + n - n_points)
     }
 
     /// Jobs for these points, in chunks: with samples, `runs` samples per point in chunks of
     /// [`CHUNK`] consecutive samples; without, [`CHUNK`] consecutive points.
     pub fn chunks(&self, points: &[Vec<f64>], first_point: usize) -> Vec<Vec<Job>> {
+        self.chunks_of(points, first_point, false)
+    }
+
+    /// The jobs of a sweep (whose last points are the cases) in chunks.
+    pub fn sweep_chunks(&self, points: &[Vec<f64>]) -> Vec<Vec<Job>> {
+        self.chunks_of(points, 0, true)
+    }
+
+    fn chunks_of(&self, points: &[Vec<f64>], first_point: usize, sweep: bool) -> Vec<Vec<Job>> {
+        let n_points = points.len();
+        let case = |p: usize| {
+            if sweep {
+                self.case_of(p, n_points)
+            } else {
+                None
+            }
+        };
         let runs = self.runs();
         if runs == 0 {
             points
@@ -423,6 +461,7 @@ impl<'a> Runner<'a> {
                             point: first_point + c * CHUNK + k,
                             sample: None,
                             x: x.clone(),
+                            case: case(c * CHUNK + k),
                         })
                         .collect()
                 })
@@ -437,6 +476,7 @@ impl<'a> Runner<'a> {
                                 point: first_point + p,
                                 sample: Some(s),
                                 x: x.clone(),
+                                case: case(p),
                             })
                             .collect(),
                     );
@@ -521,6 +561,7 @@ impl<'a> Runner<'a> {
             && (st.objective.is_none() || objective.is_finite());
         PointSummary {
             point,
+            name: None,
             x: x.to_vec(),
             evaluated: recs.len(),
             converged: ok.len(),
@@ -551,6 +592,8 @@ pub struct Failure {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PointSummary {
     pub point: usize,
+    /// `base`, or the case the point is.
+    pub name: Option<String>,
     pub x: Vec<f64>,
     pub evaluated: usize,
     pub converged: usize,
@@ -702,7 +745,7 @@ pub fn run(
         result.records = records;
     } else {
         let pts = runner.sweep_points();
-        let chunks = runner.chunks(&pts, 0);
+        let chunks = runner.sweep_chunks(&pts);
         let records = runner.run_chunks(&chunks, shard, known, done, &runner.base);
         result.points = summarise_all(runner, &pts, &records);
         result.records = records;
@@ -783,7 +826,16 @@ pub fn summarise_all(runner: &Runner, pts: &[Vec<f64>], records: &[Record]) -> V
         .into_iter()
         .map(|(p, mut recs)| {
             recs.sort_by_key(|r| r.sample);
-            runner.summarise(p, &pts[p], &recs)
+            let mut s = runner.summarise(p, &pts[p], &recs);
+            s.name = match runner.case_of(p, pts.len()) {
+                Some(k) => Some(runner.study.cases[k].name.clone()),
+                None if p == 0 => Some(match runner.study.start {
+                    Some(k) => runner.study.cases[k].name.clone(),
+                    None => "base".to_string(),
+                }),
+                None => None,
+            };
+            s
         })
         .collect()
 }

@@ -81,7 +81,10 @@ pub fn markdown(r: &StudyResult) -> String {
     s.push_str(&format!("| {} |\n", head.join(" | ")));
     s.push_str(&format!("|{}\n", "---|".repeat(head.len())));
     for p in &r.points {
-        let mut row = vec![p.point.to_string()];
+        let mut row = vec![match &p.name {
+            Some(n) => format!("{} ({n})", p.point),
+            None => p.point.to_string(),
+        }];
         row.extend(p.x.iter().map(|x| num(*x)));
         if r.objective.is_some() {
             row.push(num(p.objective));
@@ -327,7 +330,8 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
                         .points
                         .iter()
                         .filter(|p| {
-                            p.failed.is_empty()
+                            (p.point == 0 || p.name.is_none())
+                                && p.failed.is_empty()
                                 && p.x.iter().enumerate().all(|(j, v)| j == i || *v == b.x[j])
                         })
                         .map(|p| {

@@ -155,6 +155,7 @@ impl Evals<'_, '_> {
             point: k,
             sample: None,
             x: self.points[k].x.clone(),
+            case: None,
         };
         if let (_, Some(sol)) = self.runner.evaluate(&job, &self.warm) {
             self.warm = sol;

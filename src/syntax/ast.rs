@@ -242,6 +242,11 @@ pub enum StmtKind {
         dist: Expr,
     },
     Report(Vec<Expr>),
+    /// `case OP1 { air.mass_flow = 23730 kg/h; E104.T_out = 713 K }`: a named operating point.
+    Case {
+        name: Ident,
+        values: Vec<(Expr, Expr)>,
+    },
     /// `for t in 1..T: expr` and `label[t in 1..T]: expr`
     Constraint {
         label: Option<Ident>,

@@ -317,6 +317,7 @@ fn describe_rule(r: Rule) -> Option<&'static str> {
         | Rule::vary_stmt
         | Rule::sample_stmt
         | Rule::report_stmt
+        | Rule::case_stmt
         | Rule::for_stmt
         | Rule::labelled_stmt
         | Rule::assign_stmt
@@ -612,6 +613,30 @@ fn stmt(file: FileId, p: Pair<Rule>) -> Stmt {
             let target = expr(file, it.next().expect("sample target"));
             let dist = expr(file, it.next().expect("sample distribution"));
             StmtKind::Sample { target, dist }
+        }
+        Rule::case_stmt => {
+            let mut name = None;
+            let mut values = Vec::new();
+            for q in inner {
+                match q.as_rule() {
+                    Rule::ident => name = Some(ident(file, q)),
+                    Rule::assign_stmt => {
+                        let mut it = q.into_inner();
+                        let target = it.next().map(|t| postfix(file, t));
+                        let value = it
+                            .find(|x| x.as_rule() == Rule::expr)
+                            .map(|v| expr(file, v));
+                        if let (Some(t), Some(v)) = (target, value) {
+                            values.push((t, v));
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            StmtKind::Case {
+                name: name.expect("case name"),
+                values,
+            }
         }
         Rule::report_stmt => StmtKind::Report(
             inner

@@ -2803,61 +2803,50 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                     .extend(study_vary(c, target, range, &mut names, &feeds));
             }
             StmtKind::Sample { target, dist } => {
-                let (q, vd, vabs) = match &target.kind {
-                    ExprKind::Name(id) if names.params.iter().any(|p| p.0 == id.name) => {
-                        let (_, dm, absolute) = names
-                            .params
-                            .iter()
-                            .find(|p| p.0 == id.name)
-                            .cloned()
-                            .expect("found above");
-                        (
-                            Quantity::Param {
-                                name: id.name.clone(),
-                            },
-                            dm,
-                            absolute,
-                        )
-                    }
-                    ExprKind::Name(id) if c.is_param(&id.name) => {
-                        let mut sc = Scope::default();
-                        match c.eval_num(target, &mut sc) {
-                            Some(n) => (
-                                Quantity::Param {
-                                    name: id.name.clone(),
-                                },
-                                n.dim,
-                                n.absolute,
-                            ),
-                            None => {
-                                continue;
-                            }
-                        }
-                    }
-                    ExprKind::Name(id)
-                        if c.global_kind(&id.name).as_deref() == Some("a constant") =>
-                    {
-                        c.error(
-                            Error::new(
-                                codes::STRUCTURE,
-                                format!("`{}` is a constant, which is folded where it is used; a study cannot change it", id.name),
-                                id.span,
-                            )
-                            .label("a constant")
-                            .help(format!("declare it `param {} = ...` to sample it", id.name)),
-                        );
-                        continue;
-                    }
-                    _ => match settable(c, target, &mut names, &feeds) {
-                        Some(x) => x,
-                        None => {
-                            continue;
-                        }
-                    },
+                let Some((q, vd, vabs)) = study_target(c, target, &mut names, &feeds) else {
+                    continue;
                 };
                 if let Some(dd) = distribution(c, dist, &vd, vabs) {
                     study.samples.push((q, dd))
                 }
+            }
+            StmtKind::Case { name, values } => {
+                if study.cases.iter().any(|k| k.name == name.name) {
+                    c.error(
+                        Error::new(
+                            codes::DUPLICATE,
+                            format!("case `{}` is defined twice", name.name),
+                            name.span,
+                        )
+                        .label("second definition"),
+                    );
+                    continue;
+                }
+                let mut vals: Vec<(Quantity, f64)> = Vec::new();
+                for (target, value) in values {
+                    let Some((q, vd, vabs)) = study_target(c, target, &mut names, &feeds) else {
+                        continue;
+                    };
+                    if vals.iter().any(|v| v.0 == q) {
+                        c.error(
+                            Error::new(
+                                codes::DUPLICATE,
+                                "this case sets the quantity twice",
+                                target.span,
+                            )
+                            .label("set again"),
+                        );
+                        continue;
+                    }
+                    if let Some(v) = c.scalar_of(value, "the value", &vd, vabs) {
+                        vals.push((q, v));
+                    }
+                }
+                study.cases.push(ir::Case {
+                    name: name.name.clone(),
+                    values: vals,
+                    span: name.span,
+                });
             }
             StmtKind::Objective { sense, kind, expr } => {
                 if let Some((_, ksp)) = kind {
@@ -2936,7 +2925,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                 study_setting(c, target, value, &mut study);
             }
             _ => {
-                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a study", s.span).label("not allowed in a study").note("a study has `vary`, `sample`, an objective, constraints, `report`, and the settings `runs`, `seed`, `method`"));
+                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a study", s.span).label("not allowed in a study").note("a study has `vary`, `sample`, `case`, an objective, constraints, `report`, and the settings `runs`, `seed`, `method`, `sampling`, `start`"));
             }
         }
     }
@@ -3085,6 +3074,56 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet) {
                 .help("vary the spec's target instead, or drop the spec"),
             );
         }
+    }
+}
+
+/// What a study's `sample` or `case` line sets: a parameter (the flowsheet's or the model's), a
+/// feed attribute or a block parameter, with its dimension and whether it is an absolute
+/// temperature.
+fn study_target(
+    c: &mut Checker,
+    target: &Expr,
+    names: &mut FlowNames,
+    feeds: &[String],
+) -> Option<(Quantity, Dim, bool)> {
+    match &target.kind {
+        ExprKind::Name(id) if names.params.iter().any(|p| p.0 == id.name) => {
+            let (_, dm, absolute) = names.params.iter().find(|p| p.0 == id.name).cloned()?;
+            Some((
+                Quantity::Param {
+                    name: id.name.clone(),
+                },
+                dm,
+                absolute,
+            ))
+        }
+        ExprKind::Name(id) if c.is_param(&id.name) => {
+            let mut sc = Scope::default();
+            let n = c.eval_num(target, &mut sc)?;
+            Some((
+                Quantity::Param {
+                    name: id.name.clone(),
+                },
+                n.dim,
+                n.absolute,
+            ))
+        }
+        ExprKind::Name(id) if c.global_kind(&id.name).as_deref() == Some("a constant") => {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!(
+                        "`{}` is a constant, which is folded where it is used; a study cannot change it",
+                        id.name
+                    ),
+                    id.span,
+                )
+                .label("a constant")
+                .help(format!("declare it `param {} = ...` to sample it", id.name)),
+            );
+            None
+        }
+        _ => settable(c, target, names, feeds),
     }
 }
 
@@ -3697,6 +3736,31 @@ fn study_setting(c: &mut Checker, target: &Expr, value: &Expr, study: &mut Study
     };
     match id.name.as_str() {
         "runs" => study.runs = c.count_of(value, "`runs`", 1),
+        "start" => {
+            let found = match &value.kind {
+                ExprKind::Name(n) => study.cases.iter().position(|k| k.name == n.name),
+                _ => None,
+            };
+            match found {
+                Some(k) => study.start = Some(k),
+                None => {
+                    let names: Vec<&str> = study.cases.iter().map(|k| k.name.as_str()).collect();
+                    c.error(
+                        Error::new(
+                            codes::UNDEFINED,
+                            "`start` names a case declared above it",
+                            value.span,
+                        )
+                        .label("no such case")
+                        .help(if names.is_empty() {
+                            "declare `case NAME { input = value }` first".to_string()
+                        } else {
+                            format!("the cases are {}", names.join(", "))
+                        }),
+                    );
+                }
+            }
+        }
         "sampling" => {
             let m = match &value.kind {
                 ExprKind::Name(m) => Some(m.name.clone()),
@@ -3754,8 +3818,11 @@ fn study_setting(c: &mut Checker, target: &Expr, value: &Expr, study: &mut Study
             }
         }
         other => {
-            let hint = crate::base::suggest::closest(other, ["runs", "seed", "method", "sampling"])
-                .map(|s| format!("did you mean `{s}`?"));
+            let hint = crate::base::suggest::closest(
+                other,
+                ["runs", "seed", "method", "sampling", "start"],
+            )
+            .map(|s| format!("did you mean `{s}`?"));
             c.error(
                 Error::new(
                     codes::UNKNOWN_FIELD,
