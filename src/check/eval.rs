@@ -1241,7 +1241,7 @@ impl Checker<'_> {
                 self.error(
                     Error::new(
                         codes::STRUCTURE,
-                        format!("`{f}` cannot be taken of {why}"),
+                        format!("`{f}` is taken of a per-sample quantity, not of {why}"),
                         span,
                     )
                     .label("nested statistic"),

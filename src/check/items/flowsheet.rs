@@ -1035,7 +1035,7 @@ impl FieldResolver for FlowNames {
     ) -> Option<Result<usize, &'static str>> {
         let stats = self.statistics.as_ref()?;
         if stats.iter().any(|st| expr.vars().contains(&st.slot)) {
-            return Some(Err("a statistic of a statistic"));
+            return Some(Err("another statistic"));
         }
         let k = stats.len();
         let slot = self.slot(Quantity::Output {
@@ -2795,12 +2795,14 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
         start: None,
         span: d.name.span,
     };
+    let mut spans = ShapeSpans::default();
     for s in stmts {
         match &s.kind {
             StmtKind::Vary { target, range } => {
-                study
-                    .vary
-                    .extend(study_vary(c, target, range, &mut names, &feeds));
+                if let Some(v) = study_vary(c, target, range, &mut names, &feeds) {
+                    study.vary.push(v);
+                    spans.vary.push(s.span);
+                }
             }
             StmtKind::Sample { target, dist } => {
                 let Some((q, vd, vabs)) = study_target(c, target, &mut names, &feeds) else {
@@ -2868,7 +2870,8 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                     continue;
                 }
                 if let Some(v) = study_expr(c, expr, &mut names, &fs) {
-                    study.objective = Some((*sense, v.e))
+                    study.objective = Some((*sense, v.e));
+                    spans.objective = Some(s.span);
                 }
             }
             StmtKind::Constraint {
@@ -2899,8 +2902,14 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                         continue;
                     }
                     match op {
-                        CmpOp::Le | CmpOp::Lt => study.constraints.push((l.e, r.e)),
-                        CmpOp::Ge | CmpOp::Gt => study.constraints.push((r.e, l.e)),
+                        CmpOp::Le | CmpOp::Lt => {
+                            study.constraints.push((l.e, r.e));
+                            spans.constraints.push(s.span);
+                        }
+                        CmpOp::Ge | CmpOp::Gt => {
+                            study.constraints.push((r.e, l.e));
+                            spans.constraints.push(s.span);
+                        }
                         _ => {
                             c.error(
                                 Error::new(
@@ -2917,7 +2926,8 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
             StmtKind::Report(es) => {
                 for e in es {
                     if let Some(v) = study_expr(c, e, &mut names, &fs) {
-                        study.report.push(v.e)
+                        study.report.push(v.e);
+                        spans.report.push(e.span);
                     }
                 }
             }
@@ -2932,14 +2942,23 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
     c.stop_if_failed()?;
     study.statistics = names.statistics.take().unwrap_or_default();
     study.quantities = names.quantities;
-    check_study_shape(c, &mut study, &fs);
+    check_study_shape(c, &mut study, &fs, &spans);
     c.stop_if_failed()?;
     Some(study)
 }
 
+/// Where a study's statements are, for the errors of [`check_study_shape`].
+#[derive(Default)]
+struct ShapeSpans {
+    objective: Option<Span>,
+    vary: Vec<Span>,
+    constraints: Vec<Span>,
+    report: Vec<Span>,
+}
+
 /// The rules that tie a study's parts together (ARCHITECTURE.md, "Studies"): what its method
 /// needs, and where statistics over the samples belong.
-fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet) {
+fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet, spans: &ShapeSpans) {
     let sp = study.span;
     let stat_slots: Vec<usize> = study.statistics.iter().map(|s| s.slot).collect();
     let kinds = |e: &ir::Expr| -> (bool, bool) {
@@ -2958,32 +2977,41 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet) {
         StudyMethod::OneAtATime
     });
     study.method = Some(method);
-    let fail = |c: &mut Checker, msg: String, help: &str| {
+    let fail_at = |c: &mut Checker, at: Option<Span>, msg: String, help: &str| {
+        let (span, label) = match at {
+            Some(s) => (s, "here"),
+            None => (sp, "in this study"),
+        };
         c.error(
-            Error::new(codes::STRUCTURE, msg, sp)
-                .label("in this study")
+            Error::new(codes::STRUCTURE, msg, span)
+                .label(label)
                 .help(help.to_string()),
         );
     };
+    let fail = |c: &mut Checker, msg: String, help: &str| fail_at(c, None, msg, help);
+    let obj_at = spans.objective;
     if let Some((_, obj)) = &study.objective {
         if !method.optimises() {
-            fail(
+            fail_at(
                 c,
+                obj_at,
                 format!("a study with an objective searches, but its method is `{}`", method.name()),
                 "write `method = pattern_search` or `method = cobyla`, or drop the objective to sweep",
             );
         }
         let (stats, plain) = kinds(obj);
         if sampled && plain {
-            fail(
+            fail_at(
                 c,
+                obj_at,
                 "with samples, the objective is a statistic over them".into(),
                 "write `maximize mean(profit)`, `minimize std(profit)`, `maximize mean(profit) - 2 * std(profit)` or `maximize quantile(profit, 5 %)`",
             );
         }
         if !sampled && stats {
-            fail(
+            fail_at(
                 c,
+                obj_at,
                 "the objective takes a statistic, but the study samples nothing".into(),
                 "add `sample` lines, or optimise the quantity itself",
             );
@@ -3020,10 +3048,11 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet) {
                 "add `vary x from a to b steps n`, `sample x ~ ...` or a `case`",
             );
         }
-        for v in &study.vary {
+        for (k, v) in study.vary.iter().enumerate() {
             if matches!(v.range, ir::VaryKind::Within { .. }) {
-                fail(
+                fail_at(
                     c,
+                    spans.vary.get(k).copied(),
                     "a sweep evaluates levels: `vary ... within [lo, hi]` gives none".into(),
                     "write `vary x from lo to hi steps n` (n levels, both ends included)",
                 );
@@ -3031,21 +3060,23 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet) {
             }
         }
     }
-    for (lhs, rhs) in &study.constraints {
+    for (k, (lhs, rhs)) in study.constraints.iter().enumerate() {
         let (s1, p1) = kinds(lhs);
         let (s2, p2) = kinds(rhs);
         if (s1 || s2) && (p1 || p2) {
-            fail(
+            fail_at(
                 c,
+                spans.constraints.get(k).copied(),
                 "a constraint mixes a statistic with a per-sample quantity".into(),
                 "a constraint holds in every sample (`vent.x_SO2 <= 100 ppm`) or on statistics (`prob(vent.x_SO2 > 100 ppm) <= 5 %`)",
             );
         }
     }
-    for r in &study.report {
+    for (k, r) in study.report.iter().enumerate() {
         if kinds(r).0 {
-            fail(
+            fail_at(
                 c,
+                spans.report.get(k).copied(),
                 "a report lists per-sample quantities; their statistics are reported for each"
                     .into(),
                 "report `profit`: the study gives its mean, standard deviation, quantiles and CVaR",
