@@ -134,6 +134,9 @@ pub struct Runner<'a> {
     pub case: Vec<(Quantity, f64)>,
     stat_slot: Vec<bool>,
     sampler: Option<sample::Sampler>,
+    /// Start each solve from the previous converged one of its chunk (default); `false`
+    /// solves every point from nothing, for benchmarks.
+    pub warm_start: bool,
 }
 
 pub fn describe(q: &Quantity) -> String {
@@ -227,6 +230,7 @@ impl<'a> Runner<'a> {
             case,
             stat_slot,
             sampler,
+            warm_start: true,
         })
     }
 
@@ -248,7 +252,7 @@ impl<'a> Runner<'a> {
     }
 
     /// One solve: the point's inputs, the sample's values, warm-started from `warm`.
-    pub fn evaluate(&self, job: &Job, warm: &Solution) -> (Record, Option<Solution>) {
+    pub fn evaluate(&self, job: &Job, warm: Option<&Solution>) -> (Record, Option<Solution>) {
         let mut set: Vec<(Quantity, f64)> = self.case.clone();
         let mut inputs = job.x.clone();
         for (inp, &v) in self.inputs.iter().zip(&job.x) {
@@ -264,7 +268,7 @@ impl<'a> Runner<'a> {
             }
             inputs.extend(vals);
         }
-        let sol = match solve_with(self.m, self.fs, &self.th, &self.opt, Some(warm), &set) {
+        let sol = match solve_with(self.m, self.fs, &self.th, &self.opt, warm, &set) {
             Ok(s) => s,
             Err(e) => return (Record::failed(job, inputs, e.message), None),
         };
@@ -363,7 +367,8 @@ impl<'a> Runner<'a> {
                 let mut last: Option<Solution> = None;
                 let mut recs = Vec::with_capacity(jobs.len());
                 for j in jobs {
-                    let (r, sol) = self.evaluate(j, last.as_ref().unwrap_or(warm));
+                    let from = self.warm_start.then(|| last.as_ref().unwrap_or(warm));
+                    let (r, sol) = self.evaluate(j, from);
                     if sol.is_some() {
                         last = sol;
                     }

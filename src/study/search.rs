@@ -157,7 +157,7 @@ impl Evals<'_, '_> {
             x: self.points[k].x.clone(),
             case: None,
         };
-        if let (_, Some(sol)) = self.runner.evaluate(&job, &self.warm) {
+        if let (_, Some(sol)) = self.runner.evaluate(&job, Some(&self.warm)) {
             self.warm = sol;
         }
     }
