@@ -549,6 +549,7 @@ fn run(cli: Cli) -> ExitCode {
                 }
             }
             let mut study_failures = Vec::new();
+            let mut done_studies = Vec::new();
             if !no_studies {
                 for st in c
                     .model
@@ -570,8 +571,18 @@ fn run(cli: Cli) -> ExitCode {
                             let (v, errs) = study_result(&res, &out, &records, st, o);
                             results.push(v);
                             study_failures.extend(errs);
+                            done_studies.push(res);
                         }
                         Err(e) => study_failures.push(*e),
+                    }
+                }
+                let refs: Vec<&aro::study::StudyResult> = done_studies.iter().collect();
+                for (name, md) in aro::study::report::compare(&refs) {
+                    if !json {
+                        print!("\n{md}");
+                    }
+                    if let Err(e) = write_file(&out, &name, &md) {
+                        return o.fail(&file, &c.sources, *e, 2);
                     }
                 }
             }

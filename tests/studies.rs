@@ -117,6 +117,22 @@ study mc_cases on loop1 {
   runs = 200
 }
 
+study ouu_mean on loop1 {
+  minimize mean(J)
+  vary S.fraction_a within [0.2, 0.9]
+  sample w ~ normal(mean: 1, sd: 0.2)
+  report J
+  runs = 300
+}
+
+study ouu_std on loop1 {
+  minimize std(J)
+  vary S.fraction_a within [0.2, 0.9]
+  sample w ~ normal(mean: 1, sd: 0.2)
+  report J
+  runs = 300
+}
+
 study chance on loop1 {
   minimize mean(J)
   vary S.fraction_a within [0.2, 0.9]
@@ -580,4 +596,31 @@ fn the_command_line_runs_shards_merges_them_and_fails_on_failed_samples() {
     assert_eq!(code, Some(2));
     assert!(err.contains("k runs from 1 to n"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn the_price_of_robustness_compares_searches_on_the_same_samples() {
+    let m = model();
+    let a = run(&m, "ouu_mean");
+    let b = run(&m, "ouu_std");
+    // std(J) = 100 std(w) / (1 - r) is smallest at the lower bound of r.
+    let sb = b.search.as_ref().unwrap();
+    assert!((sb.x[0] - 0.2).abs() < 1e-9, "{}", sb.x[0]);
+    let files = aro::study::report::compare(&[&a, &b]);
+    assert_eq!(files.len(), 1);
+    assert_eq!(files[0].0, "loop1.robustness.md");
+    let opt =
+        |r: &StudyResult| r.points[r.search.as_ref().unwrap().optimum.unwrap()].report[0].clone();
+    let (ma, mb) = (opt(&a), opt(&b));
+    assert!(mb.std < ma.std && mb.mean > ma.mean);
+    let line = format!(
+        "- `ouu_std`: mean(J) {} -> {} ({})",
+        aro::base::fmt::fmt_number(ma.mean),
+        aro::base::fmt::fmt_number(mb.mean),
+        aro::base::fmt::fmt_number(mb.mean - ma.mean)
+    );
+    assert!(files[0].1.contains(&line), "{}\n{line}", files[0].1);
+    // Studies on other samples are not compared.
+    let c = run(&m, "chance");
+    assert!(aro::study::report::compare(&[&a, &c]).is_empty());
 }

@@ -1444,6 +1444,9 @@ pub struct Study {
     pub runs: Option<usize>,
     pub seed: Option<u64>,
     pub method: Option<StudyMethod>,
+    /// The search's final mesh (pattern search) or step (COBYLA), relative to each input's
+    /// range (`tolerance = 1e-3`); default 1e-4, or 1e-3 with samples.
+    pub tolerance: Option<f64>,
     /// Statistics over the samples (`mean(profit)`, `prob(vent.x_SO2 > 100 ppm)`), each read
     /// by the objective and constraints through its own slot of `quantities`.
     pub statistics: Vec<Statistic>,

@@ -646,6 +646,10 @@ pub struct StudyResult {
     pub records: Vec<Record>,
     /// False for one shard of a study: its statistics cover that shard only.
     pub complete: bool,
+    /// What identifies its samples (the sampled quantities and distributions, runs, seed,
+    /// design): studies with the same key see the same samples.
+    #[serde(skip)]
+    pub sampling: String,
 }
 
 impl StudyResult {
@@ -817,6 +821,18 @@ fn run_nothing(runner: &Runner) -> StudyResult {
         failures: vec![],
         records: vec![],
         complete: true,
+        sampling: if st.samples.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "{}|{}|{}|{}|{}",
+                serde_json::to_string(&st.samples).unwrap_or_default(),
+                runner.runs(),
+                st.seed.unwrap_or(1),
+                st.latin_hypercube,
+                st.flowsheet.name
+            )
+        },
     }
 }
 

@@ -494,3 +494,94 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
     }
     out
 }
+
+/// The price of robustness: searches over the same samples of the same flowsheet, side by side
+/// at their optima, and how each report quantity's mean and standard deviation change from the
+/// first of them to each other. One (file name, Markdown) per group of two or more.
+pub fn compare(results: &[&StudyResult]) -> Vec<(String, String)> {
+    let mut groups: Vec<Vec<&StudyResult>> = Vec::new();
+    for r in results {
+        let searched = r.search.as_ref().is_some_and(|s| s.found);
+        if r.sampling.is_empty() || !searched {
+            continue;
+        }
+        match groups.iter_mut().find(|g| g[0].sampling == r.sampling) {
+            Some(g) => g.push(r),
+            None => groups.push(vec![r]),
+        }
+    }
+    let mut out = Vec::new();
+    for g in groups.into_iter().filter(|g| g.len() > 1) {
+        let first = g[0];
+        let shared: Vec<String> = first
+            .report
+            .iter()
+            .filter(|q| g.iter().all(|r| r.report.contains(q)))
+            .cloned()
+            .collect();
+        let at_optimum = |r: &StudyResult, q: &str| -> Option<(f64, f64)> {
+            let k = r.report.iter().position(|x| x == q)?;
+            let p = &r.points[r.search.as_ref()?.optimum?];
+            Some((p.report[k].mean, p.report[k].std))
+        };
+        let mut s = format!(
+            "# robustness on {}\n\nSearches over the same {} samples of {} (seed {}), each at its optimum.\n\n",
+            first.flowsheet,
+            first.runs,
+            first.sampled.join(", "),
+            first.seed.unwrap_or(1)
+        );
+        let mut head = vec!["study".to_string(), "objective".into(), "optimum".into()];
+        for q in &shared {
+            head.push(format!("mean({q})"));
+            head.push(format!("std({q})"));
+        }
+        s.push_str(&format!(
+            "| {} |\n|{}\n",
+            head.join(" | "),
+            "---|".repeat(head.len())
+        ));
+        for r in &g {
+            let sr = r.search.as_ref().expect("searched");
+            let x: Vec<String> = r
+                .inputs
+                .iter()
+                .zip(&sr.x)
+                .map(|(i, v)| format!("{} = {}", i.name, num(*v)))
+                .collect();
+            let mut row = vec![
+                r.study.clone(),
+                r.objective.clone().unwrap_or_default(),
+                x.join(", "),
+            ];
+            for q in &shared {
+                let (m, sd) = at_optimum(r, q).unwrap_or((f64::NAN, f64::NAN));
+                row.push(num(m));
+                row.push(num(sd));
+            }
+            s.push_str(&format!("| {} |\n", row.join(" | ")));
+        }
+        s.push_str(&format!(
+            "\nPrice of robustness, from `{}`:\n\n",
+            first.study
+        ));
+        for r in &g[1..] {
+            for q in &shared {
+                if let (Some((m0, s0)), Some((m1, s1))) = (at_optimum(first, q), at_optimum(r, q)) {
+                    s.push_str(&format!(
+                        "- `{}`: mean({q}) {} -> {} ({}), std({q}) {} -> {} ({})\n",
+                        r.study,
+                        num(m0),
+                        num(m1),
+                        num(m1 - m0),
+                        num(s0),
+                        num(s1),
+                        num(s1 - s0)
+                    ));
+                }
+            }
+        }
+        out.push((format!("{}.robustness.md", first.flowsheet), s));
+    }
+    out
+}

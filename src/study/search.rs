@@ -163,6 +163,13 @@ impl Evals<'_, '_> {
     }
 }
 
+/// The final mesh or step relative to each input's range.
+fn tolerance(r: &Runner) -> f64 {
+    r.study
+        .tolerance
+        .unwrap_or(if r.runs() > 0 { 1e-3 } else { 1e-4 })
+}
+
 /// Runs the study's optimiser.
 pub fn optimise(
     runner: &Runner,
@@ -241,7 +248,7 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
             }
         })
         .collect();
-    let min_mesh = 1e-6;
+    let min_mesh = tolerance(ev.runner);
     let max_points = 100 + 60 * n;
     let mut rep = empty_report();
     let mut u = u0.to_vec();
@@ -387,6 +394,7 @@ fn cobyla(ev: &mut Evals, u0: &[f64]) -> SearchReport {
             }
         })
         .collect();
+    let xtol = tolerance(ev.runner);
     let cell = RefCell::new((ev, Vec::<(Vec<f64>, f64)>::new()));
     let point = |u: &[f64]| -> usize {
         let mut b = cell.borrow_mut();
@@ -424,7 +432,7 @@ fn cobyla(ev: &mut Evals, u0: &[f64]) -> SearchReport {
         cons.iter().map(|c| c as &dyn cobyla::Func<()>).collect();
     let bounds = vec![(0.0, 1.0); n];
     let tol = cobyla::StopTols {
-        xtol_abs: vec![1e-6; n],
+        xtol_abs: vec![xtol; n],
         ..Default::default()
     };
     let out = cobyla::minimize(

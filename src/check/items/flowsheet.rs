@@ -2789,6 +2789,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
         runs: None,
         seed: None,
         method: None,
+        tolerance: None,
         statistics: vec![],
         latin_hypercube: false,
         cases: vec![],
@@ -2935,7 +2936,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                 study_setting(c, target, value, &mut study);
             }
             _ => {
-                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a study", s.span).label("not allowed in a study").note("a study has `vary`, `sample`, `case`, an objective, constraints, `report`, and the settings `runs`, `seed`, `method`, `sampling`, `start`"));
+                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a study", s.span).label("not allowed in a study").note("a study has `vary`, `sample`, `case`, an objective, constraints, `report`, and the settings `runs`, `seed`, `method`, `sampling`, `start`, `tolerance`"));
             }
         }
     }
@@ -3767,6 +3768,22 @@ fn study_setting(c: &mut Checker, target: &Expr, value: &Expr, study: &mut Study
     };
     match id.name.as_str() {
         "runs" => study.runs = c.count_of(value, "`runs`", 1),
+        "tolerance" => {
+            if let Some(t) = c.scalar_of(value, "`tolerance`", &Dim::NONE, false) {
+                if t > 0.0 && t < 1.0 {
+                    study.tolerance = Some(t);
+                } else {
+                    c.error(
+                        Error::new(
+                            codes::VALUE,
+                            "`tolerance` is a fraction of each input's range, between 0 and 1",
+                            value.span,
+                        )
+                        .label(format!("{t}")),
+                    );
+                }
+            }
+        }
         "start" => {
             let found = match &value.kind {
                 ExprKind::Name(n) => study.cases.iter().position(|k| k.name == n.name),
