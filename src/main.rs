@@ -693,7 +693,7 @@ fn study_result(
         );
     }
     if let Some(sr) = &res.search {
-        if !sr.found {
+        if !sr.found || !sr.finished {
             errors.push(
                 aro::error::Error::new(
                     aro::error::codes::FLOWSHEET,

@@ -43,6 +43,14 @@ study best on loop1 {
   mixed.molar_flow <= 250 mol/s
 }
 
+study best_cases on loop1 {
+  case far { S.fraction_a = 0.95; H.T_out = 500 K }
+  minimize J
+  vary S.fraction_a within [0.2, 0.9]
+  vary H.T_out within [350 K, 480 K]
+  mixed.molar_flow <= 250 mol/s
+}
+
 study best_cobyla on loop1 {
   minimize J
   vary S.fraction_a within [0.2, 0.9]
@@ -608,7 +616,7 @@ fn the_price_of_robustness_compares_searches_on_the_same_samples() {
     assert!((sb.x[0] - 0.2).abs() < 1e-9, "{}", sb.x[0]);
     let files = aro::study::report::compare(&[&a, &b]);
     assert_eq!(files.len(), 1);
-    assert_eq!(files[0].0, "loop1.robustness.md");
+    assert_eq!(files[0].0, "ouu_mean.robustness.md");
     let opt =
         |r: &StudyResult| r.points[r.search.as_ref().unwrap().optimum.unwrap()].report[0].clone();
     let (ma, mb) = (opt(&a), opt(&b));
@@ -623,4 +631,69 @@ fn the_price_of_robustness_compares_searches_on_the_same_samples() {
     // Studies on other samples are not compared.
     let c = run(&m, "chance");
     assert!(aro::study::report::compare(&[&a, &c]).is_empty());
+}
+
+#[test]
+fn a_search_evaluates_its_cases_beside_the_optimum() {
+    let m = model();
+    let r = run(&m, "best_cases");
+    let s = r.search.as_ref().unwrap();
+    assert!(s.found && s.finished);
+    assert!((s.x[0] - 0.6).abs() < 2e-3);
+    let far = r.points.last().unwrap();
+    assert_eq!(far.name.as_deref(), Some("far"));
+    assert_eq!(far.x, vec![0.95, 500.0]);
+    let want = j(0.95, 500.0, 1.0, 100.0);
+    assert!((far.objective - want).abs() < 1e-7 * want);
+    // Outside the bounds and over the flow limit: shown, never the optimum.
+    assert!(!far.feasible);
+    assert_ne!(s.optimum, Some(far.point));
+    assert_eq!(r.points[0].name.as_deref(), Some("start"));
+}
+
+#[test]
+fn a_value_that_is_not_a_number_fails_its_point() {
+    let text = "
+use stdlib::components
+use stdlib::units
+flowsheet f {
+  stream a = feed(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})
+  stream b
+  block H = Heater(feed: a, product: b, T_out: 300 K)
+  K = 1 K / (b.T - 400 K)
+}
+study sweep on f {
+  vary H.T_out from 350 K to 450 K steps 3
+  report K
+}
+study best on f {
+  maximize b.T
+  vary H.T_out within [350 K, 450 K]
+  K <= 0
+}
+";
+    let (m, sources, errors) = common::check_text(Path::new("nan.aro"), text);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let r = run(&m, "sweep");
+    // At 400 K the output divides by zero: that point fails, the others stand.
+    assert_eq!(r.failures.len(), 1, "{:?}", r.failures);
+    assert_eq!(r.failures[0].inputs, vec![400.0]);
+    assert!(
+        r.failures[0].error.contains("not a finite number"),
+        "{}",
+        r.failures[0].error
+    );
+    assert!(!r.ok());
+    // K <= 0 holds below 400 K only: the search climbs towards 400 K from below; 400 K itself,
+    // where K is infinite, is a failed point, counted, and never the optimum.
+    let r = run(&m, "best");
+    let s = r.search.as_ref().unwrap();
+    assert!(s.found);
+    assert!(s.x[0] < 400.0 && s.x[0] > 399.9, "{}", s.x[0]);
+    assert_eq!(s.unconverged, 1);
+    assert_eq!(r.points.iter().filter(|p| !p.failed.is_empty()).count(), 1);
 }

@@ -1167,7 +1167,7 @@ impl Checker<'_> {
                 }
             }
         }
-        let p = if want == 2 {
+        let mut p = if want == 2 {
             let n = self.eval_num(exprs[1], sc)?;
             let v = n.m.data.first().copied().unwrap_or(f64::NAN);
             if !(n.dim.is_none() && n.m.is_scalar() && v > 0.0 && v < 1.0) {
@@ -1210,6 +1210,12 @@ impl Checker<'_> {
                 return None;
             }
             use crate::syntax::ast::CmpOp;
+            // `p` says whether the limit itself counts (`>=`, `<=`).
+            p = if matches!(op, CmpOp::Ge | CmpOp::Le) {
+                1.0
+            } else {
+                0.0
+            };
             let (a, b) = match op {
                 CmpOp::Gt | CmpOp::Ge => (l.e, r.e),
                 CmpOp::Lt | CmpOp::Le => (r.e, l.e),

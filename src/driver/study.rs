@@ -34,15 +34,14 @@ fn flow_error(study: &Study, e: FlowError) -> Box<Error> {
     Box::new(err)
 }
 
-/// FNV-1a of the flowsheet and the study as checked: records computed for another version of
-/// either are not reused.
+/// FNV-1a of the whole checked model (units, parameters and components included), the study
+/// and the version of aro: records computed for anything else are not reused.
 pub fn fingerprint(m: &Model, st: &Study) -> String {
-    let fs = m.get(&st.flowsheet);
     let text = format!(
         "{}\n{}\n{}",
-        serde_json::to_string(fs).unwrap_or_default(),
+        env!("CARGO_PKG_VERSION"),
+        serde_json::to_string(m).unwrap_or_default(),
         serde_json::to_string(st).unwrap_or_default(),
-        serde_json::to_string(&m.components).unwrap_or_default()
     );
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in text.bytes() {
@@ -154,7 +153,8 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, B
         if let Ok(text) = std::fs::read_to_string(path) {
             if let Ok((name, f, sh, recs)) = parse_records(&text) {
                 if name == st.name && f == fp && sh == o.shard {
-                    for r in recs {
+                    let n_points = runner.sweep_points().len();
+                    for r in recs.into_iter().filter(|r| runner.fits(r, n_points)) {
                         known.insert((r.point, r.sample), r);
                     }
                 }
@@ -178,7 +178,8 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, B
         }
         None => None,
     };
-    let total = if runner.method().optimises() {
+    let searching = runner.method().optimises();
+    let total = if searching {
         0
     } else {
         let pts = runner.sweep_points().len();
@@ -186,8 +187,14 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, B
     };
     let bar = indicatif::ProgressBar::hidden();
     bar.set_length(total as u64);
+    let template = if searching {
+        // A search does not know how many solves it needs.
+        "{msg} {spinner} {pos} solves, {elapsed}"
+    } else {
+        "{msg} [{bar:30}] {pos}/{len} solves, {eta} left"
+    };
     bar.set_style(
-        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} solves, {eta} left")
+        indicatif::ProgressStyle::with_template(template)
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
             .progress_chars("=> "),
     );
@@ -210,7 +217,7 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, B
                 write_failed.store(true, std::sync::atomic::Ordering::Relaxed);
             }
         }
-        if o.progress && total > 0 {
+        if o.progress {
             bar.inc(recs.len() as u64);
             if started.elapsed().as_secs_f64() > 1.0
                 && !shown.swap(true, std::sync::atomic::Ordering::Relaxed)
@@ -291,6 +298,16 @@ pub fn merge(
         ));
     }
     let runner = Runner::new(m, st).map_err(|e| flow_error(st, e))?;
+    let n_points = runner.sweep_points().len();
+    if let Some(r) = records.iter().find(|r| !runner.fits(r, n_points)) {
+        return Err(error(
+            st,
+            format!(
+                "a record (point {}, sample {:?}) does not fit the study: the records file was edited or comes from elsewhere",
+                r.point, r.sample
+            ),
+        ));
+    }
     let expected = runner
         .sweep_chunks(&runner.sweep_points())
         .iter()

@@ -1478,7 +1478,8 @@ pub struct Statistic {
     pub kind: StatKind,
     /// Per sample; for `prob`, the margin `a - b` of `a > b`.
     pub expr: Expr,
-    /// The probability of `quantile` and `cvar`.
+    /// The probability of `quantile` and `cvar`; for `prob`, 1 when the limit counts
+    /// (`prob(a >= b)`), else 0.
     pub p: f64,
 }
 

@@ -291,6 +291,26 @@ impl<'a> Runner<'a> {
         }
     }
 
+    /// Whether a record read back from a file has the shape of this study's records (a point
+    /// among `n_points`, a sample among the runs, a value per input and expression).
+    pub fn fits(&self, r: &Record, n_points: usize) -> bool {
+        let st = self.study;
+        let n_in = self.inputs.len() + st.samples.len();
+        let sample_ok = match r.sample {
+            Some(k) => k < self.runs(),
+            None => self.runs() == 0,
+        };
+        r.point < n_points
+            && sample_ok
+            && r.inputs.len() == n_in
+            && (!r.converged
+                || (r.constraints.len() == st.constraints.len()
+                    && r.limits.len() == st.constraints.len()
+                    && r.report.len() == st.report.len()
+                    && r.statistics.len() == st.statistics.len()
+                    && r.objective.len() <= 1))
+    }
+
     /// The study's expressions on a converged solution.
     fn values(&self, sol: &Solution) -> Result<Record, FlowError> {
         let st = self.study;
@@ -300,8 +320,18 @@ impl<'a> Runner<'a> {
                 slots[k] = sol.quantity(self.m, &self.th, q)?;
             }
         }
+        // A value that is not a finite number (a division by zero in an output, say) fails the
+        // solve: it would otherwise slip through every comparison as neither broken nor met.
         let ev = |e: &ir::Expr| -> Result<f64, FlowError> {
-            ir::eval::value(e, &slots).map_err(|err| FlowError::new(err.to_string()))
+            let v = ir::eval::value(e, &slots).map_err(|err| FlowError::new(err.to_string()))?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(FlowError::new(format!(
+                    "`{}` is {v}, not a finite number",
+                    label(st, e)
+                )))
+            }
         };
         let per_sample = |e: &ir::Expr| e.vars().iter().all(|&v| !self.stat_slot[v]);
         let mut objective = vec![];
@@ -554,7 +584,7 @@ impl<'a> Runner<'a> {
                 let v = ev(l) - ev(r);
                 constraints.push(v);
                 scales.push(ev(l).abs().max(ev(r).abs()));
-                broken.push(if v > 0.0 { 1.0 } else { 0.0 });
+                broken.push(if v > 0.0 || !v.is_finite() { 1.0 } else { 0.0 });
             }
         }
         let feasible = failed.is_empty()
@@ -654,7 +684,7 @@ pub struct StudyResult {
 
 impl StudyResult {
     pub fn ok(&self) -> bool {
-        self.failures.is_empty() && self.search.as_ref().is_none_or(|s| s.found)
+        self.failures.is_empty() && self.search.as_ref().is_none_or(|s| s.found && s.finished)
     }
 }
 

@@ -364,8 +364,13 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
     }
     // The search path: every evaluated point and the incumbent.
     if let Some(sr) = &r.search {
-        let dots: Vec<(f64, f64)> = r
+        // The candidates: the cases evaluated after the search are not among them.
+        let candidates: Vec<&super::PointSummary> = r
             .points
+            .iter()
+            .filter(|p| p.point == 0 || p.name.is_none())
+            .collect();
+        let dots: Vec<(f64, f64)> = candidates
             .iter()
             .filter(|p| p.feasible)
             .map(|p| (p.point as f64, p.objective))
@@ -376,7 +381,7 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
             .objective
             .as_deref()
             .is_some_and(|o| o.starts_with("maximize"));
-        for p in r.points.iter().filter(|p| p.feasible) {
+        for p in candidates.iter().filter(|p| p.feasible) {
             let better = best.is_none_or(|b| {
                 if maximise {
                     p.objective > b
@@ -581,7 +586,7 @@ pub fn compare(results: &[&StudyResult]) -> Vec<(String, String)> {
                 }
             }
         }
-        out.push((format!("{}.robustness.md", first.flowsheet), s));
+        out.push((format!("{}.robustness.md", first.study), s));
     }
     out
 }

@@ -78,6 +78,18 @@ pub fn lognormal_params(mean: f64, sd: f64) -> (f64, f64) {
     (mean.ln() - s2 / 2.0, s2.sqrt())
 }
 
+/// A standard normal truncated to `[a, b]` at probability `u`. Above the mean the upper tail's
+/// probabilities are used, which stay accurate where the CDF rounds to 1.
+fn truncated_standard(a: f64, b: f64, u: f64) -> f64 {
+    if a > 0.0 {
+        let (sa, sb) = (norm_cdf(-a), norm_cdf(-b));
+        -norm_quantile(sa - u * (sa - sb))
+    } else {
+        let (fa, fb) = (norm_cdf(a), norm_cdf(b));
+        norm_quantile(fa + u * (fb - fa))
+    }
+}
+
 /// The value of `d` at probability `u` in (0, 1): its quantile function, truncation included.
 pub fn quantile(d: &Distribution, u: f64) -> f64 {
     match *d {
@@ -85,26 +97,23 @@ pub fn quantile(d: &Distribution, u: f64) -> f64 {
             if sd == 0.0 {
                 return mean.clamp(min, max);
             }
-            let (a, b) = (norm_cdf((min - mean) / sd), norm_cdf((max - mean) / sd));
-            let x = mean + sd * norm_quantile(a + u * (b - a));
-            x.clamp(min, max)
+            let z = truncated_standard((min - mean) / sd, (max - mean) / sd, u);
+            (mean + sd * z).clamp(min, max)
         }
         Distribution::Lognormal { mean, sd, min, max } => {
             if sd == 0.0 {
                 return mean.clamp(min, max);
             }
             let (mu, s) = lognormal_params(mean, sd);
-            let cdf = |x: f64| {
+            let log = |x: f64| {
                 if x <= 0.0 {
-                    0.0
+                    f64::NEG_INFINITY
                 } else {
-                    norm_cdf((x.ln() - mu) / s)
+                    (x.ln() - mu) / s
                 }
             };
-            let (a, b) = (cdf(min), cdf(max));
-            (mu + s * norm_quantile(a + u * (b - a)))
-                .exp()
-                .clamp(min, max)
+            let z = truncated_standard(log(min), log(max), u);
+            (mu + s * z).exp().clamp(min, max)
         }
         Distribution::Uniform { lo, hi } => lo + u * (hi - lo),
         Distribution::Triangular { lo, mode, hi } => {
@@ -245,6 +254,24 @@ mod tests {
         let mean = xs.iter().sum::<f64>() / 2000.0;
         // Standard error about 1.1 / sqrt(2000) = 0.025.
         assert!((mean - want).abs() < 0.1, "{mean} against {want}");
+    }
+
+    #[test]
+    fn a_normal_truncated_far_in_its_upper_tail_stays_finite_and_inside() {
+        let d = Distribution::Normal {
+            mean: 0.0,
+            sd: 1.0,
+            min: 7.5,
+            max: f64::INFINITY,
+        };
+        let s = Sampler::new(1, 500, vec![d], Design::Random);
+        let xs: Vec<f64> = (0..500).map(|i| s.sample(i)[0]).collect();
+        assert!(xs.iter().all(|x| x.is_finite() && *x >= 7.5));
+        // The mean excess E[Z - a | Z > a] = phi(a) / Q(a) - a, with Q(a) / phi(a) = 1/a - 1/a^3
+        // + 3/a^5 - ... = 0.131089 at a = 7.5: 0.1284 (standard error over 500 about 0.006).
+        let excess = xs.iter().map(|x| x - 7.5).sum::<f64>() / 500.0;
+        assert!((excess - 0.1284).abs() < 0.02, "{excess}");
+        assert!(xs.windows(2).any(|w| w[0] != w[1]));
     }
 
     #[test]

@@ -36,6 +36,8 @@ pub struct SearchReport {
     pub method: String,
     /// A feasible point was found.
     pub found: bool,
+    /// The search reached its tolerance (rather than its limit of points).
+    pub finished: bool,
     /// Why the search stopped.
     pub status: String,
     /// The optimum's index among the study's points.
@@ -212,6 +214,39 @@ pub fn optimise(
         report.status = format!("no feasible point found ({})", report.status);
     }
     let _ = n;
+    if let Some(p) = ev.points.first_mut() {
+        p.name = Some(match runner.study.start {
+            Some(k) => format!("start, {}", runner.study.cases[k].name),
+            None => "start".to_string(),
+        });
+    }
+    // The cases, for comparison with the optimum (they are not candidates: a case may lie
+    // outside the search's bounds).
+    let base = runner.base_x();
+    for (k, case) in runner.study.cases.iter().enumerate() {
+        let x: Vec<f64> = runner
+            .inputs
+            .iter()
+            .zip(&base)
+            .map(|(inp, b)| {
+                case.values
+                    .iter()
+                    .find(|(q, _)| *q == inp.quantity)
+                    .map_or(*b, |v| v.1)
+            })
+            .collect();
+        let first = ev.points.len();
+        let mut chunks = runner.chunks(std::slice::from_ref(&x), first);
+        for j in chunks.iter_mut().flatten() {
+            j.case = Some(k);
+        }
+        let recs = runner.run_chunks(&chunks, Shard::ALL, &BTreeMap::new(), done, &runner.base);
+        let mine: Vec<&Record> = recs.iter().collect();
+        let mut sm = runner.summarise(first, &x, &mine);
+        sm.name = Some(case.name.clone());
+        ev.points.push(sm);
+        ev.records.extend(recs);
+    }
     (report, ev.points, ev.records)
 }
 
@@ -219,6 +254,7 @@ fn empty_report() -> SearchReport {
     SearchReport {
         method: String::new(),
         found: false,
+        finished: true,
         status: String::new(),
         optimum: None,
         x: vec![],
@@ -268,7 +304,11 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
     rep.status = loop {
         it += 1;
         if ev.points.len() >= max_points {
-            break format!("stopped after {} points", ev.points.len());
+            rep.finished = false;
+            break format!(
+                "stopped after {} points, before the mesh reached its tolerance",
+                ev.points.len()
+            );
         }
         // Search: repeat the last successful move.
         if let Some(d) = &last_move {
@@ -284,6 +324,7 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
                     k = c;
                     fk = ev.f(c);
                     ev.recentre(k);
+                    final_poll.clear();
                     rep.history.push(Step {
                         iteration: it,
                         kind: "search".into(),
@@ -357,7 +398,12 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
                 .get(c)
                 .is_some_and(|&m| m > 1e-9 * p.scales[c].max(1e-300))
         });
-        if at_limit && opt.constraints.get(c).is_some_and(|&m| m <= 0.0) {
+        if at_limit
+            && opt
+                .constraints
+                .get(c)
+                .is_some_and(|&m| m <= 1e-9 * opt.scales[c].max(1e-300))
+        {
             rep.active.push(name.clone());
         }
     }
@@ -382,7 +428,8 @@ fn cobyla(ev: &mut Evals, u0: &[f64]) -> SearchReport {
         Some(Sense::Maximize) => -1.0,
         _ => 1.0,
     };
-    let f_scale = ev.points[k0].objective.abs().max(1e-300);
+    let f0 = ev.points[k0].objective.abs();
+    let f_scale = if f0.is_finite() && f0 > 0.0 { f0 } else { 1.0 };
     let nc = ev.runner.study.constraints.len();
     let c_scale: Vec<f64> = (0..nc)
         .map(|c| {
@@ -445,9 +492,20 @@ fn cobyla(ev: &mut Evals, u0: &[f64]) -> SearchReport {
         cobyla::RhoBeg::All(0.25),
         Some(tol),
     );
-    let (status, u) = match out {
-        Ok((s, u, _)) => (format!("{s:?}"), u),
-        Err((s, u, _)) => (format!("stopped: {s:?}"), u),
+    let (status, u, finished) = match out {
+        Ok((cobyla::SuccessStatus::MaxEvalReached, u, _)) => (
+            format!(
+                "stopped after {} points, before the step reached its tolerance",
+                150 + 60 * n
+            ),
+            u,
+            false,
+        ),
+        Ok((cobyla::SuccessStatus::MaxTimeReached, u, _)) => {
+            ("stopped by time".to_string(), u, false)
+        }
+        Ok((s, u, _)) => (format!("{s:?}"), u, true),
+        Err((s, u, _)) => (format!("stopped: {s:?}"), u, false),
     };
     drop(cons);
     let (ev, _) = cell.into_inner();
@@ -463,6 +521,7 @@ fn cobyla(ev: &mut Evals, u0: &[f64]) -> SearchReport {
     };
     rep.optimum = Some(chosen);
     rep.status = status;
+    rep.finished = finished;
     for q in 0..ev.points.len() {
         rep.history.push(Step {
             iteration: q,

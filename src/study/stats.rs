@@ -71,7 +71,9 @@ pub fn statistic(kind: StatKind, x: &[f64], p: f64) -> f64 {
             if x.is_empty() {
                 f64::NAN
             } else {
-                x.iter().filter(|&&v| v > 0.0).count() as f64 / x.len() as f64
+                // `p = 1` counts the limit itself (`prob(a >= b)`).
+                let hit = |v: f64| if p >= 0.5 { v >= 0.0 } else { v > 0.0 };
+                x.iter().filter(|&&v| hit(v)).count() as f64 / x.len() as f64
             }
         }
     }

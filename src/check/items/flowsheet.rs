@@ -2810,7 +2810,8 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                     continue;
                 };
                 if let Some(dd) = distribution(c, dist, &vd, vabs) {
-                    study.samples.push((q, dd))
+                    study.samples.push((q, dd));
+                    spans.samples.push(s.span);
                 }
             }
             StmtKind::Case { name, values } => {
@@ -2953,6 +2954,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
 struct ShapeSpans {
     objective: Option<Span>,
     vary: Vec<Span>,
+    samples: Vec<Span>,
     constraints: Vec<Span>,
     report: Vec<Span>,
 }
@@ -3084,15 +3086,44 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet, spans: 
             );
         }
     }
-    if !sampled && !study.statistics.is_empty() && study.objective.is_none() {
+    let objective_stats = study.objective.as_ref().is_some_and(|(_, e)| kinds(e).0);
+    if !sampled && !study.statistics.is_empty() && !objective_stats {
         fail(c, "a statistic needs samples".into(), "add `sample` lines");
     }
+    // Each quantity is set one way.
+    let name_of = |q: &Quantity| match q {
+        Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
+        Quantity::Block { block, field } => format!("{}.{field}", block.name),
+        Quantity::Output { name } | Quantity::Param { name } => name.clone(),
+    };
+    let mut set: Vec<(&Quantity, Option<Span>)> = Vec::new();
+    for (k, v) in study.vary.iter().enumerate() {
+        set.push((&v.target, spans.vary.get(k).copied()));
+    }
+    for (k, (q, _)) in study.samples.iter().enumerate() {
+        set.push((q, spans.samples.get(k).copied()));
+    }
+    for (i, (q, at)) in set.iter().enumerate() {
+        if set[..i].iter().any(|(p, _)| p == q) {
+            fail_at(
+                c,
+                *at,
+                format!("the study varies or samples `{}` twice", name_of(q)),
+                "vary a quantity or sample it, once",
+            );
+        }
+    }
     // A study may not set what a design spec adjusts.
+    let case_values = study
+        .cases
+        .iter()
+        .flat_map(|k| k.values.iter().map(|v| &v.0));
     for v in study
         .vary
         .iter()
         .map(|v| &v.target)
         .chain(study.samples.iter().map(|s| &s.0))
+        .chain(case_values)
     {
         if let Some(spec) = fs.specs.iter().find(|s| s.vary == *v) {
             c.error(
@@ -3741,6 +3772,17 @@ fn study_vary(
                 None => Some(7),
             };
             match (f, t, n) {
+                (Some(f), Some(t), Some(_)) if f == t => {
+                    c.error(
+                        Error::new(
+                            codes::VALUE,
+                            "the start and the end are the same",
+                            from.span.to(to.span),
+                        )
+                        .label("no range"),
+                    );
+                    None
+                }
                 (Some(f), Some(t), Some(n)) => Some(VaryKind::Steps {
                     from: f,
                     to: t,
