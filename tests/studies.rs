@@ -29,6 +29,11 @@ study sweep on loop1 {
   report mixed.molar_flow, J
 }
 
+study flow_units on loop1 {
+  vary feed.molar_flow from 300 kmol/h to 400 kmol/h steps 2
+  report mixed.molar_flow
+}
+
 study grid on loop1 {
   vary S.fraction_a from 0.1 to 0.7 steps 3
   vary H.T_out from 380 K to 440 K steps 2
@@ -696,4 +701,20 @@ study best on f {
     assert!(s.x[0] < 400.0 && s.x[0] > 399.9, "{}", s.x[0]);
     assert_eq!(s.unconverged, 1);
     assert_eq!(r.points.iter().filter(|p| !p.failed.is_empty()).count(), 1);
+}
+
+#[test]
+fn inputs_are_reported_in_the_units_the_study_wrote() {
+    let m = model();
+    let r = run(&m, "flow_units");
+    // SI inside: 300 kmol/h is 83.33 mol/s, and the mixer carries twice the feed.
+    assert!((r.points[1].x[0] - 300.0 / 3.6).abs() < 1e-9);
+    assert!((r.points[1].report[0].mean - 2.0 * 300.0 / 3.6).abs() < 1e-7);
+    let md = aro::study::report::markdown(&r);
+    assert!(
+        md.contains("| point | feed.molar_flow (kmol h^-1) | mixed.molar_flow | status |"),
+        "{md}"
+    );
+    assert!(md.contains("| 1 | 300 | 166.667 | ok |"), "{md}");
+    assert!(md.contains("| 2 | 400 | 222.222 | ok |"), "{md}");
 }

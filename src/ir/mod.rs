@@ -1425,6 +1425,16 @@ pub enum VaryKind {
 pub struct StudyVar {
     pub target: Quantity,
     pub range: VaryKind,
+    /// The unit its range was written in, for reports.
+    pub unit: Option<DisplayUnit>,
+}
+
+/// A unit to show a quantity in: `shown = (si - offset) / scale`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DisplayUnit {
+    pub unit: String,
+    pub scale: f64,
+    pub offset: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -1435,6 +1445,8 @@ pub struct Study {
     pub quantities: Vec<Quantity>,
     pub vary: Vec<StudyVar>,
     pub samples: Vec<(Quantity, Distribution)>,
+    /// The unit each sampled quantity's distribution was written in, for reports.
+    pub sample_units: Vec<Option<DisplayUnit>>,
     /// What the study optimises; serialised as `[maximize, expr]`.
     #[serde(serialize_with = "study_objective")]
     pub objective: Option<(Sense, Expr)>,

@@ -36,6 +36,8 @@ pub struct Input {
     pub hi: f64,
     /// The sweep's levels (`from a to b steps n`); empty for `within`.
     pub levels: Vec<f64>,
+    /// The unit the study wrote its range in; values stay in SI.
+    pub unit: Option<ir::DisplayUnit>,
 }
 
 /// One flowsheet solve of a study.
@@ -200,6 +202,7 @@ impl<'a> Runner<'a> {
                 lo,
                 hi,
                 levels: lv,
+                unit: v.unit.clone(),
             });
         }
         let mut stat_slot = vec![false; study.quantities.len()];
@@ -656,6 +659,8 @@ pub struct StudyResult {
     pub method: String,
     pub inputs: Vec<Input>,
     pub sampled: Vec<String>,
+    /// The unit each sampled quantity was written in.
+    pub sample_units: Vec<Option<ir::DisplayUnit>>,
     pub runs: usize,
     pub seed: Option<u64>,
     pub report: Vec<String>,
@@ -823,6 +828,7 @@ fn run_nothing(runner: &Runner) -> StudyResult {
         method: runner.method().name().to_string(),
         inputs: runner.inputs.clone(),
         sampled: runner.sampled.clone(),
+        sample_units: st.sample_units.clone(),
         runs: runner.runs(),
         seed: (!st.samples.is_empty()).then(|| st.seed.unwrap_or(1)),
         report,

@@ -11,7 +11,22 @@ fn num(x: f64) -> String {
     }
 }
 
-/// The result as Markdown.
+/// A value in the unit it was written in, and the unit for a heading.
+fn shown(x: f64, u: Option<&crate::ir::DisplayUnit>) -> String {
+    match u {
+        Some(u) => num((x - u.offset) / u.scale),
+        None => num(x),
+    }
+}
+
+fn heading(name: &str, u: Option<&crate::ir::DisplayUnit>) -> String {
+    match u {
+        Some(u) => format!("{name} ({})", u.unit),
+        None => name.to_string(),
+    }
+}
+
+/// The result as Markdown: inputs in the units the study wrote them in, other quantities in SI.
 pub fn markdown(r: &StudyResult) -> String {
     let mut s = format!("# study {} on {} ({})\n\n", r.study, r.flowsheet, r.method);
     if !r.complete {
@@ -35,7 +50,11 @@ pub fn markdown(r: &StudyResult) -> String {
         if sr.found {
             s.push_str("| input | optimum |\n|---|---|\n");
             for (i, x) in r.inputs.iter().zip(&sr.x) {
-                s.push_str(&format!("| {} | {} |\n", i.name, num(*x)));
+                s.push_str(&format!(
+                    "| {} | {} |\n",
+                    heading(&i.name, i.unit.as_ref()),
+                    shown(*x, i.unit.as_ref())
+                ));
             }
             s.push_str(&format!("\nobjective {}\n\n", num(sr.objective)));
         } else {
@@ -56,7 +75,7 @@ pub fn markdown(r: &StudyResult) -> String {
     }
     // The points table.
     let mut head = vec!["point".to_string()];
-    head.extend(r.inputs.iter().map(|i| i.name.clone()));
+    head.extend(r.inputs.iter().map(|i| heading(&i.name, i.unit.as_ref())));
     if r.objective.is_some() {
         head.push("objective".into());
     }
@@ -77,7 +96,9 @@ pub fn markdown(r: &StudyResult) -> String {
         });
     }
     head.push("status".into());
-    s.push_str("## points\n\n");
+    s.push_str(
+        "## points\n\nInputs in the units the study gives them; other quantities in SI units.\n\n",
+    );
     s.push_str(&format!("| {} |\n", head.join(" | ")));
     s.push_str(&format!("|{}\n", "---|".repeat(head.len())));
     for p in &r.points {
@@ -85,7 +106,11 @@ pub fn markdown(r: &StudyResult) -> String {
             Some(n) => format!("{} ({n})", p.point),
             None => p.point.to_string(),
         }];
-        row.extend(p.x.iter().map(|x| num(*x)));
+        row.extend(
+            p.x.iter()
+                .zip(&r.inputs)
+                .map(|(x, i)| shown(*x, i.unit.as_ref())),
+        );
         if r.objective.is_some() {
             row.push(num(p.objective));
         }
@@ -137,7 +162,20 @@ pub fn markdown(r: &StudyResult) -> String {
             r.failures.len()
         ));
         for f in &r.failures {
-            let inputs: Vec<String> = f.inputs.iter().map(|x| num(*x)).collect();
+            let units = r
+                .inputs
+                .iter()
+                .map(|i| i.unit.as_ref())
+                .chain(r.sample_units.iter().map(|u| u.as_ref()));
+            let inputs: Vec<String> = f
+                .inputs
+                .iter()
+                .zip(units)
+                .map(|(x, u)| match u {
+                    Some(u) => format!("{} {}", shown(*x, Some(u)), u.unit),
+                    None => num(*x),
+                })
+                .collect();
             s.push_str(&format!(
                 "| {} | {} | {} | {} |\n",
                 f.point,

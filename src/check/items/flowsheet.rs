@@ -2783,6 +2783,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
         quantities: vec![],
         vary: vec![],
         samples: vec![],
+        sample_units: vec![],
         objective: None,
         constraints: vec![],
         report: vec![],
@@ -2812,6 +2813,16 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                 if let Some(dd) = distribution(c, dist, &vd, vabs) {
                     study.samples.push((q, dd));
                     spans.samples.push(s.span);
+                    // The unit of the first argument (the mean or the lower limit).
+                    let first = match &dist.kind {
+                        ExprKind::Call { args, .. } => args.first().and_then(|a| match &a.value {
+                            crate::syntax::ast::ArgValue::Expr(e) => Some(e.clone()),
+                            _ => None,
+                        }),
+                        _ => None,
+                    };
+                    let u = first.and_then(|e| display_unit(c, &e));
+                    study.sample_units.push(u);
                 }
             }
             StmtKind::Case { name, values } => {
@@ -3792,7 +3803,29 @@ fn study_vary(
             }
         }
     };
-    r.map(|range| StudyVar { target: q, range })
+    let first = match range {
+        VaryRange::Within(lo, _) => lo,
+        VaryRange::FromTo { from, .. } => from,
+    };
+    let unit = display_unit(c, first);
+    r.map(|range| StudyVar {
+        target: q,
+        range,
+        unit,
+    })
+}
+
+/// The unit a number is written in (`20536 kg/h`), to show results in.
+fn display_unit(c: &mut Checker, e: &Expr) -> Option<ir::DisplayUnit> {
+    let ExprKind::Number { unit: Some(u), .. } = &e.kind else {
+        return None;
+    };
+    let si = c.resolve_unit(u)?;
+    Some(ir::DisplayUnit {
+        unit: u.to_string(),
+        scale: si.scale,
+        offset: si.offset,
+    })
 }
 
 /// A study's settings: `runs`, `seed` and `method`.
