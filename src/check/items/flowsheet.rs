@@ -3097,6 +3097,13 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet, spans: 
             );
         }
     }
+    if !sampled && (study.runs.is_some() || study.seed.is_some() || study.latin_hypercube) {
+        fail(
+            c,
+            "`runs`, `seed` and `sampling` are about samples, but the study samples nothing".into(),
+            "add `sample x ~ ...`, or drop the setting",
+        );
+    }
     let objective_stats = study.objective.as_ref().is_some_and(|(_, e)| kinds(e).0);
     if !sampled && !study.statistics.is_empty() && !objective_stats {
         fail(c, "a statistic needs samples".into(), "add `sample` lines");
