@@ -1609,3 +1609,103 @@ flowsheet s {
     let shown = aro::diagnostics::render(&sources, &errors, false);
     assert!(shown.contains("has 3 products and 2 fractions"), "{shown}");
 }
+
+const CIRCUIT: &str = "use stdlib::components
+use stdlib::units
+// An acid circuit: a tower's acid returns to its tank, the tank's level holds the circulation,
+// and the overflow leaves. From an empty start the tower would see no acid.
+flowsheet circuit {
+  stream gas = feed(T: 460 K, P: 1.1 bar, molar_flow: 50 mol/s, mole_frac: {SO3: 0.1, O2: 0.1, N2: 0.8})
+  stream water = feed(T: 300 K, P: 3 bar, molar_flow: 5 mol/s, mass_frac: {H2O: 1}, phase: liquid)
+  stream acid, vent, out, circ, product
+  stream tank = estimate(T: 330 K, P: 3 bar, molar_flow: 120 mol/s,
+                         mass_frac: {H2SO4: 0.985, H2O: 0.015}, phase: liquid)
+  block C = Absorber(gas: gas, acid: acid, vent: vent, product: out, so3_efficiency: 1)
+  block T = Tank(feeds: [out, water], product: tank)
+  block S = Splitter(feed: tank, a: circ, b: product, flow_a: 100 mol/s)
+  block E = Heater(feed: circ, product: acid, T_out: 330 K)
+  // The water that keeps the acid at 98.5 %: the SO3 absorbed and the product's water.
+  calc water.molar_flow = C.absorbed_SO3 * (1 + 98.072 * 0.015 / (0.985 * 18.015))
+}
+";
+
+#[test]
+fn an_estimate_starts_a_loop_and_is_its_tear() {
+    let m = load_text(CIRCUIT);
+    let s = run(&m, "circuit", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    assert_eq!(s.loops.len(), 1);
+    assert_eq!(s.loops[0].tears, vec!["tank".to_string()]);
+    common::assert_balances(&m, "circuit", &s);
+    // The product carries the 5 mol/s of SO3 as 98.5 % acid: the calculator closes the balance.
+    let fs = &m.flowsheets[0];
+    let st = |n: &str| s.streams[fs.streams.iter().position(|x| x.name == n).unwrap()].clone();
+    let th = Thermo::new(&m.components);
+    let c = |f: &str| m.components.iter().position(|x| x.name == f).unwrap();
+    let p = st("product");
+    let (a, w) = (p.flows[c("H2SO4")], p.flows[c("H2O")]);
+    assert!((a - 5.0).abs() < 1e-8, "{a}");
+    let strength = a * th.species[c("H2SO4")].molar_mass
+        / (a * th.species[c("H2SO4")].molar_mass + w * th.species[c("H2O")].molar_mass);
+    assert!((strength - 0.985).abs() < 1e-6, "{strength}");
+    // Without the estimate the loop starts empty and the tower has no acid to absorb into.
+    let bare = CIRCUIT.replace(
+        "stream tank = estimate(T: 330 K, P: 3 bar, molar_flow: 120 mol/s,
+                         mass_frac: {H2SO4: 0.985, H2O: 0.015}, phase: liquid)",
+        "stream tank",
+    );
+    let m2 = load_text(&bare);
+    let s2 = run(&m2, "circuit", &Options::default());
+    assert!(!s2.converged);
+    // An estimate is for a stream a block makes.
+    let t = CIRCUIT.replace(
+        "stream water = feed(",
+        "stream spare = estimate(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n  block X = Heater(feed: spare, product: spare2, T_out: 300 K)\n  stream spare2\n  stream water = feed(",
+    );
+    let (_, sources, errors) = common::check_text(Path::new("test.aro"), &t);
+    let shown = aro::diagnostics::render(&sources, &errors, false);
+    assert!(
+        shown.contains("stream `spare` is neither a feed nor produced by a block")
+            && shown.contains("an estimate is a first value for a stream a block computes"),
+        "{shown}"
+    );
+}
+
+#[test]
+fn specs_newton_cannot_start_are_met_one_at_a_time() {
+    // At the start the boiler's outlet is all vapour, where its vapour fraction does not
+    // respond to the water: Newton's Jacobian is singular there. One spec at a time, each
+    // by a bracketing method, meets both.
+    let text = "use stdlib::components
+use stdlib::units
+flowsheet boiler {
+  stream gas = feed(T: 1100 K, P: 1.3 bar, molar_flow: 200 mol/s, mole_frac: {O2: 0.1, N2: 0.9})
+  stream water = feed(T: 300 K, P: 20 bar, mass_flow: 1.1 kg/s, mass_frac: {H2O: 1})
+  stream cooled, wet
+  block B = HeatExchanger(hot_in: gas, cold_in: water, hot_out: cooled, cold_out: wet,
+                          hot_T_out: 600 K)
+  spec wet.vapor_fraction == 0.9 by varying water.mass_flow within [0.2 kg/s, 10 kg/s]
+  spec cooled.T == 550 K by varying B.hot_T_out within [400 K, 800 K]
+}
+";
+    let m = load_text(text);
+    let s = run(&m, "boiler", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    let fs = &m.flowsheets[0];
+    let st = |n: &str| s.streams[fs.streams.iter().position(|x| x.name == n).unwrap()].clone();
+    assert!((st("wet").vf - 0.9).abs() < 1e-6, "{}", st("wet").vf);
+    assert!((st("cooled").t - 550.0).abs() < 1e-5);
+    // The duty equals what the water took up: saturated liquid to vapour fraction 0.9 at 20
+    // bar plus its heating from 300 K, by IAPWS-IF97 directly.
+    let th = Thermo::new(&m.components);
+    let q = th.enthalpy(&st("gas")).unwrap() - th.enthalpy(&st("cooled")).unwrap();
+    let h_in = aro::flowsheet::steam::h_pt(20e5, 300.0).unwrap();
+    let h_out = aro::flowsheet::steam::h_px(20e5, 0.9).unwrap();
+    let c = m.components.iter().position(|x| x.name == "H2O").unwrap();
+    let mass = st("water").flows[c] * th.species[c].molar_mass;
+    assert!(
+        (q - mass * (h_out - h_in)).abs() < 1e-6 * q,
+        "{q} against {}",
+        mass * (h_out - h_in)
+    );
+}

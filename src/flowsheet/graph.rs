@@ -4,9 +4,11 @@
 //! Nodes are blocks and calculators. An edge carries the stream that makes it (a block's
 //! outlet into the block or calculator that uses it) or none (a block result read by a
 //! calculator, a calculator setting a parameter or a feed). Tearing a stream cuts every edge it
-//! carries. The tear set of a component is chosen, as IDAES and FOQUS choose it, to tear each
-//! cycle as few times as possible and then to use as few streams as possible; among equals
-//! the one with the most preferred streams, then the first in stream order. Streams that lie
+//! carries. The tear set of a component is chosen to use as few streams as possible that are
+//! not preferred (named in the solver settings or given an estimate, as Aspen Plus prefers
+//! streams with estimates), then, as IDAES and FOQUS choose it, to tear each cycle as few
+//! times as possible and to use as few streams as possible; among equals the first in stream
+//! order. Streams that lie
 //! on the same cycles are interchangeable, so the search runs over one stream of each kind;
 //! it is exact (an enumeration of subsets by size) up to [`EXACT_LIMIT`] kinds, greedy beyond.
 
@@ -272,13 +274,13 @@ impl Graph {
     }
 }
 
-/// The score of a tear set: (largest number of tears on one cycle, number of tears, minus the
-/// number of preferred streams); smaller is better.
+/// The score of a tear set: (number of streams that are not preferred, largest number of
+/// tears on one cycle, number of tears); smaller is better.
 fn score(
     set: &[usize],
     cycles: &[BTreeSet<usize>],
     preferred: &[usize],
-) -> Option<(usize, usize, isize)> {
+) -> Option<(usize, usize, usize)> {
     let mut worst = 0;
     for c in cycles {
         let hits = set.iter().filter(|s| c.contains(s)).count();
@@ -287,8 +289,8 @@ fn score(
         }
         worst = worst.max(hits);
     }
-    let pref = set.iter().filter(|s| preferred.contains(s)).count() as isize;
-    Some((worst, set.len(), -pref))
+    let pref = set.iter().filter(|s| preferred.contains(s)).count();
+    Some((set.len() - pref, worst, set.len()))
 }
 
 /// The best tear set over `cycles` (see the module's rule), and whether it is exact.
@@ -338,9 +340,9 @@ pub fn choose_tears(cycles: &[BTreeSet<usize>], preferred: &[usize]) -> (Vec<usi
         .filter(|(_, s)| preferred.contains(s))
         .map(|(i, _)| 1u64 << i)
         .fold(0, |a, b| a | b);
-    let mut best: Option<((usize, usize, isize), u64)> = None;
+    let mut best: Option<((usize, usize, usize), u64)> = None;
     for k in 1..=m {
-        if best.is_some_and(|((w, _, _), _)| w == 1) {
+        if best.is_some_and(|((n, w, _), _)| n == 0 && w == 1) {
             break;
         }
         // Subsets of size k in increasing order (Gosper's hack).
@@ -358,7 +360,7 @@ pub fn choose_tears(cycles: &[BTreeSet<usize>], preferred: &[usize]) -> (Vec<usi
                 worst = worst.max(hits);
             }
             if covers {
-                let sc = (worst, k, -((set & pref_mask).count_ones() as isize));
+                let sc = (k - (set & pref_mask).count_ones() as usize, worst, k);
                 if best.is_none_or(|(b, _)| sc < b) {
                     best = Some((sc, set));
                 }

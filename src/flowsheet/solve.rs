@@ -296,13 +296,19 @@ impl<'a> Work<'a> {
                     .map_err(|e| FlowError::new(e).at(s.span, "this feed"))?;
             }
         }
-        let streams = feeds
-            .iter()
-            .map(|f| match f {
-                Some(f) => f.state(m),
-                None => StreamState::empty(n, T_REF, p_default),
-            })
-            .collect();
+        let mut streams = Vec::with_capacity(fs.streams.len());
+        for (f, s) in feeds.iter().zip(&fs.streams) {
+            streams.push(match (f, &s.estimate) {
+                (Some(f), _) => f.state(m),
+                (None, Some(e)) => {
+                    let e = Feed::new(e, m);
+                    e.check_phase(m)
+                        .map_err(|x| FlowError::new(x).at(s.span, "this estimate"))?;
+                    e.state(m)
+                }
+                (None, None) => StreamState::empty(n, T_REF, p_default),
+            });
+        }
         let params = fs
             .blocks
             .iter()
@@ -328,11 +334,17 @@ impl<'a> Work<'a> {
             .collect();
         let energy = energy_ports_of(m, fs);
         let g = graph_of(fs, &graph_ports(&ports, &energy));
-        let preferred: Vec<usize> = opt
+        // Tears named in the solver settings first, then the streams with an estimate.
+        let mut preferred: Vec<usize> = opt
             .preferred_tears
             .iter()
             .filter_map(|name| fs.streams.iter().position(|s| &s.name == name))
             .collect();
+        for (k, s) in fs.streams.iter().enumerate() {
+            if s.estimate.is_some() && !preferred.contains(&k) {
+                preferred.push(k);
+            }
+        }
         let plan = g.plan(&preferred).map_err(|e| match e {
             graph::GraphError::NoStreamInCycle { nodes } => FlowError::new(format!(
                 "a loop through {} carries no stream to tear: a calculator sets what it reads",
@@ -1333,7 +1345,60 @@ fn solve_specs(w: &mut Work) -> Result<(), FlowError> {
     if specs.len() == 1 {
         return brent(w, x0[0]);
     }
-    newton(w, x0)
+    match newton(w, x0.clone()) {
+        Ok(()) => Ok(()),
+        // Newton's error is kept for the report when the specs one at a time fail too.
+        Err(e) => one_by_one(w, x0).map_err(|g| {
+            let mut g = g;
+            g.notes.push(format!(
+                "Newton's method on the specs together failed first: {}",
+                e.message
+            ));
+            g
+        }),
+    }
+}
+
+/// Several specs one at a time (Brent on each in turn, the others held), sweeping until every
+/// spec is met: slower than Newton's method when the specs interact, but safe where a spec's
+/// value stops responding to its variable (a boiler outlet that is all vapour) and Newton's
+/// Jacobian is singular. Specs that do not feed back on earlier ones (the usual chain of a
+/// plant: the furnace's feed, then the boiler's water) are met in one sweep.
+fn one_by_one(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
+    let specs = w.fs.specs.clone();
+    let mut last_failed = None;
+    for _ in 0..w.opt.spec_max_iter {
+        let r = spec_residuals(w, &x)?;
+        if specs
+            .iter()
+            .zip(&r)
+            .all(|(s, ri)| ri.abs() <= w.spec_tolerance(s))
+        {
+            return Ok(());
+        }
+        // A spec that cannot be met while the others are still far from theirs (a production
+        // target before the furnace's feed is right) is tried again on the next sweep.
+        let mut failed = None;
+        for k in 0..specs.len() {
+            match brent_one(w, k, &x) {
+                Ok(()) => x[k] = w.get(&specs[k].vary)?,
+                Err(e) => failed = failed.or(Some(e)),
+            }
+        }
+        if let Some(e) = failed {
+            if last_failed.is_some() {
+                return Err(e);
+            }
+            last_failed = Some(());
+        } else {
+            last_failed = None;
+        }
+    }
+    Err(FlowError::new(format!(
+        "the design specs did not converge in {} sweeps, one spec at a time",
+        w.opt.spec_max_iter
+    ))
+    .at(specs[0].span, "first of the specs"))
 }
 
 /// One pass over the whole flowsheet (each unit once, the tears at `x`, the specs' variables
@@ -1528,8 +1593,18 @@ fn with_tears(w: &mut Work, u0: Vec<f64>) -> Result<(), FlowError> {
 
 /// Brent's method on one spec over its bracket.
 fn brent(w: &mut Work, x0: f64) -> Result<(), FlowError> {
-    let s = w.fs.specs[0].clone();
-    let f = |w: &mut Work, x: f64| -> Result<f64, FlowError> { Ok(spec_residuals(w, &[x])?[0]) };
+    brent_one(w, 0, &[x0])
+}
+
+/// Brent's method on spec `k` over its bracket, the other specs' variables held at `at`.
+fn brent_one(w: &mut Work, k: usize, at: &[f64]) -> Result<(), FlowError> {
+    let s = w.fs.specs[k].clone();
+    let x0 = at[k];
+    let f = |w: &mut Work, x: f64| -> Result<f64, FlowError> {
+        let mut v = at.to_vec();
+        v[k] = x;
+        Ok(spec_residuals(w, &v)?[k])
+    };
     let tol_of = |w: &Work| -> f64 { w.spec_tolerance(&s) };
     let f0 = f(w, x0)?;
     if f0.abs() <= tol_of(w) {

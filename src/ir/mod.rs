@@ -1238,6 +1238,10 @@ impl Serialize for StreamAttr {
 pub struct Stream {
     pub name: String,
     pub feed: Option<FeedSpec>,
+    /// A first value for a stream a block computes (`stream s = estimate(...)`): the solver
+    /// starts there and prefers the stream as a tear.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub estimate: Option<FeedSpec>,
     /// An energy stream (`stream q: W`): it carries a power, not material.
     #[serde(skip_serializing_if = "std::ops::Not::not")]
     pub energy: bool,

@@ -1358,6 +1358,12 @@ const FEED: Signature = &[
     ("phase", false),
 ];
 
+/// `estimate(...)`: the first value of a stream a block computes, in the arguments of a feed.
+fn is_estimate(e: &Expr) -> bool {
+    matches!(&e.kind, ExprKind::Call { callee, .. }
+        if matches!(&callee.kind, ExprKind::Name(f) if f.name == "estimate"))
+}
+
 fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
     let ExprKind::Call { callee, args } = &e.kind else {
         c.error(Error::new(codes::TYPE, "a stream's value is a feed: `feed(T: ..., P: ..., mass_flow: ..., mole_frac: {...})`", e.span).label("not a feed"));
@@ -1370,11 +1376,14 @@ fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
         );
         return None;
     };
-    if f.name != "feed" {
+    if f.name != "feed" && f.name != "estimate" {
         c.error(
             Error::new(
                 codes::UNDEFINED,
-                format!("expected `feed(...)`, found `{}`", f.name),
+                format!(
+                    "expected `feed(...)` or `estimate(...)`, found `{}`",
+                    f.name
+                ),
                 f.span,
             )
             .label("not a feed"),
@@ -1722,6 +1731,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
     for it in &stream_decls {
         // `stream q: W`: an energy stream.
         let mut unit = None;
+        let mut estimate = None;
         let energy = match &it.unit {
             None => false,
             Some(u) => {
@@ -1767,6 +1777,10 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 );
                 None
             }
+            Some(v) if is_estimate(v) => {
+                estimate = feed(c, v, &names);
+                None
+            }
             Some(v) => {
                 let f = feed(c, v, &names);
                 feeds.push(it.name.name.clone());
@@ -1780,6 +1794,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
         streams.push(Stream {
             name: it.name.name.clone(),
             feed: f,
+            estimate,
             energy,
             unit,
             span: it.name.span,
@@ -1900,6 +1915,8 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 .label("nothing makes this stream")
                 .help(if names.energy.contains(s) {
                     format!("connect it to a block's energy outlet (`heat_out: {s}`, `power: {s}`)")
+                } else if streams.iter().any(|x| &x.name == s && x.estimate.is_some()) {
+                    format!("an estimate is a first value for a stream a block computes; a stream that enters the flowsheet is a feed: `stream {s} = feed(...)`")
                 } else {
                     format!("give it feed conditions: `stream {s} = feed(...)`")
                 }),
@@ -2113,6 +2130,7 @@ fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
                 fs.streams.push(Stream {
                     name: q(&st.name),
                     feed: st.feed.clone(),
+                    estimate: st.estimate.clone(),
                     energy: st.energy,
                     unit: st.unit.clone(),
                     span: st.span,
