@@ -97,9 +97,12 @@ fn lower_is_deterministic_json() {
     assert_eq!((c1, c2), (0, 0));
     assert_eq!(a, b);
     let v: serde_json::Value = serde_json::from_str(&a).expect("valid JSON");
+    // The process-gas section: blower, drying tower, quench split, furnace, E-101, four beds,
+    // E-103, E-104, the quench mixer, E-105 and the two absorbers.
+    assert_eq!(v["flowsheets"][0]["name"], "process_gas");
     assert_eq!(
         v["flowsheets"][0]["blocks"].as_array().map(|b| b.len()),
-        Some(12)
+        Some(15)
     );
 }
 

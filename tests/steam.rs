@@ -121,3 +121,29 @@ fn outside_if97_is_an_error() {
     assert!(steam::t_sat(30e6).is_err());
     assert!(steam::h_px(1e6, 1.5).is_err());
 }
+
+#[test]
+fn temperature_from_enthalpy_just_off_the_saturation_line() {
+    // Just superheated or just subcooled, where the forward equations of the other phase
+    // answer a step that crosses the line: the temperature is on the right side and gives
+    // the enthalpy back.
+    for p in [0.1e6, 1.49547e6, 10e6] {
+        let ts = steam::t_sat(p).unwrap();
+        let hv = steam::h_px(p, 1.0).unwrap();
+        let hl = steam::h_px(p, 0.0).unwrap();
+        for (h, above) in [
+            (hv + 1.0, true),
+            (hv + 50.0, true),
+            (hl - 1.0, false),
+            (hl - 50.0, false),
+        ] {
+            let t = steam::t_ph(p, h).unwrap();
+            assert!(
+                if above { t > ts } else { t < ts },
+                "{p} Pa, {h} J/kg: {t} K against {ts} K"
+            );
+            let back = steam::h_pt(p, t).unwrap();
+            assert!((back - h).abs() < 1e-3, "{p} Pa: {back} against {h}");
+        }
+    }
+}

@@ -712,9 +712,58 @@ fn inputs_are_reported_in_the_units_the_study_wrote() {
     assert!((r.points[1].report[0].mean - 2.0 * 300.0 / 3.6).abs() < 1e-7);
     let md = aro::study::report::markdown(&r);
     assert!(
-        md.contains("| point | feed.molar_flow (kmol h^-1) | mixed.molar_flow | status |"),
+        md.contains("| point | feed.molar_flow (kmol/h) | mixed.molar_flow | status |"),
         "{md}"
     );
     assert!(md.contains("| 1 | 300 | 166.667 | ok |"), "{md}");
     assert!(md.contains("| 2 | 400 | 222.222 | ok |"), "{md}");
+}
+
+#[test]
+fn outputs_are_reported_in_the_units_the_flowsheet_shows_them_in() {
+    // The heater takes 10 mol/s of nitrogen from 300 K to T; its duty is shown in kW and the
+    // outlet in degC, in the flowsheet's report and in the study's tables, means and spreads.
+    let text = "use stdlib::components
+use stdlib::units
+flowsheet h {
+  param T_hot: K = 400 K
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 10 mol/s, mole_frac: {N2: 1})
+  stream hot
+  block H = Heater(feed: feed, product: hot, T_out: T_hot)
+  duty = H.duty
+  hot_T = hot.T
+  table.duty = kW
+  table.hot_T = degC
+}
+study spread on h {
+  sample T_hot ~ normal(mean: 400 K, sd: 10 delta_K)
+  report duty, hot_T
+  runs = 200
+}
+";
+    let (m, sources, errors) = common::check_text(Path::new("h.aro"), text);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let r = run(&m, "spread");
+    let md = aro::study::report::markdown(&r);
+    let p = &r.points[0];
+    let (t_mean, t_std) = (p.report[1].mean, p.report[1].std);
+    let (q_mean, q_std) = (p.report[0].mean, p.report[0].std);
+    // Means move by the unit's offset and scale; spreads by its scale only.
+    let row = format!(
+        "| 0 (base) | {} | {} | {} | {} | ok |",
+        aro::base::fmt::fmt_number(q_mean / 1e3),
+        aro::base::fmt::fmt_number(q_std / 1e3),
+        aro::base::fmt::fmt_number(t_mean - 273.15),
+        aro::base::fmt::fmt_number(t_std)
+    );
+    assert!(
+        md.contains("duty mean (kW) | duty std (kW) | hot_T mean (degC) | hot_T std (degC)"),
+        "{md}"
+    );
+    assert!(md.contains(&row), "{row}\n{md}");
+    assert!((t_mean - 400.0).abs() < 3.0 && (t_std - 10.0).abs() < 2.0);
 }

@@ -244,9 +244,19 @@ pub fn markdown(m: &Model, fs: &Flowsheet, sol: &Solution) -> String {
         s.push('\n');
     }
     if !sol.outputs.is_empty() {
-        s += "## Outputs (SI)\n\n| output | value |\n|---|---|\n";
+        s += "## Outputs\n\n| output | value | unit |\n|---|---|---|\n";
         for (n, v) in &sol.outputs {
-            s += &format!("| {n} | {} |\n", num(*v));
+            // In the unit the flowsheet shows it in (`table.profit = USD/day`), else in SI.
+            match fs.table.iter().find(|t| &t.column == n) {
+                Some(t) => {
+                    s += &format!(
+                        "| {n} | {} | {} |\n",
+                        num((*v - t.offset) / t.scale),
+                        t.unit
+                    )
+                }
+                None => s += &format!("| {n} | {} | SI |\n", num(*v)),
+            }
         }
         s.push('\n');
     }

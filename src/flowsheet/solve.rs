@@ -193,6 +193,13 @@ struct Work<'a> {
     results: Vec<BTreeMap<String, f64>>,
     loops: Vec<LoopReport>,
     evaluations: usize,
+    /// Per block, its last inlets, parameters and what it computed from them: a unit is a
+    /// function of its inlets and parameters, so a block whose inputs have not changed bit
+    /// for bit (the gas train inside the acid circuits' loop, whose towers give it back the
+    /// same gas) is not evaluated again.
+    memo: Vec<Option<(Vec<StreamState>, Params, ops::Evaluated)>>,
+    /// Block evaluations answered from `memo`.
+    reused: usize,
     /// Flowsheet solves the specs asked for.
     spec_evaluations: usize,
     unit_seconds: f64,
@@ -385,6 +392,8 @@ impl<'a> Work<'a> {
             results: vec![BTreeMap::new(); fs.blocks.len()],
             loops,
             evaluations: 0,
+            memo: vec![None; fs.blocks.len()],
+            reused: 0,
             spec_evaluations: 0,
             unit_seconds: 0.0,
             param_values: m
@@ -508,13 +517,26 @@ impl<'a> Work<'a> {
             with_energy = p;
             &with_energy
         };
-        self.evaluations += 1;
-        let clock = std::time::Instant::now();
-        let r = match &unit.equations {
-            Some(eq) => ops::equations(eq, outs.len(), &inlets, params, self.th),
-            None => ops::model(imp).evaluate(&inlets, params, self.th),
+        let same = self.memo[node].as_ref().is_some_and(|(i, p, _)| {
+            i.len() == inlets.len() && i.iter().zip(&inlets).all(|(a, b)| a == *b) && p == params
+        });
+        let r = if same {
+            self.reused += 1;
+            Ok(self.memo[node].as_ref().expect("checked").2.clone())
+        } else {
+            self.evaluations += 1;
+            let clock = std::time::Instant::now();
+            let r = match &unit.equations {
+                Some(eq) => ops::equations(eq, outs.len(), &inlets, params, self.th),
+                None => ops::model(imp).evaluate(&inlets, params, self.th),
+            };
+            self.unit_seconds += clock.elapsed().as_secs_f64();
+            if let Ok(ev) = &r {
+                let key: Vec<StreamState> = inlets.iter().map(|s| (*s).clone()).collect();
+                self.memo[node] = Some((key, params.clone(), ev.clone()));
+            }
+            r
         };
-        self.unit_seconds += clock.elapsed().as_secs_f64();
         let r = r.map_err(|e| {
             FlowError::new(format!(
                 "block `{}` ({}) failed: {e}",

@@ -113,26 +113,47 @@ pub fn t_ph(p: f64, h: f64) -> Result<f64, SteamError> {
     let t0 = finite(seuif97::ph2t(p / 1e6, h / 1e3), "temperature")? + C;
     in_range(p, t0)?;
     // Inside the two-phase region T is the saturation temperature; elsewhere, Newton on the
-    // forward enthalpy with a numerical heat capacity.
+    // forward enthalpy with a numerical heat capacity, kept inside a bracket on one side of the
+    // saturation line (just off it the forward equations of the other phase would answer).
+    let top = if p <= 50e6 { 2273.15 } else { 1073.15 };
+    let (mut a, mut b) = (273.15, top);
     if (P_TRIPLE..=P_CRIT).contains(&p) {
         let ts = t_sat(p)?;
         let (hl, hv) = (h_px(p, 0.0)?, h_px(p, 1.0)?);
         if h >= hl && h <= hv {
             return Ok(ts);
         }
+        let off = 1e-9 * ts;
+        if h > hv {
+            a = ts + off;
+        } else {
+            b = ts - off;
+        }
     }
-    let mut t = t0;
-    for _ in 0..20 {
+    let mut t = t0.clamp(a, b);
+    for _ in 0..100 {
         let f = h_pt(p, t)? - h;
-        let dt = 1e-4;
-        let up = (t + dt).min(2273.15);
-        let cp = (h_pt(p, up)? - h_pt(p, up - dt)?) / dt;
-        let next = t - f / cp;
-        if (next - t).abs() < 1e-9 {
+        if f > 0.0 {
+            b = t;
+        } else {
+            a = t;
+        }
+        // The heat capacity by a difference that stays inside the bracket.
+        let dt = (1e-4f64).min(0.5 * (b - a).max(1e-12));
+        let (lo, hi) = if t + dt <= b {
+            (t, t + dt)
+        } else {
+            (t - dt, t)
+        };
+        let cp = (h_pt(p, hi)? - h_pt(p, lo)?) / (hi - lo);
+        let mut next = t - f / cp;
+        if !next.is_finite() || next <= a || next >= b {
+            next = 0.5 * (a + b);
+        }
+        if (next - t).abs() < 1e-9 || b - a < 1e-9 {
             return Ok(next);
         }
         t = next;
-        in_range(p, t)?;
     }
     Err(SteamError(format!(
         "no temperature found for {:.3} kJ/kg at {:.6} MPa",

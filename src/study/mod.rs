@@ -664,6 +664,11 @@ pub struct StudyResult {
     pub runs: usize,
     pub seed: Option<u64>,
     pub report: Vec<String>,
+    /// The unit each report expression is shown in: an output's (`table.profit = USD/day`),
+    /// or a statistic's of one; none means SI.
+    pub report_units: Vec<Option<ir::DisplayUnit>>,
+    /// The unit of the objective, likewise.
+    pub objective_unit: Option<ir::DisplayUnit>,
     pub constraints: Vec<String>,
     /// Per constraint, whether it holds in each sample (rather than on statistics).
     pub per_sample: Vec<bool>,
@@ -754,6 +759,33 @@ fn balanced(s: &str) -> bool {
     depth == 0
 }
 
+/// The unit an expression is shown in: that of an output the flowsheet shows in a unit
+/// (`table.profit = USD/day`), or of a statistic of one (a standard deviation without the
+/// unit's offset); none for anything else, which is shown in SI.
+fn unit_of(runner: &Runner, e: &ir::Expr) -> Option<ir::DisplayUnit> {
+    let ir::Expr::Var { var } = e else {
+        return None;
+    };
+    let st = runner.study;
+    if let Some(s) = st.statistics.iter().find(|s| s.slot == *var) {
+        let u = unit_of(runner, &s.expr)?;
+        return match s.kind {
+            StatKind::Mean | StatKind::Quantile | StatKind::Cvar => Some(u),
+            StatKind::Std => Some(ir::DisplayUnit { offset: 0.0, ..u }),
+            StatKind::Prob => None,
+        };
+    }
+    let ir::Quantity::Output { name } = st.quantities.get(*var)? else {
+        return None;
+    };
+    let t = runner.fs.table.iter().find(|t| &t.column == name)?;
+    Some(ir::DisplayUnit {
+        unit: t.unit.clone(),
+        scale: t.scale,
+        offset: t.offset,
+    })
+}
+
 fn names(study: &ir::Study) -> (Vec<String>, Vec<String>, Option<String>) {
     let rep = study.report.iter().map(|e| label(study, e)).collect();
     let con = study
@@ -832,6 +864,8 @@ fn run_nothing(runner: &Runner) -> StudyResult {
         runs: runner.runs(),
         seed: (!st.samples.is_empty()).then(|| st.seed.unwrap_or(1)),
         report,
+        report_units: st.report.iter().map(|e| unit_of(runner, e)).collect(),
+        objective_unit: st.objective.as_ref().and_then(|(_, e)| unit_of(runner, e)),
         constraints,
         per_sample: st
             .constraints

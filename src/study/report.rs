@@ -19,6 +19,22 @@ fn shown(x: f64, u: Option<&crate::ir::DisplayUnit>) -> String {
     }
 }
 
+/// A value in a unit, as a number (for figures).
+fn in_unit(x: f64, u: Option<&crate::ir::DisplayUnit>) -> f64 {
+    match u {
+        Some(u) => (x - u.offset) / u.scale,
+        None => x,
+    }
+}
+
+/// A spread (a standard deviation or error) in a unit: scaled, without the unit's offset.
+fn spread(x: f64, u: Option<&crate::ir::DisplayUnit>) -> String {
+    match u {
+        Some(u) => num(x / u.scale),
+        None => num(x),
+    }
+}
+
 fn heading(name: &str, u: Option<&crate::ir::DisplayUnit>) -> String {
     match u {
         Some(u) => format!("{name} ({})", u.unit),
@@ -56,7 +72,13 @@ pub fn markdown(r: &StudyResult) -> String {
                     shown(*x, i.unit.as_ref())
                 ));
             }
-            s.push_str(&format!("\nobjective {}\n\n", num(sr.objective)));
+            s.push_str(&format!(
+                "\nobjective {}{}\n\n",
+                shown(sr.objective, r.objective_unit.as_ref()),
+                r.objective_unit
+                    .as_ref()
+                    .map_or(String::new(), |u| format!(" {}", u.unit))
+            ));
         } else {
             s.push_str("**No feasible point was found.**\n\n");
         }
@@ -77,15 +99,15 @@ pub fn markdown(r: &StudyResult) -> String {
     let mut head = vec!["point".to_string()];
     head.extend(r.inputs.iter().map(|i| heading(&i.name, i.unit.as_ref())));
     if r.objective.is_some() {
-        head.push("objective".into());
+        head.push(heading("objective", r.objective_unit.as_ref()));
     }
     let sampled = r.runs > 0;
-    for name in &r.report {
+    for (name, u) in r.report.iter().zip(&r.report_units) {
         if sampled {
-            head.push(format!("{name} mean"));
-            head.push(format!("{name} std"));
+            head.push(heading(&format!("{name} mean"), u.as_ref()));
+            head.push(heading(&format!("{name} std"), u.as_ref()));
         } else {
-            head.push(name.clone());
+            head.push(heading(name, u.as_ref()));
         }
     }
     for (k, c) in r.constraints.iter().enumerate() {
@@ -97,7 +119,7 @@ pub fn markdown(r: &StudyResult) -> String {
     }
     head.push("status".into());
     s.push_str(
-        "## points\n\nInputs in the units the study gives them; other quantities in SI units.\n\n",
+        "## points\n\nInputs in the units the study gives them, outputs in the units the flowsheet shows them in; other quantities in SI units.\n\n",
     );
     s.push_str(&format!("| {} |\n", head.join(" | ")));
     s.push_str(&format!("|{}\n", "---|".repeat(head.len())));
@@ -112,12 +134,12 @@ pub fn markdown(r: &StudyResult) -> String {
                 .map(|(x, i)| shown(*x, i.unit.as_ref())),
         );
         if r.objective.is_some() {
-            row.push(num(p.objective));
+            row.push(shown(p.objective, r.objective_unit.as_ref()));
         }
-        for sm in &p.report {
-            row.push(num(sm.mean));
+        for (sm, u) in p.report.iter().zip(&r.report_units) {
+            row.push(shown(sm.mean, u.as_ref()));
             if sampled {
-                row.push(num(sm.std));
+                row.push(spread(sm.std, u.as_ref()));
             }
         }
         for (k, c) in p.constraints.iter().enumerate() {
@@ -139,19 +161,20 @@ pub fn markdown(r: &StudyResult) -> String {
     if sampled {
         s.push_str("\n## statistics\n\n| point | quantity | mean | std | sem | p05 | p50 | p95 | CVaR low 5 % | CVaR high 5 % |\n|---|---|---|---|---|---|---|---|---|---|\n");
         for p in &r.points {
-            for (name, sm) in r.report.iter().zip(&p.report) {
+            for ((name, sm), u) in r.report.iter().zip(&p.report).zip(&r.report_units) {
+                let u = u.as_ref();
                 s.push_str(&format!(
                     "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
                     p.point,
-                    name,
-                    num(sm.mean),
-                    num(sm.std),
-                    num(sm.sem),
-                    num(sm.p05),
-                    num(sm.p50),
-                    num(sm.p95),
-                    num(sm.cvar05_low),
-                    num(sm.cvar95_high)
+                    heading(name, u),
+                    shown(sm.mean, u),
+                    spread(sm.std, u),
+                    spread(sm.sem, u),
+                    shown(sm.p05, u),
+                    shown(sm.p50, u),
+                    shown(sm.p95, u),
+                    shown(sm.cvar05_low, u),
+                    shown(sm.cvar95_high, u)
                 ));
             }
         }
@@ -373,12 +396,18 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
                                 && p.x.iter().enumerate().all(|(j, v)| j == i || *v == b.x[j])
                         })
                         .map(|p| {
-                            let pct = if b.x[i] != 0.0 {
-                                100.0 * (p.x[i] - b.x[i]) / b.x[i].abs()
+                            // The change in the unit the study wrote the input in (a
+                            // temperature in degC changes by its degrees Celsius).
+                            let (x, x0) = (
+                                in_unit(p.x[i], inp.unit.as_ref()),
+                                in_unit(b.x[i], inp.unit.as_ref()),
+                            );
+                            let pct = if x0 != 0.0 {
+                                100.0 * (x - x0) / x0.abs()
                             } else {
-                                p.x[i]
+                                x
                             };
-                            (pct, p.report[k].mean)
+                            (pct, in_unit(p.report[k].mean, r.report_units[k].as_ref()))
                         })
                         .collect();
                     pts.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -388,7 +417,7 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
                 let c = Chart {
                     title: format!("{}: {name}", r.study),
                     x_desc: "change of the input from the base point, %",
-                    y_desc: name.clone(),
+                    y_desc: heading(name, r.report_units[k].as_ref()),
                     lines,
                     dots: vec![],
                     marks: vec![],
@@ -408,10 +437,11 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
             .iter()
             .filter(|p| p.point == 0 || p.name.is_none())
             .collect();
+        let ou = r.objective_unit.as_ref();
         let dots: Vec<(f64, f64)> = candidates
             .iter()
             .filter(|p| p.feasible)
-            .map(|p| (p.point as f64, p.objective))
+            .map(|p| (p.point as f64, in_unit(p.objective, ou)))
             .collect();
         let mut path = Vec::new();
         let mut best: Option<f64> = None;
@@ -430,7 +460,7 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
             if better {
                 best = Some(p.objective);
             }
-            path.push((p.point as f64, best.unwrap_or(f64::NAN)));
+            path.push((p.point as f64, in_unit(best.unwrap_or(f64::NAN), ou)));
         }
         let c = Chart {
             title: format!(
@@ -440,7 +470,7 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
                 sr.method
             ),
             x_desc: "point evaluated",
-            y_desc: "objective".into(),
+            y_desc: heading("objective", ou),
             lines: vec![("best so far".into(), path)],
             dots,
             marks: vec![],
@@ -477,10 +507,13 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
                 .collect()
         };
         let mut series: Vec<Series> = Vec::new();
+        let mut units: Vec<Option<&crate::ir::DisplayUnit>> = Vec::new();
         for (k, name) in r.report.iter().enumerate() {
+            let u = r.report_units[k].clone();
+            units.push(r.report_units[k].as_ref());
             series.push((
                 name.clone(),
-                Box::new(move |x: &super::Record| x.report[k]),
+                Box::new(move |x: &super::Record| in_unit(x.report[k], u.as_ref())),
                 None,
             ));
         }
@@ -521,9 +554,13 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
                     (what, steps(v, 40, lo, hi))
                 })
                 .collect();
+            let x_desc = match units.get(k).copied().flatten() {
+                Some(u) => format!("value ({})", u.unit),
+                None => "value (SI units)".to_string(),
+            };
             let c = Chart {
                 title: format!("{}: {name}", r.study),
-                x_desc: "value (SI units)",
+                x_desc: &x_desc,
                 y_desc: "samples per bin".into(),
                 lines,
                 dots: vec![],
@@ -562,10 +599,22 @@ pub fn compare(results: &[&StudyResult]) -> Vec<(String, String)> {
             .filter(|q| g.iter().all(|r| r.report.contains(q)))
             .cloned()
             .collect();
+        // In the unit the flowsheet shows the quantity in.
         let at_optimum = |r: &StudyResult, q: &str| -> Option<(f64, f64)> {
             let k = r.report.iter().position(|x| x == q)?;
             let p = &r.points[r.search.as_ref()?.optimum?];
-            Some((p.report[k].mean, p.report[k].std))
+            let u = r.report_units[k].as_ref();
+            Some((
+                in_unit(p.report[k].mean, u),
+                p.report[k].std / u.map_or(1.0, |u| u.scale),
+            ))
+        };
+        let unit = |q: &str| -> String {
+            let k = first.report.iter().position(|x| x == q);
+            match k.and_then(|k| first.report_units[k].as_ref()) {
+                Some(u) => format!(" ({})", u.unit),
+                None => String::new(),
+            }
         };
         let mut s = format!(
             "# robustness on {}\n\nSearches over the same {} samples of {} (seed {}), each at its optimum.\n\n",
@@ -576,8 +625,8 @@ pub fn compare(results: &[&StudyResult]) -> Vec<(String, String)> {
         );
         let mut head = vec!["study".to_string(), "objective".into(), "optimum".into()];
         for q in &shared {
-            head.push(format!("mean({q})"));
-            head.push(format!("std({q})"));
+            head.push(format!("mean({q}){}", unit(q)));
+            head.push(format!("std({q}){}", unit(q)));
         }
         s.push_str(&format!(
             "| {} |\n|{}\n",
@@ -590,7 +639,10 @@ pub fn compare(results: &[&StudyResult]) -> Vec<(String, String)> {
                 .inputs
                 .iter()
                 .zip(&sr.x)
-                .map(|(i, v)| format!("{} = {}", i.name, num(*v)))
+                .map(|(i, v)| match &i.unit {
+                    Some(u) => format!("{} = {} {}", i.name, shown(*v, Some(u)), u.unit),
+                    None => format!("{} = {}", i.name, num(*v)),
+                })
                 .collect();
             let mut row = vec![
                 r.study.clone(),
@@ -611,8 +663,9 @@ pub fn compare(results: &[&StudyResult]) -> Vec<(String, String)> {
         for r in &g[1..] {
             for q in &shared {
                 if let (Some((m0, s0)), Some((m1, s1))) = (at_optimum(first, q), at_optimum(r, q)) {
+                    let u = unit(q);
                     s.push_str(&format!(
-                        "- `{}`: mean({q}) {} -> {} ({}), std({q}) {} -> {} ({})\n",
+                        "- `{}`: mean({q}){u} {} -> {} ({}), std({q}){u} {} -> {} ({})\n",
                         r.study,
                         num(m0),
                         num(m1),

@@ -386,17 +386,44 @@ pub struct UnitFactor {
     pub span: Span,
 }
 
+/// A unit as it is usually written: the factors with positive powers, then `/` and those
+/// with negative ones (`USD/day`, `J/(kg K)`, `1/h`).
 impl fmt::Display for UnitExpr {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, u) in self.factors.iter().enumerate() {
+        fn power(f: &mut fmt::Formatter<'_>, u: &UnitFactor, num: i32) -> fmt::Result {
+            f.write_str(&u.symbol)?;
+            if u.den != 1 {
+                write!(f, "^({}/{})", num, u.den)
+            } else if num != 1 {
+                write!(f, "^{num}")
+            } else {
+                Ok(())
+            }
+        }
+        let up: Vec<&UnitFactor> = self.factors.iter().filter(|u| u.num > 0).collect();
+        let down: Vec<&UnitFactor> = self.factors.iter().filter(|u| u.num < 0).collect();
+        if up.is_empty() && !down.is_empty() {
+            f.write_str("1")?;
+        }
+        for (i, u) in up.iter().enumerate() {
             if i > 0 {
                 f.write_str(" ")?;
             }
-            f.write_str(&u.symbol)?;
-            if u.den != 1 {
-                write!(f, "^({}/{})", u.num, u.den)?;
-            } else if u.num != 1 {
-                write!(f, "^{}", u.num)?;
+            power(f, u, u.num)?;
+        }
+        if !down.is_empty() {
+            f.write_str("/")?;
+            if down.len() > 1 {
+                f.write_str("(")?;
+            }
+            for (i, u) in down.iter().enumerate() {
+                if i > 0 {
+                    f.write_str(" ")?;
+                }
+                power(f, u, -u.num)?;
+            }
+            if down.len() > 1 {
+                f.write_str(")")?;
             }
         }
         Ok(())

@@ -1928,6 +1928,8 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
     let mut outputs = Vec::new();
     let mut solver = ir::SolverSettings::default();
     let mut table: Vec<ir::TableUnit> = Vec::new();
+    let mut pending_units = Vec::new();
+    let mut output_types: BTreeMap<String, (Dim, bool)> = BTreeMap::new();
     for s in stmts {
         match &s.kind {
             StmtKind::Declare { .. } => {}
@@ -1949,7 +1951,12 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                         continue;
                     }
                     if matches!(&base.kind, ExprKind::Name(b) if b.name == "table") {
-                        table.extend(table_unit(c, name, value));
+                        // An output's unit waits until every output is known.
+                        if !STREAM_COLUMNS.contains(&name.name.as_str()) {
+                            pending_units.push((name, value));
+                            continue;
+                        }
+                        table.extend(table_unit(c, name, value, None));
                         continue;
                     }
                 }
@@ -1979,6 +1986,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 }
                 seen.insert(id.name.clone(), id.span);
                 if let Some(v) = flow_expr(c, value, &mut names) {
+                    output_types.insert(id.name.clone(), (v.ty.dim, v.ty.absolute));
                     c.output_dims
                         .insert((d.name.name.clone(), id.name.clone()), v.ty.dim);
                     names.outputs.push(id.name.clone());
@@ -1990,6 +1998,9 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                 c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a flowsheet", s.span).label("not allowed in a flowsheet").note("a flowsheet declares `stream`s and `block`s, `spec`s, `calc`ulators and named outputs").help_opt(hint));
             }
         }
+    }
+    for (name, value) in pending_units {
+        table.extend(table_unit(c, name, value, Some(&output_types)));
     }
     c.stop_if_failed()?;
     let index_of = |n: &String| {
@@ -2262,6 +2273,15 @@ fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
         let dm = output_dim(c, &child, n);
         c.output_dims.insert((fs.name.clone(), q(n)), dm);
         fs.outputs.push((q(n), re(e)));
+        // The unit the child shows the output in, unless the parent says otherwise.
+        if let Some(t) = child.table.iter().find(|t| &t.column == n) {
+            if !fs.table.iter().any(|x| x.column == q(n)) {
+                fs.table.push(ir::TableUnit {
+                    column: q(n),
+                    ..t.clone()
+                });
+            }
+        }
     }
     for t in &child.solver.tears {
         let m = stream_map[t.index].clone();
@@ -2318,28 +2338,49 @@ fn local_param(c: &mut Checker, it: &Declarator) -> Option<ir::Constant> {
 
 /// `table.COLUMN = unit`: the unit a stream-table column is shown in, written as a unit
 /// (`degC`, `bar`, `t/h`, `kmol/h`).
-fn table_unit(c: &mut Checker, column: &Ident, value: &Expr) -> Option<ir::TableUnit> {
-    const COLUMNS: [&str; 4] = ["T", "P", "molar_flow", "mass_flow"];
+const STREAM_COLUMNS: [&str; 4] = ["T", "P", "molar_flow", "mass_flow"];
+
+/// `table.T = degC` (a column of the stream table) or `table.profit = USD/day` (an output):
+/// the unit reports show it in. `outputs` holds each output's dimension and whether it is an
+/// absolute temperature.
+fn table_unit(
+    c: &mut Checker,
+    column: &Ident,
+    value: &Expr,
+    outputs: Option<&BTreeMap<String, (Dim, bool)>>,
+) -> Option<ir::TableUnit> {
     let (want, absolute) = match column.name.as_str() {
         "T" => (Dim::base(3), true),
         "P" => (dim(PA), false),
         "molar_flow" => (dim(MOL_PER_S), false),
         "mass_flow" => (dim(KG_PER_S), false),
-        other => {
-            let hint = crate::base::suggest::closest(other, COLUMNS)
-                .map(|s| format!("did you mean `{s}`?"));
-            c.error(
-                Error::new(
-                    codes::UNKNOWN_FIELD,
-                    format!("the stream table has no column `{other}`"),
-                    column.span,
-                )
-                .label("unknown column")
-                .note("the columns with units are `T`, `P`, `molar_flow`, `mass_flow`")
-                .help_opt(hint),
-            );
-            return None;
-        }
+        other => match outputs.and_then(|o| o.get(other)) {
+            Some((d, a)) => (*d, *a),
+            None => {
+                let known: Vec<&str> = STREAM_COLUMNS
+                    .iter()
+                    .copied()
+                    .chain(
+                        outputs
+                            .into_iter()
+                            .flat_map(|o| o.keys().map(String::as_str)),
+                    )
+                    .collect();
+                let hint = crate::base::suggest::closest(other, known)
+                    .map(|s| format!("did you mean `{s}`?"));
+                c.error(
+                    Error::new(
+                        codes::UNKNOWN_FIELD,
+                        format!("the stream table has no column `{other}`, and the flowsheet no output `{other}`"),
+                        column.span,
+                    )
+                    .label("unknown column")
+                    .note("the stream table's columns with units are `T`, `P`, `molar_flow`, `mass_flow`; an output is shown in a unit by `table.name = unit`")
+                    .help_opt(hint),
+                );
+                return None;
+            }
+        },
     };
     // The value is a unit written as an expression of unit symbols.
     fn factors(e: &Expr, sign: i32, out: &mut Vec<crate::syntax::ast::UnitFactor>) -> bool {
@@ -2395,8 +2436,15 @@ fn table_unit(c: &mut Checker, column: &Ident, value: &Expr) -> Option<ir::Table
             Error::new(
                 codes::DIMENSION,
                 format!(
-                    "column `{}` is in {}, but `{u}` is in {}",
-                    column.name, want, si.dim
+                    "{} `{}` is in {}, but `{u}` is in {}",
+                    if STREAM_COLUMNS.contains(&column.name.as_str()) {
+                        "column"
+                    } else {
+                        "output"
+                    },
+                    column.name,
+                    want,
+                    si.dim
                 ),
                 value.span,
             )
