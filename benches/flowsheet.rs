@@ -1,8 +1,10 @@
 //! Flowsheet convergence on the generated 30-unit train (three interacting recycles, two
-//! design specs solved together): cold from nothing, and warm from the solution of a
-//! neighbouring case (the feed 1 % higher), as studies run it. The baseline, timed in the same
-//! run, is the seven-unit equilibrium converter of `models/converter.aro` (no recycle, no
-//! spec). Medians over the repeats; `cargo bench --bench flowsheet`.
+//! design specs solved together) and on the sulfuric acid plant of `models/acid.aro` (46
+//! units, three recycle components, two specs, fifteen calculators): cold from nothing, and
+//! warm from the solution of a neighbouring case (the feed 1 % higher), as studies run it. The
+//! baseline, timed in the same run, is the seven-unit equilibrium converter of
+//! `models/converter.aro` (no recycle, no spec). Medians over the repeats;
+//! `cargo bench --bench flowsheet`.
 
 use aro::flowsheet::{self, thermo::Thermo, Method, Options, Solution};
 use aro::ir::Model;
@@ -64,6 +66,37 @@ fn main() {
     println!(
         "baseline: converter, 7 units, no loop: median {:.3} ms",
         t_base * 1e3
+    );
+    // The acid plant, cold and warm from OP1 to an air flow 1 % higher.
+    let text = std::fs::read_to_string("models/acid.aro").expect("shipped model");
+    let plant = model(&text, "models/acid.aro");
+    let moved = model(
+        &text.replace("mass_flow: 23730 kg/h,", "mass_flow: 23967.3 kg/h,"),
+        "models/acid.aro",
+    );
+    let find = |m: &Model| m.flowsheets.iter().position(|f| f.name == "acid").unwrap();
+    let th_p = Thermo::new(&plant.components);
+    let fs = &plant.flowsheets[find(&plant)];
+    let opt = Options::for_flowsheet(fs);
+    let (t_cold, u_cold, cold) = time(11, &mut || {
+        flowsheet::solve(&plant, fs, &th_p, &opt, None).unwrap()
+    });
+    assert!(cold.converged, "{:?}", cold.error);
+    let fs2 = &moved.flowsheets[find(&moved)];
+    let (t_warm, u_warm, warm) = time(n, &mut || {
+        flowsheet::solve(&moved, fs2, &th_p, &opt, Some(&cold)).unwrap()
+    });
+    assert!(warm.converged, "{:?}", warm.error);
+    println!(
+        "acid plant: cold median {:.3} ms ({:.1} x baseline, {} unit evaluations, {:.0} % in units), warm median {:.3} ms ({:.1} x baseline, {} unit evaluations, {:.0} % in units)",
+        t_cold * 1e3,
+        t_cold / t_base,
+        cold.unit_evaluations,
+        100.0 * u_cold,
+        t_warm * 1e3,
+        t_warm / t_base,
+        warm.unit_evaluations,
+        100.0 * u_warm
     );
     for (label, method, with_tears) in [
         (

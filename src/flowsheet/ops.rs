@@ -1204,7 +1204,15 @@ impl UnitModel for KineticBed {
                     let dxdv = activity * rho * 1000.0 * r;
                     Ok(if gap.abs() > 0.0 { dxdv / gap } else { 0.0 })
                 };
-                let y = integrate(&mut rhs, volume, 1e-10, Y_EQUILIBRIUM)?;
+                // A bed that reaches its equilibrium within 90 % of its catalyst even by a
+                // loose integration (1e-6 in `y`, whose error moves that point by far less
+                // than the other 10 %) surely reaches it by its end: its outlet is the
+                // equilibrium extent, whatever the path, found with a tenth of the steps. Any
+                // other bed is integrated to the full tolerance.
+                let y = match integrate(&mut rhs, 0.9 * volume, 1e-6, Y_EQUILIBRIUM)? {
+                    y if y.is_infinite() => y,
+                    _ => integrate(&mut rhs, volume, 1e-10, Y_EQUILIBRIUM)?,
+                };
                 bed_result(&ox, feed, x_eq - span * (-y).exp(), h)?
             }
         };

@@ -130,6 +130,15 @@ pub struct Solution {
     pub specs: Vec<SpecReport>,
     /// Unit operations evaluated.
     pub unit_evaluations: usize,
+    /// The design specs' Jacobian at the solution, for a solve warm-started from it.
+    #[serde(skip)]
+    pub spec_jacobian: Option<Vec<Vec<f64>>>,
+    /// The calculation order and tears, and the options they were found with, for a solve
+    /// warm-started from this one.
+    #[serde(skip)]
+    pub plan: Vec<graph::Component>,
+    #[serde(skip)]
+    pub options: Options,
     /// Wall time inside unit operations (thermodynamics included), for benchmarks; not part
     /// of the serialised result, which stays deterministic.
     #[serde(skip)]
@@ -200,6 +209,9 @@ struct Work<'a> {
     memo: Vec<Option<(Vec<StreamState>, Params, ops::Evaluated)>>,
     /// Block evaluations answered from `memo`.
     reused: usize,
+    /// The design specs' Jacobian (scaled residuals over the varied quantities) from the last
+    /// Newton step, carried to a solve warm-started from this one.
+    spec_jacobian: Option<Vec<Vec<f64>>>,
     /// Flowsheet solves the specs asked for.
     spec_evaluations: usize,
     unit_seconds: f64,
@@ -284,6 +296,7 @@ impl<'a> Work<'a> {
         fs: &'a Flowsheet,
         th: &'a Thermo,
         opt: &'a Options,
+        known_plan: Option<&[graph::Component]>,
     ) -> Result<Work<'a>, FlowError> {
         let n = m.components.len();
         let ports = ports_of(m, fs);
@@ -352,7 +365,13 @@ impl<'a> Work<'a> {
                 preferred.push(k);
             }
         }
-        let plan = g.plan(&preferred).map_err(|e| match e {
+        // The plan depends on the flowsheet and the options alone: a solve warm-started from
+        // one of the same flowsheet reuses it.
+        let plan = match known_plan {
+            Some(p) => Ok(p.to_vec()),
+            None => g.plan(&preferred),
+        }
+        .map_err(|e| match e {
             graph::GraphError::NoStreamInCycle { nodes } => FlowError::new(format!(
                 "a loop through {} carries no stream to tear: a calculator sets what it reads",
                 node_names(fs, &nodes)
@@ -394,6 +413,7 @@ impl<'a> Work<'a> {
             evaluations: 0,
             memo: vec![None; fs.blocks.len()],
             reused: 0,
+            spec_jacobian: None,
             spec_evaluations: 0,
             unit_seconds: 0.0,
             param_values: m
@@ -1214,7 +1234,10 @@ pub fn solve_with(
     warm: Option<&Solution>,
     inputs: &[(Quantity, f64)],
 ) -> Result<Solution, FlowError> {
-    let mut w = Work::new(m, fs, th, opt)?;
+    let known = warm
+        .filter(|p| p.flowsheet == fs.name && p.streams.len() == fs.streams.len() && p.options == *opt)
+        .map(|p| p.plan.as_slice());
+    let mut w = Work::new(m, fs, th, opt, known)?;
     check_specs(&w)?;
     if let Some(prev) = warm {
         if prev.streams.len() == w.streams.len() {
@@ -1230,6 +1253,7 @@ pub fn solve_with(
                 w.set(&spec.vary, rep.vary_value);
             }
         }
+        w.spec_jacobian.clone_from(&prev.spec_jacobian);
     }
     for (q, v) in inputs {
         w.set(q, *v);
@@ -1303,6 +1327,9 @@ pub fn solve_with(
         loops: w.loops,
         specs,
         unit_evaluations: w.evaluations,
+        spec_jacobian: w.spec_jacobian,
+        plan: w.plan,
+        options: opt.clone(),
         unit_seconds: w.unit_seconds,
         feeds: w.feeds,
         param_values: w.param_values,
@@ -1396,6 +1423,23 @@ fn one_by_one(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
             .zip(&r)
             .all(|(s, ri)| ri.abs() <= w.spec_tolerance(s))
         {
+            // The Jacobian at the answer by differences, for solves warm-started from it,
+            // then the flowsheet back at the answer.
+            let f0: Vec<f64> = specs.iter().zip(&r).map(|(s, ri)| ri / w.spec_scale(s)).collect();
+            let n = specs.len();
+            let mut jac = vec![vec![0.0; n]; n];
+            for j in 0..n {
+                let h = 1e-7 * (specs[j].hi - specs[j].lo).max(x[j].abs() * 1e-3);
+                let mut xj = x.clone();
+                xj[j] = if x[j] + h <= specs[j].hi { x[j] + h } else { x[j] - h };
+                let step = xj[j] - x[j];
+                let rj = spec_residuals(w, &xj)?;
+                for i in 0..n {
+                    jac[i][j] = (rj[i] / w.spec_scale(&specs[i]) - f0[i]) / step;
+                }
+            }
+            spec_residuals(w, &x)?;
+            w.spec_jacobian = Some(jac);
             return Ok(());
         }
         // A spec that cannot be met while the others are still far from theirs (a production
@@ -1781,49 +1825,94 @@ fn newton(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
     };
     let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
     let mut r = spec_residuals(w, &x)?;
+    // A warm start brings the Jacobian of the solution it starts from; it is updated by
+    // Broyden's rule after each step and computed afresh by differences when a step it gives
+    // does not lower the residual.
+    let mut jac: Option<Vec<Vec<f64>>> = w
+        .spec_jacobian
+        .take()
+        .filter(|j| j.len() == n && j.iter().all(|row| row.len() == n));
     for _ in 0..w.opt.spec_max_iter {
         let done = specs
             .iter()
             .zip(&r)
             .all(|(s, ri)| ri.abs() <= w.spec_tolerance(s));
         if done {
+            w.spec_jacobian = jac;
             return Ok(());
         }
         let f0 = scaled(w, &r);
-        let mut jac = vec![vec![0.0; n]; n];
-        for j in 0..n {
-            let h = 1e-7 * (specs[j].hi - specs[j].lo).max(x[j].abs() * 1e-3);
-            let mut xj = x.clone();
-            xj[j] = if x[j] + h <= specs[j].hi {
-                x[j] + h
-            } else {
-                x[j] - h
-            };
-            let step = xj[j] - x[j];
-            let rj = spec_residuals(w, &xj)?;
-            let fj = scaled(w, &rj);
-            for i in 0..n {
-                jac[i][j] = (fj[i] - f0[i]) / step;
+        let fresh = jac.is_none();
+        let j_now = match jac.take() {
+            Some(j) => j,
+            None => {
+                let mut j_fd = vec![vec![0.0; n]; n];
+                for j in 0..n {
+                    let h = 1e-7 * (specs[j].hi - specs[j].lo).max(x[j].abs() * 1e-3);
+                    let mut xj = x.clone();
+                    xj[j] = if x[j] + h <= specs[j].hi {
+                        x[j] + h
+                    } else {
+                        x[j] - h
+                    };
+                    let step = xj[j] - x[j];
+                    let rj = spec_residuals(w, &xj)?;
+                    let fj = scaled(w, &rj);
+                    for i in 0..n {
+                        j_fd[i][j] = (fj[i] - f0[i]) / step;
+                    }
+                }
+                j_fd
             }
-        }
-        let dx = super::solve_linear(jac, f0.iter().map(|v| -v).collect()).ok_or_else(|| {
-            FlowError::new("the design specs are not independent: their Jacobian is singular")
-                .at(specs[0].span, "first of the specs")
-        })?;
+        };
+        let Some(dx) = super::solve_linear(j_now.clone(), f0.iter().map(|v| -v).collect()) else {
+            if fresh {
+                return Err(FlowError::new(
+                    "the design specs are not independent: their Jacobian is singular",
+                )
+                .at(specs[0].span, "first of the specs"));
+            }
+            // The carried Jacobian is stale: differences next time.
+            continue;
+        };
         let mut t = 1.0;
         let base = norm(&f0);
-        loop {
+        let mut improved = false;
+        let (xt, rt) = loop {
             let xt: Vec<f64> = (0..n)
                 .map(|i| (x[i] + t * dx[i]).clamp(specs[i].lo, specs[i].hi))
                 .collect();
             let rt = spec_residuals(w, &xt)?;
-            if norm(&scaled(w, &rt)) < base || t < 1e-4 {
-                x = xt;
-                r = rt;
-                break;
+            if norm(&scaled(w, &rt)) < base {
+                improved = true;
+                break (xt, rt);
+            }
+            if !fresh || t < 1e-4 {
+                break (xt, rt);
             }
             t *= 0.5;
+        };
+        if !improved && !fresh {
+            // A step of the carried Jacobian that does not help: differences from x next.
+            continue;
         }
+        // Broyden's update of the Jacobian along the step taken.
+        let ft = scaled(w, &rt);
+        let s: Vec<f64> = (0..n).map(|i| xt[i] - x[i]).collect();
+        let ss: f64 = s.iter().map(|v| v * v).sum();
+        let mut j_next = j_now;
+        if ss > 0.0 {
+            for i in 0..n {
+                let js: f64 = (0..n).map(|k| j_next[i][k] * s[k]).sum();
+                let y = ft[i] - f0[i];
+                for k in 0..n {
+                    j_next[i][k] += (y - js) * s[k] / ss;
+                }
+            }
+        }
+        jac = Some(j_next);
+        x = xt;
+        r = rt;
     }
     Err(FlowError::new(format!(
         "the design specs did not converge in {} iterations",

@@ -2,7 +2,8 @@
 //!
 //! - Generalized pattern search (Torczon 1997; Audet & Dennis 2003): a search step that repeats
 //!   the last successful move, then a complete poll of the 2n coordinate directions on the
-//!   current mesh, all poll points solved in parallel; a failed poll halves the mesh. Infeasible
+//!   current mesh, all poll points solved in parallel; when it fails, a second poll along a
+//!   turned orthonormal basis (OrthoMADS directions), and when that fails the mesh halves. Infeasible
 //!   and unconverged points are rejected (extreme barrier) and counted. The initial mesh is an
 //!   input's sweep step when it has one (`from a to b steps n`), else a quarter of its range.
 //! - COBYLA (Powell 1994), through the `cobyla` crate, for smooth problems: constraints scaled
@@ -269,6 +270,41 @@ fn empty_report() -> SearchReport {
 }
 
 /// The pattern search, from `u0` in scaled variables.
+/// The k-th point of the Halton sequence in base `b`, in (0, 1).
+fn halton(mut k: usize, b: usize) -> f64 {
+    let (mut f, mut r) = (1.0, 0.0);
+    while k > 0 {
+        f /= b as f64;
+        r += f * (k % b) as f64;
+        k /= b;
+    }
+    r
+}
+
+/// An orthonormal basis of R^n: the columns of `I - 2 v v' / v'v` for the k-th Halton vector
+/// `v` (entries in (-1, 1)); over successive k its directions fill the sphere.
+fn householder_basis(n: usize, k: usize) -> Vec<Vec<f64>> {
+    const PRIMES: [usize; 12] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37];
+    let v: Vec<f64> = (0..n)
+        .map(|i| 2.0 * halton(k, PRIMES[i % PRIMES.len()] + 12 * (i / PRIMES.len())) - 1.0)
+        .collect();
+    let vv: f64 = v.iter().map(|x| x * x).sum();
+    (0..n)
+        .map(|j| {
+            (0..n)
+                .map(|i| {
+                    let e = if i == j { 1.0 } else { 0.0 };
+                    if vv > 0.0 {
+                        e - 2.0 * v[i] * v[j] / vv
+                    } else {
+                        e
+                    }
+                })
+                .collect()
+        })
+        .collect()
+}
+
 fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
     let n = u0.len();
     // Initial mesh per input, relative to its range.
@@ -301,6 +337,7 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
         mesh: delta,
     });
     let mut final_poll: Vec<usize> = vec![];
+    let mut rotations = 0;
     rep.status = loop {
         it += 1;
         if ev.points.len() >= max_points {
@@ -356,6 +393,33 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
             if fc < fk && best.is_none_or(|b| fc < b.1) {
                 best = Some((j, fc, c));
             }
+        }
+        // A failed coordinate poll polls once more along an orthonormal basis turned by a
+        // Householder reflection of a Halton vector (OrthoMADS, Abramson et al. 2009) before
+        // the mesh halves: coordinate directions alone stall on a constraint that runs
+        // across them, where every coordinate step leaves the feasible set.
+        if best.is_none() && n > 1 {
+            rotations += 1;
+            let mut turned = Vec::new();
+            for d in householder_basis(n, rotations) {
+                for sgn in [1.0, -1.0] {
+                    let p: Vec<f64> = (0..n)
+                        .map(|i| (u[i] + sgn * delta * step[i] * d[i]).clamp(0.0, 1.0))
+                        .collect();
+                    if p != u {
+                        turned.push(p);
+                    }
+                }
+            }
+            let more = ev.eval(&turned);
+            for (j, &c) in more.iter().enumerate() {
+                let fc = ev.f(c);
+                if fc < fk && best.is_none_or(|b| fc < b.1) {
+                    best = Some((polls.len() + j, fc, c));
+                }
+            }
+            polls.extend(turned);
+            final_poll.extend(more);
         }
         match best {
             Some((j, fc, c)) => {
