@@ -763,6 +763,27 @@ fn balanced(s: &str) -> bool {
 /// (`table.profit = USD/day`), or of a statistic of one (a standard deviation without the
 /// unit's offset); none for anything else, which is shown in SI.
 fn unit_of(runner: &Runner, e: &ir::Expr) -> Option<ir::DisplayUnit> {
+    // Sums, differences and multiples of quantities shown in one unit without an offset
+    // (`mean(profit) - 2 * std(profit)`) are shown in it too.
+    let no_offset = |u: ir::DisplayUnit| (u.offset == 0.0).then_some(u);
+    match e {
+        ir::Expr::Add { lhs, rhs } | ir::Expr::Sub { lhs, rhs } => {
+            let (a, b) = (unit_of(runner, lhs)?, unit_of(runner, rhs)?);
+            return (a == b).then_some(a).and_then(no_offset);
+        }
+        ir::Expr::Mul { lhs, rhs } => {
+            return match (&**lhs, &**rhs) {
+                (ir::Expr::Const { value }, x) | (x, ir::Expr::Const { value })
+                    if value.is_scalar() =>
+                {
+                    unit_of(runner, x).and_then(no_offset)
+                }
+                _ => None,
+            };
+        }
+        ir::Expr::Neg { arg } => return unit_of(runner, arg).and_then(no_offset),
+        _ => {}
+    }
     let ir::Expr::Var { var } = e else {
         return None;
     };
@@ -786,12 +807,22 @@ fn unit_of(runner: &Runner, e: &ir::Expr) -> Option<ir::DisplayUnit> {
     })
 }
 
-fn names(study: &ir::Study) -> (Vec<String>, Vec<String>, Option<String>) {
+fn names(runner: &Runner) -> (Vec<String>, Vec<String>, Option<String>) {
+    let study = runner.study;
     let rep = study.report.iter().map(|e| label(study, e)).collect();
+    // A limit on a quantity shown in a unit is written in that unit.
     let con = study
         .constraints
         .iter()
-        .map(|(l, r)| format!("{} <= {}", label(study, l), label(study, r)))
+        .map(|(l, r)| match (unit_of(runner, l), r) {
+            (Some(u), ir::Expr::Const { value }) if value.is_scalar() => format!(
+                "{} <= {} {}",
+                label(study, l),
+                crate::base::fmt::fmt_number((value.data[0] - u.offset) / u.scale),
+                u.unit
+            ),
+            _ => format!("{} <= {}", label(study, l), label(study, r)),
+        })
         .collect();
     let obj = study.objective.as_ref().map(|(s, e)| {
         let sense = if *s == crate::base::Sense::Maximize {
@@ -853,7 +884,7 @@ pub fn assemble(runner: &Runner, mut records: Vec<Record>) -> StudyResult {
 /// A result with nothing evaluated yet.
 fn run_nothing(runner: &Runner) -> StudyResult {
     let st = runner.study;
-    let (report, constraints, objective) = names(st);
+    let (report, constraints, objective) = names(runner);
     StudyResult {
         study: st.name.clone(),
         flowsheet: runner.fs.name.clone(),

@@ -476,7 +476,7 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
 
 impl Evals<'_, '_> {
     fn runner_constraint_names(&self) -> Vec<String> {
-        super::names(self.runner.study).1
+        super::names(self.runner).1
     }
 }
 
