@@ -1235,7 +1235,9 @@ pub fn solve_with(
     inputs: &[(Quantity, f64)],
 ) -> Result<Solution, FlowError> {
     let known = warm
-        .filter(|p| p.flowsheet == fs.name && p.streams.len() == fs.streams.len() && p.options == *opt)
+        .filter(|p| {
+            p.flowsheet == fs.name && p.streams.len() == fs.streams.len() && p.options == *opt
+        })
         .map(|p| p.plan.as_slice());
     let mut w = Work::new(m, fs, th, opt, known)?;
     check_specs(&w)?;
@@ -1425,13 +1427,21 @@ fn one_by_one(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
         {
             // The Jacobian at the answer by differences, for solves warm-started from it,
             // then the flowsheet back at the answer.
-            let f0: Vec<f64> = specs.iter().zip(&r).map(|(s, ri)| ri / w.spec_scale(s)).collect();
+            let f0: Vec<f64> = specs
+                .iter()
+                .zip(&r)
+                .map(|(s, ri)| ri / w.spec_scale(s))
+                .collect();
             let n = specs.len();
             let mut jac = vec![vec![0.0; n]; n];
             for j in 0..n {
                 let h = 1e-7 * (specs[j].hi - specs[j].lo).max(x[j].abs() * 1e-3);
                 let mut xj = x.clone();
-                xj[j] = if x[j] + h <= specs[j].hi { x[j] + h } else { x[j] - h };
+                xj[j] = if x[j] + h <= specs[j].hi {
+                    x[j] + h
+                } else {
+                    x[j] - h
+                };
                 let step = xj[j] - x[j];
                 let rj = spec_residuals(w, &xj)?;
                 for i in 0..n {
