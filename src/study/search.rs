@@ -602,7 +602,7 @@ fn cobyla(ev: &mut Evals, u0: &[f64]) -> SearchReport {
     let names = ev.runner_constraint_names();
     let p = &ev.points[chosen];
     for (c, name) in names.iter().enumerate() {
-        if p.constraints[c].abs() <= 1e-6 * p.scales[c].max(1e-300) {
+        if p.constraints[c].abs() <= 1e-4 * p.scales[c].max(1e-300) {
             rep.active.push(name.clone());
         }
     }
