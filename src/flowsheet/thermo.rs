@@ -129,6 +129,37 @@ impl Range {
         let (cp, h, s) = self.raw(t);
         (cp, h + self.dh, s + self.ds)
     }
+
+    /// Heat capacity and enthalpy alone (no logarithm): what energy balances need.
+    fn eval_ch(&self, t: f64) -> (f64, f64) {
+        let c = &self.c;
+        match self.form {
+            ThermoForm::Shomate => {
+                let x = t / 1000.0;
+                let (x2, x3) = (x * x, x * x * x);
+                let cp = c[0] + c[1] * x + c[2] * x2 + c[3] * x3 + c[4] / x2;
+                let h = (c[0] * x + c[1] * x2 / 2.0 + c[2] * x3 / 3.0 + c[3] * x3 * x / 4.0
+                    - c[4] / x
+                    + c[5]
+                    - c[7])
+                    * 1000.0;
+                (cp, h + self.dh)
+            }
+            ThermoForm::Nasa7 => {
+                let (t2, t3) = (t * t, t * t * t);
+                let cp = R * (c[0] + c[1] * t + c[2] * t2 + c[3] * t3 + c[4] * t3 * t);
+                let h = R
+                    * t
+                    * (c[0]
+                        + c[1] * t / 2.0
+                        + c[2] * t2 / 3.0
+                        + c[3] * t3 / 4.0
+                        + c[4] * t3 * t / 5.0
+                        + c[5] / t);
+                (cp, h + self.dh)
+            }
+        }
+    }
 }
 
 /// One species: its molar mass and its joined ranges of ideal-gas and of liquid data (either
@@ -224,6 +255,27 @@ fn eval_in(
     Ok(r.eval(t))
 }
 
+/// [`eval_in`] for the heat capacity and enthalpy alone.
+fn eval_in_ch(
+    ranges: &[Range],
+    name: &str,
+    what: &'static str,
+    t: f64,
+) -> Result<(f64, f64), ThermoError> {
+    let (Some(first), Some(last)) = (ranges.first(), ranges.last()) else {
+        return Err(ThermoError::NoData {
+            component: name.to_string(),
+            phase: what,
+        });
+    };
+    if !(t >= first.t_min && t <= last.t_max) {
+        // The full check words the error.
+        return eval_in(ranges, name, what, t).map(|(cp, h, _)| (cp, h));
+    }
+    let r = ranges.iter().find(|r| t <= r.t_max).unwrap_or(last);
+    Ok(r.eval_ch(t))
+}
+
 impl Species {
     fn new(c: &Component) -> Species {
         let (gas_hf, liquid_hf) = if c.ideal_gas.is_empty() {
@@ -270,10 +322,10 @@ impl Species {
 
     /// Liquid heat capacity, J/(mol K), and enthalpy on the formation reference, J/mol.
     pub fn cp_liquid(&self, t: f64) -> Result<f64, ThermoError> {
-        Ok(self.at_liquid(t)?.0)
+        Ok(eval_in_ch(&self.liquid, &self.name, "liquid", t)?.0)
     }
     pub fn h_liquid(&self, t: f64) -> Result<f64, ThermoError> {
-        Ok(self.at_liquid(t)?.1)
+        Ok(eval_in_ch(&self.liquid, &self.name, "liquid", t)?.1)
     }
     pub fn s_liquid(&self, t: f64) -> Result<f64, ThermoError> {
         Ok(self.at_liquid(t)?.2)
@@ -293,13 +345,18 @@ impl Species {
         span(self.vapour_ranges().0)
     }
 
+    /// Heat capacity, J/(mol K), and enthalpy on the formation reference, J/mol.
+    pub fn cp_h(&self, t: f64) -> Result<(f64, f64), ThermoError> {
+        let (r, what) = self.vapour_ranges();
+        eval_in_ch(r, &self.name, what, t)
+    }
     /// Heat capacity, J/(mol K).
     pub fn cp(&self, t: f64) -> Result<f64, ThermoError> {
-        Ok(self.at(t)?.0)
+        Ok(self.cp_h(t)?.0)
     }
     /// Enthalpy on the formation reference, J/mol.
     pub fn h(&self, t: f64) -> Result<f64, ThermoError> {
-        Ok(self.at(t)?.1)
+        Ok(self.cp_h(t)?.1)
     }
     /// Entropy at the standard pressure, J/(mol K).
     pub fn s(&self, t: f64) -> Result<f64, ThermoError> {
@@ -723,15 +780,98 @@ impl Thermo {
             return Ok(guess);
         }
         let (lo, hi) = self.common_range(n)?;
-        solve_t(
-            lo,
-            hi,
-            |t| self.enthalpy_flow(n, t),
-            |t| self.cp_flow(n, t),
-            h,
-            guess,
-        )
+        solve_t_with(lo, hi, |t| self.enthalpy_cp_flow(n, t), h, guess)
     }
+
+    /// Enthalpy flow (W) and heat-capacity flow (W/K) of a gas stream, in one pass.
+    pub fn enthalpy_cp_flow(&self, n: &[f64], t: f64) -> Result<(f64, f64), ThermoError> {
+        let (mut h, mut c) = (0.0, 0.0);
+        for (sp, &ni) in self.species.iter().zip(n) {
+            if ni != 0.0 {
+                let (cpi, hi) = sp.cp_h(t)?;
+                h += ni * hi;
+                c += ni * cpi;
+            }
+        }
+        Ok((h, c))
+    }
+}
+
+/// [`solve_t`] with the enthalpy and the heat capacity from one function, `hc(t) = (h, cp)`.
+fn solve_t_with(
+    mut lo: f64,
+    mut hi: f64,
+    hc: impl Fn(f64) -> Result<(f64, f64), ThermoError>,
+    target: f64,
+    guess: f64,
+) -> Result<f64, ThermoError> {
+    let (t_min, t_max) = (lo, hi);
+    if !target.is_finite() {
+        return Err(ThermoError::Liquid(format!(
+            "an energy balance gave a non-finite enthalpy ({target})"
+        )));
+    }
+    if lo > hi {
+        return Err(ThermoError::NoTemperature {
+            t_min,
+            t_max,
+            below: false,
+        });
+    }
+    // The guess first: a warm guess is usually a Newton step or two from the answer, and the
+    // ends of the range are needed only when it is not inside them.
+    let mut t = if guess > lo && guess < hi {
+        guess
+    } else {
+        0.5 * (lo + hi)
+    };
+    let mut bracketed = false;
+    for _ in 0..200 {
+        let (h, cp) = hc(t)?;
+        let f = h - target;
+        if f > 0.0 {
+            hi = t;
+        } else {
+            lo = t;
+        }
+        let mut next = t - f / cp;
+        if !(next > lo && next < hi) {
+            if !bracketed {
+                // Leaving the range: make sure the target lies inside it.
+                if hc(t_min)?.0 > target {
+                    return Err(ThermoError::NoTemperature {
+                        t_min,
+                        t_max,
+                        below: true,
+                    });
+                }
+                if hc(t_max)?.0 < target {
+                    return Err(ThermoError::NoTemperature {
+                        t_min,
+                        t_max,
+                        below: false,
+                    });
+                }
+                bracketed = true;
+            }
+            next = 0.5 * (lo + hi);
+        }
+        if (next - t).abs() < 1e-9 || hi - lo < 1e-9 {
+            if !bracketed && (next <= t_min || next >= t_max) {
+                return solve_t(
+                    t_min,
+                    t_max,
+                    |x| Ok(hc(x)?.0),
+                    |x| Ok(hc(x)?.1),
+                    target,
+                    guess,
+                );
+            }
+            return Ok(next);
+        }
+        t = next;
+    }
+    Ok(t)
 }
 
 /// The temperature in `[lo, hi]` where `h(t) = target`, by Newton on `cp` safeguarded by
