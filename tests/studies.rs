@@ -767,3 +767,23 @@ study spread on h {
     assert!(md.contains(&row), "{row}\n{md}");
     assert!((t_mean - 400.0).abs() < 3.0 && (t_std - 10.0).abs() < 2.0);
 }
+
+#[test]
+fn a_grid_over_two_inputs_draws_each_quantity_with_a_line_per_level_of_the_second() {
+    let m = model();
+    let r = run(&m, "grid");
+    let figs = aro::study::report::figures(&r);
+    let (_, svg) = figs
+        .iter()
+        .find(|(n, _)| n == "grid.grid-1.svg")
+        .expect("a grid figure");
+    // One legend entry per level of the second input.
+    let levels: std::collections::BTreeSet<String> = r.points[1..]
+        .iter()
+        .map(|p| aro::base::fmt::fmt_number(p.x[1]))
+        .collect();
+    assert_eq!(levels.len(), 2);
+    for l in &levels {
+        assert!(svg.contains(&format!("= {l}")), "{l}");
+    }
+}

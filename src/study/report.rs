@@ -429,6 +429,55 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
             }
         }
     }
+    // A grid over two inputs: each report quantity against the first input, one line per
+    // level of the second (Figures 15-16 of the thesis: the profit against HX34T, a line per
+    // gas strength).
+    if !sampled && r.search.is_none() && r.method == "grid" && r.inputs.len() == 2 {
+        let (u0, u1) = (r.inputs[0].unit.as_ref(), r.inputs[1].unit.as_ref());
+        let grid: Vec<&super::PointSummary> = r
+            .points
+            .iter()
+            .filter(|p| p.point != 0 && p.name.is_none() && p.failed.is_empty())
+            .collect();
+        let mut levels: Vec<f64> = grid.iter().map(|p| p.x[1]).collect();
+        levels.sort_by(f64::total_cmp);
+        levels.dedup();
+        for (k, name) in r.report.iter().enumerate() {
+            let lines = levels
+                .iter()
+                .map(|&l| {
+                    let mut pts: Vec<(f64, f64)> = grid
+                        .iter()
+                        .filter(|p| p.x[1] == l)
+                        .map(|p| {
+                            (
+                                in_unit(p.x[0], u0),
+                                in_unit(p.report[k].mean, r.report_units[k].as_ref()),
+                            )
+                        })
+                        .collect();
+                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    (
+                        format!("{} = {}", r.inputs[1].name, fmt_number(in_unit(l, u1))),
+                        pts,
+                    )
+                })
+                .collect();
+            let x_desc = heading(&r.inputs[0].name, u0);
+            let c = Chart {
+                title: format!("{}: {name}", r.study),
+                x_desc: &x_desc,
+                y_desc: heading(name, r.report_units[k].as_ref()),
+                lines,
+                dots: vec![],
+                marks: vec![],
+                markers: true,
+            };
+            if let Ok(svg) = draw(&c) {
+                out.push((format!("{}.grid-{}.svg", r.study, k + 1), svg));
+            }
+        }
+    }
     // The search path: every evaluated point and the incumbent.
     if let Some(sr) = &r.search {
         // The candidates: the cases evaluated after the search are not among them.
