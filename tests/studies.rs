@@ -737,7 +737,7 @@ flowsheet h {
 }
 study spread on h {
   sample T_hot ~ normal(mean: 400 K, sd: 10 delta_K)
-  report duty, hot_T
+  report duty, hot_T, 2 * duty, 60 s * duty
   runs = 200
 }
 ";
@@ -754,7 +754,7 @@ study spread on h {
     let (q_mean, q_std) = (p.report[0].mean, p.report[0].std);
     // Means move by the unit's offset and scale; spreads by its scale only.
     let row = format!(
-        "| 0 (base) | {} | {} | {} | {} | ok |",
+        "| 0 (base) | {} | {} | {} | {} | ",
         aro::base::fmt::fmt_number(q_mean / 1e3),
         aro::base::fmt::fmt_number(q_std / 1e3),
         aro::base::fmt::fmt_number(t_mean - 273.15),
@@ -766,6 +766,10 @@ study spread on h {
     );
     assert!(md.contains(&row), "{row}\n{md}");
     assert!((t_mean - 400.0).abs() < 3.0 && (t_std - 10.0).abs() < 2.0);
+    // A multiple of an output keeps its unit; a product with a dimensioned constant (an
+    // energy, not a power) is shown in SI.
+    assert!(md.contains("| 0 | 2 * duty (kW) |"), "{md}");
+    assert!(md.contains("| 0 | 60 * duty |"), "{md}");
 }
 
 #[test]

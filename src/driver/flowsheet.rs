@@ -169,7 +169,7 @@ pub fn markdown(m: &Model, fs: &Flowsheet, sol: &Solution) -> String {
     let col = |name: &str, unit: &str, scale: f64| -> (String, f64, f64) {
         fs.table
             .iter()
-            .find(|t| t.column == name)
+            .find(|t| !t.output && t.column == name)
             .map_or((unit.to_string(), scale, 0.0), |t| {
                 (t.unit.clone(), t.scale, t.offset)
             })
@@ -247,7 +247,7 @@ pub fn markdown(m: &Model, fs: &Flowsheet, sol: &Solution) -> String {
         s += "## Outputs\n\n| output | value | unit |\n|---|---|---|\n";
         for (n, v) in &sol.outputs {
             // In the unit the flowsheet shows it in (`table.profit = USD/day`), else in SI.
-            match fs.table.iter().find(|t| &t.column == n) {
+            match fs.table.iter().find(|t| t.output && &t.column == n) {
                 Some(t) => {
                     s += &format!(
                         "| {n} | {} | {} |\n",

@@ -1182,14 +1182,14 @@ impl UnitModel for KineticBed {
             if span.abs() <= 1e-14 * feed.total() || activity * volume * rho == 0.0 {
                 bed_result(&ox, feed, 0.0, h)?
             } else {
-                let mut t_guess = feed.t;
+                let t_guess = std::cell::Cell::new(feed.t);
                 // dy/dV = rho a r(x) / (x_eq - x), with x = x_eq - span e^-y.
                 let mut rhs = |y: f64| -> Result<f64, OpError> {
                     let gap = span * (-y).exp();
                     let x = x_eq - gap;
                     let n = ox.advance(&feed.flows, x);
-                    let t = th.temperature(&n, h, t_guess)?;
-                    t_guess = t;
+                    let t = th.temperature(&n, h, t_guess.get())?;
+                    t_guess.set(t);
                     let total = ox.gas_total(&n);
                     let pa = |k: usize| n[k] / total * feed.p / ATM;
                     let (p2, po, p3) = (pa(ox.so2), pa(ox.o2), pa(ox.so3));
@@ -1209,9 +1209,12 @@ impl UnitModel for KineticBed {
                 // than the other 10 %) surely reaches it by its end: its outlet is the
                 // equilibrium extent, whatever the path, found with a tenth of the steps. Any
                 // other bed is integrated to the full tolerance.
-                let y = match integrate(&mut rhs, 0.9 * volume, 1e-6, Y_EQUILIBRIUM)? {
-                    y if y.is_infinite() => y,
-                    _ => integrate(&mut rhs, volume, 1e-10, Y_EQUILIBRIUM)?,
+                let y = match integrate(&mut rhs, 0.9 * volume, 1e-6, Y_EQUILIBRIUM) {
+                    Ok(y) if y.is_infinite() => y,
+                    _ => {
+                        t_guess.set(feed.t);
+                        integrate(&mut rhs, volume, 1e-10, Y_EQUILIBRIUM)?
+                    }
                 };
                 bed_result(&ox, feed, x_eq - span * (-y).exp(), h)?
             }

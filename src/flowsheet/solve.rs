@@ -1417,23 +1417,30 @@ fn solve_specs(w: &mut Work) -> Result<(), FlowError> {
 /// plant: the furnace's feed, then the boiler's water) are met in one sweep.
 fn one_by_one(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
     let specs = w.fs.specs.clone();
+    let met = |w: &Work, r: &[f64]| {
+        specs
+            .iter()
+            .zip(r)
+            .all(|(s, ri)| ri.abs() <= w.spec_tolerance(s))
+    };
     let mut last_failed = None;
+    let mut probed = false;
     for _ in 0..w.opt.spec_max_iter {
         let r = spec_residuals(w, &x)?;
-        if specs
-            .iter()
-            .zip(&r)
-            .all(|(s, ri)| ri.abs() <= w.spec_tolerance(s))
-        {
-            // The Jacobian at the answer by differences, for solves warm-started from it,
-            // then the flowsheet back at the answer.
+        if met(w, &r) {
+            if probed {
+                return Ok(());
+            }
+            // The Jacobian at the answer by differences, for solves warm-started from it (a
+            // probe that fails leaves none), then the flowsheet back at the answer, checked.
+            probed = true;
             let f0: Vec<f64> = specs
                 .iter()
                 .zip(&r)
                 .map(|(s, ri)| ri / w.spec_scale(s))
                 .collect();
             let n = specs.len();
-            let mut jac = vec![vec![0.0; n]; n];
+            let mut jac = Some(vec![vec![0.0; n]; n]);
             for j in 0..n {
                 let h = 1e-7 * (specs[j].hi - specs[j].lo).max(x[j].abs() * 1e-3);
                 let mut xj = x.clone();
@@ -1443,14 +1450,20 @@ fn one_by_one(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
                     x[j] - h
                 };
                 let step = xj[j] - x[j];
-                let rj = spec_residuals(w, &xj)?;
-                for i in 0..n {
-                    jac[i][j] = (rj[i] / w.spec_scale(&specs[i]) - f0[i]) / step;
+                match spec_residuals(w, &xj) {
+                    Ok(rj) => {
+                        if let Some(m) = jac.as_mut() {
+                            for i in 0..n {
+                                m[i][j] = (rj[i] / w.spec_scale(&specs[i]) - f0[i]) / step;
+                            }
+                        }
+                    }
+                    Err(_) => jac = None,
                 }
             }
-            spec_residuals(w, &x)?;
-            w.spec_jacobian = Some(jac);
-            return Ok(());
+            w.spec_jacobian = jac;
+            // The next pass restores x and checks it again.
+            continue;
         }
         // A spec that cannot be met while the others are still far from theirs (a production
         // target before the furnace's feed is right) is tried again on the next sweep.
@@ -1469,6 +1482,11 @@ fn one_by_one(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
         } else {
             last_failed = None;
         }
+    }
+    // The last sweep may have met every spec.
+    let r = spec_residuals(w, &x)?;
+    if met(w, &r) {
+        return Ok(());
     }
     Err(FlowError::new(format!(
         "the design specs did not converge in {} sweeps, one spec at a time",
@@ -1903,7 +1921,9 @@ fn newton(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
             t *= 0.5;
         };
         if !improved && !fresh {
-            // A step of the carried Jacobian that does not help: differences from x next.
+            // A step of the carried Jacobian that does not help: the flowsheet back at x (the
+            // scales and the next differences read it), differences from there.
+            r = spec_residuals(w, &x)?;
             continue;
         }
         // Broyden's update of the Jacobian along the step taken.

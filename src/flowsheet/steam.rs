@@ -130,6 +130,14 @@ pub fn t_ph(p: f64, h: f64) -> Result<f64, SteamError> {
             b = ts - off;
         }
     }
+    // The target must lie inside the bracket: outside it IF97 has no such state here.
+    if h_pt(p, a)? > h || h_pt(p, b)? < h {
+        return Err(SteamError(format!(
+            "no temperature for {:.3} kJ/kg at {:.6} MPa between {a:.2} K and {b:.2} K",
+            h / 1e3,
+            p / 1e6
+        )));
+    }
     let mut t = t0.clamp(a, b);
     for _ in 0..100 {
         let f = h_pt(p, t)? - h;

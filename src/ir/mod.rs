@@ -1334,6 +1334,9 @@ impl Accelerator {
     }
 }
 
+/// The dimension of a quantity, for the layers that read the IR.
+pub type Dimension = crate::units::Dim;
+
 /// The unit a stream-table column is shown in: `shown = si / scale - offset`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TableUnit {
@@ -1341,6 +1344,12 @@ pub struct TableUnit {
     pub unit: String,
     pub scale: f64,
     pub offset: f64,
+    /// An output's unit (`table.profit = USD/day`) rather than a stream-table column's.
+    #[serde(skip)]
+    pub output: bool,
+    /// The dimension of the quantity shown.
+    #[serde(skip)]
+    pub dim: Option<crate::units::Dim>,
 }
 
 /// The solver settings a flowsheet writes (`solver.tolerance = 1e-8`); those it leaves out take
@@ -1457,6 +1466,12 @@ pub struct Study {
     /// Constraints `lhs <= rhs`.
     pub constraints: Vec<(Expr, Expr)>,
     pub report: Vec<Expr>,
+    /// The dimensions of the objective and of each report expression, so that reports show
+    /// one in an output's unit only when it is a quantity of that unit.
+    #[serde(skip)]
+    pub objective_dim: Option<crate::units::Dim>,
+    #[serde(skip)]
+    pub report_dims: Vec<crate::units::Dim>,
     pub runs: Option<usize>,
     pub seed: Option<u64>,
     pub method: Option<StudyMethod>,

@@ -760,15 +760,37 @@ fn balanced(s: &str) -> bool {
 }
 
 /// The unit an expression is shown in: that of an output the flowsheet shows in a unit
-/// (`table.profit = USD/day`), or of a statistic of one (a standard deviation without the
-/// unit's offset); none for anything else, which is shown in SI.
-fn unit_of(runner: &Runner, e: &ir::Expr) -> Option<ir::DisplayUnit> {
-    // Sums, differences and multiples of quantities shown in one unit without an offset
-    // (`mean(profit) - 2 * std(profit)`) are shown in it too.
-    let no_offset = |u: ir::DisplayUnit| (u.offset == 0.0).then_some(u);
+/// (`table.profit = USD/day`), of a statistic of one (a standard deviation without the unit's
+/// offset), or of sums, differences and multiples of those (`mean(profit) - 2 * std(profit)`);
+/// none for anything else, which is shown in SI. `dim` is the expression's dimension: a unit
+/// is used only for a quantity of its dimension (`365 day * mean(profit)` is not one of
+/// USD/day).
+fn unit_of(runner: &Runner, e: &ir::Expr, dim: Option<ir::Dimension>) -> Option<ir::DisplayUnit> {
+    let (u, d) = unit_and_dim(runner, e)?;
+    (Some(d) == dim).then_some(u)
+}
+
+/// The unit of an output, or of a statistic of an output, read directly (a constraint's left
+/// side, whose dimension the study does not keep).
+fn plain_unit(runner: &Runner, e: &ir::Expr) -> Option<ir::DisplayUnit> {
+    let ir::Expr::Var { var } = e else {
+        return None;
+    };
+    let inner = match runner.study.statistics.iter().find(|s| s.slot == *var) {
+        Some(s) => &s.expr,
+        None => e,
+    };
+    match inner {
+        ir::Expr::Var { .. } => unit_and_dim(runner, e).map(|(u, _)| u),
+        _ => None,
+    }
+}
+
+fn unit_and_dim(runner: &Runner, e: &ir::Expr) -> Option<(ir::DisplayUnit, ir::Dimension)> {
+    let no_offset = |(u, d): (ir::DisplayUnit, ir::Dimension)| (u.offset == 0.0).then_some((u, d));
     match e {
         ir::Expr::Add { lhs, rhs } | ir::Expr::Sub { lhs, rhs } => {
-            let (a, b) = (unit_of(runner, lhs)?, unit_of(runner, rhs)?);
+            let (a, b) = (unit_and_dim(runner, lhs)?, unit_and_dim(runner, rhs)?);
             return (a == b).then_some(a).and_then(no_offset);
         }
         ir::Expr::Mul { lhs, rhs } => {
@@ -776,12 +798,12 @@ fn unit_of(runner: &Runner, e: &ir::Expr) -> Option<ir::DisplayUnit> {
                 (ir::Expr::Const { value }, x) | (x, ir::Expr::Const { value })
                     if value.is_scalar() =>
                 {
-                    unit_of(runner, x).and_then(no_offset)
+                    unit_and_dim(runner, x).and_then(no_offset)
                 }
                 _ => None,
             };
         }
-        ir::Expr::Neg { arg } => return unit_of(runner, arg).and_then(no_offset),
+        ir::Expr::Neg { arg } => return unit_and_dim(runner, arg).and_then(no_offset),
         _ => {}
     }
     let ir::Expr::Var { var } = e else {
@@ -789,22 +811,29 @@ fn unit_of(runner: &Runner, e: &ir::Expr) -> Option<ir::DisplayUnit> {
     };
     let st = runner.study;
     if let Some(s) = st.statistics.iter().find(|s| s.slot == *var) {
-        let u = unit_of(runner, &s.expr)?;
+        let (u, d) = unit_and_dim(runner, &s.expr)?;
         return match s.kind {
-            StatKind::Mean | StatKind::Quantile | StatKind::Cvar => Some(u),
-            StatKind::Std => Some(ir::DisplayUnit { offset: 0.0, ..u }),
+            StatKind::Mean | StatKind::Quantile | StatKind::Cvar => Some((u, d)),
+            StatKind::Std => Some((ir::DisplayUnit { offset: 0.0, ..u }, d)),
             StatKind::Prob => None,
         };
     }
     let ir::Quantity::Output { name } = st.quantities.get(*var)? else {
         return None;
     };
-    let t = runner.fs.table.iter().find(|t| &t.column == name)?;
-    Some(ir::DisplayUnit {
-        unit: t.unit.clone(),
-        scale: t.scale,
-        offset: t.offset,
-    })
+    let t = runner
+        .fs
+        .table
+        .iter()
+        .find(|t| t.output && &t.column == name)?;
+    Some((
+        ir::DisplayUnit {
+            unit: t.unit.clone(),
+            scale: t.scale,
+            offset: t.offset,
+        },
+        t.dim?,
+    ))
 }
 
 fn names(runner: &Runner) -> (Vec<String>, Vec<String>, Option<String>) {
@@ -814,7 +843,7 @@ fn names(runner: &Runner) -> (Vec<String>, Vec<String>, Option<String>) {
     let con = study
         .constraints
         .iter()
-        .map(|(l, r)| match (unit_of(runner, l), r) {
+        .map(|(l, r)| match (plain_unit(runner, l), r) {
             (Some(u), ir::Expr::Const { value }) if value.is_scalar() => format!(
                 "{} <= {} {}",
                 label(study, l),
@@ -895,8 +924,16 @@ fn run_nothing(runner: &Runner) -> StudyResult {
         runs: runner.runs(),
         seed: (!st.samples.is_empty()).then(|| st.seed.unwrap_or(1)),
         report,
-        report_units: st.report.iter().map(|e| unit_of(runner, e)).collect(),
-        objective_unit: st.objective.as_ref().and_then(|(_, e)| unit_of(runner, e)),
+        report_units: st
+            .report
+            .iter()
+            .enumerate()
+            .map(|(k, e)| unit_of(runner, e, st.report_dims.get(k).copied()))
+            .collect(),
+        objective_unit: st
+            .objective
+            .as_ref()
+            .and_then(|(_, e)| unit_of(runner, e, st.objective_dim)),
         constraints,
         per_sample: st
             .constraints

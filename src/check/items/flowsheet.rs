@@ -2274,8 +2274,8 @@ fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
         c.output_dims.insert((fs.name.clone(), q(n)), dm);
         fs.outputs.push((q(n), re(e)));
         // The unit the child shows the output in, unless the parent says otherwise.
-        if let Some(t) = child.table.iter().find(|t| &t.column == n) {
-            if !fs.table.iter().any(|x| x.column == q(n)) {
+        if let Some(t) = child.table.iter().find(|t| t.output && &t.column == n) {
+            if !fs.table.iter().any(|x| x.output && x.column == q(n)) {
                 fs.table.push(ir::TableUnit {
                     column: q(n),
                     ..t.clone()
@@ -2457,6 +2457,8 @@ fn table_unit(
         unit: u.to_string(),
         scale: si.scale,
         offset: si.offset,
+        output: !STREAM_COLUMNS.contains(&column.name.as_str()),
+        dim: Some(want),
     })
 }
 
@@ -2853,6 +2855,8 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
         objective: None,
         constraints: vec![],
         report: vec![],
+        objective_dim: None,
+        report_dims: vec![],
         runs: None,
         seed: None,
         method: None,
@@ -2949,6 +2953,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
                     continue;
                 }
                 if let Some(v) = study_expr(c, expr, &mut names, &fs) {
+                    study.objective_dim = Some(v.ty.dim);
                     study.objective = Some((*sense, v.e));
                     spans.objective = Some(s.span);
                 }
@@ -3005,6 +3010,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
             StmtKind::Report(es) => {
                 for e in es {
                     if let Some(v) = study_expr(c, e, &mut names, &fs) {
+                        study.report_dims.push(v.ty.dim);
                         study.report.push(v.e);
                         spans.report.push(e.span);
                     }
