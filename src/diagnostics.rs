@@ -20,11 +20,23 @@ fn to_diagnostic(e: &Error) -> Diagnostic<usize> {
     if let Some(h) = &e.help {
         notes.push(format!("help: {h}"));
     }
-    Diagnostic::error()
-        .with_code(e.code)
+    let d = if e.is_warning() {
+        Diagnostic::warning()
+    } else {
+        Diagnostic::error()
+    };
+    d.with_code(e.code)
         .with_message(e.message.clone())
         .with_labels(labels)
         .with_notes(notes)
+}
+
+fn severity_word(e: &Error) -> &'static str {
+    if e.is_warning() {
+        "warning"
+    } else {
+        "error"
+    }
 }
 
 /// Source lines longer than this are not echoed: the diagnostic gives the position and the
@@ -56,7 +68,13 @@ fn render_compact(sources: &SourceMap, e: &Error) -> String {
             position(&f.name, &f.text, sp.start.min(f.text.len()))
         })
     };
-    let mut s = format!("error[{}]: {}\n  --> {}\n", e.code, e.message, at(&e.span));
+    let mut s = format!(
+        "{}[{}]: {}\n  --> {}\n",
+        severity_word(e),
+        e.code,
+        e.message,
+        at(&e.span)
+    );
     s += &format!(
         "  = {} (the line is longer than {MAX_SNIPPET_LINE} bytes and is not shown)\n",
         if e.label.is_empty() {
@@ -116,7 +134,7 @@ pub fn render(sources: &SourceMap, errors: &[Error], color: bool) -> String {
             } else {
                 let _ = std::io::Write::write_all(
                     w,
-                    format!("error[{}]: {}\n\n", e.code, e.message).as_bytes(),
+                    format!("{}[{}]: {}\n\n", severity_word(e), e.code, e.message).as_bytes(),
                 );
             }
         }
@@ -150,6 +168,7 @@ pub fn to_json(sources: &SourceMap, errors: &[Error]) -> serde_json::Value {
             .iter()
             .map(|e| {
                 serde_json::json!({
+                    "severity": if e.is_warning() { "warning" } else { "error" },
                     "code": e.code,
                     "message": e.message,
                     "span": span(&e.span),

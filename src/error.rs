@@ -3,8 +3,18 @@
 
 use crate::base::Span;
 
+/// How serious a diagnostic is. A warning does not stop a model from checking; `--deny-warnings`
+/// makes it an error.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Severity {
+    #[default]
+    Error,
+    Warning,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Error {
+    pub severity: Severity,
     pub code: &'static str,
     pub message: String,
     pub span: Span,
@@ -17,6 +27,7 @@ pub struct Error {
 impl Error {
     pub fn new(code: &'static str, message: impl Into<String>, span: Span) -> Error {
         Error {
+            severity: Severity::Error,
             code,
             message: message.into(),
             span,
@@ -25,6 +36,16 @@ impl Error {
             notes: vec![],
             help: None,
         }
+    }
+    /// A warning: reported, but the model still checks.
+    pub fn warning(code: &'static str, message: impl Into<String>, span: Span) -> Error {
+        Error {
+            severity: Severity::Warning,
+            ..Error::new(code, message, span)
+        }
+    }
+    pub fn is_warning(&self) -> bool {
+        self.severity == Severity::Warning
     }
     pub fn label(mut self, l: impl Into<String>) -> Error {
         self.label = l.into();
@@ -78,6 +99,7 @@ impl OpError {
     }
     pub fn at(self, span: Span) -> Error {
         Error {
+            severity: Severity::Error,
             code: self.code,
             message: self.message,
             span,
@@ -131,4 +153,11 @@ pub mod codes {
     pub const FLOWSHEET: &str = "E0706";
     /// A result could not be serialised.
     pub const OUTPUT: &str = "E0801";
+    /// Warning: an absolute temperature in kelvin is a factor of a product or a quotient.
+    pub const TEMPERATURE_PRODUCT: &str = "W0403";
+    /// Warning: a value lies outside the bounds the model gives it elsewhere (a scenario's
+    /// disturbance outside the plant's set).
+    pub const OUTSIDE_BOUNDS: &str = "W0502";
+    /// Warning: bounds that leave a decision no freedom (an input with equal bounds).
+    pub const NO_AUTHORITY: &str = "W0601";
 }

@@ -26,6 +26,9 @@ struct Cli {
     /// model equalities, as the thesis does) or `condensed` (states substituted out).
     #[arg(long, global = true, value_enum, default_value_t = FormulationArg::Sparse)]
     formulation: FormulationArg,
+    /// Treat warnings as errors: a model with a warning does not check.
+    #[arg(long, global = true)]
+    deny_warnings: bool,
     #[command(subcommand)]
     command: Command,
 }
@@ -210,6 +213,7 @@ fn stdlib_dir(opt: Option<PathBuf>) -> PathBuf {
 struct Output {
     color: bool,
     json: bool,
+    deny_warnings: bool,
 }
 
 impl Output {
@@ -274,8 +278,23 @@ fn read_root(f: &Path, o: &Output) -> Result<(PathBuf, String), ExitCode> {
 /// code when it does not check.
 fn load(f: &Path, stdlib: &Path, out: &Output) -> Result<driver::Checked, ExitCode> {
     let root = read_root(f, out)?;
-    let checked = driver::check(&[root], stdlib, &driver::RealFs);
+    let mut checked = driver::check(&[root], stdlib, &driver::RealFs);
+    if out.deny_warnings {
+        checked.deny_warnings();
+    }
     if checked.ok() {
+        // Warnings go to standard error; `aro check --json` puts them in its document.
+        if !checked.warnings.is_empty() && !out.json {
+            eprint!(
+                "{}",
+                diagnostics::render(&checked.sources, &checked.warnings, out.color)
+            );
+            let n = checked.warnings.len();
+            eprintln!(
+                "warning: {n} warning{} (`--deny-warnings` makes them errors)",
+                if n == 1 { "" } else { "s" }
+            );
+        }
         Ok(checked)
     } else {
         out.errors(f, &checked.sources, &checked.errors);
@@ -329,8 +348,16 @@ fn run(cli: Cli) -> ExitCode {
         },
         ..Settings::default()
     };
-    let text = Output { color, json: false };
-    let json = Output { color, json: true };
+    let text = Output {
+        color,
+        json: false,
+        deny_warnings: cli.deny_warnings,
+    };
+    let json = Output {
+        color,
+        json: true,
+        deny_warnings: cli.deny_warnings,
+    };
     let out_for = |j: bool| if j { &json } else { &text };
     match cli.command {
         Command::Check { files, json } => check_cmd(&files, &stdlib, out_for(json)),
@@ -747,15 +774,21 @@ fn check_cmd(files: &[PathBuf], stdlib: &Path, o: &Output) -> ExitCode {
             Ok(c) => {
                 let n = c.file_count();
                 if o.json {
-                    let out = serde_json::json!({ "file": f.display().to_string(), "ok": true, "files": n, "errors": [], "summary": driver::summary(&c.model) });
+                    let out = serde_json::json!({ "file": f.display().to_string(), "ok": true, "files": n, "errors": [], "warnings": diagnostics::to_json(&c.sources, &c.warnings), "summary": driver::summary(&c.model) });
                     if let Err(e) = o.json_out(&out) {
                         worst = o.fail(f, &c.sources, *e, 2);
                     }
                 } else {
+                    let w = c.warnings.len();
                     println!(
-                        "ok: {} ({n} file{} checked)",
+                        "ok: {} ({n} file{} checked{})",
                         f.display(),
-                        if n == 1 { "" } else { "s" }
+                        if n == 1 { "" } else { "s" },
+                        match w {
+                            0 => String::new(),
+                            1 => ", 1 warning".into(),
+                            _ => format!(", {w} warnings"),
+                        }
                     );
                 }
             }

@@ -413,3 +413,27 @@ fn a_diagnostic_on_a_five_megabyte_line_is_not_echoed_whole() {
     );
     let _ = std::fs::remove_dir_all(path.parent().expect("dir"));
 }
+
+#[test]
+fn warnings_are_shown_kept_in_json_and_denied_on_request() {
+    let f = "tests/ui/warning_input_no_authority.aro";
+    let (code, out, err) = aro(&["check", f]);
+    assert_eq!(code, 0, "a warning does not fail the check");
+    assert!(out.contains("1 warning"), "{out}");
+    assert!(err.contains("warning[W0601]"), "{err}");
+    let (code, out, _) = aro(&["check", "--json", f]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["ok"], true);
+    assert_eq!(v["warnings"][0]["code"], "W0601");
+    assert_eq!(v["warnings"][0]["severity"], "warning");
+    assert_eq!(v["warnings"][0]["span"]["line"], 8);
+    let (code, out, _) = aro(&["--deny-warnings", "check", "--json", f]);
+    assert_eq!(code, 1, "`--deny-warnings` makes the warning an error");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["ok"], false);
+    assert_eq!(v["errors"][0]["code"], "W0601");
+    assert_eq!(v["errors"][0]["severity"], "error");
+    // A shipped model has no warning to deny.
+    assert_eq!(aro(&["--deny-warnings", "check", "models/cs3.aro"]).0, 0);
+}

@@ -1,6 +1,6 @@
 //! Golden tests over data folders:
-//! - `tests/ui/*.aro`: each must fail to check; its rendered diagnostics must equal
-//!   `tests/ui/*.stderr`.
+//! - `tests/ui/*.aro`: each must fail to check or warn; its rendered diagnostics (errors and
+//!   warnings) must equal `tests/ui/*.stderr`.
 //! - `tests/lower/*.aro`: each must check; its IR dump must equal `tests/lower/*.ir`.
 //! - `tests/conic/*.aro`: the conic programs of its robust controllers and problems must equal
 //!   `tests/conic/*.conic`.
@@ -58,10 +58,10 @@ fn ui_diagnostics_match_goldens() {
     let mut failures = Vec::new();
     let mut codes = std::collections::BTreeSet::new();
     for f in &files {
-        let (_, sources, errors) = common::check_file(f);
+        let (sources, errors, _) = common::check_file_all(f);
         if errors.is_empty() {
             failures.push(format!(
-                "{}: expected errors, but the model checked",
+                "{}: expected errors or warnings, but the model checked clean",
                 f.display()
             ));
             continue;
@@ -153,10 +153,10 @@ fn shipped_models_and_stdlib_check_clean() {
     files.extend(common::aro_files("stdlib"));
     assert!(files.len() >= 7);
     for f in &files {
-        let (_, sources, errors) = common::check_file(f);
+        let (sources, errors, _) = common::check_file_all(f);
         assert!(
             errors.is_empty(),
-            "{} has errors:\n{}",
+            "{} has errors or warnings:\n{}",
             f.display(),
             aro::diagnostics::render(&sources, &errors, false)
         );

@@ -317,8 +317,13 @@ impl Checker<'_> {
             }
             ExprKind::Binary(op, a, b) => {
                 let va = self.eval(a, sc);
+                // A product in a divisor (`E / (R T)`) is not a sensible heat.
+                let divisor = matches!(op, BinOp::Div | BinOp::ElemDiv);
+                self.in_divisor += usize::from(divisor);
                 let vb = self.eval(b, sc);
+                self.in_divisor -= usize::from(divisor);
                 let (va, vb) = (va?, vb?);
+                self.temperature_in_product(*op, (a, &va), (b, &vb))?;
                 self.binary(*op, va, vb, e.span, a.span, b.span)
             }
             ExprKind::Compare(..) => {
@@ -782,6 +787,122 @@ impl Checker<'_> {
         }
     }
 
+    /// The rule for absolute temperatures in products (ARCHITECTURE.md, "Absolute temperature
+    /// in products"): one written on an offset scale (`degC`, `degF`) cannot be a factor, a
+    /// dividend, a divisor or a base, as its value counts from absolute zero (`10 degC` is
+    /// 283.15 K); any other absolute temperature multiplied by a quantity per kelvin, where the
+    /// temperature cancels (`m * cp * T`), is a warning. `None` after an error.
+    fn temperature_in_product(
+        &mut self,
+        op: BinOp,
+        (a, va): (&Expr, &Val),
+        (b, vb): (&Expr, &Val),
+    ) -> Option<()> {
+        let product = matches!(op, BinOp::Mul | BinOp::ElemMul);
+        if !product && !matches!(op, BinOp::Div | BinOp::ElemDiv | BinOp::Pow) {
+            return Some(());
+        }
+        let absolute = |v: &Val| match v {
+            Val::C(Value::Num(n)) => n.absolute,
+            Val::S(s) => s.ty.absolute,
+            _ => false,
+        };
+        let dim = |v: &Val| match v {
+            Val::C(Value::Num(n)) => Some(n.dim),
+            Val::S(s) => Some(s.ty.dim),
+            _ => None,
+        };
+        let operands = [(a, va, vb), (b, vb, va)];
+        for (k, (x, vx, _)) in operands.iter().enumerate() {
+            // A name stands for a constant only when it evaluated to one (not a local).
+            let local = matches!(x.kind, ExprKind::Name(_)) && !matches!(vx, Val::C(_));
+            if op == BinOp::Pow && k == 1 || !absolute(vx) || local {
+                continue;
+            }
+            if let Some((at, unit)) = self.offset_scale(x, 0) {
+                let role = match (op, k) {
+                    (BinOp::Pow, _) => "raised to a power",
+                    (BinOp::Div | BinOp::ElemDiv, 0) => "divided",
+                    (BinOp::Div | BinOp::ElemDiv, _) => "a divisor",
+                    _ => "multiplied",
+                };
+                let mut err = Error::new(
+                    codes::TEMPERATURE,
+                    format!(
+                        "an absolute temperature on the `{unit}` scale cannot be {role}"
+                    ),
+                    x.span,
+                )
+                .label(match vx {
+                    Val::C(Value::Num(n)) if n.m.data.len() == 1 => format!(
+                        "this is {} K, counted from absolute zero",
+                        value::fmt_num(n.m.data[0])
+                    ),
+                    _ => "counted from absolute zero".into(),
+                })
+                .help(format!(
+                    "for a difference write `10 delta_{unit}`; where the formula needs the absolute temperature, write it in `K`"
+                ));
+                if at.start < x.span.start || at.end > x.span.end {
+                    err = err.secondary(at, format!("written in `{unit}` here"));
+                }
+                self.error(err);
+                return None;
+            }
+        }
+        if product {
+            for (x, vx, vy) in operands {
+                let per_kelvin = dim(vy).is_some_and(|d| d.0[3].num < 0);
+                if absolute(vx) && per_kelvin && !absolute(vy) && self.in_divisor == 0 {
+                    self.warn(
+                        Error::warning(
+                            codes::TEMPERATURE_PRODUCT,
+                            "an absolute temperature multiplied by a quantity per kelvin",
+                            x.span,
+                        )
+                        .label("an absolute temperature: its value counts from 0 K")
+                        .note("a sensible heat needs a difference, `m * cp * (T - T_ref)`")
+                        .help("for a difference write `(T - T_ref)` or `10 delta_K`; where the absolute temperature is meant (`p V = n R T`), write its difference from absolute zero, `(T - 0 K)`"),
+                    );
+                    break;
+                }
+            }
+        }
+        Some(())
+    }
+
+    /// Where an operand's value was written on an offset temperature scale: a number in
+    /// `degC` or `degF`, its negation, an element of such a matrix, or a constant declared so.
+    fn offset_scale(&self, e: &Expr, depth: usize) -> Option<(Span, &'static str)> {
+        let scale = |u: &crate::syntax::ast::UnitExpr| -> Option<(Span, &'static str)> {
+            match u.factors.as_slice() {
+                [f] if f.num == 1 && f.den == 1 && (f.symbol == "degC" || f.symbol == "degF") => {
+                    Some((f.span, if f.symbol == "degC" { "degC" } else { "degF" }))
+                }
+                _ => None,
+            }
+        };
+        if depth > 16 {
+            return None;
+        }
+        match &e.kind {
+            ExprKind::Number { unit: Some(u), .. } => scale(u),
+            ExprKind::Unary(UnOp::Neg, x) => self.offset_scale(x, depth + 1),
+            ExprKind::Index { base, .. } => self.offset_scale(base, depth + 1),
+            ExprKind::Matrix(rows) => rows
+                .iter()
+                .flatten()
+                .find_map(|x| self.offset_scale(x, depth + 1)),
+            ExprKind::Name(id) => match self.globals.get(&id.name) {
+                Some(super::Global::Const { unit, value, .. }) => unit
+                    .and_then(scale)
+                    .or_else(|| self.offset_scale(value, depth + 1)),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
     fn binary(&mut self, op: BinOp, a: Val, b: Val, span: Span, sa: Span, sb: Span) -> Option<Val> {
         // Dimension and shape errors point at the right operand and label both sides.
         let side = |v: &Val| -> Option<(String, Dim)> {
@@ -805,6 +926,7 @@ impl Checker<'_> {
                         (sha.clone(), shb.clone())
                     };
                     Error {
+                        severity: crate::error::Severity::Error,
                         code,
                         message: e.message,
                         span: sb,

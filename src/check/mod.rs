@@ -92,6 +92,8 @@ pub struct Checker<'a> {
     /// Items checked and added to the model.
     checked: HashSet<String>,
     binders: usize,
+    /// Depth of divisors the evaluator is inside (a product there is not a sensible heat).
+    in_divisor: usize,
     /// Dimensions of the named outputs of each flowsheet.
     pub(crate) output_dims: HashMap<(String, String), crate::units::Dim>,
 }
@@ -109,6 +111,7 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
         tainted: HashSet::new(),
         checked: HashSet::new(),
         binders: 0,
+        in_divisor: 0,
         output_dims: HashMap::new(),
     };
     let mut decls: Vec<&Decl> = Vec::new();
@@ -211,6 +214,14 @@ fn check_order(kind: DeclKind) -> u8 {
 
 impl<'a> Checker<'a> {
     /// Reports an error; it fails the declaration being checked.
+    /// Reports a warning: the model still checks (the driver keeps warnings apart).
+    pub fn warn(&mut self, e: Error) {
+        self.errors.push(Error {
+            severity: crate::error::Severity::Warning,
+            ..e
+        });
+    }
+
     pub fn error(&mut self, e: Error) {
         if let Some(current) = self.in_progress.last() {
             self.tainted.insert(current.clone());

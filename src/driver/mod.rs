@@ -41,16 +41,33 @@ impl Default for Settings {
 }
 
 /// A checked program: the model (complete only when `errors` is empty), its sources and every
-/// diagnostic, sorted by position.
+/// diagnostic, sorted by position: the errors, and apart from them the warnings.
 pub struct Checked {
     pub model: ir::Model,
     pub sources: SourceMap,
     pub errors: Vec<Error>,
+    pub warnings: Vec<Error>,
 }
 
 impl Checked {
     pub fn ok(&self) -> bool {
         self.errors.is_empty()
+    }
+    /// Every diagnostic, errors and warnings, in file order.
+    pub fn diagnostics(&self) -> Vec<Error> {
+        let mut all: Vec<Error> = self.errors.iter().chain(&self.warnings).cloned().collect();
+        all.sort_by_key(|e| (e.span.file, e.span.start));
+        all
+    }
+    /// Turns the warnings into errors (`--deny-warnings`).
+    pub fn deny_warnings(&mut self) {
+        for mut w in std::mem::take(&mut self.warnings) {
+            w.severity = crate::error::Severity::Error;
+            w.notes
+                .push("a warning, made an error by `--deny-warnings`".into());
+            self.errors.push(w);
+        }
+        self.errors.sort_by_key(|e| (e.span.file, e.span.start));
     }
     /// Number of source files the program reached (the roots and everything they use).
     pub fn file_count(&self) -> usize {
@@ -65,14 +82,16 @@ pub fn check(roots: &[(PathBuf, String)], stdlib: &Path, fs: &dyn FileSystem) ->
     let mut errors = loaded.errors;
     let (model, more) = crate::check::check(&loaded.modules);
     errors.extend(more);
-    if errors.is_empty() {
+    if errors.iter().all(Error::is_warning) {
         errors.extend(validate(&model));
     }
     errors.sort_by_key(|e| (e.span.file, e.span.start));
+    let (warnings, errors) = errors.into_iter().partition(Error::is_warning);
     Checked {
         model,
         sources: loaded.sources,
         errors,
+        warnings,
     }
 }
 

@@ -23,6 +23,19 @@ pub fn check_text(path: &Path, text: &str) -> (Model, SourceMap, Vec<Error>) {
     (c.model, c.sources, c.errors)
 }
 
+/// Loads and checks `path`; every diagnostic, errors and warnings, in file order.
+pub fn check_file_all(path: &Path) -> (SourceMap, Vec<Error>, usize) {
+    let text = std::fs::read_to_string(path).expect("test input readable");
+    let c = aro::driver::check(
+        &[(path.to_path_buf(), text)],
+        Path::new("stdlib"),
+        &aro::driver::RealFs,
+    );
+    let warnings = c.warnings.len();
+    let all = c.diagnostics();
+    (c.sources, all, warnings)
+}
+
 /// The `.aro` files directly in `dir`, sorted.
 pub fn aro_files(dir: &str) -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)

@@ -296,6 +296,37 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> Option<Simulation> 
                     .label("sizes differ")
                     .secondary(sc.span, format!("{} values", value.len())),
                 );
+            } else {
+                let bounds = match &p.plant {
+                    PlantKind::Linear { disturbance, .. } => disturbance,
+                    PlantKind::Ode(o) => &o.disturbance_bounds,
+                };
+                let outside: Vec<usize> = (0..pd.min(bounds.lower.len()))
+                    .filter(|&i| {
+                        let v = value[if value.len() == 1 { 0 } else { i }];
+                        v < bounds.lower[i] || v > bounds.upper[i]
+                    })
+                    .collect();
+                if !outside.is_empty() {
+                    let which: Vec<String> = outside.iter().map(|i| format!("{}", i + 1)).collect();
+                    c.warn(
+                        Error::warning(
+                            codes::OUTSIDE_BOUNDS,
+                            format!(
+                                "scenario `{name}` holds {} outside the bounds of plant `{plant}`",
+                                if outside.len() == 1 && pd == 1 {
+                                    "the disturbance".to_string()
+                                } else {
+                                    format!("disturbance {}", which.join(", "))
+                                }
+                            ),
+                            sc.span,
+                        )
+                        .label("outside the plant's disturbance bounds")
+                        .secondary(p.span, "bounds declared with this plant")
+                        .note("a robust controller's guarantee holds only for disturbances in its set; the simulation will report the intervals where it did not apply"),
+                    );
+                }
             }
         }
     }

@@ -342,6 +342,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
     });
     let mut xb = Bounds::free(n);
     let mut ub = Bounds::free(m);
+    let mut pinned = vec![false; m];
     for e in bounds {
         let mut targets = [
             BoundTarget {
@@ -362,6 +363,27 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
             },
         ];
         apply_bound(c, e, &mut targets);
+        // An input held at one value by its bounds can do nothing; the controller's laws
+        // would be fixed by the bound rather than by the program.
+        for i in 0..m {
+            if ub.lower[i] == ub.upper[i] && !pinned[i] {
+                pinned[i] = true;
+                let el = if m == 1 {
+                    format!("`{}`", inputs.name)
+                } else {
+                    format!("`{}[{}]`", inputs.name, i + 1)
+                };
+                c.warn(
+                    Error::warning(
+                        codes::NO_AUTHORITY,
+                        format!("the bounds on {el} leave it no authority"),
+                        e.span,
+                    )
+                    .label("its lower and upper bounds are equal")
+                    .help("widen the bounds, or remove the input from the system if it is not manipulated"),
+                );
+            }
+        }
     }
     let (Some(a), Some(b), Some(dm)) = (a, b, dmat) else {
         return None;
