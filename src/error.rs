@@ -151,6 +151,8 @@ pub mod codes {
     pub const BENCH: &str = "E0705";
     /// A flowsheet did not converge, or a unit of it could not be computed.
     pub const FLOWSHEET: &str = "E0706";
+    /// A robust counterpart is estimated to need more memory than the limit allows.
+    pub const TOO_LARGE: &str = "E0707";
     /// A result could not be serialised.
     pub const OUTPUT: &str = "E0801";
     /// Warning: an absolute temperature in kelvin is a factor of a product or a quotient.

@@ -29,6 +29,10 @@ struct Cli {
     /// Treat warnings as errors: a model with a warning does not check.
     #[arg(long, global = true)]
     deny_warnings: bool,
+    /// Memory, in GiB, a robust counterpart may be estimated to need; a larger one is refused
+    /// before it is built.
+    #[arg(long, global = true, value_name = "GIB", default_value_t = 4.0)]
+    memory_limit: f64,
     #[command(subcommand)]
     command: Command,
 }
@@ -214,6 +218,8 @@ struct Output {
     color: bool,
     json: bool,
     deny_warnings: bool,
+    /// Bytes a robust counterpart may be estimated to need (`--memory-limit`).
+    memory_limit: f64,
 }
 
 impl Output {
@@ -346,17 +352,20 @@ fn run(cli: Cli) -> ExitCode {
             FormulationArg::Sparse => aro::control::aro_mpc::Formulation::Sparse,
             FormulationArg::Condensed => aro::control::aro_mpc::Formulation::Condensed,
         },
+        memory_limit: cli.memory_limit * (1u64 << 30) as f64,
         ..Settings::default()
     };
     let text = Output {
         color,
         json: false,
         deny_warnings: cli.deny_warnings,
+        memory_limit: settings.memory_limit,
     };
     let json = Output {
         color,
         json: true,
         deny_warnings: cli.deny_warnings,
+        memory_limit: settings.memory_limit,
     };
     let out_for = |j: bool| if j { &json } else { &text };
     match cli.command {
@@ -1003,10 +1012,14 @@ fn simulations(
         );
         bar.set_prefix(sim.name.clone());
         let progress = || bar.inc(1);
-        let result = driver::simulate(m, sim, &progress, out.is_some());
+        let result = driver::simulate(m, sim, &progress, out.is_some(), o.memory_limit);
         bar.finish_and_clear();
         let result = match result {
             Ok(r) => r,
+            Err(e) if e.code == aro::error::codes::TOO_LARGE => {
+                o.errors(file, &c.sources, &[*e]);
+                return Err(ExitCode::from(1));
+            }
             Err(e) => return Err(o.fail(file, &c.sources, *e, 1)),
         };
         if !o.json {

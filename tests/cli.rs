@@ -437,3 +437,26 @@ fn warnings_are_shown_kept_in_json_and_denied_on_request() {
     // A shipped model has no warning to deny.
     assert_eq!(aro(&["--deny-warnings", "check", "models/cs3.aro"]).0, 0);
 }
+
+#[test]
+fn an_oversized_counterpart_is_refused_before_it_is_built() {
+    // Case study 1 at M = P = 2000 would need about 84 GiB; it used to abort with "memory
+    // allocation failed" (exit 134).
+    let text = SMALL_CS1
+        .replace("XMIN", "-0.5")
+        .replace("UMAX", "10")
+        .replace("control_horizon: 5", "control_horizon: 2000");
+    let f = temp_model("oversized", &text);
+    let (code, _, err) = aro(&["solve", f.to_str().expect("utf-8 path")]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("error[E0707]"), "{err}");
+    assert!(err.contains("GiB, above the limit of 4 GiB"), "{err}");
+    assert!(err.contains("square of the horizon"), "{err}");
+    assert!(err.contains("a control horizon of"), "{err}");
+    // The limit is a setting: a tiny one refuses even case study 3's closed loop, which
+    // `simulate` then reports at the controller, before any run.
+    let (code, _, err) = aro(&["--memory-limit", "0.0001", "simulate", "models/cs3.aro"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("error[E0707]"), "{err}");
+    assert!(err.contains("controller cs3"), "{err}");
+}

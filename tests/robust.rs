@@ -759,3 +759,46 @@ fn emptiness_of_polyhedra_ellipsoids_and_lower_dimensional_sets() {
         Emptiness::Empty { .. }
     ));
 }
+
+/// The size estimate that guards memory is close to the counterpart built: every aro-MPC
+/// controller of the shipped case studies, both formulations.
+#[test]
+fn counterpart_size_estimates_match_the_programs_built() {
+    let mut seen = 0;
+    for f in ["models/cs1.aro", "models/cs2.aro", "models/cs3.aro"] {
+        let (m, _, errors) = common::check_file(Path::new(f));
+        assert!(errors.is_empty());
+        for c in m
+            .controllers
+            .iter()
+            .filter(|c| c.kind == aro::ir::ControllerKind::AroMpc)
+        {
+            let u = m.get(c.uncertainty.as_ref().expect("set"));
+            let SetKind::BoundedFactor(bf) = &u.set else {
+                panic!("bounded factor")
+            };
+            let sys = m.get(&c.system);
+            for form in [Formulation::Sparse, Formulation::Condensed] {
+                let est = aro::control::aro_mpc::estimate_size(sys, c, bf.factors, form);
+                let built = AroMpc::build_with(sys, c, bf, &bf.x_nominal, form)
+                    .program
+                    .lower(Dualisation::Compact)
+                    .size()
+                    .nonzeros as f64;
+                let ratio = est.nonzeros / built;
+                eprintln!(
+                    "{f} {} {form:?}: estimate {} built {built} ratio {ratio:.3}",
+                    c.name, est.nonzeros
+                );
+                assert!(
+                    (0.75..=1.33).contains(&ratio),
+                    "{f} {} {form:?}: estimated {} nonzeros, built {built}",
+                    c.name,
+                    est.nonzeros
+                );
+                seen += 1;
+            }
+        }
+    }
+    assert!(seen >= 10, "{seen} controllers");
+}

@@ -64,6 +64,66 @@ pub struct AroMpc {
     slope_squares: Vec<(f64, Lin)>,
 }
 
+/// The size of a controller's full counterpart, estimated from its dimensions before it is
+/// built (building it would take the memory the estimate is there to protect).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SizeEstimate {
+    /// Nonzeros of the conic program of every robust row.
+    pub nonzeros: f64,
+    /// Peak memory of building and solving it.
+    pub bytes: f64,
+}
+
+/// Bytes of peak memory per nonzero of the full counterpart: 884 and 870 measured (maximum
+/// resident set of `aro solve`) for case study 1 at M = P = 100 and 200, with 246,288 and
+/// 972,588 nonzeros; rounded up.
+pub const BYTES_PER_NONZERO: f64 = 1024.0;
+
+/// Estimates the full counterpart's size. The robust rows are the state bounds of steps 1..P
+/// and the input bounds of steps 0..M-1; the rule of step i has (i + 1) nf slope coordinates,
+/// and each dualised coordinate costs 2 nonzeros per row and twice the terms of its coefficient
+/// per signal (the epigraph of a coefficient repeats them on two rows and is shared by the
+/// rows of a signal): one term in the sparse formulation, which adds the
+/// coefficient matching of every state slope (1 + nx + nu terms each); in the condensed one a
+/// state coefficient of step i for stage j sums the input slopes of the steps between, about
+/// (i - j) nu terms.
+pub fn estimate_size(sys: &System, ctl: &Controller, nf: usize, form: Formulation) -> SizeEstimate {
+    // (rows: finite bounds, signals with a finite bound: the rows of one signal share the
+    // epigraphs of their coefficients)
+    let counts = |b: &crate::ir::Bounds| {
+        let rows = b.lower.iter().filter(|v| v.is_finite()).count()
+            + b.upper.iter().filter(|v| v.is_finite()).count();
+        let signals = (0..b.lower.len())
+            .filter(|&i| b.lower[i].is_finite() || b.upper[i].is_finite())
+            .count();
+        (rows as f64, signals as f64)
+    };
+    let (nx, nu, nf) = (sys.states.size as f64, sys.inputs.size as f64, nf as f64);
+    let (m, p) = (ctl.control_horizon, ctl.prediction_horizon);
+    let ((rx, sx), (ru, su)) = (counts(&sys.state_bounds), counts(&sys.input_bounds));
+    let mut nnz = 0.0;
+    for i in 0..m {
+        nnz += 2.0 * (ru + su) * (i + 1) as f64 * nf;
+    }
+    for i in 1..=p {
+        let coords = (i + 1) as f64 * nf;
+        match form {
+            Formulation::Sparse => {
+                nnz += 2.0 * (rx + sx) * coords + (1.0 + nx + nu) * nx * coords;
+            }
+            Formulation::Condensed => {
+                // Stage j of step i: the input slopes of steps j..i-1.
+                let terms: f64 = (0..=i).map(|j| (i - j) as f64 * nu).sum();
+                nnz += (2.0 * rx + 2.0 * sx * terms / (i + 1) as f64) * coords;
+            }
+        }
+    }
+    SizeEstimate {
+        nonzeros: nnz,
+        bytes: nnz * BYTES_PER_NONZERO,
+    }
+}
+
 /// How the message of an infeasible counterpart begins (a horizon sweep tells these points
 /// from failures by it).
 pub const INFEASIBLE: &str = "the robust problem is infeasible";

@@ -219,6 +219,8 @@ pub fn time_point(
             c.control_horizon = m;
             c.prediction_horizon = m;
         }
+        super::size_guard(&model, &c, settings.formulation, settings.memory_limit)
+            .map_err(|e| other(e.message))?;
         let a = crate::control::aro_controller(&model, &c, settings.formulation).map_err(other)?;
         match a.solve(settings.dualisation) {
             Ok((_, _, r)) => {

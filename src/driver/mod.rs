@@ -28,6 +28,23 @@ pub struct Settings {
     pub dualisation: Dualisation,
     /// The largest violation of a robust constraint that `certify` accepts.
     pub certify_tolerance: f64,
+    /// Bytes a robust counterpart may be estimated to need; a larger one is refused before it
+    /// is built.
+    pub memory_limit: f64,
+}
+
+/// The default of [`Settings::memory_limit`]: 4 GiB.
+pub const DEFAULT_MEMORY_LIMIT: f64 = 4.0 * GIB;
+const GIB: f64 = (1u64 << 30) as f64;
+
+/// A size in memory, in GiB with two decimals, or in MiB below 1 GiB.
+pub fn fmt_memory(bytes: f64) -> String {
+    let round2 = |x: f64| crate::base::fmt::fmt_number((x * 100.0).round() / 100.0);
+    if bytes >= GIB {
+        format!("{} GiB", round2(bytes / GIB))
+    } else {
+        format!("{} MiB", round2(bytes / (1u64 << 20) as f64))
+    }
 }
 
 impl Default for Settings {
@@ -36,6 +53,7 @@ impl Default for Settings {
             formulation: Formulation::Sparse,
             dualisation: Dualisation::Compact,
             certify_tolerance: 1e-7,
+            memory_limit: DEFAULT_MEMORY_LIMIT,
         }
     }
 }
@@ -148,6 +166,84 @@ pub fn validate(model: &ir::Model) -> Vec<Error> {
     out
 }
 
+/// Refuses an aro-MPC controller whose full counterpart is estimated to need more than `limit`
+/// bytes, before anything is built: the diagnostic gives the estimate, how it grows, and the
+/// longest horizon that fits.
+pub fn size_guard(
+    model: &ir::Model,
+    ctl: &ir::Controller,
+    form: Formulation,
+    limit: f64,
+) -> Result<(), Box<Error>> {
+    use crate::control::aro_mpc::estimate_size;
+    let Some(ir::SetKind::BoundedFactor(bf)) = ctl.uncertainty.as_ref().map(|u| &model.get(u).set)
+    else {
+        return Ok(());
+    };
+    let sys = model.get(&ctl.system);
+    let est = estimate_size(sys, ctl, bf.factors, form);
+    if est.bytes <= limit {
+        return Ok(());
+    }
+    // The longest control horizon (the prediction horizon keeping its excess over it) whose
+    // counterpart fits.
+    let extra = ctl.prediction_horizon.saturating_sub(ctl.control_horizon);
+    let at = |m: usize| {
+        let mut c = ctl.clone();
+        c.control_horizon = m;
+        c.prediction_horizon = m + extra;
+        estimate_size(sys, &c, bf.factors, form).bytes
+    };
+    let (mut lo, mut hi) = (0usize, ctl.control_horizon);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if at(mid) <= limit {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let horizons = if extra == 0 {
+        format!("M = P = {}", ctl.control_horizon)
+    } else {
+        format!(
+            "M = {}, P = {}",
+            ctl.control_horizon, ctl.prediction_horizon
+        )
+    };
+    let growth = match form {
+        Formulation::Sparse => "with the square of the horizon",
+        Formulation::Condensed => "with the cube of the horizon (the condensed formulation)",
+    };
+    let mut e = Error::new(
+        codes::TOO_LARGE,
+        format!(
+            "the robust counterpart of `{}` would need about {}, above the limit of {}",
+            ctl.name,
+            fmt_memory(est.bytes),
+            fmt_memory(limit)
+        ),
+        ctl.span,
+    )
+    .label(format!(
+        "about {} nonzeros at {horizons}",
+        crate::base::fmt::fmt_number(est.nonzeros.round())
+    ))
+    .note(format!(
+        "its size grows {growth}, with the number of factors ({}) and with the states ({}) and inputs ({}) and their bounds",
+        bf.factors, sys.states.size, sys.inputs.size
+    ));
+    e = if lo >= 1 {
+        e.help(format!(
+            "a control horizon of {lo} fits (about {}); or raise the limit with `--memory-limit <GiB>`",
+            fmt_memory(at(lo))
+        ))
+    } else {
+        e.help("raise the limit with `--memory-limit <GiB>`")
+    };
+    Err(Box::new(e))
+}
+
 /// Reads and checks one model file through `fs`.
 pub fn check_file(path: &Path, stdlib: &Path, fs: &dyn FileSystem) -> Result<Checked, String> {
     let text = fs
@@ -257,8 +353,33 @@ pub fn simulate(
     sim: &ir::Simulation,
     progress: &(dyn Fn() + Sync),
     render: bool,
+    memory_limit: f64,
 ) -> Result<SimulationResult, Box<Error>> {
     use crate::control::{figures, simulate};
+    // Every counterpart the runs will build, at every horizon of a sweep, fits.
+    let horizons: Vec<Option<usize>> = match &sim.kind {
+        ir::SimulationKind::ClosedLoop => vec![None],
+        ir::SimulationKind::HorizonSweep { horizons } => horizons
+            .iter()
+            .max()
+            .map(|h| Some(*h))
+            .into_iter()
+            .collect(),
+    };
+    for id in &sim.controllers {
+        let ctl = model.get(id);
+        if ctl.kind != ir::ControllerKind::AroMpc {
+            continue;
+        }
+        for h in &horizons {
+            let mut c = ctl.clone();
+            if let Some(m) = h {
+                c.control_horizon = *m;
+                c.prediction_horizon = *m;
+            }
+            size_guard(model, &c, Formulation::Sparse, memory_limit)?;
+        }
+    }
     let fail = |e: String| {
         Error::new(
             codes::SIMULATION,

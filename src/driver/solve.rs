@@ -168,6 +168,28 @@ pub fn solve_problem(
     certify: bool,
 ) -> Result<ProblemSolve, Box<Error>> {
     let pp = crate::robust::problem::lower_problem(model, p).map_err(super::lower_error)?;
+    let bytes = pp.program.estimated_nonzeros() * crate::control::aro_mpc::BYTES_PER_NONZERO;
+    if bytes > settings.memory_limit {
+        return Err(Box::new(
+            Error::new(
+                codes::TOO_LARGE,
+                format!(
+                    "the robust counterpart of problem `{}` would need about {}, above the limit of {}",
+                    p.name,
+                    super::fmt_memory(bytes),
+                    super::fmt_memory(settings.memory_limit)
+                ),
+                p.span,
+            )
+            .label(format!(
+                "{} robust rows over {} uncertain parameters",
+                pp.program.rows.len(),
+                pp.program.stages.iter().map(|s| s.dim()).sum::<usize>()
+            ))
+            .note("its size grows with the rows times the uncertain parameters each row depends on")
+            .help("raise the limit with `--memory-limit <GiB>`"),
+        ));
+    }
     let t0 = std::time::Instant::now();
     let (cp, sol) = pp.solve(settings.dualisation);
     let report = SolveReport {
@@ -302,6 +324,7 @@ pub fn controllers(
         .iter()
         .filter(|c| c.kind == ir::ControllerKind::AroMpc)
         .map(|c| {
+            super::size_guard(model, c, settings.formulation, settings.memory_limit)?;
             crate::control::aro_controller(model, c, settings.formulation)
                 .map(|a| (a, c.span))
                 .map_err(|e| Box::new(Error::new(codes::STRUCTURE, e, c.span)))

@@ -72,6 +72,27 @@ impl RobustProgram {
         self.vars.len() - 1
     }
 
+    /// About how many nonzeros the conic program will have, before it is built: each row's
+    /// terms, and for each uncertain coordinate of an inequality two nonzeros and its
+    /// coefficient's terms twice (the epigraph of the dualisation), of an equality its terms.
+    pub fn estimated_nonzeros(&self) -> f64 {
+        self.rows
+            .iter()
+            .map(|r| {
+                let coords: f64 = r
+                    .stages
+                    .iter()
+                    .flat_map(|(_, c)| c)
+                    .map(|l| match r.kind {
+                        RowKind::Le => 2.0 + 2.0 * l.terms.len() as f64,
+                        RowKind::Eq => l.terms.len() as f64,
+                    })
+                    .sum();
+                r.a0.terms.len() as f64 + coords
+            })
+            .sum()
+    }
+
     /// The conic program: variables `z` first (same indices), then auxiliaries.
     pub fn lower(&self, mode: Dualisation) -> ConicProgram {
         self.lower_rows(mode, None)
