@@ -850,9 +850,19 @@ fn print_solve_errors(
     errors: &[aro::error::Error],
     culprits: &[(String, f64)],
     certification: &Option<driver::solve::Certification>,
+    sources: &SourceMap,
+    color: bool,
 ) {
     for e in errors {
         if e.code == aro::error::codes::CERTIFICATE && certification.is_some() {
+            continue;
+        }
+        if e.code == aro::error::codes::INFEASIBLE && !e.notes.is_empty() {
+            // The culprits are in the diagnostic, at the statements that set them.
+            eprint!(
+                "{}",
+                diagnostics::render(sources, std::slice::from_ref(e), color)
+            );
             continue;
         }
         eprintln!("error: {}", e.message);
@@ -865,7 +875,7 @@ fn print_solve_errors(
 }
 
 /// Prints one finished solve in words.
-fn print_solved(s: &driver::solve::Solved<'_>) {
+fn print_solved(s: &driver::solve::Solved<'_>, sources: &SourceMap, color: bool) {
     use driver::solve::Solved;
     match s {
         Solved::Problem(ps) => {
@@ -878,7 +888,7 @@ fn print_solved(s: &driver::solve::Solved<'_>) {
                 }
             }
             print_certification(&ps.certification);
-            print_solve_errors(&ps.errors, &ps.culprits, &ps.certification);
+            print_solve_errors(&ps.errors, &ps.culprits, &ps.certification, sources, color);
         }
         Solved::Controller(cs) => {
             if let Some(laws) = &cs.laws {
@@ -896,7 +906,7 @@ fn print_solved(s: &driver::solve::Solved<'_>) {
                 println!("  total {:.3} s", cs.total_seconds);
             }
             print_certification(&cs.certification);
-            print_solve_errors(&cs.errors, &cs.culprits, &cs.certification);
+            print_solve_errors(&cs.errors, &cs.culprits, &cs.certification, sources, color);
         }
     }
 }
@@ -931,7 +941,7 @@ fn solve_cmd(
     let mut write_error: Option<Box<aro::error::Error>> = None;
     let mut each = |s: driver::solve::Solved<'_>| {
         if !o.json {
-            print_solved(&s);
+            print_solved(&s, &c.sources, o.color);
         }
         let (Some(dir), None) = (out, &write_error) else {
             return;

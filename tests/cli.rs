@@ -460,3 +460,37 @@ fn an_oversized_counterpart_is_refused_before_it_is_built() {
     assert!(err.contains("error[E0707]"), "{err}");
     assert!(err.contains("controller cs3"), "{err}");
 }
+
+#[test]
+fn an_infeasible_controller_names_the_bounds_the_user_wrote() {
+    // Case study 1's system with alpha = 0.5 and M = P = 30 has no robust controller.
+    let text = SMALL_CS1
+        .replace("XMIN", "-0.5")
+        .replace("UMAX", "10")
+        .replace("+- 0.3", "+- 0.5")
+        .replace("control_horizon: 5", "control_horizon: 30");
+    let f = temp_model("infeasible30", &text);
+    let (code, _, err) = aro(&["solve", f.to_str().expect("utf-8 path")]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("error[E0701]"), "{err}");
+    // The state bound leads, at the statement that wrote it, with its steps.
+    let bound_line = err
+        .lines()
+        .position(|l| l.contains("x >= -0.5"))
+        .expect("the bound statement is shown");
+    let label = err.lines().nth(bound_line + 1).unwrap_or_default();
+    assert!(
+        label.contains("binds: x[") && label.contains(">= -0.5 at steps"),
+        "{err}"
+    );
+    // The model equations are context, after it; the levers are named.
+    assert!(
+        err.contains("carried through model eq. (3) for state"),
+        "{err}"
+    );
+    assert!(err.contains("a shorter horizon (now M = P = 30)"), "{err}");
+    assert!(
+        !err.contains("model eq. (3) step 18 state 2 (weight"),
+        "{err}"
+    );
+}

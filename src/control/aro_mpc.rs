@@ -62,6 +62,8 @@ pub struct AroMpc {
     pub formulation: Formulation,
     /// Weighted squares of the slopes with unit factor variance, for the tie-break.
     slope_squares: Vec<(f64, Lin)>,
+    /// Where each bound row's bound was written, by its constraint's text.
+    pub bound_spans: std::collections::BTreeMap<String, crate::base::Span>,
 }
 
 /// The size of a controller's full counterpart, estimated from its dimensions before it is
@@ -140,15 +142,130 @@ pub enum AroError {
     },
 }
 
+/// The rows of an infeasibility certificate gathered by what the model says: a bound with the
+/// steps its rows weigh at, or one state's model equation with its steps.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CulpritGroup {
+    /// `the state bound x[2] >= -0.5`, `model eq. (3) for state 2`.
+    pub constraint: String,
+    /// The steps that carry at least a tenth of the group's heaviest step, ascending.
+    pub steps: Vec<usize>,
+    /// The group's share of the certificate.
+    pub weight: f64,
+    /// A bound the model declares (not a model equation).
+    pub bound: bool,
+}
+
+impl CulpritGroup {
+    /// `the state bound x[2] >= -0.5 at steps 12-30`.
+    pub fn describe(&self) -> String {
+        if self.steps.is_empty() {
+            return self.constraint.clone();
+        }
+        format!("{} at {}", self.constraint, step_ranges(&self.steps))
+    }
+}
+
+/// `step 3`, `steps 3-9`, `steps 1, 3-9`.
+pub fn step_ranges(steps: &[usize]) -> String {
+    let mut parts = Vec::new();
+    let mut i = 0;
+    while i < steps.len() {
+        let mut j = i;
+        while j + 1 < steps.len() && steps[j + 1] == steps[j] + 1 {
+            j += 1;
+        }
+        parts.push(if j == i {
+            steps[i].to_string()
+        } else {
+            format!("{}-{}", steps[i], steps[j])
+        });
+        i = j + 1;
+    }
+    let word = if steps.len() == 1 { "step" } else { "steps" };
+    format!("{word} {}", parts.join(", "))
+}
+
+/// Gathers the culprits of an infeasible counterpart (`the state bound x[2] >= -0.5 at step
+/// 25`, `model eq. (3) step 18 state 2`) by bound and by state equation, bounds first, each
+/// kind heaviest first.
+pub fn group_culprits(culprits: &[(String, f64)]) -> Vec<CulpritGroup> {
+    let mut groups: Vec<(CulpritGroup, Vec<(usize, f64)>)> = Vec::new();
+    for (key, w) in culprits {
+        let (constraint, step, bound) = if let Some((c, st)) = key.split_once(" at step ") {
+            (c.to_string(), st.trim().parse().ok(), c.starts_with("the "))
+        } else if let Some(rest) = key.strip_prefix("model eq. (3) step ") {
+            match rest.split_once(" state ") {
+                Some((st, n)) => (
+                    format!("model eq. (3) for state {}", n.trim()),
+                    st.trim().parse().ok(),
+                    false,
+                ),
+                None => (key.clone(), None, false),
+            }
+        } else {
+            (key.clone(), None, false)
+        };
+        let at = match groups.iter().position(|(g, _)| g.constraint == constraint) {
+            Some(i) => i,
+            None => {
+                groups.push((
+                    CulpritGroup {
+                        constraint,
+                        steps: vec![],
+                        weight: 0.0,
+                        bound,
+                    },
+                    vec![],
+                ));
+                groups.len() - 1
+            }
+        };
+        groups[at].0.weight += w;
+        if let Some(st) = step {
+            groups[at].1.push((st, *w));
+        }
+    }
+    let mut out: Vec<CulpritGroup> = groups
+        .into_iter()
+        .map(|(mut g, steps)| {
+            let top = steps.iter().map(|(_, w)| *w).fold(0.0, f64::max);
+            let mut st: Vec<usize> = steps
+                .iter()
+                .filter(|(_, w)| *w >= 0.1 * top)
+                .map(|(s, _)| *s)
+                .collect();
+            st.sort_unstable();
+            st.dedup();
+            g.steps = st;
+            g
+        })
+        .collect();
+    out.sort_by(|a, b| {
+        b.bound
+            .cmp(&a.bound)
+            .then(b.weight.total_cmp(&a.weight))
+            .then(a.constraint.cmp(&b.constraint))
+    });
+    out
+}
+
+/// What makes an infeasible counterpart feasible, in words.
+pub const LEVERS: &str = "a smaller uncertainty set (narrower initial-state or model-error bounds), a shorter horizon, or wider bounds";
+
 impl std::fmt::Display for AroError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             AroError::Infeasible { culprits, .. } => {
                 writeln!(f, "{INFEASIBLE}: no affine control law keeps every constraint for every realisation in the set")?;
-                for (c, w) in culprits.iter().take(5) {
-                    writeln!(f, "  {c} (weight {w:.3})")?;
+                let groups = group_culprits(culprits);
+                for g in groups.iter().filter(|g| g.bound).take(4) {
+                    writeln!(f, "  {} (weight {:.3})", g.describe(), g.weight)?;
                 }
-                Ok(())
+                for g in groups.iter().filter(|g| !g.bound).take(2) {
+                    writeln!(f, "  through {} (weight {:.3})", g.describe(), g.weight)?;
+                }
+                writeln!(f, "  it may become feasible with {LEVERS}")
             }
             AroError::Failed { report } => write!(
                 f,
@@ -404,13 +521,15 @@ impl AroMpc {
         }
         let x_rule = |i: usize, layout: &Layout| -> Rule { layout.states[i - 1].clone() };
         // Robust state bounds (1d), i = 1..P, and input bounds (1e), i = 0..M-1.
-        let bound_rows = |rule: &Rule,
-                          lo: &[f64],
-                          hi: &[f64],
-                          what: &str,
-                          name: &str,
-                          step: usize,
-                          prog: &mut RobustProgram| {
+        let mut bound_spans = std::collections::BTreeMap::new();
+        let mut bound_rows = |rule: &Rule,
+                              lo: &[f64],
+                              hi: &[f64],
+                              spans: &[[Option<crate::base::Span>; 2]],
+                              what: &str,
+                              name: &str,
+                              step: usize,
+                              prog: &mut RobustProgram| {
             for (n, (l, h)) in lo.iter().zip(hi).enumerate() {
                 for (upper, limit) in [(false, *l), (true, *h)] {
                     if !limit.is_finite() {
@@ -430,16 +549,20 @@ impl AroMpc {
                         .map(|(j, s)| (j, (0..nf).map(|f| s[n * nf + f].scaled(sign)).collect()))
                         .collect();
                     let rel = if upper { "<=" } else { ">=" };
+                    let constraint = format!(
+                        "the {what} bound {name}[{}] {rel} {}",
+                        n + 1,
+                        crate::base::fmt::fmt_number(limit)
+                    );
+                    if let Some(sp) = spans.get(n).and_then(|s| s[usize::from(upper)]) {
+                        bound_spans.insert(constraint.clone(), sp);
+                    }
                     prog.rows.push(RobustRow {
                         a0,
                         stages,
                         kind: RowKind::Le,
                         origin: RowOrigin {
-                            constraint: format!(
-                                "the {what} bound {name}[{}] {rel} {}",
-                                n + 1,
-                                crate::base::fmt::fmt_number(limit)
-                            ),
+                            constraint,
                             detail: format!("at step {step}"),
                         },
                     });
@@ -452,6 +575,7 @@ impl AroMpc {
                 &r,
                 &sys.state_bounds.lower,
                 &sys.state_bounds.upper,
+                &sys.bound_spans.state,
                 "state",
                 &sys.states.name,
                 i,
@@ -464,6 +588,7 @@ impl AroMpc {
                 &r,
                 &sys.input_bounds.lower,
                 &sys.input_bounds.upper,
+                &sys.bound_spans.input,
                 "input",
                 &sys.inputs.name,
                 i,
@@ -521,6 +646,7 @@ impl AroMpc {
             set: bf.clone(),
             formulation: form,
             slope_squares,
+            bound_spans,
         }
     }
 
@@ -920,5 +1046,50 @@ fn factor_variance(set: &StageSet, nf: usize) -> Vec<f64> {
         | StageSet::Ellipsoid { .. }
         | StageSet::Polyhedron { .. }
         | StageSet::Intersection(_) => vec![1.0 / 3.0; nf],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn culprits_gather_by_bound_and_state_with_their_steps() {
+        let c = |k: &str, w: f64| (k.to_string(), w);
+        let culprits = vec![
+            c("model eq. (3) step 18 state 2", 0.30),
+            c("model eq. (3) step 17 state 2", 0.25),
+            c("the state bound x[2] >= -0.5 at step 25", 0.10),
+            c("the state bound x[2] >= -0.5 at step 24", 0.08),
+            c("the state bound x[2] >= -0.5 at step 3", 0.001),
+            c("the input bound u[1] <= 10 at step 2", 0.12),
+            c("model eq. (3) step 4 state 1", 0.14),
+        ];
+        let g = group_culprits(&culprits);
+        let names: Vec<&str> = g.iter().map(|g| g.constraint.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "the state bound x[2] >= -0.5",
+                "the input bound u[1] <= 10",
+                "model eq. (3) for state 2",
+                "model eq. (3) for state 1"
+            ]
+        );
+        assert!((g[0].weight - 0.181).abs() < 1e-12);
+        // Step 3 carries less than a tenth of step 25's weight.
+        assert_eq!(g[0].steps, [24, 25]);
+        assert_eq!(
+            g[0].describe(),
+            "the state bound x[2] >= -0.5 at steps 24-25"
+        );
+        assert_eq!(g[2].describe(), "model eq. (3) for state 2 at steps 17-18");
+        assert!(g[0].bound && g[1].bound && !g[2].bound);
+    }
+
+    #[test]
+    fn steps_print_as_ranges() {
+        assert_eq!(step_ranges(&[3]), "step 3");
+        assert_eq!(step_ranges(&[1, 3, 4, 5, 9]), "steps 1, 3-5, 9");
     }
 }

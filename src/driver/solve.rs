@@ -284,14 +284,74 @@ pub fn solve_controller(
             out.report = (**report).clone();
             let text = e.to_string();
             let first = text.lines().next().unwrap_or_default();
-            out.errors.push(
-                Error::new(code, format!("controller {}: {first}", a.name), span)
-                    .label("this controller"),
-            );
+            let mut err = Error::new(code, format!("controller {}: {first}", a.name), span)
+                .label("this controller");
+            if code == codes::INFEASIBLE {
+                err = infeasibility_labels(err, a, &out.culprits);
+            }
+            out.errors.push(err);
         }
     }
     out.total_seconds = t0.elapsed().as_secs_f64();
     out
+}
+
+/// An infeasible controller's error in the model's terms: the bounds the certificate weighs
+/// most, at the statements that set them, the model equations that carry them as a note, and
+/// the levers that can make it feasible.
+fn infeasibility_labels(mut err: Error, a: &AroMpc, culprits: &[(String, f64)]) -> Error {
+    use crate::control::aro_mpc::group_culprits;
+    let groups = group_culprits(culprits);
+    let bounds: Vec<_> = groups
+        .iter()
+        .filter(|g| g.bound && g.weight >= 0.01)
+        .take(4)
+        .collect();
+    // Bounds set by one statement (`x >= -0.5` for both states) share its label.
+    let mut at: Vec<(crate::base::Span, Vec<String>)> = Vec::new();
+    let mut unplaced = Vec::new();
+    for g in &bounds {
+        let text = format!(
+            "{} ({:.0} % of the certificate)",
+            g.describe()
+                .trim_start_matches("the state bound ")
+                .trim_start_matches("the input bound "),
+            100.0 * g.weight
+        );
+        match a.bound_spans.get(&g.constraint) {
+            Some(sp) => match at.iter_mut().find(|(s, _)| s == sp) {
+                Some((_, v)) => v.push(text),
+                None => at.push((*sp, vec![text])),
+            },
+            None => unplaced.push(format!("{} ({:.0} %)", g.describe(), 100.0 * g.weight)),
+        }
+    }
+    for (sp, texts) in at {
+        err = err.secondary(sp, format!("binds: {}", texts.join("; ")));
+    }
+    if !unplaced.is_empty() {
+        err = err.note(format!(
+            "the certificate of infeasibility weighs most: {}",
+            unplaced.join("; ")
+        ));
+    }
+    let model: Vec<String> = groups
+        .iter()
+        .filter(|g| !g.bound)
+        .take(2)
+        .map(|g| format!("{} ({:.0} %)", g.describe(), 100.0 * g.weight))
+        .collect();
+    if !model.is_empty() {
+        err = err.note(format!("carried through {}", model.join("; ")));
+    }
+    let horizons = if a.layout.m == a.layout.p {
+        format!("M = P = {}", a.layout.m)
+    } else {
+        format!("M = {}, P = {}", a.layout.m, a.layout.p)
+    };
+    err.help(format!(
+        "it may become feasible with a smaller uncertainty set (narrower initial-state or model-error bounds), a shorter horizon (now {horizons}), or wider bounds"
+    ))
 }
 
 /// Every robust problem and aro-MPC controller of a model, solved in declaration order

@@ -236,6 +236,17 @@ pub struct System {
     pub sample_time: Option<f64>,
     #[serde(skip)]
     pub span: Span,
+    /// Where each bound was written: per element, the lower and the upper bound's statement
+    /// (empty for a derived system, whose bounds are the plant's).
+    #[serde(skip)]
+    pub bound_spans: BoundSpans,
+}
+
+/// The statements that set a system's bounds, per element `[lower, upper]`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct BoundSpans {
+    pub state: Vec<[Option<Span>; 2]>,
+    pub input: Vec<[Option<Span>; 2]>,
 }
 
 /// An uncertainty set over a vector of primitive uncertain parameters.

@@ -515,6 +515,7 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                         absolute: *abs,
                         span: s.span,
                         bounds: b,
+                        spans: None,
                     })
                     .collect();
                 apply_bound(c, expr, &mut targets);

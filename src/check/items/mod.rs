@@ -378,6 +378,8 @@ pub(super) struct BoundTarget<'b> {
     pub absolute: bool,
     pub span: Span,
     pub bounds: &'b mut Bounds,
+    /// Where each element's binding lower and upper bound were written, when kept.
+    pub spans: Option<&'b mut Vec<[Option<Span>; 2]>>,
 }
 
 /// Applies a bound statement such as `x >= -0.5`, `-10 <= u <= 10` or `x[2] <= 3`.
@@ -513,12 +515,29 @@ pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]
         let Some(vals) = c.vector_of(other, &what, Some(len), &dim, absolute, Some(&reason)) else {
             continue;
         };
-        let b = &mut *targets[ti].bounds;
+        let t = &mut targets[ti];
+        let b = &mut *t.bounds;
         for (j, i) in range.clone().enumerate() {
+            let binds = if upper {
+                vals[j] <= b.upper[i]
+            } else {
+                vals[j] >= b.lower[i]
+            };
             if upper {
                 b.upper[i] = b.upper[i].min(vals[j]);
             } else {
                 b.lower[i] = b.lower[i].max(vals[j]);
+            }
+            if let (true, Some(spans)) = (binds, t.spans.as_deref_mut()) {
+                if let Some(sp) = spans.get_mut(i) {
+                    // From the first operand to the last: without a trailing comment.
+                    let (first, last) = (operands[0].span, operands[operands.len() - 1].span);
+                    sp[usize::from(upper)] = Some(Span {
+                        start: first.start,
+                        end: last.end.max(first.start),
+                        ..first
+                    });
+                }
             }
         }
     }

@@ -225,6 +225,7 @@ fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
         input_bounds: shift(&o.input_bounds, &u0),
         sample_time: Some(dt),
         span: d.name.span,
+        bound_spans: Default::default(),
     })
 }
 
@@ -343,6 +344,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
     let mut xb = Bounds::free(n);
     let mut ub = Bounds::free(m);
     let mut pinned = vec![false; m];
+    let (mut xs, mut us) = (vec![[None; 2]; n], vec![[None; 2]; m]);
     for e in bounds {
         let mut targets = [
             BoundTarget {
@@ -352,6 +354,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
                 absolute: x_abs,
                 span: states.span,
                 bounds: &mut xb,
+                spans: Some(&mut xs),
             },
             BoundTarget {
                 name: inputs.name.clone(),
@@ -360,6 +363,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
                 absolute: false,
                 span: inputs.span,
                 bounds: &mut ub,
+                spans: Some(&mut us),
             },
         ];
         apply_bound(c, e, &mut targets);
@@ -404,6 +408,10 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
         input_bounds: ub,
         sample_time,
         span: d.name.span,
+        bound_spans: crate::ir::BoundSpans {
+            state: xs,
+            input: us,
+        },
     })
 }
 
