@@ -537,6 +537,7 @@ fn shipped_robust_models_certify() {
         "models/cs2.aro",
         "models/cs3.aro",
         "models/planning.aro",
+        "models/portfolio.aro",
     ] {
         let (m, _, errors) = common::check_file(Path::new(f));
         assert!(errors.is_empty());
@@ -801,4 +802,69 @@ fn counterpart_size_estimates_match_the_programs_built() {
         }
     }
     assert!(seen >= 10, "{seen} controllers");
+}
+
+/// Solves problem `name` of a model: (objective in the model's sense, here-and-now values).
+fn solve_problem(m: &Model, name: &str) -> (f64, std::collections::BTreeMap<String, Vec<f64>>) {
+    let p = m.problems.iter().find(|p| p.name == name).expect("problem");
+    let pp = aro::robust::problem::lower_problem(m, p).expect("lowers");
+    let (_, sol) = pp.solve(Dualisation::Compact);
+    assert_eq!(sol.status, SolveStatus::Optimal, "{name}");
+    let s = pp.solution(&sol.x, sol.objective);
+    (s.objective, s.here_and_now)
+}
+
+/// Uncertain coefficients on here-and-now decisions (Bertsimas-Sim budgets): the robust
+/// portfolio against its hand-derived optimum and a brute force over the simplex, and a robust
+/// capacity constraint against its hand-derived counterpart.
+#[test]
+fn uncertain_coefficients_of_decisions_match_hand_derived_counterparts() {
+    let text = std::fs::read_to_string("models/portfolio.aro").expect("model");
+    let (p, s) = ([1.10, 1.15, 1.20], [0.05, 0.10, 0.15]);
+    for gamma in [0usize, 1, 2, 3] {
+        let m = model(&text.replace("param gamma = 1", &format!("param gamma = {gamma}")));
+        let (value, x) = solve_problem(&m, "portfolio");
+        // Brute force: the worst case of sum (p + s z) x over |z| <= 1, sum |z| <= gamma is
+        // sum p x minus the gamma largest s x (x >= 0), on a grid of the simplex.
+        let worst = |x: [f64; 3]| {
+            let mut d: Vec<f64> = (0..3).map(|i| s[i] * x[i]).collect();
+            d.sort_by(|a, b| b.total_cmp(a));
+            (0..3).map(|i| p[i] * x[i]).sum::<f64>() - d.iter().take(gamma).sum::<f64>()
+        };
+        let mut best = f64::NEG_INFINITY;
+        let n = 200;
+        for a in 0..=n {
+            for b in 0..=n - a {
+                let x = [
+                    a as f64 / n as f64,
+                    b as f64 / n as f64,
+                    (n - a - b) as f64 / n as f64,
+                ];
+                best = best.max(worst(x));
+            }
+        }
+        assert!(
+            value >= best - 1e-7 && value <= best + 2e-3,
+            "gamma {gamma}: aro {value}, brute force on the grid {best}"
+        );
+        assert!((worst([x["x"][0], x["x"][1], x["x"][2]]) - value).abs() < 1e-6);
+        if gamma == 1 {
+            // By hand: the optimum equalises s x over assets 2 and 3, x = (0, 0.6, 0.4), and
+            // earns 1.15 * 0.6 + 1.2 * 0.4 - 0.06 = 1.11.
+            assert!((value - 1.11).abs() < 1e-7, "{value}");
+            for (xi, want) in x["x"].iter().zip([0.0, 0.6, 0.4]) {
+                assert!((xi - want).abs() < 1e-6, "{:?}", x["x"]);
+            }
+        }
+        if gamma == 0 {
+            // No deviation: everything in the best asset.
+            assert!((value - 1.2).abs() < 1e-7, "{value}");
+        }
+    }
+    // max y1 + y2 with (1 + 0.5 g1) y1 + (1 + 0.5 g2) y2 <= 10 for g in [0, 1]^2, g1 + g2 <= 1:
+    // the counterpart is y1 + y2 + 0.5 max(y1, y2) <= 10, so y = (4, 4) and the value is 8.
+    let m = model(&text);
+    let (value, y) = solve_problem(&m, "capacity");
+    assert!((value - 8.0).abs() < 1e-7, "{value}");
+    assert!((y["y"][0] - 4.0).abs() < 1e-6 && (y["y"][1] - 4.0).abs() < 1e-6);
 }

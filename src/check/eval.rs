@@ -324,6 +324,7 @@ impl Checker<'_> {
                 self.in_divisor -= usize::from(divisor);
                 let (va, vb) = (va?, vb?);
                 self.temperature_in_product(*op, (a, &va), (b, &vb))?;
+                self.affine_in_problem(*op, (a, &va), (b, &vb), e.span)?;
                 self.binary(*op, va, vb, e.span, a.span, b.span)
             }
             ExprKind::Compare(..) => {
@@ -387,7 +388,11 @@ impl Checker<'_> {
                 }
                 Some(Val::C(Value::Interval(centre, half)))
             }
-            ExprKind::Call { callee, args } => self.eval_call(callee, args, e.span, sc),
+            ExprKind::Call { callee, args } => {
+                let v = self.eval_call(callee, args, e.span, sc)?;
+                self.affine_call(&v, e.span)?;
+                Some(v)
+            }
             ExprKind::Index { base, indices } => self.eval_index(base, indices, e.span, sc),
             ExprKind::Field { base, name } => self.eval_field(base, name, e.span, sc),
             ExprKind::Transpose(a) => match self.eval(a, sc)? {
@@ -869,6 +874,148 @@ impl Checker<'_> {
             }
         }
         Some(())
+    }
+
+    /// In a problem, a product, quotient or power that the robust counterpart cannot take:
+    /// two factors that both depend on uncertain parameters (an uncertain parameter or a
+    /// decision rule: quadratic in them), two that both depend on decisions (bilinear), a
+    /// divisor or a power base that depends on either. An uncertain parameter times a
+    /// here-and-now decision is affine in the parameters and is accepted. `None` after an
+    /// error.
+    fn affine_in_problem(
+        &mut self,
+        op: BinOp,
+        (a, va): (&Expr, &Val),
+        (b, vb): (&Expr, &Val),
+        span: Span,
+    ) -> Option<()> {
+        let Some(kinds) = &self.problem_kinds else {
+            return Some(());
+        };
+        // (decision names, uncertain names, rule names) an operand depends on.
+        let deps = |v: &Val| -> (Vec<String>, Vec<String>, Vec<String>) {
+            let mut out = (vec![], vec![], vec![]);
+            if let Val::S(s) = v {
+                let mut ids = s.e.vars();
+                ids.sort_unstable();
+                ids.dedup();
+                for id in ids {
+                    let Some((name, dec, unc)) = kinds.get(id) else {
+                        continue;
+                    };
+                    let name = format!("`{name}`");
+                    match (dec, unc) {
+                        (true, true) => out.2.push(name),
+                        (true, false) => out.0.push(name),
+                        (false, true) => out.1.push(name),
+                        (false, false) => {}
+                    }
+                }
+            }
+            out
+        };
+        let describe = |d: &(Vec<String>, Vec<String>, Vec<String>)| -> String {
+            let mut parts = Vec::new();
+            if !d.2.is_empty() {
+                parts.push(format!("the decision rule {}", d.2.join(", ")));
+            }
+            if !d.1.is_empty() {
+                parts.push(format!("the uncertain {}", d.1.join(", ")));
+            }
+            if !d.0.is_empty() {
+                parts.push(format!("the decision {}", d.0.join(", ")));
+            }
+            format!("depends on {}", parts.join(" and "))
+        };
+        let (da, db) = (deps(va), deps(vb));
+        let varies = |d: &(Vec<String>, Vec<String>, Vec<String>)| {
+            !(d.0.is_empty() && d.1.is_empty() && d.2.is_empty())
+        };
+        let uncertain =
+            |d: &(Vec<String>, Vec<String>, Vec<String>)| !(d.1.is_empty() && d.2.is_empty());
+        let decision =
+            |d: &(Vec<String>, Vec<String>, Vec<String>)| !(d.0.is_empty() && d.2.is_empty());
+        let err = match op {
+            BinOp::Mul | BinOp::ElemMul if varies(&da) && varies(&db) => {
+                if uncertain(&da) && uncertain(&db) {
+                    Some(
+                        Error::new(
+                            codes::UNSUPPORTED,
+                            crate::robust::problem::QUADRATIC_IN_UNCERTAIN,
+                            span,
+                        )
+                        .label("not affine in the uncertain parameters")
+                        .secondary(a.span, describe(&da))
+                        .secondary(b.span, describe(&db))
+                        .help("an uncertain parameter may multiply a here-and-now decision (`var`) or a constant, not a decision rule or another uncertain parameter; declare the variable with `var`, or let the rule depend on fewer parameters"),
+                    )
+                } else if decision(&da) && decision(&db) {
+                    Some(
+                        Error::new(
+                            codes::UNSUPPORTED,
+                            crate::robust::problem::BILINEAR_IN_DECISIONS,
+                            span,
+                        )
+                        .label("a product of decisions")
+                        .secondary(a.span, describe(&da))
+                        .secondary(b.span, describe(&db)),
+                    )
+                } else {
+                    None
+                }
+            }
+            BinOp::Div | BinOp::ElemDiv if varies(&db) => Some(
+                Error::new(
+                    codes::UNSUPPORTED,
+                    "division by an expression that depends on decisions or uncertain parameters is not affine",
+                    span,
+                )
+                .label("not affine")
+                .secondary(b.span, describe(&db)),
+            ),
+            // Powers are left to the lowering: a nominal objective may square its terms.
+            _ => None,
+        };
+        match err {
+            Some(e) => {
+                self.error(e);
+                None
+            }
+            None => Some(()),
+        }
+    }
+
+    /// In a problem, a function other than `sum` and `transpose` of an expression that depends
+    /// on decisions or uncertain parameters is not affine. `None` after an error.
+    fn affine_call(&mut self, v: &Val, span: Span) -> Option<()> {
+        let (
+            Some(_),
+            Val::S(Sym {
+                e: ir::Expr::Call { func, args },
+                ..
+            }),
+        ) = (&self.problem_kinds, v)
+        else {
+            return Some(());
+        };
+        if matches!(func, ir::Func::Sum | ir::Func::Transpose)
+            || args.iter().all(|a| a.vars().is_empty())
+        {
+            return Some(());
+        }
+        self.error(
+            Error::new(
+                codes::UNSUPPORTED,
+                format!(
+                    "`{}` of an expression that depends on decisions or uncertain parameters is not affine",
+                    func.name()
+                ),
+                span,
+            )
+            .label("not affine")
+            .help("a robust problem takes affine expressions; write a bound with an extra variable (`t >= x` and `t >= -x` for `abs(x)`)"),
+        );
+        None
     }
 
     /// Where an operand's value was written on an offset temperature scale: a number in

@@ -94,6 +94,11 @@ pub struct Checker<'a> {
     binders: usize,
     /// Depth of divisors the evaluator is inside (a product there is not a sensible heat).
     in_divisor: usize,
+    /// While a problem's constraints and objective are checked: per variable, its name, whether
+    /// it is (or holds) a decision and whether it depends on uncertain parameters (an
+    /// uncertain parameter, or a decision rule), so that a product that is not affine is
+    /// reported where it is written.
+    pub(crate) problem_kinds: Option<Vec<(String, bool, bool)>>,
     /// Dimensions of the named outputs of each flowsheet.
     pub(crate) output_dims: HashMap<(String, String), crate::units::Dim>,
 }
@@ -112,6 +117,7 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
         checked: HashSet::new(),
         binders: 0,
         in_divisor: 0,
+        problem_kinds: None,
         output_dims: HashMap::new(),
     };
     let mut decls: Vec<&Decl> = Vec::new();

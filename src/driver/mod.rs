@@ -282,7 +282,12 @@ pub fn conic_dump(model: &ir::Model, form: Formulation) -> Result<String, Box<Er
 
 /// A problem that checks but cannot be lowered (not affine in its uncertain parameters).
 pub fn lower_error(e: crate::robust::problem::LowerError) -> Error {
-    Error::new(codes::UNSUPPORTED, e.message, e.span).label("in this constraint")
+    let label = if e.message.starts_with("in the objective") {
+        "in this objective"
+    } else {
+        "in this constraint"
+    };
+    Error::new(codes::UNSUPPORTED, e.message, e.span).label(label)
 }
 
 /// Serialises a result for output; a failure is an error, never empty output.

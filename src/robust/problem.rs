@@ -332,18 +332,13 @@ impl Lowerer<'_> {
                 let (a, b) = (self.eval(lhs, env)?, self.eval(rhs, env)?);
                 let matrix = matches!(e, E::Mul { .. }) && a.data.len() > 1 && b.data.len() > 1;
                 if matrix {
-                    if !a.is_constant() {
-                        return Err("a product of two expressions that both depend on decisions or uncertain parameters is not affine".into());
-                    }
                     let mut data = Vec::with_capacity(a.rows * b.cols);
                     for i in 0..a.rows {
                         for j in 0..b.cols {
                             let mut acc = Aff::default();
                             for k in 0..a.cols {
-                                acc.add_scaled(
-                                    &b.data[k * b.cols + j],
-                                    a.data[i * a.cols + k].a0.constant,
-                                );
+                                let t = product(&a.data[i * a.cols + k], &b.data[k * b.cols + j])?;
+                                acc.add_scaled(&t, 1.0);
                             }
                             data.push(acc);
                         }
@@ -455,15 +450,40 @@ impl Lowerer<'_> {
     }
 }
 
+/// What makes a product not affine in the uncertain parameters, or not linear in the decisions.
+pub const QUADRATIC_IN_UNCERTAIN: &str = "a product of two expressions that both depend on uncertain parameters (an uncertain parameter or a decision rule) is quadratic in them";
+pub const BILINEAR_IN_DECISIONS: &str =
+    "a product of two expressions that both depend on decisions is not linear";
+
 fn product(x: &Aff, y: &Aff) -> Result<Aff, String> {
+    // An expression in the uncertain parameters alone, with constant coefficients.
+    let pure_uncertain =
+        |a: &Aff| a.a0.is_constant() && a.stages.values().all(|v| v.iter().all(Lin::is_constant));
     if x.is_constant() {
         Ok(y.scaled(x.a0.constant))
     } else if y.is_constant() {
         Ok(x.scaled(y.a0.constant))
-    } else if x.has_uncertain() || y.has_uncertain() {
-        Err("a product of an uncertain parameter (or a decision rule) and a decision is not affine in the uncertain parameters".into())
+    } else if !x.has_uncertain() && pure_uncertain(y) {
+        Ok(scale_by_decisions(&x.a0, y))
+    } else if !y.has_uncertain() && pure_uncertain(x) {
+        Ok(scale_by_decisions(&y.a0, x))
+    } else if x.has_uncertain() && y.has_uncertain() {
+        Err(QUADRATIC_IN_UNCERTAIN.into())
     } else {
-        Err("a product of two decisions is not linear".into())
+        Err(BILINEAR_IN_DECISIONS.into())
+    }
+}
+
+/// `l (c0 + sum xi' c)` for constant `c0`, `c`: the coefficient of each uncertain parameter
+/// becomes `c l`, affine in the decisions (an uncertain coefficient of a here-and-now decision).
+fn scale_by_decisions(l: &Lin, a: &Aff) -> Aff {
+    Aff {
+        a0: l.scaled(a.a0.constant),
+        stages: a
+            .stages
+            .iter()
+            .map(|(s, v)| (*s, v.iter().map(|c| l.scaled(c.constant)).collect()))
+            .collect(),
     }
 }
 
@@ -739,7 +759,9 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                         detail: String::new(),
                     },
                 });
-                prog.linear = Lin::var(tau).scaled(sign);
+                // tau bounds sign * objective over the set; the program minimises it (the
+                // solution negates it back for a maximisation).
+                prog.linear = Lin::var(tau);
             }
             ObjectiveKind::Nominal | ObjectiveKind::Expected => {
                 // Split into squared terms and an affine rest; evaluate at the set centres.

@@ -444,6 +444,19 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
             id: i,
         })
         .collect();
+    c.problem_kinds = Some(
+        vars.iter()
+            .zip(&deps)
+            .map(|(v, dp)| {
+                let (dec, unc) = match v.var.role {
+                    VarRole::HereAndNow => (true, false),
+                    VarRole::Adjustable => (true, !dp.is_empty()),
+                    VarRole::Uncertain => (false, true),
+                };
+                (v.var.name.clone(), dec, unc)
+            })
+            .collect(),
+    );
     let mut constraints = Vec::new();
     let mut objective: Option<ir::Objective> = None;
     let mut counter = 0;
@@ -512,6 +525,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
             }
         }
     }
+    c.problem_kinds = None;
     c.stop_if_failed()?;
     let vars = vars.into_iter().zip(deps).map(|(mut v, dp)| {
         v.var.depends_on = dp;
