@@ -311,3 +311,198 @@ fn non_ascii_text_in_comments_and_strings_is_accepted() {
         errors[0].message
     );
 }
+
+/// Counts of what the fuzzer's cases reached.
+#[derive(Default, Debug)]
+struct Reached {
+    cases: usize,
+    checked: usize,
+    lowered: usize,
+    solved: usize,
+}
+
+/// A model small enough to lower and solve in a fuzz case: aro-MPC horizons up to 30 with up to
+/// 6 states, problems with up to 100 variables and constraints of up to 100 rows.
+fn small(m: &aro::ir::Model) -> bool {
+    let ctl_ok = m.controllers.iter().all(|c| {
+        c.control_horizon <= 30
+            && c.prediction_horizon <= 30
+            && m.get(&c.system).states.size <= 6
+            && m.get(&c.system).inputs.size <= 6
+    });
+    let prob_ok = m.problems.iter().all(|p| {
+        p.vars.iter().map(|v| v.size).sum::<usize>() <= 100
+            && p.constraints.iter().all(|c| {
+                c.loops
+                    .iter()
+                    .map(|l| (l.hi - l.lo + 1).max(0) as usize)
+                    .product::<usize>()
+                    <= 100
+            })
+    });
+    ctl_ok && prob_ok && m.uncertainty_sets.iter().all(|u| u.dim <= 100)
+}
+
+/// One fuzz case: check; then dump, lower and, for small models, solve and certify every
+/// robust controller and problem. Any outcome but a panic is fine.
+fn fuzz_case(path: &Path, text: &str, reached: &mut Reached) {
+    exercise(path, text);
+    let (model, _, errors) = common::check_text(path, text);
+    reached.cases += 1;
+    if !errors.is_empty() {
+        return;
+    }
+    reached.checked += 1;
+    if !small(&model) {
+        return;
+    }
+    let settings = aro::driver::Settings {
+        memory_limit: 64.0 * (1u64 << 20) as f64,
+        ..Default::default()
+    };
+    let Ok(ctls) = aro::driver::solve::controllers(&model, &settings) else {
+        return;
+    };
+    let mut lowered = Vec::new();
+    for (a, _) in &ctls {
+        let _ = a.program.lower(Dualisation::Compact).dump();
+        lowered.push(a);
+    }
+    let mut problems = Vec::new();
+    for p in &model.problems {
+        if let Ok(pp) = aro::robust::problem::lower_problem(&model, p) {
+            let _ = pp.program.lower(Dualisation::Compact).dump();
+            problems.push(pp);
+        }
+    }
+    if !lowered.is_empty() || !problems.is_empty() {
+        reached.lowered += 1;
+    }
+    for a in lowered {
+        if let Ok((_, z, _)) = a.solve(Dualisation::Compact) {
+            let _ = aro::robust::certify::certify(&a.program, &z);
+            reached.solved += 1;
+        }
+    }
+    for pp in problems {
+        let (_, sol) = pp.solve(Dualisation::Compact);
+        if sol.status == aro::conic::SolveStatus::Optimal {
+            let _ = aro::robust::certify::certify(&pp.program, &sol.x[..pp.program.vars.len()]);
+            reached.solved += 1;
+        }
+    }
+}
+
+use aro::robust::Dualisation;
+
+/// Mutations of every model, standard-library file and test input, and random bytes, through
+/// parse, check, lower and (small models) solve, for `ARO_FUZZ_SECONDS` (default 40) from seed
+/// `ARO_FUZZ_SEED`: no panic, abort or hang (a case that takes over two minutes fails). Run it
+/// for an hour with `ARO_FUZZ_SECONDS=3600 cargo test --release --test robustness fuzz --
+/// --nocapture`; it prints how many cases reached each stage.
+#[test]
+fn fuzz_parse_check_lower_solve_for_a_time_budget() {
+    use std::sync::{Arc, Mutex};
+    use std::time::{Duration, Instant};
+    let budget: u64 = std::env::var("ARO_FUZZ_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(40);
+    let seed: u64 = std::env::var("ARO_FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0x0F0F_5EED);
+    let mut inputs: Vec<(PathBuf, String)> = Vec::new();
+    for dir in [
+        "models",
+        "stdlib",
+        "tests/lower",
+        "tests/conic",
+        "tests/ui",
+        "tests/models",
+    ] {
+        for f in common::aro_files(dir) {
+            let t = std::fs::read_to_string(&f).expect("readable");
+            inputs.push((f, t));
+        }
+    }
+    // The case being run: (index, when it started, its input); the watchdog reads it.
+    let current = Arc::new(Mutex::new((0usize, Instant::now(), String::new())));
+    let done = Arc::new(Mutex::new(None::<Result<Reached, String>>));
+    let (cur, fin) = (current.clone(), done.clone());
+    let deadline = Instant::now() + Duration::from_secs(budget);
+    let worker = std::thread::Builder::new()
+        .stack_size(256 << 20)
+        .spawn(move || {
+            let mut rng = Rng(seed.max(1));
+            let mut reached = Reached::default();
+            let mut k = 0usize;
+            while Instant::now() < deadline {
+                let (path, text) = if rng.below(20) == 0 {
+                    let len = rng.below(600);
+                    let bytes: Vec<u8> = (0..len).map(|_| rng.next() as u8).collect();
+                    (
+                        PathBuf::from("random.aro"),
+                        String::from_utf8_lossy(&bytes).into_owned(),
+                    )
+                } else {
+                    let (p, t) = &inputs[rng.below(inputs.len())];
+                    let m = if rng.below(3) == 0 {
+                        mutate_number(t, &mut rng)
+                    } else {
+                        mutate(t, &mut rng)
+                    };
+                    (p.clone(), m)
+                };
+                if let Ok(mut c) = cur.lock() {
+                    *c = (k, Instant::now(), text.clone());
+                }
+                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    fuzz_case(&path, &text, &mut reached)
+                }));
+                if r.is_err() {
+                    if let Ok(mut d) = fin.lock() {
+                        *d = Some(Err(format!(
+                            "case {k} (a mutation of {}) panicked; input:\n{text}",
+                            path.display()
+                        )));
+                    }
+                    return;
+                }
+                k += 1;
+            }
+            if let Ok(mut d) = fin.lock() {
+                *d = Some(Ok(reached));
+            }
+        })
+        .expect("thread");
+    loop {
+        std::thread::sleep(Duration::from_millis(200));
+        if let Some(r) = done.lock().expect("lock").take() {
+            let _ = worker.join();
+            match r {
+                Ok(reached) => {
+                    eprintln!(
+                        "fuzz: {} cases in {budget} s from seed {seed}: {} checked, {} lowered, {} robust programs solved",
+                        reached.cases, reached.checked, reached.lowered, reached.solved
+                    );
+                    assert!(reached.cases > 500, "only {} cases ran", reached.cases);
+                    assert!(
+                        reached.lowered > 10,
+                        "only {} cases were lowered",
+                        reached.lowered
+                    );
+                    return;
+                }
+                Err(msg) => panic!("{msg}"),
+            }
+        }
+        let c = current.lock().expect("lock");
+        assert!(
+            c.1.elapsed() < Duration::from_secs(120),
+            "case {} has run for over two minutes; input:\n{}",
+            c.0,
+            c.2
+        );
+    }
+}

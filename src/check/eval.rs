@@ -1278,6 +1278,13 @@ impl Checker<'_> {
                     return None;
                 }
                 let n = count(self, &vals[0].0, vals[0].1)?;
+                if n.saturating_mul(n) > super::MAX_MATRIX_ELEMENTS {
+                    self.error(
+                        Error::new(codes::VALUE, "matrix too large", span)
+                            .label("more than ten million elements"),
+                    );
+                    return None;
+                }
                 Some(Val::C(Value::Num(Num::plain(Matrix::identity(n)))))
             }
             "zeros" | "ones" => {
@@ -1290,7 +1297,7 @@ impl Checker<'_> {
                 } else {
                     1
                 };
-                if r.saturating_mul(c) > 10_000_000 {
+                if r.saturating_mul(c) > super::MAX_MATRIX_ELEMENTS {
                     self.error(
                         Error::new(codes::VALUE, "matrix too large", span)
                             .label("more than ten million elements"),
@@ -1308,6 +1315,16 @@ impl Checker<'_> {
                     return None;
                 }
                 match &vals[0].0 {
+                    Val::C(Value::Num(n))
+                        if n.m.is_vector()
+                            && n.m.len().saturating_mul(n.m.len()) > super::MAX_MATRIX_ELEMENTS =>
+                    {
+                        self.error(
+                            Error::new(codes::VALUE, "matrix too large", span)
+                                .label("more than ten million elements"),
+                        );
+                        None
+                    }
                     Val::C(Value::Num(n)) if n.m.is_vector() => {
                         let k = n.m.len();
                         let mut m = Matrix::filled(k, k, 0.0);

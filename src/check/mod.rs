@@ -103,6 +103,9 @@ pub struct Checker<'a> {
     pub(crate) output_dims: HashMap<(String, String), crate::units::Dim>,
 }
 
+/// The most elements a matrix may have (`zeros(r, c)`, `eye(n)`, a system's `A`).
+pub const MAX_MATRIX_ELEMENTS: usize = 10_000_000;
+
 /// Checks loaded modules (in dependency order) and returns the model and every error found.
 pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
     let mut c = Checker {

@@ -139,6 +139,15 @@ fn map_status(s: SolverStatus) -> SolveStatus {
 }
 
 pub fn solve(p: &ConicProgram, opts: &SolverOptions) -> Solution {
+    if p.num_vars() == 0 {
+        // Clarabel needs a variable: a program without any (a problem of constants alone) is
+        // solved with one that nothing uses, then given back without it.
+        let mut q = p.clone();
+        q.add_var("unused");
+        let mut sol = solve(&q, opts);
+        sol.x.clear();
+        return sol;
+    }
     let n = p.num_vars();
     let (pm, q, a, b, cones) = assemble(p);
     let m = b.len();

@@ -276,6 +276,21 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
     });
     let n = states.size;
     let m = inputs.size;
+    // Its matrices are n x n and n x m: beyond ten million elements they would not fit.
+    if n.saturating_mul(n.max(m)) > crate::check::MAX_MATRIX_ELEMENTS {
+        c.error(
+            Error::new(
+                codes::VALUE,
+                format!(
+                    "system `{}` has {n} states and {m} inputs: its matrices would have more than ten million elements",
+                    d.name.name
+                ),
+                states.span,
+            )
+            .label("too many states"),
+        );
+        return None;
+    }
     let get = |name: &str| mats.iter().find(|(k, _, _)| *k == name).map(|(_, e, _)| *e);
     let state_reason = |what: &str| ShapeReason {
         text: format!("for {n} state{}{what}", if n == 1 { "" } else { "s" }),
