@@ -1011,6 +1011,8 @@ fn simulations(
     let m = &c.model;
     let mut all = Vec::new();
     let mut failures = Vec::new();
+    // Counterparts met again (in another run, simulation or sweep point) are solved once.
+    let cache = aro::control::closed_loop::LawCache::default();
     for sim in &m.simulations {
         let bar = indicatif::ProgressBar::new(aro::control::simulate::run_count(m, sim) as u64);
         bar.set_style(
@@ -1022,7 +1024,7 @@ fn simulations(
         );
         bar.set_prefix(sim.name.clone());
         let progress = || bar.inc(1);
-        let result = driver::simulate(m, sim, &progress, out.is_some(), o.memory_limit);
+        let result = driver::simulate(m, sim, &progress, out.is_some(), o.memory_limit, &cache);
         bar.finish_and_clear();
         let result = match result {
             Ok(r) => r,

@@ -346,7 +346,12 @@ fn case_study_1_random_scenario_never_violates_a_bound_with_the_shipped_runs() {
         .find(|r| r.controller == "cs1")
         .expect("aro row");
     assert!(aro.failure.is_none(), "{:?}", aro.failure);
-    assert_eq!((aro.runs, aro.offline_solves), (20, 100));
+    // Five blocks per run; every run's first block is one counterpart, solved once.
+    assert_eq!(
+        (aro.runs, aro.offline_solves + aro.reused_counterparts),
+        (20, 100)
+    );
+    assert!(aro.reused_counterparts >= 19, "{}", aro.reused_counterparts);
     assert_eq!(aro.factors_outside_set, 0);
     assert_eq!(aro.runs_with_violation, 0, "{}", aro.largest_violation);
     // The runs start from different initial states in the initial-state set.
@@ -448,4 +453,58 @@ fn linearize_matches_central_differences_of_a_nonlinear_plant() {
             );
         }
     }
+}
+
+/// Runs that meet a counterpart again take its laws from the cache, and the results are those
+/// of solving every counterpart: case study 1 at M = 10 (five random runs of 20 intervals, so
+/// every run starts with the same block), twice with one cache, against no cache.
+#[test]
+fn reused_counterparts_give_the_results_of_solving_each_one() {
+    use aro::control::closed_loop::LawCache;
+    use aro::control::simulate::{simulate_with, Row};
+    let text = std::fs::read_to_string("models/cs1.aro").expect("model")
+        + "scenario five = random(count: 5, seed: 3)\n\
+           simulation short = closed_loop(controllers: [cs1_a10, cs1_a10_m10], plant: cs1_plant, steps: 20, scenarios: [five, nominal_disturbance])\n";
+    let (m, sources, errors) = common::check_text(Path::new("models/cs1.aro"), &text);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let sim = m
+        .simulations
+        .iter()
+        .find(|s| s.name == "short")
+        .expect("simulation");
+    let plain = |o: &aro::control::simulate::Outcome| -> Vec<Row> {
+        o.rows
+            .iter()
+            .map(|r| Row {
+                offline_seconds: 0.0,
+                online_seconds: 0.0,
+                offline_solves: r.offline_solves + r.reused_counterparts,
+                reused_counterparts: 0,
+                ..r.clone()
+            })
+            .collect()
+    };
+    let base = simulate_with(&m, sim, &|| {}, &LawCache::disabled(), false).expect("runs");
+    let cache = LawCache::default();
+    let first = simulate_with(&m, sim, &|| {}, &cache, true).expect("runs");
+    assert_eq!(plain(&base), plain(&first));
+    for (a, b) in base.traces.iter().zip(&first.traces) {
+        for (ra, rb) in a.runs.iter().zip(&b.runs) {
+            assert_eq!(ra.x, rb.x, "identical trajectories");
+            assert_eq!(ra.u, rb.u);
+        }
+    }
+    // Two controllers equal but for their names, 6 runs each, two blocks per run: the first
+    // block is one counterpart for all 12 runs, and the second blocks of the second controller
+    // are those of the first.
+    let reused = cache.reused();
+    assert!(reused >= 11 + 6, "{reused} reused");
+    // A second pass solves nothing.
+    let again = simulate_with(&m, sim, &|| {}, &cache, true).expect("runs");
+    assert_eq!(plain(&base), plain(&again));
+    assert!(again.rows.iter().all(|r| r.offline_seconds == 0.0));
 }

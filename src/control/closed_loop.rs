@@ -81,7 +81,10 @@ pub struct Trajectory {
     pub xi: Vec<Vec<f64>>,
     /// Intervals whose realised factor lay outside its set: the guarantee did not hold there.
     pub outside_set: Vec<usize>,
+    /// Counterparts solved for this run.
     pub solves: usize,
+    /// Counterparts this run took from the cache, solved by another run before.
+    pub reused: usize,
     /// Online MPC: intervals whose QP had no solution, where the last plan was applied.
     pub unsolved: usize,
     /// Online MPC: times the QP was built (once, and at each set-point change).
@@ -99,6 +102,7 @@ impl Trajectory {
             xi: vec![],
             outside_set: vec![],
             solves: 0,
+            reused: 0,
             unsolved: 0,
             builds: 0,
             offline_seconds: 0.0,
@@ -129,6 +133,97 @@ pub fn run_aro(
     run_aro_tracking(sys, ctl, bf, plant, x0, dist, steps, mode, &[])
 }
 
+/// The explicit laws of every counterpart solved during one run of the program, by what
+/// defines the counterpart (the controller's settings with its horizons and set-point, its
+/// system, its set, the nominal state, the dualisation), so that runs that meet the same
+/// counterpart (every run of a controller starts its first block at the set's nominal state;
+/// a controller in two simulations, or equal to another at one horizon of a sweep) solve it
+/// once. Solves are deterministic, so a reused law is the law a new solve would give.
+#[derive(Default)]
+pub struct LawCache {
+    /// A disabled cache solves every counterpart (a baseline for benchmarks).
+    disabled: bool,
+    #[allow(clippy::type_complexity)]
+    map: std::sync::Mutex<
+        std::collections::HashMap<String, std::sync::Arc<std::sync::OnceLock<Solved>>>,
+    >,
+    reused: std::sync::atomic::AtomicUsize,
+}
+
+/// A counterpart's laws, or why it has none, and the seconds its solve took.
+type Solved = (Result<std::sync::Arc<ControlLaws>, String>, f64);
+
+impl LawCache {
+    /// The laws of the counterpart `key` describes, solved by `solve` unless another run
+    /// already has (or is solving) them; with the seconds spent solving here (`None` when
+    /// reused).
+    fn get(
+        &self,
+        key: String,
+        solve: impl FnOnce() -> Result<ControlLaws, String>,
+    ) -> (Result<std::sync::Arc<ControlLaws>, String>, Option<f64>) {
+        if self.disabled {
+            let t0 = std::time::Instant::now();
+            let r = solve().map(std::sync::Arc::new);
+            return (r, Some(t0.elapsed().as_secs_f64()));
+        }
+        let cell = {
+            let mut map = match self.map.lock() {
+                Ok(m) => m,
+                Err(p) => p.into_inner(),
+            };
+            map.entry(key).or_default().clone()
+        };
+        let mut solved_here = false;
+        let (laws, seconds) = cell.get_or_init(|| {
+            solved_here = true;
+            let t0 = std::time::Instant::now();
+            let r = solve().map(std::sync::Arc::new);
+            (r, t0.elapsed().as_secs_f64())
+        });
+        if solved_here {
+            (laws.clone(), Some(*seconds))
+        } else {
+            self.reused
+                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            (laws.clone(), None)
+        }
+    }
+
+    /// A cache that keeps nothing: every counterpart is solved.
+    pub fn disabled() -> LawCache {
+        LawCache {
+            disabled: true,
+            ..LawCache::default()
+        }
+    }
+
+    /// How many counterparts were taken from the cache rather than solved.
+    pub fn reused(&self) -> usize {
+        self.reused.load(std::sync::atomic::Ordering::Relaxed)
+    }
+}
+
+/// What defines a counterpart, as text: every field that enters [`AroMpc::build`] (the
+/// controller's name aside) and the nominal state and dualisation, numbers by their bits.
+fn counterpart_key(
+    sys: &System,
+    ctl: &Controller,
+    bf: &BoundedFactor,
+    x_nom: &[f64],
+    mode: Dualisation,
+) -> String {
+    let mut c = ctl.clone();
+    c.name.clear();
+    c.span = Default::default();
+    let mut sy = sys.clone();
+    sy.name.clear();
+    sy.span = Default::default();
+    sy.bound_spans = Default::default();
+    let bits: Vec<u64> = x_nom.iter().map(|v| v.to_bits()).collect();
+    format!("{c:?}|{sy:?}|{bf:?}|{bits:?}|{mode:?}")
+}
+
 /// As [`run_aro`], with set-point changes `(interval, r)`: at each change the counterpart is
 /// solved again around the current prediction with the new set-point.
 #[allow(clippy::too_many_arguments)]
@@ -143,8 +238,38 @@ pub fn run_aro_tracking(
     mode: Dualisation,
     references: &[(usize, Vec<f64>)],
 ) -> Result<Trajectory, String> {
+    run_aro_cached(
+        sys,
+        ctl,
+        bf,
+        plant,
+        x0,
+        dist,
+        steps,
+        mode,
+        references,
+        &LawCache::default(),
+    )
+}
+
+/// As [`run_aro_tracking`], taking counterparts already solved from `cache` and adding those
+/// it solves. A trajectory's offline seconds are those of the solves it made.
+#[allow(clippy::too_many_arguments)]
+pub fn run_aro_cached(
+    sys: &System,
+    ctl: &Controller,
+    bf: &BoundedFactor,
+    plant: &mut dyn Plant,
+    x0: &[f64],
+    dist: &[Vec<f64>],
+    steps: usize,
+    mode: Dualisation,
+    references: &[(usize, Vec<f64>)],
+    cache: &LawCache,
+) -> Result<Trajectory, String> {
     let mut tr = Trajectory::start(x0);
     let dphi1 = sys.d.matmul(&bf.phi1);
+    let (s0, s1) = super::aro_mpc::stage_sets(bf);
     let mut x_nom = bf.x_nominal.clone();
     let mut x = x0.to_vec();
     let mut ctl = ctl.clone();
@@ -159,11 +284,20 @@ pub fn run_aro_tracking(
             .map(|(t, _)| *t)
             .find(|t| *t > k)
             .unwrap_or(usize::MAX);
-        let t0 = std::time::Instant::now();
-        let a = AroMpc::build(sys, &ctl, bf, &x_nom);
-        let (laws, _, _) = a.solve(mode).map_err(|e: AroError| e.to_string())?;
-        tr.offline_seconds += t0.elapsed().as_secs_f64();
-        tr.solves += 1;
+        let (laws, seconds) = cache.get(counterpart_key(sys, &ctl, bf, &x_nom, mode), || {
+            let a = AroMpc::build(sys, &ctl, bf, &x_nom);
+            a.solve(mode)
+                .map(|(laws, _, _)| laws)
+                .map_err(|e: AroError| e.to_string())
+        });
+        let laws = laws?;
+        match seconds {
+            Some(t) => {
+                tr.offline_seconds += t;
+                tr.solves += 1;
+            }
+            None => tr.reused += 1,
+        }
         let mut online = OnlineLaws::new(&laws, &bf.phi0, &dphi1);
         for i in 0..ctl.control_horizon {
             if k >= steps || k >= next_change {
@@ -172,7 +306,8 @@ pub fn run_aro_tracking(
             let t1 = std::time::Instant::now();
             let u = online.step(&x);
             tr.online_seconds += t1.elapsed().as_secs_f64();
-            if !contains(&a.program.stages[i].set, &online.xi[i], 1e-9) {
+            let set = if i == 0 { &s0 } else { &s1 };
+            if !contains(set, &online.xi[i], 1e-9) {
                 tr.outside_set.push(k);
             }
             let d = dist.get(k).map_or(&[][..], |d| &d[..]);

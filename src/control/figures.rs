@@ -369,6 +369,7 @@ pub fn sweep(sim: &str, rows: &[Row]) -> Result<String, String> {
                             r.controller == *ctl && r.scenario == *sc && r.failure.is_none()
                         })
                         .filter_map(|r| r.horizon.map(|h| (h as f64, f(r))))
+                        .filter(|(_, y)| y.is_finite())
                         .collect(),
                 )
             })
@@ -385,7 +386,14 @@ pub fn sweep(sim: &str, rows: &[Row]) -> Result<String, String> {
         },
         Panel {
             title: "offline CPU per counterpart solve (s, mean, log scale)".into(),
-            lines: line(&|r| r.offline_seconds / r.offline_solves.max(1) as f64),
+            // Points whose counterparts were all reused have no solve to show.
+            lines: line(&|r| {
+                if r.offline_solves == 0 {
+                    f64::NAN
+                } else {
+                    r.offline_seconds / r.offline_solves as f64
+                }
+            }),
             bounds: vec![],
             reference: None,
             x_desc: "control horizon M (= P)",

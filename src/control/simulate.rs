@@ -3,7 +3,7 @@
 //! each, and the metrics of the thesis's Table 2.
 
 use super::closed_loop::{
-    performance_tracking, run_aro_tracking, run_mpc, LinearPlant, OdeAt, Plant, Trajectory,
+    performance_tracking, run_aro_cached, run_mpc, LawCache, LinearPlant, OdeAt, Plant, Trajectory,
 };
 use crate::ir::{
     BoundedFactor, Bounds, Controller, ControllerKind, Model, OperatingPoint, PlantKind,
@@ -127,7 +127,7 @@ pub fn runs(
 }
 
 /// Table 2's numbers for one controller and scenario (and, in a sweep, one horizon).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Row {
     pub controller: String,
     pub scenario: String,
@@ -146,6 +146,9 @@ pub struct Row {
     pub unsolved_qps: usize,
     /// Counterpart solves (aro-MPC) or QP builds (online MPC) over all runs.
     pub offline_solves: usize,
+    /// Counterparts taken from the cache of the program's run instead of being solved again.
+    pub reused_counterparts: usize,
+    /// Seconds of the solves (or builds) counted in `offline_solves`.
     pub offline_seconds: f64,
     pub online_seconds: f64,
     /// Why the runs stopped, when they did (e.g. no robust controller exists at this horizon).
@@ -307,6 +310,7 @@ fn evaluate(
     x_nom: &[f64],
     steps: usize,
     progress: &(dyn Fn() + Sync),
+    cache: &LawCache,
 ) -> Result<(Row, Trace), String> {
     let sys = model.get(&ctl.system);
     let bf = bounded_factor(model, ctl);
@@ -318,7 +322,7 @@ fn evaluate(
             let r = match ctl.kind {
                 ControllerKind::AroMpc => {
                     let bf = bf.as_ref().ok_or("aro-MPC without a bounded-factor set")?;
-                    run_aro_tracking(
+                    run_aro_cached(
                         sys,
                         ctl,
                         bf,
@@ -328,6 +332,7 @@ fn evaluate(
                         steps,
                         Dualisation::Compact,
                         &run.references,
+                        cache,
                     )
                 }
                 ControllerKind::Mpc => run_mpc(
@@ -356,6 +361,7 @@ fn evaluate(
         factors_outside_set: 0,
         unsolved_qps: 0,
         offline_solves: 0,
+        reused_counterparts: 0,
         offline_seconds: 0.0,
         online_seconds: 0.0,
         failure: None,
@@ -403,6 +409,7 @@ fn evaluate(
         row.unsolved_qps += tr.unsolved;
         row.offline_seconds += tr.offline_seconds;
         row.online_seconds += tr.online_seconds;
+        row.reused_counterparts += tr.reused;
         row.offline_solves += if ctl.kind == ControllerKind::AroMpc {
             tr.solves
         } else {
@@ -451,6 +458,31 @@ pub fn simulate(
     sim: &Simulation,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Outcome, String> {
+    simulate_cached(model, sim, progress, &LawCache::default())
+}
+
+/// As [`simulate`], reusing the counterparts `cache` holds (a run of the program keeps one for
+/// all its simulations). Every (scenario, controller, horizon) is evaluated in parallel, and
+/// the rows keep the declaration order.
+pub fn simulate_cached(
+    model: &Model,
+    sim: &Simulation,
+    progress: &(dyn Fn() + Sync),
+    cache: &LawCache,
+) -> Result<Outcome, String> {
+    simulate_with(model, sim, progress, cache, true)
+}
+
+/// As [`simulate_cached`]; `parallel_points: false` evaluates the (scenario, controller,
+/// horizon) points one after another, as a baseline for benchmarks (the runs of a point are
+/// parallel either way).
+pub fn simulate_with(
+    model: &Model,
+    sim: &Simulation,
+    progress: &(dyn Fn() + Sync),
+    cache: &LawCache,
+    parallel_points: bool,
+) -> Result<Outcome, String> {
     let st = setting(model, sim)?;
     // Initial states: the nominal state and the initial-state set of the first aro controller.
     let first_set = sim
@@ -475,33 +507,54 @@ pub fn simulate(
         SimulationKind::ClosedLoop => vec![None],
         SimulationKind::HorizonSweep { horizons } => horizons.iter().map(|h| Some(*h)).collect(),
     };
-    let mut rows = Vec::new();
-    let mut traces = Vec::new();
-    for sc_id in &sim.scenarios {
-        let sc = model.get(sc_id);
-        let runs = runs(
-            &sc.scenario,
-            &st.disturbance,
-            &st.op.disturbance,
-            sim.steps,
-            &x_lo,
-            &x_hi,
-        );
+    let scenario_runs: Vec<(&str, Vec<Run>)> = sim
+        .scenarios
+        .iter()
+        .map(|sc_id| {
+            let sc = model.get(sc_id);
+            (
+                sc.name.as_str(),
+                runs(
+                    &sc.scenario,
+                    &st.disturbance,
+                    &st.op.disturbance,
+                    sim.steps,
+                    &x_lo,
+                    &x_hi,
+                ),
+            )
+        })
+        .collect();
+    let mut jobs = Vec::new();
+    for (si, _) in scenario_runs.iter().enumerate() {
         for c_id in &sim.controllers {
-            let base = model.get(c_id);
             for h in &horizons {
-                let mut ctl = base.clone();
-                if let Some(m) = h {
-                    ctl.control_horizon = *m;
-                    ctl.prediction_horizon = *m;
-                }
-                let (row, trace) = evaluate(
-                    model, &st, &ctl, &sc.name, *h, &runs, &x_nom, sim.steps, progress,
-                )?;
-                rows.push(row);
-                traces.push(trace);
+                jobs.push((si, c_id, *h));
             }
         }
+    }
+    let eval = |(si, c_id, h): &(usize, &crate::ir::Id<Controller>, Option<usize>)| {
+        let mut ctl = model.get(*c_id).clone();
+        if let Some(m) = h {
+            ctl.control_horizon = *m;
+            ctl.prediction_horizon = *m;
+        }
+        let (name, runs) = &scenario_runs[*si];
+        evaluate(
+            model, &st, &ctl, name, *h, runs, &x_nom, sim.steps, progress, cache,
+        )
+    };
+    let evaluated: Vec<Result<(Row, Trace), String>> = if parallel_points {
+        jobs.par_iter().map(eval).collect()
+    } else {
+        jobs.iter().map(eval).collect()
+    };
+    let mut rows = Vec::new();
+    let mut traces = Vec::new();
+    for r in evaluated {
+        let (row, trace) = r?;
+        rows.push(row);
+        traces.push(trace);
     }
     let (state_names, input_names) = match &model.get(&sim.plant).plant {
         PlantKind::Ode(o) => (

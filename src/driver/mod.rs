@@ -359,6 +359,7 @@ pub fn simulate(
     progress: &(dyn Fn() + Sync),
     render: bool,
     memory_limit: f64,
+    cache: &crate::control::closed_loop::LawCache,
 ) -> Result<SimulationResult, Box<Error>> {
     use crate::control::{figures, simulate};
     // Every counterpart the runs will build, at every horizon of a sweep, fits.
@@ -393,7 +394,7 @@ pub fn simulate(
         )
         .label("this simulation")
     };
-    let outcome = simulate::simulate(model, sim, progress).map_err(fail)?;
+    let outcome = simulate::simulate_cached(model, sim, progress, cache).map_err(fail)?;
     let markdown = simulate::markdown(&outcome.rows);
     let failures: Vec<RunFailure> = outcome
         .rows

@@ -1,0 +1,67 @@
+//! Wall time of every simulation of `models/cs1.aro` (what `aro run models/cs1.aro` spends
+//! its time on), measured twice in the same run: as a baseline, each (scenario, controller,
+//! horizon) point after the other and every counterpart solved; then with the points in
+//! parallel and the counterparts met again reused from one cache for the whole run. The
+//! results must be equal (the CPU-time columns aside). Run with `cargo bench --bench
+//! simulations` (about six minutes on two cores); `ARO_BENCH_MODEL` names another model.
+
+use aro::control::closed_loop::LawCache;
+use aro::control::simulate::{simulate_with, Outcome, Row};
+use std::path::Path;
+use std::time::Instant;
+
+fn rows_without_times(o: &Outcome) -> Vec<Row> {
+    o.rows
+        .iter()
+        .map(|r| Row {
+            offline_seconds: 0.0,
+            online_seconds: 0.0,
+            offline_solves: r.offline_solves + r.reused_counterparts,
+            reused_counterparts: 0,
+            ..r.clone()
+        })
+        .collect()
+}
+
+fn main() {
+    let path = std::env::var("ARO_BENCH_MODEL").unwrap_or_else(|_| "models/cs1.aro".into());
+    let checked =
+        aro::driver::check_file(Path::new(&path), Path::new("stdlib"), &aro::driver::RealFs)
+            .expect("model readable");
+    assert!(checked.ok(), "{path} checks");
+    let m = checked.model;
+    let run = |cache: &LawCache, parallel: bool| -> (f64, Vec<Vec<Row>>) {
+        let t0 = Instant::now();
+        let rows = m
+            .simulations
+            .iter()
+            .map(|sim| {
+                let o = simulate_with(&m, sim, &|| {}, cache, parallel).expect("simulates");
+                rows_without_times(&o)
+            })
+            .collect();
+        (t0.elapsed().as_secs_f64(), rows)
+    };
+    let (base, base_rows) = run(&LawCache::disabled(), false);
+    let cache = LawCache::default();
+    let (fast, fast_rows) = run(&cache, true);
+    assert!(
+        base_rows == fast_rows,
+        "reusing counterparts changed a result"
+    );
+    println!(
+        "simulations of {path} ({} simulations)",
+        m.simulations.len()
+    );
+    println!("{:<48} {:>10} {:>8}", "", "wall (s)", "ratio");
+    println!(
+        "{:<48} {:>10.1} {:>8.2}",
+        "baseline: points in turn, every solve", base, 1.0
+    );
+    println!(
+        "{:<48} {:>10.1} {:>8.2}",
+        format!("points in parallel, {} counterparts reused", cache.reused()),
+        fast,
+        fast / base
+    );
+}
