@@ -27,3 +27,12 @@ pub enum Sense {
     Minimize,
     Maximize,
 }
+
+/// Messages the checker and a backend both give, so that they say the same thing.
+pub mod messages {
+    /// A product that is not affine in the uncertain parameters.
+    pub const QUADRATIC_IN_UNCERTAIN: &str = "a product of two expressions that both depend on uncertain parameters (an uncertain parameter or a decision rule) is quadratic in them";
+    /// A product that is not linear in the decisions.
+    pub const BILINEAR_IN_DECISIONS: &str =
+        "a product of two expressions that both depend on decisions is not linear";
+}

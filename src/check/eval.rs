@@ -941,7 +941,7 @@ impl Checker<'_> {
                     Some(
                         Error::new(
                             codes::UNSUPPORTED,
-                            crate::robust::problem::QUADRATIC_IN_UNCERTAIN,
+                            crate::base::messages::QUADRATIC_IN_UNCERTAIN,
                             span,
                         )
                         .label("not affine in the uncertain parameters")
@@ -953,7 +953,7 @@ impl Checker<'_> {
                     Some(
                         Error::new(
                             codes::UNSUPPORTED,
-                            crate::robust::problem::BILINEAR_IN_DECISIONS,
+                            crate::base::messages::BILINEAR_IN_DECISIONS,
                             span,
                         )
                         .label("a product of decisions")

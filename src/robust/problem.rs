@@ -450,10 +450,7 @@ impl Lowerer<'_> {
     }
 }
 
-/// What makes a product not affine in the uncertain parameters, or not linear in the decisions.
-pub const QUADRATIC_IN_UNCERTAIN: &str = "a product of two expressions that both depend on uncertain parameters (an uncertain parameter or a decision rule) is quadratic in them";
-pub const BILINEAR_IN_DECISIONS: &str =
-    "a product of two expressions that both depend on decisions is not linear";
+use crate::base::messages::{BILINEAR_IN_DECISIONS, QUADRATIC_IN_UNCERTAIN};
 
 fn product(x: &Aff, y: &Aff) -> Result<Aff, String> {
     // An expression in the uncertain parameters alone, with constant coefficients.
