@@ -106,6 +106,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Solve every aro-MPC controller and write its explicit laws as dependency-free C99
+    /// (`<model>.h`, `<model>.c`): tables and one step function per controller.
+    Export {
+        file: PathBuf,
+        /// Folder for the header and the source (default: `out/<model name>`).
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Blocks of laws per controller, solved along its nominal closed loop.
+        #[arg(long, default_value_t = 1)]
+        blocks: usize,
+    },
     /// Solve every robust controller, then check each robust constraint over its sets directly.
     Certify {
         file: PathBuf,
@@ -408,6 +419,38 @@ fn run(cli: Cli) -> ExitCode {
             match load(&file, &stdlib, o) {
                 Ok(c) => solve_cmd(&file, &c, &settings, out.as_deref(), o, false),
                 Err(code) => code,
+            }
+        }
+        Command::Export { file, out, blocks } => {
+            let c = match load(&file, &stdlib, &text) {
+                Ok(c) => c,
+                Err(code) => return code,
+            };
+            let stem = file
+                .file_stem()
+                .map_or_else(|| "model".to_string(), |s| s.to_string_lossy().into_owned());
+            let out = out.unwrap_or_else(|| default_out(&file));
+            match driver::export_c(
+                &c.model,
+                &stem,
+                &file.display().to_string(),
+                blocks.max(1),
+                &settings,
+            ) {
+                Ok(files) => {
+                    for a in &files {
+                        if let Err(e) = write_file(&out, &a.name, &a.text) {
+                            return text.fail(&file, &c.sources, *e, 2);
+                        }
+                        println!("wrote {}", out.join(&a.name).display());
+                    }
+                    ExitCode::SUCCESS
+                }
+                Err(e) if e.span == Default::default() => text.fail(&file, &c.sources, *e, 1),
+                Err(e) => {
+                    text.errors(&file, &c.sources, &[*e]);
+                    ExitCode::from(1)
+                }
             }
         }
         Command::Certify { file, dualisation } => {

@@ -3,6 +3,7 @@
 
 pub mod aro_mpc;
 pub mod closed_loop;
+pub mod export;
 pub mod figures;
 pub mod laws;
 pub mod ode;

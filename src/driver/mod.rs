@@ -244,6 +244,77 @@ pub fn size_guard(
     Err(Box::new(e))
 }
 
+/// The C99 header and source (`<stem>.h`, `<stem>.c`) of every aro-MPC controller of a model,
+/// each with `blocks` blocks of laws solved along its nominal closed loop. `stem` is the
+/// model's name, made a C identifier.
+pub fn export_c(
+    model: &ir::Model,
+    stem: &str,
+    source: &str,
+    blocks: usize,
+    settings: &Settings,
+) -> Result<Vec<Artefact>, Box<Error>> {
+    let stem: String = stem
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    let stem = if stem.starts_with(|c: char| c.is_ascii_digit()) || stem.is_empty() {
+        format!("m_{stem}")
+    } else {
+        stem
+    };
+    let mut exported = Vec::new();
+    for c in model
+        .controllers
+        .iter()
+        .filter(|c| c.kind == ir::ControllerKind::AroMpc)
+    {
+        size_guard(model, c, Formulation::Sparse, settings.memory_limit)?;
+        let Some(ir::SetKind::BoundedFactor(bf)) =
+            c.uncertainty.as_ref().map(|u| &model.get(u).set)
+        else {
+            continue;
+        };
+        let e = crate::control::export::solve_blocks(
+            model.get(&c.system),
+            c,
+            bf,
+            blocks,
+            settings.dualisation,
+        )
+        .map_err(|m| {
+            Box::new(
+                Error::new(
+                    codes::INFEASIBLE,
+                    format!("controller {}: {m}", c.name),
+                    c.span,
+                )
+                .label("this controller"),
+            )
+        })?;
+        exported.push(e);
+    }
+    if exported.is_empty() {
+        return Err(Box::new(Error::new(
+            codes::STRUCTURE,
+            "the model declares no aro-MPC controller to export",
+            Default::default(),
+        )));
+    }
+    let (h, c) = crate::control::export::c_source(&stem, source, &exported)
+        .map_err(|m| Box::new(Error::new(codes::OUTPUT, m, Default::default())))?;
+    Ok(vec![
+        Artefact {
+            name: format!("{stem}.h"),
+            text: h,
+        },
+        Artefact {
+            name: format!("{stem}.c"),
+            text: c,
+        },
+    ])
+}
+
 /// Reads and checks one model file through `fs`.
 pub fn check_file(path: &Path, stdlib: &Path, fs: &dyn FileSystem) -> Result<Checked, String> {
     let text = fs
