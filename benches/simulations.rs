@@ -16,7 +16,6 @@ fn rows_without_times(o: &Outcome) -> Vec<Row> {
         .map(|r| Row {
             offline_seconds: 0.0,
             online_seconds: 0.0,
-            offline_solves: r.offline_solves + r.reused_counterparts,
             reused_counterparts: 0,
             ..r.clone()
         })

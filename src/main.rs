@@ -294,14 +294,46 @@ fn read_root(f: &Path, o: &Output) -> Result<(PathBuf, String), ExitCode> {
 /// Loads and checks one model file through the driver; prints diagnostics and gives the exit
 /// code when it does not check.
 fn load(f: &Path, stdlib: &Path, out: &Output) -> Result<driver::Checked, ExitCode> {
+    load_with(f, stdlib, out, false)
+}
+
+/// As [`load`]; `warnings_in_document` when the caller prints them in its JSON document
+/// (`aro check --json`), so they are not also printed on standard error.
+fn load_with(
+    f: &Path,
+    stdlib: &Path,
+    out: &Output,
+    warnings_in_document: bool,
+) -> Result<driver::Checked, ExitCode> {
     let root = read_root(f, out)?;
     let mut checked = driver::check(&[root], stdlib, &driver::RealFs);
     if out.deny_warnings {
         checked.deny_warnings();
     }
-    if checked.ok() {
-        // Warnings go to standard error; `aro check --json` puts them in its document.
-        if !checked.warnings.is_empty() && !out.json {
+    if !checked.ok() {
+        // The warnings too: they may explain the errors.
+        if out.json {
+            let doc = serde_json::json!({
+                "file": f.display().to_string(),
+                "ok": false,
+                "errors": diagnostics::to_json(&checked.sources, &checked.errors),
+                "warnings": diagnostics::to_json(&checked.sources, &checked.warnings),
+            });
+            println!("{doc:#}");
+        } else {
+            eprint!(
+                "{}",
+                diagnostics::render(&checked.sources, &checked.diagnostics(), out.color)
+            );
+            let n = checked.errors.len();
+            eprintln!("error: {n} error{} found", if n == 1 { "" } else { "s" });
+        }
+        return Err(ExitCode::from(1));
+    }
+    {
+        // Warnings go to standard error, unless the caller's document holds them.
+        let shown_elsewhere = out.json && warnings_in_document;
+        if !checked.warnings.is_empty() && !shown_elsewhere {
             eprint!(
                 "{}",
                 diagnostics::render(&checked.sources, &checked.warnings, out.color)
@@ -312,11 +344,8 @@ fn load(f: &Path, stdlib: &Path, out: &Output) -> Result<driver::Checked, ExitCo
                 if n == 1 { "" } else { "s" }
             );
         }
-        Ok(checked)
-    } else {
-        out.errors(f, &checked.sources, &checked.errors);
-        Err(ExitCode::from(1))
     }
+    Ok(checked)
 }
 
 /// Writes a file into `dir`, creating it; reports a failure.
@@ -822,7 +851,7 @@ fn check_cmd(files: &[PathBuf], stdlib: &Path, o: &Output) -> ExitCode {
     let mut worst = ExitCode::SUCCESS;
     let mut failed = 0;
     for f in files {
-        match load(f, stdlib, o) {
+        match load_with(f, stdlib, o, true) {
             Ok(c) => {
                 let n = c.file_count();
                 if o.json {

@@ -494,3 +494,17 @@ fn an_infeasible_controller_names_the_bounds_the_user_wrote() {
         "{err}"
     );
 }
+
+#[test]
+fn warnings_are_shown_beside_errors() {
+    let text = "system s {\n  state x[1]\n  input u[1]\n  A = [1]\n  B = [1]\n  0 <= u <= 0\n  x >= 2\n  x <= 1\n}\n";
+    let f = temp_model("warning_and_error", text);
+    let (code, _, err) = aro(&["check", f.to_str().expect("utf-8 path")]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("warning[W0601]") && err.contains("error[E0502]"), "{err}");
+    assert!(err.contains("error: 1 error found"), "{err}");
+    let (_, out, _) = aro(&["check", "--json", f.to_str().expect("utf-8 path")]);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["errors"][0]["code"], "E0502");
+    assert_eq!(v["warnings"][0]["code"], "W0601");
+}

@@ -347,10 +347,7 @@ fn case_study_1_random_scenario_never_violates_a_bound_with_the_shipped_runs() {
         .expect("aro row");
     assert!(aro.failure.is_none(), "{:?}", aro.failure);
     // Five blocks per run; every run's first block is one counterpart, solved once.
-    assert_eq!(
-        (aro.runs, aro.offline_solves + aro.reused_counterparts),
-        (20, 100)
-    );
+    assert_eq!((aro.runs, aro.offline_solves), (20, 100));
     assert!(aro.reused_counterparts >= 19, "{}", aro.reused_counterparts);
     assert_eq!(aro.factors_outside_set, 0);
     assert_eq!(aro.runs_with_violation, 0, "{}", aro.largest_violation);
@@ -482,7 +479,6 @@ fn reused_counterparts_give_the_results_of_solving_each_one() {
             .map(|r| Row {
                 offline_seconds: 0.0,
                 online_seconds: 0.0,
-                offline_solves: r.offline_solves + r.reused_counterparts,
                 reused_counterparts: 0,
                 ..r.clone()
             })
@@ -503,8 +499,11 @@ fn reused_counterparts_give_the_results_of_solving_each_one() {
     // are those of the first.
     let reused = cache.reused();
     assert!(reused >= 11 + 6, "{reused} reused");
-    // A second pass solves nothing.
+    // A second pass solves nothing, and reports the times of the solves it reused.
     let again = simulate_with(&m, sim, &|| {}, &cache, true).expect("runs");
     assert_eq!(plain(&base), plain(&again));
-    assert!(again.rows.iter().all(|r| r.offline_seconds == 0.0));
+    for (r, f) in again.rows.iter().zip(&first.rows) {
+        assert_eq!(r.reused_counterparts, r.offline_solves);
+        assert_eq!(r.offline_seconds, f.offline_seconds);
+    }
 }

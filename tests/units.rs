@@ -88,3 +88,28 @@ fn arithmetic_combines_dimensions() {
     let (v, _, _) = constant("const s = sum(i in 1..10, i^2)\n", "s");
     assert_eq!(v, 385.0);
 }
+
+/// The rule for temperatures in products reads what a name stands for where it is used, and a
+/// constant is judged on its own wherever it is first used.
+#[test]
+fn temperature_products_follow_the_name_in_scope() {
+    let check = |src: &str| {
+        let c = aro::driver::check(
+            &[(std::path::PathBuf::from("t.aro"), src.to_string())],
+            std::path::Path::new("stdlib"),
+            &aro::driver::RealFs,
+        );
+        (c.errors.len(), c.warnings.len())
+    };
+    // A problem variable `T` in kelvin shadows the global constant `T` written in degC: the
+    // product is the kelvin warning, not the degC error.
+    let shadow = "const T = 20 degC\nconst cp = 2 J/K\nuncertainty u = box(lower: -1 J, upper: 1 J, size: 1)\n\
+                  problem p {\n  uncertain d[1]: J in u\n  var T[2]: K\n  c: cp * T[1] >= d[1]\n  minimize T[1] - T[2]\n}\n";
+    assert_eq!(check(shadow), (0, 1));
+    // Without the shadow, the global is the factor: an error.
+    let global = "const T = 20 degC\nconst cp = 2 J/K\nconst Q = cp * T\n";
+    assert_eq!(check(global).0, 1);
+    // `Q` first evaluated inside a divisor still warns about its own product.
+    let divisor = "const r = 1 J / Q\nconst cp = 2 J/K\nconst T = 300 K\nconst Q = cp * T\n";
+    assert_eq!(check(divisor), (0, 1));
+}

@@ -323,7 +323,14 @@ impl Checker<'_> {
                 let vb = self.eval(b, sc);
                 self.in_divisor -= usize::from(divisor);
                 let (va, vb) = (va?, vb?);
-                self.temperature_in_product(*op, (a, &va), (b, &vb))?;
+                let locals: Vec<String> = sc
+                    .vars
+                    .iter()
+                    .map(|v| v.name.clone())
+                    .chain(sc.binders.iter().map(|b| b.0.clone()))
+                    .chain(sc.unrolled.iter().map(|u| u.0.clone()))
+                    .collect();
+                self.temperature_in_product(*op, (a, &va), (b, &vb), &locals)?;
                 self.affine_in_problem(*op, (a, &va), (b, &vb), e.span)?;
                 self.binary(*op, va, vb, e.span, a.span, b.span)
             }
@@ -802,6 +809,7 @@ impl Checker<'_> {
         op: BinOp,
         (a, va): (&Expr, &Val),
         (b, vb): (&Expr, &Val),
+        locals: &[String],
     ) -> Option<()> {
         let product = matches!(op, BinOp::Mul | BinOp::ElemMul);
         if !product && !matches!(op, BinOp::Div | BinOp::ElemDiv | BinOp::Pow) {
@@ -819,12 +827,10 @@ impl Checker<'_> {
         };
         let operands = [(a, va, vb), (b, vb, va)];
         for (k, (x, vx, _)) in operands.iter().enumerate() {
-            // A name stands for a constant only when it evaluated to one (not a local).
-            let local = matches!(x.kind, ExprKind::Name(_)) && !matches!(vx, Val::C(_));
-            if op == BinOp::Pow && k == 1 || !absolute(vx) || local {
+            if op == BinOp::Pow && k == 1 || !absolute(vx) {
                 continue;
             }
-            if let Some((at, unit)) = self.offset_scale(x, 0) {
+            if let Some((at, unit)) = self.offset_scale(x, 0, locals) {
                 let role = match (op, k) {
                     (BinOp::Pow, _) => "raised to a power",
                     (BinOp::Div | BinOp::ElemDiv, 0) => "divided",
@@ -1020,7 +1026,12 @@ impl Checker<'_> {
 
     /// Where an operand's value was written on an offset temperature scale: a number in
     /// `degC` or `degF`, its negation, an element of such a matrix, or a constant declared so.
-    fn offset_scale(&self, e: &Expr, depth: usize) -> Option<(Span, &'static str)> {
+    fn offset_scale(
+        &self,
+        e: &Expr,
+        depth: usize,
+        locals: &[String],
+    ) -> Option<(Span, &'static str)> {
         let scale = |u: &crate::syntax::ast::UnitExpr| -> Option<(Span, &'static str)> {
             match u.factors.as_slice() {
                 [f] if f.num == 1 && f.den == 1 && (f.symbol == "degC" || f.symbol == "degF") => {
@@ -1034,16 +1045,19 @@ impl Checker<'_> {
         }
         match &e.kind {
             ExprKind::Number { unit: Some(u), .. } => scale(u),
-            ExprKind::Unary(UnOp::Neg, x) => self.offset_scale(x, depth + 1),
-            ExprKind::Index { base, .. } => self.offset_scale(base, depth + 1),
+            ExprKind::Unary(UnOp::Neg, x) => self.offset_scale(x, depth + 1, locals),
+            ExprKind::Index { base, .. } => self.offset_scale(base, depth + 1, locals),
             ExprKind::Matrix(rows) => rows
                 .iter()
                 .flatten()
-                .find_map(|x| self.offset_scale(x, depth + 1)),
+                .find_map(|x| self.offset_scale(x, depth + 1, locals)),
+            // A local of the block (a variable, a loop index) is not the global constant of
+            // its name; a constant's or parameter's own value is read without them.
+            ExprKind::Name(id) if locals.contains(&id.name) => None,
             ExprKind::Name(id) => match self.globals.get(&id.name) {
                 Some(super::Global::Const { unit, value, .. }) => unit
                     .and_then(scale)
-                    .or_else(|| self.offset_scale(value, depth + 1)),
+                    .or_else(|| self.offset_scale(value, depth + 1, &[])),
                 _ => None,
             },
             _ => None,

@@ -222,7 +222,6 @@ fn check_order(kind: DeclKind) -> u8 {
 }
 
 impl<'a> Checker<'a> {
-    /// Reports an error; it fails the declaration being checked.
     /// Reports a warning: the model still checks (the driver keeps warnings apart).
     pub fn warn(&mut self, e: Error) {
         self.errors.push(Error {
@@ -231,6 +230,7 @@ impl<'a> Checker<'a> {
         });
     }
 
+    /// Reports an error; it fails the declaration being checked.
     pub fn error(&mut self, e: Error) {
         if let Some(current) = self.in_progress.last() {
             self.tainted.insert(current.clone());
@@ -344,7 +344,14 @@ impl<'a> Checker<'a> {
         }
         self.consts.insert(id.name.clone(), ConstState::InProgress);
         let mut sc = Scope::default();
+        // A constant is checked on its own, whatever expression first used it (a divisor, a
+        // problem).
+        let outer = (
+            std::mem::take(&mut self.in_divisor),
+            self.problem_kinds.take(),
+        );
         let mut v = self.eval_const(value, &mut sc);
+        (self.in_divisor, self.problem_kinds) = outer;
         if let (Some(u), Some(Value::Num(n))) = (unit, &v) {
             if let Some(si) = self.resolve_unit(u) {
                 if si.dim != n.dim {

@@ -81,9 +81,9 @@ pub struct Trajectory {
     pub xi: Vec<Vec<f64>>,
     /// Intervals whose realised factor lay outside its set: the guarantee did not hold there.
     pub outside_set: Vec<usize>,
-    /// Counterparts solved for this run.
+    /// Counterparts this run used (solved for it, or reused).
     pub solves: usize,
-    /// Counterparts this run took from the cache, solved by another run before.
+    /// Of those, the counterparts taken from the cache, solved for another run.
     pub reused: usize,
     /// Online MPC: intervals whose QP had no solution, where the last plan was applied.
     pub unsolved: usize,
@@ -138,56 +138,88 @@ pub fn run_aro(
 /// system, its set, the nominal state, the dualisation), so that runs that meet the same
 /// counterpart (every run of a controller starts its first block at the set's nominal state;
 /// a controller in two simulations, or equal to another at one horizon of a sweep) solve it
-/// once. Solves are deterministic, so a reused law is the law a new solve would give.
+/// once. Solves are deterministic, so a reused law is the law a new solve would give; it
+/// keeps the seconds its solve took, which every run that uses it reports as its offline CPU
+/// (so the tables do not depend on which run solved it first). Laws beyond `MAX_CACHED`
+/// numbers in all are solved and not kept.
 #[derive(Default)]
 pub struct LawCache {
     /// A disabled cache solves every counterpart (a baseline for benchmarks).
     disabled: bool,
     #[allow(clippy::type_complexity)]
     map: std::sync::Mutex<
-        std::collections::HashMap<String, std::sync::Arc<std::sync::OnceLock<Solved>>>,
+        std::collections::HashMap<(u64, u64), std::sync::Arc<std::sync::OnceLock<Solved>>>,
     >,
     reused: std::sync::atomic::AtomicUsize,
+    /// Numbers held by the laws kept so far.
+    stored: std::sync::atomic::AtomicUsize,
 }
+
+/// The most numbers the laws in a [`LawCache`] hold: 2^26 (512 MiB).
+const MAX_CACHED: usize = 1 << 26;
 
 /// A counterpart's laws, or why it has none, and the seconds its solve took.
 type Solved = (Result<std::sync::Arc<ControlLaws>, String>, f64);
 
+fn law_numbers(l: &ControlLaws) -> usize {
+    let nested = |v: &Vec<Vec<Vec<f64>>>| v.iter().flatten().map(Vec::len).sum::<usize>();
+    l.input_intercepts.iter().map(Vec::len).sum::<usize>()
+        + l.state_intercepts.iter().map(Vec::len).sum::<usize>()
+        + nested(&l.input_slopes)
+        + nested(&l.state_slopes)
+}
+
+/// Two independent 64-bit hashes of a key: a collision of both is not to be expected.
+fn digest(key: &str) -> (u64, u64) {
+    use std::hash::{Hash, Hasher};
+    let h = |salt: u8| {
+        let mut s = std::collections::hash_map::DefaultHasher::new();
+        salt.hash(&mut s);
+        key.hash(&mut s);
+        s.finish()
+    };
+    (h(1), h(2))
+}
+
 impl LawCache {
     /// The laws of the counterpart `key` describes, solved by `solve` unless another run
-    /// already has (or is solving) them; with the seconds spent solving here (`None` when
-    /// reused).
+    /// already has (or is solving) them; with the seconds the solve took and whether they
+    /// were reused.
     fn get(
         &self,
         key: String,
         solve: impl FnOnce() -> Result<ControlLaws, String>,
-    ) -> (Result<std::sync::Arc<ControlLaws>, String>, Option<f64>) {
-        if self.disabled {
+    ) -> (Result<std::sync::Arc<ControlLaws>, String>, f64, bool) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let timed = |solve: Box<dyn FnOnce() -> Result<ControlLaws, String> + '_>| {
             let t0 = std::time::Instant::now();
             let r = solve().map(std::sync::Arc::new);
-            return (r, Some(t0.elapsed().as_secs_f64()));
+            (r, t0.elapsed().as_secs_f64())
+        };
+        if self.disabled || self.stored.load(Relaxed) >= MAX_CACHED {
+            let (r, t) = timed(Box::new(solve));
+            return (r, t, false);
         }
         let cell = {
             let mut map = match self.map.lock() {
                 Ok(m) => m,
                 Err(p) => p.into_inner(),
             };
-            map.entry(key).or_default().clone()
+            map.entry(digest(&key)).or_default().clone()
         };
         let mut solved_here = false;
         let (laws, seconds) = cell.get_or_init(|| {
             solved_here = true;
-            let t0 = std::time::Instant::now();
-            let r = solve().map(std::sync::Arc::new);
-            (r, t0.elapsed().as_secs_f64())
+            let (r, t) = timed(Box::new(solve));
+            if let Ok(l) = &r {
+                self.stored.fetch_add(law_numbers(l), Relaxed);
+            }
+            (r, t)
         });
-        if solved_here {
-            (laws.clone(), Some(*seconds))
-        } else {
-            self.reused
-                .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            (laws.clone(), None)
+        if !solved_here {
+            self.reused.fetch_add(1, Relaxed);
         }
+        (laws.clone(), *seconds, !solved_here)
     }
 
     /// A cache that keeps nothing: every counterpart is solved.
@@ -253,7 +285,8 @@ pub fn run_aro_tracking(
 }
 
 /// As [`run_aro_tracking`], taking counterparts already solved from `cache` and adding those
-/// it solves. A trajectory's offline seconds are those of the solves it made.
+/// it solves. A trajectory's offline seconds are those of the solves of the counterparts it
+/// used, wherever they were solved.
 #[allow(clippy::too_many_arguments)]
 pub fn run_aro_cached(
     sys: &System,
@@ -284,20 +317,17 @@ pub fn run_aro_cached(
             .map(|(t, _)| *t)
             .find(|t| *t > k)
             .unwrap_or(usize::MAX);
-        let (laws, seconds) = cache.get(counterpart_key(sys, &ctl, bf, &x_nom, mode), || {
-            let a = AroMpc::build(sys, &ctl, bf, &x_nom);
-            a.solve(mode)
-                .map(|(laws, _, _)| laws)
-                .map_err(|e: AroError| e.to_string())
-        });
+        let (laws, seconds, reused) =
+            cache.get(counterpart_key(sys, &ctl, bf, &x_nom, mode), || {
+                let a = AroMpc::build(sys, &ctl, bf, &x_nom);
+                a.solve(mode)
+                    .map(|(laws, _, _)| laws)
+                    .map_err(|e: AroError| e.to_string())
+            });
         let laws = laws?;
-        match seconds {
-            Some(t) => {
-                tr.offline_seconds += t;
-                tr.solves += 1;
-            }
-            None => tr.reused += 1,
-        }
+        tr.offline_seconds += seconds;
+        tr.solves += 1;
+        tr.reused += usize::from(reused);
         let mut online = OnlineLaws::new(&laws, &bf.phi0, &dphi1);
         for i in 0..ctl.control_horizon {
             if k >= steps || k >= next_change {

@@ -124,6 +124,17 @@ pub fn c_source(
     controllers: &[Exported],
 ) -> Result<(String, String), String> {
     let guard = format!("ARO_{}_H", model.to_uppercase());
+    let mut seen: Vec<String> = Vec::new();
+    for e in controllers {
+        let up = e.name.to_uppercase();
+        if let Some(other) = seen.iter().find(|s| s.to_uppercase() == up) {
+            return Err(format!(
+                "controllers `{other}` and `{}` differ only in case, so their C macros (`ARO_{up}_*`) would clash; rename one",
+                e.name
+            ));
+        }
+        seen.push(e.name.clone());
+    }
     let mut h = String::new();
     let mut c = String::new();
     let banner = format!(

@@ -185,11 +185,17 @@ fn signal_panel(out: &Outcome, traces: &[(usize, &Trace)], sig: Signal) -> Panel
         Some(h) => format!("{} (M = {h})", t.controller),
         None => t.controller.clone(),
     };
+    // Values in the unit the signal was declared in.
+    let shown = match sig {
+        Signal::State(n) => out.state_units.get(n).cloned().unwrap_or_default(),
+        Signal::Input(m) => out.input_units.get(m).cloned().unwrap_or_default(),
+        Signal::Factor(_) => Default::default(),
+    };
     let series = |r: &super::closed_loop::Trajectory| -> Vec<(f64, f64)> {
         let pick = |v: &[Vec<f64>], n: usize| -> Vec<(f64, f64)> {
             v.iter()
                 .enumerate()
-                .map(|(k, x)| (k as f64, x[n]))
+                .map(|(k, x)| (k as f64, shown.of(x[n])))
                 .collect()
         };
         match sig {
@@ -208,18 +214,24 @@ fn signal_panel(out: &Outcome, traces: &[(usize, &Trace)], sig: Signal) -> Panel
     let (title, bounds, reference) = match sig {
         Signal::State(n) => (
             format!("state {}", out.state_names[n]),
-            vec![out.state_bounds.lower[n], out.state_bounds.upper[n]],
+            vec![
+                shown.of(out.state_bounds.lower[n]),
+                shown.of(out.state_bounds.upper[n]),
+            ],
             traces.first().map(|(_, t)| {
                 t.reference
                     .iter()
                     .enumerate()
-                    .map(|(k, r)| (k as f64, r[n]))
+                    .map(|(k, r)| (k as f64, shown.of(r[n])))
                     .collect()
             }),
         ),
         Signal::Input(m) => (
             format!("input {}", out.input_names[m]),
-            vec![out.input_bounds.lower[m], out.input_bounds.upper[m]],
+            vec![
+                shown.of(out.input_bounds.lower[m]),
+                shown.of(out.input_bounds.upper[m]),
+            ],
             None,
         ),
         Signal::Factor(f) => (
@@ -386,14 +398,7 @@ pub fn sweep(sim: &str, rows: &[Row]) -> Result<String, String> {
         },
         Panel {
             title: "offline CPU per counterpart solve (s, mean, log scale)".into(),
-            // Points whose counterparts were all reused have no solve to show.
-            lines: line(&|r| {
-                if r.offline_solves == 0 {
-                    f64::NAN
-                } else {
-                    r.offline_seconds / r.offline_solves as f64
-                }
-            }),
+            lines: line(&|r| r.offline_seconds / r.offline_solves.max(1) as f64),
             bounds: vec![],
             reference: None,
             x_desc: "control horizon M (= P)",

@@ -146,7 +146,8 @@ pub struct Row {
     pub unsolved_qps: usize,
     /// Counterpart solves (aro-MPC) or QP builds (online MPC) over all runs.
     pub offline_solves: usize,
-    /// Counterparts taken from the cache of the program's run instead of being solved again.
+    /// Of those, counterparts taken from the cache of the program's run, solved for another
+    /// run.
     pub reused_counterparts: usize,
     /// Seconds of the solves (or builds) counted in `offline_solves`.
     pub offline_seconds: f64,
@@ -184,6 +185,11 @@ pub struct Outcome {
     pub state_names: Vec<String>,
     #[serde(skip)]
     pub input_names: Vec<String>,
+    /// The units the plant's states and inputs were declared in, for figures and tables.
+    #[serde(skip)]
+    pub state_units: Vec<crate::ir::Shown>,
+    #[serde(skip)]
+    pub input_units: Vec<crate::ir::Shown>,
 }
 
 fn violations(tr: &Trajectory, xb: &Bounds, ub: &Bounds) -> (usize, f64) {
@@ -556,15 +562,30 @@ pub fn simulate_with(
         rows.push(row);
         traces.push(trace);
     }
+    let units = |sigs: &[crate::ir::Signal]| -> Vec<crate::ir::Shown> {
+        sigs.iter()
+            .flat_map(|s| std::iter::repeat_n(s.shown.clone(), s.size))
+            .collect()
+    };
+    let (state_units, input_units) = match &model.get(&sim.plant).plant {
+        PlantKind::Ode(o) => (units(&o.states), units(&o.inputs)),
+        PlantKind::Linear { system, .. } => {
+            let s = model.get(system);
+            (
+                units(std::slice::from_ref(&s.states)),
+                units(std::slice::from_ref(&s.inputs)),
+            )
+        }
+    };
     let (state_names, input_names) = match &model.get(&sim.plant).plant {
         PlantKind::Ode(o) => (
             o.states
                 .iter()
-                .map(|s| format!("{} ({})", s.name, s.unit))
+                .map(|s| format!("{} ({})", s.name, s.shown.name_or(&s.unit)))
                 .collect(),
             o.inputs
                 .iter()
-                .map(|s| format!("{} ({})", s.name, s.unit))
+                .map(|s| format!("{} ({})", s.name, s.shown.name_or(&s.unit)))
                 .collect(),
         ),
         PlantKind::Linear { .. } => {
@@ -597,6 +618,8 @@ pub fn simulate_with(
         input_bounds: shift(&st.input_bounds, &st.op.input, 1.0),
         state_names,
         input_names,
+        state_units,
+        input_units,
     })
 }
 

@@ -422,6 +422,56 @@ impl RunFailure {
     }
 }
 
+/// The trajectories of a simulation as JSON: the units of the plant's states and inputs, and
+/// every run with its states and inputs in SI (`x`, `u`) and in their declared units
+/// (`x_declared`, `u_declared`).
+fn trajectories_json(outcome: &crate::control::simulate::Outcome) -> serde_json::Value {
+    let unit_list = |names: &[String], units: &[ir::Shown]| -> Vec<serde_json::Value> {
+        names
+            .iter()
+            .zip(units)
+            .map(|(n, u)| serde_json::json!({ "name": n, "unit": u.unit, "scale_to_si": u.scale, "offset_to_si": u.offset }))
+            .collect()
+    };
+    let convert = |v: &[Vec<f64>], units: &[ir::Shown]| -> Vec<Vec<f64>> {
+        v.iter()
+            .map(|x| {
+                x.iter()
+                    .enumerate()
+                    .map(|(i, s)| units.get(i).map_or(*s, |u| u.of(*s)))
+                    .collect()
+            })
+            .collect()
+    };
+    let traces: Vec<serde_json::Value> = outcome
+        .traces
+        .iter()
+        .map(|t| {
+            let mut v = serde_json::to_value(t).unwrap_or(serde_json::Value::Null);
+            if let Some(runs) = v.get_mut("runs").and_then(|r| r.as_array_mut()) {
+                for (run, tr) in runs.iter_mut().zip(&t.runs) {
+                    if let Some(o) = run.as_object_mut() {
+                        o.insert(
+                            "x_declared".into(),
+                            serde_json::json!(convert(&tr.x, &outcome.state_units)),
+                        );
+                        o.insert(
+                            "u_declared".into(),
+                            serde_json::json!(convert(&tr.u, &outcome.input_units)),
+                        );
+                    }
+                }
+            }
+            v
+        })
+        .collect();
+    serde_json::json!({
+        "states": unit_list(&outcome.state_names, &outcome.state_units),
+        "inputs": unit_list(&outcome.input_names, &outcome.input_units),
+        "traces": traces,
+    })
+}
+
 /// Runs one simulation and gives its table; with `render`, also the files of its tables,
 /// trajectories and figures. `progress` is called after each run.
 pub fn simulate(
@@ -503,7 +553,8 @@ pub fn simulate(
         },
         Artefact {
             name: format!("{}.trajectories.json", sim.name),
-            text: serde_json::to_string(&outcome.traces).map_err(|e| fail(e.to_string()))?,
+            text: serde_json::to_string(&trajectories_json(&outcome))
+                .map_err(|e| fail(e.to_string()))?,
         },
     ];
     let svgs = match sim.kind {

@@ -217,6 +217,47 @@ pub struct Signal {
     pub dim: Dim,
     #[serde(skip)]
     pub span: Span,
+    /// The unit the signal was declared in, for results (SI when it has none).
+    #[serde(skip)]
+    pub shown: Shown,
+}
+
+/// A unit to show values in: SI value = shown value * `scale` + `offset`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Shown {
+    /// As declared (`m^3/h`, `degC`); empty for a value shown in SI.
+    pub unit: String,
+    pub scale: f64,
+    pub offset: f64,
+}
+
+impl Default for Shown {
+    fn default() -> Shown {
+        Shown {
+            unit: String::new(),
+            scale: 1.0,
+            offset: 0.0,
+        }
+    }
+}
+
+impl Shown {
+    /// An SI value in this unit.
+    pub fn of(&self, si: f64) -> f64 {
+        (si - self.offset) / self.scale
+    }
+    /// A difference of SI values (a temperature difference) in this unit.
+    pub fn of_difference(&self, si: f64) -> f64 {
+        si / self.scale
+    }
+    /// The unit's name, or `si` when it shows SI values.
+    pub fn name_or<'a>(&'a self, si: &'a str) -> &'a str {
+        if self.unit.is_empty() {
+            si
+        } else {
+            &self.unit
+        }
+    }
 }
 
 /// A linear discrete-time system x+ = A x + B u + D d.

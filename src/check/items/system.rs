@@ -67,11 +67,20 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
             .label("not allowed here"),
         );
     }
-    let (dim, absolute, unit) = match &d.unit {
-        None => (Dim::NONE, false, "1".to_string()),
+    let (dim, absolute, unit, shown) = match &d.unit {
+        None => (Dim::NONE, false, "1".to_string(), Default::default()),
         Some(u) => match c.resolve_unit(u) {
-            Some(si) => (si.dim, si.absolute, si.dim.si()),
-            None => (Dim::NONE, false, "1".into()),
+            Some(si) => (
+                si.dim,
+                si.absolute,
+                si.dim.si(),
+                crate::ir::Shown {
+                    unit: u.to_string(),
+                    scale: si.scale,
+                    offset: if si.absolute { si.offset } else { 0.0 },
+                },
+            ),
+            None => (Dim::NONE, false, "1".into(), Default::default()),
         },
     };
     (
@@ -81,6 +90,7 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
             unit,
             dim,
             span: d.name.span,
+            shown,
         },
         absolute,
     )
@@ -207,6 +217,11 @@ fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
             unit: first.map_or_else(|| "1".to_string(), |s| s.unit.clone()),
             dim: first.map_or(Dim::NONE, |s| s.dim),
             span: first.map_or(plant.span, |s| s.span),
+            // In deviation variables: differences, shown without the offset.
+            shown: first.map_or_else(Default::default, |s| crate::ir::Shown {
+                offset: 0.0,
+                ..s.shown.clone()
+            }),
         }
     };
     let shift = |bd: &Bounds, by: &[f64]| Bounds {
@@ -270,6 +285,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
                 unit: "1".into(),
                 dim: Dim::NONE,
                 span: d.name.span,
+                shown: Default::default(),
             },
             false,
         )
@@ -285,9 +301,9 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
                     "system `{}` has {n} states and {m} inputs: its matrices would have more than ten million elements",
                     d.name.name
                 ),
-                states.span,
+                if n >= m { states.span } else { inputs.span },
             )
-            .label("too many states"),
+            .label(if n >= m { "too many states" } else { "too many inputs" }),
         );
         return None;
     }
@@ -482,6 +498,7 @@ fn disturbance(
                 unit: states.unit.clone(),
                 dim: states.dim,
                 span: d.name.span,
+                shown: states.shown.clone(),
             };
             let dm = dm.and_then(|dm| {
                 if dm.m.rows != n {
@@ -514,6 +531,7 @@ fn disturbance(
                 unit: states.unit.clone(),
                 dim: states.dim,
                 span: d.name.span,
+                shown: states.shown.clone(),
             },
             Some(Matrix::identity(n)),
         ),
