@@ -501,7 +501,10 @@ fn warnings_are_shown_beside_errors() {
     let f = temp_model("warning_and_error", text);
     let (code, _, err) = aro(&["check", f.to_str().expect("utf-8 path")]);
     assert_eq!(code, 1, "{err}");
-    assert!(err.contains("warning[W0601]") && err.contains("error[E0502]"), "{err}");
+    assert!(
+        err.contains("warning[W0601]") && err.contains("error[E0502]"),
+        "{err}"
+    );
     assert!(err.contains("error: 1 error found"), "{err}");
     let (_, out, _) = aro(&["check", "--json", f.to_str().expect("utf-8 path")]);
     let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");

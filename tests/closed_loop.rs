@@ -507,3 +507,61 @@ fn reused_counterparts_give_the_results_of_solving_each_one() {
         assert_eq!(r.offline_seconds, f.offline_seconds);
     }
 }
+
+/// Results in the declared units: case study 3's Figure 8 run gives its trajectories with the
+/// tank's states and inputs in SI and in their declared units (F_c in m^3/h), and the figure
+/// labels F_c in m^3/h.
+#[test]
+fn trajectories_are_given_in_declared_units() {
+    let (m, sources, errors) = common::check_file(Path::new("models/cs3.aro"));
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let sim = m
+        .simulations
+        .iter()
+        .find(|s| s.name == "figure8")
+        .expect("figure8");
+    let cache = aro::control::closed_loop::LawCache::default();
+    let r = aro::driver::simulate(
+        &m,
+        sim,
+        &|| {},
+        true,
+        aro::driver::DEFAULT_MEMORY_LIMIT,
+        &cache,
+    )
+    .expect("simulates");
+    let json = r
+        .artefacts
+        .iter()
+        .find(|a| a.name == "figure8.trajectories.json")
+        .expect("trajectories");
+    let v: serde_json::Value = serde_json::from_str(&json.text).expect("JSON");
+    assert_eq!(v["inputs"][0]["unit"], "m^3/h");
+    assert_eq!(v["states"][0]["unit"], "m^3");
+    let run = &v["traces"][0]["runs"][0];
+    let (u, ud) = (
+        run["u"].as_array().expect("u"),
+        run["u_declared"].as_array().expect("u"),
+    );
+    assert!(!u.is_empty());
+    for (a, b) in u.iter().zip(ud) {
+        let (a, b) = (a[0].as_f64().expect("SI"), b[0].as_f64().expect("declared"));
+        assert!(
+            (b - a * 3600.0).abs() <= 1e-9 * b.abs().max(1.0),
+            "{a} m^3/s is {b} m^3/h"
+        );
+    }
+    let svg = r
+        .artefacts
+        .iter()
+        .find(|a| a.name.ends_with(".svg"))
+        .expect("figure");
+    assert!(
+        svg.text.contains("F_c (m^3/h)"),
+        "the input axis is in m^3/h"
+    );
+}
