@@ -44,10 +44,15 @@ fn main() {
     let (base, base_rows) = run(&LawCache::disabled(), false);
     let cache = LawCache::default();
     let (fast, fast_rows) = run(&cache, true);
-    assert!(
-        base_rows == fast_rows,
-        "reusing counterparts changed a result"
-    );
+    let mut differ = 0;
+    for (a, b) in base_rows.iter().flatten().zip(fast_rows.iter().flatten()) {
+        // Debug text: equal rows, infeasible ones (PM NaN) included.
+        if format!("{a:?}") != format!("{b:?}") {
+            differ += 1;
+            eprintln!("differs:\n  baseline {a:?}\n  reusing  {b:?}");
+        }
+    }
+    assert!(differ == 0, "reusing counterparts changed {differ} rows");
     println!(
         "simulations of {path} ({} simulations)",
         m.simulations.len()
