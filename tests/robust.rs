@@ -83,6 +83,14 @@ fn vertices(lower: &[f64], upper: &[f64]) -> Vec<Vec<f64>> {
 /// The robust program with every inequality enforced at every vertex combination of the given
 /// stage boxes, instead of dualised; equalities matched coefficient by coefficient.
 fn brute_force(prog: &RobustProgram, boxes: &[(Vec<f64>, Vec<f64>)]) -> f64 {
+    let points: Vec<Vec<Vec<f64>>> = boxes.iter().map(|(lo, hi)| vertices(lo, hi)).collect();
+    brute_force_over(prog, &points)
+}
+
+/// The robust program with every inequality enforced at every combination of the given points
+/// of each stage (a stage's vertices make it exact), equalities matched coefficient by
+/// coefficient.
+fn brute_force_over(prog: &RobustProgram, points: &[Vec<Vec<f64>>]) -> f64 {
     let mut cp = ConicProgram::default();
     for v in &prog.vars {
         cp.add_var(v.clone());
@@ -104,10 +112,8 @@ fn brute_force(prog: &RobustProgram, boxes: &[(Vec<f64>, Vec<f64>)]) -> f64 {
                     .iter()
                     .filter(|(_, c)| c.iter().any(|l| !l.is_zero()))
                     .collect();
-                let per_stage: Vec<Vec<Vec<f64>>> = active
-                    .iter()
-                    .map(|(s, _)| vertices(&boxes[*s].0, &boxes[*s].1))
-                    .collect();
+                let per_stage: Vec<Vec<Vec<f64>>> =
+                    active.iter().map(|(s, _)| points[*s].clone()).collect();
                 let total: usize = per_stage.iter().map(Vec::len).product();
                 assert!(total <= 1 << 16, "too many vertices for brute force");
                 for mut idx in 0..total {
@@ -538,6 +544,7 @@ fn shipped_robust_models_certify() {
         "models/cs3.aro",
         "models/planning.aro",
         "models/portfolio.aro",
+        "models/production.aro",
     ] {
         let (m, _, errors) = common::check_file(Path::new(f));
         assert!(errors.is_empty());
@@ -867,4 +874,135 @@ fn uncertain_coefficients_of_decisions_match_hand_derived_counterparts() {
     let (value, y) = solve_problem(&m, "capacity");
     assert!((value - 8.0).abs() < 1e-7, "{value}");
     assert!((y["y"][0] - 4.0).abs() < 1e-6 && (y["y"][1] - 4.0).abs() < 1e-6);
+}
+
+/// The vertices of `{ |x - centre| <= delta elementwise, sum |x - centre| <= k delta }` in
+/// `n` dimensions for a whole `k <= n`: exactly `k` coordinates at `centre +- delta`.
+fn box_budget_vertices(n: usize, centre: f64, delta: f64, k: usize) -> Vec<Vec<f64>> {
+    let mut out = Vec::new();
+    for mask in 0..1usize << n {
+        if mask.count_ones() as usize != k {
+            continue;
+        }
+        for signs in 0..1usize << k {
+            let mut x = vec![centre; n];
+            let mut j = 0;
+            for (i, xi) in x.iter_mut().enumerate() {
+                if mask >> i & 1 == 1 {
+                    *xi += if signs >> j & 1 == 1 { delta } else { -delta };
+                    j += 1;
+                }
+            }
+            out.push(x);
+        }
+    }
+    out
+}
+
+/// The multi-product model over arrays against the same model written with one vector per
+/// product, and against the vertex enumeration of its budget sets.
+#[test]
+fn array_problem_equals_its_vector_form_and_the_vertex_enumeration() {
+    let text = std::fs::read_to_string("models/production.aro").expect("model");
+    let m = model(&text);
+    let p = m
+        .problems
+        .iter()
+        .find(|p| p.name == "production")
+        .expect("problem");
+    let pp = aro::robust::problem::lower_problem(&m, p).expect("lowers");
+    // The same data as models/production.aro, one vector per product.
+    let vector_form = "const T = 4
+uncertainty demand = intersect(box(lower: 40 kg, upper: 100 kg, size: T),
+                               budget(center: 70 kg, size: T, radius: 60 kg))
+const c1 = [0.16; 0.16; 0.18; 0.18] * 1 USD/kg
+const c2 = [0.22; 0.22; 0.24; 0.24] * 1 USD/kg
+problem production {
+  uncertain e1[T]: kg in demand
+  uncertain e2[T]: kg in demand
+  var extra: h
+  adjustable p1[t in 1..T]: kg depends on e1[1..t-1], e2[1..t-1]
+  adjustable p2[t in 1..T]: kg depends on e1[1..t-1], e2[1..t-1]
+  adjustable s1[t in 1..T]: kg depends on e1[1..t], e2[1..t]
+  adjustable s2[t in 1..T]: kg depends on e1[1..t], e2[1..t]
+  opening1: s1[1] == 60 kg + p1[1] - e1[1]
+  opening2: s2[1] == 40 kg + p2[1] - e2[1]
+  balance1[t in 2..T]: s1[t] == s1[t-1] + p1[t] - e1[t]
+  balance2[t in 2..T]: s2[t] == s2[t-1] + p2[t] - e2[t]
+  produce1[t in 1..T]: p1[t] >= 0 kg
+  produce2[t in 1..T]: p2[t] >= 0 kg
+  stock1[t in 1..T]: 0 kg <= s1[t] <= 120 kg
+  stock2[t in 1..T]: 0 kg <= s2[t] <= 100 kg
+  machine_time[t in 1..T]: 0.010 h/kg * p1[t] + 0.015 h/kg * p2[t] <= 1.6 h + extra
+  bought: extra >= 0 h
+  minimize worst_case 4 * 8 USD/h * extra +
+    sum(t in 1..T, c1[t] * p1[t] + 0.02 USD/kg * s1[t] + c2[t] * p2[t] + 0.03 USD/kg * s2[t])
+}
+";
+    let mv = model(vector_form);
+    let pv = aro::robust::problem::lower_problem(&mv, &mv.problems[0]).expect("lowers");
+    assert_eq!(pp.program.vars.len(), pv.program.vars.len());
+    assert_eq!(pp.program.stages.len(), 2);
+    let names: Vec<&str> = pp.program.stages.iter().map(|s| s.name.as_str()).collect();
+    assert_eq!(names, ["d[1,:]", "d[2,:]"]);
+    let arrays = solve_value(&pp.program, Dualisation::Compact);
+    let vectors = solve_value(&pv.program, Dualisation::Compact);
+    let poly = solve_value(&pp.program, Dualisation::Polyhedral);
+    // Each product's demand: 70 +- 30 kg, at most two periods away from 70 (radius 60 kg).
+    let stage = box_budget_vertices(4, 70.0, 30.0, 2);
+    assert_eq!(stage.len(), 24);
+    let brute = brute_force_over(&pp.program, &[stage.clone(), stage]);
+    assert!(
+        rel(arrays, vectors) < 1e-7 && rel(arrays, poly) < 1e-6 && rel(arrays, brute) < 1e-6,
+        "arrays {arrays}, vectors {vectors}, polyhedral {poly}, vertex enumeration {brute}"
+    );
+    // The machine binds: extra time is bought (here in seconds, SI).
+    let (value, here) = solve_problem(&m, "production");
+    assert!(rel(value, arrays) < 1e-7, "{value} against {arrays}");
+    assert!(here["extra"][0] > 60.0, "{:?}", here["extra"]);
+}
+
+/// Arrays are stored row-major, whatever their rank; constants of two indices are picked by
+/// loop indices element by element.
+#[test]
+fn array_elements_are_stored_row_major() {
+    let m = model(
+        "const c = [1, 2, 3; 4, 5, 6]
+problem p {
+  var x[i in 1..2, j in 1..3, k in 1..2]
+  var y[2, 3]
+  var z[3]
+  fix_x[i in 1..2, j in 1..3, k in 1..2]: x[i, j, k] == 100 * i + 10 * j + k
+  fix_y[i in 1..2, j in 1..3]: y[i, j] == c[i, j] + c[2, j]
+  fix_z[j in 1..3]: z[j] == sum(i in 1..2, k in 1..2, x[i, j, k])
+  minimize sum(i in 1..2, j in 1..3, y[i, j]) + sum(z)
+}
+",
+    );
+    let (value, here) = solve_problem(&m, "p");
+    let x: Vec<f64> = (1..=2)
+        .flat_map(|i| {
+            (1..=3).flat_map(move |j| (1..=2).map(move |k| (100 * i + 10 * j + k) as f64))
+        })
+        .collect();
+    let y = [5.0, 7.0, 9.0, 8.0, 10.0, 12.0];
+    let z: Vec<f64> = (1..=3)
+        .map(|j| {
+            (1..=2)
+                .flat_map(|i| (1..=2).map(move |k| (100 * i + 10 * j + k) as f64))
+                .sum()
+        })
+        .collect();
+    for (got, want) in [
+        (&here["x"], &x[..]),
+        (&here["y"], &y[..]),
+        (&here["z"], &z[..]),
+    ] {
+        assert_eq!(got.len(), want.len());
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() < 1e-6, "{got:?} against {want:?}");
+        }
+    }
+    let total = y.iter().sum::<f64>() + z.iter().sum::<f64>();
+    assert!((value - total).abs() < 1e-6, "{value} against {total}");
 }

@@ -53,6 +53,9 @@ pub struct LocalVar {
     pub ty: Ty,
     pub span: Span,
     pub id: usize,
+    /// The extent of each index of a problem variable (`p[i in 1..2, t in 1..3]`: `[2, 3]`);
+    /// empty where `ty` says all (scalars, vectors).
+    pub shape: Vec<usize>,
 }
 
 /// Resolves `base.field` paths (flowsheet streams and blocks) to symbolic variables.
@@ -97,6 +100,9 @@ pub struct Scope<'a> {
     pub fields: Option<&'a mut dyn FieldResolver>,
     /// What the block calls its variables, for "not a constant" messages.
     pub context: &'static str,
+    /// Set while the base of an index expression is evaluated: a variable of more than two
+    /// indices may appear only there.
+    pub indexing: bool,
 }
 
 impl Scope<'_> {
@@ -180,6 +186,35 @@ fn ix_combine(a: &IndexExpr, b: &IndexExpr, sign: i64) -> IndexExpr {
     IndexExpr {
         constant: a.constant + sign * b.constant,
         terms,
+    }
+}
+
+/// The 1-based row-major position of the element at 1-based `indices` of an array of `shape`:
+/// `1 + sum (i_k - 1) * stride_k`, affine in the binders as each index is.
+fn ix_flatten(indices: &[IndexExpr], shape: &[usize]) -> IndexExpr {
+    let mut acc = IndexExpr {
+        constant: 1,
+        terms: vec![],
+    };
+    let mut stride = 1i64;
+    for (ix, &n) in indices.iter().zip(shape).rev() {
+        let one = IndexExpr {
+            constant: 1,
+            terms: vec![],
+        };
+        acc = ix_combine(&acc, &ix_scale(&ix_combine(ix, &one, -1), stride), 1);
+        stride *= n as i64;
+    }
+    acc
+}
+
+/// "has 3 elements" for a vector, "is 2 x 3" for an array of several indices.
+fn shape_words(shape: &[usize]) -> String {
+    if shape.len() == 1 {
+        format!("has {}", plural(shape[0], "element"))
+    } else {
+        let dims: Vec<String> = shape.iter().map(ToString::to_string).collect();
+        format!("is {}", dims.join(" x "))
     }
 }
 
@@ -522,6 +557,27 @@ impl Checker<'_> {
                     )
                     .label("a variable cannot appear here")
                     .secondary(v.span, "declared here"),
+                );
+                return None;
+            }
+            if v.shape.len() > 2 && !std::mem::take(&mut sc.indexing) {
+                self.error(
+                    Error::new(
+                        codes::SHAPE,
+                        format!(
+                            "`{}` has {} indices and is used element by element",
+                            id.name,
+                            v.shape.len()
+                        ),
+                        id.span,
+                    )
+                    .label("not a vector or matrix")
+                    .secondary(v.span, "declared here")
+                    .help(format!(
+                        "index it, e.g. `{}[{}]`",
+                        id.name,
+                        vec!["1"; v.shape.len()].join(", ")
+                    )),
                 );
                 return None;
             }
@@ -1241,7 +1297,9 @@ impl Checker<'_> {
             true
         };
         // `sum(t in 1..T, body)`
-        if f == "sum" && args.len() == 2 {
+        if f == "sum"
+            && (args.len() == 2 || (args.len() > 2 && matches!(args[0].value, ArgValue::Binder(_))))
+        {
             return self.eval_sum_loop(args, sc);
         }
         let mut vals = Vec::new();
@@ -1609,30 +1667,55 @@ impl Checker<'_> {
         None
     }
 
-    /// `sum(t in lo..hi, body)`: unrolled when constant, an `Expr::Sum` over a new binder
-    /// otherwise.
+    /// `sum(t in lo..hi, body)`, or over several binders `sum(i in 1..I, t in 1..T, body)`:
+    /// unrolled when constant, an `Expr::Sum` over a new binder per index otherwise.
     fn eval_sum_loop(&mut self, args: &[crate::syntax::ast::Arg], sc: &mut Scope) -> Option<Val> {
-        let ArgValue::Binder(b) = &args[0].value else {
+        let (last, binders) = args.split_last()?;
+        let mut bs = Vec::new();
+        for a in binders {
+            let ArgValue::Binder(b) = &a.value else {
+                self.error(
+                    Error::new(
+                        codes::TYPE,
+                        if binders.len() == 1 {
+                            "the first argument of a two-argument `sum` binds an index"
+                        } else {
+                            "every argument of `sum` but the last binds an index"
+                        },
+                        a.span,
+                    )
+                    .label("expected `name in lo..hi`"),
+                );
+                return None;
+            };
+            bs.push(b);
+        }
+        let ArgValue::Expr(body) = &last.value else {
             self.error(
-                Error::new(
-                    codes::TYPE,
-                    "the first argument of a two-argument `sum` binds an index",
-                    args[0].span,
-                )
-                .label("expected `name in lo..hi`"),
-            );
-            return None;
-        };
-        let ArgValue::Expr(body) = &args[1].value else {
-            self.error(
-                Error::new(codes::TYPE, "expected the expression to sum", args[1].span)
+                Error::new(codes::TYPE, "expected the expression to sum", last.span)
                     .label("a binder here"),
             );
             return None;
         };
+        let mut terms = 1i64;
+        self.sum_over(&bs, body, sc, &mut terms)
+    }
+
+    /// The sum of `body` over the binders `bs`, outermost first.
+    fn sum_over(
+        &mut self,
+        bs: &[&crate::syntax::ast::Binder],
+        body: &Expr,
+        sc: &mut Scope,
+        terms: &mut i64,
+    ) -> Option<Val> {
+        let Some((b, rest)) = bs.split_first() else {
+            return self.eval(body, sc);
+        };
         let (lo, hi) = self.eval_range(&b.domain, sc)?;
         if sc.context.is_empty() {
-            if hi - lo > 1_000_000 {
+            *terms = terms.saturating_mul((hi - lo + 1).max(1));
+            if *terms > 1_000_000 {
                 self.error(
                     Error::new(
                         codes::VALUE,
@@ -1646,7 +1729,22 @@ impl Checker<'_> {
             let mut acc: Option<Num> = None;
             for i in lo..=hi {
                 sc.unrolled.push((b.name.name.clone(), i));
-                let v = self.eval_num(body, sc);
+                let v = if rest.is_empty() {
+                    self.eval_num(body, sc)
+                } else {
+                    match self.sum_over(rest, body, sc, terms) {
+                        Some(Val::C(Value::Num(n))) => Some(n),
+                        Some(other) => {
+                            let what = self.describe_val(&other);
+                            self.error(
+                                Error::new(codes::TYPE, "expected a number to sum", body.span)
+                                    .label(what),
+                            );
+                            None
+                        }
+                        None => None,
+                    }
+                };
                 sc.unrolled.pop();
                 let v = v?;
                 acc = Some(match acc {
@@ -1664,7 +1762,7 @@ impl Checker<'_> {
         }
         let id = self.next_binder();
         sc.binders.push((b.name.name.clone(), id, lo, hi));
-        let v = self.eval(body, sc);
+        let v = self.sum_over(rest, body, sc, terms);
         sc.binders.pop();
         let s = self.lift(v?, body.span)?;
         Some(Val::S(Sym {
@@ -1865,7 +1963,10 @@ impl Checker<'_> {
         span: Span,
         sc: &mut Scope,
     ) -> Option<Val> {
-        let b = self.eval(base, sc)?;
+        sc.indexing = matches!(base.kind, ExprKind::Name(_));
+        let b = self.eval(base, sc);
+        sc.indexing = false;
+        let b = b?;
         let mut ixs = Vec::new();
         for ix in indices {
             let v = self.eval(ix, sc)?;
@@ -1899,6 +2000,62 @@ impl Checker<'_> {
                     e: ir::Expr::ConstElem {
                         values: n.m.data,
                         index,
+                    },
+                    ty: Ty::scalar(n.dim, n.absolute),
+                }))
+            }
+            Val::C(Value::Num(n))
+                if ixs.len() == 2 && ixs.iter().any(|(v, _)| matches!(v, Val::I(_))) =>
+            {
+                // A constant matrix picked by loop indices (`cost[i, t]`) stays symbolic: one
+                // element of its row-major data at an index affine in the binders.
+                let shape = [n.m.rows, n.m.cols];
+                let mut each = Vec::new();
+                for (k, (v, sp)) in ixs.into_iter().enumerate() {
+                    let index = match v {
+                        Val::I(ix) => ix,
+                        Val::C(Value::Num(x)) if int_of(&x).is_some() => IndexExpr {
+                            constant: int_of(&x).unwrap_or(0),
+                            terms: vec![],
+                        },
+                        other => {
+                            let what = self.describe_val(&other);
+                            self.error(
+                                Error::new(
+                                    codes::TYPE,
+                                    "beside a loop index, an index into a constant must be a whole number or another loop index",
+                                    sp,
+                                )
+                                .label(what)
+                                .help("a range picks a block; index its elements one at a time, e.g. with `sum`"),
+                            );
+                            return None;
+                        }
+                    };
+                    let len = shape[k];
+                    let (lo, hi) = index_range(&index, &sc.binders);
+                    if lo < 1 || hi > len as i64 {
+                        let shown = index_str(&index, &sc.binders);
+                        self.error(
+                            Error::new(
+                                codes::INDEX_RANGE,
+                                format!(
+                                    "index `{shown}` takes values {lo}..{hi}, outside 1..{len}"
+                                ),
+                                sp,
+                            )
+                            .label("out of range")
+                            .secondary(base.span, format!("a {} x {} matrix", n.m.rows, n.m.cols))
+                            .note("indices start at 1"),
+                        );
+                        return None;
+                    }
+                    each.push(index);
+                }
+                Some(Val::S(Sym {
+                    e: ir::Expr::ConstElem {
+                        values: n.m.data,
+                        index: ix_flatten(&each, &shape),
                     },
                     ty: Ty::scalar(n.dim, n.absolute),
                 }))
@@ -1999,60 +2156,89 @@ impl Checker<'_> {
                 e: ir::Expr::Var { var },
                 ty,
             }) => {
-                let len = ty.rows * ty.cols;
-                if ixs.len() != 1 || !(ty.cols == 1 || ty.rows == 1) {
-                    self.error(
-                        Error::new(
-                            codes::SHAPE,
-                            format!("variables are indexed with one index, found {}", ixs.len()),
-                            span,
-                        )
-                        .label("wrong number of indices"),
-                    );
-                    return None;
-                }
-                let (v, sp) = ixs.pop()?;
-                let index = match v {
-                    Val::I(ix) => ix,
-                    Val::C(Value::Num(k)) if int_of(&k).is_some() => IndexExpr {
-                        constant: int_of(&k).unwrap_or(0),
-                        terms: vec![],
-                    },
-                    other => {
-                        let what = self.describe_val(&other);
-                        self.error(
-                            Error::new(
-                                codes::TYPE,
-                                "a variable index must be a whole number or a loop index",
-                                sp,
-                            )
-                            .label(what),
-                        );
-                        return None;
-                    }
+                let local = sc.vars.iter().find(|v| v.id == var);
+                let name = local.map_or(String::new(), |v| v.name.clone());
+                let decl = local.map(|v| v.span);
+                let shape = match local.map(|v| v.shape.clone()) {
+                    Some(s) if !s.is_empty() => s,
+                    _ if ty.cols == 1 || ty.rows == 1 => vec![ty.rows * ty.cols],
+                    _ => vec![ty.rows, ty.cols],
                 };
-                let (lo, hi) = index_range(&index, &sc.binders);
-                if lo < 1 || hi > len as i64 {
-                    let shown = index_str(&index, &sc.binders);
-                    let name = sc
-                        .vars
-                        .iter()
-                        .find(|v| v.id == var)
-                        .map_or(String::new(), |v| v.name.clone());
-                    let decl = sc.vars.iter().find(|v| v.id == var).map(|v| v.span);
+                if ixs.len() != shape.len() {
                     let mut err = Error::new(
-                        codes::INDEX_RANGE,
-                        if lo == hi { format!("index {lo} is out of range 1..{len} of `{name}`") } else { format!("index `{shown}` takes values {lo}..{hi}, outside 1..{len} of `{name}`") },
-                        sp,
+                        codes::SHAPE,
+                        if shape.len() == 1 {
+                            format!("`{name}` is indexed with one index, found {}", ixs.len())
+                        } else {
+                            format!(
+                                "`{name}` is indexed with {} indices, found {}",
+                                shape.len(),
+                                ixs.len()
+                            )
+                        },
+                        span,
                     )
-                    .label("out of range")
-                    .note("indices start at 1");
+                    .label("wrong number of indices");
                     if let Some(d) = decl {
-                        err = err.secondary(d, format!("`{name}` has {len} elements"));
+                        err = err.secondary(d, format!("`{name}` {}", shape_words(&shape)));
                     }
                     self.error(err);
                     return None;
                 }
+                let mut each = Vec::new();
+                for (k, (v, sp)) in ixs.into_iter().enumerate() {
+                    let index = match v {
+                        Val::I(ix) => ix,
+                        Val::C(Value::Num(n)) if int_of(&n).is_some() => IndexExpr {
+                            constant: int_of(&n).unwrap_or(0),
+                            terms: vec![],
+                        },
+                        other => {
+                            let what = self.describe_val(&other);
+                            self.error(
+                                Error::new(
+                                    codes::TYPE,
+                                    "a variable index must be a whole number or a loop index",
+                                    sp,
+                                )
+                                .label(what),
+                            );
+                            return None;
+                        }
+                    };
+                    let len = shape[k];
+                    let (lo, hi) = index_range(&index, &sc.binders);
+                    if lo < 1 || hi > len as i64 {
+                        let shown = index_str(&index, &sc.binders);
+                        let of = if shape.len() == 1 {
+                            format!("`{name}`")
+                        } else {
+                            format!("index {} of `{name}`", k + 1)
+                        };
+                        let mut err = Error::new(
+                            codes::INDEX_RANGE,
+                            if lo == hi {
+                                format!("index {lo} is out of range 1..{len} of {of}")
+                            } else {
+                                format!("index `{shown}` takes values {lo}..{hi}, outside 1..{len} of {of}")
+                            },
+                            sp,
+                        )
+                        .label("out of range")
+                        .note("indices start at 1");
+                        if let Some(d) = decl {
+                            err = err.secondary(d, format!("`{name}` {}", shape_words(&shape)));
+                        }
+                        self.error(err);
+                        return None;
+                    }
+                    each.push(index);
+                }
+                let index = if each.len() == 1 {
+                    each.pop()?
+                } else {
+                    ix_flatten(&each, &shape)
+                };
                 Some(Val::S(Sym {
                     e: ir::Expr::Elem { var, index },
                     ty: Ty::scalar(ty.dim, ty.absolute),

@@ -408,18 +408,30 @@ pub struct Loop {
     pub hi: i64,
 }
 
-/// A block of a variable: `d[lo..hi]`, 1-based and inclusive, possibly in terms of binders.
+/// A block of a variable: `d[lo..hi]` or `d[i, 1..t-1]`, one inclusive 1-based range per index
+/// of the variable, possibly in terms of binders.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Slice {
     /// The uncertain parameter, by index into [`Problem::vars`].
     pub var: Id<ProblemVar>,
-    pub lo: IndexExpr,
-    pub hi: IndexExpr,
+    /// (lo, hi) of each index of the parameter.
+    pub ranges: Vec<(IndexExpr, IndexExpr)>,
 }
 
 impl Serialize for Slice {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(&format!("{}[{}..{}]", self.var, self.lo, self.hi))
+        let ranges: Vec<String> = self
+            .ranges
+            .iter()
+            .map(|(lo, hi)| {
+                if lo == hi {
+                    lo.to_string()
+                } else {
+                    format!("{lo}..{hi}")
+                }
+            })
+            .collect();
+        s.serialize_str(&format!("{}[{}]", self.var, ranges.join(", ")))
     }
 }
 
@@ -427,17 +439,62 @@ impl Serialize for Slice {
 pub struct ProblemVar {
     pub name: String,
     pub role: VarRole,
-    /// Element count (vectors only in this version).
+    /// Element count: the product of `shape`.
     pub size: usize,
+    /// The extent of each index (`p[i in 1..2, t in 1..3]` has `[2, 3]`); empty for a
+    /// scalar. Elements are stored row-major: the last index varies fastest.
+    pub shape: Vec<usize>,
     pub unit: String,
-    /// For an adjustable variable declared over a binder: the binder and its range.
-    pub over: Option<Loop>,
+    /// For each index: the binder it was declared with (`t in 1..T`), or `None` for an index
+    /// declared by its size. An uncertain parameter has one stage per value of its binders.
+    pub over: Vec<Option<Loop>>,
     /// The uncertain blocks the adjustable variable's decision rule may depend on.
     pub depends_on: Vec<Slice>,
     /// For an uncertain parameter: its set.
     pub set: Option<Id<UncertaintySet>>,
     #[serde(skip)]
     pub span: Span,
+}
+
+impl ProblemVar {
+    /// The 1-based multi-index of element `e` (0-based, row-major).
+    pub fn multi_index(&self, mut e: usize) -> Vec<usize> {
+        let mut out = vec![0; self.shape.len()];
+        for (k, n) in self.shape.iter().enumerate().rev() {
+            out[k] = e % n + 1;
+            e /= n;
+        }
+        out
+    }
+
+    /// The 0-based row-major position of a 1-based multi-index, if it is inside the shape.
+    pub fn position(&self, index: &[i64]) -> Option<usize> {
+        if self.shape.is_empty() {
+            // A scalar is also its own element 1.
+            return matches!(index, [] | [1]).then_some(0);
+        }
+        if index.len() != self.shape.len() {
+            return None;
+        }
+        let mut e = 0usize;
+        for (&i, &n) in index.iter().zip(&self.shape) {
+            if i < 1 || i as usize > n {
+                return None;
+            }
+            e = e * n + (i as usize - 1);
+        }
+        Some(e)
+    }
+
+    /// `p[2, 3]` for element `e` (0-based); `p[1]` for a scalar.
+    pub fn element_name(&self, e: usize) -> String {
+        let ix = self.multi_index(e);
+        if ix.is_empty() {
+            return format!("{}[1]", self.name);
+        }
+        let parts: Vec<String> = ix.iter().map(ToString::to_string).collect();
+        format!("{}[{}]", self.name, parts.join(","))
+    }
 }
 
 /// A checked expression over an owner's variables. In dumps it is written in infix form:

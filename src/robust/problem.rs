@@ -79,7 +79,10 @@ impl Val {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct DecisionRule {
     pub variable: String,
+    /// The element, 1-based in row-major order.
     pub element: usize,
+    /// Its index, one entry per index of the variable (empty for a scalar).
+    pub index: Vec<usize>,
     #[serde(skip)]
     pub intercept_col: usize,
     /// (parameter as written, e.g. `d[2]`, solver column)
@@ -109,7 +112,10 @@ pub struct ProblemSolution {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct RuleValue {
     pub variable: String,
+    /// The element, 1-based in row-major order.
     pub element: usize,
+    /// Its index, one entry per index of the variable (empty for a scalar).
+    pub index: Vec<usize>,
     pub intercept: f64,
     pub slopes: BTreeMap<String, f64>,
 }
@@ -274,15 +280,17 @@ impl Lowerer<'_> {
                 data: value.data.iter().map(|v| Aff::constant(*v)).collect(),
             },
             E::Var { var } => {
-                let n = self.problem.vars[*var].size;
+                let v = &self.problem.vars[*var];
+                let n = v.size;
                 let data = (0..n)
                     .map(|i| self.element(*var, i, self.stage_dim_of(*var)))
                     .collect::<Result<_, _>>()?;
-                Val {
-                    rows: n,
-                    cols: 1,
-                    data,
-                }
+                // A variable of two indices is a matrix, stored row-major as `Val` is.
+                let (rows, cols) = match v.shape.as_slice() {
+                    [r, c] => (*r, *c),
+                    _ => (n, 1),
+                };
+                Val { rows, cols, data }
             }
             E::Elem { var, index } => {
                 let i = ix(index, env)?;
@@ -568,13 +576,29 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
             .ok_or_else(|| err(format!("the set of `{}` is missing", v.name), v.span))?;
         let ss = stage_set(&set.set).map_err(|m| err(m, v.span))?;
         let mut coords = Vec::new();
-        if v.over.is_some() {
+        if v.over.iter().any(Option::is_some) {
+            // A stage per value of the binder indices, over the indices declared by size.
+            let mut stage_of: BTreeMap<Vec<usize>, (usize, usize)> = BTreeMap::new();
             for e in 0..v.size {
-                coords.push((prog.stages.len(), 0));
-                prog.stages.push(Stage {
-                    name: format!("{}[{}]", v.name, e + 1),
-                    set: ss.clone(),
+                let m = v.multi_index(e);
+                let key: Vec<usize> = m
+                    .iter()
+                    .zip(&v.over)
+                    .map(|(i, o)| if o.is_some() { *i } else { 0 })
+                    .collect();
+                let entry = stage_of.entry(key.clone()).or_insert_with(|| {
+                    let shown: Vec<String> = key
+                        .iter()
+                        .map(|i| if *i == 0 { ":".into() } else { i.to_string() })
+                        .collect();
+                    prog.stages.push(Stage {
+                        name: format!("{}[{}]", v.name, shown.join(",")),
+                        set: ss.clone(),
+                    });
+                    (prog.stages.len() - 1, 0)
                 });
+                coords.push(*entry);
+                entry.1 += 1;
             }
         } else {
             let s = prog.stages.len();
@@ -590,7 +614,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         match v.role {
             VarRole::HereAndNow => {
                 let cols: Vec<usize> = (0..v.size)
-                    .map(|e| prog.add_var(format!("{}[{}]", v.name, e + 1)))
+                    .map(|e| prog.add_var(v.element_name(e)))
                     .collect();
                 here_and_now.push((v.name.clone(), cols.clone()));
                 lw.hn.insert(vi, cols);
@@ -598,10 +622,13 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
             VarRole::Adjustable => {
                 let mut ids = Vec::new();
                 for e in 0..v.size {
-                    let intercept = prog.add_var(format!("{}[{}] intercept", v.name, e + 1));
+                    let elem = v.element_name(e);
+                    let intercept = prog.add_var(format!("{elem} intercept"));
                     let mut env = BTreeMap::new();
-                    if let Some(l) = &v.over {
-                        env.insert(l.binder, e as i64 + 1);
+                    for (l, i) in v.over.iter().zip(v.multi_index(e)) {
+                        if let Some(l) = l {
+                            env.insert(l.binder, i as i64);
+                        }
                     }
                     let mut slopes = Vec::new();
                     for sl in &v.depends_on {
@@ -609,26 +636,37 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                         let dvar = p.vars.get(dv).ok_or_else(|| {
                             err(format!("unknown parameter `{}`", sl.var), v.span)
                         })?;
-                        let (lo, hi) = (
-                            ix(&sl.lo, &env).map_err(|m| err(m, v.span))?,
-                            ix(&sl.hi, &env).map_err(|m| err(m, v.span))?,
-                        );
-                        for k in lo..=hi {
-                            let coord = usize::try_from(k - 1)
-                                .ok()
+                        let mut ranges = Vec::new();
+                        for (lo, hi) in &sl.ranges {
+                            ranges.push((
+                                ix(lo, &env).map_err(|m| err(m, v.span))?,
+                                ix(hi, &env).map_err(|m| err(m, v.span))?,
+                            ));
+                        }
+                        // Every element of the block, row-major.
+                        let mut picks: Vec<Vec<i64>> = vec![vec![]];
+                        for &(lo, hi) in &ranges {
+                            picks = picks
+                                .into_iter()
+                                .flat_map(|p| {
+                                    (lo..=hi).map(move |k| {
+                                        let mut q = p.clone();
+                                        q.push(k);
+                                        q
+                                    })
+                                })
+                                .collect();
+                        }
+                        for pick in picks {
+                            let shown: Vec<String> = pick.iter().map(ToString::to_string).collect();
+                            let shown = format!("{}[{}]", dvar.name, shown.join(","));
+                            let coord = dvar
+                                .position(&pick)
                                 .and_then(|i| lw.unc.get(&dv)?.get(i).copied())
                                 .ok_or_else(|| {
-                                    err(
-                                        format!("`{}[{k}]` is outside the parameter", sl.var),
-                                        v.span,
-                                    )
+                                    err(format!("`{shown}` is outside the parameter"), v.span)
                                 })?;
-                            let col = prog.add_var(format!(
-                                "{}[{}] slope on {}[{k}]",
-                                v.name,
-                                e + 1,
-                                dvar.name
-                            ));
+                            let col = prog.add_var(format!("{elem} slope on {shown}"));
                             slopes.push((coord, col));
                         }
                     }
@@ -654,6 +692,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                     DecisionRule {
                         variable: v.name.clone(),
                         element: e + 1,
+                        index: v.multi_index(e),
                         intercept_col: *ic,
                         slope_cols: sl
                             .iter()
@@ -884,6 +923,7 @@ impl ProblemProgram {
                 .map(|r| RuleValue {
                     variable: r.variable.clone(),
                     element: r.element,
+                    index: r.index.clone(),
                     intercept: z[r.intercept_col],
                     slopes: r
                         .slope_cols

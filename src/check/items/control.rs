@@ -373,6 +373,7 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
             ty: Ty::scalar(s.dim, *abs),
             span: s.span,
             id: i,
+            shape: vec![],
         })
         .collect();
     let by_kind = |k: DeclareKind| {

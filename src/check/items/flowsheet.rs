@@ -3292,6 +3292,7 @@ fn study_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames, fs: &Flowsheet) 
             ty: Ty::scalar(output_dim(c, fs, o), false),
             span: fs.span,
             id,
+            shape: vec![],
         });
     }
     let mut sc = Scope {

@@ -12,6 +12,11 @@ use crate::syntax::ast::{
 };
 use crate::units::Dim;
 
+/// The most indices a problem variable takes.
+const MAX_RANK: usize = 4;
+/// The most elements a problem variable holds.
+const MAX_ELEMENTS: usize = 10_000_000;
+
 struct VarDecl<'d> {
     var: ProblemVar,
     ty: Ty,
@@ -26,45 +31,83 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
         DeclareKind::Adjustable => VarRole::Adjustable,
         _ => VarRole::Uncertain,
     };
-    if d.dims.len() > 1 {
+    if d.dims.len() > MAX_RANK {
         c.error(
             Error::new(
                 codes::SHAPE,
-                "problem variables are vectors and take one size",
+                format!("a problem variable takes at most {MAX_RANK} indices"),
                 d.span,
             )
-            .label(format!("{} sizes given", d.dims.len())),
+            .label(format!("{} indices given", d.dims.len())),
         );
     }
-    let mut over = None;
-    let size = match d.dims.first() {
-        None => 1,
-        Some(AstDim::Size(e)) => c
-            .count_of(e, &format!("the size of `{}`", d.name.name), 1)
-            .unwrap_or(0),
-        Some(AstDim::Binder(b)) => match c.eval_range(&b.domain, &mut Scope::default()) {
-            Some((lo, hi)) if lo == 1 && hi >= 1 => {
-                over = Some(Loop {
-                    binder: c.next_binder(),
-                    name: b.name.name.clone(),
-                    lo,
-                    hi,
-                });
-                hi as usize
-            }
-            Some((lo, hi)) => {
-                c.error(
-                    Error::new(
-                        codes::VALUE,
-                        format!("a variable's index range must start at 1, found {lo}..{hi}"),
-                        b.domain.span,
-                    )
-                    .label("indices start at 1"),
+    let mut over = Vec::new();
+    let mut shape = Vec::new();
+    for dim in &d.dims {
+        match dim {
+            AstDim::Size(e) => {
+                shape.push(
+                    c.count_of(e, &format!("the size of `{}`", d.name.name), 1)
+                        .unwrap_or(0),
                 );
-                0
+                over.push(None);
             }
-            None => 0,
-        },
+            AstDim::Binder(b) => match c.eval_range(&b.domain, &mut Scope::default()) {
+                Some((lo, hi)) if lo == 1 && hi >= 1 => {
+                    if over.iter().flatten().any(|l: &Loop| l.name == b.name.name) {
+                        c.error(
+                            Error::new(
+                                codes::DUPLICATE,
+                                format!("the index `{}` is bound twice", b.name.name),
+                                b.name.span,
+                            )
+                            .label("bound again"),
+                        );
+                    }
+                    over.push(Some(Loop {
+                        binder: c.next_binder(),
+                        name: b.name.name.clone(),
+                        lo,
+                        hi,
+                    }));
+                    shape.push(hi as usize);
+                }
+                Some((lo, hi)) => {
+                    c.error(
+                        Error::new(
+                            codes::VALUE,
+                            format!("a variable's index range must start at 1, found {lo}..{hi}"),
+                            b.domain.span,
+                        )
+                        .label("indices start at 1"),
+                    );
+                    shape.push(0);
+                    over.push(None);
+                }
+                None => {
+                    shape.push(0);
+                    over.push(None);
+                }
+            },
+        }
+    }
+    let total = shape
+        .iter()
+        .try_fold(1usize, |acc, &n| acc.checked_mul(n))
+        .filter(|&n| n <= MAX_ELEMENTS);
+    let size = match total {
+        Some(n) => n,
+        None => {
+            c.error(
+                Error::new(
+                    codes::VALUE,
+                    format!("`{}` has more than {MAX_ELEMENTS} elements", d.name.name),
+                    d.span,
+                )
+                .label("too large"),
+            );
+            0
+        }
     };
     let (dim, absolute, unit) = match &d.unit {
         None => (Dim::NONE, false, "1".to_string()),
@@ -132,8 +175,14 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
     if let (VarRole::Uncertain, Some(dom)) = (&role, &d.domain) {
         if let Some(name) = c.expect_ref(dom, DeclKind::Uncertainty) {
             if let Some(s) = c.model.uncertainty_sets.iter().find(|s| s.name == name) {
-                let per_stage = over.is_some();
-                let want = if per_stage { 1 } else { size };
+                let per_stage = over.iter().any(Option::is_some);
+                // Per stage: the product of the indices declared by their sizes.
+                let want: usize = shape
+                    .iter()
+                    .zip(&over)
+                    .filter(|(_, o)| o.is_none())
+                    .map(|(n, _)| *n)
+                    .product();
                 if matches!(s.set, ir::SetKind::BoundedFactor(_)) {
                     c.error(
                         Error::new(
@@ -163,7 +212,7 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
                             codes::SHAPE,
                             if per_stage {
                                 format!(
-                                    "`{name}` is over {} parameters, but each stage of `{}` is one",
+                                    "`{name}` is over {} parameters, but each stage of `{}` has {want}",
                                     s.dim, d.name.name
                                 )
                             } else {
@@ -184,9 +233,14 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
             if set.is_none() {}
         }
     }
+    // A matrix variable is a matrix where it is used whole; a vector a column.
+    let (rows, cols) = match shape.as_slice() {
+        [r, c] => (*r, *c),
+        _ => (size.max(1), 1),
+    };
     let ty = Ty {
-        rows: size.max(1),
-        cols: 1,
+        rows: rows.max(1),
+        cols: cols.max(1),
         dim,
         absolute,
     };
@@ -195,6 +249,7 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
             name: d.name.name.clone(),
             role,
             size: size.max(1),
+            shape,
             unit,
             over,
             depends_on: vec![],
@@ -240,15 +295,15 @@ fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>>
         context: "problem",
         ..Default::default()
     };
-    if let Some(l) = &v.var.over {
+    for l in v.var.over.iter().flatten() {
         sc.binders.push((l.name.clone(), l.binder, l.lo, l.hi));
     }
     let mut out = Vec::new();
     for e in exprs {
-        let (base, range) = match &e.kind {
+        let (base, ranges) = match &e.kind {
             ExprKind::Name(id) => (id, None),
-            ExprKind::Index { base, indices } if indices.len() == 1 => match &base.kind {
-                ExprKind::Name(id) => (id, Some(&indices[0])),
+            ExprKind::Index { base, indices } => match &base.kind {
+                ExprKind::Name(id) => (id, Some(indices)),
                 _ => {
                     c.error(
                         Error::new(
@@ -304,53 +359,82 @@ fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>>
             );
             return None;
         }
-        let size = target.var.size as i64;
-        let (lo, hi) = match range {
-            None => (
-                IndexExpr {
-                    constant: 1,
-                    terms: vec![],
-                },
-                IndexExpr {
-                    constant: size,
-                    terms: vec![],
-                },
-            ),
-            Some(Expr {
-                kind: ExprKind::Range(a, b),
-                ..
-            }) => (index_of(c, a, &mut sc)?, index_of(c, b, &mut sc)?),
-            Some(ix) => {
-                let i = index_of(c, ix, &mut sc)?;
-                (i.clone(), i)
+        let shape = &target.var.shape;
+        let mut bounds = Vec::new();
+        match ranges {
+            None => {
+                for &n in shape {
+                    let whole = |k: i64| IndexExpr {
+                        constant: k,
+                        terms: vec![],
+                    };
+                    bounds.push((whole(1), whole(n as i64)));
+                }
             }
-        };
-        let (lmin, _) = index_range(&lo, &sc.binders);
-        let (_, hmax) = index_range(&hi, &sc.binders);
-        if lmin < 1 || hmax > size {
-            c.error(
-                Error::new(
-                    codes::INDEX_RANGE,
-                    format!(
-                        "`{}` has elements 1..{size}, but this block reaches {}..{}",
-                        base.name,
-                        lmin.min(1).max(lmin),
-                        hmax
-                    ),
-                    range.map_or(e.span, |r| r.span),
-                )
-                .label("out of range")
-                .secondary(
-                    target.var.span,
-                    format!("`{}` has {size} elements", base.name),
-                ),
-            );
-            return None;
+            Some(ixs) => {
+                if ixs.len() != shape.len().max(1) {
+                    c.error(
+                        Error::new(
+                            codes::SHAPE,
+                            format!(
+                                "`{}` takes {}, found {}",
+                                base.name,
+                                if shape.len() > 1 {
+                                    format!("{} indices", shape.len())
+                                } else {
+                                    "one index".to_string()
+                                },
+                                ixs.len()
+                            ),
+                            e.span,
+                        )
+                        .label("wrong number of indices")
+                        .secondary(target.var.span, "declared here"),
+                    );
+                    return None;
+                }
+                for (k, ix) in ixs.iter().enumerate() {
+                    let n = shape.get(k).copied().unwrap_or(1) as i64;
+                    let (lo, hi) = match &ix.kind {
+                        ExprKind::Range(a, b) => {
+                            (index_of(c, a, &mut sc)?, index_of(c, b, &mut sc)?)
+                        }
+                        _ => {
+                            let i = index_of(c, ix, &mut sc)?;
+                            (i.clone(), i)
+                        }
+                    };
+                    let (lmin, _) = index_range(&lo, &sc.binders);
+                    let (_, hmax) = index_range(&hi, &sc.binders);
+                    if lmin < 1 || hmax > n {
+                        let which = if ixs.len() > 1 {
+                            format!("index {} of `{}`", k + 1, base.name)
+                        } else {
+                            format!("`{}`", base.name)
+                        };
+                        c.error(
+                            Error::new(
+                                codes::INDEX_RANGE,
+                                format!(
+                                    "{which} takes 1..{n}, but this block reaches {lmin}..{hmax}"
+                                ),
+                                ix.span,
+                            )
+                            .label("out of range")
+                            .secondary(
+                                target.var.span,
+                                format!("`{}` is declared here", base.name),
+                            ),
+                        );
+                        return None;
+                    }
+                    bounds.push((lo, hi));
+                }
+            }
         }
         out.push(Slice {
             var: ir::Id::new(target_index, base.name.clone()),
-            lo,
-            hi,
+            ranges: bounds,
         });
     }
     Some(out)
@@ -442,6 +526,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
             ty: v.ty.clone(),
             span: v.var.span,
             id: i,
+            shape: v.var.shape.clone(),
         })
         .collect();
     c.problem_kinds = Some(
