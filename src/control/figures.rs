@@ -63,6 +63,125 @@ fn y_span(p: &Panel) -> (f64, f64) {
     span(ys.into_iter().map(tf))
 }
 
+/// Ticks of an axis of whole numbers (sampling intervals, horizons): multiples of 1, 2 or 5
+/// times a power of ten, at most about ten of them, never a fraction.
+fn integer_ticks(x0: f64, x1: f64) -> Vec<f64> {
+    let width = (x1 - x0).max(1.0);
+    let mut step = 1.0;
+    'find: for k in 0..12 {
+        for m in [1.0, 2.0, 5.0] {
+            step = m * 10f64.powi(k);
+            if width / step <= 10.0 {
+                break 'find;
+            }
+        }
+    }
+    let first = (x0 / step).ceil() as i64;
+    let last = (x1 / step).floor() as i64;
+    (first..=last).map(|i| i as f64 * step).collect()
+}
+
+/// Ticks of a log axis (values are log10 of the data): 1, 2 and 5 times each power of ten in
+/// range; 1 alone over many decades, every other decade over very many.
+fn log_ticks(y0: f64, y1: f64) -> Vec<f64> {
+    let (k0, k1) = (y0.floor() as i32, y1.ceil() as i32);
+    let pick = |mantissas: &[f64], every: i32| -> Vec<f64> {
+        (k0..=k1)
+            .filter(|k| k.rem_euclid(every) == 0)
+            .flat_map(|k| mantissas.iter().map(move |m| (m * 10f64.powi(k)).log10()))
+            .filter(|t| *t >= y0 && *t <= y1)
+            .collect()
+    };
+    for (mantissas, every) in [(&[1.0, 2.0, 5.0][..], 1), (&[1.0][..], 1), (&[1.0][..], 2)] {
+        let t = pick(mantissas, every);
+        if t.len() <= 12 {
+            return t;
+        }
+    }
+    pick(&[1.0], 3)
+}
+
+/// A value on a log axis as written: `0.02`, `500`, `2·10⁻⁵`.
+fn log_label(v: f64) -> String {
+    let k = v.log10().floor() as i32;
+    let m = (v / 10f64.powi(k)).round();
+    if (-3..4).contains(&k) {
+        let digits = usize::try_from(-k).unwrap_or(0);
+        format!("{v:.digits$}")
+    } else {
+        let sup: String = k
+            .to_string()
+            .chars()
+            .map(|c| match c {
+                '-' => '⁻',
+                d => ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'][d as usize - '0' as usize],
+            })
+            .collect();
+        if m == 1.0 {
+            format!("10{sup}")
+        } else {
+            format!("{m}·10{sup}")
+        }
+    }
+}
+
+/// Height of the strip above each plot that holds its legend, so the legend never covers data.
+const LEGEND_HEIGHT: u32 = 18;
+
+/// The legend entries of a panel: (label, colour, dashed), a label once per colour.
+fn legend_entries(p: &Panel) -> Vec<(String, RGBColor, bool)> {
+    let mut out = Vec::new();
+    let mut labelled = vec![false; PALETTE.len()];
+    for (label, c, _) in &p.lines {
+        if !std::mem::replace(&mut labelled[c % PALETTE.len()], true) {
+            out.push((label.clone(), PALETTE[c % PALETTE.len()], false));
+        }
+    }
+    if p.reference.is_some() {
+        out.push(("set-point".into(), RGBColor(0x55, 0x55, 0x55), true));
+    }
+    if !p.bounds.is_empty() {
+        out.push(("bound".into(), BLACK, true));
+    }
+    out
+}
+
+fn draw_legend(
+    area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+    entries: &[(String, RGBColor, bool)],
+    left: i32,
+) -> Result<(), String> {
+    let font = ("sans-serif", 12).into_font();
+    let mut x = left;
+    let y = LEGEND_HEIGHT as i32 / 2;
+    for (label, colour, dashed) in entries {
+        if *dashed {
+            for k in 0..3 {
+                area.draw(&PathElement::new(
+                    vec![(x + 7 * k, y), (x + 7 * k + 4, y)],
+                    colour.stroke_width(2),
+                ))
+                .map_err(err)?;
+            }
+        } else {
+            area.draw(&PathElement::new(
+                vec![(x, y), (x + 18, y)],
+                colour.stroke_width(2),
+            ))
+            .map_err(err)?;
+        }
+        area.draw(&Text::new(
+            label.clone(),
+            (x + 23, y - 6),
+            font.clone().color(&BLACK),
+        ))
+        .map_err(err)?;
+        // About 0.6 of the font size per character.
+        x += 23 + (label.chars().count() as i32 * 36) / 5 + 16;
+    }
+    Ok(())
+}
+
 fn draw_panel(
     area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
     p: &Panel,
@@ -71,26 +190,54 @@ fn draw_panel(
     let xs = p.lines.iter().flat_map(|l| l.2.iter().map(|q| q.0));
     let (x0, x1) = span(xs);
     let tf = |v: f64| if p.log_y { v.max(1e-6).log10() } else { v };
-    let mut chart = ChartBuilder::on(area)
-        .caption(&p.title, ("sans-serif", 15))
-        .margin(8)
+    const MARGIN: u32 = 8;
+    const Y_LABELS: u32 = 56;
+    let inner = area.titled(&p.title, ("sans-serif", 15)).map_err(err)?;
+    let (strip, plot) = inner.split_vertically(LEGEND_HEIGHT);
+    draw_legend(&strip, &legend_entries(p), (MARGIN + Y_LABELS) as i32)?;
+    let nice = nice_step((y1 - y0) / 8.0);
+    let y_ticks = if p.log_y {
+        log_ticks(y0, y1)
+    } else {
+        let first = (y0 / nice).ceil() as i64;
+        let last = (y1 / nice).floor() as i64;
+        (first..=last).map(|i| i as f64 * nice).collect()
+    };
+    // As many decimals as the step needs.
+    let decimals = usize::try_from(-(nice.log10().floor() as i64)).unwrap_or(0);
+    let mut chart = ChartBuilder::on(&plot)
+        .margin(MARGIN)
         .x_label_area_size(32)
-        .y_label_area_size(56)
-        .build_cartesian_2d(x0..x1, y0..y1)
+        .y_label_area_size(Y_LABELS)
+        .build_cartesian_2d(
+            Ticked {
+                lo: x0,
+                hi: x1,
+                ticks: integer_ticks(x0, x1),
+            },
+            Ticked {
+                lo: y0,
+                hi: y1,
+                ticks: y_ticks,
+            },
+        )
         .map_err(err)?;
     // Small or large magnitudes (flows in m^3/s, say) in scientific notation.
     let scale = y0.abs().max(y1.abs());
     let y_fmt = |v: &f64| {
-        let v = if p.log_y { 10f64.powf(*v) } else { *v };
-        if p.log_y || (scale > 0.0 && !(1e-2..1e4).contains(&scale)) {
+        if p.log_y {
+            log_label(10f64.powf(*v))
+        } else if scale > 0.0 && !(1e-2..1e4).contains(&scale) {
             format!("{v:.2e}")
         } else {
-            format!("{v:.3}")
+            format!("{v:.decimals$}")
         }
     };
+    let x_fmt = |v: &f64| format!("{v:.0}");
     chart
         .configure_mesh()
         .x_desc(p.x_desc)
+        .x_label_formatter(&x_fmt)
         .y_label_formatter(&y_fmt)
         .light_line_style(WHITE)
         .draw()
@@ -113,34 +260,72 @@ fn draw_panel(
                 3,
                 RGBColor(0x55, 0x55, 0x55).stroke_width(2),
             ))
-            .map_err(err)?
-            .label("set-point")
-            .legend(|(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], RGBColor(0x55, 0x55, 0x55))
-            });
+            .map_err(err)?;
     }
-    let mut labelled = vec![false; PALETTE.len()];
-    for (label, c, pts) in &p.lines {
+    for (_, c, pts) in &p.lines {
         let colour = PALETTE[c % PALETTE.len()];
-        let s = chart
+        chart
             .draw_series(LineSeries::new(
                 pts.iter().map(|q| (q.0, tf(q.1))),
                 colour.stroke_width(1),
             ))
             .map_err(err)?;
-        if !labelled[c % PALETTE.len()] {
-            labelled[c % PALETTE.len()] = true;
-            s.label(label.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour));
+    }
+    Ok(())
+}
+
+/// A linear axis with the ticks given.
+struct Ticked {
+    lo: f64,
+    hi: f64,
+    ticks: Vec<f64>,
+}
+
+impl Ranged for Ticked {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, v: &f64, limit: (i32, i32)) -> i32 {
+        if self.hi == self.lo {
+            return (limit.1 - limit.0) / 2;
+        }
+        let t = (v - self.lo) / (self.hi - self.lo);
+        let length = f64::from(limit.1 - limit.0);
+        if !t.is_finite() {
+            return if t > 0.0 { limit.1 } else { limit.0 };
+        }
+        if length > 0.0 {
+            limit.0 + (length * t + 1e-3).floor() as i32
+        } else {
+            limit.0 + (length * t - 1e-3).ceil() as i32
         }
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err)?;
-    Ok(())
+
+    fn key_points<H: plotters::coord::ranged1d::KeyPointHint>(&self, hint: H) -> Vec<f64> {
+        if hint.weight().allow_light_points() {
+            vec![]
+        } else {
+            self.ticks.clone()
+        }
+    }
+
+    fn range(&self) -> std::ops::Range<f64> {
+        self.lo..self.hi
+    }
+}
+
+/// A step of 1, 2 or 5 times a power of ten, the nearest at or above `raw`.
+fn nice_step(raw: f64) -> f64 {
+    if !(raw.is_finite() && raw > 0.0) {
+        return 1.0;
+    }
+    let k = raw.log10().floor();
+    let base = 10f64.powf(k);
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * base)
+        .find(|s| *s >= raw * (1.0 - 1e-12))
+        .unwrap_or(10.0 * base)
 }
 
 /// Panels in rows; the panels of a row share their y range, so they compare at a glance.
@@ -407,4 +592,70 @@ pub fn sweep(sim: &str, rows: &[Row]) -> Result<String, String> {
     ];
     let rows: Vec<Vec<Panel>> = panels.into_iter().map(|p| vec![p]).collect();
     render(&format!("{sim}: horizon sweep"), &rows, 900)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn integer_axes_tick_at_whole_numbers() {
+        for (x0, x1) in [
+            (-0.5, 3.5),
+            (-8.0, 108.0),
+            (1.6, 50.4),
+            (0.0, 1.0),
+            (-3.0, 2500.0),
+        ] {
+            let t = integer_ticks(x0, x1);
+            assert!(!t.is_empty() && t.len() <= 11, "{x0}..{x1}: {t:?}");
+            assert!(t.iter().all(|v| v.fract() == 0.0 && *v >= x0 && *v <= x1));
+            let step = t.get(1).map_or(1.0, |b| b - t[0]);
+            let m = step / 10f64.powf(step.log10().floor());
+            assert!([1.0, 2.0, 5.0].contains(&m.round()), "step {step}");
+        }
+        assert_eq!(integer_ticks(-0.5, 3.5), [0.0, 1.0, 2.0, 3.0]);
+        assert_eq!(
+            integer_ticks(-8.0, 108.0),
+            [0.0, 20.0, 40.0, 60.0, 80.0, 100.0]
+        );
+    }
+
+    #[test]
+    fn log_axes_tick_at_one_two_five() {
+        let labels = |lo: f64, hi: f64| -> Vec<String> {
+            log_ticks(lo.log10(), hi.log10())
+                .into_iter()
+                .map(|t| log_label(10f64.powf(t)))
+                .collect()
+        };
+        assert_eq!(
+            labels(3e-4, 0.15),
+            [
+                "5·10⁻⁴",
+                "0.001",
+                "0.002",
+                "0.005",
+                "0.01",
+                "0.02",
+                "0.05",
+                "0.1"
+            ]
+        );
+        assert_eq!(labels(12.0, 700.0), ["20", "50", "100", "200", "500"]);
+        // Many decades: the powers of ten alone.
+        assert_eq!(
+            labels(1e-6, 10.0),
+            ["10⁻⁶", "10⁻⁵", "10⁻⁴", "0.001", "0.01", "0.1", "1", "10"]
+        );
+    }
+
+    #[test]
+    fn steps_are_one_two_five() {
+        assert_eq!(nice_step(0.13), 0.2);
+        assert_eq!(nice_step(0.2), 0.2);
+        assert_eq!(nice_step(3.0), 5.0);
+        assert_eq!(nice_step(7.0), 10.0);
+        assert_eq!(nice_step(f64::NAN), 1.0);
+    }
 }
