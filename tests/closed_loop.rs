@@ -565,3 +565,54 @@ fn trajectories_are_given_in_declared_units() {
         "the input axis is in m^3/h"
     );
 }
+
+/// The largest violation is reported for its signal in the unit the signal was declared in:
+/// case study 3's set-point changes drive F_c to about 1.49 m^3/h, over a plant bound narrowed
+/// to 1.2 m^3/h.
+#[test]
+fn the_largest_violation_is_shown_in_its_signals_unit() {
+    let text = std::fs::read_to_string("models/cs3.aro").expect("model");
+    let narrowed = text.replace(
+        "0.4925 m^3/h <= F_c <= 1.4925 m^3/h      // eq. (17c)",
+        "0.4925 m^3/h <= F_c <= 1.2 m^3/h",
+    );
+    assert_ne!(narrowed, text);
+    let (m, sources, errors) = common::check_text(Path::new("models/cs3.aro"), &narrowed);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let sim = m
+        .simulations
+        .iter()
+        .find(|s| s.name == "figure8")
+        .expect("simulation");
+    let out = aro::control::simulate::simulate(&m, sim, &|| {}).expect("simulates");
+    let row = out
+        .rows
+        .iter()
+        .find(|r| r.controller == "cs3_online")
+        .expect("row");
+    let v = row.largest_violation_in.as_ref().expect("a violation");
+    assert_eq!((v.signal.as_str(), v.unit.as_str()), ("F_c", "m^3/h"));
+    // The same violation in SI (m^3/s) and in m^3/h, and what the trajectory shows.
+    assert!((v.value * (1.0 / 3600.0) - row.largest_violation).abs() < 1e-15);
+    let trace = out
+        .traces
+        .iter()
+        .find(|t| t.controller == "cs3_online")
+        .expect("trace");
+    let peak = trace.runs[0]
+        .u
+        .iter()
+        .map(|u| u[0] * 3600.0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert!(
+        v.value > 0.2 && (v.value - (peak - 1.2)).abs() < 1e-9,
+        "{} against {peak}",
+        v.value
+    );
+    let md = aro::control::simulate::markdown(&out.rows);
+    assert!(md.contains(&format!("{:.2e} m^3/h (F_c)", v.value)), "{md}");
+}

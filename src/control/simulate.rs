@@ -139,7 +139,14 @@ pub struct Row {
     pub pm: f64,
     pub runs_with_violation: usize,
     pub intervals_with_violation: usize,
+    /// The largest violation of a state or input bound, in SI.
     pub largest_violation: f64,
+    /// Its signal: (true, n) for state n, (false, m) for input m.
+    #[serde(skip)]
+    pub largest_violation_signal: Option<(bool, usize)>,
+    /// The largest violation in the unit its signal was declared in.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub largest_violation_in: Option<Violation>,
     /// Realised factors outside their sets (aro-MPC only): the guarantee did not apply there.
     pub factors_outside_set: usize,
     /// Online MPC: intervals whose QP had no solution (the last plan was applied).
@@ -155,6 +162,15 @@ pub struct Row {
     /// Why the runs stopped, when they did (e.g. no robust controller exists at this horizon).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub failure: Option<String>,
+}
+
+/// A bound violation of one signal, in the unit the signal was declared in.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Violation {
+    pub signal: String,
+    pub value: f64,
+    /// Empty for a signal without a unit.
+    pub unit: String,
 }
 
 /// The trajectories of one controller on one scenario, in the plant's coordinates.
@@ -192,25 +208,38 @@ pub struct Outcome {
     pub input_units: Vec<crate::ir::Shown>,
 }
 
-fn violations(tr: &Trajectory, xb: &Bounds, ub: &Bounds) -> (usize, f64) {
+/// Intervals with a bound violation, the largest violation (SI) and its signal: (true, n) for
+/// state n, (false, m) for input m.
+fn violations(tr: &Trajectory, xb: &Bounds, ub: &Bounds) -> (usize, f64, Option<(bool, usize)>) {
     let mut count = 0;
     let mut worst: f64 = 0.0;
+    let mut at = None;
     for (k, x) in tr.x.iter().enumerate().skip(1) {
         let mut v: f64 = 0.0;
+        let mut which = None;
+        let mut consider = |e: f64, sig: (bool, usize)| {
+            if e > v {
+                v = e;
+                which = Some(sig);
+            }
+        };
         for (n, xn) in x.iter().enumerate() {
-            v = v.max(xb.lower[n] - xn).max(xn - xb.upper[n]);
+            consider((xb.lower[n] - xn).max(xn - xb.upper[n]), (true, n));
         }
         if let Some(u) = tr.u.get(k - 1) {
             for (m, um) in u.iter().enumerate() {
-                v = v.max(ub.lower[m] - um).max(um - ub.upper[m]);
+                consider((ub.lower[m] - um).max(um - ub.upper[m]), (false, m));
             }
         }
         if v > 1e-7 {
             count += 1;
-            worst = worst.max(v);
+            if v > worst {
+                worst = v;
+                at = which;
+            }
         }
     }
-    (count, worst)
+    (count, worst, at)
 }
 
 fn shift(b: &Bounds, by: &[f64], sign: f64) -> Bounds {
@@ -364,6 +393,8 @@ fn evaluate(
         runs_with_violation: 0,
         intervals_with_violation: 0,
         largest_violation: 0.0,
+        largest_violation_signal: None,
+        largest_violation_in: None,
         factors_outside_set: 0,
         unsolved_qps: 0,
         offline_solves: 0,
@@ -407,10 +438,13 @@ fn evaluate(
         };
         let refs: Vec<Vec<f64>> = (0..steps).map(|k| reference_at(run, k)).collect();
         row.pm += performance_tracking(&tr, &ctl.q, &ctl.w, &refs) / runs.len() as f64;
-        let (cnt, worst) = violations(&tr, &st.state_bounds, &st.input_bounds);
+        let (cnt, worst, at) = violations(&tr, &st.state_bounds, &st.input_bounds);
         row.runs_with_violation += usize::from(cnt > 0);
         row.intervals_with_violation += cnt;
-        row.largest_violation = row.largest_violation.max(worst);
+        if worst > row.largest_violation {
+            row.largest_violation = worst;
+            row.largest_violation_signal = at;
+        }
         row.factors_outside_set += tr.outside_set.len();
         row.unsolved_qps += tr.unsolved;
         row.offline_seconds += tr.offline_seconds;
@@ -577,6 +611,50 @@ pub fn simulate_with(
             )
         }
     };
+    // Each signal's name and the unit shown with it (empty without one).
+    let named = |sigs: &[crate::ir::Signal]| -> Vec<(String, String)> {
+        sigs.iter()
+            .flat_map(|s| {
+                let unit = s.shown.name_or(&s.unit).to_string();
+                let unit = if unit == "1" { String::new() } else { unit };
+                (1..=s.size).map(move |k| {
+                    let name = if s.size == 1 {
+                        s.name.clone()
+                    } else {
+                        format!("{}[{k}]", s.name)
+                    };
+                    (name, unit.clone())
+                })
+            })
+            .collect()
+    };
+    let (plain_states, plain_inputs) = match &model.get(&sim.plant).plant {
+        PlantKind::Ode(o) => (named(&o.states), named(&o.inputs)),
+        PlantKind::Linear { system, .. } => {
+            let s = model.get(system);
+            (
+                named(std::slice::from_ref(&s.states)),
+                named(std::slice::from_ref(&s.inputs)),
+            )
+        }
+    };
+    for row in &mut rows {
+        row.largest_violation_in = row.largest_violation_signal.and_then(|(state, i)| {
+            let (names, shown) = if state {
+                (&plain_states, &state_units)
+            } else {
+                (&plain_inputs, &input_units)
+            };
+            let (name, unit) = names.get(i)?;
+            // A difference: the scale converts it, the offset does not.
+            let scale = shown.get(i).map_or(1.0, |s| s.scale);
+            Some(Violation {
+                signal: name.clone(),
+                value: row.largest_violation / scale,
+                unit: unit.clone(),
+            })
+        });
+    }
     let (state_names, input_names) = match &model.get(&sim.plant).plant {
         PlantKind::Ode(o) => (
             o.states
@@ -646,13 +724,17 @@ pub fn markdown(rows: &[Row]) -> String {
             s.push_str(&format!(" {} | failed: {f} | | | | | | | |\n", r.runs));
             continue;
         }
+        let largest = match &r.largest_violation_in {
+            Some(v) if v.unit.is_empty() => format!("{:.2e} ({})", v.value, v.signal),
+            Some(v) => format!("{:.2e} {} ({})", v.value, v.unit, v.signal),
+            None => format!("{:.2e}", r.largest_violation),
+        };
         s.push_str(&format!(
-            " {} | {:.3} | {} | {} | {:.2e} | {} | {} | {:.3} | {:.4} |\n",
+            " {} | {:.3} | {} | {} | {largest} | {} | {} | {:.3} | {:.4} |\n",
             r.runs,
             r.pm,
             r.runs_with_violation,
             r.intervals_with_violation,
-            r.largest_violation,
             r.factors_outside_set,
             r.unsolved_qps,
             r.offline_seconds,
