@@ -955,8 +955,28 @@ fn print_solved(s: &driver::solve::Solved<'_>, sources: &SourceMap, color: bool)
                 println!("problem {}: objective {}", ps.name, sol.objective);
                 print_size("solve", &ps.report);
                 println!("  total {:.3} s", ps.total_seconds);
-                for (n, v) in &sol.here_and_now {
-                    println!("  {n} = {v:?}");
+                // In the units the variables were declared in.
+                for (n, d) in &sol.here_and_now_declared {
+                    let unit = if d.unit.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" {}", d.unit)
+                    };
+                    match d.shape.as_slice() {
+                        [] => println!(
+                            "  {n} = {}{unit}",
+                            d.values.first().copied().unwrap_or(f64::NAN)
+                        ),
+                        [_] => println!("  {n} = {:?}{unit}", d.values),
+                        dims => {
+                            let dims: Vec<String> = dims.iter().map(ToString::to_string).collect();
+                            println!(
+                                "  {n} ({}, row-major) = {:?}{unit}",
+                                dims.join(" x "),
+                                d.values
+                            );
+                        }
+                    }
                 }
             }
             print_certification(&ps.certification);

@@ -1006,3 +1006,55 @@ problem p {
     let total = y.iter().sum::<f64>() + z.iter().sum::<f64>();
     assert!((value - total).abs() < 1e-6, "{value} against {total}");
 }
+
+/// Solutions are also given in the units the variables were declared in: scales and the offset
+/// of an absolute temperature carried through the decision rules.
+#[test]
+fn solutions_are_given_in_declared_units() {
+    let m = model(
+        "uncertainty flows = box(lower: 1 m^3/h, upper: 3 m^3/h, size: 2)
+problem p {
+  uncertain d[2]: m^3/h in flows
+  var cap: L/min
+  adjustable y: L/min depends on d[1..1]
+  adjustable w: degC depends on d[1..1]
+  cover: y >= d[1] + 0.5 m^3/h
+  warm: w >= 300 K + 1 delta_degC*h/m^3 * d[1]
+  limit: y <= cap
+  minimize cap + 60 L/min / 1 K * (w - 0 K) + 10 * y
+}
+",
+    );
+    let p = &m.problems[0];
+    let pp = aro::robust::problem::lower_problem(&m, p).expect("lowers");
+    let (_, sol) = pp.solve(Dualisation::Compact);
+    assert_eq!(sol.status, SolveStatus::Optimal);
+    let s = pp.solution(&sol.x, sol.objective);
+    // cap covers y = d1 + 0.5 m^3/h at d1 = 3 m^3/h: 3.5 m^3/h = 58.33 L/min.
+    let cap = &s.here_and_now_declared["cap"];
+    assert_eq!(cap.unit, "L/min");
+    assert!(
+        (cap.values[0] - 3.5 * 1000.0 / 60.0).abs() < 1e-6,
+        "{cap:?}"
+    );
+    assert!((s.here_and_now["cap"][0] - 3.5 / 3600.0).abs() < 1e-12);
+    let rule = |v: &str| {
+        s.decision_rules
+            .iter()
+            .find(|r| r.variable == v)
+            .expect("rule")
+    };
+    let y = &rule("y").declared;
+    // y' = 8.33 L/min + 16.67 (L/min per m^3/h) d1'.
+    assert_eq!(y.unit, "L/min");
+    assert!((y.intercept - 0.5 * 1000.0 / 60.0).abs() < 1e-6, "{y:?}");
+    assert!((y.slopes["d[1]"] - 1000.0 / 60.0).abs() < 1e-6, "{y:?}");
+    // w' (degC) = 26.85 degC + 1 (degC per m^3/h) d1'.
+    let w = &rule("w").declared;
+    assert_eq!(w.unit, "degC");
+    assert!(
+        (w.intercept - 26.85).abs() < 1e-6 && (w.slopes["d[1]"] - 1.0).abs() < 1e-6,
+        "{w:?}"
+    );
+    assert!((rule("w").slopes["d[1]"] - 3600.0).abs() < 1e-4);
+}

@@ -444,7 +444,11 @@ pub struct ProblemVar {
     /// The extent of each index (`p[i in 1..2, t in 1..3]` has `[2, 3]`); empty for a
     /// scalar. Elements are stored row-major: the last index varies fastest.
     pub shape: Vec<usize>,
+    /// The SI unit of its values.
     pub unit: String,
+    /// The unit it was declared in, for results.
+    #[serde(skip)]
+    pub shown: Shown,
     /// For each index: the binder it was declared with (`t in 1..T`), or `None` for an index
     /// declared by its size. An uncertain parameter has one stage per value of its binders.
     pub over: Vec<Option<Loop>>,

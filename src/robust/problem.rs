@@ -88,6 +88,9 @@ pub struct DecisionRule {
     /// (parameter as written, e.g. `d[2]`, solver column)
     #[serde(skip)]
     pub slope_cols: Vec<(String, usize)>,
+    /// The uncertain parameter of each slope, by index into the problem's variables.
+    #[serde(skip)]
+    pub slope_vars: Vec<usize>,
 }
 
 /// A general robust problem ready to lower, with the map back to the model's variables.
@@ -98,6 +101,10 @@ pub struct ProblemProgram {
     pub rules: Vec<DecisionRule>,
     pub kind: ObjectiveKind,
     pub minimize: bool,
+    /// Each variable's declared unit and shape, by name.
+    pub shown: BTreeMap<String, (crate::ir::Shown, Vec<usize>)>,
+    /// The name of each variable, by index.
+    pub names: Vec<String>,
 }
 
 /// The solution in the model's terms.
@@ -105,8 +112,21 @@ pub struct ProblemProgram {
 pub struct ProblemSolution {
     pub problem: String,
     pub objective: f64,
+    /// Here-and-now values in SI, row-major.
     pub here_and_now: BTreeMap<String, Vec<f64>>,
+    /// The same in the units the variables were declared in, with their shapes.
+    pub here_and_now_declared: BTreeMap<String, Declared>,
+    /// Decision rules in SI.
     pub decision_rules: Vec<RuleValue>,
+}
+
+/// A variable's values in the unit it was declared in.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Declared {
+    /// Empty for a variable without a unit.
+    pub unit: String,
+    pub shape: Vec<usize>,
+    pub values: Vec<f64>,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -116,6 +136,16 @@ pub struct RuleValue {
     pub element: usize,
     /// Its index, one entry per index of the variable (empty for a scalar).
     pub index: Vec<usize>,
+    pub intercept: f64,
+    pub slopes: BTreeMap<String, f64>,
+    /// The rule between the declared units of the variable and its parameters.
+    pub declared: DeclaredRule,
+}
+
+/// `value = intercept + sum slope * parameter`, every value in its declared unit.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DeclaredRule {
+    pub unit: String,
     pub intercept: f64,
     pub slopes: BTreeMap<String, f64>,
 }
@@ -678,6 +708,12 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
             VarRole::Uncertain => {}
         }
     }
+    // The parameter of each (stage, coordinate).
+    let coord_var: BTreeMap<(usize, usize), usize> = lw
+        .unc
+        .iter()
+        .flat_map(|(vi, coords)| coords.iter().map(move |c| (*c, *vi)))
+        .collect();
     let rules: Vec<DecisionRule> = p
         .vars
         .iter()
@@ -706,6 +742,10 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                                     *c,
                                 )
                             })
+                            .collect(),
+                        slope_vars: sl
+                            .iter()
+                            .map(|(coord, _)| coord_var.get(coord).copied().unwrap_or(0))
                             .collect(),
                     }
                 })
@@ -863,6 +903,12 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         rules,
         kind,
         minimize,
+        shown: p
+            .vars
+            .iter()
+            .map(|v| (v.name.clone(), (v.shown.clone(), v.shape.clone())))
+            .collect(),
+        names: p.vars.iter().map(|v| v.name.clone()).collect(),
     })
 }
 
@@ -909,6 +955,9 @@ impl ProblemProgram {
     }
 
     pub fn solution(&self, z: &[f64], objective: f64) -> ProblemSolution {
+        let unit_of = |name: &str| -> (crate::ir::Shown, Vec<usize>) {
+            self.shown.get(name).cloned().unwrap_or_default()
+        };
         ProblemSolution {
             problem: self.name.clone(),
             objective: if self.minimize { objective } else { -objective },
@@ -917,19 +966,51 @@ impl ProblemProgram {
                 .iter()
                 .map(|(n, c)| (n.clone(), c.iter().map(|&i| z[i]).collect()))
                 .collect(),
+            here_and_now_declared: self
+                .here_and_now
+                .iter()
+                .map(|(n, c)| {
+                    let (shown, shape) = unit_of(n);
+                    (
+                        n.clone(),
+                        Declared {
+                            unit: shown.unit.clone(),
+                            shape,
+                            values: c.iter().map(|&i| shown.of(z[i])).collect(),
+                        },
+                    )
+                })
+                .collect(),
             decision_rules: self
                 .rules
                 .iter()
-                .map(|r| RuleValue {
-                    variable: r.variable.clone(),
-                    element: r.element,
-                    index: r.index.clone(),
-                    intercept: z[r.intercept_col],
-                    slopes: r
-                        .slope_cols
-                        .iter()
-                        .map(|(n, c)| (n.clone(), z[*c]))
-                        .collect(),
+                .map(|r| {
+                    let (own, _) = unit_of(&r.variable);
+                    // With p = s_p p' + o_p and d = s_d d' + o_d for each parameter d:
+                    // p' = (a + sum b o_d - o_p) / s_p + sum (b s_d / s_p) d'.
+                    let mut intercept = z[r.intercept_col] - own.offset;
+                    let mut slopes = BTreeMap::new();
+                    for ((n, c), v) in r.slope_cols.iter().zip(&r.slope_vars) {
+                        let (d, _) = unit_of(self.names.get(*v).map_or("", String::as_str));
+                        intercept += z[*c] * d.offset;
+                        slopes.insert(n.clone(), z[*c] * d.scale / own.scale);
+                    }
+                    RuleValue {
+                        variable: r.variable.clone(),
+                        element: r.element,
+                        index: r.index.clone(),
+                        intercept: z[r.intercept_col],
+                        slopes: r
+                            .slope_cols
+                            .iter()
+                            .map(|(n, c)| (n.clone(), z[*c]))
+                            .collect(),
+                        declared: DeclaredRule {
+                            unit: own.unit.clone(),
+                            intercept: intercept / own.scale,
+                            slopes,
+                        },
+                    }
                 })
                 .collect(),
         }

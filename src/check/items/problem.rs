@@ -109,11 +109,20 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
             0
         }
     };
-    let (dim, absolute, unit) = match &d.unit {
-        None => (Dim::NONE, false, "1".to_string()),
+    let (dim, absolute, unit, shown) = match &d.unit {
+        None => (Dim::NONE, false, "1".to_string(), ir::Shown::default()),
         Some(u) => match c.resolve_unit(u) {
-            Some(si) => (si.dim, si.absolute, si.dim.si()),
-            None => (Dim::NONE, false, "1".into()),
+            Some(si) => (
+                si.dim,
+                si.absolute,
+                si.dim.si(),
+                ir::Shown {
+                    unit: u.to_string(),
+                    scale: si.scale,
+                    offset: if si.absolute { si.offset } else { 0.0 },
+                },
+            ),
+            None => (Dim::NONE, false, "1".into(), ir::Shown::default()),
         },
     };
     if let Some(v) = &d.value {
@@ -251,6 +260,7 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
             size: size.max(1),
             shape,
             unit,
+            shown,
             over,
             depends_on: vec![],
             set,
