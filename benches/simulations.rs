@@ -1,8 +1,9 @@
 //! Wall time of every simulation of `models/cs1.aro` (what `aro run models/cs1.aro` spends
 //! its time on), measured twice in the same run: as a baseline, each (scenario, controller,
 //! horizon) point after the other and every counterpart solved; then with the points in
-//! parallel and the counterparts met again reused from one cache for the whole run. The
-//! results must be equal (the CPU-time columns aside). Run with `cargo bench --bench
+//! parallel, the counterparts met again reused from one cache for the whole run, and a sweep's
+//! longer horizons settled by the infeasibility proof of a shorter one. The results must be
+//! equal (the CPU-time columns and the culprits a proof names aside). Run with `cargo bench --bench
 //! simulations` (about six minutes on two cores); `ARO_BENCH_MODEL` names another model.
 
 use aro::control::closed_loop::LawCache;
@@ -17,6 +18,11 @@ fn rows_without_times(o: &Outcome) -> Vec<Row> {
             offline_seconds: 0.0,
             online_seconds: 0.0,
             reused_counterparts: 0,
+            // The first line: which proof shows an infeasibility may differ.
+            failure: r
+                .failure
+                .as_deref()
+                .map(|f| f.lines().next().unwrap_or_default().to_string()),
             ..r.clone()
         })
         .collect()
@@ -64,7 +70,11 @@ fn main() {
     );
     println!(
         "{:<48} {:>10.1} {:>8.2}",
-        format!("points in parallel, {} counterparts reused", cache.reused()),
+        format!(
+            "parallel, {} reused, {} settled by proofs",
+            cache.reused(),
+            cache.proven()
+        ),
         fast,
         fast / base
     );

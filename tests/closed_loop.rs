@@ -616,3 +616,76 @@ fn the_largest_violation_is_shown_in_its_signals_unit() {
     let md = aro::control::simulate::markdown(&out.rows);
     assert!(md.contains(&format!("{:.2e} m^3/h (F_c)", v.value)), "{md}");
 }
+
+/// A horizon sweep settles the horizons past the first infeasible one by its proof, with the
+/// same rows as solving every counterpart.
+#[test]
+fn a_sweep_settles_longer_horizons_by_proof() {
+    let text = std::fs::read_to_string("models/cs1.aro").expect("model");
+    let start = text.find("simulation table2").expect("table2");
+    let end = text.find("// Figure 3: PM").expect("figure 3");
+    let small = format!(
+        "{}{}\nsimulation sweep = horizon_sweep(controllers: [cs1_a30], plant: cs1_plant, steps: 30, scenario: nominal_disturbance, horizons: 9..20)\n",
+        &text[..start],
+        &text[end..text.find("simulation figure3").expect("figure3")]
+    );
+    let (m, sources, errors) = common::check_text(Path::new("models/cs1.aro"), &small);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let sim = m
+        .simulations
+        .iter()
+        .find(|s| s.name == "sweep")
+        .expect("sweep");
+    let strip = |o: &aro::control::simulate::Outcome| -> Vec<String> {
+        o.rows
+            .iter()
+            .map(|r| {
+                // The first line: which proof shows an infeasibility may differ.
+                let failure = r
+                    .failure
+                    .as_deref()
+                    .map(|f| f.lines().next().unwrap_or_default());
+                format!(
+                    "{:?} {failure:?} {} {:?}",
+                    r.horizon, r.pm, r.largest_violation_in
+                )
+            })
+            .collect()
+    };
+    let cache = aro::control::closed_loop::LawCache::default();
+    let fast = aro::control::simulate::simulate_cached(&m, sim, &|| {}, &cache).expect("simulates");
+    let slow = aro::control::simulate::simulate_with(
+        &m,
+        sim,
+        &|| {},
+        &aro::control::closed_loop::LawCache::disabled(),
+        false,
+    )
+    .expect("simulates");
+    assert_eq!(strip(&fast), strip(&slow));
+    // Later blocks fail from M = 11 on; the first block from M = 16 on: 16 is solved, 17 to 20
+    // are settled by its proof.
+    let failed: Vec<usize> = fast
+        .rows
+        .iter()
+        .filter(|r| r.failure.is_some())
+        .filter_map(|r| r.horizon)
+        .collect();
+    assert_eq!(failed, (11..=20).collect::<Vec<_>>());
+    assert_eq!(cache.proven(), 4);
+    for r in fast
+        .rows
+        .iter()
+        .filter(|r| r.horizon.is_some_and(|h| h > 16))
+    {
+        let f = r.failure.as_deref().unwrap_or_default();
+        assert!(
+            f.contains("proof of the same counterpart at M = 16, P = 16"),
+            "{f}"
+        );
+    }
+}

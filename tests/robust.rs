@@ -1058,3 +1058,41 @@ problem p {
     );
     assert!((rule("w").slopes["d[1]"] - 3600.0).abs() < 1e-4);
 }
+
+/// An infeasibility proof carries over to longer horizons: every row of the shorter
+/// counterpart is a row of the longer one. Case study 1 with alpha = 0.3 has no robust law
+/// for its first block from M = 16 on.
+#[test]
+fn an_infeasibility_proof_settles_longer_horizons() {
+    let proof_at = |m: usize| match cs1(m, "nominal", 10.0, 0.3).solve(Dualisation::Compact) {
+        Err(aro::control::aro_mpc::AroError::Infeasible { proof: Some(p), .. }) => p,
+        other => panic!(
+            "M = {m}: expected an infeasibility proof, got {:?}",
+            other.err()
+        ),
+    };
+    assert!(cs1(15, "nominal", 10.0, 0.3)
+        .solve(Dualisation::Compact)
+        .is_ok());
+    let p16 = proof_at(16);
+    for m in [17, 20, 30] {
+        let longer = cs1(m, "nominal", 10.0, 0.3);
+        let e = longer
+            .proven_infeasible(Dualisation::Compact, &p16)
+            .unwrap_or_else(|| panic!("M = {m}: the proof of M = 16 does not hold"));
+        // The solver agrees, on its own.
+        assert!(matches!(
+            longer.solve(Dualisation::Compact),
+            Err(aro::control::aro_mpc::AroError::Infeasible { .. })
+        ));
+        assert!(e.to_string().contains("infeasible"), "{e}");
+    }
+    // It proves nothing about a counterpart that has robust laws (a smaller set), nor about a
+    // shorter horizon, which lacks some of its rows.
+    assert!(cs1(20, "nominal", 10.0, 0.05)
+        .proven_infeasible(Dualisation::Compact, &p16)
+        .is_none());
+    assert!(cs1(15, "nominal", 10.0, 0.3)
+        .proven_infeasible(Dualisation::Compact, &p16)
+        .is_none());
+}

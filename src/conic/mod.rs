@@ -362,3 +362,94 @@ pub fn culprits(cp: &ConicProgram, z: &[f64]) -> Vec<(String, f64)> {
     v.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
     v
 }
+
+/// A proof that a program has no feasible point (Farkas): multipliers `y` on rows
+/// `a'x + c (== | <=) 0`, `y >= 0` on the inequalities, with `sum y a = 0` and `sum y c > 0`
+/// (any feasible x would give `sum y (a'x + c) = sum y c <= 0`). Its rows are kept as text (the
+/// columns' names, the coefficients and the constant, bit for bit), so that it can be checked
+/// against another program that holds the same rows: a longer horizon of the same controller
+/// keeps every row of a shorter one.
+#[derive(Clone, Debug)]
+pub struct Infeasibility {
+    /// (row text, multiplier) of every row with a nonzero multiplier.
+    rows: Vec<(String, f64)>,
+    /// `max |sum y a| / sum y c` where it was found: how exact it is.
+    residual: f64,
+}
+
+/// A row as text: its cone, its terms by column name (sorted), its constant, numbers by bits.
+fn row_text(kind: ConeKind, e: &Lin, names: &[String]) -> String {
+    let mut terms: Vec<(&str, u64)> = e
+        .terms
+        .iter()
+        .filter(|(_, v)| *v != 0.0)
+        .map(|(c, v)| (names.get(*c).map_or("", String::as_str), v.to_bits()))
+        .collect();
+    terms.sort_unstable();
+    let mut s = format!("{kind:?}|{:x}", e.constant.to_bits());
+    for (n, v) in terms {
+        let _ = write!(s, "|{n}:{v:x}");
+    }
+    s
+}
+
+impl ConicProgram {
+    /// `max |sum y a| / sum y c` of multipliers `z` (solver order), or `None` when they prove
+    /// nothing here (`sum y c <= 0`, or a negative multiplier on an inequality).
+    fn farkas_residual(&self, z: &[f64]) -> Option<f64> {
+        let mut g = vec![0.0; self.num_vars()];
+        let mut beta = 0.0;
+        for ((kind, _, e), y) in self.ordered_rows().iter().zip(z) {
+            if *kind == ConeKind::Nonneg && *y < 0.0 {
+                return None;
+            }
+            for (c, a) in &e.terms {
+                g[*c] += y * a;
+            }
+            beta += y * e.constant;
+        }
+        let worst = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        (beta > 0.0 && worst.is_finite()).then(|| worst / beta)
+    }
+
+    /// The infeasibility proof the multipliers `z` (solver order, as Clarabel reports them for
+    /// an infeasible program) give, if they give one; programs with second-order cones are
+    /// not handled.
+    pub fn infeasibility(&self, z: &[f64]) -> Option<Infeasibility> {
+        if !self.soc.is_empty() || z.len() != self.ordered_rows().len() {
+            return None;
+        }
+        let residual = self.farkas_residual(z)?;
+        let rows = self
+            .ordered_rows()
+            .iter()
+            .zip(z)
+            .filter(|(_, y)| **y != 0.0)
+            .map(|((kind, _, e), y)| (row_text(*kind, e, &self.col_names), *y))
+            .collect();
+        Some(Infeasibility { rows, residual })
+    }
+
+    /// The multipliers (solver order) of `proof` on this program, when every row it weighs is a
+    /// row of this one and it is as exact here as where it was found: then this program has no
+    /// feasible point either.
+    pub fn proves_infeasible(&self, proof: &Infeasibility) -> Option<Vec<f64>> {
+        if !self.soc.is_empty() {
+            return None;
+        }
+        let rows = self.ordered_rows();
+        let mut index: std::collections::HashMap<String, usize> =
+            std::collections::HashMap::with_capacity(rows.len());
+        for (i, (kind, _, e)) in rows.iter().enumerate() {
+            index
+                .entry(row_text(*kind, e, &self.col_names))
+                .or_insert(i);
+        }
+        let mut z = vec![0.0; rows.len()];
+        for (text, y) in &proof.rows {
+            z[*index.get(text)?] += y;
+        }
+        let residual = self.farkas_residual(&z)?;
+        (residual <= proof.residual * (1.0 + 1e-9) + 1e-12).then_some(z)
+    }
+}

@@ -136,6 +136,8 @@ pub enum AroError {
     Infeasible {
         culprits: Vec<(String, f64)>,
         report: Box<SolveReport>,
+        /// The solver's proof, in a form a longer horizon can be checked against.
+        proof: Option<std::sync::Arc<crate::conic::Infeasibility>>,
     },
     Failed {
         report: Box<SolveReport>,
@@ -894,6 +896,26 @@ impl AroMpc {
         }
     }
 
+    /// The infeasibility `proof` found for another counterpart (the same controller at a
+    /// shorter horizon, say), if it holds for every row of this one: this counterpart is then
+    /// infeasible too, and the error says so with the culprits the proof weighs here.
+    pub fn proven_infeasible(
+        &self,
+        mode: Dualisation,
+        proof: &std::sync::Arc<conic::Infeasibility>,
+    ) -> Option<AroError> {
+        let cp = self.program.lower_rows(mode, None);
+        let z = cp.proves_infeasible(proof)?;
+        let mut report = SolveReport::empty();
+        report.status = SolveStatus::Infeasible;
+        report.size = cp.size();
+        Some(AroError::Infeasible {
+            culprits: conic::culprits(&cp, &z),
+            report: Box::new(report),
+            proof: Some(proof.clone()),
+        })
+    }
+
     /// Adds rows fixing the intercepts at their values in `x`, and the slope objective.
     fn fix_intercepts(&self, cp: &mut ConicProgram, x: &[f64]) {
         let fixed = RowOrigin {
@@ -964,6 +986,7 @@ fn check_status(
         SolveStatus::Optimal | SolveStatus::AlmostOptimal => Ok(()),
         SolveStatus::Infeasible => Err(AroError::Infeasible {
             culprits: conic::culprits(cp, &sol.z),
+            proof: cp.infeasibility(&sol.z).map(std::sync::Arc::new),
             report: Box::new(report.clone()),
         }),
         SolveStatus::Unbounded | SolveStatus::IterationLimit | SolveStatus::NumericalError => {

@@ -153,6 +153,16 @@ pub struct LawCache {
     reused: std::sync::atomic::AtomicUsize,
     /// Numbers held by the laws kept so far.
     stored: std::sync::atomic::AtomicUsize,
+    /// Infeasibility proofs by counterpart with its horizons left out: (M, P, proof).
+    #[allow(clippy::type_complexity)]
+    proofs: std::sync::Mutex<
+        std::collections::HashMap<
+            (u64, u64),
+            Vec<(usize, usize, std::sync::Arc<crate::conic::Infeasibility>)>,
+        >,
+    >,
+    /// Counterparts settled by a proof instead of a solve.
+    proven: std::sync::atomic::AtomicUsize,
 }
 
 /// The most numbers the laws in a [`LawCache`] hold: 2^26 (512 MiB).
@@ -233,6 +243,175 @@ impl LawCache {
     /// How many counterparts were taken from the cache rather than solved.
     pub fn reused(&self) -> usize {
         self.reused.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// How many counterparts were found infeasible by the proof of a shorter horizon.
+    pub fn proven(&self) -> usize {
+        self.proven.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// The proofs found for `base` at horizons no longer than (m, p), shortest first.
+    fn proofs_for(
+        &self,
+        base: (u64, u64),
+        m: usize,
+        p: usize,
+    ) -> Vec<(usize, usize, std::sync::Arc<crate::conic::Infeasibility>)> {
+        if self.disabled {
+            return vec![];
+        }
+        let map = match self.proofs.lock() {
+            Ok(g) => g,
+            Err(e) => e.into_inner(),
+        };
+        let mut v: Vec<_> = map
+            .get(&base)
+            .into_iter()
+            .flatten()
+            .filter(|(m0, p0, _)| *m0 <= m && *p0 <= p && (*m0, *p0) != (m, p))
+            .cloned()
+            .collect();
+        v.sort_by_key(|(m0, p0, _)| (*m0, *p0));
+        v
+    }
+
+    fn add_proof(
+        &self,
+        base: (u64, u64),
+        m: usize,
+        p: usize,
+        proof: std::sync::Arc<crate::conic::Infeasibility>,
+    ) {
+        if self.disabled {
+            return;
+        }
+        let mut map = match self.proofs.lock() {
+            Ok(g) => g,
+            Err(e) => e.into_inner(),
+        };
+        map.entry(base).or_default().push((m, p, proof));
+    }
+}
+
+/// The key of a counterpart with its horizons left out.
+fn horizon_free_key(
+    sys: &System,
+    ctl: &Controller,
+    bf: &BoundedFactor,
+    x_nom: &[f64],
+    mode: Dualisation,
+) -> (u64, u64) {
+    let mut shorter = ctl.clone();
+    shorter.control_horizon = 0;
+    shorter.prediction_horizon = 0;
+    digest(&counterpart_key(sys, &shorter, bf, x_nom, mode))
+}
+
+/// The laws of one block: the counterpart of `ctl` around `x_nom`, from `cache` or solved.
+/// Before a solve, the infeasibility proofs found for the same counterpart at shorter horizons
+/// are tried: one that holds for every row of this counterpart settles it without a solve.
+/// With `record`, an infeasible solve adds its proof (only [`sweep_first_blocks`] records: its
+/// order is fixed, so which counterparts a proof settles never depends on timing).
+fn block_laws(
+    sys: &System,
+    ctl: &Controller,
+    bf: &BoundedFactor,
+    x_nom: &[f64],
+    mode: Dualisation,
+    cache: &LawCache,
+    record: bool,
+) -> (Result<std::sync::Arc<ControlLaws>, String>, f64, bool) {
+    let base = horizon_free_key(sys, ctl, bf, x_nom, mode);
+    let (m, p) = (ctl.control_horizon, ctl.prediction_horizon);
+    cache.get(counterpart_key(sys, ctl, bf, x_nom, mode), || {
+        let a = AroMpc::build(sys, ctl, bf, x_nom);
+        for (m0, p0, proof) in cache.proofs_for(base, m, p) {
+            if let Some(e) = a.proven_infeasible(mode, &proof) {
+                cache
+                    .proven
+                    .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                return Err(format!(
+                    "{e}  shown by the infeasibility proof of the same counterpart at M = {m0}, P = {p0} (every row it weighs is a row here; the bounds above are its own)\n"
+                ));
+            }
+        }
+        a.solve(mode).map(|(laws, _, _)| laws).map_err(|e: AroError| {
+            if let (
+                true,
+                AroError::Infeasible {
+                    proof: Some(proof), ..
+                },
+            ) = (record, &e)
+            {
+                cache.add_proof(base, m, p, proof.clone());
+            }
+            e.to_string()
+        })
+    })
+}
+
+/// One chain of first blocks of a horizon sweep: a controller with its system and set, and
+/// the set-point changes of a run (the first block starts at its interval-0 set-point).
+pub struct SweepChain<'a> {
+    pub sys: &'a System,
+    pub ctl: &'a Controller,
+    pub bf: &'a BoundedFactor,
+    pub references: &'a [(usize, Vec<f64>)],
+}
+
+impl SweepChain<'_> {
+    /// The controller of the chain's first blocks (its interval-0 set-point).
+    fn first_controller(&self) -> Controller {
+        let mut ctl = self.ctl.clone();
+        if let Some((_, r)) = self.references.iter().rev().find(|(t, _)| *t == 0) {
+            ctl.r = r.clone();
+        }
+        ctl
+    }
+
+    /// What the chain's counterparts share: chains with equal keys meet the same
+    /// counterparts.
+    pub fn key(&self, mode: Dualisation) -> (u64, u64) {
+        horizon_free_key(
+            self.sys,
+            &self.first_controller(),
+            self.bf,
+            &self.bf.x_nominal,
+            mode,
+        )
+    }
+}
+
+/// The first blocks of a horizon sweep, solved into `cache` before its runs: each chain in the
+/// order of `horizons` (ascending), with the infeasibility proofs of its shorter horizons at
+/// hand. Once a counterpart is infeasible at some horizon, a longer one is usually settled by
+/// the same proof (every row of the shorter counterpart is a row of the longer one) without a
+/// solve. Chains with equal keys run once. Callers run chains of different keys in parallel
+/// as they like: they share no counterpart, and each chain's order is fixed, so the results
+/// never depend on timing. The runs of the sweep then take these blocks from the cache.
+pub fn sweep_first_blocks(
+    chains: &[SweepChain],
+    horizons: &[usize],
+    mode: Dualisation,
+    cache: &LawCache,
+) {
+    if cache.disabled {
+        return;
+    }
+    let mut sorted = horizons.to_vec();
+    sorted.sort_unstable();
+    sorted.dedup();
+    let mut seen = std::collections::HashSet::new();
+    for c in chains {
+        if !seen.insert(c.key(mode)) {
+            continue;
+        }
+        let mut ctl = c.first_controller();
+        for &m in &sorted {
+            ctl.control_horizon = m;
+            ctl.prediction_horizon = m;
+            let _ = block_laws(c.sys, &ctl, c.bf, &c.bf.x_nominal, mode, cache, true);
+        }
     }
 }
 
@@ -317,13 +496,7 @@ pub fn run_aro_cached(
             .map(|(t, _)| *t)
             .find(|t| *t > k)
             .unwrap_or(usize::MAX);
-        let (laws, seconds, reused) =
-            cache.get(counterpart_key(sys, &ctl, bf, &x_nom, mode), || {
-                let a = AroMpc::build(sys, &ctl, bf, &x_nom);
-                a.solve(mode)
-                    .map(|(laws, _, _)| laws)
-                    .map_err(|e: AroError| e.to_string())
-            });
+        let (laws, seconds, reused) = block_laws(sys, &ctl, bf, &x_nom, mode, cache, false);
         let laws = laws?;
         tr.offline_seconds += seconds;
         tr.solves += 1;

@@ -3,7 +3,8 @@
 //! each, and the metrics of the thesis's Table 2.
 
 use super::closed_loop::{
-    performance_tracking, run_aro_cached, run_mpc, LawCache, LinearPlant, OdeAt, Plant, Trajectory,
+    performance_tracking, run_aro_cached, run_mpc, sweep_first_blocks, LawCache, LinearPlant,
+    OdeAt, Plant, SweepChain, Trajectory,
 };
 use crate::ir::{
     BoundedFactor, Bounds, Controller, ControllerKind, Model, OperatingPoint, PlantKind,
@@ -333,6 +334,13 @@ fn bounded_factor(model: &Model, ctl: &Controller) -> Option<BoundedFactor> {
     }
 }
 
+/// Controllers of a sweep that meet the same counterparts: their chains' keys and their
+/// indices among the simulation's controllers.
+type Group = (Vec<(u64, u64)>, Vec<usize>);
+
+/// A point's result with its place among the points.
+type Numbered = (usize, Result<(Row, Trace), String>);
+
 /// One controller on the runs of one scenario: its row and its trajectories.
 #[allow(clippy::too_many_arguments)]
 fn evaluate(
@@ -584,10 +592,73 @@ pub fn simulate_with(
             model, &st, &ctl, name, *h, runs, &x_nom, sim.steps, progress, cache,
         )
     };
-    let evaluated: Vec<Result<(Row, Trace), String>> = if parallel_points {
-        jobs.par_iter().map(eval).collect()
-    } else {
-        jobs.iter().map(eval).collect()
+    let evaluated: Vec<Result<(Row, Trace), String>> = match &sim.kind {
+        SimulationKind::HorizonSweep { horizons } if parallel_points => {
+            // Each controller's first blocks go first, in order of its horizons, so that an
+            // infeasibility found at one horizon settles the longer ones without their
+            // solves; its points follow. Controllers that meet the same counterparts form one
+            // group; groups run in parallel.
+            let mut refs: Vec<&[(usize, Vec<f64>)]> = Vec::new();
+            for (_, runs) in &scenario_runs {
+                for r in runs {
+                    if !refs.contains(&r.references.as_slice()) {
+                        refs.push(&r.references);
+                    }
+                }
+            }
+            let factors: Vec<Option<BoundedFactor>> = sim
+                .controllers
+                .iter()
+                .map(|id| {
+                    let c = model.get(id);
+                    (c.kind == ControllerKind::AroMpc)
+                        .then(|| bounded_factor(model, c))
+                        .flatten()
+                })
+                .collect();
+            let chains_of = |k: usize| -> Vec<SweepChain> {
+                let c = model.get(&sim.controllers[k]);
+                factors[k].as_ref().map_or_else(Vec::new, |bf| {
+                    refs.iter()
+                        .map(|references| SweepChain {
+                            sys: model.get(&c.system),
+                            ctl: c,
+                            bf,
+                            references,
+                        })
+                        .collect()
+                })
+            };
+            let mut groups: Vec<Group> = Vec::new();
+            for k in 0..sim.controllers.len() {
+                let mut keys: Vec<(u64, u64)> = chains_of(k)
+                    .iter()
+                    .map(|c| c.key(Dualisation::Compact))
+                    .collect();
+                keys.sort_unstable();
+                match groups.iter_mut().find(|g| !keys.is_empty() && g.0 == keys) {
+                    Some(g) => g.1.push(k),
+                    None => groups.push((keys, vec![k])),
+                }
+            }
+            let done: Vec<Vec<Numbered>> = groups
+                .par_iter()
+                .map(|(_, members)| {
+                    for &k in members {
+                        sweep_first_blocks(&chains_of(k), horizons, Dualisation::Compact, cache);
+                    }
+                    let mine: Vec<usize> = (0..jobs.len())
+                        .filter(|&j| members.iter().any(|&k| *jobs[j].1 == sim.controllers[k]))
+                        .collect();
+                    mine.par_iter().map(|&j| (j, eval(&jobs[j]))).collect()
+                })
+                .collect();
+            let mut all: Vec<Numbered> = done.into_iter().flatten().collect();
+            all.sort_by_key(|(j, _)| *j);
+            all.into_iter().map(|(_, r)| r).collect()
+        }
+        _ if parallel_points => jobs.par_iter().map(eval).collect(),
+        _ => jobs.iter().map(eval).collect(),
     };
     let mut rows = Vec::new();
     let mut traces = Vec::new();

@@ -275,7 +275,9 @@ pub fn solve_controller(
         }
         Err(e) => {
             let (code, report) = match &e {
-                AroError::Infeasible { culprits, report } => {
+                AroError::Infeasible {
+                    culprits, report, ..
+                } => {
                     out.culprits = culprits.clone();
                     (codes::INFEASIBLE, report)
                 }
