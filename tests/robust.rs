@@ -1057,6 +1057,17 @@ problem p {
         "{w:?}"
     );
     assert!((rule("w").slopes["d[1]"] - 3600.0).abs() < 1e-4);
+    // A unit whose offset comes before its scale: 300 K is 80.33 degF.
+    let m =
+        model("problem q {\n  var th: degF\n  warm: th >= 300 K\n  minimize (th - 0 K) / 1 K\n}\n");
+    let pq = aro::robust::problem::lower_problem(&m, &m.problems[0]).expect("lowers");
+    let (_, sol) = pq.solve(Dualisation::Compact);
+    let s = pq.solution(&sol.x, sol.objective);
+    let th = &s.here_and_now_declared["th"];
+    assert!(
+        (th.values[0] - (300.0 * 1.8 - 459.67)).abs() < 1e-6,
+        "{th:?}"
+    );
 }
 
 /// An infeasibility proof carries over to longer horizons: every row of the shorter
@@ -1095,4 +1106,69 @@ fn an_infeasibility_proof_settles_longer_horizons() {
     assert!(cs1(15, "nominal", 10.0, 0.3)
         .proven_infeasible(Dualisation::Compact, &p16)
         .is_none());
+}
+
+/// Sums over several binders: constant ones unrolled (an empty inner range adds nothing), the
+/// limit on their terms counted once per term.
+#[test]
+fn constant_sums_over_several_binders() {
+    let m = model(
+        "const grid = sum(i in 1..10, j in 1..10, i * j)
+const triangle = sum(i in 1..3, j in 1..i-1, 1 kg)
+const wide = sum(i in 1..1000, j in 1..1000, 1)
+const c = [1, 2; 30, 40]
+const diagonal = sum(i in 1..2, c[i, i])
+",
+    );
+    let value = |n: &str| {
+        m.constants
+            .iter()
+            .find(|c| c.name == n)
+            .expect(n)
+            .value
+            .data[0]
+    };
+    assert_eq!(value("grid"), 3025.0);
+    assert_eq!(value("triangle"), 3.0);
+    assert_eq!(value("wide"), 1e6);
+    assert_eq!(value("diagonal"), 41.0);
+}
+
+/// Overlapping blocks of an information set give one slope per parameter element, and a
+/// scalar parameter's slope is named as its element.
+#[test]
+fn overlapping_blocks_give_one_slope_per_parameter() {
+    let m = model(
+        "uncertainty dem = box(lower: [1; 10], upper: [2; 20])
+uncertainty one = box(lower: 0, upper: 1, size: 1)
+problem p {
+  uncertain d[2, t in 1..3] in dem
+  uncertain w in one
+  adjustable z[i in 1..2, t in 1..3] depends on d[1..2, 1..t-1], d[i, 1..t-1], w
+  f[i in 1..2]: z[i, 1] == 3 * w
+  track[i in 1..2, t in 2..3]: z[i, t] == 4 * d[i, t-1] + 3 * w
+  minimize worst_case sum(z)
+}
+",
+    );
+    let pp = aro::robust::problem::lower_problem(&m, &m.problems[0]).expect("lowers");
+    let (_, sol) = pp.solve(Dualisation::Compact);
+    assert_eq!(sol.status, SolveStatus::Optimal);
+    let s = pp.solution(&sol.x, sol.objective);
+    for r in &s.decision_rules {
+        let (i, t) = (r.index[0], r.index[1]);
+        // One slope per element of d seen before t, and one on w.
+        assert_eq!(r.slopes.len(), 2 * (t - 1) + 1, "{r:?}");
+        assert!((r.slopes["w[1]"] - 3.0).abs() < 1e-7, "{r:?}");
+        for (name, v) in &r.slopes {
+            let want = if t > 1 && *name == format!("d[{i},{}]", t - 1) {
+                4.0
+            } else if name == "w[1]" {
+                3.0
+            } else {
+                0.0
+            };
+            assert!((v - want).abs() < 1e-6, "{name} = {v} in {r:?}");
+        }
+    }
 }

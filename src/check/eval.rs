@@ -1697,72 +1697,101 @@ impl Checker<'_> {
             );
             return None;
         };
-        let mut terms = 1i64;
-        self.sum_over(&bs, body, sc, &mut terms)
+        for (k, b) in bs.iter().enumerate() {
+            if let Some(first) = bs[..k].iter().find(|a| a.name.name == b.name.name) {
+                self.error(
+                    Error::new(
+                        codes::DUPLICATE,
+                        format!("the index `{}` is bound twice", b.name.name),
+                        b.name.span,
+                    )
+                    .label("bound again")
+                    .secondary(first.name.span, "first bound here"),
+                );
+                return None;
+            }
+        }
+        if sc.context.is_empty() {
+            let mut terms = 0usize;
+            return Some(Val::C(Value::Num(
+                self.constant_sum(&bs, body, sc, &mut terms)?
+                    .unwrap_or_else(|| Num::scalar(0.0)),
+            )));
+        }
+        self.sum_over(&bs, body, sc)
     }
 
-    /// The sum of `body` over the binders `bs`, outermost first.
+    /// The most terms a constant sum may have.
+    const MAX_SUM_TERMS: usize = 1_000_000;
+
+    /// A constant sum over the binders `bs`, outermost first, unrolled; `Some(None)` when it
+    /// has no terms (an empty inner range adds nothing, whatever the unit of the body).
+    fn constant_sum(
+        &mut self,
+        bs: &[&crate::syntax::ast::Binder],
+        body: &Expr,
+        sc: &mut Scope,
+        terms: &mut usize,
+    ) -> Option<Option<Num>> {
+        let Some((b, rest)) = bs.split_first() else {
+            *terms += 1;
+            return self.eval_num(body, sc).map(Some);
+        };
+        let (lo, hi) = self.eval_range(&b.domain, sc)?;
+        let too_many = |this: &mut Self| {
+            this.error(
+                Error::new(
+                    codes::VALUE,
+                    "a constant sum over more than a million terms",
+                    b.domain.span,
+                )
+                .label("too many terms"),
+            );
+        };
+        if hi.saturating_sub(lo) >= Self::MAX_SUM_TERMS as i64 {
+            too_many(self);
+            return None;
+        }
+        let mut acc: Option<Num> = None;
+        for i in lo..=hi {
+            if *terms >= Self::MAX_SUM_TERMS {
+                too_many(self);
+                return None;
+            }
+            sc.unrolled.push((b.name.name.clone(), i));
+            let v = self.constant_sum(rest, body, sc, terms);
+            sc.unrolled.pop();
+            let Some(v) = v? else {
+                continue;
+            };
+            acc = Some(match acc {
+                None => v,
+                Some(a) => match value::binary(BinOp::Add, &a, &v) {
+                    Ok(s) => s,
+                    Err(e) => {
+                        self.error(e.at(body.span));
+                        return None;
+                    }
+                },
+            });
+        }
+        Some(acc)
+    }
+
+    /// The sum of `body` over the binders `bs`, outermost first, as nested `Expr::Sum`s.
     fn sum_over(
         &mut self,
         bs: &[&crate::syntax::ast::Binder],
         body: &Expr,
         sc: &mut Scope,
-        terms: &mut i64,
     ) -> Option<Val> {
         let Some((b, rest)) = bs.split_first() else {
             return self.eval(body, sc);
         };
         let (lo, hi) = self.eval_range(&b.domain, sc)?;
-        if sc.context.is_empty() {
-            *terms = terms.saturating_mul((hi - lo + 1).max(1));
-            if *terms > 1_000_000 {
-                self.error(
-                    Error::new(
-                        codes::VALUE,
-                        "a constant sum over more than a million terms",
-                        b.domain.span,
-                    )
-                    .label("too many terms"),
-                );
-                return None;
-            }
-            let mut acc: Option<Num> = None;
-            for i in lo..=hi {
-                sc.unrolled.push((b.name.name.clone(), i));
-                let v = if rest.is_empty() {
-                    self.eval_num(body, sc)
-                } else {
-                    match self.sum_over(rest, body, sc, terms) {
-                        Some(Val::C(Value::Num(n))) => Some(n),
-                        Some(other) => {
-                            let what = self.describe_val(&other);
-                            self.error(
-                                Error::new(codes::TYPE, "expected a number to sum", body.span)
-                                    .label(what),
-                            );
-                            None
-                        }
-                        None => None,
-                    }
-                };
-                sc.unrolled.pop();
-                let v = v?;
-                acc = Some(match acc {
-                    None => v,
-                    Some(a) => match value::binary(BinOp::Add, &a, &v) {
-                        Ok(s) => s,
-                        Err(e) => {
-                            self.error(e.at(body.span));
-                            return None;
-                        }
-                    },
-                });
-            }
-            return Some(Val::C(Value::Num(acc.unwrap_or_else(|| Num::scalar(0.0)))));
-        }
         let id = self.next_binder();
         sc.binders.push((b.name.name.clone(), id, lo, hi));
-        let v = self.sum_over(rest, body, sc, terms);
+        let v = self.sum_over(rest, body, sc);
         sc.binders.pop();
         let s = self.lift(v?, body.span)?;
         Some(Val::S(Sym {

@@ -92,6 +92,19 @@ fn log_ticks(y0: f64, y1: f64) -> Vec<f64> {
             .filter(|t| *t >= y0 && *t <= y1)
             .collect()
     };
+    let t = pick(&[1.0, 2.0, 5.0], 1);
+    if t.len() < 2 {
+        // Within one stretch between 1, 2 and 5: even steps of the values themselves.
+        let (a, b) = (10f64.powf(y0), 10f64.powf(y1));
+        let step = nice_step((b - a) / 4.0);
+        let first = (a / step).ceil() as i64;
+        let last = (b / step).floor() as i64;
+        return (first..=last)
+            .map(|i| i as f64 * step)
+            .filter(|v| *v > 0.0)
+            .map(f64::log10)
+            .collect();
+    }
     for (mantissas, every) in [(&[1.0, 2.0, 5.0][..], 1), (&[1.0][..], 1), (&[1.0][..], 2)] {
         let t = pick(mantissas, every);
         if t.len() <= 12 {
@@ -101,13 +114,24 @@ fn log_ticks(y0: f64, y1: f64) -> Vec<f64> {
     pick(&[1.0], 3)
 }
 
+/// `v` with three significant digits at most, without trailing zeros.
+fn significant(v: f64) -> String {
+    let decimals = usize::try_from(2 - v.abs().log10().floor() as i64).unwrap_or(0);
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
 /// A value on a log axis as written: `0.02`, `500`, `2·10⁻⁵`.
 fn log_label(v: f64) -> String {
-    let k = v.log10().floor() as i32;
-    let m = (v / 10f64.powi(k)).round();
+    // Nudged so that 0.3 (0.29999..) is read in its own decade.
+    let k = (v.log10() + 1e-9).floor() as i32;
+    let m = v / 10f64.powi(k);
     if (-3..4).contains(&k) {
-        let digits = usize::try_from(-k).unwrap_or(0);
-        format!("{v:.digits$}")
+        significant(v)
     } else {
         let sup: String = k
             .to_string()
@@ -117,10 +141,10 @@ fn log_label(v: f64) -> String {
                 d => ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'][d as usize - '0' as usize],
             })
             .collect();
-        if m == 1.0 {
+        if (m - 1.0).abs() < 1e-9 {
             format!("10{sup}")
         } else {
-            format!("{m}·10{sup}")
+            format!("{}·10{sup}", significant(m))
         }
     }
 }

@@ -142,12 +142,15 @@ pub struct Row {
     pub intervals_with_violation: usize,
     /// The largest violation of a state or input bound, in SI.
     pub largest_violation: f64,
-    /// Its signal: (true, n) for state n, (false, m) for input m.
+    /// Each signal's largest violation in SI: the states, then the inputs.
     #[serde(skip)]
-    pub largest_violation_signal: Option<(bool, usize)>,
-    /// The largest violation in the unit its signal was declared in.
+    pub signal_violations: Vec<f64>,
+    /// The largest violation in the unit its signal was declared in, the largest there.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub largest_violation_in: Option<Violation>,
+    /// Every violated signal's largest violation, in its declared unit.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub violations: Vec<Violation>,
     /// Realised factors outside their sets (aro-MPC only): the guarantee did not apply there.
     pub factors_outside_set: usize,
     /// Online MPC: intervals whose QP had no solution (the last plan was applied).
@@ -209,38 +212,32 @@ pub struct Outcome {
     pub input_units: Vec<crate::ir::Shown>,
 }
 
-/// Intervals with a bound violation, the largest violation (SI) and its signal: (true, n) for
-/// state n, (false, m) for input m.
-fn violations(tr: &Trajectory, xb: &Bounds, ub: &Bounds) -> (usize, f64, Option<(bool, usize)>) {
+/// Intervals with a bound violation, and each signal's largest violation (SI; the states,
+/// then the inputs).
+fn violations(tr: &Trajectory, xb: &Bounds, ub: &Bounds) -> (usize, Vec<f64>) {
+    let nx = xb.lower.len();
     let mut count = 0;
-    let mut worst: f64 = 0.0;
-    let mut at = None;
+    let mut worst = vec![0.0f64; nx + ub.lower.len()];
     for (k, x) in tr.x.iter().enumerate().skip(1) {
-        let mut v: f64 = 0.0;
-        let mut which = None;
-        let mut consider = |e: f64, sig: (bool, usize)| {
-            if e > v {
-                v = e;
-                which = Some(sig);
-            }
-        };
+        let mut here = vec![0.0f64; worst.len()];
         for (n, xn) in x.iter().enumerate() {
-            consider((xb.lower[n] - xn).max(xn - xb.upper[n]), (true, n));
+            here[n] = (xb.lower[n] - xn).max(xn - xb.upper[n]).max(0.0);
         }
         if let Some(u) = tr.u.get(k - 1) {
             for (m, um) in u.iter().enumerate() {
-                consider((ub.lower[m] - um).max(um - ub.upper[m]), (false, m));
+                here[nx + m] = (ub.lower[m] - um).max(um - ub.upper[m]).max(0.0);
             }
         }
-        if v > 1e-7 {
+        if here.iter().any(|v| *v > 1e-7) {
             count += 1;
-            if v > worst {
-                worst = v;
-                at = which;
+            for (w, h) in worst.iter_mut().zip(&here) {
+                if *h > 1e-7 {
+                    *w = w.max(*h);
+                }
             }
         }
     }
-    (count, worst, at)
+    (count, worst)
 }
 
 fn shift(b: &Bounds, by: &[f64], sign: f64) -> Bounds {
@@ -401,8 +398,9 @@ fn evaluate(
         runs_with_violation: 0,
         intervals_with_violation: 0,
         largest_violation: 0.0,
-        largest_violation_signal: None,
+        signal_violations: vec![],
         largest_violation_in: None,
+        violations: vec![],
         factors_outside_set: 0,
         unsolved_qps: 0,
         offline_solves: 0,
@@ -446,12 +444,15 @@ fn evaluate(
         };
         let refs: Vec<Vec<f64>> = (0..steps).map(|k| reference_at(run, k)).collect();
         row.pm += performance_tracking(&tr, &ctl.q, &ctl.w, &refs) / runs.len() as f64;
-        let (cnt, worst, at) = violations(&tr, &st.state_bounds, &st.input_bounds);
+        let (cnt, worst) = violations(&tr, &st.state_bounds, &st.input_bounds);
         row.runs_with_violation += usize::from(cnt > 0);
         row.intervals_with_violation += cnt;
-        if worst > row.largest_violation {
-            row.largest_violation = worst;
-            row.largest_violation_signal = at;
+        row.largest_violation = worst.iter().fold(row.largest_violation, |a, b| a.max(*b));
+        if row.signal_violations.len() < worst.len() {
+            row.signal_violations.resize(worst.len(), 0.0);
+        }
+        for (a, b) in row.signal_violations.iter_mut().zip(&worst) {
+            *a = a.max(*b);
         }
         row.factors_outside_set += tr.outside_set.len();
         row.unsolved_qps += tr.unsolved;
@@ -709,22 +710,31 @@ pub fn simulate_with(
             )
         }
     };
+    let shown_units: Vec<crate::ir::Shown> =
+        state_units.iter().chain(&input_units).cloned().collect();
+    let names: Vec<&(String, String)> = plain_states.iter().chain(&plain_inputs).collect();
     for row in &mut rows {
-        row.largest_violation_in = row.largest_violation_signal.and_then(|(state, i)| {
-            let (names, shown) = if state {
-                (&plain_states, &state_units)
-            } else {
-                (&plain_inputs, &input_units)
-            };
-            let (name, unit) = names.get(i)?;
-            // A difference: the scale converts it, the offset does not.
-            let scale = shown.get(i).map_or(1.0, |s| s.scale);
-            Some(Violation {
-                signal: name.clone(),
-                value: row.largest_violation / scale,
-                unit: unit.clone(),
+        row.violations = row
+            .signal_violations
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| **v > 0.0)
+            .filter_map(|(i, v)| {
+                let (name, unit) = names.get(i)?;
+                // A difference: the scale converts it, the offset does not.
+                let scale = shown_units.get(i).map_or(1.0, |s| s.scale);
+                Some(Violation {
+                    signal: name.clone(),
+                    value: v / scale,
+                    unit: unit.clone(),
+                })
             })
-        });
+            .collect();
+        row.largest_violation_in = row
+            .violations
+            .iter()
+            .max_by(|a, b| a.value.total_cmp(&b.value))
+            .cloned();
     }
     let (state_names, input_names) = match &model.get(&sim.plant).plant {
         PlantKind::Ode(o) => (

@@ -431,6 +431,10 @@ impl Serialize for Slice {
                 }
             })
             .collect();
+        if ranges.is_empty() {
+            // A scalar parameter, whole.
+            return s.serialize_str(&self.var.to_string());
+        }
         s.serialize_str(&format!("{}[{}]", self.var, ranges.join(", ")))
     }
 }
@@ -1450,7 +1454,7 @@ impl Accelerator {
 /// The dimension of a quantity, for the layers that read the IR.
 pub type Dimension = crate::units::Dim;
 
-/// The unit a stream-table column is shown in: `shown = si / scale - offset`.
+/// The unit a stream-table column is shown in: `shown = (si - offset) / scale`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TableUnit {
     pub column: String,

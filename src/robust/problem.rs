@@ -661,6 +661,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                         }
                     }
                     let mut slopes = Vec::new();
+                    let mut taken = std::collections::BTreeSet::new();
                     for sl in &v.depends_on {
                         let dv = sl.var.index;
                         let dvar = p.vars.get(dv).ok_or_else(|| {
@@ -688,15 +689,32 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                                 .collect();
                         }
                         for pick in picks {
-                            let shown: Vec<String> = pick.iter().map(ToString::to_string).collect();
-                            let shown = format!("{}[{}]", dvar.name, shown.join(","));
-                            let coord = dvar
-                                .position(&pick)
-                                .and_then(|i| lw.unc.get(&dv)?.get(i).copied())
+                            let Some(at) = dvar.position(&pick) else {
+                                let shown: Vec<String> =
+                                    pick.iter().map(ToString::to_string).collect();
+                                return Err(err(
+                                    format!(
+                                        "`{}[{}]` is outside the parameter",
+                                        dvar.name,
+                                        shown.join(",")
+                                    ),
+                                    v.span,
+                                ));
+                            };
+                            let coord = lw
+                                .unc
+                                .get(&dv)
+                                .and_then(|c| c.get(at).copied())
                                 .ok_or_else(|| {
-                                    err(format!("`{shown}` is outside the parameter"), v.span)
+                                    err(format!("`{}` is not uncertain", dvar.name), v.span)
                                 })?;
-                            let col = prog.add_var(format!("{elem} slope on {shown}"));
+                            // Blocks may overlap (`d[1..2, 1..t-1], d[i, 1..t-1]`): one slope
+                            // per parameter element.
+                            if !taken.insert(coord) {
+                                continue;
+                            }
+                            let col =
+                                prog.add_var(format!("{elem} slope on {}", dvar.element_name(at)));
                             slopes.push((coord, col));
                         }
                     }

@@ -2456,7 +2456,9 @@ fn table_unit(
         column: column.name.clone(),
         unit: u.to_string(),
         scale: si.scale,
-        offset: si.offset,
+        // Shown values v give SI = v scale + offset (the unit's own offset is added before
+        // its scale).
+        offset: si.offset * si.scale,
         output: !STREAM_COLUMNS.contains(&column.name.as_str()),
         dim: Some(want),
     })
@@ -3904,7 +3906,9 @@ fn display_unit(c: &mut Checker, e: &Expr) -> Option<ir::DisplayUnit> {
     Some(ir::DisplayUnit {
         unit: u.to_string(),
         scale: si.scale,
-        offset: si.offset,
+        // Shown values v give SI = v scale + offset (the unit's own offset is added before
+        // its scale).
+        offset: si.offset * si.scale,
     })
 }
 

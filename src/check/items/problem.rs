@@ -73,14 +73,21 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
                     shape.push(hi as usize);
                 }
                 Some((lo, hi)) => {
-                    c.error(
+                    c.error(if lo == 1 {
+                        Error::new(
+                            codes::VALUE,
+                            format!("the index range {lo}..{hi} is empty"),
+                            b.domain.span,
+                        )
+                        .label("no elements")
+                    } else {
                         Error::new(
                             codes::VALUE,
                             format!("a variable's index range must start at 1, found {lo}..{hi}"),
                             b.domain.span,
                         )
-                        .label("indices start at 1"),
-                    );
+                        .label("indices start at 1")
+                    });
                     shape.push(0);
                     over.push(None);
                 }
@@ -119,7 +126,11 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
                 ir::Shown {
                     unit: u.to_string(),
                     scale: si.scale,
-                    offset: if si.absolute { si.offset } else { 0.0 },
+                    offset: if si.absolute {
+                        si.offset * si.scale
+                    } else {
+                        0.0
+                    },
                 },
             ),
             None => (Dim::NONE, false, "1".into(), ir::Shown::default()),
@@ -215,7 +226,7 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
                         .label(format!("in {}", s.quantity))
                         .secondary(d.name.span, format!("in {dim}")),
                     );
-                } else if s.dim != want {
+                } else if s.dim != want && shape.iter().all(|n| *n > 0) {
                     c.error(
                         Error::new(
                             codes::SHAPE,
@@ -644,7 +655,8 @@ fn constraint_loops(
 ) -> Option<()> {
     let results: Vec<Option<()>> = binders
         .iter()
-        .map(|b| {
+        .enumerate()
+        .map(|(k, b)| {
             if b.name.name.is_empty() {
                 c.error(
                     Error::new(
@@ -653,6 +665,18 @@ fn constraint_loops(
                         b.domain.span,
                     )
                     .label("expected `name in lo..hi`"),
+                );
+                return None;
+            }
+            if let Some(first) = binders[..k].iter().find(|a| a.name.name == b.name.name) {
+                c.error(
+                    Error::new(
+                        codes::DUPLICATE,
+                        format!("the index `{}` is bound twice", b.name.name),
+                        b.name.span,
+                    )
+                    .label("bound again")
+                    .secondary(first.name.span, "first bound here"),
                 );
                 return None;
             }

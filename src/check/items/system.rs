@@ -77,7 +77,11 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
                 crate::ir::Shown {
                     unit: u.to_string(),
                     scale: si.scale,
-                    offset: if si.absolute { si.offset } else { 0.0 },
+                    offset: if si.absolute {
+                        si.offset * si.scale
+                    } else {
+                        0.0
+                    },
                 },
             ),
             None => (Dim::NONE, false, "1".into(), Default::default()),
