@@ -21,6 +21,19 @@ pub fn fmt_number(x: f64) -> String {
 }
 
 /// `1 state`, `2 states`.
+/// A count with its thousands grouped: `10,000,000`.
+pub fn fmt_count(n: u64) -> String {
+    let digits = n.to_string();
+    let mut out = String::new();
+    for (i, ch) in digits.chars().enumerate() {
+        if i > 0 && (digits.len() - i) % 3 == 0 {
+            out.push(',');
+        }
+        out.push(ch);
+    }
+    out
+}
+
 pub fn plural(n: usize, word: &str) -> String {
     if n == 1 {
         format!("1 {word}")
@@ -41,5 +54,8 @@ mod tests {
         assert_eq!(fmt_number(2000.0), "2000");
         assert_eq!(plural(1, "row"), "1 row");
         assert_eq!(plural(3, "row"), "3 rows");
+        assert_eq!(fmt_count(10_000_000), "10,000,000");
+        assert_eq!(fmt_count(999), "999");
+        assert_eq!(fmt_count(1000), "1,000");
     }
 }

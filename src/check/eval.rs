@@ -208,6 +208,16 @@ fn ix_flatten(indices: &[IndexExpr], shape: &[usize]) -> IndexExpr {
     acc
 }
 
+/// The most terms the loops and sums of a problem's statement may expand to.
+pub const MAX_LOOP_TERMS: u64 = 10_000_000;
+
+/// The number of values the binders in scope take together.
+pub fn loop_terms(binders: &[(String, usize, i64, i64)]) -> u64 {
+    binders.iter().fold(1u64, |acc, (_, _, lo, hi)| {
+        acc.saturating_mul(u64::try_from(hi - lo + 1).unwrap_or(0).max(1))
+    })
+}
+
 /// "has 3 elements" for a vector, "is 2 x 3" for an array of several indices.
 fn shape_words(shape: &[usize]) -> String {
     if shape.len() == 1 {
@@ -1791,6 +1801,21 @@ impl Checker<'_> {
         let (lo, hi) = self.eval_range(&b.domain, sc)?;
         let id = self.next_binder();
         sc.binders.push((b.name.name.clone(), id, lo, hi));
+        if loop_terms(&sc.binders) > MAX_LOOP_TERMS {
+            sc.binders.pop();
+            self.error(
+                Error::new(
+                    codes::VALUE,
+                    format!(
+                        "this sum, with the loops around it, has more than {} terms",
+                        crate::base::fmt::fmt_count(MAX_LOOP_TERMS)
+                    ),
+                    b.domain.span,
+                )
+                .label("too many terms"),
+            );
+            return None;
+        }
         let v = self.sum_over(rest, body, sc);
         sc.binders.pop();
         let s = self.lift(v?, body.span)?;

@@ -353,10 +353,15 @@ pub fn conic_dump(model: &ir::Model, form: Formulation) -> Result<String, Box<Er
 
 /// A problem that checks but cannot be lowered (not affine in its uncertain parameters).
 pub fn lower_error(e: crate::robust::problem::LowerError) -> Error {
+    if e.too_large {
+        return Error::new(codes::TOO_LARGE, e.message, e.span).label("this variable");
+    }
     let label = if e.message.starts_with("in the objective") {
         "in this objective"
-    } else {
+    } else if e.message.starts_with("in `") {
         "in this constraint"
+    } else {
+        "here"
     };
     Error::new(codes::UNSUPPORTED, e.message, e.span).label(label)
 }

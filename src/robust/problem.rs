@@ -155,6 +155,8 @@ pub struct DeclaredRule {
 pub struct LowerError {
     pub message: String,
     pub span: Span,
+    /// The problem is too large to build, rather than outside what can be lowered.
+    pub too_large: bool,
 }
 
 /// The stage set of a set that is not a bounded-factor set.
@@ -564,6 +566,10 @@ fn broadcast(
     }
 }
 
+/// The most solver variables a problem's decision rules may take (about 2 GB with their
+/// names and rows).
+const MAX_PROGRAM_VARIABLES: usize = 10_000_000;
+
 fn loops_product(loops: &[crate::ir::Loop]) -> Vec<BTreeMap<usize, i64>> {
     let mut out = vec![BTreeMap::new()];
     for l in loops {
@@ -582,7 +588,11 @@ fn loops_product(loops: &[crate::ir::Loop]) -> Vec<BTreeMap<usize, i64>> {
 
 /// Lowers a checked problem to the robust IR.
 pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, LowerError> {
-    let err = |m: String, span: Span| LowerError { message: m, span };
+    let err = |m: String, span: Span| LowerError {
+        message: m,
+        span,
+        too_large: false,
+    };
     let mut prog = RobustProgram::default();
     let mut lw = Lowerer {
         problem: p,
@@ -712,6 +722,17 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                             // per parameter element.
                             if !taken.insert(coord) {
                                 continue;
+                            }
+                            if prog.vars.len() >= MAX_PROGRAM_VARIABLES {
+                                return Err(LowerError {
+                                    message: format!(
+                                        "the decision rules of `{}` need more than {} coefficients; fewer elements or smaller information sets fit",
+                                        v.name,
+                                        crate::base::fmt::fmt_count(MAX_PROGRAM_VARIABLES as u64)
+                                    ),
+                                    span: v.span,
+                                    too_large: true,
+                                });
                             }
                             let col =
                                 prog.add_var(format!("{elem} slope on {}", dvar.element_name(at)));

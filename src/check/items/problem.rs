@@ -683,6 +683,20 @@ fn constraint_loops(
             let (lo, hi) = c.eval_range(&b.domain, sc)?;
             let id = c.next_binder();
             sc.binders.push((b.name.name.clone(), id, lo, hi));
+            if crate::check::eval::loop_terms(&sc.binders) > crate::check::eval::MAX_LOOP_TERMS {
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        format!(
+                            "these loops make more than {} constraints",
+                            crate::base::fmt::fmt_count(crate::check::eval::MAX_LOOP_TERMS)
+                        ),
+                        b.domain.span,
+                    )
+                    .label("too many"),
+                );
+                return None;
+            }
             Some(())
         })
         .collect();
