@@ -50,6 +50,8 @@ fn main() {
     let (base, base_rows) = run(&LawCache::disabled(), false);
     let cache = LawCache::default();
     let (fast, fast_rows) = run(&cache, true);
+    let count = |rows: &[Vec<Row>]| rows.iter().map(Vec::len).sum::<usize>();
+    assert_eq!(count(&base_rows), count(&fast_rows), "row counts differ");
     let mut differ = 0;
     for (a, b) in base_rows.iter().flatten().zip(fast_rows.iter().flatten()) {
         // Debug text: equal rows, infeasible ones (PM NaN) included.

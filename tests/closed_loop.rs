@@ -689,3 +689,39 @@ fn a_sweep_settles_longer_horizons_by_proof() {
         );
     }
 }
+
+/// A controller named twice in a sweep gives its rows twice, as the serial evaluation does.
+#[test]
+fn a_sweep_gives_one_row_per_point() {
+    let text = std::fs::read_to_string("models/cs1.aro").expect("model");
+    let start = text.find("simulation table2").expect("table2");
+    let small = format!(
+        "{}\nsimulation sweep = horizon_sweep(controllers: [cs1_online, cs1, cs1_online, cs1], plant: cs1_plant, steps: 10, scenario: nominal_disturbance, horizons: 2..4)\n",
+        &text[..start]
+    );
+    let (m, sources, errors) = common::check_text(Path::new("models/cs1.aro"), &small);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let sim = &m.simulations[0];
+    let cache = aro::control::closed_loop::LawCache::default();
+    let fast = aro::control::simulate::simulate_cached(&m, sim, &|| {}, &cache).expect("simulates");
+    let slow = aro::control::simulate::simulate_with(
+        &m,
+        sim,
+        &|| {},
+        &aro::control::closed_loop::LawCache::disabled(),
+        false,
+    )
+    .expect("simulates");
+    let key = |o: &aro::control::simulate::Outcome| -> Vec<String> {
+        o.rows
+            .iter()
+            .map(|r| format!("{} {:?} {}", r.controller, r.horizon, r.pm))
+            .collect()
+    };
+    assert_eq!(fast.rows.len(), 12);
+    assert_eq!(key(&fast), key(&slow));
+}

@@ -1086,6 +1086,7 @@ fn an_infeasibility_proof_settles_longer_horizons() {
         .solve(Dualisation::Compact)
         .is_ok());
     let p16 = proof_at(16);
+    assert!(p16.residual() < 1e-7, "residual {}", p16.residual());
     for m in [17, 20, 30] {
         let longer = cs1(m, "nominal", 10.0, 0.3);
         let e = longer

@@ -371,11 +371,30 @@ pub fn culprits(cp: &ConicProgram, z: &[f64]) -> Vec<(String, f64)> {
 /// keeps every row of a shorter one.
 #[derive(Clone, Debug)]
 pub struct Infeasibility {
-    /// (row text, multiplier) of every row with a nonzero multiplier.
-    rows: Vec<(String, f64)>,
+    /// (digest of the row's text, multiplier) of every row with a nonzero multiplier. A
+    /// digest that matched another row would only make the check on that program fail: the
+    /// check is made on its own rows.
+    rows: Vec<((u64, u64), f64)>,
     /// `max |sum y a| / sum y c` where it was found: how exact it is.
     residual: f64,
 }
+
+/// Two independent 64-bit hashes of a row's text.
+fn row_digest(kind: ConeKind, e: &Lin, names: &[String]) -> (u64, u64) {
+    use std::hash::{Hash, Hasher};
+    let text = row_text(kind, e, names);
+    let h = |salt: u8| {
+        let mut s = std::collections::hash_map::DefaultHasher::new();
+        salt.hash(&mut s);
+        text.hash(&mut s);
+        s.finish()
+    };
+    (h(1), h(2))
+}
+
+/// The largest residual of a certificate kept as a proof (those of the shipped models are
+/// about 5e-9).
+const MAX_PROOF_RESIDUAL: f64 = 1e-6;
 
 /// A row as text: its cone, its terms by column name (sorted), its constant, numbers by bits.
 fn row_text(kind: ConeKind, e: &Lin, names: &[String]) -> String {
@@ -393,6 +412,13 @@ fn row_text(kind: ConeKind, e: &Lin, names: &[String]) -> String {
     s
 }
 
+impl Infeasibility {
+    /// `max |sum y a| / sum y c` where it was found: 0 for an exact proof.
+    pub fn residual(&self) -> f64 {
+        self.residual
+    }
+}
+
 impl ConicProgram {
     /// `max |sum y a| / sum y c` of multipliers `z` (solver order), or `None` when they prove
     /// nothing here (`sum y c <= 0`, or a negative multiplier on an inequality).
@@ -408,8 +434,11 @@ impl ConicProgram {
             }
             beta += y * e.constant;
         }
+        if g.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
         let worst = g.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        (beta > 0.0 && worst.is_finite()).then(|| worst / beta)
+        (beta > 0.0 && beta.is_finite()).then(|| worst / beta)
     }
 
     /// The infeasibility proof the multipliers `z` (solver order, as Clarabel reports them for
@@ -419,13 +448,17 @@ impl ConicProgram {
         if !self.soc.is_empty() || z.len() != self.ordered_rows().len() {
             return None;
         }
-        let residual = self.farkas_residual(z)?;
+        // A certificate of reduced accuracy (Clarabel's "almost infeasible") is not kept: a
+        // residual r rules out only the points with |x|_1 < 1/r.
+        let residual = self
+            .farkas_residual(z)
+            .filter(|r| *r <= MAX_PROOF_RESIDUAL)?;
         let rows = self
             .ordered_rows()
             .iter()
             .zip(z)
             .filter(|(_, y)| **y != 0.0)
-            .map(|((kind, _, e), y)| (row_text(*kind, e, &self.col_names), *y))
+            .map(|((kind, _, e), y)| (row_digest(*kind, e, &self.col_names), *y))
             .collect();
         Some(Infeasibility { rows, residual })
     }
@@ -438,11 +471,11 @@ impl ConicProgram {
             return None;
         }
         let rows = self.ordered_rows();
-        let mut index: std::collections::HashMap<String, usize> =
+        let mut index: std::collections::HashMap<(u64, u64), usize> =
             std::collections::HashMap::with_capacity(rows.len());
         for (i, (kind, _, e)) in rows.iter().enumerate() {
             index
-                .entry(row_text(*kind, e, &self.col_names))
+                .entry(row_digest(*kind, e, &self.col_names))
                 .or_insert(i);
         }
         let mut z = vec![0.0; rows.len()];

@@ -163,6 +163,11 @@ pub struct LawCache {
     >,
     /// Counterparts settled by a proof instead of a solve.
     proven: std::sync::atomic::AtomicUsize,
+    /// The proof of every counterpart found infeasible, by its key.
+    #[allow(clippy::type_complexity)]
+    found: std::sync::Mutex<
+        std::collections::HashMap<(u64, u64), std::sync::Arc<crate::conic::Infeasibility>>,
+    >,
 }
 
 /// The most numbers the laws in a [`LawCache`] hold: 2^26 (512 MiB).
@@ -250,29 +255,26 @@ impl LawCache {
         self.proven.load(std::sync::atomic::Ordering::Relaxed)
     }
 
-    /// The proofs found for `base` at horizons no longer than (m, p), shortest first.
-    fn proofs_for(
+    /// The proof found for `base` at the longest horizon shorter than (m, p), with that
+    /// horizon.
+    fn proof_for(
         &self,
         base: (u64, u64),
         m: usize,
         p: usize,
-    ) -> Vec<(usize, usize, std::sync::Arc<crate::conic::Infeasibility>)> {
+    ) -> Option<(usize, usize, std::sync::Arc<crate::conic::Infeasibility>)> {
         if self.disabled {
-            return vec![];
+            return None;
         }
         let map = match self.proofs.lock() {
             Ok(g) => g,
             Err(e) => e.into_inner(),
         };
-        let mut v: Vec<_> = map
-            .get(&base)
-            .into_iter()
-            .flatten()
+        map.get(&base)?
+            .iter()
             .filter(|(m0, p0, _)| *m0 <= m && *p0 <= p && (*m0, *p0) != (m, p))
+            .max_by_key(|(m0, p0, _)| (*m0, *p0))
             .cloned()
-            .collect();
-        v.sort_by_key(|(m0, p0, _)| (*m0, *p0));
-        v
     }
 
     fn add_proof(
@@ -289,7 +291,13 @@ impl LawCache {
             Ok(g) => g,
             Err(e) => e.into_inner(),
         };
-        map.entry(base).or_default().push((m, p, proof));
+        let list = map.entry(base).or_default();
+        if !list
+            .iter()
+            .any(|(_, _, q)| std::sync::Arc::ptr_eq(q, &proof))
+        {
+            list.push((m, p, proof));
+        }
     }
 }
 
@@ -308,10 +316,11 @@ fn horizon_free_key(
 }
 
 /// The laws of one block: the counterpart of `ctl` around `x_nom`, from `cache` or solved.
-/// Before a solve, the infeasibility proofs found for the same counterpart at shorter horizons
-/// are tried: one that holds for every row of this counterpart settles it without a solve.
-/// With `record`, an infeasible solve adds its proof (only [`sweep_first_blocks`] records: its
-/// order is fixed, so which counterparts a proof settles never depends on timing).
+/// With `chain` (only [`sweep_first_block`] passes it: its order is fixed, so which
+/// counterparts a proof settles never depends on timing or on the other simulations), the
+/// infeasibility proof of the same counterpart at the longest shorter horizon is tried first:
+/// if it holds for every row of this counterpart, it settles it without a solve; and the proof
+/// of an infeasible result is kept for the longer horizons.
 fn block_laws(
     sys: &System,
     ctl: &Controller,
@@ -319,13 +328,19 @@ fn block_laws(
     x_nom: &[f64],
     mode: Dualisation,
     cache: &LawCache,
-    record: bool,
+    chain: bool,
 ) -> (Result<std::sync::Arc<ControlLaws>, String>, f64, bool) {
     let base = horizon_free_key(sys, ctl, bf, x_nom, mode);
     let (m, p) = (ctl.control_horizon, ctl.prediction_horizon);
-    cache.get(counterpart_key(sys, ctl, bf, x_nom, mode), || {
+    let key = counterpart_key(sys, ctl, bf, x_nom, mode);
+    let id = digest(&key);
+    let lock_found = || match cache.found.lock() {
+        Ok(g) => g,
+        Err(e) => e.into_inner(),
+    };
+    let out = cache.get(key, || {
         let a = AroMpc::build(sys, ctl, bf, x_nom);
-        for (m0, p0, proof) in cache.proofs_for(base, m, p) {
+        if let Some((m0, p0, proof)) = cache.proof_for(base, m, p).filter(|_| chain) {
             if let Some(e) = a.proven_infeasible(mode, &proof) {
                 cache
                     .proven
@@ -336,18 +351,26 @@ fn block_laws(
             }
         }
         a.solve(mode).map(|(laws, _, _)| laws).map_err(|e: AroError| {
-            if let (
-                true,
-                AroError::Infeasible {
-                    proof: Some(proof), ..
-                },
-            ) = (record, &e)
+            if let AroError::Infeasible {
+                proof: Some(proof), ..
+            } = &e
             {
-                cache.add_proof(base, m, p, proof.clone());
+                // Kept for chains, which start from the nominal state.
+                if !cache.disabled && x_nom == bf.x_nominal.as_slice() {
+                    lock_found().insert(id, proof.clone());
+                }
             }
             e.to_string()
         })
-    })
+    });
+    if chain && out.0.is_err() {
+        // Solved here or before (by another simulation of the run): its proof either way.
+        let proof = lock_found().get(&id).cloned();
+        if let Some(proof) = proof {
+            cache.add_proof(base, m, p, proof);
+        }
+    }
+    out
 }
 
 /// One chain of first blocks of a horizon sweep: a controller with its system and set, and
@@ -382,37 +405,28 @@ impl SweepChain<'_> {
     }
 }
 
-/// The first blocks of a horizon sweep, solved into `cache` before its runs: each chain in the
-/// order of `horizons` (ascending), with the infeasibility proofs of its shorter horizons at
-/// hand. Once a counterpart is infeasible at some horizon, a longer one is usually settled by
-/// the same proof (every row of the shorter counterpart is a row of the longer one) without a
-/// solve. Chains with equal keys run once. Callers run chains of different keys in parallel
-/// as they like: they share no counterpart, and each chain's order is fixed, so the results
-/// never depend on timing. The runs of the sweep then take these blocks from the cache.
-pub fn sweep_first_blocks(
-    chains: &[SweepChain],
-    horizons: &[usize],
-    mode: Dualisation,
-    cache: &LawCache,
-) {
+/// The first block of a horizon sweep's chain at horizon `m` (M = P = m), solved into `cache`
+/// before the runs at that horizon. Called for each chain in ascending `m`: once the first
+/// block is infeasible at some horizon, a longer one is usually settled by the same proof
+/// (every row of the shorter counterpart is a row of the longer one) without a solve. Chains
+/// of different keys share no counterpart and may run in parallel; each one's order is fixed,
+/// so the results never depend on timing. The runs then take these blocks from the cache.
+pub fn sweep_first_block(chain: &SweepChain, m: usize, mode: Dualisation, cache: &LawCache) {
     if cache.disabled {
         return;
     }
-    let mut sorted = horizons.to_vec();
-    sorted.sort_unstable();
-    sorted.dedup();
-    let mut seen = std::collections::HashSet::new();
-    for c in chains {
-        if !seen.insert(c.key(mode)) {
-            continue;
-        }
-        let mut ctl = c.first_controller();
-        for &m in &sorted {
-            ctl.control_horizon = m;
-            ctl.prediction_horizon = m;
-            let _ = block_laws(c.sys, &ctl, c.bf, &c.bf.x_nominal, mode, cache, true);
-        }
-    }
+    let mut ctl = chain.first_controller();
+    ctl.control_horizon = m;
+    ctl.prediction_horizon = m;
+    let _ = block_laws(
+        chain.sys,
+        &ctl,
+        chain.bf,
+        &chain.bf.x_nominal,
+        mode,
+        cache,
+        true,
+    );
 }
 
 /// What defines a counterpart, as text: every field that enters [`AroMpc::build`] (the

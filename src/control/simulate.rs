@@ -3,8 +3,8 @@
 //! each, and the metrics of the thesis's Table 2.
 
 use super::closed_loop::{
-    performance_tracking, run_aro_cached, run_mpc, sweep_first_blocks, LawCache, LinearPlant,
-    OdeAt, Plant, SweepChain, Trajectory,
+    performance_tracking, run_aro_cached, run_mpc, sweep_first_block, LawCache, LinearPlant, OdeAt,
+    Plant, SweepChain, Trajectory,
 };
 use crate::ir::{
     BoundedFactor, Bounds, Controller, ControllerKind, Model, OperatingPoint, PlantKind,
@@ -157,8 +157,8 @@ pub struct Row {
     pub unsolved_qps: usize,
     /// Counterpart solves (aro-MPC) or QP builds (online MPC) over all runs.
     pub offline_solves: usize,
-    /// Of those, counterparts taken from the cache of the program's run, solved for another
-    /// run.
+    /// Of those, counterparts taken from the cache of the program's run: solved for another
+    /// run, or (a sweep's first blocks) ahead of the runs.
     pub reused_counterparts: usize,
     /// Seconds of the solves (or builds) counted in `offline_solves`.
     pub offline_seconds: f64,
@@ -334,9 +334,6 @@ fn bounded_factor(model: &Model, ctl: &Controller) -> Option<BoundedFactor> {
 /// Controllers of a sweep that meet the same counterparts: their chains' keys and their
 /// indices among the simulation's controllers.
 type Group = (Vec<(u64, u64)>, Vec<usize>);
-
-/// A point's result with its place among the points.
-type Numbered = (usize, Result<(Row, Trace), String>);
 
 /// One controller on the runs of one scenario: its row and its trajectories.
 #[allow(clippy::too_many_arguments)]
@@ -574,31 +571,33 @@ pub fn simulate_with(
             )
         })
         .collect();
+    // (scenario, controller position, horizon)
     let mut jobs = Vec::new();
     for (si, _) in scenario_runs.iter().enumerate() {
-        for c_id in &sim.controllers {
+        for k in 0..sim.controllers.len() {
             for h in &horizons {
-                jobs.push((si, c_id, *h));
+                jobs.push((si, k, *h));
             }
         }
     }
-    let eval = |(si, c_id, h): &(usize, &crate::ir::Id<Controller>, Option<usize>)| {
-        let mut ctl = model.get(*c_id).clone();
+    let eval = |&(si, k, h): &(usize, usize, Option<usize>)| {
+        let mut ctl = model.get(&sim.controllers[k]).clone();
         if let Some(m) = h {
-            ctl.control_horizon = *m;
-            ctl.prediction_horizon = *m;
+            ctl.control_horizon = m;
+            ctl.prediction_horizon = m;
         }
-        let (name, runs) = &scenario_runs[*si];
+        let (name, runs) = &scenario_runs[si];
         evaluate(
-            model, &st, &ctl, name, *h, runs, &x_nom, sim.steps, progress, cache,
+            model, &st, &ctl, name, h, runs, &x_nom, sim.steps, progress, cache,
         )
     };
     let evaluated: Vec<Result<(Row, Trace), String>> = match &sim.kind {
         SimulationKind::HorizonSweep { horizons } if parallel_points => {
-            // Each controller's first blocks go first, in order of its horizons, so that an
+            // Each controller's first blocks are solved in order of its horizons, so that an
             // infeasibility found at one horizon settles the longer ones without their
-            // solves; its points follow. Controllers that meet the same counterparts form one
-            // group; groups run in parallel.
+            // solves; the points of a horizon start as soon as its first blocks are there.
+            // Controllers that meet the same counterparts form one group; groups run in
+            // parallel.
             let mut refs: Vec<&[(usize, Vec<f64>)]> = Vec::new();
             for (_, runs) in &scenario_runs {
                 for r in runs {
@@ -637,26 +636,49 @@ pub fn simulate_with(
                     .map(|c| c.key(Dualisation::Compact))
                     .collect();
                 keys.sort_unstable();
+                keys.dedup();
                 match groups.iter_mut().find(|g| !keys.is_empty() && g.0 == keys) {
                     Some(g) => g.1.push(k),
                     None => groups.push((keys, vec![k])),
                 }
             }
-            let done: Vec<Vec<Numbered>> = groups
-                .par_iter()
-                .map(|(_, members)| {
-                    for &k in members {
-                        sweep_first_blocks(&chains_of(k), horizons, Dualisation::Compact, cache);
-                    }
-                    let mine: Vec<usize> = (0..jobs.len())
-                        .filter(|&j| members.iter().any(|&k| *jobs[j].1 == sim.controllers[k]))
-                        .collect();
-                    mine.par_iter().map(|&j| (j, eval(&jobs[j]))).collect()
-                })
+            let mut order: Vec<usize> = horizons.clone();
+            order.sort_unstable();
+            order.dedup();
+            let slots: Vec<std::sync::OnceLock<Result<(Row, Trace), String>>> = (0..jobs.len())
+                .map(|_| std::sync::OnceLock::new())
                 .collect();
-            let mut all: Vec<Numbered> = done.into_iter().flatten().collect();
-            all.sort_by_key(|(j, _)| *j);
-            all.into_iter().map(|(_, r)| r).collect()
+            groups.par_iter().for_each(|(_, members)| {
+                // One chain per distinct key among the members.
+                let mut seen = std::collections::HashSet::new();
+                let chains: Vec<SweepChain> = members
+                    .iter()
+                    .flat_map(|&k| chains_of(k))
+                    .filter(|c| seen.insert(c.key(Dualisation::Compact)))
+                    .collect();
+                rayon::scope(|s| {
+                    for &m in &order {
+                        for c in &chains {
+                            sweep_first_block(c, m, Dualisation::Compact, cache);
+                        }
+                        for (j, job) in jobs.iter().enumerate() {
+                            if job.2 == Some(m) && members.contains(&job.1) {
+                                let (slot, eval) = (&slots[j], &eval);
+                                s.spawn(move |_| {
+                                    let _ = slot.set(eval(job));
+                                });
+                            }
+                        }
+                    }
+                });
+            });
+            slots
+                .into_iter()
+                .map(|c| {
+                    c.into_inner()
+                        .unwrap_or_else(|| Err("a sweep point was not evaluated".into()))
+                })
+                .collect()
         }
         _ if parallel_points => jobs.par_iter().map(eval).collect(),
         _ => jobs.iter().map(eval).collect(),
