@@ -213,6 +213,72 @@ fn solve_json_reports_each_controllers_numbers() {
     let _ = std::fs::remove_dir_all(path.parent().expect("dir"));
 }
 
+/// A volume in m^3 driven by a flow in m^3/h over 0.5 h intervals: the laws written out hold
+/// the SI laws and the same laws in the declared units.
+const SMALL_TANK: &str = "system tank {\n  state v: m^3\n  input f: m^3/h\n  disturbance e: m^3/h\n  A = [0.77]\n  B = [0.5 h]\n  D = [0.5 h]\n  sample_time = 0.5 h\n  v >= -0.29 m^3\n  -0.5 m^3/h <= f <= 0.5 m^3/h\n}\n\
+uncertainty s = bounded_factor(factors: 1, beta: 1, phi0: [1 m^3], phi1: [1 m^3/h], initial: [1 m^3] +- 0.4 m^3, error: +- 0.4 m^3/h)\n\
+controller c = aro_mpc(tank, s, control_horizon: 6, q: [1 m^-6], w: [1 h^2/m^6], r: [0 m^3])\n";
+
+#[test]
+fn laws_files_hold_the_laws_in_declared_units_beside_si() {
+    let path = temp_model("declared_laws", SMALL_TANK);
+    let dir = path.parent().expect("dir").join("out");
+    let (code, _, err) = aro(&[
+        "solve",
+        "--out",
+        dir.to_str().expect("dir"),
+        path.to_str().expect("path"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(dir.join("c.laws.json")).expect("laws written");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("valid JSON");
+    let d = &v["declared"];
+    assert_eq!(d["state_unit"], "m^3");
+    assert_eq!(d["input_unit"], "m^3/h");
+    assert_eq!(d["error_unit"], "m^3/h");
+    let numbers = |x: &serde_json::Value| -> Vec<f64> {
+        fn walk(x: &serde_json::Value, out: &mut Vec<f64>) {
+            match x {
+                serde_json::Value::Array(a) => a.iter().for_each(|y| walk(y, out)),
+                serde_json::Value::Number(n) => out.push(n.as_f64().expect("a number")),
+                _ => panic!("not a number: {x}"),
+            }
+        }
+        let mut out = Vec::new();
+        walk(x, &mut out);
+        out
+    };
+    // m^3/h is 1/3600 m^3/s; the states and the factors are in m^3 and dimensionless.
+    let per_hour = 3600.0;
+    for (field, scale) in [
+        ("input_intercepts", per_hour),
+        ("input_slopes", per_hour),
+        ("state_intercepts", 1.0),
+        ("state_slopes", 1.0),
+        ("x_nominal", 1.0),
+    ] {
+        let (si, shown) = (numbers(&v[field]), numbers(&d[field]));
+        assert_eq!(si.len(), shown.len(), "{field}");
+        assert!(!si.is_empty(), "{field}");
+        for (a, b) in si.iter().zip(&shown) {
+            assert!(
+                (a * scale - b).abs() <= 1e-12 * b.abs().max(1.0),
+                "{field}: {a} {b}"
+            );
+        }
+    }
+    let e_upper = numbers(&d["e_upper"]);
+    assert!((e_upper[0] - 0.4).abs() < 1e-12, "{e_upper:?}");
+    assert!(
+        (numbers(&v["uncertainty"]["e_upper"])[0] - 0.4 / per_hour).abs() < 1e-15,
+        "SI stays"
+    );
+    // The first input is within its declared bounds of -+0.5 m^3/h.
+    let u0 = numbers(&d["input_intercepts"])[0];
+    assert!(u0.abs() <= 0.5 + 1e-9 && u0 < -0.1, "{u0}");
+    let _ = std::fs::remove_dir_all(path.parent().expect("dir"));
+}
+
 #[test]
 fn every_json_mode_reports_failures_in_the_check_schema() {
     // An infeasible controller: errors of 0.3 per step against an input of at most 0.01.

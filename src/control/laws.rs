@@ -1,7 +1,7 @@
 //! Explicit control laws: the result of an aro-MPC solve, written as JSON and evaluated online.
 
 use super::aro_mpc::AroMpc;
-use crate::ir::BoundedFactor;
+use crate::ir::{BoundedFactor, Shown, Signal, System};
 use serde::Serialize;
 
 /// A sequence of time-varying affine laws u_i = v0_i + sum_{j<=i} U_{i,j} xi_j (i = 0..M-1) and
@@ -27,6 +27,33 @@ pub struct ControlLaws {
     pub state_slopes: Vec<Vec<Vec<f64>>>,
     /// The factor set the laws are robust for.
     pub uncertainty: BoundedFactor,
+    /// The same laws in the units the system's states and inputs were declared in; set for
+    /// the laws a solve writes out (the fields above stay in SI).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub declared: Option<DeclaredLaws>,
+}
+
+/// Laws between the declared units of the states and inputs. The factors are dimensionless,
+/// so an input slope is in the input's unit per unit factor. An aro-MPC system's values are
+/// deviations (its initial state and set-point must be temperature differences, not absolute
+/// temperatures), so every value here is converted by its unit's scale alone.
+#[derive(Clone, Debug, Serialize)]
+pub struct DeclaredLaws {
+    /// Empty for a dimensionless signal.
+    pub state_unit: String,
+    pub input_unit: String,
+    /// The unit of the model error (the system's disturbance).
+    pub error_unit: String,
+    pub x_nominal: Vec<f64>,
+    /// The factor set's box of initial states and of model errors.
+    pub x_lower: Vec<f64>,
+    pub x_upper: Vec<f64>,
+    pub e_lower: Vec<f64>,
+    pub e_upper: Vec<f64>,
+    pub input_intercepts: Vec<Vec<f64>>,
+    pub input_slopes: Vec<Vec<Vec<f64>>>,
+    pub state_intercepts: Vec<Vec<f64>>,
+    pub state_slopes: Vec<Vec<Vec<f64>>>,
 }
 
 impl ControlLaws {
@@ -62,6 +89,44 @@ impl ControlLaws {
                 })
                 .collect(),
             uncertainty: a.set.clone(),
+            declared: None,
+        }
+    }
+
+    /// The laws in the units the states, inputs and disturbances of `sys` were declared in.
+    pub fn in_units(&self, sys: &System) -> DeclaredLaws {
+        let each =
+            |v: &[f64], u: &Shown| -> Vec<f64> { v.iter().map(|&a| u.of_difference(a)).collect() };
+        let values =
+            |v: &[Vec<f64>], u: &Shown| -> Vec<Vec<f64>> { v.iter().map(|b| each(b, u)).collect() };
+        let slopes = |v: &[Vec<Vec<f64>>], u: &Shown| -> Vec<Vec<Vec<f64>>> {
+            v.iter().map(|row| values(row, u)).collect()
+        };
+        let name = |s: &Signal| -> String {
+            match s.shown.name_or(&s.unit) {
+                "1" => String::new(),
+                n => n.to_string(),
+            }
+        };
+        let (x, u, e) = (
+            &sys.states.shown,
+            &sys.inputs.shown,
+            &sys.disturbances.shown,
+        );
+        let set = &self.uncertainty;
+        DeclaredLaws {
+            state_unit: name(&sys.states),
+            input_unit: name(&sys.inputs),
+            error_unit: name(&sys.disturbances),
+            x_nominal: each(&self.x_nominal, x),
+            x_lower: each(&set.x_lower, x),
+            x_upper: each(&set.x_upper, x),
+            e_lower: each(&set.e_lower, e),
+            e_upper: each(&set.e_upper, e),
+            input_intercepts: values(&self.input_intercepts, u),
+            input_slopes: slopes(&self.input_slopes, u),
+            state_intercepts: values(&self.state_intercepts, x),
+            state_slopes: slopes(&self.state_slopes, x),
         }
     }
 

@@ -426,7 +426,15 @@ pub fn solve(
     }
     let mut controllers = Vec::new();
     for (a, span) in &ctls {
-        let cs = solve_controller(a, *span, settings, certify);
+        let mut cs = solve_controller(a, *span, settings, certify);
+        let system = model
+            .controllers
+            .iter()
+            .find(|c| c.name == a.name)
+            .map(|c| model.get(&c.system));
+        if let (Some(laws), Some(sys)) = (cs.laws.as_mut(), system) {
+            laws.declared = Some(laws.in_units(sys));
+        }
         each(Solved::Controller(&cs));
         controllers.push(cs);
     }
