@@ -604,6 +604,36 @@ fn system_parts<'s>(c: &mut Checker, stmts: &'s [Stmt]) -> SystemParts<'s> {
                     continue;
                 }
                 let (sig, abs) = signal(c, &items[0], *kind);
+                if abs {
+                    // x+ = A x + B u + D d holds in deviations: A (x + 273.15) is not
+                    // A x + 273.15, and the initial state, set-point and sets of the controllers
+                    // built on the system are differences.
+                    let unit = items[0]
+                        .unit
+                        .as_ref()
+                        .map(|u| u.to_string())
+                        .unwrap_or_default();
+                    c.error(
+                        Error::new(
+                            codes::TEMPERATURE,
+                            format!(
+                                "a system's signals are deviations from an operating point: {} `{}` cannot be an absolute temperature",
+                                kind.word(),
+                                sig.name
+                            ),
+                            sig.span,
+                        )
+                        .label(format!("declared in {unit}"))
+                        .help(format!(
+                            "declare it as a difference, e.g. `{}`",
+                            match unit.as_str() {
+                                "degC" => "delta_degC",
+                                "degF" | "degR" => "delta_degF",
+                                _ => "delta_K",
+                            }
+                        )),
+                    );
+                }
                 *slot = Some((sig, abs));
                 if let Some(v) = &items[0].value {
                     c.error(Error::new(codes::STRUCTURE, "a system signal has no value; set initial states in a plant or an uncertainty set", v.span).label("not allowed here"));
