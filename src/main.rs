@@ -887,6 +887,33 @@ fn check_cmd(files: &[PathBuf], stdlib: &Path, o: &Output) -> ExitCode {
     worst
 }
 
+/// Rules printed before the rest are left to the JSON.
+const PRINTED_RULES: usize = 24;
+
+/// A problem's decision rules in declared units, grouped by unit.
+fn print_rules(rules: &[aro::robust::problem::RuleValue]) {
+    if rules.is_empty() {
+        return;
+    }
+    let mut unit: Option<&str> = None;
+    for r in rules.iter().take(PRINTED_RULES) {
+        if unit != Some(r.declared.unit.as_str()) {
+            unit = Some(r.declared.unit.as_str());
+            match r.declared.unit.as_str() {
+                "" => println!("  decision rules:"),
+                u => println!("  decision rules (in {u}, parameters in their declared units):"),
+            }
+        }
+        println!("    {}", r.declared_text());
+    }
+    if rules.len() > PRINTED_RULES {
+        println!(
+            "    ... and {} more rules (all of them in the JSON: --json or --out)",
+            rules.len() - PRINTED_RULES
+        );
+    }
+}
+
 fn print_size(label: &str, r: &aro::robust::SolveReport) {
     let s = &r.size;
     let rounds = if r.rounds > 1 {
@@ -978,6 +1005,7 @@ fn print_solved(s: &driver::solve::Solved<'_>, sources: &SourceMap, color: bool)
                         }
                     }
                 }
+                print_rules(&sol.decision_rules);
             }
             print_certification(&ps.certification);
             print_solve_errors(&ps.errors, &ps.culprits, &ps.certification, sources, color);

@@ -280,6 +280,25 @@ fn laws_files_hold_the_laws_in_declared_units_beside_si() {
 }
 
 #[test]
+fn a_system_linearised_from_absolute_temperatures_shows_its_deviations_as_differences() {
+    let (code, out, err) = aro(&["solve", "--json", "tests/models/linearised_heater.aro"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    let c = &v["controllers"][0];
+    let d = &c["declared"];
+    // degC states and disturbances become deviations in delta_degC; kW is 1000 W.
+    assert_eq!(d["state_unit"], "delta_degC");
+    assert_eq!(d["error_unit"], "delta_degC");
+    assert_eq!(d["input_unit"], "kW");
+    assert_eq!(d["x_nominal"][0].as_f64(), Some(5.0));
+    let (si, kw) = (
+        c["input_intercepts"][0][0].as_f64().expect("SI"),
+        d["input_intercepts"][0][0].as_f64().expect("declared"),
+    );
+    assert!((si / 1000.0 - kw).abs() <= 1e-12 * kw.abs(), "{si} {kw}");
+}
+
+#[test]
 fn every_json_mode_reports_failures_in_the_check_schema() {
     // An infeasible controller: errors of 0.3 per step against an input of at most 0.01.
     let path = temp_model(

@@ -1173,3 +1173,73 @@ problem p {
         }
     }
 }
+
+#[test]
+fn decision_rules_print_in_declared_units_in_index_order_without_solver_noise() {
+    use aro::robust::problem::{DeclaredRule, RuleValue};
+    let slopes: std::collections::BTreeMap<String, f64> = [
+        ("d[1,10]", 0.5),
+        ("d[1,2]", -0.25),
+        ("d[2,1]", 3e-10),
+        ("d[1,1]", 1.0 / 3.0),
+    ]
+    .into_iter()
+    .map(|(n, v)| (n.to_string(), v))
+    .collect();
+    let rule = RuleValue {
+        variable: "p".into(),
+        element: 2,
+        index: vec![1, 2],
+        intercept: 0.0,
+        slopes: slopes.clone(),
+        declared: DeclaredRule {
+            unit: "kg".into(),
+            intercept: 65.13949,
+            slopes,
+        },
+    };
+    // d[1,10] after d[1,2]; d[2,1] is 3e-10 against an intercept of 65: noise, left out.
+    assert_eq!(
+        rule.declared_text(),
+        "p[1,2] = 65.14 + 0.3333 d[1,1] - 0.25 d[1,2] + 0.5 d[1,10]"
+    );
+    let small = RuleValue {
+        index: vec![],
+        declared: DeclaredRule {
+            unit: String::new(),
+            intercept: -1.5e-5,
+            slopes: [("z".to_string(), 2.5e7)].into_iter().collect(),
+        },
+        ..rule
+    };
+    assert_eq!(small.declared_text(), "p = -1.500e-5 + 2.500e7 z");
+}
+
+#[test]
+fn decision_rules_keep_non_finite_and_small_slopes_and_print_zero_plainly() {
+    use aro::robust::problem::{DeclaredRule, RuleValue};
+    let rule = |intercept: f64, slopes: &[(&str, f64)]| RuleValue {
+        variable: "y".into(),
+        element: 1,
+        index: vec![],
+        intercept,
+        slopes: Default::default(),
+        declared: DeclaredRule {
+            unit: String::new(),
+            intercept,
+            slopes: slopes.iter().map(|(n, v)| (n.to_string(), *v)).collect(),
+        },
+    };
+    // A rule of small values keeps its slopes; only noise against the largest is dropped.
+    assert_eq!(
+        rule(0.0, &[("d", 5e-8)]).declared_text(),
+        "y = 0 + 5.000e-8 d"
+    );
+    assert_eq!(rule(-0.0, &[]).declared_text(), "y = 0");
+    // A failed value is shown, not hidden, and does not hide the others.
+    assert_eq!(
+        rule(1.0, &[("a", f64::NAN), ("b", 2.0), ("c", f64::INFINITY)]).declared_text(),
+        "y = 1 + NaN a + 2 b + inf c"
+    );
+    assert_eq!(rule(12345.6, &[]).declared_text(), "y = 1.235e4");
+}

@@ -150,6 +150,73 @@ pub struct DeclaredRule {
     pub slopes: BTreeMap<String, f64>,
 }
 
+impl RuleValue {
+    /// The rule in its declared units as a line, `p[1,2] = 65.14 + 0.09836 d[1,1]`, with four
+    /// significant digits; slopes below 1e-7 of the rule's largest coefficient in magnitude
+    /// (intercept or slope: the solver's noise on a slope that is zero) are left out, and the
+    /// rest follow their parameters' index order.
+    pub fn declared_text(&self) -> String {
+        let element = if self.index.is_empty() {
+            self.variable.clone()
+        } else {
+            let ix: Vec<String> = self.index.iter().map(ToString::to_string).collect();
+            format!("{}[{}]", self.variable, ix.join(","))
+        };
+        let d = &self.declared;
+        let largest = d
+            .slopes
+            .values()
+            .chain([&d.intercept])
+            .filter(|v| v.is_finite())
+            .fold(0.0f64, |m, s| m.max(s.abs()));
+        let mut slopes: Vec<(&String, f64)> = d
+            .slopes
+            .iter()
+            .filter(|(_, s)| !s.is_finite() || (**s != 0.0 && s.abs() >= 1e-7 * largest))
+            .map(|(n, s)| (n, *s))
+            .collect();
+        slopes.sort_by_cached_key(|(n, _)| natural_key(n));
+        let mut out = format!("{element} = {}", four_digits(d.intercept));
+        for (n, s) in slopes {
+            let sign = if s < 0.0 { '-' } else { '+' };
+            out.push_str(&format!(" {sign} {} {n}", four_digits(s.abs())));
+        }
+        out
+    }
+}
+
+/// `d[1,10]` after `d[1,2]`: the name, then its indices as numbers.
+fn natural_key(name: &str) -> (String, Vec<u64>) {
+    let (base, rest) = name.split_once('[').unwrap_or((name, ""));
+    let ix = rest
+        .trim_end_matches(']')
+        .split(',')
+        .filter_map(|t| t.trim().parse().ok())
+        .collect();
+    (base.to_string(), ix)
+}
+
+/// Four significant digits, in exponent form outside 1e-3..1e4.
+fn four_digits(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let e = v.abs().log10().floor() as i32;
+    if !(-3..4).contains(&e) {
+        return format!("{v:.3e}");
+    }
+    let decimals = usize::try_from(3 - e).unwrap_or(0);
+    let t = format!("{v:.decimals$}");
+    if t.contains('.') {
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        t
+    }
+}
+
 /// Why a problem cannot be lowered; `span` is the source constraint or objective.
 #[derive(Clone, Debug)]
 pub struct LowerError {

@@ -211,6 +211,34 @@ fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
     }
     let signal = |sigs: &[Signal], fallback: &str| -> Signal {
         let first = sigs.first();
+        // One unit for the system's vector: the plant's when its signals share it, as a
+        // difference (deviations from the operating point); SI otherwise.
+        let shown = match first {
+            Some(f) if sigs.iter().all(|s| s.dim == f.dim && s.shown == f.shown) => {
+                if f.dim.is_temperature()
+                    && !f.shown.unit.is_empty()
+                    && !f.shown.unit.starts_with("delta_")
+                {
+                    // An absolute temperature (`degC`, `K`, `mK`): its difference unit, or SI.
+                    match difference_unit(&f.shown.unit) {
+                        Some(d) => crate::ir::Shown {
+                            unit: d.to_string(),
+                            scale: f.shown.scale,
+                            offset: 0.0,
+                        },
+                        None => Default::default(),
+                    }
+                } else if f.shown.offset != 0.0 {
+                    Default::default()
+                } else {
+                    f.shown.clone()
+                }
+            }
+            _ => crate::ir::Shown {
+                unit: "SI".into(),
+                ..Default::default()
+            },
+        };
         Signal {
             name: if sigs.len() == 1 {
                 sigs[0].name.clone()
@@ -221,11 +249,7 @@ fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
             unit: first.map_or_else(|| "1".to_string(), |s| s.unit.clone()),
             dim: first.map_or(Dim::NONE, |s| s.dim),
             span: first.map_or(plant.span, |s| s.span),
-            // In deviation variables: differences, shown without the offset.
-            shown: first.map_or_else(Default::default, |s| crate::ir::Shown {
-                offset: 0.0,
-                ..s.shown.clone()
-            }),
+            shown,
         }
     };
     let shift = |bd: &Bounds, by: &[f64]| Bounds {
@@ -246,6 +270,16 @@ fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
         span: d.name.span,
         bound_spans: Default::default(),
     })
+}
+
+/// The difference unit of the same scale as an absolute temperature unit, as written.
+fn difference_unit(unit: &str) -> Option<&'static str> {
+    match unit {
+        "K" => Some("delta_K"),
+        "degC" => Some("delta_degC"),
+        "degF" | "degR" => Some("delta_degF"),
+        _ => None,
+    }
 }
 
 pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
@@ -624,14 +658,10 @@ fn system_parts<'s>(c: &mut Checker, stmts: &'s [Stmt]) -> SystemParts<'s> {
                             sig.span,
                         )
                         .label(format!("declared in {unit}"))
-                        .help(format!(
-                            "declare it as a difference, e.g. `{}`",
-                            match unit.as_str() {
-                                "degC" => "delta_degC",
-                                "degF" | "degR" => "delta_degF",
-                                _ => "delta_K",
-                            }
-                        )),
+                        .help(match difference_unit(&unit) {
+                            Some(d) => format!("declare it as a difference, e.g. `{d}`"),
+                            None => "declare it as a temperature difference (`delta_K`, `delta_degC` or `delta_degF`)".to_string(),
+                        }),
                     );
                 }
                 *slot = Some((sig, abs));
