@@ -114,7 +114,7 @@ enum Command {
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
         /// Blocks of laws per controller, solved along its nominal closed loop.
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=10_000))]
         blocks: usize,
     },
     /// Solve every robust controller, then check each robust constraint over its sets directly.
@@ -367,6 +367,14 @@ fn write_file(dir: &Path, name: &str, text: &str) -> Result<(), Box<aro::error::
 const STACK_BYTES: usize = 256 << 20;
 
 fn main() -> ExitCode {
+    // A closed pipe (`aro solve model.aro | head -1`) ends the program as it ends any Unix
+    // tool, rather than as a panic in `println!`.
+    #[cfg(unix)]
+    // SAFETY: restores the default action of SIGPIPE before any other thread exists; no
+    // handler of the program's own is replaced.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     match std::thread::Builder::new()
         .stack_size(STACK_BYTES)
@@ -463,7 +471,7 @@ fn run(cli: Cli) -> ExitCode {
                 &c.model,
                 &stem,
                 &file.display().to_string(),
-                blocks.max(1),
+                blocks,
                 &settings,
             ) {
                 Ok(files) => {
@@ -956,20 +964,18 @@ fn print_solve_errors(
         if e.code == aro::error::codes::CERTIFICATE && certification.is_some() {
             continue;
         }
-        if e.code == aro::error::codes::INFEASIBLE && !e.notes.is_empty() {
-            // The culprits are in the diagnostic, at the statements that set them.
-            eprint!(
-                "{}",
-                diagnostics::render(sources, std::slice::from_ref(e), color)
-            );
-            continue;
-        }
-        eprintln!("error: {}", e.message);
-        if e.code == aro::error::codes::INFEASIBLE {
+        // With its code and source span; an infeasibility without the culprits in its
+        // diagnostic (a problem's) lists the heaviest as notes.
+        let mut e = e.clone();
+        if e.code == aro::error::codes::INFEASIBLE && e.notes.is_empty() {
             for (c, w) in culprits.iter().take(5) {
-                eprintln!("  {c} (weight {w:.3})");
+                e = e.note(format!("{c} (weight {w:.3})"));
             }
         }
+        eprint!(
+            "{}",
+            diagnostics::render(sources, std::slice::from_ref(&e), color)
+        );
     }
 }
 

@@ -1243,3 +1243,47 @@ fn decision_rules_keep_non_finite_and_small_slopes_and_print_zero_plainly() {
     );
     assert_eq!(rule(12345.6, &[]).declared_text(), "y = 1.235e4");
 }
+
+/// A plan in microlitres per hour is 1e-13 m^3/s in SI, below the solver's tolerances: it is
+/// solved and certified in its declared units, and gives the answer of the same plan in
+/// kilograms (a second formulation with the same numbers), infeasibility included.
+#[test]
+fn problems_in_tiny_units_are_solved_and_certified_as_in_ordinary_ones() {
+    let plan = |unit: &str, cap_limit: &str| {
+        format!(
+            "const T = 3\n\
+             uncertainty demand = box(lower: 60 {unit}, upper: 140 {unit}, size: T)\n\
+             problem plan {{\n  uncertain d[T]: {unit} in demand\n  var cap: {unit}\n  \
+             for t in 1..T: d[t] <= cap\n  {cap_limit}\n  minimize cap\n}}\n"
+        )
+    };
+    for unit in ["uL/h", "ug", "kg", "Gg"] {
+        let m = model(&plan(unit, &format!("cap >= 0 {unit}")));
+        let p = &m.problems[0];
+        let pp = aro::robust::problem::lower_problem(&m, p).expect("lowers");
+        let (_, sol) = pp.solve(Dualisation::Compact);
+        assert_eq!(sol.status, SolveStatus::Optimal, "{unit}");
+        let s = pp.solution(&sol.x, sol.objective);
+        let cap = s.here_and_now_declared["cap"].values[0];
+        assert!((cap - 140.0).abs() < 1e-6, "{unit}: cap = {cap}");
+        // The certificate on the program the solver saw, as `aro certify` makes it.
+        let (scaled, scaling) = pp.scaled();
+        let z: Vec<f64> = sol.x[..pp.program.vars.len()]
+            .iter()
+            .zip(&scaling.col)
+            .map(|(v, c)| v / c)
+            .collect();
+        let c = certify::certify(&scaled, &z).expect("certifies");
+        assert!(c.violation() <= 1e-7, "{unit}: {}", c.violation());
+        // A wrong plan is wrong in every unit: 140 above a cap of 100 is violated by 40.
+        let mut bad = z.clone();
+        bad[0] = 100.0 * (z[0] / cap);
+        let c = certify::certify(&scaled, &bad).expect("certifies");
+        assert!(c.violation() > 1e-3, "{unit}: {}", c.violation());
+        // Demand up to 140 cannot be met below 100.
+        let m = model(&plan(unit, &format!("cap <= 100 {unit}")));
+        let pp = aro::robust::problem::lower_problem(&m, &m.problems[0]).expect("lowers");
+        let (_, sol) = pp.solve(Dualisation::Compact);
+        assert_eq!(sol.status, SolveStatus::Infeasible, "{unit}");
+    }
+}

@@ -20,6 +20,28 @@ pub fn fmt_number(x: f64) -> String {
     }
 }
 
+/// Four significant digits without trailing zeros, in exponent form outside 1e-3..1e4 (`65.14`,
+/// `1.235e4`); zero as `0`, infinities and NaN as Rust writes them.
+pub fn fmt_four(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    if !v.is_finite() {
+        return format!("{v}");
+    }
+    let e = v.abs().log10().floor() as i32;
+    if !(-3..4).contains(&e) {
+        return format!("{v:.3e}");
+    }
+    let decimals = usize::try_from(3 - e).unwrap_or(0);
+    let t = format!("{v:.decimals$}");
+    if t.contains('.') {
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        t
+    }
+}
+
 /// `1 state`, `2 states`.
 /// A count with its thousands grouped: `10,000,000`.
 pub fn fmt_count(n: u64) -> String {

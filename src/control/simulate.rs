@@ -284,6 +284,7 @@ fn setting<'m>(model: &'m Model, sim: &Simulation) -> Result<Setting<'m>, String
             system,
             d,
             disturbance,
+            ..
         } => {
             let psys = model.get(system);
             Setting {

@@ -217,7 +217,11 @@ pub fn solve_problem(
         out.solution = Some(pp.solution(z, sol.objective));
         out.report.objective = out.solution.as_ref().map_or(sol.objective, |s| s.objective);
         if certify {
-            out.certification = certification(&pp.program, z, settings, p.span, &mut out.errors);
+            // On the program the solver saw, in declared units: a violation of 1e-7 in
+            // m^3/s would pass a problem in uL/h that is violated everywhere.
+            let (scaled, scaling) = pp.scaled();
+            let zs: Vec<f64> = z.iter().zip(&scaling.col).map(|(v, c)| v / c).collect();
+            out.certification = certification(&scaled, &zs, settings, p.span, &mut out.errors);
         }
     } else if sol.status == SolveStatus::Infeasible {
         out.culprits = crate::conic::culprits(&cp, &sol.z);

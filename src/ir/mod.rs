@@ -804,6 +804,10 @@ pub enum PlantKind {
         system: Id<System>,
         d: Matrix,
         disturbance: Bounds,
+        /// The dimension of the disturbance: the system's disturbance's with the system's `D`,
+        /// the states' with a dimensionless `D` of the plant's own.
+        #[serde(skip)]
+        disturbance_dim: Dim,
     },
     /// dx/dt = f(x, u, d), integrated between samples.
     Ode(OdePlant),

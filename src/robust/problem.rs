@@ -105,6 +105,40 @@ pub struct ProblemProgram {
     pub shown: BTreeMap<String, (crate::ir::Shown, Vec<usize>)>,
     /// The name of each variable, by index.
     pub names: Vec<String>,
+    /// Each stage's parameters' declared unit scale, rounded to a power of two.
+    pub stage_scale: Vec<f64>,
+}
+
+/// A program rescaled for the solver: SI column `v` is `col[v]` times the scaled one; a row
+/// whose largest coefficient lies outside [1e-4, 1e4] is divided by a power of two near it,
+/// and the objective likewise (it is multiplied by `objective`). Once a variable's unit has an
+/// SI scale outside [1e-4, 1e4] (`uL/h`, `L/min`, `ug`, `Gg`), every variable and parameter is
+/// taken in its declared unit (by the power of two nearest its scale, so that rule slopes
+/// between them stay near one). A program in ordinary units is unchanged to the bit; a
+/// rescaled row's violation is relative to its size.
+pub struct Scaling {
+    pub col: Vec<f64>,
+    pub objective: f64,
+}
+
+/// The power of two nearest to `x` in the log (1 for zero, infinite or NaN).
+fn exact_power_of_two(x: f64) -> f64 {
+    let x = x.abs();
+    if x == 0.0 || !x.is_finite() {
+        return 1.0;
+    }
+    2f64.powi(x.log2().round().clamp(-1000.0, 1000.0) as i32)
+}
+
+/// The factor a scale of `x` is solved with: 1 inside [1e-4, 1e4], where SI values are solved
+/// as they are, else the power of two nearest to `x` in the log (scaling by it is exact). The
+/// solver's tolerances are absolute near 1e-10, so only scales far from one lose digits.
+fn power_of_two(x: f64) -> f64 {
+    let x = x.abs();
+    if (1e-4..=1e4).contains(&x) {
+        return 1.0;
+    }
+    exact_power_of_two(x)
 }
 
 /// The solution in the model's terms.
@@ -176,10 +210,13 @@ impl RuleValue {
             .map(|(n, s)| (n, *s))
             .collect();
         slopes.sort_by_cached_key(|(n, _)| natural_key(n));
-        let mut out = format!("{element} = {}", four_digits(d.intercept));
+        let mut out = format!("{element} = {}", crate::base::fmt::fmt_four(d.intercept));
         for (n, s) in slopes {
             let sign = if s < 0.0 { '-' } else { '+' };
-            out.push_str(&format!(" {sign} {} {n}", four_digits(s.abs())));
+            out.push_str(&format!(
+                " {sign} {} {n}",
+                crate::base::fmt::fmt_four(s.abs())
+            ));
         }
         out
     }
@@ -194,27 +231,6 @@ fn natural_key(name: &str) -> (String, Vec<u64>) {
         .filter_map(|t| t.trim().parse().ok())
         .collect();
     (base.to_string(), ix)
-}
-
-/// Four significant digits, in exponent form outside 1e-3..1e4.
-fn four_digits(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    if !v.is_finite() {
-        return format!("{v}");
-    }
-    let e = v.abs().log10().floor() as i32;
-    if !(-3..4).contains(&e) {
-        return format!("{v:.3e}");
-    }
-    let decimals = usize::try_from(3 - e).unwrap_or(0);
-    let t = format!("{v:.decimals$}");
-    if t.contains('.') {
-        t.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        t
-    }
 }
 
 /// Why a problem cannot be lowered; `span` is the source constraint or objective.
@@ -669,6 +685,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         rules: vec![],
     };
     let mut here_and_now = Vec::new();
+    let mut stage_scale: Vec<f64> = Vec::new();
     // Stages: one per uncertain variable, or one per element when declared over an index.
     for (vi, v) in p
         .vars
@@ -702,6 +719,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                         name: format!("{}[{}]", v.name, shown.join(",")),
                         set: ss.clone(),
                     });
+                    stage_scale.push(exact_power_of_two(v.shown.scale));
                     (prog.stages.len() - 1, 0)
                 });
                 coords.push(*entry);
@@ -713,6 +731,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                 name: v.name.clone(),
                 set: ss,
             });
+            stage_scale.push(exact_power_of_two(v.shown.scale));
             coords.extend((0..v.size).map(|k| (s, k)));
         }
         lw.unc.insert(vi, coords);
@@ -1007,6 +1026,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         program: prog,
         here_and_now,
         rules,
+        stage_scale,
         kind,
         minimize,
         shown: p
@@ -1047,17 +1067,166 @@ impl ProblemProgram {
     /// epigraph rows carry objective-sized values, so they are solved to a tolerance of 1e-10:
     /// at 1e-8 the planning model's largest certified violation was 9.9e-8, next to the 1e-7
     /// that `aro certify` allows; at 1e-10 it is 6e-10.
+    ///
+    /// The solver sees the program in the units the variables were declared in
+    /// ([`ProblemProgram::scaled`]): its tolerances are absolute, so a problem in `uL/h`
+    /// (1e-13 m^3/s) would otherwise be solved, and certified, at the level of its noise. The
+    /// returned solution's first columns and objective are in SI; the conic program is the
+    /// scaled one.
     pub fn solve(
         &self,
         mode: super::Dualisation,
     ) -> (crate::conic::ConicProgram, crate::conic::Solution) {
-        let cp = self.program.lower(mode);
+        let (prog, scaling) = self.scaled();
+        let cp = prog.lower(mode);
         let opts = crate::conic::SolverOptions {
             tolerance: 1e-10,
             ..crate::conic::SolverOptions::default()
         };
-        let sol = crate::conic::solve(&cp, &opts);
+        let mut sol = crate::conic::solve(&cp, &opts);
+        for (x, c) in sol.x.iter_mut().zip(&scaling.col) {
+            *x *= c;
+        }
+        sol.objective /= scaling.objective;
         (cp, sol)
+    }
+
+    /// The program in declared units with small rows and objective scaled up near one (see
+    /// [`Scaling`]); every factor is a power of two, so a program in units near SI is unchanged
+    /// to the bit.
+    pub fn scaled(&self) -> (RobustProgram, Scaling) {
+        let prog = &self.program;
+        // Every variable in its declared unit once one of them is far from SI: scaling some
+        // and not others would leave rule slopes between them far from one.
+        let far = self
+            .shown
+            .values()
+            .any(|(s, _)| power_of_two(s.scale) != 1.0);
+        let scale_of = |name: &str| {
+            let s = self.shown.get(name).map_or(1.0, |s| s.0.scale);
+            if far {
+                exact_power_of_two(s)
+            } else {
+                1.0
+            }
+        };
+        let mut col: Vec<Option<f64>> = vec![None; prog.vars.len()];
+        for (name, cols) in &self.here_and_now {
+            for &c in cols {
+                col[c] = Some(scale_of(name));
+            }
+        }
+        for r in &self.rules {
+            let own = scale_of(&r.variable);
+            col[r.intercept_col] = Some(own);
+            for ((_, c), v) in r.slope_cols.iter().zip(&r.slope_vars) {
+                let d = self.names.get(*v).map_or(1.0, |n| scale_of(n));
+                col[*c] = Some(own / d);
+            }
+        }
+        let stage = |s: usize| {
+            if far {
+                self.stage_scale.get(s).copied().unwrap_or(1.0)
+            } else {
+                1.0
+            }
+        };
+        // A column of its own (the worst-case objective's epigraph) takes the size of the
+        // other terms of its first row.
+        for v in 0..col.len() {
+            if col[v].is_some() {
+                continue;
+            }
+            let known = |l: &Lin, g: f64| -> f64 {
+                l.terms
+                    .iter()
+                    .filter(|(t, _)| *t != v)
+                    .map(|(t, a)| (a * col[*t].unwrap_or(1.0) * g).abs())
+                    .fold(0.0, f64::max)
+            };
+            let found = prog.rows.iter().find_map(|r| {
+                let own = r.a0.terms.iter().find(|(t, _)| *t == v)?.1;
+                let others = r.stages.iter().fold(known(&r.a0, 1.0), |m, (s, ys)| {
+                    ys.iter().fold(m, |m, y| {
+                        m.max(known(y, stage(*s)))
+                            .max((y.constant * stage(*s)).abs())
+                    })
+                });
+                (others > 0.0 && own != 0.0).then(|| power_of_two(others / own))
+            });
+            col[v] = Some(found.unwrap_or(1.0));
+        }
+        let col: Vec<f64> = col.into_iter().map(|c| c.unwrap_or(1.0)).collect();
+        let columns = |l: &Lin| -> Lin {
+            Lin {
+                terms: l.terms.iter().map(|(t, a)| (*t, a * col[*t])).collect(),
+                constant: l.constant,
+            }
+        };
+        let mut out = RobustProgram {
+            vars: prog.vars.clone(),
+            stages: prog
+                .stages
+                .iter()
+                .enumerate()
+                .map(|(i, st)| Stage {
+                    name: st.name.clone(),
+                    set: st.set.divided(stage(i)),
+                })
+                .collect(),
+            rows: Vec::with_capacity(prog.rows.len()),
+            squares: Vec::new(),
+            linear: Lin::default(),
+        };
+        for r in &prog.rows {
+            let a0 = columns(&r.a0);
+            let stages: Vec<(usize, Vec<Lin>)> = r
+                .stages
+                .iter()
+                .map(|(s, ys)| {
+                    (
+                        *s,
+                        ys.iter().map(|y| columns(y).scaled(stage(*s))).collect(),
+                    )
+                })
+                .collect();
+            let largest = stages
+                .iter()
+                .flat_map(|(_, ys)| ys)
+                .flat_map(|y| y.terms.iter().map(|t| t.1).chain([y.constant]))
+                .chain(a0.terms.iter().map(|t| t.1))
+                .fold(0.0f64, |m, a| m.max(a.abs()));
+            let rho = 1.0 / power_of_two(largest);
+            out.rows.push(RobustRow {
+                a0: a0.scaled(rho),
+                stages: stages
+                    .into_iter()
+                    .map(|(s, ys)| (s, ys.into_iter().map(|y| y.scaled(rho)).collect()))
+                    .collect(),
+                kind: r.kind,
+                origin: r.origin.clone(),
+            });
+        }
+        let squares: Vec<(f64, Lin)> = prog.squares.iter().map(|(w, l)| (*w, columns(l))).collect();
+        let linear = columns(&prog.linear);
+        let largest = squares
+            .iter()
+            .map(|(w, l)| {
+                let a = l.terms.iter().fold(0.0f64, |m, t| m.max(t.1.abs()));
+                w.abs() * a * a
+            })
+            .chain(linear.terms.iter().map(|t| t.1.abs()))
+            .fold(0.0f64, f64::max);
+        let sigma = 1.0 / power_of_two(largest);
+        out.squares = squares.into_iter().map(|(w, l)| (w * sigma, l)).collect();
+        out.linear = linear.scaled(sigma);
+        (
+            out,
+            Scaling {
+                col,
+                objective: sigma,
+            },
+        )
     }
 
     pub fn solution(&self, z: &[f64], objective: f64) -> ProblemSolution {

@@ -30,6 +30,40 @@ pub enum StageSet {
 }
 
 impl StageSet {
+    /// The set of xi / `g`: the same set with its parameters in units `g` times larger.
+    pub fn divided(&self, g: f64) -> StageSet {
+        if g == 1.0 {
+            return self.clone();
+        }
+        let div = |v: &[f64]| -> Vec<f64> { v.iter().map(|x| x / g).collect() };
+        match self {
+            StageSet::Box { lower, upper } => StageSet::Box {
+                lower: div(lower),
+                upper: div(upper),
+            },
+            StageSet::L1Ball { center, radius } => StageSet::L1Ball {
+                center: div(center),
+                radius: radius / g,
+            },
+            StageSet::Ellipsoid {
+                center,
+                shape,
+                radius,
+            } => StageSet::Ellipsoid {
+                center: div(center),
+                shape: shape.clone(),
+                radius: radius / g,
+            },
+            StageSet::Polyhedron { g: m, h } => StageSet::Polyhedron {
+                g: m.clone(),
+                h: div(h),
+            },
+            StageSet::Intersection(p) => {
+                StageSet::Intersection(p.iter().map(|s| s.divided(g)).collect())
+            }
+        }
+    }
+
     pub fn dim(&self) -> usize {
         match self {
             StageSet::Box { lower, .. } => lower.len(),

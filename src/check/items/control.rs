@@ -271,6 +271,14 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         }
         None => sys.d.clone(),
     };
+    // D d is in the states' unit: a dimensionless D of the plant's own takes disturbances in
+    // the states' unit, the system's D in the system's disturbance unit.
+    let (want, want_shown) = if b.get("D").is_some() {
+        (sys.states.dim, &sys.states)
+    } else {
+        (sys.disturbances.dim, &sys.disturbances)
+    };
+    let want_unit = want_shown.shown.name_or(&want_shown.unit).to_string();
     let nd = dm.cols;
     let disturbance = match b.get("disturbance") {
         None => Bounds {
@@ -286,7 +294,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                             e.span,
                             "the disturbance centre",
                             Some(nd),
-                            &Dim::NONE,
+                            &want,
                             false,
                             None,
                         );
@@ -295,7 +303,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                             e.span,
                             "the disturbance half-width",
                             Some(nd),
-                            &Dim::NONE,
+                            &want,
                             false,
                             None,
                         );
@@ -310,6 +318,21 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                     _ => return None,
                 },
                 _ => match super::sets::set_expr(c, e) {
+                    Some((SetKind::Box { .. }, _, dim)) if dim != want => {
+                        c.error(
+                            Error::new(
+                                codes::DIMENSION,
+                                format!("the disturbance box must be in {want_unit}, found {dim}"),
+                                e.span,
+                            )
+                            .label(format!("in {dim}"))
+                            .secondary(
+                                want_shown.span,
+                                format!("the disturbance of `{}` is in {want_unit}", sys.name),
+                            ),
+                        );
+                        return None;
+                    }
                     Some((SetKind::Box { lower, upper }, k, _)) => {
                         let (lower, upper) = if k == 1 && nd > 1 {
                             (vec![lower[0]; nd], vec![upper[0]; nd])
@@ -345,6 +368,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
             system: sys_id,
             d: dm,
             disturbance,
+            disturbance_dim: want,
         },
         span: d.name.span,
     })

@@ -193,6 +193,65 @@ fn bounded_factor(
         interval_of(c, b.get("initial")?, "`initial`", Some(nx), Some(d0))?;
     let (_, e_lower, e_upper, e_dim) =
         interval_of(c, b.get("error")?, "`error`", Some(ne), Some(d1))?;
+    // The set is x_nom + Phi0 xi (and Phi1 xi) with |xi| <= 1, cut by the declared bounds: a
+    // bound that Phi xi cannot reach would leave the set narrower than declared, and laws
+    // robust for it only, with nothing to show for it.
+    let beyond = |c: &mut Checker,
+                  phi: &Matrix,
+                  lower: &[f64],
+                  upper: &[f64],
+                  centre: Option<&[f64]>,
+                  e: &Expr,
+                  what: &str,
+                  name: &str| {
+        for r in 0..phi.rows {
+            let reach: f64 = (0..phi.cols).map(|f| phi.get(r, f).abs()).sum();
+            let at = centre.map_or(0.0, |x| x[r]);
+            let half = (upper[r] - at).max(at - lower[r]);
+            if half > reach * (1.0 + 1e-9) + 1e-300 {
+                let row = if phi.rows == 1 {
+                    String::new()
+                } else {
+                    format!(" (row {})", r + 1)
+                };
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        format!(
+                            "{what}{row} reaches {} from its centre, but `{name}` times factors in [-1, 1] reaches only {} (in SI): the set would be cut to that without a word",
+                            crate::base::fmt::fmt_number(half),
+                            crate::base::fmt::fmt_number(reach)
+                        ),
+                        e.span,
+                    )
+                    .label("wider than the factors reach")
+                    .help(format!(
+                        "scale `{name}` to the half-width (the factors are dimensionless and lie in [-1, 1]), or narrow {what}"
+                    )),
+                );
+            }
+        }
+    };
+    beyond(
+        c,
+        &phi0,
+        &x_lower,
+        &x_upper,
+        Some(&x_nominal),
+        b.get("initial")?,
+        "the initial-state box",
+        "phi0",
+    );
+    beyond(
+        c,
+        &phi1,
+        &e_lower,
+        &e_upper,
+        None,
+        b.get("error")?,
+        "the model-error box",
+        "phi1",
+    );
     Some((
         SetKind::BoundedFactor(Box::new(BoundedFactor {
             factors,

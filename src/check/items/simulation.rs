@@ -236,7 +236,9 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> Option<Simulation> 
             ScenarioKind::Constant { .. } => Some((
                 match &p.plant {
                     PlantKind::Ode(o) => o.disturbances.first().map_or(Dim::NONE, |s| s.dim),
-                    PlantKind::Linear { .. } => Dim::NONE,
+                    PlantKind::Linear {
+                        disturbance_dim, ..
+                    } => *disturbance_dim,
                 },
                 format!("the disturbances of plant `{plant}`"),
             )),
