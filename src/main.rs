@@ -964,8 +964,8 @@ fn print_solve_errors(
         if e.code == aro::error::codes::CERTIFICATE && certification.is_some() {
             continue;
         }
-        // With its code and source span; an infeasibility without the culprits in its
-        // diagnostic (a problem's) lists the heaviest as notes.
+        // With its code and source span; an infeasibility whose diagnostic does not place
+        // its culprits (a problem's, or a controller's bounds alone) lists the heaviest as notes.
         let mut e = e.clone();
         if e.code == aro::error::codes::INFEASIBLE && e.notes.is_empty() {
             for (c, w) in culprits.iter().take(5) {

@@ -346,7 +346,8 @@ pub fn conic_dump(model: &ir::Model, form: Formulation) -> Result<String, Box<Er
     for p in &model.problems {
         let pp = crate::robust::problem::lower_problem(model, p).map_err(lower_error)?;
         out.push_str(&format!("# problem {}\n", p.name));
-        out.push_str(&pp.program.lower(Dualisation::Compact).dump());
+        // As the solver sees it: in declared units when they are far from SI.
+        out.push_str(&pp.scaled().0.lower(Dualisation::Compact).dump());
     }
     Ok(out)
 }
