@@ -985,7 +985,10 @@ fn print_solved(s: &driver::solve::Solved<'_>, sources: &SourceMap, color: bool)
     match s {
         Solved::Problem(ps) => {
             if let Some(sol) = &ps.solution {
-                println!("problem {}: objective {}", ps.name, sol.objective);
+                match sol.objective_unit.as_str() {
+                    "" => println!("problem {}: objective {}", ps.name, sol.objective),
+                    u => println!("problem {}: objective {} {u}", ps.name, sol.objective),
+                }
                 print_size("solve", &ps.report);
                 println!("  total {:.3} s", ps.total_seconds);
                 // In the units the variables were declared in.

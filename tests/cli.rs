@@ -299,6 +299,25 @@ fn a_system_linearised_from_absolute_temperatures_shows_its_deviations_as_differ
 }
 
 #[test]
+fn a_problems_objective_is_reported_with_its_unit() {
+    let (code, out, err) = aro(&["solve", "models/production.aro"]);
+    assert_eq!(code, 0, "{err}");
+    let line = out.lines().next().unwrap_or_default();
+    assert!(
+        line.starts_with("problem production: objective 136.86") && line.ends_with(" USD"),
+        "{line}"
+    );
+    let (code, out, err) = aro(&["solve", "--json", "models/production.aro"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["problems"][0]["objective_unit"], "USD");
+    // A dimensionless objective has none.
+    let (_, out, _) = aro(&["solve", "--json", "models/portfolio.aro"]);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["problems"][0]["objective_unit"], "");
+}
+
+#[test]
 fn every_json_mode_reports_failures_in_the_check_schema() {
     // An infeasible controller: errors of 0.3 per step against an input of at most 0.01.
     let path = temp_model(

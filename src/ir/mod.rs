@@ -779,6 +779,9 @@ pub struct Objective {
     pub sense: Sense,
     pub kind: ObjectiveKind,
     pub expr: Expr,
+    /// The SI unit of its value, written out (`USD`, `m^3/s`), or `1`.
+    #[serde(skip)]
+    pub unit: String,
     #[serde(skip)]
     pub span: Span,
 }

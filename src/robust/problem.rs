@@ -107,6 +107,8 @@ pub struct ProblemProgram {
     pub names: Vec<String>,
     /// Each stage's parameters' declared unit scale, rounded to a power of two.
     pub stage_scale: Vec<f64>,
+    /// The objective's SI unit (empty when it is dimensionless or there is none).
+    pub objective_unit: String,
 }
 
 /// A program rescaled for the solver: SI column `v` is `col[v]` times the scaled one; a row
@@ -146,6 +148,8 @@ fn power_of_two(x: f64) -> f64 {
 pub struct ProblemSolution {
     pub problem: String,
     pub objective: f64,
+    /// The objective's SI unit (empty when it is dimensionless).
+    pub objective_unit: String,
     /// Here-and-now values in SI, row-major.
     pub here_and_now: BTreeMap<String, Vec<f64>>,
     /// The same in the units the variables were declared in, with their shapes.
@@ -1027,6 +1031,12 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         here_and_now,
         rules,
         stage_scale,
+        objective_unit: p
+            .objective
+            .as_ref()
+            .map(|o| o.unit.clone())
+            .filter(|u| u != "1")
+            .unwrap_or_default(),
         kind,
         minimize,
         shown: p
@@ -1236,6 +1246,7 @@ impl ProblemProgram {
         ProblemSolution {
             problem: self.name.clone(),
             objective: if self.minimize { objective } else { -objective },
+            objective_unit: self.objective_unit.clone(),
             here_and_now: self
                 .here_and_now
                 .iter()

@@ -614,6 +614,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                 objective = Some(ir::Objective {
                     sense: *sense,
                     kind: kind.map_or(ObjectiveKind::Nominal, |k| k.0),
+                    unit: v.ty.dim.si(),
                     expr: v.e,
                     span: s.span,
                 });
