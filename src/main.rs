@@ -544,7 +544,7 @@ fn run(cli: Cli) -> ExitCode {
                                     return o.fail(&file, &c.sources, *e, 2);
                                 }
                             }
-                            report_failures(&sim.failures)
+                            report_failures(&c.sources, o.color, &sim.failures)
                         }
                         Err(code) => code,
                     }
@@ -730,7 +730,7 @@ fn run(cli: Cli) -> ExitCode {
                     flow_failures.len(),
                     if flow_failures.len() == 1 { "" } else { "s" }
                 );
-                report_failures(&failures);
+                report_failures(&c.sources, o.color, &failures);
                 return ExitCode::from(1);
             }
             if !study_failures.is_empty() {
@@ -747,10 +747,10 @@ fn run(cli: Cli) -> ExitCode {
                         "ies"
                     }
                 );
-                report_failures(&failures);
+                report_failures(&c.sources, o.color, &failures);
                 return ExitCode::from(1);
             }
-            report_failures(&failures)
+            report_failures(&c.sources, o.color, &failures)
         }
     }
 }
@@ -1312,13 +1312,12 @@ fn flowsheets(
     Ok((results, errors))
 }
 
-fn report_failures(failures: &[aro::error::Error]) -> ExitCode {
+fn report_failures(sources: &SourceMap, color: bool, failures: &[aro::error::Error]) -> ExitCode {
     if failures.is_empty() {
         return ExitCode::SUCCESS;
     }
-    for f in failures {
-        eprintln!("error: {}", f.message);
-    }
+    // Each at its simulation, with its code.
+    eprint!("{}", diagnostics::render(sources, failures, color));
     eprintln!(
         "error: {} closed-loop run{} stopped; the tables say why",
         failures.len(),

@@ -370,10 +370,12 @@ fn a_closed_loop_whose_controller_has_no_solution_fails() {
     let (code, out, err) = aro(&["simulate", p]);
     assert_eq!(code, 1, "{out}{err}");
     assert!(out.contains("failed:"), "the table keeps the cell: {out}");
+    // With its code, at the simulation.
     assert!(
-        err.contains("error: simulation loop: controller c on scenario nominal_disturbance"),
+        err.contains("error[E0704]: simulation loop: controller c on scenario nominal_disturbance"),
         "{err}"
     );
+    assert!(err.contains("in this simulation"), "{err}");
     let (code, out, _) = aro(&["simulate", "--json", p]);
     assert_eq!(code, 1);
     let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
