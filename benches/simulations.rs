@@ -1,10 +1,13 @@
 //! Wall time of every simulation of `models/cs1.aro` (what `aro run models/cs1.aro` spends
 //! its time on), measured twice in the same run: as a baseline, each (scenario, controller,
-//! horizon) point after the other and every counterpart solved; then with the points in
-//! parallel, the counterparts met again reused from one cache for the whole run, and a sweep's
-//! longer horizons settled by the infeasibility proof of a shorter one. The results must be
-//! equal (the CPU-time columns and the culprits a proof names aside). Run with `cargo bench --bench
-//! simulations` (about six minutes on two cores); `ARO_BENCH_MODEL` names another model.
+//! horizon) point after the other, every counterpart solved and every run given the
+//! tie-break's laws; then as `aro run` does it, with the points in parallel, the counterparts
+//! met again reused from one cache for the whole run, a sweep's longer horizons settled by the
+//! infeasibility proof of a shorter one, and runs whose factors vanish given laws without the
+//! tie-break. The results must be equal (the CPU-time columns and the culprits a proof names
+//! aside), PM to 1e-5 relative: without the tie-break a run whose factors vanish differs by
+//! the solver's tolerance. Run with `cargo bench --bench simulations` (about six minutes on
+//! two cores); `ARO_BENCH_MODEL` names another model.
 
 use aro::control::closed_loop::LawCache;
 use aro::control::simulate::{simulate_with, Outcome, Row};
@@ -18,6 +21,7 @@ fn rows_without_times(o: &Outcome) -> Vec<Row> {
             offline_seconds: 0.0,
             online_seconds: 0.0,
             reused_counterparts: 0,
+            runs_without_tie_break: 0,
             // The first line: which proof shows an infeasibility may differ.
             failure: r
                 .failure
@@ -47,28 +51,43 @@ fn main() {
             .collect();
         (t0.elapsed().as_secs_f64(), rows)
     };
-    let (base, base_rows) = run(&LawCache::disabled(), false);
+    let (base, base_rows) = run(&LawCache::baseline(), false);
     let cache = LawCache::default();
     let (fast, fast_rows) = run(&cache, true);
     let count = |rows: &[Vec<Row>]| rows.iter().map(Vec::len).sum::<usize>();
     assert_eq!(count(&base_rows), count(&fast_rows), "row counts differ");
     let mut differ = 0;
+    let mut pm_change: f64 = 0.0;
     for (a, b) in base_rows.iter().flatten().zip(fast_rows.iter().flatten()) {
-        // Debug text: equal rows, infeasible ones (PM NaN) included.
-        if format!("{a:?}") != format!("{b:?}") {
+        let same_pm = (a.pm.is_nan() && b.pm.is_nan()) || (a.pm - b.pm).abs() <= 1e-5 * a.pm.abs();
+        if a.pm.is_finite() && b.pm.is_finite() {
+            pm_change = pm_change.max((a.pm - b.pm).abs() / a.pm.abs());
+        }
+        let (a0, b0) = (
+            Row {
+                pm: 0.0,
+                ..a.clone()
+            },
+            Row {
+                pm: 0.0,
+                ..b.clone()
+            },
+        );
+        // Debug text: equal rows, infeasible ones included.
+        if !same_pm || format!("{a0:?}") != format!("{b0:?}") {
             differ += 1;
             eprintln!("differs:\n  baseline {a:?}\n  reusing  {b:?}");
         }
     }
     assert!(differ == 0, "reusing counterparts changed {differ} rows");
     println!(
-        "simulations of {path} ({} simulations)",
+        "simulations of {path} ({} simulations; largest relative PM change {pm_change:.1e})",
         m.simulations.len()
     );
     println!("{:<48} {:>10} {:>8}", "", "wall (s)", "ratio");
     println!(
         "{:<48} {:>10.1} {:>8.2}",
-        "baseline: points in turn, every solve", base, 1.0
+        "baseline: points in turn, every solve, tie-breaks", base, 1.0
     );
     println!(
         "{:<48} {:>10.1} {:>8.2}",

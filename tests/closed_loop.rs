@@ -2,8 +2,10 @@
 
 mod common;
 
-use aro::control::aro_mpc::AroMpc;
-use aro::control::closed_loop::{performance, run_aro, LinearPlant};
+use aro::control::aro_mpc::{AroMpc, Slopes};
+use aro::control::closed_loop::{
+    factors_vanish, performance, run_aro, run_aro_cached, LawCache, LinearPlant, Plant,
+};
 use aro::ir::{Matrix, Model, SetKind};
 use aro::robust::Dualisation;
 use std::path::Path;
@@ -31,7 +33,10 @@ fn nominal_closed_loop_follows_the_prediction_and_costs_the_objective() {
         panic!()
     };
     let a = AroMpc::build(sys, ctl, bf, &bf.x_nominal);
-    let (laws, _, report) = a.solve(Dualisation::Compact).expect("solves");
+    // The run's factors vanish, so it takes the laws without the tie-break.
+    let (laws, _, report) = a
+        .solve_for(Dualisation::Compact, Slopes::AnyRobust)
+        .expect("solves");
     let mut plant = LinearPlant {
         a: sys.a.clone(),
         b: sys.b.clone(),
@@ -66,6 +71,119 @@ fn nominal_closed_loop_follows_the_prediction_and_costs_the_objective() {
         "PM {pm} against the ARC objective {}",
         report.objective
     );
+}
+
+/// A linear plant that does not say it follows the model: its runs take the tie-break's laws.
+struct Opaque(LinearPlant);
+
+impl Plant for Opaque {
+    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, String> {
+        self.0.step(x, u, d)
+    }
+}
+
+#[test]
+fn runs_whose_factors_vanish_skip_the_tie_break_and_follow_the_same_trajectory() {
+    let m = cs1(20);
+    let (sys, ctl) = (&m.systems[0], &m.controllers[0]);
+    let SetKind::BoundedFactor(bf) = &m.uncertainty_sets[0].set else {
+        panic!()
+    };
+    let plant = LinearPlant {
+        a: sys.a.clone(),
+        b: sys.b.clone(),
+        d: sys.d.clone(),
+    };
+    let x_nom = bf.x_nominal.clone();
+    // Which runs realise zero factors.
+    let zeros = vec![vec![0.0; 2]; 45];
+    let late = [vec![0.0, 0.0], vec![0.0, 1e-3]];
+    assert!(factors_vanish(&plant, sys, bf, &x_nom, &[], 45));
+    assert!(factors_vanish(&plant, sys, bf, &x_nom, &zeros, 45));
+    assert!(!factors_vanish(&plant, sys, bf, &x_nom, &late, 45));
+    // A disturbance after the last interval does not count.
+    assert!(factors_vanish(&plant, sys, bf, &x_nom, &late, 1));
+    assert!(!factors_vanish(&plant, sys, bf, &[1.0, 1.01], &[], 45));
+    let mut other = plant.clone();
+    other.a.data[0] += 1e-3;
+    assert!(!factors_vanish(&other, sys, bf, &x_nom, &[], 45));
+    assert!(!factors_vanish(
+        &Opaque(plant.clone()),
+        sys,
+        bf,
+        &x_nom,
+        &[],
+        45
+    ));
+
+    // The laws without the tie-break: the same intercepts, other slopes, robust both.
+    let a = AroMpc::build(sys, ctl, bf, &x_nom);
+    let (tb, z_tb, _) = a
+        .solve_for(Dualisation::Compact, Slopes::TieBreak)
+        .expect("solves");
+    let (any, z_any, report) = a
+        .solve_for(Dualisation::Compact, Slopes::AnyRobust)
+        .expect("solves");
+    assert!(report.tie_break.is_none());
+    for z in [&z_tb, &z_any] {
+        let cert = aro::robust::certify::certify(&a.program, z).expect("certifies");
+        assert!(cert.violation() <= 1e-7, "violation {}", cert.violation());
+    }
+    let largest = |a: &mut dyn Iterator<Item = (&f64, &f64)>| {
+        a.map(|(p, q)| (p - q).abs()).fold(0.0, f64::max)
+    };
+    let intercepts = largest(
+        &mut tb
+            .input_intercepts
+            .iter()
+            .flatten()
+            .zip(any.input_intercepts.iter().flatten()),
+    );
+    let slopes = largest(
+        &mut tb
+            .input_slopes
+            .iter()
+            .flatten()
+            .flatten()
+            .zip(any.input_slopes.iter().flatten().flatten()),
+    );
+    assert!(intercepts <= 1e-6, "intercepts differ by {intercepts}");
+    assert!(slopes > 0.1, "slopes differ by only {slopes}");
+
+    // Three blocks in closed loop: the trajectory is the tie-break laws' one. The two kinds
+    // of laws are kept apart in the cache, each solved once per block.
+    let cache = LawCache::default();
+    let run = |p: &mut dyn Plant| {
+        run_aro_cached(
+            sys,
+            ctl,
+            bf,
+            p,
+            &x_nom,
+            &[],
+            45,
+            Dualisation::Compact,
+            &[],
+            &cache,
+        )
+        .expect("runs")
+    };
+    let fast = run(&mut plant.clone());
+    let slow = run(&mut Opaque(plant.clone()));
+    assert_eq!((fast.solves, fast.reused, slow.reused), (3, 0, 0));
+    assert!(fast.without_tie_break && !slow.without_tie_break);
+    assert_eq!(run(&mut plant.clone()).reused, 3);
+    for (p, q) in fast.x.iter().flatten().zip(slow.x.iter().flatten()) {
+        assert!((p - q).abs() <= 1e-6, "state {p} against {q}");
+    }
+    for (p, q) in fast.u.iter().flatten().zip(slow.u.iter().flatten()) {
+        assert!((p - q).abs() <= 1e-6, "input {p} against {q}");
+    }
+    let (pf, ps) = (
+        performance(&fast, &ctl.q, &ctl.w, &ctl.r),
+        performance(&slow, &ctl.q, &ctl.w, &ctl.r),
+    );
+    assert!((pf - ps).abs() <= 1e-8 * ps, "PM {pf} against {ps}");
 }
 
 #[test]
@@ -495,10 +613,11 @@ fn reused_counterparts_give_the_results_of_solving_each_one() {
         }
     }
     // Two controllers equal but for their names, 6 runs each, two blocks per run: the first
-    // block is one counterpart for all 12 runs, and the second blocks of the second controller
-    // are those of the first.
+    // block is one counterpart for the 10 random runs and another for the 2 nominal ones
+    // (their factors vanish, so they take laws without the tie-break), and the second blocks
+    // of the second controller are those of the first.
     let reused = cache.reused();
-    assert!(reused >= 11 + 6, "{reused} reused");
+    assert!(reused >= 9 + 1 + 6, "{reused} reused");
     // A second pass solves nothing, and reports the times of the solves it reused.
     let again = simulate_with(&m, sim, &|| {}, &cache, true).expect("runs");
     assert_eq!(plain(&base), plain(&again));

@@ -5,7 +5,7 @@
 
 mod common;
 
-use aro::control::closed_loop::{run_aro, LinearPlant};
+use aro::control::closed_loop::{run_aro, LinearPlant, Plant};
 use aro::control::simulate::Uniform;
 use aro::ir::{Matrix, SetKind};
 use aro::robust::Dualisation;
@@ -108,6 +108,17 @@ fn run_c(
     (us, xs)
 }
 
+/// The plant of the closed loop, not saying that it follows the model: the exported laws are
+/// the tie-break's, and a run without disturbance on a plant that says so would take laws
+/// with other slopes (which act only through factors at rounding level).
+struct Opaque(LinearPlant);
+
+impl Plant for Opaque {
+    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, String> {
+        self.0.step(x, u, d)
+    }
+}
+
 fn close(what: &str, c: &[Vec<f64>], rust: &[Vec<f64>]) {
     assert_eq!(c.len(), rust.len(), "{what}: lengths");
     for (k, (a, b)) in c.iter().zip(rust).enumerate() {
@@ -151,11 +162,11 @@ fn exported_c_runs_the_closed_loop_of_the_explicit_laws() {
         data: vec![0.1, 0.0, 0.0, 0.07],
     };
     let rust = |x0: &[f64], dist: &[Vec<f64>]| {
-        let mut plant = LinearPlant {
+        let mut plant = Opaque(LinearPlant {
             a: sys.a.clone(),
             b: sys.b.clone(),
             d: d_plant.clone(),
-        };
+        });
         run_aro(
             sys,
             ctl,

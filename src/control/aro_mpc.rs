@@ -52,6 +52,19 @@ pub enum Formulation {
     Condensed,
 }
 
+/// Which robust slopes a nominal objective's laws take.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Slopes {
+    /// The tie-break's: the smallest weighted slopes that keep the optimal intercepts robust.
+    /// These are the controller's laws.
+    TieBreak,
+    /// Any robust slopes with the optimal intercepts (the counterpart's optimum that row
+    /// generation finds first), for runs that never use the slopes: a run whose realised
+    /// factors are all zero applies the intercepts alone (see
+    /// `closed_loop::factors_vanish`).
+    AnyRobust,
+}
+
 pub struct AroMpc {
     pub name: String,
     pub program: RobustProgram,
@@ -670,20 +683,45 @@ impl AroMpc {
         let (z, report) = if generate && self.objective == ObjectiveKind::Nominal {
             self.solve_nominal_by_rows(mode)?
         } else {
-            self.solve_by_rounds(mode, generate)?
+            self.solve_by_rounds(mode, generate, true)?
         };
         Ok((ControlLaws::from_solution(self, &z), z, report))
+    }
+
+    /// As [`AroMpc::solve`] with `Slopes::AnyRobust`: for a nominal objective the optimal
+    /// intercepts with some robust slopes, those of row generation at the relaxation's own
+    /// slopes, without the tie-break. The intercepts are the same (they are unique); the laws
+    /// differ only in how they react to nonzero factors, so they serve runs in which every
+    /// realised factor is zero. Other objectives determine the slopes and solve as before.
+    pub fn solve_for(
+        &self,
+        mode: Dualisation,
+        slopes: Slopes,
+    ) -> Result<(ControlLaws, Vec<f64>, SolveReport), AroError> {
+        match slopes {
+            Slopes::TieBreak => self.solve(mode),
+            Slopes::AnyRobust if self.objective != ObjectiveKind::Nominal => self.solve(mode),
+            Slopes::AnyRobust => match self.solve_by_rounds(mode, true, false) {
+                Ok((z, report)) => Ok((ControlLaws::from_solution(self, &z), z, report)),
+                // A solver failure (not an infeasibility): the tie-break's route may still
+                // get through, and its laws serve the run as well.
+                Err(AroError::Failed { .. }) => self.solve(mode),
+                Err(e) => Err(e),
+            },
+        }
     }
 
     /// Row generation for objectives that determine the slopes (and the whole counterpart when
     /// `generate` is off): the equalities always, the robust inequalities once violated. Each
     /// round adds every row the primal-side check finds violated, so the last round's solution
     /// is optimal for the full counterpart (a relaxation's optimum that is feasible for every
-    /// row). A nominal objective then gets its tie-break on the rows of the last round.
+    /// row). A nominal objective then gets its tie-break on the rows of the last round, unless
+    /// `tie_break` is off.
     fn solve_by_rounds(
         &self,
         mode: Dualisation,
         generate: bool,
+        tie_break: bool,
     ) -> Result<(Vec<f64>, SolveReport), AroError> {
         let opts = SolverOptions::default();
         let nz = self.program.vars.len();
@@ -714,7 +752,7 @@ impl AroMpc {
             }
         };
         let mut x = x;
-        if self.objective == ObjectiveKind::Nominal {
+        if self.objective == ObjectiveKind::Nominal && tie_break {
             let first = x.clone();
             let (tb, slopes) = self.tie_break(mode, cp, &first, &mut active, &sets);
             total.tie_break = Some(Box::new(tb));

@@ -4,7 +4,7 @@
 //! eq. (5) with D Phi1; the law gives the input; after M intervals the counterpart is solved
 //! again around the last prediction.
 
-use super::aro_mpc::{AroError, AroMpc};
+use super::aro_mpc::{AroError, AroMpc, Slopes};
 use super::laws::ControlLaws;
 use super::online_mpc::OnlineMpc;
 use crate::ir::{BoundedFactor, Controller, Matrix, OdePlant, OperatingPoint, System};
@@ -14,6 +14,12 @@ use crate::robust::{contains, lstsq, Dualisation};
 /// controller's coordinates, and the plant's own disturbance over the interval.
 pub trait Plant {
     fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, String>;
+
+    /// Whether the plant's next state is `sys`'s model prediction A x + B u whenever its own
+    /// disturbance is zero.
+    fn follows_model(&self, _sys: &System) -> bool {
+        false
+    }
 }
 
 /// x+ = A x + B u + D d
@@ -34,6 +40,30 @@ impl Plant for LinearPlant {
         let (ax, bu, dd) = (apply(&self.a, x), apply(&self.b, u), apply(&self.d, &d));
         Ok((0..x.len()).map(|n| ax[n] + bu[n] + dd[n]).collect())
     }
+
+    fn follows_model(&self, sys: &System) -> bool {
+        self.a == sys.a && self.b == sys.b
+    }
+}
+
+/// Whether every factor a run of explicit laws realises is zero in exact arithmetic: the plant
+/// follows the controller's model, the run starts at the set's nominal state and every
+/// disturbance of its first `steps` intervals is zero. Then the first factor (eq. 4) is zero,
+/// each state is the law's prediction so every later factor (eq. 5) is zero, and each block
+/// starts at the prediction the next counterpart is solved around: the laws act through their
+/// intercepts alone, and which robust slopes they carry does not change the run (in floating
+/// point the factors are of the order of the solver's tolerance, and so is the difference).
+pub fn factors_vanish(
+    plant: &dyn Plant,
+    sys: &System,
+    bf: &BoundedFactor,
+    x0: &[f64],
+    dist: &[Vec<f64>],
+    steps: usize,
+) -> bool {
+    plant.follows_model(sys)
+        && x0 == bf.x_nominal.as_slice()
+        && dist.iter().take(steps).flatten().all(|d| *d == 0.0)
 }
 
 /// An ODE plant run by controllers in deviation variables from an operating point: the plant
@@ -89,6 +119,9 @@ pub struct Trajectory {
     pub unsolved: usize,
     /// Online MPC: times the QP was built (once, and at each set-point change).
     pub builds: usize,
+    /// aro-MPC with a `nominal` objective: the run's factors vanished, so its laws had any
+    /// robust slopes, not the tie-break's (see [`factors_vanish`]).
+    pub without_tie_break: bool,
     pub offline_seconds: f64,
     pub online_seconds: f64,
 }
@@ -105,6 +138,7 @@ impl Trajectory {
             reused: 0,
             unsolved: 0,
             builds: 0,
+            without_tie_break: false,
             offline_seconds: 0.0,
             online_seconds: 0.0,
         }
@@ -146,6 +180,8 @@ pub fn run_aro(
 pub struct LawCache {
     /// A disabled cache solves every counterpart (a baseline for benchmarks).
     disabled: bool,
+    /// Every run takes the tie-break's laws, even one whose factors vanish (a baseline).
+    every_tie_break: bool,
     #[allow(clippy::type_complexity)]
     map: std::sync::Mutex<
         std::collections::HashMap<(u64, u64), std::sync::Arc<std::sync::OnceLock<Solved>>>,
@@ -245,6 +281,16 @@ impl LawCache {
         }
     }
 
+    /// The baseline of benchmarks: disabled, and every run takes the tie-break's laws, as if
+    /// no run's factors vanished.
+    pub fn baseline() -> LawCache {
+        LawCache {
+            disabled: true,
+            every_tie_break: true,
+            ..LawCache::default()
+        }
+    }
+
     /// How many counterparts were taken from the cache rather than solved.
     pub fn reused(&self) -> usize {
         self.reused.load(std::sync::atomic::Ordering::Relaxed)
@@ -308,11 +354,12 @@ fn horizon_free_key(
     bf: &BoundedFactor,
     x_nom: &[f64],
     mode: Dualisation,
+    slopes: Slopes,
 ) -> (u64, u64) {
     let mut shorter = ctl.clone();
     shorter.control_horizon = 0;
     shorter.prediction_horizon = 0;
-    digest(&counterpart_key(sys, &shorter, bf, x_nom, mode))
+    digest(&counterpart_key(sys, &shorter, bf, x_nom, mode, slopes))
 }
 
 /// The laws of one block: the counterpart of `ctl` around `x_nom`, from `cache` or solved.
@@ -320,7 +367,9 @@ fn horizon_free_key(
 /// counterparts a proof settles never depends on timing or on the other simulations), the
 /// infeasibility proof of the same counterpart at the longest shorter horizon is tried first:
 /// if it holds for every row of this counterpart, it settles it without a solve; and the proof
-/// of an infeasible result is kept for the longer horizons.
+/// of an infeasible result is kept for the longer horizons. `slopes` says which laws the run
+/// needs (see [`factors_vanish`]).
+#[allow(clippy::too_many_arguments)]
 fn block_laws(
     sys: &System,
     ctl: &Controller,
@@ -329,10 +378,11 @@ fn block_laws(
     mode: Dualisation,
     cache: &LawCache,
     chain: bool,
+    slopes: Slopes,
 ) -> (Result<std::sync::Arc<ControlLaws>, String>, f64, bool) {
-    let base = horizon_free_key(sys, ctl, bf, x_nom, mode);
+    let base = horizon_free_key(sys, ctl, bf, x_nom, mode, slopes);
     let (m, p) = (ctl.control_horizon, ctl.prediction_horizon);
-    let key = counterpart_key(sys, ctl, bf, x_nom, mode);
+    let key = counterpart_key(sys, ctl, bf, x_nom, mode, slopes);
     let id = digest(&key);
     let lock_found = || match cache.found.lock() {
         Ok(g) => g,
@@ -350,7 +400,7 @@ fn block_laws(
                 ));
             }
         }
-        a.solve(mode).map(|(laws, _, _)| laws).map_err(|e: AroError| {
+        a.solve_for(mode, slopes).map(|(laws, _, _)| laws).map_err(|e: AroError| {
             if let AroError::Infeasible {
                 proof: Some(proof), ..
             } = &e
@@ -380,6 +430,8 @@ pub struct SweepChain<'a> {
     pub ctl: &'a Controller,
     pub bf: &'a BoundedFactor,
     pub references: &'a [(usize, Vec<f64>)],
+    /// The slopes its runs' laws take (`AnyRobust` when their factors vanish).
+    pub slopes: Slopes,
 }
 
 impl SweepChain<'_> {
@@ -401,6 +453,7 @@ impl SweepChain<'_> {
             self.bf,
             &self.bf.x_nominal,
             mode,
+            self.slopes,
         )
     }
 }
@@ -426,6 +479,7 @@ pub fn sweep_first_block(chain: &SweepChain, m: usize, mode: Dualisation, cache:
         mode,
         cache,
         true,
+        chain.slopes,
     );
 }
 
@@ -437,7 +491,15 @@ fn counterpart_key(
     bf: &BoundedFactor,
     x_nom: &[f64],
     mode: Dualisation,
+    slopes: Slopes,
 ) -> String {
+    // Laws with any robust slopes are kept apart from the tie-break's, so that which laws a
+    // run gets never depends on which simulation solved a counterpart first; objectives that
+    // determine the slopes have one kind.
+    let slopes = match ctl.objective {
+        crate::base::ObjectiveKind::Nominal => slopes,
+        _ => Slopes::TieBreak,
+    };
     let mut c = ctl.clone();
     c.name.clear();
     c.span = Default::default();
@@ -446,7 +508,7 @@ fn counterpart_key(
     sy.span = Default::default();
     sy.bound_spans = Default::default();
     let bits: Vec<u64> = x_nom.iter().map(|v| v.to_bits()).collect();
-    format!("{c:?}|{sy:?}|{bf:?}|{bits:?}|{mode:?}")
+    format!("{c:?}|{sy:?}|{bf:?}|{bits:?}|{mode:?}|{slopes:?}")
 }
 
 /// As [`run_aro`], with set-point changes `(interval, r)`: at each change the counterpart is
@@ -494,6 +556,13 @@ pub fn run_aro_cached(
     cache: &LawCache,
 ) -> Result<Trajectory, String> {
     let mut tr = Trajectory::start(x0);
+    let slopes = if !cache.every_tie_break && factors_vanish(plant, sys, bf, x0, dist, steps) {
+        Slopes::AnyRobust
+    } else {
+        Slopes::TieBreak
+    };
+    tr.without_tie_break =
+        slopes == Slopes::AnyRobust && ctl.objective == crate::base::ObjectiveKind::Nominal;
     let dphi1 = sys.d.matmul(&bf.phi1);
     let (s0, s1) = super::aro_mpc::stage_sets(bf);
     let mut x_nom = bf.x_nominal.clone();
@@ -510,7 +579,7 @@ pub fn run_aro_cached(
             .map(|(t, _)| *t)
             .find(|t| *t > k)
             .unwrap_or(usize::MAX);
-        let (laws, seconds, reused) = block_laws(sys, &ctl, bf, &x_nom, mode, cache, false);
+        let (laws, seconds, reused) = block_laws(sys, &ctl, bf, &x_nom, mode, cache, false, slopes);
         let laws = laws?;
         tr.offline_seconds += seconds;
         tr.solves += 1;

@@ -2,9 +2,10 @@
 //! linear and ODE plants: disturbance sequences from the scenarios, each controller run on
 //! each, and the metrics of the thesis's Table 2.
 
+use super::aro_mpc::Slopes;
 use super::closed_loop::{
-    performance_tracking, run_aro_cached, run_mpc, sweep_first_block, LawCache, LinearPlant, OdeAt,
-    Plant, SweepChain, Trajectory,
+    factors_vanish, performance_tracking, run_aro_cached, run_mpc, sweep_first_block, LawCache,
+    LinearPlant, OdeAt, Plant, SweepChain, Trajectory,
 };
 use crate::ir::{
     BoundedFactor, Bounds, Controller, ControllerKind, Model, OperatingPoint, PlantKind,
@@ -160,6 +161,10 @@ pub struct Row {
     /// Of those, counterparts taken from the cache of the program's run: solved for another
     /// run, or (a sweep's first blocks) ahead of the runs.
     pub reused_counterparts: usize,
+    /// Runs whose factors vanished (the plant is the controller's model, the run starts at
+    /// the set's nominal state, the disturbance is zero), so that their `nominal` laws had no
+    /// tie-break: their slopes never act.
+    pub runs_without_tie_break: usize,
     /// Seconds of the solves (or builds) counted in `offline_solves`.
     pub offline_seconds: f64,
     pub online_seconds: f64,
@@ -403,6 +408,7 @@ fn evaluate(
         unsolved_qps: 0,
         offline_solves: 0,
         reused_counterparts: 0,
+        runs_without_tie_break: 0,
         offline_seconds: 0.0,
         online_seconds: 0.0,
         failure: None,
@@ -457,6 +463,7 @@ fn evaluate(
         row.offline_seconds += tr.offline_seconds;
         row.online_seconds += tr.online_seconds;
         row.reused_counterparts += tr.reused;
+        row.runs_without_tie_break += usize::from(tr.without_tie_break);
         row.offline_solves += if ctl.kind == ControllerKind::AroMpc {
             tr.solves
         } else {
@@ -619,13 +626,39 @@ pub fn simulate_with(
                 .collect();
             let chains_of = |k: usize| -> Vec<SweepChain> {
                 let c = model.get(&sim.controllers[k]);
+                let sys = model.get(&c.system);
                 factors[k].as_ref().map_or_else(Vec::new, |bf| {
                     refs.iter()
-                        .map(|references| SweepChain {
-                            sys: model.get(&c.system),
-                            ctl: c,
-                            bf,
-                            references,
+                        .map(|references| {
+                            // The laws its runs need: any robust slopes when every run with
+                            // these set-points realises zero factors.
+                            let plant = st.plant(sys);
+                            let vanish = scenario_runs
+                                .iter()
+                                .flat_map(|(_, runs)| runs)
+                                .filter(|r| r.references.as_slice() == *references)
+                                .all(|r| {
+                                    let x0 = r.x0.as_deref().unwrap_or(&x_nom);
+                                    factors_vanish(
+                                        plant.as_ref(),
+                                        sys,
+                                        bf,
+                                        x0,
+                                        &r.disturbances,
+                                        sim.steps,
+                                    )
+                                });
+                            SweepChain {
+                                sys,
+                                ctl: c,
+                                bf,
+                                references,
+                                slopes: if vanish {
+                                    Slopes::AnyRobust
+                                } else {
+                                    Slopes::TieBreak
+                                },
+                            }
                         })
                         .collect()
                 })
