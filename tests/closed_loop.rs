@@ -4,7 +4,8 @@ mod common;
 
 use aro::control::aro_mpc::{AroMpc, Slopes};
 use aro::control::closed_loop::{
-    factors_vanish, performance, run_aro, run_aro_cached, LawCache, LinearPlant, Plant,
+    factors_vanish, intercepts_unique, performance, run_aro, run_aro_cached, slopes_needed,
+    LawCache, LinearPlant, Plant,
 };
 use aro::ir::{Matrix, Model, SetKind};
 use aro::robust::Dualisation;
@@ -71,6 +72,26 @@ fn nominal_closed_loop_follows_the_prediction_and_costs_the_objective() {
         "PM {pm} against the ARC objective {}",
         report.objective
     );
+    // The tie-break's laws, on a plant that does not say it follows the model, follow their
+    // own prediction as closely.
+    let (laws, _, _) = a.solve(Dualisation::Compact).expect("solves");
+    let tr = run_aro(
+        sys,
+        ctl,
+        bf,
+        &mut Opaque(plant.clone()),
+        &bf.x_nominal,
+        &[],
+        20,
+        Dualisation::Compact,
+    )
+    .expect("runs");
+    assert!(!tr.without_tie_break);
+    for k in 1..=20 {
+        for n in 0..2 {
+            assert!((tr.x[k][n] - laws.state_intercepts[k - 1][n]).abs() < 1e-9);
+        }
+    }
 }
 
 /// A linear plant that does not say it follows the model: its runs take the tie-break's laws.
@@ -115,6 +136,21 @@ fn runs_whose_factors_vanish_skip_the_tie_break_and_follow_the_same_trajectory()
         &[],
         45
     ));
+    // A zero state weight or a rank-deficient B leaves optimal intercepts to choose from:
+    // those runs keep the tie-break.
+    let mut flat = ctl.clone();
+    flat.q = vec![1.0, 0.0];
+    let mut twin = sys.clone();
+    twin.b = Matrix {
+        rows: 2,
+        cols: 2,
+        data: vec![0.0609, 0.0609, 0.0064, 0.0064],
+    };
+    assert!(intercepts_unique(sys, ctl));
+    assert!(!intercepts_unique(sys, &flat) && !intercepts_unique(&twin, ctl));
+    let needed = |c: &aro::ir::Controller| slopes_needed(&plant, sys, c, bf, &x_nom, &[], 45);
+    assert_eq!(needed(ctl), Slopes::AnyRobust);
+    assert_eq!(needed(&flat), Slopes::TieBreak);
 
     // The laws without the tie-break: the same intercepts, other slopes, robust both.
     let a = AroMpc::build(sys, ctl, bf, &x_nom);
@@ -147,7 +183,18 @@ fn runs_whose_factors_vanish_skip_the_tie_break_and_follow_the_same_trajectory()
             .flatten()
             .zip(any.input_slopes.iter().flatten().flatten()),
     );
-    assert!(intercepts <= 1e-6, "intercepts differ by {intercepts}");
+    let states = largest(
+        &mut tb
+            .state_intercepts
+            .iter()
+            .flatten()
+            .zip(any.state_intercepts.iter().flatten()),
+    );
+    assert!(
+        intercepts <= 1e-6,
+        "input intercepts differ by {intercepts}"
+    );
+    assert!(states <= 1e-6, "state intercepts differ by {states}");
     assert!(slopes > 0.1, "slopes differ by only {slopes}");
 
     // Three blocks in closed loop: the trajectory is the tie-break laws' one. The two kinds
@@ -740,11 +787,23 @@ fn the_largest_violation_is_shown_in_its_signals_unit() {
 /// same rows as solving every counterpart.
 #[test]
 fn a_sweep_settles_longer_horizons_by_proof() {
+    // Under the nominal disturbance the runs' factors vanish and their laws skip the
+    // tie-break; under the upper one they keep it; with both, the sweep chains both kinds.
+    for (scenario, proven) in [
+        ("nominal_disturbance", 4),
+        ("upper_disturbance", 4),
+        ("[nominal_disturbance, upper_disturbance]", 8),
+    ] {
+        sweep_settles_by_proof(scenario, proven);
+    }
+}
+
+fn sweep_settles_by_proof(scenario: &str, proven: usize) {
     let text = std::fs::read_to_string("models/cs1.aro").expect("model");
     let start = text.find("simulation table2").expect("table2");
     let end = text.find("// Figure 3: PM").expect("figure 3");
     let small = format!(
-        "{}{}\nsimulation sweep = horizon_sweep(controllers: [cs1_a30], plant: cs1_plant, steps: 30, scenario: nominal_disturbance, horizons: 9..20)\n",
+        "{}{}\nsimulation sweep = horizon_sweep(controllers: [cs1_a30], plant: cs1_plant, steps: 30, scenario: {scenario}, horizons: 9..20)\n",
         &text[..start],
         &text[end..text.find("simulation figure3").expect("figure3")]
     );
@@ -769,8 +828,8 @@ fn a_sweep_settles_longer_horizons_by_proof() {
                     .as_deref()
                     .map(|f| f.lines().next().unwrap_or_default());
                 format!(
-                    "{:?} {failure:?} {} {:?}",
-                    r.horizon, r.pm, r.largest_violation_in
+                    "{} {:?} {failure:?} {} {:?}",
+                    r.scenario, r.horizon, r.pm, r.largest_violation_in
                 )
             })
             .collect()
@@ -785,17 +844,30 @@ fn a_sweep_settles_longer_horizons_by_proof() {
         false,
     )
     .expect("simulates");
-    assert_eq!(strip(&fast), strip(&slow));
-    // Later blocks fail from M = 11 on; the first block from M = 16 on: 16 is solved, 17 to 20
-    // are settled by its proof.
-    let failed: Vec<usize> = fast
-        .rows
-        .iter()
-        .filter(|r| r.failure.is_some())
-        .filter_map(|r| r.horizon)
-        .collect();
-    assert_eq!(failed, (11..=20).collect::<Vec<_>>());
-    assert_eq!(cache.proven(), 4);
+    assert_eq!(strip(&fast), strip(&slow), "{scenario}");
+    let skipped = |name: &str| {
+        fast.rows
+            .iter()
+            .filter(|r| r.scenario == name && r.failure.is_none())
+            .all(|r| r.runs_without_tie_break == usize::from(name == "nominal_disturbance"))
+    };
+    assert!(skipped("nominal_disturbance") && skipped("upper_disturbance"));
+    // Nominal: later blocks fail from M = 11 on. Either way the first block fails from M = 16
+    // on: 16 is solved, 17 to 20 are settled by its proof.
+    let failed = |name: &str| -> Vec<usize> {
+        fast.rows
+            .iter()
+            .filter(|r| r.scenario == name && r.failure.is_some())
+            .filter_map(|r| r.horizon)
+            .collect()
+    };
+    if scenario.contains("nominal") {
+        assert_eq!(failed("nominal_disturbance"), (11..=20).collect::<Vec<_>>());
+    }
+    if scenario.contains("upper") {
+        assert!(failed("upper_disturbance").ends_with(&[16, 17, 18, 19, 20]));
+    }
+    assert_eq!(cache.proven(), proven, "{scenario}");
     for r in fast
         .rows
         .iter()
@@ -804,7 +876,7 @@ fn a_sweep_settles_longer_horizons_by_proof() {
         let f = r.failure.as_deref().unwrap_or_default();
         assert!(
             f.contains("proof of the same counterpart at M = 16, P = 16"),
-            "{f}"
+            "{scenario}: {f}"
         );
     }
 }

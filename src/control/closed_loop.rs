@@ -51,8 +51,69 @@ impl Plant for LinearPlant {
 /// disturbance of its first `steps` intervals is zero. Then the first factor (eq. 4) is zero,
 /// each state is the law's prediction so every later factor (eq. 5) is zero, and each block
 /// starts at the prediction the next counterpart is solved around: the laws act through their
-/// intercepts alone, and which robust slopes they carry does not change the run (in floating
-/// point the factors are of the order of the solver's tolerance, and so is the difference).
+/// intercepts alone, and which robust slopes they carry does not change the run. In floating
+/// point the factors are the model residual of the solver's intercepts mapped through the
+/// least-squares inverse of D Phi1, and the difference is those factors times the difference
+/// of the slopes (in case study 1, PM changes by 4e-6 relative at most).
+/// The laws a run of `ctl` needs: any robust slopes when its factors vanish and the nominal
+/// objective's optimal intercepts are unique (so that every optimum applies the same inputs),
+/// the tie-break's otherwise.
+#[allow(clippy::too_many_arguments)]
+pub fn slopes_needed(
+    plant: &dyn Plant,
+    sys: &System,
+    ctl: &Controller,
+    bf: &BoundedFactor,
+    x0: &[f64],
+    dist: &[Vec<f64>],
+    steps: usize,
+) -> Slopes {
+    if intercepts_unique(sys, ctl) && factors_vanish(plant, sys, bf, x0, dist, steps) {
+        Slopes::AnyRobust
+    } else {
+        Slopes::TieBreak
+    }
+}
+
+/// Whether the nominal cost has one optimal intercept sequence: with every state weight
+/// positive the predicted states are unique, and with B of full column rank so is each input
+/// that moves them (x_{i+1} - A x_i = B u_i).
+pub fn intercepts_unique(sys: &System, ctl: &Controller) -> bool {
+    ctl.q.len() == sys.a.rows && ctl.q.iter().all(|q| *q > 0.0) && full_column_rank(&sys.b)
+}
+
+/// Gaussian elimination with partial pivoting, pivots below 1e-12 of the largest entry taken
+/// as zero.
+fn full_column_rank(m: &Matrix) -> bool {
+    let (rows, cols) = (m.rows, m.cols);
+    if cols > rows {
+        return false;
+    }
+    let mut a: Vec<Vec<f64>> = (0..rows)
+        .map(|r| (0..cols).map(|c| m.get(r, c)).collect())
+        .collect();
+    let scale = m.data.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+    if !scale.is_finite() || scale <= 0.0 {
+        return false;
+    }
+    for c in 0..cols {
+        let Some(p) = (c..rows).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs())) else {
+            return false;
+        };
+        if a[p][c].abs() <= 1e-12 * scale {
+            return false;
+        }
+        a.swap(c, p);
+        for r in c + 1..rows {
+            let f = a[r][c] / a[c][c];
+            for k in c..cols {
+                a[r][k] -= f * a[c][k];
+            }
+        }
+    }
+    true
+}
+
 pub fn factors_vanish(
     plant: &dyn Plant,
     sys: &System,
@@ -119,8 +180,9 @@ pub struct Trajectory {
     pub unsolved: usize,
     /// Online MPC: times the QP was built (once, and at each set-point change).
     pub builds: usize,
-    /// aro-MPC with a `nominal` objective: the run's factors vanished, so its laws had any
-    /// robust slopes, not the tie-break's (see [`factors_vanish`]).
+    /// aro-MPC with a `nominal` objective: the run's factors vanished, so it asked for laws
+    /// with any robust slopes, not the tie-break's (see [`slopes_needed`]; a solver failure on
+    /// that route falls back to the tie-break's laws).
     pub without_tie_break: bool,
     pub offline_seconds: f64,
     pub online_seconds: f64,
@@ -556,10 +618,10 @@ pub fn run_aro_cached(
     cache: &LawCache,
 ) -> Result<Trajectory, String> {
     let mut tr = Trajectory::start(x0);
-    let slopes = if !cache.every_tie_break && factors_vanish(plant, sys, bf, x0, dist, steps) {
-        Slopes::AnyRobust
-    } else {
+    let slopes = if cache.every_tie_break {
         Slopes::TieBreak
+    } else {
+        slopes_needed(plant, sys, ctl, bf, x0, dist, steps)
     };
     tr.without_tie_break =
         slopes == Slopes::AnyRobust && ctl.objective == crate::base::ObjectiveKind::Nominal;

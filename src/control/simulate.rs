@@ -4,7 +4,7 @@
 
 use super::aro_mpc::Slopes;
 use super::closed_loop::{
-    factors_vanish, performance_tracking, run_aro_cached, run_mpc, sweep_first_block, LawCache,
+    performance_tracking, run_aro_cached, run_mpc, slopes_needed, sweep_first_block, LawCache,
     LinearPlant, OdeAt, Plant, SweepChain, Trajectory,
 };
 use crate::ir::{
@@ -627,40 +627,42 @@ pub fn simulate_with(
             let chains_of = |k: usize| -> Vec<SweepChain> {
                 let c = model.get(&sim.controllers[k]);
                 let sys = model.get(&c.system);
+                let plant = st.plant(sys);
                 factors[k].as_ref().map_or_else(Vec::new, |bf| {
-                    refs.iter()
-                        .map(|references| {
-                            // The laws its runs need: any robust slopes when every run with
-                            // these set-points realises zero factors.
-                            let plant = st.plant(sys);
-                            let vanish = scenario_runs
-                                .iter()
-                                .flat_map(|(_, runs)| runs)
-                                .filter(|r| r.references.as_slice() == *references)
-                                .all(|r| {
-                                    let x0 = r.x0.as_deref().unwrap_or(&x_nom);
-                                    factors_vanish(
-                                        plant.as_ref(),
-                                        sys,
-                                        bf,
-                                        x0,
-                                        &r.disturbances,
-                                        sim.steps,
-                                    )
-                                });
-                            SweepChain {
+                    let mut chains = Vec::new();
+                    for references in &refs {
+                        // One chain for each kind of laws the runs with these set-points
+                        // need (any robust slopes where their factors vanish).
+                        let mut kinds: Vec<Slopes> = scenario_runs
+                            .iter()
+                            .flat_map(|(_, runs)| runs)
+                            .filter(|r| r.references.as_slice() == *references)
+                            .map(|r| {
+                                let x0 = r.x0.as_deref().unwrap_or(&x_nom);
+                                slopes_needed(
+                                    plant.as_ref(),
+                                    sys,
+                                    c,
+                                    bf,
+                                    x0,
+                                    &r.disturbances,
+                                    sim.steps,
+                                )
+                            })
+                            .collect();
+                        kinds.sort_by_key(|k| *k == Slopes::AnyRobust);
+                        kinds.dedup();
+                        for slopes in kinds {
+                            chains.push(SweepChain {
                                 sys,
                                 ctl: c,
                                 bf,
                                 references,
-                                slopes: if vanish {
-                                    Slopes::AnyRobust
-                                } else {
-                                    Slopes::TieBreak
-                                },
-                            }
-                        })
-                        .collect()
+                                slopes,
+                            });
+                        }
+                    }
+                    chains
                 })
             };
             let mut groups: Vec<Group> = Vec::new();
