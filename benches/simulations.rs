@@ -6,7 +6,7 @@
 //! infeasibility proof of a shorter one, and runs whose factors vanish given laws without the
 //! tie-break. The results must be equal (the CPU-time columns and the culprits a proof names
 //! aside), PM to 1e-5 relative: without the tie-break a run whose factors vanish differs by
-//! the solver's tolerance. Run with `cargo bench --bench simulations` (about six minutes on
+//! the solver's tolerance. Run with `cargo bench --bench simulations` (about five minutes on
 //! two cores); `ARO_BENCH_MODEL` names another model.
 
 use aro::control::closed_loop::LawCache;

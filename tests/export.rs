@@ -110,7 +110,7 @@ fn run_c(
 
 /// The plant of the closed loop, not saying that it follows the model: the exported laws are
 /// the tie-break's, and a run without disturbance on a plant that says so would take laws
-/// with other slopes (which act only through factors at rounding level).
+/// solved without it (intercepts equal to the solver's tolerance, other slopes).
 struct Opaque(LinearPlant);
 
 impl Plant for Opaque {

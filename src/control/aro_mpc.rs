@@ -690,7 +690,8 @@ impl AroMpc {
 
     /// As [`AroMpc::solve`] with `Slopes::AnyRobust`: for a nominal objective the optimal
     /// intercepts with some robust slopes, those of row generation at the relaxation's own
-    /// slopes, without the tie-break. The intercepts are the same (they are unique); the laws
+    /// slopes, without the tie-break. The intercepts are the same when they are unique
+    /// (`closed_loop::intercepts_unique`, which runs check before they ask for these); the laws
     /// differ only in how they react to nonzero factors, so they serve runs in which every
     /// realised factor is zero. Other objectives determine the slopes and solve as before.
     pub fn solve_for(
@@ -901,9 +902,9 @@ impl AroMpc {
         active: &mut [bool],
         sets: &[StageSet],
     ) -> (SolveReport, Option<Vec<f64>>) {
-        // The nominal cost involves only the intercepts; with q > 0 and w > 0 its optimal
-        // intercepts are unique, so the tie-break fixes them and picks the smallest
-        // weighted slopes among the laws that stay robust with them.
+        // The nominal cost involves only the intercepts; with every q > 0 and B of full
+        // column rank its optimal intercepts are unique, so the tie-break fixes them and
+        // picks the smallest weighted slopes among the laws that stay robust with them.
         let nz = self.program.vars.len();
         let mut tb = SolveReport::empty();
         let mut cp = cp;
