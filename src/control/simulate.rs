@@ -162,8 +162,8 @@ pub struct Row {
     /// run, or (a sweep's first blocks) ahead of the runs.
     pub reused_counterparts: usize,
     /// Runs whose factors vanished (the plant is the controller's model, the run starts at
-    /// the set's nominal state, the disturbance is zero), so that their `nominal` laws had no
-    /// tie-break: their slopes never act.
+    /// the set's nominal state, the disturbance is zero) and whose `nominal` laws were
+    /// therefore asked for without the tie-break: their slopes never act.
     pub runs_without_tie_break: usize,
     /// Seconds of the solves (or builds) counted in `offline_solves`.
     pub offline_seconds: f64,
