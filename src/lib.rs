@@ -18,6 +18,7 @@ pub mod driver;
 pub mod error;
 pub mod flowsheet;
 pub mod ir;
+pub mod numerics;
 pub mod robust;
 pub mod study;
 pub mod syntax;

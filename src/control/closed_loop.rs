@@ -82,36 +82,9 @@ pub fn intercepts_unique(sys: &System, ctl: &Controller) -> bool {
     ctl.q.len() == sys.a.rows && ctl.q.iter().all(|q| *q > 0.0) && full_column_rank(&sys.b)
 }
 
-/// Gaussian elimination with partial pivoting, pivots below 1e-12 of the largest entry taken
-/// as zero.
+/// Rank by the SVD, singular values below 1e-12 of the largest taken as zero.
 fn full_column_rank(m: &Matrix) -> bool {
-    let (rows, cols) = (m.rows, m.cols);
-    if cols > rows {
-        return false;
-    }
-    let mut a: Vec<Vec<f64>> = (0..rows)
-        .map(|r| (0..cols).map(|c| m.get(r, c)).collect())
-        .collect();
-    let scale = m.data.iter().fold(0.0f64, |s, v| s.max(v.abs()));
-    if !scale.is_finite() || scale <= 0.0 {
-        return false;
-    }
-    for c in 0..cols {
-        let Some(p) = (c..rows).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs())) else {
-            return false;
-        };
-        if a[p][c].abs() <= 1e-12 * scale {
-            return false;
-        }
-        a.swap(c, p);
-        for r in c + 1..rows {
-            let f = a[r][c] / a[c][c];
-            for k in c..cols {
-                a[r][k] -= f * a[c][k];
-            }
-        }
-    }
-    true
+    m.cols <= m.rows && crate::numerics::rank(m.rows, m.cols, &m.data, 1e-12) == m.cols
 }
 
 pub fn factors_vanish(

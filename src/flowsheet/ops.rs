@@ -425,11 +425,8 @@ pub fn equations(
                 named: results,
             });
         }
-        let step = super::solve_linear(
-            cur.jacobian.clone(),
-            cur.residuals.iter().map(|r| -r).collect(),
-        )
-        .ok_or_else(|| {
+        let minus_r: Vec<f64> = cur.residuals.iter().map(|r| -r).collect();
+        let step = crate::numerics::solve(&cur.jacobian, &minus_r).map_err(|_| {
             OpError::Failed("the unit's residual equations have a singular Jacobian".into())
         })?;
         let base = norm(&cur);

@@ -10,6 +10,7 @@ use super::thermo::{Thermo, T_REF};
 use super::{Feed, FlowError, StreamState};
 use crate::base::fmt::fmt_number;
 use crate::ir::{self, Flowsheet, Model, Quantity, StreamAttr};
+use crate::numerics::{self, fixed_point::{self, Accelerator, InverseJacobian}};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -748,9 +749,13 @@ impl<'a> Work<'a> {
         let mut x = self.pack(&comp.tears);
         let first = x.clone();
         let mut history = Vec::new();
-        let mut prev: Option<(Vec<f64>, Vec<f64>)> = None;
-        let mut broyden: Option<Vec<Vec<f64>>> = None;
-        let dim = x.len();
+        let mut accel: Box<dyn Accelerator> = match self.opt.method {
+            Method::Direct => Box::new(fixed_point::Direct),
+            Method::Wegstein { q_min, q_max } => Box::new(fixed_point::Wegstein::new(q_min, q_max)),
+            Method::Broyden => Box::new(fixed_point::Broyden::new()),
+        };
+        // The last tears computed from an accelerated point (the accelerator has history).
+        let mut prev_g: Option<Vec<f64>> = None;
         // The last tears the units computed themselves (a direct-substitution point).
         let mut last_g: Option<Vec<f64>> = None;
         for it in 1..=self.opt.max_iter {
@@ -767,10 +772,10 @@ impl<'a> Work<'a> {
                 // the data): go back to the last computed tears and restart the accelerator.
                 // A unit that fails on values the units computed is an error.
                 match last_g.take() {
-                    Some(g) if prev.is_some() => {
+                    Some(g) if prev_g.is_some() => {
                         x = g;
-                        prev = None;
-                        broyden = None;
+                        prev_g = None;
+                        accel.reset();
                         continue;
                     }
                     _ => return Err(e),
@@ -797,65 +802,15 @@ impl<'a> Work<'a> {
             if g.iter().any(|v| !v.is_finite()) {
                 break;
             }
-            let mut next = match self.opt.method {
-                Method::Direct => g.clone(),
-                Method::Wegstein { q_min, q_max } => match &prev {
-                    None => g.clone(),
-                    Some((xp, gp)) => (0..dim)
-                        .map(|i| {
-                            let dx = x[i] - xp[i];
-                            let q = if dx.abs() > 1e-14 * x[i].abs().max(xp[i].abs()) {
-                                let s = (g[i] - gp[i]) / dx;
-                                if (s - 1.0).abs() < 1e-12 {
-                                    q_min
-                                } else {
-                                    (s / (s - 1.0)).clamp(q_min, q_max)
-                                }
-                            } else {
-                                0.0
-                            };
-                            q * x[i] + (1.0 - q) * g[i]
-                        })
-                        .collect(),
-                },
-                Method::Broyden => {
-                    let f: Vec<f64> = (0..dim).map(|i| g[i] - x[i]).collect();
-                    let h = broyden.get_or_insert_with(|| {
-                        (0..dim)
-                            .map(|i| (0..dim).map(|j| if i == j { -1.0 } else { 0.0 }).collect())
-                            .collect()
-                    });
-                    if let Some((xp, gp)) = &prev {
-                        let dx: Vec<f64> = (0..dim).map(|i| x[i] - xp[i]).collect();
-                        let df: Vec<f64> = (0..dim).map(|i| f[i] - (gp[i] - xp[i])).collect();
-                        let hdf: Vec<f64> = (0..dim)
-                            .map(|i| (0..dim).map(|j| h[i][j] * df[j]).sum())
-                            .collect();
-                        let dxh: Vec<f64> = (0..dim)
-                            .map(|j| (0..dim).map(|i| dx[i] * h[i][j]).sum())
-                            .collect();
-                        let den: f64 = (0..dim).map(|i| dx[i] * hdf[i]).sum();
-                        if den.abs() > 1e-300 {
-                            for i in 0..dim {
-                                for j in 0..dim {
-                                    h[i][j] += (dx[i] - hdf[i]) * dxh[j] / den;
-                                }
-                            }
-                        }
-                    }
-                    (0..dim)
-                        .map(|i| x[i] - (0..dim).map(|j| h[i][j] * f[j]).sum::<f64>())
-                        .collect()
-                }
-            };
+            let mut next = accel.step(&x, &g);
             self.clamp(&comp.tears, &mut next, &g);
-            prev = Some((x, g));
+            prev_g = Some(g);
             x = next;
         }
         let lr = &mut self.loops[li];
         lr.converged = false;
         lr.history = history;
-        let last = prev.map(|(_, g)| g).unwrap_or_else(|| x.clone());
+        let last = prev_g.unwrap_or_else(|| x.clone());
         Err(self.divergence(&comp, li, &first, &last))
     }
 
@@ -1586,20 +1541,14 @@ fn with_tears(w: &mut Work, u0: Vec<f64>) -> Result<(), FlowError> {
             jac[nx + i][k] = (rk[i] - r[i]) / step;
         }
     }
-    let mut h = vec![vec![0.0; dim]; dim];
-    for j in 0..dim {
-        let mut e = vec![0.0; dim];
-        e[j] = 1.0;
-        let col = super::solve_linear(jac.clone(), e).ok_or_else(|| {
+    let mut h = numerics::Lu::new(&jac)
+        .map(|lu| InverseJacobian::from_rows(lu.inverse()))
+        .map_err(|_| {
             FlowError::new(
                 "the design specs and the tears have a singular Jacobian at the start: a spec may not depend on what it varies",
             )
             .at(specs[0].span, "first of the specs")
         })?;
-        for i in 0..dim {
-            h[i][j] = col[i];
-        }
-    }
     let f_of = |x: &[f64], g: &[f64], r: &[f64]| -> Vec<f64> {
         (0..nx)
             .map(|i| g[i] - x[i])
@@ -1624,9 +1573,7 @@ fn with_tears(w: &mut Work, u0: Vec<f64>) -> Result<(), FlowError> {
             return Ok(());
         }
         let f = f_of(&x, &g, &r);
-        let step: Vec<f64> = (0..dim)
-            .map(|i| -(0..dim).map(|j| h[i][j] * f[j]).sum::<f64>())
-            .collect();
+        let step: Vec<f64> = h.apply(&f).into_iter().map(|v| -v).collect();
         // Halve the step until the units accept the point.
         let mut t = 1.0;
         let mut next = None;
@@ -1654,20 +1601,7 @@ fn with_tears(w: &mut Work, u0: Vec<f64>) -> Result<(), FlowError> {
             .chain((0..ns).map(|j| vn[j] - v[j]))
             .collect();
         let df: Vec<f64> = (0..dim).map(|i| fnew[i] - f[i]).collect();
-        let hdf: Vec<f64> = (0..dim)
-            .map(|i| (0..dim).map(|j| h[i][j] * df[j]).sum())
-            .collect();
-        let dzh: Vec<f64> = (0..dim)
-            .map(|j| (0..dim).map(|i| dz[i] * h[i][j]).sum())
-            .collect();
-        let den: f64 = (0..dim).map(|i| dz[i] * hdf[i]).sum();
-        if den.abs() > 1e-300 {
-            for i in 0..dim {
-                for j in 0..dim {
-                    h[i][j] += (dz[i] - hdf[i]) * dzh[j] / den;
-                }
-            }
-        }
+        h.update(&dz, &df);
         (x, v, g, r) = (xn, vn, gn, rn);
     }
     for l in w.loops.iter_mut() {
@@ -1893,7 +1827,8 @@ fn newton(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
                 j_fd
             }
         };
-        let Some(dx) = super::solve_linear(j_now.clone(), f0.iter().map(|v| -v).collect()) else {
+        let minus_f0: Vec<f64> = f0.iter().map(|v| -v).collect();
+        let Ok(dx) = numerics::solve(&j_now, &minus_f0) else {
             if fresh {
                 return Err(FlowError::new(
                     "the design specs are not independent: their Jacobian is singular",
@@ -1929,17 +1864,9 @@ fn newton(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError> {
         // Broyden's update of the Jacobian along the step taken.
         let ft = scaled(w, &rt);
         let s: Vec<f64> = (0..n).map(|i| xt[i] - x[i]).collect();
-        let ss: f64 = s.iter().map(|v| v * v).sum();
+        let y: Vec<f64> = (0..n).map(|i| ft[i] - f0[i]).collect();
         let mut j_next = j_now;
-        if ss > 0.0 {
-            for i in 0..n {
-                let js: f64 = (0..n).map(|k| j_next[i][k] * s[k]).sum();
-                let y = ft[i] - f0[i];
-                for k in 0..n {
-                    j_next[i][k] += (y - js) * s[k] / ss;
-                }
-            }
-        }
+        fixed_point::update_jacobian(&mut j_next, &s, &y);
         jac = Some(j_next);
         x = xt;
         r = rt;

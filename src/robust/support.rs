@@ -424,43 +424,10 @@ pub fn epigraph(
     }
 }
 
-/// Least squares `min ||M x - b||` by the normal equations (M has full column rank).
+/// Least squares `min ||M x - b||` (QR; the minimum-norm solution where the columns of `M` are
+/// dependent); NaN where the shapes disagree, which the checker rules out.
 pub fn lstsq(m: &Matrix, b: &[f64]) -> Vec<f64> {
-    let n = m.cols;
-    let mut a = vec![vec![0.0; n + 1]; n];
-    for i in 0..n {
-        for j in 0..n {
-            a[i][j] = (0..m.rows).map(|r| m.get(r, i) * m.get(r, j)).sum();
-        }
-        a[i][n] = (0..m.rows).map(|r| m.get(r, i) * b[r]).sum();
-    }
-    for c in 0..n {
-        let p = (c..n)
-            .max_by(|&x, &y| a[x][c].abs().total_cmp(&a[y][c].abs()))
-            .unwrap_or(c);
-        a.swap(c, p);
-        let d = a[c][c];
-        if d.abs() < 1e-300 {
-            continue;
-        }
-        for r in 0..n {
-            if r != c {
-                let f = a[r][c] / d;
-                for k in c..=n {
-                    a[r][k] -= f * a[c][k];
-                }
-            }
-        }
-    }
-    (0..n)
-        .map(|i| {
-            if a[i][i].abs() < 1e-300 {
-                0.0
-            } else {
-                a[i][n] / a[i][i]
-            }
-        })
-        .collect()
+    crate::numerics::lstsq(m.rows, m.cols, &m.data, b).unwrap_or_else(|_| vec![f64::NAN; m.cols])
 }
 
 /// Whether `xi` lies in `set`, with a small tolerance.
