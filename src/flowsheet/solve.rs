@@ -10,7 +10,10 @@ use super::thermo::{Thermo, T_REF};
 use super::{Feed, FlowError, StreamState};
 use crate::base::fmt::fmt_number;
 use crate::ir::{self, Flowsheet, Model, Quantity, StreamAttr};
-use crate::numerics::{self, fixed_point::{self, Accelerator, InverseJacobian}};
+use crate::numerics::{
+    self,
+    fixed_point::{self, Accelerator, InverseJacobian},
+};
 use serde::Serialize;
 use std::collections::BTreeMap;
 

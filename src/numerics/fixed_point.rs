@@ -180,7 +180,11 @@ mod tests {
 
     /// Iterates `g` from `x0` with an accelerator until the step is below 1e-12; the number of
     /// evaluations of `g`.
-    fn iterate(acc: &mut dyn Accelerator, g: impl Fn(&[f64]) -> Vec<f64>, x0: &[f64]) -> (Vec<f64>, usize) {
+    fn iterate(
+        acc: &mut dyn Accelerator,
+        g: impl Fn(&[f64]) -> Vec<f64>,
+        x0: &[f64],
+    ) -> (Vec<f64>, usize) {
         let mut x = x0.to_vec();
         for it in 1..=500 {
             let gx = g(&x);
@@ -206,7 +210,10 @@ mod tests {
             &mut Broyden::new(),
         ] {
             let (x, _) = iterate(acc, recycle, &[0.0, 0.0]);
-            assert!((x[0] - 15.0).abs() < 1e-9 && (x[1] - 16.25).abs() < 1e-9, "{x:?}");
+            assert!(
+                (x[0] - 15.0).abs() < 1e-9 && (x[1] - 16.25).abs() < 1e-9,
+                "{x:?}"
+            );
         }
     }
 

@@ -1,6 +1,6 @@
-//! Dense linear algebra for the backends' small systems, on nalgebra: LU solves with the
-//! condition number they were solved at, least squares by Householder QR (by the SVD, to the
-//! minimum-norm solution, where the columns are dependent), and numerical rank. The fixed-point
+//! Dense linear algebra for the backends' small systems: LU solves with a condition number,
+//! least squares by Householder QR (by the SVD, to the minimum-norm solution, where the
+//! columns are dependent) and numerical rank, the last two on nalgebra. The fixed-point
 //! accelerators the flowsheet solver uses are in [`fixed_point`].
 //!
 //! nalgebra rather than faer: every matrix here is small (a design spec's Jacobian, a tear
@@ -20,7 +20,11 @@ pub enum NumericsError {
     /// The matrix is singular: a zero pivot, or entries that are not finite.
     Singular,
     /// The shapes of a matrix and a right-hand side do not agree.
-    Shape { rows: usize, cols: usize, rhs: usize },
+    Shape {
+        rows: usize,
+        cols: usize,
+        rhs: usize,
+    },
 }
 
 impl std::fmt::Display for NumericsError {
@@ -35,18 +39,20 @@ impl std::fmt::Display for NumericsError {
     }
 }
 
-fn from_rows(a: &[Vec<f64>]) -> DMatrix<f64> {
-    let n = a.len();
-    let m = a.first().map_or(0, Vec::len);
-    DMatrix::from_fn(n, m, |i, j| a[i][j])
-}
-
 /// An LU factorisation with partial pivoting of a square matrix that is not singular.
+///
+/// Written out rather than taken from nalgebra: nalgebra's LU orders its floating-point
+/// operations differently, and a design spec's Newton step that differs in the last bit moves
+/// a pattern search over Monte-Carlo objectives onto another sequence of polls (seen on the
+/// acid plant's studies). The elimination below is the one the flowsheet solver has always
+/// used, bit for bit; the tests check it against nalgebra's.
 pub struct Lu {
-    lu: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    /// The rows of `U` on and above the diagonal and of `L` (without its unit diagonal) below.
+    a: Vec<Vec<f64>>,
+    /// Row `k` of the factors is row `perm[k]` of the matrix.
+    perm: Vec<usize>,
     /// The 1-norm of the matrix, for its condition number.
     norm1: f64,
-    n: usize,
 }
 
 impl Lu {
@@ -65,51 +71,77 @@ impl Lu {
         if a.iter().flatten().any(|v| !v.is_finite()) {
             return Err(NumericsError::Singular);
         }
-        let m = from_rows(a);
         let norm1 = (0..n)
-            .map(|j| m.column(j).iter().map(|v| v.abs()).sum::<f64>())
+            .map(|j| a.iter().map(|r| r[j].abs()).sum::<f64>())
             .fold(0.0, f64::max);
-        let lu = m.lu();
-        let u = lu.u();
-        if (0..n).any(|k| u[(k, k)].abs() < 1e-300) {
-            return Err(NumericsError::Singular);
+        let mut a = a.to_vec();
+        let mut perm: Vec<usize> = (0..n).collect();
+        for k in 0..n {
+            let p = (k..n)
+                .max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))
+                .unwrap_or(k);
+            if a[p][k].abs() < 1e-300 {
+                return Err(NumericsError::Singular);
+            }
+            a.swap(k, p);
+            perm.swap(k, p);
+            for i in k + 1..n {
+                let f = a[i][k] / a[k][k];
+                for j in k + 1..n {
+                    a[i][j] -= f * a[k][j];
+                }
+                a[i][k] = f;
+            }
         }
-        Ok(Lu { lu, norm1, n })
+        Ok(Lu { a, perm, norm1 })
     }
 
     /// `x` with `A x = b`.
     pub fn solve(&self, b: &[f64]) -> Result<Vec<f64>, NumericsError> {
-        if b.len() != self.n {
+        let n = self.a.len();
+        if b.len() != n {
             return Err(NumericsError::Shape {
-                rows: self.n,
-                cols: self.n,
+                rows: n,
+                cols: n,
                 rhs: b.len(),
             });
         }
-        let x = self
-            .lu
-            .solve(&DVector::from_column_slice(b))
-            .ok_or(NumericsError::Singular)?;
-        Ok(x.iter().copied().collect())
+        let mut y: Vec<f64> = self.perm.iter().map(|&r| b[r]).collect();
+        for i in 0..n {
+            for k in 0..i {
+                y[i] -= self.a[i][k] * y[k];
+            }
+        }
+        let mut x = vec![0.0; n];
+        for k in (0..n).rev() {
+            let s: f64 = (k + 1..n).map(|j| self.a[k][j] * x[j]).sum();
+            x[k] = (y[k] - s) / self.a[k][k];
+        }
+        Ok(x)
     }
 
     /// The inverse, by rows.
     pub fn inverse(&self) -> Vec<Vec<f64>> {
-        let inv = self
-            .lu
-            .try_inverse()
-            .expect("an LU without a zero pivot is invertible");
-        (0..self.n)
-            .map(|i| (0..self.n).map(|j| inv[(i, j)]).collect())
-            .collect()
+        let n = self.a.len();
+        let mut inv = vec![vec![0.0; n]; n];
+        for j in 0..n {
+            let mut e = vec![0.0; n];
+            e[j] = 1.0;
+            let col = self.solve(&e).expect("the shapes agree");
+            for i in 0..n {
+                inv[i][j] = col[i];
+            }
+        }
+        inv
     }
 
     /// The reciprocal condition number in the 1-norm, 1 / (||A||_1 ||A^-1||_1): 1 for an
     /// orthogonal matrix, near machine epsilon for one that is numerically singular. Computed
     /// from the inverse, which costs a solve per column.
     pub fn rcond(&self) -> f64 {
+        let n = self.a.len();
         let inv = self.inverse();
-        let inv1 = (0..self.n)
+        let inv1 = (0..n)
             .map(|j| inv.iter().map(|r| r[j].abs()).sum::<f64>())
             .fold(0.0, f64::max);
         if self.norm1 == 0.0 || inv1 == 0.0 || !inv1.is_finite() {
@@ -179,9 +211,13 @@ pub fn rank(rows: usize, cols: usize, data: &[f64], rtol: f64) -> usize {
     if data.iter().any(|v| !v.is_finite()) {
         return 0;
     }
-    let Some(svd) =
-        nalgebra::SVD::try_new(DMatrix::from_row_slice(rows, cols, data), false, false, f64::EPSILON, 10_000)
-    else {
+    let Some(svd) = nalgebra::SVD::try_new(
+        DMatrix::from_row_slice(rows, cols, data),
+        false,
+        false,
+        f64::EPSILON,
+        10_000,
+    ) else {
         return 0;
     };
     let s = svd.singular_values;
@@ -195,6 +231,12 @@ pub fn rank(rows: usize, cols: usize, data: &[f64], rtol: f64) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn from_rows(a: &[Vec<f64>]) -> DMatrix<f64> {
+        let n = a.len();
+        let m = a.first().map_or(0, Vec::len);
+        DMatrix::from_fn(n, m, |i, j| a[i][j])
+    }
 
     #[test]
     fn lu_solves_and_reports_the_condition_of_a_hilbert_matrix() {
@@ -211,6 +253,34 @@ mod tests {
         }
         let kappa = 1.0 / lu.rcond();
         assert!((kappa - 28375.0).abs() < 1e-6 * 28375.0, "{kappa}");
+    }
+
+    #[test]
+    fn lu_agrees_with_nalgebra_on_random_systems() {
+        // A fixed linear congruential stream, so the test is the same everywhere.
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in [1, 2, 5, 12, 30] {
+            let a: Vec<Vec<f64>> = (0..n).map(|_| (0..n).map(|_| next()).collect()).collect();
+            let b: Vec<f64> = (0..n).map(|_| next()).collect();
+            let x = solve(&a, &b).unwrap();
+            let m = from_rows(&a);
+            let y = m.lu().solve(&DVector::from_column_slice(&b)).unwrap();
+            let scale = y.iter().fold(1.0f64, |s, v| s.max(v.abs()));
+            for (u, v) in x.iter().zip(y.iter()) {
+                assert!((u - v).abs() < 1e-10 * scale, "n = {n}: {u} vs {v}");
+            }
+            // And the residual is small.
+            for i in 0..n {
+                let r: f64 = (0..n).map(|j| a[i][j] * x[j]).sum::<f64>() - b[i];
+                assert!(r.abs() < 1e-12 * scale, "n = {n}: residual {r}");
+            }
+        }
     }
 
     #[test]
@@ -234,7 +304,11 @@ mod tests {
         let x = lstsq(4, 2, &data, &y).unwrap();
         // Closed form: slope = cov(t, y) / var(t), intercept = mean(y) - slope mean(t).
         let (mt, my) = (1.5, 4.0);
-        let slope: f64 = t.iter().zip(&y).map(|(a, b)| (a - mt) * (b - my)).sum::<f64>()
+        let slope: f64 = t
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - mt) * (b - my))
+            .sum::<f64>()
             / t.iter().map(|a| (a - mt) * (a - mt)).sum::<f64>();
         assert!((x[1] - slope).abs() < 1e-13);
         assert!((x[0] - (my - slope * mt)).abs() < 1e-13);
@@ -246,7 +320,10 @@ mod tests {
         // the one of least norm, (1, 1), where the normal equations gave (2, 0).
         let data = [1.0, 1.0, 1.0, 1.0];
         let x = lstsq(2, 2, &data, &[2.0, 2.0]).unwrap();
-        assert!((x[0] - 1.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-12, "{x:?}");
+        assert!(
+            (x[0] - 1.0).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-12,
+            "{x:?}"
+        );
     }
 
     #[test]
