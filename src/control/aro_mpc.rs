@@ -139,8 +139,7 @@ pub fn estimate_size(sys: &System, ctl: &Controller, nf: usize, form: Formulatio
     }
 }
 
-/// How the message of an infeasible counterpart begins (a horizon sweep tells these points
-/// from failures by it).
+/// How the message of an infeasible counterpart begins.
 pub const INFEASIBLE: &str = "the robust problem is infeasible";
 
 #[derive(Clone, Debug)]

@@ -8,12 +8,13 @@ use super::aro_mpc::{AroError, AroMpc, Slopes};
 use super::laws::ControlLaws;
 use super::online_mpc::OnlineMpc;
 use crate::ir::{BoundedFactor, Controller, Matrix, OdePlant, OperatingPoint, System};
+use super::ControlError;
 use crate::robust::{contains, lstsq, Dualisation};
 
 /// A plant as the controller sees it: the next state from the state and input, in the
 /// controller's coordinates, and the plant's own disturbance over the interval.
 pub trait Plant {
-    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, String>;
+    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, ControlError>;
 
     /// Whether the plant's next state is `sys`'s model prediction A x + B u whenever its own
     /// disturbance is zero.
@@ -31,7 +32,7 @@ pub struct LinearPlant {
 }
 
 impl Plant for LinearPlant {
-    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, String> {
+    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, ControlError> {
         let d = if d.is_empty() {
             vec![0.0; self.d.cols]
         } else {
@@ -112,7 +113,7 @@ pub struct OdeAt<'a> {
 }
 
 impl Plant for OdeAt<'_> {
-    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, String> {
+    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, ControlError> {
         let xs: Vec<f64> = x.iter().zip(&self.op.state).map(|(a, b)| a + b).collect();
         let us: Vec<f64> = u.iter().zip(&self.op.input).map(|(a, b)| a + b).collect();
         let d = if d.is_empty() {
@@ -121,12 +122,9 @@ impl Plant for OdeAt<'_> {
             d.to_vec()
         };
         self.interval += 1;
-        let next = super::ode::step(self.plant, &xs, &us, &d, self.dt).map_err(|e| {
-            format!(
-                "the plant's equations could not be integrated over interval {}: {e:?}",
-                self.interval
-            )
-        })?;
+        let interval = self.interval;
+        let next = super::ode::step(self.plant, &xs, &us, &d, self.dt)
+            .map_err(|error| ControlError::Integration { interval, error })?;
         Ok(next
             .iter()
             .zip(&self.op.state)
@@ -198,7 +196,7 @@ pub fn run_aro(
     dist: &[Vec<f64>],
     steps: usize,
     mode: Dualisation,
-) -> Result<Trajectory, String> {
+) -> Result<Trajectory, ControlError> {
     run_aro_tracking(sys, ctl, bf, plant, x0, dist, steps, mode, &[])
 }
 
@@ -245,7 +243,7 @@ pub struct LawCache {
 const MAX_CACHED: usize = 1 << 26;
 
 /// A counterpart's laws, or why it has none, and the seconds its solve took.
-type Solved = (Result<std::sync::Arc<ControlLaws>, String>, f64);
+type Solved = (Result<std::sync::Arc<ControlLaws>, ControlError>, f64);
 
 fn law_numbers(l: &ControlLaws) -> usize {
     let nested = |v: &Vec<Vec<Vec<f64>>>| v.iter().flatten().map(Vec::len).sum::<usize>();
@@ -274,10 +272,10 @@ impl LawCache {
     fn get(
         &self,
         key: String,
-        solve: impl FnOnce() -> Result<ControlLaws, String>,
-    ) -> (Result<std::sync::Arc<ControlLaws>, String>, f64, bool) {
+        solve: impl FnOnce() -> Result<ControlLaws, ControlError>,
+    ) -> (Result<std::sync::Arc<ControlLaws>, ControlError>, f64, bool) {
         use std::sync::atomic::Ordering::Relaxed;
-        let timed = |solve: Box<dyn FnOnce() -> Result<ControlLaws, String> + '_>| {
+        let timed = |solve: Box<dyn FnOnce() -> Result<ControlLaws, ControlError> + '_>| {
             let t0 = std::time::Instant::now();
             let r = solve().map(std::sync::Arc::new);
             (r, t0.elapsed().as_secs_f64())
@@ -414,7 +412,7 @@ fn block_laws(
     cache: &LawCache,
     chain: bool,
     slopes: Slopes,
-) -> (Result<std::sync::Arc<ControlLaws>, String>, f64, bool) {
+) -> (Result<std::sync::Arc<ControlLaws>, ControlError>, f64, bool) {
     let base = horizon_free_key(sys, ctl, bf, x_nom, mode, slopes);
     let (m, p) = (ctl.control_horizon, ctl.prediction_horizon);
     let key = counterpart_key(sys, ctl, bf, x_nom, mode, slopes);
@@ -426,13 +424,14 @@ fn block_laws(
     let out = cache.get(key, || {
         let a = AroMpc::build(sys, ctl, bf, x_nom);
         if let Some((m0, p0, proof)) = cache.proof_for(base, m, p).filter(|_| chain) {
-            if let Some(e) = a.proven_infeasible(mode, &proof) {
+            if let Some(error) = a.proven_infeasible(mode, &proof) {
                 cache
                     .proven
                     .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                return Err(format!(
-                    "{e}  shown by the infeasibility proof of the same counterpart at M = {m0}, P = {p0} (every row it weighs is a row here; the bounds above are its own)\n"
-                ));
+                return Err(ControlError::Infeasible {
+                    error,
+                    shown_by: Some((m0, p0)),
+                });
             }
         }
         a.solve_for(mode, slopes).map(|(laws, _, _)| laws).map_err(|e: AroError| {
@@ -445,7 +444,7 @@ fn block_laws(
                     lock_found().insert(id, proof.clone());
                 }
             }
-            e.to_string()
+            ControlError::from_solve(e)
         })
     });
     if chain && out.0.is_err() {
@@ -559,7 +558,7 @@ pub fn run_aro_tracking(
     steps: usize,
     mode: Dualisation,
     references: &[(usize, Vec<f64>)],
-) -> Result<Trajectory, String> {
+) -> Result<Trajectory, ControlError> {
     run_aro_cached(
         sys,
         ctl,
@@ -589,7 +588,7 @@ pub fn run_aro_cached(
     mode: Dualisation,
     references: &[(usize, Vec<f64>)],
     cache: &LawCache,
-) -> Result<Trajectory, String> {
+) -> Result<Trajectory, ControlError> {
     let mut tr = Trajectory::start(x0);
     let slopes = if cache.every_tie_break {
         Slopes::TieBreak
@@ -702,14 +701,14 @@ pub fn run_mpc(
     dist: &[Vec<f64>],
     steps: usize,
     references: &[(usize, Vec<f64>)],
-) -> Result<Trajectory, String> {
+) -> Result<Trajectory, ControlError> {
     let mut tr = Trajectory::start(x0);
     let mut ctl = ctl.clone();
     if let Some((_, r)) = references.iter().find(|(t, _)| *t == 0) {
         ctl.r = r.clone();
     }
     let build = |c: &Controller| {
-        OnlineMpc::new(sys, c).ok_or_else(|| "the online MPC could not be set up".to_string())
+        OnlineMpc::new(sys, c).ok_or(ControlError::OnlineMpcSetup)
     };
     let t0 = std::time::Instant::now();
     let mut mpc = build(&ctl)?;

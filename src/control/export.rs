@@ -14,6 +14,7 @@ use super::aro_mpc::AroMpc;
 use super::closed_loop::{LinearPlant, OnlineLaws, Plant};
 use super::laws::ControlLaws;
 use crate::ir::{BoundedFactor, Controller, Matrix, System};
+use super::ControlError;
 use crate::robust::{lstsq, Dualisation};
 use std::fmt::Write;
 
@@ -50,7 +51,7 @@ pub fn solve_blocks(
     bf: &BoundedFactor,
     blocks: usize,
     mode: Dualisation,
-) -> Result<Exported, String> {
+) -> Result<Exported, ControlError> {
     let dphi1 = sys.d.matmul(&bf.phi1);
     let mut x_nom = bf.x_nominal.clone();
     let mut x = x_nom.clone();
@@ -63,7 +64,7 @@ pub fn solve_blocks(
     };
     for _ in 0..blocks.max(1) {
         let a = AroMpc::build(sys, ctl, bf, &x_nom);
-        let (laws, _, _) = a.solve(mode).map_err(|e| e.to_string())?;
+        let (laws, _, _) = a.solve(mode).map_err(ControlError::from_solve)?;
         let next = {
             let mut online = OnlineLaws::new(&laws, &bf.phi0, &dphi1);
             for _ in 0..ctl.control_horizon {
@@ -84,14 +85,14 @@ pub fn solve_blocks(
 }
 
 /// A C double literal that reads back as `v`.
-fn lit(v: f64) -> Result<String, String> {
+fn lit(v: f64) -> Result<String, ControlError> {
     if !v.is_finite() {
-        return Err(format!("a law holds a non-finite number ({v})"));
+        return Err(ControlError::NonFiniteLaw { value: v });
     }
     Ok(format!("{v:?}"))
 }
 
-fn array(out: &mut String, values: &[f64]) -> Result<(), String> {
+fn array(out: &mut String, values: &[f64]) -> Result<(), ControlError> {
     out.push('{');
     for (i, v) in values.iter().enumerate() {
         if i > 0 {
@@ -122,16 +123,16 @@ pub fn c_source(
     model: &str,
     source: &str,
     controllers: &[Exported],
-) -> Result<(String, String), String> {
+) -> Result<(String, String), ControlError> {
     let guard = format!("ARO_{}_H", model.to_uppercase());
     let mut seen: Vec<String> = Vec::new();
     for e in controllers {
         let up = e.name.to_uppercase();
         if let Some(other) = seen.iter().find(|s| s.to_uppercase() == up) {
-            return Err(format!(
-                "controllers `{other}` and `{}` differ only in case, so their C macros (`ARO_{up}_*`) would clash; rename one",
-                e.name
-            ));
+            return Err(ControlError::CaseClash {
+                first: other.clone(),
+                second: e.name.clone(),
+            });
         }
         seen.push(e.name.clone());
     }
@@ -191,7 +192,7 @@ pub fn c_source(
                 }
             }
         }
-        let mut table = |name: &str, what: &str, values: &[f64]| -> Result<(), String> {
+        let mut table = |name: &str, what: &str, values: &[f64]| -> Result<(), ControlError> {
             let _ = write!(
                 c,
                 "/* {what} */\nstatic const double {p}_{name}[{}] = ",

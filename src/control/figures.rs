@@ -3,6 +3,7 @@
 //! control horizon for sweeps. Text is written as SVG text elements, so no font files are needed
 //! and the output depends only on the numbers.
 
+use super::ControlError;
 use super::simulate::{Outcome, Row, Trace};
 use plotters::prelude::*;
 
@@ -15,8 +16,8 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(0x8c, 0x56, 0x4b),
 ];
 
-fn err<E: std::fmt::Debug>(e: E) -> String {
-    format!("figure: {e:?}")
+fn err<E: std::fmt::Debug>(e: E) -> ControlError {
+    ControlError::Figure(format!("figure: {e:?}"))
 }
 
 /// The range of `values` with a margin, never empty.
@@ -174,7 +175,7 @@ fn draw_legend(
     area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
     entries: &[(String, RGBColor, bool)],
     left: i32,
-) -> Result<(), String> {
+) -> Result<(), ControlError> {
     let font = ("sans-serif", 12).into_font();
     let mut x = left;
     let y = LEGEND_HEIGHT as i32 / 2;
@@ -210,7 +211,7 @@ fn draw_panel(
     area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
     p: &Panel,
     (y0, y1): (f64, f64),
-) -> Result<(), String> {
+) -> Result<(), ControlError> {
     let xs = p.lines.iter().flat_map(|l| l.2.iter().map(|q| q.0));
     let (x0, x1) = span(xs);
     let tf = |v: f64| if p.log_y { v.max(1e-6).log10() } else { v };
@@ -353,7 +354,7 @@ fn nice_step(raw: f64) -> f64 {
 }
 
 /// Panels in rows; the panels of a row share their y range, so they compare at a glance.
-fn render(title: &str, rows: &[Vec<Panel>], width: u32) -> Result<String, String> {
+fn render(title: &str, rows: &[Vec<Panel>], width: u32) -> Result<String, ControlError> {
     let mut svg = String::new();
     {
         let height = 40 + 230 * rows.len() as u32;
@@ -486,7 +487,7 @@ fn closest_approach(out: &Outcome, traces: &[(usize, &Trace)]) -> Option<(usize,
 /// One figure per scenario of a closed-loop simulation: `(file stem, SVG)`. With several runs
 /// per controller each controller gets its own column (as the thesis's Figures 5 and 7 do);
 /// with one run the controllers share each panel.
-pub fn trajectories(sim: &str, out: &Outcome) -> Result<Vec<(String, String)>, String> {
+pub fn trajectories(sim: &str, out: &Outcome) -> Result<Vec<(String, String)>, ControlError> {
     let mut figures = Vec::new();
     let mut scenarios: Vec<&str> = Vec::new();
     for t in &out.traces {
@@ -566,7 +567,7 @@ pub fn trajectories(sim: &str, out: &Outcome) -> Result<Vec<(String, String)>, S
 
 /// Performance and offline CPU against the control horizon, one line per controller and
 /// scenario.
-pub fn sweep(sim: &str, rows: &[Row]) -> Result<String, String> {
+pub fn sweep(sim: &str, rows: &[Row]) -> Result<String, ControlError> {
     let mut keys: Vec<(String, String)> = Vec::new();
     for r in rows {
         let k = (r.controller.clone(), r.scenario.clone());

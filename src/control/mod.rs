@@ -3,12 +3,15 @@
 
 pub mod aro_mpc;
 pub mod closed_loop;
+pub mod error;
 pub mod export;
 pub mod figures;
 pub mod laws;
 pub mod ode;
 pub mod online_mpc;
 pub mod simulate;
+
+pub use error::ControlError;
 
 use crate::ir::{Controller, ControllerKind, Model, SetKind};
 
@@ -19,21 +22,26 @@ pub fn aro_controller(
     model: &Model,
     c: &Controller,
     form: aro_mpc::Formulation,
-) -> Result<aro_mpc::AroMpc, String> {
+) -> Result<aro_mpc::AroMpc, ControlError> {
     if c.kind != ControllerKind::AroMpc {
-        return Err(format!("`{}` is not an aro-MPC controller", c.name));
+        return Err(ControlError::NotAroMpc {
+            controller: c.name.clone(),
+        });
     }
     let sys = model.get(&c.system);
     let set = c
         .uncertainty
         .as_ref()
         .map(|u| model.get(u))
-        .ok_or_else(|| format!("aro-MPC controller `{}` has no uncertainty set", c.name))?;
+        .ok_or_else(|| ControlError::NoBoundedFactor {
+            controller: c.name.clone(),
+            set: None,
+        })?;
     let SetKind::BoundedFactor(bf) = &set.set else {
-        return Err(format!(
-            "aro-MPC controller `{}` needs a bounded-factor set, and `{}` is not one",
-            c.name, set.name
-        ));
+        return Err(ControlError::NoBoundedFactor {
+            controller: c.name.clone(),
+            set: Some(set.name.clone()),
+        });
     };
     Ok(aro_mpc::AroMpc::build_with(sys, c, bf, &bf.x_nominal, form))
 }
@@ -42,7 +50,7 @@ pub fn aro_controller(
 pub fn aro_controllers(
     model: &Model,
     form: aro_mpc::Formulation,
-) -> Result<Vec<aro_mpc::AroMpc>, String> {
+) -> Result<Vec<aro_mpc::AroMpc>, ControlError> {
     model
         .controllers
         .iter()

@@ -3,6 +3,7 @@
 //! each, and the metrics of the thesis's Table 2.
 
 use super::aro_mpc::Slopes;
+use super::ControlError;
 use super::closed_loop::{
     performance_tracking, run_aro_cached, run_mpc, slopes_needed, sweep_first_block, LawCache,
     LinearPlant, OdeAt, Plant, SweepChain, Trajectory,
@@ -170,7 +171,7 @@ pub struct Row {
     pub online_seconds: f64,
     /// Why the runs stopped, when they did (e.g. no robust controller exists at this horizon).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub failure: Option<String>,
+    pub failure: Option<ControlError>,
 }
 
 /// A bound violation of one signal, in the unit the signal was declared in.
@@ -282,7 +283,7 @@ impl Setting<'_> {
     }
 }
 
-fn setting<'m>(model: &'m Model, sim: &Simulation) -> Result<Setting<'m>, String> {
+fn setting<'m>(model: &'m Model, sim: &Simulation) -> Result<Setting<'m>, ControlError> {
     let plant = model.get(&sim.plant);
     Ok(match &plant.plant {
         PlantKind::Linear {
@@ -354,17 +355,20 @@ fn evaluate(
     steps: usize,
     progress: &(dyn Fn() + Sync),
     cache: &LawCache,
-) -> Result<(Row, Trace), String> {
+) -> Result<(Row, Trace), ControlError> {
     let sys = model.get(&ctl.system);
     let bf = bounded_factor(model, ctl);
-    let results: Vec<Result<Trajectory, String>> = runs
+    let results: Vec<Result<Trajectory, ControlError>> = runs
         .par_iter()
         .map(|run| {
             let x0 = run.x0.clone().unwrap_or_else(|| x_nom.to_vec());
             let mut plant = st.plant(sys);
             let r = match ctl.kind {
                 ControllerKind::AroMpc => {
-                    let bf = bf.as_ref().ok_or("aro-MPC without a bounded-factor set")?;
+                    let bf = bf.as_ref().ok_or_else(|| ControlError::NoBoundedFactor {
+                        controller: ctl.name.clone(),
+                        set: None,
+                    })?;
                     run_aro_cached(
                         sys,
                         ctl,
@@ -511,7 +515,7 @@ pub fn simulate(
     model: &Model,
     sim: &Simulation,
     progress: &(dyn Fn() + Sync),
-) -> Result<Outcome, String> {
+) -> Result<Outcome, ControlError> {
     simulate_cached(model, sim, progress, &LawCache::default())
 }
 
@@ -523,7 +527,7 @@ pub fn simulate_cached(
     sim: &Simulation,
     progress: &(dyn Fn() + Sync),
     cache: &LawCache,
-) -> Result<Outcome, String> {
+) -> Result<Outcome, ControlError> {
     simulate_with(model, sim, progress, cache, true)
 }
 
@@ -536,7 +540,7 @@ pub fn simulate_with(
     progress: &(dyn Fn() + Sync),
     cache: &LawCache,
     parallel_points: bool,
-) -> Result<Outcome, String> {
+) -> Result<Outcome, ControlError> {
     let st = setting(model, sim)?;
     // Initial states: the nominal state and the initial-state set of the first aro controller.
     let first_set = sim
@@ -599,7 +603,7 @@ pub fn simulate_with(
             model, &st, &ctl, name, h, runs, &x_nom, sim.steps, progress, cache,
         )
     };
-    let evaluated: Vec<Result<(Row, Trace), String>> = match &sim.kind {
+    let evaluated: Vec<Result<(Row, Trace), ControlError>> = match &sim.kind {
         SimulationKind::HorizonSweep { horizons } if parallel_points => {
             // Each controller's first blocks are solved in order of its horizons, so that an
             // infeasibility found at one horizon settles the longer ones without their
@@ -681,7 +685,7 @@ pub fn simulate_with(
             let mut order: Vec<usize> = horizons.clone();
             order.sort_unstable();
             order.dedup();
-            let slots: Vec<std::sync::OnceLock<Result<(Row, Trace), String>>> = (0..jobs.len())
+            let slots: Vec<std::sync::OnceLock<Result<(Row, Trace), ControlError>>> = (0..jobs.len())
                 .map(|_| std::sync::OnceLock::new())
                 .collect();
             groups.par_iter().for_each(|(_, members)| {
@@ -712,7 +716,7 @@ pub fn simulate_with(
                 .into_iter()
                 .map(|c| {
                     c.into_inner()
-                        .unwrap_or_else(|| Err("a sweep point was not evaluated".into()))
+                        .unwrap_or(Err(ControlError::NotEvaluated))
                 })
                 .collect()
         }
@@ -859,6 +863,7 @@ pub fn markdown(rows: &[Row]) -> String {
         }
         if let Some(f) = &r.failure {
             // The first line; the JSON keeps the whole message.
+            let f = f.to_string();
             let f = f.lines().next().unwrap_or_default().trim();
             s.push_str(&format!(" {} | failed: {f} | | | | | | | |\n", r.runs));
             continue;

@@ -221,7 +221,8 @@ pub fn time_point(
         }
         super::size_guard(&model, &c, settings.formulation, settings.memory_limit)
             .map_err(|e| other(e.message))?;
-        let a = crate::control::aro_controller(&model, &c, settings.formulation).map_err(other)?;
+        let a = crate::control::aro_controller(&model, &c, settings.formulation)
+            .map_err(|e| other(e.to_string()))?;
         match a.solve(settings.dualisation) {
             Ok((_, _, r)) => {
                 iterations = (

@@ -302,7 +302,7 @@ pub fn export_c(
         )));
     }
     let (h, c) = crate::control::export::c_source(&stem, source, &exported)
-        .map_err(|m| Box::new(Error::new(codes::OUTPUT, m, Default::default())))?;
+        .map_err(|m| Box::new(Error::new(codes::OUTPUT, m.to_string(), Default::default())))?;
     Ok(vec![
         Artefact {
             name: format!("{stem}.h"),
@@ -406,13 +406,15 @@ pub struct RunFailure {
     pub scenario: String,
     pub horizon: Option<usize>,
     pub message: String,
+    /// No robust controller exists at this point (as opposed to a run that broke).
+    #[serde(skip)]
+    pub infeasible: bool,
 }
 
 impl RunFailure {
     /// No robust controller exists at this point (as opposed to a run that broke).
     pub fn infeasible(&self) -> bool {
-        self.message
-            .starts_with(crate::control::aro_mpc::INFEASIBLE)
+        self.infeasible
     }
 
     /// One line: `controller c on scenario s (M = 20): message`.
@@ -521,7 +523,8 @@ pub fn simulate(
         )
         .label("this simulation")
     };
-    let outcome = simulate::simulate_cached(model, sim, progress, cache).map_err(fail)?;
+    let outcome = simulate::simulate_cached(model, sim, progress, cache)
+        .map_err(|e| fail(e.to_string()))?;
     let markdown = simulate::markdown(&outcome.rows);
     let failures: Vec<RunFailure> = outcome
         .rows
@@ -531,7 +534,8 @@ pub fn simulate(
                 controller: r.controller.clone(),
                 scenario: r.scenario.clone(),
                 horizon: r.horizon,
-                message: f.clone(),
+                message: f.to_string(),
+                infeasible: f.is_infeasible(),
             })
         })
         .collect();
@@ -569,7 +573,7 @@ pub fn simulate(
             figures::sweep(&sim.name, &outcome.rows).map(|s| vec![(sim.name.clone(), s)])
         }
     }
-    .map_err(fail)?;
+    .map_err(|e| fail(e.to_string()))?;
     for (stem, svg) in svgs {
         artefacts.push(Artefact {
             name: format!("{stem}.svg"),

@@ -393,7 +393,7 @@ pub fn controllers(
             super::size_guard(model, c, settings.formulation, settings.memory_limit)?;
             crate::control::aro_controller(model, c, settings.formulation)
                 .map(|a| (a, c.span))
-                .map_err(|e| Box::new(Error::new(codes::STRUCTURE, e, c.span)))
+                .map_err(|e| Box::new(Error::new(codes::STRUCTURE, e.to_string(), c.span)))
         })
         .collect()
 }
