@@ -130,7 +130,7 @@ pub fn validate(model: &ir::Model) -> Vec<Error> {
             other => match crate::robust::problem::stage_set(other) {
                 Ok(s) => vec![(format!("uncertainty set `{}`", u.name), s)],
                 Err(m) => {
-                    out.push(Error::new(codes::UNSUPPORTED, m, u.span).label("this set"));
+                    out.push(Error::new(codes::UNSUPPORTED, m.to_string(), u.span).label("this set"));
                     continue;
                 }
             },
@@ -354,17 +354,33 @@ pub fn conic_dump(model: &ir::Model, form: Formulation) -> Result<String, Box<Er
 
 /// A problem that checks but cannot be lowered (not affine in its uncertain parameters).
 pub fn lower_error(e: crate::robust::problem::LowerError) -> Error {
-    if e.too_large {
-        return Error::new(codes::TOO_LARGE, e.message, e.span).label("this variable");
-    }
-    let label = if e.message.starts_with("in the objective") {
-        "in this objective"
-    } else if e.message.starts_with("in `") {
-        "in this constraint"
-    } else {
-        "here"
+    use crate::robust::problem::{LowerErrorKind as K, Site};
+    let message = e.to_string();
+    let label = match &e.kind {
+        K::TooManyCoefficients { .. } => {
+            return Error::new(codes::TOO_LARGE, message, e.span).label("this variable")
+        }
+        K::Expression {
+            site: Site::Objective,
+            ..
+        } => "in this objective",
+        K::Expression {
+            site: Site::Constraint(_),
+            ..
+        } => "in this constraint",
+        K::Expression {
+            site: Site::Declaration,
+            ..
+        }
+        | K::MissingSet { .. }
+        | K::UnknownParameter { .. }
+        | K::OutsideParameter { .. }
+        | K::NotUncertain { .. }
+        | K::NoCentre { .. }
+        | K::NotBoxForExpected { .. }
+        | K::MaximisedSquare => "here",
     };
-    Error::new(codes::UNSUPPORTED, e.message, e.span).label(label)
+    Error::new(codes::UNSUPPORTED, message, e.span).label(label)
 }
 
 /// Serialises a result for output; a failure is an error, never empty output.

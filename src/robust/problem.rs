@@ -240,14 +240,154 @@ fn natural_key(name: &str) -> (String, Vec<u64>) {
 /// Why a problem cannot be lowered; `span` is the source constraint or objective.
 #[derive(Clone, Debug)]
 pub struct LowerError {
-    pub message: String,
+    pub kind: LowerErrorKind,
     pub span: Span,
-    /// The problem is too large to build, rather than outside what can be lowered.
-    pub too_large: bool,
+}
+
+/// Why a problem that checks cannot be lowered.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LowerErrorKind {
+    /// An expression outside what the lowering accepts, and where it was met.
+    Expression { site: Site, reason: NotAffine },
+    /// An uncertain parameter without its set.
+    MissingSet { var: String },
+    /// A parameter of an information set that the problem does not declare.
+    UnknownParameter { name: String },
+    /// An element of an information block outside its parameter (`d[3]` of a `d[2]`).
+    OutsideParameter { name: String, index: String },
+    /// An information set names a parameter that is not uncertain.
+    NotUncertain { name: String },
+    /// The decision rules of a variable need more coefficients than a program may hold.
+    TooManyCoefficients { var: String },
+    /// A nominal objective over a set without a centre.
+    NoCentre { stage: String },
+    /// An expected objective over a set that is not a box.
+    NotBoxForExpected { stage: String },
+    /// A square maximised (not convex).
+    MaximisedSquare,
+}
+
+/// Where an expression that cannot be lowered was met.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Site {
+    /// In the constraint with this label.
+    Constraint(String),
+    Objective,
+    /// In a declaration (a set, an information set, the difference of a constraint's sides).
+    Declaration,
+}
+
+/// Why an expression is not affine in the decisions and uncertain parameters, or cannot be
+/// evaluated.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NotAffine {
+    /// A loop binder used outside its loop.
+    BinderOutsideLoop { binder: usize },
+    /// A 1-based index outside `1..=size` of a variable or of a constant list.
+    IndexOutOfRange {
+        index: i64,
+        size: Option<usize>,
+        of: Option<String>,
+    },
+    /// Division by a decision-dependent expression.
+    DependentDivisor,
+    /// A power other than 1 of a decision-dependent expression.
+    Power { exp: f64 },
+    /// A function of a decision-dependent expression.
+    Function { func: String },
+    /// A product of two uncertain expressions.
+    QuadraticInUncertain,
+    /// A product of two decision expressions.
+    BilinearInDecisions,
+    /// Operands whose element counts do not broadcast.
+    Shapes { a: usize, b: usize },
+    /// A bounded-factor set used by a general problem.
+    BoundedFactor,
+}
+
+impl std::fmt::Display for NotAffine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            NotAffine::BinderOutsideLoop { binder } => {
+                write!(f, "loop index ${binder} is used outside its loop")
+            }
+            NotAffine::IndexOutOfRange {
+                index,
+                size: Some(n),
+                of: Some(v),
+            } => write!(f, "index {index} is out of range 1..{n} of `{v}`"),
+            NotAffine::IndexOutOfRange {
+                index,
+                size: None,
+                of: Some(v),
+            } => write!(f, "index {index} is out of range of `{v}`"),
+            NotAffine::IndexOutOfRange {
+                index,
+                size: Some(n),
+                of: None,
+            } => write!(f, "index {index} is out of range 1..{n}"),
+            NotAffine::IndexOutOfRange {
+                index,
+                size: None,
+                of: None,
+            } => write!(f, "index {index} is out of range"),
+            NotAffine::DependentDivisor => f.write_str("division by an expression that depends on decisions or uncertain parameters is not affine"),
+            NotAffine::Power { exp } => {
+                write!(f, "a power `^ {exp}` of a decision-dependent expression is not affine")
+            }
+            NotAffine::Function { func } => {
+                write!(f, "`{func}` of a decision-dependent expression is not affine")
+            }
+            NotAffine::QuadraticInUncertain => f.write_str(QUADRATIC_IN_UNCERTAIN),
+            NotAffine::BilinearInDecisions => f.write_str(BILINEAR_IN_DECISIONS),
+            NotAffine::Shapes { a, b } => write!(f, "shapes {a} and {b} do not match"),
+            NotAffine::BoundedFactor => {
+                f.write_str("a bounded-factor set belongs to an aro_mpc controller")
+            }
+        }
+    }
+}
+
+impl std::fmt::Display for LowerError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.kind {
+            LowerErrorKind::Expression {
+                site: Site::Constraint(label),
+                reason,
+            } => write!(f, "in `{label}`: {reason}"),
+            LowerErrorKind::Expression {
+                site: Site::Objective,
+                reason,
+            } => write!(f, "in the objective: {reason}"),
+            LowerErrorKind::Expression {
+                site: Site::Declaration,
+                reason,
+            } => write!(f, "{reason}"),
+            LowerErrorKind::MissingSet { var } => write!(f, "the set of `{var}` is missing"),
+            LowerErrorKind::UnknownParameter { name } => write!(f, "unknown parameter `{name}`"),
+            LowerErrorKind::OutsideParameter { name, index } => {
+                write!(f, "`{name}[{index}]` is outside the parameter")
+            }
+            LowerErrorKind::NotUncertain { name } => write!(f, "`{name}` is not uncertain"),
+            LowerErrorKind::TooManyCoefficients { var } => write!(
+                f,
+                "the decision rules of `{var}` need more than {} coefficients; fewer elements or smaller information sets fit",
+                crate::base::fmt::fmt_count(MAX_PROGRAM_VARIABLES as u64)
+            ),
+            LowerErrorKind::NoCentre { stage } => write!(
+                f,
+                "a nominal objective needs a centre of `{stage}`; use `worst_case`"
+            ),
+            LowerErrorKind::NotBoxForExpected { stage } => {
+                write!(f, "an expected objective needs a box set for `{stage}`")
+            }
+            LowerErrorKind::MaximisedSquare => f.write_str("maximising a square is not convex"),
+        }
+    }
 }
 
 /// The stage set of a set that is not a bounded-factor set.
-pub fn stage_set(set: &SetKind) -> Result<StageSet, String> {
+pub fn stage_set(set: &SetKind) -> Result<StageSet, NotAffine> {
     Ok(match set {
         SetKind::Box { lower, upper } => StageSet::Box {
             lower: lower.clone(),
@@ -274,7 +414,7 @@ pub fn stage_set(set: &SetKind) -> Result<StageSet, String> {
             StageSet::Intersection(parts.iter().map(stage_set).collect::<Result<_, _>>()?)
         }
         SetKind::BoundedFactor(_) => {
-            return Err("a bounded-factor set belongs to an aro_mpc controller".into())
+            return Err(NotAffine::BoundedFactor)
         }
     })
 }
@@ -328,27 +468,26 @@ struct Lowerer<'a> {
 type RuleCols = (usize, Vec<((usize, usize), usize)>);
 
 /// An index at the loop binders' values; a binder outside its loop is an error.
-fn ix(index: &IndexExpr, env: &BTreeMap<usize, i64>) -> Result<i64, String> {
+fn ix(index: &IndexExpr, env: &BTreeMap<usize, i64>) -> Result<i64, NotAffine> {
     let mut v = index.constant;
     for (b, c) in &index.terms {
         let x = env
             .get(b)
-            .ok_or_else(|| format!("loop index ${b} is used outside its loop"))?;
+            .ok_or(NotAffine::BinderOutsideLoop { binder: *b })?;
         v += c * x;
     }
     Ok(v)
 }
 
 impl Lowerer<'_> {
-    fn element(&self, var: usize, e: usize, nstages: usize) -> Result<Aff, String> {
+    fn element(&self, var: usize, e: usize, nstages: usize) -> Result<Aff, NotAffine> {
         let v = &self.problem.vars[var];
         if e >= v.size {
-            return Err(format!(
-                "index {} is out of range 1..{} of `{}`",
-                e + 1,
-                v.size,
-                v.name
-            ));
+            return Err(NotAffine::IndexOutOfRange {
+                index: e as i64 + 1,
+                size: Some(v.size),
+                of: Some(v.name.clone()),
+            });
         }
         Ok(match v.role {
             VarRole::HereAndNow => Aff {
@@ -390,7 +529,7 @@ impl Lowerer<'_> {
             .count()
     }
 
-    fn eval(&self, e: &Expr, env: &mut BTreeMap<usize, i64>) -> Result<Val, String> {
+    fn eval(&self, e: &Expr, env: &mut BTreeMap<usize, i64>) -> Result<Val, NotAffine> {
         use Expr as E;
         Ok(match e {
             E::Const { value } => Val {
@@ -414,10 +553,11 @@ impl Lowerer<'_> {
             E::Elem { var, index } => {
                 let i = ix(index, env)?;
                 if i < 1 {
-                    return Err(format!(
-                        "index {i} is out of range of `{}`",
-                        self.problem.vars[*var].name
-                    ));
+                    return Err(NotAffine::IndexOutOfRange {
+                        index: i,
+                        size: None,
+                        of: Some(self.problem.vars[*var].name.clone()),
+                    });
                 }
                 Val::scalar(self.element(*var, (i - 1) as usize, self.stage_dim_of(*var))?)
             }
@@ -426,13 +566,17 @@ impl Lowerer<'_> {
                 let v = usize::try_from(i - 1)
                     .ok()
                     .and_then(|k| values.get(k))
-                    .ok_or_else(|| format!("index {i} is out of range 1..{}", values.len()))?;
+                    .ok_or(NotAffine::IndexOutOfRange {
+                        index: i,
+                        size: Some(values.len()),
+                        of: None,
+                    })?;
                 Val::scalar(Aff::constant(*v))
             }
             E::Binder { binder } => {
                 let x = env
                     .get(binder)
-                    .ok_or_else(|| format!("loop index ${binder} is used outside its loop"))?;
+                    .ok_or(NotAffine::BinderOutsideLoop { binder: *binder })?;
                 Val::scalar(Aff::constant(*x as f64))
             }
             E::Neg { arg } => {
@@ -483,7 +627,7 @@ impl Lowerer<'_> {
                 let (a, b) = (self.eval(lhs, env)?, self.eval(rhs, env)?);
                 broadcast(&a, &b, |x, y| {
                     if !y.is_constant() {
-                        return Err("division by an expression that depends on decisions or uncertain parameters is not affine".to_string());
+                        return Err(NotAffine::DependentDivisor);
                     }
                     Ok(x.scaled(1.0 / y.a0.constant))
                 })?
@@ -494,9 +638,7 @@ impl Lowerer<'_> {
                     Some(c) => Val::scalar(Aff::constant(c.powf(*exp))),
                     None if *exp == 1.0 => b,
                     None => {
-                        return Err(format!(
-                            "a power `^ {exp}` of a decision-dependent expression is not affine"
-                        ))
+                        return Err(NotAffine::Power { exp: *exp })
                     }
                 }
             }
@@ -543,9 +685,9 @@ impl Lowerer<'_> {
                         })?
                     }
                     (f, _) => {
-                        return Err(format!(
-                            "`{f}` of a decision-dependent expression is not affine"
-                        ))
+                        return Err(NotAffine::Function {
+                            func: f.to_string(),
+                        })
                     }
                 }
             }
@@ -579,7 +721,7 @@ impl Lowerer<'_> {
 
 use crate::base::messages::{BILINEAR_IN_DECISIONS, QUADRATIC_IN_UNCERTAIN};
 
-fn product(x: &Aff, y: &Aff) -> Result<Aff, String> {
+fn product(x: &Aff, y: &Aff) -> Result<Aff, NotAffine> {
     // An expression in the uncertain parameters alone, with constant coefficients.
     let pure_uncertain =
         |a: &Aff| a.a0.is_constant() && a.stages.values().all(|v| v.iter().all(Lin::is_constant));
@@ -592,9 +734,9 @@ fn product(x: &Aff, y: &Aff) -> Result<Aff, String> {
     } else if !y.has_uncertain() && pure_uncertain(x) {
         Ok(scale_by_decisions(&y.a0, x))
     } else if x.has_uncertain() && y.has_uncertain() {
-        Err(QUADRATIC_IN_UNCERTAIN.into())
+        Err(NotAffine::QuadraticInUncertain)
     } else {
-        Err(BILINEAR_IN_DECISIONS.into())
+        Err(NotAffine::BilinearInDecisions)
     }
 }
 
@@ -614,8 +756,8 @@ fn scale_by_decisions(l: &Lin, a: &Aff) -> Aff {
 fn broadcast(
     a: &Val,
     b: &Val,
-    f: impl Fn(&Aff, &Aff) -> Result<Aff, String>,
-) -> Result<Val, String> {
+    f: impl Fn(&Aff, &Aff) -> Result<Aff, NotAffine>,
+) -> Result<Val, NotAffine> {
     if a.data.len() == 1 {
         Ok(Val {
             rows: b.rows,
@@ -645,11 +787,10 @@ fn broadcast(
                 .collect::<Result<_, _>>()?,
         })
     } else {
-        Err(format!(
-            "shapes {} and {} do not match",
-            a.data.len(),
-            b.data.len()
-        ))
+        Err(NotAffine::Shapes {
+            a: a.data.len(),
+            b: b.data.len(),
+        })
     }
 }
 
@@ -675,10 +816,15 @@ fn loops_product(loops: &[crate::ir::Loop]) -> Vec<BTreeMap<usize, i64>> {
 
 /// Lowers a checked problem to the robust IR.
 pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, LowerError> {
-    let err = |m: String, span: Span| LowerError {
-        message: m,
-        span,
-        too_large: false,
+    let err = |kind: LowerErrorKind, span: Span| LowerError { kind, span };
+    let at = |site: Site, span: Span| {
+        move |reason: NotAffine| LowerError {
+            kind: LowerErrorKind::Expression {
+                site: site.clone(),
+                reason,
+            },
+            span,
+        }
     };
     let mut prog = RobustProgram::default();
     let mut lw = Lowerer {
@@ -701,8 +847,15 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
             .set
             .as_ref()
             .map(|id| model.get(id))
-            .ok_or_else(|| err(format!("the set of `{}` is missing", v.name), v.span))?;
-        let ss = stage_set(&set.set).map_err(|m| err(m, v.span))?;
+            .ok_or_else(|| {
+                err(
+                    LowerErrorKind::MissingSet {
+                        var: v.name.clone(),
+                    },
+                    v.span,
+                )
+            })?;
+        let ss = stage_set(&set.set).map_err(at(Site::Declaration, v.span))?;
         let mut coords = Vec::new();
         if v.over.iter().any(Option::is_some) {
             // A stage per value of the binder indices, over the indices declared by size.
@@ -765,13 +918,18 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                     for sl in &v.depends_on {
                         let dv = sl.var.index;
                         let dvar = p.vars.get(dv).ok_or_else(|| {
-                            err(format!("unknown parameter `{}`", sl.var), v.span)
+                            err(
+                                LowerErrorKind::UnknownParameter {
+                                    name: sl.var.to_string(),
+                                },
+                                v.span,
+                            )
                         })?;
                         let mut ranges = Vec::new();
                         for (lo, hi) in &sl.ranges {
                             ranges.push((
-                                ix(lo, &env).map_err(|m| err(m, v.span))?,
-                                ix(hi, &env).map_err(|m| err(m, v.span))?,
+                                ix(lo, &env).map_err(at(Site::Declaration, v.span))?,
+                                ix(hi, &env).map_err(at(Site::Declaration, v.span))?,
                             ));
                         }
                         // Every element of the block, row-major.
@@ -793,11 +951,10 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                                 let shown: Vec<String> =
                                     pick.iter().map(ToString::to_string).collect();
                                 return Err(err(
-                                    format!(
-                                        "`{}[{}]` is outside the parameter",
-                                        dvar.name,
-                                        shown.join(",")
-                                    ),
+                                    LowerErrorKind::OutsideParameter {
+                                        name: dvar.name.clone(),
+                                        index: shown.join(","),
+                                    },
                                     v.span,
                                 ));
                             };
@@ -806,7 +963,12 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                                 .get(&dv)
                                 .and_then(|c| c.get(at).copied())
                                 .ok_or_else(|| {
-                                    err(format!("`{}` is not uncertain", dvar.name), v.span)
+                                    err(
+                                        LowerErrorKind::NotUncertain {
+                                            name: dvar.name.clone(),
+                                        },
+                                        v.span,
+                                    )
                                 })?;
                             // Blocks may overlap (`d[1..2, 1..t-1], d[i, 1..t-1]`): one slope
                             // per parameter element.
@@ -814,15 +976,12 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                                 continue;
                             }
                             if prog.vars.len() >= MAX_PROGRAM_VARIABLES {
-                                return Err(LowerError {
-                                    message: format!(
-                                        "the decision rules of `{}` need more than {} coefficients; fewer elements or smaller information sets fit",
-                                        v.name,
-                                        crate::base::fmt::fmt_count(MAX_PROGRAM_VARIABLES as u64)
-                                    ),
-                                    span: v.span,
-                                    too_large: true,
-                                });
+                                return Err(err(
+                                    LowerErrorKind::TooManyCoefficients {
+                                        var: v.name.clone(),
+                                    },
+                                    v.span,
+                                ));
                             }
                             let col =
                                 prog.add_var(format!("{elem} slope on {}", dvar.element_name(at)));
@@ -894,16 +1053,16 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         for mut env in loops_product(&c.loops) {
             let l = lw
                 .eval(&c.lhs, &mut env)
-                .map_err(|m| err(format!("in `{}`: {m}", c.label), c.span))?;
+                .map_err(at(Site::Constraint(c.label.clone()), c.span))?;
             let r = lw
                 .eval(&c.rhs, &mut env)
-                .map_err(|m| err(format!("in `{}`: {m}", c.label), c.span))?;
+                .map_err(at(Site::Constraint(c.label.clone()), c.span))?;
             let diff = broadcast(&l, &r, |x, y| {
                 let mut d = x.clone();
                 d.add_scaled(y, -1.0);
                 Ok(d)
             })
-            .map_err(|m| err(m, c.span))?;
+            .map_err(at(Site::Declaration, c.span))?;
             let at: Vec<String> = c
                 .loops
                 .iter()
@@ -950,7 +1109,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
             ObjectiveKind::WorstCase => {
                 let v = lw
                     .eval(&o.expr, &mut BTreeMap::new())
-                    .map_err(|m| err(format!("in the objective: {m}"), o.span))?;
+                    .map_err(at(Site::Objective, o.span))?;
                 let tau = prog.add_var("worst-case objective");
                 let (mut a0, stages) =
                     finish(v.data.into_iter().next().unwrap_or_default().scaled(sign));
@@ -979,16 +1138,15 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                     };
                     let v = lw
                         .eval(base, &mut BTreeMap::new())
-                        .map_err(|m| err(format!("in the objective: {m}"), o.span))?;
+                        .map_err(at(Site::Objective, o.span))?;
                     let a = v.data.into_iter().next().unwrap_or_default();
                     let mut nominal = a.a0.clone();
                     for (s, coefs) in &a.stages {
                         let c = centre(&prog.stages[*s].set).ok_or_else(|| {
                             err(
-                                format!(
-                                    "a nominal objective needs a centre of `{}`; use `worst_case`",
-                                    prog.stages[*s].name
-                                ),
+                                LowerErrorKind::NoCentre {
+                                    stage: prog.stages[*s].name.clone(),
+                                },
                                 o.span,
                             )
                         })?;
@@ -998,17 +1156,16 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                     }
                     if squared {
                         if sign * k < 0.0 {
-                            return Err(err("maximising a square is not convex".into(), o.span));
+                            return Err(err(LowerErrorKind::MaximisedSquare, o.span));
                         }
                         prog.squares.push((sign * k, nominal));
                         if o.kind == ObjectiveKind::Expected {
                             for (s, coefs) in &a.stages {
                                 let var = variance(&prog.stages[*s].set).ok_or_else(|| {
                                     err(
-                                        format!(
-                                            "an expected objective needs a box set for `{}`",
-                                            prog.stages[*s].name
-                                        ),
+                                        LowerErrorKind::NotBoxForExpected {
+                                            stage: prog.stages[*s].name.clone(),
+                                        },
                                         o.span,
                                     )
                                 })?;
