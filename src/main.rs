@@ -193,21 +193,6 @@ enum Command {
     },
 }
 
-/// `k/n` with 1 <= k <= n.
-fn parse_shard(s: &str) -> Result<aro::study::Shard, String> {
-    let (k, n) = s
-        .split_once('/')
-        .ok_or_else(|| format!("`--shard {s}`: write k/n, for example 2/8"))?;
-    let (k, n): (usize, usize) = match (k.trim().parse(), n.trim().parse()) {
-        (Ok(k), Ok(n)) => (k, n),
-        _ => return Err(format!("`--shard {s}`: k and n are whole numbers")),
-    };
-    if k == 0 || k > n {
-        return Err(format!("`--shard {s}`: k runs from 1 to n"));
-    }
-    Ok(aro::study::Shard { k: k - 1, n })
-}
-
 fn stdlib_dir(opt: Option<PathBuf>) -> PathBuf {
     if let Some(p) = opt.or_else(|| std::env::var_os("ARO_STDLIB").map(PathBuf::from)) {
         return p;
@@ -608,7 +593,7 @@ fn run(cli: Cli) -> ExitCode {
             threads,
         } => {
             let o = out_for(json);
-            let shard = match shard.as_deref().map(parse_shard).transpose() {
+            let shard = match shard.as_deref().map(aro::study::Shard::parse).transpose() {
                 Ok(s) => s.unwrap_or(aro::study::Shard::ALL),
                 Err(e) => {
                     eprintln!("error: {e}");

@@ -315,11 +315,21 @@ pub fn export_c(
     ])
 }
 
+/// A model file the file system could not read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unreadable(pub std::path::PathBuf);
+
+impl std::fmt::Display for Unreadable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "cannot read {}", self.0.display())
+    }
+}
+
 /// Reads and checks one model file through `fs`.
-pub fn check_file(path: &Path, stdlib: &Path, fs: &dyn FileSystem) -> Result<Checked, String> {
+pub fn check_file(path: &Path, stdlib: &Path, fs: &dyn FileSystem) -> Result<Checked, Unreadable> {
     let text = fs
         .read(path)
-        .ok_or_else(|| format!("cannot read {}", path.display()))?;
+        .ok_or_else(|| Unreadable(path.to_path_buf()))?;
     Ok(check(&[(path.to_path_buf(), text)], stdlib, fs))
 }
 

@@ -155,6 +155,30 @@ pub struct Feed {
     pub phase: FeedPhase,
 }
 
+/// A pure-water feed whose declared phase its temperature and pressure contradict.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhaseMismatch {
+    pub declared: FeedPhase,
+    /// K and Pa.
+    pub t: f64,
+    pub p: f64,
+}
+
+impl std::fmt::Display for PhaseMismatch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (said, is) = match self.declared {
+            FeedPhase::Liquid => ("liquid", "steam"),
+            FeedPhase::Vapour | FeedPhase::Computed => ("vapour", "liquid"),
+        };
+        write!(
+            f,
+            "the feed is declared {said}, but water at {:.2} K and {:.4} bar is {is}",
+            self.t,
+            self.p / 1e5
+        )
+    }
+}
+
 impl Feed {
     pub fn new(spec: &FeedSpec, m: &Model) -> Feed {
         let mut fractions = vec![0.0; m.components.len()];
@@ -249,21 +273,18 @@ impl Feed {
 
     /// Whether the declared phase agrees with the state: a pure-water feed declared liquid
     /// must be below its saturation temperature, one declared vapour above it.
-    pub fn check_phase(&self, m: &Model) -> Result<(), String> {
+    pub fn check_phase(&self, m: &Model) -> Result<(), PhaseMismatch> {
         let st = self.state(m);
-        match (self.phase, st.phase, st.vf) {
-            (FeedPhase::Liquid, Phase::Water, v) if v > 0.0 => Err(format!(
-                "the feed is declared liquid, but water at {:.2} K and {:.4} bar is steam",
-                self.t,
-                self.p / 1e5
-            )),
-            (FeedPhase::Vapour, Phase::Water, v) if v < 1.0 => Err(format!(
-                "the feed is declared vapour, but water at {:.2} K and {:.4} bar is liquid",
-                self.t,
-                self.p / 1e5
-            )),
-            _ => Ok(()),
-        }
+        let declared = match (self.phase, st.phase, st.vf) {
+            (FeedPhase::Liquid, Phase::Water, v) if v > 0.0 => FeedPhase::Liquid,
+            (FeedPhase::Vapour, Phase::Water, v) if v < 1.0 => FeedPhase::Vapour,
+            _ => return Ok(()),
+        };
+        Err(PhaseMismatch {
+            declared,
+            t: self.t,
+            p: self.p,
+        })
     }
 
     /// Sets a settable attribute (T, P, mass or molar flow), keeping the composition.

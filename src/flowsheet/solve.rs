@@ -317,7 +317,7 @@ impl<'a> Work<'a> {
         for (f, s) in feeds.iter().zip(&fs.streams) {
             if let Some(f) = f {
                 f.check_phase(m)
-                    .map_err(|e| FlowError::new(e).at(s.span, "this feed"))?;
+                    .map_err(|e| FlowError::new(e.to_string()).at(s.span, "this feed"))?;
             }
         }
         let mut streams = Vec::with_capacity(fs.streams.len());
@@ -327,7 +327,7 @@ impl<'a> Work<'a> {
                 (None, Some(e)) => {
                     let e = Feed::new(e, m);
                     e.check_phase(m)
-                        .map_err(|x| FlowError::new(x).at(s.span, "this estimate"))?;
+                        .map_err(|x| FlowError::new(x.to_string()).at(s.span, "this estimate"))?;
                     e.state(m)
                 }
                 (None, None) => StreamState::empty(n, T_REF, p_default),

@@ -26,8 +26,19 @@ impl Certificate {
     }
 }
 
+/// Why a robust row could not be checked: the solve of `sup { y'xi }` over a polyhedral or
+/// intersected set stopped with this status.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SupremumFailed(pub SolveStatus);
+
+impl std::fmt::Display for SupremumFailed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "maximising over the set failed: {:?}", self.0)
+    }
+}
+
 /// `sup { y'xi : xi in set }`, computed on the primal side.
-pub fn max_linear(set: &StageSet, y: &[f64]) -> Result<f64, String> {
+pub fn max_linear(set: &StageSet, y: &[f64]) -> Result<f64, SupremumFailed> {
     match set {
         StageSet::Box { lower, upper } => Ok(y
             .iter()
@@ -69,7 +80,7 @@ pub fn max_linear(set: &StageSet, y: &[f64]) -> Result<f64, String> {
             match sol.status {
                 SolveStatus::Optimal | SolveStatus::AlmostOptimal => Ok(-sol.objective),
                 SolveStatus::Unbounded => Ok(f64::INFINITY),
-                s => Err(format!("maximising over the set failed: {s:?}")),
+                s => Err(SupremumFailed(s)),
             }
         }
     }
@@ -272,7 +283,7 @@ pub fn emptiness(set: &StageSet) -> Emptiness {
 }
 
 /// Checks every robust row of `prog` at `z`.
-pub fn certify(prog: &RobustProgram, z: &[f64]) -> Result<Certificate, String> {
+pub fn certify(prog: &RobustProgram, z: &[f64]) -> Result<Certificate, SupremumFailed> {
     let mut c = Certificate {
         worst_inequality: f64::NEG_INFINITY,
         worst_inequality_row: String::new(),

@@ -114,8 +114,44 @@ pub struct Shard {
     pub n: usize,
 }
 
+/// A `--shard` argument that is not `k/n` with 1 <= k <= n.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ShardError {
+    /// No `/`.
+    NoSlash(String),
+    /// `k` or `n` not a whole number.
+    NotWhole(String),
+    /// `k` outside 1..=n.
+    OutOfRange(String),
+}
+
+impl std::fmt::Display for ShardError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ShardError::NoSlash(s) => write!(f, "`--shard {s}`: write k/n, for example 2/8"),
+            ShardError::NotWhole(s) => write!(f, "`--shard {s}`: k and n are whole numbers"),
+            ShardError::OutOfRange(s) => write!(f, "`--shard {s}`: k runs from 1 to n"),
+        }
+    }
+}
+
 impl Shard {
     pub const ALL: Shard = Shard { k: 0, n: 1 };
+
+    /// `k/n` with 1 <= k <= n, as `--shard` takes it (shard k of n, counted from 1).
+    pub fn parse(s: &str) -> Result<Shard, ShardError> {
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| ShardError::NoSlash(s.to_string()))?;
+        let (k, n): (usize, usize) = match (k.trim().parse(), n.trim().parse()) {
+            (Ok(k), Ok(n)) => (k, n),
+            _ => return Err(ShardError::NotWhole(s.to_string())),
+        };
+        if k == 0 || k > n {
+            return Err(ShardError::OutOfRange(s.to_string()));
+        }
+        Ok(Shard { k: k - 1, n })
+    }
     fn takes(self, chunk: usize) -> bool {
         chunk % self.n == self.k
     }

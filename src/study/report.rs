@@ -227,8 +227,12 @@ const PALETTE: [RGBColor; 6] = [
     RGBColor(0x8c, 0x56, 0x4b),
 ];
 
-fn err<E: std::fmt::Debug>(e: E) -> String {
-    format!("figure: {e:?}")
+/// The figure backend failed (with its message).
+#[derive(Debug)]
+struct FigureError(#[allow(dead_code)] String);
+
+fn err<E: std::fmt::Debug>(e: E) -> FigureError {
+    FigureError(format!("figure: {e:?}"))
 }
 
 fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -270,7 +274,7 @@ struct Chart<'a> {
     markers: bool,
 }
 
-fn draw(c: &Chart) -> Result<String, String> {
+fn draw(c: &Chart) -> Result<String, FigureError> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (720, 440)).into_drawing_area();
