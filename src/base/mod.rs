@@ -5,6 +5,7 @@
 pub mod fmt;
 pub mod source;
 pub mod suggest;
+pub mod unit_expr;
 
 pub use source::{FileId, SourceFile, SourceMap, Span};
 

@@ -2,6 +2,8 @@
 //! s in K, with K a product of zero, nonnegative and second-order cones. Every column and every
 //! row keeps the model name it came from, so that solver output can be explained.
 
+#![warn(clippy::wildcard_enum_match_arm)]
+
 mod solve;
 
 pub use solve::{kkt_fill, solve, Persistent, Solution, SolveStatus, SolverOptions};

@@ -1,6 +1,8 @@
 //! Controllers: the aro-MPC controller of the thesis lowered to a robust program, and the
 //! explicit control laws it yields.
 
+#![warn(clippy::wildcard_enum_match_arm)]
+
 pub mod aro_mpc;
 pub mod closed_loop;
 pub mod error;

@@ -7,6 +7,8 @@
 //! [`Solution`] that says whether it converged, with its convergence report; the driver turns a
 //! [`FlowError`] into a diagnostic.
 
+#![warn(clippy::wildcard_enum_match_arm)]
+
 pub mod acid;
 pub mod graph;
 pub mod ops;

@@ -10,6 +10,8 @@
 //! **Invariant:** no uncertain symbol survives lowering: the conic program has only `z` and the
 //! auxiliary variables of the support functions.
 
+#![warn(clippy::wildcard_enum_match_arm)]
+
 pub mod certify;
 pub mod problem;
 mod support;

@@ -8,6 +8,8 @@
 //! from the base point), so that results are the same whatever the number of threads, and a
 //! shard (`--shard k/n`) is every n-th chunk. Semantics: ARCHITECTURE.md, "Studies".
 
+#![warn(clippy::wildcard_enum_match_arm)]
+
 pub mod report;
 pub mod sample;
 pub mod search;

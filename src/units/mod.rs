@@ -9,7 +9,7 @@ mod table;
 pub use dim::{Dim, Ratio, BASE_SYMBOLS};
 pub use table::{lookup, UnitDef};
 
-use crate::syntax::ast::UnitExpr;
+use crate::base::unit_expr::UnitExpr;
 
 /// A unit resolved to SI: `value_si = (value + offset) * scale` in `dim`.
 #[derive(Clone, Debug, PartialEq)]
