@@ -134,7 +134,10 @@ fn map_status(s: SolverStatus) -> SolveStatus {
         }
         SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => SolveStatus::Unbounded,
         SolverStatus::MaxIterations | SolverStatus::MaxTime => SolveStatus::IterationLimit,
-        _ => SolveStatus::NumericalError,
+        SolverStatus::Unsolved
+        | SolverStatus::NumericalError
+        | SolverStatus::InsufficientProgress
+        | SolverStatus::CallbackTerminated => SolveStatus::NumericalError,
     }
 }
 

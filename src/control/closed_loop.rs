@@ -7,8 +7,8 @@
 use super::aro_mpc::{AroError, AroMpc, Slopes};
 use super::laws::ControlLaws;
 use super::online_mpc::OnlineMpc;
-use crate::ir::{BoundedFactor, Controller, Matrix, OdePlant, OperatingPoint, System};
 use super::ControlError;
+use crate::ir::{BoundedFactor, Controller, Matrix, OdePlant, OperatingPoint, System};
 use crate::robust::{contains, lstsq, Dualisation};
 
 /// A plant as the controller sees it: the next state from the state and input, in the
@@ -434,18 +434,20 @@ fn block_laws(
                 });
             }
         }
-        a.solve_for(mode, slopes).map(|(laws, _, _)| laws).map_err(|e: AroError| {
-            if let AroError::Infeasible {
-                proof: Some(proof), ..
-            } = &e
-            {
-                // Kept for chains, which start from the nominal state.
-                if !cache.disabled && x_nom == bf.x_nominal.as_slice() {
-                    lock_found().insert(id, proof.clone());
+        a.solve_for(mode, slopes)
+            .map(|(laws, _, _)| laws)
+            .map_err(|e: AroError| {
+                if let AroError::Infeasible {
+                    proof: Some(proof), ..
+                } = &e
+                {
+                    // Kept for chains, which start from the nominal state.
+                    if !cache.disabled && x_nom == bf.x_nominal.as_slice() {
+                        lock_found().insert(id, proof.clone());
+                    }
                 }
-            }
-            ControlError::from_solve(e)
-        })
+                ControlError::from_solve(e)
+            })
     });
     if chain && out.0.is_err() {
         // Solved here or before (by another simulation of the run): its proof either way.
@@ -532,7 +534,9 @@ fn counterpart_key(
     // determine the slopes have one kind.
     let slopes = match ctl.objective {
         crate::base::ObjectiveKind::Nominal => slopes,
-        _ => Slopes::TieBreak,
+        crate::base::ObjectiveKind::Expected | crate::base::ObjectiveKind::WorstCase => {
+            Slopes::TieBreak
+        }
     };
     let mut c = ctl.clone();
     c.name.clear();
@@ -707,9 +711,7 @@ pub fn run_mpc(
     if let Some((_, r)) = references.iter().find(|(t, _)| *t == 0) {
         ctl.r = r.clone();
     }
-    let build = |c: &Controller| {
-        OnlineMpc::new(sys, c).ok_or(ControlError::OnlineMpcSetup)
-    };
+    let build = |c: &Controller| OnlineMpc::new(sys, c).ok_or(ControlError::OnlineMpcSetup);
     let t0 = std::time::Instant::now();
     let mut mpc = build(&ctl)?;
     tr.offline_seconds += t0.elapsed().as_secs_f64();

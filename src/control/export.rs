@@ -13,8 +13,8 @@
 use super::aro_mpc::AroMpc;
 use super::closed_loop::{LinearPlant, OnlineLaws, Plant};
 use super::laws::ControlLaws;
-use crate::ir::{BoundedFactor, Controller, Matrix, System};
 use super::ControlError;
+use crate::ir::{BoundedFactor, Controller, Matrix, System};
 use crate::robust::{lstsq, Dualisation};
 use std::fmt::Write;
 

@@ -3,8 +3,8 @@
 //! control horizon for sweeps. Text is written as SVG text elements, so no font files are needed
 //! and the output depends only on the numbers.
 
-use super::ControlError;
 use super::simulate::{Outcome, Row, Trace};
+use super::ControlError;
 use plotters::prelude::*;
 
 const PALETTE: [RGBColor; 6] = [

@@ -3,11 +3,11 @@
 //! each, and the metrics of the thesis's Table 2.
 
 use super::aro_mpc::Slopes;
-use super::ControlError;
 use super::closed_loop::{
     performance_tracking, run_aro_cached, run_mpc, slopes_needed, sweep_first_block, LawCache,
     LinearPlant, OdeAt, Plant, SweepChain, Trajectory,
 };
+use super::ControlError;
 use crate::ir::{
     BoundedFactor, Bounds, Controller, ControllerKind, Model, OperatingPoint, PlantKind,
     ScenarioKind, SetKind, Simulation, SimulationKind, System,
@@ -685,7 +685,8 @@ pub fn simulate_with(
             let mut order: Vec<usize> = horizons.clone();
             order.sort_unstable();
             order.dedup();
-            let slots: Vec<std::sync::OnceLock<Result<(Row, Trace), ControlError>>> = (0..jobs.len())
+            let slots: Vec<std::sync::OnceLock<Result<(Row, Trace), ControlError>>> = (0..jobs
+                .len())
                 .map(|_| std::sync::OnceLock::new())
                 .collect();
             groups.par_iter().for_each(|(_, members)| {
@@ -714,14 +715,13 @@ pub fn simulate_with(
             });
             slots
                 .into_iter()
-                .map(|c| {
-                    c.into_inner()
-                        .unwrap_or(Err(ControlError::NotEvaluated))
-                })
+                .map(|c| c.into_inner().unwrap_or(Err(ControlError::NotEvaluated)))
                 .collect()
         }
         _ if parallel_points => jobs.par_iter().map(eval).collect(),
-        _ => jobs.iter().map(eval).collect(),
+        SimulationKind::ClosedLoop | SimulationKind::HorizonSweep { .. } => {
+            jobs.iter().map(eval).collect()
+        }
     };
     let mut rows = Vec::new();
     let mut traces = Vec::new();

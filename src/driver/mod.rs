@@ -130,7 +130,9 @@ pub fn validate(model: &ir::Model) -> Vec<Error> {
             other => match crate::robust::problem::stage_set(other) {
                 Ok(s) => vec![(format!("uncertainty set `{}`", u.name), s)],
                 Err(m) => {
-                    out.push(Error::new(codes::UNSUPPORTED, m.to_string(), u.span).label("this set"));
+                    out.push(
+                        Error::new(codes::UNSUPPORTED, m.to_string(), u.span).label("this set"),
+                    );
                     continue;
                 }
             },
@@ -549,8 +551,8 @@ pub fn simulate(
         )
         .label("this simulation")
     };
-    let outcome = simulate::simulate_cached(model, sim, progress, cache)
-        .map_err(|e| fail(e.to_string()))?;
+    let outcome =
+        simulate::simulate_cached(model, sim, progress, cache).map_err(|e| fail(e.to_string()))?;
     let markdown = simulate::markdown(&outcome.rows);
     let failures: Vec<RunFailure> = outcome
         .rows

@@ -306,7 +306,12 @@ impl Feed {
                     Basis::Mass => v * self.molar_mass(m),
                 }
             }
-            _ => {}
+            StreamAttr::VaporFraction
+            | StreamAttr::EnthalpyFlow
+            | StreamAttr::Power
+            | StreamAttr::ComponentFlow(_)
+            | StreamAttr::MoleFraction(_)
+            | StreamAttr::MassFraction(_) => {}
         }
     }
 
@@ -317,7 +322,12 @@ impl Feed {
             StreamAttr::P => Some(self.p),
             StreamAttr::MassFlow => Some(st.mass_flow(m)),
             StreamAttr::MolarFlow => Some(st.total()),
-            _ => None,
+            StreamAttr::VaporFraction
+            | StreamAttr::EnthalpyFlow
+            | StreamAttr::Power
+            | StreamAttr::ComponentFlow(_)
+            | StreamAttr::MoleFraction(_)
+            | StreamAttr::MassFraction(_) => None,
         }
     }
 }

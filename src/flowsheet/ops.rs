@@ -350,7 +350,11 @@ fn pass(
                             o.st.flows[i] = n * f;
                         }
                     }
-                    _ => return bad("an attribute it cannot set"),
+                    StreamAttr::VaporFraction
+                    | StreamAttr::EnthalpyFlow
+                    | StreamAttr::Power
+                    | StreamAttr::MoleFraction(_)
+                    | StreamAttr::MassFraction(_) => return bad("an attribute it cannot set"),
                 }
             }
         }
@@ -368,7 +372,20 @@ fn pass(
                 let (b, _) = eval(rhs, &values, &outlets, &what)?;
                 a.abs().max(b.abs())
             }
-            _ => v.abs(),
+            crate::ir::Expr::Const { .. }
+            | crate::ir::Expr::Var { .. }
+            | crate::ir::Expr::Elem { .. }
+            | crate::ir::Expr::ConstElem { .. }
+            | crate::ir::Expr::Binder { .. }
+            | crate::ir::Expr::Neg { .. }
+            | crate::ir::Expr::Add { .. }
+            | crate::ir::Expr::Mul { .. }
+            | crate::ir::Expr::Div { .. }
+            | crate::ir::Expr::ElemMul { .. }
+            | crate::ir::Expr::ElemDiv { .. }
+            | crate::ir::Expr::Pow { .. }
+            | crate::ir::Expr::Call { .. }
+            | crate::ir::Expr::Sum { .. } => v.abs(),
         };
         residuals.push(v);
         jacobian.push(g);

@@ -503,7 +503,9 @@ impl<'a> Work<'a> {
                 }),
                 None => Err(FlowError::new(format!("`{}` is not a feed", stream.name))),
             },
-            _ => self.quantity(q),
+            Quantity::Block { .. } | Quantity::Output { .. } | Quantity::Param { .. } => {
+                self.quantity(q)
+            }
         }
     }
 

@@ -80,7 +80,9 @@ pub fn max_linear(set: &StageSet, y: &[f64]) -> Result<f64, SupremumFailed> {
             match sol.status {
                 SolveStatus::Optimal | SolveStatus::AlmostOptimal => Ok(-sol.objective),
                 SolveStatus::Unbounded => Ok(f64::INFINITY),
-                s => Err(SupremumFailed(s)),
+                s @ SolveStatus::Infeasible
+                | s @ SolveStatus::IterationLimit
+                | s @ SolveStatus::NumericalError => Err(SupremumFailed(s)),
             }
         }
     }

@@ -413,9 +413,7 @@ pub fn stage_set(set: &SetKind) -> Result<StageSet, NotAffine> {
         SetKind::Intersection { parts } => {
             StageSet::Intersection(parts.iter().map(stage_set).collect::<Result<_, _>>()?)
         }
-        SetKind::BoundedFactor(_) => {
-            return Err(NotAffine::BoundedFactor)
-        }
+        SetKind::BoundedFactor(_) => return Err(NotAffine::BoundedFactor),
     })
 }
 
@@ -637,9 +635,7 @@ impl Lowerer<'_> {
                 match b.constant_scalar() {
                     Some(c) => Val::scalar(Aff::constant(c.powf(*exp))),
                     None if *exp == 1.0 => b,
-                    None => {
-                        return Err(NotAffine::Power { exp: *exp })
-                    }
+                    None => return Err(NotAffine::Power { exp: *exp }),
                 }
             }
             E::Call { func, args } => {
@@ -843,18 +839,14 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         .enumerate()
         .filter(|(_, v)| v.role == VarRole::Uncertain)
     {
-        let set = v
-            .set
-            .as_ref()
-            .map(|id| model.get(id))
-            .ok_or_else(|| {
-                err(
-                    LowerErrorKind::MissingSet {
-                        var: v.name.clone(),
-                    },
-                    v.span,
-                )
-            })?;
+        let set = v.set.as_ref().map(|id| model.get(id)).ok_or_else(|| {
+            err(
+                LowerErrorKind::MissingSet {
+                    var: v.name.clone(),
+                },
+                v.span,
+            )
+        })?;
         let ss = stage_set(&set.set).map_err(at(Site::Declaration, v.span))?;
         let mut coords = Vec::new();
         if v.over.iter().any(Option::is_some) {
@@ -1134,7 +1126,21 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                 for (k, t) in terms {
                     let (base, squared) = match t {
                         Expr::Pow { base, exp } if *exp == 2.0 => (&**base, true),
-                        other => (other, false),
+                        other @ Expr::Const { .. }
+                        | other @ Expr::Var { .. }
+                        | other @ Expr::Elem { .. }
+                        | other @ Expr::ConstElem { .. }
+                        | other @ Expr::Binder { .. }
+                        | other @ Expr::Neg { .. }
+                        | other @ Expr::Add { .. }
+                        | other @ Expr::Sub { .. }
+                        | other @ Expr::Mul { .. }
+                        | other @ Expr::Div { .. }
+                        | other @ Expr::ElemMul { .. }
+                        | other @ Expr::ElemDiv { .. }
+                        | other @ Expr::Pow { .. }
+                        | other @ Expr::Call { .. }
+                        | other @ Expr::Sum { .. } => (other, false),
                     };
                     let v = lw
                         .eval(base, &mut BTreeMap::new())
@@ -1225,7 +1231,18 @@ fn split_terms<'e>(e: &'e Expr, k: f64, out: &mut Vec<(f64, &'e Expr)>) {
                 split_terms(rhs, k * value.data[0], out);
             }
         }
-        other => out.push((k, other)),
+        other @ Expr::Const { .. }
+        | other @ Expr::Var { .. }
+        | other @ Expr::Elem { .. }
+        | other @ Expr::ConstElem { .. }
+        | other @ Expr::Binder { .. }
+        | other @ Expr::Mul { .. }
+        | other @ Expr::Div { .. }
+        | other @ Expr::ElemMul { .. }
+        | other @ Expr::ElemDiv { .. }
+        | other @ Expr::Pow { .. }
+        | other @ Expr::Call { .. }
+        | other @ Expr::Sum { .. } => out.push((k, other)),
     }
 }
 

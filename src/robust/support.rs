@@ -121,7 +121,9 @@ impl StageSet {
                     StageSet::Intersection(merged)
                 }
             }
-            other => other.clone(),
+            other @ StageSet::L1Ball { .. }
+            | other @ StageSet::Ellipsoid { .. }
+            | other @ StageSet::Polyhedron { .. } => other.clone(),
         }
     }
 }
@@ -163,7 +165,9 @@ pub fn compact(set: &StageSet) -> StageSet {
                     }
                 }
             }
-            other => rest.push(other),
+            other @ StageSet::L1Ball { .. }
+            | other @ StageSet::Ellipsoid { .. }
+            | other @ StageSet::Intersection(_) => rest.push(other),
         }
     }
     let bounded = lower.iter().chain(&upper).all(|x| x.is_finite());
@@ -254,7 +258,10 @@ pub fn compact(set: &StageSet) -> StageSet {
 fn flatten(set: &StageSet, out: &mut Vec<StageSet>) {
     match set {
         StageSet::Intersection(p) => p.iter().for_each(|x| flatten(x, out)),
-        other => out.push(other.clone()),
+        other @ StageSet::Box { .. }
+        | other @ StageSet::L1Ball { .. }
+        | other @ StageSet::Ellipsoid { .. }
+        | other @ StageSet::Polyhedron { .. } => out.push(other.clone()),
     }
 }
 

@@ -476,7 +476,10 @@ impl<'a> Runner<'a> {
                     pts.extend(all);
                 }
             }
-            _ => {
+            StudyMethod::OneAtATime
+            | StudyMethod::PatternSearch
+            | StudyMethod::Cobyla
+            | StudyMethod::MonteCarlo => {
                 for (i, inp) in self.inputs.iter().enumerate() {
                     for &l in &inp.levels {
                         let mut p = base.clone();
@@ -778,7 +781,13 @@ fn fmt_expr(study: &ir::Study, e: &ir::Expr) -> String {
             let a: Vec<String> = args.iter().map(f).collect();
             format!("{func}({})", a.join(", "))
         }
-        other => other.to_string(),
+        other @ E::Const { .. }
+        | other @ E::Elem { .. }
+        | other @ E::ConstElem { .. }
+        | other @ E::Binder { .. }
+        | other @ E::ElemMul { .. }
+        | other @ E::ElemDiv { .. }
+        | other @ E::Sum { .. } => other.to_string(),
     }
 }
 
@@ -820,7 +829,20 @@ fn plain_unit(runner: &Runner, e: &ir::Expr) -> Option<ir::DisplayUnit> {
     };
     match inner {
         ir::Expr::Var { .. } => unit_and_dim(runner, e).map(|(u, _)| u),
-        _ => None,
+        ir::Expr::Const { .. }
+        | ir::Expr::Elem { .. }
+        | ir::Expr::ConstElem { .. }
+        | ir::Expr::Binder { .. }
+        | ir::Expr::Neg { .. }
+        | ir::Expr::Add { .. }
+        | ir::Expr::Sub { .. }
+        | ir::Expr::Mul { .. }
+        | ir::Expr::Div { .. }
+        | ir::Expr::ElemMul { .. }
+        | ir::Expr::ElemDiv { .. }
+        | ir::Expr::Pow { .. }
+        | ir::Expr::Call { .. }
+        | ir::Expr::Sum { .. } => None,
     }
 }
 
@@ -842,7 +864,17 @@ fn unit_and_dim(runner: &Runner, e: &ir::Expr) -> Option<(ir::DisplayUnit, ir::D
             };
         }
         ir::Expr::Neg { arg } => return unit_and_dim(runner, arg).and_then(no_offset),
-        _ => {}
+        ir::Expr::Const { .. }
+        | ir::Expr::Var { .. }
+        | ir::Expr::Elem { .. }
+        | ir::Expr::ConstElem { .. }
+        | ir::Expr::Binder { .. }
+        | ir::Expr::Div { .. }
+        | ir::Expr::ElemMul { .. }
+        | ir::Expr::ElemDiv { .. }
+        | ir::Expr::Pow { .. }
+        | ir::Expr::Call { .. }
+        | ir::Expr::Sum { .. } => {}
     }
     let ir::Expr::Var { var } = e else {
         return None;
@@ -989,7 +1021,9 @@ fn run_nothing(runner: &Runner) -> StudyResult {
             .iter()
             .map(|s| match s.kind {
                 StatKind::Prob => format!("{} (the margin of prob)", label(st, &s.expr)),
-                _ => label(st, &s.expr),
+                StatKind::Mean | StatKind::Std | StatKind::Quantile | StatKind::Cvar => {
+                    label(st, &s.expr)
+                }
             })
             .collect(),
         points: vec![],

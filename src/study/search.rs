@@ -195,7 +195,10 @@ pub fn optimise(
     let method = runner.method();
     let mut report = match method {
         StudyMethod::Cobyla => cobyla(&mut ev, &u0),
-        _ => pattern_search(&mut ev, &u0),
+        StudyMethod::OneAtATime
+        | StudyMethod::Grid
+        | StudyMethod::PatternSearch
+        | StudyMethod::MonteCarlo => pattern_search(&mut ev, &u0),
     };
     report.method = method.name().to_string();
     report.points = ev.points.len();
