@@ -98,7 +98,12 @@ fn nominal_closed_loop_follows_the_prediction_and_costs_the_objective() {
 struct Opaque(LinearPlant);
 
 impl Plant for Opaque {
-    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, String> {
+    fn step(
+        &mut self,
+        x: &[f64],
+        u: &[f64],
+        d: &[f64],
+    ) -> Result<Vec<f64>, aro::control::ControlError> {
         self.0.step(x, u, d)
     }
 }
@@ -825,8 +830,8 @@ fn sweep_settles_by_proof(scenario: &str, proven: usize) {
                 // The first line: which proof shows an infeasibility may differ.
                 let failure = r
                     .failure
-                    .as_deref()
-                    .map(|f| f.lines().next().unwrap_or_default());
+                    .as_ref()
+                    .map(|f| f.to_string().lines().next().unwrap_or_default().to_string());
                 format!(
                     "{} {:?} {failure:?} {} {:?}",
                     r.scenario, r.horizon, r.pm, r.largest_violation_in
@@ -873,10 +878,16 @@ fn sweep_settles_by_proof(scenario: &str, proven: usize) {
         .iter()
         .filter(|r| r.horizon.is_some_and(|h| h > 16))
     {
-        let f = r.failure.as_deref().unwrap_or_default();
         assert!(
-            f.contains("proof of the same counterpart at M = 16, P = 16"),
-            "{scenario}: {f}"
+            matches!(
+                r.failure,
+                Some(aro::control::ControlError::Infeasible {
+                    shown_by: Some((16, 16)),
+                    ..
+                })
+            ),
+            "{scenario}: {:?}",
+            r.failure.as_ref().map(ToString::to_string)
         );
     }
 }

@@ -114,7 +114,12 @@ fn run_c(
 struct Opaque(LinearPlant);
 
 impl Plant for Opaque {
-    fn step(&mut self, x: &[f64], u: &[f64], d: &[f64]) -> Result<Vec<f64>, String> {
+    fn step(
+        &mut self,
+        x: &[f64],
+        u: &[f64],
+        d: &[f64],
+    ) -> Result<Vec<f64>, aro::control::ControlError> {
         self.0.step(x, u, d)
     }
 }
