@@ -74,21 +74,73 @@ fn header(m: &Model, st: &Study, shard: Shard) -> String {
     .to_string()
 }
 
+/// Why a records file cannot be read back.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RecordsError {
+    /// The first line is not a header.
+    NoHeader,
+    /// The header lacks this field (`study`, `fingerprint`, `shard`).
+    Missing(&'static str),
+    /// The header's shard is not k of n with 1 <= k <= n.
+    BadShard { k: usize, n: usize },
+    /// A line (counted from 1) that is not a record, with the parser's message.
+    BadLine { line: usize, reason: String },
+}
+
+impl std::fmt::Display for RecordsError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RecordsError::NoHeader => {
+                f.write_str("not a records file: the first line is not its header")
+            }
+            RecordsError::Missing(what) => write!(f, "no {what} in the header"),
+            RecordsError::BadShard { k, n } => write!(f, "shard {k} of {n} in the header"),
+            RecordsError::BadLine { line, reason } => write!(f, "line {line}: {reason}"),
+        }
+    }
+}
+
+/// A file a study could not write.
+#[derive(Debug)]
+pub enum WriteError {
+    CreateDir { dir: PathBuf, error: std::io::Error },
+    Write { path: PathBuf, error: std::io::Error },
+}
+
+impl std::fmt::Display for WriteError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            WriteError::CreateDir { dir, error } => {
+                write!(f, "cannot create {}: {error}", dir.display())
+            }
+            WriteError::Write { path, error } => {
+                write!(f, "cannot write {}: {error}", path.display())
+            }
+        }
+    }
+}
+
 /// A records file's header (study, fingerprint, shard) and records.
-pub fn parse_records(text: &str) -> Result<(String, String, Shard, Vec<Record>), String> {
+pub fn parse_records(text: &str) -> Result<(String, String, Shard, Vec<Record>), RecordsError> {
     let mut lines = text.lines();
     let head: serde_json::Value = lines
         .next()
         .and_then(|l| serde_json::from_str(l).ok())
-        .ok_or("not a records file: the first line is not its header")?;
-    let name = head["aro_study"].as_str().ok_or("no study in the header")?;
+        .ok_or(RecordsError::NoHeader)?;
+    let name = head["aro_study"]
+        .as_str()
+        .ok_or(RecordsError::Missing("study"))?;
     let fp = head["fingerprint"]
         .as_str()
-        .ok_or("no fingerprint in the header")?;
-    let k = head["shard"][0].as_u64().ok_or("no shard in the header")? as usize;
-    let n = head["shard"][1].as_u64().ok_or("no shard in the header")? as usize;
+        .ok_or(RecordsError::Missing("fingerprint"))?;
+    let k = head["shard"][0]
+        .as_u64()
+        .ok_or(RecordsError::Missing("shard"))? as usize;
+    let n = head["shard"][1]
+        .as_u64()
+        .ok_or(RecordsError::Missing("shard"))? as usize;
     if k == 0 || k > n {
-        return Err(format!("shard {k} of {n} in the header"));
+        return Err(RecordsError::BadShard { k, n });
     }
     let mut recs = Vec::new();
     for (i, l) in lines.enumerate() {
@@ -101,7 +153,12 @@ pub fn parse_records(text: &str) -> Result<(String, String, Shard, Vec<Record>),
             Err(e) if i + 2 == text.lines().count() => {
                 let _ = e;
             }
-            Err(e) => return Err(format!("line {}: {e}", i + 2)),
+            Err(e) => {
+                return Err(RecordsError::BadLine {
+                    line: i + 2,
+                    reason: e.to_string(),
+                })
+            }
         }
     }
     Ok((
@@ -340,12 +397,18 @@ pub fn files(r: &StudyResult) -> Vec<(String, String)> {
 }
 
 /// Writes a study's files into `dir`.
-pub fn write(dir: &Path, r: &StudyResult) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+pub fn write(dir: &Path, r: &StudyResult) -> Result<Vec<PathBuf>, WriteError> {
+    std::fs::create_dir_all(dir).map_err(|error| WriteError::CreateDir {
+        dir: dir.to_path_buf(),
+        error,
+    })?;
     let mut paths = Vec::new();
     for (name, text) in files(r) {
         let p = dir.join(&name);
-        std::fs::write(&p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))?;
+        std::fs::write(&p, text).map_err(|error| WriteError::Write {
+            path: p.clone(),
+            error,
+        })?;
         paths.push(p);
     }
     Ok(paths)
