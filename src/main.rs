@@ -774,7 +774,7 @@ fn study_result(
         }
         Err(e) => errors.push(aro::error::Error::new(
             aro::error::codes::OUTPUT,
-            e,
+            e.to_string(),
             st.span,
         )),
     }
