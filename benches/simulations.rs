@@ -10,6 +10,7 @@
 //! two cores); `ARO_BENCH_MODEL` names another model.
 
 use aro::control::closed_loop::LawCache;
+use aro::control::ControlError;
 use aro::control::simulate::{simulate_with, Outcome, Row};
 use std::path::Path;
 use std::time::Instant;
@@ -22,11 +23,15 @@ fn rows_without_times(o: &Outcome) -> Vec<Row> {
             online_seconds: 0.0,
             reused_counterparts: 0,
             runs_without_tie_break: 0,
-            // The first line: which proof shows an infeasibility may differ.
-            failure: r
-                .failure
-                .as_deref()
-                .map(|f| f.lines().next().unwrap_or_default().to_string()),
+            // Which proof shows an infeasibility may differ: an infeasible point is compared
+            // by its kind alone.
+            failure: r.failure.as_ref().map(|f| {
+                if f.is_infeasible() {
+                    ControlError::NotEvaluated
+                } else {
+                    f.clone()
+                }
+            }),
             ..r.clone()
         })
         .collect()

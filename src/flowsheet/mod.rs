@@ -1,7 +1,8 @@
 //! The flowsheet backend: a checked `ir::Flowsheet` converged sequential-modularly.
 //!
-//! `thermo` computes ideal-gas properties from the components' data; `ops` holds the unit
-//! operations behind one trait; `graph` finds the strongly connected components, their tear
+//! `thermo` computes ideal-gas properties from the components' data; `units` is the unit
+//! catalogue (one file per unit operation: its signature beside its model); `equations`
+//! evaluates units written in aro; `graph` finds the strongly connected components, their tear
 //! streams and the calculation order; `solve` converges the tears with an accelerator, runs the
 //! calculators on every pass and solves the design specs around the flowsheet. The result is a
 //! [`Solution`] that says whether it converged, with its convergence report; the driver turns a
@@ -11,13 +12,12 @@
 
 pub mod acid;
 pub mod graph;
-pub mod ops;
+pub mod equations;
 
 pub mod solve;
 pub mod steam;
 pub mod thermo;
-pub mod towers;
-pub mod utility;
+pub mod units;
 
 use crate::base::Span;
 use crate::ir::{Basis, FeedPhase, FeedSpec, Flowsheet, Model, StreamAttr};

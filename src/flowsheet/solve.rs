@@ -5,11 +5,12 @@
 //! warm start from a previous solution.
 
 use super::graph::{self, Edge, Graph};
-use super::ops::{self, Params};
+use super::equations;
+use super::units::{self, Layout, Params, Slot};
 use super::thermo::{Thermo, T_REF};
 use super::{Feed, FlowError, StreamState};
 use crate::base::fmt::fmt_number;
-use crate::ir::{self, Flowsheet, Model, Quantity, StreamAttr};
+use crate::ir::{self, BlockField, Flowsheet, Model, Quantity, StreamAttr};
 use crate::numerics::{
     self,
     fixed_point::{self, Accelerator, InverseJacobian},
@@ -126,9 +127,15 @@ pub struct Solution {
     pub streams: Vec<StreamState>,
     /// The power of each energy stream, W (zero for streams of material).
     pub power: Vec<f64>,
-    /// Per block: its parameters as used and its results.
-    pub params: Vec<Params>,
+    /// Per block: its parameters as used and its results, by name (for reports; lists as
+    /// `name` for the first element and `name[k]` for each).
+    pub params: Vec<BTreeMap<String, f64>>,
     pub results: Vec<BTreeMap<String, f64>>,
+    /// Per block: its parameters and results by slot, as `Quantity::Block` reads them.
+    #[serde(skip)]
+    pub param_slots: Vec<Params>,
+    #[serde(skip)]
+    pub result_slots: Vec<Vec<f64>>,
     pub outputs: Vec<(String, f64)>,
     pub loops: Vec<LoopReport>,
     pub specs: Vec<SpecReport>,
@@ -167,11 +174,10 @@ impl Solution {
             Quantity::Stream { stream, attribute } => {
                 self.streams[stream.index].attribute(attribute, m, th)
             }
-            Quantity::Block { block, field } => self.params[block.index]
-                .get(field)
-                .or_else(|| self.results[block.index].get(field))
-                .copied()
-                .ok_or_else(|| FlowError::new(format!("`{}.{field}` has no value", block.name))),
+            Quantity::Block { block, field, slot } => {
+                slot_value(&self.param_slots, &self.result_slots, block.index, *slot)
+                    .ok_or_else(|| FlowError::new(format!("`{}.{field}` has no value", block.name)))
+            }
             Quantity::Output { name } => self
                 .outputs
                 .iter()
@@ -185,6 +191,48 @@ impl Solution {
                 .ok_or_else(|| FlowError::new(format!("no parameter `{name}`"))),
         }
     }
+}
+
+/// The value of a block's parameter or result slot.
+fn slot_value(params: &[Params], results: &[Vec<f64>], block: usize, slot: BlockField) -> Option<f64> {
+    match slot {
+        BlockField::Param(i) => params.get(block)?.get(i),
+        BlockField::Result(j) => results.get(block)?.get(j).copied(),
+    }
+}
+
+/// A block's parameters by name, for reports: the unit's own parameters (not its energy
+/// inlets), a list as `name` (its first element) and `name[k]` for each element.
+fn named_params(p: &Params, l: &Layout) -> BTreeMap<String, f64> {
+    let mut out = BTreeMap::new();
+    for (i, name) in l.params.iter().enumerate().take(p.len()) {
+        match p.slot(i) {
+            Slot::Absent => {}
+            Slot::Scalar(v) => {
+                out.insert(name.clone(), *v);
+            }
+            Slot::List(vs) => {
+                if let Some(first) = vs.first() {
+                    out.insert(name.clone(), *first);
+                }
+                for (k, v) in vs.iter().enumerate() {
+                    out.insert(format!("{name}[{k}]"), *v);
+                }
+            }
+        }
+    }
+    out
+}
+
+/// A block's results by name, for reports; a unit written in aro leaves out the outputs its
+/// equations did not set.
+fn named_results(r: &[f64], l: &Layout, written_in_aro: bool) -> BTreeMap<String, f64> {
+    l.results
+        .iter()
+        .zip(r)
+        .filter(|(_, v)| !(written_in_aro && v.is_nan()))
+        .map(|(n, v)| (n.clone(), *v))
+        .collect()
 }
 
 /// The working state of a solve.
@@ -202,15 +250,19 @@ struct Work<'a> {
     power: Vec<f64>,
     streams: Vec<StreamState>,
     feeds: Vec<Option<Feed>>,
+    /// Per block, its parameters by slot.
     params: Vec<Params>,
-    results: Vec<BTreeMap<String, f64>>,
+    /// Per block, its results by slot (empty until it is computed).
+    results: Vec<Vec<f64>>,
+    /// Per block, the names of its slots.
+    layouts: Vec<Layout>,
     loops: Vec<LoopReport>,
     evaluations: usize,
     /// Per block, its last inlets, parameters and what it computed from them: a unit is a
     /// function of its inlets and parameters, so a block whose inputs have not changed bit
     /// for bit (the gas train inside the acid circuits' loop, whose towers give it back the
     /// same gas) is not evaluated again.
-    memo: Vec<Option<(Vec<StreamState>, Params, ops::Evaluated)>>,
+    memo: Vec<Option<(Vec<StreamState>, Params, units::Evaluated)>>,
     /// Block evaluations answered from `memo`.
     reused: usize,
     /// The design specs' Jacobian (scaled residuals over the varied quantities) from the last
@@ -226,7 +278,7 @@ struct Work<'a> {
 fn describe(fs: &Flowsheet, q: &Quantity) -> String {
     match q {
         Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
-        Quantity::Block { block, field } => format!("{}.{field}", block.name),
+        Quantity::Block { block, field, .. } => format!("{}.{field}", block.name),
         Quantity::Output { name } | Quantity::Param { name } => {
             let _ = fs;
             name.clone()
@@ -239,7 +291,7 @@ fn ports_of(m: &Model, fs: &Flowsheet) -> Vec<(Vec<usize>, Vec<usize>)> {
     fs.blocks
         .iter()
         .map(|b| {
-            let (ins, outs) = m.get(&b.unit).ports();
+            let (ins, outs) = units::ports(m.get(&b.unit));
             let pick = |names: &[&str]| -> Vec<usize> {
                 names
                     .iter()
@@ -254,20 +306,31 @@ fn ports_of(m: &Model, fs: &Flowsheet) -> Vec<(Vec<usize>, Vec<usize>)> {
 }
 
 /// Each block's energy inlets and outlets that are connected: (port, stream).
-type EnergyPorts = (Vec<(String, usize)>, Vec<(String, usize)>);
+/// A block's connected energy inlets and outlets: port, stream, and the parameter (inlet) or
+/// result (outlet) slot of the port's name.
+type EnergyPorts = (Vec<(String, usize, usize)>, Vec<(String, usize, usize)>);
 
 fn energy_ports_of(m: &Model, fs: &Flowsheet) -> Vec<EnergyPorts> {
     fs.blocks
         .iter()
         .map(|b| {
             let u = m.get(&b.unit);
-            let pick = |names: &[String]| -> Vec<(String, usize)> {
+            let l = units::layout(u);
+            let pick = |names: &[String], slots: &[String]| -> Vec<(String, usize, usize)> {
                 names
                     .iter()
-                    .filter_map(|p| Some((p.clone(), b.connections.get(p)?.first()?.index)))
+                    .filter_map(|p| {
+                        let stream = b.connections.get(p)?.first()?.index;
+                        // A port without a slot of its name fails where it is used.
+                        let slot = slots.iter().position(|x| x == p).unwrap_or(usize::MAX);
+                        Some((p.clone(), stream, slot))
+                    })
                     .collect()
             };
-            (pick(&u.energy_inlets), pick(&u.energy_outlets))
+            (
+                pick(&u.energy_inlets, &l.params),
+                pick(&u.energy_outlets, &l.results),
+            )
         })
         .collect()
 }
@@ -333,29 +396,22 @@ impl<'a> Work<'a> {
                 (None, None) => StreamState::empty(n, T_REF, p_default),
             });
         }
-        let params = fs
-            .blocks
-            .iter()
-            .map(|b| {
-                // A list parameter is passed element by element too, `name[k]`.
-                b.params
-                    .iter()
-                    .flat_map(|(k, v)| {
-                        let first = (k.clone(), v.data.first().copied().unwrap_or(f64::NAN));
-                        let items: Vec<(String, f64)> = if v.data.len() > 1 {
-                            v.data
-                                .iter()
-                                .enumerate()
-                                .map(|(i, x)| (format!("{k}[{i}]"), *x))
-                                .collect()
-                        } else {
-                            vec![]
-                        };
-                        std::iter::once(first).chain(items)
-                    })
-                    .collect()
-            })
-            .collect();
+        let layouts: Vec<Layout> = fs.blocks.iter().map(|b| units::layout(m.get(&b.unit))).collect();
+        let mut params = Vec::with_capacity(fs.blocks.len());
+        for (b, l) in fs.blocks.iter().zip(&layouts) {
+            let mut p = Params::empty(l.params.len());
+            for (name, v) in &b.params {
+                let Some(i) = l.params.iter().position(|x| x == name) else {
+                    return Err(FlowError::new(format!(
+                        "block `{}` has a parameter `{name}` its unit does not declare",
+                        b.name
+                    ))
+                    .at(b.span, "this block"));
+                };
+                p.set_values(i, &v.data);
+            }
+            params.push(p);
+        }
         let energy = energy_ports_of(m, fs);
         let g = graph_of(fs, &graph_ports(&ports, &energy));
         // Tears named in the solver settings first, then the streams with an estimate.
@@ -412,7 +468,8 @@ impl<'a> Work<'a> {
             streams,
             feeds,
             params,
-            results: vec![BTreeMap::new(); fs.blocks.len()],
+            results: vec![Vec::new(); fs.blocks.len()],
+            layouts,
             loops,
             evaluations: 0,
             memo: vec![None; fs.blocks.len()],
@@ -440,16 +497,14 @@ impl<'a> Work<'a> {
             Quantity::Stream { stream, attribute } => {
                 self.streams[stream.index].attribute(attribute, self.m, self.th)
             }
-            Quantity::Block { block, field } => self.params[block.index]
-                .get(field)
-                .or_else(|| self.results[block.index].get(field))
-                .copied()
-                .ok_or_else(|| {
+            Quantity::Block { block, field, slot } => {
+                slot_value(&self.params, &self.results, block.index, *slot).ok_or_else(|| {
                     FlowError::new(format!(
                         "`{}.{field}` has no value: the block has not been computed",
                         block.name
                     ))
-                }),
+                })
+            }
             Quantity::Output { name } => {
                 let (_, e) = self
                     .fs
@@ -485,9 +540,11 @@ impl<'a> Work<'a> {
                     self.streams[stream.index] = f.state(self.m);
                 }
             }
-            Quantity::Block { block, field } => {
-                self.params[block.index].insert(field.clone(), v);
-            }
+            Quantity::Block { block, slot, .. } => match slot {
+                BlockField::Param(i) => self.params[block.index].set(*i, v),
+                // The checker refuses to set a result.
+                BlockField::Result(_) => {}
+            },
             Quantity::Param { name } => {
                 self.param_values.insert(name.clone(), v);
             }
@@ -537,8 +594,8 @@ impl<'a> Work<'a> {
             &self.params[node]
         } else {
             let mut p = self.params[node].clone();
-            for (port, s) in &self.energy[node].0 {
-                p.insert(port.clone(), self.power[*s]);
+            for (_, s, slot) in &self.energy[node].0 {
+                p.set(*slot, self.power[*s]);
             }
             with_energy = p;
             &with_energy
@@ -553,8 +610,15 @@ impl<'a> Work<'a> {
             self.evaluations += 1;
             let clock = std::time::Instant::now();
             let r = match &unit.equations {
-                Some(eq) => ops::equations(eq, outs.len(), &inlets, params, self.th),
-                None => ops::model(imp).evaluate(&inlets, params, self.th),
+                Some(eq) => equations::equations(
+                    eq,
+                    &self.layouts[node],
+                    outs.len(),
+                    &inlets,
+                    params,
+                    self.th,
+                ),
+                None => units::model(imp).evaluate(&inlets, params, self.th),
             };
             self.unit_seconds += clock.elapsed().as_secs_f64();
             if let Ok(ev) = &r {
@@ -604,10 +668,20 @@ impl<'a> Work<'a> {
             }
             self.streams[*s] = st;
         }
+        if r.results.len() != self.layouts[node].results.len() {
+            return Err(FlowError::new(format!(
+                "block `{}` ({}) computed {} results for the {} of its unit",
+                block.name,
+                imp.name(),
+                r.results.len(),
+                self.layouts[node].results.len()
+            ))
+            .at(block.span, "this block"));
+        }
         // A connected energy outlet carries the result of its name.
-        for (port, s) in &self.energy[node].1 {
-            match r.results.iter().find(|(k, _)| k == port) {
-                Some(&(_, v)) if v.is_finite() => self.power[*s] = v,
+        for (port, s, slot) in &self.energy[node].1 {
+            match r.results.get(*slot) {
+                Some(&v) if v.is_finite() => self.power[*s] = v,
                 Some(_) => {
                     return Err(FlowError::new(format!(
                         "block `{}` produced a non-finite power on `{port}`",
@@ -625,13 +699,7 @@ impl<'a> Work<'a> {
                 }
             }
         }
-        let res = &mut self.results[node];
-        for (k, v) in r.results {
-            res.insert(k.to_string(), v);
-        }
-        for (k, v) in r.named {
-            res.insert(k, v);
-        }
+        self.results[node] = r.results;
         Ok(())
     }
 
@@ -961,7 +1029,7 @@ fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Graph {
     }
     // Feeds and parameters set by calculators.
     let mut writer: BTreeMap<usize, usize> = BTreeMap::new();
-    let mut param_writer: BTreeMap<(usize, String), usize> = BTreeMap::new();
+    let mut param_writer: BTreeMap<(usize, BlockField), usize> = BTreeMap::new();
     // `param`s set by calculators (a sub-flowsheet's parameter given by an expression).
     let mut named_writer: BTreeMap<String, usize> = BTreeMap::new();
     for (k, c) in fs.calculators.iter().enumerate() {
@@ -969,8 +1037,8 @@ fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Graph {
             Quantity::Stream { stream, .. } => {
                 writer.insert(stream.index, nb + k);
             }
-            Quantity::Block { block, field } => {
-                param_writer.insert((block.index, field.clone()), nb + k);
+            Quantity::Block { block, slot, .. } => {
+                param_writer.insert((block.index, *slot), nb + k);
             }
             Quantity::Param { name } => {
                 named_writer.insert(name.clone(), nb + k);
@@ -1027,8 +1095,8 @@ fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Graph {
                         }
                     }
                 }
-                Quantity::Block { block, field } => {
-                    if let Some(&w) = param_writer.get(&(block.index, field.clone())) {
+                Quantity::Block { block, slot, .. } => {
+                    if let Some(&w) = param_writer.get(&(block.index, slot)) {
                         edges.push(Edge {
                             from: w,
                             to: nb + k,
@@ -1255,8 +1323,10 @@ pub fn solve_with(
     // A splitter asked for more than its feed holds.
     if error.is_none() {
         for (b, res) in w.results.iter().enumerate() {
-            if let Some(&short) = res.get("shortfall") {
-                let asked = w.params[b].get("flow_a").copied().unwrap_or(0.0);
+            let splitter =
+                m.get(&fs.blocks[b].unit).implementation == ir::Implementation::Splitter;
+            if let Some(&short) = res.get(units::SPLITTER_SHORTFALL).filter(|_| splitter) {
+                let asked = w.params[b].get(units::SPLITTER_FLOW_A).unwrap_or(0.0);
                 if short > 1e-8 * asked.abs().max(1e-300) {
                     let block = &fs.blocks[b];
                     error = Some(
@@ -1283,8 +1353,21 @@ pub fn solve_with(
         converged,
         streams: w.streams,
         power: w.power,
-        params: w.params,
-        results: w.results,
+        params: w
+            .params
+            .iter()
+            .zip(&w.layouts)
+            .map(|(p, l)| named_params(p, l))
+            .collect(),
+        results: w
+            .results
+            .iter()
+            .zip(&w.layouts)
+            .zip(&fs.blocks)
+            .map(|((r, l), b)| named_results(r, l, m.get(&b.unit).equations.is_some()))
+            .collect(),
+        param_slots: w.params,
+        result_slots: w.results,
         outputs,
         loops: w.loops,
         specs,

@@ -984,22 +984,6 @@ pub struct UnitOp {
     pub span: Span,
 }
 
-impl UnitOp {
-    /// Inlets and outlets in the order the backend passes them: the Rust implementation's, or
-    /// as declared for a unit written in aro.
-    pub fn ports(&self) -> (Vec<&str>, Vec<&str>) {
-        match self.implementation {
-            Implementation::Equations => (
-                self.inlets.iter().map(String::as_str).collect(),
-                self.outlets.iter().map(String::as_str).collect(),
-            ),
-            imp => {
-                let s = imp.signature();
-                (s.inlets.to_vec(), s.outlets.to_vec())
-            }
-        }
-    }
-}
 
 /// What one equation of a unit written in aro sets.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -1098,41 +1082,14 @@ pub enum Implementation {
     Deaerator,
     CoolingTower,
     MultiSplitter,
+    ConversionReactor,
     /// A unit written in aro: its outlets and results are its equations
     /// ([`UnitOp::equations`]). Not a name a model can write.
     Equations,
 }
 
-/// What an implementation computes from and into: the ports, parameters and results a `unit`
-/// naming it must declare (parameters and results in SI, `absolute` for a temperature).
-pub struct Signature {
-    pub inlets: &'static [&'static str],
-    pub outlets: &'static [&'static str],
-    pub params: &'static [&'static str],
-    pub results: &'static [&'static str],
-    /// Groups of parameters of which a block gives exactly one (a heater by its outlet
-    /// temperature or by its duty): the unit's mode.
-    pub one_of: &'static [&'static [&'static str]],
-    /// Ports that take a list of streams (a mixer's feeds).
-    pub many: &'static [&'static str],
-    /// Energy ports: an inlet's power sets a parameter, an outlet carries a power the unit
-    /// computes; both may be left unconnected.
-    pub energy_inlets: &'static [&'static str],
-    pub energy_outlets: &'static [&'static str],
-    /// Parameters without a default that a block may leave out: the implementation then
-    /// computes them (a tower's vent at the liquid's temperature).
-    pub optional: &'static [&'static str],
-}
-
-impl Signature {
-    /// The group a parameter belongs to, if any.
-    pub fn group(&self, param: &str) -> Option<&'static [&'static str]> {
-        self.one_of.iter().copied().find(|g| g.contains(&param))
-    }
-}
-
 impl Implementation {
-    pub const ALL: [Implementation; 15] = [
+    pub const ALL: [Implementation; 16] = [
         Implementation::Heater,
         Implementation::Compressor,
         Implementation::HeatExchanger,
@@ -1148,144 +1105,8 @@ impl Implementation {
         Implementation::Deaerator,
         Implementation::CoolingTower,
         Implementation::MultiSplitter,
+        Implementation::ConversionReactor,
     ];
-
-    /// The ports, parameters and results of the implementation.
-    pub fn signature(self) -> Signature {
-        let s = |inlets, outlets, params, results| Signature {
-            inlets,
-            outlets,
-            params,
-            results,
-            one_of: &[],
-            many: &[],
-            energy_inlets: &[],
-            energy_outlets: &[],
-            optional: &[],
-        };
-        match self {
-            Implementation::Heater => Signature {
-                one_of: &[&["T_out", "duty", "heat_in"]],
-                energy_inlets: &["heat_in"],
-                energy_outlets: &["heat_out"],
-                ..s(
-                    &["feed"],
-                    &["product"],
-                    &["T_out", "duty", "dp"],
-                    &["duty", "T_out"],
-                )
-            },
-            Implementation::Compressor => Signature {
-                one_of: &[&["P_out", "ratio"]],
-                energy_outlets: &["power"],
-                ..s(
-                    &["feed"],
-                    &["product"],
-                    &["P_out", "ratio", "efficiency"],
-                    &["work", "T_out", "T_isentropic"],
-                )
-            },
-            Implementation::HeatExchanger => Signature {
-                one_of: &[&["hot_T_out", "cold_T_out", "duty", "UA"]],
-                ..s(
-                    &["hot_in", "cold_in"],
-                    &["hot_out", "cold_out"],
-                    &["hot_T_out", "cold_T_out", "duty", "UA", "hot_dp", "cold_dp"],
-                    &["duty", "hot_T_out", "cold_T_out", "UA", "LMTD"],
-                )
-            },
-            Implementation::Mixer => Signature {
-                many: &["feeds"],
-                ..s(&["feeds"], &["product"], &[], &[])
-            },
-            Implementation::MultiSplitter => Signature {
-                many: &["products"],
-                ..s(&["feed"], &["products"], &["fractions"], &[])
-            },
-            Implementation::Splitter => Signature {
-                one_of: &[&["fraction_a", "flow_a"]],
-                ..s(
-                    &["feed"],
-                    &["a", "b"],
-                    &["fraction_a", "flow_a"],
-                    &["fraction_a"],
-                )
-            },
-            Implementation::SulfurBurner => s(
-                &["air", "sulfur"],
-                &["gas"],
-                &["heat_loss"],
-                &["T_out", "excess_O2"],
-            ),
-            Implementation::ConverterBed => s(
-                &["feed"],
-                &["product"],
-                &["activity", "catalyst", "bulk_density"],
-                &["conversion", "T_out", "equilibrium_conversion", "approach"],
-            ),
-            Implementation::EquilibriumBed => {
-                s(&["feed"], &["product"], &[], &["conversion", "T_out"])
-            }
-            Implementation::Absorber => Signature {
-                optional: &["T_vent"],
-                ..s(
-                    &["gas", "acid"],
-                    &["vent", "product"],
-                    &["so3_efficiency", "h2o_efficiency", "T_vent"],
-                    &[
-                        "absorbed_SO3",
-                        "absorbed_H2O",
-                        "T_product",
-                        "strength",
-                        "free_SO3",
-                        "heat",
-                    ],
-                )
-            },
-            Implementation::Pump => Signature {
-                one_of: &[&["P_out", "dp"]],
-                energy_outlets: &["power"],
-                optional: &["density"],
-                ..s(
-                    &["feed"],
-                    &["product"],
-                    &["P_out", "dp", "efficiency", "density"],
-                    &["work", "T_out"],
-                )
-            },
-            Implementation::SteamDrum => s(
-                &["feed"],
-                &["vapour", "liquid"],
-                &[],
-                &["vapor_fraction", "T_out"],
-            ),
-            Implementation::Deaerator => Signature {
-                many: &["feeds"],
-                optional: &["P_out"],
-                ..s(&["feeds"], &["product"], &["P_out"], &["duty", "T_out"])
-            },
-            Implementation::CoolingTower => Signature {
-                energy_outlets: &["heat"],
-                ..s(
-                    &["feed"],
-                    &["product"],
-                    &["T_out", "max_duty"],
-                    &["duty", "margin", "utilisation"],
-                )
-            },
-            // Its ports are the ones it declares; see `UnitOp::ports`.
-            Implementation::Equations => s(&[], &[], &[], &[]),
-            Implementation::NaohScrubber => Signature {
-                optional: &["T_vent"],
-                ..s(
-                    &["gas", "caustic"],
-                    &["vent", "liquor"],
-                    &["efficiency", "T_vent"],
-                    &["absorbed_SO2", "NaOH_excess", "T_liquor", "heat"],
-                )
-            },
-        }
-    }
 
     /// The name a model writes.
     pub fn name(self) -> &'static str {
@@ -1305,6 +1126,7 @@ impl Implementation {
             Implementation::Deaerator => "deaerator",
             Implementation::CoolingTower => "cooling_tower",
             Implementation::MultiSplitter => "multi_splitter",
+            Implementation::ConversionReactor => "conversion_reactor",
             Implementation::Equations => "equations",
         }
     }
@@ -1399,7 +1221,11 @@ pub enum Quantity {
     },
     Block {
         block: Id<Block>,
+        /// The name as written, for display.
         field: String,
+        /// What the name reads or sets, resolved by the checker against the unit catalogue.
+        #[serde(skip)]
+        slot: BlockField,
     },
     Output {
         name: String,
@@ -1408,6 +1234,15 @@ pub enum Quantity {
     Param {
         name: String,
     },
+}
+
+/// What `B.name` is: a parameter slot of the block (its unit's parameters, then its energy
+/// inlets) or a result slot (its results, then its energy outlets), as the unit catalogue
+/// (`flowsheet::units::layout`) numbers them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum BlockField {
+    Param(usize),
+    Result(usize),
 }
 
 /// "make `target` equal `value` by varying `vary` within [lo, hi]"

@@ -182,7 +182,7 @@ pub struct Runner<'a> {
 pub fn describe(q: &Quantity) -> String {
     match q {
         Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
-        Quantity::Block { block, field } => format!("{}.{field}", block.name),
+        Quantity::Block { block, field, .. } => format!("{}.{field}", block.name),
         Quantity::Output { name } | Quantity::Param { name } => name.clone(),
     }
 }

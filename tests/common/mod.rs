@@ -77,7 +77,7 @@ pub fn assert_balances(m: &Model, name: &str, s: &aro::flowsheet::Solution) {
         .expect("flowsheet");
     let th = Thermo::new(&m.components);
     for (b, block) in fs.blocks.iter().enumerate() {
-        let (inlets, outlets) = m.get(&block.unit).ports();
+        let (inlets, outlets) = aro::flowsheet::units::ports(m.get(&block.unit));
         let side = |ports: &[&str]| -> (f64, f64, f64) {
             let mut mass = 0.0;
             let mut h = 0.0;

@@ -4,6 +4,7 @@ use crate::base::fmt::fmt_number;
 use crate::check::eval::{FieldResolver, Scope, Sym, Ty, Val};
 use crate::check::value::Value;
 use crate::check::{Checker, Signature};
+use crate::flowsheet::units;
 use crate::error::{codes, Error};
 use crate::ir::{
     self, Basis, Block, Calculator, Component, DesignSpec, Distribution, FeedSpec, Flowsheet,
@@ -863,7 +864,7 @@ fn signature_matches(
     results: &[UnitParam],
 ) {
     let [inlets, outlets, energy_inlets, energy_outlets] = ports;
-    let sig = imp.signature();
+    let sig = units::signature(imp);
     let param_names: Vec<String> = params.iter().map(|p| p.name.clone()).collect();
     let result_names: Vec<String> = results.iter().map(|p| p.name.clone()).collect();
     let groups: [(&str, &[String], &[&str], bool); 6] = [
@@ -962,6 +963,63 @@ struct SubNames {
 /// The index of a quantity whose stream or block a flowsheet used as a block adds when it is
 /// flattened; the name is resolved then.
 const UNRESOLVED: usize = usize::MAX;
+
+/// The slot of a block quantity before [`resolve_slots`] gives it its own.
+const UNRESOLVED_SLOT: ir::BlockField = ir::BlockField::Param(usize::MAX);
+
+/// Gives every block quantity of a flowsheet (its expressions' quantities, its calculators'
+/// targets, its specs' varied quantities) and of the studies on it the slot the unit catalogue
+/// numbers its name with: the parameter's when the block has it (given, by default, or set by
+/// a calculator), else the result's. Run once the flowsheet is flattened, when every block is
+/// known.
+pub(super) fn resolve_slots(m: &ir::Model, fs: &Flowsheet, qs: &mut [&mut Quantity]) {
+    for q in qs.iter_mut() {
+        let Quantity::Block { block, field, slot } = &mut **q else {
+            continue;
+        };
+        let Some(b) = fs.blocks.get(block.index) else {
+            continue;
+        };
+        let unit = m.get(&b.unit);
+        let mut given: Vec<String> = b.params.keys().cloned().collect();
+        given.extend(b.connections.keys().filter(|p| unit.energy_inlets.contains(p)).cloned());
+        for c in &fs.calculators {
+            if let Quantity::Block {
+                block: cb,
+                field: cf,
+                ..
+            } = &c.target
+            {
+                if cb.index == block.index {
+                    given.push(cf.clone());
+                }
+            }
+        }
+        if let Some(f) = units::field(unit, &given, field) {
+            *slot = f;
+        }
+    }
+}
+
+/// [`resolve_slots`] over every quantity a flowsheet holds.
+pub(super) fn resolve_flowsheet_slots(m: &ir::Model, fs: &mut Flowsheet) {
+    let shape = fs.clone();
+    let mut qs: Vec<&mut Quantity> = fs.quantities.iter_mut().collect();
+    qs.extend(fs.calculators.iter_mut().map(|c| &mut c.target));
+    qs.extend(fs.specs.iter_mut().map(|s| &mut s.vary));
+    resolve_slots(m, &shape, &mut qs);
+}
+
+/// [`resolve_slots`] over every quantity a study holds.
+pub(super) fn resolve_study_slots(m: &ir::Model, fs: &Flowsheet, st: &mut Study) {
+    let mut qs: Vec<&mut Quantity> = st.quantities.iter_mut().collect();
+    qs.extend(st.vary.iter_mut().map(|v| &mut v.target));
+    qs.extend(st.samples.iter_mut().map(|s| &mut s.0));
+    for c in st.cases.iter_mut() {
+        qs.extend(c.values.iter_mut().map(|v| &mut v.0));
+    }
+    resolve_slots(m, fs, &mut qs);
+}
 
 impl FlowNames {
     fn slot(&mut self, q: Quantity) -> usize {
@@ -1147,6 +1205,7 @@ impl FieldResolver for FlowNames {
                         let var = self.slot(Quantity::Block {
                             block: ir::Id::new(UNRESOLVED, joined),
                             field: field.name.clone(),
+                            slot: UNRESOLVED_SLOT,
                         });
                         Ok(Sym {
                             e: ir::Expr::Var { var },
@@ -1289,6 +1348,7 @@ impl FieldResolver for FlowNames {
                     let var = self.slot(Quantity::Block {
                         block: ir::Id::new(index, base.name.clone()),
                         field: field.name.clone(),
+                        slot: UNRESOLVED_SLOT,
                     });
                     Ok(Sym {
                         e: ir::Expr::Var { var },
@@ -1562,7 +1622,7 @@ fn settable(
     match &q {
         // Inside a flowsheet used as a block: a parameter of one of its blocks, or one of its
         // own feeds.
-        Quantity::Block { block, field } if block.index == UNRESOLVED => {
+        Quantity::Block { block, field, .. } if block.index == UNRESOLVED => {
             let found = names.subs.iter().find_map(|sn| {
                 let k = sn
                     .blocks
@@ -1577,7 +1637,7 @@ fn settable(
                 c.error(Error::new(codes::STRUCTURE, format!("`{block}.{field}` is a result the unit computes; it cannot be varied or set"), e.span).label("a computed result").help("vary one of the unit's parameters instead"));
                 return None;
             }
-            if let Some(group) = unit.implementation.signature().group(field) {
+            if let Some(group) = units::signature(unit.implementation).group(field) {
                 if !given.contains(field) {
                     let mode = group
                         .iter()
@@ -1605,14 +1665,14 @@ fn settable(
                 return None;
             }
         }
-        Quantity::Block { block, field } => {
+        Quantity::Block { block, field, .. } => {
             let unit = &names.blocks.get(block.index)?.1;
             if unit.results.iter().any(|r| r.name == *field) {
                 c.error(Error::new(codes::STRUCTURE, format!("`{block}.{field}` is a result the unit computes; it cannot be varied or set"), e.span).label("a computed result").help("vary one of the unit's parameters instead"));
                 return None;
             }
             let given = names.given.get(block.index)?;
-            if let Some(group) = unit.implementation.signature().group(field) {
+            if let Some(group) = units::signature(unit.implementation).group(field) {
                 if !given.contains(field) {
                     let mode = group
                         .iter()
@@ -1875,7 +1935,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                                 )
                                 .chain(child.calculators.iter().filter_map(
                                     |calc| match &calc.target {
-                                        Quantity::Block { block, field } if block.index == k => {
+                                        Quantity::Block { block, field, .. } if block.index == k => {
                                             Some(field.clone())
                                         }
                                         _ => None,
@@ -2070,6 +2130,7 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
     fs.calculators
         .iter_mut()
         .for_each(|k| relink(&mut k.target));
+    resolve_flowsheet_slots(&c.model, &mut fs);
     c.stop_if_failed()?;
     Some(fs)
 }
@@ -2187,9 +2248,10 @@ fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
                 stream: stream_map[stream.index].clone(),
                 attribute: attribute.clone(),
             },
-            Quantity::Block { block, field } => Quantity::Block {
+            Quantity::Block { block, field, slot } => Quantity::Block {
                 block: ir::Id::new(first_block + block.index, q(&block.name)),
                 field: field.clone(),
+                slot: *slot,
             },
             Quantity::Output { name } if outputs.contains(&name.as_str()) => {
                 Quantity::Output { name: q(name) }
@@ -3030,6 +3092,7 @@ pub(super) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
     study.statistics = names.statistics.take().unwrap_or_default();
     study.quantities = names.quantities;
     check_study_shape(c, &mut study, &fs, &spans);
+    resolve_study_slots(&c.model, &fs, &mut study);
     c.stop_if_failed()?;
     Some(study)
 }
@@ -3185,7 +3248,7 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet, spans: 
     // Each quantity is set one way.
     let name_of = |q: &Quantity| match q {
         Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
-        Quantity::Block { block, field } => format!("{}.{field}", block.name),
+        Quantity::Block { block, field, .. } => format!("{}.{field}", block.name),
         Quantity::Output { name } | Quantity::Param { name } => name.clone(),
     };
     let mut set: Vec<(&Quantity, Option<Span>)> = Vec::new();
@@ -3391,7 +3454,7 @@ fn block(
     let ExprKind::Name(f) = &callee.kind else {
         return None;
     };
-    let modes = unit.implementation.signature();
+    let modes = units::signature(unit.implementation);
     let sig: Vec<(&str, bool)> = unit
         .inlets
         .iter()
@@ -3632,6 +3695,7 @@ fn block(
                             Quantity::Block {
                                 block: ir::Id::new(names.blocks.len(), it.name.name.clone()),
                                 field: p.name.clone(),
+                                slot: UNRESOLVED_SLOT,
                             }
                         };
                         implicit.push(Calculator {
