@@ -10,8 +10,8 @@
 //! two cores); `ARO_BENCH_MODEL` names another model.
 
 use aro::control::closed_loop::LawCache;
-use aro::control::ControlError;
 use aro::control::simulate::{simulate_with, Outcome, Row};
+use aro::control::ControlError;
 use std::path::Path;
 use std::time::Instant;
 

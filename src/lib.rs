@@ -4,7 +4,8 @@
 //! [`ir::Model`] -> backends (`robust` -> `conic`, `control`), assembled by [`driver`]. Shared
 //! types live in [`base`]; the layers and what each may import are in ARCHITECTURE.md and
 //! enforced by `tests/layers.rs`. The library reads files only through the
-//! [`driver::FileSystem`] it is given and writes none.
+//! [`driver::FileSystem`] it is given; the one file it writes as it runs is a study's records
+//! file (ARCHITECTURE.md says why).
 
 // Numerical loops over matrix indices read better with explicit indices.
 #![allow(clippy::needless_range_loop)]

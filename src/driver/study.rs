@@ -103,8 +103,14 @@ impl std::fmt::Display for RecordsError {
 /// A file a study could not write.
 #[derive(Debug)]
 pub enum WriteError {
-    CreateDir { dir: PathBuf, error: std::io::Error },
-    Write { path: PathBuf, error: std::io::Error },
+    CreateDir {
+        dir: PathBuf,
+        error: std::io::Error,
+    },
+    Write {
+        path: PathBuf,
+        error: std::io::Error,
+    },
 }
 
 impl std::fmt::Display for WriteError {

@@ -438,7 +438,6 @@ pub fn equations(
     )))
 }
 
-
 #[cfg(test)]
 mod tests {
     use super::*;

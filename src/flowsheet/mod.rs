@@ -11,8 +11,8 @@
 #![warn(clippy::wildcard_enum_match_arm)]
 
 pub mod acid;
-pub mod graph;
 pub mod equations;
+pub mod graph;
 
 pub mod solve;
 pub mod steam;

@@ -4,10 +4,10 @@
 //! method for one, a bounded Newton iteration on finite differences for several), and a
 //! warm start from a previous solution.
 
-use super::graph::{self, Edge, Graph};
 use super::equations;
-use super::units::{self, Layout, Params, Slot};
+use super::graph::{self, Edge, Graph};
 use super::thermo::{Thermo, T_REF};
+use super::units::{self, Layout, Params, Slot};
 use super::{Feed, FlowError, StreamState};
 use crate::base::fmt::fmt_number;
 use crate::ir::{self, BlockField, Flowsheet, Model, Quantity, StreamAttr};
@@ -194,7 +194,12 @@ impl Solution {
 }
 
 /// The value of a block's parameter or result slot.
-fn slot_value(params: &[Params], results: &[Vec<f64>], block: usize, slot: BlockField) -> Option<f64> {
+fn slot_value(
+    params: &[Params],
+    results: &[Vec<f64>],
+    block: usize,
+    slot: BlockField,
+) -> Option<f64> {
     match slot {
         BlockField::Param(i) => params.get(block)?.get(i),
         BlockField::Result(j) => results.get(block)?.get(j).copied(),
@@ -396,7 +401,11 @@ impl<'a> Work<'a> {
                 (None, None) => StreamState::empty(n, T_REF, p_default),
             });
         }
-        let layouts: Vec<Layout> = fs.blocks.iter().map(|b| units::layout(m.get(&b.unit))).collect();
+        let layouts: Vec<Layout> = fs
+            .blocks
+            .iter()
+            .map(|b| units::layout(m.get(&b.unit)))
+            .collect();
         let mut params = Vec::with_capacity(fs.blocks.len());
         for (b, l) in fs.blocks.iter().zip(&layouts) {
             let mut p = Params::empty(l.params.len());
@@ -1323,8 +1332,7 @@ pub fn solve_with(
     // A splitter asked for more than its feed holds.
     if error.is_none() {
         for (b, res) in w.results.iter().enumerate() {
-            let splitter =
-                m.get(&fs.blocks[b].unit).implementation == ir::Implementation::Splitter;
+            let splitter = m.get(&fs.blocks[b].unit).implementation == ir::Implementation::Splitter;
             if let Some(&short) = res.get(units::SPLITTER_SHORTFALL).filter(|_| splitter) {
                 let asked = w.params[b].get(units::SPLITTER_FLOW_A).unwrap_or(0.0);
                 if short > 1e-8 * asked.abs().max(1e-300) {

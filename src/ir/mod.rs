@@ -984,7 +984,6 @@ pub struct UnitOp {
     pub span: Span,
 }
 
-
 /// What one equation of a unit written in aro sets.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 #[serde(tag = "sets", rename_all = "snake_case")]

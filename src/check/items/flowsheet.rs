@@ -4,8 +4,8 @@ use crate::base::fmt::fmt_number;
 use crate::check::eval::{FieldResolver, Scope, Sym, Ty, Val};
 use crate::check::value::Value;
 use crate::check::{Checker, Signature};
-use crate::flowsheet::units;
 use crate::error::{codes, Error};
+use crate::flowsheet::units;
 use crate::ir::{
     self, Basis, Block, Calculator, Component, DesignSpec, Distribution, FeedSpec, Flowsheet,
     Implementation, Quantity, Stream, StreamAttr, Study, StudyMethod, StudyVar, ThermoForm,
@@ -982,7 +982,12 @@ pub(super) fn resolve_slots(m: &ir::Model, fs: &Flowsheet, qs: &mut [&mut Quanti
         };
         let unit = m.get(&b.unit);
         let mut given: Vec<String> = b.params.keys().cloned().collect();
-        given.extend(b.connections.keys().filter(|p| unit.energy_inlets.contains(p)).cloned());
+        given.extend(
+            b.connections
+                .keys()
+                .filter(|p| unit.energy_inlets.contains(p))
+                .cloned(),
+        );
         for c in &fs.calculators {
             if let Quantity::Block {
                 block: cb,
@@ -1935,7 +1940,9 @@ pub(super) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Option<Flowsheet> {
                                 )
                                 .chain(child.calculators.iter().filter_map(
                                     |calc| match &calc.target {
-                                        Quantity::Block { block, field, .. } if block.index == k => {
+                                        Quantity::Block { block, field, .. }
+                                            if block.index == k =>
+                                        {
                                             Some(field.clone())
                                         }
                                         _ => None,

@@ -80,4 +80,3 @@ impl UnitModel for Absorber {
         })
     }
 }
-

@@ -189,4 +189,3 @@ fn integrate(
         "the bed's rate integration did not finish in 1,000,000 steps".into(),
     ))
 }
-

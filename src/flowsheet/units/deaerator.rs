@@ -60,4 +60,3 @@ impl UnitModel for Deaerator {
         })
     }
 }
-

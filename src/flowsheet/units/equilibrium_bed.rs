@@ -20,4 +20,3 @@ impl UnitModel for EquilibriumBed {
         bed_result(&ox, feed, x, h)
     }
 }
-

@@ -183,4 +183,3 @@ impl UnitModel for HeatExchanger {
         })
     }
 }
-

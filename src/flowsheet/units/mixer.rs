@@ -83,4 +83,3 @@ fn mixed_phase(i: &[&StreamState]) -> Result<Phase, OpError> {
         )))
     }
 }
-

@@ -202,7 +202,9 @@ pub fn model(i: Implementation) -> &'static dyn UnitModel {
         Implementation::Deaerator => &deaerator::Deaerator,
         Implementation::CoolingTower => &cooling_tower::CoolingTower,
         // Evaluated by `equations`, which needs the unit's equations.
-        Implementation::Equations => &Unavailable("a unit written in aro is evaluated from its equations"),
+        Implementation::Equations => {
+            &Unavailable("a unit written in aro is evaluated from its equations")
+        }
     }
 }
 

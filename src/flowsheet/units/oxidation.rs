@@ -65,7 +65,13 @@ impl<'a> Oxidation<'a> {
     }
 
     /// ln K - ln Q at extent `x`, adiabatic from `feed` (Q on partial pressures over 1 bar).
-    pub fn gap(&self, feed: &StreamState, h: f64, x: f64, t_guess: &mut f64) -> Result<f64, OpError> {
+    pub fn gap(
+        &self,
+        feed: &StreamState,
+        h: f64,
+        x: f64,
+        t_guess: &mut f64,
+    ) -> Result<f64, OpError> {
         let n = self.advance(&feed.flows, x);
         let t = self.th.temperature(&n, h, *t_guess)?;
         *t_guess = t;
@@ -142,7 +148,12 @@ impl<'a> Oxidation<'a> {
 }
 
 /// The results every bed reports: its conversion of SO2 and outlet temperature.
-pub fn bed_result(ox: &Oxidation, feed: &StreamState, x: f64, h: f64) -> Result<Evaluated, OpError> {
+pub fn bed_result(
+    ox: &Oxidation,
+    feed: &StreamState,
+    x: f64,
+    h: f64,
+) -> Result<Evaluated, OpError> {
     let n = ox.advance(&feed.flows, x);
     let t = ox.th.temperature(&n, h, feed.t)?;
     let conversion = if feed.flows[ox.so2] > 0.0 {
@@ -156,4 +167,3 @@ pub fn bed_result(ox: &Oxidation, feed: &StreamState, x: f64, h: f64) -> Result<
         results: vec![conversion, t],
     })
 }
-

@@ -20,11 +20,7 @@ pub struct SulfurBurner;
 
 impl UnitModel for SulfurBurner {
     fn evaluate(&self, i: &[&StreamState], p: &Params, th: &Thermo) -> Result<Evaluated, OpError> {
-        let (s, o2, so2) = (
-            species(th, "S")?,
-            species(th, "O2")?,
-            species(th, "SO2")?,
-        );
+        let (s, o2, so2) = (species(th, "S")?, species(th, "O2")?, species(th, "SO2")?);
         let (air, sulfur) = (i[0], i[1]);
         let mut n: Vec<f64> = air
             .flows
@@ -56,4 +52,3 @@ impl UnitModel for SulfurBurner {
         })
     }
 }
-

@@ -28,7 +28,11 @@ pub(super) fn fraction(p: &Params, slot: usize, name: &str) -> Result<f64, OpErr
     Ok(f)
 }
 
-pub(super) fn check_phases(gas: &StreamState, liquid: &StreamState, what: &str) -> Result<(), OpError> {
+pub(super) fn check_phases(
+    gas: &StreamState,
+    liquid: &StreamState,
+    what: &str,
+) -> Result<(), OpError> {
     if gas.total() > 0.0 && gas.phase != Phase::Vapour {
         return Err(OpError::Failed(format!(
             "the gas inlet is {}, not a gas",
@@ -70,4 +74,3 @@ pub(super) fn split_energy(
     let heat = h_in - h_vent - th.enthalpy(&at_inlet_t)?;
     Ok((vent, out, heat))
 }
-
