@@ -98,11 +98,25 @@ pub struct Scope<'a> {
     /// Concrete binder values when a constant `sum` is unrolled.
     pub unrolled: Vec<(String, i64)>,
     pub fields: Option<&'a mut dyn FieldResolver>,
-    /// What the block calls its variables, for "not a constant" messages.
-    pub context: &'static str,
+    /// What kind of item the expression belongs to: whether variables may appear, and
+    /// whether statistics of study outputs may.
+    pub context: ScopeKind,
     /// Set while the base of an index expression is evaluated: a variable of more than two
     /// indices may appear only there.
     pub indexing: bool,
+}
+
+/// The item an expression is checked in. A constant expression (a `param`, a bound, a
+/// dimension) may name no variable; the others name their own.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ScopeKind {
+    #[default]
+    Constant,
+    Problem,
+    Plant,
+    Flowsheet,
+    /// A study: its expressions may also take statistics (`mean`, `quantile`, ...) of outputs.
+    Study,
 }
 
 impl Scope<'_> {
@@ -558,7 +572,7 @@ impl Checker<'_> {
             }));
         }
         if let Some(v) = sc.vars.iter().find(|v| v.name == id.name) {
-            if sc.context.is_empty() {
+            if sc.context == ScopeKind::Constant {
                 self.error(
                     Error::new(
                         codes::NOT_CONSTANT,
@@ -1264,7 +1278,7 @@ impl Checker<'_> {
         };
         let f = fname.name.as_str();
         if let Some(kind) = ir::StatKind::from_name(f) {
-            if sc.context == "study" {
+            if sc.context == ScopeKind::Study {
                 return self.eval_statistic(kind, fname, args, span, sc);
             }
         }
@@ -1721,7 +1735,7 @@ impl Checker<'_> {
                 return None;
             }
         }
-        if sc.context.is_empty() {
+        if sc.context == ScopeKind::Constant {
             let mut terms = 0usize;
             return Some(Val::C(Value::Num(
                 self.constant_sum(&bs, body, sc, &mut terms)?

@@ -2,7 +2,7 @@
 
 use super::system::signal;
 use super::{apply_bound, constructor, BoundTarget, ShapeReason};
-use crate::check::eval::{LocalVar, Scope, Ty};
+use crate::check::eval::{LocalVar, Scope, ScopeKind, Ty};
 use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
 use crate::ir::{Bounds, Controller, ControllerKind, OdePlant, Plant, PlantKind, SetKind, Signal};
@@ -497,7 +497,7 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                 }
                 let mut sc = Scope {
                     vars: vars.clone(),
-                    context: "plant",
+                    context: ScopeKind::Plant,
                     ..Default::default()
                 };
                 let Some(v) = c.eval(value, &mut sc) else {

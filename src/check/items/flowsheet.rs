@@ -1,7 +1,7 @@
 //! Components, unit operations, flowsheets and studies.
 
 use crate::base::fmt::fmt_number;
-use crate::check::eval::{FieldResolver, Scope, Sym, Ty, Val};
+use crate::check::eval::{FieldResolver, Scope, ScopeKind, Sym, Ty, Val};
 use crate::check::value::Value;
 use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
@@ -1611,7 +1611,7 @@ fn settable(
 ) -> Option<(Quantity, Dim, bool)> {
     let mut sc = Scope {
         fields: Some(names),
-        context: "flowsheet",
+        context: ScopeKind::Flowsheet,
         ..Default::default()
     };
     let v = c.eval(e, &mut sc)?;
@@ -1707,7 +1707,7 @@ fn settable(
 fn flow_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames) -> Option<Sym> {
     let mut sc = Scope {
         fields: Some(names),
-        context: "flowsheet",
+        context: ScopeKind::Flowsheet,
         ..Default::default()
     };
     let v = c.eval(e, &mut sc)?;
@@ -3370,7 +3370,7 @@ fn study_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames, fs: &Flowsheet) 
     let mut sc = Scope {
         vars,
         fields: Some(names),
-        context: "study",
+        context: ScopeKind::Study,
         ..Default::default()
     };
     let v = c.eval(e, &mut sc)?;

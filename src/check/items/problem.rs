@@ -1,7 +1,7 @@
 //! General robust problems: here-and-now (`var`), adjustable (`adjustable ... depends on ...`) and
 //! uncertain (`uncertain ... in set`) variables, constraints, and an objective.
 
-use crate::check::eval::{index_range, LocalVar, Scope, Ty, Val};
+use crate::check::eval::{index_range, LocalVar, Scope, ScopeKind, Ty, Val};
 use crate::check::value::Value;
 use crate::check::Checker;
 use crate::error::{codes, Error};
@@ -313,7 +313,7 @@ fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>>
         return Some(vec![]);
     };
     let mut sc = Scope {
-        context: "problem",
+        context: ScopeKind::Problem,
         ..Default::default()
     };
     for l in v.var.over.iter().flatten() {
@@ -590,7 +590,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                 }
                 let mut sc = Scope {
                     vars: locals.clone(),
-                    context: "problem",
+                    context: ScopeKind::Problem,
                     ..Default::default()
                 };
                 let Some(v) = c.eval(expr, &mut sc).and_then(|v| c.lift(v, expr.span)) else {
@@ -719,7 +719,7 @@ fn problem_constraints(
     let mut out = Vec::new();
     let mut sc = Scope {
         vars: locals.to_vec(),
-        context: "problem",
+        context: ScopeKind::Problem,
         ..Default::default()
     };
     if constraint_loops(c, binders, &mut sc).is_none() {
