@@ -1,0 +1,201 @@
+//! Feeds: the conditions of a stream that enters a flowsheet, or the first estimate of one that
+//! a block computes.
+
+use super::names::FlowNames;
+use super::{dim, KG_PER_S, MOL_PER_S, PA};
+use crate::check::eval::Scope;
+use crate::check::value::Value;
+use crate::check::{Checker, Signature};
+use crate::error::{codes, Error};
+use crate::ir::{self, Basis, Component, FeedSpec};
+use crate::syntax::ast::{Expr, ExprKind};
+use crate::units::Dim;
+
+const FEED: Signature = &[
+    ("T", true),
+    ("P", true),
+    ("mass_flow", false),
+    ("molar_flow", false),
+    ("mass_frac", false),
+    ("mole_frac", false),
+    ("phase", false),
+];
+
+/// `estimate(...)`: the first value of a stream a block computes, in the arguments of a feed.
+pub(super) fn is_estimate(e: &Expr) -> bool {
+    matches!(&e.kind, ExprKind::Call { callee, .. }
+        if matches!(&callee.kind, ExprKind::Name(f) if f.name == "estimate"))
+}
+
+pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
+    let ExprKind::Call { callee, args } = &e.kind else {
+        c.error(Error::new(codes::TYPE, "a stream's value is a feed: `feed(T: ..., P: ..., mass_flow: ..., mole_frac: {...})`", e.span).label("not a feed"));
+        return None;
+    };
+    let ExprKind::Name(f) = &callee.kind else {
+        c.error(
+            Error::new(codes::TYPE, "expected `feed(...)`", callee.span)
+                .label("not the name `feed`"),
+        );
+        return None;
+    };
+    if f.name != "feed" && f.name != "estimate" {
+        c.error(
+            Error::new(
+                codes::UNDEFINED,
+                format!(
+                    "expected `feed(...)` or `estimate(...)`, found `{}`",
+                    f.name
+                ),
+                f.span,
+            )
+            .label("not a feed"),
+        );
+        return None;
+    }
+    let b = c.bind(f, args, FEED, e.span)?;
+    let t = b
+        .get("T")
+        .and_then(|x| c.scalar_of(x, "the feed temperature", &Dim::base(3), true));
+    let p = b
+        .get("P")
+        .and_then(|x| c.scalar_of(x, "the feed pressure", &dim(PA), false));
+    let (flow, basis) = match (b.get("mass_flow"), b.get("molar_flow")) {
+        (Some(m), None) => (
+            c.scalar_of(m, "`mass_flow`", &dim(KG_PER_S), false),
+            Basis::Mass,
+        ),
+        (None, Some(n)) => (
+            c.scalar_of(n, "`molar_flow`", &dim(MOL_PER_S), false),
+            Basis::Mole,
+        ),
+        _ => {
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    "a feed needs exactly one of `mass_flow` and `molar_flow`",
+                    e.span,
+                )
+                .label("give one flow"),
+            );
+            return None;
+        }
+    };
+    let (frac_e, fraction_basis) = match (b.get("mass_frac"), b.get("mole_frac")) {
+        (Some(x), None) => (x, Basis::Mass),
+        (None, Some(x)) => (x, Basis::Mole),
+        _ => {
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    "a feed needs exactly one of `mass_frac` and `mole_frac`",
+                    e.span,
+                )
+                .label("give the composition one way"),
+            );
+            return None;
+        }
+    };
+    let fracs = match c.eval_const(frac_e, &mut Scope::default())? {
+        Value::Record(fields) => fields,
+        other => {
+            c.error(
+                Error::new(
+                    codes::TYPE,
+                    "a composition is a record such as `{N2: 0.79, O2: 0.21}`",
+                    frac_e.span,
+                )
+                .label(format!("found {}", other.describe())),
+            );
+            return None;
+        }
+    };
+    let mut fractions: Vec<(ir::Id<Component>, f64)> = Vec::new();
+    let ExprKind::Record(written) = &frac_e.kind else {
+        c.error(
+            Error::new(
+                codes::TYPE,
+                "write the composition out as a record, such as `{N2: 0.79, O2: 0.21}`",
+                frac_e.span,
+            )
+            .label("not a record written here"),
+        );
+        return None;
+    };
+    let mut problems: Vec<Error> = Vec::new();
+    for (k, v) in fracs {
+        let sp = written
+            .iter()
+            .find(|(n, _)| n.name == k)
+            .map_or(frac_e.span, |(n, _)| n.span);
+        let Some(component) = names.component(&k) else {
+            let hint =
+                crate::base::suggest::closest(&k, names.components.iter().map(|(n, _)| n.as_str()))
+                    .map(|s| format!("did you mean `{s}`?"));
+            problems.push(
+                Error::new(codes::UNDEFINED, format!("cannot find component `{k}`"), sp)
+                    .label("not a declared component")
+                    .help_opt(
+                        hint.or(Some("components come from `use stdlib::components`".into())),
+                    ),
+            );
+            continue;
+        };
+        match v {
+            Value::Num(n) if n.m.is_scalar() && n.dim.is_none() && n.m.data[0] >= 0.0 => {
+                fractions.push((component, n.m.data[0]));
+            }
+            other => {
+                problems.push(
+                    Error::new(
+                        codes::VALUE,
+                        "a fraction must be a dimensionless number in [0, 1]",
+                        sp,
+                    )
+                    .label(format!("found {}", other.describe())),
+                );
+            }
+        }
+    }
+    let total: f64 = fractions.iter().map(|(_, x)| x).sum();
+    if problems.is_empty() && (total - 1.0).abs() > 1e-6 {
+        let t = crate::check::value::fmt_num(total);
+        problems.push(
+            Error::new(
+                codes::VALUE,
+                format!("the fractions sum to {t}, not 1"),
+                frac_e.span,
+            )
+            .label(format!("sum = {t}")),
+        );
+    }
+    let phase = match b.get("phase") {
+        None => ir::FeedPhase::Computed,
+        Some(e) => match &e.kind {
+            ExprKind::Name(n) if n.name == "vapour" || n.name == "vapor" => ir::FeedPhase::Vapour,
+            ExprKind::Name(n) if n.name == "liquid" => ir::FeedPhase::Liquid,
+            ExprKind::Name(n) if n.name == "computed" => ir::FeedPhase::Computed,
+            _ => {
+                problems.push(
+                    Error::new(
+                        codes::VALUE,
+                        "a feed's phase is `vapour`, `liquid` or `computed`",
+                        e.span,
+                    )
+                    .label("not a phase"),
+                );
+                ir::FeedPhase::Computed
+            }
+        },
+    };
+    let (t, p, flow) = (t?, p?, flow?);
+    c.report_all(problems).map(|()| FeedSpec {
+        phase,
+        temperature: t,
+        pressure: p,
+        flow,
+        basis,
+        fractions,
+        fraction_basis,
+    })
+}
