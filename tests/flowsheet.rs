@@ -1369,23 +1369,9 @@ flowsheet top {
     );
     assert!((output(&s, "mid_T") - 480.0).abs() < 1e-6);
     assert_eq!(output(&s, "sub_heat"), output(&s, "F1.heat"));
-    // Mistakes point at the path, with a way out.
-    for (bad, words) in [
-        ("F1.feed.T", "write `air.T`"),
-        ("F1.HH.duty", "did you mean `F1.H`?"),
-        ("F1.warmth", "has no output `warmth`"),
-        ("F1.H.dutyy", "has no parameter or result `dutyy`"),
-    ] {
-        let t = text.replace("  sub_heat = F1.heat", &format!("  bad = {bad}"));
-        let (_, sources, errors) = common::check_text(Path::new("test.aro"), &t);
-        let shown = aro::diagnostics::render(&sources, &errors, false);
-        assert!(shown.contains(words), "{bad}: {shown}");
-    }
-    // A calculator may not set what a block's mode computes, inside a block's flowsheet too.
-    let t = text.replace("  sub_heat = F1.heat", "  calc F1.H.duty = 5 kW");
-    let (_, sources, errors) = common::check_text(Path::new("test.aro"), &t);
-    let shown = aro::diagnostics::render(&sources, &errors, false);
-    assert!(shown.contains("`F1.H.duty` is computed"), "{shown}");
+    // Mistakes in paths into the block's flowsheet, and a calculator that sets what a block's
+    // mode computes there, are ui goldens: tests/ui/flowsheet_path_*.aro and
+    // tests/ui/flowsheet_calc_sets_computed.aro.
     // A spec may not vary what a calculator of the block's flowsheet sets (`T_hot` sets C).
     let t = text.replace("by varying F1.H.T_out", "by varying F1.C.T_out");
     let m = load_text(&t);
@@ -1483,32 +1469,8 @@ flowsheet integrated {
     );
     // Mistakes: an energy port given a stream of material, a material port given an energy
     // stream, a unit that is no power, `power` of a stream of material, a feed on an energy
-    // stream.
-    for (from, to, words) in [
-        ("heat_out: q)", "heat_out: out)", "is an energy port"),
-        (
-            "block B = Compressor(feed: cooled,",
-            "block B = Compressor(feed: q,",
-            "takes a stream of material",
-        ),
-        ("stream w: kW", "stream w: kg", "its unit is one of power"),
-        (
-            "blower = w.power",
-            "blower = out.power",
-            "`power` belongs to energy streams",
-        ),
-        (
-            "stream q: W",
-            "stream q: W = feed(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})",
-            "no feed conditions",
-        ),
-    ] {
-        let t = text.replace(from, to);
-        assert_ne!(t, text, "{from}");
-        let (_, sources, errors) = common::check_text(Path::new("test.aro"), &t);
-        let shown = aro::diagnostics::render(&sources, &errors, false);
-        assert!(shown.contains(words), "{from} -> {to}: {shown}");
-    }
+    // stream; ui goldens: tests/ui/flowsheet_energy_*.aro, flowsheet_material_port_given_energy
+    // and flowsheet_power_of_material.
 }
 
 #[test]
@@ -1602,12 +1564,7 @@ flowsheet s {
     let m = load_text(&text.replace("[0.2, 0.3, 0.5]", "[0.2, 0.3, 0.6]"));
     let e = run(&m, "s", &Options::default()).error.expect("an error");
     assert!(e.message.contains("sum to"), "{}", e.message);
-    let (_, sources, errors) = common::check_text(
-        Path::new("test.aro"),
-        &text.replace("[0.2, 0.3, 0.5]", "[0.5, 0.5]"),
-    );
-    let shown = aro::diagnostics::render(&sources, &errors, false);
-    assert!(shown.contains("has 3 products and 2 fractions"), "{shown}");
+    // A fraction too few is a ui golden: tests/ui/flowsheet_multisplitter_fraction_count.aro.
 }
 
 const CIRCUIT: &str = "use stdlib::components
@@ -1657,18 +1614,8 @@ fn an_estimate_starts_a_loop_and_is_its_tear() {
     let m2 = load_text(&bare);
     let s2 = run(&m2, "circuit", &Options::default());
     assert!(!s2.converged);
-    // An estimate is for a stream a block makes.
-    let t = CIRCUIT.replace(
-        "stream water = feed(",
-        "stream spare = estimate(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n  block X = Heater(feed: spare, product: spare2, T_out: 300 K)\n  stream spare2\n  stream water = feed(",
-    );
-    let (_, sources, errors) = common::check_text(Path::new("test.aro"), &t);
-    let shown = aro::diagnostics::render(&sources, &errors, false);
-    assert!(
-        shown.contains("stream `spare` is neither a feed nor produced by a block")
-            && shown.contains("an estimate is a first value for a stream a block computes"),
-        "{shown}"
-    );
+    // An estimate is for a stream a block makes: a ui golden,
+    // tests/ui/flowsheet_estimate_not_computed.aro.
 }
 
 #[test]
