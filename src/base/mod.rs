@@ -10,7 +10,7 @@ pub mod unit_expr;
 pub use source::{FileId, SourceFile, SourceMap, Span};
 
 /// How a robust objective treats the uncertain parameters.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ObjectiveKind {
     /// At the nominal parameters.

@@ -53,7 +53,7 @@ pub enum Formulation {
 }
 
 /// Which robust slopes a nominal objective's laws take.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Slopes {
     /// The tie-break's: the smallest weighted slopes that keep the optimal intercepts robust.
     /// These are the controller's laws.

@@ -5,6 +5,7 @@
 //! again around the last prediction.
 
 use super::aro_mpc::{AroError, AroMpc, Slopes};
+use super::key::CounterpartKey;
 use super::laws::ControlLaws;
 use super::online_mpc::OnlineMpc;
 use super::ControlError;
@@ -217,7 +218,7 @@ pub struct LawCache {
     every_tie_break: bool,
     #[allow(clippy::type_complexity)]
     map: std::sync::Mutex<
-        std::collections::HashMap<(u64, u64), std::sync::Arc<std::sync::OnceLock<Solved>>>,
+        std::collections::HashMap<CounterpartKey, std::sync::Arc<std::sync::OnceLock<Solved>>>,
     >,
     reused: std::sync::atomic::AtomicUsize,
     /// Numbers held by the laws kept so far.
@@ -226,7 +227,7 @@ pub struct LawCache {
     #[allow(clippy::type_complexity)]
     proofs: std::sync::Mutex<
         std::collections::HashMap<
-            (u64, u64),
+            CounterpartKey,
             Vec<(usize, usize, std::sync::Arc<crate::conic::Infeasibility>)>,
         >,
     >,
@@ -235,7 +236,7 @@ pub struct LawCache {
     /// The proof of every counterpart found infeasible, by its key.
     #[allow(clippy::type_complexity)]
     found: std::sync::Mutex<
-        std::collections::HashMap<(u64, u64), std::sync::Arc<crate::conic::Infeasibility>>,
+        std::collections::HashMap<CounterpartKey, std::sync::Arc<crate::conic::Infeasibility>>,
     >,
 }
 
@@ -253,25 +254,13 @@ fn law_numbers(l: &ControlLaws) -> usize {
         + nested(&l.state_slopes)
 }
 
-/// Two independent 64-bit hashes of a key: a collision of both is not to be expected.
-fn digest(key: &str) -> (u64, u64) {
-    use std::hash::{Hash, Hasher};
-    let h = |salt: u8| {
-        let mut s = std::collections::hash_map::DefaultHasher::new();
-        salt.hash(&mut s);
-        key.hash(&mut s);
-        s.finish()
-    };
-    (h(1), h(2))
-}
-
 impl LawCache {
     /// The laws of the counterpart `key` describes, solved by `solve` unless another run
     /// already has (or is solving) them; with the seconds the solve took and whether they
     /// were reused.
     fn get(
         &self,
-        key: String,
+        key: CounterpartKey,
         solve: impl FnOnce() -> Result<ControlLaws, ControlError>,
     ) -> (Result<std::sync::Arc<ControlLaws>, ControlError>, f64, bool) {
         use std::sync::atomic::Ordering::Relaxed;
@@ -289,7 +278,7 @@ impl LawCache {
                 Ok(m) => m,
                 Err(p) => p.into_inner(),
             };
-            map.entry(digest(&key)).or_default().clone()
+            map.entry(key).or_default().clone()
         };
         let mut solved_here = false;
         let (laws, seconds) = cell.get_or_init(|| {
@@ -338,7 +327,7 @@ impl LawCache {
     /// horizon.
     fn proof_for(
         &self,
-        base: (u64, u64),
+        base: &CounterpartKey,
         m: usize,
         p: usize,
     ) -> Option<(usize, usize, std::sync::Arc<crate::conic::Infeasibility>)> {
@@ -349,7 +338,7 @@ impl LawCache {
             Ok(g) => g,
             Err(e) => e.into_inner(),
         };
-        map.get(&base)?
+        map.get(base)?
             .iter()
             .filter(|(m0, p0, _)| *m0 <= m && *p0 <= p && (*m0, *p0) != (m, p))
             .max_by_key(|(m0, p0, _)| (*m0, *p0))
@@ -358,7 +347,7 @@ impl LawCache {
 
     fn add_proof(
         &self,
-        base: (u64, u64),
+        base: &CounterpartKey,
         m: usize,
         p: usize,
         proof: std::sync::Arc<crate::conic::Infeasibility>,
@@ -370,7 +359,7 @@ impl LawCache {
             Ok(g) => g,
             Err(e) => e.into_inner(),
         };
-        let list = map.entry(base).or_default();
+        let list = map.entry(base.clone()).or_default();
         if !list
             .iter()
             .any(|(_, _, q)| std::sync::Arc::ptr_eq(q, &proof))
@@ -378,21 +367,6 @@ impl LawCache {
             list.push((m, p, proof));
         }
     }
-}
-
-/// The key of a counterpart with its horizons left out.
-fn horizon_free_key(
-    sys: &System,
-    ctl: &Controller,
-    bf: &BoundedFactor,
-    x_nom: &[f64],
-    mode: Dualisation,
-    slopes: Slopes,
-) -> (u64, u64) {
-    let mut shorter = ctl.clone();
-    shorter.control_horizon = 0;
-    shorter.prediction_horizon = 0;
-    digest(&counterpart_key(sys, &shorter, bf, x_nom, mode, slopes))
 }
 
 /// The laws of one block: the counterpart of `ctl` around `x_nom`, from `cache` or solved.
@@ -413,17 +387,17 @@ fn block_laws(
     chain: bool,
     slopes: Slopes,
 ) -> (Result<std::sync::Arc<ControlLaws>, ControlError>, f64, bool) {
-    let base = horizon_free_key(sys, ctl, bf, x_nom, mode, slopes);
-    let (m, p) = (ctl.control_horizon, ctl.prediction_horizon);
     let key = counterpart_key(sys, ctl, bf, x_nom, mode, slopes);
-    let id = digest(&key);
+    let base = key.without_horizons();
+    let (m, p) = (ctl.control_horizon, ctl.prediction_horizon);
+    let id = key.clone();
     let lock_found = || match cache.found.lock() {
         Ok(g) => g,
         Err(e) => e.into_inner(),
     };
     let out = cache.get(key, || {
         let a = AroMpc::build(sys, ctl, bf, x_nom);
-        if let Some((m0, p0, proof)) = cache.proof_for(base, m, p).filter(|_| chain) {
+        if let Some((m0, p0, proof)) = cache.proof_for(&base, m, p).filter(|_| chain) {
             if let Some(error) = a.proven_infeasible(mode, &proof) {
                 cache
                     .proven
@@ -443,7 +417,7 @@ fn block_laws(
                 {
                     // Kept for chains, which start from the nominal state.
                     if !cache.disabled && x_nom == bf.x_nominal.as_slice() {
-                        lock_found().insert(id, proof.clone());
+                        lock_found().insert(id.clone(), proof.clone());
                     }
                 }
                 ControlError::from_solve(e)
@@ -453,7 +427,7 @@ fn block_laws(
         // Solved here or before (by another simulation of the run): its proof either way.
         let proof = lock_found().get(&id).cloned();
         if let Some(proof) = proof {
-            cache.add_proof(base, m, p, proof);
+            cache.add_proof(&base, m, p, proof);
         }
     }
     out
@@ -482,8 +456,8 @@ impl SweepChain<'_> {
 
     /// What the chain's counterparts share: chains with equal keys meet the same
     /// counterparts.
-    pub fn key(&self, mode: Dualisation) -> (u64, u64) {
-        horizon_free_key(
+    pub fn key(&self, mode: Dualisation) -> CounterpartKey {
+        counterpart_key(
             self.sys,
             &self.first_controller(),
             self.bf,
@@ -491,6 +465,7 @@ impl SweepChain<'_> {
             mode,
             self.slopes,
         )
+        .without_horizons()
     }
 }
 
@@ -519,8 +494,9 @@ pub fn sweep_first_block(chain: &SweepChain, m: usize, mode: Dualisation, cache:
     );
 }
 
-/// What defines a counterpart, as text: every field that enters [`AroMpc::build`] (the
-/// controller's name aside) and the nominal state and dualisation, numbers by their bits.
+/// What defines a counterpart: every field that enters [`AroMpc::build`] (the controller's
+/// and system's names aside) and the nominal state, dualisation and slopes, numbers by their
+/// bits.
 fn counterpart_key(
     sys: &System,
     ctl: &Controller,
@@ -528,7 +504,7 @@ fn counterpart_key(
     x_nom: &[f64],
     mode: Dualisation,
     slopes: Slopes,
-) -> String {
+) -> CounterpartKey {
     // Laws with any robust slopes are kept apart from the tie-break's, so that which laws a
     // run gets never depends on which simulation solved a counterpart first; objectives that
     // determine the slopes have one kind.
@@ -538,15 +514,7 @@ fn counterpart_key(
             Slopes::TieBreak
         }
     };
-    let mut c = ctl.clone();
-    c.name.clear();
-    c.span = Default::default();
-    let mut sy = sys.clone();
-    sy.name.clear();
-    sy.span = Default::default();
-    sy.bound_spans = Default::default();
-    let bits: Vec<u64> = x_nom.iter().map(|v| v.to_bits()).collect();
-    format!("{c:?}|{sy:?}|{bf:?}|{bits:?}|{mode:?}|{slopes:?}")
+    CounterpartKey::new(sys, ctl, bf, x_nom, mode, slopes)
 }
 
 /// As [`run_aro`], with set-point changes `(interval, r)`: at each change the counterpart is

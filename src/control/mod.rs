@@ -8,6 +8,7 @@ pub mod closed_loop;
 pub mod error;
 pub mod export;
 pub mod figures;
+pub mod key;
 pub mod laws;
 pub mod ode;
 pub mod online_mpc;

@@ -340,7 +340,7 @@ fn bounded_factor(model: &Model, ctl: &Controller) -> Option<BoundedFactor> {
 
 /// Controllers of a sweep that meet the same counterparts: their chains' keys and their
 /// indices among the simulation's controllers.
-type Group = (Vec<(u64, u64)>, Vec<usize>);
+type Group = (Vec<super::key::CounterpartKey>, Vec<usize>);
 
 /// One controller on the runs of one scenario: its row and its trajectories.
 #[allow(clippy::too_many_arguments)]
@@ -671,7 +671,7 @@ pub fn simulate_with(
             };
             let mut groups: Vec<Group> = Vec::new();
             for k in 0..sim.controllers.len() {
-                let mut keys: Vec<(u64, u64)> = chains_of(k)
+                let mut keys: Vec<super::key::CounterpartKey> = chains_of(k)
                     .iter()
                     .map(|c| c.key(Dualisation::Compact))
                     .collect();

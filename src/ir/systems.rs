@@ -262,7 +262,7 @@ pub struct UncertaintySet {
     pub span: Span,
 }
 
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ControllerKind {
     /// Explicit MPC by adjustable robust optimisation.

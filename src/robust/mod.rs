@@ -48,7 +48,7 @@ pub struct RobustRow {
 }
 
 /// How stage sets are dualised.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Dualisation {
     /// Simplify each set first (intersected boxes are one box, implied rows dropped) and use
     /// l1 / l-infinity epigraphs where they are exact.
