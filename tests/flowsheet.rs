@@ -698,11 +698,26 @@ system s {
     assert!(fs
         .quantities
         .iter()
-        .any(|q| matches!(q, aro::ir::Quantity::Param { name } if name == "loop_flow")));
+        .any(|q| matches!(q, aro::ir::Quantity::Param { name, .. } if name == "loop_flow")));
     assert!(fs
         .quantities
         .iter()
-        .any(|q| matches!(q, aro::ir::Quantity::Param { name } if name == "boost")));
+        .any(|q| matches!(q, aro::ir::Quantity::Param { name, .. } if name == "boost")));
+    // Every `param` is resolved to the constant of its name: the flowsheet's own, else the
+    // model's.
+    for q in fs
+        .quantities
+        .iter()
+        .chain(fs.calculators.iter().map(|c| &c.target))
+    {
+        if let aro::ir::Quantity::Param { name, param } = q {
+            let named = match *param {
+                aro::ir::ParamRef::Flowsheet(i) => fs.params.get(i).map(|c| &c.name),
+                aro::ir::ParamRef::Model(i) => m.constants.get(i).map(|c| &c.name),
+            };
+            assert_eq!(named, Some(name), "{param:?}");
+        }
+    }
     let s = run(&m, "p", &Options::default());
     assert!(s.converged, "{:?}", s.error);
     assert!((s.specs[0].vary_value - 2.0 / 3.0).abs() < 1e-7);

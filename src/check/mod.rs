@@ -192,6 +192,7 @@ pub fn check(modules: &[Module]) -> (Model, Vec<Error>) {
             });
         }
     }
+    items::resolve_params(&mut c.model);
     c.errors
         .sort_by_key(|e| (e.span.file, e.span.start, e.span.end));
     c.errors.dedup();

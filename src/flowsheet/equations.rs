@@ -33,7 +33,7 @@ impl Sources {
             .quantities
             .iter()
             .map(|q| match q {
-                Quantity::Param { name } => Source {
+                Quantity::Param { name, .. } => Source {
                     output: eq
                         .steps
                         .iter()
@@ -234,7 +234,7 @@ fn pass(
                     st.attribute(attribute, th)?
                 }
                 // An output once an equation has set it, else an unknown, else a parameter.
-                (Quantity::Param { name }, s) => {
+                (Quantity::Param { name, .. }, s) => {
                     if let Some(Some(x)) = s.output.map(|k| &values[k]) {
                         x.clone()
                     } else if let Some(k) = s.unknown {

@@ -327,7 +327,35 @@ pub enum Quantity {
     /// A `param`: the flowsheet's own (`Flowsheet::params`), else the model's.
     Param {
         name: String,
+        /// Which parameter the name is, resolved by the checker once the model's constants
+        /// are known.
+        #[serde(skip)]
+        param: ParamRef,
     },
+}
+
+/// The parameter a [`Quantity::Param`] names: the flowsheet's own (`Flowsheet::params[i]`) or
+/// the model's (`Model::constants[i]`, a `param`). The checker makes every reference of a
+/// checked model index its list; [`ParamRef::UNRESOLVED`] indexes neither.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum ParamRef {
+    Flowsheet(usize),
+    Model(usize),
+}
+
+impl ParamRef {
+    /// A reference before the checker resolves it.
+    pub const UNRESOLVED: ParamRef = ParamRef::Model(usize::MAX);
+}
+
+impl Quantity {
+    /// A `param` named `name`, resolved later by the checker.
+    pub fn param(name: impl Into<String>) -> Quantity {
+        Quantity::Param {
+            name: name.into(),
+            param: ParamRef::UNRESOLVED,
+        }
+    }
 }
 
 /// What `B.name` is: a parameter slot of the block (its unit's parameters, then its energy

@@ -7,6 +7,8 @@ mod sets;
 mod simulation;
 mod system;
 
+pub(super) use flowsheet::resolve_params;
+
 use super::eval::{plural, Scope};
 use super::value::{Num, Value};
 use super::{article, Checker};

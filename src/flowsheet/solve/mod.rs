@@ -11,6 +11,7 @@
 
 mod brent;
 mod node;
+mod params;
 mod solution;
 mod specs;
 mod tear;
@@ -18,6 +19,7 @@ mod topology;
 mod with_tears;
 mod work;
 
+pub use params::ParamValues;
 pub use solution::{LoopReport, Solution, SpecReport};
 pub use topology::graph;
 

@@ -1,6 +1,7 @@
 //! What a solve returns: the [`Solution`] with its loop and spec reports, and the blocks'
 //! parameters and results by name for reports.
 
+use super::params::ParamValues;
 use super::Options;
 use crate::flowsheet::graph;
 use crate::flowsheet::thermo::Thermo;
@@ -78,9 +79,9 @@ pub struct Solution {
     pub unit_seconds: f64,
     #[serde(skip)]
     pub feeds: Vec<Option<Feed>>,
-    /// The parameters' values as solved (model and flowsheet parameters, by name).
+    /// The parameters' values as solved (model and flowsheet parameters).
     #[serde(skip)]
-    pub param_values: BTreeMap<String, f64>,
+    pub param_values: ParamValues,
     pub error: Option<FlowError>,
 }
 
@@ -106,10 +107,9 @@ impl Solution {
                 .find(|(n, _)| n == name)
                 .map(|o| o.1)
                 .ok_or_else(|| FlowError::new(format!("output `{name}` has no value"))),
-            Quantity::Param { name } => self
+            Quantity::Param { name, param } => self
                 .param_values
-                .get(name)
-                .copied()
+                .get(*param)
                 .ok_or_else(|| FlowError::new(format!("no parameter `{name}`"))),
         }
     }

@@ -109,7 +109,7 @@ pub(super) fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Gr
     let mut writer: BTreeMap<usize, usize> = BTreeMap::new();
     let mut param_writer: BTreeMap<(usize, BlockField), usize> = BTreeMap::new();
     // `param`s set by calculators (a sub-flowsheet's parameter given by an expression).
-    let mut named_writer: BTreeMap<String, usize> = BTreeMap::new();
+    let mut named_writer: BTreeMap<ir::ParamRef, usize> = BTreeMap::new();
     for (k, c) in fs.calculators.iter().enumerate() {
         let calc = Node::Calc(k).vertex(fs);
         match &c.target {
@@ -119,8 +119,8 @@ pub(super) fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Gr
             Quantity::Block { block, slot, .. } => {
                 param_writer.insert((block.index, *slot), calc);
             }
-            Quantity::Param { name } => {
-                named_writer.insert(name.clone(), calc);
+            Quantity::Param { param, .. } => {
+                named_writer.insert(*param, calc);
             }
             Quantity::Output { .. } => {}
         }
@@ -190,8 +190,8 @@ pub(super) fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Gr
                         });
                     }
                 }
-                Quantity::Param { name } => {
-                    if let Some(&w) = named_writer.get(&name) {
+                Quantity::Param { param, .. } => {
+                    if let Some(&w) = named_writer.get(&param) {
                         if w != calc {
                             edges.push(Edge {
                                 from: w,

@@ -3,6 +3,7 @@
 //! into the vectors the accelerators work on.
 
 use super::node::{node_names, Node};
+use super::params::ParamValues;
 use super::solution::{slot_value, LoopReport};
 use super::topology::{energy_ports_of, graph_of, graph_ports, ports_of, EnergyPorts};
 use super::Options;
@@ -11,7 +12,6 @@ use crate::flowsheet::thermo::{Thermo, T_REF};
 use crate::flowsheet::units::{self, Layout, Params};
 use crate::flowsheet::{Feed, FlowError, StreamState};
 use crate::ir::{self, BlockField, Flowsheet, Model, Quantity, StreamAttr};
-use std::collections::BTreeMap;
 
 /// The working state of a solve.
 pub(super) struct Work<'a> {
@@ -49,8 +49,8 @@ pub(super) struct Work<'a> {
     /// Flowsheet solves the specs asked for.
     pub(super) spec_evaluations: usize,
     pub(super) unit_seconds: f64,
-    /// Parameter values by name: the flowsheet's own over the model's.
-    pub(super) param_values: BTreeMap<String, f64>,
+    /// Parameter values: the model's and the flowsheet's own.
+    pub(super) param_values: ParamValues,
 }
 
 /// How a quantity is named in messages: `stream.attribute`, `block.field` or its name.
@@ -58,7 +58,7 @@ pub(super) fn describe(fs: &Flowsheet, q: &Quantity) -> String {
     match q {
         Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
         Quantity::Block { block, field, .. } => format!("{}.{field}", block.name),
-        Quantity::Output { name } | Quantity::Param { name } => {
+        Quantity::Output { name } | Quantity::Param { name, .. } => {
             let _ = fs;
             name.clone()
         }
@@ -192,13 +192,7 @@ impl<'a> Work<'a> {
             spec_jacobian: None,
             spec_evaluations: 0,
             unit_seconds: 0.0,
-            param_values: m
-                .constants
-                .iter()
-                .filter(|c| c.param)
-                .chain(&fs.params)
-                .filter_map(|c| Some((c.name.clone(), *c.value.data.first()?)))
-                .collect(),
+            param_values: ParamValues::new(m, fs),
         })
     }
 
@@ -229,10 +223,9 @@ impl<'a> Work<'a> {
                     .ok_or_else(|| FlowError::new(format!("no output `{name}`")))?;
                 self.expr(e)
             }
-            Quantity::Param { name } => self
+            Quantity::Param { name, param } => self
                 .param_values
-                .get(name)
-                .copied()
+                .get(*param)
                 .ok_or_else(|| FlowError::new(format!("no parameter `{name}`"))),
         }
     }
@@ -260,9 +253,7 @@ impl<'a> Work<'a> {
                 // The checker refuses to set a result.
                 BlockField::Result(_) => {}
             },
-            Quantity::Param { name } => {
-                self.param_values.insert(name.clone(), v);
-            }
+            Quantity::Param { param, .. } => self.param_values.set(*param, v),
             Quantity::Output { .. } => {}
         }
     }

@@ -355,9 +355,7 @@ pub(super) fn block(
                     // runs, on every pass, by a calculator.
                     e => {
                         let target = if child.is_some() {
-                            Quantity::Param {
-                                name: format!("{}.{}", it.name.name, p.name),
-                            }
+                            Quantity::param(format!("{}.{}", it.name.name, p.name))
                         } else {
                             Quantity::Block {
                                 block: ir::Id::new(names.blocks.len(), it.name.name.clone()),

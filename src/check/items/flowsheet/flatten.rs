@@ -95,8 +95,8 @@ pub(super) fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
             Quantity::Output { name } if outputs.contains(&name.as_str()) => {
                 Quantity::Output { name: q(name) }
             }
-            Quantity::Param { name } if local.contains(&name.as_str()) => {
-                Quantity::Param { name: q(name) }
+            Quantity::Param { name, .. } if local.contains(&name.as_str()) => {
+                Quantity::param(q(name))
             }
             other => other.clone(),
         }

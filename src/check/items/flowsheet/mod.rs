@@ -14,6 +14,7 @@ mod units;
 
 pub(super) use components::check_component;
 pub(super) use flowsheets::check_flowsheet;
+pub(crate) use slots::resolve_params;
 pub(super) use studies::check_study;
 pub(super) use units::check_unit;
 

@@ -425,9 +425,7 @@ impl FieldResolver for FlowNames {
 
     fn local(&mut self, id: &Ident) -> Option<Sym> {
         let (_, dm, absolute) = self.params.iter().find(|p| p.0 == id.name)?.clone();
-        let var = self.slot(Quantity::Param {
-            name: id.name.clone(),
-        });
+        let var = self.slot(Quantity::param(id.name.clone()));
         Some(Sym {
             e: ir::Expr::Var { var },
             ty: Ty::scalar(dm, absolute),
@@ -435,9 +433,7 @@ impl FieldResolver for FlowNames {
     }
 
     fn param_slot(&mut self, name: &str) -> Option<usize> {
-        Some(self.slot(Quantity::Param {
-            name: name.to_string(),
-        }))
+        Some(self.slot(Quantity::param(name)))
     }
 }
 

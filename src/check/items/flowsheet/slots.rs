@@ -61,3 +61,58 @@ pub(super) fn resolve_study_slots(m: &ir::Model, fs: &Flowsheet, st: &mut Study)
     }
     resolve_slots(m, fs, &mut qs);
 }
+
+/// Resolves every `param` a flowsheet or a study reads or sets to the parameter it names: the
+/// flowsheet's own first (a flattened sub-flowsheet's are among them, qualified), else the
+/// model's. Run last, once the model's constants are in [`ir::Model::constants`]; a name that
+/// is neither stays [`ParamRef::UNRESOLVED`](ir::ParamRef::UNRESOLVED), which the solver
+/// reports as an unknown parameter.
+pub(crate) fn resolve_params(m: &mut ir::Model) {
+    let model: Vec<(String, bool)> = m
+        .constants
+        .iter()
+        .map(|c| (c.name.clone(), c.param))
+        .collect();
+    let resolve = |own: &[ir::Constant], qs: Vec<&mut Quantity>| {
+        for q in qs {
+            let Quantity::Param { name, param } = q else {
+                continue;
+            };
+            *param = own
+                .iter()
+                .position(|p| p.name == *name)
+                .map(ir::ParamRef::Flowsheet)
+                .or_else(|| {
+                    model
+                        .iter()
+                        .position(|(n, is_param)| *is_param && n == name)
+                        .map(ir::ParamRef::Model)
+                })
+                .unwrap_or(ir::ParamRef::UNRESOLVED);
+        }
+    };
+    let ir::Model {
+        flowsheets,
+        studies,
+        ..
+    } = m;
+    for st in studies.iter_mut() {
+        let Some(fs) = flowsheets.get(st.flowsheet.index) else {
+            continue;
+        };
+        let mut qs: Vec<&mut Quantity> = st.quantities.iter_mut().collect();
+        qs.extend(st.vary.iter_mut().map(|v| &mut v.target));
+        qs.extend(st.samples.iter_mut().map(|s| &mut s.0));
+        for c in st.cases.iter_mut() {
+            qs.extend(c.values.iter_mut().map(|v| &mut v.0));
+        }
+        resolve(&fs.params, qs);
+    }
+    for fs in flowsheets.iter_mut() {
+        let own = fs.params.clone();
+        let mut qs: Vec<&mut Quantity> = fs.quantities.iter_mut().collect();
+        qs.extend(fs.calculators.iter_mut().map(|c| &mut c.target));
+        qs.extend(fs.specs.iter_mut().map(|s| &mut s.vary));
+        resolve(&own, qs);
+    }
+}

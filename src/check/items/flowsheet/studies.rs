@@ -431,7 +431,7 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet, spans: 
     let name_of = |q: &Quantity| match q {
         Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
         Quantity::Block { block, field, .. } => format!("{}.{field}", block.name),
-        Quantity::Output { name } | Quantity::Param { name } => name.clone(),
+        Quantity::Output { name } | Quantity::Param { name, .. } => name.clone(),
     };
     let mut set: Vec<(&Quantity, Option<Span>)> = Vec::new();
     for (k, v) in study.vary.iter().enumerate() {
@@ -489,24 +489,12 @@ fn study_target(
     match &target.kind {
         ExprKind::Name(id) if names.params.iter().any(|p| p.0 == id.name) => {
             let (_, dm, absolute) = names.params.iter().find(|p| p.0 == id.name).cloned()?;
-            Some((
-                Quantity::Param {
-                    name: id.name.clone(),
-                },
-                dm,
-                absolute,
-            ))
+            Some((Quantity::param(id.name.clone()), dm, absolute))
         }
         ExprKind::Name(id) if c.is_param(&id.name) => {
             let mut sc = Scope::default();
             let n = c.eval_num(target, &mut sc)?;
-            Some((
-                Quantity::Param {
-                    name: id.name.clone(),
-                },
-                n.dim,
-                n.absolute,
-            ))
+            Some((Quantity::param(id.name.clone()), n.dim, n.absolute))
         }
         ExprKind::Name(id) if c.global_kind(&id.name).as_deref() == Some("a constant") => {
             c.error(
