@@ -7,7 +7,7 @@ use crate::check::Checker;
 use crate::error::{codes, Error};
 use crate::ir::{self, IndexExpr, Loop, Problem, ProblemVar, Relation, Slice, VarRole};
 use crate::syntax::ast::{
-    CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Depends, Dim as AstDim, Expr,
+    Binder, CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Depends, Dim as AstDim, Expr,
     ExprKind, ObjectiveKind, Span, StmtKind,
 };
 use crate::units::Dim;
@@ -41,6 +41,46 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
             .label(format!("{} indices given", d.dims.len())),
         );
     }
+    let (over, shape) = declared_dims(c, d);
+    let size = element_count(c, d, &shape);
+    let (dim, absolute, unit, shown) = declared_unit(c, d);
+    check_clauses(c, kind, &role, d);
+    let set = match (&role, &d.domain) {
+        (VarRole::Uncertain, Some(dom)) => uncertainty_set(c, d, dom, dim, &shape, &over, size),
+        _ => None,
+    };
+    // A matrix variable is a matrix where it is used whole; a vector a column.
+    let (rows, cols) = match shape.as_slice() {
+        [r, c] => (*r, *c),
+        _ => (size.max(1), 1),
+    };
+    let ty = Ty {
+        rows: rows.max(1),
+        cols: cols.max(1),
+        dim,
+        absolute,
+    };
+    VarDecl {
+        var: ProblemVar {
+            name: d.name.name.clone(),
+            role,
+            size: size.max(1),
+            shape,
+            unit,
+            shown,
+            over,
+            depends_on: vec![],
+            set,
+            span: d.name.span,
+        },
+        ty,
+        decl: d,
+    }
+}
+
+/// The loops and the extents of a variable's indices: a size gives no loop, a binder
+/// `t in 1..T` a loop over its range; an extent that failed is 0.
+fn declared_dims(c: &mut Checker, d: &Declarator) -> (Vec<Option<Loop>>, Vec<usize>) {
     let mut over = Vec::new();
     let mut shape = Vec::new();
     for dim in &d.dims {
@@ -52,57 +92,72 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
                 );
                 over.push(None);
             }
-            AstDim::Binder(b) => match c.eval_range(&b.domain, &mut Scope::default()) {
-                Some((lo, hi)) if lo == 1 && hi >= 1 => {
-                    if over.iter().flatten().any(|l: &Loop| l.name == b.name.name) {
-                        c.error(
-                            Error::new(
-                                codes::DUPLICATE,
-                                format!("the index `{}` is bound twice", b.name.name),
-                                b.name.span,
-                            )
-                            .label("bound again"),
-                        );
-                    }
-                    over.push(Some(Loop {
-                        binder: c.next_binder(),
-                        name: b.name.name.clone(),
-                        lo,
-                        hi,
-                    }));
-                    shape.push(hi as usize);
-                }
-                Some((lo, hi)) => {
-                    c.error(if lo == 1 {
-                        Error::new(
-                            codes::VALUE,
-                            format!("the index range {lo}..{hi} is empty"),
-                            b.domain.span,
-                        )
-                        .label("no elements")
-                    } else {
-                        Error::new(
-                            codes::VALUE,
-                            format!("a variable's index range must start at 1, found {lo}..{hi}"),
-                            b.domain.span,
-                        )
-                        .label("indices start at 1")
-                    });
-                    shape.push(0);
-                    over.push(None);
-                }
-                None => {
-                    shape.push(0);
-                    over.push(None);
-                }
-            },
+            AstDim::Binder(b) => {
+                let l = binder_dim(c, b, &over);
+                shape.push(l.as_ref().map_or(0, |l| l.hi as usize));
+                over.push(l);
+            }
         }
     }
+    (over, shape)
+}
+
+/// The loop of one binder index `t in 1..T` of a variable, given the loops of the indices
+/// before it; `None` if its range failed or does not start at 1.
+fn binder_dim(c: &mut Checker, b: &Binder, before: &[Option<Loop>]) -> Option<Loop> {
+    match c.eval_range(&b.domain, &mut Scope::default()) {
+        Some((lo, hi)) if lo == 1 && hi >= 1 => {
+            if before
+                .iter()
+                .flatten()
+                .any(|l: &Loop| l.name == b.name.name)
+            {
+                c.error(
+                    Error::new(
+                        codes::DUPLICATE,
+                        format!("the index `{}` is bound twice", b.name.name),
+                        b.name.span,
+                    )
+                    .label("bound again"),
+                );
+            }
+            Some(Loop {
+                binder: c.next_binder(),
+                name: b.name.name.clone(),
+                lo,
+                hi,
+            })
+        }
+        Some((lo, hi)) => {
+            c.error(if lo == 1 {
+                Error::new(
+                    codes::VALUE,
+                    format!("the index range {lo}..{hi} is empty"),
+                    b.domain.span,
+                )
+                .label("no elements")
+            } else {
+                Error::new(
+                    codes::VALUE,
+                    format!("a variable's index range must start at 1, found {lo}..{hi}"),
+                    b.domain.span,
+                )
+                .label("indices start at 1")
+            });
+            None
+        }
+        None => None,
+    }
+}
+
+/// The number of elements of a variable of the given extents; 0, reported, if there are more
+/// than `MAX_ELEMENTS`.
+fn element_count(c: &mut Checker, d: &Declarator, shape: &[usize]) -> usize {
     let total = shape
         .iter()
         .try_fold(1usize, |acc, &n| acc.checked_mul(n))
         .filter(|&n| n <= MAX_ELEMENTS);
-    let size = match total {
+    match total {
         Some(n) => n,
         None => {
             c.error(
@@ -115,8 +170,13 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
             );
             0
         }
-    };
-    let (dim, absolute, unit, shown) = match &d.unit {
+    }
+}
+
+/// A variable's dimension, whether it is absolute, its SI unit and how it is shown; without a
+/// unit (or with one that failed) a plain number.
+fn declared_unit(c: &mut Checker, d: &Declarator) -> (Dim, bool, String, ir::Shown) {
+    match &d.unit {
         None => (Dim::NONE, false, "1".to_string(), ir::Shown::default()),
         Some(u) => match c.resolve_unit(u) {
             Some(si) => (
@@ -135,7 +195,12 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
             ),
             None => (Dim::NONE, false, "1".into(), ir::Shown::default()),
         },
-    };
+    }
+}
+
+/// The clauses a variable's role allows: no value; `depends on` exactly for adjustable
+/// variables, `in set` exactly for uncertain ones.
+fn check_clauses(c: &mut Checker, kind: DeclareKind, role: &VarRole, d: &Declarator) {
     if let Some(v) = &d.value {
         c.error(
             Error::new(codes::STRUCTURE, "a problem variable has no value", v.span)
@@ -143,7 +208,7 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
                 .help("fix a value with an equality constraint, or use a `const`"),
         );
     }
-    match (&role, &d.depends, &d.domain) {
+    match (role, &d.depends, &d.domain) {
         (VarRole::Adjustable, None, _) => {
             c.error(
                 Error::new(codes::MISSING_ARG, format!("adjustable `{}` does not say what it depends on", d.name.name), d.name.span)
@@ -191,95 +256,76 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
         }
         _ => {}
     }
-    let mut set = None;
-    if let (VarRole::Uncertain, Some(dom)) = (&role, &d.domain) {
-        if let Some(name) = c.expect_ref(dom, DeclKind::Uncertainty) {
-            if let Some(s) = c.model.uncertainty_sets.iter().find(|s| s.name == name) {
-                let per_stage = over.iter().any(Option::is_some);
-                // Per stage: the product of the indices declared by their sizes.
-                let want: usize = shape
-                    .iter()
-                    .zip(&over)
-                    .filter(|(_, o)| o.is_none())
-                    .map(|(n, _)| *n)
-                    .product();
-                if matches!(s.set, ir::SetKind::BoundedFactor(_)) {
-                    c.error(
-                        Error::new(
-                            codes::UNSUPPORTED,
-                            "a bounded-factor set belongs to an `aro_mpc` controller",
-                            dom.span,
+}
+
+/// The set `in dom` of an uncertain variable, checked against the variable's dimension, extents,
+/// loops and element count (per stage when it has binder indices); `None` if it names no checked set.
+fn uncertainty_set(
+    c: &mut Checker,
+    d: &Declarator,
+    dom: &Expr,
+    dim: Dim,
+    shape: &[usize],
+    over: &[Option<Loop>],
+    size: usize,
+) -> Option<ir::Id<ir::UncertaintySet>> {
+    let name = c.expect_ref(dom, DeclKind::Uncertainty)?;
+    if let Some(s) = c.model.uncertainty_sets.iter().find(|s| s.name == name) {
+        let per_stage = over.iter().any(Option::is_some);
+        // Per stage: the product of the indices declared by their sizes.
+        let want: usize = shape
+            .iter()
+            .zip(over)
+            .filter(|(_, o)| o.is_none())
+            .map(|(n, _)| *n)
+            .product();
+        if matches!(s.set, ir::SetKind::BoundedFactor(_)) {
+            c.error(
+                Error::new(
+                    codes::UNSUPPORTED,
+                    "a bounded-factor set belongs to an `aro_mpc` controller",
+                    dom.span,
+                )
+                .label("not a set over a parameter vector")
+                .help("use `box`, `budget`, `ellipsoid`, `polyhedron` or `intersect`"),
+            );
+        } else if s.quantity != dim {
+            c.error(
+                Error::new(
+                    codes::DIMENSION,
+                    format!(
+                        "`{name}` is a set of quantities in {}, but `{}` is in {}",
+                        s.quantity, d.name.name, dim
+                    ),
+                    dom.span,
+                )
+                .label(format!("in {}", s.quantity))
+                .secondary(d.name.span, format!("in {dim}")),
+            );
+        } else if s.dim != want && shape.iter().all(|n| *n > 0) {
+            c.error(
+                Error::new(
+                    codes::SHAPE,
+                    if per_stage {
+                        format!(
+                            "`{name}` is over {} parameters, but each stage of `{}` has {want}",
+                            s.dim, d.name.name
                         )
-                        .label("not a set over a parameter vector")
-                        .help("use `box`, `budget`, `ellipsoid`, `polyhedron` or `intersect`"),
-                    );
-                } else if s.quantity != dim {
-                    c.error(
-                        Error::new(
-                            codes::DIMENSION,
-                            format!(
-                                "`{name}` is a set of quantities in {}, but `{}` is in {}",
-                                s.quantity, d.name.name, dim
-                            ),
-                            dom.span,
+                    } else {
+                        format!(
+                            "`{name}` is over {} parameters, but `{}` has {size}",
+                            s.dim, d.name.name
                         )
-                        .label(format!("in {}", s.quantity))
-                        .secondary(d.name.span, format!("in {dim}")),
-                    );
-                } else if s.dim != want && shape.iter().all(|n| *n > 0) {
-                    c.error(
-                        Error::new(
-                            codes::SHAPE,
-                            if per_stage {
-                                format!(
-                                    "`{name}` is over {} parameters, but each stage of `{}` has {want}",
-                                    s.dim, d.name.name
-                                )
-                            } else {
-                                format!(
-                                    "`{name}` is over {} parameters, but `{}` has {size}",
-                                    s.dim, d.name.name
-                                )
-                            },
-                            dom.span,
-                        )
-                        .label(format!("a set over {}", s.dim))
-                        .secondary(d.name.span, format!("{want} per set")),
-                    );
-                }
-            }
-            // A set that failed its own check is already reported.
-            set = c.model.find::<ir::UncertaintySet>(&name);
-            if set.is_none() {}
+                    },
+                    dom.span,
+                )
+                .label(format!("a set over {}", s.dim))
+                .secondary(d.name.span, format!("{want} per set")),
+            );
         }
     }
-    // A matrix variable is a matrix where it is used whole; a vector a column.
-    let (rows, cols) = match shape.as_slice() {
-        [r, c] => (*r, *c),
-        _ => (size.max(1), 1),
-    };
-    let ty = Ty {
-        rows: rows.max(1),
-        cols: cols.max(1),
-        dim,
-        absolute,
-    };
-    VarDecl {
-        var: ProblemVar {
-            name: d.name.name.clone(),
-            role,
-            size: size.max(1),
-            shape,
-            unit,
-            shown,
-            over,
-            depends_on: vec![],
-            set,
-            span: d.name.span,
-        },
-        ty,
-        decl: d,
-    }
+    // A set that failed its own check is already reported.
+    c.model.find::<ir::UncertaintySet>(&name)
 }
 
 fn index_of(c: &mut Checker, e: &Expr, sc: &mut Scope) -> Option<IndexExpr> {
