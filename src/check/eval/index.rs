@@ -109,14 +109,14 @@ pub(super) fn ix_scale(a: &IndexExpr, k: i64) -> IndexExpr {
 
 /// An index value as an index expression affine in the binders: a loop index as it is, a
 /// whole-number constant as a constant; anything else is handed back for the error.
-fn affine_index(v: Val) -> Result<IndexExpr, Val> {
+fn affine_index(v: Val) -> Result<IndexExpr, Box<Val>> {
     match v {
         Val::I(ix) => Ok(ix),
         Val::C(Value::Num(n)) if int_of(&n).is_some() => Ok(IndexExpr {
             constant: int_of(&n).unwrap_or(0),
             terms: vec![],
         }),
-        other => Err(other),
+        other => Err(Box::new(other)),
     }
 }
 
