@@ -8,7 +8,7 @@ use crate::error::{codes, Error};
 use crate::ir::{self, IndexExpr, Loop, Problem, ProblemVar, Relation, Slice, VarRole};
 use crate::syntax::ast::{
     Binder, CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Depends, Dim as AstDim, Expr,
-    ExprKind, ObjectiveKind, Span, StmtKind,
+    ExprKind, Ident, ObjectiveKind, Span, StmtKind,
 };
 use crate::units::Dim;
 
@@ -367,144 +367,160 @@ fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>>
     }
     let mut out = Vec::new();
     for e in exprs {
-        let (base, ranges) = match &e.kind {
-            ExprKind::Name(id) => (id, None),
-            ExprKind::Index { base, indices } => match &base.kind {
-                ExprKind::Name(id) => (id, Some(indices)),
-                _ => {
-                    c.error(
-                        Error::new(
-                            codes::TYPE,
-                            "expected an uncertain parameter such as `d` or `d[1..t-1]`",
-                            e.span,
-                        )
-                        .label("not a parameter block"),
-                    );
-                    return None;
-                }
-            },
-            _ => {
-                c.error(
-                    Error::new(
-                        codes::TYPE,
-                        "expected an uncertain parameter such as `d` or `d[1..t-1]`",
-                        e.span,
-                    )
-                    .label("not a parameter block"),
-                );
-                return None;
-            }
-        };
-        let Some((target_index, target)) = vars
-            .iter()
-            .enumerate()
-            .find(|(_, x)| x.var.name == base.name)
-        else {
-            let uncertain: Vec<&str> = vars
-                .iter()
-                .filter(|x| x.var.role == VarRole::Uncertain)
-                .map(|x| x.var.name.as_str())
-                .collect();
-            let hint = crate::base::suggest::closest(&base.name, uncertain)
-                .map(|s| format!("did you mean `{s}`?"));
-            c.error(
-                Error::new(
-                    codes::UNDEFINED,
-                    format!("cannot find uncertain parameter `{}`", base.name),
-                    base.span,
-                )
-                .label("not declared in this problem")
-                .help_opt(hint),
-            );
-            return None;
-        };
-        if target.var.role != VarRole::Uncertain {
-            c.error(
-                Error::new(codes::WRONG_KIND, format!("`{}` is not uncertain; a decision rule depends only on uncertain parameters", base.name), base.span)
-                    .label("a decision variable")
-                    .secondary(target.var.span, "declared here"),
-            );
-            return None;
-        }
+        let (base, ranges) = depends_block(c, e)?;
+        let (target_index, target) = depends_target(c, base, vars)?;
         let shape = &target.var.shape;
-        let mut bounds = Vec::new();
-        match ranges {
+        let bounds = match ranges {
             None => {
-                for &n in shape {
-                    let whole = |k: i64| IndexExpr {
-                        constant: k,
-                        terms: vec![],
-                    };
-                    bounds.push((whole(1), whole(n as i64)));
-                }
+                let whole = |k: i64| IndexExpr {
+                    constant: k,
+                    terms: vec![],
+                };
+                shape.iter().map(|&n| (whole(1), whole(n as i64))).collect()
             }
-            Some(ixs) => {
-                if ixs.len() != shape.len().max(1) {
-                    c.error(
-                        Error::new(
-                            codes::SHAPE,
-                            format!(
-                                "`{}` takes {}, found {}",
-                                base.name,
-                                if shape.len() > 1 {
-                                    format!("{} indices", shape.len())
-                                } else {
-                                    "one index".to_string()
-                                },
-                                ixs.len()
-                            ),
-                            e.span,
-                        )
-                        .label("wrong number of indices")
-                        .secondary(target.var.span, "declared here"),
-                    );
-                    return None;
-                }
-                for (k, ix) in ixs.iter().enumerate() {
-                    let n = shape.get(k).copied().unwrap_or(1) as i64;
-                    let (lo, hi) = match &ix.kind {
-                        ExprKind::Range(a, b) => {
-                            (index_of(c, a, &mut sc)?, index_of(c, b, &mut sc)?)
-                        }
-                        _ => {
-                            let i = index_of(c, ix, &mut sc)?;
-                            (i.clone(), i)
-                        }
-                    };
-                    let (lmin, _) = index_range(&lo, &sc.binders);
-                    let (_, hmax) = index_range(&hi, &sc.binders);
-                    if lmin < 1 || hmax > n {
-                        let which = if ixs.len() > 1 {
-                            format!("index {} of `{}`", k + 1, base.name)
-                        } else {
-                            format!("`{}`", base.name)
-                        };
-                        c.error(
-                            Error::new(
-                                codes::INDEX_RANGE,
-                                format!(
-                                    "{which} takes 1..{n}, but this block reaches {lmin}..{hmax}"
-                                ),
-                                ix.span,
-                            )
-                            .label("out of range")
-                            .secondary(
-                                target.var.span,
-                                format!("`{}` is declared here", base.name),
-                            ),
-                        );
-                        return None;
-                    }
-                    bounds.push((lo, hi));
-                }
-            }
-        }
+            Some(ixs) => block_ranges(c, e, base, target, ixs, &mut sc)?,
+        };
         out.push(Slice {
             var: ir::Id::new(target_index, base.name.clone()),
             ranges: bounds,
         });
     }
     Some(out)
+}
+
+/// The parameter named by one entry of `depends on`, `d` or `d[...]`, and its indices if any.
+fn depends_block<'e>(c: &mut Checker, e: &'e Expr) -> Option<(&'e Ident, Option<&'e [Expr]>)> {
+    match &e.kind {
+        ExprKind::Name(id) => return Some((id, None)),
+        ExprKind::Index { base, indices } => {
+            if let ExprKind::Name(id) = &base.kind {
+                return Some((id, Some(indices)));
+            }
+        }
+        _ => {}
+    }
+    c.error(
+        Error::new(
+            codes::TYPE,
+            "expected an uncertain parameter such as `d` or `d[1..t-1]`",
+            e.span,
+        )
+        .label("not a parameter block"),
+    );
+    None
+}
+
+/// The problem variable a `depends on` entry names, with its position; it must be uncertain.
+fn depends_target<'v, 'd>(
+    c: &mut Checker,
+    base: &Ident,
+    vars: &'v [VarDecl<'d>],
+) -> Option<(usize, &'v VarDecl<'d>)> {
+    let Some((target_index, target)) = vars
+        .iter()
+        .enumerate()
+        .find(|(_, x)| x.var.name == base.name)
+    else {
+        let uncertain: Vec<&str> = vars
+            .iter()
+            .filter(|x| x.var.role == VarRole::Uncertain)
+            .map(|x| x.var.name.as_str())
+            .collect();
+        let hint = crate::base::suggest::closest(&base.name, uncertain)
+            .map(|s| format!("did you mean `{s}`?"));
+        c.error(
+            Error::new(
+                codes::UNDEFINED,
+                format!("cannot find uncertain parameter `{}`", base.name),
+                base.span,
+            )
+            .label("not declared in this problem")
+            .help_opt(hint),
+        );
+        return None;
+    };
+    if target.var.role != VarRole::Uncertain {
+        c.error(
+            Error::new(
+                codes::WRONG_KIND,
+                format!(
+                    "`{}` is not uncertain; a decision rule depends only on uncertain parameters",
+                    base.name
+                ),
+                base.span,
+            )
+            .label("a decision variable")
+            .secondary(target.var.span, "declared here"),
+        );
+        return None;
+    }
+    Some((target_index, target))
+}
+
+/// The index ranges of a block `d[lo..hi, ...]` of the uncertain parameter `target`, one per
+/// index, each within the parameter's extent over the loops in scope.
+fn block_ranges(
+    c: &mut Checker,
+    e: &Expr,
+    base: &Ident,
+    target: &VarDecl,
+    ixs: &[Expr],
+    sc: &mut Scope,
+) -> Option<Vec<(IndexExpr, IndexExpr)>> {
+    let shape = &target.var.shape;
+    if ixs.len() != shape.len().max(1) {
+        c.error(
+            Error::new(
+                codes::SHAPE,
+                format!(
+                    "`{}` takes {}, found {}",
+                    base.name,
+                    if shape.len() > 1 {
+                        format!("{} indices", shape.len())
+                    } else {
+                        "one index".to_string()
+                    },
+                    ixs.len()
+                ),
+                e.span,
+            )
+            .label("wrong number of indices")
+            .secondary(target.var.span, "declared here"),
+        );
+        return None;
+    }
+    let mut bounds = Vec::new();
+    for (k, ix) in ixs.iter().enumerate() {
+        let n = shape.get(k).copied().unwrap_or(1) as i64;
+        let (lo, hi) = match &ix.kind {
+            ExprKind::Range(a, b) => (index_of(c, a, sc)?, index_of(c, b, sc)?),
+            _ => {
+                let i = index_of(c, ix, sc)?;
+                (i.clone(), i)
+            }
+        };
+        let (lmin, _) = index_range(&lo, &sc.binders);
+        let (_, hmax) = index_range(&hi, &sc.binders);
+        if lmin < 1 || hmax > n {
+            let which = if ixs.len() > 1 {
+                format!("index {} of `{}`", k + 1, base.name)
+            } else {
+                format!("`{}`", base.name)
+            };
+            c.error(
+                Error::new(
+                    codes::INDEX_RANGE,
+                    format!("{which} takes 1..{n}, but this block reaches {lmin}..{hmax}"),
+                    ix.span,
+                )
+                .label("out of range")
+                .secondary(target.var.span, format!("`{}` is declared here", base.name)),
+            );
+            return None;
+        }
+        bounds.push((lo, hi));
+    }
+    Some(bounds)
 }
 
 fn relation(c: &mut Checker, op: CmpOp, span: Span) -> Option<(Relation, bool)> {
