@@ -8,7 +8,7 @@ use crate::error::{codes, Error};
 use crate::ir::{self, IndexExpr, Loop, Problem, ProblemVar, Relation, Slice, VarRole};
 use crate::syntax::ast::{
     Binder, CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Depends, Dim as AstDim, Expr,
-    ExprKind, Ident, ObjectiveKind, Span, StmtKind,
+    ExprKind, Ident, ObjectiveKind, Sense, Span, Stmt, StmtKind,
 };
 use crate::units::Dim;
 
@@ -550,48 +550,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
         );
         return None;
     };
-    let mut vars: Vec<VarDecl> = Vec::new();
-    for s in stmts {
-        let StmtKind::Declare {
-            kind,
-            kind_span,
-            items,
-        } = &s.kind
-        else {
-            continue;
-        };
-        if !matches!(
-            kind,
-            DeclareKind::Var | DeclareKind::Adjustable | DeclareKind::Uncertain
-        ) {
-            c.error(
-                Error::new(
-                    codes::STRUCTURE,
-                    format!("`{}` cannot appear in a problem", kind.word()),
-                    *kind_span,
-                )
-                .label("not allowed in a problem")
-                .note("a problem declares `var`, `adjustable` and `uncertain` variables"),
-            );
-            continue;
-        }
-        for it in items {
-            if let Some(prev) = vars.iter().find(|v| v.var.name == it.name.name) {
-                c.error(
-                    Error::new(
-                        codes::DUPLICATE,
-                        format!("`{}` is declared twice", it.name.name),
-                        it.name.span,
-                    )
-                    .label("declared again")
-                    .secondary(prev.var.span, "first declared here"),
-                );
-                continue;
-            }
-            let v = declare(c, *kind, it);
-            vars.push(v);
-        }
-    }
+    let vars = problem_vars(c, stmts);
     let mut deps = Vec::new();
     for v in &vars {
         match depends(c, v, &vars) {
@@ -650,36 +609,9 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                     );
                     continue;
                 }
-                let mut sc = Scope {
-                    vars: locals.clone(),
-                    context: ScopeKind::Problem,
-                    ..Default::default()
-                };
-                let Some(v) = c.eval(expr, &mut sc).and_then(|v| c.lift(v, expr.span)) else {
-                    continue;
-                };
-                if v.ty.shape() != (1, 1) {
-                    c.error(
-                        Error::new(
-                            codes::SHAPE,
-                            format!(
-                                "an objective must be a scalar, found {}",
-                                crate::check::value::shape_str(v.ty.rows, v.ty.cols)
-                            ),
-                            expr.span,
-                        )
-                        .label("not a scalar")
-                        .help("sum it with `sum(...)` or weight it with a row vector"),
-                    );
-                    continue;
+                if let Some(o) = problem_objective(c, s, *sense, *kind, expr, &locals) {
+                    objective = Some(o);
                 }
-                objective = Some(ir::Objective {
-                    sense: *sense,
-                    kind: kind.map_or(ObjectiveKind::Nominal, |k| k.0),
-                    unit: v.ty.dim.si(),
-                    expr: v.e,
-                    span: s.span,
-                });
             }
             _ => {
                 c.error(
@@ -706,6 +638,94 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
         constraints,
         objective,
         span: d.name.span,
+    })
+}
+
+/// The variables the `var`, `adjustable` and `uncertain` statements of a problem declare, in
+/// order; other declarations and repeated names are reported and left out.
+fn problem_vars<'d>(c: &mut Checker, stmts: &'d [Stmt]) -> Vec<VarDecl<'d>> {
+    let mut vars: Vec<VarDecl> = Vec::new();
+    for s in stmts {
+        let StmtKind::Declare {
+            kind,
+            kind_span,
+            items,
+        } = &s.kind
+        else {
+            continue;
+        };
+        if !matches!(
+            kind,
+            DeclareKind::Var | DeclareKind::Adjustable | DeclareKind::Uncertain
+        ) {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!("`{}` cannot appear in a problem", kind.word()),
+                    *kind_span,
+                )
+                .label("not allowed in a problem")
+                .note("a problem declares `var`, `adjustable` and `uncertain` variables"),
+            );
+            continue;
+        }
+        for it in items {
+            if let Some(prev) = vars.iter().find(|v| v.var.name == it.name.name) {
+                c.error(
+                    Error::new(
+                        codes::DUPLICATE,
+                        format!("`{}` is declared twice", it.name.name),
+                        it.name.span,
+                    )
+                    .label("declared again")
+                    .secondary(prev.var.span, "first declared here"),
+                );
+                continue;
+            }
+            let v = declare(c, *kind, it);
+            vars.push(v);
+        }
+    }
+    vars
+}
+
+/// The objective statement `minimize expr` of a problem, which must be a scalar; `None` if it
+/// failed.
+fn problem_objective(
+    c: &mut Checker,
+    s: &Stmt,
+    sense: Sense,
+    kind: Option<(ObjectiveKind, Span)>,
+    expr: &Expr,
+    locals: &[LocalVar],
+) -> Option<ir::Objective> {
+    let mut sc = Scope {
+        vars: locals.to_vec(),
+        context: ScopeKind::Problem,
+        ..Default::default()
+    };
+    let v = c.eval(expr, &mut sc).and_then(|v| c.lift(v, expr.span))?;
+    if v.ty.shape() != (1, 1) {
+        c.error(
+            Error::new(
+                codes::SHAPE,
+                format!(
+                    "an objective must be a scalar, found {}",
+                    crate::check::value::shape_str(v.ty.rows, v.ty.cols)
+                ),
+                expr.span,
+            )
+            .label("not a scalar")
+            .help("sum it with `sum(...)` or weight it with a row vector"),
+        );
+        return None;
+    }
+    Some(ir::Objective {
+        sense,
+        kind: kind.map_or(ObjectiveKind::Nominal, |k| k.0),
+        unit: v.ty.dim.si(),
+        expr: v.e,
+        span: s.span,
     })
 }
 
