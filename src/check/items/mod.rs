@@ -14,6 +14,7 @@ use crate::error::{codes, Error};
 use crate::ir::{Bounds, Matrix};
 use crate::syntax::ast::{CmpOp, Decl, DeclBody, DeclKind, Expr, ExprKind, Ident, Span};
 use crate::units::Dim;
+use std::ops::Range;
 
 /// Checks one declaration and adds it to the model; `false` if it failed.
 /// Checks one declaration and adds what it declares to the model; `None` (with its errors
@@ -397,21 +398,95 @@ pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]
         );
         return;
     };
-    // Find the one operand that names a signal.
-    fn is_target(x: &Expr) -> Option<(String, Option<&Expr>)> {
-        match &x.kind {
-            ExprKind::Name(id) => Some((id.name.clone(), None)),
-            ExprKind::Index { base, indices } if indices.len() == 1 => match &base.kind {
-                ExprKind::Name(id) => Some((id.name.clone(), Some(&indices[0]))),
-                _ => None,
-            },
-            _ => None,
-        }
+    let Some(p) = bound_operand(c, e, operands, targets) else {
+        return;
+    };
+    let Some((name, index)) = bound_signal(&operands[p]) else {
+        return;
+    };
+    let Some(ti) = targets.iter().position(|t| t.name == name) else {
+        return;
+    };
+    let (size, dim, absolute, decl_span) = (
+        targets[ti].size,
+        targets[ti].dim,
+        targets[ti].absolute,
+        targets[ti].span,
+    );
+    let range = match index {
+        None => 0..size,
+        Some(ix) => match bound_element(c, ix, &name, size, decl_span) {
+            Some(i) => i..i + 1,
+            None => return,
+        },
+    };
+    for (k, (op, op_span)) in ops.iter().enumerate() {
+        let Some((other, upper)) = bound_side(c, operands, k, p, *op, *op_span) else {
+            return;
+        };
+        let len = range.len();
+        let what = format!("the bound on `{name}`");
+        let reason = ShapeReason {
+            text: format!(
+                "for the {len} element{} of `{name}`",
+                if len == 1 { "" } else { "s" }
+            ),
+            span: Some(decl_span),
+        };
+        let Some(vals) = c.vector_of(other, &what, Some(len), &dim, absolute, Some(&reason)) else {
+            continue;
+        };
+        // From the first operand to the last: without a trailing comment.
+        let (first, last) = (operands[0].span, operands[operands.len() - 1].span);
+        let written = Span {
+            start: first.start,
+            end: last.end.max(first.start),
+            ..first
+        };
+        tighten(&mut targets[ti], range.clone(), &vals, upper, written);
     }
+    let b = &*targets[ti].bounds;
+    if let Some(i) = range.clone().find(|&i| b.lower[i] > b.upper[i]) {
+        c.error(
+            Error::new(
+                codes::VALUE,
+                format!("the bounds on `{name}` leave no feasible value"),
+                e.span,
+            )
+            .label(format!(
+                "element {} must lie in [{}, {}]",
+                i + 1,
+                crate::check::value::fmt_num(b.lower[i]),
+                crate::check::value::fmt_num(b.upper[i])
+            )),
+        );
+    }
+}
+
+/// The signal an operand of a bound names, `x` or `x[i]`, with its index if any.
+fn bound_signal(x: &Expr) -> Option<(String, Option<&Expr>)> {
+    match &x.kind {
+        ExprKind::Name(id) => Some((id.name.clone(), None)),
+        ExprKind::Index { base, indices } if indices.len() == 1 => match &base.kind {
+            ExprKind::Name(id) => Some((id.name.clone(), Some(&indices[0]))),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
+/// The position of the one operand of a bound that names a signal of `targets`; reported when
+/// there is none or more than one.
+fn bound_operand(
+    c: &mut Checker,
+    e: &Expr,
+    operands: &[Expr],
+    targets: &[BoundTarget],
+) -> Option<usize> {
     let pos: Vec<usize> = operands
         .iter()
         .enumerate()
-        .filter(|(_, x)| is_target(x).is_some_and(|(n, _)| targets.iter().any(|t| t.name == n)))
+        .filter(|(_, x)| bound_signal(x).is_some_and(|(n, _)| targets.iter().any(|t| t.name == n)))
         .map(|(i, _)| i)
         .collect();
     if pos.len() != 1 {
@@ -435,127 +510,101 @@ pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]
                 "bounds have the form `x >= lo`, `x <= hi` or `lo <= x <= hi` with constant limits",
             ),
         );
-        return;
+        return None;
     }
-    let p = pos[0];
-    let Some((name, index)) = is_target(&operands[p]) else {
-        return;
+    Some(pos[0])
+}
+
+/// The 0-based element `x[ix]` of a signal of `size` elements bounds; `None` if the index
+/// failed or is out of range.
+fn bound_element(
+    c: &mut Checker,
+    ix: &Expr,
+    name: &str,
+    size: usize,
+    decl_span: Span,
+) -> Option<usize> {
+    let i = c.eval_int(ix, &mut Scope::default())?;
+    if i < 1 || i as usize > size {
+        c.error(
+            Error::new(
+                codes::INDEX_RANGE,
+                format!("index {i} is out of range 1..{size} of `{name}`"),
+                ix.span,
+            )
+            .label("out of range")
+            .secondary(decl_span, format!("`{name}` has {size} elements")),
+        );
+        return None;
+    }
+    Some(i as usize - 1)
+}
+
+/// The limit of the `k`th comparison of a bound whose signal is operand `p`, and whether it is
+/// an upper limit; `None`, reported, if the comparison does not involve the signal or is not
+/// `<=`/`>=`.
+fn bound_side<'e>(
+    c: &mut Checker,
+    operands: &'e [Expr],
+    k: usize,
+    p: usize,
+    op: CmpOp,
+    op_span: Span,
+) -> Option<(&'e Expr, bool)> {
+    // The comparison is operands[k] op operands[k+1]; one side must be the target.
+    let (other, target_on_left) = if k == p {
+        (&operands[k + 1], true)
+    } else if k + 1 == p {
+        (&operands[k], false)
+    } else {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a chained bound must have the signal in the middle",
+                op_span,
+            )
+            .label("compare the signal with constants"),
+        );
+        return None;
     };
-    let Some(ti) = targets.iter().position(|t| t.name == name) else {
-        return;
-    };
-    let (size, dim, absolute, decl_span) = (
-        targets[ti].size,
-        targets[ti].dim,
-        targets[ti].absolute,
-        targets[ti].span,
-    );
-    let range = match index {
-        None => 0..size,
-        Some(ix) => {
-            let Some(i) = c.eval_int(ix, &mut Scope::default()) else {
-                return;
-            };
-            if i < 1 || i as usize > size {
-                c.error(
-                    Error::new(
-                        codes::INDEX_RANGE,
-                        format!("index {i} is out of range 1..{size} of `{name}`"),
-                        ix.span,
-                    )
-                    .label("out of range")
-                    .secondary(decl_span, format!("`{name}` has {size} elements")),
-                );
-                return;
-            }
-            (i as usize - 1)..(i as usize)
-        }
-    };
-    for (k, (op, op_span)) in ops.iter().enumerate() {
-        // The comparison is operands[k] op operands[k+1]; one side must be the target.
-        let (other, target_on_left) = if k == p {
-            (&operands[k + 1], true)
-        } else if k + 1 == p {
-            (&operands[k], false)
-        } else {
+    let upper = match (op, target_on_left) {
+        (CmpOp::Le | CmpOp::Lt, true) | (CmpOp::Ge | CmpOp::Gt, false) => true,
+        (CmpOp::Ge | CmpOp::Gt, true) | (CmpOp::Le | CmpOp::Lt, false) => false,
+        _ => {
             c.error(
                 Error::new(
                     codes::STRUCTURE,
-                    "a chained bound must have the signal in the middle",
-                    *op_span,
+                    format!("`{}` cannot bound a signal", op.symbol()),
+                    op_span,
                 )
-                .label("compare the signal with constants"),
+                .label("use `<=` or `>=`"),
             );
-            return;
+            return None;
+        }
+    };
+    Some((other, upper))
+}
+
+/// Tightens the upper (or lower) bounds of the elements `range` of `t` to `vals`, keeping
+/// `written` as where each bound that binds was written.
+fn tighten(t: &mut BoundTarget, range: Range<usize>, vals: &[f64], upper: bool, written: Span) {
+    let b = &mut *t.bounds;
+    for (j, i) in range.enumerate() {
+        let binds = if upper {
+            vals[j] <= b.upper[i]
+        } else {
+            vals[j] >= b.lower[i]
         };
-        let upper = match (op, target_on_left) {
-            (CmpOp::Le | CmpOp::Lt, true) | (CmpOp::Ge | CmpOp::Gt, false) => true,
-            (CmpOp::Ge | CmpOp::Gt, true) | (CmpOp::Le | CmpOp::Lt, false) => false,
-            _ => {
-                c.error(
-                    Error::new(
-                        codes::STRUCTURE,
-                        format!("`{}` cannot bound a signal", op.symbol()),
-                        *op_span,
-                    )
-                    .label("use `<=` or `>=`"),
-                );
-                return;
-            }
-        };
-        let len = range.len();
-        let what = format!("the bound on `{name}`");
-        let reason = ShapeReason {
-            text: format!(
-                "for the {len} element{} of `{name}`",
-                if len == 1 { "" } else { "s" }
-            ),
-            span: Some(decl_span),
-        };
-        let Some(vals) = c.vector_of(other, &what, Some(len), &dim, absolute, Some(&reason)) else {
-            continue;
-        };
-        let t = &mut targets[ti];
-        let b = &mut *t.bounds;
-        for (j, i) in range.clone().enumerate() {
-            let binds = if upper {
-                vals[j] <= b.upper[i]
-            } else {
-                vals[j] >= b.lower[i]
-            };
-            if upper {
-                b.upper[i] = b.upper[i].min(vals[j]);
-            } else {
-                b.lower[i] = b.lower[i].max(vals[j]);
-            }
-            if let (true, Some(spans)) = (binds, t.spans.as_deref_mut()) {
-                if let Some(sp) = spans.get_mut(i) {
-                    // From the first operand to the last: without a trailing comment.
-                    let (first, last) = (operands[0].span, operands[operands.len() - 1].span);
-                    sp[usize::from(upper)] = Some(Span {
-                        start: first.start,
-                        end: last.end.max(first.start),
-                        ..first
-                    });
-                }
+        if upper {
+            b.upper[i] = b.upper[i].min(vals[j]);
+        } else {
+            b.lower[i] = b.lower[i].max(vals[j]);
+        }
+        if let (true, Some(spans)) = (binds, t.spans.as_deref_mut()) {
+            if let Some(sp) = spans.get_mut(i) {
+                sp[usize::from(upper)] = Some(written);
             }
         }
-    }
-    let b = &*targets[ti].bounds;
-    if let Some(i) = range.clone().find(|&i| b.lower[i] > b.upper[i]) {
-        c.error(
-            Error::new(
-                codes::VALUE,
-                format!("the bounds on `{name}` leave no feasible value"),
-                e.span,
-            )
-            .label(format!(
-                "element {} must lie in [{}, {}]",
-                i + 1,
-                crate::check::value::fmt_num(b.lower[i]),
-                crate::check::value::fmt_num(b.upper[i])
-            )),
-        );
     }
 }
 
