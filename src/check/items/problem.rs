@@ -7,8 +7,8 @@ use crate::check::Checker;
 use crate::error::{codes, Error};
 use crate::ir::{self, IndexExpr, Loop, Problem, ProblemVar, Relation, Slice, VarRole};
 use crate::syntax::ast::{
-    CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Depends, Dim as AstDim, Expr,
-    ExprKind, ObjectiveKind, Span, StmtKind,
+    Binder, CmpOp, Decl, DeclBody, DeclKind, Declarator, DeclareKind, Depends, Dim as AstDim, Expr,
+    ExprKind, Ident, ObjectiveKind, Sense, Span, Stmt, StmtKind,
 };
 use crate::units::Dim;
 
@@ -41,6 +41,46 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
             .label(format!("{} indices given", d.dims.len())),
         );
     }
+    let (over, shape) = declared_dims(c, d);
+    let size = element_count(c, d, &shape);
+    let (dim, absolute, unit, shown) = declared_unit(c, d);
+    check_clauses(c, kind, &role, d);
+    let set = match (&role, &d.domain) {
+        (VarRole::Uncertain, Some(dom)) => uncertainty_set(c, d, dom, dim, &shape, &over, size),
+        _ => None,
+    };
+    // A matrix variable is a matrix where it is used whole; a vector a column.
+    let (rows, cols) = match shape.as_slice() {
+        [r, c] => (*r, *c),
+        _ => (size.max(1), 1),
+    };
+    let ty = Ty {
+        rows: rows.max(1),
+        cols: cols.max(1),
+        dim,
+        absolute,
+    };
+    VarDecl {
+        var: ProblemVar {
+            name: d.name.name.clone(),
+            role,
+            size: size.max(1),
+            shape,
+            unit,
+            shown,
+            over,
+            depends_on: vec![],
+            set,
+            span: d.name.span,
+        },
+        ty,
+        decl: d,
+    }
+}
+
+/// The loops and the extents of a variable's indices: a size gives no loop, a binder
+/// `t in 1..T` a loop over its range; an extent that failed is 0.
+fn declared_dims(c: &mut Checker, d: &Declarator) -> (Vec<Option<Loop>>, Vec<usize>) {
     let mut over = Vec::new();
     let mut shape = Vec::new();
     for dim in &d.dims {
@@ -52,57 +92,72 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
                 );
                 over.push(None);
             }
-            AstDim::Binder(b) => match c.eval_range(&b.domain, &mut Scope::default()) {
-                Some((lo, hi)) if lo == 1 && hi >= 1 => {
-                    if over.iter().flatten().any(|l: &Loop| l.name == b.name.name) {
-                        c.error(
-                            Error::new(
-                                codes::DUPLICATE,
-                                format!("the index `{}` is bound twice", b.name.name),
-                                b.name.span,
-                            )
-                            .label("bound again"),
-                        );
-                    }
-                    over.push(Some(Loop {
-                        binder: c.next_binder(),
-                        name: b.name.name.clone(),
-                        lo,
-                        hi,
-                    }));
-                    shape.push(hi as usize);
-                }
-                Some((lo, hi)) => {
-                    c.error(if lo == 1 {
-                        Error::new(
-                            codes::VALUE,
-                            format!("the index range {lo}..{hi} is empty"),
-                            b.domain.span,
-                        )
-                        .label("no elements")
-                    } else {
-                        Error::new(
-                            codes::VALUE,
-                            format!("a variable's index range must start at 1, found {lo}..{hi}"),
-                            b.domain.span,
-                        )
-                        .label("indices start at 1")
-                    });
-                    shape.push(0);
-                    over.push(None);
-                }
-                None => {
-                    shape.push(0);
-                    over.push(None);
-                }
-            },
+            AstDim::Binder(b) => {
+                let l = binder_dim(c, b, &over);
+                shape.push(l.as_ref().map_or(0, |l| l.hi as usize));
+                over.push(l);
+            }
         }
     }
+    (over, shape)
+}
+
+/// The loop of one binder index `t in 1..T` of a variable, given the loops of the indices
+/// before it; `None` if its range failed or does not start at 1.
+fn binder_dim(c: &mut Checker, b: &Binder, before: &[Option<Loop>]) -> Option<Loop> {
+    match c.eval_range(&b.domain, &mut Scope::default()) {
+        Some((lo, hi)) if lo == 1 && hi >= 1 => {
+            if before
+                .iter()
+                .flatten()
+                .any(|l: &Loop| l.name == b.name.name)
+            {
+                c.error(
+                    Error::new(
+                        codes::DUPLICATE,
+                        format!("the index `{}` is bound twice", b.name.name),
+                        b.name.span,
+                    )
+                    .label("bound again"),
+                );
+            }
+            Some(Loop {
+                binder: c.next_binder(),
+                name: b.name.name.clone(),
+                lo,
+                hi,
+            })
+        }
+        Some((lo, hi)) => {
+            c.error(if lo == 1 {
+                Error::new(
+                    codes::VALUE,
+                    format!("the index range {lo}..{hi} is empty"),
+                    b.domain.span,
+                )
+                .label("no elements")
+            } else {
+                Error::new(
+                    codes::VALUE,
+                    format!("a variable's index range must start at 1, found {lo}..{hi}"),
+                    b.domain.span,
+                )
+                .label("indices start at 1")
+            });
+            None
+        }
+        None => None,
+    }
+}
+
+/// The number of elements of a variable of the given extents; 0, reported, if there are more
+/// than `MAX_ELEMENTS`.
+fn element_count(c: &mut Checker, d: &Declarator, shape: &[usize]) -> usize {
     let total = shape
         .iter()
         .try_fold(1usize, |acc, &n| acc.checked_mul(n))
         .filter(|&n| n <= MAX_ELEMENTS);
-    let size = match total {
+    match total {
         Some(n) => n,
         None => {
             c.error(
@@ -115,8 +170,13 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
             );
             0
         }
-    };
-    let (dim, absolute, unit, shown) = match &d.unit {
+    }
+}
+
+/// A variable's dimension, whether it is absolute, its SI unit and how it is shown; without a
+/// unit (or with one that failed) a plain number.
+fn declared_unit(c: &mut Checker, d: &Declarator) -> (Dim, bool, String, ir::Shown) {
+    match &d.unit {
         None => (Dim::NONE, false, "1".to_string(), ir::Shown::default()),
         Some(u) => match c.resolve_unit(u) {
             Some(si) => (
@@ -135,7 +195,12 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
             ),
             None => (Dim::NONE, false, "1".into(), ir::Shown::default()),
         },
-    };
+    }
+}
+
+/// The clauses a variable's role allows: no value; `depends on` exactly for adjustable
+/// variables, `in set` exactly for uncertain ones.
+fn check_clauses(c: &mut Checker, kind: DeclareKind, role: &VarRole, d: &Declarator) {
     if let Some(v) = &d.value {
         c.error(
             Error::new(codes::STRUCTURE, "a problem variable has no value", v.span)
@@ -143,7 +208,7 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
                 .help("fix a value with an equality constraint, or use a `const`"),
         );
     }
-    match (&role, &d.depends, &d.domain) {
+    match (role, &d.depends, &d.domain) {
         (VarRole::Adjustable, None, _) => {
             c.error(
                 Error::new(codes::MISSING_ARG, format!("adjustable `{}` does not say what it depends on", d.name.name), d.name.span)
@@ -191,95 +256,76 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
         }
         _ => {}
     }
-    let mut set = None;
-    if let (VarRole::Uncertain, Some(dom)) = (&role, &d.domain) {
-        if let Some(name) = c.expect_ref(dom, DeclKind::Uncertainty) {
-            if let Some(s) = c.model.uncertainty_sets.iter().find(|s| s.name == name) {
-                let per_stage = over.iter().any(Option::is_some);
-                // Per stage: the product of the indices declared by their sizes.
-                let want: usize = shape
-                    .iter()
-                    .zip(&over)
-                    .filter(|(_, o)| o.is_none())
-                    .map(|(n, _)| *n)
-                    .product();
-                if matches!(s.set, ir::SetKind::BoundedFactor(_)) {
-                    c.error(
-                        Error::new(
-                            codes::UNSUPPORTED,
-                            "a bounded-factor set belongs to an `aro_mpc` controller",
-                            dom.span,
+}
+
+/// The set `in dom` of an uncertain variable, checked against the variable's dimension, extents,
+/// loops and element count (per stage when it has binder indices); `None` if it names no checked set.
+fn uncertainty_set(
+    c: &mut Checker,
+    d: &Declarator,
+    dom: &Expr,
+    dim: Dim,
+    shape: &[usize],
+    over: &[Option<Loop>],
+    size: usize,
+) -> Option<ir::Id<ir::UncertaintySet>> {
+    let name = c.expect_ref(dom, DeclKind::Uncertainty)?;
+    if let Some(s) = c.model.uncertainty_sets.iter().find(|s| s.name == name) {
+        let per_stage = over.iter().any(Option::is_some);
+        // Per stage: the product of the indices declared by their sizes.
+        let want: usize = shape
+            .iter()
+            .zip(over)
+            .filter(|(_, o)| o.is_none())
+            .map(|(n, _)| *n)
+            .product();
+        if matches!(s.set, ir::SetKind::BoundedFactor(_)) {
+            c.error(
+                Error::new(
+                    codes::UNSUPPORTED,
+                    "a bounded-factor set belongs to an `aro_mpc` controller",
+                    dom.span,
+                )
+                .label("not a set over a parameter vector")
+                .help("use `box`, `budget`, `ellipsoid`, `polyhedron` or `intersect`"),
+            );
+        } else if s.quantity != dim {
+            c.error(
+                Error::new(
+                    codes::DIMENSION,
+                    format!(
+                        "`{name}` is a set of quantities in {}, but `{}` is in {}",
+                        s.quantity, d.name.name, dim
+                    ),
+                    dom.span,
+                )
+                .label(format!("in {}", s.quantity))
+                .secondary(d.name.span, format!("in {dim}")),
+            );
+        } else if s.dim != want && shape.iter().all(|n| *n > 0) {
+            c.error(
+                Error::new(
+                    codes::SHAPE,
+                    if per_stage {
+                        format!(
+                            "`{name}` is over {} parameters, but each stage of `{}` has {want}",
+                            s.dim, d.name.name
                         )
-                        .label("not a set over a parameter vector")
-                        .help("use `box`, `budget`, `ellipsoid`, `polyhedron` or `intersect`"),
-                    );
-                } else if s.quantity != dim {
-                    c.error(
-                        Error::new(
-                            codes::DIMENSION,
-                            format!(
-                                "`{name}` is a set of quantities in {}, but `{}` is in {}",
-                                s.quantity, d.name.name, dim
-                            ),
-                            dom.span,
+                    } else {
+                        format!(
+                            "`{name}` is over {} parameters, but `{}` has {size}",
+                            s.dim, d.name.name
                         )
-                        .label(format!("in {}", s.quantity))
-                        .secondary(d.name.span, format!("in {dim}")),
-                    );
-                } else if s.dim != want && shape.iter().all(|n| *n > 0) {
-                    c.error(
-                        Error::new(
-                            codes::SHAPE,
-                            if per_stage {
-                                format!(
-                                    "`{name}` is over {} parameters, but each stage of `{}` has {want}",
-                                    s.dim, d.name.name
-                                )
-                            } else {
-                                format!(
-                                    "`{name}` is over {} parameters, but `{}` has {size}",
-                                    s.dim, d.name.name
-                                )
-                            },
-                            dom.span,
-                        )
-                        .label(format!("a set over {}", s.dim))
-                        .secondary(d.name.span, format!("{want} per set")),
-                    );
-                }
-            }
-            // A set that failed its own check is already reported.
-            set = c.model.find::<ir::UncertaintySet>(&name);
-            if set.is_none() {}
+                    },
+                    dom.span,
+                )
+                .label(format!("a set over {}", s.dim))
+                .secondary(d.name.span, format!("{want} per set")),
+            );
         }
     }
-    // A matrix variable is a matrix where it is used whole; a vector a column.
-    let (rows, cols) = match shape.as_slice() {
-        [r, c] => (*r, *c),
-        _ => (size.max(1), 1),
-    };
-    let ty = Ty {
-        rows: rows.max(1),
-        cols: cols.max(1),
-        dim,
-        absolute,
-    };
-    VarDecl {
-        var: ProblemVar {
-            name: d.name.name.clone(),
-            role,
-            size: size.max(1),
-            shape,
-            unit,
-            shown,
-            over,
-            depends_on: vec![],
-            set,
-            span: d.name.span,
-        },
-        ty,
-        decl: d,
-    }
+    // A set that failed its own check is already reported.
+    c.model.find::<ir::UncertaintySet>(&name)
 }
 
 fn index_of(c: &mut Checker, e: &Expr, sc: &mut Scope) -> Option<IndexExpr> {
@@ -321,144 +367,160 @@ fn depends(c: &mut Checker, v: &VarDecl, vars: &[VarDecl]) -> Option<Vec<Slice>>
     }
     let mut out = Vec::new();
     for e in exprs {
-        let (base, ranges) = match &e.kind {
-            ExprKind::Name(id) => (id, None),
-            ExprKind::Index { base, indices } => match &base.kind {
-                ExprKind::Name(id) => (id, Some(indices)),
-                _ => {
-                    c.error(
-                        Error::new(
-                            codes::TYPE,
-                            "expected an uncertain parameter such as `d` or `d[1..t-1]`",
-                            e.span,
-                        )
-                        .label("not a parameter block"),
-                    );
-                    return None;
-                }
-            },
-            _ => {
-                c.error(
-                    Error::new(
-                        codes::TYPE,
-                        "expected an uncertain parameter such as `d` or `d[1..t-1]`",
-                        e.span,
-                    )
-                    .label("not a parameter block"),
-                );
-                return None;
-            }
-        };
-        let Some((target_index, target)) = vars
-            .iter()
-            .enumerate()
-            .find(|(_, x)| x.var.name == base.name)
-        else {
-            let uncertain: Vec<&str> = vars
-                .iter()
-                .filter(|x| x.var.role == VarRole::Uncertain)
-                .map(|x| x.var.name.as_str())
-                .collect();
-            let hint = crate::base::suggest::closest(&base.name, uncertain)
-                .map(|s| format!("did you mean `{s}`?"));
-            c.error(
-                Error::new(
-                    codes::UNDEFINED,
-                    format!("cannot find uncertain parameter `{}`", base.name),
-                    base.span,
-                )
-                .label("not declared in this problem")
-                .help_opt(hint),
-            );
-            return None;
-        };
-        if target.var.role != VarRole::Uncertain {
-            c.error(
-                Error::new(codes::WRONG_KIND, format!("`{}` is not uncertain; a decision rule depends only on uncertain parameters", base.name), base.span)
-                    .label("a decision variable")
-                    .secondary(target.var.span, "declared here"),
-            );
-            return None;
-        }
+        let (base, ranges) = depends_block(c, e)?;
+        let (target_index, target) = depends_target(c, base, vars)?;
         let shape = &target.var.shape;
-        let mut bounds = Vec::new();
-        match ranges {
+        let bounds = match ranges {
             None => {
-                for &n in shape {
-                    let whole = |k: i64| IndexExpr {
-                        constant: k,
-                        terms: vec![],
-                    };
-                    bounds.push((whole(1), whole(n as i64)));
-                }
+                let whole = |k: i64| IndexExpr {
+                    constant: k,
+                    terms: vec![],
+                };
+                shape.iter().map(|&n| (whole(1), whole(n as i64))).collect()
             }
-            Some(ixs) => {
-                if ixs.len() != shape.len().max(1) {
-                    c.error(
-                        Error::new(
-                            codes::SHAPE,
-                            format!(
-                                "`{}` takes {}, found {}",
-                                base.name,
-                                if shape.len() > 1 {
-                                    format!("{} indices", shape.len())
-                                } else {
-                                    "one index".to_string()
-                                },
-                                ixs.len()
-                            ),
-                            e.span,
-                        )
-                        .label("wrong number of indices")
-                        .secondary(target.var.span, "declared here"),
-                    );
-                    return None;
-                }
-                for (k, ix) in ixs.iter().enumerate() {
-                    let n = shape.get(k).copied().unwrap_or(1) as i64;
-                    let (lo, hi) = match &ix.kind {
-                        ExprKind::Range(a, b) => {
-                            (index_of(c, a, &mut sc)?, index_of(c, b, &mut sc)?)
-                        }
-                        _ => {
-                            let i = index_of(c, ix, &mut sc)?;
-                            (i.clone(), i)
-                        }
-                    };
-                    let (lmin, _) = index_range(&lo, &sc.binders);
-                    let (_, hmax) = index_range(&hi, &sc.binders);
-                    if lmin < 1 || hmax > n {
-                        let which = if ixs.len() > 1 {
-                            format!("index {} of `{}`", k + 1, base.name)
-                        } else {
-                            format!("`{}`", base.name)
-                        };
-                        c.error(
-                            Error::new(
-                                codes::INDEX_RANGE,
-                                format!(
-                                    "{which} takes 1..{n}, but this block reaches {lmin}..{hmax}"
-                                ),
-                                ix.span,
-                            )
-                            .label("out of range")
-                            .secondary(
-                                target.var.span,
-                                format!("`{}` is declared here", base.name),
-                            ),
-                        );
-                        return None;
-                    }
-                    bounds.push((lo, hi));
-                }
-            }
-        }
+            Some(ixs) => block_ranges(c, e, base, target, ixs, &mut sc)?,
+        };
         out.push(Slice {
             var: ir::Id::new(target_index, base.name.clone()),
             ranges: bounds,
         });
     }
     Some(out)
+}
+
+/// The parameter named by one entry of `depends on`, `d` or `d[...]`, and its indices if any.
+fn depends_block<'e>(c: &mut Checker, e: &'e Expr) -> Option<(&'e Ident, Option<&'e [Expr]>)> {
+    match &e.kind {
+        ExprKind::Name(id) => return Some((id, None)),
+        ExprKind::Index { base, indices } => {
+            if let ExprKind::Name(id) = &base.kind {
+                return Some((id, Some(indices)));
+            }
+        }
+        _ => {}
+    }
+    c.error(
+        Error::new(
+            codes::TYPE,
+            "expected an uncertain parameter such as `d` or `d[1..t-1]`",
+            e.span,
+        )
+        .label("not a parameter block"),
+    );
+    None
+}
+
+/// The problem variable a `depends on` entry names, with its position; it must be uncertain.
+fn depends_target<'v, 'd>(
+    c: &mut Checker,
+    base: &Ident,
+    vars: &'v [VarDecl<'d>],
+) -> Option<(usize, &'v VarDecl<'d>)> {
+    let Some((target_index, target)) = vars
+        .iter()
+        .enumerate()
+        .find(|(_, x)| x.var.name == base.name)
+    else {
+        let uncertain: Vec<&str> = vars
+            .iter()
+            .filter(|x| x.var.role == VarRole::Uncertain)
+            .map(|x| x.var.name.as_str())
+            .collect();
+        let hint = crate::base::suggest::closest(&base.name, uncertain)
+            .map(|s| format!("did you mean `{s}`?"));
+        c.error(
+            Error::new(
+                codes::UNDEFINED,
+                format!("cannot find uncertain parameter `{}`", base.name),
+                base.span,
+            )
+            .label("not declared in this problem")
+            .help_opt(hint),
+        );
+        return None;
+    };
+    if target.var.role != VarRole::Uncertain {
+        c.error(
+            Error::new(
+                codes::WRONG_KIND,
+                format!(
+                    "`{}` is not uncertain; a decision rule depends only on uncertain parameters",
+                    base.name
+                ),
+                base.span,
+            )
+            .label("a decision variable")
+            .secondary(target.var.span, "declared here"),
+        );
+        return None;
+    }
+    Some((target_index, target))
+}
+
+/// The index ranges of a block `d[lo..hi, ...]` of the uncertain parameter `target`, one per
+/// index, each within the parameter's extent over the loops in scope.
+fn block_ranges(
+    c: &mut Checker,
+    e: &Expr,
+    base: &Ident,
+    target: &VarDecl,
+    ixs: &[Expr],
+    sc: &mut Scope,
+) -> Option<Vec<(IndexExpr, IndexExpr)>> {
+    let shape = &target.var.shape;
+    if ixs.len() != shape.len().max(1) {
+        c.error(
+            Error::new(
+                codes::SHAPE,
+                format!(
+                    "`{}` takes {}, found {}",
+                    base.name,
+                    if shape.len() > 1 {
+                        format!("{} indices", shape.len())
+                    } else {
+                        "one index".to_string()
+                    },
+                    ixs.len()
+                ),
+                e.span,
+            )
+            .label("wrong number of indices")
+            .secondary(target.var.span, "declared here"),
+        );
+        return None;
+    }
+    let mut bounds = Vec::new();
+    for (k, ix) in ixs.iter().enumerate() {
+        let n = shape.get(k).copied().unwrap_or(1) as i64;
+        let (lo, hi) = match &ix.kind {
+            ExprKind::Range(a, b) => (index_of(c, a, sc)?, index_of(c, b, sc)?),
+            _ => {
+                let i = index_of(c, ix, sc)?;
+                (i.clone(), i)
+            }
+        };
+        let (lmin, _) = index_range(&lo, &sc.binders);
+        let (_, hmax) = index_range(&hi, &sc.binders);
+        if lmin < 1 || hmax > n {
+            let which = if ixs.len() > 1 {
+                format!("index {} of `{}`", k + 1, base.name)
+            } else {
+                format!("`{}`", base.name)
+            };
+            c.error(
+                Error::new(
+                    codes::INDEX_RANGE,
+                    format!("{which} takes 1..{n}, but this block reaches {lmin}..{hmax}"),
+                    ix.span,
+                )
+                .label("out of range")
+                .secondary(target.var.span, format!("`{}` is declared here", base.name)),
+            );
+            return None;
+        }
+        bounds.push((lo, hi));
+    }
+    Some(bounds)
 }
 
 fn relation(c: &mut Checker, op: CmpOp, span: Span) -> Option<(Relation, bool)> {
@@ -488,48 +550,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
         );
         return None;
     };
-    let mut vars: Vec<VarDecl> = Vec::new();
-    for s in stmts {
-        let StmtKind::Declare {
-            kind,
-            kind_span,
-            items,
-        } = &s.kind
-        else {
-            continue;
-        };
-        if !matches!(
-            kind,
-            DeclareKind::Var | DeclareKind::Adjustable | DeclareKind::Uncertain
-        ) {
-            c.error(
-                Error::new(
-                    codes::STRUCTURE,
-                    format!("`{}` cannot appear in a problem", kind.word()),
-                    *kind_span,
-                )
-                .label("not allowed in a problem")
-                .note("a problem declares `var`, `adjustable` and `uncertain` variables"),
-            );
-            continue;
-        }
-        for it in items {
-            if let Some(prev) = vars.iter().find(|v| v.var.name == it.name.name) {
-                c.error(
-                    Error::new(
-                        codes::DUPLICATE,
-                        format!("`{}` is declared twice", it.name.name),
-                        it.name.span,
-                    )
-                    .label("declared again")
-                    .secondary(prev.var.span, "first declared here"),
-                );
-                continue;
-            }
-            let v = declare(c, *kind, it);
-            vars.push(v);
-        }
-    }
+    let vars = problem_vars(c, stmts);
     let mut deps = Vec::new();
     for v in &vars {
         match depends(c, v, &vars) {
@@ -588,36 +609,9 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
                     );
                     continue;
                 }
-                let mut sc = Scope {
-                    vars: locals.clone(),
-                    context: ScopeKind::Problem,
-                    ..Default::default()
-                };
-                let Some(v) = c.eval(expr, &mut sc).and_then(|v| c.lift(v, expr.span)) else {
-                    continue;
-                };
-                if v.ty.shape() != (1, 1) {
-                    c.error(
-                        Error::new(
-                            codes::SHAPE,
-                            format!(
-                                "an objective must be a scalar, found {}",
-                                crate::check::value::shape_str(v.ty.rows, v.ty.cols)
-                            ),
-                            expr.span,
-                        )
-                        .label("not a scalar")
-                        .help("sum it with `sum(...)` or weight it with a row vector"),
-                    );
-                    continue;
+                if let Some(o) = problem_objective(c, s, *sense, *kind, expr, &locals) {
+                    objective = Some(o);
                 }
-                objective = Some(ir::Objective {
-                    sense: *sense,
-                    kind: kind.map_or(ObjectiveKind::Nominal, |k| k.0),
-                    unit: v.ty.dim.si(),
-                    expr: v.e,
-                    span: s.span,
-                });
             }
             _ => {
                 c.error(
@@ -644,6 +638,94 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
         constraints,
         objective,
         span: d.name.span,
+    })
+}
+
+/// The variables the `var`, `adjustable` and `uncertain` statements of a problem declare, in
+/// order; other declarations and repeated names are reported and left out.
+fn problem_vars<'d>(c: &mut Checker, stmts: &'d [Stmt]) -> Vec<VarDecl<'d>> {
+    let mut vars: Vec<VarDecl> = Vec::new();
+    for s in stmts {
+        let StmtKind::Declare {
+            kind,
+            kind_span,
+            items,
+        } = &s.kind
+        else {
+            continue;
+        };
+        if !matches!(
+            kind,
+            DeclareKind::Var | DeclareKind::Adjustable | DeclareKind::Uncertain
+        ) {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!("`{}` cannot appear in a problem", kind.word()),
+                    *kind_span,
+                )
+                .label("not allowed in a problem")
+                .note("a problem declares `var`, `adjustable` and `uncertain` variables"),
+            );
+            continue;
+        }
+        for it in items {
+            if let Some(prev) = vars.iter().find(|v| v.var.name == it.name.name) {
+                c.error(
+                    Error::new(
+                        codes::DUPLICATE,
+                        format!("`{}` is declared twice", it.name.name),
+                        it.name.span,
+                    )
+                    .label("declared again")
+                    .secondary(prev.var.span, "first declared here"),
+                );
+                continue;
+            }
+            let v = declare(c, *kind, it);
+            vars.push(v);
+        }
+    }
+    vars
+}
+
+/// The objective statement `minimize expr` of a problem, which must be a scalar; `None` if it
+/// failed.
+fn problem_objective(
+    c: &mut Checker,
+    s: &Stmt,
+    sense: Sense,
+    kind: Option<(ObjectiveKind, Span)>,
+    expr: &Expr,
+    locals: &[LocalVar],
+) -> Option<ir::Objective> {
+    let mut sc = Scope {
+        vars: locals.to_vec(),
+        context: ScopeKind::Problem,
+        ..Default::default()
+    };
+    let v = c.eval(expr, &mut sc).and_then(|v| c.lift(v, expr.span))?;
+    if v.ty.shape() != (1, 1) {
+        c.error(
+            Error::new(
+                codes::SHAPE,
+                format!(
+                    "an objective must be a scalar, found {}",
+                    crate::check::value::shape_str(v.ty.rows, v.ty.cols)
+                ),
+                expr.span,
+            )
+            .label("not a scalar")
+            .help("sum it with `sum(...)` or weight it with a row vector"),
+        );
+        return None;
+    }
+    Some(ir::Objective {
+        sense,
+        kind: kind.map_or(ObjectiveKind::Nominal, |k| k.0),
+        unit: v.ty.dim.si(),
+        expr: v.e,
+        span: s.span,
     })
 }
 
