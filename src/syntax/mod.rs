@@ -4,4 +4,4 @@ pub mod ast;
 mod parser;
 mod words;
 
-pub use parser::{parse, SyntaxError, MAX_CHAIN, MAX_NESTING};
+pub use parser::{parse, SyntaxError, SyntaxErrorKind, MAX_CHAIN, MAX_NESTING};

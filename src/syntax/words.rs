@@ -1,23 +1,19 @@
 //! Syntax errors in words: what was found, what was expected, which bracket is open.
 
-use super::SyntaxError;
+use super::{SyntaxError, SyntaxErrorKind};
 use crate::error::{codes, Error};
 
 impl SyntaxError {
     /// Turns a syntax error into an [`Error`] that says in words what was expected.
     pub fn to_error(&self) -> Error {
         let e = self;
-        if let Some(m) = &e.message {
-            let label = if m.starts_with("expression too long") {
-                "this expression"
-            } else if m.starts_with("nest") || m.contains("nested") {
-                "nested too deeply"
-            } else if m.starts_with("`+/-`") {
-                "here"
-            } else {
-                "this character"
+        if let Some(kind) = e.kind {
+            let label = match kind {
+                SyntaxErrorKind::TooLong => "this expression",
+                SyntaxErrorKind::PlusMinus => "here",
+                SyntaxErrorKind::TooDeep | SyntaxErrorKind::NonAscii(_) => "this character",
             };
-            return Error::new(codes::SYNTAX, m.clone(), e.span).label(label);
+            return Error::new(codes::SYNTAX, kind.message(), e.span).label(label);
         }
         if e.unterminated_string {
             return Error::new(codes::SYNTAX, "unterminated string", e.span)
