@@ -720,6 +720,9 @@ pub struct StudyResult {
     /// What each statistic is taken of (for `prob(a > b)`, of the margin `a - b`).
     pub statistics: Vec<String>,
     pub objective: Option<String>,
+    /// Whether the objective is minimised or maximised.
+    #[serde(skip)]
+    pub objective_sense: Option<crate::base::Sense>,
     /// The evaluated points: for a sweep, the base point then the levels; for a search, every
     /// candidate in the order evaluated.
     pub points: Vec<PointSummary>,
@@ -825,6 +828,7 @@ fn run_nothing(runner: &Runner) -> StudyResult {
             })
             .collect(),
         objective,
+        objective_sense: st.objective.as_ref().map(|(sense, _)| *sense),
         statistics: st
             .statistics
             .iter()

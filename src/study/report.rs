@@ -57,45 +57,62 @@ pub fn markdown(r: &StudyResult) -> String {
         ));
     }
     if let Some(sr) = &r.search {
-        s.push_str(&format!(
-            "## {}\n\n{}: {}\n\n",
-            r.objective.clone().unwrap_or_default(),
-            sr.method,
-            sr.status
-        ));
-        if sr.found {
-            s.push_str("| input | optimum |\n|---|---|\n");
-            for (i, x) in r.inputs.iter().zip(&sr.x) {
-                s.push_str(&format!(
-                    "| {} | {} |\n",
-                    heading(&i.name, i.unit.as_ref()),
-                    shown(*x, i.unit.as_ref())
-                ));
-            }
-            s.push_str(&format!(
-                "\nobjective {}{}\n\n",
-                shown(sr.objective, r.objective_unit.as_ref()),
-                r.objective_unit
-                    .as_ref()
-                    .map_or(String::new(), |u| format!(" {}", u.unit))
-            ));
-        } else {
-            s.push_str("**No feasible point was found.**\n\n");
-        }
-        s.push_str(&format!(
-            "{} points ({} flowsheet solves): {} infeasible, {} with a failed solve.\n\n",
-            sr.points, sr.flowsheet_solves, sr.infeasible, sr.unconverged
-        ));
-        if sr.active.is_empty() {
-            s.push_str("No constraint is active at the optimum.\n\n");
-        } else {
-            s.push_str(&format!(
-                "Active constraints: {}.\n\n",
-                sr.active.join("; ")
-            ));
-        }
+        search_summary(r, sr, &mut s);
     }
-    // The points table.
+    points_table(r, &mut s);
+    if r.runs > 0 {
+        statistics_table(r, &mut s);
+    }
+    if !r.failures.is_empty() {
+        failures_table(r, &mut s);
+    }
+    s
+}
+
+/// The search's outcome: the optimum, the objective there, the counts and the active
+/// constraints.
+fn search_summary(r: &StudyResult, sr: &super::search::SearchReport, s: &mut String) {
+    s.push_str(&format!(
+        "## {}\n\n{}: {}\n\n",
+        r.objective.clone().unwrap_or_default(),
+        sr.method,
+        sr.status
+    ));
+    if sr.found {
+        s.push_str("| input | optimum |\n|---|---|\n");
+        for (i, x) in r.inputs.iter().zip(&sr.x) {
+            s.push_str(&format!(
+                "| {} | {} |\n",
+                heading(&i.name, i.unit.as_ref()),
+                shown(*x, i.unit.as_ref())
+            ));
+        }
+        s.push_str(&format!(
+            "\nobjective {}{}\n\n",
+            shown(sr.objective, r.objective_unit.as_ref()),
+            r.objective_unit
+                .as_ref()
+                .map_or(String::new(), |u| format!(" {}", u.unit))
+        ));
+    } else {
+        s.push_str("**No feasible point was found.**\n\n");
+    }
+    s.push_str(&format!(
+        "{} points ({} flowsheet solves): {} infeasible, {} with a failed solve.\n\n",
+        sr.points, sr.flowsheet_solves, sr.infeasible, sr.unconverged
+    ));
+    if sr.active.is_empty() {
+        s.push_str("No constraint is active at the optimum.\n\n");
+    } else {
+        s.push_str(&format!(
+            "Active constraints: {}.\n\n",
+            sr.active.join("; ")
+        ));
+    }
+}
+
+/// The points table: inputs, objective, report quantities, constraints and status per point.
+fn points_table(r: &StudyResult, s: &mut String) {
     let mut head = vec!["point".to_string()];
     head.extend(r.inputs.iter().map(|i| heading(&i.name, i.unit.as_ref())));
     if r.objective.is_some() {
@@ -158,57 +175,60 @@ pub fn markdown(r: &StudyResult) -> String {
         });
         s.push_str(&format!("| {} |\n", row.join(" | ")));
     }
-    if sampled {
-        s.push_str("\n## statistics\n\n| point | quantity | mean | std | sem | p05 | p50 | p95 | CVaR low 5 % | CVaR high 5 % |\n|---|---|---|---|---|---|---|---|---|---|\n");
-        for p in &r.points {
-            for ((name, sm), u) in r.report.iter().zip(&p.report).zip(&r.report_units) {
-                let u = u.as_ref();
-                s.push_str(&format!(
-                    "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
-                    p.point,
-                    heading(name, u),
-                    shown(sm.mean, u),
-                    spread(sm.std, u),
-                    spread(sm.sem, u),
-                    shown(sm.p05, u),
-                    shown(sm.p50, u),
-                    shown(sm.p95, u),
-                    shown(sm.cvar05_low, u),
-                    shown(sm.cvar95_high, u)
-                ));
-            }
-        }
-    }
-    if !r.failures.is_empty() {
-        s.push_str(&format!(
-            "\n## failed ({})\n\n| point | sample | inputs | error |\n|---|---|---|---|\n",
-            r.failures.len()
-        ));
-        for f in &r.failures {
-            let units = r
-                .inputs
-                .iter()
-                .map(|i| i.unit.as_ref())
-                .chain(r.sample_units.iter().map(|u| u.as_ref()));
-            let inputs: Vec<String> = f
-                .inputs
-                .iter()
-                .zip(units)
-                .map(|(x, u)| match u {
-                    Some(u) => format!("{} {}", shown(*x, Some(u)), u.unit),
-                    None => num(*x),
-                })
-                .collect();
+}
+
+/// The statistics of each report quantity at each point.
+fn statistics_table(r: &StudyResult, s: &mut String) {
+    s.push_str("\n## statistics\n\n| point | quantity | mean | std | sem | p05 | p50 | p95 | CVaR low 5 % | CVaR high 5 % |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    for p in &r.points {
+        for ((name, sm), u) in r.report.iter().zip(&p.report).zip(&r.report_units) {
+            let u = u.as_ref();
             s.push_str(&format!(
-                "| {} | {} | {} | {} |\n",
-                f.point,
-                f.sample.map_or("-".into(), |k| k.to_string()),
-                inputs.join(", "),
-                f.error.replace('|', "/")
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+                p.point,
+                heading(name, u),
+                shown(sm.mean, u),
+                spread(sm.std, u),
+                spread(sm.sem, u),
+                shown(sm.p05, u),
+                shown(sm.p50, u),
+                shown(sm.p95, u),
+                shown(sm.cvar05_low, u),
+                shown(sm.cvar95_high, u)
             ));
         }
     }
-    s
+}
+
+/// Every failed sample and point, with its inputs and error.
+fn failures_table(r: &StudyResult, s: &mut String) {
+    s.push_str(&format!(
+        "\n## failed ({})\n\n| point | sample | inputs | error |\n|---|---|---|---|\n",
+        r.failures.len()
+    ));
+    for f in &r.failures {
+        let units = r
+            .inputs
+            .iter()
+            .map(|i| i.unit.as_ref())
+            .chain(r.sample_units.iter().map(|u| u.as_ref()));
+        let inputs: Vec<String> = f
+            .inputs
+            .iter()
+            .zip(units)
+            .map(|(x, u)| match u {
+                Some(u) => format!("{} {}", shown(*x, Some(u)), u.unit),
+                None => num(*x),
+            })
+            .collect();
+        s.push_str(&format!(
+            "| {} | {} | {} | {} |\n",
+            f.point,
+            f.sample.map_or("-".into(), |k| k.to_string()),
+            inputs.join(", "),
+            f.error.replace('|', "/")
+        ));
+    }
 }
 
 /// The result as JSON (non-finite numbers as `null`).
@@ -384,93 +404,57 @@ type Series = (String, Box<dyn Fn(&super::Record) -> f64>, Option<f64>);
 pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
     let mut out = Vec::new();
     let sampled = r.runs > 0;
-    let base = r.points.first();
-    // Sensitivity: each report quantity against the change of each input from the base point.
     if !sampled && r.search.is_none() && r.method == "one_at_a_time" {
-        if let Some(b) = base {
-            for (k, name) in r.report.iter().enumerate() {
-                let mut lines = Vec::new();
-                for (i, inp) in r.inputs.iter().enumerate() {
-                    let mut pts: Vec<(f64, f64)> = r
-                        .points
-                        .iter()
-                        .filter(|p| {
-                            (p.point == 0 || p.name.is_none())
-                                && p.failed.is_empty()
-                                && p.x.iter().enumerate().all(|(j, v)| j == i || *v == b.x[j])
-                        })
-                        .map(|p| {
-                            // The change in the unit the study wrote the input in (a
-                            // temperature in degC changes by its degrees Celsius).
-                            let (x, x0) = (
-                                in_unit(p.x[i], inp.unit.as_ref()),
-                                in_unit(b.x[i], inp.unit.as_ref()),
-                            );
-                            let pct = if x0 != 0.0 {
-                                100.0 * (x - x0) / x0.abs()
-                            } else {
-                                x
-                            };
-                            (pct, in_unit(p.report[k].mean, r.report_units[k].as_ref()))
-                        })
-                        .collect();
-                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                    pts.dedup_by(|a, b| a.0 == b.0);
-                    lines.push((inp.name.clone(), pts));
-                }
-                let c = Chart {
-                    title: format!("{}: {name}", r.study),
-                    x_desc: "change of the input from the base point, %",
-                    y_desc: heading(name, r.report_units[k].as_ref()),
-                    lines,
-                    dots: vec![],
-                    marks: vec![],
-                    markers: true,
-                };
-                if let Ok(svg) = draw(&c) {
-                    out.push((format!("{}.sensitivity-{}.svg", r.study, k + 1), svg));
-                }
-            }
-        }
+        sensitivity_figures(r, &mut out);
     }
-    // A grid over two inputs: each report quantity against the first input, one line per
-    // level of the second (Figures 15-16 of the thesis: the profit against HX34T, a line per
-    // gas strength).
     if !sampled && r.search.is_none() && r.method == "grid" && r.inputs.len() == 2 {
-        let (u0, u1) = (r.inputs[0].unit.as_ref(), r.inputs[1].unit.as_ref());
-        let grid: Vec<&super::PointSummary> = r
-            .points
-            .iter()
-            .filter(|p| p.point != 0 && p.name.is_none() && p.failed.is_empty())
-            .collect();
-        let mut levels: Vec<f64> = grid.iter().map(|p| p.x[1]).collect();
-        levels.sort_by(f64::total_cmp);
-        levels.dedup();
+        grid_figures(r, &mut out);
+    }
+    if let Some(sr) = &r.search {
+        search_figure(r, sr, &mut out);
+    }
+    if sampled {
+        distribution_figures(r, &mut out);
+    }
+    out
+}
+
+/// Sensitivity: each report quantity against the change of each input from the base point.
+fn sensitivity_figures(r: &StudyResult, out: &mut Vec<(String, String)>) {
+    if let Some(b) = r.points.first() {
         for (k, name) in r.report.iter().enumerate() {
-            let lines = levels
-                .iter()
-                .map(|&l| {
-                    let mut pts: Vec<(f64, f64)> = grid
-                        .iter()
-                        .filter(|p| p.x[1] == l)
-                        .map(|p| {
-                            (
-                                in_unit(p.x[0], u0),
-                                in_unit(p.report[k].mean, r.report_units[k].as_ref()),
-                            )
-                        })
-                        .collect();
-                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-                    (
-                        format!("{} = {}", r.inputs[1].name, fmt_number(in_unit(l, u1))),
-                        pts,
-                    )
-                })
-                .collect();
-            let x_desc = heading(&r.inputs[0].name, u0);
+            let mut lines = Vec::new();
+            for (i, inp) in r.inputs.iter().enumerate() {
+                let mut pts: Vec<(f64, f64)> = r
+                    .points
+                    .iter()
+                    .filter(|p| {
+                        (p.point == 0 || p.name.is_none())
+                            && p.failed.is_empty()
+                            && p.x.iter().enumerate().all(|(j, v)| j == i || *v == b.x[j])
+                    })
+                    .map(|p| {
+                        // The change in the unit the study wrote the input in (a
+                        // temperature in degC changes by its degrees Celsius).
+                        let (x, x0) = (
+                            in_unit(p.x[i], inp.unit.as_ref()),
+                            in_unit(b.x[i], inp.unit.as_ref()),
+                        );
+                        let pct = if x0 != 0.0 {
+                            100.0 * (x - x0) / x0.abs()
+                        } else {
+                            x
+                        };
+                        (pct, in_unit(p.report[k].mean, r.report_units[k].as_ref()))
+                    })
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                pts.dedup_by(|a, b| a.0 == b.0);
+                lines.push((inp.name.clone(), pts));
+            }
             let c = Chart {
                 title: format!("{}: {name}", r.study),
-                x_desc: &x_desc,
+                x_desc: "change of the input from the base point, %",
                 y_desc: heading(name, r.report_units[k].as_ref()),
                 lines,
                 dots: vec![],
@@ -478,154 +462,206 @@ pub fn figures(r: &StudyResult) -> Vec<(String, String)> {
                 markers: true,
             };
             if let Ok(svg) = draw(&c) {
-                out.push((format!("{}.grid-{}.svg", r.study, k + 1), svg));
+                out.push((format!("{}.sensitivity-{}.svg", r.study, k + 1), svg));
             }
         }
     }
-    // The search path: every evaluated point and the incumbent.
-    if let Some(sr) = &r.search {
-        // The candidates: the cases evaluated after the search are not among them.
-        let candidates: Vec<&super::PointSummary> = r
-            .points
+}
+
+/// A grid over two inputs: each report quantity against the first input, one line per
+/// level of the second (Figures 15-16 of the thesis: the profit against HX34T, a line per
+/// gas strength).
+fn grid_figures(r: &StudyResult, out: &mut Vec<(String, String)>) {
+    let (u0, u1) = (r.inputs[0].unit.as_ref(), r.inputs[1].unit.as_ref());
+    let grid: Vec<&super::PointSummary> = r
+        .points
+        .iter()
+        .filter(|p| p.point != 0 && p.name.is_none() && p.failed.is_empty())
+        .collect();
+    let mut levels: Vec<f64> = grid.iter().map(|p| p.x[1]).collect();
+    levels.sort_by(f64::total_cmp);
+    levels.dedup();
+    for (k, name) in r.report.iter().enumerate() {
+        let lines = levels
             .iter()
-            .filter(|p| p.point == 0 || p.name.is_none())
+            .map(|&l| {
+                let mut pts: Vec<(f64, f64)> = grid
+                    .iter()
+                    .filter(|p| p.x[1] == l)
+                    .map(|p| {
+                        (
+                            in_unit(p.x[0], u0),
+                            in_unit(p.report[k].mean, r.report_units[k].as_ref()),
+                        )
+                    })
+                    .collect();
+                pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                (
+                    format!("{} = {}", r.inputs[1].name, fmt_number(in_unit(l, u1))),
+                    pts,
+                )
+            })
             .collect();
-        let ou = r.objective_unit.as_ref();
-        let dots: Vec<(f64, f64)> = candidates
-            .iter()
-            .filter(|p| p.feasible)
-            .map(|p| (p.point as f64, in_unit(p.objective, ou)))
-            .collect();
-        let mut path = Vec::new();
-        let mut best: Option<f64> = None;
-        let maximise = r
-            .objective
-            .as_deref()
-            .is_some_and(|o| o.starts_with("maximize"));
-        for p in candidates.iter().filter(|p| p.feasible) {
-            let better = best.is_none_or(|b| {
-                if maximise {
-                    p.objective > b
-                } else {
-                    p.objective < b
-                }
-            });
-            if better {
-                best = Some(p.objective);
-            }
-            path.push((p.point as f64, in_unit(best.unwrap_or(f64::NAN), ou)));
-        }
+        let x_desc = heading(&r.inputs[0].name, u0);
         let c = Chart {
-            title: format!(
-                "{}: {} ({})",
-                r.study,
-                r.objective.clone().unwrap_or_default(),
-                sr.method
-            ),
-            x_desc: "point evaluated",
-            y_desc: heading("objective", ou),
-            lines: vec![("best so far".into(), path)],
-            dots,
+            title: format!("{}: {name}", r.study),
+            x_desc: &x_desc,
+            y_desc: heading(name, r.report_units[k].as_ref()),
+            lines,
+            dots: vec![],
             marks: vec![],
             markers: true,
         };
         if let Ok(svg) = draw(&c) {
-            out.push((format!("{}.search.svg", r.study), svg));
+            out.push((format!("{}.grid-{}.svg", r.study, k + 1), svg));
         }
     }
-    // Distributions: at each point of a Monte-Carlo (or at the start and the optimum of a
-    // search), with constraint limits marked.
-    if sampled {
-        let shown: Vec<usize> = match &r.search {
-            Some(sr) => {
-                let mut v = vec![0];
-                if let Some(k) = sr.optimum.filter(|&k| k != 0) {
-                    v.push(k);
-                }
-                v
+}
+
+/// The search path: every evaluated point and the incumbent.
+fn search_figure(
+    r: &StudyResult,
+    sr: &super::search::SearchReport,
+    out: &mut Vec<(String, String)>,
+) {
+    // The candidates: the cases evaluated after the search are not among them.
+    let candidates: Vec<&super::PointSummary> = r
+        .points
+        .iter()
+        .filter(|p| p.point == 0 || p.name.is_none())
+        .collect();
+    let ou = r.objective_unit.as_ref();
+    let dots: Vec<(f64, f64)> = candidates
+        .iter()
+        .filter(|p| p.feasible)
+        .map(|p| (p.point as f64, in_unit(p.objective, ou)))
+        .collect();
+    let mut path = Vec::new();
+    let mut best: Option<f64> = None;
+    let maximise = r.objective_sense == Some(crate::base::Sense::Maximize);
+    for p in candidates.iter().filter(|p| p.feasible) {
+        let better = best.is_none_or(|b| {
+            if maximise {
+                p.objective > b
+            } else {
+                p.objective < b
             }
-            None => r
-                .points
-                .iter()
-                .map(|p| p.point)
-                .take(PALETTE.len())
-                .collect(),
-        };
-        let values = |pt: usize, f: &dyn Fn(&super::Record) -> f64| -> Vec<f64> {
-            r.records
-                .iter()
-                .filter(|x| x.point == pt && x.converged)
-                .map(f)
-                .filter(|v| v.is_finite())
-                .collect()
-        };
-        let mut series: Vec<Series> = Vec::new();
-        let mut units: Vec<Option<&crate::ir::DisplayUnit>> = Vec::new();
-        for (k, name) in r.report.iter().enumerate() {
-            let u = r.report_units[k].clone();
-            units.push(r.report_units[k].as_ref());
+        });
+        if better {
+            best = Some(p.objective);
+        }
+        path.push((p.point as f64, in_unit(best.unwrap_or(f64::NAN), ou)));
+    }
+    let c = Chart {
+        title: format!(
+            "{}: {} ({})",
+            r.study,
+            r.objective.clone().unwrap_or_default(),
+            sr.method
+        ),
+        x_desc: "point evaluated",
+        y_desc: heading("objective", ou),
+        lines: vec![("best so far".into(), path)],
+        dots,
+        marks: vec![],
+        markers: true,
+    };
+    if let Ok(svg) = draw(&c) {
+        out.push((format!("{}.search.svg", r.study), svg));
+    }
+}
+
+/// Distributions: at each point of a Monte-Carlo (or at the start and the optimum of a
+/// search), with constraint limits marked.
+fn distribution_figures(r: &StudyResult, out: &mut Vec<(String, String)>) {
+    let shown: Vec<usize> = match &r.search {
+        Some(sr) => {
+            let mut v = vec![0];
+            if let Some(k) = sr.optimum.filter(|&k| k != 0) {
+                v.push(k);
+            }
+            v
+        }
+        None => r
+            .points
+            .iter()
+            .map(|p| p.point)
+            .take(PALETTE.len())
+            .collect(),
+    };
+    let values = |pt: usize, f: &dyn Fn(&super::Record) -> f64| -> Vec<f64> {
+        r.records
+            .iter()
+            .filter(|x| x.point == pt && x.converged)
+            .map(f)
+            .filter(|v| v.is_finite())
+            .collect()
+    };
+    let mut series: Vec<Series> = Vec::new();
+    let mut units: Vec<Option<&crate::ir::DisplayUnit>> = Vec::new();
+    for (k, name) in r.report.iter().enumerate() {
+        let u = r.report_units[k].clone();
+        units.push(r.report_units[k].as_ref());
+        series.push((
+            name.clone(),
+            Box::new(move |x: &super::Record| in_unit(x.report[k], u.as_ref())),
+            None,
+        ));
+    }
+    for (k, name) in r.statistics.iter().enumerate() {
+        series.push((
+            name.clone(),
+            Box::new(move |x: &super::Record| x.statistics[k]),
+            name.ends_with("(the margin of prob)").then_some(0.0),
+        ));
+    }
+    for (k, name) in r.constraints.iter().enumerate() {
+        let limit = r
+            .records
+            .iter()
+            .find(|x| x.converged && x.limits.get(k).is_some_and(|v| v.is_finite()))
+            .map(|x| x.limits[k]);
+        if let Some(l) = limit {
             series.push((
                 name.clone(),
-                Box::new(move |x: &super::Record| in_unit(x.report[k], u.as_ref())),
-                None,
+                Box::new(move |x: &super::Record| x.constraints[k] + x.limits[k]),
+                Some(l),
             ));
-        }
-        for (k, name) in r.statistics.iter().enumerate() {
-            series.push((
-                name.clone(),
-                Box::new(move |x: &super::Record| x.statistics[k]),
-                name.ends_with("(the margin of prob)").then_some(0.0),
-            ));
-        }
-        for (k, name) in r.constraints.iter().enumerate() {
-            let limit = r
-                .records
-                .iter()
-                .find(|x| x.converged && x.limits.get(k).is_some_and(|v| v.is_finite()))
-                .map(|x| x.limits[k]);
-            if let Some(l) = limit {
-                series.push((
-                    name.clone(),
-                    Box::new(move |x: &super::Record| x.constraints[k] + x.limits[k]),
-                    Some(l),
-                ));
-            }
-        }
-        for (k, (name, f, limit)) in series.iter().enumerate() {
-            let all: Vec<Vec<f64>> = shown.iter().map(|&p| values(p, f.as_ref())).collect();
-            let (lo, hi) = range(all.iter().flatten().copied().chain(limit.iter().copied()));
-            let lines = shown
-                .iter()
-                .zip(&all)
-                .filter(|(_, v)| !v.is_empty())
-                .map(|(p, v)| {
-                    let what = match &r.search {
-                        Some(sr) if Some(*p) == sr.optimum => "optimum".to_string(),
-                        Some(_) => "start".to_string(),
-                        None => format!("point {p}"),
-                    };
-                    (what, steps(v, 40, lo, hi))
-                })
-                .collect();
-            let x_desc = match units.get(k).copied().flatten() {
-                Some(u) => format!("value ({})", u.unit),
-                None => "value (SI units)".to_string(),
-            };
-            let c = Chart {
-                title: format!("{}: {name}", r.study),
-                x_desc: &x_desc,
-                y_desc: "samples per bin".into(),
-                lines,
-                dots: vec![],
-                marks: limit.iter().map(|l| ("limit".to_string(), *l)).collect(),
-                markers: false,
-            };
-            if let Ok(svg) = draw(&c) {
-                out.push((format!("{}.distribution-{}.svg", r.study, k + 1), svg));
-            }
         }
     }
-    out
+    for (k, (name, f, limit)) in series.iter().enumerate() {
+        let all: Vec<Vec<f64>> = shown.iter().map(|&p| values(p, f.as_ref())).collect();
+        let (lo, hi) = range(all.iter().flatten().copied().chain(limit.iter().copied()));
+        let lines = shown
+            .iter()
+            .zip(&all)
+            .filter(|(_, v)| !v.is_empty())
+            .map(|(p, v)| {
+                let what = match &r.search {
+                    Some(sr) if Some(*p) == sr.optimum => "optimum".to_string(),
+                    Some(_) => "start".to_string(),
+                    None => format!("point {p}"),
+                };
+                (what, steps(v, 40, lo, hi))
+            })
+            .collect();
+        let x_desc = match units.get(k).copied().flatten() {
+            Some(u) => format!("value ({})", u.unit),
+            None => "value (SI units)".to_string(),
+        };
+        let c = Chart {
+            title: format!("{}: {name}", r.study),
+            x_desc: &x_desc,
+            y_desc: "samples per bin".into(),
+            lines,
+            dots: vec![],
+            marks: limit.iter().map(|l| ("limit".to_string(), *l)).collect(),
+            markers: false,
+        };
+        if let Ok(svg) = draw(&c) {
+            out.push((format!("{}.distribution-{}.svg", r.study, k + 1), svg));
+        }
+    }
 }
 
 /// The price of robustness: searches over the same samples of the same flowsheet, side by side
