@@ -272,7 +272,6 @@ fn empty_report() -> SearchReport {
     }
 }
 
-/// The pattern search, from `u0` in scaled variables.
 /// The k-th point of the Halton sequence in base `b`, in (0, 1).
 fn halton(mut k: usize, b: usize) -> f64 {
     let (mut f, mut r) = (1.0, 0.0);
@@ -308,12 +307,9 @@ fn householder_basis(n: usize, k: usize) -> Vec<Vec<f64>> {
         .collect()
 }
 
-fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
-    let n = u0.len();
-    // Initial mesh per input, relative to its range.
-    let step: Vec<f64> = ev
-        .runner
-        .inputs
+/// The initial mesh step per input, relative to its range.
+fn mesh_steps(r: &Runner) -> Vec<f64> {
+    r.inputs
         .iter()
         .map(|i| {
             if i.levels.len() >= 2 {
@@ -322,142 +318,114 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
                 0.25
             }
         })
-        .collect();
-    let min_mesh = tolerance(ev.runner);
-    let max_points = 100 + 60 * n;
-    let mut rep = empty_report();
-    let mut u = u0.to_vec();
-    let mut k = ev.eval(std::slice::from_ref(&u))[0];
-    let mut fk = ev.f(k);
-    let mut delta = 1.0;
-    let mut last_move: Option<Vec<f64>> = None;
-    let mut it = 0;
-    rep.history.push(Step {
-        iteration: 0,
-        kind: "start".into(),
+        .collect()
+}
+
+/// A step of the search path at point `k`.
+fn path_step(ev: &Evals, iteration: usize, kind: &str, k: usize, mesh: f64) -> Step {
+    Step {
+        iteration,
+        kind: kind.into(),
         x: ev.points[k].x.clone(),
         objective: ev.points[k].objective,
-        mesh: delta,
-    });
-    let mut final_poll: Vec<usize> = vec![];
-    let mut rotations = 0;
-    rep.status = loop {
-        it += 1;
-        if ev.points.len() >= max_points {
-            rep.finished = false;
-            break format!(
-                "stopped after {} points, before the mesh reached its tolerance",
-                ev.points.len()
-            );
-        }
-        // Search: repeat the last successful move.
-        if let Some(d) = &last_move {
-            let cand: Vec<f64> = u
-                .iter()
-                .zip(d)
-                .map(|(a, b)| (a + b).clamp(0.0, 1.0))
-                .collect();
-            if cand != u {
-                let c = ev.eval(std::slice::from_ref(&cand))[0];
-                if ev.f(c) < fk {
-                    u = cand;
-                    k = c;
-                    fk = ev.f(c);
-                    ev.recentre(k);
-                    final_poll.clear();
-                    rep.history.push(Step {
-                        iteration: it,
-                        kind: "search".into(),
-                        x: ev.points[k].x.clone(),
-                        objective: ev.points[k].objective,
-                        mesh: delta,
-                    });
-                    continue;
-                }
-            }
-        }
-        // Poll: the 2n coordinate directions.
-        let mut polls = Vec::new();
-        for i in 0..n {
-            for sgn in [1.0, -1.0] {
-                let mut p = u.clone();
-                p[i] = (p[i] + sgn * delta * step[i]).clamp(0.0, 1.0);
-                if p != u {
-                    polls.push(p);
-                }
-            }
-        }
-        let idx = ev.eval(&polls);
-        final_poll = idx.clone();
-        // The best poll point; ties go to the first in poll order.
-        let mut best: Option<(usize, f64, usize)> = None;
+        mesh,
+    }
+}
+
+/// The points of one poll, their indices among the evaluated points, and the best that
+/// improves on the incumbent: (position in the poll, its value, its index).
+struct Poll {
+    points: Vec<Vec<f64>>,
+    evaluated: Vec<usize>,
+    best: Option<(usize, f64, usize)>,
+}
+
+impl Poll {
+    /// Takes the points `us` evaluated at `idx` into the poll, keeping the best that is
+    /// better than `fk`; ties go to the first in poll order.
+    fn add(&mut self, ev: &Evals, us: Vec<Vec<f64>>, idx: Vec<usize>, fk: f64) {
         for (j, &c) in idx.iter().enumerate() {
             let fc = ev.f(c);
-            if fc < fk && best.is_none_or(|b| fc < b.1) {
-                best = Some((j, fc, c));
+            if fc < fk && self.best.is_none_or(|b| fc < b.1) {
+                self.best = Some((self.points.len() + j, fc, c));
             }
         }
-        // A failed coordinate poll polls once more along an orthonormal basis turned by a
-        // Householder reflection of a Halton vector (OrthoMADS, Abramson et al. 2009) before
-        // the mesh halves: coordinate directions alone stall on a constraint that runs
-        // across them, where every coordinate step leaves the feasible set.
-        if best.is_none() && n > 1 {
-            rotations += 1;
-            let mut turned = Vec::new();
-            for d in householder_basis(n, rotations) {
-                for sgn in [1.0, -1.0] {
-                    let p: Vec<f64> = (0..n)
-                        .map(|i| (u[i] + sgn * delta * step[i] * d[i]).clamp(0.0, 1.0))
-                        .collect();
-                    if p != u {
-                        turned.push(p);
-                    }
-                }
-            }
-            let more = ev.eval(&turned);
-            for (j, &c) in more.iter().enumerate() {
-                let fc = ev.f(c);
-                if fc < fk && best.is_none_or(|b| fc < b.1) {
-                    best = Some((polls.len() + j, fc, c));
-                }
-            }
-            polls.extend(turned);
-            final_poll.extend(more);
-        }
-        match best {
-            Some((j, fc, c)) => {
-                last_move = Some(polls[j].iter().zip(&u).map(|(a, b)| a - b).collect());
-                u = polls[j].clone();
-                k = c;
-                fk = fc;
-                ev.recentre(k);
-                rep.history.push(Step {
-                    iteration: it,
-                    kind: "poll".into(),
-                    x: ev.points[k].x.clone(),
-                    objective: ev.points[k].objective,
-                    mesh: delta,
-                });
-            }
-            None => {
-                last_move = None;
-                delta /= 2.0;
-                rep.history.push(Step {
-                    iteration: it,
-                    kind: "refine".into(),
-                    x: ev.points[k].x.clone(),
-                    objective: ev.points[k].objective,
-                    mesh: delta,
-                });
-                if step.iter().all(|s| delta * s < min_mesh) {
-                    break format!("the mesh is below {min_mesh} of every input's range");
-                }
+        self.points.extend(us);
+        self.evaluated.extend(idx);
+    }
+}
+
+/// The mesh around the incumbent `u`: its value `fk`, the mesh size `delta` and the step of
+/// each input.
+struct Mesh<'s> {
+    u: &'s [f64],
+    fk: f64,
+    delta: f64,
+    step: &'s [f64],
+}
+
+/// Polls the 2n coordinate directions around the incumbent. A failed coordinate poll polls
+/// once more along an orthonormal basis turned by a Householder reflection of a Halton vector
+/// (OrthoMADS, Abramson et al. 2009) before the mesh halves: coordinate directions alone stall
+/// on a constraint that runs across them, where every coordinate step leaves the feasible set.
+fn poll(ev: &mut Evals, m: &Mesh, rotations: &mut usize) -> Poll {
+    let n = m.u.len();
+    let mut polls = Vec::new();
+    for i in 0..n {
+        for sgn in [1.0, -1.0] {
+            let mut p = m.u.to_vec();
+            p[i] = (p[i] + sgn * m.delta * m.step[i]).clamp(0.0, 1.0);
+            if p != m.u {
+                polls.push(p);
             }
         }
+    }
+    let idx = ev.eval(&polls);
+    let mut out = Poll {
+        points: vec![],
+        evaluated: vec![],
+        best: None,
     };
-    rep.optimum = Some(k);
-    // Active: broken at a point of the final poll while the optimum meets it.
+    out.add(ev, polls, idx, m.fk);
+    if out.best.is_none() && n > 1 {
+        *rotations += 1;
+        let mut turned = Vec::new();
+        for d in householder_basis(n, *rotations) {
+            for sgn in [1.0, -1.0] {
+                let p: Vec<f64> = (0..n)
+                    .map(|i| (m.u[i] + sgn * m.delta * m.step[i] * d[i]).clamp(0.0, 1.0))
+                    .collect();
+                if p != m.u {
+                    turned.push(p);
+                }
+            }
+        }
+        let more = ev.eval(&turned);
+        out.add(ev, turned, more, m.fk);
+    }
+    out
+}
+
+/// Search: repeats the last successful move `d` from `u`; the new point and its index when
+/// it improves on `fk`.
+fn repeat_move(ev: &mut Evals, u: &[f64], d: &[f64], fk: f64) -> Option<(Vec<f64>, usize)> {
+    let cand: Vec<f64> = u
+        .iter()
+        .zip(d)
+        .map(|(a, b)| (a + b).clamp(0.0, 1.0))
+        .collect();
+    if cand == u {
+        return None;
+    }
+    let c = ev.eval(std::slice::from_ref(&cand))[0];
+    (ev.f(c) < fk).then_some((cand, c))
+}
+
+/// The constraints active at the optimum `k`: broken at a point of the final poll while the
+/// optimum meets them.
+fn active_constraints(ev: &Evals, k: usize, final_poll: &[usize]) -> Vec<String> {
     let opt = &ev.points[k];
+    let mut active = Vec::new();
     for (c, name) in ev.runner_constraint_names().iter().enumerate() {
         let at_limit = final_poll.iter().any(|&q| {
             let p = &ev.points[q];
@@ -471,9 +439,81 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
                 .get(c)
                 .is_some_and(|&m| m <= 1e-9 * opt.scales[c].max(1e-300))
         {
-            rep.active.push(name.clone());
+            active.push(name.clone());
         }
     }
+    active
+}
+
+/// The pattern search, from `u0` in scaled variables.
+fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
+    let n = u0.len();
+    let step = mesh_steps(ev.runner);
+    let min_mesh = tolerance(ev.runner);
+    let max_points = 100 + 60 * n;
+    let mut rep = empty_report();
+    let mut u = u0.to_vec();
+    let mut k = ev.eval(std::slice::from_ref(&u))[0];
+    let mut fk = ev.f(k);
+    let mut delta = 1.0;
+    let mut last_move: Option<Vec<f64>> = None;
+    let mut it = 0;
+    rep.history.push(path_step(ev, 0, "start", k, delta));
+    let mut final_poll: Vec<usize> = vec![];
+    let mut rotations = 0;
+    rep.status = loop {
+        it += 1;
+        if ev.points.len() >= max_points {
+            rep.finished = false;
+            break format!(
+                "stopped after {} points, before the mesh reached its tolerance",
+                ev.points.len()
+            );
+        }
+        if let Some((cand, c)) = last_move.as_ref().and_then(|d| repeat_move(ev, &u, d, fk)) {
+            u = cand;
+            k = c;
+            fk = ev.f(c);
+            ev.recentre(k);
+            final_poll.clear();
+            rep.history.push(path_step(ev, it, "search", k, delta));
+            continue;
+        }
+        let mesh = Mesh {
+            u: &u,
+            fk,
+            delta,
+            step: &step,
+        };
+        let polled = poll(ev, &mesh, &mut rotations);
+        final_poll = polled.evaluated;
+        match polled.best {
+            Some((j, fc, c)) => {
+                last_move = Some(
+                    polled.points[j]
+                        .iter()
+                        .zip(&u)
+                        .map(|(a, b)| a - b)
+                        .collect(),
+                );
+                u = polled.points[j].clone();
+                k = c;
+                fk = fc;
+                ev.recentre(k);
+                rep.history.push(path_step(ev, it, "poll", k, delta));
+            }
+            None => {
+                last_move = None;
+                delta /= 2.0;
+                rep.history.push(path_step(ev, it, "refine", k, delta));
+                if step.iter().all(|s| delta * s < min_mesh) {
+                    break format!("the mesh is below {min_mesh} of every input's range");
+                }
+            }
+        }
+    };
+    rep.optimum = Some(k);
+    rep.active = active_constraints(ev, k, &final_poll);
     rep
 }
 
