@@ -198,57 +198,58 @@ struct Pass {
     scales: Vec<f64>,
 }
 
-fn pass(
-    eq: &UnitEquations,
-    src: &Sources,
-    n_out: usize,
-    inlets: &[&StreamState],
-    p: &Params,
-    th: &Thermo,
-    u: &[f64],
-) -> Result<Pass, OpError> {
-    let nu = u.len();
-    let first = inlets
-        .first()
-        .ok_or_else(|| OpError::Failed("a unit written in equations needs an inlet".into()))?;
-    let ins: Vec<DualStream> = inlets.iter().map(|s| DualStream::constant(s, nu)).collect();
-    let mut outlets: Vec<DualStream> = vec![DualStream::constant(first, nu); n_out];
-    // The outputs computed so far, by result slot, with their gradients.
-    let mut values: Vec<Option<(f64, Vec<f64>)>> = vec![None; src.results];
-    let mut results = vec![f64::NAN; src.results];
-    let eval = |e: &crate::ir::Expr,
-                values: &[Option<(f64, Vec<f64>)>],
-                outlets: &[DualStream],
-                what: &str|
-     -> Result<(f64, Vec<f64>), OpError> {
-        let mut slots = vec![f64::NAN; eq.quantities.len()];
-        let mut grads = vec![vec![0.0; nu]; eq.quantities.len()];
+/// The state of one pass: the unit's inlets and outlets so far, and the outputs set so far.
+struct PassState<'a> {
+    eq: &'a UnitEquations,
+    src: &'a Sources,
+    p: &'a Params,
+    th: &'a Thermo,
+    u: &'a [f64],
+    ins: Vec<DualStream>,
+    outlets: Vec<DualStream>,
+    /// The outputs computed so far, by result slot, with their gradients.
+    values: Vec<Option<(f64, Vec<f64>)>>,
+    results: Vec<f64>,
+}
+
+impl PassState<'_> {
+    /// The value and gradient of quantity `v` of the unit's equations.
+    fn quantity(&self, v: usize, what: &str) -> Result<(f64, Vec<f64>), OpError> {
+        let nu = self.u.len();
+        Ok(match (&self.eq.quantities[v], &self.src.of[v]) {
+            (Quantity::Stream { stream, attribute }, _) => {
+                let st = if stream.index < self.ins.len() {
+                    &self.ins[stream.index]
+                } else {
+                    &self.outlets[stream.index - self.ins.len()]
+                };
+                st.attribute(attribute, self.th)?
+            }
+            // An output once an equation has set it, else an unknown, else a parameter.
+            (Quantity::Param { name }, s) => {
+                if let Some(Some(x)) = s.output.map(|k| &self.values[k]) {
+                    x.clone()
+                } else if let Some(k) = s.unknown {
+                    let mut g = vec![0.0; nu];
+                    g[k] = 1.0;
+                    (self.u[k], g)
+                } else if let Some(x) = s.param.and_then(|k| self.p.get(k)) {
+                    (x, vec![0.0; nu])
+                } else {
+                    return Err(OpError::Failed(format!("{what}: `{name}` has no value")));
+                }
+            }
+            (Quantity::Block { .. } | Quantity::Output { .. }, _) => (f64::NAN, vec![0.0; nu]),
+        })
+    }
+
+    /// The value and gradient (with respect to the unknowns) of an expression.
+    fn eval(&self, e: &crate::ir::Expr, what: &str) -> Result<(f64, Vec<f64>), OpError> {
+        let nu = self.u.len();
+        let mut slots = vec![f64::NAN; self.eq.quantities.len()];
+        let mut grads = vec![vec![0.0; nu]; self.eq.quantities.len()];
         for v in e.vars() {
-            let (x, g) = match (&eq.quantities[v], &src.of[v]) {
-                (Quantity::Stream { stream, attribute }, _) => {
-                    let st = if stream.index < ins.len() {
-                        &ins[stream.index]
-                    } else {
-                        &outlets[stream.index - ins.len()]
-                    };
-                    st.attribute(attribute, th)?
-                }
-                // An output once an equation has set it, else an unknown, else a parameter.
-                (Quantity::Param { name }, s) => {
-                    if let Some(Some(x)) = s.output.map(|k| &values[k]) {
-                        x.clone()
-                    } else if let Some(k) = s.unknown {
-                        let mut g = vec![0.0; nu];
-                        g[k] = 1.0;
-                        (u[k], g)
-                    } else if let Some(x) = s.param.and_then(|k| p.get(k)) {
-                        (x, vec![0.0; nu])
-                    } else {
-                        return Err(OpError::Failed(format!("{what}: `{name}` has no value")));
-                    }
-                }
-                (Quantity::Block { .. } | Quantity::Output { .. }, _) => (f64::NAN, vec![0.0; nu]),
-            };
+            let (x, g) = self.quantity(v, what)?;
             slots[v] = x;
             grads[v] = g;
         }
@@ -266,19 +267,19 @@ fn pass(
             }
         }
         Ok((x, g))
-    };
-    for (k, (target, e)) in eq.steps.iter().enumerate() {
-        let what = format!("equation {}", k + 1);
-        let (v, g) = eval(e, &values, &outlets, &what)?;
+    }
+
+    /// Runs one equation: sets its output or outlet attribute to `v` with gradient `g`.
+    fn set(&mut self, target: &UnitTarget, v: f64, g: Vec<f64>, what: &str) -> Result<(), OpError> {
         let bad = |q: &str| Err(OpError::Failed(format!("{what} sets {q} to {v}")));
         match target {
             UnitTarget::Output { name } => {
-                let k = src.output(name)?;
-                values[k] = Some((v, g));
-                results[k] = v;
+                let k = self.src.output(name)?;
+                self.values[k] = Some((v, g));
+                self.results[k] = v;
             }
             UnitTarget::Outlet { port, attribute } => {
-                let o = &mut outlets[*port];
+                let o = &mut self.outlets[*port];
                 match attribute {
                     StreamAttr::T if v > 0.0 => (o.st.t, o.t) = (v, g),
                     StreamAttr::P if v > 0.0 => (o.st.p, o.p) = (v, g),
@@ -290,7 +291,7 @@ fn pass(
                     }
                     StreamAttr::ComponentFlow(_) => return bad("a component flow"),
                     StreamAttr::MolarFlow | StreamAttr::MassFlow => {
-                        let (now, gnow) = o.attribute(attribute, th)?;
+                        let (now, gnow) = o.attribute(attribute, self.th)?;
                         if v < 0.0 {
                             return bad("a flow");
                         }
@@ -299,23 +300,7 @@ fn pass(
                                 "{what} scales an empty stream to a flow of {v}"
                             )));
                         }
-                        let f = if now > 0.0 { v / now } else { 0.0 };
-                        let gf: Vec<f64> = (0..nu)
-                            .map(|k| {
-                                if now > 0.0 {
-                                    (g[k] - f * gnow[k]) / now
-                                } else {
-                                    0.0
-                                }
-                            })
-                            .collect();
-                        for i in 0..o.st.flows.len() {
-                            let n = o.st.flows[i];
-                            for k in 0..nu {
-                                o.flows[i][k] = o.flows[i][k] * f + n * gf[k];
-                            }
-                            o.st.flows[i] = n * f;
-                        }
+                        scale_flows(o, now, &gnow, v, &g);
                     }
                     StreamAttr::VaporFraction
                     | StreamAttr::EnthalpyFlow
@@ -325,18 +310,17 @@ fn pass(
                 }
             }
         }
+        Ok(())
     }
-    let mut residuals = Vec::new();
-    let mut jacobian = Vec::new();
-    let mut scales = Vec::new();
-    for (j, r) in eq.residuals.iter().enumerate() {
-        let what = format!("residual equation {}", j + 1);
-        let (v, g) = eval(r, &values, &outlets, &what)?;
-        // The scale of `lhs - rhs`: the larger of its sides.
+
+    /// A residual equation's value, gradient and scale: that of `lhs - rhs` is the larger of
+    /// its sides.
+    fn residual(&self, r: &crate::ir::Expr, what: &str) -> Result<(f64, Vec<f64>, f64), OpError> {
+        let (v, g) = self.eval(r, what)?;
         let scale = match r {
             crate::ir::Expr::Sub { lhs, rhs } => {
-                let (a, _) = eval(lhs, &values, &outlets, &what)?;
-                let (b, _) = eval(rhs, &values, &outlets, &what)?;
+                let (a, _) = self.eval(lhs, what)?;
+                let (b, _) = self.eval(rhs, what)?;
                 a.abs().max(b.abs())
             }
             crate::ir::Expr::Const { .. }
@@ -354,13 +338,77 @@ fn pass(
             | crate::ir::Expr::Call { .. }
             | crate::ir::Expr::Sum { .. } => v.abs(),
         };
+        Ok((v, g, scale))
+    }
+}
+
+/// Scales every component flow of `o` (whose flow is `now`, gradient `gnow`) to a flow of `v`
+/// (gradient `g`), chaining the gradients.
+fn scale_flows(o: &mut DualStream, now: f64, gnow: &[f64], v: f64, g: &[f64]) {
+    let nu = g.len();
+    let f = if now > 0.0 { v / now } else { 0.0 };
+    let gf: Vec<f64> = (0..nu)
+        .map(|k| {
+            if now > 0.0 {
+                (g[k] - f * gnow[k]) / now
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    for i in 0..o.st.flows.len() {
+        let n = o.st.flows[i];
+        for k in 0..nu {
+            o.flows[i][k] = o.flows[i][k] * f + n * gf[k];
+        }
+        o.st.flows[i] = n * f;
+    }
+}
+
+/// One pass over the unit's equations at unknowns `u`: runs the equations in order, then
+/// evaluates the residual equations.
+fn pass(
+    eq: &UnitEquations,
+    src: &Sources,
+    n_out: usize,
+    inlets: &[&StreamState],
+    p: &Params,
+    th: &Thermo,
+    u: &[f64],
+) -> Result<Pass, OpError> {
+    let nu = u.len();
+    let first = inlets
+        .first()
+        .ok_or_else(|| OpError::Failed("a unit written in equations needs an inlet".into()))?;
+    let mut st = PassState {
+        eq,
+        src,
+        p,
+        th,
+        u,
+        ins: inlets.iter().map(|s| DualStream::constant(s, nu)).collect(),
+        outlets: vec![DualStream::constant(first, nu); n_out],
+        values: vec![None; src.results],
+        results: vec![f64::NAN; src.results],
+    };
+    for (k, (target, e)) in eq.steps.iter().enumerate() {
+        let what = format!("equation {}", k + 1);
+        let (v, g) = st.eval(e, &what)?;
+        st.set(target, v, g, &what)?;
+    }
+    let mut residuals = Vec::new();
+    let mut jacobian = Vec::new();
+    let mut scales = Vec::new();
+    for (j, r) in eq.residuals.iter().enumerate() {
+        let what = format!("residual equation {}", j + 1);
+        let (v, g, scale) = st.residual(r, &what)?;
         residuals.push(v);
         jacobian.push(g);
         scales.push(scale.max(1e-300));
     }
     Ok(Pass {
-        outlets: outlets.into_iter().map(|o| o.st).collect(),
-        results,
+        outlets: st.outlets.into_iter().map(|o| o.st).collect(),
+        results: st.results,
         residuals,
         jacobian,
         scales,
