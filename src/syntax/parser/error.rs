@@ -9,7 +9,8 @@ pub struct SyntaxError {
     pub span: Span,
     pub expected: Vec<String>,
     pub found: String,
-    /// Set for errors found before pest runs (nesting too deep, for one).
+    /// Set for errors found by the scans of the source around pest (nesting too deep, for
+    /// one); `None` for pest's own errors.
     pub kind: Option<SyntaxErrorKind>,
     /// Everything expected could only continue a complete expression: the expression is done
     /// and something unexpected follows it.
@@ -20,7 +21,7 @@ pub struct SyntaxError {
     pub unterminated_string: bool,
 }
 
-/// What an error found before pest runs is about. Its message is rendered in one place,
+/// What an error found by the scans of the source is about. Its message is rendered in one place,
 /// [`SyntaxErrorKind::message`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum SyntaxErrorKind {
