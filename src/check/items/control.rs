@@ -3,11 +3,14 @@
 use super::system::signal;
 use super::{apply_bound, constructor, BoundTarget, ShapeReason};
 use crate::check::eval::{LocalVar, Scope, ScopeKind, Ty};
-use crate::check::{Checker, Signature};
+use crate::check::{Bound, Checker, Signature};
 use crate::error::{codes, Error};
-use crate::ir::{Bounds, Controller, ControllerKind, OdePlant, Plant, PlantKind, SetKind, Signal};
+use crate::ir::{
+    BoundedFactor, Bounds, Controller, ControllerKind, OdePlant, Plant, PlantKind, SetKind, Signal,
+    System,
+};
 use crate::syntax::ast::{
-    Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, ObjectiveKind, StmtKind,
+    Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, ObjectiveKind, Span, StmtKind,
 };
 use crate::units::Dim;
 
@@ -77,7 +80,53 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
     };
     let m_e = b.get("control_horizon");
     let m = m_e.and_then(|e| c.count_of(e, "the control horizon", 1));
-    let p = match (b.get("prediction_horizon"), m) {
+    let p = prediction_horizon(c, b.get("prediction_horizon"), m_e, m);
+    let objective = match b.get("objective") {
+        Some(e) => objective_kind(c, e),
+        None => Some(ObjectiveKind::Nominal),
+    };
+    let sys_name = sys_name?;
+    let sys_id = c.model.find::<crate::ir::System>(&sys_name)?;
+    let sys = c.model.get(&sys_id).clone();
+    let Weights { q, w, r } = weights(c, &b, &sys)?;
+    let mut uncertainty = None;
+    if let Some((ue, uname)) = unc {
+        let uname = uname?;
+        check_uncertainty_fits(c, ue, &uname, &sys)?;
+        uncertainty = c.model.find::<crate::ir::UncertaintySet>(&uname);
+    }
+    let (Some(m), Some(p), Some(q), Some(w), Some(r), Some(objective)) = (m, p, q, w, r, objective)
+    else {
+        return None;
+    };
+    Some(Controller {
+        name: d.name.name.clone(),
+        kind: if aro {
+            ControllerKind::AroMpc
+        } else {
+            ControllerKind::Mpc
+        },
+        system: sys_id,
+        uncertainty,
+        control_horizon: m,
+        prediction_horizon: p,
+        q,
+        w,
+        r,
+        objective,
+        span: d.name.span,
+    })
+}
+
+/// The prediction horizon `p_e`, at least the control horizon `m`, or the control horizon when
+/// it is left out; `None` after an error.
+fn prediction_horizon(
+    c: &mut Checker,
+    p_e: Option<&Expr>,
+    m_e: Option<&Expr>,
+    m: Option<usize>,
+) -> Option<usize> {
+    match (p_e, m) {
         (Some(e), Some(mv)) => {
             let pv = c.count_of(e, "the prediction horizon", 1);
             if let Some(pv) = pv {
@@ -97,14 +146,20 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
         }
         (None, mv) => mv,
         _ => None,
-    };
-    let objective = match b.get("objective") {
-        Some(e) => objective_kind(c, e),
-        None => Some(ObjectiveKind::Nominal),
-    };
-    let sys_name = sys_name?;
-    let sys_id = c.model.find::<crate::ir::System>(&sys_name)?;
-    let sys = c.model.get(&sys_id).clone();
+    }
+}
+
+/// An MPC controller's state and input weights and its set-point, each `None` after its own
+/// error.
+struct Weights {
+    q: Option<Vec<f64>>,
+    w: Option<Vec<f64>>,
+    r: Option<Vec<f64>>,
+}
+
+/// Reads `q`, `w` and `r` for the sizes and units of `sys`; `None` (reported) when a weight is
+/// negative.
+fn weights(c: &mut Checker, b: &Bound<'_>, sys: &System) -> Option<Weights> {
     let n = sys.states.size;
     let nu = sys.inputs.size;
     let sreason = ShapeReason {
@@ -150,95 +205,89 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
             }
         }
     }
-    let mut uncertainty = None;
-    if let Some((ue, uname)) = unc {
-        let uname = uname?;
-        let set = c
-            .model
-            .uncertainty_sets
-            .iter()
-            .find(|s| s.name == uname)
-            .cloned()?;
-        let SetKind::BoundedFactor(bf) = &set.set else {
-            c.error(
-                Error::new(
-                    codes::WRONG_KIND,
-                    "aro-MPC needs a bounded-factor uncertainty set",
-                    ue.span,
-                )
-                .label(format!("`{uname}` is another kind of set"))
-                .secondary(set.span, "declared here")
-                .note("the initial state and the model error are written in factors, eqs. (4)-(6)"),
-            );
-            return None;
-        };
-        let mut problems: Vec<Error> = Vec::new();
-        if bf.phi0.rows != n {
-            problems.push(
-                Error::new(
-                    codes::SHAPE,
-                    format!(
-                        "`phi0` of `{uname}` has {} rows but `{}` has {n} states",
-                        bf.phi0.rows, sys.name
-                    ),
-                    ue.span,
-                )
-                .label(format!("phi0 is {} x {}", bf.phi0.rows, bf.phi0.cols))
-                .secondary(sys.states.span, format!("{n} states")),
-            );
-        }
-        let ne = sys.disturbances.size;
-        if bf.phi1.rows != ne {
-            problems.push(
-                Error::new(
-                    codes::SHAPE,
-                    format!(
-                        "`phi1` of `{uname}` has {} rows but `D` of `{}` has {ne} columns",
-                        bf.phi1.rows, sys.name
-                    ),
-                    ue.span,
-                )
-                .label(format!("phi1 is {} x {}", bf.phi1.rows, bf.phi1.cols))
-                .secondary(sys.disturbances.span, format!("{ne} model errors")),
-            );
-        }
-        if bf.x_dim != sys.states.dim || bf.e_dim != sys.disturbances.dim {
-            let (what, have, want) = if bf.x_dim != sys.states.dim {
-                ("initial state and `phi0`", bf.x_dim, sys.states.dim)
-            } else {
-                ("model error and `phi1`", bf.e_dim, sys.disturbances.dim)
-            };
-            problems.push(
-                Error::new(codes::DIMENSION, format!("the {what} of `{uname}` are in {have}, but `{}` needs {want}", sys.name), ue.span)
-                    .label("units differ")
-                    .secondary(set.span, "set declared here")
-                    .help("the factors are dimensionless, so `phi0`, `phi1` and the bounds carry the units of the signals"),
-            );
-        }
-        c.report_all(problems)?;
-        uncertainty = c.model.find::<crate::ir::UncertaintySet>(&uname);
-    }
-    let (Some(m), Some(p), Some(q), Some(w), Some(r), Some(objective)) = (m, p, q, w, r, objective)
-    else {
+    Some(Weights { q, w, r })
+}
+
+/// Checks that the uncertainty set `uname` (written at `ue`) is a bounded-factor set whose
+/// factors fit the states and model errors of `sys`; `None` (reported) otherwise.
+fn check_uncertainty_fits(c: &mut Checker, ue: &Expr, uname: &str, sys: &System) -> Option<()> {
+    let set = c
+        .model
+        .uncertainty_sets
+        .iter()
+        .find(|s| s.name == uname)
+        .cloned()?;
+    let SetKind::BoundedFactor(bf) = &set.set else {
+        c.error(
+            Error::new(
+                codes::WRONG_KIND,
+                "aro-MPC needs a bounded-factor uncertainty set",
+                ue.span,
+            )
+            .label(format!("`{uname}` is another kind of set"))
+            .secondary(set.span, "declared here")
+            .note("the initial state and the model error are written in factors, eqs. (4)-(6)"),
+        );
         return None;
     };
-    Some(Controller {
-        name: d.name.name.clone(),
-        kind: if aro {
-            ControllerKind::AroMpc
+    let problems = factor_problems(bf, set.span, uname, sys, ue.span);
+    c.report_all(problems)
+}
+
+/// The ways the bounded-factor set `uname` (declared at `set_span`, used at `span`) does not fit
+/// `sys`: the rows of `phi0` and `phi1`, and the units of the initial state and model error.
+fn factor_problems(
+    bf: &BoundedFactor,
+    set_span: Span,
+    uname: &str,
+    sys: &System,
+    span: Span,
+) -> Vec<Error> {
+    let n = sys.states.size;
+    let mut problems: Vec<Error> = Vec::new();
+    if bf.phi0.rows != n {
+        problems.push(
+            Error::new(
+                codes::SHAPE,
+                format!(
+                    "`phi0` of `{uname}` has {} rows but `{}` has {n} states",
+                    bf.phi0.rows, sys.name
+                ),
+                span,
+            )
+            .label(format!("phi0 is {} x {}", bf.phi0.rows, bf.phi0.cols))
+            .secondary(sys.states.span, format!("{n} states")),
+        );
+    }
+    let ne = sys.disturbances.size;
+    if bf.phi1.rows != ne {
+        problems.push(
+            Error::new(
+                codes::SHAPE,
+                format!(
+                    "`phi1` of `{uname}` has {} rows but `D` of `{}` has {ne} columns",
+                    bf.phi1.rows, sys.name
+                ),
+                span,
+            )
+            .label(format!("phi1 is {} x {}", bf.phi1.rows, bf.phi1.cols))
+            .secondary(sys.disturbances.span, format!("{ne} model errors")),
+        );
+    }
+    if bf.x_dim != sys.states.dim || bf.e_dim != sys.disturbances.dim {
+        let (what, have, want) = if bf.x_dim != sys.states.dim {
+            ("initial state and `phi0`", bf.x_dim, sys.states.dim)
         } else {
-            ControllerKind::Mpc
-        },
-        system: sys_id,
-        uncertainty,
-        control_horizon: m,
-        prediction_horizon: p,
-        q,
-        w,
-        r,
-        objective,
-        span: d.name.span,
-    })
+            ("model error and `phi1`", bf.e_dim, sys.disturbances.dim)
+        };
+        problems.push(
+            Error::new(codes::DIMENSION, format!("the {what} of `{uname}` are in {have}, but `{}` needs {want}", sys.name), span)
+                .label("units differ")
+                .secondary(set_span, "set declared here")
+                .help("the factors are dimensionless, so `phi0`, `phi1` and the bounds carry the units of the signals"),
+        );
+    }
+    problems
 }
 
 pub(super) fn check_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
