@@ -10,7 +10,7 @@ use crate::ir::{
     System,
 };
 use crate::syntax::ast::{
-    Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, ObjectiveKind, Span, StmtKind,
+    Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, Ident, ObjectiveKind, Span, StmtKind,
 };
 use crate::units::Dim;
 
@@ -470,18 +470,7 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         );
         return None;
     }
-    let mut initial = Vec::new();
-    let mut params = Vec::new();
-    for (k, s, abs, v) in &slots {
-        let Some(v) = v else { continue };
-        let what = format!("the value of `{}`", s.name);
-        if let Some(x) = c.scalar_of(v, &what, &s.dim, *abs) {
-            match k {
-                DeclareKind::State => initial.push(x),
-                _ => params.push((s.name.clone(), x)),
-            }
-        }
-    }
+    let (initial, params) = ode_values(c, &slots);
     let mut derivatives: Vec<Option<crate::ir::Expr>> = vec![None; states.len()];
     // Bounds apply to states, inputs and disturbances, one scalar each.
     let signals: Vec<_> = slots.iter().filter(|x| x.0 != DeclareKind::Param).collect();
@@ -490,89 +479,7 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         match &s.kind {
             StmtKind::Declare { .. } => {}
             StmtKind::Assign { target, value } => {
-                let state = match &target.kind {
-                    ExprKind::Call { callee, args }
-                        if matches!(&callee.kind, ExprKind::Name(f) if f.name == "der")
-                            && args.len() == 1 =>
-                    {
-                        match &args[0].value {
-                            crate::syntax::ast::ArgValue::Expr(Expr {
-                                kind: ExprKind::Name(x),
-                                ..
-                            }) => Some(x),
-                            _ => None,
-                        }
-                    }
-                    _ => None,
-                };
-                let Some(x) = state else {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            "a plant assigns only derivatives, `der(x) = ...`",
-                            target.span,
-                        )
-                        .label("expected `der(state)`"),
-                    );
-                    continue;
-                };
-                let Some(i) = states.iter().position(|s| s.name == x.name) else {
-                    let hint = crate::base::suggest::closest(
-                        &x.name,
-                        states.iter().map(|s| s.name.as_str()),
-                    )
-                    .map(|s| format!("did you mean `{s}`?"));
-                    c.error(
-                        Error::new(
-                            codes::UNDEFINED,
-                            format!("`{}` is not a state of this plant", x.name),
-                            x.span,
-                        )
-                        .label("not a state")
-                        .help_opt(hint),
-                    );
-                    continue;
-                };
-                if derivatives[i].is_some() {
-                    c.error(
-                        Error::new(
-                            codes::DUPLICATE,
-                            format!("`der({})` is given twice", x.name),
-                            target.span,
-                        )
-                        .label("given again"),
-                    );
-                    continue;
-                }
-                let mut sc = Scope {
-                    vars: vars.clone(),
-                    context: ScopeKind::Plant,
-                    ..Default::default()
-                };
-                let Some(v) = c.eval(value, &mut sc) else {
-                    continue;
-                };
-                let Some(sym) = c.lift(v, value.span) else {
-                    continue;
-                };
-                let want = states[i].dim.div(&Dim::base(2));
-                if sym.ty.dim != want {
-                    c.error(
-                        Error::new(codes::DIMENSION, format!("`der({})` must be in {want}, found {}", x.name, sym.ty.dim), value.span)
-                            .label(format!("in {}", sym.ty.dim))
-                            .secondary(states[i].span, format!("`{}` is in {}", x.name, states[i].dim))
-                            .help("a coefficient with a unit can make the terms agree, e.g. `k * sqrt(V)` with `param k: m^(3/2)/h = 1 m^(3/2)/h`"),
-                    );
-                    continue;
-                }
-                if sym.ty.shape() != (1, 1) {
-                    c.error(
-                        Error::new(codes::SHAPE, "a derivative must be a scalar", value.span)
-                            .label(format!("{} x {}", sym.ty.rows, sym.ty.cols)),
-                    );
-                    continue;
-                }
-                derivatives[i] = Some(sym.e);
+                ode_derivative(c, &states, &vars, &mut derivatives, target, value);
             }
             StmtKind::Constraint {
                 label: None,
@@ -652,6 +559,119 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         }),
         span: d.name.span,
     })
+}
+
+/// The initial state values and the parameter values of an ODE plant, each checked against its
+/// declared unit.
+fn ode_values(c: &mut Checker, slots: &[PlantDecl<'_>]) -> (Vec<f64>, Vec<(String, f64)>) {
+    let mut initial = Vec::new();
+    let mut params = Vec::new();
+    for (k, s, abs, v) in slots {
+        let Some(v) = v else { continue };
+        let what = format!("the value of `{}`", s.name);
+        if let Some(x) = c.scalar_of(v, &what, &s.dim, *abs) {
+            match k {
+                DeclareKind::State => initial.push(x),
+                _ => params.push((s.name.clone(), x)),
+            }
+        }
+    }
+    (initial, params)
+}
+
+/// The state `x` of an assignment target written `der(x)`.
+fn der_target(target: &Expr) -> Option<&Ident> {
+    match &target.kind {
+        ExprKind::Call { callee, args }
+            if matches!(&callee.kind, ExprKind::Name(f) if f.name == "der") && args.len() == 1 =>
+        {
+            match &args[0].value {
+                crate::syntax::ast::ArgValue::Expr(Expr {
+                    kind: ExprKind::Name(x),
+                    ..
+                }) => Some(x),
+                _ => None,
+            }
+        }
+        _ => None,
+    }
+}
+
+/// One `der(x) = ...` of an ODE plant: the state it names, the unit and shape of its value, stored
+/// into `derivatives` when it checks.
+fn ode_derivative(
+    c: &mut Checker,
+    states: &[Signal],
+    vars: &[LocalVar],
+    derivatives: &mut [Option<crate::ir::Expr>],
+    target: &Expr,
+    value: &Expr,
+) {
+    let Some(x) = der_target(target) else {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a plant assigns only derivatives, `der(x) = ...`",
+                target.span,
+            )
+            .label("expected `der(state)`"),
+        );
+        return;
+    };
+    let Some(i) = states.iter().position(|s| s.name == x.name) else {
+        let hint = crate::base::suggest::closest(&x.name, states.iter().map(|s| s.name.as_str()))
+            .map(|s| format!("did you mean `{s}`?"));
+        c.error(
+            Error::new(
+                codes::UNDEFINED,
+                format!("`{}` is not a state of this plant", x.name),
+                x.span,
+            )
+            .label("not a state")
+            .help_opt(hint),
+        );
+        return;
+    };
+    if derivatives[i].is_some() {
+        c.error(
+            Error::new(
+                codes::DUPLICATE,
+                format!("`der({})` is given twice", x.name),
+                target.span,
+            )
+            .label("given again"),
+        );
+        return;
+    }
+    let mut sc = Scope {
+        vars: vars.to_vec(),
+        context: ScopeKind::Plant,
+        ..Default::default()
+    };
+    let Some(v) = c.eval(value, &mut sc) else {
+        return;
+    };
+    let Some(sym) = c.lift(v, value.span) else {
+        return;
+    };
+    let want = states[i].dim.div(&Dim::base(2));
+    if sym.ty.dim != want {
+        c.error(
+            Error::new(codes::DIMENSION, format!("`der({})` must be in {want}, found {}", x.name, sym.ty.dim), value.span)
+                .label(format!("in {}", sym.ty.dim))
+                .secondary(states[i].span, format!("`{}` is in {}", x.name, states[i].dim))
+                .help("a coefficient with a unit can make the terms agree, e.g. `k * sqrt(V)` with `param k: m^(3/2)/h = 1 m^(3/2)/h`"),
+        );
+        return;
+    }
+    if sym.ty.shape() != (1, 1) {
+        c.error(
+            Error::new(codes::SHAPE, "a derivative must be a scalar", value.span)
+                .label(format!("{} x {}", sym.ty.rows, sym.ty.cols)),
+        );
+        return;
+    }
+    derivatives[i] = Some(sym.e);
 }
 
 /// A plant's declared signal: its kind, the signal, whether it is an absolute temperature, and

@@ -6,9 +6,10 @@ use crate::check::eval::plural;
 use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
 use crate::ir::{
-    Matrix, OperatingPoint, PlantKind, Scenario, ScenarioKind, Simulation, SimulationKind,
+    Controller, Id, Matrix, OperatingPoint, Plant, PlantKind, Scenario, ScenarioKind, Simulation,
+    SimulationKind,
 };
-use crate::syntax::ast::{Decl, DeclKind, Expr, ExprKind};
+use crate::syntax::ast::{Decl, DeclKind, Expr, ExprKind, Span};
 use crate::units::Dim;
 
 const CONSTANT: Signature = &[("value", true)];
@@ -185,152 +186,37 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> Option<Simulation> 
         return None;
     };
     // A referenced item that failed its own check is already reported.
-    let plant_id = c.model.find::<crate::ir::Plant>(&plant)?;
+    let plant_id = c.model.find::<Plant>(&plant)?;
     let controller_ids = controllers
         .iter()
-        .map(|n| c.model.find::<crate::ir::Controller>(n))
+        .map(|n| c.model.find::<Controller>(n))
         .collect::<Option<Vec<_>>>()?;
     let scenario_ids = scenarios
         .iter()
         .map(|n| c.model.find::<crate::ir::Scenario>(n))
         .collect::<Option<Vec<_>>>()?;
     let p = c.model.get(&plant_id).clone();
-    let (pn, pm, pd) = match &p.plant {
+    let sizes = match &p.plant {
         PlantKind::Linear { system, d, .. } => {
             let s = c.model.get(system);
             (s.states.size, s.inputs.size, d.cols)
         }
         PlantKind::Ode(o) => (o.states.len(), o.inputs.len(), o.disturbances.len()),
     };
+    let target = SimTarget {
+        plant: &p,
+        plant_name: &plant,
+        controllers: &controller_ids,
+        sizes,
+    };
     let mut problems: Vec<Error> = Vec::new();
     let ctrl_span = b.get("controllers").map_or(span, |e| e.span);
     for id in &controller_ids {
-        let name = &id.name;
-        let ctl = c.model.get(id).clone();
-        let sys = c.model.get(&ctl.system).clone();
-        if sys.states.size != pn || sys.inputs.size != pm {
-            problems.push(
-                Error::new(codes::SHAPE, format!("controller `{name}` is for {} states and {} inputs, but plant `{plant}` has {pn} and {pm}", sys.states.size, sys.inputs.size), ctrl_span)
-                    .label("sizes differ")
-                    .secondary(p.span, format!("{pn} states, {pm} inputs")),
-            );
-        }
-        if matches!(p.plant, PlantKind::Ode(_)) && sys.sample_time.is_none() {
-            problems.push(
-                Error::new(
-                    codes::VALUE,
-                    format!("controller `{name}` runs an ODE plant, so its system `{}` needs a `sample_time`", sys.name),
-                    ctrl_span,
-                )
-                .label("no sampling time")
-                .secondary(sys.span, "add `sample_time = ...` here"),
-            );
-        }
+        controller_problems(c, &target, id, ctrl_span, &mut problems);
     }
+    let sc_span = b.get(scenario_arg).map_or(span, |e| e.span);
     for id in &scenario_ids {
-        let name = &id.name;
-        let sc = c.model.get(id).clone();
-        let sc_span = b.get(scenario_arg).map_or(span, |e| e.span);
-        // Units: a constant disturbance in the plant's, set-points in the controllers' states'.
-        let wanted = match &sc.scenario {
-            ScenarioKind::Constant { .. } => Some((
-                match &p.plant {
-                    PlantKind::Ode(o) => o.disturbances.first().map_or(Dim::NONE, |s| s.dim),
-                    PlantKind::Linear {
-                        disturbance_dim, ..
-                    } => *disturbance_dim,
-                },
-                format!("the disturbances of plant `{plant}`"),
-            )),
-            ScenarioKind::Setpoints { .. } => controller_ids
-                .first()
-                .map(|k| c.model.get(&c.model.get(k).system))
-                .map(|s| (s.states.dim, format!("the states of system `{}`", s.name))),
-            _ => None,
-        };
-        if let Some((want, what)) = wanted {
-            if want != sc.dim {
-                problems.push(
-                    Error::new(
-                        codes::DIMENSION,
-                        format!(
-                            "scenario `{name}` is in {} but {what} are in {}",
-                            sc.dim, want
-                        ),
-                        sc_span,
-                    )
-                    .label("units differ")
-                    .secondary(sc.span, format!("in {}", sc.dim)),
-                );
-            }
-        }
-        if let ScenarioKind::Setpoints { values, .. } = &sc.scenario {
-            if values.cols != pn {
-                problems.push(
-                    Error::new(
-                        codes::SHAPE,
-                        format!(
-                            "scenario `{name}` gives set-points of {} but plant `{plant}` has {}",
-                            plural(values.cols, "state"),
-                            plural(pn, "state")
-                        ),
-                        sc_span,
-                    )
-                    .label("sizes differ")
-                    .secondary(
-                        sc.span,
-                        format!("{} per set-point", plural(values.cols, "value")),
-                    ),
-                );
-            }
-        }
-        if let ScenarioKind::Constant { value } = &sc.scenario {
-            if value.len() != pd && value.len() != 1 {
-                problems.push(
-                    Error::new(
-                        codes::SHAPE,
-                        format!(
-                            "scenario `{name}` gives {} disturbances but plant `{plant}` has {pd}",
-                            value.len()
-                        ),
-                        b.get(scenario_arg).map_or(span, |e| e.span),
-                    )
-                    .label("sizes differ")
-                    .secondary(sc.span, format!("{} values", value.len())),
-                );
-            } else {
-                let bounds = match &p.plant {
-                    PlantKind::Linear { disturbance, .. } => disturbance,
-                    PlantKind::Ode(o) => &o.disturbance_bounds,
-                };
-                let outside: Vec<usize> = (0..pd.min(bounds.lower.len()))
-                    .filter(|&i| {
-                        let v = value[if value.len() == 1 { 0 } else { i }];
-                        v < bounds.lower[i] || v > bounds.upper[i]
-                    })
-                    .collect();
-                if !outside.is_empty() {
-                    let which: Vec<String> = outside.iter().map(|i| format!("{}", i + 1)).collect();
-                    c.warn(
-                        Error::warning(
-                            codes::OUTSIDE_BOUNDS,
-                            format!(
-                                "scenario `{name}` holds {} outside the bounds of plant `{plant}`",
-                                if outside.len() == 1 && pd == 1 {
-                                    "the disturbance".to_string()
-                                } else {
-                                    format!("disturbance {}", which.join(", "))
-                                }
-                            ),
-                            sc.span,
-                        )
-                        .label("outside the plant's disturbance bounds")
-                        .secondary(p.span, "bounds declared with this plant")
-                        .note("a robust controller's guarantee holds only for disturbances in its set; the simulation will report the intervals where it did not apply"),
-                    );
-                }
-            }
-        }
+        scenario_problems(c, &target, id, sc_span, &mut problems);
     }
     c.report_all(problems)?;
     let operating_point = match operating_point(c, &b, &p, span) {
@@ -347,6 +233,180 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> Option<Simulation> 
         operating_point,
         span: d.name.span,
     })
+}
+
+/// What a simulation's controllers and scenarios must fit: its plant, as named in the
+/// simulation, and its controllers.
+struct SimTarget<'a> {
+    plant: &'a Plant,
+    plant_name: &'a str,
+    controllers: &'a [Id<Controller>],
+    /// The plant's numbers of states, inputs and disturbances.
+    sizes: (usize, usize, usize),
+}
+
+/// A controller whose system does not fit the plant: other sizes, or no sampling time for an
+/// ODE plant.
+fn controller_problems(
+    c: &Checker,
+    t: &SimTarget<'_>,
+    id: &Id<Controller>,
+    ctrl_span: Span,
+    problems: &mut Vec<Error>,
+) {
+    let (p, plant) = (t.plant, t.plant_name);
+    let (pn, pm, _) = t.sizes;
+    let name = &id.name;
+    let ctl = c.model.get(id).clone();
+    let sys = c.model.get(&ctl.system).clone();
+    if sys.states.size != pn || sys.inputs.size != pm {
+        problems.push(
+            Error::new(codes::SHAPE, format!("controller `{name}` is for {} states and {} inputs, but plant `{plant}` has {pn} and {pm}", sys.states.size, sys.inputs.size), ctrl_span)
+                .label("sizes differ")
+                .secondary(p.span, format!("{pn} states, {pm} inputs")),
+        );
+    }
+    if matches!(p.plant, PlantKind::Ode(_)) && sys.sample_time.is_none() {
+        problems.push(
+            Error::new(
+                codes::VALUE,
+                format!("controller `{name}` runs an ODE plant, so its system `{}` needs a `sample_time`", sys.name),
+                ctrl_span,
+            )
+            .label("no sampling time")
+            .secondary(sys.span, "add `sample_time = ...` here"),
+        );
+    }
+}
+
+/// A scenario that does not fit the plant or the controllers: its unit, the size of its
+/// set-points or of its constant disturbance; and a warning for a constant disturbance outside
+/// the plant's bounds.
+fn scenario_problems(
+    c: &mut Checker,
+    t: &SimTarget<'_>,
+    id: &Id<crate::ir::Scenario>,
+    sc_span: Span,
+    problems: &mut Vec<Error>,
+) {
+    let (p, plant) = (t.plant, t.plant_name);
+    let (pn, _, pd) = t.sizes;
+    let name = &id.name;
+    let sc = c.model.get(id).clone();
+    // Units: a constant disturbance in the plant's, set-points in the controllers' states'.
+    let wanted = match &sc.scenario {
+        ScenarioKind::Constant { .. } => Some((
+            match &p.plant {
+                PlantKind::Ode(o) => o.disturbances.first().map_or(Dim::NONE, |s| s.dim),
+                PlantKind::Linear {
+                    disturbance_dim, ..
+                } => *disturbance_dim,
+            },
+            format!("the disturbances of plant `{plant}`"),
+        )),
+        ScenarioKind::Setpoints { .. } => t
+            .controllers
+            .first()
+            .map(|k| c.model.get(&c.model.get(k).system))
+            .map(|s| (s.states.dim, format!("the states of system `{}`", s.name))),
+        _ => None,
+    };
+    if let Some((want, what)) = wanted {
+        if want != sc.dim {
+            problems.push(
+                Error::new(
+                    codes::DIMENSION,
+                    format!(
+                        "scenario `{name}` is in {} but {what} are in {}",
+                        sc.dim, want
+                    ),
+                    sc_span,
+                )
+                .label("units differ")
+                .secondary(sc.span, format!("in {}", sc.dim)),
+            );
+        }
+    }
+    if let ScenarioKind::Setpoints { values, .. } = &sc.scenario {
+        if values.cols != pn {
+            problems.push(
+                Error::new(
+                    codes::SHAPE,
+                    format!(
+                        "scenario `{name}` gives set-points of {} but plant `{plant}` has {}",
+                        plural(values.cols, "state"),
+                        plural(pn, "state")
+                    ),
+                    sc_span,
+                )
+                .label("sizes differ")
+                .secondary(
+                    sc.span,
+                    format!("{} per set-point", plural(values.cols, "value")),
+                ),
+            );
+        }
+    }
+    if let ScenarioKind::Constant { value } = &sc.scenario {
+        if value.len() != pd && value.len() != 1 {
+            problems.push(
+                Error::new(
+                    codes::SHAPE,
+                    format!(
+                        "scenario `{name}` gives {} disturbances but plant `{plant}` has {pd}",
+                        value.len()
+                    ),
+                    sc_span,
+                )
+                .label("sizes differ")
+                .secondary(sc.span, format!("{} values", value.len())),
+            );
+        } else {
+            warn_outside_bounds(c, t, &sc, name, value);
+        }
+    }
+}
+
+/// Warns when a constant disturbance scenario holds a disturbance outside the plant's bounds.
+fn warn_outside_bounds(
+    c: &mut Checker,
+    t: &SimTarget<'_>,
+    sc: &Scenario,
+    name: &str,
+    value: &[f64],
+) {
+    let (p, plant) = (t.plant, t.plant_name);
+    let (_, _, pd) = t.sizes;
+    let bounds = match &p.plant {
+        PlantKind::Linear { disturbance, .. } => disturbance,
+        PlantKind::Ode(o) => &o.disturbance_bounds,
+    };
+    let outside: Vec<usize> = (0..pd.min(bounds.lower.len()))
+        .filter(|&i| {
+            let v = value[if value.len() == 1 { 0 } else { i }];
+            v < bounds.lower[i] || v > bounds.upper[i]
+        })
+        .collect();
+    if !outside.is_empty() {
+        let which: Vec<String> = outside.iter().map(|i| format!("{}", i + 1)).collect();
+        c.warn(
+            Error::warning(
+                codes::OUTSIDE_BOUNDS,
+                format!(
+                    "scenario `{name}` holds {} outside the bounds of plant `{plant}`",
+                    if outside.len() == 1 && pd == 1 {
+                        "the disturbance".to_string()
+                    } else {
+                        format!("disturbance {}", which.join(", "))
+                    }
+                ),
+                sc.span,
+            )
+            .label("outside the plant's disturbance bounds")
+            .secondary(p.span, "bounds declared with this plant")
+            .note("a robust controller's guarantee holds only for disturbances in its set; the simulation will report the intervals where it did not apply"),
+        );
+    }
 }
 
 /// Control horizons: a range `2..50` or a vector of whole numbers, each at least 1.

@@ -3,7 +3,7 @@
 use super::{apply_bound, BoundTarget, ShapeReason};
 use crate::check::Checker;
 use crate::error::{codes, Error};
-use crate::ir::{Bounds, Matrix, Signal, System};
+use crate::ir::{Bounds, Matrix, OdePlant, Signal, System};
 use crate::syntax::ast::{
     Decl, DeclBody, Declarator, DeclareKind, Dim as AstDim, Expr, ExprKind, Span, Stmt, StmtKind,
 };
@@ -159,9 +159,55 @@ fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
         );
         return None;
     }
-    let mut slots: Vec<f64> = x0.iter().chain(&u0).chain(&d0).copied().collect();
+    let point = LinearizationPoint {
+        x: &x0,
+        u: &u0,
+        d: &d0,
+    };
+    let (a, bm, dm) = euler_jacobians(c, o, &point, dt, span, plant.span)?;
+    Some(System {
+        name: d.name.name.clone(),
+        states: deviation_signal(&o.states, "x", plant.span),
+        inputs: deviation_signal(&o.inputs, "u", plant.span),
+        disturbances: deviation_signal(&o.disturbances, "d", plant.span),
+        a,
+        b: bm,
+        d: dm,
+        state_bounds: shift_bounds(&o.state_bounds, &x0),
+        input_bounds: shift_bounds(&o.input_bounds, &u0),
+        sample_time: Some(dt),
+        span: d.name.span,
+        bound_spans: Default::default(),
+    })
+}
+
+/// The state, input and disturbance values an ODE plant is linearised at.
+struct LinearizationPoint<'a> {
+    x: &'a [f64],
+    u: &'a [f64],
+    d: &'a [f64],
+}
+
+/// The forward-Euler matrices `A = I + dt df/dx`, `B = dt df/du` and `D = dt df/dd` of an ODE
+/// plant at an operating point, or an error at `span` when a right-hand side cannot be
+/// evaluated or differentiated there.
+fn euler_jacobians(
+    c: &mut Checker,
+    o: &OdePlant,
+    point: &LinearizationPoint<'_>,
+    dt: f64,
+    span: Span,
+    plant_span: Span,
+) -> Option<(Matrix, Matrix, Matrix)> {
+    let mut slots: Vec<f64> = point
+        .x
+        .iter()
+        .chain(point.u)
+        .chain(point.d)
+        .copied()
+        .collect();
     slots.extend(o.params.iter().map(|p| p.1));
-    let (nx, nu, nd) = (x0.len(), u0.len(), d0.len());
+    let (nx, nu, nd) = (point.x.len(), point.u.len(), point.d.len());
     let mut a = Matrix::filled(nx, nx, 0.0);
     let mut bm = Matrix::filled(nx, nu, 0.0);
     let mut dm = Matrix::filled(nx, nd, 0.0);
@@ -179,7 +225,7 @@ fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
                         span,
                     )
                     .label("evaluated here")
-                    .secondary(plant.span, "in this plant"),
+                    .secondary(plant_span, "in this plant"),
                 );
                 return None;
             }
@@ -195,7 +241,7 @@ fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
                     span,
                 )
                 .label("not finite there")
-                .secondary(plant.span, "in this plant"),
+                .secondary(plant_span, "in this plant"),
             );
             return None;
         }
@@ -209,67 +255,64 @@ fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
             dm.data[i * nd + j] = dt * g[nx + nu + j];
         }
     }
-    let signal = |sigs: &[Signal], fallback: &str| -> Signal {
-        let first = sigs.first();
-        // One unit for the system's vector: the plant's when its signals share it, as a
-        // difference (deviations from the operating point); SI otherwise.
-        let shown = match first {
-            Some(f) if sigs.iter().all(|s| s.dim == f.dim && s.shown == f.shown) => {
-                if f.dim.is_temperature()
-                    && !f.shown.unit.is_empty()
-                    && !f.shown.unit.starts_with("delta_")
-                {
-                    // An absolute temperature (`degC`, `K`, `mK`): its difference unit, or SI.
-                    match difference_unit(&f.shown.unit) {
-                        Some(d) => crate::ir::Shown {
-                            unit: d.to_string(),
-                            scale: f.shown.scale,
-                            offset: 0.0,
-                        },
-                        None => Default::default(),
-                    }
-                } else if f.shown.offset != 0.0 {
-                    Default::default()
-                } else {
-                    f.shown.clone()
+    Some((a, bm, dm))
+}
+
+/// The linearised system's vector of the plant's scalar signals `sigs`: named after the one
+/// signal, or `fallback` when there are several.
+fn deviation_signal(sigs: &[Signal], fallback: &str, plant_span: Span) -> Signal {
+    let first = sigs.first();
+    Signal {
+        name: if sigs.len() == 1 {
+            sigs[0].name.clone()
+        } else {
+            fallback.to_string()
+        },
+        size: sigs.len(),
+        unit: first.map_or_else(|| "1".to_string(), |s| s.unit.clone()),
+        dim: first.map_or(Dim::NONE, |s| s.dim),
+        span: first.map_or(plant_span, |s| s.span),
+        shown: deviation_shown(sigs),
+    }
+}
+
+/// One unit for the system's vector: the plant's when its signals share it, as a difference
+/// (deviations from the operating point); SI otherwise.
+fn deviation_shown(sigs: &[Signal]) -> crate::ir::Shown {
+    match sigs.first() {
+        Some(f) if sigs.iter().all(|s| s.dim == f.dim && s.shown == f.shown) => {
+            if f.dim.is_temperature()
+                && !f.shown.unit.is_empty()
+                && !f.shown.unit.starts_with("delta_")
+            {
+                // An absolute temperature (`degC`, `K`, `mK`): its difference unit, or SI.
+                match difference_unit(&f.shown.unit) {
+                    Some(d) => crate::ir::Shown {
+                        unit: d.to_string(),
+                        scale: f.shown.scale,
+                        offset: 0.0,
+                    },
+                    None => Default::default(),
                 }
-            }
-            _ => crate::ir::Shown {
-                unit: "SI".into(),
-                ..Default::default()
-            },
-        };
-        Signal {
-            name: if sigs.len() == 1 {
-                sigs[0].name.clone()
+            } else if f.shown.offset != 0.0 {
+                Default::default()
             } else {
-                fallback.to_string()
-            },
-            size: sigs.len(),
-            unit: first.map_or_else(|| "1".to_string(), |s| s.unit.clone()),
-            dim: first.map_or(Dim::NONE, |s| s.dim),
-            span: first.map_or(plant.span, |s| s.span),
-            shown,
+                f.shown.clone()
+            }
         }
-    };
-    let shift = |bd: &Bounds, by: &[f64]| Bounds {
+        _ => crate::ir::Shown {
+            unit: "SI".into(),
+            ..Default::default()
+        },
+    }
+}
+
+/// Bounds shifted by an operating point, as bounds on the deviations from it.
+fn shift_bounds(bd: &Bounds, by: &[f64]) -> Bounds {
+    Bounds {
         lower: bd.lower.iter().zip(by).map(|(l, o)| l - o).collect(),
         upper: bd.upper.iter().zip(by).map(|(u, o)| u - o).collect(),
-    };
-    Some(System {
-        name: d.name.name.clone(),
-        states: signal(&o.states, "x"),
-        inputs: signal(&o.inputs, "u"),
-        disturbances: signal(&o.disturbances, "d"),
-        a,
-        b: bm,
-        d: dm,
-        state_bounds: shift(&o.state_bounds, &x0),
-        input_bounds: shift(&o.input_bounds, &u0),
-        sample_time: Some(dt),
-        span: d.name.span,
-        bound_spans: Default::default(),
-    })
+    }
 }
 
 /// The difference unit of the same scale as an absolute temperature unit, as written.
@@ -315,19 +358,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
         );
         return None;
     };
-    let (inputs, _) = inputs.unwrap_or_else(|| {
-        (
-            Signal {
-                name: "u".into(),
-                size: 0,
-                unit: "1".into(),
-                dim: Dim::NONE,
-                span: d.name.span,
-                shown: Default::default(),
-            },
-            false,
-        )
-    });
+    let (inputs, _) = inputs.unwrap_or_else(|| (no_inputs(d.name.span), false));
     let n = states.size;
     let m = inputs.size;
     // Its matrices are n x n and n x m: beyond ten million elements they would not fit.
@@ -346,17 +377,62 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
         return None;
     }
     let get = |name: &str| mats.iter().find(|(k, _, _)| *k == name).map(|(_, e, _)| *e);
-    let state_reason = |what: &str| ShapeReason {
-        text: format!("for {n} state{}{what}", if n == 1 { "" } else { "s" }),
-        span: Some(states.span),
+    let a = a_matrix(c, d, get("A"), &states);
+    let b = b_matrix(c, d, get("B"), &states, &inputs);
+    let (dist, dmat) = disturbance(c, d, dist, get("D"), &states);
+    let sample_time = get("sample_time").and_then(|e| sample_time_of(c, e));
+    let sb = system_bounds(c, &bounds, (&states, x_abs), &inputs);
+    let (Some(a), Some(b), Some(dm)) = (a, b, dmat) else {
+        return None;
     };
-    let a = match get("A") {
+    c.stop_if_failed()?;
+    if get("sample_time").is_some() && sample_time.is_none() {
+        return None;
+    }
+    Some(System {
+        name: d.name.name.clone(),
+        states,
+        inputs,
+        disturbances: dist,
+        a,
+        b,
+        d: dm,
+        state_bounds: sb.state,
+        input_bounds: sb.input,
+        sample_time,
+        span: d.name.span,
+        bound_spans: crate::ir::BoundSpans {
+            state: sb.state_spans,
+            input: sb.input_spans,
+        },
+    })
+}
+
+/// The input signal of a system that declares none: `u`, of size zero.
+fn no_inputs(span: Span) -> Signal {
+    Signal {
+        name: "u".into(),
+        size: 0,
+        unit: "1".into(),
+        dim: Dim::NONE,
+        span,
+        shown: Default::default(),
+    }
+}
+
+/// The `A` matrix, n x n and without a unit; required.
+fn a_matrix(c: &mut Checker, d: &Decl, e: Option<&Expr>, states: &Signal) -> Option<Matrix> {
+    let n = states.size;
+    match e {
         Some(e) => c.matrix_of(
             e,
             "`A`",
             (n, n),
             &Dim::NONE.mul(&states.dim).div(&states.dim),
-            &state_reason(""),
+            &ShapeReason {
+                text: format!("for {n} state{}", if n == 1 { "" } else { "s" }),
+                span: Some(states.span),
+            },
         ),
         None => {
             c.error(
@@ -369,8 +445,19 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
             );
             None
         }
-    };
-    let b = match get("B") {
+    }
+}
+
+/// The `B` matrix, n x m in the states' unit per the inputs'; empty when there are no inputs.
+fn b_matrix(
+    c: &mut Checker,
+    d: &Decl,
+    e: Option<&Expr>,
+    states: &Signal,
+    inputs: &Signal,
+) -> Option<Matrix> {
+    let (n, m) = (states.size, inputs.size);
+    match e {
         Some(e) => c.matrix_of(
             e,
             "`B`",
@@ -397,19 +484,39 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
             );
             None
         }
-    };
-    let (dist, dmat) = disturbance(c, d, dist, get("D"), &states);
-    let sample_time = get("sample_time").and_then(|e| {
-        let t = c.scalar_of(e, "`sample_time`", &Dim::base(2), false)?;
-        if t <= 0.0 {
-            c.error(
-                Error::new(codes::VALUE, "`sample_time` must be positive", e.span)
-                    .label(format!("{t} s")),
-            );
-            return None;
-        }
-        Some(t)
-    });
+    }
+}
+
+/// A system's `sample_time`, in seconds and positive.
+fn sample_time_of(c: &mut Checker, e: &Expr) -> Option<f64> {
+    let t = c.scalar_of(e, "`sample_time`", &Dim::base(2), false)?;
+    if t <= 0.0 {
+        c.error(
+            Error::new(codes::VALUE, "`sample_time` must be positive", e.span)
+                .label(format!("{t} s")),
+        );
+        return None;
+    }
+    Some(t)
+}
+
+/// The state and input bounds of a system, with the spans of the statements that set each.
+struct SystemBounds {
+    state: Bounds,
+    input: Bounds,
+    state_spans: Vec<[Option<Span>; 2]>,
+    input_spans: Vec<[Option<Span>; 2]>,
+}
+
+/// Applies a system's bound statements to its states and inputs, warning of each input that
+/// its bounds pin to one value.
+fn system_bounds(
+    c: &mut Checker,
+    bounds: &[&Expr],
+    (states, x_abs): (&Signal, bool),
+    inputs: &Signal,
+) -> SystemBounds {
+    let (n, m) = (states.size, inputs.size);
     let mut xb = Bounds::free(n);
     let mut ub = Bounds::free(m);
     let mut pinned = vec![false; m];
@@ -458,30 +565,12 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
             }
         }
     }
-    let (Some(a), Some(b), Some(dm)) = (a, b, dmat) else {
-        return None;
-    };
-    c.stop_if_failed()?;
-    if get("sample_time").is_some() && sample_time.is_none() {
-        return None;
+    SystemBounds {
+        state: xb,
+        input: ub,
+        state_spans: xs,
+        input_spans: us,
     }
-    Some(System {
-        name: d.name.name.clone(),
-        states,
-        inputs,
-        disturbances: dist,
-        a,
-        b,
-        d: dm,
-        state_bounds: xb,
-        input_bounds: ub,
-        sample_time,
-        span: d.name.span,
-        bound_spans: crate::ir::BoundSpans {
-            state: xs,
-            input: us,
-        },
-    })
 }
 
 /// The disturbance (or model-error) signal and the `D` matrix it enters through: declared or
