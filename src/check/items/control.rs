@@ -471,15 +471,61 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         return None;
     }
     let (initial, params) = ode_values(c, &slots);
-    let mut derivatives: Vec<Option<crate::ir::Expr>> = vec![None; states.len()];
     // Bounds apply to states, inputs and disturbances, one scalar each.
     let signals: Vec<_> = slots.iter().filter(|x| x.0 != DeclareKind::Param).collect();
+    let (derivatives, sig_bounds) = ode_body(c, stmts, &states, &vars, &signals);
+    for (i, s) in states.iter().enumerate() {
+        if derivatives[i].is_none() && c.stop_if_failed().is_some() {
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("state `{}` has no derivative", s.name),
+                    s.span,
+                )
+                .label(format!("add `der({}) = ...`", s.name)),
+            );
+        }
+    }
+    c.stop_if_failed()?;
+    let collect = |k: DeclareKind| signal_bounds(&signals, &sig_bounds, k);
+    let (xb, ub, db) = (
+        collect(DeclareKind::State),
+        collect(DeclareKind::Input),
+        collect(DeclareKind::Disturbance),
+    );
+    Some(Plant {
+        name: d.name.name.clone(),
+        plant: PlantKind::Ode(OdePlant {
+            states,
+            inputs,
+            disturbances: dists,
+            params,
+            initial,
+            state_bounds: xb,
+            input_bounds: ub,
+            disturbance_bounds: db,
+            derivatives: derivatives.into_iter().flatten().collect(),
+        }),
+        span: d.name.span,
+    })
+}
+
+/// The statements of an ODE plant's block after its declarations: `der(x) = ...` for each
+/// state and bounds on its signals. Returns the derivatives, by state, and the bounds, by signal.
+fn ode_body(
+    c: &mut Checker,
+    stmts: &[crate::syntax::ast::Stmt],
+    states: &[Signal],
+    vars: &[LocalVar],
+    signals: &[&PlantDecl<'_>],
+) -> (Vec<Option<crate::ir::Expr>>, Vec<Bounds>) {
+    let mut derivatives: Vec<Option<crate::ir::Expr>> = vec![None; states.len()];
     let mut sig_bounds: Vec<Bounds> = signals.iter().map(|_| Bounds::free(1)).collect();
     for s in stmts {
         match &s.kind {
             StmtKind::Declare { .. } => {}
             StmtKind::Assign { target, value } => {
-                ode_derivative(c, &states, &vars, &mut derivatives, target, value);
+                ode_derivative(c, states, vars, &mut derivatives, target, value);
             }
             StmtKind::Constraint {
                 label: None,
@@ -514,51 +560,21 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
             }
         }
     }
-    for (i, s) in states.iter().enumerate() {
-        if derivatives[i].is_none() && c.stop_if_failed().is_some() {
-            c.error(
-                Error::new(
-                    codes::MISSING_ARG,
-                    format!("state `{}` has no derivative", s.name),
-                    s.span,
-                )
-                .label(format!("add `der({}) = ...`", s.name)),
-            );
-        }
+    (derivatives, sig_bounds)
+}
+
+/// The bounds of an ODE plant's signals of one kind, as one vector.
+fn signal_bounds(signals: &[&PlantDecl<'_>], bounds: &[Bounds], k: DeclareKind) -> Bounds {
+    let picked: Vec<&Bounds> = signals
+        .iter()
+        .zip(bounds)
+        .filter(|(s, _)| s.0 == k)
+        .map(|(_, b)| b)
+        .collect();
+    Bounds {
+        lower: picked.iter().map(|b| b.lower[0]).collect(),
+        upper: picked.iter().map(|b| b.upper[0]).collect(),
     }
-    c.stop_if_failed()?;
-    let collect = |k: DeclareKind| {
-        let picked: Vec<&Bounds> = signals
-            .iter()
-            .zip(&sig_bounds)
-            .filter(|(s, _)| s.0 == k)
-            .map(|(_, b)| b)
-            .collect();
-        Bounds {
-            lower: picked.iter().map(|b| b.lower[0]).collect(),
-            upper: picked.iter().map(|b| b.upper[0]).collect(),
-        }
-    };
-    let (xb, ub, db) = (
-        collect(DeclareKind::State),
-        collect(DeclareKind::Input),
-        collect(DeclareKind::Disturbance),
-    );
-    Some(Plant {
-        name: d.name.name.clone(),
-        plant: PlantKind::Ode(OdePlant {
-            states,
-            inputs,
-            disturbances: dists,
-            params,
-            initial,
-            state_bounds: xb,
-            input_bounds: ub,
-            disturbance_bounds: db,
-            derivatives: derivatives.into_iter().flatten().collect(),
-        }),
-        span: d.name.span,
-    })
 }
 
 /// The initial state values and the parameter values of an ODE plant, each checked against its
