@@ -297,6 +297,41 @@ pub(super) fn check_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
     }
 }
 
+/// A plant disturbance given as an interval `c +- h`, one centre and half-width per column of
+/// `D`, in the unit `want`.
+fn interval_bounds(c: &mut Checker, e: &Expr, nd: usize, want: &Dim) -> Option<Bounds> {
+    match c.eval_const(e, &mut Scope::default()) {
+        Some(crate::check::Value::Interval(ce, h)) => {
+            let cv = c.vector_from(
+                ce,
+                e.span,
+                "the disturbance centre",
+                Some(nd),
+                want,
+                false,
+                None,
+            );
+            let hv = c.vector_from(
+                h,
+                e.span,
+                "the disturbance half-width",
+                Some(nd),
+                want,
+                false,
+                None,
+            );
+            let (Some(cv), Some(hv)) = (cv, hv) else {
+                return None;
+            };
+            Some(Bounds {
+                lower: cv.iter().zip(&hv).map(|(a, b)| a - b).collect(),
+                upper: cv.iter().zip(&hv).map(|(a, b)| a + b).collect(),
+            })
+        }
+        _ => None,
+    }
+}
+
 fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
     let (f, args, span) = constructor(c, d, &["linear"])?;
     let b = c.bind(f, args, LINEAR, span)?;
@@ -336,36 +371,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         },
         Some(e) => {
             let bounds = match &e.kind {
-                ExprKind::PlusMinus(..) => match c.eval_const(e, &mut Scope::default()) {
-                    Some(crate::check::Value::Interval(ce, h)) => {
-                        let cv = c.vector_from(
-                            ce,
-                            e.span,
-                            "the disturbance centre",
-                            Some(nd),
-                            &want,
-                            false,
-                            None,
-                        );
-                        let hv = c.vector_from(
-                            h,
-                            e.span,
-                            "the disturbance half-width",
-                            Some(nd),
-                            &want,
-                            false,
-                            None,
-                        );
-                        let (Some(cv), Some(hv)) = (cv, hv) else {
-                            return None;
-                        };
-                        Bounds {
-                            lower: cv.iter().zip(&hv).map(|(a, b)| a - b).collect(),
-                            upper: cv.iter().zip(&hv).map(|(a, b)| a + b).collect(),
-                        }
-                    }
-                    _ => return None,
-                },
+                ExprKind::PlusMinus(..) => interval_bounds(c, e, nd, &want)?,
                 _ => match super::sets::set_expr(c, e) {
                     Some((SetKind::Box { .. }, _, dim)) if dim != want => {
                         c.error(

@@ -676,6 +676,7 @@ struct SystemParts<'s> {
     bounds: Vec<&'s Expr>,
 }
 
+/// Sorts a system block's statements into its parts, reporting those a system cannot have.
 fn system_parts<'s>(c: &mut Checker, stmts: &'s [Stmt]) -> SystemParts<'s> {
     let mut parts = SystemParts::default();
     for s in stmts {
@@ -684,125 +685,8 @@ fn system_parts<'s>(c: &mut Checker, stmts: &'s [Stmt]) -> SystemParts<'s> {
                 kind,
                 kind_span,
                 items,
-            } => {
-                let slot = match kind {
-                    DeclareKind::State => &mut parts.states,
-                    DeclareKind::Input => &mut parts.inputs,
-                    DeclareKind::Disturbance => &mut parts.dist,
-                    _ => {
-                        c.error(
-                            Error::new(
-                                codes::STRUCTURE,
-                                format!("`{}` cannot appear in a system", kind.word()),
-                                *kind_span,
-                            )
-                            .label("not allowed in a system")
-                            .help("a system declares `state`, `input` and `disturbance` signals"),
-                        );
-                        continue;
-                    }
-                };
-                if items.len() > 1 {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            format!("a system has one {} vector", kind.word()),
-                            items[1].name.span,
-                        )
-                        .label(format!("second {}", kind.word()))
-                        .help(format!("declare one vector, e.g. `{} x[2]`", kind.word())),
-                    );
-                    continue;
-                }
-                if let Some((prev, _)) = slot.as_ref() {
-                    c.error(
-                        Error::new(
-                            codes::DUPLICATE,
-                            format!("the {} vector is declared twice", kind.word()),
-                            items[0].name.span,
-                        )
-                        .label("declared again")
-                        .secondary(prev.span, "first declared here"),
-                    );
-                    continue;
-                }
-                let (sig, abs) = signal(c, &items[0], *kind);
-                if abs {
-                    // x+ = A x + B u + D d holds in deviations: A (x + 273.15) is not
-                    // A x + 273.15, and the initial state, set-point and sets of the controllers
-                    // built on the system are differences.
-                    let unit = items[0]
-                        .unit
-                        .as_ref()
-                        .map(|u| u.to_string())
-                        .unwrap_or_default();
-                    c.error(
-                        Error::new(
-                            codes::TEMPERATURE,
-                            format!(
-                                "a system's signals are deviations from an operating point: {} `{}` cannot be an absolute temperature",
-                                kind.word(),
-                                sig.name
-                            ),
-                            sig.span,
-                        )
-                        .label(format!("declared in {unit}"))
-                        .help(match difference_unit(&unit) {
-                            Some(d) => format!("declare it as a difference, e.g. `{d}`"),
-                            None => "declare it as a temperature difference (`delta_K`, `delta_degC` or `delta_degF`)".to_string(),
-                        }),
-                    );
-                }
-                *slot = Some((sig, abs));
-                if let Some(v) = &items[0].value {
-                    c.error(Error::new(codes::STRUCTURE, "a system signal has no value; set initial states in a plant or an uncertainty set", v.span).label("not allowed here"));
-                }
-            }
-            StmtKind::Assign { target, value } => {
-                let ExprKind::Name(id) = &target.kind else {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            "expected `A`, `B`, `D` or `sample_time`",
-                            target.span,
-                        )
-                        .label("cannot assign to this"),
-                    );
-                    continue;
-                };
-                const NAMES: [&str; 4] = ["A", "B", "D", "sample_time"];
-                match NAMES.iter().find(|n| **n == id.name) {
-                    Some(n) => {
-                        if let Some((_, _, prev)) = parts.mats.iter().find(|(m, _, _)| m == n) {
-                            c.error(
-                                Error::new(
-                                    codes::DUPLICATE,
-                                    format!("`{n}` is given twice"),
-                                    id.span,
-                                )
-                                .label("given again")
-                                .secondary(*prev, "first given here"),
-                            );
-                        } else {
-                            parts.mats.push((n, value, id.span));
-                        }
-                    }
-                    None => {
-                        let hint = crate::base::suggest::closest(&id.name, NAMES)
-                            .map(|s| format!("did you mean `{s}`?"));
-                        c.error(
-                            Error::new(
-                                codes::UNKNOWN_FIELD,
-                                format!("a system has no `{}`", id.name),
-                                id.span,
-                            )
-                            .label("unknown system field")
-                            .note("a system sets `A`, `B`, `D` and `sample_time`")
-                            .help_opt(hint),
-                        );
-                    }
-                }
-            }
+            } => parts.declare(c, *kind, *kind_span, items),
+            StmtKind::Assign { target, value } => parts.assign(c, target, value),
             StmtKind::Constraint {
                 label: None,
                 binders,
@@ -820,4 +704,132 @@ fn system_parts<'s>(c: &mut Checker, stmts: &'s [Stmt]) -> SystemParts<'s> {
         }
     }
     parts
+}
+
+impl<'s> SystemParts<'s> {
+    /// A `state`, `input` or `disturbance` declaration: one vector of each, not an absolute
+    /// temperature, without a value.
+    fn declare(
+        &mut self,
+        c: &mut Checker,
+        kind: DeclareKind,
+        kind_span: Span,
+        items: &[Declarator],
+    ) {
+        let slot = match kind {
+            DeclareKind::State => &mut self.states,
+            DeclareKind::Input => &mut self.inputs,
+            DeclareKind::Disturbance => &mut self.dist,
+            _ => {
+                c.error(
+                    Error::new(
+                        codes::STRUCTURE,
+                        format!("`{}` cannot appear in a system", kind.word()),
+                        kind_span,
+                    )
+                    .label("not allowed in a system")
+                    .help("a system declares `state`, `input` and `disturbance` signals"),
+                );
+                return;
+            }
+        };
+        if items.len() > 1 {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!("a system has one {} vector", kind.word()),
+                    items[1].name.span,
+                )
+                .label(format!("second {}", kind.word()))
+                .help(format!("declare one vector, e.g. `{} x[2]`", kind.word())),
+            );
+            return;
+        }
+        if let Some((prev, _)) = slot.as_ref() {
+            c.error(
+                Error::new(
+                    codes::DUPLICATE,
+                    format!("the {} vector is declared twice", kind.word()),
+                    items[0].name.span,
+                )
+                .label("declared again")
+                .secondary(prev.span, "first declared here"),
+            );
+            return;
+        }
+        let (sig, abs) = signal(c, &items[0], kind);
+        if abs {
+            // x+ = A x + B u + D d holds in deviations: A (x + 273.15) is not
+            // A x + 273.15, and the initial state, set-point and sets of the controllers
+            // built on the system are differences.
+            let unit = items[0]
+                .unit
+                .as_ref()
+                .map(|u| u.to_string())
+                .unwrap_or_default();
+            c.error(
+                Error::new(
+                    codes::TEMPERATURE,
+                    format!(
+                        "a system's signals are deviations from an operating point: {} `{}` cannot be an absolute temperature",
+                        kind.word(),
+                        sig.name
+                    ),
+                    sig.span,
+                )
+                .label(format!("declared in {unit}"))
+                .help(match difference_unit(&unit) {
+                    Some(d) => format!("declare it as a difference, e.g. `{d}`"),
+                    None => "declare it as a temperature difference (`delta_K`, `delta_degC` or `delta_degF`)".to_string(),
+                }),
+            );
+        }
+        *slot = Some((sig, abs));
+        if let Some(v) = &items[0].value {
+            c.error(Error::new(codes::STRUCTURE, "a system signal has no value; set initial states in a plant or an uncertainty set", v.span).label("not allowed here"));
+        }
+    }
+
+    /// `A = ...`, `B = ...`, `D = ...` or `sample_time = ...`, each given once.
+    fn assign(&mut self, c: &mut Checker, target: &Expr, value: &'s Expr) {
+        let ExprKind::Name(id) = &target.kind else {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    "expected `A`, `B`, `D` or `sample_time`",
+                    target.span,
+                )
+                .label("cannot assign to this"),
+            );
+            return;
+        };
+        const NAMES: [&str; 4] = ["A", "B", "D", "sample_time"];
+        match NAMES.iter().find(|n| **n == id.name) {
+            Some(n) => {
+                if let Some((_, _, prev)) = self.mats.iter().find(|(m, _, _)| m == n) {
+                    c.error(
+                        Error::new(codes::DUPLICATE, format!("`{n}` is given twice"), id.span)
+                            .label("given again")
+                            .secondary(*prev, "first given here"),
+                    );
+                } else {
+                    self.mats.push((n, value, id.span));
+                }
+            }
+            None => {
+                let hint = crate::base::suggest::closest(&id.name, NAMES)
+                    .map(|s| format!("did you mean `{s}`?"));
+                c.error(
+                    Error::new(
+                        codes::UNKNOWN_FIELD,
+                        format!("a system has no `{}`", id.name),
+                        id.span,
+                    )
+                    .label("unknown system field")
+                    .note("a system sets `A`, `B`, `D` and `sample_time`")
+                    .help_opt(hint),
+                );
+            }
+        }
+    }
 }
