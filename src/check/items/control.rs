@@ -3,11 +3,14 @@
 use super::system::signal;
 use super::{apply_bound, constructor, BoundTarget, ShapeReason};
 use crate::check::eval::{LocalVar, Scope, ScopeKind, Ty};
-use crate::check::{Checker, Signature};
+use crate::check::{Bound, Checker, Signature};
 use crate::error::{codes, Error};
-use crate::ir::{Bounds, Controller, ControllerKind, OdePlant, Plant, PlantKind, SetKind, Signal};
+use crate::ir::{
+    BoundedFactor, Bounds, Controller, ControllerKind, OdePlant, Plant, PlantKind, SetKind, Signal,
+    System,
+};
 use crate::syntax::ast::{
-    Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, ObjectiveKind, StmtKind,
+    Decl, DeclBody, DeclKind, DeclareKind, Expr, ExprKind, Ident, ObjectiveKind, Span, StmtKind,
 };
 use crate::units::Dim;
 
@@ -77,7 +80,53 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
     };
     let m_e = b.get("control_horizon");
     let m = m_e.and_then(|e| c.count_of(e, "the control horizon", 1));
-    let p = match (b.get("prediction_horizon"), m) {
+    let p = prediction_horizon(c, b.get("prediction_horizon"), m_e, m);
+    let objective = match b.get("objective") {
+        Some(e) => objective_kind(c, e),
+        None => Some(ObjectiveKind::Nominal),
+    };
+    let sys_name = sys_name?;
+    let sys_id = c.model.find::<crate::ir::System>(&sys_name)?;
+    let sys = c.model.get(&sys_id).clone();
+    let Weights { q, w, r } = weights(c, &b, &sys)?;
+    let mut uncertainty = None;
+    if let Some((ue, uname)) = unc {
+        let uname = uname?;
+        check_uncertainty_fits(c, ue, &uname, &sys)?;
+        uncertainty = c.model.find::<crate::ir::UncertaintySet>(&uname);
+    }
+    let (Some(m), Some(p), Some(q), Some(w), Some(r), Some(objective)) = (m, p, q, w, r, objective)
+    else {
+        return None;
+    };
+    Some(Controller {
+        name: d.name.name.clone(),
+        kind: if aro {
+            ControllerKind::AroMpc
+        } else {
+            ControllerKind::Mpc
+        },
+        system: sys_id,
+        uncertainty,
+        control_horizon: m,
+        prediction_horizon: p,
+        q,
+        w,
+        r,
+        objective,
+        span: d.name.span,
+    })
+}
+
+/// The prediction horizon `p_e`, at least the control horizon `m`, or the control horizon when
+/// it is left out; `None` after an error.
+fn prediction_horizon(
+    c: &mut Checker,
+    p_e: Option<&Expr>,
+    m_e: Option<&Expr>,
+    m: Option<usize>,
+) -> Option<usize> {
+    match (p_e, m) {
         (Some(e), Some(mv)) => {
             let pv = c.count_of(e, "the prediction horizon", 1);
             if let Some(pv) = pv {
@@ -97,14 +146,20 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
         }
         (None, mv) => mv,
         _ => None,
-    };
-    let objective = match b.get("objective") {
-        Some(e) => objective_kind(c, e),
-        None => Some(ObjectiveKind::Nominal),
-    };
-    let sys_name = sys_name?;
-    let sys_id = c.model.find::<crate::ir::System>(&sys_name)?;
-    let sys = c.model.get(&sys_id).clone();
+    }
+}
+
+/// An MPC controller's state and input weights and its set-point, each `None` after its own
+/// error.
+struct Weights {
+    q: Option<Vec<f64>>,
+    w: Option<Vec<f64>>,
+    r: Option<Vec<f64>>,
+}
+
+/// Reads `q`, `w` and `r` for the sizes and units of `sys`; `None` (reported) when a weight is
+/// negative.
+fn weights(c: &mut Checker, b: &Bound<'_>, sys: &System) -> Option<Weights> {
     let n = sys.states.size;
     let nu = sys.inputs.size;
     let sreason = ShapeReason {
@@ -150,101 +205,130 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
             }
         }
     }
-    let mut uncertainty = None;
-    if let Some((ue, uname)) = unc {
-        let uname = uname?;
-        let set = c
-            .model
-            .uncertainty_sets
-            .iter()
-            .find(|s| s.name == uname)
-            .cloned()?;
-        let SetKind::BoundedFactor(bf) = &set.set else {
-            c.error(
-                Error::new(
-                    codes::WRONG_KIND,
-                    "aro-MPC needs a bounded-factor uncertainty set",
-                    ue.span,
-                )
-                .label(format!("`{uname}` is another kind of set"))
-                .secondary(set.span, "declared here")
-                .note("the initial state and the model error are written in factors, eqs. (4)-(6)"),
-            );
-            return None;
-        };
-        let mut problems: Vec<Error> = Vec::new();
-        if bf.phi0.rows != n {
-            problems.push(
-                Error::new(
-                    codes::SHAPE,
-                    format!(
-                        "`phi0` of `{uname}` has {} rows but `{}` has {n} states",
-                        bf.phi0.rows, sys.name
-                    ),
-                    ue.span,
-                )
-                .label(format!("phi0 is {} x {}", bf.phi0.rows, bf.phi0.cols))
-                .secondary(sys.states.span, format!("{n} states")),
-            );
-        }
-        let ne = sys.disturbances.size;
-        if bf.phi1.rows != ne {
-            problems.push(
-                Error::new(
-                    codes::SHAPE,
-                    format!(
-                        "`phi1` of `{uname}` has {} rows but `D` of `{}` has {ne} columns",
-                        bf.phi1.rows, sys.name
-                    ),
-                    ue.span,
-                )
-                .label(format!("phi1 is {} x {}", bf.phi1.rows, bf.phi1.cols))
-                .secondary(sys.disturbances.span, format!("{ne} model errors")),
-            );
-        }
-        if bf.x_dim != sys.states.dim || bf.e_dim != sys.disturbances.dim {
-            let (what, have, want) = if bf.x_dim != sys.states.dim {
-                ("initial state and `phi0`", bf.x_dim, sys.states.dim)
-            } else {
-                ("model error and `phi1`", bf.e_dim, sys.disturbances.dim)
-            };
-            problems.push(
-                Error::new(codes::DIMENSION, format!("the {what} of `{uname}` are in {have}, but `{}` needs {want}", sys.name), ue.span)
-                    .label("units differ")
-                    .secondary(set.span, "set declared here")
-                    .help("the factors are dimensionless, so `phi0`, `phi1` and the bounds carry the units of the signals"),
-            );
-        }
-        c.report_all(problems)?;
-        uncertainty = c.model.find::<crate::ir::UncertaintySet>(&uname);
-    }
-    let (Some(m), Some(p), Some(q), Some(w), Some(r), Some(objective)) = (m, p, q, w, r, objective)
-    else {
+    Some(Weights { q, w, r })
+}
+
+/// Checks that the uncertainty set `uname` (written at `ue`) is a bounded-factor set whose
+/// factors fit the states and model errors of `sys`; `None` (reported) otherwise.
+fn check_uncertainty_fits(c: &mut Checker, ue: &Expr, uname: &str, sys: &System) -> Option<()> {
+    let set = c
+        .model
+        .uncertainty_sets
+        .iter()
+        .find(|s| s.name == uname)
+        .cloned()?;
+    let SetKind::BoundedFactor(bf) = &set.set else {
+        c.error(
+            Error::new(
+                codes::WRONG_KIND,
+                "aro-MPC needs a bounded-factor uncertainty set",
+                ue.span,
+            )
+            .label(format!("`{uname}` is another kind of set"))
+            .secondary(set.span, "declared here")
+            .note("the initial state and the model error are written in factors, eqs. (4)-(6)"),
+        );
         return None;
     };
-    Some(Controller {
-        name: d.name.name.clone(),
-        kind: if aro {
-            ControllerKind::AroMpc
+    let problems = factor_problems(bf, set.span, uname, sys, ue.span);
+    c.report_all(problems)
+}
+
+/// The ways the bounded-factor set `uname` (declared at `set_span`, used at `span`) does not fit
+/// `sys`: the rows of `phi0` and `phi1`, and the units of the initial state and model error.
+fn factor_problems(
+    bf: &BoundedFactor,
+    set_span: Span,
+    uname: &str,
+    sys: &System,
+    span: Span,
+) -> Vec<Error> {
+    let n = sys.states.size;
+    let mut problems: Vec<Error> = Vec::new();
+    if bf.phi0.rows != n {
+        problems.push(
+            Error::new(
+                codes::SHAPE,
+                format!(
+                    "`phi0` of `{uname}` has {} rows but `{}` has {n} states",
+                    bf.phi0.rows, sys.name
+                ),
+                span,
+            )
+            .label(format!("phi0 is {} x {}", bf.phi0.rows, bf.phi0.cols))
+            .secondary(sys.states.span, format!("{n} states")),
+        );
+    }
+    let ne = sys.disturbances.size;
+    if bf.phi1.rows != ne {
+        problems.push(
+            Error::new(
+                codes::SHAPE,
+                format!(
+                    "`phi1` of `{uname}` has {} rows but `D` of `{}` has {ne} columns",
+                    bf.phi1.rows, sys.name
+                ),
+                span,
+            )
+            .label(format!("phi1 is {} x {}", bf.phi1.rows, bf.phi1.cols))
+            .secondary(sys.disturbances.span, format!("{ne} model errors")),
+        );
+    }
+    if bf.x_dim != sys.states.dim || bf.e_dim != sys.disturbances.dim {
+        let (what, have, want) = if bf.x_dim != sys.states.dim {
+            ("initial state and `phi0`", bf.x_dim, sys.states.dim)
         } else {
-            ControllerKind::Mpc
-        },
-        system: sys_id,
-        uncertainty,
-        control_horizon: m,
-        prediction_horizon: p,
-        q,
-        w,
-        r,
-        objective,
-        span: d.name.span,
-    })
+            ("model error and `phi1`", bf.e_dim, sys.disturbances.dim)
+        };
+        problems.push(
+            Error::new(codes::DIMENSION, format!("the {what} of `{uname}` are in {have}, but `{}` needs {want}", sys.name), span)
+                .label("units differ")
+                .secondary(set_span, "set declared here")
+                .help("the factors are dimensionless, so `phi0`, `phi1` and the bounds carry the units of the signals"),
+        );
+    }
+    problems
 }
 
 pub(super) fn check_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
     match &d.body {
         DeclBody::Block(_) => ode_plant(c, d),
         DeclBody::Expr(_) => linear_plant(c, d),
+    }
+}
+
+/// A plant disturbance given as an interval `c +- h`, one centre and half-width per column of
+/// `D`, in the unit `want`.
+fn interval_bounds(c: &mut Checker, e: &Expr, nd: usize, want: &Dim) -> Option<Bounds> {
+    match c.eval_const(e, &mut Scope::default()) {
+        Some(crate::check::Value::Interval(ce, h)) => {
+            let cv = c.vector_from(
+                ce,
+                e.span,
+                "the disturbance centre",
+                Some(nd),
+                want,
+                false,
+                None,
+            );
+            let hv = c.vector_from(
+                h,
+                e.span,
+                "the disturbance half-width",
+                Some(nd),
+                want,
+                false,
+                None,
+            );
+            let (Some(cv), Some(hv)) = (cv, hv) else {
+                return None;
+            };
+            Some(Bounds {
+                lower: cv.iter().zip(&hv).map(|(a, b)| a - b).collect(),
+                upper: cv.iter().zip(&hv).map(|(a, b)| a + b).collect(),
+            })
+        }
+        _ => None,
     }
 }
 
@@ -287,36 +371,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         },
         Some(e) => {
             let bounds = match &e.kind {
-                ExprKind::PlusMinus(..) => match c.eval_const(e, &mut Scope::default()) {
-                    Some(crate::check::Value::Interval(ce, h)) => {
-                        let cv = c.vector_from(
-                            ce,
-                            e.span,
-                            "the disturbance centre",
-                            Some(nd),
-                            &want,
-                            false,
-                            None,
-                        );
-                        let hv = c.vector_from(
-                            h,
-                            e.span,
-                            "the disturbance half-width",
-                            Some(nd),
-                            &want,
-                            false,
-                            None,
-                        );
-                        let (Some(cv), Some(hv)) = (cv, hv) else {
-                            return None;
-                        };
-                        Bounds {
-                            lower: cv.iter().zip(&hv).map(|(a, b)| a - b).collect(),
-                            upper: cv.iter().zip(&hv).map(|(a, b)| a + b).collect(),
-                        }
-                    }
-                    _ => return None,
-                },
+                ExprKind::PlusMinus(..) => interval_bounds(c, e, nd, &want)?,
                 _ => match super::sets::set_expr(c, e) {
                     Some((SetKind::Box { .. }, _, dim)) if dim != want => {
                         c.error(
@@ -421,109 +476,62 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         );
         return None;
     }
-    let mut initial = Vec::new();
-    let mut params = Vec::new();
-    for (k, s, abs, v) in &slots {
-        let Some(v) = v else { continue };
-        let what = format!("the value of `{}`", s.name);
-        if let Some(x) = c.scalar_of(v, &what, &s.dim, *abs) {
-            match k {
-                DeclareKind::State => initial.push(x),
-                _ => params.push((s.name.clone(), x)),
-            }
-        }
-    }
-    let mut derivatives: Vec<Option<crate::ir::Expr>> = vec![None; states.len()];
+    let (initial, params) = ode_values(c, &slots);
     // Bounds apply to states, inputs and disturbances, one scalar each.
     let signals: Vec<_> = slots.iter().filter(|x| x.0 != DeclareKind::Param).collect();
+    let (derivatives, sig_bounds) = ode_body(c, stmts, &states, &vars, &signals);
+    for (i, s) in states.iter().enumerate() {
+        if derivatives[i].is_none() && c.stop_if_failed().is_some() {
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("state `{}` has no derivative", s.name),
+                    s.span,
+                )
+                .label(format!("add `der({}) = ...`", s.name)),
+            );
+        }
+    }
+    c.stop_if_failed()?;
+    let collect = |k: DeclareKind| signal_bounds(&signals, &sig_bounds, k);
+    let (xb, ub, db) = (
+        collect(DeclareKind::State),
+        collect(DeclareKind::Input),
+        collect(DeclareKind::Disturbance),
+    );
+    Some(Plant {
+        name: d.name.name.clone(),
+        plant: PlantKind::Ode(OdePlant {
+            states,
+            inputs,
+            disturbances: dists,
+            params,
+            initial,
+            state_bounds: xb,
+            input_bounds: ub,
+            disturbance_bounds: db,
+            derivatives: derivatives.into_iter().flatten().collect(),
+        }),
+        span: d.name.span,
+    })
+}
+
+/// The statements of an ODE plant's block after its declarations: `der(x) = ...` for each
+/// state and bounds on its signals. Returns the derivatives, by state, and the bounds, by signal.
+fn ode_body(
+    c: &mut Checker,
+    stmts: &[crate::syntax::ast::Stmt],
+    states: &[Signal],
+    vars: &[LocalVar],
+    signals: &[&PlantDecl<'_>],
+) -> (Vec<Option<crate::ir::Expr>>, Vec<Bounds>) {
+    let mut derivatives: Vec<Option<crate::ir::Expr>> = vec![None; states.len()];
     let mut sig_bounds: Vec<Bounds> = signals.iter().map(|_| Bounds::free(1)).collect();
     for s in stmts {
         match &s.kind {
             StmtKind::Declare { .. } => {}
             StmtKind::Assign { target, value } => {
-                let state = match &target.kind {
-                    ExprKind::Call { callee, args }
-                        if matches!(&callee.kind, ExprKind::Name(f) if f.name == "der")
-                            && args.len() == 1 =>
-                    {
-                        match &args[0].value {
-                            crate::syntax::ast::ArgValue::Expr(Expr {
-                                kind: ExprKind::Name(x),
-                                ..
-                            }) => Some(x),
-                            _ => None,
-                        }
-                    }
-                    _ => None,
-                };
-                let Some(x) = state else {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            "a plant assigns only derivatives, `der(x) = ...`",
-                            target.span,
-                        )
-                        .label("expected `der(state)`"),
-                    );
-                    continue;
-                };
-                let Some(i) = states.iter().position(|s| s.name == x.name) else {
-                    let hint = crate::base::suggest::closest(
-                        &x.name,
-                        states.iter().map(|s| s.name.as_str()),
-                    )
-                    .map(|s| format!("did you mean `{s}`?"));
-                    c.error(
-                        Error::new(
-                            codes::UNDEFINED,
-                            format!("`{}` is not a state of this plant", x.name),
-                            x.span,
-                        )
-                        .label("not a state")
-                        .help_opt(hint),
-                    );
-                    continue;
-                };
-                if derivatives[i].is_some() {
-                    c.error(
-                        Error::new(
-                            codes::DUPLICATE,
-                            format!("`der({})` is given twice", x.name),
-                            target.span,
-                        )
-                        .label("given again"),
-                    );
-                    continue;
-                }
-                let mut sc = Scope {
-                    vars: vars.clone(),
-                    context: ScopeKind::Plant,
-                    ..Default::default()
-                };
-                let Some(v) = c.eval(value, &mut sc) else {
-                    continue;
-                };
-                let Some(sym) = c.lift(v, value.span) else {
-                    continue;
-                };
-                let want = states[i].dim.div(&Dim::base(2));
-                if sym.ty.dim != want {
-                    c.error(
-                        Error::new(codes::DIMENSION, format!("`der({})` must be in {want}, found {}", x.name, sym.ty.dim), value.span)
-                            .label(format!("in {}", sym.ty.dim))
-                            .secondary(states[i].span, format!("`{}` is in {}", x.name, states[i].dim))
-                            .help("a coefficient with a unit can make the terms agree, e.g. `k * sqrt(V)` with `param k: m^(3/2)/h = 1 m^(3/2)/h`"),
-                    );
-                    continue;
-                }
-                if sym.ty.shape() != (1, 1) {
-                    c.error(
-                        Error::new(codes::SHAPE, "a derivative must be a scalar", value.span)
-                            .label(format!("{} x {}", sym.ty.rows, sym.ty.cols)),
-                    );
-                    continue;
-                }
-                derivatives[i] = Some(sym.e);
+                ode_derivative(c, states, vars, &mut derivatives, target, value);
             }
             StmtKind::Constraint {
                 label: None,
@@ -558,51 +566,134 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
             }
         }
     }
-    for (i, s) in states.iter().enumerate() {
-        if derivatives[i].is_none() && c.stop_if_failed().is_some() {
-            c.error(
-                Error::new(
-                    codes::MISSING_ARG,
-                    format!("state `{}` has no derivative", s.name),
-                    s.span,
-                )
-                .label(format!("add `der({}) = ...`", s.name)),
-            );
+    (derivatives, sig_bounds)
+}
+
+/// The bounds of an ODE plant's signals of one kind, as one vector.
+fn signal_bounds(signals: &[&PlantDecl<'_>], bounds: &[Bounds], k: DeclareKind) -> Bounds {
+    let picked: Vec<&Bounds> = signals
+        .iter()
+        .zip(bounds)
+        .filter(|(s, _)| s.0 == k)
+        .map(|(_, b)| b)
+        .collect();
+    Bounds {
+        lower: picked.iter().map(|b| b.lower[0]).collect(),
+        upper: picked.iter().map(|b| b.upper[0]).collect(),
+    }
+}
+
+/// The initial state values and the parameter values of an ODE plant, each checked against its
+/// declared unit.
+fn ode_values(c: &mut Checker, slots: &[PlantDecl<'_>]) -> (Vec<f64>, Vec<(String, f64)>) {
+    let mut initial = Vec::new();
+    let mut params = Vec::new();
+    for (k, s, abs, v) in slots {
+        let Some(v) = v else { continue };
+        let what = format!("the value of `{}`", s.name);
+        if let Some(x) = c.scalar_of(v, &what, &s.dim, *abs) {
+            match k {
+                DeclareKind::State => initial.push(x),
+                _ => params.push((s.name.clone(), x)),
+            }
         }
     }
-    c.stop_if_failed()?;
-    let collect = |k: DeclareKind| {
-        let picked: Vec<&Bounds> = signals
-            .iter()
-            .zip(&sig_bounds)
-            .filter(|(s, _)| s.0 == k)
-            .map(|(_, b)| b)
-            .collect();
-        Bounds {
-            lower: picked.iter().map(|b| b.lower[0]).collect(),
-            upper: picked.iter().map(|b| b.upper[0]).collect(),
+    (initial, params)
+}
+
+/// The state `x` of an assignment target written `der(x)`.
+fn der_target(target: &Expr) -> Option<&Ident> {
+    match &target.kind {
+        ExprKind::Call { callee, args }
+            if matches!(&callee.kind, ExprKind::Name(f) if f.name == "der") && args.len() == 1 =>
+        {
+            match &args[0].value {
+                crate::syntax::ast::ArgValue::Expr(Expr {
+                    kind: ExprKind::Name(x),
+                    ..
+                }) => Some(x),
+                _ => None,
+            }
         }
+        _ => None,
+    }
+}
+
+/// One `der(x) = ...` of an ODE plant: the state it names, the unit and shape of its value, stored
+/// into `derivatives` when it checks.
+fn ode_derivative(
+    c: &mut Checker,
+    states: &[Signal],
+    vars: &[LocalVar],
+    derivatives: &mut [Option<crate::ir::Expr>],
+    target: &Expr,
+    value: &Expr,
+) {
+    let Some(x) = der_target(target) else {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a plant assigns only derivatives, `der(x) = ...`",
+                target.span,
+            )
+            .label("expected `der(state)`"),
+        );
+        return;
     };
-    let (xb, ub, db) = (
-        collect(DeclareKind::State),
-        collect(DeclareKind::Input),
-        collect(DeclareKind::Disturbance),
-    );
-    Some(Plant {
-        name: d.name.name.clone(),
-        plant: PlantKind::Ode(OdePlant {
-            states,
-            inputs,
-            disturbances: dists,
-            params,
-            initial,
-            state_bounds: xb,
-            input_bounds: ub,
-            disturbance_bounds: db,
-            derivatives: derivatives.into_iter().flatten().collect(),
-        }),
-        span: d.name.span,
-    })
+    let Some(i) = states.iter().position(|s| s.name == x.name) else {
+        let hint = crate::base::suggest::closest(&x.name, states.iter().map(|s| s.name.as_str()))
+            .map(|s| format!("did you mean `{s}`?"));
+        c.error(
+            Error::new(
+                codes::UNDEFINED,
+                format!("`{}` is not a state of this plant", x.name),
+                x.span,
+            )
+            .label("not a state")
+            .help_opt(hint),
+        );
+        return;
+    };
+    if derivatives[i].is_some() {
+        c.error(
+            Error::new(
+                codes::DUPLICATE,
+                format!("`der({})` is given twice", x.name),
+                target.span,
+            )
+            .label("given again"),
+        );
+        return;
+    }
+    let mut sc = Scope {
+        vars: vars.to_vec(),
+        context: ScopeKind::Plant,
+        ..Default::default()
+    };
+    let Some(v) = c.eval(value, &mut sc) else {
+        return;
+    };
+    let Some(sym) = c.lift(v, value.span) else {
+        return;
+    };
+    let want = states[i].dim.div(&Dim::base(2));
+    if sym.ty.dim != want {
+        c.error(
+            Error::new(codes::DIMENSION, format!("`der({})` must be in {want}, found {}", x.name, sym.ty.dim), value.span)
+                .label(format!("in {}", sym.ty.dim))
+                .secondary(states[i].span, format!("`{}` is in {}", x.name, states[i].dim))
+                .help("a coefficient with a unit can make the terms agree, e.g. `k * sqrt(V)` with `param k: m^(3/2)/h = 1 m^(3/2)/h`"),
+        );
+        return;
+    }
+    if sym.ty.shape() != (1, 1) {
+        c.error(
+            Error::new(codes::SHAPE, "a derivative must be a scalar", value.span)
+                .label(format!("{} x {}", sym.ty.rows, sym.ty.cols)),
+        );
+        return;
+    }
+    derivatives[i] = Some(sym.e);
 }
 
 /// A plant's declared signal: its kind, the signal, whether it is an absolute temperature, and
