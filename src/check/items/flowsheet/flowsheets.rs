@@ -2,7 +2,7 @@
 
 use super::blocks::{block, Bound, Ports};
 use super::feeds::{feed, is_estimate};
-use super::flatten::flatten;
+use super::flatten::{flatten, SubFlowsheet};
 use super::names::{flow_expr, output_dim, settable, FlowNames, SubNames, UNRESOLVED};
 use super::settings::{solver_setting, table_unit, STREAM_COLUMNS};
 use super::slots::resolve_flowsheet_slots;
@@ -34,13 +34,115 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
         energy: vec![],
         statistics: None,
     };
-    let mut params: Vec<ir::Constant> = Vec::new();
-    let mut seen: BTreeMap<String, Span> = BTreeMap::new();
-    let mut stream_decls = Vec::new();
-    // Interface streams (`inlet air`, `outlet gas`) by name.
-    let mut inlet_names: Vec<String> = Vec::new();
-    let mut outlet_names: Vec<String> = Vec::new();
-    let mut block_decls = Vec::new();
+    let mut declared = declarations(c, stmts, &mut names);
+    let (streams, feeds) = check_streams(c, &declared, &mut names);
+    // Blocks: each port bound to a stream; each stream made by at most one outlet and used by at
+    // most one inlet.
+    let mut ports = Ports::default();
+    let mut blocks = Vec::new();
+    let mut subs = Vec::new();
+    let mut implicit = Vec::new();
+    for it in &declared.blocks {
+        match block(c, it, &mut names, &feeds, &mut ports, &mut implicit) {
+            Some(Bound::Block(b)) => blocks.push(b),
+            Some(Bound::Sub(s)) => {
+                let sub = sub_names(c, &s);
+                names.subs.push(sub);
+                subs.push(s)
+            }
+            None => {}
+        }
+    }
+    check_connected(c, &declared, &names, &streams, &feeds, &ports);
+    let body = statements(
+        c,
+        d,
+        stmts,
+        &mut declared.seen,
+        &mut names,
+        &feeds,
+        implicit,
+    );
+    c.stop_if_failed()?;
+    let index_of = |n: &String| {
+        let i = streams
+            .iter()
+            .position(|s: &Stream| &s.name == n)
+            .expect("declared stream");
+        ir::Id::new(i, n.clone())
+    };
+    let inlets = declared.inlets.iter().map(index_of).collect();
+    let outlets = declared.outlets.iter().map(index_of).collect();
+    for o in &declared.outlets {
+        if !ports.producer.contains_key(o) {
+            let sp = names
+                .streams
+                .iter()
+                .find(|s| &s.0 == o)
+                .map(|s| s.1)
+                .unwrap_or(d.name.span);
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    format!("outlet `{o}` is not made by any block"),
+                    sp,
+                )
+                .label("nothing makes this outlet"),
+            );
+        }
+    }
+    c.stop_if_failed()?;
+    let mut fs = Flowsheet {
+        name: d.name.name.clone(),
+        quantities: names.quantities,
+        streams,
+        blocks,
+        specs: body.specs,
+        calculators: body.calculators,
+        outputs: body.outputs,
+        params: declared.params,
+        inlets,
+        outlets,
+        solver: body.solver,
+        table: body.table,
+        span: d.name.span,
+    };
+    for sub in subs {
+        flatten(c, &mut fs, sub);
+    }
+    relink(&mut fs);
+    resolve_flowsheet_slots(&c.model, &mut fs);
+    c.stop_if_failed()?;
+    Some(fs)
+}
+
+/// What a flowsheet's declarations name: streams (and which are its inlets and outlets),
+/// blocks and parameters.
+struct Declared<'a> {
+    /// Every name declared so far, with where it was first declared.
+    seen: BTreeMap<String, Span>,
+    streams: Vec<&'a Declarator>,
+    /// Interface streams (`inlet air`, `outlet gas`) by name.
+    inlets: Vec<String>,
+    outlets: Vec<String>,
+    blocks: Vec<&'a Declarator>,
+    params: Vec<ir::Constant>,
+}
+
+/// The flowsheet's `stream`, `inlet`, `outlet`, `block` and `param` declarations, each name once.
+fn declarations<'a>(
+    c: &mut Checker,
+    stmts: &'a [crate::syntax::ast::Stmt],
+    names: &mut FlowNames,
+) -> Declared<'a> {
+    let mut out = Declared {
+        seen: BTreeMap::new(),
+        streams: Vec::new(),
+        inlets: Vec::new(),
+        outlets: Vec::new(),
+        blocks: Vec::new(),
+        params: Vec::new(),
+    };
     for s in stmts {
         if let StmtKind::Declare {
             kind,
@@ -49,7 +151,7 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
         } = &s.kind
         {
             for it in items {
-                if let Some(prev) = seen.get(&it.name.name) {
+                if let Some(prev) = out.seen.get(&it.name.name) {
                     c.error(
                         Error::new(
                             codes::DUPLICATE,
@@ -61,27 +163,27 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
                     );
                     continue;
                 }
-                seen.insert(it.name.name.clone(), it.name.span);
+                out.seen.insert(it.name.name.clone(), it.name.span);
                 match kind {
                     DeclareKind::Stream | DeclareKind::Inlet | DeclareKind::Outlet => {
                         names.streams.push((it.name.name.clone(), it.name.span));
-                        stream_decls.push(it);
+                        out.streams.push(it);
                         match kind {
-                            DeclareKind::Inlet => inlet_names.push(it.name.name.clone()),
+                            DeclareKind::Inlet => out.inlets.push(it.name.name.clone()),
                             DeclareKind::Outlet => {
                                 if let Some(v) = &it.value {
                                     c.error(Error::new(codes::STRUCTURE, "an outlet of a flowsheet is made by its blocks; it has no feed conditions", v.span).label("not allowed here"));
                                 }
-                                outlet_names.push(it.name.name.clone())
+                                out.outlets.push(it.name.name.clone())
                             }
                             _ => {}
                         }
                     }
-                    DeclareKind::Block => block_decls.push(it),
+                    DeclareKind::Block => out.blocks.push(it),
                     DeclareKind::Param => {
                         if let Some(p) = local_param(c, it) {
                             names.params.push((p.name.clone(), p.dim, p.absolute));
-                            params.push(p);
+                            out.params.push(p);
                         }
                     }
                     _ => {
@@ -91,9 +193,19 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
             }
         }
     }
+    out
+}
+
+/// The declared streams, material or energy, with their feed conditions or estimates; and the
+/// names of the streams that are feeds.
+fn check_streams(
+    c: &mut Checker,
+    declared: &Declared,
+    names: &mut FlowNames,
+) -> (Vec<Stream>, Vec<String>) {
     let mut streams = Vec::new();
     let mut feeds = Vec::new();
-    for it in &stream_decls {
+    for it in &declared.streams {
         // `stream q: W`: an energy stream.
         let mut unit = None;
         let mut estimate = None;
@@ -117,7 +229,9 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
                 true
             }
         };
-        if energy && (inlet_names.contains(&it.name.name) || outlet_names.contains(&it.name.name)) {
+        if energy
+            && (declared.inlets.contains(&it.name.name) || declared.outlets.contains(&it.name.name))
+        {
             c.error(
                 Error::new(
                     codes::STRUCTURE,
@@ -143,11 +257,11 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
                 None
             }
             Some(v) if is_estimate(v) => {
-                estimate = feed(c, v, &names);
+                estimate = feed(c, v, names);
                 None
             }
             Some(v) => {
-                let f = feed(c, v, &names);
+                let f = feed(c, v, names);
                 feeds.push(it.name.name.clone());
                 f
             }
@@ -165,101 +279,103 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
             span: it.name.span,
         });
     }
-    // Blocks: each port bound to a stream; each stream made by at most one outlet and used by at
-    // most one inlet.
-    let mut ports = Ports::default();
-    let mut blocks = Vec::new();
-    let mut subs = Vec::new();
-    let mut implicit = Vec::new();
-    for it in &block_decls {
-        match block(c, it, &mut names, &feeds, &mut ports, &mut implicit) {
-            Some(Bound::Block(b)) => blocks.push(b),
-            Some(Bound::Sub(s)) => {
-                let child = c.model.get(&s.child).clone();
-                let port_names: Vec<String> = child
-                    .inlets
-                    .iter()
-                    .chain(&child.outlets)
-                    .map(|p| p.name.clone())
-                    .collect();
-                names.subs.push(SubNames {
-                    name: s.name.clone(),
-                    streams: child
-                        .streams
-                        .iter()
-                        .map(|x| x.name.clone())
-                        .filter(|n| !port_names.contains(n))
-                        .collect(),
-                    ports: port_names
-                        .iter()
-                        .map(|p| {
-                            let bound = s
-                                .connections
-                                .get(p)
-                                .and_then(|v| v.first())
-                                .map(|id| id.name.clone());
-                            (p.clone(), bound)
-                        })
-                        .collect(),
-                    blocks: child
-                        .blocks
-                        .iter()
-                        .map(|b| (b.name.clone(), c.model.get(&b.unit).clone()))
-                        .collect(),
-                    outputs: child
-                        .outputs
-                        .iter()
-                        .map(|(o, _)| (o.clone(), output_dim(c, &child, o)))
-                        .collect(),
-                    feeds: child
-                        .streams
-                        .iter()
-                        .filter(|x| x.feed.is_some() && !port_names.contains(&x.name))
-                        .map(|x| x.name.clone())
-                        .collect(),
-                    energy: child
-                        .streams
-                        .iter()
-                        .filter(|x| x.energy)
-                        .map(|x| x.name.clone())
-                        .collect(),
-                    given: child
-                        .blocks
-                        .iter()
-                        .enumerate()
-                        .map(|(k, b)| {
-                            let u = c.model.get(&b.unit);
-                            b.params
-                                .keys()
-                                .cloned()
-                                .chain(
-                                    u.energy_inlets
-                                        .iter()
-                                        .filter(|p| b.connections.contains_key(*p))
-                                        .cloned(),
-                                )
-                                .chain(child.calculators.iter().filter_map(
-                                    |calc| match &calc.target {
-                                        Quantity::Block { block, field, .. }
-                                            if block.index == k =>
-                                        {
-                                            Some(field.clone())
-                                        }
-                                        _ => None,
-                                    },
-                                ))
-                                .collect()
-                        })
-                        .collect(),
-                });
-                subs.push(s)
-            }
-            None => {}
-        }
+    (streams, feeds)
+}
+
+/// What a flowsheet used as a block shows its parent before it is flattened.
+fn sub_names(c: &Checker, s: &SubFlowsheet) -> SubNames {
+    let child = c.model.get(&s.child).clone();
+    let port_names: Vec<String> = child
+        .inlets
+        .iter()
+        .chain(&child.outlets)
+        .map(|p| p.name.clone())
+        .collect();
+    SubNames {
+        name: s.name.clone(),
+        streams: child
+            .streams
+            .iter()
+            .map(|x| x.name.clone())
+            .filter(|n| !port_names.contains(n))
+            .collect(),
+        ports: port_names
+            .iter()
+            .map(|p| {
+                let bound = s
+                    .connections
+                    .get(p)
+                    .and_then(|v| v.first())
+                    .map(|id| id.name.clone());
+                (p.clone(), bound)
+            })
+            .collect(),
+        blocks: child
+            .blocks
+            .iter()
+            .map(|b| (b.name.clone(), c.model.get(&b.unit).clone()))
+            .collect(),
+        outputs: child
+            .outputs
+            .iter()
+            .map(|(o, _)| (o.clone(), output_dim(c, &child, o)))
+            .collect(),
+        feeds: child
+            .streams
+            .iter()
+            .filter(|x| x.feed.is_some() && !port_names.contains(&x.name))
+            .map(|x| x.name.clone())
+            .collect(),
+        energy: child
+            .streams
+            .iter()
+            .filter(|x| x.energy)
+            .map(|x| x.name.clone())
+            .collect(),
+        given: child
+            .blocks
+            .iter()
+            .enumerate()
+            .map(|(k, b)| {
+                let u = c.model.get(&b.unit);
+                b.params
+                    .keys()
+                    .cloned()
+                    .chain(
+                        u.energy_inlets
+                            .iter()
+                            .filter(|p| b.connections.contains_key(*p))
+                            .cloned(),
+                    )
+                    .chain(
+                        child
+                            .calculators
+                            .iter()
+                            .filter_map(|calc| match &calc.target {
+                                Quantity::Block { block, field, .. } if block.index == k => {
+                                    Some(field.clone())
+                                }
+                                _ => None,
+                            }),
+                    )
+                    .collect()
+            })
+            .collect(),
     }
+}
+
+/// Every stream is a feed or made by a block; an inlet without feed conditions is supplied by
+/// the flowsheet that uses this one.
+fn check_connected(
+    c: &mut Checker,
+    declared: &Declared,
+    names: &FlowNames,
+    streams: &[Stream],
+    feeds: &[String],
+    ports: &Ports,
+) {
     for (s, sp) in &names.streams {
-        // An inlet without feed conditions is supplied by the flowsheet that uses this one.
-        if inlet_names.contains(s) && !feeds.contains(s) {
+        if declared.inlets.contains(s) && !feeds.contains(s) {
             continue;
         }
         if !ports.producer.contains_key(s) && !ports.consumer.contains_key(s) && !feeds.contains(s)
@@ -290,11 +406,36 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
             );
         }
     }
-    let mut specs = Vec::new();
-    let mut calculators = implicit;
-    let mut outputs = Vec::new();
-    let mut solver = ir::SolverSettings::default();
-    let mut table: Vec<ir::TableUnit> = Vec::new();
+}
+
+/// What a flowsheet's statements other than declarations make.
+struct Body {
+    specs: Vec<DesignSpec>,
+    calculators: Vec<Calculator>,
+    outputs: Vec<(String, ir::Expr)>,
+    solver: ir::SolverSettings,
+    table: Vec<ir::TableUnit>,
+}
+
+/// The specs, calculators, named outputs and `solver.`/`table.` settings, in order; the
+/// calculators follow those the blocks made.
+#[allow(clippy::too_many_arguments)]
+fn statements(
+    c: &mut Checker,
+    d: &Decl,
+    stmts: &[crate::syntax::ast::Stmt],
+    seen: &mut BTreeMap<String, Span>,
+    names: &mut FlowNames,
+    feeds: &[String],
+    implicit: Vec<Calculator>,
+) -> Body {
+    let mut body = Body {
+        specs: Vec::new(),
+        calculators: implicit,
+        outputs: Vec::new(),
+        solver: ir::SolverSettings::default(),
+        table: Vec::new(),
+    };
     let mut pending_units = Vec::new();
     let mut output_types: BTreeMap<String, (Dim, bool)> = BTreeMap::new();
     for s in stmts {
@@ -306,15 +447,17 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
                 lo,
                 hi,
             } => {
-                specs.extend(design_spec(c, s, target, vary, lo, hi, &mut names, &feeds));
+                body.specs
+                    .extend(design_spec(c, s, target, vary, lo, hi, names, feeds));
             }
             StmtKind::Calc { target, value } => {
-                calculators.extend(calculator(c, s, target, value, &mut names, &feeds));
+                body.calculators
+                    .extend(calculator(c, s, target, value, names, feeds));
             }
             StmtKind::Assign { target, value } => {
                 if let ExprKind::Field { base, name } = &target.kind {
                     if matches!(&base.kind, ExprKind::Name(b) if b.name == "solver") {
-                        solver_setting(c, name, value, &names, &mut solver);
+                        solver_setting(c, name, value, names, &mut body.solver);
                         continue;
                     }
                     if matches!(&base.kind, ExprKind::Name(b) if b.name == "table") {
@@ -323,7 +466,7 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
                             pending_units.push((name, value));
                             continue;
                         }
-                        table.extend(table_unit(c, name, value, None));
+                        body.table.extend(table_unit(c, name, value, None));
                         continue;
                     }
                 }
@@ -352,12 +495,12 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
                     continue;
                 }
                 seen.insert(id.name.clone(), id.span);
-                if let Some(v) = flow_expr(c, value, &mut names) {
+                if let Some(v) = flow_expr(c, value, names) {
                     output_types.insert(id.name.clone(), (v.ty.dim, v.ty.absolute));
                     c.output_dims
                         .insert((d.name.name.clone(), id.name.clone()), v.ty.dim);
                     names.outputs.push(id.name.clone());
-                    outputs.push((id.name.clone(), v.e));
+                    body.outputs.push((id.name.clone(), v.e));
                 }
             }
             _ => {
@@ -367,56 +510,14 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
         }
     }
     for (name, value) in pending_units {
-        table.extend(table_unit(c, name, value, Some(&output_types)));
+        body.table
+            .extend(table_unit(c, name, value, Some(&output_types)));
     }
-    c.stop_if_failed()?;
-    let index_of = |n: &String| {
-        let i = streams
-            .iter()
-            .position(|s: &Stream| &s.name == n)
-            .expect("declared stream");
-        ir::Id::new(i, n.clone())
-    };
-    let inlets = inlet_names.iter().map(index_of).collect();
-    let outlets = outlet_names.iter().map(index_of).collect();
-    for o in &outlet_names {
-        if !ports.producer.contains_key(o) {
-            let sp = names
-                .streams
-                .iter()
-                .find(|s| &s.0 == o)
-                .map(|s| s.1)
-                .unwrap_or(d.name.span);
-            c.error(
-                Error::new(
-                    codes::STRUCTURE,
-                    format!("outlet `{o}` is not made by any block"),
-                    sp,
-                )
-                .label("nothing makes this outlet"),
-            );
-        }
-    }
-    c.stop_if_failed()?;
-    let mut fs = Flowsheet {
-        name: d.name.name.clone(),
-        quantities: names.quantities,
-        streams,
-        blocks,
-        specs,
-        calculators,
-        outputs,
-        params,
-        inlets,
-        outlets,
-        solver,
-        table,
-        span: d.name.span,
-    };
-    for sub in subs {
-        flatten(c, &mut fs, sub);
-    }
-    // Names that reach into a flowsheet used as a block, now that it is flattened.
+    body
+}
+
+/// Names that reach into a flowsheet used as a block, resolved now that it is flattened.
+fn relink(fs: &mut Flowsheet) {
     let streams: Vec<String> = fs.streams.iter().map(|x| x.name.clone()).collect();
     let blocks: Vec<String> = fs.blocks.iter().map(|x| x.name.clone()).collect();
     let relink = |q: &mut Quantity| match q {
@@ -437,9 +538,6 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
     fs.calculators
         .iter_mut()
         .for_each(|k| relink(&mut k.target));
-    resolve_flowsheet_slots(&c.model, &mut fs);
-    c.stop_if_failed()?;
-    Some(fs)
 }
 
 /// `param NAME: unit = value` in a flowsheet: a number in the declared unit, kept symbolic.
