@@ -13,189 +13,11 @@ use std::collections::BTreeMap;
 
 pub(in crate::check::items) fn check_unit(c: &mut Checker, d: &Decl) -> Option<UnitOp> {
     let stmts = block_of(c, d)?;
-    let mut implementation = None;
-    let mut inlets = Vec::new();
-    let mut outlets = Vec::new();
-    let mut energy_inlets: Vec<String> = Vec::new();
-    let mut energy_outlets: Vec<String> = Vec::new();
-    let mut params: Vec<UnitParam> = Vec::new();
-    let mut results: Vec<UnitParam> = Vec::new();
-    let mut seen: BTreeMap<String, Span> = BTreeMap::new();
-    let mut equations: Vec<(&Expr, &Expr)> = Vec::new();
-    let mut residuals: Vec<&Expr> = Vec::new();
-    let mut unknowns: Vec<&Declarator> = Vec::new();
-    for s in stmts {
-        match &s.kind {
-            StmtKind::Assign { target, value } if matches!(&target.kind, ExprKind::Name(id) if id.name == "implementation") =>
-            {
-                implementation = c
-                    .string_of(value, "`implementation`")
-                    .map(|n| (n, value.span));
-            }
-            StmtKind::Assign { target, value } => equations.push((target, value)),
-            StmtKind::Constraint {
-                label: None,
-                binders,
-                expr,
-            } if binders.is_empty() => residuals.push(expr),
-            StmtKind::Declare {
-                kind,
-                kind_span,
-                items,
-            } => {
-                for it in items {
-                    if let Some(prev) = seen.get(&it.name.name) {
-                        c.error(
-                            Error::new(
-                                codes::DUPLICATE,
-                                format!("`{}` is declared twice", it.name.name),
-                                it.name.span,
-                            )
-                            .label("declared again")
-                            .secondary(*prev, "first declared here"),
-                        );
-                        continue;
-                    }
-                    seen.insert(it.name.name.clone(), it.name.span);
-                    match kind {
-                        DeclareKind::Var => unknowns.push(it),
-                        DeclareKind::Inlet | DeclareKind::Outlet if it.unit.is_some() => {
-                            let Some(si) = c.resolve_unit(it.unit.as_ref().expect("a unit")) else {
-                                continue;
-                            };
-                            if si.dim != dim(W) {
-                                c.error(
-                                    Error::new(
-                                        codes::DIMENSION,
-                                        format!(
-                                            "an energy port carries a power, so its unit is one of power; `{}` is not",
-                                            it.unit.as_ref().map_or(String::new(), |u| u.to_string())
-                                        ),
-                                        it.name.span,
-                                    )
-                                    .label("not a power")
-                                    .help(format!("write `{} {}: W`", kind.word(), it.name.name)),
-                                );
-                                continue;
-                            }
-                            if *kind == DeclareKind::Inlet {
-                                energy_inlets.push(it.name.name.clone());
-                            } else {
-                                energy_outlets.push(it.name.name.clone());
-                            }
-                        }
-                        DeclareKind::Inlet => inlets.push(it.name.name.clone()),
-                        DeclareKind::Outlet => outlets.push(it.name.name.clone()),
-                        DeclareKind::Param | DeclareKind::Output => {
-                            let (dm, absolute, unit) = match &it.unit {
-                                Some(u) => match c.resolve_unit(u) {
-                                    Some(si) => (si.dim, si.absolute, si.dim.si()),
-                                    None => {
-                                        continue;
-                                    }
-                                },
-                                None => (Dim::NONE, false, "1".to_string()),
-                            };
-                            let default = match &it.value {
-                                Some(v) if *kind == DeclareKind::Param => {
-                                    let Some(n) = c.num(v) else {
-                                        continue;
-                                    };
-                                    if !c.check_dim(
-                                        &format!("the default of `{}`", it.name.name),
-                                        &dm,
-                                        absolute,
-                                        &n,
-                                        v.span,
-                                    ) {
-                                        continue;
-                                    }
-                                    Some(n.m)
-                                }
-                                Some(v) => {
-                                    c.error(Error::new(codes::STRUCTURE, "a unit's result has no value; the implementation computes it", v.span).label("not allowed here"));
-                                    continue;
-                                }
-                                None => None,
-                            };
-                            let p = UnitParam {
-                                name: it.name.name.clone(),
-                                unit,
-                                dim: dm,
-                                absolute,
-                                default,
-                            };
-                            if *kind == DeclareKind::Param {
-                                params.push(p);
-                            } else {
-                                results.push(p);
-                            }
-                        }
-                        _ => {
-                            c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a unit", kind.word()), *kind_span).label("not allowed in a unit").note("a unit declares `inlet` and `outlet` ports, `param`s, `output` results and its `implementation`"));
-                        }
-                    }
-                }
-            }
-            _ => {
-                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a unit", s.span).label("not allowed in a unit").note("a unit declares `inlet` and `outlet` ports, `param`s, `output` results, and its `implementation` or the equations of its outlets and results"));
-            }
-        }
-    }
-    let Some((impl_name, impl_span)) = implementation else {
-        if equations.is_empty() && residuals.is_empty() {
-            if c.stop_if_failed().is_some() {
-                c.error(
-                    Error::new(
-                        codes::MISSING_ARG,
-                        format!("unit `{}` has neither an implementation nor equations", d.name.name),
-                        d.name.span,
-                    )
-                    .label("missing `implementation = \"...\"` or equations")
-                    .help("name a Rust implementation, or give its outlets and results by equations such as `product.T = feed.T + dT`"),
-                );
-            }
-            return None;
-        }
-        if let Some(p) = energy_inlets.first().or(energy_outlets.first()) {
-            c.error(
-                Error::new(
-                    codes::STRUCTURE,
-                    "a unit written in aro has no energy ports",
-                    seen.get(p).copied().unwrap_or(d.name.span),
-                )
-                .label("an energy port")
-                .help("declare the power as an `output` (`output duty: W`) and read it as `B.duty`; energy ports belong to units with a Rust implementation"),
-            );
-            return None;
-        }
-        c.stop_if_failed()?;
-        let eqs = unit_equations(
-            c,
-            &UnitDecl {
-                inlets: &inlets,
-                outlets: &outlets,
-                params: &params,
-                results: &results,
-            },
-            &equations,
-            &unknowns,
-            &residuals,
-        )?;
-        return Some(UnitOp {
-            name: d.name.name.clone(),
-            implementation: Implementation::Equations,
-            inlets,
-            outlets,
-            energy_inlets,
-            energy_outlets,
-            params,
-            results,
-            equations: Some(eqs),
-            span: d.name.span,
-        });
+    let parts = unit_parts(c, stmts);
+    let Some((impl_name, impl_span)) = parts.implementation.clone() else {
+        return equations_unit(c, d, parts);
     };
-    if let Some(u) = unknowns.first() {
+    if let Some(u) = parts.unknowns.first() {
         c.error(
             Error::new(
                 codes::STRUCTURE,
@@ -207,10 +29,11 @@ pub(in crate::check::items) fn check_unit(c: &mut Checker, d: &Decl) -> Option<U
         );
         return None;
     }
-    if let Some(t) = equations
+    if let Some(t) = parts
+        .equations
         .first()
         .map(|e| e.0)
-        .or(residuals.first().copied())
+        .or(parts.residuals.first().copied())
     {
         c.error(
             Error::new(
@@ -244,6 +67,15 @@ pub(in crate::check::items) fn check_unit(c: &mut Checker, d: &Decl) -> Option<U
         return None;
     };
     c.stop_if_failed()?;
+    let UnitParts {
+        inlets,
+        outlets,
+        energy_inlets,
+        energy_outlets,
+        params,
+        results,
+        ..
+    } = parts;
     signature_matches(
         c,
         d,
@@ -268,10 +100,226 @@ pub(in crate::check::items) fn check_unit(c: &mut Checker, d: &Decl) -> Option<U
     })
 }
 
-/// The equations of a unit written in aro: each sets an outlet attribute (`T`, `P`, a
-/// component's molar flow, or `molar_flow` / `mass_flow`, which scale the outlet) or a declared
-/// result, in the unit of what it sets, from inlet and outlet attributes, parameters and
-/// results set before. Every result must be set.
+/// What a unit's statements declare: its implementation, ports, parameters and results, and
+/// for a unit written in aro its equations, residuals and unknowns.
+#[derive(Default)]
+struct UnitParts<'a> {
+    implementation: Option<(String, Span)>,
+    inlets: Vec<String>,
+    outlets: Vec<String>,
+    energy_inlets: Vec<String>,
+    energy_outlets: Vec<String>,
+    params: Vec<UnitParam>,
+    results: Vec<UnitParam>,
+    /// Every name declared so far, with where it was first declared.
+    seen: BTreeMap<String, Span>,
+    equations: Vec<(&'a Expr, &'a Expr)>,
+    residuals: Vec<&'a Expr>,
+    unknowns: Vec<&'a Declarator>,
+}
+
+/// The statements of a unit, sorted into its parts.
+fn unit_parts<'a>(c: &mut Checker, stmts: &'a [crate::syntax::ast::Stmt]) -> UnitParts<'a> {
+    let mut parts = UnitParts::default();
+    for s in stmts {
+        match &s.kind {
+            StmtKind::Assign { target, value } if matches!(&target.kind, ExprKind::Name(id) if id.name == "implementation") =>
+            {
+                parts.implementation = c
+                    .string_of(value, "`implementation`")
+                    .map(|n| (n, value.span));
+            }
+            StmtKind::Assign { target, value } => parts.equations.push((target, value)),
+            StmtKind::Constraint {
+                label: None,
+                binders,
+                expr,
+            } if binders.is_empty() => parts.residuals.push(expr),
+            StmtKind::Declare {
+                kind,
+                kind_span,
+                items,
+            } => {
+                for it in items {
+                    unit_declaration(c, *kind, *kind_span, it, &mut parts);
+                }
+            }
+            _ => {
+                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a unit", s.span).label("not allowed in a unit").note("a unit declares `inlet` and `outlet` ports, `param`s, `output` results, and its `implementation` or the equations of its outlets and results"));
+            }
+        }
+    }
+    parts
+}
+
+/// One declared name of a unit: an unknown, a port of material or energy, a parameter or a
+/// result.
+fn unit_declaration<'a>(
+    c: &mut Checker,
+    kind: DeclareKind,
+    kind_span: Span,
+    it: &'a Declarator,
+    parts: &mut UnitParts<'a>,
+) {
+    if let Some(prev) = parts.seen.get(&it.name.name) {
+        c.error(
+            Error::new(
+                codes::DUPLICATE,
+                format!("`{}` is declared twice", it.name.name),
+                it.name.span,
+            )
+            .label("declared again")
+            .secondary(*prev, "first declared here"),
+        );
+        return;
+    }
+    parts.seen.insert(it.name.name.clone(), it.name.span);
+    match kind {
+        DeclareKind::Var => parts.unknowns.push(it),
+        DeclareKind::Inlet | DeclareKind::Outlet if it.unit.is_some() => {
+            let Some(si) = c.resolve_unit(it.unit.as_ref().expect("a unit")) else {
+                return;
+            };
+            if si.dim != dim(W) {
+                c.error(
+                    Error::new(
+                        codes::DIMENSION,
+                        format!(
+                            "an energy port carries a power, so its unit is one of power; `{}` is not",
+                            it.unit.as_ref().map_or(String::new(), |u| u.to_string())
+                        ),
+                        it.name.span,
+                    )
+                    .label("not a power")
+                    .help(format!("write `{} {}: W`", kind.word(), it.name.name)),
+                );
+                return;
+            }
+            if kind == DeclareKind::Inlet {
+                parts.energy_inlets.push(it.name.name.clone());
+            } else {
+                parts.energy_outlets.push(it.name.name.clone());
+            }
+        }
+        DeclareKind::Inlet => parts.inlets.push(it.name.name.clone()),
+        DeclareKind::Outlet => parts.outlets.push(it.name.name.clone()),
+        DeclareKind::Param | DeclareKind::Output => {
+            let Some(p) = unit_param(c, kind, it) else {
+                return;
+            };
+            if kind == DeclareKind::Param {
+                parts.params.push(p);
+            } else {
+                parts.results.push(p);
+            }
+        }
+        _ => {
+            c.error(Error::new(codes::STRUCTURE, format!("`{}` cannot appear in a unit", kind.word()), kind_span).label("not allowed in a unit").note("a unit declares `inlet` and `outlet` ports, `param`s, `output` results and its `implementation`"));
+        }
+    }
+}
+
+/// `param NAME: unit = default` or `output NAME: unit`: a parameter with its default in SI, or
+/// a result (which has no value).
+fn unit_param(c: &mut Checker, kind: DeclareKind, it: &Declarator) -> Option<UnitParam> {
+    let (dm, absolute, unit) = match &it.unit {
+        Some(u) => {
+            let si = c.resolve_unit(u)?;
+            (si.dim, si.absolute, si.dim.si())
+        }
+        None => (Dim::NONE, false, "1".to_string()),
+    };
+    let default = match &it.value {
+        Some(v) if kind == DeclareKind::Param => {
+            let n = c.num(v)?;
+            if !c.check_dim(
+                &format!("the default of `{}`", it.name.name),
+                &dm,
+                absolute,
+                &n,
+                v.span,
+            ) {
+                return None;
+            }
+            Some(n.m)
+        }
+        Some(v) => {
+            c.error(
+                Error::new(
+                    codes::STRUCTURE,
+                    "a unit's result has no value; the implementation computes it",
+                    v.span,
+                )
+                .label("not allowed here"),
+            );
+            return None;
+        }
+        None => None,
+    };
+    Some(UnitParam {
+        name: it.name.name.clone(),
+        unit,
+        dim: dm,
+        absolute,
+        default,
+    })
+}
+
+/// A unit without an implementation: written in aro, by its equations, with no energy ports.
+fn equations_unit(c: &mut Checker, d: &Decl, parts: UnitParts) -> Option<UnitOp> {
+    if parts.equations.is_empty() && parts.residuals.is_empty() {
+        if c.stop_if_failed().is_some() {
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("unit `{}` has neither an implementation nor equations", d.name.name),
+                    d.name.span,
+                )
+                .label("missing `implementation = \"...\"` or equations")
+                .help("name a Rust implementation, or give its outlets and results by equations such as `product.T = feed.T + dT`"),
+            );
+        }
+        return None;
+    }
+    if let Some(p) = parts.energy_inlets.first().or(parts.energy_outlets.first()) {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a unit written in aro has no energy ports",
+                parts.seen.get(p).copied().unwrap_or(d.name.span),
+            )
+            .label("an energy port")
+            .help("declare the power as an `output` (`output duty: W`) and read it as `B.duty`; energy ports belong to units with a Rust implementation"),
+        );
+        return None;
+    }
+    c.stop_if_failed()?;
+    let eqs = unit_equations(
+        c,
+        &UnitDecl {
+            inlets: &parts.inlets,
+            outlets: &parts.outlets,
+            params: &parts.params,
+            results: &parts.results,
+        },
+        &parts.equations,
+        &parts.unknowns,
+        &parts.residuals,
+    )?;
+    Some(UnitOp {
+        name: d.name.name.clone(),
+        implementation: Implementation::Equations,
+        inlets: parts.inlets,
+        outlets: parts.outlets,
+        energy_inlets: parts.energy_inlets,
+        energy_outlets: parts.energy_outlets,
+        params: parts.params,
+        results: parts.results,
+        equations: Some(eqs),
+        span: d.name.span,
+    })
+}
+
 /// The declared parts of a unit written in aro.
 struct UnitDecl<'a> {
     inlets: &'a [String],
@@ -280,6 +328,10 @@ struct UnitDecl<'a> {
     results: &'a [UnitParam],
 }
 
+/// The equations of a unit written in aro: each sets an outlet attribute (`T`, `P`, a
+/// component's molar flow, or `molar_flow` / `mass_flow`, which scale the outlet) or a declared
+/// result, in the unit of what it sets, from inlet and outlet attributes, parameters and
+/// results set before. Every result must be set.
 fn unit_equations(
     c: &mut Checker,
     decl: &UnitDecl,
@@ -329,7 +381,89 @@ fn unit_equations(
         energy: vec![],
         statistics: None,
     };
-    // Unknowns: a name, a unit and an initial guess each.
+    let guesses = unknown_guesses(c, unknowns, &mut names);
+    if guesses.len() != residuals.len() {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                format!(
+                    "{} residual equation{} for {} unknown{}",
+                    residuals.len(),
+                    if residuals.len() == 1 { "" } else { "s" },
+                    guesses.len(),
+                    if guesses.len() == 1 { "" } else { "s" }
+                ),
+                residuals.first().map_or(span0, |r| r.span),
+            )
+            .label("here")
+            .note("a unit solves as many residual equations `lhs == rhs` as it declares unknowns `var x: unit = guess`"),
+        );
+    }
+    let mut steps = Vec::new();
+    let mut set: Vec<String> = Vec::new();
+    for (target, value) in equations {
+        let Some((target, td, tabs)) = equation_target(c, target, decl, &names, &set) else {
+            continue;
+        };
+        let Some(v) = flow_expr(c, value, &mut names) else {
+            continue;
+        };
+        if v.ty.dim != td || (td.is_temperature() && v.ty.absolute != tabs) {
+            c.error(
+                Error::new(
+                    codes::DIMENSION,
+                    format!(
+                        "this equation sets a quantity in {td} to a value in {}",
+                        v.ty.dim
+                    ),
+                    value.span,
+                )
+                .label(format!("in {}", v.ty.dim)),
+            );
+            continue;
+        }
+        if let ir::UnitTarget::Output { name } = &target {
+            set.push(name.clone());
+            let r = results
+                .iter()
+                .find(|r| r.name == *name)
+                .expect("checked above");
+            names.params.push((name.clone(), r.dim, r.absolute));
+        }
+        steps.push((target, v.e));
+    }
+    let res_exprs = residuals
+        .iter()
+        .filter_map(|r| residual(c, r, &mut names))
+        .collect();
+    for r in results {
+        if !set.contains(&r.name) {
+            c.error(
+                Error::new(
+                    codes::MISSING_ARG,
+                    format!("result `{}` is declared but no equation sets it", r.name),
+                    span0,
+                )
+                .label("in these equations")
+                .help(format!("add `{} = ...`", r.name)),
+            );
+        }
+    }
+    c.stop_if_failed()?;
+    Some(ir::UnitEquations {
+        quantities: names.quantities,
+        steps,
+        unknowns: guesses,
+        residuals: res_exprs,
+    })
+}
+
+/// Unknowns: a name, a unit and an initial guess each; each is named in the equations after it.
+fn unknown_guesses(
+    c: &mut Checker,
+    unknowns: &[&Declarator],
+    names: &mut FlowNames,
+) -> Vec<(String, f64)> {
     let mut guesses = Vec::new();
     for u in unknowns {
         let (dm, absolute) = match &u.unit {
@@ -366,219 +500,164 @@ fn unit_equations(
         names.params.push((u.name.name.clone(), dm, absolute));
         guesses.push((u.name.name.clone(), n.m.data[0]));
     }
-    if guesses.len() != residuals.len() {
-        c.error(
-            Error::new(
-                codes::STRUCTURE,
-                format!(
-                    "{} residual equation{} for {} unknown{}",
-                    residuals.len(),
-                    if residuals.len() == 1 { "" } else { "s" },
-                    guesses.len(),
-                    if guesses.len() == 1 { "" } else { "s" }
-                ),
-                residuals.first().map_or(span0, |r| r.span),
-            )
-            .label("here")
-            .note("a unit solves as many residual equations `lhs == rhs` as it declares unknowns `var x: unit = guess`"),
-        );
-    }
-    let mut steps = Vec::new();
-    let mut set: Vec<String> = Vec::new();
-    for (target, value) in equations {
-        let t = match &target.kind {
-            ExprKind::Field { base, name } => {
-                let ExprKind::Name(port) = &base.kind else {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            "an equation sets an outlet attribute or a result",
-                            target.span,
-                        )
-                        .label("not an outlet attribute"),
-                    );
-                    continue;
-                };
-                let Some(k) = outlets.iter().position(|o| *o == port.name) else {
-                    let what = if inlets.contains(&port.name) {
-                        "an inlet is given to the unit; an equation sets an outlet"
-                    } else {
-                        "not a port of this unit"
-                    };
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            format!("`{}` is not an outlet of this unit", port.name),
-                            port.span,
-                        )
-                        .label(what),
-                    );
-                    continue;
-                };
-                let Some((attribute, dm, absolute)) = names.stream_attr(&name.name) else {
-                    c.error(
-                        Error::new(
-                            codes::UNKNOWN_FIELD,
-                            format!("a stream has no attribute `{}`", name.name),
-                            name.span,
-                        )
-                        .label("unknown stream attribute"),
-                    );
-                    continue;
-                };
-                if !matches!(
-                    attribute,
-                    StreamAttr::T
-                        | StreamAttr::P
-                        | StreamAttr::MolarFlow
-                        | StreamAttr::MassFlow
-                        | StreamAttr::ComponentFlow(_)
-                ) {
-                    c.error(Error::new(codes::STRUCTURE, format!("an equation cannot set `{}.{}`", port.name, name.name), name.span).label("not settable").note("an equation sets `T`, `P`, a component's molar flow, or `molar_flow` or `mass_flow` (which scale every component)"));
-                    continue;
-                }
-                (ir::UnitTarget::Outlet { port: k, attribute }, dm, absolute)
-            }
-            ExprKind::Name(id) => {
-                let Some(r) = results.iter().find(|r| r.name == id.name) else {
-                    c.error(
-                        Error::new(
-                            codes::UNDEFINED,
-                            format!("`{}` is not a result of this unit", id.name),
-                            id.span,
-                        )
-                        .label("not declared")
-                        .help(format!("declare it with `output {}: unit`", id.name)),
-                    );
-                    continue;
-                };
-                if set.contains(&id.name) {
-                    c.error(
-                        Error::new(
-                            codes::DUPLICATE,
-                            format!("result `{}` is set twice", id.name),
-                            id.span,
-                        )
-                        .label("set again"),
-                    );
-                    continue;
-                }
-                (
-                    ir::UnitTarget::Output {
-                        name: id.name.clone(),
-                    },
-                    r.dim,
-                    r.absolute,
-                )
-            }
-            _ => {
+    guesses
+}
+
+/// What an equation sets, with its dimension and whether it is an absolute temperature: an
+/// outlet attribute `port.attr`, or a result not set before.
+fn equation_target(
+    c: &mut Checker,
+    target: &Expr,
+    decl: &UnitDecl,
+    names: &FlowNames,
+    set: &[String],
+) -> Option<(ir::UnitTarget, Dim, bool)> {
+    match &target.kind {
+        ExprKind::Field { base, name } => {
+            let ExprKind::Name(port) = &base.kind else {
                 c.error(
                     Error::new(
                         codes::STRUCTURE,
                         "an equation sets an outlet attribute or a result",
                         target.span,
                     )
-                    .label("not an outlet attribute or a result"),
+                    .label("not an outlet attribute"),
                 );
-                continue;
+                return None;
+            };
+            let Some(k) = decl.outlets.iter().position(|o| *o == port.name) else {
+                let what = if decl.inlets.contains(&port.name) {
+                    "an inlet is given to the unit; an equation sets an outlet"
+                } else {
+                    "not a port of this unit"
+                };
+                c.error(
+                    Error::new(
+                        codes::STRUCTURE,
+                        format!("`{}` is not an outlet of this unit", port.name),
+                        port.span,
+                    )
+                    .label(what),
+                );
+                return None;
+            };
+            let Some((attribute, dm, absolute)) = names.stream_attr(&name.name) else {
+                c.error(
+                    Error::new(
+                        codes::UNKNOWN_FIELD,
+                        format!("a stream has no attribute `{}`", name.name),
+                        name.span,
+                    )
+                    .label("unknown stream attribute"),
+                );
+                return None;
+            };
+            if !matches!(
+                attribute,
+                StreamAttr::T
+                    | StreamAttr::P
+                    | StreamAttr::MolarFlow
+                    | StreamAttr::MassFlow
+                    | StreamAttr::ComponentFlow(_)
+            ) {
+                c.error(Error::new(codes::STRUCTURE, format!("an equation cannot set `{}.{}`", port.name, name.name), name.span).label("not settable").note("an equation sets `T`, `P`, a component's molar flow, or `molar_flow` or `mass_flow` (which scale every component)"));
+                return None;
             }
-        };
-        let (target, td, tabs) = t;
-        let Some(v) = flow_expr(c, value, &mut names) else {
-            continue;
-        };
-        if v.ty.dim != td || (td.is_temperature() && v.ty.absolute != tabs) {
-            c.error(
-                Error::new(
-                    codes::DIMENSION,
-                    format!(
-                        "this equation sets a quantity in {td} to a value in {}",
-                        v.ty.dim
-                    ),
-                    value.span,
-                )
-                .label(format!("in {}", v.ty.dim)),
-            );
-            continue;
+            Some((ir::UnitTarget::Outlet { port: k, attribute }, dm, absolute))
         }
-        if let ir::UnitTarget::Output { name } = &target {
-            set.push(name.clone());
-            let r = results
-                .iter()
-                .find(|r| r.name == *name)
-                .expect("checked above");
-            names.params.push((name.clone(), r.dim, r.absolute));
+        ExprKind::Name(id) => {
+            let Some(r) = decl.results.iter().find(|r| r.name == id.name) else {
+                c.error(
+                    Error::new(
+                        codes::UNDEFINED,
+                        format!("`{}` is not a result of this unit", id.name),
+                        id.span,
+                    )
+                    .label("not declared")
+                    .help(format!("declare it with `output {}: unit`", id.name)),
+                );
+                return None;
+            };
+            if set.contains(&id.name) {
+                c.error(
+                    Error::new(
+                        codes::DUPLICATE,
+                        format!("result `{}` is set twice", id.name),
+                        id.span,
+                    )
+                    .label("set again"),
+                );
+                return None;
+            }
+            Some((
+                ir::UnitTarget::Output {
+                    name: id.name.clone(),
+                },
+                r.dim,
+                r.absolute,
+            ))
         }
-        steps.push((target, v.e));
-    }
-    let mut res_exprs = Vec::new();
-    for r in residuals {
-        let ExprKind::Compare(parts, ops) = &r.kind else {
-            c.error(
-                Error::new(
-                    codes::STRUCTURE,
-                    "a residual equation is `lhs == rhs`",
-                    r.span,
-                )
-                .label("not an equation"),
-            );
-            continue;
-        };
-        if ops.len() != 1 || ops[0].0 != CmpOp::Eq {
+        _ => {
             c.error(
                 Error::new(
                     codes::STRUCTURE,
-                    "a residual equation is one `lhs == rhs`",
-                    r.span,
+                    "an equation sets an outlet attribute or a result",
+                    target.span,
                 )
-                .label("not an equation"),
+                .label("not an outlet attribute or a result"),
             );
-            continue;
-        }
-        let (Some(l), Some(rr)) = (
-            flow_expr(c, &parts[0], &mut names),
-            flow_expr(c, &parts[1], &mut names),
-        ) else {
-            continue;
-        };
-        if l.ty.dim != rr.ty.dim {
-            c.error(
-                Error::new(
-                    codes::DIMENSION,
-                    format!(
-                        "this equation sets a quantity in {} equal to one in {}",
-                        l.ty.dim, rr.ty.dim
-                    ),
-                    r.span,
-                )
-                .label("the two sides differ in unit"),
-            );
-            continue;
-        }
-        res_exprs.push(ir::Expr::Sub {
-            lhs: Box::new(l.e),
-            rhs: Box::new(rr.e),
-        });
-    }
-    for r in results {
-        if !set.contains(&r.name) {
-            c.error(
-                Error::new(
-                    codes::MISSING_ARG,
-                    format!("result `{}` is declared but no equation sets it", r.name),
-                    span0,
-                )
-                .label("in these equations")
-                .help(format!("add `{} = ...`", r.name)),
-            );
+            None
         }
     }
-    c.stop_if_failed()?;
-    Some(ir::UnitEquations {
-        quantities: names.quantities,
-        steps,
-        unknowns: guesses,
-        residuals: res_exprs,
+}
+
+/// A residual equation `lhs == rhs` with both sides in one unit, as `lhs - rhs`.
+fn residual(c: &mut Checker, r: &Expr, names: &mut FlowNames) -> Option<ir::Expr> {
+    let ExprKind::Compare(parts, ops) = &r.kind else {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a residual equation is `lhs == rhs`",
+                r.span,
+            )
+            .label("not an equation"),
+        );
+        return None;
+    };
+    if ops.len() != 1 || ops[0].0 != CmpOp::Eq {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "a residual equation is one `lhs == rhs`",
+                r.span,
+            )
+            .label("not an equation"),
+        );
+        return None;
+    }
+    let (Some(l), Some(rr)) = (
+        flow_expr(c, &parts[0], names),
+        flow_expr(c, &parts[1], names),
+    ) else {
+        return None;
+    };
+    if l.ty.dim != rr.ty.dim {
+        c.error(
+            Error::new(
+                codes::DIMENSION,
+                format!(
+                    "this equation sets a quantity in {} equal to one in {}",
+                    l.ty.dim, rr.ty.dim
+                ),
+                r.span,
+            )
+            .label("the two sides differ in unit"),
+        );
+        return None;
+    }
+    Some(ir::Expr::Sub {
+        lhs: Box::new(l.e),
+        rhs: Box::new(rr.e),
     })
 }
 
