@@ -14,6 +14,118 @@ use crate::units::Dim;
 
 pub(in crate::check::items) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
     let stmts = block_of(c, d)?;
+    let fs_id = studied_flowsheet(c, d)?;
+    let fs = c.model.get(&fs_id).clone();
+    let names = study_names(c, &fs);
+    let feeds: Vec<String> = fs
+        .streams
+        .iter()
+        .filter(|s| s.feed.is_some())
+        .map(|s| s.name.clone())
+        .collect();
+    let study = Study {
+        name: d.name.name.clone(),
+        flowsheet: fs_id,
+        quantities: vec![],
+        vary: vec![],
+        samples: vec![],
+        sample_units: vec![],
+        objective: None,
+        constraints: vec![],
+        report: vec![],
+        objective_dim: None,
+        report_dims: vec![],
+        runs: None,
+        seed: None,
+        method: None,
+        tolerance: None,
+        statistics: vec![],
+        latin_hypercube: false,
+        cases: vec![],
+        start: None,
+        span: d.name.span,
+    };
+    let mut cx = StudyCx {
+        fs: &fs,
+        names,
+        feeds,
+        study,
+        spans: ShapeSpans::default(),
+    };
+    for s in stmts {
+        match &s.kind {
+            StmtKind::Vary { target, range } => {
+                if let Some(v) = study_vary(c, target, range, &mut cx.names, &cx.feeds) {
+                    cx.study.vary.push(v);
+                    cx.spans.vary.push(s.span);
+                }
+            }
+            StmtKind::Sample { target, dist } => study_sample(c, &mut cx, s, target, dist),
+            StmtKind::Case { name, values } => study_case(c, &mut cx, name, values),
+            StmtKind::Objective { sense, kind, expr } => {
+                if let Some((_, ksp)) = kind {
+                    c.error(
+                        Error::new(
+                            codes::STRUCTURE,
+                            "a flowsheet study's objective has no robust kind",
+                            *ksp,
+                        )
+                        .label("not allowed here"),
+                    );
+                    continue;
+                }
+                if cx.study.objective.is_some() {
+                    c.error(
+                        Error::new(codes::DUPLICATE, "a study has one objective", s.span)
+                            .label("second objective"),
+                    );
+                    continue;
+                }
+                if let Some(v) = study_expr(c, expr, &mut cx.names, cx.fs) {
+                    cx.study.objective_dim = Some(v.ty.dim);
+                    cx.study.objective = Some((*sense, v.e));
+                    cx.spans.objective = Some(s.span);
+                }
+            }
+            StmtKind::Constraint {
+                label: _,
+                binders,
+                expr,
+            } if binders.is_empty() => study_constraint(c, &mut cx, s, expr),
+            StmtKind::Report(es) => {
+                for e in es {
+                    if let Some(v) = study_expr(c, e, &mut cx.names, cx.fs) {
+                        cx.study.report_dims.push(v.ty.dim);
+                        cx.study.report.push(v.e);
+                        cx.spans.report.push(e.span);
+                    }
+                }
+            }
+            StmtKind::Assign { target, value } => {
+                study_setting(c, target, value, &mut cx.study);
+            }
+            _ => {
+                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a study", s.span).label("not allowed in a study").note("a study has `vary`, `sample`, `case`, an objective, constraints, `report`, and the settings `runs`, `seed`, `method`, `sampling`, `start`, `tolerance`"));
+            }
+        }
+    }
+    c.stop_if_failed()?;
+    let StudyCx {
+        mut names,
+        mut study,
+        spans,
+        ..
+    } = cx;
+    study.statistics = names.statistics.take().unwrap_or_default();
+    study.quantities = names.quantities;
+    check_study_shape(c, &mut study, &fs, &spans);
+    resolve_study_slots(&c.model, &fs, &mut study);
+    c.stop_if_failed()?;
+    Some(study)
+}
+
+/// The flowsheet a study is `on`.
+fn studied_flowsheet(c: &mut Checker, d: &Decl) -> Option<ir::Id<Flowsheet>> {
     let Some(on) = &d.on else {
         c.error(
             Error::new(
@@ -36,8 +148,12 @@ pub(in crate::check::items) fn check_study(c: &mut Checker, d: &Decl) -> Option<
         span: on.span,
     };
     let fs_name = c.expect_ref(&on_expr, DeclKind::Flowsheet)?;
-    let fs_id = c.model.find::<Flowsheet>(&fs_name)?;
-    let fs = c.model.get(&fs_id).clone();
+    c.model.find::<Flowsheet>(&fs_name)
+}
+
+/// The names a study of `fs` can use: its streams, blocks, outputs and parameters, and
+/// statistics over samples.
+fn study_names(c: &Checker, fs: &Flowsheet) -> FlowNames {
     let components: Vec<(String, f64)> = c
         .model
         .components
@@ -49,7 +165,7 @@ pub(in crate::check::items) fn check_study(c: &mut Checker, d: &Decl) -> Option<
         .iter()
         .map(|b| (b.name.clone(), c.model.get(&b.unit).clone()))
         .collect();
-    let mut names = FlowNames {
+    FlowNames {
         streams: fs
             .streams
             .iter()
@@ -77,206 +193,138 @@ pub(in crate::check::items) fn check_study(c: &mut Checker, d: &Decl) -> Option<
             .map(|x| x.name.clone())
             .collect(),
         statistics: Some(vec![]),
+    }
+}
+
+/// A study being checked: the flowsheet it studies, the names it can use, and what its
+/// statements have made so far with where they are.
+struct StudyCx<'a> {
+    fs: &'a Flowsheet,
+    names: FlowNames,
+    /// The flowsheet's streams with feed conditions.
+    feeds: Vec<String>,
+    study: Study,
+    spans: ShapeSpans,
+}
+
+/// `sample target ~ dist`: a sampled quantity, its distribution in the quantity's unit, and the
+/// unit of the distribution's first argument (the mean or the lower limit) for display.
+fn study_sample(
+    c: &mut Checker,
+    cx: &mut StudyCx,
+    s: &crate::syntax::ast::Stmt,
+    target: &Expr,
+    dist: &Expr,
+) {
+    let Some((q, vd, vabs)) = study_target(c, target, &mut cx.names, &cx.feeds) else {
+        return;
     };
-    let feeds: Vec<String> = fs
-        .streams
+    if let Some(dd) = distribution(c, dist, &vd, vabs) {
+        cx.study.samples.push((q, dd));
+        cx.spans.samples.push(s.span);
+        // The unit of the first argument (the mean or the lower limit).
+        let first = match &dist.kind {
+            ExprKind::Call { args, .. } => args.first().and_then(|a| match &a.value {
+                crate::syntax::ast::ArgValue::Expr(e) => Some(e.clone()),
+                _ => None,
+            }),
+            _ => None,
+        };
+        let u = first.and_then(|e| display_unit(c, &e));
+        cx.study.sample_units.push(u);
+    }
+}
+
+/// `case name { target = value, ... }`: a named case setting each quantity once.
+fn study_case(
+    c: &mut Checker,
+    cx: &mut StudyCx,
+    name: &crate::syntax::ast::Ident,
+    values: &[(Expr, Expr)],
+) {
+    if cx.study.cases.iter().any(|k| k.name == name.name) {
+        c.error(
+            Error::new(
+                codes::DUPLICATE,
+                format!("case `{}` is defined twice", name.name),
+                name.span,
+            )
+            .label("second definition"),
+        );
+        return;
+    }
+    let mut vals: Vec<(Quantity, f64)> = Vec::new();
+    for (target, value) in values {
+        let Some((q, vd, vabs)) = study_target(c, target, &mut cx.names, &cx.feeds) else {
+            continue;
+        };
+        if vals.iter().any(|v| v.0 == q) {
+            c.error(
+                Error::new(
+                    codes::DUPLICATE,
+                    "this case sets the quantity twice",
+                    target.span,
+                )
+                .label("set again"),
+            );
+            continue;
+        }
+        if let Some(v) = c.scalar_of(value, "the value", &vd, vabs) {
+            vals.push((q, v));
+        }
+    }
+    cx.study.cases.push(ir::Case {
+        name: name.name.clone(),
+        values: vals,
+        span: name.span,
+    });
+}
+
+/// A constraint `a <= b` (or a chain of comparisons): each inequality as `lhs <= rhs`.
+fn study_constraint(c: &mut Checker, cx: &mut StudyCx, s: &crate::syntax::ast::Stmt, expr: &Expr) {
+    let ExprKind::Compare(ops, cmp) = &expr.kind else {
+        c.error(
+            Error::new(
+                codes::STRUCTURE,
+                "expected a constraint such as `vent.x_SO2 <= 100 ppm`",
+                expr.span,
+            )
+            .label("not a constraint"),
+        );
+        return;
+    };
+    let vals: Vec<Option<Sym>> = ops
         .iter()
-        .filter(|s| s.feed.is_some())
-        .map(|s| s.name.clone())
+        .map(|o| study_expr(c, o, &mut cx.names, cx.fs))
         .collect();
-    let mut study = Study {
-        name: d.name.name.clone(),
-        flowsheet: fs_id,
-        quantities: vec![],
-        vary: vec![],
-        samples: vec![],
-        sample_units: vec![],
-        objective: None,
-        constraints: vec![],
-        report: vec![],
-        objective_dim: None,
-        report_dims: vec![],
-        runs: None,
-        seed: None,
-        method: None,
-        tolerance: None,
-        statistics: vec![],
-        latin_hypercube: false,
-        cases: vec![],
-        start: None,
-        span: d.name.span,
-    };
-    let mut spans = ShapeSpans::default();
-    for s in stmts {
-        match &s.kind {
-            StmtKind::Vary { target, range } => {
-                if let Some(v) = study_vary(c, target, range, &mut names, &feeds) {
-                    study.vary.push(v);
-                    spans.vary.push(s.span);
-                }
+    for (k, (op, opsp)) in cmp.iter().enumerate() {
+        let (Some(l), Some(r)) = (vals[k].clone(), vals[k + 1].clone()) else {
+            continue;
+        };
+        if !crate::check::items::check_comparable(c, &l, &r, *opsp, ops[k].span, ops[k + 1].span) {
+            continue;
+        }
+        match op {
+            CmpOp::Le | CmpOp::Lt => {
+                cx.study.constraints.push((l.e, r.e));
+                cx.spans.constraints.push(s.span);
             }
-            StmtKind::Sample { target, dist } => {
-                let Some((q, vd, vabs)) = study_target(c, target, &mut names, &feeds) else {
-                    continue;
-                };
-                if let Some(dd) = distribution(c, dist, &vd, vabs) {
-                    study.samples.push((q, dd));
-                    spans.samples.push(s.span);
-                    // The unit of the first argument (the mean or the lower limit).
-                    let first = match &dist.kind {
-                        ExprKind::Call { args, .. } => args.first().and_then(|a| match &a.value {
-                            crate::syntax::ast::ArgValue::Expr(e) => Some(e.clone()),
-                            _ => None,
-                        }),
-                        _ => None,
-                    };
-                    let u = first.and_then(|e| display_unit(c, &e));
-                    study.sample_units.push(u);
-                }
-            }
-            StmtKind::Case { name, values } => {
-                if study.cases.iter().any(|k| k.name == name.name) {
-                    c.error(
-                        Error::new(
-                            codes::DUPLICATE,
-                            format!("case `{}` is defined twice", name.name),
-                            name.span,
-                        )
-                        .label("second definition"),
-                    );
-                    continue;
-                }
-                let mut vals: Vec<(Quantity, f64)> = Vec::new();
-                for (target, value) in values {
-                    let Some((q, vd, vabs)) = study_target(c, target, &mut names, &feeds) else {
-                        continue;
-                    };
-                    if vals.iter().any(|v| v.0 == q) {
-                        c.error(
-                            Error::new(
-                                codes::DUPLICATE,
-                                "this case sets the quantity twice",
-                                target.span,
-                            )
-                            .label("set again"),
-                        );
-                        continue;
-                    }
-                    if let Some(v) = c.scalar_of(value, "the value", &vd, vabs) {
-                        vals.push((q, v));
-                    }
-                }
-                study.cases.push(ir::Case {
-                    name: name.name.clone(),
-                    values: vals,
-                    span: name.span,
-                });
-            }
-            StmtKind::Objective { sense, kind, expr } => {
-                if let Some((_, ksp)) = kind {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            "a flowsheet study's objective has no robust kind",
-                            *ksp,
-                        )
-                        .label("not allowed here"),
-                    );
-                    continue;
-                }
-                if study.objective.is_some() {
-                    c.error(
-                        Error::new(codes::DUPLICATE, "a study has one objective", s.span)
-                            .label("second objective"),
-                    );
-                    continue;
-                }
-                if let Some(v) = study_expr(c, expr, &mut names, &fs) {
-                    study.objective_dim = Some(v.ty.dim);
-                    study.objective = Some((*sense, v.e));
-                    spans.objective = Some(s.span);
-                }
-            }
-            StmtKind::Constraint {
-                label: _,
-                binders,
-                expr,
-            } if binders.is_empty() => {
-                let ExprKind::Compare(ops, cmp) = &expr.kind else {
-                    c.error(
-                        Error::new(
-                            codes::STRUCTURE,
-                            "expected a constraint such as `vent.x_SO2 <= 100 ppm`",
-                            expr.span,
-                        )
-                        .label("not a constraint"),
-                    );
-                    continue;
-                };
-                let vals: Vec<Option<Sym>> = ops
-                    .iter()
-                    .map(|o| study_expr(c, o, &mut names, &fs))
-                    .collect();
-                for (k, (op, opsp)) in cmp.iter().enumerate() {
-                    let (Some(l), Some(r)) = (vals[k].clone(), vals[k + 1].clone()) else {
-                        continue;
-                    };
-                    if !crate::check::items::check_comparable(
-                        c,
-                        &l,
-                        &r,
-                        *opsp,
-                        ops[k].span,
-                        ops[k + 1].span,
-                    ) {
-                        continue;
-                    }
-                    match op {
-                        CmpOp::Le | CmpOp::Lt => {
-                            study.constraints.push((l.e, r.e));
-                            spans.constraints.push(s.span);
-                        }
-                        CmpOp::Ge | CmpOp::Gt => {
-                            study.constraints.push((r.e, l.e));
-                            spans.constraints.push(s.span);
-                        }
-                        _ => {
-                            c.error(
-                                Error::new(
-                                    codes::UNSUPPORTED,
-                                    "a study constraint is an inequality",
-                                    *opsp,
-                                )
-                                .label("use `<=` or `>=`"),
-                            );
-                        }
-                    }
-                }
-            }
-            StmtKind::Report(es) => {
-                for e in es {
-                    if let Some(v) = study_expr(c, e, &mut names, &fs) {
-                        study.report_dims.push(v.ty.dim);
-                        study.report.push(v.e);
-                        spans.report.push(e.span);
-                    }
-                }
-            }
-            StmtKind::Assign { target, value } => {
-                study_setting(c, target, value, &mut study);
+            CmpOp::Ge | CmpOp::Gt => {
+                cx.study.constraints.push((r.e, l.e));
+                cx.spans.constraints.push(s.span);
             }
             _ => {
-                c.error(Error::new(codes::STRUCTURE, "this statement cannot appear in a study", s.span).label("not allowed in a study").note("a study has `vary`, `sample`, `case`, an objective, constraints, `report`, and the settings `runs`, `seed`, `method`, `sampling`, `start`, `tolerance`"));
+                c.error(
+                    Error::new(
+                        codes::UNSUPPORTED,
+                        "a study constraint is an inequality",
+                        *opsp,
+                    )
+                    .label("use `<=` or `>=`"),
+                );
             }
         }
     }
-    c.stop_if_failed()?;
-    study.statistics = names.statistics.take().unwrap_or_default();
-    study.quantities = names.quantities;
-    check_study_shape(c, &mut study, &fs, &spans);
-    resolve_study_slots(&c.model, &fs, &mut study);
-    c.stop_if_failed()?;
-    Some(study)
 }
 
 /// Where a study's statements are, for the errors of [`check_study_shape`].
@@ -289,18 +337,49 @@ struct ShapeSpans {
     report: Vec<Span>,
 }
 
+/// What the rules of a study's shape look at: its method, whether it samples, which of its
+/// variables are statistics, and where its statements are.
+struct Shape<'a> {
+    /// The study's name, where an error without a statement of its own is reported.
+    sp: Span,
+    stat_slots: Vec<usize>,
+    sampled: bool,
+    method: StudyMethod,
+    spans: &'a ShapeSpans,
+}
+
+impl Shape<'_> {
+    /// Whether an expression takes statistics, and whether it takes per-sample quantities.
+    fn kinds(&self, e: &ir::Expr) -> (bool, bool) {
+        let vars = e.vars();
+        (
+            vars.iter().any(|v| self.stat_slots.contains(v)),
+            vars.iter().any(|v| !self.stat_slots.contains(v)),
+        )
+    }
+
+    /// A structure error at a statement, or at the study where there is none.
+    fn fail_at(&self, c: &mut Checker, at: Option<Span>, msg: String, help: &str) {
+        let (span, label) = match at {
+            Some(s) => (s, "here"),
+            None => (self.sp, "in this study"),
+        };
+        c.error(
+            Error::new(codes::STRUCTURE, msg, span)
+                .label(label)
+                .help(help.to_string()),
+        );
+    }
+
+    /// A structure error at the study.
+    fn fail(&self, c: &mut Checker, msg: String, help: &str) {
+        self.fail_at(c, None, msg, help)
+    }
+}
+
 /// The rules that tie a study's parts together (ARCHITECTURE.md, "Studies"): what its method
 /// needs, and where statistics over the samples belong.
 fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet, spans: &ShapeSpans) {
-    let sp = study.span;
-    let stat_slots: Vec<usize> = study.statistics.iter().map(|s| s.slot).collect();
-    let kinds = |e: &ir::Expr| -> (bool, bool) {
-        let vars = e.vars();
-        (
-            vars.iter().any(|v| stat_slots.contains(v)),
-            vars.iter().any(|v| !stat_slots.contains(v)),
-        )
-    };
     let sampled = !study.samples.is_empty();
     let method = study.method.unwrap_or(if study.objective.is_some() {
         StudyMethod::PatternSearch
@@ -310,106 +389,127 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet, spans: 
         StudyMethod::OneAtATime
     });
     study.method = Some(method);
-    let fail_at = |c: &mut Checker, at: Option<Span>, msg: String, help: &str| {
-        let (span, label) = match at {
-            Some(s) => (s, "here"),
-            None => (sp, "in this study"),
-        };
-        c.error(
-            Error::new(codes::STRUCTURE, msg, span)
-                .label(label)
-                .help(help.to_string()),
-        );
+    let sh = Shape {
+        sp: study.span,
+        stat_slots: study.statistics.iter().map(|s| s.slot).collect(),
+        sampled,
+        method,
+        spans,
     };
-    let fail = |c: &mut Checker, msg: String, help: &str| fail_at(c, None, msg, help);
-    let obj_at = spans.objective;
     if let Some((_, obj)) = &study.objective {
-        if !method.optimises() {
-            fail_at(
-                c,
-                obj_at,
-                format!("a study with an objective searches, but its method is `{}`", method.name()),
-                "write `method = pattern_search` or `method = cobyla`, or drop the objective to sweep",
-            );
-        }
-        let (stats, plain) = kinds(obj);
-        if sampled && plain {
-            fail_at(
-                c,
-                obj_at,
-                "with samples, the objective is a statistic over them".into(),
-                "write `maximize mean(profit)`, `minimize std(profit)`, `maximize mean(profit) - 2 * std(profit)` or `maximize quantile(profit, 5 %)`",
-            );
-        }
-        if !sampled && stats {
-            fail_at(
-                c,
-                obj_at,
-                "the objective takes a statistic, but the study samples nothing".into(),
-                "add `sample` lines, or optimise the quantity itself",
-            );
-        }
-        if study.vary.is_empty() {
-            fail(
-                c,
-                "an optimisation needs decision variables".into(),
-                "add `vary x within [lo, hi]`",
-            );
-        }
+        check_optimisation(c, &sh, study, obj);
     } else {
-        if method.optimises() {
-            fail(
+        check_sweep(c, &sh, study);
+    }
+    check_statistics(c, &sh, study);
+    check_set_once(c, &sh, study);
+    check_spec_conflicts(c, study, fs);
+}
+
+/// A study with an objective: a method that optimises, decision variables, and an objective
+/// that is a statistic exactly when the study samples.
+fn check_optimisation(c: &mut Checker, sh: &Shape, study: &Study, obj: &ir::Expr) {
+    let (method, sampled) = (sh.method, sh.sampled);
+    let obj_at = sh.spans.objective;
+    if !method.optimises() {
+        sh.fail_at(
+            c,
+            obj_at,
+            format!(
+                "a study with an objective searches, but its method is `{}`",
+                method.name()
+            ),
+            "write `method = pattern_search` or `method = cobyla`, or drop the objective to sweep",
+        );
+    }
+    let (stats, plain) = sh.kinds(obj);
+    if sampled && plain {
+        sh.fail_at(
+            c,
+            obj_at,
+            "with samples, the objective is a statistic over them".into(),
+            "write `maximize mean(profit)`, `minimize std(profit)`, `maximize mean(profit) - 2 * std(profit)` or `maximize quantile(profit, 5 %)`",
+        );
+    }
+    if !sampled && stats {
+        sh.fail_at(
+            c,
+            obj_at,
+            "the objective takes a statistic, but the study samples nothing".into(),
+            "add `sample` lines, or optimise the quantity itself",
+        );
+    }
+    if study.vary.is_empty() {
+        sh.fail(
+            c,
+            "an optimisation needs decision variables".into(),
+            "add `vary x within [lo, hi]`",
+        );
+    }
+}
+
+/// A study without an objective: a method that does not optimise, something varied, sampled
+/// or set by cases, and levels for what it varies.
+fn check_sweep(c: &mut Checker, sh: &Shape, study: &Study) {
+    let (method, sampled) = (sh.method, sh.sampled);
+    if method.optimises() {
+        sh.fail(
+            c,
+            format!(
+                "method `{}` optimises, but the study has no objective",
+                method.name()
+            ),
+            "add `maximize ...` or `minimize ...`",
+        );
+    }
+    if method == StudyMethod::MonteCarlo && !sampled {
+        sh.fail(
+            c,
+            "a Monte-Carlo study samples something".into(),
+            "add `sample x ~ normal(mean: ..., rsd: ...)`",
+        );
+    }
+    if !sampled && study.vary.is_empty() && study.cases.is_empty() {
+        sh.fail(
+            c,
+            "this study varies and samples nothing".into(),
+            "add `vary x from a to b steps n`, `sample x ~ ...` or a `case`",
+        );
+    }
+    for (k, v) in study.vary.iter().enumerate() {
+        if matches!(v.range, ir::VaryKind::Within { .. }) {
+            sh.fail_at(
                 c,
-                format!(
-                    "method `{}` optimises, but the study has no objective",
-                    method.name()
-                ),
-                "add `maximize ...` or `minimize ...`",
+                sh.spans.vary.get(k).copied(),
+                "a sweep evaluates levels: `vary ... within [lo, hi]` gives none".into(),
+                "write `vary x from lo to hi steps n` (n levels, both ends included)",
             );
-        }
-        if method == StudyMethod::MonteCarlo && !sampled {
-            fail(
-                c,
-                "a Monte-Carlo study samples something".into(),
-                "add `sample x ~ normal(mean: ..., rsd: ...)`",
-            );
-        }
-        if !sampled && study.vary.is_empty() && study.cases.is_empty() {
-            fail(
-                c,
-                "this study varies and samples nothing".into(),
-                "add `vary x from a to b steps n`, `sample x ~ ...` or a `case`",
-            );
-        }
-        for (k, v) in study.vary.iter().enumerate() {
-            if matches!(v.range, ir::VaryKind::Within { .. }) {
-                fail_at(
-                    c,
-                    spans.vary.get(k).copied(),
-                    "a sweep evaluates levels: `vary ... within [lo, hi]` gives none".into(),
-                    "write `vary x from lo to hi steps n` (n levels, both ends included)",
-                );
-                break;
-            }
+            break;
         }
     }
+}
+
+/// Where statistics belong: constraints on statistics or per sample, not both; reports per
+/// sample; sampling settings and statistics only with samples.
+fn check_statistics(c: &mut Checker, sh: &Shape, study: &Study) {
+    let sampled = sh.sampled;
     for (k, (lhs, rhs)) in study.constraints.iter().enumerate() {
-        let (s1, p1) = kinds(lhs);
-        let (s2, p2) = kinds(rhs);
+        let (s1, p1) = sh.kinds(lhs);
+        let (s2, p2) = sh.kinds(rhs);
         if (s1 || s2) && (p1 || p2) {
-            fail_at(
+            sh.fail_at(
                 c,
-                spans.constraints.get(k).copied(),
+                sh.spans.constraints.get(k).copied(),
                 "a constraint mixes a statistic with a per-sample quantity".into(),
                 "a constraint holds in every sample (`vent.x_SO2 <= 100 ppm`) or on statistics (`prob(vent.x_SO2 > 100 ppm) <= 5 %`)",
             );
         }
     }
     for (k, r) in study.report.iter().enumerate() {
-        if kinds(r).0 {
-            fail_at(
+        if sh.kinds(r).0 {
+            sh.fail_at(
                 c,
-                spans.report.get(k).copied(),
+                sh.spans.report.get(k).copied(),
                 "a report lists per-sample quantities; their statistics are reported for each"
                     .into(),
                 "report `profit`: the study gives its mean, standard deviation, quantiles and CVaR",
@@ -417,17 +517,20 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet, spans: 
         }
     }
     if !sampled && (study.runs.is_some() || study.seed.is_some() || study.latin_hypercube) {
-        fail(
+        sh.fail(
             c,
             "`runs`, `seed` and `sampling` are about samples, but the study samples nothing".into(),
             "add `sample x ~ ...`, or drop the setting",
         );
     }
-    let objective_stats = study.objective.as_ref().is_some_and(|(_, e)| kinds(e).0);
+    let objective_stats = study.objective.as_ref().is_some_and(|(_, e)| sh.kinds(e).0);
     if !sampled && !study.statistics.is_empty() && !objective_stats {
-        fail(c, "a statistic needs samples".into(), "add `sample` lines");
+        sh.fail(c, "a statistic needs samples".into(), "add `sample` lines");
     }
-    // Each quantity is set one way.
+}
+
+/// Each quantity is varied or sampled once.
+fn check_set_once(c: &mut Checker, sh: &Shape, study: &Study) {
     let name_of = |q: &Quantity| match q {
         Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
         Quantity::Block { block, field, .. } => format!("{}.{field}", block.name),
@@ -435,14 +538,14 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet, spans: 
     };
     let mut set: Vec<(&Quantity, Option<Span>)> = Vec::new();
     for (k, v) in study.vary.iter().enumerate() {
-        set.push((&v.target, spans.vary.get(k).copied()));
+        set.push((&v.target, sh.spans.vary.get(k).copied()));
     }
     for (k, (q, _)) in study.samples.iter().enumerate() {
-        set.push((q, spans.samples.get(k).copied()));
+        set.push((q, sh.spans.samples.get(k).copied()));
     }
     for (i, (q, at)) in set.iter().enumerate() {
         if set[..i].iter().any(|(p, _)| p == q) {
-            fail_at(
+            sh.fail_at(
                 c,
                 *at,
                 format!("the study varies or samples `{}` twice", name_of(q)),
@@ -450,7 +553,11 @@ fn check_study_shape(c: &mut Checker, study: &mut Study, fs: &Flowsheet, spans: 
             );
         }
     }
-    // A study may not set what a design spec adjusts.
+}
+
+/// A study may not set what a design spec adjusts.
+fn check_spec_conflicts(c: &mut Checker, study: &Study, fs: &Flowsheet) {
+    let sp = study.span;
     let case_values = study
         .cases
         .iter()
