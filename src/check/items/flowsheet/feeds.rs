@@ -5,10 +5,10 @@ use super::names::FlowNames;
 use super::{dim, KG_PER_S, MOL_PER_S, PA};
 use crate::check::eval::Scope;
 use crate::check::value::Value;
-use crate::check::{Checker, Signature};
+use crate::check::{Bound as Args, Checker, Signature};
 use crate::error::{codes, Error};
 use crate::ir::{self, Basis, Component, FeedSpec};
-use crate::syntax::ast::{Expr, ExprKind};
+use crate::syntax::ast::{Arg, Expr, ExprKind, Ident, Span};
 use crate::units::Dim;
 
 const FEED: Signature = &[
@@ -27,32 +27,10 @@ pub(super) fn is_estimate(e: &Expr) -> bool {
         if matches!(&callee.kind, ExprKind::Name(f) if f.name == "estimate"))
 }
 
+/// `feed(T: ..., P: ..., mass_flow: ..., mole_frac: {...})` or `estimate(...)`: the conditions
+/// of a stream in SI, its composition summing to one.
 pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
-    let ExprKind::Call { callee, args } = &e.kind else {
-        c.error(Error::new(codes::TYPE, "a stream's value is a feed: `feed(T: ..., P: ..., mass_flow: ..., mole_frac: {...})`", e.span).label("not a feed"));
-        return None;
-    };
-    let ExprKind::Name(f) = &callee.kind else {
-        c.error(
-            Error::new(codes::TYPE, "expected `feed(...)`", callee.span)
-                .label("not the name `feed`"),
-        );
-        return None;
-    };
-    if f.name != "feed" && f.name != "estimate" {
-        c.error(
-            Error::new(
-                codes::UNDEFINED,
-                format!(
-                    "expected `feed(...)` or `estimate(...)`, found `{}`",
-                    f.name
-                ),
-                f.span,
-            )
-            .label("not a feed"),
-        );
-        return None;
-    }
+    let (f, args) = feed_call(c, e)?;
     let b = c.bind(f, args, FEED, e.span)?;
     let t = b
         .get("T")
@@ -81,6 +59,63 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
             return None;
         }
     };
+    let mut problems: Vec<Error> = Vec::new();
+    let (fractions, fraction_basis) = composition(c, &b, e.span, names, &mut problems)?;
+    let phase = feed_phase(&b, &mut problems);
+    let (t, p, flow) = (t?, p?, flow?);
+    c.report_all(problems).map(|()| FeedSpec {
+        phase,
+        temperature: t,
+        pressure: p,
+        flow,
+        basis,
+        fractions,
+        fraction_basis,
+    })
+}
+
+/// The name `feed` or `estimate` called, and the call's arguments.
+fn feed_call<'e>(c: &mut Checker, e: &'e Expr) -> Option<(&'e Ident, &'e [Arg])> {
+    let ExprKind::Call { callee, args } = &e.kind else {
+        c.error(Error::new(codes::TYPE, "a stream's value is a feed: `feed(T: ..., P: ..., mass_flow: ..., mole_frac: {...})`", e.span).label("not a feed"));
+        return None;
+    };
+    let ExprKind::Name(f) = &callee.kind else {
+        c.error(
+            Error::new(codes::TYPE, "expected `feed(...)`", callee.span)
+                .label("not the name `feed`"),
+        );
+        return None;
+    };
+    if f.name != "feed" && f.name != "estimate" {
+        c.error(
+            Error::new(
+                codes::UNDEFINED,
+                format!(
+                    "expected `feed(...)` or `estimate(...)`, found `{}`",
+                    f.name
+                ),
+                f.span,
+            )
+            .label("not a feed"),
+        );
+        return None;
+    }
+    Some((f, args))
+}
+
+/// Fractions of a composition, by component.
+type Fractions = Vec<(ir::Id<Component>, f64)>;
+
+/// A feed's composition by mass or mole fractions, a record of declared components written
+/// out; problems with the fractions themselves are collected in `problems`.
+fn composition(
+    c: &mut Checker,
+    b: &Args,
+    span: Span,
+    names: &FlowNames,
+    problems: &mut Vec<Error>,
+) -> Option<(Fractions, Basis)> {
     let (frac_e, fraction_basis) = match (b.get("mass_frac"), b.get("mole_frac")) {
         (Some(x), None) => (x, Basis::Mass),
         (None, Some(x)) => (x, Basis::Mole),
@@ -89,7 +124,7 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
                 Error::new(
                     codes::MISSING_ARG,
                     "a feed needs exactly one of `mass_frac` and `mole_frac`",
-                    e.span,
+                    span,
                 )
                 .label("give the composition one way"),
             );
@@ -110,7 +145,6 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
             return None;
         }
     };
-    let mut fractions: Vec<(ir::Id<Component>, f64)> = Vec::new();
     let ExprKind::Record(written) = &frac_e.kind else {
         c.error(
             Error::new(
@@ -122,12 +156,37 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
         );
         return None;
     };
-    let mut problems: Vec<Error> = Vec::new();
+    let fractions = component_fractions(fracs, written, frac_e.span, names, problems);
+    let total: f64 = fractions.iter().map(|(_, x)| x).sum();
+    if problems.is_empty() && (total - 1.0).abs() > 1e-6 {
+        let t = crate::check::value::fmt_num(total);
+        problems.push(
+            Error::new(
+                codes::VALUE,
+                format!("the fractions sum to {t}, not 1"),
+                frac_e.span,
+            )
+            .label(format!("sum = {t}")),
+        );
+    }
+    Some((fractions, fraction_basis))
+}
+
+/// Each fraction of a composition: a declared component and a dimensionless number that is
+/// not negative.
+fn component_fractions(
+    fracs: Vec<(String, Value)>,
+    written: &[(Ident, Expr)],
+    record_span: Span,
+    names: &FlowNames,
+    problems: &mut Vec<Error>,
+) -> Fractions {
+    let mut fractions: Fractions = Vec::new();
     for (k, v) in fracs {
         let sp = written
             .iter()
             .find(|(n, _)| n.name == k)
-            .map_or(frac_e.span, |(n, _)| n.span);
+            .map_or(record_span, |(n, _)| n.span);
         let Some(component) = names.component(&k) else {
             let hint =
                 crate::base::suggest::closest(&k, names.components.iter().map(|(n, _)| n.as_str()))
@@ -157,19 +216,12 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
             }
         }
     }
-    let total: f64 = fractions.iter().map(|(_, x)| x).sum();
-    if problems.is_empty() && (total - 1.0).abs() > 1e-6 {
-        let t = crate::check::value::fmt_num(total);
-        problems.push(
-            Error::new(
-                codes::VALUE,
-                format!("the fractions sum to {t}, not 1"),
-                frac_e.span,
-            )
-            .label(format!("sum = {t}")),
-        );
-    }
-    let phase = match b.get("phase") {
+    fractions
+}
+
+/// `phase: vapour | liquid | computed`, computed when not given.
+fn feed_phase(b: &Args, problems: &mut Vec<Error>) -> ir::FeedPhase {
+    match b.get("phase") {
         None => ir::FeedPhase::Computed,
         Some(e) => match &e.kind {
             ExprKind::Name(n) if n.name == "vapour" || n.name == "vapor" => ir::FeedPhase::Vapour,
@@ -187,15 +239,5 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
                 ir::FeedPhase::Computed
             }
         },
-    };
-    let (t, p, flow) = (t?, p?, flow?);
-    c.report_all(problems).map(|()| FeedSpec {
-        phase,
-        temperature: t,
-        pressure: p,
-        flow,
-        basis,
-        fractions,
-        fraction_basis,
-    })
+    }
 }
