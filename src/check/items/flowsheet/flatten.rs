@@ -23,9 +23,100 @@ pub(super) struct SubFlowsheet {
 /// along with their quantities mapped.
 pub(super) fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
     let child = c.model.get(&sub.child).clone();
-    let q = |n: &str| format!("{}.{n}", sub.name);
-    // Streams.
-    let mut stream_map = Vec::new();
+    let mut map = Mapping {
+        prefix: sub.name.clone(),
+        streams: Vec::new(),
+        first_block: fs.blocks.len(),
+        local: child.params.iter().map(|p| p.name.clone()).collect(),
+        outputs: child.outputs.iter().map(|o| o.0.clone()).collect(),
+        slots: Vec::new(),
+    };
+    copy_streams(fs, &child, &sub, &mut map);
+    copy_blocks(fs, &child, &map);
+    // Parameters, with the values the block gives.
+    for p in &child.params {
+        let mut p = p.clone();
+        if let Some(v) = sub.params.get(&p.name) {
+            p.value = v.clone();
+        }
+        p.name = map.q(&p.name);
+        fs.params.push(p);
+    }
+    // Quantities: each of the child's, mapped, as a slot of the parent.
+    for x in &child.quantities {
+        let m = map.quantity(x);
+        let i = match fs.quantities.iter().position(|y| *y == m) {
+            Some(i) => i,
+            None => {
+                fs.quantities.push(m);
+                fs.quantities.len() - 1
+            }
+        };
+        map.slots.push(i);
+    }
+    copy_specs(c, fs, &child, &sub, &map);
+    copy_calculators(c, fs, &child, &sub, &map);
+    copy_outputs(c, fs, &child, &map);
+    for t in &child.solver.tears {
+        let m = map.streams[t.index].clone();
+        if !fs.solver.tears.contains(&m) {
+            fs.solver.tears.push(m);
+        }
+    }
+}
+
+/// How the names and slots of a flowsheet used as a block map into its parent.
+struct Mapping {
+    /// The block's name, which qualifies the child's names.
+    prefix: String,
+    /// Per stream of the child, the parent's stream.
+    streams: Vec<ir::Id<Stream>>,
+    /// Where the child's blocks start among the parent's.
+    first_block: usize,
+    /// The child's own parameters and outputs.
+    local: Vec<String>,
+    outputs: Vec<String>,
+    /// Per quantity slot of the child, the parent's slot.
+    slots: Vec<usize>,
+}
+
+impl Mapping {
+    /// A name of the child, qualified by the block's name.
+    fn q(&self, n: &str) -> String {
+        format!("{}.{n}", self.prefix)
+    }
+
+    /// A quantity of the child as one of the parent.
+    fn quantity(&self, x: &Quantity) -> Quantity {
+        match x {
+            Quantity::Stream { stream, attribute } => Quantity::Stream {
+                stream: self.streams[stream.index].clone(),
+                attribute: attribute.clone(),
+            },
+            Quantity::Block { block, field, slot } => Quantity::Block {
+                block: ir::Id::new(self.first_block + block.index, self.q(&block.name)),
+                field: field.clone(),
+                slot: *slot,
+            },
+            Quantity::Output { name } if self.outputs.contains(name) => {
+                Quantity::Output { name: self.q(name) }
+            }
+            Quantity::Param { name } if self.local.contains(name) => {
+                Quantity::Param { name: self.q(name) }
+            }
+            other => other.clone(),
+        }
+    }
+
+    /// An expression of the child over the parent's slots.
+    fn expr(&self, e: &ir::Expr) -> ir::Expr {
+        e.map_vars(&|v| self.slots[v])
+    }
+}
+
+/// The child's streams: an interface stream bound in the parent is that stream; any other is
+/// added under its qualified name.
+fn copy_streams(fs: &mut Flowsheet, child: &Flowsheet, sub: &SubFlowsheet, map: &mut Mapping) {
     for (k, st) in child.streams.iter().enumerate() {
         let port = child
             .inlets
@@ -36,25 +127,28 @@ pub(super) fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
             .and_then(|p| sub.connections.get(&p.name))
             .and_then(|v| v.first())
         {
-            Some(bound) => stream_map.push(bound.clone()),
+            Some(bound) => map.streams.push(bound.clone()),
             None => {
                 fs.streams.push(Stream {
-                    name: q(&st.name),
+                    name: map.q(&st.name),
                     feed: st.feed.clone(),
                     estimate: st.estimate.clone(),
                     energy: st.energy,
                     unit: st.unit.clone(),
                     span: st.span,
                 });
-                stream_map.push(ir::Id::new(fs.streams.len() - 1, q(&st.name)));
+                map.streams
+                    .push(ir::Id::new(fs.streams.len() - 1, map.q(&st.name)));
             }
         }
     }
-    // Blocks.
-    let first_block = fs.blocks.len();
+}
+
+/// The child's blocks under qualified names, connected to the parent's streams.
+fn copy_blocks(fs: &mut Flowsheet, child: &Flowsheet, map: &Mapping) {
     for b in &child.blocks {
         fs.blocks.push(Block {
-            name: q(&b.name),
+            name: map.q(&b.name),
             unit: b.unit.clone(),
             connections: b
                 .connections
@@ -62,7 +156,7 @@ pub(super) fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
                 .map(|(p, v)| {
                     (
                         p.clone(),
-                        v.iter().map(|s| stream_map[s.index].clone()).collect(),
+                        v.iter().map(|s| map.streams[s.index].clone()).collect(),
                     )
                 })
                 .collect(),
@@ -70,60 +164,29 @@ pub(super) fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
             span: b.span,
         });
     }
-    // Parameters, with the values the block gives.
-    for p in &child.params {
-        let mut p = p.clone();
-        if let Some(v) = sub.params.get(&p.name) {
-            p.value = v.clone();
-        }
-        p.name = q(&p.name);
-        fs.params.push(p);
-    }
-    let local: Vec<&str> = child.params.iter().map(|p| p.name.as_str()).collect();
-    let outputs: Vec<&str> = child.outputs.iter().map(|o| o.0.as_str()).collect();
-    let map_q = |x: &Quantity| -> Quantity {
-        match x {
-            Quantity::Stream { stream, attribute } => Quantity::Stream {
-                stream: stream_map[stream.index].clone(),
-                attribute: attribute.clone(),
-            },
-            Quantity::Block { block, field, slot } => Quantity::Block {
-                block: ir::Id::new(first_block + block.index, q(&block.name)),
-                field: field.clone(),
-                slot: *slot,
-            },
-            Quantity::Output { name } if outputs.contains(&name.as_str()) => {
-                Quantity::Output { name: q(name) }
-            }
-            Quantity::Param { name } if local.contains(&name.as_str()) => {
-                Quantity::Param { name: q(name) }
-            }
-            other => other.clone(),
-        }
-    };
-    // Quantities: each of the child's, mapped, as a slot of the parent.
-    let mut slot_map = Vec::new();
-    for x in &child.quantities {
-        let m = map_q(x);
-        let i = match fs.quantities.iter().position(|y| *y == m) {
-            Some(i) => i,
-            None => {
-                fs.quantities.push(m);
-                fs.quantities.len() - 1
-            }
-        };
-        slot_map.push(i);
-    }
-    let re = |e: &ir::Expr| e.map_vars(&|v| slot_map[v]);
-    let is_bound_port = |x: &Quantity| match x {
+}
+
+/// Whether a quantity is an attribute of one of the child's inlets that the parent binds.
+fn is_bound_port(child: &Flowsheet, sub: &SubFlowsheet, x: &Quantity) -> bool {
+    match x {
         Quantity::Stream { stream, .. } => child
             .inlets
             .iter()
             .any(|p| p.index == stream.index && sub.connections.contains_key(&p.name)),
         _ => false,
-    };
+    }
+}
+
+/// The child's design specs, none varying an inlet the parent supplies.
+fn copy_specs(
+    c: &mut Checker,
+    fs: &mut Flowsheet,
+    child: &Flowsheet,
+    sub: &SubFlowsheet,
+    map: &Mapping,
+) {
     for s in &child.specs {
-        if is_bound_port(&s.vary) {
+        if is_bound_port(child, sub, &s.vary) {
             c.error(
                 Error::new(
                     codes::STRUCTURE,
@@ -140,16 +203,26 @@ pub(super) fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
             continue;
         }
         fs.specs.push(ir::DesignSpec {
-            target: re(&s.target),
-            value: re(&s.value),
-            vary: map_q(&s.vary),
+            target: map.expr(&s.target),
+            value: map.expr(&s.value),
+            vary: map.quantity(&s.vary),
             lo: s.lo,
             hi: s.hi,
             span: s.span,
         });
     }
+}
+
+/// The child's calculators, none setting an inlet the parent supplies.
+fn copy_calculators(
+    c: &mut Checker,
+    fs: &mut Flowsheet,
+    child: &Flowsheet,
+    sub: &SubFlowsheet,
+    map: &Mapping,
+) {
     for k in &child.calculators {
-        if is_bound_port(&k.target) {
+        if is_bound_port(child, sub, &k.target) {
             c.error(
                 Error::new(
                     codes::STRUCTURE,
@@ -165,29 +238,28 @@ pub(super) fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
             continue;
         }
         fs.calculators.push(ir::Calculator {
-            target: map_q(&k.target),
-            value: re(&k.value),
+            target: map.quantity(&k.target),
+            value: map.expr(&k.value),
             span: k.span,
         });
     }
+}
+
+/// The child's outputs under qualified names, with their dimensions and the units the child
+/// shows them in.
+fn copy_outputs(c: &mut Checker, fs: &mut Flowsheet, child: &Flowsheet, map: &Mapping) {
     for (n, e) in &child.outputs {
-        let dm = output_dim(c, &child, n);
-        c.output_dims.insert((fs.name.clone(), q(n)), dm);
-        fs.outputs.push((q(n), re(e)));
+        let dm = output_dim(c, child, n);
+        c.output_dims.insert((fs.name.clone(), map.q(n)), dm);
+        fs.outputs.push((map.q(n), map.expr(e)));
         // The unit the child shows the output in, unless the parent says otherwise.
         if let Some(t) = child.table.iter().find(|t| t.output && &t.column == n) {
-            if !fs.table.iter().any(|x| x.output && x.column == q(n)) {
+            if !fs.table.iter().any(|x| x.output && x.column == map.q(n)) {
                 fs.table.push(ir::TableUnit {
-                    column: q(n),
+                    column: map.q(n),
                     ..t.clone()
                 });
             }
-        }
-    }
-    for t in &child.solver.tears {
-        let m = stream_map[t.index].clone();
-        if !fs.solver.tears.contains(&m) {
-            fs.solver.tears.push(m);
         }
     }
 }
