@@ -339,13 +339,7 @@ fn unit_equations(
     unknowns: &[&Declarator],
     residuals: &[&Expr],
 ) -> Option<ir::UnitEquations> {
-    let (inlets, outlets, params, results) = (decl.inlets, decl.outlets, decl.params, decl.results);
-    let components: Vec<(String, f64)> = c
-        .model
-        .components
-        .iter()
-        .map(|k| (k.name.clone(), k.molar_mass))
-        .collect();
+    let (inlets, results) = (decl.inlets, decl.results);
     let span0 = equations
         .first()
         .map(|e| e.0.span)
@@ -362,25 +356,7 @@ fn unit_equations(
         );
         return None;
     }
-    let mut names = FlowNames {
-        streams: inlets
-            .iter()
-            .chain(outlets)
-            .map(|p| (p.clone(), span0))
-            .collect(),
-        blocks: vec![],
-        components,
-        outputs: vec![],
-        params: params
-            .iter()
-            .map(|p| (p.name.clone(), p.dim, p.absolute))
-            .collect(),
-        given: vec![],
-        quantities: vec![],
-        subs: vec![],
-        energy: vec![],
-        statistics: None,
-    };
+    let mut names = unit_names(c, decl, span0);
     let guesses = unknown_guesses(c, unknowns, &mut names);
     if guesses.len() != residuals.len() {
         c.error(
@@ -456,6 +432,38 @@ fn unit_equations(
         unknowns: guesses,
         residuals: res_exprs,
     })
+}
+
+/// The names a unit's equations can use: its ports as streams (at `span0`), its parameters,
+/// and the model's components.
+fn unit_names(c: &Checker, decl: &UnitDecl, span0: Span) -> FlowNames {
+    let components: Vec<(String, f64)> = c
+        .model
+        .components
+        .iter()
+        .map(|k| (k.name.clone(), k.molar_mass))
+        .collect();
+    FlowNames {
+        streams: decl
+            .inlets
+            .iter()
+            .chain(decl.outlets)
+            .map(|p| (p.clone(), span0))
+            .collect(),
+        blocks: vec![],
+        components,
+        outputs: vec![],
+        params: decl
+            .params
+            .iter()
+            .map(|p| (p.name.clone(), p.dim, p.absolute))
+            .collect(),
+        given: vec![],
+        quantities: vec![],
+        subs: vec![],
+        energy: vec![],
+        statistics: None,
+    }
 }
 
 /// Unknowns: a name, a unit and an initial guess each; each is named in the equations after it.
