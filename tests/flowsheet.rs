@@ -717,6 +717,9 @@ system s {
             };
             assert_eq!(named, Some(name), "{param:?}");
         }
+        if let aro::ir::Quantity::Output { name, output } = q {
+            assert_eq!(fs.outputs.get(*output).map(|o| &o.0), Some(name));
+        }
     }
     let s = run(&m, "p", &Options::default());
     assert!(s.converged, "{:?}", s.error);

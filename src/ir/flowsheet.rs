@@ -323,6 +323,11 @@ pub enum Quantity {
     },
     Output {
         name: String,
+        /// Its index among `Flowsheet::outputs`, resolved by the checker once the flowsheet
+        /// is flattened ([`Quantity::UNRESOLVED_OUTPUT`] for a study's statistic, which is
+        /// no output of the flowsheet).
+        #[serde(skip)]
+        output: usize,
     },
     /// A `param`: the flowsheet's own (`Flowsheet::params`), else the model's.
     Param {
@@ -349,6 +354,17 @@ impl ParamRef {
 }
 
 impl Quantity {
+    /// The index of an output before the checker resolves it.
+    pub const UNRESOLVED_OUTPUT: usize = usize::MAX;
+
+    /// The output named `name`, resolved later by the checker.
+    pub fn output(name: impl Into<String>) -> Quantity {
+        Quantity::Output {
+            name: name.into(),
+            output: Quantity::UNRESOLVED_OUTPUT,
+        }
+    }
+
     /// A `param` named `name`, resolved later by the checker.
     pub fn param(name: impl Into<String>) -> Quantity {
         Quantity::Param {

@@ -156,7 +156,7 @@ fn unit_and_dim(runner: &Runner, e: &ir::Expr) -> Option<(ir::DisplayUnit, ir::D
             StatKind::Prob => None,
         };
     }
-    let ir::Quantity::Output { name } = st.quantities.get(*var)? else {
+    let ir::Quantity::Output { name, .. } = st.quantities.get(*var)? else {
         return None;
     };
     let t = runner

@@ -187,7 +187,7 @@ pub fn describe(q: &Quantity) -> String {
     match q {
         Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
         Quantity::Block { block, field, .. } => format!("{}.{field}", block.name),
-        Quantity::Output { name } | Quantity::Param { name, .. } => name.clone(),
+        Quantity::Output { name, .. } | Quantity::Param { name, .. } => name.clone(),
     }
 }
 

@@ -101,10 +101,10 @@ impl Solution {
                 slot_value(&self.param_slots, &self.result_slots, block.index, *slot)
                     .ok_or_else(|| FlowError::new(format!("`{}.{field}` has no value", block.name)))
             }
-            Quantity::Output { name } => self
+            // Outputs are computed in order, so those with a value are a prefix of the list.
+            Quantity::Output { name, output } => self
                 .outputs
-                .iter()
-                .find(|(n, _)| n == name)
+                .get(*output)
                 .map(|o| o.1)
                 .ok_or_else(|| FlowError::new(format!("output `{name}` has no value"))),
             Quantity::Param { name, param } => self

@@ -82,8 +82,8 @@ pub fn graph(m: &Model, fs: &Flowsheet) -> Graph {
 pub(super) fn reads(fs: &Flowsheet, e: &ir::Expr, out: &mut Vec<Quantity>, depth: usize) {
     for v in e.vars() {
         let q = &fs.quantities[v];
-        if let (Quantity::Output { name }, true) = (q, depth < 64) {
-            if let Some((_, oe)) = fs.outputs.iter().find(|(n, _)| n == name) {
+        if let (Quantity::Output { output, .. }, true) = (q, depth < 64) {
+            if let Some((_, oe)) = fs.outputs.get(*output) {
                 reads(fs, oe, out, depth + 1);
             }
         } else if !out.contains(q) {

@@ -58,7 +58,7 @@ pub(super) fn describe(fs: &Flowsheet, q: &Quantity) -> String {
     match q {
         Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
         Quantity::Block { block, field, .. } => format!("{}.{field}", block.name),
-        Quantity::Output { name } | Quantity::Param { name, .. } => {
+        Quantity::Output { name, .. } | Quantity::Param { name, .. } => {
             let _ = fs;
             name.clone()
         }
@@ -214,12 +214,11 @@ impl<'a> Work<'a> {
                     ))
                 })
             }
-            Quantity::Output { name } => {
+            Quantity::Output { name, output } => {
                 let (_, e) = self
                     .fs
                     .outputs
-                    .iter()
-                    .find(|(n, _)| n == name)
+                    .get(*output)
                     .ok_or_else(|| FlowError::new(format!("no output `{name}`")))?;
                 self.expr(e)
             }

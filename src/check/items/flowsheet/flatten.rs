@@ -98,8 +98,8 @@ impl Mapping {
                 field: field.clone(),
                 slot: *slot,
             },
-            Quantity::Output { name } if self.outputs.contains(name) => {
-                Quantity::Output { name: self.q(name) }
+            Quantity::Output { name, .. } if self.outputs.contains(name) => {
+                Quantity::output(self.q(name))
             }
             Quantity::Param { name, .. } if self.local.contains(name) => {
                 Quantity::param(self.q(name))

@@ -129,9 +129,7 @@ impl FieldResolver for FlowNames {
             return Some(Err("another statistic"));
         }
         let k = stats.len();
-        let slot = self.slot(Quantity::Output {
-            name: format!("#statistic{k}"),
-        });
+        let slot = self.slot(Quantity::output(format!("#statistic{k}")));
         self.statistics.as_mut()?.push(ir::Statistic {
             slot,
             kind,
@@ -283,7 +281,7 @@ impl FieldResolver for FlowNames {
             let name = format!("{}.{}", base.name, field.name);
             if let Some((_, dm)) = sn.outputs.iter().find(|(o, _)| *o == field.name) {
                 let dm = *dm;
-                let var = self.slot(Quantity::Output { name });
+                let var = self.slot(Quantity::output(name));
                 return Some(Ok(Sym {
                     e: ir::Expr::Var { var },
                     ty: Ty::scalar(dm, false),

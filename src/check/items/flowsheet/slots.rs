@@ -62,33 +62,43 @@ pub(super) fn resolve_study_slots(m: &ir::Model, fs: &Flowsheet, st: &mut Study)
     resolve_slots(m, fs, &mut qs);
 }
 
-/// Resolves every `param` a flowsheet or a study reads or sets to the parameter it names: the
-/// flowsheet's own first (a flattened sub-flowsheet's are among them, qualified), else the
-/// model's. Run last, once the model's constants are in [`ir::Model::constants`]; a name that
-/// is neither stays [`ParamRef::UNRESOLVED`](ir::ParamRef::UNRESOLVED), which the solver
-/// reports as an unknown parameter.
+/// Resolves every `param` and output a flowsheet or a study reads or sets: a `param` to the
+/// parameter it names, the flowsheet's own first (a flattened sub-flowsheet's are among them,
+/// qualified), else the model's; an output to its index among the flowsheet's outputs. Run
+/// last, once the model's constants are in [`ir::Model::constants`]. A name that is neither
+/// stays unresolved (a study's statistic among them), which the solver reports as unknown.
 pub(crate) fn resolve_params(m: &mut ir::Model) {
     let model: Vec<(String, bool)> = m
         .constants
         .iter()
         .map(|c| (c.name.clone(), c.param))
         .collect();
-    let resolve = |own: &[ir::Constant], qs: Vec<&mut Quantity>| {
+    let resolve = |fs: &Flowsheet, qs: Vec<&mut Quantity>| {
         for q in qs {
-            let Quantity::Param { name, param } = q else {
-                continue;
-            };
-            *param = own
-                .iter()
-                .position(|p| p.name == *name)
-                .map(ir::ParamRef::Flowsheet)
-                .or_else(|| {
-                    model
+            match q {
+                Quantity::Param { name, param } => {
+                    *param = fs
+                        .params
                         .iter()
-                        .position(|(n, is_param)| *is_param && n == name)
-                        .map(ir::ParamRef::Model)
-                })
-                .unwrap_or(ir::ParamRef::UNRESOLVED);
+                        .position(|p| p.name == *name)
+                        .map(ir::ParamRef::Flowsheet)
+                        .or_else(|| {
+                            model
+                                .iter()
+                                .position(|(n, is_param)| *is_param && n == name)
+                                .map(ir::ParamRef::Model)
+                        })
+                        .unwrap_or(ir::ParamRef::UNRESOLVED);
+                }
+                Quantity::Output { name, output } => {
+                    *output = fs
+                        .outputs
+                        .iter()
+                        .position(|(n, _)| n == name)
+                        .unwrap_or(Quantity::UNRESOLVED_OUTPUT);
+                }
+                Quantity::Stream { .. } | Quantity::Block { .. } => {}
+            }
         }
     };
     let ir::Model {
@@ -106,13 +116,13 @@ pub(crate) fn resolve_params(m: &mut ir::Model) {
         for c in st.cases.iter_mut() {
             qs.extend(c.values.iter_mut().map(|v| &mut v.0));
         }
-        resolve(&fs.params, qs);
+        resolve(fs, qs);
     }
     for fs in flowsheets.iter_mut() {
-        let own = fs.params.clone();
+        let shape = fs.clone();
         let mut qs: Vec<&mut Quantity> = fs.quantities.iter_mut().collect();
         qs.extend(fs.calculators.iter_mut().map(|c| &mut c.target));
         qs.extend(fs.specs.iter_mut().map(|s| &mut s.vary));
-        resolve(&own, qs);
+        resolve(&shape, qs);
     }
 }

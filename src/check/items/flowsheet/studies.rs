@@ -534,7 +534,7 @@ fn check_set_once(c: &mut Checker, sh: &Shape, study: &Study) {
     let name_of = |q: &Quantity| match q {
         Quantity::Stream { stream, attribute } => format!("{}.{attribute}", stream.name),
         Quantity::Block { block, field, .. } => format!("{}.{field}", block.name),
-        Quantity::Output { name } | Quantity::Param { name, .. } => name.clone(),
+        Quantity::Output { name, .. } | Quantity::Param { name, .. } => name.clone(),
     };
     let mut set: Vec<(&Quantity, Option<Span>)> = Vec::new();
     for (k, v) in study.vary.iter().enumerate() {
@@ -628,7 +628,7 @@ fn study_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames, fs: &Flowsheet) 
     let outputs: Vec<String> = fs.outputs.iter().map(|o| o.0.clone()).collect();
     let mut vars = Vec::new();
     for o in &outputs {
-        let id = names.slot(Quantity::Output { name: o.clone() });
+        let id = names.slot(Quantity::output(o.clone()));
         vars.push(crate::check::eval::LocalVar {
             name: o.clone(),
             ty: Ty::scalar(output_dim(c, fs, o), false),
