@@ -7,6 +7,8 @@
 
 pub mod bench;
 pub mod flowsheet;
+pub mod report;
+pub mod run;
 pub mod solve;
 pub mod study;
 

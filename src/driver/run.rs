@@ -1,0 +1,379 @@
+//! The policy of `aro run` and `aro simulate`, apart from printing: the order of a run's
+//! stages, the studies it runs, which stopped closed-loop runs are failures and which are
+//! findings (and the notes that say the findings), what a finished study counts as failed, and
+//! the order in which a run's failures are reported.
+
+use super::study::WriteError;
+use super::{RunFailure, SimulationResult};
+use crate::base::Span;
+use crate::error::{codes, Error};
+use crate::ir;
+use crate::study::StudyResult;
+
+/// One stage of `aro run`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Every simulation, its tables and figures written.
+    Simulations,
+    /// Every flowsheet converged and reported.
+    Flowsheets,
+    /// The studies asked for, then the comparison of those that finished.
+    Studies,
+}
+
+/// The stages of `aro run`, in order: the simulations and the flowsheets when the model has
+/// any, then the studies unless `--no-studies` (the comparison of no study writes nothing).
+pub fn stages(m: &ir::Model, run_studies: bool) -> Vec<Stage> {
+    let mut out = Vec::new();
+    if !m.simulations.is_empty() {
+        out.push(Stage::Simulations);
+    }
+    if !m.flowsheets.is_empty() {
+        out.push(Stage::Flowsheets);
+    }
+    if run_studies {
+        out.push(Stage::Studies);
+    }
+    out
+}
+
+/// A study named on the command line that the model does not declare.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownStudy(pub String);
+
+/// The studies a run runs, in declaration order: those named (every one when none is), none
+/// with `--no-studies`. A name the model lacks is refused even then.
+pub fn studies_to_run<'m>(
+    m: &'m ir::Model,
+    names: &[String],
+    no_studies: bool,
+) -> Result<Vec<&'m ir::Study>, UnknownStudy> {
+    if let Some(name) = names
+        .iter()
+        .find(|n| !m.studies.iter().any(|s| &s.name == *n))
+    {
+        return Err(UnknownStudy(name.clone()));
+    }
+    if no_studies {
+        return Ok(vec![]);
+    }
+    Ok(m.studies
+        .iter()
+        .filter(|s| names.is_empty() || names.contains(&s.name))
+        .collect())
+}
+
+/// The stopped runs of a simulation as (findings, failures). In a sweep, the horizons without
+/// a robust controller are a finding; anything else that stopped a run is a failure, as in a
+/// closed loop.
+pub fn findings_and_failures(result: &SimulationResult) -> (Vec<RunFailure>, Vec<RunFailure>) {
+    result
+        .failures
+        .iter()
+        .cloned()
+        .partition(|f| result.sweep && f.infeasible())
+}
+
+/// A run that stopped, as an error at its simulation (`span`); the cell of its table keeps
+/// the reason.
+pub fn run_failure_error(simulation: &str, f: &RunFailure, span: Span) -> Error {
+    Error::new(
+        codes::SIMULATION,
+        format!("simulation {simulation}: {}", f.line()),
+        span,
+    )
+    .label("in this simulation")
+}
+
+/// The stopped points of a sweep, a line per controller and scenario with the horizons as
+/// ranges (`M = 10..21, 23`) and the first reason.
+pub fn sweep_notes(failures: &[RunFailure]) -> Vec<String> {
+    let first = |m: &str| m.lines().next().unwrap_or_default().trim().to_string();
+    let mut groups: Vec<(&str, &str, Vec<usize>, &str)> = Vec::new();
+    for f in failures {
+        let m = f.horizon.unwrap_or(0);
+        match groups
+            .iter_mut()
+            .find(|g| g.0 == f.controller && g.1 == f.scenario && first(g.3) == first(&f.message))
+        {
+            Some(g) => g.2.push(m),
+            None => groups.push((&f.controller, &f.scenario, vec![m], &f.message)),
+        }
+    }
+    groups
+        .into_iter()
+        .map(|(c, sc, mut ms, why)| {
+            ms.sort_unstable();
+            let mut ranges: Vec<String> = Vec::new();
+            let mut i = 0;
+            while i < ms.len() {
+                let mut j = i;
+                while j + 1 < ms.len() && ms[j + 1] == ms[j] + 1 {
+                    j += 1;
+                }
+                ranges.push(if j > i {
+                    format!("{}..{}", ms[i], ms[j])
+                } else {
+                    ms[i].to_string()
+                });
+                i = j + 1;
+            }
+            let why = why.lines().next().unwrap_or_default().trim();
+            format!(
+                "controller {c} on scenario {sc} at M = {}: {why}",
+                ranges.join(", ")
+            )
+        })
+        .collect()
+}
+
+/// What a finished study counts as failed, each an error at the study: its files that could
+/// not be written (`written`), flowsheet solves that failed (its report lists them, with their
+/// inputs), and a search that found no feasible point or did not finish.
+pub fn study_errors(res: &StudyResult, st: &ir::Study, written: Option<&WriteError>) -> Vec<Error> {
+    let mut errors = Vec::new();
+    if let Some(e) = written {
+        errors.push(Error::new(codes::OUTPUT, e.to_string(), st.span));
+    }
+    if !res.failures.is_empty() {
+        errors.push(
+            Error::new(
+                codes::FLOWSHEET,
+                format!(
+                    "study `{}`: {} of its flowsheet solves failed",
+                    res.study,
+                    res.failures.len()
+                ),
+                st.span,
+            )
+            .label("this study")
+            .note("the failed points and samples are listed in its report, with their inputs"),
+        );
+    }
+    if let Some(sr) = &res.search {
+        if !sr.found || !sr.finished {
+            errors.push(
+                Error::new(
+                    codes::FLOWSHEET,
+                    format!("study `{}`: {}", res.study, sr.status),
+                    st.span,
+                )
+                .label("this study"),
+            );
+        }
+    }
+    errors
+}
+
+/// The failures of a run, by stage.
+#[derive(Clone, Debug, Default)]
+pub struct RunFailures {
+    /// Closed-loop runs that stopped.
+    pub simulations: Vec<Error>,
+    /// Flowsheets that did not converge.
+    pub flowsheets: Vec<Error>,
+    /// Studies that failed or met failures.
+    pub studies: Vec<Error>,
+}
+
+impl RunFailures {
+    /// Every failure in the order of a run (simulations, flowsheets, studies), as
+    /// `aro run --json` lists them.
+    pub fn all(&self) -> Vec<Error> {
+        self.simulations
+            .iter()
+            .chain(&self.flowsheets)
+            .chain(&self.studies)
+            .cloned()
+            .collect()
+    }
+
+    /// The run met no failure.
+    pub fn ok(&self) -> bool {
+        self.simulations.is_empty() && self.flowsheets.is_empty() && self.studies.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::driver::{check, RealFs};
+    use std::path::{Path, PathBuf};
+
+    fn failure(horizon: Option<usize>, message: &str, infeasible: bool) -> RunFailure {
+        RunFailure {
+            controller: "c".into(),
+            scenario: "s".into(),
+            horizon,
+            message: message.into(),
+            infeasible,
+        }
+    }
+
+    fn result(sweep: bool, failures: Vec<RunFailure>) -> SimulationResult {
+        SimulationResult {
+            name: "sim".into(),
+            steps: 10,
+            rows: serde_json::json!([]),
+            markdown: String::new(),
+            artefacts: vec![],
+            failures,
+            sweep,
+        }
+    }
+
+    /// A model checked against the standard library of this source tree.
+    fn model(text: &str) -> ir::Model {
+        let stdlib = Path::new(env!("CARGO_MANIFEST_DIR")).join("stdlib");
+        let c = check(&[(PathBuf::from("t.aro"), text.into())], &stdlib, &RealFs);
+        assert!(c.ok(), "{:?}", c.errors);
+        c.model
+    }
+
+    const FLOWSHEET: &str = "
+use stdlib::components
+use stdlib::units
+
+flowsheet f {
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream hot
+  block H = Heater(feed: feed, product: hot, T_out: 400 K)
+}
+
+study a on f {
+  vary H.T_out from 380 K to 440 K steps 3
+  report hot.T
+}
+
+study b on f {
+  vary H.T_out from 390 K to 410 K steps 2
+  report hot.T
+}
+";
+
+    #[test]
+    fn infeasible_horizons_of_a_sweep_are_findings_and_everything_else_fails() {
+        let fs = vec![
+            failure(Some(10), "no robust controller", true),
+            failure(Some(11), "the integration failed", false),
+        ];
+        let (found, failed) = findings_and_failures(&result(true, fs.clone()));
+        assert_eq!(found.len(), 1);
+        assert_eq!(found[0].horizon, Some(10));
+        assert_eq!(failed.len(), 1);
+        assert_eq!(failed[0].horizon, Some(11));
+        // In a closed loop, no controller is a failure too.
+        let (found, failed) = findings_and_failures(&result(false, fs));
+        assert!(found.is_empty());
+        assert_eq!(failed.len(), 2);
+        let e = run_failure_error("sim", &failed[0], Span::default());
+        assert_eq!(e.code, codes::SIMULATION);
+        assert_eq!(
+            e.message,
+            "simulation sim: controller c on scenario s (M = 10): no robust controller"
+        );
+    }
+
+    #[test]
+    fn sweep_notes_join_consecutive_horizons_per_reason() {
+        let fs = [
+            failure(Some(12), "infeasible\ndetails", true),
+            failure(Some(10), "infeasible", true),
+            failure(Some(11), "infeasible", true),
+            failure(Some(15), "infeasible", true),
+            failure(Some(20), "too large", true),
+        ];
+        assert_eq!(
+            sweep_notes(&fs),
+            [
+                "controller c on scenario s at M = 10..12, 15: infeasible",
+                "controller c on scenario s at M = 20: too large"
+            ]
+        );
+        assert!(sweep_notes(&[]).is_empty());
+    }
+
+    #[test]
+    fn a_run_goes_simulations_flowsheets_studies_and_names_only_declared_studies() {
+        let m = model(FLOWSHEET);
+        assert_eq!(stages(&m, true), [Stage::Flowsheets, Stage::Studies]);
+        assert_eq!(stages(&m, false), [Stage::Flowsheets]);
+        let names = |v: Vec<&ir::Study>| v.iter().map(|s| s.name.clone()).collect::<Vec<_>>();
+        assert_eq!(names(studies_to_run(&m, &[], false).expect("ok")), ["a", "b"]);
+        assert_eq!(
+            names(studies_to_run(&m, &["b".into()], false).expect("ok")),
+            ["b"]
+        );
+        assert!(studies_to_run(&m, &[], true).expect("ok").is_empty());
+        assert_eq!(
+            studies_to_run(&m, &["a".into(), "z".into()], true).map(|v| v.len()),
+            Err(UnknownStudy("z".into()))
+        );
+    }
+
+    #[test]
+    fn a_study_fails_on_failed_solves_and_on_a_search_without_an_answer() {
+        let m = model(FLOWSHEET);
+        let st = &m.studies[0];
+        let o = crate::driver::study::RunOptions {
+            shard: crate::study::Shard::ALL,
+            records: None,
+            progress: false,
+        };
+        let res = crate::driver::study::run_study(&m, st, &o).expect("the study runs");
+        assert!(study_errors(&res, st, None).is_empty());
+        let mut failed = res.clone();
+        failed.failures.push(crate::study::Failure {
+            point: 1,
+            sample: None,
+            inputs: vec![390.0],
+            error: "did not converge".into(),
+        });
+        let errors = study_errors(&failed, st, None);
+        assert_eq!(errors.len(), 1);
+        assert_eq!(errors[0].code, codes::FLOWSHEET);
+        assert_eq!(
+            errors[0].message,
+            "study `a`: 1 of its flowsheet solves failed"
+        );
+        let mut searched = res.clone();
+        searched.search = Some(crate::study::search::SearchReport {
+            method: "pattern_search".into(),
+            found: true,
+            finished: false,
+            status: "stopped at its limit of points".into(),
+            optimum: None,
+            x: vec![],
+            objective: 0.0,
+            points: 0,
+            flowsheet_solves: 0,
+            infeasible: 0,
+            unconverged: 0,
+            active: vec![],
+            history: vec![],
+        });
+        let errors = study_errors(&searched, st, None);
+        assert_eq!(errors.len(), 1);
+        assert_eq!(
+            errors[0].message,
+            "study `a`: stopped at its limit of points"
+        );
+        if let Some(s) = searched.search.as_mut() {
+            s.finished = true;
+        }
+        assert!(study_errors(&searched, st, None).is_empty());
+    }
+
+    #[test]
+    fn a_runs_failures_are_listed_stage_by_stage() {
+        let e = |m: &str| Error::new(codes::FLOWSHEET, m, Span::default());
+        let mut f = RunFailures::default();
+        assert!(f.ok());
+        f.studies.push(e("study"));
+        f.simulations.push(e("simulation"));
+        f.flowsheets.push(e("flowsheet"));
+        assert!(!f.ok());
+        let order: Vec<String> = f.all().into_iter().map(|e| e.message).collect();
+        assert_eq!(order, ["simulation", "flowsheet", "study"]);
+    }
+}
