@@ -2,9 +2,9 @@
 
 use super::output::{read_root, Output};
 use aro::diagnostics;
+use aro::driver::run::Exit;
 use aro::driver::{self, Settings};
 use std::path::Path;
-use std::process::ExitCode;
 
 /// Times each point of `aro bench` (a model's controller at each horizon, or generated
 /// systems by number of states) and prints a row per point with its ratio to the first.
@@ -18,7 +18,7 @@ pub fn bench_cmd(
     stdlib: &Path,
     settings: &Settings,
     o: &Output,
-) -> ExitCode {
+) -> Exit {
     use driver::bench;
     let root = match file {
         Some(f) if states.is_empty() => match read_root(f, o) {
@@ -29,7 +29,7 @@ pub fn bench_cmd(
     };
     if states.is_empty() && root.is_none() {
         eprintln!("error: give a model file or `--states`");
-        return ExitCode::from(2);
+        return Exit::Usage;
     }
     let points = bench::points(
         root.as_ref().map(|(p, t)| (p.as_path(), t.as_str())),
@@ -55,11 +55,11 @@ pub fn bench_cmd(
             Ok(r) => r,
             Err(bench::BenchError::Check(c)) => {
                 eprint!("{}", diagnostics::render(&c.sources, &c.errors, o.color));
-                return ExitCode::from(1);
+                return Exit::Failure;
             }
             Err(bench::BenchError::Other(e)) => {
                 eprintln!("error: {}", e.message);
-                return ExitCode::from(1);
+                return Exit::Failure;
             }
         };
         let med = row.median_seconds;
@@ -79,6 +79,5 @@ pub fn bench_cmd(
             ratio
         );
     }
-    ExitCode::SUCCESS
+    Exit::Success
 }
-

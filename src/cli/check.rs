@@ -3,11 +3,11 @@
 
 use super::output::{load, load_with, Output};
 use aro::diagnostics;
+use aro::driver::run::Exit;
 use aro::driver::{self, report, Settings};
 use aro::ir;
 use clap::ValueEnum;
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 /// What `aro lower` prints.
 #[derive(Clone, Copy, ValueEnum)]
@@ -20,8 +20,8 @@ pub enum Emit {
 
 /// `aro check`: each file is its own program (with what it uses); one file's names do not
 /// clash with another's.
-pub fn check_cmd(files: &[PathBuf], stdlib: &Path, o: &Output) -> ExitCode {
-    let mut worst = ExitCode::SUCCESS;
+pub fn check_cmd(files: &[PathBuf], stdlib: &Path, o: &Output) -> Exit {
+    let mut worst = Exit::Success;
     let mut failed = 0;
     for f in files {
         match load_with(f, stdlib, o, true) {
@@ -35,7 +35,7 @@ pub fn check_cmd(files: &[PathBuf], stdlib: &Path, o: &Output) -> ExitCode {
                         driver::summary(&c.model),
                     );
                     if let Err(e) = o.json_out(&out) {
-                        worst = o.fail(f, &c.sources, *e, 2);
+                        worst = o.fail(f, &c.sources, *e, Exit::Usage);
                     }
                 } else {
                     let w = c.warnings.len();
@@ -53,9 +53,7 @@ pub fn check_cmd(files: &[PathBuf], stdlib: &Path, o: &Output) -> ExitCode {
             }
             Err(code) => {
                 failed += 1;
-                if code == ExitCode::from(2) || worst == ExitCode::SUCCESS {
-                    worst = code;
-                }
+                worst = worst.worst(code);
             }
         }
     }
@@ -67,7 +65,13 @@ pub fn check_cmd(files: &[PathBuf], stdlib: &Path, o: &Output) -> ExitCode {
 
 /// `aro lower`: checks a model and prints its lowered form, the IR as JSON or the conic
 /// programs as canonical text.
-pub fn lower_cmd(file: &Path, emit: Emit, stdlib: &Path, settings: &Settings, text: &Output) -> ExitCode {
+pub fn lower_cmd(
+    file: &Path,
+    emit: Emit,
+    stdlib: &Path,
+    settings: &Settings,
+    text: &Output,
+) -> Exit {
     let checked = match load(file, stdlib, text) {
         Ok(c) => c,
         Err(code) => return code,
@@ -81,16 +85,19 @@ pub fn lower_cmd(file: &Path, emit: Emit, stdlib: &Path, settings: &Settings, te
                     format!("cannot write the model as JSON: {e}"),
                     Default::default(),
                 );
-                return text.fail(file, &checked.sources, e, 2);
+                return text.fail(file, &checked.sources, e, Exit::Usage);
             }
         },
         Emit::Conic => match driver::conic_dump(&checked.model, settings.formulation) {
             Ok(dump) => print!("{dump}"),
             Err(e) => {
-                eprint!("{}", diagnostics::render(&checked.sources, &[*e], text.color));
-                return ExitCode::from(1);
+                eprint!(
+                    "{}",
+                    diagnostics::render(&checked.sources, &[*e], text.color)
+                );
+                return Exit::Failure;
             }
         },
     }
-    ExitCode::SUCCESS
+    Exit::Success
 }

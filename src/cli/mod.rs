@@ -1,9 +1,11 @@
-//! The commands of `aro` and their printing: each command loads through the driver, prints
-//! its results in words or as the driver's JSON documents, writes its files and chooses its
-//! exit code.
+//! The commands of `aro`, a function each: it loads through the driver, prints the results
+//! in words or as the driver's JSON documents, writes the files and draws the progress, and
+//! ends with the exit the driver's policy gives.
 
 pub mod bench;
 pub mod check;
 pub mod output;
 pub mod run;
+pub mod simulate;
 pub mod solve;
+pub mod study;

@@ -3,9 +3,9 @@
 
 use aro::base::SourceMap;
 use aro::diagnostics;
+use aro::driver::run::Exit;
 use aro::driver::{self, report};
 use std::path::{Path, PathBuf};
-use std::process::ExitCode;
 
 /// Where and how results and errors are printed.
 pub struct Output {
@@ -52,13 +52,7 @@ impl Output {
 
     /// Reports an error that is not about a place in the sources (a file that cannot be
     /// written, nothing to run): in words, or as JSON in the schema of `aro check --json`.
-    pub fn fail(
-        &self,
-        file: &Path,
-        sources: &SourceMap,
-        e: aro::error::Error,
-        code: u8,
-    ) -> ExitCode {
+    pub fn fail(&self, file: &Path, sources: &SourceMap, e: aro::error::Error, code: Exit) -> Exit {
         if self.json {
             self.failed(&report::Failed::new(
                 file,
@@ -67,13 +61,13 @@ impl Output {
         } else {
             eprintln!("error: {}", e.message);
         }
-        ExitCode::from(code)
+        code
     }
 }
 
 /// Reads a model file; a file that cannot be read is a usage error (exit code 2), reported as
 /// JSON when JSON is asked for.
-pub fn read_root(f: &Path, o: &Output) -> Result<(PathBuf, String), ExitCode> {
+pub fn read_root(f: &Path, o: &Output) -> Result<(PathBuf, String), Exit> {
     std::fs::read_to_string(f)
         .map(|t| (f.to_path_buf(), t))
         .map_err(|e| {
@@ -88,13 +82,13 @@ pub fn read_root(f: &Path, o: &Output) -> Result<(PathBuf, String), ExitCode> {
             } else {
                 eprintln!("error: {message}");
             }
-            ExitCode::from(2)
+            Exit::Usage
         })
 }
 
 /// Loads and checks one model file through the driver; prints diagnostics and gives the exit
 /// code when it does not check.
-pub fn load(f: &Path, stdlib: &Path, out: &Output) -> Result<driver::Checked, ExitCode> {
+pub fn load(f: &Path, stdlib: &Path, out: &Output) -> Result<driver::Checked, Exit> {
     load_with(f, stdlib, out, false)
 }
 
@@ -105,7 +99,7 @@ pub fn load_with(
     stdlib: &Path,
     out: &Output,
     warnings_in_document: bool,
-) -> Result<driver::Checked, ExitCode> {
+) -> Result<driver::Checked, Exit> {
     let root = read_root(f, out)?;
     let mut checked = driver::check(&[root], stdlib, &driver::RealFs);
     if out.deny_warnings {
@@ -126,7 +120,7 @@ pub fn load_with(
             let n = checked.errors.len();
             eprintln!("error: {n} error{} found", if n == 1 { "" } else { "s" });
         }
-        return Err(ExitCode::from(1));
+        return Err(Exit::Failure);
     }
     {
         // Warnings go to standard error, unless the caller's document holds them.
@@ -169,13 +163,9 @@ pub fn default_out(file: &Path) -> PathBuf {
 }
 
 /// Reports the closed-loop runs that stopped (after the results were printed and written).
-pub fn report_failures(
-    sources: &SourceMap,
-    color: bool,
-    failures: &[aro::error::Error],
-) -> ExitCode {
+pub fn report_failures(sources: &SourceMap, color: bool, failures: &[aro::error::Error]) -> Exit {
     if failures.is_empty() {
-        return ExitCode::SUCCESS;
+        return Exit::Success;
     }
     // Each at its simulation, with its code.
     eprint!("{}", diagnostics::render(sources, failures, color));
@@ -184,5 +174,5 @@ pub fn report_failures(
         failures.len(),
         if failures.len() == 1 { "" } else { "s" }
     );
-    ExitCode::from(1)
+    Exit::Failure
 }

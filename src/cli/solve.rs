@@ -5,9 +5,9 @@
 use super::output::{default_out, load, write_file, Output};
 use aro::base::SourceMap;
 use aro::diagnostics;
+use aro::driver::run::Exit;
 use aro::driver::{self, report, Settings};
 use std::path::Path;
-use std::process::ExitCode;
 
 /// Rules printed before the rest are left to the JSON.
 const PRINTED_RULES: usize = 24;
@@ -183,7 +183,7 @@ pub fn solve_cmd(
     out: Option<&Path>,
     o: &Output,
     certify: bool,
-) -> ExitCode {
+) -> Exit {
     // The first failure to write a file; nothing more is written after it.
     let mut write_error: Option<Box<aro::error::Error>> = None;
     let mut each = |s: driver::solve::Solved<'_>| {
@@ -209,31 +209,26 @@ pub fn solve_cmd(
     };
     let outcome = match driver::solve::solve(&c.model, settings, certify, &mut each) {
         Ok(outcome) => outcome,
-        Err(e) if e.span == Default::default() => return o.fail(file, &c.sources, *e, 1),
+        Err(e) if e.span == Default::default() => {
+            return o.fail(file, &c.sources, *e, Exit::Failure)
+        }
         Err(e) => {
             o.errors(file, &c.sources, &[*e]);
-            return ExitCode::from(1);
+            return Exit::Failure;
         }
     };
     if let Some(e) = write_error {
-        return o.fail(file, &c.sources, *e, 2);
+        return o.fail(file, &c.sources, *e, Exit::Usage);
     }
     let errors = outcome.errors();
     if o.json {
-        let v = report::SolveDocument::new(
-            file,
-            &outcome,
-            diagnostics::to_json(&c.sources, &errors),
-        );
+        let v =
+            report::SolveDocument::new(file, &outcome, diagnostics::to_json(&c.sources, &errors));
         if let Err(e) = o.json_out(&v) {
-            return o.fail(file, &c.sources, *e, 2);
+            return o.fail(file, &c.sources, *e, Exit::Usage);
         }
     }
-    if errors.is_empty() {
-        ExitCode::SUCCESS
-    } else {
-        ExitCode::from(1)
-    }
+    Exit::of_errors(&errors)
 }
 
 /// `aro export`: solves every aro-MPC controller and writes its explicit laws as C99 into
@@ -245,7 +240,7 @@ pub fn export_cmd(
     stdlib: &Path,
     settings: &Settings,
     text: &Output,
-) -> ExitCode {
+) -> Exit {
     let c = match load(file, stdlib, text) {
         Ok(c) => c,
         Err(code) => return code,
@@ -264,16 +259,16 @@ pub fn export_cmd(
         Ok(files) => {
             for a in &files {
                 if let Err(e) = write_file(&out, &a.name, &a.text) {
-                    return text.fail(file, &c.sources, *e, 2);
+                    return text.fail(file, &c.sources, *e, Exit::Usage);
                 }
                 println!("wrote {}", out.join(&a.name).display());
             }
-            ExitCode::SUCCESS
+            Exit::Success
         }
-        Err(e) if e.span == Default::default() => text.fail(file, &c.sources, *e, 1),
+        Err(e) if e.span == Default::default() => text.fail(file, &c.sources, *e, Exit::Failure),
         Err(e) => {
             text.errors(file, &c.sources, &[*e]);
-            ExitCode::from(1)
+            Exit::Failure
         }
     }
 }

@@ -177,6 +177,20 @@ pub struct RunDocument {
     pub results: Vec<RunResult>,
 }
 
+impl RunDocument {
+    /// The document of a finished run of `file`: the model's summary ([`super::summary`]), its
+    /// results, and its failures as JSON diagnostics (`ok` when there are none).
+    pub fn new(file: &Path, summary: Value, results: Vec<RunResult>, errors: Value) -> Self {
+        RunDocument {
+            summary,
+            ok: errors.as_array().is_some_and(|a| a.is_empty()),
+            errors,
+            file: file.display().to_string(),
+            results,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -203,12 +217,7 @@ mod tests {
 
     #[test]
     fn a_checked_file_has_no_errors_and_its_summary() {
-        let d = CheckDocument::new(
-            Path::new("a/b.aro"),
-            3,
-            json!([]),
-            json!({"constants": 2}),
-        );
+        let d = CheckDocument::new(Path::new("a/b.aro"), 3, json!([]), json!({"constants": 2}));
         let v = printed(&d);
         assert_eq!(v["file"], json!("a/b.aro"));
         assert_eq!(v["files"], json!(3));
@@ -233,8 +242,15 @@ mod tests {
                 simulation: "s".into(),
             }]
         };
-        let ok = printed(&SimulateDocument::new(Path::new("m.aro"), rows(), json!([])));
-        assert_eq!(ok, json!([{"rows": [{"controller": "c"}], "simulation": "s"}]));
+        let ok = printed(&SimulateDocument::new(
+            Path::new("m.aro"),
+            rows(),
+            json!([]),
+        ));
+        assert_eq!(
+            ok,
+            json!([{"rows": [{"controller": "c"}], "simulation": "s"}])
+        );
         let stopped = printed(&SimulateDocument::new(
             Path::new("m.aro"),
             rows(),
@@ -266,7 +282,10 @@ mod tests {
         assert_eq!(v["constants"], json!(1));
         assert_eq!(v["results"][0]["study"], json!("st"));
         assert_eq!(v["results"][1]["simulation"], json!("s"));
-        let keys: Vec<&String> = v.as_object().map(|o| o.keys().collect()).unwrap_or_default();
+        let keys: Vec<&String> = v
+            .as_object()
+            .map(|o| o.keys().collect())
+            .unwrap_or_default();
         assert_eq!(
             keys,
             ["constants", "errors", "file", "ok", "results", "systems"]

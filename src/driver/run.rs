@@ -192,6 +192,61 @@ impl RunFailures {
     pub fn ok(&self) -> bool {
         self.simulations.is_empty() && self.flowsheets.is_empty() && self.studies.is_empty()
     }
+
+    /// How the run ends: a failure of any stage fails it.
+    pub fn exit(&self) -> Exit {
+        if self.ok() {
+            Exit::Success
+        } else {
+            Exit::Failure
+        }
+    }
+}
+
+/// How a command of `aro` ends, as its exit code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Exit {
+    /// Everything asked for was done (0).
+    Success,
+    /// A model that does not check, a solve or run that failed, a finding that is an error (1).
+    Failure,
+    /// A usage error: an argument refused, a file that cannot be read or written (2).
+    Usage,
+}
+
+impl Exit {
+    /// The process exit code.
+    pub fn code(self) -> u8 {
+        match self {
+            Exit::Success => 0,
+            Exit::Failure => 1,
+            Exit::Usage => 2,
+        }
+    }
+
+    /// Of two outcomes (of the files of `aro check a.aro b.aro`), the one the command ends
+    /// with: a usage error over a failure, a failure over success.
+    pub fn worst(self, other: Exit) -> Exit {
+        self.max(other)
+    }
+
+    /// A command whose only outcome is its errors: success when there are none.
+    pub fn of_errors(errors: &[Error]) -> Exit {
+        if errors.is_empty() {
+            Exit::Success
+        } else {
+            Exit::Failure
+        }
+    }
+
+    /// A finished study merged from its shards (`aro merge`): failed flowsheet solves fail it.
+    pub fn of_merged_study(res: &StudyResult) -> Exit {
+        if res.failures.is_empty() {
+            Exit::Success
+        } else {
+            Exit::Failure
+        }
+    }
 }
 
 #[cfg(test)]
@@ -299,7 +354,10 @@ study b on f {
         assert_eq!(stages(&m, true), [Stage::Flowsheets, Stage::Studies]);
         assert_eq!(stages(&m, false), [Stage::Flowsheets]);
         let names = |v: Vec<&ir::Study>| v.iter().map(|s| s.name.clone()).collect::<Vec<_>>();
-        assert_eq!(names(studies_to_run(&m, &[], false).expect("ok")), ["a", "b"]);
+        assert_eq!(
+            names(studies_to_run(&m, &[], false).expect("ok")),
+            ["a", "b"]
+        );
         assert_eq!(
             names(studies_to_run(&m, &["b".into()], false).expect("ok")),
             ["b"]
@@ -375,5 +433,39 @@ study b on f {
         assert!(!f.ok());
         let order: Vec<String> = f.all().into_iter().map(|e| e.message).collect();
         assert_eq!(order, ["simulation", "flowsheet", "study"]);
+    }
+
+    #[test]
+    fn a_run_with_any_failure_exits_with_one() {
+        let e = |m: &str| Error::new(codes::SIMULATION, m, Span::default());
+        let mut f = RunFailures::default();
+        assert_eq!(f.exit(), Exit::Success);
+        assert_eq!(f.exit().code(), 0);
+        f.flowsheets.push(e("flowsheet"));
+        assert_eq!(f.exit(), Exit::Failure);
+        assert_eq!(f.exit().code(), 1);
+        // A sweep's finding is not a failure: only the failures reach the run's errors.
+        let fs = vec![failure(Some(10), "no robust controller", true)];
+        let (_, failed) = findings_and_failures(&result(true, fs));
+        let failures = RunFailures {
+            simulations: failed
+                .iter()
+                .map(|f| run_failure_error("sim", f, Span::default()))
+                .collect(),
+            ..RunFailures::default()
+        };
+        assert_eq!(failures.exit(), Exit::Success);
+    }
+
+    #[test]
+    fn exit_codes_prefer_usage_errors_over_failures_over_success() {
+        assert_eq!(Exit::Usage.code(), 2);
+        assert_eq!(Exit::Success.worst(Exit::Failure), Exit::Failure);
+        assert_eq!(Exit::Failure.worst(Exit::Success), Exit::Failure);
+        assert_eq!(Exit::Failure.worst(Exit::Usage), Exit::Usage);
+        assert_eq!(Exit::Usage.worst(Exit::Failure), Exit::Usage);
+        assert_eq!(Exit::of_errors(&[]), Exit::Success);
+        let e = Error::new(codes::INFEASIBLE, "infeasible", Span::default());
+        assert_eq!(Exit::of_errors(&[e]), Exit::Failure);
     }
 }
