@@ -263,6 +263,18 @@ mod tests {
     }
 
     #[test]
+    fn a_run_is_ok_only_without_failures() {
+        let doc = |errors: Value| RunDocument::new(Path::new("m.aro"), json!({}), vec![], errors);
+        let ok = printed(&doc(json!([])));
+        assert_eq!(ok["ok"], json!(true));
+        assert_eq!(ok["file"], json!("m.aro"));
+        assert_eq!(ok["results"], json!([]));
+        let failed = printed(&doc(json!([{"code": "E0704"}])));
+        assert_eq!(failed["ok"], json!(false));
+        assert_eq!(failed["errors"][0]["code"], json!("E0704"));
+    }
+
+    #[test]
     fn a_run_puts_the_summary_beside_its_results_with_sorted_keys() {
         let d = RunDocument {
             summary: json!({"systems": [], "constants": 1}),
