@@ -940,7 +940,7 @@ fn print_certification(c: &Option<driver::solve::Certification>) {
 /// certificate is already said by its `FAILED` line.
 fn print_solve_errors(
     errors: &[aro::error::Error],
-    culprits: &[(String, f64)],
+    culprits: &[(aro::conic::RowOrigin, f64)],
     certification: &Option<driver::solve::Certification>,
     sources: &SourceMap,
     color: bool,

@@ -497,7 +497,10 @@ fn an_infeasible_controller_names_the_constraints_it_cannot_meet() {
         Err(aro::control::aro_mpc::AroError::Infeasible { culprits, .. }) => {
             assert!(!culprits.is_empty());
             assert!(
-                culprits.iter().take(3).any(|(c, _)| c.contains("bound")),
+                culprits
+                    .iter()
+                    .take(3)
+                    .any(|(c, _)| c.to_string().contains("bound")),
                 "culprits: {culprits:?}"
             );
         }
@@ -577,10 +580,7 @@ fn shipped_robust_models_certify() {
 fn a_shifted_program_has_the_same_optimum() {
     // minimise (x0 - 1)^2 + 2 (x0 + x1)^2 + x2 subject to x0 + x1 + x2 = 3, x1 <= 0.5,
     // ||(x0, x1)|| <= x2: every kind of row and a coupled quadratic.
-    let origin = RowOrigin {
-        constraint: "test".into(),
-        detail: String::new(),
-    };
+    let origin = RowOrigin::new("test", aro::conic::Place::Whole);
     let mut cp = ConicProgram::default();
     let x: Vec<usize> = (0..3).map(|i| cp.add_var(format!("x{i}"))).collect();
     let v = |i: usize| Lin::var(x[i]);

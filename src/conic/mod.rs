@@ -71,12 +71,140 @@ impl Lin {
     }
 }
 
-/// Where a row came from: the source constraint, and for time-indexed models the step and the
-/// uncertain stage.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Where a row came from: the source constraint, the place in it (for time-indexed models the
+/// step), and for a row of a robust counterpart the uncertain stage it was built for.
+#[derive(Clone, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct RowOrigin {
     pub constraint: String,
-    pub detail: String,
+    pub place: Place,
+    pub stage: Option<StageTerm>,
+}
+
+/// Where in its source constraint a row sits.
+#[derive(Clone, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Place {
+    /// The constraint as a whole (no words).
+    #[default]
+    Whole,
+    /// `at step 3`: a bound at one step of the horizon.
+    Step(usize),
+    /// `step 3 state 2`: one state's model equation at one step.
+    StepState { step: usize, state: usize },
+    /// `at i = 1, j = 2, element 3`: one instance of an indexed constraint, by the values of
+    /// its loop variables (name, value) and the element of a vector or matrix constraint.
+    Instance {
+        at: Vec<(String, i64)>,
+        element: Option<usize>,
+    },
+    /// A row named in words (`row 2 of G xi <= h`, `tie-break`).
+    Named(String),
+}
+
+/// The uncertain stage a row of a robust counterpart was built for.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum StageTerm {
+    /// `[w: 2]`: an equality's coefficient on the stage's `factor`-th parameter (from 1).
+    Coefficient { stage: String, factor: usize },
+    /// `[worst case over w]`: the bound on an inequality's worst case over the stage.
+    WorstCase { stage: String },
+}
+
+impl RowOrigin {
+    /// The origin of rows that sit at `place` in `constraint`, for no stage.
+    pub fn new(constraint: impl Into<String>, place: Place) -> Self {
+        RowOrigin {
+            constraint: constraint.into(),
+            place,
+            stage: None,
+        }
+    }
+
+    /// The same origin for the rows built for `stage`.
+    pub fn for_stage(&self, stage: StageTerm) -> Self {
+        RowOrigin {
+            stage: Some(stage),
+            ..self.clone()
+        }
+    }
+
+    /// The place and the stage in words (`at step 3 [worst case over w]`), empty for neither.
+    pub fn detail(&self) -> String {
+        let place = self.place.to_string();
+        match &self.stage {
+            None => place,
+            Some(s) if place.is_empty() => s.to_string(),
+            Some(s) => format!("{place} {s}"),
+        }
+    }
+
+    /// The origin as an infeasibility certificate names it: without its stage, which the
+    /// certificate's weights gather over, unless the stage is all the words of its detail.
+    pub fn culprit(&self) -> RowOrigin {
+        RowOrigin {
+            constraint: self.constraint.clone(),
+            place: self.place.clone(),
+            stage: if self.place.is_whole() {
+                self.stage.clone()
+            } else {
+                None
+            },
+        }
+    }
+}
+
+impl Place {
+    /// Whether the place has no words.
+    fn is_whole(&self) -> bool {
+        match self {
+            Place::Whole => true,
+            Place::Instance { at, element } => at.is_empty() && element.is_none(),
+            Place::Named(s) => s.is_empty(),
+            Place::Step(_) | Place::StepState { .. } => false,
+        }
+    }
+}
+
+/// `constraint detail`, trimmed: the name of a row for a reader.
+impl std::fmt::Display for RowOrigin {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(format!("{} {}", self.constraint, self.detail()).trim())
+    }
+}
+
+/// A row's origin serialises as its name.
+impl serde::Serialize for RowOrigin {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_str(self)
+    }
+}
+
+impl std::fmt::Display for Place {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Place::Whole => Ok(()),
+            Place::Step(step) => write!(f, "at step {step}"),
+            Place::StepState { step, state } => write!(f, "step {step} state {state}"),
+            Place::Instance { at, element } => {
+                let at: Vec<String> = at.iter().map(|(n, v)| format!("{n} = {v}")).collect();
+                match (at.is_empty(), element) {
+                    (true, None) => Ok(()),
+                    (true, Some(k)) => write!(f, "element {k}"),
+                    (false, None) => write!(f, "at {}", at.join(", ")),
+                    (false, Some(k)) => write!(f, "at {}, element {k}", at.join(", ")),
+                }
+            }
+            Place::Named(s) => f.write_str(s),
+        }
+    }
+}
+
+impl std::fmt::Display for StageTerm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StageTerm::Coefficient { stage, factor } => write!(f, "[{stage}: {factor}]"),
+            StageTerm::WorstCase { stage } => write!(f, "[worst case over {stage}]"),
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -107,7 +235,7 @@ pub struct ConicProgram {
     nonneg: Vec<Row>,
     soc: Vec<SocBlock>,
     origins: Vec<RowOrigin>,
-    origin_index: BTreeMap<(String, String), usize>,
+    origin_index: std::collections::HashMap<RowOrigin, usize>,
     /// Upper triangle of P.
     p: BTreeMap<(usize, usize), f64>,
     q: BTreeMap<usize, f64>,
@@ -135,12 +263,11 @@ impl ConicProgram {
         self.col_names.len()
     }
     fn origin(&mut self, o: &RowOrigin) -> usize {
-        let key = (o.constraint.clone(), o.detail.clone());
-        if let Some(i) = self.origin_index.get(&key) {
+        if let Some(i) = self.origin_index.get(o) {
             return *i;
         }
         self.origins.push(o.clone());
-        self.origin_index.insert(key, self.origins.len() - 1);
+        self.origin_index.insert(o.clone(), self.origins.len() - 1);
         self.origins.len() - 1
     }
     /// `expr == 0`
@@ -316,7 +443,7 @@ impl ConicProgram {
                 let _ = writeln!(
                     s,
                     "{}",
-                    format!("{k}: {} {}", og.constraint, og.detail).trim_end()
+                    format!("{k}: {} {}", og.constraint, og.detail()).trim_end()
                 );
                 last = Some((kind, o));
             }
@@ -344,25 +471,27 @@ fn lin_str(l: &Lin) -> String {
     parts.join(" + ").replace("+ -", "- ")
 }
 
-/// Source constraints weighted by the infeasibility certificate, heaviest first.
-pub fn culprits(cp: &ConicProgram, z: &[f64]) -> Vec<(String, f64)> {
-    let mut weight: std::collections::BTreeMap<String, f64> = std::collections::BTreeMap::new();
+/// Source constraints weighted by the infeasibility certificate, heaviest first (ties by
+/// name), each named by [`RowOrigin::culprit`].
+pub fn culprits(cp: &ConicProgram, z: &[f64]) -> Vec<(RowOrigin, f64)> {
+    let mut weight: std::collections::HashMap<RowOrigin, f64> = std::collections::HashMap::new();
     for (o, zi) in cp.row_origins().iter().zip(z) {
-        let key = format!(
-            "{} {}",
-            o.constraint,
-            o.detail.split(" [").next().unwrap_or("")
-        );
-        *weight.entry(key.trim().to_string()).or_insert(0.0) += zi.abs();
+        *weight.entry(o.culprit()).or_insert(0.0) += zi.abs();
     }
-    let total: f64 = weight.values().sum::<f64>().max(1e-300);
-    let mut v: Vec<(String, f64)> = weight
+    // In the order of their names, which the total is summed in.
+    let mut named: Vec<(String, RowOrigin, f64)> = weight
         .into_iter()
-        .map(|(k, w)| (k, w / total))
-        .filter(|(_, w)| *w > 1e-6)
+        .map(|(o, w)| (o.to_string(), o, w))
         .collect();
-    v.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-    v
+    named.sort_by(|a, b| a.0.cmp(&b.0));
+    let total: f64 = named.iter().map(|n| n.2).sum::<f64>().max(1e-300);
+    let mut v: Vec<(String, RowOrigin, f64)> = named
+        .into_iter()
+        .map(|(n, o, w)| (n, o, w / total))
+        .filter(|n| n.2 > 1e-6)
+        .collect();
+    v.sort_by(|a, b| b.2.total_cmp(&a.2).then(a.0.cmp(&b.0)));
+    v.into_iter().map(|(_, o, w)| (o, w)).collect()
 }
 
 /// A proof that a program has no feasible point (Farkas): multipliers `y` on rows

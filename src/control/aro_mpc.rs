@@ -8,7 +8,7 @@
 
 use super::laws::ControlLaws;
 use crate::base::ObjectiveKind;
-use crate::conic::{self, ConicProgram, Lin, RowOrigin, SolveStatus, SolverOptions};
+use crate::conic::{self, ConicProgram, Lin, Place, RowOrigin, SolveStatus, SolverOptions};
 use crate::ir::{BoundedFactor, Controller, Matrix, System};
 use crate::robust::{
     compact, Dualisation, RobustProgram, RobustRow, RowKind, SolveReport, Stage, StageSet,
@@ -146,7 +146,7 @@ pub const INFEASIBLE: &str = "the robust problem is infeasible";
 pub enum AroError {
     /// The robust problem is infeasible; the rows the certificate weighs most, heaviest first.
     Infeasible {
-        culprits: Vec<(String, f64)>,
+        culprits: Vec<(RowOrigin, f64)>,
         report: Box<SolveReport>,
         /// The solver's proof, in a form a longer horizon can be checked against.
         proof: Option<std::sync::Arc<crate::conic::Infeasibility>>,
@@ -203,22 +203,19 @@ pub fn step_ranges(steps: &[usize]) -> String {
 /// Gathers the culprits of an infeasible counterpart (`the state bound x[2] >= -0.5 at step
 /// 25`, `model eq. (3) step 18 state 2`) by bound and by state equation, bounds first, each
 /// kind heaviest first.
-pub fn group_culprits(culprits: &[(String, f64)]) -> Vec<CulpritGroup> {
+pub fn group_culprits(culprits: &[(RowOrigin, f64)]) -> Vec<CulpritGroup> {
     let mut groups: Vec<(CulpritGroup, Vec<(usize, f64)>)> = Vec::new();
-    for (key, w) in culprits {
-        let (constraint, step, bound) = if let Some((c, st)) = key.split_once(" at step ") {
-            (c.to_string(), st.trim().parse().ok(), c.starts_with("the "))
-        } else if let Some(rest) = key.strip_prefix("model eq. (3) step ") {
-            match rest.split_once(" state ") {
-                Some((st, n)) => (
-                    format!("model eq. (3) for state {}", n.trim()),
-                    st.trim().parse().ok(),
-                    false,
-                ),
-                None => (key.clone(), None, false),
+    for (origin, w) in culprits {
+        let (constraint, step, bound) = match &origin.place {
+            Place::Step(step) => (origin.constraint.clone(), Some(*step), true),
+            Place::StepState { step, state } => (
+                format!("{} for state {state}", origin.constraint),
+                Some(*step),
+                false,
+            ),
+            Place::Whole | Place::Instance { .. } | Place::Named(_) => {
+                (origin.to_string(), None, false)
             }
-        } else {
-            (key.clone(), None, false)
         };
         let at = match groups.iter().position(|(g, _)| g.constraint == constraint) {
             Some(i) => i,
@@ -521,10 +518,10 @@ impl AroMpc {
                             a0: a0.compact(),
                             stages,
                             kind: RowKind::Eq,
-                            origin: RowOrigin {
-                                constraint: "model eq. (3)".into(),
-                                detail: format!("step {step} state {}", n + 1),
-                            },
+                            origin: RowOrigin::new(
+                                "model eq. (3)",
+                                Place::StepState { step, state: n + 1 },
+                            ),
                         });
                     }
                     var
@@ -575,10 +572,7 @@ impl AroMpc {
                         a0,
                         stages,
                         kind: RowKind::Le,
-                        origin: RowOrigin {
-                            constraint,
-                            detail: format!("at step {step}"),
-                        },
+                        origin: RowOrigin::new(constraint, Place::Step(step)),
                     });
                 }
             }
@@ -956,10 +950,7 @@ impl AroMpc {
 
     /// Adds rows fixing the intercepts at their values in `x`, and the slope objective.
     fn fix_intercepts(&self, cp: &mut ConicProgram, x: &[f64]) {
-        let fixed = RowOrigin {
-            constraint: "nominal optimum".into(),
-            detail: "tie-break".into(),
-        };
+        let fixed = RowOrigin::new("nominal optimum", Place::Named("tie-break".into()));
         for &col in self.layout.v0.iter().flatten() {
             cp.add_eq(
                 Lin {
@@ -1071,11 +1062,11 @@ fn activate_violated(
     for &i in &violated {
         active[i] = true;
         let key = &prog.rows[i].origin.constraint;
-        let step = |r: &RobustRow| {
-            r.origin
-                .detail
-                .strip_prefix("at step ")
-                .and_then(|n| n.parse::<usize>().ok())
+        let step = |r: &RobustRow| match r.origin.place {
+            Place::Step(step) => Some(step),
+            Place::Whole | Place::StepState { .. } | Place::Instance { .. } | Place::Named(_) => {
+                None
+            }
         };
         let Some(si) = step(&prog.rows[i]) else {
             continue;
@@ -1116,15 +1107,19 @@ mod tests {
 
     #[test]
     fn culprits_gather_by_bound_and_state_with_their_steps() {
-        let c = |k: &str, w: f64| (k.to_string(), w);
+        let eq = |step: usize, state: usize, w: f64| {
+            let place = Place::StepState { step, state };
+            (RowOrigin::new("model eq. (3)", place), w)
+        };
+        let bound = |c: &str, step: usize, w: f64| (RowOrigin::new(c, Place::Step(step)), w);
         let culprits = vec![
-            c("model eq. (3) step 18 state 2", 0.30),
-            c("model eq. (3) step 17 state 2", 0.25),
-            c("the state bound x[2] >= -0.5 at step 25", 0.10),
-            c("the state bound x[2] >= -0.5 at step 24", 0.08),
-            c("the state bound x[2] >= -0.5 at step 3", 0.001),
-            c("the input bound u[1] <= 10 at step 2", 0.12),
-            c("model eq. (3) step 4 state 1", 0.14),
+            eq(18, 2, 0.30),
+            eq(17, 2, 0.25),
+            bound("the state bound x[2] >= -0.5", 25, 0.10),
+            bound("the state bound x[2] >= -0.5", 24, 0.08),
+            bound("the state bound x[2] >= -0.5", 3, 0.001),
+            bound("the input bound u[1] <= 10", 2, 0.12),
+            eq(4, 1, 0.14),
         ];
         let g = group_culprits(&culprits);
         let names: Vec<&str> = g.iter().map(|g| g.constraint.as_str()).collect();

@@ -1,7 +1,7 @@
 //! The online-MPC baseline, eqs. (1a)-(1f): a nominal QP over the inputs and predicted states,
 //! built once and re-solved at every interval with only the measured state changed.
 
-use crate::conic::{ConicProgram, Lin, Persistent, RowOrigin, SolveStatus, SolverOptions};
+use crate::conic::{ConicProgram, Lin, Persistent, Place, RowOrigin, SolveStatus, SolverOptions};
 use crate::ir::{Controller, System};
 
 pub struct OnlineMpc {
@@ -42,10 +42,7 @@ impl OnlineMpc {
                     .collect()
             })
             .collect();
-        let o = RowOrigin {
-            constraint: "model (1b)".into(),
-            detail: String::new(),
-        };
+        let o = RowOrigin::new("model (1b)", Place::Whole);
         // Equalities come first in solver order, in insertion order: the first nx are step 1.
         for i in 0..p {
             let ui = &u[i.min(m - 1)];
@@ -62,10 +59,7 @@ impl OnlineMpc {
                 cp.add_eq(e, &o);
             }
         }
-        let ob = RowOrigin {
-            constraint: "bounds (1d)-(1e)".into(),
-            detail: String::new(),
-        };
+        let ob = RowOrigin::new("bounds (1d)-(1e)", Place::Whole);
         for xi in &x {
             for n in 0..nx {
                 let (lo, hi) = (sys.state_bounds.lower[n], sys.state_bounds.upper[n]);

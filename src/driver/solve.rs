@@ -45,7 +45,7 @@ pub struct ControllerSolve {
     pub errors: Vec<Error>,
     /// The source constraints an infeasibility certificate weighs most, heaviest first.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub culprits: Vec<(String, f64)>,
+    pub culprits: Vec<(crate::conic::RowOrigin, f64)>,
     /// The tie-break solve failed and the laws keep the first solve's slopes.
     #[serde(skip)]
     pub tie_break_failed: bool,
@@ -63,7 +63,7 @@ pub struct ProblemSolve {
     /// The solution in the model's terms (here-and-now values, decision rules).
     pub solution: Option<ProblemSolution>,
     pub errors: Vec<Error>,
-    pub culprits: Vec<(String, f64)>,
+    pub culprits: Vec<(crate::conic::RowOrigin, f64)>,
 }
 
 impl Serialize for ProblemSolve {
@@ -305,7 +305,11 @@ pub fn solve_controller(
 /// An infeasible controller's error in the model's terms: the bounds the certificate weighs
 /// most, at the statements that set them, the model equations that carry them as a note, and
 /// the levers that can make it feasible.
-fn infeasibility_labels(mut err: Error, a: &AroMpc, culprits: &[(String, f64)]) -> Error {
+fn infeasibility_labels(
+    mut err: Error,
+    a: &AroMpc,
+    culprits: &[(crate::conic::RowOrigin, f64)],
+) -> Error {
     use crate::control::aro_mpc::group_culprits;
     let groups = group_culprits(culprits);
     let bounds: Vec<_> = groups

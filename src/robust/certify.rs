@@ -4,7 +4,7 @@
 //! uncertain equality is evaluated.
 
 use super::{RobustProgram, RowKind, StageSet};
-use crate::conic::{self, ConicProgram, Lin, RowOrigin, SolveStatus, SolverOptions};
+use crate::conic::{self, ConicProgram, Lin, Place, RowOrigin, SolveStatus, SolverOptions};
 
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Certificate {
@@ -106,13 +106,15 @@ fn primal_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize]) {
 /// The rows of `set` over `xi`, each with an origin that names it for a reader (`row 2 of the
 /// polyhedron`, `the box on xi[1]`), prefixed by `part` for the parts of an intersection.
 fn labelled_constraints(cp: &mut ConicProgram, set: &StageSet, xi: &[usize], part: &str) {
-    let origin = |what: String| RowOrigin {
-        constraint: String::new(),
-        detail: if part == "set" {
-            what
-        } else {
-            format!("{part}: {what}")
-        },
+    let origin = |what: String| {
+        RowOrigin::new(
+            String::new(),
+            Place::Named(if part == "set" {
+                what
+            } else {
+                format!("{part}: {what}")
+            }),
+        )
     };
     match set {
         StageSet::Box { lower, upper } => {
@@ -273,7 +275,7 @@ pub fn emptiness(set: &StageSet) -> Emptiness {
                 let top = rows.first().map_or(0.0, |r| r.1);
                 rows.into_iter()
                     .filter(|(_, w)| *w >= 0.1 * top)
-                    .map(|(row, _)| row)
+                    .map(|(row, _)| row.to_string())
                     .collect()
             },
         },
@@ -295,11 +297,7 @@ pub fn certify(prog: &RobustProgram, z: &[f64]) -> Result<Certificate, SupremumF
     };
     for row in &prog.rows {
         c.rows_checked += 1;
-        let name = || {
-            format!("{} {}", row.origin.constraint, row.origin.detail)
-                .trim()
-                .to_string()
-        };
+        let name = || row.origin.to_string();
         match row.kind {
             RowKind::Eq => {
                 let mut worst = row.a0.eval(z).abs();

@@ -18,7 +18,7 @@ mod support;
 
 pub use support::{compact, contains, lstsq, StageSet};
 
-use crate::conic::{ConicProgram, Lin, RowOrigin};
+use crate::conic::{ConicProgram, Lin, RowOrigin, StageTerm};
 
 #[derive(Clone, Debug)]
 pub struct Stage {
@@ -153,13 +153,10 @@ impl RobustProgram {
                             if c.is_zero() {
                                 continue;
                             }
-                            let o = RowOrigin {
-                                constraint: row.origin.constraint.clone(),
-                                detail: join(
-                                    &row.origin.detail,
-                                    &format!("[{}: {}]", self.stages[*s].name, k + 1),
-                                ),
-                            };
+                            let o = row.origin.for_stage(StageTerm::Coefficient {
+                                stage: self.stages[*s].name.clone(),
+                                factor: k + 1,
+                            });
                             cp.add_eq(c.clone(), &o);
                         }
                     }
@@ -170,13 +167,9 @@ impl RobustProgram {
                         if coefs.iter().all(Lin::is_zero) {
                             continue;
                         }
-                        let o = RowOrigin {
-                            constraint: row.origin.constraint.clone(),
-                            detail: join(
-                                &row.origin.detail,
-                                &format!("[worst case over {}]", self.stages[*s].name),
-                            ),
-                        };
+                        let o = row.origin.for_stage(StageTerm::WorstCase {
+                            stage: self.stages[*s].name.clone(),
+                        });
                         let bound = support::epigraph(&mut cp, &mut cache, &sets[*s], coefs, &o);
                         total.add_scaled(&bound, 1.0);
                     }
@@ -189,14 +182,6 @@ impl RobustProgram {
         }
         cp.add_linear(&self.linear);
         cp
-    }
-}
-
-fn join(a: &str, b: &str) -> String {
-    if a.is_empty() {
-        b.to_string()
-    } else {
-        format!("{a} {b}")
     }
 }
 

@@ -7,7 +7,7 @@
 use super::{RobustProgram, RobustRow, RowKind, Stage, StageSet};
 use crate::base::ObjectiveKind;
 use crate::base::Span;
-use crate::conic::{Lin, RowOrigin};
+use crate::conic::{Lin, Place, RowOrigin};
 use crate::ir::{Expr, IndexExpr, Model, Problem, Relation, SetKind, VarRole};
 use std::collections::BTreeMap;
 
@@ -1055,18 +1055,22 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                 Ok(d)
             })
             .map_err(at(Site::Declaration, c.span))?;
-            let at: Vec<String> = c
+            let at: Vec<(String, i64)> = c
                 .loops
                 .iter()
-                .map(|lp| format!("{} = {}", lp.name, env[&lp.binder]))
+                .map(|lp| (lp.name.clone(), env[&lp.binder]))
                 .collect();
+            let elements = diff.rows * diff.cols > 1;
             for (k, d) in diff.data.into_iter().enumerate() {
                 let (a0, stages) = finish(d);
-                let detail = match (at.is_empty(), diff.rows * diff.cols > 1) {
-                    (true, false) => String::new(),
-                    (true, true) => format!("element {}", k + 1),
-                    (false, false) => format!("at {}", at.join(", ")),
-                    (false, true) => format!("at {}, element {}", at.join(", "), k + 1),
+                let element = elements.then_some(k + 1);
+                let place = if at.is_empty() && element.is_none() {
+                    Place::Whole
+                } else {
+                    Place::Instance {
+                        at: at.clone(),
+                        element,
+                    }
                 };
                 let kind = if c.rel == Relation::Eq {
                     RowKind::Eq
@@ -1077,10 +1081,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                     a0,
                     stages,
                     kind,
-                    origin: RowOrigin {
-                        constraint: format!("`{}`", c.label),
-                        detail,
-                    },
+                    origin: RowOrigin::new(format!("`{}`", c.label), place),
                 });
             }
         }
@@ -1110,10 +1111,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                     a0,
                     stages,
                     kind: RowKind::Le,
-                    origin: RowOrigin {
-                        constraint: "the worst-case objective".into(),
-                        detail: String::new(),
-                    },
+                    origin: RowOrigin::new("the worst-case objective", Place::Whole),
                 });
                 // tau bounds sign * objective over the set; the program minimises it (the
                 // solution negates it back for a maximisation).

@@ -284,7 +284,7 @@ impl AbsCache {
         if let Some(&t) = self.map.get(&key) {
             return t;
         }
-        let t = cp.add_var(format!("|{}| {}", origin.constraint, origin.detail));
+        let t = cp.add_var(format!("|{}| {}", origin.constraint, origin.detail()));
         let mut a = n.clone();
         a.add_scaled(&Lin::var(t), -1.0);
         cp.add_le(a, origin);
@@ -330,7 +330,7 @@ pub fn epigraph(
             for (j, yj) in y.iter().enumerate() {
                 out.add_scaled(yj, center[j]);
             }
-            let tau = cp.add_var(format!("max|.| {} {}", origin.constraint, origin.detail));
+            let tau = cp.add_var(format!("max|.| {} {}", origin.constraint, origin.detail()));
             for yj in y {
                 let mut a = yj.clone();
                 a.add_scaled(&Lin::var(tau), -1.0);
@@ -352,7 +352,7 @@ pub fn epigraph(
             for (j, yj) in y.iter().enumerate() {
                 out.add_scaled(yj, center[j]);
             }
-            let tau = cp.add_var(format!("norm {} {}", origin.constraint, origin.detail));
+            let tau = cp.add_var(format!("norm {} {}", origin.constraint, origin.detail()));
             let k = y.len();
             let v: Vec<Lin> = (0..shape.cols)
                 .map(|c| {
@@ -375,7 +375,7 @@ pub fn epigraph(
                     cp.add_var(format!(
                         "dual {} {} row {}",
                         origin.constraint,
-                        origin.detail,
+                        origin.detail(),
                         i + 1
                     ))
                 })
@@ -412,7 +412,7 @@ pub fn epigraph(
                             Lin::var(cp.add_var(format!(
                                 "split {} {} part {} [{}]",
                                 origin.constraint,
-                                origin.detail,
+                                origin.detail(),
                                 pi + 1,
                                 j + 1
                             )))
