@@ -7,6 +7,7 @@ use super::*;
 /// names and rows).
 pub(super) const MAX_PROGRAM_VARIABLES: usize = 10_000_000;
 
+/// Every combination of the loops' values, as binder environments.
 fn loops_product(loops: &[crate::ir::Loop]) -> Vec<BTreeMap<usize, i64>> {
     let mut out = vec![BTreeMap::new()];
     for l in loops {
@@ -23,18 +24,24 @@ fn loops_product(loops: &[crate::ir::Loop]) -> Vec<BTreeMap<usize, i64>> {
     out
 }
 
+/// An error of `kind` at `span`.
+fn err(kind: LowerErrorKind, span: Span) -> LowerError {
+    LowerError { kind, span }
+}
+
+/// An expression outside what the lowering accepts, as an error at `site`.
+fn at(site: Site, span: Span) -> impl Fn(NotAffine) -> LowerError {
+    move |reason: NotAffine| LowerError {
+        kind: LowerErrorKind::Expression {
+            site: site.clone(),
+            reason,
+        },
+        span,
+    }
+}
+
 /// Lowers a checked problem to the robust IR.
 pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, LowerError> {
-    let err = |kind: LowerErrorKind, span: Span| LowerError { kind, span };
-    let at = |site: Site, span: Span| {
-        move |reason: NotAffine| LowerError {
-            kind: LowerErrorKind::Expression {
-                site: site.clone(),
-                reason,
-            },
-            span,
-        }
-    };
     let mut prog = RobustProgram::default();
     let mut lw = Lowerer {
         problem: p,
@@ -43,9 +50,52 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         adj: BTreeMap::new(),
         rules: vec![],
     };
-    let mut here_and_now = Vec::new();
+    let stage_scale = declare_stages(model, p, &mut prog, &mut lw)?;
+    let (here_and_now, slope_names) = declare_columns(p, &mut prog, &mut lw)?;
+    let rules = decision_rules(p, &lw, &slope_names);
+    lower_constraints(p, &lw, &mut prog)?;
+    let (kind, minimize) = p
+        .objective
+        .as_ref()
+        .map_or((ObjectiveKind::Nominal, true), |o| {
+            (o.kind, o.sense == crate::base::Sense::Minimize)
+        });
+    if let Some(o) = &p.objective {
+        lower_objective(o, &lw, &mut prog)?;
+    }
+    prog.linear = prog.linear.clone().compact();
+    Ok(ProblemProgram {
+        name: p.name.clone(),
+        program: prog,
+        here_and_now,
+        rules,
+        stage_scale,
+        objective_unit: p
+            .objective
+            .as_ref()
+            .map(|o| o.unit.clone())
+            .filter(|u| u != "1")
+            .unwrap_or_default(),
+        kind,
+        minimize,
+        shown: p
+            .vars
+            .iter()
+            .map(|v| (v.name.clone(), (v.shown.clone(), v.shape.clone())))
+            .collect(),
+        names: p.vars.iter().map(|v| v.name.clone()).collect(),
+    })
+}
+
+/// Declares the stages: one per uncertain variable, or one per element when declared over an
+/// index; returns the exact power-of-two scale of each stage.
+fn declare_stages(
+    model: &Model,
+    p: &Problem,
+    prog: &mut RobustProgram,
+    lw: &mut Lowerer,
+) -> Result<Vec<f64>, LowerError> {
     let mut stage_scale: Vec<f64> = Vec::new();
-    // Stages: one per uncertain variable, or one per element when declared over an index.
     for (vi, v) in p
         .vars
         .iter()
@@ -98,6 +148,22 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         }
         lw.unc.insert(vi, coords);
     }
+    Ok(stage_scale)
+}
+
+/// The columns of each problem variable, by element.
+type Columns = Vec<(String, Vec<usize>)>;
+
+/// Declares the columns of here-and-now variables and the intercept and slope columns of the
+/// decision rules; returns the here-and-now columns by variable and, for each rule, the
+/// names of the parameter elements its slopes are on.
+fn declare_columns(
+    p: &Problem,
+    prog: &mut RobustProgram,
+    lw: &mut Lowerer,
+) -> Result<(Columns, Vec<Vec<String>>), LowerError> {
+    let mut here_and_now = Vec::new();
+    let mut slope_names = Vec::new();
     for (vi, v) in p.vars.iter().enumerate() {
         match v.role {
             VarRole::HereAndNow => {
@@ -118,97 +184,118 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                             env.insert(l.binder, i as i64);
                         }
                     }
-                    let mut slopes = Vec::new();
-                    let mut taken = std::collections::BTreeSet::new();
-                    for sl in &v.depends_on {
-                        let dv = sl.var.index;
-                        let dvar = p.vars.get(dv).ok_or_else(|| {
-                            err(
-                                LowerErrorKind::UnknownParameter {
-                                    name: sl.var.to_string(),
-                                },
-                                v.span,
-                            )
-                        })?;
-                        let mut ranges = Vec::new();
-                        for (lo, hi) in &sl.ranges {
-                            ranges.push((
-                                ix(lo, &env).map_err(at(Site::Declaration, v.span))?,
-                                ix(hi, &env).map_err(at(Site::Declaration, v.span))?,
-                            ));
-                        }
-                        // Every element of the block, row-major.
-                        let mut picks: Vec<Vec<i64>> = vec![vec![]];
-                        for &(lo, hi) in &ranges {
-                            picks = picks
-                                .into_iter()
-                                .flat_map(|p| {
-                                    (lo..=hi).map(move |k| {
-                                        let mut q = p.clone();
-                                        q.push(k);
-                                        q
-                                    })
-                                })
-                                .collect();
-                        }
-                        for pick in picks {
-                            let Some(at) = dvar.position(&pick) else {
-                                let shown: Vec<String> =
-                                    pick.iter().map(ToString::to_string).collect();
-                                return Err(err(
-                                    LowerErrorKind::OutsideParameter {
-                                        name: dvar.name.clone(),
-                                        index: shown.join(","),
-                                    },
-                                    v.span,
-                                ));
-                            };
-                            let coord = lw
-                                .unc
-                                .get(&dv)
-                                .and_then(|c| c.get(at).copied())
-                                .ok_or_else(|| {
-                                    err(
-                                        LowerErrorKind::NotUncertain {
-                                            name: dvar.name.clone(),
-                                        },
-                                        v.span,
-                                    )
-                                })?;
-                            // Blocks may overlap (`d[1..2, 1..t-1], d[i, 1..t-1]`): one slope
-                            // per parameter element.
-                            if !taken.insert(coord) {
-                                continue;
-                            }
-                            if prog.vars.len() >= MAX_PROGRAM_VARIABLES {
-                                return Err(err(
-                                    LowerErrorKind::TooManyCoefficients {
-                                        var: v.name.clone(),
-                                    },
-                                    v.span,
-                                ));
-                            }
-                            let col =
-                                prog.add_var(format!("{elem} slope on {}", dvar.element_name(at)));
-                            slopes.push((coord, col));
-                        }
-                    }
+                    let (slopes, names) = rule_slopes(p, v, &elem, &env, prog, lw)?;
                     ids.push(lw.rules.len());
                     lw.rules.push((intercept, slopes));
+                    slope_names.push(names);
                 }
                 lw.adj.insert(vi, ids);
             }
             VarRole::Uncertain => {}
         }
     }
+    Ok((here_and_now, slope_names))
+}
+
+/// The slope columns of the rule of element `elem` of adjustable `v` (its loop binders at
+/// `env`), by (stage, coordinate), with the names of the parameter elements they are on.
+#[allow(clippy::type_complexity)]
+fn rule_slopes(
+    p: &Problem,
+    v: &crate::ir::ProblemVar,
+    elem: &str,
+    env: &BTreeMap<usize, i64>,
+    prog: &mut RobustProgram,
+    lw: &Lowerer,
+) -> Result<(Vec<((usize, usize), usize)>, Vec<String>), LowerError> {
+    let mut slopes = Vec::new();
+    let mut names = Vec::new();
+    let mut taken = std::collections::BTreeSet::new();
+    for sl in &v.depends_on {
+        let dv = sl.var.index;
+        let dvar = p.vars.get(dv).ok_or_else(|| {
+            err(
+                LowerErrorKind::UnknownParameter {
+                    name: sl.var.to_string(),
+                },
+                v.span,
+            )
+        })?;
+        let mut ranges = Vec::new();
+        for (lo, hi) in &sl.ranges {
+            ranges.push((
+                ix(lo, env).map_err(at(Site::Declaration, v.span))?,
+                ix(hi, env).map_err(at(Site::Declaration, v.span))?,
+            ));
+        }
+        // Every element of the block, row-major.
+        let mut picks: Vec<Vec<i64>> = vec![vec![]];
+        for &(lo, hi) in &ranges {
+            picks = picks
+                .into_iter()
+                .flat_map(|p| {
+                    (lo..=hi).map(move |k| {
+                        let mut q = p.clone();
+                        q.push(k);
+                        q
+                    })
+                })
+                .collect();
+        }
+        for pick in picks {
+            let Some(at) = dvar.position(&pick) else {
+                let shown: Vec<String> = pick.iter().map(ToString::to_string).collect();
+                return Err(err(
+                    LowerErrorKind::OutsideParameter {
+                        name: dvar.name.clone(),
+                        index: shown.join(","),
+                    },
+                    v.span,
+                ));
+            };
+            let coord = lw
+                .unc
+                .get(&dv)
+                .and_then(|c| c.get(at).copied())
+                .ok_or_else(|| {
+                    err(
+                        LowerErrorKind::NotUncertain {
+                            name: dvar.name.clone(),
+                        },
+                        v.span,
+                    )
+                })?;
+            // Blocks may overlap (`d[1..2, 1..t-1], d[i, 1..t-1]`): one slope per parameter
+            // element.
+            if !taken.insert(coord) {
+                continue;
+            }
+            if prog.vars.len() >= MAX_PROGRAM_VARIABLES {
+                return Err(err(
+                    LowerErrorKind::TooManyCoefficients {
+                        var: v.name.clone(),
+                    },
+                    v.span,
+                ));
+            }
+            let on = dvar.element_name(at);
+            let col = prog.add_var(format!("{elem} slope on {on}"));
+            slopes.push((coord, col));
+            names.push(on);
+        }
+    }
+    Ok((slopes, names))
+}
+
+/// The decision rules of the adjustable variables, element by element.
+fn decision_rules(p: &Problem, lw: &Lowerer, slope_names: &[Vec<String>]) -> Vec<DecisionRule> {
     // The parameter of each (stage, coordinate).
     let coord_var: BTreeMap<(usize, usize), usize> = lw
         .unc
         .iter()
         .flat_map(|(vi, coords)| coords.iter().map(move |c| (*c, *vi)))
         .collect();
-    let rules: Vec<DecisionRule> = p
-        .vars
+    p.vars
         .iter()
         .enumerate()
         .filter(|(_, v)| v.role == VarRole::Adjustable)
@@ -225,16 +312,8 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                         intercept_col: *ic,
                         slope_cols: sl
                             .iter()
-                            .map(|(_, c)| {
-                                (
-                                    prog.vars[*c]
-                                        .split(" slope on ")
-                                        .nth(1)
-                                        .unwrap_or("")
-                                        .to_string(),
-                                    *c,
-                                )
-                            })
+                            .zip(&slope_names[*r])
+                            .map(|((_, c), name)| (name.clone(), *c))
                             .collect(),
                         slope_vars: sl
                             .iter()
@@ -244,16 +323,26 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                 })
                 .collect::<Vec<_>>()
         })
-        .collect();
-    let finish = |a: Aff| -> (Lin, Vec<(usize, Vec<Lin>)>) {
-        (
-            a.a0.compact(),
-            a.stages
-                .into_iter()
-                .map(|(s, v)| (s, v.into_iter().map(Lin::compact).collect()))
-                .collect(),
-        )
-    };
+        .collect()
+}
+
+/// An affine value's nominal part and its stage coefficients, compacted.
+fn finish(a: Aff) -> (Lin, Vec<(usize, Vec<Lin>)>) {
+    (
+        a.a0.compact(),
+        a.stages
+            .into_iter()
+            .map(|(s, v)| (s, v.into_iter().map(Lin::compact).collect()))
+            .collect(),
+    )
+}
+
+/// The rows of every constraint, one per loop instance and element.
+fn lower_constraints(
+    p: &Problem,
+    lw: &Lowerer,
+    prog: &mut RobustProgram,
+) -> Result<(), LowerError> {
     for c in &p.constraints {
         for mut env in loops_product(&c.loops) {
             let l = lw
@@ -268,7 +357,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
                 Ok(d)
             })
             .map_err(at(Site::Declaration, c.span))?;
-            let at: Vec<(String, i64)> = c
+            let binders: Vec<(String, i64)> = c
                 .loops
                 .iter()
                 .map(|lp| (lp.name.clone(), env[&lp.binder]))
@@ -277,11 +366,11 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
             for (k, d) in diff.data.into_iter().enumerate() {
                 let (a0, stages) = finish(d);
                 let element = elements.then_some(k + 1);
-                let place = if at.is_empty() && element.is_none() {
+                let place = if binders.is_empty() && element.is_none() {
                     Place::Whole
                 } else {
                     Place::Instance {
-                        at: at.clone(),
+                        at: binders.clone(),
                         element,
                     }
                 };
@@ -299,127 +388,117 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
             }
         }
     }
-    let (kind, minimize) = p
-        .objective
-        .as_ref()
-        .map_or((ObjectiveKind::Nominal, true), |o| {
-            (o.kind, o.sense == crate::base::Sense::Minimize)
-        });
-    if let Some(o) = &p.objective {
-        let sign = if o.sense == crate::base::Sense::Minimize {
-            1.0
-        } else {
-            -1.0
+    Ok(())
+}
+
+/// The objective: a worst case by its epigraph row, a nominal or expected one by its squared
+/// terms and affine rest.
+fn lower_objective(
+    o: &crate::ir::Objective,
+    lw: &Lowerer,
+    prog: &mut RobustProgram,
+) -> Result<(), LowerError> {
+    let sign = if o.sense == crate::base::Sense::Minimize {
+        1.0
+    } else {
+        -1.0
+    };
+    match o.kind {
+        ObjectiveKind::WorstCase => {
+            let v = lw
+                .eval(&o.expr, &mut BTreeMap::new())
+                .map_err(at(Site::Objective, o.span))?;
+            let tau = prog.add_var("worst-case objective");
+            let (mut a0, stages) =
+                finish(v.data.into_iter().next().unwrap_or_default().scaled(sign));
+            a0.add_scaled(&Lin::var(tau), -1.0);
+            prog.rows.push(RobustRow {
+                a0,
+                stages,
+                kind: RowKind::Le,
+                origin: RowOrigin::new("the worst-case objective", Place::Whole),
+            });
+            // tau bounds sign * objective over the set; the program minimises it (the
+            // solution negates it back for a maximisation).
+            prog.linear = Lin::var(tau);
+            Ok(())
+        }
+        ObjectiveKind::Nominal | ObjectiveKind::Expected => nominal_objective(o, sign, lw, prog),
+    }
+}
+
+/// A nominal or expected objective: split into squared terms and an affine rest, evaluated
+/// at the set centres (with the variance of a box's parameters for `expected`).
+fn nominal_objective(
+    o: &crate::ir::Objective,
+    sign: f64,
+    lw: &Lowerer,
+    prog: &mut RobustProgram,
+) -> Result<(), LowerError> {
+    let mut terms = Vec::new();
+    split_terms(&o.expr, 1.0, &mut terms);
+    for (k, t) in terms {
+        let (base, squared) = match t {
+            Expr::Pow { base, exp } if *exp == 2.0 => (&**base, true),
+            other @ Expr::Const { .. }
+            | other @ Expr::Var { .. }
+            | other @ Expr::Elem { .. }
+            | other @ Expr::ConstElem { .. }
+            | other @ Expr::Binder { .. }
+            | other @ Expr::Neg { .. }
+            | other @ Expr::Add { .. }
+            | other @ Expr::Sub { .. }
+            | other @ Expr::Mul { .. }
+            | other @ Expr::Div { .. }
+            | other @ Expr::ElemMul { .. }
+            | other @ Expr::ElemDiv { .. }
+            | other @ Expr::Pow { .. }
+            | other @ Expr::Call { .. }
+            | other @ Expr::Sum { .. } => (other, false),
         };
-        match o.kind {
-            ObjectiveKind::WorstCase => {
-                let v = lw
-                    .eval(&o.expr, &mut BTreeMap::new())
-                    .map_err(at(Site::Objective, o.span))?;
-                let tau = prog.add_var("worst-case objective");
-                let (mut a0, stages) =
-                    finish(v.data.into_iter().next().unwrap_or_default().scaled(sign));
-                a0.add_scaled(&Lin::var(tau), -1.0);
-                prog.rows.push(RobustRow {
-                    a0,
-                    stages,
-                    kind: RowKind::Le,
-                    origin: RowOrigin::new("the worst-case objective", Place::Whole),
-                });
-                // tau bounds sign * objective over the set; the program minimises it (the
-                // solution negates it back for a maximisation).
-                prog.linear = Lin::var(tau);
+        let v = lw
+            .eval(base, &mut BTreeMap::new())
+            .map_err(at(Site::Objective, o.span))?;
+        let a = v.data.into_iter().next().unwrap_or_default();
+        let mut nominal = a.a0.clone();
+        for (s, coefs) in &a.stages {
+            let c = centre(&prog.stages[*s].set).ok_or_else(|| {
+                err(
+                    LowerErrorKind::NoCentre {
+                        stage: prog.stages[*s].name.clone(),
+                    },
+                    o.span,
+                )
+            })?;
+            for (ck, l) in c.iter().zip(coefs) {
+                nominal.add_scaled(l, *ck);
             }
-            ObjectiveKind::Nominal | ObjectiveKind::Expected => {
-                // Split into squared terms and an affine rest; evaluate at the set centres.
-                let mut terms = Vec::new();
-                split_terms(&o.expr, 1.0, &mut terms);
-                for (k, t) in terms {
-                    let (base, squared) = match t {
-                        Expr::Pow { base, exp } if *exp == 2.0 => (&**base, true),
-                        other @ Expr::Const { .. }
-                        | other @ Expr::Var { .. }
-                        | other @ Expr::Elem { .. }
-                        | other @ Expr::ConstElem { .. }
-                        | other @ Expr::Binder { .. }
-                        | other @ Expr::Neg { .. }
-                        | other @ Expr::Add { .. }
-                        | other @ Expr::Sub { .. }
-                        | other @ Expr::Mul { .. }
-                        | other @ Expr::Div { .. }
-                        | other @ Expr::ElemMul { .. }
-                        | other @ Expr::ElemDiv { .. }
-                        | other @ Expr::Pow { .. }
-                        | other @ Expr::Call { .. }
-                        | other @ Expr::Sum { .. } => (other, false),
-                    };
-                    let v = lw
-                        .eval(base, &mut BTreeMap::new())
-                        .map_err(at(Site::Objective, o.span))?;
-                    let a = v.data.into_iter().next().unwrap_or_default();
-                    let mut nominal = a.a0.clone();
-                    for (s, coefs) in &a.stages {
-                        let c = centre(&prog.stages[*s].set).ok_or_else(|| {
-                            err(
-                                LowerErrorKind::NoCentre {
-                                    stage: prog.stages[*s].name.clone(),
-                                },
-                                o.span,
-                            )
-                        })?;
-                        for (ck, l) in c.iter().zip(coefs) {
-                            nominal.add_scaled(l, *ck);
-                        }
-                    }
-                    if squared {
-                        if sign * k < 0.0 {
-                            return Err(err(LowerErrorKind::MaximisedSquare, o.span));
-                        }
-                        prog.squares.push((sign * k, nominal));
-                        if o.kind == ObjectiveKind::Expected {
-                            for (s, coefs) in &a.stages {
-                                let var = variance(&prog.stages[*s].set).ok_or_else(|| {
-                                    err(
-                                        LowerErrorKind::NotBoxForExpected {
-                                            stage: prog.stages[*s].name.clone(),
-                                        },
-                                        o.span,
-                                    )
-                                })?;
-                                for (vk, l) in var.iter().zip(coefs) {
-                                    prog.squares.push((sign * k * vk, l.clone()));
-                                }
-                            }
-                        }
-                    } else {
-                        prog.linear.add_scaled(&nominal, sign * k);
+        }
+        if squared {
+            if sign * k < 0.0 {
+                return Err(err(LowerErrorKind::MaximisedSquare, o.span));
+            }
+            prog.squares.push((sign * k, nominal));
+            if o.kind == ObjectiveKind::Expected {
+                for (s, coefs) in &a.stages {
+                    let var = variance(&prog.stages[*s].set).ok_or_else(|| {
+                        err(
+                            LowerErrorKind::NotBoxForExpected {
+                                stage: prog.stages[*s].name.clone(),
+                            },
+                            o.span,
+                        )
+                    })?;
+                    for (vk, l) in var.iter().zip(coefs) {
+                        prog.squares.push((sign * k * vk, l.clone()));
                     }
                 }
             }
+        } else {
+            prog.linear.add_scaled(&nominal, sign * k);
         }
     }
-    prog.linear = prog.linear.clone().compact();
-    Ok(ProblemProgram {
-        name: p.name.clone(),
-        program: prog,
-        here_and_now,
-        rules,
-        stage_scale,
-        objective_unit: p
-            .objective
-            .as_ref()
-            .map(|o| o.unit.clone())
-            .filter(|u| u != "1")
-            .unwrap_or_default(),
-        kind,
-        minimize,
-        shown: p
-            .vars
-            .iter()
-            .map(|v| (v.name.clone(), (v.shown.clone(), v.shape.clone())))
-            .collect(),
-        names: p.vars.iter().map(|v| v.name.clone()).collect(),
-    })
+    Ok(())
 }
 
 /// Splits a sum into (coefficient, term), pulling out constant factors of squares.
