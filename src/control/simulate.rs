@@ -542,25 +542,7 @@ pub fn simulate_with(
     parallel_points: bool,
 ) -> Result<Outcome, ControlError> {
     let st = setting(model, sim)?;
-    // Initial states: the nominal state and the initial-state set of the first aro controller.
-    let first_set = sim
-        .controllers
-        .iter()
-        .find_map(|c| bounded_factor(model, model.get(c)));
-    let n = st.state_bounds.lower.len();
-    let (mut x_nom, x_lo, x_hi) = match &first_set {
-        Some(bf) => (bf.x_nominal.clone(), bf.x_lower.clone(), bf.x_upper.clone()),
-        None => (vec![0.0; n], vec![0.0; n], vec![0.0; n]),
-    };
-    // An ODE plant starts where it says; in the controllers' coordinates.
-    if let PlantSetting::Ode(o) = &st.kind {
-        x_nom = o
-            .initial
-            .iter()
-            .zip(&st.op.state)
-            .map(|(x, o)| x - o)
-            .collect();
-    }
+    let (x_nom, x_lo, x_hi) = initial_state(model, sim, &st);
     let horizons: Vec<Option<usize>> = match &sim.kind {
         SimulationKind::ClosedLoop => vec![None],
         SimulationKind::HorizonSweep { horizons } => horizons.iter().map(|h| Some(*h)).collect(),
@@ -592,135 +574,21 @@ pub fn simulate_with(
             }
         }
     }
-    let eval = |&(si, k, h): &(usize, usize, Option<usize>)| {
-        let mut ctl = model.get(&sim.controllers[k]).clone();
-        if let Some(m) = h {
-            ctl.control_horizon = m;
-            ctl.prediction_horizon = m;
-        }
-        let (name, runs) = &scenario_runs[si];
-        evaluate(
-            model, &st, &ctl, name, h, runs, &x_nom, sim.steps, progress, cache,
-        )
+    let points = Points {
+        model,
+        sim,
+        st: &st,
+        scenario_runs,
+        x_nom,
+        jobs,
+        progress,
+        cache,
     };
     let evaluated: Vec<Result<(Row, Trace), ControlError>> = match &sim.kind {
-        SimulationKind::HorizonSweep { horizons } if parallel_points => {
-            // Each controller's first blocks are solved in order of its horizons, so that an
-            // infeasibility found at one horizon settles the longer ones without their
-            // solves; the points of a horizon start as soon as its first blocks are there.
-            // Controllers that meet the same counterparts form one group; groups run in
-            // parallel.
-            let mut refs: Vec<&[(usize, Vec<f64>)]> = Vec::new();
-            for (_, runs) in &scenario_runs {
-                for r in runs {
-                    if !refs.contains(&r.references.as_slice()) {
-                        refs.push(&r.references);
-                    }
-                }
-            }
-            let factors: Vec<Option<BoundedFactor>> = sim
-                .controllers
-                .iter()
-                .map(|id| {
-                    let c = model.get(id);
-                    (c.kind == ControllerKind::AroMpc)
-                        .then(|| bounded_factor(model, c))
-                        .flatten()
-                })
-                .collect();
-            let chains_of = |k: usize| -> Vec<SweepChain> {
-                let c = model.get(&sim.controllers[k]);
-                let sys = model.get(&c.system);
-                let plant = st.plant(sys);
-                factors[k].as_ref().map_or_else(Vec::new, |bf| {
-                    let mut chains = Vec::new();
-                    for references in &refs {
-                        // One chain for each kind of laws the runs with these set-points
-                        // need (any robust slopes where their factors vanish).
-                        let mut kinds: Vec<Slopes> = scenario_runs
-                            .iter()
-                            .flat_map(|(_, runs)| runs)
-                            .filter(|r| r.references.as_slice() == *references)
-                            .map(|r| {
-                                let x0 = r.x0.as_deref().unwrap_or(&x_nom);
-                                slopes_needed(
-                                    plant.as_ref(),
-                                    sys,
-                                    c,
-                                    bf,
-                                    x0,
-                                    &r.disturbances,
-                                    sim.steps,
-                                )
-                            })
-                            .collect();
-                        kinds.sort_by_key(|k| *k == Slopes::AnyRobust);
-                        kinds.dedup();
-                        for slopes in kinds {
-                            chains.push(SweepChain {
-                                sys,
-                                ctl: c,
-                                bf,
-                                references,
-                                slopes,
-                            });
-                        }
-                    }
-                    chains
-                })
-            };
-            let mut groups: Vec<Group> = Vec::new();
-            for k in 0..sim.controllers.len() {
-                let mut keys: Vec<super::key::CounterpartKey> = chains_of(k)
-                    .iter()
-                    .map(|c| c.key(Dualisation::Compact))
-                    .collect();
-                keys.sort_unstable();
-                keys.dedup();
-                match groups.iter_mut().find(|g| !keys.is_empty() && g.0 == keys) {
-                    Some(g) => g.1.push(k),
-                    None => groups.push((keys, vec![k])),
-                }
-            }
-            let mut order: Vec<usize> = horizons.clone();
-            order.sort_unstable();
-            order.dedup();
-            let slots: Vec<std::sync::OnceLock<Result<(Row, Trace), ControlError>>> = (0..jobs
-                .len())
-                .map(|_| std::sync::OnceLock::new())
-                .collect();
-            groups.par_iter().for_each(|(_, members)| {
-                // One chain per distinct key among the members.
-                let mut seen = std::collections::HashSet::new();
-                let chains: Vec<SweepChain> = members
-                    .iter()
-                    .flat_map(|&k| chains_of(k))
-                    .filter(|c| seen.insert(c.key(Dualisation::Compact)))
-                    .collect();
-                rayon::scope(|s| {
-                    for &m in &order {
-                        for c in &chains {
-                            sweep_first_block(c, m, Dualisation::Compact, cache);
-                        }
-                        for (j, job) in jobs.iter().enumerate() {
-                            if job.2 == Some(m) && members.contains(&job.1) {
-                                let (slot, eval) = (&slots[j], &eval);
-                                s.spawn(move |_| {
-                                    let _ = slot.set(eval(job));
-                                });
-                            }
-                        }
-                    }
-                });
-            });
-            slots
-                .into_iter()
-                .map(|c| c.into_inner().unwrap_or(Err(ControlError::NotEvaluated)))
-                .collect()
-        }
-        _ if parallel_points => jobs.par_iter().map(eval).collect(),
+        SimulationKind::HorizonSweep { horizons } if parallel_points => points.sweep(horizons),
+        _ if parallel_points => points.jobs.par_iter().map(|j| points.eval(j)).collect(),
         SimulationKind::ClosedLoop | SimulationKind::HorizonSweep { .. } => {
-            jobs.iter().map(eval).collect()
+            points.jobs.iter().map(|j| points.eval(j)).collect()
         }
     };
     let mut rows = Vec::new();
@@ -730,6 +598,212 @@ pub fn simulate_with(
         rows.push(row);
         traces.push(trace);
     }
+    let (state_units, input_units) = label_violations(model, sim, &mut rows);
+    let (state_names, input_names) = signal_names(model, sim);
+    Ok(Outcome {
+        rows,
+        traces,
+        state_bounds: shift(&st.state_bounds, &st.op.state, 1.0),
+        input_bounds: shift(&st.input_bounds, &st.op.input, 1.0),
+        state_names,
+        input_names,
+        state_units,
+        input_units,
+    })
+}
+
+/// The nominal initial state and the initial-state box of a simulation's runs: the first aro
+/// controller's set (zero without one); an ODE plant starts where it says, in the
+/// controllers' coordinates.
+fn initial_state(model: &Model, sim: &Simulation, st: &Setting) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    // Initial states: the nominal state and the initial-state set of the first aro controller.
+    let first_set = sim
+        .controllers
+        .iter()
+        .find_map(|c| bounded_factor(model, model.get(c)));
+    let n = st.state_bounds.lower.len();
+    let (mut x_nom, x_lo, x_hi) = match &first_set {
+        Some(bf) => (bf.x_nominal.clone(), bf.x_lower.clone(), bf.x_upper.clone()),
+        None => (vec![0.0; n], vec![0.0; n], vec![0.0; n]),
+    };
+    // An ODE plant starts where it says; in the controllers' coordinates.
+    if let PlantSetting::Ode(o) = &st.kind {
+        x_nom = o
+            .initial
+            .iter()
+            .zip(&st.op.state)
+            .map(|(x, o)| x - o)
+            .collect();
+    }
+    (x_nom, x_lo, x_hi)
+}
+
+/// The (scenario, controller, horizon) points of a simulation and what evaluating them needs.
+struct Points<'a> {
+    model: &'a Model,
+    sim: &'a Simulation,
+    st: &'a Setting<'a>,
+    scenario_runs: Vec<(&'a str, Vec<Run>)>,
+    x_nom: Vec<f64>,
+    /// (scenario, controller position, horizon)
+    jobs: Vec<(usize, usize, Option<usize>)>,
+    progress: &'a (dyn Fn() + Sync),
+    cache: &'a LawCache,
+}
+
+impl Points<'_> {
+    /// One point: its controller (at the point's horizon) on its scenario's runs.
+    fn eval(
+        &self,
+        &(si, k, h): &(usize, usize, Option<usize>),
+    ) -> Result<(Row, Trace), ControlError> {
+        let mut ctl = self.model.get(&self.sim.controllers[k]).clone();
+        if let Some(m) = h {
+            ctl.control_horizon = m;
+            ctl.prediction_horizon = m;
+        }
+        let (name, runs) = &self.scenario_runs[si];
+        evaluate(
+            self.model,
+            self.st,
+            &ctl,
+            name,
+            h,
+            runs,
+            &self.x_nom,
+            self.sim.steps,
+            self.progress,
+            self.cache,
+        )
+    }
+
+    /// The points of a horizon sweep. Each controller's first blocks are solved in order of
+    /// its horizons, so that an infeasibility found at one horizon settles the longer ones
+    /// without their solves; the points of a horizon start as soon as its first blocks are
+    /// there. Controllers that meet the same counterparts form one group; groups run in
+    /// parallel.
+    fn sweep(&self, horizons: &[usize]) -> Vec<Result<(Row, Trace), ControlError>> {
+        let mut refs: Vec<&[(usize, Vec<f64>)]> = Vec::new();
+        for (_, runs) in &self.scenario_runs {
+            for r in runs {
+                if !refs.contains(&r.references.as_slice()) {
+                    refs.push(&r.references);
+                }
+            }
+        }
+        let factors: Vec<Option<BoundedFactor>> = self
+            .sim
+            .controllers
+            .iter()
+            .map(|id| {
+                let c = self.model.get(id);
+                (c.kind == ControllerKind::AroMpc)
+                    .then(|| bounded_factor(self.model, c))
+                    .flatten()
+            })
+            .collect();
+        let chains_of = |k: usize| self.chains(k, &refs, &factors);
+        let mut groups: Vec<Group> = Vec::new();
+        for k in 0..self.sim.controllers.len() {
+            let mut keys: Vec<super::key::CounterpartKey> = chains_of(k)
+                .iter()
+                .map(|c| c.key(Dualisation::Compact))
+                .collect();
+            keys.sort_unstable();
+            keys.dedup();
+            match groups.iter_mut().find(|g| !keys.is_empty() && g.0 == keys) {
+                Some(g) => g.1.push(k),
+                None => groups.push((keys, vec![k])),
+            }
+        }
+        let mut order: Vec<usize> = horizons.to_vec();
+        order.sort_unstable();
+        order.dedup();
+        let slots: Vec<std::sync::OnceLock<Result<(Row, Trace), ControlError>>> =
+            (0..self.jobs.len())
+                .map(|_| std::sync::OnceLock::new())
+                .collect();
+        groups.par_iter().for_each(|(_, members)| {
+            // One chain per distinct key among the members.
+            let mut seen = std::collections::HashSet::new();
+            let chains: Vec<SweepChain> = members
+                .iter()
+                .flat_map(|&k| chains_of(k))
+                .filter(|c| seen.insert(c.key(Dualisation::Compact)))
+                .collect();
+            rayon::scope(|s| {
+                for &m in &order {
+                    for c in &chains {
+                        sweep_first_block(c, m, Dualisation::Compact, self.cache);
+                    }
+                    for (j, job) in self.jobs.iter().enumerate() {
+                        if job.2 == Some(m) && members.contains(&job.1) {
+                            let slot = &slots[j];
+                            s.spawn(move |_| {
+                                let _ = slot.set(self.eval(job));
+                            });
+                        }
+                    }
+                }
+            });
+        });
+        slots
+            .into_iter()
+            .map(|c| c.into_inner().unwrap_or(Err(ControlError::NotEvaluated)))
+            .collect()
+    }
+
+    /// The first-block chains of controller `k` in a sweep: one for each set-point sequence
+    /// `refs` and kind of laws its runs need.
+    fn chains<'c>(
+        &'c self,
+        k: usize,
+        refs: &[&'c [(usize, Vec<f64>)]],
+        factors: &'c [Option<BoundedFactor>],
+    ) -> Vec<SweepChain<'c>> {
+        let (model, sim, x_nom) = (self.model, self.sim, &self.x_nom);
+        let c = model.get(&sim.controllers[k]);
+        let sys = model.get(&c.system);
+        let plant = self.st.plant(sys);
+        factors[k].as_ref().map_or_else(Vec::new, |bf| {
+            let mut chains = Vec::new();
+            for references in refs {
+                // One chain for each kind of laws the runs with these set-points need (any
+                // robust slopes where their factors vanish).
+                let mut kinds: Vec<Slopes> = self
+                    .scenario_runs
+                    .iter()
+                    .flat_map(|(_, runs)| runs)
+                    .filter(|r| r.references.as_slice() == *references)
+                    .map(|r| {
+                        let x0 = r.x0.as_deref().unwrap_or(x_nom);
+                        slopes_needed(plant.as_ref(), sys, c, bf, x0, &r.disturbances, sim.steps)
+                    })
+                    .collect();
+                kinds.sort_by_key(|k| *k == Slopes::AnyRobust);
+                kinds.dedup();
+                for slopes in kinds {
+                    chains.push(SweepChain {
+                        sys,
+                        ctl: c,
+                        bf,
+                        references,
+                        slopes,
+                    });
+                }
+            }
+            chains
+        })
+    }
+}
+
+/// Names the signals each row violates, in the units they are shown in; returns the state
+/// and input units.
+fn label_violations(
+    model: &Model,
+    sim: &Simulation,
+    rows: &mut [Row],
+) -> (Vec<crate::ir::Shown>, Vec<crate::ir::Shown>) {
     let units = |sigs: &[crate::ir::Signal]| -> Vec<crate::ir::Shown> {
         sigs.iter()
             .flat_map(|s| std::iter::repeat_n(s.shown.clone(), s.size))
@@ -775,7 +849,7 @@ pub fn simulate_with(
     let shown_units: Vec<crate::ir::Shown> =
         state_units.iter().chain(&input_units).cloned().collect();
     let names: Vec<&(String, String)> = plain_states.iter().chain(&plain_inputs).collect();
-    for row in &mut rows {
+    for row in rows.iter_mut() {
         row.violations = row
             .signal_violations
             .iter()
@@ -798,7 +872,12 @@ pub fn simulate_with(
             .max_by(|a, b| a.value.total_cmp(&b.value))
             .cloned();
     }
-    let (state_names, input_names) = match &model.get(&sim.plant).plant {
+    (state_units, input_units)
+}
+
+/// The names of the states and inputs, as the traces' columns show them.
+fn signal_names(model: &Model, sim: &Simulation) -> (Vec<String>, Vec<String>) {
+    match &model.get(&sim.plant).plant {
         PlantKind::Ode(o) => (
             o.states
                 .iter()
@@ -831,17 +910,7 @@ pub fn simulate_with(
             };
             (names(sys.map(|s| &s.states)), names(sys.map(|s| &s.inputs)))
         }
-    };
-    Ok(Outcome {
-        rows,
-        traces,
-        state_bounds: shift(&st.state_bounds, &st.op.state, 1.0),
-        input_bounds: shift(&st.input_bounds, &st.op.input, 1.0),
-        state_names,
-        input_names,
-        state_units,
-        input_units,
-    })
+    }
 }
 
 /// The rows as a Markdown table.
