@@ -153,19 +153,7 @@ impl Lowerer<'_> {
                 cols: value.cols,
                 data: value.data.iter().map(|v| Aff::constant(*v)).collect(),
             },
-            E::Var { var } => {
-                let v = &self.problem.vars[*var];
-                let n = v.size;
-                let data = (0..n)
-                    .map(|i| self.element(*var, i, self.stage_dim_of(*var)))
-                    .collect::<Result<_, _>>()?;
-                // A variable of two indices is a matrix, stored row-major as `Val` is.
-                let (rows, cols) = match v.shape.as_slice() {
-                    [r, c] => (*r, *c),
-                    _ => (n, 1),
-                };
-                Val { rows, cols, data }
-            }
+            E::Var { var } => self.whole_var(*var)?,
             E::Elem { var, index } => {
                 let i = ix(index, env)?;
                 if i < 1 {
@@ -219,22 +207,7 @@ impl Lowerer<'_> {
                 let (a, b) = (self.eval(lhs, env)?, self.eval(rhs, env)?);
                 let matrix = matches!(e, E::Mul { .. }) && a.data.len() > 1 && b.data.len() > 1;
                 if matrix {
-                    let mut data = Vec::with_capacity(a.rows * b.cols);
-                    for i in 0..a.rows {
-                        for j in 0..b.cols {
-                            let mut acc = Aff::default();
-                            for k in 0..a.cols {
-                                let t = product(&a.data[i * a.cols + k], &b.data[k * b.cols + j])?;
-                                acc.add_scaled(&t, 1.0);
-                            }
-                            data.push(acc);
-                        }
-                    }
-                    Val {
-                        rows: a.rows,
-                        cols: b.cols,
-                        data,
-                    }
+                    matmul(&a, &b)?
                 } else {
                     broadcast(&a, &b, product)?
                 }
@@ -256,73 +229,105 @@ impl Lowerer<'_> {
                     None => return Err(NotAffine::Power { exp: *exp }),
                 }
             }
-            E::Call { func, args } => {
-                let vals: Vec<Val> = args
-                    .iter()
-                    .map(|a| self.eval(a, env))
-                    .collect::<Result<_, _>>()?;
-                use crate::ir::Func;
-                match (*func, vals.as_slice()) {
-                    (Func::Sum, [v]) => {
-                        let mut acc = Aff::default();
-                        for a in &v.data {
-                            acc.add_scaled(a, 1.0);
-                        }
-                        Val::scalar(acc)
-                    }
-                    (Func::Transpose, [v]) => Val {
-                        rows: v.cols,
-                        cols: v.rows,
-                        data: (0..v.data.len())
-                            .map(|k| v.data[(k % v.rows) * v.cols + k / v.rows].clone())
-                            .collect(),
-                    },
-                    (f, [v]) if v.is_constant() && f.unary().is_some() => {
-                        let g = f.unary().unwrap_or(f64::abs);
-                        Val {
-                            data: v
-                                .data
-                                .iter()
-                                .map(|a| Aff::constant(g(a.a0.constant)))
-                                .collect(),
-                            ..v.clone()
-                        }
-                    }
-                    (f @ (Func::Min | Func::Max), [a, b]) if a.is_constant() && b.is_constant() => {
-                        broadcast(a, b, |x, y| {
-                            let (x, y) = (x.a0.constant, y.a0.constant);
-                            Ok(Aff::constant(if f == Func::Min {
-                                x.min(y)
-                            } else {
-                                x.max(y)
-                            }))
-                        })?
-                    }
-                    (f, _) => {
-                        return Err(NotAffine::Function {
-                            func: f.to_string(),
-                        })
-                    }
+            E::Call { func, args } => self.call(*func, args, env)?,
+            E::Sum { binder, body } => self.sum(binder, body, env)?,
+        })
+    }
+
+    /// A whole variable: a vector, or a matrix for a variable of two indices.
+    fn whole_var(&self, var: usize) -> Result<Val, NotAffine> {
+        let v = &self.problem.vars[var];
+        let n = v.size;
+        let data = (0..n)
+            .map(|i| self.element(var, i, self.stage_dim_of(var)))
+            .collect::<Result<_, _>>()?;
+        // A variable of two indices is a matrix, stored row-major as `Val` is.
+        let (rows, cols) = match v.shape.as_slice() {
+            [r, c] => (*r, *c),
+            _ => (n, 1),
+        };
+        Ok(Val { rows, cols, data })
+    }
+
+    /// A function of the values of `args`: sums and transposes of any value, the others of
+    /// constants only.
+    fn call(
+        &self,
+        func: crate::ir::Func,
+        args: &[Expr],
+        env: &mut BTreeMap<usize, i64>,
+    ) -> Result<Val, NotAffine> {
+        use crate::ir::Func;
+        let vals: Vec<Val> = args
+            .iter()
+            .map(|a| self.eval(a, env))
+            .collect::<Result<_, _>>()?;
+        Ok(match (func, vals.as_slice()) {
+            (Func::Sum, [v]) => {
+                let mut acc = Aff::default();
+                for a in &v.data {
+                    acc.add_scaled(a, 1.0);
+                }
+                Val::scalar(acc)
+            }
+            (Func::Transpose, [v]) => Val {
+                rows: v.cols,
+                cols: v.rows,
+                data: (0..v.data.len())
+                    .map(|k| v.data[(k % v.rows) * v.cols + k / v.rows].clone())
+                    .collect(),
+            },
+            (f, [v]) if v.is_constant() && f.unary().is_some() => {
+                let g = f.unary().unwrap_or(f64::abs);
+                Val {
+                    data: v
+                        .data
+                        .iter()
+                        .map(|a| Aff::constant(g(a.a0.constant)))
+                        .collect(),
+                    ..v.clone()
                 }
             }
-            E::Sum { binder, body } => {
-                let mut acc: Option<Val> = None;
-                for t in binder.lo..=binder.hi {
-                    env.insert(binder.binder, t);
-                    let v = self.eval(body, env)?;
-                    acc = Some(match acc {
-                        None => v,
-                        Some(a) => broadcast(&a, &v, |x, y| {
-                            let mut r = x.clone();
-                            r.add_scaled(y, 1.0);
-                            Ok(r)
-                        })?,
-                    });
-                }
-                env.remove(&binder.binder);
-                acc.unwrap_or_else(|| Val::scalar(Aff::constant(0.0)))
+            (f @ (Func::Min | Func::Max), [a, b]) if a.is_constant() && b.is_constant() => {
+                broadcast(a, b, |x, y| {
+                    let (x, y) = (x.a0.constant, y.a0.constant);
+                    Ok(Aff::constant(if f == Func::Min {
+                        x.min(y)
+                    } else {
+                        x.max(y)
+                    }))
+                })?
+            }
+            (f, _) => {
+                return Err(NotAffine::Function {
+                    func: f.to_string(),
+                })
             }
         })
+    }
+
+    /// `sum(binder, body)`: the body summed over the binder's range, 0 for an empty one.
+    fn sum(
+        &self,
+        binder: &crate::ir::Loop,
+        body: &Expr,
+        env: &mut BTreeMap<usize, i64>,
+    ) -> Result<Val, NotAffine> {
+        let mut acc: Option<Val> = None;
+        for t in binder.lo..=binder.hi {
+            env.insert(binder.binder, t);
+            let v = self.eval(body, env)?;
+            acc = Some(match acc {
+                None => v,
+                Some(a) => broadcast(&a, &v, |x, y| {
+                    let mut r = x.clone();
+                    r.add_scaled(y, 1.0);
+                    Ok(r)
+                })?,
+            });
+        }
+        env.remove(&binder.binder);
+        Ok(acc.unwrap_or_else(|| Val::scalar(Aff::constant(0.0))))
     }
 
     pub(super) fn stage_dim_of(&self, var: usize) -> usize {
@@ -331,6 +336,26 @@ impl Lowerer<'_> {
             .and_then(|v| v.first())
             .map_or(0, |(s, _)| self.stage_dim(*s))
     }
+}
+
+/// The matrix product of two values.
+fn matmul(a: &Val, b: &Val) -> Result<Val, NotAffine> {
+    let mut data = Vec::with_capacity(a.rows * b.cols);
+    for i in 0..a.rows {
+        for j in 0..b.cols {
+            let mut acc = Aff::default();
+            for k in 0..a.cols {
+                let t = product(&a.data[i * a.cols + k], &b.data[k * b.cols + j])?;
+                acc.add_scaled(&t, 1.0);
+            }
+            data.push(acc);
+        }
+    }
+    Ok(Val {
+        rows: a.rows,
+        cols: b.cols,
+        data,
+    })
 }
 
 pub(super) fn product(x: &Aff, y: &Aff) -> Result<Aff, NotAffine> {
