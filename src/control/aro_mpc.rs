@@ -8,11 +8,16 @@
 
 use super::laws::ControlLaws;
 use crate::base::ObjectiveKind;
-use crate::conic::{self, ConicProgram, Lin, RowOrigin, SolveStatus, SolverOptions};
+use crate::conic::{self, ConicProgram, Lin, Place, RowOrigin, SolveStatus, SolverOptions};
 use crate::ir::{BoundedFactor, Controller, Matrix, System};
 use crate::robust::{
     compact, Dualisation, RobustProgram, RobustRow, RowKind, SolveReport, Stage, StageSet,
 };
+
+mod build;
+mod culprits;
+
+pub use culprits::{group_culprits, step_ranges, AroError, CulpritGroup, INFEASIBLE, LEVERS};
 
 /// Variable indices of the decision rules.
 #[derive(Clone, Debug)]
@@ -139,157 +144,6 @@ pub fn estimate_size(sys: &System, ctl: &Controller, nf: usize, form: Formulatio
     }
 }
 
-/// How the message of an infeasible counterpart begins.
-pub const INFEASIBLE: &str = "the robust problem is infeasible";
-
-#[derive(Clone, Debug)]
-pub enum AroError {
-    /// The robust problem is infeasible; the rows the certificate weighs most, heaviest first.
-    Infeasible {
-        culprits: Vec<(String, f64)>,
-        report: Box<SolveReport>,
-        /// The solver's proof, in a form a longer horizon can be checked against.
-        proof: Option<std::sync::Arc<crate::conic::Infeasibility>>,
-    },
-    Failed {
-        report: Box<SolveReport>,
-    },
-}
-
-/// The rows of an infeasibility certificate gathered by what the model says: a bound with the
-/// steps its rows weigh at, or one state's model equation with its steps.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CulpritGroup {
-    /// `the state bound x[2] >= -0.5`, `model eq. (3) for state 2`.
-    pub constraint: String,
-    /// The steps that carry at least a tenth of the group's heaviest step, ascending.
-    pub steps: Vec<usize>,
-    /// The group's share of the certificate.
-    pub weight: f64,
-    /// A bound the model declares (not a model equation).
-    pub bound: bool,
-}
-
-impl CulpritGroup {
-    /// `the state bound x[2] >= -0.5 at steps 12-30`.
-    pub fn describe(&self) -> String {
-        if self.steps.is_empty() {
-            return self.constraint.clone();
-        }
-        format!("{} at {}", self.constraint, step_ranges(&self.steps))
-    }
-}
-
-/// `step 3`, `steps 3-9`, `steps 1, 3-9`.
-pub fn step_ranges(steps: &[usize]) -> String {
-    let mut parts = Vec::new();
-    let mut i = 0;
-    while i < steps.len() {
-        let mut j = i;
-        while j + 1 < steps.len() && steps[j + 1] == steps[j] + 1 {
-            j += 1;
-        }
-        parts.push(if j == i {
-            steps[i].to_string()
-        } else {
-            format!("{}-{}", steps[i], steps[j])
-        });
-        i = j + 1;
-    }
-    let word = if steps.len() == 1 { "step" } else { "steps" };
-    format!("{word} {}", parts.join(", "))
-}
-
-/// Gathers the culprits of an infeasible counterpart (`the state bound x[2] >= -0.5 at step
-/// 25`, `model eq. (3) step 18 state 2`) by bound and by state equation, bounds first, each
-/// kind heaviest first.
-pub fn group_culprits(culprits: &[(String, f64)]) -> Vec<CulpritGroup> {
-    let mut groups: Vec<(CulpritGroup, Vec<(usize, f64)>)> = Vec::new();
-    for (key, w) in culprits {
-        let (constraint, step, bound) = if let Some((c, st)) = key.split_once(" at step ") {
-            (c.to_string(), st.trim().parse().ok(), c.starts_with("the "))
-        } else if let Some(rest) = key.strip_prefix("model eq. (3) step ") {
-            match rest.split_once(" state ") {
-                Some((st, n)) => (
-                    format!("model eq. (3) for state {}", n.trim()),
-                    st.trim().parse().ok(),
-                    false,
-                ),
-                None => (key.clone(), None, false),
-            }
-        } else {
-            (key.clone(), None, false)
-        };
-        let at = match groups.iter().position(|(g, _)| g.constraint == constraint) {
-            Some(i) => i,
-            None => {
-                groups.push((
-                    CulpritGroup {
-                        constraint,
-                        steps: vec![],
-                        weight: 0.0,
-                        bound,
-                    },
-                    vec![],
-                ));
-                groups.len() - 1
-            }
-        };
-        groups[at].0.weight += w;
-        if let Some(st) = step {
-            groups[at].1.push((st, *w));
-        }
-    }
-    let mut out: Vec<CulpritGroup> = groups
-        .into_iter()
-        .map(|(mut g, steps)| {
-            let top = steps.iter().map(|(_, w)| *w).fold(0.0, f64::max);
-            let mut st: Vec<usize> = steps
-                .iter()
-                .filter(|(_, w)| *w >= 0.1 * top)
-                .map(|(s, _)| *s)
-                .collect();
-            st.sort_unstable();
-            st.dedup();
-            g.steps = st;
-            g
-        })
-        .collect();
-    out.sort_by(|a, b| {
-        b.bound
-            .cmp(&a.bound)
-            .then(b.weight.total_cmp(&a.weight))
-            .then(a.constraint.cmp(&b.constraint))
-    });
-    out
-}
-
-/// What makes an infeasible counterpart feasible, in words.
-pub const LEVERS: &str = "a smaller uncertainty set (narrower initial-state or model-error bounds), a shorter horizon, or wider bounds";
-
-impl std::fmt::Display for AroError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            AroError::Infeasible { culprits, .. } => {
-                writeln!(f, "{INFEASIBLE}: no affine control law keeps every constraint for every realisation in the set")?;
-                let groups = group_culprits(culprits);
-                for g in groups.iter().filter(|g| g.bound).take(4) {
-                    writeln!(f, "  {} (weight {:.3})", g.describe(), g.weight)?;
-                }
-                for g in groups.iter().filter(|g| !g.bound).take(2) {
-                    writeln!(f, "  through {} (weight {:.3})", g.describe(), g.weight)?;
-                }
-                writeln!(f, "  it may become feasible with {LEVERS}")
-            }
-            AroError::Failed { report } => write!(
-                f,
-                "the solver stopped with status {:?} after {} iterations",
-                report.status, report.iterations
-            ),
-        }
-    }
-}
-
 /// The stage-0 and later stage sets of eq. (6).
 pub fn stage_sets(bf: &BoundedFactor) -> (StageSet, StageSet) {
     let nf = bf.factors;
@@ -362,306 +216,6 @@ impl AroMpc {
     /// own for the first solve, the last prediction for later ones; the set keeps its width).
     pub fn build(sys: &System, ctl: &Controller, bf: &BoundedFactor, x_nom: &[f64]) -> AroMpc {
         AroMpc::build_with(sys, ctl, bf, x_nom, Formulation::Sparse)
-    }
-
-    pub fn build_with(
-        sys: &System,
-        ctl: &Controller,
-        bf: &BoundedFactor,
-        x_nom: &[f64],
-        form: Formulation,
-    ) -> AroMpc {
-        let (nx, nu, nf, m, p) = (
-            sys.states.size,
-            sys.inputs.size,
-            bf.factors,
-            ctl.control_horizon,
-            ctl.prediction_horizon,
-        );
-        let mut prog = RobustProgram::default();
-        let (s0, s1) = stage_sets(bf);
-        prog.stages.push(Stage {
-            name: "xi_0".into(),
-            set: s0,
-        });
-        for j in 1..=p {
-            prog.stages.push(Stage {
-                name: format!("xi_{j}"),
-                set: s1.clone(),
-            });
-        }
-        let mut layout = Layout {
-            nx,
-            nu,
-            nf,
-            m,
-            p,
-            v0: vec![],
-            u_slope: vec![],
-            states: vec![],
-        };
-        for i in 0..m {
-            layout.v0.push(
-                (0..nu)
-                    .map(|k| prog.add_var(format!("v0[{i}][{}]", k + 1)))
-                    .collect(),
-            );
-            layout.u_slope.push(
-                (0..=i)
-                    .map(|j| {
-                        (0..nu * nf)
-                            .map(|kf| {
-                                prog.add_var(format!("U[{i},{j}][{},{}]", kf / nf + 1, kf % nf + 1))
-                            })
-                            .collect()
-                    })
-                    .collect(),
-            );
-        }
-        let u_rule = |i: usize, layout: &Layout| -> Rule {
-            let b = i.min(m - 1);
-            Rule {
-                c: layout.v0[b].iter().map(|&v| Lin::var(v)).collect(),
-                s: layout.u_slope[b]
-                    .iter()
-                    .map(|blk| blk.iter().map(|&v| Lin::var(v)).collect())
-                    .collect(),
-            }
-        };
-        let dphi1 = sys.d.matmul(&bf.phi1);
-        // x^_0 = x_nom + Phi0 xi_0, eq. (4).
-        let x0 = Rule {
-            c: x_nom.iter().map(|v| Lin::constant(*v)).collect(),
-            s: vec![(0..nx * nf)
-                .map(|k| Lin::constant(bf.phi0.get(k / nf, k % nf)))
-                .collect()],
-        };
-        // The right-hand side of eq. (3) for step i + 1 from the rules of step i.
-        let propagate = |xi: &Rule, ui: &Rule, i: usize| -> Rule {
-            let c = (0..nx)
-                .map(|n| {
-                    let mut l = Lin::default();
-                    for k in 0..nx {
-                        l.add_scaled(&xi.c[k], sys.a.get(n, k));
-                    }
-                    for k in 0..nu {
-                        l.add_scaled(&ui.c[k], sys.b.get(n, k));
-                    }
-                    l.compact()
-                })
-                .collect();
-            let s = (0..=i + 1)
-                .map(|j| {
-                    (0..nx * nf)
-                        .map(|k| {
-                            let (n, f) = (k / nf, k % nf);
-                            let mut l = Lin::default();
-                            if let Some(sx) = xi.s.get(j) {
-                                for q in 0..nx {
-                                    l.add_scaled(&sx[q * nf + f], sys.a.get(n, q));
-                                }
-                            }
-                            if let Some(su) = ui.s.get(j) {
-                                for q in 0..nu {
-                                    l.add_scaled(&su[q * nf + f], sys.b.get(n, q));
-                                }
-                            }
-                            if j == i + 1 {
-                                l.constant += dphi1.get(n, f);
-                            }
-                            l.compact()
-                        })
-                        .collect()
-                })
-                .collect();
-            Rule { c, s }
-        };
-        let mut prev = x0;
-        for i in 0..p {
-            let rhs = propagate(&prev, &u_rule(i, &layout), i);
-            let next = match form {
-                Formulation::Condensed => rhs,
-                Formulation::Sparse => {
-                    // State variables, tied to the model by coefficient matching (A2).
-                    let step = i + 1;
-                    let var = Rule {
-                        c: (0..nx)
-                            .map(|n| Lin::var(prog.add_var(format!("chi0[{step}][{}]", n + 1))))
-                            .collect(),
-                        s: (0..=step)
-                            .map(|j| {
-                                (0..nx * nf)
-                                    .map(|k| {
-                                        Lin::var(prog.add_var(format!(
-                                            "X[{step},{j}][{},{}]",
-                                            k / nf + 1,
-                                            k % nf + 1
-                                        )))
-                                    })
-                                    .collect()
-                            })
-                            .collect(),
-                    };
-                    for n in 0..nx {
-                        let mut a0 = var.c[n].clone();
-                        a0.add_scaled(&rhs.c[n], -1.0);
-                        let stages = (0..=step)
-                            .map(|j| {
-                                let coefs = (0..nf)
-                                    .map(|f| {
-                                        let mut l = var.s[j][n * nf + f].clone();
-                                        l.add_scaled(&rhs.s[j][n * nf + f], -1.0);
-                                        l.compact()
-                                    })
-                                    .collect();
-                                (j, coefs)
-                            })
-                            .collect();
-                        prog.rows.push(RobustRow {
-                            a0: a0.compact(),
-                            stages,
-                            kind: RowKind::Eq,
-                            origin: RowOrigin {
-                                constraint: "model eq. (3)".into(),
-                                detail: format!("step {step} state {}", n + 1),
-                            },
-                        });
-                    }
-                    var
-                }
-            };
-            layout.states.push(next.clone());
-            prev = next;
-        }
-        let x_rule = |i: usize, layout: &Layout| -> Rule { layout.states[i - 1].clone() };
-        // Robust state bounds (1d), i = 1..P, and input bounds (1e), i = 0..M-1.
-        let mut bound_spans = std::collections::BTreeMap::new();
-        let mut bound_rows = |rule: &Rule,
-                              lo: &[f64],
-                              hi: &[f64],
-                              spans: &[[Option<crate::base::Span>; 2]],
-                              what: &str,
-                              name: &str,
-                              step: usize,
-                              prog: &mut RobustProgram| {
-            for (n, (l, h)) in lo.iter().zip(hi).enumerate() {
-                for (upper, limit) in [(false, *l), (true, *h)] {
-                    if !limit.is_finite() {
-                        continue;
-                    }
-                    let sign = if upper { 1.0 } else { -1.0 };
-                    let a0 = Lin {
-                        terms: vec![],
-                        constant: -sign * limit,
-                    };
-                    let mut a0 = a0;
-                    a0.add_scaled(&rule.c[n], sign);
-                    let stages = rule
-                        .s
-                        .iter()
-                        .enumerate()
-                        .map(|(j, s)| (j, (0..nf).map(|f| s[n * nf + f].scaled(sign)).collect()))
-                        .collect();
-                    let rel = if upper { "<=" } else { ">=" };
-                    let constraint = format!(
-                        "the {what} bound {name}[{}] {rel} {}",
-                        n + 1,
-                        crate::base::fmt::fmt_number(limit)
-                    );
-                    if let Some(sp) = spans.get(n).and_then(|s| s[usize::from(upper)]) {
-                        bound_spans.insert(constraint.clone(), sp);
-                    }
-                    prog.rows.push(RobustRow {
-                        a0,
-                        stages,
-                        kind: RowKind::Le,
-                        origin: RowOrigin {
-                            constraint,
-                            detail: format!("at step {step}"),
-                        },
-                    });
-                }
-            }
-        };
-        for i in 1..=p {
-            let r = x_rule(i, &layout);
-            bound_rows(
-                &r,
-                &sys.state_bounds.lower,
-                &sys.state_bounds.upper,
-                &sys.bound_spans.state,
-                "state",
-                &sys.states.name,
-                i,
-                &mut prog,
-            );
-        }
-        for i in 0..m {
-            let r = u_rule(i, &layout);
-            bound_rows(
-                &r,
-                &sys.input_bounds.lower,
-                &sys.input_bounds.upper,
-                &sys.bound_spans.input,
-                "input",
-                &sys.inputs.name,
-                i,
-                &mut prog,
-            );
-        }
-        // Objective (A1) on the intercepts, and the slope terms for `expected` and the tie-break.
-        let variances: Vec<Vec<f64>> = prog
-            .stages
-            .iter()
-            .map(|s| factor_variance(&s.set, nf))
-            .collect();
-        let mut slope_squares = Vec::new();
-        let mut expected_squares = Vec::new();
-        for i in 1..=p {
-            for n in 0..nx {
-                let mut l = layout.states[i - 1].c[n].clone();
-                l.constant -= ctl.r[n];
-                prog.squares.push((ctl.q[n], l));
-                for j in 0..i {
-                    for f in 0..nf {
-                        let v = layout.states[i - 1].s[j][n * nf + f].clone();
-                        slope_squares.push((ctl.q[n], v.clone()));
-                        expected_squares.push((ctl.q[n] * variances[j][f], v));
-                    }
-                }
-            }
-        }
-        for i in 1..m {
-            for k in 0..nu {
-                let mut l = Lin::var(layout.v0[i][k]);
-                l.add_scaled(&Lin::var(layout.v0[i - 1][k]), -1.0);
-                prog.squares.push((ctl.w[k], l));
-                for j in 0..=i {
-                    for f in 0..nf {
-                        let mut d = Lin::var(layout.u_slope[i][j][k * nf + f]);
-                        if j < i {
-                            d.add_scaled(&Lin::var(layout.u_slope[i - 1][j][k * nf + f]), -1.0);
-                        }
-                        slope_squares.push((ctl.w[k], d.clone()));
-                        expected_squares.push((ctl.w[k] * variances[j][f], d));
-                    }
-                }
-            }
-        }
-        if ctl.objective == ObjectiveKind::Expected {
-            prog.squares.extend(expected_squares);
-        }
-        AroMpc {
-            name: ctl.name.clone(),
-            program: prog,
-            layout,
-            objective: ctl.objective,
-            x_nominal: x_nom.to_vec(),
-            set: bf.clone(),
-            formulation: form,
-            slope_squares,
-            bound_spans,
-        }
     }
 
     /// Lowers, solves, and for a nominal objective runs the tie-break solve.
@@ -956,10 +510,7 @@ impl AroMpc {
 
     /// Adds rows fixing the intercepts at their values in `x`, and the slope objective.
     fn fix_intercepts(&self, cp: &mut ConicProgram, x: &[f64]) {
-        let fixed = RowOrigin {
-            constraint: "nominal optimum".into(),
-            detail: "tie-break".into(),
-        };
+        let fixed = RowOrigin::new("nominal optimum", Place::Named("tie-break".into()));
         for &col in self.layout.v0.iter().flatten() {
             cp.add_eq(
                 Lin {
@@ -1071,11 +622,11 @@ fn activate_violated(
     for &i in &violated {
         active[i] = true;
         let key = &prog.rows[i].origin.constraint;
-        let step = |r: &RobustRow| {
-            r.origin
-                .detail
-                .strip_prefix("at step ")
-                .and_then(|n| n.parse::<usize>().ok())
+        let step = |r: &RobustRow| match r.origin.place {
+            Place::Step(step) => Some(step),
+            Place::Whole | Place::StepState { .. } | Place::Instance { .. } | Place::Named(_) => {
+                None
+            }
         };
         let Some(si) = step(&prog.rows[i]) else {
             continue;
@@ -1107,50 +658,5 @@ fn factor_variance(set: &StageSet, nf: usize) -> Vec<f64> {
         | StageSet::Ellipsoid { .. }
         | StageSet::Polyhedron { .. }
         | StageSet::Intersection(_) => vec![1.0 / 3.0; nf],
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn culprits_gather_by_bound_and_state_with_their_steps() {
-        let c = |k: &str, w: f64| (k.to_string(), w);
-        let culprits = vec![
-            c("model eq. (3) step 18 state 2", 0.30),
-            c("model eq. (3) step 17 state 2", 0.25),
-            c("the state bound x[2] >= -0.5 at step 25", 0.10),
-            c("the state bound x[2] >= -0.5 at step 24", 0.08),
-            c("the state bound x[2] >= -0.5 at step 3", 0.001),
-            c("the input bound u[1] <= 10 at step 2", 0.12),
-            c("model eq. (3) step 4 state 1", 0.14),
-        ];
-        let g = group_culprits(&culprits);
-        let names: Vec<&str> = g.iter().map(|g| g.constraint.as_str()).collect();
-        assert_eq!(
-            names,
-            [
-                "the state bound x[2] >= -0.5",
-                "the input bound u[1] <= 10",
-                "model eq. (3) for state 2",
-                "model eq. (3) for state 1"
-            ]
-        );
-        assert!((g[0].weight - 0.181).abs() < 1e-12);
-        // Step 3 carries less than a tenth of step 25's weight.
-        assert_eq!(g[0].steps, [24, 25]);
-        assert_eq!(
-            g[0].describe(),
-            "the state bound x[2] >= -0.5 at steps 24-25"
-        );
-        assert_eq!(g[2].describe(), "model eq. (3) for state 2 at steps 17-18");
-        assert!(g[0].bound && g[1].bound && !g[2].bound);
-    }
-
-    #[test]
-    fn steps_print_as_ranges() {
-        assert_eq!(step_ranges(&[3]), "step 3");
-        assert_eq!(step_ranges(&[1, 3, 4, 5, 9]), "steps 1, 3-5, 9");
     }
 }
