@@ -72,12 +72,39 @@ impl Lin {
 }
 
 /// Where a row came from: the source constraint, the place in it (for time-indexed models the
-/// step), and for a row of a robust counterpart the uncertain stage it was built for.
+/// step), for a row of a robust counterpart the uncertain stage it was built for, and for the
+/// row of a declared bound which bound it is.
 #[derive(Clone, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct RowOrigin {
     pub constraint: String,
     pub place: Place,
     pub stage: Option<StageTerm>,
+    /// The declared bound the constraint is (its text names the same bound in words).
+    pub bound: Option<BoundRef>,
+}
+
+/// One declared bound of a time-indexed model: the lower or upper limit on one element of its
+/// state or its input.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct BoundRef {
+    pub signal: Signal,
+    /// The element, from 0.
+    pub index: usize,
+    pub side: Side,
+}
+
+/// The signal a bound limits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Signal {
+    State,
+    Input,
+}
+
+/// Which limit of an element a bound is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Side {
+    Lower,
+    Upper,
 }
 
 /// Where in its source constraint a row sits.
@@ -116,6 +143,15 @@ impl RowOrigin {
             constraint: constraint.into(),
             place,
             stage: None,
+            bound: None,
+        }
+    }
+
+    /// The same origin, naming the declared bound its constraint is.
+    pub fn with_bound(self, bound: BoundRef) -> Self {
+        RowOrigin {
+            bound: Some(bound),
+            ..self
         }
     }
 
@@ -148,6 +184,7 @@ impl RowOrigin {
             } else {
                 None
             },
+            bound: self.bound,
         }
     }
 }

@@ -80,8 +80,17 @@ pub struct AroMpc {
     pub formulation: Formulation,
     /// Weighted squares of the slopes with unit factor variance, for the tie-break.
     slope_squares: Vec<(f64, Lin)>,
-    /// Where each bound row's bound was written, by its constraint's text.
-    pub bound_spans: std::collections::BTreeMap<String, crate::base::Span>,
+    /// Where each bound of the bound rows was written, and its words, by bound.
+    pub bound_sites: std::collections::BTreeMap<crate::conic::BoundRef, BoundSite>,
+}
+
+/// Where a declared bound was written, with the bound in words.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoundSite {
+    /// The statement that sets the bound.
+    pub span: crate::base::Span,
+    /// `x[2] >= -0.5`: the bound, without the words that say which signal it limits.
+    pub text: String,
 }
 
 /// The size of a controller's full counterpart, estimated from its dimensions before it is

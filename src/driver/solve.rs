@@ -314,25 +314,25 @@ fn infeasibility_labels(
     let groups = group_culprits(culprits);
     let bounds: Vec<_> = groups
         .iter()
-        .filter(|g| g.bound && g.weight >= 0.01)
+        .filter(|g| g.is_bound() && g.weight >= 0.01)
         .take(4)
         .collect();
     // Bounds set by one statement (`x >= -0.5` for both states) share its label.
     let mut at: Vec<(crate::base::Span, Vec<String>)> = Vec::new();
     let mut unplaced = Vec::new();
     for g in &bounds {
-        let text = format!(
-            "{} ({:.0} % of the certificate)",
-            g.describe()
-                .trim_start_matches("the state bound ")
-                .trim_start_matches("the input bound "),
-            100.0 * g.weight
-        );
-        match a.bound_spans.get(&g.constraint) {
-            Some(sp) => match at.iter_mut().find(|(s, _)| s == sp) {
-                Some((_, v)) => v.push(text),
-                None => at.push((*sp, vec![text])),
-            },
+        match g.bound.and_then(|b| a.bound_sites.get(&b)) {
+            Some(site) => {
+                let text = format!(
+                    "{} ({:.0} % of the certificate)",
+                    g.describe_as(&site.text),
+                    100.0 * g.weight
+                );
+                match at.iter_mut().find(|(s, _)| *s == site.span) {
+                    Some((_, v)) => v.push(text),
+                    None => at.push((site.span, vec![text])),
+                }
+            }
             None => unplaced.push(format!("{} ({:.0} %)", g.describe(), 100.0 * g.weight)),
         }
     }
@@ -347,7 +347,7 @@ fn infeasibility_labels(
     }
     let model: Vec<String> = groups
         .iter()
-        .filter(|g| !g.bound)
+        .filter(|g| !g.is_bound())
         .take(2)
         .map(|g| format!("{} ({:.0} %)", g.describe(), 100.0 * g.weight))
         .collect();

@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::base::Span;
+use crate::conic::{BoundRef, Side, Signal};
 use std::collections::BTreeMap;
 
 /// A program under construction, with what it is built from.
@@ -12,7 +13,7 @@ struct Build<'a> {
     dphi1: Matrix,
     prog: RobustProgram,
     layout: Layout,
-    bound_spans: BTreeMap<String, Span>,
+    bound_sites: BTreeMap<BoundRef, BoundSite>,
 }
 
 /// One signal's bounds: their limits, where they were written, and how they are named.
@@ -20,6 +21,8 @@ struct BoundSide<'a> {
     lo: &'a [f64],
     hi: &'a [f64],
     spans: &'a [[Option<Span>; 2]],
+    /// The signal the bounds limit.
+    signal: Signal,
     /// `state` or `input`.
     what: &'a str,
     /// The signal's name.
@@ -59,7 +62,7 @@ impl AroMpc {
             set: bf.clone(),
             formulation: form,
             slope_squares,
-            bound_spans: b.bound_spans,
+            bound_sites: b.bound_sites,
         }
     }
 }
@@ -120,7 +123,7 @@ impl<'a> Build<'a> {
             dphi1: sys.d.matmul(&bf.phi1),
             prog,
             layout,
-            bound_spans: BTreeMap::new(),
+            bound_sites: BTreeMap::new(),
         }
     }
 
@@ -245,6 +248,7 @@ impl<'a> Build<'a> {
             lo: &sys.state_bounds.lower,
             hi: &sys.state_bounds.upper,
             spans: &sys.bound_spans.state,
+            signal: Signal::State,
             what: "state",
             name: &sys.states.name,
         };
@@ -256,6 +260,7 @@ impl<'a> Build<'a> {
             lo: &sys.input_bounds.lower,
             hi: &sys.input_bounds.upper,
             spans: &sys.bound_spans.input,
+            signal: Signal::Input,
             what: "input",
             name: &sys.inputs.name,
         };
@@ -271,6 +276,7 @@ impl<'a> Build<'a> {
             lo,
             hi,
             spans,
+            signal,
             what,
             name,
         } = *side;
@@ -294,19 +300,25 @@ impl<'a> Build<'a> {
                     .map(|(j, s)| (j, (0..nf).map(|f| s[n * nf + f].scaled(sign)).collect()))
                     .collect();
                 let rel = if upper { "<=" } else { ">=" };
-                let constraint = format!(
-                    "the {what} bound {name}[{}] {rel} {}",
+                let text = format!(
+                    "{name}[{}] {rel} {}",
                     n + 1,
                     crate::base::fmt::fmt_number(limit)
                 );
-                if let Some(sp) = spans.get(n).and_then(|s| s[usize::from(upper)]) {
-                    self.bound_spans.insert(constraint.clone(), sp);
+                let constraint = format!("the {what} bound {text}");
+                let bound = BoundRef {
+                    signal,
+                    index: n,
+                    side: if upper { Side::Upper } else { Side::Lower },
+                };
+                if let Some(span) = spans.get(n).and_then(|s| s[usize::from(upper)]) {
+                    self.bound_sites.insert(bound, BoundSite { span, text });
                 }
                 self.prog.rows.push(RobustRow {
                     a0,
                     stages,
                     kind: RowKind::Le,
-                    origin: RowOrigin::new(constraint, Place::Step(step)),
+                    origin: RowOrigin::new(constraint, Place::Step(step)).with_bound(bound),
                 });
             }
         }

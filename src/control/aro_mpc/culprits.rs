@@ -1,7 +1,7 @@
 //! An infeasible or failed counterpart as an error, with the rows its certificate weighs
 //! gathered by what the model says.
 
-use crate::conic::{Place, RowOrigin};
+use crate::conic::{BoundRef, Place, RowOrigin};
 use crate::robust::SolveReport;
 
 /// How the message of an infeasible counterpart begins.
@@ -31,17 +31,27 @@ pub struct CulpritGroup {
     pub steps: Vec<usize>,
     /// The group's share of the certificate.
     pub weight: f64,
-    /// A bound the model declares (not a model equation).
-    pub bound: bool,
+    /// The bound the model declares that the group is (none for a model equation).
+    pub bound: Option<BoundRef>,
 }
 
 impl CulpritGroup {
     /// `the state bound x[2] >= -0.5 at steps 12-30`.
     pub fn describe(&self) -> String {
+        self.describe_as(&self.constraint)
+    }
+
+    /// The group's steps after other words for its constraint (`x[2] >= -0.5 at steps 12-30`).
+    pub fn describe_as(&self, constraint: &str) -> String {
         if self.steps.is_empty() {
-            return self.constraint.clone();
+            return constraint.to_string();
         }
-        format!("{} at {}", self.constraint, step_ranges(&self.steps))
+        format!("{constraint} at {}", step_ranges(&self.steps))
+    }
+
+    /// Whether the group is a bound the model declares (not a model equation).
+    pub fn is_bound(&self) -> bool {
+        self.bound.is_some()
     }
 }
 
@@ -72,14 +82,14 @@ pub fn group_culprits(culprits: &[(RowOrigin, f64)]) -> Vec<CulpritGroup> {
     let mut groups: Vec<(CulpritGroup, Vec<(usize, f64)>)> = Vec::new();
     for (origin, w) in culprits {
         let (constraint, step, bound) = match &origin.place {
-            Place::Step(step) => (origin.constraint.clone(), Some(*step), true),
+            Place::Step(step) => (origin.constraint.clone(), Some(*step), origin.bound),
             Place::StepState { step, state } => (
                 format!("{} for state {state}", origin.constraint),
                 Some(*step),
-                false,
+                None,
             ),
             Place::Whole | Place::Instance { .. } | Place::Named(_) => {
-                (origin.to_string(), None, false)
+                (origin.to_string(), None, None)
             }
         };
         let at = match groups.iter().position(|(g, _)| g.constraint == constraint) {
@@ -118,8 +128,8 @@ pub fn group_culprits(culprits: &[(RowOrigin, f64)]) -> Vec<CulpritGroup> {
         })
         .collect();
     out.sort_by(|a, b| {
-        b.bound
-            .cmp(&a.bound)
+        b.is_bound()
+            .cmp(&a.is_bound())
             .then(b.weight.total_cmp(&a.weight))
             .then(a.constraint.cmp(&b.constraint))
     });
@@ -135,10 +145,10 @@ impl std::fmt::Display for AroError {
             AroError::Infeasible { culprits, .. } => {
                 writeln!(f, "{INFEASIBLE}: no affine control law keeps every constraint for every realisation in the set")?;
                 let groups = group_culprits(culprits);
-                for g in groups.iter().filter(|g| g.bound).take(4) {
+                for g in groups.iter().filter(|g| g.is_bound()).take(4) {
                     writeln!(f, "  {} (weight {:.3})", g.describe(), g.weight)?;
                 }
-                for g in groups.iter().filter(|g| !g.bound).take(2) {
+                for g in groups.iter().filter(|g| !g.is_bound()).take(2) {
                     writeln!(f, "  through {} (weight {:.3})", g.describe(), g.weight)?;
                 }
                 writeln!(f, "  it may become feasible with {LEVERS}")
@@ -155,6 +165,7 @@ impl std::fmt::Display for AroError {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::conic::{Side, Signal};
 
     #[test]
     fn culprits_gather_by_bound_and_state_with_their_steps() {
@@ -162,14 +173,26 @@ mod tests {
             let place = Place::StepState { step, state };
             (RowOrigin::new("model eq. (3)", place), w)
         };
-        let bound = |c: &str, step: usize, w: f64| (RowOrigin::new(c, Place::Step(step)), w);
+        let bound = |c: &str, b: BoundRef, step: usize, w: f64| {
+            (RowOrigin::new(c, Place::Step(step)).with_bound(b), w)
+        };
+        let x2 = BoundRef {
+            signal: Signal::State,
+            index: 1,
+            side: Side::Lower,
+        };
+        let u1 = BoundRef {
+            signal: Signal::Input,
+            index: 0,
+            side: Side::Upper,
+        };
         let culprits = vec![
             eq(18, 2, 0.30),
             eq(17, 2, 0.25),
-            bound("the state bound x[2] >= -0.5", 25, 0.10),
-            bound("the state bound x[2] >= -0.5", 24, 0.08),
-            bound("the state bound x[2] >= -0.5", 3, 0.001),
-            bound("the input bound u[1] <= 10", 2, 0.12),
+            bound("the state bound x[2] >= -0.5", x2, 25, 0.10),
+            bound("the state bound x[2] >= -0.5", x2, 24, 0.08),
+            bound("the state bound x[2] >= -0.5", x2, 3, 0.001),
+            bound("the input bound u[1] <= 10", u1, 2, 0.12),
             eq(4, 1, 0.14),
         ];
         let g = group_culprits(&culprits);
@@ -191,7 +214,14 @@ mod tests {
             "the state bound x[2] >= -0.5 at steps 24-25"
         );
         assert_eq!(g[2].describe(), "model eq. (3) for state 2 at steps 17-18");
-        assert!(g[0].bound && g[1].bound && !g[2].bound);
+        assert_eq!(
+            (g[0].bound, g[1].bound, g[2].bound),
+            (Some(x2), Some(u1), None)
+        );
+        assert_eq!(
+            g[0].describe_as("x[2] >= -0.5"),
+            "x[2] >= -0.5 at steps 24-25"
+        );
     }
 
     #[test]
