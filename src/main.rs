@@ -172,6 +172,9 @@ enum Command {
         #[arg(long)]
         threads: Option<usize>,
     },
+    /// Explain an error code (`aro explain E0601`): what it means, a model that produces
+    /// it and how to fix it. Without a code, list every code.
+    Explain { code: Option<String> },
     /// Combine the records files of the shards of a study (`aro run --shard k/n`) into its
     /// result, as one unsharded run would have written it.
     Merge {
@@ -256,6 +259,7 @@ fn run(cli: Cli) -> ExitCode {
     let text = out_for(false);
     let exit = match cli.command {
         Command::Check { files, json } => cli::check::check_cmd(&files, &stdlib, &out_for(json)),
+        Command::Explain { code } => cli::explain::explain_cmd(code.as_deref()),
         Command::Lower { file, emit } => {
             cli::check::lower_cmd(&file, emit, &stdlib, &settings, &text)
         }

@@ -49,7 +49,7 @@ fn json_output_is_machine_readable() {
     assert_eq!(code, 1);
     let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
     assert_eq!(v["ok"], false);
-    assert_eq!(v["errors"][0]["code"], "E0301");
+    assert_eq!(v["errors"][0]["code"], "E0304");
     assert_eq!(v["errors"][0]["span"]["line"], 4);
     let (code, out, _) = aro(&["check", "--json", "models/cs2.aro"]);
     assert_eq!(code, 0);
@@ -345,7 +345,7 @@ fn every_json_mode_reports_failures_in_the_check_schema() {
         assert_eq!(code, 1, "{cmd}");
         let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
         assert_eq!(v["ok"], false, "{cmd}");
-        assert_eq!(v["errors"][0]["code"], "E0301", "{cmd}");
+        assert_eq!(v["errors"][0]["code"], "E0304", "{cmd}");
     }
     // An unreadable file.
     let (code, out, _) = aro(&["check", "--json", "no/such/file.aro"]);
@@ -608,12 +608,35 @@ fn warnings_are_shown_beside_errors() {
     let (code, _, err) = aro(&["check", f.to_str().expect("utf-8 path")]);
     assert_eq!(code, 1, "{err}");
     assert!(
-        err.contains("warning[W0601]") && err.contains("error[E0502]"),
+        err.contains("warning[W0601]") && err.contains("error[E0509]"),
         "{err}"
     );
     assert!(err.contains("error: 1 error found"), "{err}");
     let (_, out, _) = aro(&["check", "--json", f.to_str().expect("utf-8 path")]);
     let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
-    assert_eq!(v["errors"][0]["code"], "E0502");
+    assert_eq!(v["errors"][0]["code"], "E0509");
     assert_eq!(v["warnings"][0]["code"], "W0601");
+}
+
+#[test]
+fn a_command_with_nothing_to_run_says_so_with_its_code() {
+    let (code, out, _) = aro(&["simulate", "--json", "models/converter.aro"]);
+    assert_eq!(code, 1, "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("valid JSON");
+    assert_eq!(v["ok"], false);
+    assert_eq!(v["errors"][0]["code"], "E0626", "{out}");
+}
+
+#[test]
+fn explain_prints_the_index_entry_of_a_code() {
+    let (code, out, _) = aro(&["explain", "e0601"]);
+    assert_eq!(code, 0);
+    assert!(out.starts_with("E0601: "), "{out}");
+    assert!(out.contains("Example:") && out.contains("Fix:"), "{out}");
+    let (code, list, _) = aro(&["explain"]);
+    assert_eq!(code, 0);
+    assert_eq!(list.lines().count(), aro::error::explain::INDEX.len());
+    let (code, _, err) = aro(&["explain", "E9999"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("`E9999` is not an error code"), "{err}");
 }

@@ -303,7 +303,7 @@ impl<'a> Checker<'a> {
                     Some(other) => {
                         self.error(
                             Error::new(
-                                codes::TYPE,
+                                codes::INDEX_TYPE,
                                 "an index must be a range `lo..hi`",
                                 value.span,
                             )
@@ -358,7 +358,7 @@ impl<'a> Checker<'a> {
                 if si.dim != n.dim {
                     self.error(
                         Error::new(
-                            codes::DIMENSION,
+                            codes::DECLARED_UNIT,
                             format!(
                                 "`{}` is declared in {} but its value is in {}",
                                 id.name, si.dim, n.dim
@@ -401,7 +401,7 @@ impl<'a> Checker<'a> {
         let ExprKind::Name(id) = &e.kind else {
             self.error(
                 Error::new(
-                    codes::TYPE,
+                    codes::NAME_EXPECTED,
                     format!(
                         "expected the name of {} {}",
                         article(kind.word()),
@@ -517,7 +517,7 @@ impl Checker<'_> {
             let ArgValue::Expr(e) = &a.value else {
                 problems.push(
                     Error::new(
-                        codes::TYPE,
+                        codes::BINDER,
                         format!("`{}` does not bind an index", func.name),
                         a.span,
                     )

@@ -24,7 +24,7 @@ pub fn simulate_cmd(file: &Path, out: Option<&Path>, stdlib: &Path, o: &Output) 
     };
     if c.model.simulations.is_empty() {
         let e = aro::error::Error::new(
-            aro::error::codes::STRUCTURE,
+            aro::error::codes::NOTHING_TO_RUN,
             "the model declares no simulation",
             Default::default(),
         );

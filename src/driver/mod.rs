@@ -132,9 +132,7 @@ pub fn validate(model: &ir::Model) -> Vec<Error> {
             other => match crate::robust::problem::stage_set(other) {
                 Ok(s) => vec![(format!("uncertainty set `{}`", u.name), s)],
                 Err(m) => {
-                    out.push(
-                        Error::new(codes::UNSUPPORTED, m.to_string(), u.span).label("this set"),
-                    );
+                    out.push(Error::new(codes::SET_KIND, m.to_string(), u.span).label("this set"));
                     continue;
                 }
             },
@@ -300,7 +298,7 @@ pub fn export_c(
     }
     if exported.is_empty() {
         return Err(Box::new(Error::new(
-            codes::STRUCTURE,
+            codes::NOTHING_TO_RUN,
             "the model declares no aro-MPC controller to export",
             Default::default(),
         )));

@@ -397,7 +397,7 @@ pub fn controllers(
             super::size_guard(model, c, settings.formulation, settings.memory_limit)?;
             crate::control::aro_controller(model, c, settings.formulation)
                 .map(|a| (a, c.span))
-                .map_err(|e| Box::new(Error::new(codes::STRUCTURE, e.to_string(), c.span)))
+                .map_err(|e| Box::new(Error::new(codes::CONTROLLER_FORM, e.to_string(), c.span)))
         })
         .collect()
 }
@@ -421,7 +421,7 @@ pub fn solve(
     let ctls = controllers(model, settings)?;
     if ctls.is_empty() && model.problems.is_empty() {
         return Err(Box::new(Error::new(
-            codes::STRUCTURE,
+            codes::NOTHING_TO_RUN,
             "the model declares no aro-MPC controller or robust problem to solve",
             Default::default(),
         )));

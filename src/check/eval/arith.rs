@@ -171,7 +171,7 @@ impl Checker<'_> {
                 Ok(n) if n.m.data.iter().any(|v| !v.is_finite()) => {
                     self.error(
                         Error::new(
-                            codes::VALUE,
+                            codes::NOT_FINITE,
                             format!(
                                 "`{}` gives a result that is not a finite number",
                                 op.symbol()

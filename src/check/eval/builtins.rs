@@ -82,7 +82,7 @@ impl Checker<'_> {
         let ExprKind::Name(fname) = &callee.kind else {
             self.error(
                 Error::new(
-                    codes::TYPE,
+                    codes::NOT_CALLABLE,
                     "only named functions can be called",
                     callee.span,
                 )
@@ -157,7 +157,7 @@ impl Checker<'_> {
                 ArgValue::Binder(b) => {
                     self.error(
                         Error::new(
-                            codes::TYPE,
+                            codes::BINDER,
                             format!("`{f}` does not bind an index"),
                             b.name.span,
                         )
@@ -205,7 +205,7 @@ impl Checker<'_> {
                 _ => {
                     self.error(
                         Error::new(
-                            codes::VALUE,
+                            codes::SIZE_LIMIT,
                             format!("`{f}` needs a size between 0 and 100000"),
                             sp,
                         )
@@ -226,7 +226,7 @@ impl Checker<'_> {
     fn matrix_fits(&mut self, elements: usize, span: Span) -> Option<()> {
         if elements > crate::check::MAX_MATRIX_ELEMENTS {
             self.error(
-                Error::new(codes::VALUE, "matrix too large", span)
+                Error::new(codes::SIZE_LIMIT, "matrix too large", span)
                     .label("more than ten million elements"),
             );
             return None;
@@ -330,7 +330,7 @@ impl Checker<'_> {
         if let Some(kind) = crate::check::constructor_kind(f) {
             self.error(
                 Error::new(
-                    codes::TYPE,
+                    codes::NOT_CALLABLE,
                     format!("`{f}` builds {kind} and can only be the value of a declaration"),
                     callee.span,
                 )
@@ -344,8 +344,12 @@ impl Checker<'_> {
         }
         if self.global_kind(f).is_some() || sc.vars.iter().any(|v| v.name == f) {
             self.error(
-                Error::new(codes::TYPE, format!("`{f}` is not a function"), callee.span)
-                    .label("cannot be called"),
+                Error::new(
+                    codes::NOT_CALLABLE,
+                    format!("`{f}` is not a function"),
+                    callee.span,
+                )
+                .label("cannot be called"),
             );
             return None;
         }
@@ -353,7 +357,7 @@ impl Checker<'_> {
             .map(|s| format!("did you mean `{s}`?"));
         self.error(
             Error::new(
-                codes::UNDEFINED,
+                codes::UNKNOWN_CONSTRUCTOR,
                 format!("cannot find function `{f}`"),
                 callee.span,
             )
@@ -486,7 +490,7 @@ impl Checker<'_> {
                 if !dim.is_none() {
                     self.error(
                         Error::new(
-                            codes::DIMENSION,
+                            codes::NOT_DIMENSIONLESS,
                             format!("`{f}` needs a dimensionless argument, found {dim}"),
                             sp,
                         )
@@ -517,7 +521,7 @@ impl Checker<'_> {
                 let data: Vec<f64> = n.m.data.iter().map(|x| g(*x)).collect();
                 if data.iter().any(|x| !x.is_finite()) {
                     self.error(
-                        Error::new(codes::VALUE, format!("`{f}` is undefined here"), span)
+                        Error::new(codes::NOT_FINITE, format!("`{f}` is undefined here"), span)
                             .label("the result is not a finite number"),
                     );
                     return None;

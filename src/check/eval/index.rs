@@ -272,7 +272,7 @@ impl Checker<'_> {
                     let what = self.describe_val(&other);
                     self.error(
                         Error::new(
-                            codes::TYPE,
+                            codes::INDEX_TYPE,
                             "beside a loop index, an index into a constant must be a whole number or another loop index",
                             sp,
                         )
@@ -335,7 +335,7 @@ impl Checker<'_> {
                 let what = self.describe_val(other);
                 self.error(
                     Error::new(
-                        codes::TYPE,
+                        codes::INDEX_TYPE,
                         "indices into a constant must be constant whole numbers or ranges",
                         sp,
                     )
@@ -368,7 +368,7 @@ impl Checker<'_> {
             k => {
                 self.error(
                     Error::new(
-                        codes::SHAPE,
+                        codes::INDEX_COUNT,
                         format!(
                             "{} takes {} ind{}, found {k}",
                             n.shape_str(),
@@ -420,7 +420,7 @@ impl Checker<'_> {
                     let what = self.describe_val(&other);
                     self.error(
                         Error::new(
-                            codes::TYPE,
+                            codes::INDEX_TYPE,
                             "a variable index must be a whole number or a loop index",
                             sp,
                         )
@@ -449,7 +449,7 @@ impl Checker<'_> {
     fn wrong_index_count(&mut self, target: &Indexed, found: usize, span: Span) {
         let name = &target.name;
         let err = Error::new(
-            codes::SHAPE,
+            codes::INDEX_COUNT,
             if target.shape.len() == 1 {
                 format!("`{name}` is indexed with one index, found {found}")
             } else {

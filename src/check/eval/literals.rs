@@ -22,7 +22,7 @@ impl Checker<'_> {
             } else {
                 "too large for a 64-bit float"
             };
-            self.error(Error::new(codes::VALUE, "number out of range", span).label(label));
+            self.error(Error::new(codes::NOT_FINITE, "number out of range", span).label(label));
             return None;
         }
         match unit {
@@ -48,7 +48,7 @@ impl Checker<'_> {
             }) {
                 self.error(
                     Error::new(
-                        codes::DUPLICATE,
+                        codes::SET_TWICE,
                         format!("field `{}` is given twice", k.name),
                         k.span,
                     )
@@ -110,7 +110,7 @@ impl Checker<'_> {
         if half.m.data.iter().any(|x| *x < 0.0) {
             self.error(
                 Error::new(
-                    codes::VALUE,
+                    codes::NEGATIVE,
                     "the half-width of an interval must not be negative",
                     h.span,
                 )
@@ -233,7 +233,7 @@ impl Checker<'_> {
                 });
                 self.error(
                     Error::new(
-                        codes::SHAPE,
+                        codes::RAGGED_MATRIX,
                         format!(
                             "row {} has {} but row 1 has {}",
                             i + 1,

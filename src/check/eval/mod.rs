@@ -185,7 +185,7 @@ impl Checker<'_> {
             ExprKind::Binary(op, a, b) => self.eval_binary(*op, a, b, e.span, sc),
             ExprKind::Compare(..) => {
                 self.error(
-                    Error::new(codes::TYPE, "a comparison is not a value", e.span)
+                    Error::new(codes::COMPARISON, "a comparison is not a value", e.span)
                         .label("comparisons can only be constraints or bounds"),
                 );
                 None
@@ -316,7 +316,7 @@ impl Checker<'_> {
             Value::Range(lo, hi) => Some((lo, hi)),
             other => {
                 self.error(
-                    Error::new(codes::TYPE, "expected a range `lo..hi`", e.span)
+                    Error::new(codes::INDEX_TYPE, "expected a range `lo..hi`", e.span)
                         .label(format!("found {}", other.describe())),
                 );
                 None

@@ -36,7 +36,7 @@ impl Checker<'_> {
             if v.shape.len() > 2 && !std::mem::take(&mut sc.indexing) {
                 self.error(
                     Error::new(
-                        codes::SHAPE,
+                        codes::INDEX_COUNT,
                         format!(
                             "`{}` has {} indices and is used element by element",
                             id.name,
@@ -73,7 +73,7 @@ impl Checker<'_> {
                 if !n.m.is_scalar() {
                     self.error(
                         Error::new(
-                            codes::SHAPE,
+                            codes::WRONG_RANK,
                             format!("parameter `{}` is not a number", id.name),
                             id.span,
                         )

@@ -156,7 +156,7 @@ impl Checker<'_> {
                 if uncertain(&da) && uncertain(&db) {
                     Some(
                         Error::new(
-                            codes::UNSUPPORTED,
+                            codes::NOT_AFFINE,
                             crate::base::messages::QUADRATIC_IN_UNCERTAIN,
                             span,
                         )
@@ -168,7 +168,7 @@ impl Checker<'_> {
                 } else if decision(&da) && decision(&db) {
                     Some(
                         Error::new(
-                            codes::UNSUPPORTED,
+                            codes::NOT_AFFINE,
                             crate::base::messages::BILINEAR_IN_DECISIONS,
                             span,
                         )
@@ -182,7 +182,7 @@ impl Checker<'_> {
             }
             BinOp::Div | BinOp::ElemDiv if varies(&db) => Some(
                 Error::new(
-                    codes::UNSUPPORTED,
+                    codes::NOT_AFFINE,
                     "division by an expression that depends on decisions or uncertain parameters is not affine",
                     span,
                 )
@@ -221,7 +221,7 @@ impl Checker<'_> {
         }
         self.error(
             Error::new(
-                codes::UNSUPPORTED,
+                codes::NOT_AFFINE,
                 format!(
                     "`{}` of an expression that depends on decisions or uncertain parameters is not affine",
                     func.name()

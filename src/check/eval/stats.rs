@@ -45,7 +45,7 @@ impl Checker<'_> {
                 ArgValue::Expr(e) => exprs.push(e),
                 ArgValue::Binder(_) => {
                     self.error(
-                        Error::new(codes::TYPE, format!("`{f}` takes no binder"), a.span)
+                        Error::new(codes::BINDER, format!("`{f}` takes no binder"), a.span)
                             .label("not an expression"),
                     );
                     return None;
@@ -74,14 +74,14 @@ impl Checker<'_> {
         let (expr, ty) = if kind == K::Prob {
             let ExprKind::Compare(ops, cmp) = &inner.kind else {
                 self.error(
-                    Error::new(codes::TYPE, "`prob` takes a comparison", inner.span)
+                    Error::new(codes::COMPARISON, "`prob` takes a comparison", inner.span)
                         .label("for example `prob(vent.x_SO2 > 100 ppm)`"),
                 );
                 return None;
             };
             if cmp.len() != 1 {
                 self.error(
-                    Error::new(codes::TYPE, "`prob` takes one comparison", inner.span)
+                    Error::new(codes::COMPARISON, "`prob` takes one comparison", inner.span)
                         .label("split a chain into two `prob`s"),
                 );
                 return None;
@@ -107,7 +107,7 @@ impl Checker<'_> {
                 CmpOp::Lt | CmpOp::Le => (r.e, l.e),
                 _ => {
                     self.error(
-                        Error::new(codes::UNSUPPORTED, "`prob` takes an inequality", *opsp)
+                        Error::new(codes::COMPARISON, "`prob` takes an inequality", *opsp)
                             .label("use `<` or `>`"),
                     );
                     return None;
@@ -132,7 +132,7 @@ impl Checker<'_> {
             Some(Err(why)) => {
                 self.error(
                     Error::new(
-                        codes::STRUCTURE,
+                        codes::STATISTIC,
                         format!("`{f}` is taken of a per-sample quantity, not of {why}"),
                         span,
                     )
@@ -143,7 +143,7 @@ impl Checker<'_> {
             None => {
                 self.error(
                     Error::new(
-                        codes::STRUCTURE,
+                        codes::STATISTIC,
                         format!("`{f}` is a statistic over a study's samples"),
                         fname.span,
                     )

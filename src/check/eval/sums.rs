@@ -32,7 +32,7 @@ impl Checker<'_> {
             let ArgValue::Binder(b) = &a.value else {
                 self.error(
                     Error::new(
-                        codes::TYPE,
+                        codes::BINDER,
                         if binders.len() == 1 {
                             "the first argument of a two-argument `sum` binds an index"
                         } else {
@@ -48,7 +48,7 @@ impl Checker<'_> {
         }
         let ArgValue::Expr(body) = &last.value else {
             self.error(
-                Error::new(codes::TYPE, "expected the expression to sum", last.span)
+                Error::new(codes::BINDER, "expected the expression to sum", last.span)
                     .label("a binder here"),
             );
             return None;
@@ -57,7 +57,7 @@ impl Checker<'_> {
             if let Some(first) = bs[..k].iter().find(|a| a.name.name == b.name.name) {
                 self.error(
                     Error::new(
-                        codes::DUPLICATE,
+                        codes::BOUND_TWICE,
                         format!("the index `{}` is bound twice", b.name.name),
                         b.name.span,
                     )
@@ -97,7 +97,7 @@ impl Checker<'_> {
         let too_many = |this: &mut Self| {
             this.error(
                 Error::new(
-                    codes::VALUE,
+                    codes::SIZE_LIMIT,
                     "a constant sum over more than a million terms",
                     b.domain.span,
                 )
@@ -151,7 +151,7 @@ impl Checker<'_> {
             sc.binders.pop();
             self.error(
                 Error::new(
-                    codes::VALUE,
+                    codes::SIZE_LIMIT,
                     format!(
                         "this sum, with the loops around it, has more than {} terms",
                         crate::base::fmt::fmt_count(MAX_LOOP_TERMS)

@@ -58,8 +58,12 @@ fn objective_kind(c: &mut Checker, e: &Expr) -> Option<ObjectiveKind> {
         }
         _ => {
             c.error(
-                Error::new(codes::VALUE, "expected `nominal` or `expected`", e.span)
-                    .label("unknown objective kind"),
+                Error::new(
+                    codes::UNKNOWN_OPTION,
+                    "expected `nominal` or `expected`",
+                    e.span,
+                )
+                .label("unknown objective kind"),
             );
             None
         }
@@ -132,7 +136,7 @@ fn prediction_horizon(
             if let Some(pv) = pv {
                 if pv < mv {
                     c.error(
-                        Error::new(codes::VALUE, format!("the prediction horizon ({pv}) is shorter than the control horizon ({mv})"), e.span)
+                        Error::new(codes::HORIZON, format!("the prediction horizon ({pv}) is shorter than the control horizon ({mv})"), e.span)
                             .label(format!("P = {pv}"))
                             .secondary(m_e.map_or(e.span, |x| x.span), format!("M = {mv}")),
                     );
@@ -195,7 +199,7 @@ fn weights(c: &mut Checker, b: &Bound<'_>, sys: &System) -> Option<Weights> {
             if v.iter().any(|x| *x < 0.0) {
                 c.error(
                     Error::new(
-                        codes::VALUE,
+                        codes::NEGATIVE,
                         format!("the weights `{name}` must not be negative"),
                         e.span,
                     )
@@ -248,7 +252,7 @@ fn factor_problems(
     if bf.phi0.rows != n {
         problems.push(
             Error::new(
-                codes::SHAPE,
+                codes::WRONG_SIZE,
                 format!(
                     "`phi0` of `{uname}` has {} rows but `{}` has {n} states",
                     bf.phi0.rows, sys.name
@@ -263,7 +267,7 @@ fn factor_problems(
     if bf.phi1.rows != ne {
         problems.push(
             Error::new(
-                codes::SHAPE,
+                codes::WRONG_SIZE,
                 format!(
                     "`phi1` of `{uname}` has {} rows but `D` of `{}` has {ne} columns",
                     bf.phi1.rows, sys.name
@@ -281,7 +285,7 @@ fn factor_problems(
             ("model error and `phi1`", bf.e_dim, sys.disturbances.dim)
         };
         problems.push(
-            Error::new(codes::DIMENSION, format!("the {what} of `{uname}` are in {have}, but `{}` needs {want}", sys.name), span)
+            Error::new(codes::DECLARED_UNIT, format!("the {what} of `{uname}` are in {have}, but `{}` needs {want}", sys.name), span)
                 .label("units differ")
                 .secondary(set_span, "set declared here")
                 .help("the factors are dimensionless, so `phi0`, `phi1` and the bounds carry the units of the signals"),
@@ -345,7 +349,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         Some(e) => {
             let m = c.num(e)?;
             if m.m.rows != n {
-                c.error(Error::new(codes::SHAPE, format!("the plant's `D` must have {n} rows for the {n} states of `{}`, found {} x {}", sys.name, m.m.rows, m.m.cols), e.span).label(format!("{} x {}", m.m.rows, m.m.cols)).secondary(sys.states.span, format!("{n} states")));
+                c.error(Error::new(codes::WRONG_SIZE, format!("the plant's `D` must have {n} rows for the {n} states of `{}`, found {} x {}", sys.name, m.m.rows, m.m.cols), e.span).label(format!("{} x {}", m.m.rows, m.m.cols)).secondary(sys.states.span, format!("{n} states")));
                 return None;
             }
             if !c.check_dim("the plant's `D`", &Dim::NONE, false, &m, e.span) {
@@ -376,7 +380,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                     Some((SetKind::Box { .. }, _, dim)) if dim != want => {
                         c.error(
                             Error::new(
-                                codes::DIMENSION,
+                                codes::DECLARED_UNIT,
                                 format!("the disturbance box must be in {want_unit}, found {dim}"),
                                 e.span,
                             )
@@ -395,7 +399,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                             (lower, upper)
                         };
                         if lower.len() != nd {
-                            c.error(Error::new(codes::SHAPE, format!("the disturbance box has {k} elements but the plant's `D` has {nd} columns"), e.span).label(format!("{k} elements")));
+                            c.error(Error::new(codes::WRONG_SIZE, format!("the disturbance box has {k} elements but the plant's `D` has {nd} columns"), e.span).label(format!("{k} elements")));
                             return None;
                         }
                         Bounds { lower, upper }
@@ -403,7 +407,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
                     Some(_) => {
                         c.error(
                             Error::new(
-                                codes::UNSUPPORTED,
+                                codes::SET_KIND,
                                 "a plant disturbance must be a box or an interval",
                                 e.span,
                             )
@@ -468,7 +472,7 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
     if states.is_empty() {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::NO_STATES,
                 format!("plant `{}` declares no states", d.name.name),
                 d.name.span,
             )
@@ -484,7 +488,7 @@ fn ode_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         if derivatives[i].is_none() && c.stop_if_failed().is_some() {
             c.error(
                 Error::new(
-                    codes::MISSING_ARG,
+                    codes::NO_VALUE,
                     format!("state `{}` has no derivative", s.name),
                     s.span,
                 )
@@ -645,7 +649,7 @@ fn ode_derivative(
             .map(|s| format!("did you mean `{s}`?"));
         c.error(
             Error::new(
-                codes::UNDEFINED,
+                codes::NOT_MEMBER,
                 format!("`{}` is not a state of this plant", x.name),
                 x.span,
             )
@@ -657,7 +661,7 @@ fn ode_derivative(
     if derivatives[i].is_some() {
         c.error(
             Error::new(
-                codes::DUPLICATE,
+                codes::SET_TWICE,
                 format!("`der({})` is given twice", x.name),
                 target.span,
             )
@@ -679,7 +683,7 @@ fn ode_derivative(
     let want = states[i].dim.div(&Dim::base(2));
     if sym.ty.dim != want {
         c.error(
-            Error::new(codes::DIMENSION, format!("`der({})` must be in {want}, found {}", x.name, sym.ty.dim), value.span)
+            Error::new(codes::DECLARED_UNIT, format!("`der({})` must be in {want}, found {}", x.name, sym.ty.dim), value.span)
                 .label(format!("in {}", sym.ty.dim))
                 .secondary(states[i].span, format!("`{}` is in {}", x.name, states[i].dim))
                 .help("a coefficient with a unit can make the terms agree, e.g. `k * sqrt(V)` with `param k: m^(3/2)/h = 1 m^(3/2)/h`"),
@@ -688,8 +692,12 @@ fn ode_derivative(
     }
     if sym.ty.shape() != (1, 1) {
         c.error(
-            Error::new(codes::SHAPE, "a derivative must be a scalar", value.span)
-                .label(format!("{} x {}", sym.ty.rows, sym.ty.cols)),
+            Error::new(
+                codes::WRONG_RANK,
+                "a derivative must be a scalar",
+                value.span,
+            )
+            .label(format!("{} x {}", sym.ty.rows, sym.ty.cols)),
         );
         return;
     }
@@ -728,7 +736,7 @@ fn plant_declarations<'s>(
                 if sig.size != 1 {
                     c.error(
                         Error::new(
-                            codes::SHAPE,
+                            codes::WRONG_RANK,
                             "the signals of an ODE plant are scalars",
                             it.span,
                         )
@@ -751,7 +759,7 @@ fn plant_declarations<'s>(
                 if matches!(kind, DeclareKind::State | DeclareKind::Param) && it.value.is_none() {
                     c.error(
                         Error::new(
-                            codes::MISSING_ARG,
+                            codes::NO_VALUE,
                             format!("the {} `{}` needs a value", kind.word(), sig.name),
                             it.span,
                         )
@@ -766,7 +774,7 @@ fn plant_declarations<'s>(
                     if let Some(v) = &it.value {
                         c.error(
                             Error::new(
-                                codes::STRUCTURE,
+                                codes::HAS_NO_VALUE,
                                 format!(
                                     "an {} has no value; the controller or the scenario sets it",
                                     kind.word()

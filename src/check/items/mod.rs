@@ -95,7 +95,7 @@ pub(super) fn constructor<'d>(
                     .map(|s| format!("did you mean `{s}`?"));
                 c.error(
                     Error::new(
-                        codes::UNDEFINED,
+                        codes::UNKNOWN_CONSTRUCTOR,
                         format!(
                             "`{}` does not build {} {}",
                             f.name,
@@ -116,8 +116,12 @@ pub(super) fn constructor<'d>(
             }
             _ => {
                 c.error(
-                    Error::new(codes::TYPE, "expected a constructor call", callee.span)
-                        .label("not a name"),
+                    Error::new(
+                        codes::CONSTRUCTOR_EXPECTED,
+                        "expected a constructor call",
+                        callee.span,
+                    )
+                    .label("not a name"),
                 );
                 None
             }
@@ -125,7 +129,7 @@ pub(super) fn constructor<'d>(
         DeclBody::Expr(e) => {
             c.error(
                 Error::new(
-                    codes::TYPE,
+                    codes::CONSTRUCTOR_EXPECTED,
                     format!(
                         "{} {} is built by {list}",
                         article(d.kind.word()),
@@ -140,7 +144,7 @@ pub(super) fn constructor<'d>(
         DeclBody::Block(_) => {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::DECLARATION_FORM,
                     format!(
                         "{} {} is declared with `= constructor(...)`, not a block",
                         article(d.kind.word()),
@@ -170,7 +174,7 @@ impl Checker<'_> {
     pub(super) fn dim_error(&mut self, what: &str, want: &Dim, n: &Num, span: Span) {
         self.error(
             Error::new(
-                codes::DIMENSION,
+                codes::DECLARED_UNIT,
                 format!("{what} must be in {want}, found {}", n.dim),
                 span,
             )
@@ -226,7 +230,7 @@ impl Checker<'_> {
         if !n.m.is_scalar() {
             self.error(
                 Error::new(
-                    codes::SHAPE,
+                    codes::WRONG_RANK,
                     format!("{what} must be a scalar, found {}", n.shape_str()),
                     e.span,
                 )
@@ -309,7 +313,7 @@ impl Checker<'_> {
         if !n.m.is_vector() {
             self.error(
                 Error::new(
-                    codes::SHAPE,
+                    codes::WRONG_RANK,
                     format!("{what} must be a vector, found {}", n.shape_str()),
                     span,
                 )
@@ -342,7 +346,7 @@ impl Checker<'_> {
         }
         if n.m.shape() != shape {
             let mut err = Error::new(
-                codes::SHAPE,
+                codes::WRONG_SIZE,
                 format!(
                     "{what} must be {} x {} {}, found {} x {}",
                     shape.0, shape.1, reason.text, n.m.rows, n.m.cols
@@ -391,7 +395,7 @@ pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]
         let hint = matches!(e.kind, ExprKind::Unary(..)).then(|| "a line that starts with an operator begins a new statement; to continue an expression, end the line before with the operator".to_string());
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::BOUND_FORM,
                 "expected a bound such as `x >= 0` or `-1 <= u <= 1`",
                 e.span,
             )
@@ -451,7 +455,7 @@ pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]
     if let Some(i) = range.clone().find(|&i| b.lower[i] > b.upper[i]) {
         c.error(
             Error::new(
-                codes::VALUE,
+                codes::EMPTY_BOUNDS,
                 format!("the bounds on `{name}` leave no feasible value"),
                 e.span,
             )
@@ -495,7 +499,7 @@ fn bound_operand(
         let names: Vec<String> = targets.iter().map(|t| format!("`{}`", t.name)).collect();
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::BOUND_FORM,
                 if pos.is_empty() {
                     "a bound must constrain one signal"
                 } else {
@@ -561,7 +565,7 @@ fn bound_side<'e>(
     } else {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::BOUND_FORM,
                 "a chained bound must have the signal in the middle",
                 op_span,
             )
@@ -575,7 +579,7 @@ fn bound_side<'e>(
         _ => {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::BOUND_FORM,
                     format!("`{}` cannot bound a signal", op.symbol()),
                     op_span,
                 )
@@ -681,7 +685,7 @@ pub(super) fn signal_values(
     if signals.iter().any(|s| s.dim != dim) {
         c.error(
             Error::new(
-                codes::DIMENSION,
+                codes::DECLARED_UNIT,
                 format!(
                     "the plant's signals for {what} have different units; give them in one unit"
                 ),
@@ -704,7 +708,7 @@ fn length_error(
     reason: Option<&ShapeReason>,
 ) -> Error {
     let mut err = Error::new(
-        codes::SHAPE,
+        codes::WRONG_SIZE,
         format!(
             "{what} must have {}{}, found {found}",
             plural(want, "element"),

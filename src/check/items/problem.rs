@@ -34,7 +34,7 @@ fn declare<'d>(c: &mut Checker, kind: DeclareKind, d: &'d Declarator) -> VarDecl
     if d.dims.len() > MAX_RANK {
         c.error(
             Error::new(
-                codes::SHAPE,
+                codes::INDEX_COUNT,
                 format!("a problem variable takes at most {MAX_RANK} indices"),
                 d.span,
             )
@@ -114,7 +114,7 @@ fn binder_dim(c: &mut Checker, b: &Binder, before: &[Option<Loop>]) -> Option<Lo
             {
                 c.error(
                     Error::new(
-                        codes::DUPLICATE,
+                        codes::BOUND_TWICE,
                         format!("the index `{}` is bound twice", b.name.name),
                         b.name.span,
                     )
@@ -131,14 +131,14 @@ fn binder_dim(c: &mut Checker, b: &Binder, before: &[Option<Loop>]) -> Option<Lo
         Some((lo, hi)) => {
             c.error(if lo == 1 {
                 Error::new(
-                    codes::VALUE,
+                    codes::INDEX_DECLARATION,
                     format!("the index range {lo}..{hi} is empty"),
                     b.domain.span,
                 )
                 .label("no elements")
             } else {
                 Error::new(
-                    codes::VALUE,
+                    codes::INDEX_DECLARATION,
                     format!("a variable's index range must start at 1, found {lo}..{hi}"),
                     b.domain.span,
                 )
@@ -162,7 +162,7 @@ fn element_count(c: &mut Checker, d: &Declarator, shape: &[usize]) -> usize {
         None => {
             c.error(
                 Error::new(
-                    codes::VALUE,
+                    codes::SIZE_LIMIT,
                     format!("`{}` has more than {MAX_ELEMENTS} elements", d.name.name),
                     d.span,
                 )
@@ -203,15 +203,19 @@ fn declared_unit(c: &mut Checker, d: &Declarator) -> (Dim, bool, String, ir::Sho
 fn check_clauses(c: &mut Checker, kind: DeclareKind, role: &VarRole, d: &Declarator) {
     if let Some(v) = &d.value {
         c.error(
-            Error::new(codes::STRUCTURE, "a problem variable has no value", v.span)
-                .label("not allowed here")
-                .help("fix a value with an equality constraint, or use a `const`"),
+            Error::new(
+                codes::HAS_NO_VALUE,
+                "a problem variable has no value",
+                v.span,
+            )
+            .label("not allowed here")
+            .help("fix a value with an equality constraint, or use a `const`"),
         );
     }
     match (role, &d.depends, &d.domain) {
         (VarRole::Adjustable, None, _) => {
             c.error(
-                Error::new(codes::MISSING_ARG, format!("adjustable `{}` does not say what it depends on", d.name.name), d.name.span)
+                Error::new(codes::MISSING_QUALIFIER, format!("adjustable `{}` does not say what it depends on", d.name.name), d.name.span)
                     .label("missing `depends on ...`")
                     .help("write its information set, e.g. `depends on d[1..t-1]`, or `depends on nothing`"),
             );
@@ -223,7 +227,7 @@ fn check_clauses(c: &mut Checker, kind: DeclareKind, role: &VarRole, d: &Declara
             };
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::QUALIFIER,
                     format!(
                         "only adjustable variables have `depends on`, not `{}`",
                         kind.word()
@@ -236,7 +240,7 @@ fn check_clauses(c: &mut Checker, kind: DeclareKind, role: &VarRole, d: &Declara
         (VarRole::Uncertain, _, None) => {
             c.error(
                 Error::new(
-                    codes::MISSING_ARG,
+                    codes::MISSING_QUALIFIER,
                     format!("uncertain `{}` has no uncertainty set", d.name.name),
                     d.name.span,
                 )
@@ -246,7 +250,7 @@ fn check_clauses(c: &mut Checker, kind: DeclareKind, role: &VarRole, d: &Declara
         (VarRole::HereAndNow | VarRole::Adjustable, _, Some(dom)) => {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::QUALIFIER,
                     "only uncertain parameters belong to a set",
                     dom.span,
                 )
@@ -282,7 +286,7 @@ fn uncertainty_set(
         if matches!(s.set, ir::SetKind::BoundedFactor(_)) {
             c.error(
                 Error::new(
-                    codes::UNSUPPORTED,
+                    codes::SET_KIND,
                     "a bounded-factor set belongs to an `aro_mpc` controller",
                     dom.span,
                 )
@@ -292,7 +296,7 @@ fn uncertainty_set(
         } else if s.quantity != dim {
             c.error(
                 Error::new(
-                    codes::DIMENSION,
+                    codes::DECLARED_UNIT,
                     format!(
                         "`{name}` is a set of quantities in {}, but `{}` is in {}",
                         s.quantity, d.name.name, dim
@@ -305,7 +309,7 @@ fn uncertainty_set(
         } else if s.dim != want && shape.iter().all(|n| *n > 0) {
             c.error(
                 Error::new(
-                    codes::SHAPE,
+                    codes::SET_DIMENSION,
                     if per_stage {
                         format!(
                             "`{name}` is over {} parameters, but each stage of `{}` has {want}",
@@ -343,7 +347,7 @@ fn index_of(c: &mut Checker, e: &Expr, sc: &mut Scope) -> Option<IndexExpr> {
             let what = c.describe_val(&other);
             c.error(
                 Error::new(
-                    codes::TYPE,
+                    codes::INDEX_TYPE,
                     "expected a whole number or a loop index",
                     e.span,
                 )
@@ -401,7 +405,7 @@ fn depends_block<'e>(c: &mut Checker, e: &'e Expr) -> Option<(&'e Ident, Option<
     }
     c.error(
         Error::new(
-            codes::TYPE,
+            codes::NAME_EXPECTED,
             "expected an uncertain parameter such as `d` or `d[1..t-1]`",
             e.span,
         )
@@ -471,7 +475,7 @@ fn block_ranges(
     if ixs.len() != shape.len().max(1) {
         c.error(
             Error::new(
-                codes::SHAPE,
+                codes::INDEX_COUNT,
                 format!(
                     "`{}` takes {}, found {}",
                     base.name,
@@ -530,8 +534,12 @@ fn relation(c: &mut Checker, op: CmpOp, span: Span) -> Option<(Relation, bool)> 
         CmpOp::Eq => Some((Relation::Eq, false)),
         CmpOp::Ne => {
             c.error(
-                Error::new(codes::UNSUPPORTED, "`!=` is not a convex constraint", span)
-                    .label("use `<=`, `>=` or `==`"),
+                Error::new(
+                    codes::CONSTRAINT_FORM,
+                    "`!=` is not a convex constraint",
+                    span,
+                )
+                .label("use `<=`, `>=` or `==`"),
             );
             None
         }
@@ -542,7 +550,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
     let DeclBody::Block(stmts) = &d.body else {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::DECLARATION_FORM,
                 "a problem is declared with a block `{ ... }`",
                 d.name.span,
             )
@@ -603,7 +611,7 @@ pub(super) fn check_problem(c: &mut Checker, d: &Decl) -> Option<Problem> {
             StmtKind::Objective { sense, kind, expr } => {
                 if let Some(prev) = &objective {
                     c.error(
-                        Error::new(codes::DUPLICATE, "a problem has one objective", s.span)
+                        Error::new(codes::TWO_OBJECTIVES, "a problem has one objective", s.span)
                             .label("second objective")
                             .secondary(prev.span, "first objective"),
                     );
@@ -708,7 +716,7 @@ fn problem_objective(
     if v.ty.shape() != (1, 1) {
         c.error(
             Error::new(
-                codes::SHAPE,
+                codes::WRONG_RANK,
                 format!(
                     "an objective must be a scalar, found {}",
                     crate::check::value::shape_str(v.ty.rows, v.ty.cols)
@@ -743,7 +751,7 @@ fn constraint_loops(
             if b.name.name.is_empty() {
                 c.error(
                     Error::new(
-                        codes::STRUCTURE,
+                        codes::LABEL_BINDERS,
                         "a constraint label takes binders such as `[t in 1..T]`",
                         b.domain.span,
                     )
@@ -754,7 +762,7 @@ fn constraint_loops(
             if let Some(first) = binders[..k].iter().find(|a| a.name.name == b.name.name) {
                 c.error(
                     Error::new(
-                        codes::DUPLICATE,
+                        codes::BOUND_TWICE,
                         format!("the index `{}` is bound twice", b.name.name),
                         b.name.span,
                     )
@@ -769,7 +777,7 @@ fn constraint_loops(
             if crate::check::eval::loop_terms(&sc.binders) > crate::check::eval::MAX_LOOP_TERMS {
                 c.error(
                     Error::new(
-                        codes::VALUE,
+                        codes::SIZE_LIMIT,
                         format!(
                             "these loops make more than {} constraints",
                             crate::base::fmt::fmt_count(crate::check::eval::MAX_LOOP_TERMS)
@@ -810,7 +818,7 @@ fn problem_constraints(
     let ExprKind::Compare(operands, ops) = &expr.kind else {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::NOT_CONSTRAINT,
                 "expected a constraint such as `a <= b` or `a == b`",
                 expr.span,
             )

@@ -38,7 +38,7 @@ const BOUNDED_FACTOR: Signature = &[
 
 pub(super) fn check_uncertainty(c: &mut Checker, d: &Decl) -> Option<UncertaintySet> {
     let DeclBody::Expr(e) = &d.body else {
-        c.error(Error::new(codes::STRUCTURE, "an uncertainty set is declared with `= box(...)`, `= bounded_factor(...)` or another set constructor", d.name.span).label("expected `=`"));
+        c.error(Error::new(codes::DECLARATION_FORM, "an uncertainty set is declared with `= box(...)`, `= bounded_factor(...)` or another set constructor", d.name.span).label("expected `=`"));
         return None;
     };
     let (set, dim, quantity) = set_expr(c, e)?;
@@ -76,7 +76,7 @@ fn interval_of(
         other => {
             c.error(
                 Error::new(
-                    codes::TYPE,
+                    codes::NOT_A_SET,
                     format!("{what} must be an interval such as `[1; 1] +- 0.05`"),
                     e.span,
                 )
@@ -102,7 +102,7 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
                 let hint = crate::base::suggest::closest(&f.name, SET_CONSTRUCTORS.iter().copied())
                     .map(|s| format!("did you mean `{s}`?"));
                 c.error(
-                    Error::new(codes::UNDEFINED, format!("`{}` is not an uncertainty set constructor", f.name), f.span)
+                    Error::new(codes::UNKNOWN_CONSTRUCTOR, format!("`{}` is not an uncertainty set constructor", f.name), f.span)
                         .label("unknown set")
                         .note("sets are built by `box`, `budget`, `ellipsoid`, `polyhedron`, `bounded_factor` and `intersect`")
                         .help_opt(hint),
@@ -111,14 +111,14 @@ pub(crate) fn set_expr(c: &mut Checker, e: &Expr) -> Option<(SetKind, usize, Dim
             }
             _ => {
                 c.error(
-                    Error::new(codes::TYPE, "expected an uncertainty set", e.span)
+                    Error::new(codes::NOT_A_SET, "expected an uncertainty set", e.span)
                         .label("not a set"),
                 );
                 return None;
             }
         },
         _ => {
-            c.error(Error::new(codes::TYPE, "expected an uncertainty set", e.span).label("not a set").help("write a set such as `box(lower: -1, upper: 1, size: 2)` or the name of one"));
+            c.error(Error::new(codes::NOT_A_SET, "expected an uncertainty set", e.span).label("not a set").help("write a set such as `box(lower: -1, upper: 1, size: 2)` or the name of one"));
             return None;
         }
     };
@@ -164,7 +164,7 @@ fn bounded_factor(
         if m.m.cols != factors {
             c.error(
                 Error::new(
-                    codes::SHAPE,
+                    codes::WRONG_SIZE,
                     format!(
                         "{what} must have {factors} columns for {factors} factor{}, found {} x {}",
                         if factors == 1 { "" } else { "s" },
@@ -216,7 +216,7 @@ fn bounded_factor(
                 };
                 c.error(
                     Error::new(
-                        codes::VALUE,
+                        codes::SET_CUT,
                         format!(
                             "{what}{row} reaches {} from its centre, but `{name}` times factors in [-1, 1] reaches only {} (in SI): the set would be cut to that without a word",
                             crate::base::fmt::fmt_number(half),
@@ -304,19 +304,19 @@ fn intersection(
     let mut dim: Option<(usize, crate::syntax::ast::Span, Dim)> = None;
     for a in args {
         let crate::syntax::ast::ArgValue::Expr(ae) = &a.value else {
-            c.error(Error::new(codes::TYPE, "expected a set", a.span).label("a binder here"));
+            c.error(Error::new(codes::NOT_A_SET, "expected a set", a.span).label("a binder here"));
             return None;
         };
         let (s, n, qd) = set_expr(c, ae)?;
         if matches!(s, SetKind::BoundedFactor(_)) {
-            c.error(Error::new(codes::UNSUPPORTED, "a bounded-factor set cannot be intersected", ae.span).label("bounded-factor set").help("a bounded-factor set already intersects a box, a budget and the parameter bounds"));
+            c.error(Error::new(codes::SET_KIND, "a bounded-factor set cannot be intersected", ae.span).label("bounded-factor set").help("a bounded-factor set already intersects a box, a budget and the parameter bounds"));
             return None;
         }
         if let Some((d0, s0, q0)) = dim {
             if d0 != n {
                 c.error(
                     Error::new(
-                        codes::SHAPE,
+                        codes::SET_DIMENSION,
                         format!("cannot intersect a set over {d0} parameters with one over {n}"),
                         ae.span,
                     )
@@ -394,7 +394,7 @@ fn ellipsoid(
     if shape.m.rows != shape.m.cols {
         c.error(
             Error::new(
-                codes::SHAPE,
+                codes::WRONG_SIZE,
                 format!(
                     "an ellipsoid's `shape` must be square, found {} x {}",
                     shape.m.rows, shape.m.cols
@@ -428,7 +428,7 @@ fn ellipsoid(
     if radius < 0.0 {
         c.error(
             Error::new(
-                codes::VALUE,
+                codes::NEGATIVE,
                 "an ellipsoid radius must not be negative",
                 b.get("radius")?.span,
             )
@@ -462,7 +462,7 @@ fn budget(
     if radius < 0.0 {
         c.error(
             Error::new(
-                codes::VALUE,
+                codes::NEGATIVE,
                 "a budget radius must not be negative",
                 b.get("radius")?.span,
             )
@@ -481,12 +481,8 @@ fn budget(
         (None, Some(s)) => vec![0.0; c.count_of(s, "`size`", 1)?],
         (None, None) => {
             c.error(
-                Error::new(
-                    codes::MISSING_ARG,
-                    "`budget` needs a `center` or a `size`",
-                    span,
-                )
-                .label("dimension unknown"),
+                Error::new(codes::ONE_OF, "`budget` needs a `center` or a `size`", span)
+                    .label("dimension unknown"),
             );
             return None;
         }
@@ -539,7 +535,7 @@ fn box_set(
         _ => {
             c.error(
                 Error::new(
-                    codes::MISSING_ARG,
+                    codes::ONE_OF,
                     "`box` needs `lower` and `upper`, or an `interval`",
                     span,
                 )
@@ -550,7 +546,7 @@ fn box_set(
     };
     if let Some(i) = (0..lower.len()).find(|&i| lower[i] > upper[i]) {
         c.error(
-            Error::new(codes::VALUE, "the box is empty", span).label(format!(
+            Error::new(codes::EMPTY_BOUNDS, "the box is empty", span).label(format!(
                 "element {} has lower bound {} above upper bound {}",
                 i + 1,
                 lower[i],

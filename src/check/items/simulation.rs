@@ -93,7 +93,7 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> Option<Scenario> {
             {
                 c.error(
                     Error::new(
-                        codes::VALUE,
+                        codes::NOT_INCREASING,
                         "set-point times must be increasing whole sampling intervals",
                         te.span,
                     )
@@ -109,7 +109,7 @@ pub(super) fn check_scenario(c: &mut Checker, d: &Decl) -> Option<Scenario> {
             if rows != times.len() {
                 c.error(
                     Error::new(
-                        codes::SHAPE,
+                        codes::PLANT_MISMATCH,
                         format!("{} set-point times but {} set-points", times.len(), rows),
                         span,
                     )
@@ -261,7 +261,7 @@ fn controller_problems(
     let sys = c.model.get(&ctl.system).clone();
     if sys.states.size != pn || sys.inputs.size != pm {
         problems.push(
-            Error::new(codes::SHAPE, format!("controller `{name}` is for {} states and {} inputs, but plant `{plant}` has {pn} and {pm}", sys.states.size, sys.inputs.size), ctrl_span)
+            Error::new(codes::PLANT_MISMATCH, format!("controller `{name}` is for {} states and {} inputs, but plant `{plant}` has {pn} and {pm}", sys.states.size, sys.inputs.size), ctrl_span)
                 .label("sizes differ")
                 .secondary(p.span, format!("{pn} states, {pm} inputs")),
         );
@@ -269,7 +269,7 @@ fn controller_problems(
     if matches!(p.plant, PlantKind::Ode(_)) && sys.sample_time.is_none() {
         problems.push(
             Error::new(
-                codes::VALUE,
+                codes::SAMPLE_TIME,
                 format!("controller `{name}` runs an ODE plant, so its system `{}` needs a `sample_time`", sys.name),
                 ctrl_span,
             )
@@ -315,7 +315,7 @@ fn scenario_problems(
         if want != sc.dim {
             problems.push(
                 Error::new(
-                    codes::DIMENSION,
+                    codes::DECLARED_UNIT,
                     format!(
                         "scenario `{name}` is in {} but {what} are in {}",
                         sc.dim, want
@@ -331,7 +331,7 @@ fn scenario_problems(
         if values.cols != pn {
             problems.push(
                 Error::new(
-                    codes::SHAPE,
+                    codes::PLANT_MISMATCH,
                     format!(
                         "scenario `{name}` gives set-points of {} but plant `{plant}` has {}",
                         plural(values.cols, "state"),
@@ -351,7 +351,7 @@ fn scenario_problems(
         if value.len() != pd && value.len() != 1 {
             problems.push(
                 Error::new(
-                    codes::SHAPE,
+                    codes::PLANT_MISMATCH,
                     format!(
                         "scenario `{name}` gives {} disturbances but plant `{plant}` has {pd}",
                         value.len()
@@ -424,7 +424,7 @@ fn horizons(c: &mut Checker, e: &Expr) -> Option<Vec<usize>> {
     {
         c.error(
             Error::new(
-                codes::VALUE,
+                codes::HORIZON,
                 "control horizons must be whole numbers of intervals, at least 1",
                 e.span,
             )
@@ -453,7 +453,7 @@ fn operating_point(
     let PlantKind::Ode(o) = &p.plant else {
         c.error(
             Error::new(
-                codes::VALUE,
+                codes::LINEARISATION,
                 format!(
                     "an operating point is given, but plant `{}` is linear and shares the controllers' coordinates",
                     p.name

@@ -16,7 +16,7 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
     if d.dims.len() > 1 {
         c.error(
             Error::new(
-                codes::SHAPE,
+                codes::SIGNAL_SIZE,
                 format!("a {} is a vector and takes one size", kind.word()),
                 d.span,
             )
@@ -31,7 +31,7 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
         Some(AstDim::Binder(b)) => {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::SIGNAL_SIZE,
                     format!("a {} takes a size, not a binder", kind.word()),
                     b.name.span,
                 )
@@ -47,7 +47,7 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
         };
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::QUALIFIER,
                 format!(
                     "only adjustable variables have `depends on`, not a {}",
                     kind.word()
@@ -60,7 +60,7 @@ pub(super) fn signal(c: &mut Checker, d: &Declarator, kind: DeclareKind) -> (Sig
     if let Some(dom) = &d.domain {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::QUALIFIER,
                 format!("a {} has no `in` set here", kind.word()),
                 dom.span,
             )
@@ -128,7 +128,7 @@ fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
     let crate::ir::PlantKind::Ode(o) = &plant.plant else {
         c.error(
             Error::new(
-                codes::VALUE,
+                codes::LINEARISATION,
                 format!("plant `{pname}` is already linear"),
                 b.get("plant").map_or(span, |e| e.span),
             )
@@ -155,7 +155,8 @@ fn linearize(c: &mut Checker, d: &Decl) -> Option<System> {
     };
     if dt <= 0.0 {
         c.error(
-            Error::new(codes::VALUE, "`sample_time` must be positive", span).label("not positive"),
+            Error::new(codes::SAMPLE_TIME, "`sample_time` must be positive", span)
+                .label("not positive"),
         );
         return None;
     }
@@ -217,7 +218,7 @@ fn euler_jacobians(
             Err(e) => {
                 c.error(
                     Error::new(
-                        codes::VALUE,
+                        codes::LINEARISATION,
                         format!(
                             "the right-hand side of `{}` cannot be evaluated at the operating point: {e}",
                             o.states[i].name
@@ -233,7 +234,7 @@ fn euler_jacobians(
         if !v.is_finite() || g.iter().any(|x| !x.is_finite()) {
             c.error(
                 Error::new(
-                    codes::VALUE,
+                    codes::LINEARISATION,
                     format!(
                         "the right-hand side of `{}` cannot be differentiated at the operating point",
                         o.states[i].name
@@ -332,7 +333,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
     let DeclBody::Block(stmts) = &d.body else {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::DECLARATION_FORM,
                 "a system is declared with a block `{ ... }`",
                 d.name.span,
             )
@@ -350,7 +351,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
     let Some((states, x_abs)) = states else {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::NO_STATES,
                 format!("system `{}` declares no states", d.name.name),
                 d.name.span,
             )
@@ -365,7 +366,7 @@ pub(super) fn check_system(c: &mut Checker, d: &Decl) -> Option<System> {
     if n.saturating_mul(n.max(m)) > crate::check::MAX_MATRIX_ELEMENTS {
         c.error(
             Error::new(
-                codes::VALUE,
+                codes::SIZE_LIMIT,
                 format!(
                     "system `{}` has {n} states and {m} inputs: its matrices would have more than ten million elements",
                     d.name.name
@@ -437,7 +438,7 @@ fn a_matrix(c: &mut Checker, d: &Decl, e: Option<&Expr>, states: &Signal) -> Opt
         None => {
             c.error(
                 Error::new(
-                    codes::MISSING_ARG,
+                    codes::MISSING_MATRIX,
                     format!("system `{}` has no `A` matrix", d.name.name),
                     d.name.span,
                 )
@@ -476,7 +477,7 @@ fn b_matrix(
         None => {
             c.error(
                 Error::new(
-                    codes::MISSING_ARG,
+                    codes::MISSING_MATRIX,
                     format!("system `{}` has inputs but no `B` matrix", d.name.name),
                     d.name.span,
                 )
@@ -492,7 +493,7 @@ fn sample_time_of(c: &mut Checker, e: &Expr) -> Option<f64> {
     let t = c.scalar_of(e, "`sample_time`", &Dim::base(2), false)?;
     if t <= 0.0 {
         c.error(
-            Error::new(codes::VALUE, "`sample_time` must be positive", e.span)
+            Error::new(codes::SAMPLE_TIME, "`sample_time` must be positive", e.span)
                 .label(format!("{t} s")),
         );
         return None;
@@ -601,7 +602,7 @@ fn disturbance(
             if sig.size != n {
                 c.error(
                     Error::new(
-                        codes::MISSING_ARG,
+                        codes::MISSING_MATRIX,
                         format!(
                             "system `{}` has {} disturbances for {n} states but no `D` matrix",
                             d.name.name, sig.size
@@ -631,7 +632,7 @@ fn disturbance(
                 if dm.m.rows != n {
                     c.error(
                         Error::new(
-                            codes::SHAPE,
+                            codes::WRONG_SIZE,
                             format!(
                                 "`D` must have {n} rows for {n} states, found {} x {}",
                                 dm.m.rows, dm.m.cols
@@ -736,7 +737,7 @@ impl<'s> SystemParts<'s> {
         if items.len() > 1 {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::SET_TWICE,
                     format!("a system has one {} vector", kind.word()),
                     items[1].name.span,
                 )
@@ -786,7 +787,7 @@ impl<'s> SystemParts<'s> {
         }
         *slot = Some((sig, abs));
         if let Some(v) = &items[0].value {
-            c.error(Error::new(codes::STRUCTURE, "a system signal has no value; set initial states in a plant or an uncertainty set", v.span).label("not allowed here"));
+            c.error(Error::new(codes::HAS_NO_VALUE, "a system signal has no value; set initial states in a plant or an uncertainty set", v.span).label("not allowed here"));
         }
     }
 
@@ -808,7 +809,7 @@ impl<'s> SystemParts<'s> {
             Some(n) => {
                 if let Some((_, _, prev)) = self.mats.iter().find(|(m, _, _)| m == n) {
                     c.error(
-                        Error::new(codes::DUPLICATE, format!("`{n}` is given twice"), id.span)
+                        Error::new(codes::SET_TWICE, format!("`{n}` is given twice"), id.span)
                             .label("given again")
                             .secondary(*prev, "first given here"),
                     );

@@ -70,7 +70,7 @@ pub(super) fn block(
     else {
         c.error(
             Error::new(
-                codes::MISSING_ARG,
+                codes::BLOCK_UNIT,
                 format!(
                     "block `{}` needs a unit: `block {} = Unit(port: stream, param: value)`",
                     it.name.name, it.name.name
@@ -248,7 +248,7 @@ fn check_modes(c: &mut Checker, cx: &BlockCx) {
             .join(", ");
         if given.len() != 1 {
             let mut e = Error::new(
-                codes::MISSING_ARG,
+                codes::ONE_OF,
                 if given.is_empty() {
                     format!("block `{}` needs one of {list}", cx.it.name.name)
                 } else {
@@ -318,7 +318,7 @@ fn connect_ports(
         if p.many && items.is_empty() {
             c.error(
                 Error::new(
-                    codes::VALUE,
+                    codes::STREAM_LIST,
                     format!("port `{port}` takes at least one stream"),
                     pe.span,
                 )
@@ -361,7 +361,7 @@ fn bind_stream(
     let ExprKind::Name(sid) = &se.kind else {
         c.error(
             Error::new(
-                codes::TYPE,
+                codes::STREAM_LIST,
                 if p.many {
                     format!("port `{port}` takes a list of stream names")
                 } else {
@@ -379,7 +379,7 @@ fn bind_stream(
                 .map(|s| format!("did you mean `{s}`?"));
         c.error(
             Error::new(
-                codes::UNDEFINED,
+                codes::UNKNOWN_STREAM,
                 format!("cannot find stream `{}`", sid.name),
                 sid.span,
             )
@@ -392,7 +392,7 @@ fn bind_stream(
     if energy_port != names.energy.contains(&sid.name) {
         c.error(
             Error::new(
-                codes::TYPE,
+                codes::STREAM_KIND,
                 if energy_port {
                     format!("port `{port}` is an energy port: it takes an energy stream, and `{}` is a stream of material", sid.name)
                 } else {
@@ -414,7 +414,7 @@ fn bind_stream(
     if let Some(prev) = table.get(&sid.name) {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::STREAM_TWICE,
                 format!(
                     "stream `{}` is {} by two ports",
                     sid.name,
@@ -439,7 +439,7 @@ fn bind_stream(
     if is_out && feeds.contains(&sid.name) {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::STREAM_TWICE,
                 format!("feed stream `{}` cannot be produced by a block", sid.name),
                 sid.span,
             )
@@ -546,7 +546,7 @@ fn check_fractions(
         if f.data.len() != products.len() {
             c.error(
                 Error::new(
-                    codes::SHAPE,
+                    codes::FRACTION_COUNT,
                     format!(
                         "block `{}` has {} products and {} fractions",
                         cx.it.name.name,

@@ -15,11 +15,17 @@ const GAS_RANGE: Signature = &[("from", true), ("to", true), ("coeffs", true)];
 fn gas_range(c: &mut Checker, call: &Expr) -> Option<ThermoRange> {
     const EXPECTED: &str = "expected `shomate(from: ..., to: ..., coeffs: [A, B, C, D, E, F, G, H])` or `nasa7(from: ..., to: ..., coeffs: [a1, ..., a7])`";
     let ExprKind::Call { callee, args } = &call.kind else {
-        c.error(Error::new(codes::TYPE, EXPECTED, call.span).label("not an ideal-gas range"));
+        c.error(
+            Error::new(codes::CONSTRUCTOR_EXPECTED, EXPECTED, call.span)
+                .label("not an ideal-gas range"),
+        );
         return None;
     };
     let ExprKind::Name(f) = &callee.kind else {
-        c.error(Error::new(codes::TYPE, EXPECTED, call.span).label("not an ideal-gas range"));
+        c.error(
+            Error::new(codes::CONSTRUCTOR_EXPECTED, EXPECTED, call.span)
+                .label("not an ideal-gas range"),
+        );
         return None;
     };
     let (form, n) = match f.name.as_str() {
@@ -28,7 +34,7 @@ fn gas_range(c: &mut Checker, call: &Expr) -> Option<ThermoRange> {
         other => {
             c.error(
                 Error::new(
-                    codes::UNDEFINED,
+                    codes::UNKNOWN_CONSTRUCTOR,
                     format!("expected `shomate(...)` or `nasa7(...)`, found `{other}`"),
                     f.span,
                 )
@@ -55,7 +61,7 @@ fn gas_range(c: &mut Checker, call: &Expr) -> Option<ThermoRange> {
     if t_min >= t_max {
         c.error(
             Error::new(
-                codes::VALUE,
+                codes::NOT_INCREASING,
                 "an ideal-gas range must have `from` below `to`",
                 call.span,
             )
@@ -89,7 +95,7 @@ fn contiguous_ranges(
             };
             c.error(
                 Error::new(
-                    codes::VALUE,
+                    codes::THERMO_COVERAGE,
                     format!(
                         "the ideal-gas data of `{}` have {what} between {} K and {} K",
                         d.name.name,
@@ -190,7 +196,7 @@ pub(in crate::check::items) fn check_component(c: &mut Checker, d: &Decl) -> Opt
         if c.stop_if_failed().is_some() {
             c.error(
                 Error::new(
-                    codes::MISSING_ARG,
+                    codes::COMPONENT_DATA,
                     format!("component `{}` has no `molar_mass`", d.name.name),
                     d.name.span,
                 )
@@ -205,7 +211,7 @@ pub(in crate::check::items) fn check_component(c: &mut Checker, d: &Decl) -> Opt
     if !(ideal_gas.is_empty() && liquid.is_empty()) && hf.is_none() {
         c.error(
             Error::new(
-                codes::MISSING_ARG,
+                codes::COMPONENT_DATA,
                 format!(
                     "component `{}` has heat-capacity data but no `formation_enthalpy`",
                     d.name.name
@@ -220,7 +226,7 @@ pub(in crate::check::items) fn check_component(c: &mut Checker, d: &Decl) -> Opt
     if !ideal_gas.is_empty() && !liquid.is_empty() && hf_liquid.is_none() {
         c.error(
             Error::new(
-                codes::MISSING_ARG,
+                codes::COMPONENT_DATA,
                 format!(
                     "component `{}` has ideal-gas and liquid data but no `liquid_formation_enthalpy`",
                     d.name.name

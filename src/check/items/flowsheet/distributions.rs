@@ -26,7 +26,7 @@ pub(super) fn distribution(
     let ExprKind::Call { callee, args } = &e.kind else {
         c.error(
             Error::new(
-                codes::TYPE,
+                codes::CONSTRUCTOR_EXPECTED,
                 "expected a distribution: `normal(...)`, `lognormal(...)`, `uniform(...)` or `triangular(...)`",
                 e.span,
             )
@@ -53,7 +53,7 @@ pub(super) fn distribution(
                 _ => {
                     c.error(
                         Error::new(
-                            codes::MISSING_ARG,
+                            codes::ONE_OF,
                             format!("`{name}` needs exactly one of `sd` and `rsd`"),
                             e.span,
                         )
@@ -65,7 +65,7 @@ pub(super) fn distribution(
             if sd < 0.0 {
                 c.error(
                     Error::new(
-                        codes::VALUE,
+                        codes::NEGATIVE,
                         "a standard deviation must not be negative",
                         e.span,
                     )
@@ -92,21 +92,27 @@ pub(super) fn distribution(
             };
             if lognormal && mean <= 0.0 {
                 c.error(
-                    Error::new(codes::VALUE, "a lognormal needs a positive mean", e.span)
-                        .label(format!("mean = {mean}"))
-                        .help("a quantity that can be zero or negative is `normal`"),
+                    Error::new(
+                        codes::DISTRIBUTION_VALUE,
+                        "a lognormal needs a positive mean",
+                        e.span,
+                    )
+                    .label(format!("mean = {mean}"))
+                    .help("a quantity that can be zero or negative is `normal`"),
                 );
                 return None;
             }
             if min >= max || (sd > 0.0 && !(min < mean + 8.0 * sd && max > mean - 8.0 * sd)) {
                 c.error(
-                    Error::new(codes::VALUE, "the truncation leaves no probability", e.span)
-                        .label(format!(
-                            "[{min}, {max}] in SI units, against mean {mean} and sd {sd}"
-                        ))
-                        .note(
-                            "`min` and `max` bound the samples; they must overlap the distribution",
-                        ),
+                    Error::new(
+                        codes::DISTRIBUTION_VALUE,
+                        "the truncation leaves no probability",
+                        e.span,
+                    )
+                    .label(format!(
+                        "[{min}, {max}] in SI units, against mean {mean} and sd {sd}"
+                    ))
+                    .note("`min` and `max` bound the samples; they must overlap the distribution"),
                 );
                 return None;
             }
@@ -122,7 +128,8 @@ pub(super) fn distribution(
             let hi = q(c, b.get("hi"), "`hi`")?;
             if lo > hi {
                 c.error(
-                    Error::new(codes::VALUE, "`lo` is above `hi`", e.span).label("empty range"),
+                    Error::new(codes::NOT_INCREASING, "`lo` is above `hi`", e.span)
+                        .label("empty range"),
                 );
                 return None;
             }
@@ -136,7 +143,7 @@ pub(super) fn distribution(
             if !(lo <= mode && mode <= hi) {
                 c.error(
                     Error::new(
-                        codes::VALUE,
+                        codes::NOT_INCREASING,
                         "a triangular distribution needs lo <= mode <= hi",
                         e.span,
                     )
@@ -151,7 +158,7 @@ pub(super) fn distribution(
                 .map(|s| format!("did you mean `{s}`?"));
             c.error(
                 Error::new(
-                    codes::UNDEFINED,
+                    codes::UNKNOWN_CONSTRUCTOR,
                     format!("`{other}` is not a distribution"),
                     f.span,
                 )

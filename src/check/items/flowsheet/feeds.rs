@@ -50,7 +50,7 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
         _ => {
             c.error(
                 Error::new(
-                    codes::MISSING_ARG,
+                    codes::ONE_OF,
                     "a feed needs exactly one of `mass_flow` and `molar_flow`",
                     e.span,
                 )
@@ -77,12 +77,12 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
 /// The name `feed` or `estimate` called, and the call's arguments.
 fn feed_call<'e>(c: &mut Checker, e: &'e Expr) -> Option<(&'e Ident, &'e [Arg])> {
     let ExprKind::Call { callee, args } = &e.kind else {
-        c.error(Error::new(codes::TYPE, "a stream's value is a feed: `feed(T: ..., P: ..., mass_flow: ..., mole_frac: {...})`", e.span).label("not a feed"));
+        c.error(Error::new(codes::FEED_FORM, "a stream's value is a feed: `feed(T: ..., P: ..., mass_flow: ..., mole_frac: {...})`", e.span).label("not a feed"));
         return None;
     };
     let ExprKind::Name(f) = &callee.kind else {
         c.error(
-            Error::new(codes::TYPE, "expected `feed(...)`", callee.span)
+            Error::new(codes::FEED_FORM, "expected `feed(...)`", callee.span)
                 .label("not the name `feed`"),
         );
         return None;
@@ -90,7 +90,7 @@ fn feed_call<'e>(c: &mut Checker, e: &'e Expr) -> Option<(&'e Ident, &'e [Arg])>
     if f.name != "feed" && f.name != "estimate" {
         c.error(
             Error::new(
-                codes::UNDEFINED,
+                codes::UNKNOWN_CONSTRUCTOR,
                 format!(
                     "expected `feed(...)` or `estimate(...)`, found `{}`",
                     f.name
@@ -122,7 +122,7 @@ fn composition(
         _ => {
             c.error(
                 Error::new(
-                    codes::MISSING_ARG,
+                    codes::ONE_OF,
                     "a feed needs exactly one of `mass_frac` and `mole_frac`",
                     span,
                 )
@@ -136,7 +136,7 @@ fn composition(
         other => {
             c.error(
                 Error::new(
-                    codes::TYPE,
+                    codes::FEED_FORM,
                     "a composition is a record such as `{N2: 0.79, O2: 0.21}`",
                     frac_e.span,
                 )
@@ -148,7 +148,7 @@ fn composition(
     let ExprKind::Record(written) = &frac_e.kind else {
         c.error(
             Error::new(
-                codes::TYPE,
+                codes::FEED_FORM,
                 "write the composition out as a record, such as `{N2: 0.79, O2: 0.21}`",
                 frac_e.span,
             )
@@ -162,7 +162,7 @@ fn composition(
         let t = crate::check::value::fmt_num(total);
         problems.push(
             Error::new(
-                codes::VALUE,
+                codes::FRACTION_SUM,
                 format!("the fractions sum to {t}, not 1"),
                 frac_e.span,
             )
@@ -192,11 +192,13 @@ fn component_fractions(
                 crate::base::suggest::closest(&k, names.components.iter().map(|(n, _)| n.as_str()))
                     .map(|s| format!("did you mean `{s}`?"));
             problems.push(
-                Error::new(codes::UNDEFINED, format!("cannot find component `{k}`"), sp)
-                    .label("not a declared component")
-                    .help_opt(
-                        hint.or(Some("components come from `use stdlib::components`".into())),
-                    ),
+                Error::new(
+                    codes::UNKNOWN_COMPONENT,
+                    format!("cannot find component `{k}`"),
+                    sp,
+                )
+                .label("not a declared component")
+                .help_opt(hint.or(Some("components come from `use stdlib::components`".into()))),
             );
             continue;
         };
@@ -230,7 +232,7 @@ fn feed_phase(b: &Args, problems: &mut Vec<Error>) -> ir::FeedPhase {
             _ => {
                 problems.push(
                     Error::new(
-                        codes::VALUE,
+                        codes::UNKNOWN_OPTION,
                         "a feed's phase is `vapour`, `liquid` or `computed`",
                         e.span,
                     )

@@ -189,7 +189,7 @@ fn copy_specs(
         if is_bound_port(child, sub, &s.vary) {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::INLET_FROM_OUTSIDE,
                     format!(
                         "a spec of `{}` varies one of its inlets, which `{}` supplies",
                         child.name, fs.name
@@ -225,7 +225,7 @@ fn copy_calculators(
         if is_bound_port(child, sub, &k.target) {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::INLET_FROM_OUTSIDE,
                     format!(
                         "a calculator of `{}` sets one of its inlets, which `{}` supplies",
                         child.name, fs.name

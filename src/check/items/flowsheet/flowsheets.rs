@@ -83,7 +83,7 @@ pub(in crate::check::items) fn check_flowsheet(c: &mut Checker, d: &Decl) -> Opt
                 .unwrap_or(d.name.span);
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::STREAM_NO_SOURCE,
                     format!("outlet `{o}` is not made by any block"),
                     sp,
                 )
@@ -172,7 +172,7 @@ fn declarations<'a>(
                             DeclareKind::Inlet => out.inlets.push(it.name.name.clone()),
                             DeclareKind::Outlet => {
                                 if let Some(v) = &it.value {
-                                    c.error(Error::new(codes::STRUCTURE, "an outlet of a flowsheet is made by its blocks; it has no feed conditions", v.span).label("not allowed here"));
+                                    c.error(Error::new(codes::FEED_CONDITIONS, "an outlet of a flowsheet is made by its blocks; it has no feed conditions", v.span).label("not allowed here"));
                                 }
                                 out.outlets.push(it.name.name.clone())
                             }
@@ -217,7 +217,7 @@ fn check_streams(
                     if si.dim != dim(W) {
                         c.error(
                             Error::new(
-                                codes::DIMENSION,
+                                codes::ENERGY_UNIT,
                                 format!("an energy stream carries a power, so its unit is one of power; `{u}` is not"),
                                 it.name.span,
                             )
@@ -234,7 +234,7 @@ fn check_streams(
         {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::ENERGY_INTERFACE,
                     "a flowsheet's inlets and outlets are streams of material",
                     it.name.span,
                 )
@@ -248,7 +248,7 @@ fn check_streams(
             Some(v) if energy => {
                 c.error(
                     Error::new(
-                        codes::STRUCTURE,
+                        codes::FEED_CONDITIONS,
                         "an energy stream is made by a block's energy outlet; it has no feed conditions",
                         v.span,
                     )
@@ -382,7 +382,7 @@ fn check_connected(
         {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::STREAM_UNCONNECTED,
                     format!("stream `{s}` is not connected to any block"),
                     *sp,
                 )
@@ -391,7 +391,7 @@ fn check_connected(
         } else if !ports.producer.contains_key(s) && !feeds.contains(s) {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::STREAM_NO_SOURCE,
                     format!("stream `{s}` is neither a feed nor produced by a block"),
                     *sp,
                 )
@@ -545,7 +545,7 @@ fn local_param(c: &mut Checker, it: &Declarator) -> Option<ir::Constant> {
     let Some(v) = &it.value else {
         c.error(
             Error::new(
-                codes::MISSING_ARG,
+                codes::NO_VALUE,
                 format!("parameter `{}` has no value", it.name.name),
                 it.name.span,
             )
@@ -564,7 +564,7 @@ fn local_param(c: &mut Checker, it: &Declarator) -> Option<ir::Constant> {
     if !n.m.is_scalar() {
         c.error(
             Error::new(
-                codes::SHAPE,
+                codes::WRONG_RANK,
                 format!("parameter `{}` must be a number", it.name.name),
                 v.span,
             )
@@ -602,7 +602,7 @@ pub(super) fn calculator(
     if v.ty.dim != td || (td.is_temperature() && v.ty.absolute != tabs) {
         c.error(
             Error::new(
-                codes::DIMENSION,
+                codes::EQUATION_UNITS,
                 format!(
                     "the calculator sets a quantity in {td} to a value in {}",
                     v.ty.dim
@@ -637,7 +637,7 @@ fn design_spec(
     let ExprKind::Compare(ops, cmp) = &target.kind else {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::NOT_EQUALITY,
                 "a design spec is an equality `a == b`",
                 target.span,
             )
@@ -648,7 +648,7 @@ fn design_spec(
     if cmp.len() != 1 || cmp[0].0 != CmpOp::Eq {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::NOT_EQUALITY,
                 "a design spec is one equality `a == b`",
                 target.span,
             )
@@ -665,7 +665,7 @@ fn design_spec(
     if l.ty.dim != r.ty.dim {
         c.error(
             Error::new(
-                codes::DIMENSION,
+                codes::EQUATION_UNITS,
                 format!(
                     "the two sides of the spec are in {} and {}",
                     l.ty.dim, r.ty.dim
@@ -686,7 +686,7 @@ fn design_spec(
     if lo_v >= hi_v {
         c.error(
             Error::new(
-                codes::VALUE,
+                codes::NOT_INCREASING,
                 "the limits of a spec variable must be increasing",
                 lo.span.to(hi.span),
             )

@@ -39,7 +39,7 @@ fn block_of<'d>(c: &mut Checker, d: &'d Decl) -> Option<&'d [crate::syntax::ast:
         DeclBody::Expr(e) => {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::DECLARATION_FORM,
                     format!("a {} is declared with a block `{{ ... }}`", d.kind.word()),
                     e.span,
                 )

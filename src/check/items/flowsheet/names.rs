@@ -163,7 +163,7 @@ impl FieldResolver for FlowNames {
         let sn = &self.subs[sub];
         if let Some((port, bound)) = sn.ports.iter().find(|(p, _)| *p == rest) {
             return Some(Err(Error::new(
-                codes::UNDEFINED,
+                codes::NESTED_PATH,
                 format!("`{joined}` is an interface stream of `{}`", sn.name),
                 span,
             )
@@ -188,7 +188,7 @@ impl FieldResolver for FlowNames {
                 })
             } else {
                 Err(Error::new(
-                    codes::UNKNOWN_FIELD,
+                    codes::STREAM_ATTRIBUTE,
                     format!("energy stream `{joined}` has only `power`"),
                     field.span,
                 )
@@ -197,7 +197,7 @@ impl FieldResolver for FlowNames {
         }
         if sn.streams.contains(&rest) && field.name == "power" {
             return Some(Err(Error::new(
-                codes::UNKNOWN_FIELD,
+                codes::STREAM_ATTRIBUTE,
                 format!("`{joined}` is a stream of material; `power` belongs to energy streams"),
                 field.span,
             )
@@ -216,7 +216,7 @@ impl FieldResolver for FlowNames {
                     })
                 }
                 None => Err(Error::new(
-                    codes::UNKNOWN_FIELD,
+                    codes::STREAM_ATTRIBUTE,
                     format!("a stream has no attribute `{}`", field.name),
                     field.span,
                 )
@@ -264,7 +264,7 @@ impl FieldResolver for FlowNames {
         let hint = crate::base::suggest::closest(&rest, known.iter().copied())
             .map(|s| format!("did you mean `{}.{s}`?", sn.name));
         Some(Err(Error::new(
-            codes::UNDEFINED,
+            codes::NESTED_PATH,
             format!(
                 "flowsheet block `{}` has no stream or block `{rest}`",
                 sn.name
@@ -289,7 +289,7 @@ impl FieldResolver for FlowNames {
             }
             if !sn.streams.contains(&field.name) && !sn.blocks.iter().any(|b| b.0 == field.name) {
                 return Some(Err(Error::new(
-                    codes::UNDEFINED,
+                    codes::NESTED_PATH,
                     format!(
                         "flowsheet block `{}` has no output `{}`",
                         base.name, field.name
@@ -302,7 +302,7 @@ impl FieldResolver for FlowNames {
                 )));
             }
             return Some(Err(Error::new(
-                codes::UNKNOWN_FIELD,
+                codes::BARE_PATH,
                 format!(
                     "`{name}` is a stream or block of `{}`: name one of its attributes",
                     base.name
@@ -326,7 +326,7 @@ impl FieldResolver for FlowNames {
                     })
                 } else if energy {
                     Err(Error::new(
-                        codes::UNKNOWN_FIELD,
+                        codes::STREAM_ATTRIBUTE,
                         format!("energy stream `{}` has only `power`", base.name),
                         field.span,
                     )
@@ -334,7 +334,7 @@ impl FieldResolver for FlowNames {
                     .help(format!("write `{}.power`", base.name)))
                 } else {
                     Err(Error::new(
-                        codes::UNKNOWN_FIELD,
+                        codes::STREAM_ATTRIBUTE,
                         format!("`{}` is a stream of material; `power` belongs to energy streams (`stream q: W`)", base.name),
                         field.span,
                     )
@@ -359,7 +359,7 @@ impl FieldResolver for FlowNames {
                         names.iter().map(String::as_str),
                     )
                     .map(|s| format!("did you mean `{s}`?"));
-                    Err(Error::new(codes::UNKNOWN_FIELD, format!("a stream has no attribute `{}`", field.name), field.span)
+                    Err(Error::new(codes::STREAM_ATTRIBUTE, format!("a stream has no attribute `{}`", field.name), field.span)
                         .label("unknown stream attribute")
                         .note("streams have `T`, `P`, `mass_flow`, `molar_flow`, `vapor_fraction`, `enthalpy_flow`, and per component `C` (molar flow), `x_C` and `w_C` (mole and mass fractions)")
                         .help_opt(hint))
@@ -453,7 +453,7 @@ pub(super) fn settable(
         ty,
     }) = v
     else {
-        c.error(Error::new(codes::TYPE, "expected a block parameter or a feed attribute, such as `B1.T_out` or `air.mass_flow`", e.span).label("not a settable quantity"));
+        c.error(Error::new(codes::NAME_EXPECTED, "expected a block parameter or a feed attribute, such as `B1.T_out` or `air.mass_flow`", e.span).label("not a settable quantity"));
         return None;
     };
     let q = names.quantities[var].clone();
@@ -472,7 +472,7 @@ pub(super) fn settable(
                 return Some((q, ty.dim, ty.absolute));
             };
             if unit.results.iter().any(|r| r.name == *field) {
-                c.error(Error::new(codes::STRUCTURE, format!("`{block}.{field}` is a result the unit computes; it cannot be varied or set"), e.span).label("a computed result").help("vary one of the unit's parameters instead"));
+                c.error(Error::new(codes::SET_COMPUTED, format!("`{block}.{field}` is a result the unit computes; it cannot be varied or set"), e.span).label("a computed result").help("vary one of the unit's parameters instead"));
                 return None;
             }
             if let Some(group) = units::signature(unit.implementation).group(field) {
@@ -482,7 +482,7 @@ pub(super) fn settable(
                         .find(|g| given.iter().any(|x| x == *g))
                         .copied()
                         .unwrap_or("another parameter");
-                    c.error(Error::new(codes::STRUCTURE, format!("`{block}.{field}` is computed: block `{block}` is set by `{mode}`"), e.span).label("computed in this block's mode").help(format!("a block's mode is the parameter it is given: give `{block}` `{field}` instead of `{mode}` to vary it")));
+                    c.error(Error::new(codes::SET_COMPUTED, format!("`{block}.{field}` is computed: block `{block}` is set by `{mode}`"), e.span).label("computed in this block's mode").help(format!("a block's mode is the parameter it is given: give `{block}` `{field}` instead of `{mode}` to vary it")));
                     return None;
                 }
             }
@@ -499,14 +499,14 @@ pub(super) fn settable(
                     StreamAttr::T | StreamAttr::P | StreamAttr::MassFlow | StreamAttr::MolarFlow
                 )
             {
-                c.error(Error::new(codes::STRUCTURE, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
+                c.error(Error::new(codes::SET_COMPUTED, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
                 return None;
             }
         }
         Quantity::Block { block, field, .. } => {
             let unit = &names.blocks.get(block.index)?.1;
             if unit.results.iter().any(|r| r.name == *field) {
-                c.error(Error::new(codes::STRUCTURE, format!("`{block}.{field}` is a result the unit computes; it cannot be varied or set"), e.span).label("a computed result").help("vary one of the unit's parameters instead"));
+                c.error(Error::new(codes::SET_COMPUTED, format!("`{block}.{field}` is a result the unit computes; it cannot be varied or set"), e.span).label("a computed result").help("vary one of the unit's parameters instead"));
                 return None;
             }
             let given = names.given.get(block.index)?;
@@ -517,7 +517,7 @@ pub(super) fn settable(
                         .find(|g| given.iter().any(|x| x == *g))
                         .copied()
                         .unwrap_or("another parameter");
-                    c.error(Error::new(codes::STRUCTURE, format!("`{block}.{field}` is computed: block `{block}` is set by `{mode}`"), e.span).label("computed in this block's mode").help(format!("a block's mode is the parameter it is given: give `{block}` `{field}` instead of `{mode}` to vary it")));
+                    c.error(Error::new(codes::SET_COMPUTED, format!("`{block}.{field}` is computed: block `{block}` is set by `{mode}`"), e.span).label("computed in this block's mode").help(format!("a block's mode is the parameter it is given: give `{block}` `{field}` instead of `{mode}` to vary it")));
                     return None;
                 }
             }
@@ -529,7 +529,7 @@ pub(super) fn settable(
                     StreamAttr::T | StreamAttr::P | StreamAttr::MassFlow | StreamAttr::MolarFlow
                 ) =>
         {
-            c.error(Error::new(codes::STRUCTURE, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
+            c.error(Error::new(codes::SET_COMPUTED, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
             return None;
         }
         _ => {}

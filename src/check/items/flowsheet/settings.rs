@@ -45,7 +45,7 @@ pub(super) fn table_unit(
                     .map(|s| format!("did you mean `{s}`?"));
                 c.error(
                     Error::new(
-                        codes::UNKNOWN_FIELD,
+                        codes::UNKNOWN_SETTING,
                         format!("the stream table has no column `{other}`, and the flowsheet no output `{other}`"),
                         column.span,
                     )
@@ -93,7 +93,7 @@ pub(super) fn table_unit(
     if !factors(value, 1, &mut fs) {
         c.error(
             Error::new(
-                codes::TYPE,
+                codes::NAME_EXPECTED,
                 "expected a unit, such as `degC`, `bar` or `t/h`",
                 value.span,
             )
@@ -109,7 +109,7 @@ pub(super) fn table_unit(
     if si.dim != want || (want.is_temperature() && si.absolute != absolute) {
         c.error(
             Error::new(
-                codes::DIMENSION,
+                codes::DISPLAY_UNIT,
                 format!(
                     "{} `{}` is in {}, but `{u}` is in {}",
                     if STREAM_COLUMNS.contains(&column.name.as_str()) {
@@ -186,7 +186,7 @@ pub(super) fn solver_setting(
             _ => {
                 c.error(
                     Error::new(
-                        codes::VALUE,
+                        codes::UNKNOWN_OPTION,
                         "`solver.specs` is `around` (each spec around the converged flowsheet) or `with_tears` (the specs and the tears in one iteration)",
                         value.span,
                     )
@@ -205,7 +205,7 @@ pub(super) fn solver_setting(
                     None => {
                         c.error(
                             Error::new(
-                                codes::VALUE,
+                                codes::UNKNOWN_OPTION,
                                 format!("unknown accelerator `{a}`"),
                                 value.span,
                             )
@@ -229,7 +229,7 @@ pub(super) fn solver_setting(
             if !(v[0] < v[1] && v[1] < 1.0) {
                 c.error(
                     Error::new(
-                        codes::VALUE,
+                        codes::NOT_INCREASING,
                         format!(
                             "Wegstein's bounds must satisfy q_min < q_max < 1, found [{}, {}]",
                             fmt_number(v[0]),
@@ -252,8 +252,12 @@ pub(super) fn solver_setting(
             for it in items {
                 let ExprKind::Name(sid) = &it.kind else {
                     c.error(
-                        Error::new(codes::TYPE, "`solver.tear` lists stream names", it.span)
-                            .label("not a stream"),
+                        Error::new(
+                            codes::STREAM_LIST,
+                            "`solver.tear` lists stream names",
+                            it.span,
+                        )
+                        .label("not a stream"),
                     );
                     continue;
                 };
@@ -267,7 +271,7 @@ pub(super) fn solver_setting(
                         .map(|s| format!("did you mean `{s}`?"));
                         c.error(
                             Error::new(
-                                codes::UNDEFINED,
+                                codes::UNKNOWN_STREAM,
                                 format!("cannot find stream `{}`", sid.name),
                                 sid.span,
                             )
@@ -283,7 +287,7 @@ pub(super) fn solver_setting(
                 .map(|s| format!("did you mean `{s}`?"));
             c.error(
                 Error::new(
-                    codes::UNKNOWN_FIELD,
+                    codes::UNKNOWN_SETTING,
                     format!("the flowsheet solver has no setting `{other}`"),
                     name.span,
                 )

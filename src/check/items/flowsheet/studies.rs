@@ -66,7 +66,7 @@ pub(in crate::check::items) fn check_study(c: &mut Checker, d: &Decl) -> Option<
                 if let Some((_, ksp)) = kind {
                     c.error(
                         Error::new(
-                            codes::STRUCTURE,
+                            codes::STUDY_OBJECTIVE_KIND,
                             "a flowsheet study's objective has no robust kind",
                             *ksp,
                         )
@@ -76,7 +76,7 @@ pub(in crate::check::items) fn check_study(c: &mut Checker, d: &Decl) -> Option<
                 }
                 if cx.study.objective.is_some() {
                     c.error(
-                        Error::new(codes::DUPLICATE, "a study has one objective", s.span)
+                        Error::new(codes::TWO_OBJECTIVES, "a study has one objective", s.span)
                             .label("second objective"),
                     );
                     continue;
@@ -129,7 +129,7 @@ fn studied_flowsheet(c: &mut Checker, d: &Decl) -> Option<ir::Id<Flowsheet>> {
     let Some(on) = &d.on else {
         c.error(
             Error::new(
-                codes::MISSING_ARG,
+                codes::STUDY_TARGET,
                 format!(
                     "study `{}` does not say which flowsheet it studies",
                     d.name.name
@@ -261,7 +261,7 @@ fn study_case(
         if vals.iter().any(|v| v.0 == q) {
             c.error(
                 Error::new(
-                    codes::DUPLICATE,
+                    codes::SET_TWICE,
                     "this case sets the quantity twice",
                     target.span,
                 )
@@ -285,7 +285,7 @@ fn study_constraint(c: &mut Checker, cx: &mut StudyCx, s: &crate::syntax::ast::S
     let ExprKind::Compare(ops, cmp) = &expr.kind else {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::NOT_CONSTRAINT,
                 "expected a constraint such as `vent.x_SO2 <= 100 ppm`",
                 expr.span,
             )
@@ -316,7 +316,7 @@ fn study_constraint(c: &mut Checker, cx: &mut StudyCx, s: &crate::syntax::ast::S
             _ => {
                 c.error(
                     Error::new(
-                        codes::UNSUPPORTED,
+                        codes::CONSTRAINT_FORM,
                         "a study constraint is an inequality",
                         *opsp,
                     )
@@ -365,7 +365,7 @@ impl Shape<'_> {
             None => (self.sp, "in this study"),
         };
         c.error(
-            Error::new(codes::STRUCTURE, msg, span)
+            Error::new(codes::STUDY_PLAN, msg, span)
                 .label(label)
                 .help(help.to_string()),
         );
@@ -572,7 +572,7 @@ fn check_spec_conflicts(c: &mut Checker, study: &Study, fs: &Flowsheet) {
         if let Some(spec) = fs.specs.iter().find(|s| s.vary == *v) {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::SET_COMPUTED,
                     "the study sets a quantity that a design spec adjusts",
                     sp,
                 )
@@ -606,7 +606,7 @@ fn study_target(
         ExprKind::Name(id) if c.global_kind(&id.name).as_deref() == Some("a constant") => {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::SET_COMPUTED,
                     format!(
                         "`{}` is a constant, which is folded where it is used; a study cannot change it",
                         id.name
@@ -668,7 +668,7 @@ fn study_vary(
                 (Some(_), Some(_)) => {
                     c.error(
                         Error::new(
-                            codes::VALUE,
+                            codes::NOT_INCREASING,
                             "the limits must be increasing",
                             lo.span.to(hi.span),
                         )
@@ -690,7 +690,7 @@ fn study_vary(
                 (Some(f), Some(t), Some(_)) if f == t => {
                     c.error(
                         Error::new(
-                            codes::VALUE,
+                            codes::NOT_INCREASING,
                             "the start and the end are the same",
                             from.span.to(to.span),
                         )
@@ -801,7 +801,7 @@ fn study_setting(c: &mut Checker, target: &Expr, value: &Expr, study: &mut Study
                 Some(other) => {
                     c.error(
                         Error::new(
-                            codes::VALUE,
+                            codes::UNKNOWN_OPTION,
                             format!("unknown sampling `{other}`"),
                             value.span,
                         )
@@ -824,7 +824,7 @@ fn study_setting(c: &mut Checker, target: &Expr, value: &Expr, study: &mut Study
                 Some(other) => {
                     c.error(
                         Error::new(
-                            codes::VALUE,
+                            codes::UNKNOWN_OPTION,
                             format!("unknown study method `{other}`"),
                             value.span,
                         )
@@ -854,7 +854,7 @@ fn study_setting(c: &mut Checker, target: &Expr, value: &Expr, study: &mut Study
             .map(|s| format!("did you mean `{s}`?"));
             c.error(
                 Error::new(
-                    codes::UNKNOWN_FIELD,
+                    codes::UNKNOWN_SETTING,
                     format!("a study has no setting `{other}`"),
                     id.span,
                 )

@@ -20,7 +20,7 @@ pub(in crate::check::items) fn check_unit(c: &mut Checker, d: &Decl) -> Option<U
     if let Some(u) = parts.unknowns.first() {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::IMPLEMENTED_UNIT,
                 "a unit with a Rust implementation has no unknowns",
                 u.name.span,
             )
@@ -37,7 +37,7 @@ pub(in crate::check::items) fn check_unit(c: &mut Checker, d: &Decl) -> Option<U
     {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::IMPLEMENTED_UNIT,
                 "a unit with a Rust implementation has no equations",
                 t.span,
             )
@@ -53,7 +53,7 @@ pub(in crate::check::items) fn check_unit(c: &mut Checker, d: &Decl) -> Option<U
             .map(|s| format!("did you mean `{s}`?"));
         c.error(
             Error::new(
-                codes::UNDEFINED,
+                codes::UNKNOWN_CONSTRUCTOR,
                 format!("there is no unit-operation implementation `{impl_name}`"),
                 impl_span,
             )
@@ -183,7 +183,7 @@ fn unit_declaration<'a>(
             if si.dim != dim(W) {
                 c.error(
                     Error::new(
-                        codes::DIMENSION,
+                        codes::ENERGY_UNIT,
                         format!(
                             "an energy port carries a power, so its unit is one of power; `{}` is not",
                             it.unit.as_ref().map_or(String::new(), |u| u.to_string())
@@ -246,7 +246,7 @@ fn unit_param(c: &mut Checker, kind: DeclareKind, it: &Declarator) -> Option<Uni
         Some(v) => {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::HAS_NO_VALUE,
                     "a unit's result has no value; the implementation computes it",
                     v.span,
                 )
@@ -271,7 +271,7 @@ fn equations_unit(c: &mut Checker, d: &Decl, parts: UnitParts) -> Option<UnitOp>
         if c.stop_if_failed().is_some() {
             c.error(
                 Error::new(
-                    codes::MISSING_ARG,
+                    codes::UNIT_BODY,
                     format!("unit `{}` has neither an implementation nor equations", d.name.name),
                     d.name.span,
                 )
@@ -284,7 +284,7 @@ fn equations_unit(c: &mut Checker, d: &Decl, parts: UnitParts) -> Option<UnitOp>
     if let Some(p) = parts.energy_inlets.first().or(parts.energy_outlets.first()) {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::UNIT_PORTS,
                 "a unit written in aro has no energy ports",
                 parts.seen.get(p).copied().unwrap_or(d.name.span),
             )
@@ -348,7 +348,7 @@ fn unit_equations(
     if inlets.is_empty() {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::UNIT_PORTS,
                 "a unit written in equations needs an inlet",
                 span0,
             )
@@ -361,7 +361,7 @@ fn unit_equations(
     if guesses.len() != residuals.len() {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::RESIDUAL_COUNT,
                 format!(
                     "{} residual equation{} for {} unknown{}",
                     residuals.len(),
@@ -387,7 +387,7 @@ fn unit_equations(
         if v.ty.dim != td || (td.is_temperature() && v.ty.absolute != tabs) {
             c.error(
                 Error::new(
-                    codes::DIMENSION,
+                    codes::EQUATION_UNITS,
                     format!(
                         "this equation sets a quantity in {td} to a value in {}",
                         v.ty.dim
@@ -416,7 +416,7 @@ fn unit_equations(
         if !set.contains(&r.name) {
             c.error(
                 Error::new(
-                    codes::MISSING_ARG,
+                    codes::RESULT_UNSET,
                     format!("result `{}` is declared but no equation sets it", r.name),
                     span0,
                 )
@@ -484,7 +484,7 @@ fn unknown_guesses(
         let Some(v) = &u.value else {
             c.error(
                 Error::new(
-                    codes::MISSING_ARG,
+                    codes::NO_GUESS,
                     format!("unknown `{}` has no initial guess", u.name.name),
                     u.name.span,
                 )
@@ -525,7 +525,7 @@ fn equation_target(
             let ExprKind::Name(port) = &base.kind else {
                 c.error(
                     Error::new(
-                        codes::STRUCTURE,
+                        codes::EQUATION_TARGET,
                         "an equation sets an outlet attribute or a result",
                         target.span,
                     )
@@ -541,7 +541,7 @@ fn equation_target(
                 };
                 c.error(
                     Error::new(
-                        codes::STRUCTURE,
+                        codes::EQUATION_TARGET,
                         format!("`{}` is not an outlet of this unit", port.name),
                         port.span,
                     )
@@ -552,7 +552,7 @@ fn equation_target(
             let Some((attribute, dm, absolute)) = names.stream_attr(&name.name) else {
                 c.error(
                     Error::new(
-                        codes::UNKNOWN_FIELD,
+                        codes::STREAM_ATTRIBUTE,
                         format!("a stream has no attribute `{}`", name.name),
                         name.span,
                     )
@@ -568,7 +568,7 @@ fn equation_target(
                     | StreamAttr::MassFlow
                     | StreamAttr::ComponentFlow(_)
             ) {
-                c.error(Error::new(codes::STRUCTURE, format!("an equation cannot set `{}.{}`", port.name, name.name), name.span).label("not settable").note("an equation sets `T`, `P`, a component's molar flow, or `molar_flow` or `mass_flow` (which scale every component)"));
+                c.error(Error::new(codes::EQUATION_TARGET, format!("an equation cannot set `{}.{}`", port.name, name.name), name.span).label("not settable").note("an equation sets `T`, `P`, a component's molar flow, or `molar_flow` or `mass_flow` (which scale every component)"));
                 return None;
             }
             Some((ir::UnitTarget::Outlet { port: k, attribute }, dm, absolute))
@@ -577,7 +577,7 @@ fn equation_target(
             let Some(r) = decl.results.iter().find(|r| r.name == id.name) else {
                 c.error(
                     Error::new(
-                        codes::UNDEFINED,
+                        codes::NOT_MEMBER,
                         format!("`{}` is not a result of this unit", id.name),
                         id.span,
                     )
@@ -589,7 +589,7 @@ fn equation_target(
             if set.contains(&id.name) {
                 c.error(
                     Error::new(
-                        codes::DUPLICATE,
+                        codes::SET_TWICE,
                         format!("result `{}` is set twice", id.name),
                         id.span,
                     )
@@ -608,7 +608,7 @@ fn equation_target(
         _ => {
             c.error(
                 Error::new(
-                    codes::STRUCTURE,
+                    codes::EQUATION_TARGET,
                     "an equation sets an outlet attribute or a result",
                     target.span,
                 )
@@ -624,7 +624,7 @@ fn residual(c: &mut Checker, r: &Expr, names: &mut FlowNames) -> Option<ir::Expr
     let ExprKind::Compare(parts, ops) = &r.kind else {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::NOT_EQUALITY,
                 "a residual equation is `lhs == rhs`",
                 r.span,
             )
@@ -635,7 +635,7 @@ fn residual(c: &mut Checker, r: &Expr, names: &mut FlowNames) -> Option<ir::Expr
     if ops.len() != 1 || ops[0].0 != CmpOp::Eq {
         c.error(
             Error::new(
-                codes::STRUCTURE,
+                codes::NOT_EQUALITY,
                 "a residual equation is one `lhs == rhs`",
                 r.span,
             )
@@ -652,7 +652,7 @@ fn residual(c: &mut Checker, r: &Expr, names: &mut FlowNames) -> Option<ir::Expr
     if l.ty.dim != rr.ty.dim {
         c.error(
             Error::new(
-                codes::DIMENSION,
+                codes::EQUATION_UNITS,
                 format!(
                     "this equation sets a quantity in {} equal to one in {}",
                     l.ty.dim, rr.ty.dim
@@ -708,7 +708,7 @@ fn signature_matches(
             continue;
         }
         let mut e = Error::new(
-            codes::STRUCTURE,
+            codes::SIGNATURE_MISMATCH,
             format!(
                 "unit `{}` does not match implementation `{}`: {}",
                 d.name.name,
