@@ -204,35 +204,3 @@ fn every_example_produces_its_code() {
         wrong.join("\n")
     );
 }
-
-const TABLE_START: &str = "<!-- error index: generated from src/error/explain.rs by `UPDATE_GOLDEN=1 cargo test --release --test codes`; do not edit -->\n";
-const TABLE_END: &str = "<!-- end of error index -->\n";
-
-/// The README's table of codes is the index's titles; `UPDATE_GOLDEN=1` rewrites it.
-#[test]
-fn readme_lists_every_code() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md");
-    let readme = std::fs::read_to_string(&path).expect("README.md");
-    let mut table = String::from("| code | meaning |\n|---|---|\n");
-    for e in aro::error::explain::INDEX {
-        table.push_str(&format!("| {} | {} |\n", e.code, e.title));
-    }
-    let start = readme
-        .find(TABLE_START)
-        .expect("the README marks its error index")
-        + TABLE_START.len();
-    let end = start
-        + readme[start..]
-            .find(TABLE_END)
-            .expect("the README ends its error index");
-    if std::env::var_os("UPDATE_GOLDEN").is_some_and(|v| v == "1") {
-        let updated = format!("{}{table}{}", &readme[..start], &readme[end..]);
-        std::fs::write(&path, updated).expect("README.md written");
-        return;
-    }
-    assert_eq!(
-        readme[start..end],
-        table,
-        "README.md's error index is stale: run `UPDATE_GOLDEN=1 cargo test --release --test codes`"
-    );
-}

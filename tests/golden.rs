@@ -9,6 +9,8 @@
 //!   `tests/reports/*.json` (JSON, which has no comments, so no generated-by header), with any
 //!   wall or CPU time zeroed first (see `without_times`).
 //!
+//! - `README.md`'s table of error codes: the titles of the error index (`error::explain`).
+//!
 //! Regenerate every golden file with `UPDATE_GOLDEN=1 cargo test --release --test golden`.
 
 mod common;
@@ -340,5 +342,37 @@ fn trajectory_figures_match_goldens() {
         found == text,
         "{} differs from the figure drawn now; regenerate it with UPDATE_GOLDEN=1 if the change is intended",
         golden.display()
+    );
+}
+
+const TABLE_START: &str = "<!-- error index: generated from src/error/explain.rs by `UPDATE_GOLDEN=1 cargo test --release --test golden`; do not edit -->\n";
+const TABLE_END: &str = "<!-- end of error index -->\n";
+
+/// The README's table of codes is the index's titles; `UPDATE_GOLDEN=1` rewrites it.
+#[test]
+fn readme_lists_every_code() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md");
+    let readme = std::fs::read_to_string(&path).expect("README.md");
+    let mut table = String::from("| code | meaning |\n|---|---|\n");
+    for e in aro::error::explain::INDEX {
+        table.push_str(&format!("| {} | {} |\n", e.code, e.title));
+    }
+    let start = readme
+        .find(TABLE_START)
+        .expect("the README marks its error index")
+        + TABLE_START.len();
+    let end = start
+        + readme[start..]
+            .find(TABLE_END)
+            .expect("the README ends its error index");
+    if update() {
+        let updated = format!("{}{table}{}", &readme[..start], &readme[end..]);
+        std::fs::write(&path, updated).expect("README.md written");
+        return;
+    }
+    assert_eq!(
+        readme[start..end],
+        table,
+        "README.md's error index is stale: run `UPDATE_GOLDEN=1 cargo test --release --test golden`"
     );
 }
