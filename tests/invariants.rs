@@ -132,6 +132,55 @@ fn no_code_reads_the_words_of_an_error_message() {
     );
 }
 
+/// Whether `line` matches a text against words: `starts_with`, `strip_prefix`, `ends_with`,
+/// `strip_suffix`, `trim_start_matches`, `trim_end_matches` or `split_once` with a string
+/// literal that holds a space (`.strip_prefix("at step ")`), the way code recovers data from
+/// a message or a label it rendered.
+fn reads_words(line: &str) -> bool {
+    let calls = [
+        ".starts_with(\"",
+        ".strip_prefix(\"",
+        ".ends_with(\"",
+        ".strip_suffix(\"",
+        ".trim_start_matches(\"",
+        ".trim_end_matches(\"",
+        ".split_once(\"",
+    ];
+    calls.iter().any(|c| {
+        line.match_indices(c).any(|(i, _)| {
+            let rest = &line[i + c.len()..];
+            rest.find('"').is_some_and(|end| rest[..end].contains(' '))
+        })
+    })
+}
+
+#[test]
+fn no_code_recovers_data_from_words() {
+    assert!(reads_words(r#"o.detail.strip_prefix("at step ")"#));
+    assert!(reads_words(
+        r#"g.describe().trim_start_matches("the state bound ")"#
+    ));
+    assert!(!reads_words(r#"name.strip_prefix("kw_")"#));
+    let dirs = [
+        "src/driver",
+        "src/control",
+        "src/conic",
+        "src/robust",
+        "src/flowsheet",
+        "src/study",
+    ];
+    let found: Vec<String> = all_code()
+        .into_iter()
+        .filter(|(f, _, l)| dirs.iter().any(|d| f.starts_with(d)) && reads_words(l))
+        .map(|(f, n, l)| format!("{f}:{n}: {}", l.trim()))
+        .collect();
+    assert!(
+        found.is_empty(),
+        "carry the data as fields, not in the words of a text:\n{}",
+        found.join("\n")
+    );
+}
+
 #[test]
 fn every_backend_names_the_variants_it_matches() {
     for root in [

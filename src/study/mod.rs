@@ -719,6 +719,9 @@ pub struct StudyResult {
     pub per_sample: Vec<bool>,
     /// What each statistic is taken of (for `prob(a > b)`, of the margin `a - b`).
     pub statistics: Vec<String>,
+    /// Each statistic's kind, in the order of `statistics`.
+    #[serde(skip)]
+    pub statistic_kinds: Vec<ir::StatKind>,
     pub objective: Option<String>,
     /// Whether the objective is minimised or maximised.
     #[serde(skip)]
@@ -829,6 +832,7 @@ fn run_nothing(runner: &Runner) -> StudyResult {
             .collect(),
         objective,
         objective_sense: st.objective.as_ref().map(|(sense, _)| *sense),
+        statistic_kinds: st.statistics.iter().map(|s| s.kind).collect(),
         statistics: st
             .statistics
             .iter()

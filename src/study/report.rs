@@ -612,7 +612,8 @@ fn distribution_figures(r: &StudyResult, out: &mut Vec<(String, String)>) {
         series.push((
             name.clone(),
             Box::new(move |x: &super::Record| x.statistics[k]),
-            name.ends_with("(the margin of prob)").then_some(0.0),
+            // A probability's margin is plotted against zero, where the event begins.
+            matches!(r.statistic_kinds.get(k), Some(crate::ir::StatKind::Prob)).then_some(0.0),
         ));
     }
     for (k, name) in r.constraints.iter().enumerate() {

@@ -1,7 +1,7 @@
 //! Controllers (`aro_mpc`, `mpc`) and plants (`linear`, and ODE blocks).
 
 use super::system::signal;
-use super::{apply_bound, constructor, BoundTarget, ShapeReason};
+use super::{apply_bound, constructor, BoundTarget, ReasonLink, ShapeReason};
 use crate::check::eval::{LocalVar, Scope, ScopeKind, Ty};
 use crate::check::{Bound, Checker, Signature};
 use crate::error::{codes, Error};
@@ -167,11 +167,13 @@ fn weights(c: &mut Checker, b: &Bound<'_>, sys: &System) -> Option<Weights> {
     let n = sys.states.size;
     let nu = sys.inputs.size;
     let sreason = ShapeReason {
-        text: format!("for the {n} states of `{}`", sys.name),
+        link: ReasonLink::For,
+        what: format!("the {n} states of `{}`", sys.name),
         span: Some(sys.states.span),
     };
     let ureason = ShapeReason {
-        text: format!("for the {nu} inputs of `{}`", sys.name),
+        link: ReasonLink::For,
+        what: format!("the {nu} inputs of `{}`", sys.name),
         span: Some(sys.inputs.span),
     };
     // The cost is a number: a weight carries the inverse square of its signal's unit

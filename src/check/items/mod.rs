@@ -159,10 +159,38 @@ pub(super) fn constructor<'d>(
     }
 }
 
-/// What a shape is required to be, and why.
+/// What a shape is required to be, and why: `for the 2 states of `s``, `to match `lower`'s 3`.
 pub(super) struct ShapeReason {
-    pub text: String,
+    pub link: ReasonLink,
+    /// What fixes the size, after the link word.
+    pub what: String,
     pub span: Option<Span>,
+}
+
+/// How a [`ShapeReason`] joins the size it requires.
+#[derive(Clone, Copy)]
+pub(super) enum ReasonLink {
+    For,
+    ToMatch,
+}
+
+impl ShapeReason {
+    /// The reason as the message says it.
+    pub(super) fn text(&self) -> String {
+        match self.link {
+            ReasonLink::For => format!("for {}", self.what),
+            ReasonLink::ToMatch => format!("to match {}", self.what),
+        }
+    }
+
+    /// The label at the declaration that fixes the size: what it is (`the 2 states of `s``),
+    /// or the whole reason when that does not read alone.
+    pub(super) fn label(&self) -> String {
+        match self.link {
+            ReasonLink::For => self.what.clone(),
+            ReasonLink::ToMatch => self.text(),
+        }
+    }
 }
 
 impl Checker<'_> {
@@ -349,13 +377,17 @@ impl Checker<'_> {
                 codes::WRONG_SIZE,
                 format!(
                     "{what} must be {} x {} {}, found {} x {}",
-                    shape.0, shape.1, reason.text, n.m.rows, n.m.cols
+                    shape.0,
+                    shape.1,
+                    reason.text(),
+                    n.m.rows,
+                    n.m.cols
                 ),
                 e.span,
             )
             .label(format!("{} x {}", n.m.rows, n.m.cols));
             if let Some(s) = reason.span {
-                err = err.secondary(s, reason.text.trim_start_matches("for ").to_string());
+                err = err.secondary(s, reason.label());
             }
             self.error(err);
             return None;
@@ -433,8 +465,9 @@ pub(super) fn apply_bound(c: &mut Checker, e: &Expr, targets: &mut [BoundTarget]
         let len = range.len();
         let what = format!("the bound on `{name}`");
         let reason = ShapeReason {
-            text: format!(
-                "for the {len} element{} of `{name}`",
+            link: ReasonLink::For,
+            what: format!(
+                "the {len} element{} of `{name}`",
                 if len == 1 { "" } else { "s" }
             ),
             span: Some(decl_span),
@@ -712,17 +745,13 @@ fn length_error(
         format!(
             "{what} must have {}{}, found {found}",
             plural(want, "element"),
-            reason.map_or(String::new(), |r| format!(" {}", r.text)),
+            reason.map_or(String::new(), |r| format!(" {}", r.text())),
         ),
         span,
     )
     .label(plural(found, "element"));
-    if let Some(ShapeReason {
-        span: Some(s),
-        text,
-    }) = reason
-    {
-        err = err.secondary(*s, text.trim_start_matches("for ").to_string());
+    if let Some(r @ ShapeReason { span: Some(s), .. }) = reason {
+        err = err.secondary(*s, r.label());
     }
     err
 }

@@ -1,6 +1,6 @@
 //! Uncertainty sets: `box`, `budget`, `ellipsoid`, `polyhedron`, `bounded_factor`, `intersect`.
 
-use super::ShapeReason;
+use super::{ReasonLink, ShapeReason};
 use crate::check::eval::Scope;
 use crate::check::value::Value;
 use crate::check::{Checker, Signature};
@@ -372,7 +372,8 @@ fn polyhedron(
         &hdim,
         false,
         Some(&ShapeReason {
-            text: format!("for the {rows} rows of `G`"),
+            link: ReasonLink::For,
+            what: format!("the {rows} rows of `G`"),
             span: Some(ge.span),
         }),
     )?;
@@ -415,7 +416,8 @@ fn ellipsoid(
             &qdim,
             false,
             Some(&ShapeReason {
-                text: format!("for a {n} x {n} shape"),
+                link: ReasonLink::For,
+                what: format!("a {n} x {n} shape"),
                 span: Some(shape_e.span),
             }),
         )?,
@@ -521,7 +523,8 @@ fn box_set(
                 &qd,
                 false,
                 Some(&ShapeReason {
-                    text: format!("to match `lower`'s {len}"),
+                    link: ReasonLink::ToMatch,
+                    what: format!("`lower`'s {len}"),
                     span: Some(lo.span),
                 }),
             )?;

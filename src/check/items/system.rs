@@ -1,6 +1,6 @@
 //! `system name { state x[n]; input u[m]; disturbance d[k]; A = ...; B = ...; D = ...; bounds }`
 
-use super::{apply_bound, BoundTarget, ShapeReason};
+use super::{apply_bound, BoundTarget, ReasonLink, ShapeReason};
 use crate::check::Checker;
 use crate::error::{codes, Error};
 use crate::ir::{Bounds, Matrix, OdePlant, Signal, System};
@@ -431,7 +431,8 @@ fn a_matrix(c: &mut Checker, d: &Decl, e: Option<&Expr>, states: &Signal) -> Opt
             (n, n),
             &Dim::NONE.mul(&states.dim).div(&states.dim),
             &ShapeReason {
-                text: format!("for {n} state{}", if n == 1 { "" } else { "s" }),
+                link: ReasonLink::For,
+                what: format!("{n} state{}", if n == 1 { "" } else { "s" }),
                 span: Some(states.span),
             },
         ),
@@ -465,8 +466,9 @@ fn b_matrix(
             (n, m),
             &states.dim.div(&inputs.dim),
             &ShapeReason {
-                text: format!(
-                    "for {n} state{} and {m} input{}",
+                link: ReasonLink::For,
+                what: format!(
+                    "{n} state{} and {m} input{}",
                     if n == 1 { "" } else { "s" },
                     if m == 1 { "" } else { "s" }
                 ),
@@ -588,8 +590,9 @@ fn disturbance(
         (Some((sig, _)), Some(e)) => {
             let k = sig.size;
             let reason = ShapeReason {
-                text: format!(
-                    "for {n} state{} and {k} disturbance{}",
+                link: ReasonLink::For,
+                what: format!(
+                    "{n} state{} and {k} disturbance{}",
                     if n == 1 { "" } else { "s" },
                     if k == 1 { "" } else { "s" }
                 ),
