@@ -3,7 +3,7 @@
 use crate::check::{Checker, Signature};
 use crate::error::{codes, Error};
 use crate::ir::Distribution;
-use crate::syntax::ast::{Expr, ExprKind};
+use crate::syntax::ast::{Arg, Expr, ExprKind, Ident};
 use crate::units::Dim;
 
 const NORMAL: Signature = &[
@@ -42,85 +42,7 @@ pub(super) fn distribution(
     };
     match f.name.as_str() {
         name @ ("normal" | "lognormal") => {
-            let b = c.bind(f, args, NORMAL, e.span)?;
-            let mean = q(c, b.get("mean"), "the mean")?;
-            let sd = match (b.get("sd"), b.get("rsd")) {
-                (Some(s), None) => c.scalar_of(s, "the standard deviation", want, false)?,
-                (None, Some(r)) => {
-                    c.scalar_of(r, "the relative standard deviation", &Dim::NONE, false)?
-                        * mean.abs()
-                }
-                _ => {
-                    c.error(
-                        Error::new(
-                            codes::ONE_OF,
-                            format!("`{name}` needs exactly one of `sd` and `rsd`"),
-                            e.span,
-                        )
-                        .label("give the spread one way"),
-                    );
-                    return None;
-                }
-            };
-            if sd < 0.0 {
-                c.error(
-                    Error::new(
-                        codes::NEGATIVE,
-                        "a standard deviation must not be negative",
-                        e.span,
-                    )
-                    .label(format!("sd = {sd}")),
-                );
-                return None;
-            }
-            // A positive mean means a quantity that cannot change sign (a price, a flow, an
-            // activity, an absolute temperature): its normal is truncated at zero unless the
-            // model gives `min`.
-            let lognormal = name == "lognormal";
-            let default_min = if lognormal || mean > 0.0 {
-                0.0
-            } else {
-                f64::NEG_INFINITY
-            };
-            let min = match b.get("min") {
-                Some(x) => c.scalar_of(x, "`min`", want, absolute)?,
-                None => default_min,
-            };
-            let max = match b.get("max") {
-                Some(x) => c.scalar_of(x, "`max`", want, absolute)?,
-                None => f64::INFINITY,
-            };
-            if lognormal && mean <= 0.0 {
-                c.error(
-                    Error::new(
-                        codes::DISTRIBUTION_VALUE,
-                        "a lognormal needs a positive mean",
-                        e.span,
-                    )
-                    .label(format!("mean = {mean}"))
-                    .help("a quantity that can be zero or negative is `normal`"),
-                );
-                return None;
-            }
-            if min >= max || (sd > 0.0 && !(min < mean + 8.0 * sd && max > mean - 8.0 * sd)) {
-                c.error(
-                    Error::new(
-                        codes::DISTRIBUTION_VALUE,
-                        "the truncation leaves no probability",
-                        e.span,
-                    )
-                    .label(format!(
-                        "[{min}, {max}] in SI units, against mean {mean} and sd {sd}"
-                    ))
-                    .note("`min` and `max` bound the samples; they must overlap the distribution"),
-                );
-                return None;
-            }
-            Some(if lognormal {
-                Distribution::Lognormal { mean, sd, min, max }
-            } else {
-                Distribution::Normal { mean, sd, min, max }
-            })
+            normal(c, f, args, e, name == "lognormal", want, absolute)
         }
         "uniform" => {
             let b = c.bind(f, args, UNIFORM, e.span)?;
@@ -168,4 +90,99 @@ pub(super) fn distribution(
             None
         }
     }
+}
+
+/// A `normal(...)` or `lognormal(...)`: its mean, its spread (`sd` or `rsd`) and its
+/// truncation (`min`, `max`; at zero by default for a positive mean).
+fn normal(
+    c: &mut Checker,
+    f: &Ident,
+    args: &[Arg],
+    e: &Expr,
+    lognormal: bool,
+    want: &Dim,
+    absolute: bool,
+) -> Option<Distribution> {
+    let name = if lognormal { "lognormal" } else { "normal" };
+    let q = |c: &mut Checker, x: Option<&Expr>, what: &str| {
+        x.and_then(|x| c.scalar_of(x, what, want, absolute))
+    };
+    let b = c.bind(f, args, NORMAL, e.span)?;
+    let mean = q(c, b.get("mean"), "the mean")?;
+    let sd = match (b.get("sd"), b.get("rsd")) {
+        (Some(s), None) => c.scalar_of(s, "the standard deviation", want, false)?,
+        (None, Some(r)) => {
+            c.scalar_of(r, "the relative standard deviation", &Dim::NONE, false)? * mean.abs()
+        }
+        _ => {
+            c.error(
+                Error::new(
+                    codes::ONE_OF,
+                    format!("`{name}` needs exactly one of `sd` and `rsd`"),
+                    e.span,
+                )
+                .label("give the spread one way"),
+            );
+            return None;
+        }
+    };
+    if sd < 0.0 {
+        c.error(
+            Error::new(
+                codes::NEGATIVE,
+                "a standard deviation must not be negative",
+                e.span,
+            )
+            .label(format!("sd = {sd}")),
+        );
+        return None;
+    }
+    // A positive mean means a quantity that cannot change sign (a price, a flow, an
+    // activity, an absolute temperature): its normal is truncated at zero unless the
+    // model gives `min`.
+    let lognormal = name == "lognormal";
+    let default_min = if lognormal || mean > 0.0 {
+        0.0
+    } else {
+        f64::NEG_INFINITY
+    };
+    let min = match b.get("min") {
+        Some(x) => c.scalar_of(x, "`min`", want, absolute)?,
+        None => default_min,
+    };
+    let max = match b.get("max") {
+        Some(x) => c.scalar_of(x, "`max`", want, absolute)?,
+        None => f64::INFINITY,
+    };
+    if lognormal && mean <= 0.0 {
+        c.error(
+            Error::new(
+                codes::DISTRIBUTION_VALUE,
+                "a lognormal needs a positive mean",
+                e.span,
+            )
+            .label(format!("mean = {mean}"))
+            .help("a quantity that can be zero or negative is `normal`"),
+        );
+        return None;
+    }
+    if min >= max || (sd > 0.0 && !(min < mean + 8.0 * sd && max > mean - 8.0 * sd)) {
+        c.error(
+            Error::new(
+                codes::DISTRIBUTION_VALUE,
+                "the truncation leaves no probability",
+                e.span,
+            )
+            .label(format!(
+                "[{min}, {max}] in SI units, against mean {mean} and sd {sd}"
+            ))
+            .note("`min` and `max` bound the samples; they must overlap the distribution"),
+        );
+        return None;
+    }
+    Some(if lognormal {
+        Distribution::Lognormal { mean, sd, min, max }
+    } else {
+        Distribution::Normal { mean, sd, min, max }
+    })
 }
