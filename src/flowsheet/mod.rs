@@ -52,13 +52,35 @@ impl Phase {
 /// temperature (K), pressure (Pa), phase and vapour fraction (molar; 1 for a gas, 0 for a
 /// liquid, from IAPWS-IF97 for water, where a two-phase state is at the saturation
 /// temperature).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Debug, PartialEq, Serialize)]
 pub struct StreamState {
     pub flows: Vec<f64>,
     pub t: f64,
     pub p: f64,
     pub phase: Phase,
     pub vf: f64,
+}
+
+/// `clone_from` reuses the flows' allocation: the solver's memo of inlet states is rewritten
+/// on every evaluation.
+impl Clone for StreamState {
+    fn clone(&self) -> StreamState {
+        StreamState {
+            flows: self.flows.clone(),
+            t: self.t,
+            p: self.p,
+            phase: self.phase,
+            vf: self.vf,
+        }
+    }
+
+    fn clone_from(&mut self, other: &StreamState) {
+        self.flows.clone_from(&other.flows);
+        self.t = other.t;
+        self.p = other.p;
+        self.phase = other.phase;
+        self.vf = other.vf;
+    }
 }
 
 impl StreamState {

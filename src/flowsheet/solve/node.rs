@@ -100,31 +100,28 @@ impl Work<'_> {
         let same = self.memo[node].as_ref().is_some_and(|(i, p, _)| {
             i.len() == inlets.len() && i.iter().zip(&inlets).all(|(a, b)| a == *b) && p == params
         });
-        let r = if same {
+        if same {
             self.reused += 1;
-            Ok(self.memo[node].as_ref().expect("checked").2.clone())
-        } else {
-            self.evaluations += 1;
-            let clock = std::time::Instant::now();
-            let r = match &unit.equations {
-                Some(eq) => equations::equations(
-                    eq,
-                    &self.layouts[node],
-                    outs.len(),
-                    &inlets,
-                    params,
-                    self.th,
-                ),
-                None => units::model(imp).evaluate(&inlets, params, self.th),
-            };
-            self.unit_seconds += clock.elapsed().as_secs_f64();
-            if let Ok(ev) = &r {
-                let key: Vec<StreamState> = inlets.iter().map(|s| (*s).clone()).collect();
-                self.memo[node] = Some((key, params.clone(), ev.clone()));
-            }
-            r
+            let memo = self.memo[node].take().expect("checked");
+            let stored = self.store(node, &memo.2);
+            self.memo[node] = Some(memo);
+            return stored;
+        }
+        self.evaluations += 1;
+        let clock = std::time::Instant::now();
+        let r = match &unit.equations {
+            Some(eq) => equations::equations(
+                eq,
+                &self.layouts[node],
+                outs.len(),
+                &inlets,
+                params,
+                self.th,
+            ),
+            None => units::model(imp).evaluate(&inlets, params, self.th),
         };
-        let r = r.map_err(|e| {
+        self.unit_seconds += clock.elapsed().as_secs_f64();
+        let ev = r.map_err(|e| {
             FlowError::new(format!(
                 "block `{}` ({}) failed: {e}",
                 block.name,
@@ -132,12 +129,29 @@ impl Work<'_> {
             ))
             .at(block.span, "this block")
         })?;
-        self.store(node, r)
+        // Rewritten in place: the memo's allocations are reused.
+        match &mut self.memo[node] {
+            Some((key, p, e)) => {
+                key.truncate(inlets.len());
+                for (k, s) in key.iter_mut().zip(&inlets) {
+                    k.clone_from(s);
+                }
+                let n = key.len();
+                key.extend(inlets[n..].iter().map(|s| (*s).clone()));
+                p.clone_from(params);
+                e.clone_from(&ev);
+            }
+            none => {
+                let key = inlets.iter().map(|s| (*s).clone()).collect();
+                *none = Some((key, params.clone(), ev.clone()));
+            }
+        }
+        self.store(node, &ev)
     }
 
     /// Stores what block `node` computed, checked: its outlet streams, its results and the power
     /// on its connected energy outlets.
-    fn store(&mut self, node: usize, r: units::Evaluated) -> Result<(), FlowError> {
+    fn store(&mut self, node: usize, r: &units::Evaluated) -> Result<(), FlowError> {
         let block = &self.fs.blocks[node];
         let unit = self.m.get(&block.unit);
         let imp = unit.implementation;
@@ -154,18 +168,27 @@ impl Work<'_> {
             .note("a multi-splitter takes one fraction per product stream"));
         }
         let written_in_aro = unit.equations.is_some();
-        for (s, mut st) in outs.iter().zip(r.outlets) {
+        for (s, st) in outs.iter().zip(&r.outlets) {
             // A unit written in aro sets T and flows of copies of its inlet: water takes the
             // vapour fraction its new temperature gives, and water with other species becomes
             // a liquid solution.
-            if written_in_aro && st.phase == Phase::Water {
-                if self.th.is_water(&st.flows) {
-                    st = self.th.state_at(&st.flows, st.p, st.phase, st.t, st.vf);
+            let settled;
+            let st = if written_in_aro && st.phase == Phase::Water {
+                settled = if self.th.is_water(&st.flows) {
+                    self.th.state_at(&st.flows, st.p, st.phase, st.t, st.vf)
                 } else if st.total() > 0.0 {
-                    st.phase = Phase::Liquid;
-                    st.vf = 0.0;
-                }
-            }
+                    StreamState {
+                        phase: Phase::Liquid,
+                        vf: 0.0,
+                        ..st.clone()
+                    }
+                } else {
+                    st.clone()
+                };
+                &settled
+            } else {
+                st
+            };
             if st.flows.iter().any(|x| !x.is_finite()) || !st.t.is_finite() || !st.p.is_finite() {
                 return Err(FlowError::new(format!(
                     "block `{}` produced a non-finite value in stream `{}`",
@@ -173,7 +196,7 @@ impl Work<'_> {
                 ))
                 .at(block.span, "this block"));
             }
-            self.streams[*s] = st;
+            self.streams[*s].clone_from(st);
         }
         if r.results.len() != self.layouts[node].results.len() {
             return Err(FlowError::new(format!(
@@ -206,7 +229,7 @@ impl Work<'_> {
                 }
             }
         }
-        self.results[node] = r.results;
+        self.results[node].clone_from(&r.results);
         Ok(())
     }
 }

@@ -308,9 +308,22 @@ pub enum Slot {
 /// A block's parameters by slot: the unit's parameters in its order, then its energy inlets
 /// (SI values). The checker fills the slots a block gives and the defaults; calculators,
 /// specs and studies set them by slot as the solver runs.
-#[derive(Clone, Debug, PartialEq, Default)]
+#[derive(Debug, PartialEq, Default)]
 pub struct Params {
     slots: Vec<Slot>,
+}
+
+/// `clone_from` reuses the allocations (see [`StreamState`]'s).
+impl Clone for Params {
+    fn clone(&self) -> Params {
+        Params {
+            slots: self.slots.clone(),
+        }
+    }
+
+    fn clone_from(&mut self, other: &Params) {
+        self.slots.clone_from(&other.slots);
+    }
 }
 
 impl Params {
@@ -384,10 +397,25 @@ impl Params {
 /// What a unit computed: outlets in the implementation's port order, and its results by slot
 /// (the signature's results, then its energy outlets; for a unit written in aro, the slots of
 /// [`Layout::results`]).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct Evaluated {
     pub outlets: Vec<StreamState>,
     pub results: Vec<f64>,
+}
+
+/// `clone_from` reuses the allocations (see [`StreamState`]'s).
+impl Clone for Evaluated {
+    fn clone(&self) -> Evaluated {
+        Evaluated {
+            outlets: self.outlets.clone(),
+            results: self.results.clone(),
+        }
+    }
+
+    fn clone_from(&mut self, other: &Evaluated) {
+        self.outlets.clone_from(&other.outlets);
+        self.results.clone_from(&other.results);
+    }
 }
 
 /// The slots of a unit: the names of its parameter slots and of its result slots, in order.
