@@ -206,3 +206,100 @@ pub fn bed_result(
         results: vec![conversion, t],
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    fn thermo() -> Thermo {
+        let path = Path::new("models/converter.aro");
+        let text = std::fs::read_to_string(path).expect("shipped model");
+        let c = crate::driver::check(
+            &[(path.to_path_buf(), text)],
+            Path::new("stdlib"),
+            &crate::driver::RealFs,
+        );
+        assert!(c.errors.is_empty());
+        Thermo::new(&c.model.components)
+    }
+
+    /// ln K - ln Q on the adiabat at extent `x`, from the temperature solved cold.
+    fn gap(ox: &Oxidation, feed: &StreamState, h: f64, x: f64) -> f64 {
+        let n = ox.advance(&feed.flows, x);
+        let t = ox.th.temperature(&n, h, 700.0).expect("temperature");
+        let total = ox.gas_total(&n);
+        let y = |k: usize| n[k] / total;
+        let ln_q = y(ox.so3).ln()
+            - y(ox.so2).ln()
+            - 0.5 * y(ox.o2).ln()
+            - 0.5 * (feed.p / P_STANDARD).ln();
+        ox.ln_k(t).expect("ln K") - ln_q
+    }
+
+    /// Newton's extent is the root plain bisection finds (200 halvings of the allowed
+    /// extents, far past the resolution of the flows), for feeds far from equilibrium on
+    /// either side, with and without SO3, lean in O2, and already at equilibrium.
+    #[test]
+    fn equilibrium_extent_matches_bisection() {
+        let th = thermo();
+        let ox = Oxidation::new(&th).expect("SO2, O2, SO3");
+        let idx = |f: &str| {
+            th.species
+                .iter()
+                .position(|s| s.formula == f)
+                .expect("species")
+        };
+        let (so2, o2, so3, n2) = (idx("SO2"), idx("O2"), idx("SO3"), idx("N2"));
+        let feed = |y2: f64, yo: f64, y3: f64, t: f64| {
+            let mut n = vec![0.0; th.species.len()];
+            n[so2] = 100.0 * y2;
+            n[o2] = 100.0 * yo;
+            n[so3] = 100.0 * y3;
+            n[n2] = 100.0 * (1.0 - y2 - yo - y3);
+            StreamState::gas(n, t, 1.3e5)
+        };
+        let mut at_equilibrium = feed(0.08, 0.13, 0.0, 700.0);
+        {
+            let h = th
+                .enthalpy_flow(&at_equilibrium.flows, at_equilibrium.t)
+                .unwrap();
+            let x = ox.equilibrium(&at_equilibrium, h).unwrap();
+            let n = ox.advance(&at_equilibrium.flows, x);
+            let t = th.temperature(&n, h, 800.0).unwrap();
+            at_equilibrium = StreamState::gas(n, t, 1.3e5);
+        }
+        for f in [
+            feed(0.08, 0.13, 0.0, 700.0),
+            feed(0.11, 0.10, 0.0, 690.0),
+            feed(0.01, 0.15, 0.07, 700.0),
+            feed(0.002, 0.15, 0.08, 1100.0),
+            feed(0.10, 0.01, 0.0, 750.0),
+            feed(0.08, 0.13, 0.0, 1300.0),
+            at_equilibrium,
+        ] {
+            let h = th.enthalpy_flow(&f.flows, f.t).unwrap();
+            let x = ox.equilibrium(&f, h).unwrap();
+            let (mut lo, mut hi) = ox.extent_bounds(&f.flows);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
+                }
+                if gap(&ox, &f, h, mid) > 0.0 {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            // Within the resolution of the flows (and of the 1e-9 K temperature solves).
+            let scale = f.flows[so2].max(f.flows[so3]);
+            assert!(
+                (x - 0.5 * (lo + hi)).abs() <= 1e-10 * scale,
+                "feed {:?}: Newton {x}, bisection {}",
+                f.flows,
+                0.5 * (lo + hi)
+            );
+        }
+    }
+}
