@@ -781,11 +781,11 @@ fn counterpart_size_estimates_match_the_programs_built() {
             .iter()
             .filter(|c| c.kind == aro::ir::ControllerKind::AroMpc)
         {
-            let u = m.get(c.uncertainty.as_ref().expect("set"));
+            let u = &m[c.uncertainty.expect("set")];
             let SetKind::BoundedFactor(bf) = &u.set else {
                 panic!("bounded factor")
             };
-            let sys = m.get(&c.system);
+            let sys = &m[c.system];
             for form in [Formulation::Sparse, Formulation::Condensed] {
                 let est = aro::control::aro_mpc::estimate_size(sys, c, bf.factors, form);
                 let built = AroMpc::build_with(sys, c, bf, &bf.x_nominal, form)

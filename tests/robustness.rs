@@ -327,8 +327,8 @@ fn small(m: &aro::ir::Model) -> bool {
     let ctl_ok = m.controllers.iter().all(|c| {
         c.control_horizon <= 30
             && c.prediction_horizon <= 30
-            && m.get(&c.system).states.size <= 6
-            && m.get(&c.system).inputs.size <= 6
+            && m[c.system].states.size <= 6
+            && m[c.system].inputs.size <= 6
     });
     let prob_ok = m.problems.iter().all(|p| {
         p.vars.iter().map(|v| v.size).sum::<usize>() <= 100

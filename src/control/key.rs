@@ -7,7 +7,9 @@
 //! their bits: two counterparts share laws only when every number is the same, bit for bit.
 
 use crate::base::{ObjectiveKind, Span};
-use crate::ir::{BoundedFactor, Bounds, Controller, ControllerKind, Matrix, Shown, Signal, System};
+use crate::ir::{
+    BoundedFactor, Bounds, Controller, ControllerKind, Matrix, Name, Shown, Signal, System,
+};
 use crate::robust::Dualisation;
 use crate::units::Dim;
 
@@ -138,8 +140,8 @@ impl SystemKey {
 #[derive(Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 struct ControllerKey {
     kind: ControllerKind,
-    system: String,
-    uncertainty: Option<String>,
+    system: Name,
+    uncertainty: Option<Name>,
     control_horizon: usize,
     prediction_horizon: usize,
     q: Bits,
@@ -165,8 +167,8 @@ impl ControllerKey {
         } = c;
         ControllerKey {
             kind: kind.clone(),
-            system: system.name.clone(),
-            uncertainty: uncertainty.as_ref().map(|u| u.name.clone()),
+            system: system.name,
+            uncertainty: uncertainty.map(|u| u.name),
             control_horizon: *control_horizon,
             prediction_horizon: *prediction_horizon,
             q: Bits::of(q),

@@ -31,15 +31,13 @@ pub fn aro_controller(
             controller: c.name.clone(),
         });
     }
-    let sys = model.get(&c.system);
-    let set = c
-        .uncertainty
-        .as_ref()
-        .map(|u| model.get(u))
-        .ok_or_else(|| ControlError::NoBoundedFactor {
+    let sys = &model[c.system];
+    let set = c.uncertainty.as_ref().map(|u| &model[*u]).ok_or_else(|| {
+        ControlError::NoBoundedFactor {
             controller: c.name.clone(),
             set: None,
-        })?;
+        }
+    })?;
     let SetKind::BoundedFactor(bf) = &set.set else {
         return Err(ControlError::NoBoundedFactor {
             controller: c.name.clone(),

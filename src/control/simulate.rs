@@ -284,7 +284,7 @@ impl Setting<'_> {
 }
 
 fn setting<'m>(model: &'m Model, sim: &Simulation) -> Result<Setting<'m>, ControlError> {
-    let plant = model.get(&sim.plant);
+    let plant = &model[sim.plant];
     Ok(match &plant.plant {
         PlantKind::Linear {
             system,
@@ -292,7 +292,7 @@ fn setting<'m>(model: &'m Model, sim: &Simulation) -> Result<Setting<'m>, Contro
             disturbance,
             ..
         } => {
-            let psys = model.get(system);
+            let psys = &model[*system];
             Setting {
                 kind: PlantSetting::Linear(LinearPlant {
                     a: psys.a.clone(),
@@ -328,7 +328,7 @@ fn setting<'m>(model: &'m Model, sim: &Simulation) -> Result<Setting<'m>, Contro
 
 fn bounded_factor(model: &Model, ctl: &Controller) -> Option<BoundedFactor> {
     let u = ctl.uncertainty.as_ref()?;
-    match &model.get(u).set {
+    match &model[*u].set {
         SetKind::BoundedFactor(bf) => Some((**bf).clone()),
         SetKind::Box { .. }
         | SetKind::Budget { .. }
@@ -356,7 +356,7 @@ fn evaluate(
     progress: &(dyn Fn() + Sync),
     cache: &LawCache,
 ) -> Result<(Row, Trace), ControlError> {
-    let sys = model.get(&ctl.system);
+    let sys = &model[ctl.system];
     let bf = bounded_factor(model, ctl);
     let results: Vec<Result<Trajectory, ControlError>> = runs
         .par_iter()
@@ -494,7 +494,7 @@ pub fn run_count(model: &Model, sim: &Simulation) -> usize {
     let per_scenario: usize = sim
         .scenarios
         .iter()
-        .map(|id| match model.get(id).scenario {
+        .map(|id| match model[*id].scenario {
             ScenarioKind::Random { count, .. } => count,
             ScenarioKind::Nominal
             | ScenarioKind::Constant { .. }
@@ -551,7 +551,7 @@ pub fn simulate_with(
         .scenarios
         .iter()
         .map(|sc_id| {
-            let sc = model.get(sc_id);
+            let sc = &model[*sc_id];
             (
                 sc.name.as_str(),
                 runs(
@@ -620,7 +620,7 @@ fn initial_state(model: &Model, sim: &Simulation, st: &Setting) -> (Vec<f64>, Ve
     let first_set = sim
         .controllers
         .iter()
-        .find_map(|c| bounded_factor(model, model.get(c)));
+        .find_map(|c| bounded_factor(model, &model[*c]));
     let n = st.state_bounds.lower.len();
     let (mut x_nom, x_lo, x_hi) = match &first_set {
         Some(bf) => (bf.x_nominal.clone(), bf.x_lower.clone(), bf.x_upper.clone()),
@@ -657,7 +657,7 @@ impl Points<'_> {
         &self,
         &(si, k, h): &(usize, usize, Option<usize>),
     ) -> Result<(Row, Trace), ControlError> {
-        let mut ctl = self.model.get(&self.sim.controllers[k]).clone();
+        let mut ctl = self.model[self.sim.controllers[k]].clone();
         if let Some(m) = h {
             ctl.control_horizon = m;
             ctl.prediction_horizon = m;
@@ -696,7 +696,7 @@ impl Points<'_> {
             .controllers
             .iter()
             .map(|id| {
-                let c = self.model.get(id);
+                let c = &self.model[*id];
                 (c.kind == ControllerKind::AroMpc)
                     .then(|| bounded_factor(self.model, c))
                     .flatten()
@@ -762,8 +762,8 @@ impl Points<'_> {
         factors: &'c [Option<BoundedFactor>],
     ) -> Vec<SweepChain<'c>> {
         let (model, sim, x_nom) = (self.model, self.sim, &self.x_nom);
-        let c = model.get(&sim.controllers[k]);
-        let sys = model.get(&c.system);
+        let c = &model[sim.controllers[k]];
+        let sys = &model[c.system];
         let plant = self.st.plant(sys);
         factors[k].as_ref().map_or_else(Vec::new, |bf| {
             let mut chains = Vec::new();
@@ -809,10 +809,10 @@ fn label_violations(
             .flat_map(|s| std::iter::repeat_n(s.shown.clone(), s.size))
             .collect()
     };
-    let (state_units, input_units) = match &model.get(&sim.plant).plant {
+    let (state_units, input_units) = match &model[sim.plant].plant {
         PlantKind::Ode(o) => (units(&o.states), units(&o.inputs)),
         PlantKind::Linear { system, .. } => {
-            let s = model.get(system);
+            let s = &model[*system];
             (
                 units(std::slice::from_ref(&s.states)),
                 units(std::slice::from_ref(&s.inputs)),
@@ -836,10 +836,10 @@ fn label_violations(
             })
             .collect()
     };
-    let (plain_states, plain_inputs) = match &model.get(&sim.plant).plant {
+    let (plain_states, plain_inputs) = match &model[sim.plant].plant {
         PlantKind::Ode(o) => (named(&o.states), named(&o.inputs)),
         PlantKind::Linear { system, .. } => {
-            let s = model.get(system);
+            let s = &model[*system];
             (
                 named(std::slice::from_ref(&s.states)),
                 named(std::slice::from_ref(&s.inputs)),
@@ -877,7 +877,7 @@ fn label_violations(
 
 /// The names of the states and inputs, as the traces' columns show them.
 fn signal_names(model: &Model, sim: &Simulation) -> (Vec<String>, Vec<String>) {
-    match &model.get(&sim.plant).plant {
+    match &model[sim.plant].plant {
         PlantKind::Ode(o) => (
             o.states
                 .iter()
@@ -894,7 +894,7 @@ fn signal_names(model: &Model, sim: &Simulation) -> (Vec<String>, Vec<String>) {
                 .controllers
                 .iter()
                 .min_by_key(|c| c.index)
-                .map(|c| model.get(&model.get(c).system));
+                .map(|c| &model[model[*c].system]);
             let names = |sig: Option<&crate::ir::Signal>| -> Vec<String> {
                 sig.map_or_else(Vec::new, |s| {
                     (1..=s.size)

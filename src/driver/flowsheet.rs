@@ -360,7 +360,7 @@ pub fn dot(m: &Model, fs: &Flowsheet, sol: Option<&Solution>) -> String {
     let mut producer = vec![None; fs.streams.len()];
     let mut consumer = vec![None; fs.streams.len()];
     for b in &fs.blocks {
-        let (_, outlets) = crate::flowsheet::units::ports(m.get(&b.unit));
+        let (_, outlets) = crate::flowsheet::units::ports(&m[b.unit]);
         for (port, streams) in &b.connections {
             for s in streams {
                 if outlets.contains(&port.as_str()) {

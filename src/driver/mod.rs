@@ -178,11 +178,11 @@ pub fn size_guard(
     limit: f64,
 ) -> Result<(), Box<Error>> {
     use crate::control::aro_mpc::estimate_size;
-    let Some(ir::SetKind::BoundedFactor(bf)) = ctl.uncertainty.as_ref().map(|u| &model.get(u).set)
+    let Some(ir::SetKind::BoundedFactor(bf)) = ctl.uncertainty.as_ref().map(|u| &model[*u].set)
     else {
         return Ok(());
     };
-    let sys = model.get(&ctl.system);
+    let sys = &model[ctl.system];
     let est = estimate_size(sys, ctl, bf.factors, form);
     if est.bytes <= limit {
         return Ok(());
@@ -272,13 +272,12 @@ pub fn export_c(
         .filter(|c| c.kind == ir::ControllerKind::AroMpc)
     {
         size_guard(model, c, Formulation::Sparse, settings.memory_limit)?;
-        let Some(ir::SetKind::BoundedFactor(bf)) =
-            c.uncertainty.as_ref().map(|u| &model.get(u).set)
+        let Some(ir::SetKind::BoundedFactor(bf)) = c.uncertainty.as_ref().map(|u| &model[*u].set)
         else {
             continue;
         };
         let e = crate::control::export::solve_blocks(
-            model.get(&c.system),
+            &model[c.system],
             c,
             bf,
             blocks,
@@ -530,7 +529,7 @@ pub fn simulate(
             .collect(),
     };
     for id in &sim.controllers {
-        let ctl = model.get(id);
+        let ctl = &model[*id];
         if ctl.kind != ir::ControllerKind::AroMpc {
             continue;
         }

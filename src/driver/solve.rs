@@ -439,7 +439,7 @@ pub fn solve(
             .controllers
             .iter()
             .find(|c| c.name == a.name)
-            .map(|c| model.get(&c.system));
+            .map(|c| &model[c.system]);
         if let (Some(laws), Some(sys)) = (cs.laws.as_mut(), system) {
             laws.declared = Some(laws.in_units(sys));
         }

@@ -503,11 +503,17 @@ impl Flowsheet {
     }
 }
 
-impl Flowsheet {
-    pub fn stream(&self, id: &Id<Stream>) -> &Stream {
+/// A stream or block of the flowsheet by its id.
+impl std::ops::Index<Id<Stream>> for Flowsheet {
+    type Output = Stream;
+    fn index(&self, id: Id<Stream>) -> &Stream {
         &self.streams[id.index]
     }
-    pub fn block(&self, id: &Id<Block>) -> &Block {
+}
+
+impl std::ops::Index<Id<Block>> for Flowsheet {
+    type Output = Block;
+    fn index(&self, id: Id<Block>) -> &Block {
         &self.blocks[id.index]
     }
 }

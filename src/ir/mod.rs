@@ -9,6 +9,7 @@
 
 pub mod eval;
 mod flowsheet;
+mod name;
 mod problem;
 mod simulation;
 mod study;
@@ -16,6 +17,7 @@ mod systems;
 
 pub use eval::{EvalError, Func};
 pub use flowsheet::*;
+pub use name::Name;
 pub use problem::*;
 pub use simulation::*;
 pub use study::*;
@@ -25,22 +27,23 @@ use crate::units::Dim;
 use serde::Serialize;
 
 /// A reference to an item: its index in the list that owns it (the model's list of its kind,
-/// or for streams and blocks their flowsheet's) and its name, for messages. Serialised as the
-/// name. **Invariant:** the checker creates an id only for an item it has pushed, and items are
+/// or for streams and blocks their flowsheet's) and its interned name, for messages. `Copy`:
+/// copying or comparing an id never allocates or compares text. Serialised as the name.
+/// **Invariant:** the checker creates an id only for an item it has pushed, and items are
 /// never removed, so an id of a checked model always indexes its list.
 pub struct Id<T> {
     pub index: usize,
-    pub name: String,
+    pub name: Name,
     kind: std::marker::PhantomData<fn() -> T>,
 }
 
 impl<T> Id<T> {
     /// Ids are made by the checker (and [`Model::find`]), so that every id of a checked model
     /// indexes its list.
-    pub(crate) fn new(index: usize, name: impl Into<String>) -> Id<T> {
+    pub(crate) fn new(index: usize, name: impl AsRef<str>) -> Id<T> {
         Id {
             index,
-            name: name.into(),
+            name: Name::new(name.as_ref()),
             kind: std::marker::PhantomData,
         }
     }
@@ -48,9 +51,11 @@ impl<T> Id<T> {
 
 impl<T> Clone for Id<T> {
     fn clone(&self) -> Self {
-        Id::new(self.index, self.name.clone())
+        *self
     }
 }
+
+impl<T> Copy for Id<T> {}
 
 impl<T> std::fmt::Debug for Id<T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -66,6 +71,12 @@ impl<T> PartialEq for Id<T> {
 
 impl<T> Eq for Id<T> {}
 
+impl<T> std::hash::Hash for Id<T> {
+    fn hash<H: std::hash::Hasher>(&self, h: &mut H) {
+        self.index.hash(h)
+    }
+}
+
 impl<T> std::fmt::Display for Id<T> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(&self.name)
@@ -78,7 +89,15 @@ impl<T> Serialize for Id<T> {
     }
 }
 
-/// Items a model holds in a list of their kind, reachable by [`Model::get`].
+/// An item of the model by its id (the ids of a checked model always index their list).
+impl<T: Item> std::ops::Index<Id<T>> for Model {
+    type Output = T;
+    fn index(&self, id: Id<T>) -> &T {
+        &T::list(self)[id.index]
+    }
+}
+
+/// Items a model holds in a list of their kind, reachable by indexing the model with their ids.
 pub trait Item: Sized {
     fn list(m: &Model) -> &[Self];
     fn item_name(&self) -> &str;
@@ -143,10 +162,6 @@ pub struct Model {
 }
 
 impl Model {
-    /// The item an id refers to (ids of a checked model always index their list).
-    pub fn get<T: Item>(&self, id: &Id<T>) -> &T {
-        &T::list(self)[id.index]
-    }
     /// The id of the item of kind `T` named `name`, if the model holds one.
     pub fn find<T: Item>(&self, name: &str) -> Option<Id<T>> {
         T::list(self)

@@ -210,7 +210,7 @@ pub fn levels(from: f64, to: f64, n: usize) -> Vec<f64> {
 impl<'a> Runner<'a> {
     /// Converges the flowsheet at the base point (the starting case, if any).
     pub fn new(m: &'a Model, study: &'a ir::Study) -> Result<Runner<'a>, FlowError> {
-        let fs = m.get(&study.flowsheet);
+        let fs = &m[study.flowsheet];
         let th = Thermo::new(&m.components);
         let opt = Options::for_flowsheet(fs);
         let case: Vec<(Quantity, f64)> = study

@@ -77,7 +77,7 @@ pub fn assert_balances(m: &Model, name: &str, s: &aro::flowsheet::Solution) {
         .expect("flowsheet");
     let th = Thermo::new(&m.components);
     for (b, block) in fs.blocks.iter().enumerate() {
-        let (inlets, outlets) = aro::flowsheet::units::ports(m.get(&block.unit));
+        let (inlets, outlets) = aro::flowsheet::units::ports(&m[block.unit]);
         let side = |ports: &[&str]| -> (f64, f64, f64) {
             let mut mass = 0.0;
             let mut h = 0.0;
@@ -95,7 +95,7 @@ pub fn assert_balances(m: &Model, name: &str, s: &aro::flowsheet::Solution) {
         let (m_out, h_out, s_out) = side(&outlets);
         // Heat or work from outside the flowsheet: a heater's duty, a compressor's work; an
         // exchanger's duty stays inside the block.
-        let duty = match m.get(&block.unit).implementation {
+        let duty = match m[block.unit].implementation {
             aro::ir::Implementation::Heater => s.results[b]["duty"],
             aro::ir::Implementation::Compressor | aro::ir::Implementation::Pump => {
                 s.results[b]["work"]

@@ -91,7 +91,7 @@ pub(super) fn check_controller(c: &mut Checker, d: &Decl) -> Option<Controller> 
     };
     let sys_name = sys_name?;
     let sys_id = c.model.find::<crate::ir::System>(&sys_name)?;
-    let sys = c.model.get(&sys_id).clone();
+    let sys = c.model[sys_id].clone();
     let Weights { q, w, r } = weights(c, &b, &sys)?;
     let mut uncertainty = None;
     if let Some((ue, uname)) = unc {
@@ -345,7 +345,7 @@ fn linear_plant(c: &mut Checker, d: &Decl) -> Option<Plant> {
         .get("system")
         .and_then(|e| c.expect_ref(e, DeclKind::System))?;
     let sys_id = c.model.find::<crate::ir::System>(&sys_name)?;
-    let sys = c.model.get(&sys_id).clone();
+    let sys = c.model[sys_id].clone();
     let n = sys.states.size;
     let dm = match b.get("D") {
         Some(e) => {

@@ -195,10 +195,10 @@ pub(super) fn check_simulation(c: &mut Checker, d: &Decl) -> Option<Simulation> 
         .iter()
         .map(|n| c.model.find::<crate::ir::Scenario>(n))
         .collect::<Option<Vec<_>>>()?;
-    let p = c.model.get(&plant_id).clone();
+    let p = c.model[plant_id].clone();
     let sizes = match &p.plant {
         PlantKind::Linear { system, d, .. } => {
-            let s = c.model.get(system);
+            let s = &c.model[*system];
             (s.states.size, s.inputs.size, d.cols)
         }
         PlantKind::Ode(o) => (o.states.len(), o.inputs.len(), o.disturbances.len()),
@@ -257,8 +257,8 @@ fn controller_problems(
     let (p, plant) = (t.plant, t.plant_name);
     let (pn, pm, _) = t.sizes;
     let name = &id.name;
-    let ctl = c.model.get(id).clone();
-    let sys = c.model.get(&ctl.system).clone();
+    let ctl = c.model[*id].clone();
+    let sys = c.model[ctl.system].clone();
     if sys.states.size != pn || sys.inputs.size != pm {
         problems.push(
             Error::new(codes::PLANT_MISMATCH, format!("controller `{name}` is for {} states and {} inputs, but plant `{plant}` has {pn} and {pm}", sys.states.size, sys.inputs.size), ctrl_span)
@@ -292,7 +292,7 @@ fn scenario_problems(
     let (p, plant) = (t.plant, t.plant_name);
     let (pn, _, pd) = t.sizes;
     let name = &id.name;
-    let sc = c.model.get(id).clone();
+    let sc = c.model[*id].clone();
     // Units: a constant disturbance in the plant's, set-points in the controllers' states'.
     let wanted = match &sc.scenario {
         ScenarioKind::Constant { .. } => Some((
@@ -307,7 +307,7 @@ fn scenario_problems(
         ScenarioKind::Setpoints { .. } => t
             .controllers
             .first()
-            .map(|k| c.model.get(&c.model.get(k).system))
+            .map(|k| &c.model[c.model[*k].system])
             .map(|s| (s.states.dim, format!("the states of system `{}`", s.name))),
         _ => None,
     };

@@ -97,7 +97,7 @@ impl Options {
             max_iter: s.max_iterations.unwrap_or(d.max_iter),
             spec_rtol: s.spec_tolerance.unwrap_or(d.spec_rtol),
             spec_max_iter: s.spec_max_iterations.unwrap_or(d.spec_max_iter),
-            preferred_tears: s.tears.iter().map(|t| t.name.clone()).collect(),
+            preferred_tears: s.tears.iter().map(|t| t.name.to_string()).collect(),
             specs_with_tears: s.specs_with_tears.unwrap_or(d.specs_with_tears),
         }
     }
@@ -186,7 +186,7 @@ pub fn solve_with(
     // A splitter asked for more than its feed holds.
     if error.is_none() {
         for (b, res) in w.results.iter().enumerate() {
-            let splitter = m.get(&fs.blocks[b].unit).implementation == ir::Implementation::Splitter;
+            let splitter = m[fs.blocks[b].unit].implementation == ir::Implementation::Splitter;
             if let Some(&short) = res.get(units::SPLITTER_SHORTFALL).filter(|_| splitter) {
                 let asked = w.params[b].get(units::SPLITTER_FLOW_A).unwrap_or(0.0);
                 if short > 1e-8 * asked.abs().max(1e-300) {
@@ -226,7 +226,7 @@ pub fn solve_with(
             .iter()
             .zip(&w.layouts)
             .zip(&fs.blocks)
-            .map(|((r, l), b)| named_results(r, l, m.get(&b.unit).equations.is_some()))
+            .map(|((r, l), b)| named_results(r, l, m[b.unit].equations.is_some()))
             .collect(),
         param_slots: w.params,
         result_slots: w.results,

@@ -81,7 +81,7 @@ impl Work<'_> {
     /// the memo when they have not changed), and what it computed stored.
     fn exec_block(&mut self, node: usize) -> Result<(), FlowError> {
         let block = &self.fs.blocks[node];
-        let unit = self.m.get(&block.unit);
+        let unit = &self.m[block.unit];
         let imp = unit.implementation;
         let (ins, outs) = &self.ports[node];
         let inlets: Vec<&StreamState> = ins.iter().map(|&s| &self.streams[s]).collect();
@@ -153,7 +153,7 @@ impl Work<'_> {
     /// on its connected energy outlets.
     fn store(&mut self, node: usize, r: &units::Evaluated) -> Result<(), FlowError> {
         let block = &self.fs.blocks[node];
-        let unit = self.m.get(&block.unit);
+        let unit = &self.m[block.unit];
         let imp = unit.implementation;
         let outs = &self.ports[node].1;
         if r.outlets.len() != outs.len() {

@@ -12,7 +12,7 @@ pub(super) fn ports_of(m: &Model, fs: &Flowsheet) -> Vec<(Vec<usize>, Vec<usize>
     fs.blocks
         .iter()
         .map(|b| {
-            let (ins, outs) = units::ports(m.get(&b.unit));
+            let (ins, outs) = units::ports(&m[b.unit]);
             let pick = |names: &[&str]| -> Vec<usize> {
                 names
                     .iter()
@@ -35,7 +35,7 @@ pub(super) fn energy_ports_of(m: &Model, fs: &Flowsheet) -> Vec<EnergyPorts> {
     fs.blocks
         .iter()
         .map(|b| {
-            let u = m.get(&b.unit);
+            let u = &m[b.unit];
             let l = units::layout(u);
             let pick = |names: &[String], slots: &[String]| -> Vec<(String, usize, usize)> {
                 names

@@ -110,7 +110,7 @@ impl<'a> Work<'a> {
         let layouts: Vec<Layout> = fs
             .blocks
             .iter()
-            .map(|b| units::layout(m.get(&b.unit)))
+            .map(|b| units::layout(&m[b.unit]))
             .collect();
         let mut params = Vec::with_capacity(fs.blocks.len());
         for (b, l) in fs.blocks.iter().zip(&layouts) {

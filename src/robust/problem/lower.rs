@@ -102,7 +102,7 @@ fn declare_stages(
         .enumerate()
         .filter(|(_, v)| v.role == VarRole::Uncertain)
     {
-        let set = v.set.as_ref().map(|id| model.get(id)).ok_or_else(|| {
+        let set = v.set.as_ref().map(|id| &model[*id]).ok_or_else(|| {
             err(
                 LowerErrorKind::MissingSet {
                     var: v.name.clone(),

@@ -163,7 +163,7 @@ fn unit_of(c: &mut Checker, callee: &Expr) -> Option<Callee> {
         let name = c.expect_ref(callee, DeclKind::Flowsheet)?;
         // A flowsheet that failed its own check is already reported.
         let child_id = c.model.find::<Flowsheet>(&name)?;
-        let unit = flowsheet_unit(c.model.get(&child_id));
+        let unit = flowsheet_unit(&c.model[child_id]);
         Some(Callee {
             unit,
             id: None,
@@ -174,7 +174,7 @@ fn unit_of(c: &mut Checker, callee: &Expr) -> Option<Callee> {
         // A unit that failed its own check is already reported.
         let unit_id = c.model.find::<UnitOp>(&unit_name)?;
         Some(Callee {
-            unit: c.model.get(&unit_id).clone(),
+            unit: c.model[unit_id].clone(),
             id: Some(unit_id),
             child: None,
         })
@@ -187,8 +187,8 @@ fn flowsheet_unit(child: &Flowsheet) -> UnitOp {
     UnitOp {
         name: child.name.clone(),
         implementation: Implementation::Equations,
-        inlets: child.inlets.iter().map(|s| s.name.clone()).collect(),
-        outlets: child.outlets.iter().map(|s| s.name.clone()).collect(),
+        inlets: child.inlets.iter().map(|s| s.name.to_string()).collect(),
+        outlets: child.outlets.iter().map(|s| s.name.to_string()).collect(),
         energy_inlets: vec![],
         energy_outlets: vec![],
         params: child

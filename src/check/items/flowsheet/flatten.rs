@@ -22,7 +22,7 @@ pub(super) struct SubFlowsheet {
 /// under qualified names (`F.s1`, `F.B1`), and its specs, calculators and preferred tears come
 /// along with their quantities mapped.
 pub(super) fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
-    let child = c.model.get(&sub.child).clone();
+    let child = c.model[sub.child].clone();
     let mut map = Mapping {
         prefix: sub.name.clone(),
         streams: Vec::new(),
@@ -58,7 +58,7 @@ pub(super) fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
     copy_calculators(c, fs, &child, &sub, &map);
     copy_outputs(c, fs, &child, &map);
     for t in &child.solver.tears {
-        let m = map.streams[t.index].clone();
+        let m = map.streams[t.index];
         if !fs.solver.tears.contains(&m) {
             fs.solver.tears.push(m);
         }
@@ -90,7 +90,7 @@ impl Mapping {
     fn quantity(&self, x: &Quantity) -> Quantity {
         match x {
             Quantity::Stream { stream, attribute } => Quantity::Stream {
-                stream: self.streams[stream.index].clone(),
+                stream: self.streams[stream.index],
                 attribute: attribute.clone(),
             },
             Quantity::Block { block, field, slot } => Quantity::Block {
@@ -124,10 +124,10 @@ fn copy_streams(fs: &mut Flowsheet, child: &Flowsheet, sub: &SubFlowsheet, map: 
             .chain(&child.outlets)
             .find(|p| p.index == k);
         match port
-            .and_then(|p| sub.connections.get(&p.name))
+            .and_then(|p| sub.connections.get(p.name.as_str()))
             .and_then(|v| v.first())
         {
-            Some(bound) => map.streams.push(bound.clone()),
+            Some(bound) => map.streams.push(*bound),
             None => {
                 fs.streams.push(Stream {
                     name: map.q(&st.name),
@@ -149,16 +149,11 @@ fn copy_blocks(fs: &mut Flowsheet, child: &Flowsheet, map: &Mapping) {
     for b in &child.blocks {
         fs.blocks.push(Block {
             name: map.q(&b.name),
-            unit: b.unit.clone(),
+            unit: b.unit,
             connections: b
                 .connections
                 .iter()
-                .map(|(p, v)| {
-                    (
-                        p.clone(),
-                        v.iter().map(|s| map.streams[s.index].clone()).collect(),
-                    )
-                })
+                .map(|(p, v)| (p.clone(), v.iter().map(|s| map.streams[s.index]).collect()))
                 .collect(),
             params: b.params.clone(),
             span: b.span,
@@ -172,7 +167,7 @@ fn is_bound_port(child: &Flowsheet, sub: &SubFlowsheet, x: &Quantity) -> bool {
         Quantity::Stream { stream, .. } => child
             .inlets
             .iter()
-            .any(|p| p.index == stream.index && sub.connections.contains_key(&p.name)),
+            .any(|p| p.index == stream.index && sub.connections.contains_key(p.name.as_str())),
         _ => false,
     }
 }

@@ -284,12 +284,12 @@ fn check_streams(
 
 /// What a flowsheet used as a block shows its parent before it is flattened.
 fn sub_names(c: &Checker, s: &SubFlowsheet) -> SubNames {
-    let child = c.model.get(&s.child).clone();
+    let child = c.model[s.child].clone();
     let port_names: Vec<String> = child
         .inlets
         .iter()
         .chain(&child.outlets)
-        .map(|p| p.name.clone())
+        .map(|p| p.name.to_string())
         .collect();
     SubNames {
         name: s.name.clone(),
@@ -306,14 +306,14 @@ fn sub_names(c: &Checker, s: &SubFlowsheet) -> SubNames {
                     .connections
                     .get(p)
                     .and_then(|v| v.first())
-                    .map(|id| id.name.clone());
+                    .map(|id| id.name.to_string());
                 (p.clone(), bound)
             })
             .collect(),
         blocks: child
             .blocks
             .iter()
-            .map(|b| (b.name.clone(), c.model.get(&b.unit).clone()))
+            .map(|b| (b.name.clone(), c.model[b.unit].clone()))
             .collect(),
         outputs: child
             .outputs
@@ -337,7 +337,7 @@ fn sub_names(c: &Checker, s: &SubFlowsheet) -> SubNames {
             .iter()
             .enumerate()
             .map(|(k, b)| {
-                let u = c.model.get(&b.unit);
+                let u = &c.model[b.unit];
                 b.params
                     .keys()
                     .cloned()

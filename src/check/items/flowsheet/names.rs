@@ -523,7 +523,7 @@ pub(super) fn settable(
             }
         }
         Quantity::Stream { stream, attribute }
-            if !feeds.contains(&stream.name)
+            if !feeds.iter().any(|f| *f == stream.name)
                 || !matches!(
                     attribute,
                     StreamAttr::T | StreamAttr::P | StreamAttr::MassFlow | StreamAttr::MolarFlow

@@ -16,7 +16,7 @@ pub(super) fn resolve_slots(m: &ir::Model, fs: &Flowsheet, qs: &mut [&mut Quanti
         let Some(b) = fs.blocks.get(block.index) else {
             continue;
         };
-        let unit = m.get(&b.unit);
+        let unit = &m[b.unit];
         let mut given: Vec<String> = b.params.keys().cloned().collect();
         given.extend(
             b.connections

@@ -15,7 +15,7 @@ use crate::units::Dim;
 pub(in crate::check::items) fn check_study(c: &mut Checker, d: &Decl) -> Option<Study> {
     let stmts = block_of(c, d)?;
     let fs_id = studied_flowsheet(c, d)?;
-    let fs = c.model.get(&fs_id).clone();
+    let fs = c.model[fs_id].clone();
     let names = study_names(c, &fs);
     let feeds: Vec<String> = fs
         .streams
@@ -163,7 +163,7 @@ fn study_names(c: &Checker, fs: &Flowsheet) -> FlowNames {
     let blocks = fs
         .blocks
         .iter()
-        .map(|b| (b.name.clone(), c.model.get(&b.unit).clone()))
+        .map(|b| (b.name.clone(), c.model[b.unit].clone()))
         .collect();
     FlowNames {
         streams: fs
