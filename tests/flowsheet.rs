@@ -1674,3 +1674,76 @@ flowsheet boiler {
         mass * (h_out - h_in)
     );
 }
+
+/// An equilibrium bed's extent is the root that plain bisection on ln K - ln Q along the
+/// adiabat finds (halving the allowed extents until they meet, far past the resolution of the
+/// flows), for feeds far from equilibrium on either side, with and without SO3, lean in O2,
+/// hot, and one already at equilibrium (the product of another bed).
+#[test]
+fn equilibrium_bed_extent_matches_bisection() {
+    let feeds = [
+        ("700 K", 0.08, 0.13, 0.0),
+        ("690 K", 0.11, 0.10, 0.0),
+        ("700 K", 0.01, 0.15, 0.07),
+        ("1100 K", 0.002, 0.15, 0.08),
+        ("750 K", 0.10, 0.01, 0.0),
+        ("1300 K", 0.08, 0.13, 0.0),
+    ];
+    let mut text = String::from("use stdlib::components\nuse stdlib::units\nflowsheet beds {\n");
+    for (k, (t, so2, o2, so3)) in feeds.iter().enumerate() {
+        let n2 = 1.0 - so2 - o2 - so3;
+        text += &format!(
+            "  stream f{k} = feed(T: {t}, P: 1.3 bar, molar_flow: 100 mol/s, mole_frac: {{SO2: {so2}, O2: {o2}, SO3: {so3}, N2: {n2}}})\n  stream p{k}\n  block B{k} = EquilibriumBed(feed: f{k}, product: p{k})\n"
+        );
+    }
+    text += "  stream again\n  block B6 = EquilibriumBed(feed: p0, product: again)\n}\n";
+    let m = load_text(&text);
+    let s = run(&m, "beds", &Options::default());
+    assert!(s.converged, "{:?}", s.error);
+    let fs = &m.flowsheets[0];
+    let th = Thermo::new(&m.components);
+    let stream = |name: &str| &s.streams[fs.streams.iter().position(|x| x.name == name).unwrap()];
+    let idx = |f: &str| th.species.iter().position(|x| x.formula == f).unwrap();
+    let (so2, o2, so3) = (idx("SO2"), idx("O2"), idx("SO3"));
+    let g = |t: f64, i: usize| th.species[i].g(t).unwrap();
+    let mut pairs: Vec<(String, String)> =
+        (0..6).map(|k| (format!("f{k}"), format!("p{k}"))).collect();
+    pairs.push(("p0".into(), "again".into()));
+    for (inlet, outlet) in pairs {
+        let (a, b) = (stream(&inlet), stream(&outlet));
+        let h = th.enthalpy_flow(&a.flows, a.t).unwrap();
+        let gap = |x: f64| {
+            let mut n = a.flows.clone();
+            n[so2] -= x;
+            n[o2] -= 0.5 * x;
+            n[so3] += x;
+            let t = th.temperature(&n, h, 800.0).unwrap();
+            let total: f64 = n.iter().sum();
+            let ln_k = -(g(t, so3) - g(t, so2) - 0.5 * g(t, o2)) / (aro::flowsheet::thermo::R * t);
+            let ln_q = (n[so3] / total).ln()
+                - (n[so2] / total).ln()
+                - 0.5 * (n[o2] / total).ln()
+                - 0.5 * (a.p / 1e5).ln();
+            ln_k - ln_q
+        };
+        let (mut lo, mut hi) = (-a.flows[so3], a.flows[so2].min(2.0 * a.flows[o2]));
+        loop {
+            let mid = 0.5 * (lo + hi);
+            if mid <= lo || mid >= hi {
+                break;
+            }
+            if gap(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let x = b.flows[so3] - a.flows[so3];
+        let scale = a.flows[so2].max(a.flows[so3]);
+        assert!(
+            (x - 0.5 * (lo + hi)).abs() <= 1e-10 * scale,
+            "{inlet} -> {outlet}: the bed's extent {x}, bisection's {}",
+            0.5 * (lo + hi)
+        );
+    }
+}

@@ -22,6 +22,9 @@ use lower::MAX_PROGRAM_VARIABLES;
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct DecisionRule {
     pub variable: String,
+    /// The variable, by index into the problem's variables.
+    #[serde(skip)]
+    pub var: usize,
     /// The element, 1-based in row-major order.
     pub element: usize,
     /// Its index, one entry per index of the variable (empty for a scalar).
@@ -40,12 +43,13 @@ pub struct DecisionRule {
 pub struct ProblemProgram {
     pub name: String,
     pub program: RobustProgram,
-    pub here_and_now: Vec<(String, Vec<usize>)>,
+    /// Each here-and-now variable (by index into the problem's variables) and its columns.
+    pub here_and_now: Vec<(usize, Vec<usize>)>,
     pub rules: Vec<DecisionRule>,
     pub kind: ObjectiveKind,
     pub minimize: bool,
-    /// Each variable's declared unit and shape, by name.
-    pub shown: BTreeMap<String, (crate::ir::Shown, Vec<usize>)>,
+    /// Each variable's declared unit and shape, by index.
+    pub shown: Vec<(crate::ir::Shown, Vec<usize>)>,
     /// The name of each variable, by index.
     pub names: Vec<String>,
     /// Each stage's parameters' declared unit scale, rounded to a power of two.
@@ -431,12 +435,9 @@ impl ProblemProgram {
         let prog = &self.program;
         // Every variable in its declared unit once one of them is far from SI: scaling some
         // and not others would leave rule slopes between them far from one.
-        let far = self
-            .shown
-            .values()
-            .any(|(s, _)| power_of_two(s.scale) != 1.0);
-        let scale_of = |name: &str| {
-            let s = self.shown.get(name).map_or(1.0, |s| s.0.scale);
+        let far = self.shown.iter().any(|(s, _)| power_of_two(s.scale) != 1.0);
+        let scale_of = |var: usize| {
+            let s = self.shown.get(var).map_or(1.0, |s| s.0.scale);
             if far {
                 exact_power_of_two(s)
             } else {
@@ -444,16 +445,16 @@ impl ProblemProgram {
             }
         };
         let mut col: Vec<Option<f64>> = vec![None; prog.vars.len()];
-        for (name, cols) in &self.here_and_now {
+        for (var, cols) in &self.here_and_now {
             for &c in cols {
-                col[c] = Some(scale_of(name));
+                col[c] = Some(scale_of(*var));
             }
         }
         for r in &self.rules {
-            let own = scale_of(&r.variable);
+            let own = scale_of(r.var);
             col[r.intercept_col] = Some(own);
             for ((_, c), v) in r.slope_cols.iter().zip(&r.slope_vars) {
-                let d = self.names.get(*v).map_or(1.0, |n| scale_of(n));
+                let d = scale_of(*v);
                 col[*c] = Some(own / d);
             }
         }
@@ -563,9 +564,10 @@ impl ProblemProgram {
     }
 
     pub fn solution(&self, z: &[f64], objective: f64) -> ProblemSolution {
-        let unit_of = |name: &str| -> (crate::ir::Shown, Vec<usize>) {
-            self.shown.get(name).cloned().unwrap_or_default()
+        let unit_of = |var: usize| -> (crate::ir::Shown, Vec<usize>) {
+            self.shown.get(var).cloned().unwrap_or_default()
         };
+        let name = |var: usize| self.names[var].clone();
         ProblemSolution {
             problem: self.name.clone(),
             objective: if self.minimize { objective } else { -objective },
@@ -573,15 +575,15 @@ impl ProblemProgram {
             here_and_now: self
                 .here_and_now
                 .iter()
-                .map(|(n, c)| (n.clone(), c.iter().map(|&i| z[i]).collect()))
+                .map(|(v, c)| (name(*v), c.iter().map(|&i| z[i]).collect()))
                 .collect(),
             here_and_now_declared: self
                 .here_and_now
                 .iter()
-                .map(|(n, c)| {
-                    let (shown, shape) = unit_of(n);
+                .map(|(v, c)| {
+                    let (shown, shape) = unit_of(*v);
                     (
-                        n.clone(),
+                        name(*v),
                         Declared {
                             unit: shown.unit.clone(),
                             shape,
@@ -594,13 +596,13 @@ impl ProblemProgram {
                 .rules
                 .iter()
                 .map(|r| {
-                    let (own, _) = unit_of(&r.variable);
+                    let (own, _) = unit_of(r.var);
                     // With p = s_p p' + o_p and d = s_d d' + o_d for each parameter d:
                     // p' = (a + sum b o_d - o_p) / s_p + sum (b s_d / s_p) d'.
                     let mut intercept = z[r.intercept_col] - own.offset;
                     let mut slopes = BTreeMap::new();
                     for ((n, c), v) in r.slope_cols.iter().zip(&r.slope_vars) {
-                        let (d, _) = unit_of(self.names.get(*v).map_or("", String::as_str));
+                        let (d, _) = unit_of(*v);
                         intercept += z[*c] * d.offset;
                         slopes.insert(n.clone(), z[*c] * d.scale / own.scale);
                     }

@@ -81,7 +81,7 @@ pub fn lower_problem(model: &Model, p: &Problem) -> Result<ProblemProgram, Lower
         shown: p
             .vars
             .iter()
-            .map(|v| (v.name.clone(), (v.shown.clone(), v.shape.clone())))
+            .map(|v| (v.shown.clone(), v.shape.clone()))
             .collect(),
         names: p.vars.iter().map(|v| v.name.clone()).collect(),
     })
@@ -152,7 +152,7 @@ fn declare_stages(
 }
 
 /// The columns of each problem variable, by element.
-type Columns = Vec<(String, Vec<usize>)>;
+type Columns = Vec<(usize, Vec<usize>)>;
 
 /// Declares the columns of here-and-now variables and the intercept and slope columns of the
 /// decision rules; returns the here-and-now columns by variable and, for each rule, the
@@ -170,7 +170,7 @@ fn declare_columns(
                 let cols: Vec<usize> = (0..v.size)
                     .map(|e| prog.add_var(v.element_name(e)))
                     .collect();
-                here_and_now.push((v.name.clone(), cols.clone()));
+                here_and_now.push((vi, cols.clone()));
                 lw.hn.insert(vi, cols);
             }
             VarRole::Adjustable => {
@@ -307,6 +307,7 @@ fn decision_rules(p: &Problem, lw: &Lowerer, slope_names: &[Vec<String>]) -> Vec
                     let (ic, sl) = &lw.rules[*r];
                     DecisionRule {
                         variable: v.name.clone(),
+                        var: vi,
                         element: e + 1,
                         index: v.multi_index(e),
                         intercept_col: *ic,
