@@ -4,11 +4,13 @@
 //! method for one, a bounded Newton iteration on finite differences for several), and a
 //! warm start from a previous solution.
 //!
-//! `work` holds the state of a solve and reads and sets its quantities; `node` runs one block
+//! `work` holds the state of a solve and reads and sets its quantities; `accept` tests that
+//! a converged state is finite, physical and balanced before it is called converged; `node` runs one block
 //! or calculator; `topology` makes the graph the calculation order comes from; `tear`
 //! converges a component's tears; `specs`, `brent` and `with_tears` solve the design specs;
 //! `solution` is what a solve returns.
 
+mod accept;
 mod brent;
 mod node;
 mod params;
@@ -205,8 +207,15 @@ pub fn solve_with(
             }
         }
     }
-    let converged =
+    let mut converged =
         error.is_none() && w.loops.iter().all(|l| l.converged) && specs.iter().all(|s| s.converged);
+    // Converged means physical and balanced, whatever the residuals say.
+    if converged {
+        if let Some(e) = accept::accept(&w, &outputs) {
+            error = Some(e);
+            converged = false;
+        }
+    }
     if error.is_none() && !converged {
         error = Some(FlowError::new("a design spec did not reach its target"));
     }

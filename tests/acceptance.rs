@@ -1,0 +1,145 @@
+//! "Converged" means physical and balanced: flowsheets written as a new user might (a loop
+//! whose material cannot leave, negative, enormous and zero feeds, units that make or change
+//! matter) are never reported converged, whatever the residual says; the report names the
+//! test the state failed. Legitimate zero flows (a bypass at 0) still converge.
+
+mod common;
+
+use aro::flowsheet::{self, thermo::Thermo, Options, Solution};
+use std::path::Path;
+
+fn solve(text: &str) -> Solution {
+    let (m, sources, errors) = common::check_text(Path::new("accept.aro"), text);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let fs = &m.flowsheets[0];
+    let th = Thermo::new(&m.components);
+    flowsheet::solve(&m, fs, &th, &Options::for_flowsheet(fs), None).expect("runs")
+}
+
+/// The flowsheet is not converged, and its error says `what`.
+fn refused(text: &str, what: &str) -> Solution {
+    let s = solve(text);
+    assert!(!s.converged, "reported converged: {text}");
+    let e = s.error.as_ref().expect("an error");
+    assert!(e.message.contains(what), "{}", e.message);
+    s
+}
+
+const HEAD: &str = "use stdlib::components\nuse stdlib::units\n";
+
+#[test]
+fn a_loop_whose_material_cannot_leave_is_not_converged() {
+    // The exchanger's hot side returns everything to the mixer. With a loose tolerance direct
+    // substitution meets it (each pass adds the feed to a recycle that keeps growing); the
+    // balance shows that nothing leaves.
+    let text = format!(
+        "{HEAD}flowsheet trapped {{
+  stream feed = feed(T: 400 K, P: 2 bar, molar_flow: 10 mol/s, mole_frac: {{N2: 0.79, O2: 0.21}})
+  stream water = feed(T: 290 K, P: 2 bar, molar_flow: 10 mol/s, mole_frac: {{N2: 1}})
+  stream mixed, cooled, warm
+  block M = Mixer(feeds: [feed, cooled], product: mixed)
+  block X = HeatExchanger(hot_in: mixed, cold_in: water, hot_out: cooled, cold_out: warm, hot_T_out: 350 K)
+  solver.tolerance = 0.01
+  solver.accelerator = direct
+  solver.max_iterations = 1000
+}}"
+    );
+    let s = refused(&text, "not balanced");
+    let e = s.error.unwrap();
+    assert!(e.message.contains("enters by the feeds"), "{}", e.message);
+    assert!(
+        e.notes.iter().any(|n| n.contains("accumulates")),
+        "{:?}",
+        e.notes
+    );
+    // The loop itself met its (loose) tolerance: the balance is what refuses it.
+    assert!(s.loops.iter().all(|l| l.converged));
+}
+
+#[test]
+fn negative_enormous_and_empty_feeds_are_not_converged() {
+    let heater = |feed: &str| {
+        format!(
+            "{HEAD}flowsheet f {{
+  stream feed = feed(T: 300 K, P: 2 bar, {feed}, mole_frac: {{N2: 0.79, O2: 0.21}})
+  stream hot
+  block H = Heater(feed: feed, product: hot, T_out: 500 K)
+  per_mol = H.duty / feed.molar_flow
+}}"
+        )
+    };
+    refused(&heater("mass_flow: -100 kg/h"), "carries -");
+    refused(&heater("mass_flow: 1e307 kg/h"), "is inf");
+    refused(&heater("molar_flow: 0 mol/s"), "not a finite number");
+}
+
+#[test]
+fn a_converter_without_feed_has_no_conversion() {
+    let text = std::fs::read_to_string("models/converter.aro").expect("shipped model");
+    let empty = text.replacen("molar_flow: 822 kmol/h", "molar_flow: 0 kmol/h", 1);
+    assert_ne!(empty, text, "the converter's feed flow as written");
+    refused(&empty, "conversion_1` is NaN");
+}
+
+#[test]
+fn units_that_make_or_change_matter_are_not_balanced() {
+    // Written in aro: one doubles its flow, one turns nitrogen into oxygen of the same mass.
+    let text = format!(
+        "{HEAD}unit Doubler {{
+  inlet feed
+  outlet product
+  product.molar_flow = 2 * feed.molar_flow
+}}
+unit Alchemy {{
+  inlet feed
+  outlet product
+  product.N2 = 0 mol/s
+  product.O2 = feed.O2 + feed.N2 * 28.014 / 31.998
+}}
+flowsheet f {{
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 10 mol/s, mole_frac: {{N2: 0.79, O2: 0.21}})
+  stream out
+  block D = Doubler(feed: feed, product: out)
+}}
+flowsheet g {{
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 10 mol/s, mole_frac: {{N2: 0.79, O2: 0.21}})
+  stream out
+  block A = Alchemy(feed: feed, product: out)
+}}"
+    );
+    let s = refused(&text, "not balanced");
+    assert!(s.error.unwrap().message.contains("enters by the feeds"));
+    let (m, _, errors) = common::check_text(Path::new("accept.aro"), &text);
+    assert!(errors.is_empty());
+    let th = Thermo::new(&m.components);
+    let g = &m.flowsheets[1];
+    let s = flowsheet::solve(&m, g, &th, &Options::for_flowsheet(g), None).expect("runs");
+    assert!(!s.converged);
+    let e = s.error.unwrap();
+    assert!(
+        e.message.contains("block `A` takes") && e.message.contains("of N atoms"),
+        "{}",
+        e.message
+    );
+}
+
+#[test]
+fn a_bypass_at_zero_flow_converges() {
+    let text = format!(
+        "{HEAD}flowsheet f {{
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 10 mol/s, mole_frac: {{N2: 0.79, O2: 0.21}})
+  stream a, b, hot, out
+  block S = Splitter(feed: feed, a: a, b: b, fraction_a: 0)
+  block H = Heater(feed: a, product: hot, T_out: 500 K)
+  block M = Mixer(feeds: [hot, b], product: out)
+  heat = H.duty
+}}"
+    );
+    let s = solve(&text);
+    assert!(s.converged, "{:?}", s.error);
+    assert_eq!(s.outputs[0].1, 0.0);
+}
