@@ -48,6 +48,15 @@ pub fn run_cmd(args: &RunArgs, stdlib: &Path, o: &Output) -> Exit {
         }
     };
     if let Some(t) = args.threads {
+        // Solves are computation alone: threads beyond the cores only wait for them.
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        if t > 4 * cores {
+            eprintln!(
+                "error: `--threads {t}`: this machine has {cores} cores; give at most {}",
+                4 * cores
+            );
+            return Exit::Usage;
+        }
         if t == 0
             || rayon::ThreadPoolBuilder::new()
                 .num_threads(t)

@@ -58,8 +58,12 @@ pub fn merge_cmd(args: &MergeArgs, stdlib: &Path, text: &Output) -> Exit {
     };
     let mut texts = Vec::new();
     for r in &args.records {
-        match std::fs::read_to_string(r) {
-            Ok(t) => texts.push((r.clone(), t)),
+        match driver::study::read_records(r) {
+            Ok(Some(t)) => texts.push((r.clone(), t)),
+            Ok(None) => {
+                eprintln!("error: cannot read {}: no such file", r.display());
+                return Exit::Usage;
+            }
             Err(e) => {
                 eprintln!("error: cannot read {}: {e}", r.display());
                 return Exit::Usage;

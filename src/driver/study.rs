@@ -13,7 +13,7 @@ use crate::ir::{Model, Study};
 use crate::study::{self, Record, Runner, Shard, StudyResult};
 use serde_json::json;
 use std::collections::BTreeMap;
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -213,7 +213,9 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, B
     let fp = fingerprint(m, st);
     let mut known = BTreeMap::new();
     if let Some(path) = &o.records {
-        if let Ok(text) = std::fs::read_to_string(path) {
+        let existing = read_records(path)
+            .map_err(|e| error(st, format!("cannot read {}: {e}", path.display())))?;
+        if let Some(text) = existing {
             if let Ok((name, f, sh, recs)) = parse_records(&text) {
                 if name == st.name && f == fp && sh == o.shard {
                     let n_points = runner.sweep_points().len();
@@ -230,9 +232,10 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, B
             if let Some(dir) = path.parent() {
                 std::fs::create_dir_all(dir).map_err(io)?;
             }
-            // Start the file again with what is kept.
+            // Start the file again with what is kept (a new file renamed over the old one, so
+            // that an interruption leaves one or the other whole).
             let kept: Vec<Record> = known.values().cloned().collect();
-            std::fs::write(path, records_text(m, st, o.shard, &kept)).map_err(io)?;
+            replace_file(path, &records_text(m, st, o.shard, &kept)).map_err(io)?;
             let f = std::fs::OpenOptions::new()
                 .append(true)
                 .open(path)
@@ -264,7 +267,7 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, B
     bar.set_message(format!("study {}", st.name));
     let started = std::time::Instant::now();
     let shown = std::sync::atomic::AtomicBool::new(false);
-    let write_failed = std::sync::atomic::AtomicBool::new(false);
+    let write_failed: Mutex<Option<std::io::Error>> = Mutex::new(None);
     let done = |recs: &[Record]| {
         if let Some(f) = &file {
             let mut text = String::new();
@@ -273,11 +276,9 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, B
                 text.push('\n');
             }
             let mut g = f.lock().unwrap_or_else(|e| e.into_inner());
-            if g.write_all(text.as_bytes())
-                .and_then(|_| g.flush())
-                .is_err()
-            {
-                write_failed.store(true, std::sync::atomic::Ordering::Relaxed);
+            if let Err(e) = g.write_all(text.as_bytes()).and_then(|_| g.flush()) {
+                let mut first = write_failed.lock().unwrap_or_else(|e| e.into_inner());
+                first.get_or_insert(e);
             }
         }
         if o.progress {
@@ -291,14 +292,85 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, B
     };
     let result = study::run(&runner, o.shard, &known, &done);
     bar.finish_and_clear();
-    if write_failed.load(std::sync::atomic::Ordering::Relaxed) {
-        return Err(error(st, "cannot append to the records file".into()));
+    if let Some(e) = write_failed.into_inner().unwrap_or_else(|e| e.into_inner()) {
+        let path = o
+            .records
+            .as_deref()
+            .unwrap_or(Path::new("the records file"));
+        return Err(error(
+            st,
+            format!("cannot append to {}: {e}", path.display()),
+        ));
     }
     if let Some(path) = &o.records {
-        std::fs::write(path, records_text(m, st, o.shard, &result.records))
+        replace_file(path, &records_text(m, st, o.shard, &result.records))
             .map_err(|e| error(st, format!("cannot write {}: {e}", path.display())))?;
     }
     Ok(result)
+}
+
+/// The largest records file read (a records line is about a kilobyte: this is millions of
+/// solves).
+pub const RECORDS_LIMIT: u64 = 1 << 32;
+
+/// The text of a records file, `None` when there is none; an error when the path is not a
+/// regular file (a device, a directory or a pipe is never a records file) or larger than
+/// [`RECORDS_LIMIT`].
+pub fn read_records(path: &Path) -> std::io::Result<Option<String>> {
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(e),
+    };
+    if !meta.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ));
+    }
+    if meta.len() > RECORDS_LIMIT {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "{} bytes, more than a records file holds ({RECORDS_LIMIT})",
+                meta.len()
+            ),
+        ));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)?
+        .take(RECORDS_LIMIT)
+        .read_to_string(&mut text)?;
+    Ok(Some(text))
+}
+
+/// Replaces the file at `path` by `text` through a new file in the same directory, synced and
+/// renamed over it: an interruption leaves the old file or the new one, whole, never a part.
+pub fn replace_file(path: &Path, text: &str) -> std::io::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let written = (|| {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(text.as_bytes())?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written?;
+    // The rename itself, made durable where the platform allows (best effort).
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
 }
 
 /// Combines the records files of every shard of a study into the study's result.

@@ -1,0 +1,175 @@
+//! A study's records survive being killed at any moment: the records file is always the
+//! header and whole records (at most the last line cut short), and a study resumed after any
+//! number of kills writes the same files, byte for byte, as one that ran through; no kill
+//! loses a record that was written. Kills land
+//! at pseudo-random times through the run (also while the file is rewritten at the start and
+//! the end), and three times as many while a finished study is resumed (which reads and
+//! rewrites its records); `ARO_KILLS=100` runs a hundred and three hundred (ten and thirty by
+//! default).
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const MODEL: &str = "use stdlib::components
+use stdlib::units
+flowsheet recycle {
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream mixed, hot, rec, product
+  block M = Mixer(feeds: [feed, rec], product: mixed)
+  block H = Heater(feed: mixed, product: hot, T_out: 400 K)
+  block S = Splitter(feed: hot, a: rec, b: product, fraction_a: 0.5)
+  duty = H.duty
+}
+study mc on recycle {
+  sample S.fraction_a ~ normal(mean: 0.5, rsd: 10 %)
+  sample H.T_out ~ normal(mean: 400 K, rsd: 5 %)
+  report mixed.molar_flow, duty
+  runs = 20000
+  seed = 3
+}
+";
+
+fn run(model: &Path, out: &Path) -> std::process::Child {
+    Command::new(env!("CARGO_BIN_EXE_aro"))
+        .args(["run", &model.to_string_lossy(), "--threads", "2", "--out"])
+        .arg(out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("aro runs")
+}
+
+/// The records file is the header and whole records; only the last line may be cut short.
+fn check_prefix(path: &Path) {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return; // not written yet
+    };
+    let lines: Vec<&str> = text.split_inclusive('\n').collect();
+    for (i, line) in lines.iter().enumerate() {
+        let whole = line.ends_with('\n');
+        if !whole {
+            assert_eq!(
+                i + 1,
+                lines.len(),
+                "a cut line before the end of {}",
+                path.display()
+            );
+            continue;
+        }
+        let v: serde_json::Value = serde_json::from_str(line)
+            .unwrap_or_else(|e| panic!("line {} of {}: {e}: {line}", i + 1, path.display()));
+        if i == 0 {
+            assert_eq!(v["aro_study"], "mc", "the header first");
+        } else {
+            assert!(v["sample"].is_number(), "a record: {line}");
+        }
+    }
+}
+
+#[test]
+fn a_study_killed_at_any_moment_resumes_to_the_same_files() {
+    let kills: usize = std::env::var("ARO_KILLS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
+    let dir = std::env::temp_dir().join(format!("aro-records-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("mc.aro");
+    std::fs::write(&model, MODEL).unwrap();
+    // Uninterrupted, timed: the kills spread over this time.
+    let whole = dir.join("whole");
+    let started = Instant::now();
+    assert!(run(&model, &whole).wait().unwrap().success());
+    let span = started.elapsed().as_secs_f64();
+    let killed = dir.join("killed");
+    let records = killed.join("mc.records.jsonl");
+    let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut lines_seen = Vec::new();
+    for _ in 0..kills {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        let at = span * 1.1 * ((state >> 11) as f64 / (1u64 << 53) as f64);
+        let mut child = run(&model, &killed);
+        std::thread::sleep(Duration::from_secs_f64(at));
+        let _ = child.kill();
+        let _ = child.wait();
+        check_prefix(&records);
+        // Whole records, the header aside: a kill never loses a finished one.
+        let whole_records = std::fs::read_to_string(&records)
+            .map(|t| t.matches('\n').count().saturating_sub(1))
+            .unwrap_or(0);
+        assert!(
+            whole_records >= lines_seen.last().copied().unwrap_or(0),
+            "records lost: {lines_seen:?} then {whole_records}"
+        );
+        lines_seen.push(whole_records);
+    }
+    assert!(run(&model, &killed).wait().unwrap().success());
+    // Kills of runs that resume a finished study: such a run does little but read the records
+    // and write them again, so these kills land in the rewrites; none may lose a record.
+    let started = Instant::now();
+    assert!(run(&model, &killed).wait().unwrap().success());
+    let resume = started.elapsed().as_secs_f64();
+    let total = lines_seen.iter().copied().max().unwrap_or(0).max(20_000);
+    for _ in 0..3 * kills {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        let at = resume * 1.2 * ((state >> 11) as f64 / (1u64 << 53) as f64);
+        let mut child = run(&model, &killed);
+        std::thread::sleep(Duration::from_secs_f64(at));
+        let _ = child.kill();
+        let _ = child.wait();
+        check_prefix(&records);
+        let whole_records = std::fs::read_to_string(&records)
+            .map(|t| t.matches('\n').count().saturating_sub(1))
+            .unwrap_or(0);
+        assert_eq!(
+            whole_records, total,
+            "records lost by a kill {at:.4} s into a resumed run"
+        );
+    }
+    for f in ["mc.records.jsonl", "mc.md", "mc.json"] {
+        let a = std::fs::read(whole.join(f)).unwrap();
+        let b = std::fs::read(killed.join(f)).unwrap();
+        assert!(
+            a == b,
+            "{f} differs after {kills} kills (records seen: {lines_seen:?})"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A records path that is not a regular file (here a link to a device without end) is refused
+/// with the reason, not read; too many threads are refused before anything runs.
+#[test]
+fn records_must_be_regular_files_and_threads_are_capped() {
+    let dir = std::env::temp_dir().join(format!("aro-records-dev-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("out")).unwrap();
+    let model = dir.join("mc.aro");
+    std::fs::write(&model, MODEL.replace("runs = 20000", "runs = 10")).unwrap();
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink("/dev/zero", dir.join("out/mc.records.jsonl")).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_aro"))
+            .args(["run", &model.to_string_lossy(), "--out"])
+            .arg(dir.join("out"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success());
+        assert!(err.contains("not a regular file"), "{err}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_aro"))
+        .args(["run", &model.to_string_lossy(), "--threads", "100000"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("give at most"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
