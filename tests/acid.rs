@@ -220,3 +220,33 @@ study seeds_a on acid {
             .all(|x| x.converged && x.report[1] <= 100e-6));
     }
 }
+
+/// Without quench air (or with a trace of it) bed 4 is fed the product of bed 3, which left
+/// at its equilibrium: the bed is at equilibrium from its inlet and changes nothing, where its
+/// rate, a difference of two terms equal to rounding, once kept the integration from
+/// finishing in a million steps.
+#[test]
+fn a_bed_fed_at_equilibrium_changes_nothing() {
+    for quench in ["0", "1e-12"] {
+        let changed = text().replacen(
+            "  param quench = 0.04797",
+            &format!("  param quench = {quench}"),
+            1,
+        );
+        assert_ne!(changed, text(), "the plant's quench as written");
+        let m = load(&changed);
+        let s = solve(&m, "acid");
+        assert!(s.converged, "quench {quench}: {:?}", s.error);
+        let fs = m.flowsheets.iter().find(|f| f.name == "acid").unwrap();
+        let bed = fs
+            .blocks
+            .iter()
+            .position(|b| b.name == "gas.R101_4")
+            .expect("bed 4");
+        let conversion = s.results[bed]["conversion"];
+        assert!(
+            conversion.abs() < 1e-6,
+            "quench {quench}: bed 4 converts {conversion}"
+        );
+    }
+}

@@ -640,3 +640,18 @@ fn explain_prints_the_index_entry_of_a_code() {
     assert_eq!(code, 2);
     assert!(err.contains("`E9999` is not an error code"), "{err}");
 }
+
+/// An empty file, or one of comments, runs nothing: that is a failure, said, not a silent 0.
+#[test]
+fn a_file_that_declares_nothing_does_not_run() {
+    let dir = std::env::temp_dir().join(format!("aro-empty-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, text) in [("empty.aro", ""), ("comments.aro", "// nothing here\n")] {
+        let f = dir.join(name);
+        std::fs::write(&f, text).unwrap();
+        let (code, _, err) = aro(&["run", &f.to_string_lossy()]);
+        assert_eq!(code, 1, "{err}");
+        assert!(err.contains("declares nothing to run"), "{err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

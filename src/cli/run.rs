@@ -71,6 +71,13 @@ pub fn run_cmd(args: &RunArgs, stdlib: &Path, o: &Output) -> Exit {
         Ok(c) => c,
         Err(code) => return code,
     };
+    if run::nothing_to_run(&c.model) {
+        eprintln!(
+            "error: {} declares nothing to run (no system, problem, controller, simulation, flowsheet or study)",
+            args.file.display()
+        );
+        return Exit::Failure;
+    }
     if !o.json {
         print!("{}", driver::report(&c.model));
     }

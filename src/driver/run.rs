@@ -37,6 +37,20 @@ pub fn stages(m: &ir::Model, run_studies: bool) -> Vec<Stage> {
     out
 }
 
+/// Whether the model declares nothing `aro run` can run or show: no system, set,
+/// controller, problem, plant, simulation, flowsheet or study (an empty file, one of comments,
+/// one of components alone). Such a run did nothing and must not look like a success.
+pub fn nothing_to_run(m: &ir::Model) -> bool {
+    m.systems.is_empty()
+        && m.uncertainty_sets.is_empty()
+        && m.controllers.is_empty()
+        && m.problems.is_empty()
+        && m.plants.is_empty()
+        && m.simulations.is_empty()
+        && m.flowsheets.is_empty()
+        && m.studies.is_empty()
+}
+
 /// A study named on the command line that the model does not declare.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct UnknownStudy(pub String);
@@ -275,6 +289,16 @@ mod tests {
             failures,
             sweep,
         }
+    }
+
+    #[test]
+    fn a_file_of_comments_or_components_has_nothing_to_run() {
+        assert!(nothing_to_run(&model("")));
+        assert!(nothing_to_run(&model("// a comment\n")));
+        assert!(nothing_to_run(&model("use stdlib::components\n")));
+        assert!(!nothing_to_run(&model(
+            "use stdlib::components\nuse stdlib::units\nflowsheet f {\n  stream a = feed(T: 300 K, P: 1 bar, molar_flow: 1 mol/s, mole_frac: {N2: 1})\n  stream b\n  block H = Heater(feed: a, product: b, T_out: 310 K)\n}\n"
+        )));
     }
 
     /// A model checked against the standard library of this source tree.

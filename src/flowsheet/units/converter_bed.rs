@@ -56,7 +56,13 @@ impl UnitModel for KineticBed {
         let mut res = {
             let x0 = 0.0;
             let span = x_eq - x0;
-            if span.abs() <= 1e-14 * feed.total() || activity * volume * rho == 0.0 {
+            // A feed within 1e-9 of its SO2 and SO3 of equilibrium (the product of a bed that
+            // reached it, with no quench): the bed cannot change it by more, and its rate is
+            // the difference of two terms equal to rounding, which no step size resolves.
+            let at_equilibrium = 1e-9 * feed.flows[ox.so2].max(feed.flows[ox.so3]);
+            if span.abs() <= at_equilibrium.max(1e-14 * feed.total())
+                || activity * volume * rho == 0.0
+            {
                 bed_result(&ox, feed, 0.0, h)?
             } else {
                 let t_guess = std::cell::Cell::new(feed.t);
