@@ -72,7 +72,21 @@ fn negative_enormous_and_empty_feeds_are_not_converged() {
 }}"
         )
     };
-    refused(&heater("mass_flow: -100 kg/h"), "carries -");
+    // A negative flow written in a feed is refused where it is written.
+    let (_, _, errors) =
+        common::check_text(Path::new("accept.aro"), &heater("mass_flow: -100 kg/h"));
+    assert!(
+        errors
+            .iter()
+            .any(|e| e.code == "E0502" && e.message.contains("cannot be negative")),
+        "{errors:?}"
+    );
+    // One a calculator computes is refused when it is computed.
+    let calc = heater("mass_flow: 100 kg/h").replace(
+        "  per_mol",
+        "  param cut: kg/h = 200 kg/h\n  calc feed.mass_flow = 100 kg/h - cut\n  per_mol",
+    );
+    refused(&calc, "carries -");
     refused(&heater("mass_flow: 1e307 kg/h"), "is inf");
     refused(&heater("molar_flow: 0 mol/s"), "not a finite number");
 }

@@ -72,11 +72,12 @@ pub fn run_cmd(args: &RunArgs, stdlib: &Path, o: &Output) -> Exit {
         Err(code) => return code,
     };
     if run::nothing_to_run(&c.model) {
-        eprintln!(
-            "error: {} declares nothing to run (no system, problem, controller, simulation, flowsheet or study)",
-            args.file.display()
+        let e = aro::error::Error::new(
+            aro::error::codes::NOTHING_TO_RUN,
+            "the model declares nothing to run (no system, problem, controller, simulation, flowsheet or study)",
+            Default::default(),
         );
-        return Exit::Failure;
+        return o.fail(&args.file, &c.sources, e, Exit::Failure);
     }
     if !o.json {
         print!("{}", driver::report(&c.model));

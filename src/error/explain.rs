@@ -1577,7 +1577,8 @@ Fix: write binders: `low[i in 1..2]: x[i] >= 0`, or a plain label `low: ...`."#,
         code: "E0626",
         title: "nothing to run",
         text: r#"A command needs an item the model does not declare: `solve` a controller or problem,
-`export` an aro-MPC controller, `simulate` a simulation.
+`export` an aro-MPC controller, `simulate` a simulation, `run` anything at all (an empty file,
+or one of comments or components alone, runs nothing).
 
 Example:
     const a = 1

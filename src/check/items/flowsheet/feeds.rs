@@ -60,6 +60,29 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
         }
     };
     let mut problems: Vec<Error> = Vec::new();
+    // Physical values only: a flow that is not negative, a temperature above absolute zero
+    // and a pressure above vacuum.
+    for (arg, value, rule) in [
+        ("T", t, "an absolute temperature must be above 0 K"),
+        ("P", p, "a pressure must be above 0 Pa"),
+    ] {
+        if let (Some(v), Some(x)) = (value, b.get(arg)) {
+            if v <= 0.0 {
+                problems.push(Error::new(codes::VALUE, rule, x.span).label("not physical"));
+            }
+        }
+    }
+    if flow.is_some_and(|v| v < 0.0) {
+        let span = b
+            .get("mass_flow")
+            .or(b.get("molar_flow"))
+            .map_or(e.span, |x| x.span);
+        problems.push(
+            Error::new(codes::VALUE, "a feed's flow cannot be negative", span)
+                .label("negative")
+                .help("a feed at zero flow is allowed; material leaves by outlets, not negative feeds"),
+        );
+    }
     let (fractions, fraction_basis) = composition(c, &b, e.span, names, &mut problems)?;
     let phase = feed_phase(&b, &mut problems);
     let (t, p, flow) = (t?, p?, flow?);
