@@ -8,7 +8,7 @@ use super::slots::resolve_study_slots;
 use crate::check::eval::{Scope, ScopeKind, Sym, Ty};
 use crate::check::Checker;
 use crate::error::{codes, Error};
-use crate::ir::{self, Flowsheet, Quantity, Study, StudyMethod, StudyVar, VaryKind};
+use crate::ir::{self, Flowsheet, Quantity, StreamAttr, Study, StudyMethod, StudyVar, VaryKind};
 use crate::syntax::ast::{CmpOp, Decl, DeclKind, Expr, ExprKind, Span, StmtKind, VaryRange};
 use crate::units::Dim;
 
@@ -711,12 +711,60 @@ fn study_vary(
         VaryRange::Within(lo, _) => lo,
         VaryRange::FromTo { from, .. } => from,
     };
+    let (last, values) = match (range, &r) {
+        (VaryRange::Within(_, hi), Some(VaryKind::Within { lo, hi: h })) => (hi, [*lo, *h]),
+        (VaryRange::FromTo { to, .. }, Some(VaryKind::Steps { from, to: t, .. })) => {
+            (to, [*from, *t])
+        }
+        _ => (first, [0.0, 0.0]),
+    };
+    if r.is_some() {
+        if let Some((ok, rule)) = physical(&q, vabs) {
+            if let Some((end, _)) = [(first, values[0]), (last, values[1])]
+                .into_iter()
+                .find(|(_, v)| !ok(*v))
+            {
+                c.error(
+                    Error::new(
+                        codes::VALUE,
+                        format!("the range reaches a value that is not physical: {rule}"),
+                        end.span,
+                    )
+                    .label("not physical"),
+                );
+                return None;
+            }
+        }
+    }
     let unit = display_unit(c, first);
     r.map(|range| StudyVar {
         target: q,
         range,
         unit,
     })
+}
+
+/// The values a varied quantity can physically take, with the rule in words: flows not
+/// negative, fractions in [0, 1], temperatures (absolute) and pressures above zero.
+fn physical(q: &Quantity, absolute: bool) -> Option<(fn(f64) -> bool, &'static str)> {
+    match q {
+        Quantity::Stream { attribute, .. } => match attribute {
+            StreamAttr::T => Some((|v| v > 0.0, "an absolute temperature must be above 0 K")),
+            StreamAttr::P => Some((|v| v > 0.0, "a pressure must be above 0 Pa")),
+            StreamAttr::MassFlow | StreamAttr::MolarFlow | StreamAttr::ComponentFlow(_) => {
+                Some((|v| v >= 0.0, "a flow cannot be negative"))
+            }
+            StreamAttr::MoleFraction(_) | StreamAttr::MassFraction(_) => {
+                Some((|v| (0.0..=1.0).contains(&v), "a fraction lies in [0, 1]"))
+            }
+            StreamAttr::VaporFraction | StreamAttr::EnthalpyFlow | StreamAttr::Power => None,
+        },
+        // An absolute temperature of a block (`T_out`) or a parameter.
+        Quantity::Block { .. } | Quantity::Param { .. } | Quantity::Output { .. } if absolute => {
+            Some((|v| v > 0.0, "an absolute temperature must be above 0 K"))
+        }
+        Quantity::Block { .. } | Quantity::Param { .. } | Quantity::Output { .. } => None,
+    }
 }
 
 /// The unit a number is written in (`20536 kg/h`), to show results in.
