@@ -744,9 +744,12 @@ fn study_vary(
     })
 }
 
+/// A test of a value and the rule it applies, in words.
+type Physical = (fn(f64) -> bool, &'static str);
+
 /// The values a varied quantity can physically take, with the rule in words: flows not
 /// negative, fractions in [0, 1], temperatures (absolute) and pressures above zero.
-fn physical(q: &Quantity, absolute: bool) -> Option<(fn(f64) -> bool, &'static str)> {
+fn physical(q: &Quantity, absolute: bool) -> Option<Physical> {
     match q {
         Quantity::Stream { attribute, .. } => match attribute {
             StreamAttr::T => Some((|v| v > 0.0, "an absolute temperature must be above 0 K")),
