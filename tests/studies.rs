@@ -791,3 +791,47 @@ fn a_grid_over_two_inputs_draws_each_quantity_with_a_line_per_level_of_the_secon
         assert!(svg.contains(&format!("= {l}")), "{l}");
     }
 }
+
+/// A solve that fails from its warm start (here a neighbour whose recycle is far outside the
+/// data: 100,000 K) is tried again from the base point, and the record says so; a solve whose
+/// every start fails is a failure with the cold start's reason.
+#[test]
+fn a_solve_that_fails_warm_is_retried_from_the_base_point() {
+    let (m, sources, errors) = common::check_text(Path::new("retry.aro"), MODEL);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let st = m.studies.iter().find(|s| s.name == "sweep").expect("study");
+    let runner = aro::study::Runner::new(&m, st).expect("base point");
+    let fs = &m.flowsheets[0];
+    let mut bad = runner.base.clone();
+    for (s, stream) in fs.streams.iter().enumerate() {
+        if stream.feed.is_none() {
+            bad.streams[s].t = 1e5;
+        }
+    }
+    let job = aro::study::Job {
+        point: 1,
+        sample: None,
+        x: vec![0.3, 400.0],
+        case: None,
+    };
+    let (warm_only, _) = runner.evaluate(&job, Some(&runner.base));
+    assert!(warm_only.converged && warm_only.retried.is_none());
+    let (r, sol) = runner.evaluate(&job, Some(&bad));
+    assert!(r.converged, "{:?}", r.error);
+    assert_eq!(r.retried, Some(aro::study::Retry::Base));
+    assert!(sol.is_some());
+    assert_eq!(r.report, warm_only.report, "the same point, whatever the start");
+    // A heater asked for 100,000 K fails from every start.
+    let hopeless = aro::study::Job {
+        x: vec![0.3, 1e5],
+        ..job
+    };
+    let (r, sol) = runner.evaluate(&hopeless, Some(&bad));
+    assert!(!r.converged && r.retried.is_none() && sol.is_none());
+    let (cold, _) = runner.evaluate(&hopeless, None);
+    assert_eq!(r.error, cold.error, "the cold start's reason");
+}

@@ -71,6 +71,20 @@ pub struct Record {
     #[serde(with = "nan_vec")]
     pub statistics: Vec<f64>,
     pub unit_evaluations: usize,
+    /// The start a solve that failed from its warm start succeeded from (absent when the warm
+    /// start, or the cold start of a solve that had no other, did).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub retried: Option<Retry>,
+}
+
+/// The starts a solve is retried from when it fails from its warm start, in this order: the
+/// study's base point, then the flowsheet's own cold start. Part of each solve's fixed order,
+/// so results stay deterministic.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Retry {
+    Base,
+    Cold,
 }
 
 impl Record {
@@ -87,6 +101,7 @@ impl Record {
             report: vec![],
             statistics: vec![],
             unit_evaluations: 0,
+            retried: None,
         }
     }
 }
@@ -296,8 +311,32 @@ impl<'a> Runner<'a> {
         self.inputs.iter().map(|i| i.base).collect()
     }
 
-    /// One solve: the point's inputs, the sample's values, warm-started from `warm`.
+    /// One solve: the point's inputs, the sample's values, warm-started from `warm`; a solve
+    /// that fails from a warm start is tried again from the base point and then cold (a warm
+    /// start from an unlucky neighbour can lead a loop astray where the point itself is
+    /// feasible), and the record says which start succeeded. A failure is reported with the
+    /// cold start's reason, which does not depend on the points before it.
     pub fn evaluate(&self, job: &Job, warm: Option<&Solution>) -> (Record, Option<Solution>) {
+        let (record, sol) = self.evaluate_from(job, warm);
+        if record.converged || warm.is_none() {
+            return (record, sol);
+        }
+        let mut last = record;
+        for (retry, start) in [(Retry::Base, Some(&self.base)), (Retry::Cold, None)] {
+            if start.is_some_and(|b| warm.is_some_and(|w| std::ptr::eq(b, w))) {
+                continue; // the warm start was the base point
+            }
+            let (mut r, sol) = self.evaluate_from(job, start);
+            if r.converged {
+                r.retried = Some(retry);
+                return (r, sol);
+            }
+            last = r;
+        }
+        (last, None)
+    }
+
+    fn evaluate_from(&self, job: &Job, warm: Option<&Solution>) -> (Record, Option<Solution>) {
         let mut set: Vec<(Quantity, f64)> = self.case.clone();
         let mut inputs = job.x.clone();
         for (inp, &v) in self.inputs.iter().zip(&job.x) {
@@ -413,6 +452,7 @@ impl<'a> Runner<'a> {
                 .map(|s| ev(&s.expr))
                 .collect::<Result<_, _>>()?,
             unit_evaluations: 0,
+            retried: None,
         })
     }
 
