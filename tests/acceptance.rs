@@ -157,3 +157,26 @@ fn a_bypass_at_zero_flow_converges() {
     assert!(s.converged, "{:?}", s.error);
     assert_eq!(s.outputs[0].1, 0.0);
 }
+
+/// Every shipped flowsheet converges to an accepted state, and its loops count their passes
+/// consistently: the passes of every convergence are at least those of the last, and every
+/// pass with a residual is one of them.
+#[test]
+fn shipped_flowsheets_are_accepted_and_count_their_passes() {
+    for path in ["models/acid.aro", "models/converter.aro"] {
+        let (m, _, errors) = common::check_file(Path::new(path));
+        assert!(errors.is_empty(), "{path}");
+        let th = Thermo::new(&m.components);
+        for fs in m.flowsheets.iter().filter(|f| !f.is_template()) {
+            let s = flowsheet::solve(&m, fs, &th, &Options::for_flowsheet(fs), None).expect("runs");
+            assert!(s.converged, "{path} {}: {:?}", fs.name, s.error);
+            for l in &s.loops {
+                assert!(
+                    l.total_iterations >= l.iterations && l.history.len() <= l.iterations,
+                    "{path} {}: {l:?}",
+                    fs.name
+                );
+            }
+        }
+    }
+}

@@ -824,7 +824,10 @@ fn a_solve_that_fails_warm_is_retried_from_the_base_point() {
     assert!(r.converged, "{:?}", r.error);
     assert_eq!(r.retried, Some(aro::study::Retry::Base));
     assert!(sol.is_some());
-    assert_eq!(r.report, warm_only.report, "the same point, whatever the start");
+    assert_eq!(
+        r.report, warm_only.report,
+        "the same point, whatever the start"
+    );
     // A heater asked for 100,000 K fails from every start.
     let hopeless = aro::study::Job {
         x: vec![0.3, 1e5],

@@ -47,6 +47,10 @@ impl Work<'_> {
                 // A unit that fails on values the units computed is an error.
                 match last_g.take() {
                     Some(g) if prev_g.is_some() => {
+                        // The failed pass is a pass: it counts.
+                        let lr = &mut self.loops[li];
+                        lr.iterations = it;
+                        lr.total_iterations += 1;
                         x = g;
                         prev_g = None;
                         accel.reset();
