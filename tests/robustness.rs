@@ -266,10 +266,7 @@ fn run_flowsheet_cases() {
                     if let Some(sol) = &run.solution {
                         assert_eq!(sol.converged, sol.error.is_none(), "{:?}", sol.error);
                         if sol.converged {
-                            for st in &sol.streams {
-                                assert!(st.flows.iter().all(|x| x.is_finite() && *x >= 0.0));
-                                assert!(st.t.is_finite() && st.p.is_finite());
-                            }
+                            accepted(&model, &run.name, sol);
                         }
                     }
                     n += 1;
@@ -284,6 +281,64 @@ fn run_flowsheet_cases() {
     }
     eprintln!("{solved} mutated flowsheets solved");
     assert!(solved > 100, "only {solved} flowsheets were solved");
+}
+
+/// What a converged result must be, checked here independently of the solver's own test:
+/// finite streams without negative flows (beyond rounding), finite results and outputs, and
+/// every block's mass balance closed to 1e-5 of what the feeds bring.
+fn accepted(m: &aro::ir::Model, name: &str, sol: &aro::flowsheet::Solution) {
+    let fs = m
+        .flowsheets
+        .iter()
+        .find(|f| f.name == name)
+        .expect("flowsheet");
+    let fed: f64 = fs
+        .streams
+        .iter()
+        .zip(&sol.streams)
+        .filter(|(s, _)| s.feed.is_some())
+        .map(|(_, st)| st.mass_flow(m))
+        .sum();
+    let molar: f64 = fs
+        .streams
+        .iter()
+        .zip(&sol.streams)
+        .filter(|(s, _)| s.feed.is_some())
+        .map(|(_, st)| st.total())
+        .sum();
+    for st in &sol.streams {
+        assert!(
+            st.flows
+                .iter()
+                .all(|x| x.is_finite() && *x >= -1e-12 * molar),
+            "{name}: {st:?}"
+        );
+        assert!(st.t.is_finite() && st.t > 0.0 && st.p.is_finite() && st.p > 0.0);
+    }
+    for (n, v) in &sol.outputs {
+        assert!(v.is_finite(), "{name}: output {n} = {v}");
+    }
+    for (b, block) in fs.blocks.iter().enumerate() {
+        assert!(
+            sol.result_slots[b].iter().all(|v| v.is_finite()),
+            "{name}.{}",
+            block.name
+        );
+        let (inlets, outlets) = aro::flowsheet::units::ports(&m[block.unit]);
+        let side = |ports: &[&str]| -> f64 {
+            ports
+                .iter()
+                .flat_map(|p| &block.connections[*p])
+                .map(|s| sol.streams[s.index].mass_flow(m))
+                .sum()
+        };
+        let (a, z) = (side(&inlets), side(&outlets));
+        assert!(
+            (a - z).abs() <= 1e-5 * fed.max(1e-300),
+            "{name}.{}: {a} kg/s in, {z} kg/s out (feeds {fed})",
+            block.name
+        );
+    }
 }
 
 #[test]
