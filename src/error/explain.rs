@@ -777,7 +777,8 @@ Fix: give a value within the range the message states."#,
         code: "E0503",
         title: "not a constant",
         text: r#"A value that must be known when the model is checked (a size, a bound, a set limit)
-depends on a decision or an uncertain parameter.
+depends on a decision or an uncertain parameter; or a feed's condition mentions a `param`
+(a study that varied it would not move the feed: vary the feed's attribute instead).
 
 Example:
     problem p {

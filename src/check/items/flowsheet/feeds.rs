@@ -32,6 +32,22 @@ pub(super) fn is_estimate(e: &Expr) -> bool {
 pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
     let (f, args) = feed_call(c, e)?;
     let b = c.bind(f, args, FEED, e.span)?;
+    // A `param` would be folded into the feed's number here, and a study that varies it would
+    // see every point equal to the base point: refused, with what to vary instead.
+    for (name, _) in FEED {
+        if let Some(x) = b.get(name).filter(|x| mentions_param(c, x)) {
+            c.error(
+                Error::new(
+                    codes::NOT_CONSTANT,
+                    format!("a feed's `{name}` cannot depend on a `param`: studies set a feed's conditions themselves"),
+                    x.span,
+                )
+                .label("mentions a param")
+                .help("write the value here, and vary the feed's attribute in the study (`vary feed.molar_flow from ... to ...`)"),
+            );
+            return None;
+        }
+    }
     let t = b
         .get("T")
         .and_then(|x| c.scalar_of(x, "the feed temperature", &Dim::base(3), true));
@@ -95,6 +111,32 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
         fractions,
         fraction_basis,
     })
+}
+
+/// Whether an expression names a `param` of the model (in a composition, in any fraction).
+fn mentions_param(c: &Checker, e: &Expr) -> bool {
+    match &e.kind {
+        ExprKind::Name(id) => c.is_param(&id.name),
+        ExprKind::Unary(_, a) | ExprKind::Transpose(a) => mentions_param(c, a),
+        ExprKind::Binary(_, a, b) | ExprKind::Range(a, b) => {
+            mentions_param(c, a) || mentions_param(c, b)
+        }
+        ExprKind::Record(fields) => fields.iter().any(|(_, v)| mentions_param(c, v)),
+        ExprKind::Matrix(rows) => rows.iter().flatten().any(|x| mentions_param(c, x)),
+        ExprKind::Call { args, .. } => args.iter().any(|a| match &a.value {
+            crate::syntax::ast::ArgValue::Expr(x) => mentions_param(c, x),
+            crate::syntax::ast::ArgValue::Binder(_) => false,
+        }),
+        ExprKind::Compare(xs, _) => xs.iter().any(|x| mentions_param(c, x)),
+        ExprKind::PlusMinus(a, b) => {
+            a.as_deref().is_some_and(|a| mentions_param(c, a)) || mentions_param(c, b)
+        }
+        ExprKind::Index { base, indices } => {
+            mentions_param(c, base) || indices.iter().any(|x| mentions_param(c, x))
+        }
+        ExprKind::Field { base, .. } => mentions_param(c, base),
+        ExprKind::Number { .. } | ExprKind::Str(_) | ExprKind::Bool(_) => false,
+    }
 }
 
 /// The name `feed` or `estimate` called, and the call's arguments.
