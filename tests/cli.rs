@@ -565,6 +565,13 @@ fn an_oversized_counterpart_is_refused_before_it_is_built() {
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("error[E0707]"), "{err}");
     assert!(err.contains("controller cs3"), "{err}");
+    // `check` applies the same guard.
+    let (code, out, err) = aro(&["--memory-limit", "0.0001", "check", "models/cs3.aro"]);
+    assert_eq!(code, 1, "{out}{err}");
+    assert!(
+        err.contains("error[E0707]") && !out.contains("ok:"),
+        "{out}{err}"
+    );
 }
 
 #[test]

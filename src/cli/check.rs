@@ -26,6 +26,22 @@ pub fn check_cmd(files: &[PathBuf], stdlib: &Path, o: &Output) -> Exit {
     for f in files {
         match load_with(f, stdlib, o, true) {
             Ok(c) => {
+                // The guards a run applies: an aro-MPC controller whose counterpart would not
+                // fit in `--memory-limit` is refused here too, not first at `run`.
+                if let Some(e) = c.model.controllers.iter().find_map(|ctl| {
+                    driver::size_guard(
+                        &c.model,
+                        ctl,
+                        aro::control::aro_mpc::Formulation::Sparse,
+                        o.memory_limit,
+                    )
+                    .err()
+                }) {
+                    failed += 1;
+                    o.errors(f, &c.sources, &[*e]);
+                    worst = worst.worst(Exit::Failure);
+                    continue;
+                }
                 let n = c.file_count();
                 if o.json {
                     let out = report::CheckDocument::new(
