@@ -351,6 +351,8 @@ pub mod codes {
     pub const TOO_LARGE: &str = "E0707";
     /// A result could not be serialised.
     pub const OUTPUT: &str = "E0801";
+    /// A study stopped by SIGINT or SIGTERM before its end.
+    pub const INTERRUPTED: &str = "E0802";
     /// Warning: an absolute temperature in kelvin is a factor of a product or a quotient.
     pub const TEMPERATURE_PRODUCT: &str = "W0403";
     /// Warning: a scenario's disturbance outside the bounds of the plant's set.

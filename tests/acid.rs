@@ -46,6 +46,7 @@ fn run(m: &Model, name: &str) -> StudyResult {
             shard: Shard::ALL,
             records: None,
             progress: false,
+            stop: None,
         },
     )
     .unwrap_or_else(|e| panic!("{}", e.message))

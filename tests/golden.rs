@@ -268,6 +268,7 @@ fn report(f: &Path) -> (String, serde_json::Value) {
             shard: aro::study::Shard::ALL,
             records: None,
             progress: false,
+            stop: None,
         };
         let r = aro::driver::study::run_study(&model, st, &options)
             .unwrap_or_else(|e| panic!("{}: {}", f.display(), e.message));

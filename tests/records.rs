@@ -173,3 +173,107 @@ fn records_must_be_regular_files_and_threads_are_capped() {
     assert!(err.contains("give at most"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// SIGINT and SIGTERM while a study runs stop it cleanly: exit 130 or 143 with how to resume,
+/// the records file whole (every line a record), no finished record lost; a signal that
+/// arrives before the study starts, or a second one, ends the program as the signal does. The
+/// resumed study writes the same files as one that ran through.
+#[cfg(unix)]
+#[test]
+fn sigint_and_sigterm_stop_a_study_with_its_records_whole() {
+    use std::os::unix::process::ExitStatusExt;
+    let kills: usize = std::env::var("ARO_KILLS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(10);
+    let dir = std::env::temp_dir().join(format!("aro-records-sig-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let model = dir.join("mc.aro");
+    std::fs::write(&model, MODEL).unwrap();
+    let whole = dir.join("whole");
+    let started = Instant::now();
+    assert!(run(&model, &whole).wait().unwrap().success());
+    let span = started.elapsed().as_secs_f64();
+    let stopped = dir.join("stopped");
+    let mut state: u64 = 0x2545_f491_4f6c_dd1d;
+    let (mut caught, mut finished, mut ended, mut seen) = (0, 0, 0, 0);
+    for k in 0..kills {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        let at = span * ((state >> 11) as f64 / (1u64 << 53) as f64);
+        let sig = if k % 2 == 0 {
+            libc::SIGINT
+        } else {
+            libc::SIGTERM
+        };
+        // Every other run starts afresh, so that signals also land early in a long study.
+        let fresh = k % 4 >= 2;
+        let out_dir = if fresh {
+            dir.join("fresh")
+        } else {
+            stopped.clone()
+        };
+        let records = out_dir.join("mc.records.jsonl");
+        if fresh {
+            let _ = std::fs::remove_dir_all(&out_dir);
+        }
+        let child = Command::new(env!("CARGO_BIN_EXE_aro"))
+            .args(["run", &model.to_string_lossy(), "--threads", "2", "--out"])
+            .arg(&out_dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_secs_f64(at));
+        // SAFETY: a signal sent to the child this test started and has not yet waited for.
+        unsafe { libc::kill(child.id() as i32, sig) };
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        match (out.status.code(), out.status.signal()) {
+            (Some(c), _) if c == 128 + sig => {
+                caught += 1;
+                assert!(
+                    (err.contains("error[E0802]")
+                        && err.contains("the same command resumes from them"))
+                        || err.contains("after the last study had finished"),
+                    "{err}"
+                );
+                let text = std::fs::read_to_string(&records).unwrap();
+                assert!(
+                    text.ends_with('\n'),
+                    "a record cut short after a caught signal"
+                );
+            }
+            (Some(0), _) => finished += 1, // the run had finished
+            (None, Some(s)) => {
+                assert_eq!(s, sig, "ended by another signal");
+                ended += 1;
+            }
+            other => panic!("signal {sig} {at:.3} s in: {other:?}: {err}"),
+        }
+        check_prefix(&records);
+        if !fresh {
+            let n = std::fs::read_to_string(&records)
+                .map(|t| t.matches('\n').count().saturating_sub(1))
+                .unwrap_or(0);
+            assert!(n >= seen, "records lost: {seen} then {n}");
+            seen = n;
+        }
+    }
+    eprintln!(
+        "{kills} signals: {caught} caught, {ended} before the study, {finished} after the run"
+    );
+    assert!(
+        caught > 0,
+        "no signal of {kills} was caught while the study ran"
+    );
+    assert!(run(&model, &stopped).wait().unwrap().success());
+    for f in ["mc.records.jsonl", "mc.md", "mc.json"] {
+        let a = std::fs::read(whole.join(f)).unwrap();
+        let b = std::fs::read(stopped.join(f)).unwrap();
+        assert!(a == b, "{f} differs after {kills} signals");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -178,6 +178,7 @@ fn run_shard(m: &Model, name: &str, shard: Shard, records: Option<&Path>) -> Stu
             shard,
             records: records.map(Path::to_path_buf),
             progress: false,
+            stop: None,
         },
     )
     .unwrap_or_else(|e| panic!("{}", e.message))
@@ -395,6 +396,39 @@ fn an_interrupted_study_resumes_from_its_records() {
     assert_eq!(study::files(&resumed), study::files(&whole));
     assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A search resumes too: it is deterministic, so an interrupted run's records stand for the
+/// solves of the same points, and the resumed search takes the same path to the same files.
+#[test]
+fn an_interrupted_search_resumes_from_its_records() {
+    let m = model();
+    for name in ["best", "best_cobyla", "best_cases"] {
+        let st = m.studies.iter().find(|s| s.name == name).unwrap();
+        let dir = std::env::temp_dir().join(format!("aro-resume-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let path = dir.join(study::records_name(st, Shard::ALL));
+        let whole = run_shard(&m, name, Shard::ALL, Some(&path));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert!(lines.len() > 10, "{name}: {} records", lines.len() - 1);
+        let keep = lines.len() / 2;
+        std::fs::write(&path, lines[..keep].join("\n") + "\n").unwrap();
+        let resumed = run_shard(&m, name, Shard::ALL, Some(&path));
+        assert_eq!(study::files(&resumed), study::files(&whole), "{name}");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), text, "{name}");
+        // The kept records are used, not solved again: a mark put in one survives.
+        let marked = text.replacen("\"unit_evaluations\":", "\"unit_evaluations\":7777777", 1);
+        let first = marked.lines().nth(1).unwrap().to_string();
+        std::fs::write(&path, &marked).unwrap();
+        run_shard(&m, name, Shard::ALL, Some(&path));
+        let after = std::fs::read_to_string(&path).unwrap();
+        assert!(
+            after.lines().any(|l| l == first),
+            "{name}: the kept record was solved again"
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
 
 #[test]

@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod check;
 pub mod explain;
+pub mod interrupt;
 pub mod output;
 pub mod run;
 pub mod simulate;

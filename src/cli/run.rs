@@ -197,12 +197,28 @@ fn run_studies(
     failures: &mut RunFailures,
 ) -> Result<(), Exit> {
     let mut done_studies = Vec::new();
-    for st in studies {
+    // The first SIGINT or SIGTERM stops the study after the solves under way.
+    let watch = super::interrupt::watch();
+    for (k, st) in studies.iter().enumerate() {
+        if let Some(sig) = super::interrupt::signalled() {
+            // The study the signal arrived in finished anyway; the rest are not begun.
+            let rest: Vec<String> = studies[k..]
+                .iter()
+                .map(|s| format!("`{}`", s.name))
+                .collect();
+            eprintln!(
+                "error: stopped by {}; not run: {}",
+                super::interrupt::name(sig),
+                rest.join(", ")
+            );
+            return Err(Exit::Interrupted(u8::try_from(sig).unwrap_or(2)));
+        }
         let records = cx.out.join(driver::study::records_name(st, shard));
         let ro = driver::study::RunOptions {
             shard,
             records: Some(records.clone()),
             progress: !cx.o.json,
+            stop: Some(watch.flag()),
         };
         match driver::study::run_study(&cx.c.model, st, &ro) {
             Ok(res) => {
@@ -214,9 +230,23 @@ fn run_studies(
                 failures.studies.extend(errs);
                 done_studies.push(res);
             }
+            Err(e) if driver::study::interrupted(&e) => {
+                let sig = super::interrupt::signalled().unwrap_or(2);
+                if cx.o.json {
+                    cx.o.fail(cx.file, &cx.c.sources, *e, Exit::Usage);
+                } else {
+                    eprint!("{}", diagnostics::render(&cx.c.sources, &[*e], cx.o.color));
+                    eprintln!(
+                        "error: stopped by {}; the studies before it are written",
+                        super::interrupt::name(sig)
+                    );
+                }
+                return Err(Exit::Interrupted(u8::try_from(sig).unwrap_or(2)));
+            }
             Err(e) => failures.studies.push(*e),
         }
     }
+    drop(watch);
     let refs: Vec<&aro::study::StudyResult> = done_studies.iter().collect();
     for (name, md) in aro::study::report::compare(&refs) {
         if !cx.o.json {
@@ -225,6 +255,13 @@ fn run_studies(
         if let Err(e) = write_file(&cx.out, &name, &md) {
             return Err(cx.o.fail(cx.file, &cx.c.sources, *e, Exit::Usage));
         }
+    }
+    if let Some(sig) = super::interrupt::signalled() {
+        eprintln!(
+            "error: stopped by {} after the last study had finished; every file is written",
+            super::interrupt::name(sig)
+        );
+        return Err(Exit::Interrupted(u8::try_from(sig).unwrap_or(2)));
     }
     Ok(())
 }

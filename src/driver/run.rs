@@ -226,6 +226,9 @@ pub enum Exit {
     Failure,
     /// A usage error: an argument refused, a file that cannot be read or written (2).
     Usage,
+    /// Stopped by this signal (SIGINT 2, SIGTERM 15) with what was finished kept: 128 + the
+    /// signal, as a shell reports a program the signal ended.
+    Interrupted(u8),
 }
 
 impl Exit {
@@ -235,11 +238,13 @@ impl Exit {
             Exit::Success => 0,
             Exit::Failure => 1,
             Exit::Usage => 2,
+            Exit::Interrupted(sig) => 128u8.saturating_add(sig),
         }
     }
 
     /// Of two outcomes (of the files of `aro check a.aro b.aro`), the one the command ends
-    /// with: a usage error over a failure, a failure over success.
+    /// with: an interruption over anything, a usage error over a failure, a failure over
+    /// success.
     pub fn worst(self, other: Exit) -> Exit {
         self.max(other)
     }
@@ -401,6 +406,7 @@ study b on f {
             shard: crate::study::Shard::ALL,
             records: None,
             progress: false,
+            stop: None,
         };
         let res = crate::driver::study::run_study(&m, st, &o).expect("the study runs");
         assert!(study_errors(&res, st, None).is_empty());

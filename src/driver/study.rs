@@ -15,6 +15,7 @@ use serde_json::json;
 use std::collections::BTreeMap;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
 use std::sync::Mutex;
 
 fn error(study: &Study, message: String) -> Box<Error> {
@@ -195,12 +196,21 @@ pub struct RunOptions {
     pub records: Option<PathBuf>,
     /// Show a progress bar on a terminal when the study takes longer than a second.
     pub progress: bool,
+    /// Raised (by a signal) to stop the study: the solves under way finish, the chunks
+    /// finished are kept in the records file, and the run ends with [`interrupted`].
+    pub stop: Option<&'static AtomicBool>,
+}
+
+/// Whether a study's error is its interruption (by [`RunOptions::stop`]).
+pub fn interrupted(e: &Error) -> bool {
+    e.code == codes::INTERRUPTED
 }
 
 /// Runs a study: converges its base point, reuses what the records file holds, and appends
 /// records to it as chunks finish.
 pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, Box<Error>> {
-    let runner = Runner::new(m, st).map_err(|e| flow_error(st, e))?;
+    let mut runner = Runner::new(m, st).map_err(|e| flow_error(st, e))?;
+    runner.stop = o.stop;
     if o.shard.n > 1 && runner.method().optimises() {
         return Err(error(
             st,
@@ -218,7 +228,12 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, B
         if let Some(text) = existing {
             if let Ok((name, f, sh, recs)) = parse_records(&text) {
                 if name == st.name && f == fp && sh == o.shard {
-                    let n_points = runner.sweep_points().len();
+                    // A search numbers its points as it goes.
+                    let n_points = if runner.method().optimises() {
+                        usize::MAX
+                    } else {
+                        runner.sweep_points().len()
+                    };
                     for r in recs.into_iter().filter(|r| runner.fits(r, n_points)) {
                         known.insert((r.point, r.sample), r);
                     }
@@ -306,7 +321,42 @@ pub fn run_study(m: &Model, st: &Study, o: &RunOptions) -> Result<StudyResult, B
         replace_file(path, &records_text(m, st, o.shard, &result.records))
             .map_err(|e| error(st, format!("cannot write {}: {e}", path.display())))?;
     }
+    if runner.cut_short() {
+        return Err(stopped(st, o, &result, total, searching));
+    }
     Ok(result)
+}
+
+/// The error of a study stopped before its end: what is kept and how to go on.
+fn stopped(
+    st: &Study,
+    o: &RunOptions,
+    r: &StudyResult,
+    total: usize,
+    searching: bool,
+) -> Box<Error> {
+    let kept = match &o.records {
+        Some(p) if searching => format!(
+            "the {} solves made are kept in {}: the same command resumes from them",
+            r.records.len(),
+            p.display()
+        ),
+        Some(p) => format!(
+            "{} of its {total} solves are kept in {}: the same command resumes from them",
+            r.records.len(),
+            p.display()
+        ),
+        None => "nothing is kept (no records file)".to_string(),
+    };
+    Box::new(
+        Error::new(
+            codes::INTERRUPTED,
+            format!("study `{}` was interrupted", st.name),
+            st.span,
+        )
+        .label("this study")
+        .note(kept),
+    )
 }
 
 /// The largest records file read (a records line is about a kilobyte: this is millions of

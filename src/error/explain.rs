@@ -1746,6 +1746,19 @@ Example:
 Fix: write to a folder that exists and is writable."#,
     },
     Explanation {
+        code: "E0802",
+        title: "study interrupted",
+        text: r#"A study was stopped by SIGINT (Ctrl-C) or SIGTERM before its end. The solves under way
+finished and every finished chunk is in the study's records file; the run exits with 130
+(SIGINT) or 143 (SIGTERM). A second signal ends the program at once.
+
+Example:
+    // aro run models/acid.aro, then Ctrl-C during `profit_spread`
+
+Fix: run the same command again: a sweep or a Monte-Carlo study resumes from its records
+file and gives the same result as a run that was never interrupted; a search starts again."#,
+    },
+    Explanation {
         code: "W0403",
         title: "absolute temperature in a product",
         text: r#"Warning: an absolute temperature in kelvin is multiplied by a quantity per kelvin, which

@@ -23,6 +23,7 @@ use crate::ir::{self, Flowsheet, Model, Quantity, StatKind, StudyMethod, VaryKin
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 pub use labels::label;
 use labels::{names, unit_of};
@@ -196,6 +197,11 @@ pub struct Runner<'a> {
     /// Start each solve from the previous converged one of its chunk (default); `false`
     /// solves every point from nothing, for benchmarks.
     pub warm_start: bool,
+    /// Raised to stop the study: solves not yet started are not run, and a chunk cut short
+    /// gives no records (its later solves depend on its earlier ones).
+    pub stop: Option<&'a AtomicBool>,
+    /// Set when `stop` cut a chunk short or kept one from starting.
+    cut: AtomicBool,
 }
 
 pub fn describe(q: &Quantity) -> String {
@@ -291,7 +297,19 @@ impl<'a> Runner<'a> {
             stat_slot,
             sampler,
             warm_start: true,
+            stop: None,
+            cut: AtomicBool::new(false),
         })
+    }
+
+    /// Whether the study was asked to stop.
+    pub fn stopped(&self) -> bool {
+        self.stop.is_some_and(|s| s.load(Ordering::Relaxed))
+    }
+
+    /// Whether a stop left solves of the study unmade.
+    pub fn cut_short(&self) -> bool {
+        self.cut.load(Ordering::Relaxed)
     }
 
     pub fn method(&self) -> StudyMethod {
@@ -457,8 +475,8 @@ impl<'a> Runner<'a> {
     }
 
     /// Runs chunks of jobs in parallel, each chunk in order with warm starts; `done` receives
-    /// each chunk's records as it finishes. Chunks whose every job is in `known` are not run
-    /// again; chunks outside `shard` are skipped.
+    /// each chunk's records as it finishes. Chunks whose every job is in `known` (with the
+    /// same inputs) are not run again; chunks outside `shard` are skipped.
     pub fn run_chunks(
         &self,
         chunks: &[Vec<Job>],
@@ -474,7 +492,12 @@ impl<'a> Runner<'a> {
             .map(|(_, jobs)| {
                 if let Some(recs) = jobs
                     .iter()
-                    .map(|j| known.get(&(j.point, j.sample)).cloned())
+                    .map(|j| {
+                        known
+                            .get(&(j.point, j.sample))
+                            .filter(|r| r.inputs.starts_with(&j.x))
+                            .cloned()
+                    })
                     .collect::<Option<Vec<Record>>>()
                 {
                     return recs;
@@ -482,6 +505,10 @@ impl<'a> Runner<'a> {
                 let mut last: Option<Solution> = None;
                 let mut recs = Vec::with_capacity(jobs.len());
                 for j in jobs {
+                    if self.stopped() {
+                        self.cut.store(true, Ordering::Relaxed);
+                        return Vec::new();
+                    }
                     let from = self.warm_start.then(|| last.as_ref().unwrap_or(warm));
                     let (r, sol) = self.evaluate(j, from);
                     if sol.is_some() {
@@ -800,7 +827,7 @@ pub fn run(
     let mut result = run_nothing(runner);
     result.complete = shard.n == 1;
     if runner.method().optimises() {
-        let (rep, points, records) = search::optimise(runner, done);
+        let (rep, points, records) = search::optimise(runner, done, known);
         result.search = Some(rep);
         result.points = points;
         result.records = records;

@@ -65,6 +65,9 @@ struct Evals<'r, 'a> {
     /// The solution at the incumbent, to warm-start from.
     warm: crate::flowsheet::Solution,
     done: &'r (dyn Fn(&[Record]) + Sync),
+    /// Records of an interrupted run of the same search: its path is the same up to where it
+    /// stopped (a search is deterministic), so they stand for the solves they record.
+    known: &'r BTreeMap<(usize, Option<usize>), Record>,
 }
 
 /// Feasible within a relative tolerance of each constraint's scale.
@@ -128,13 +131,9 @@ impl Evals<'_, '_> {
             } else {
                 self.runner.chunks(&new, first)
             };
-            let recs = self.runner.run_chunks(
-                &chunks,
-                Shard::ALL,
-                &BTreeMap::new(),
-                self.done,
-                &self.warm,
-            );
+            let recs =
+                self.runner
+                    .run_chunks(&chunks, Shard::ALL, self.known, self.done, &self.warm);
             for (i, x) in new.iter().enumerate() {
                 let p = first + i;
                 let mine: Vec<&Record> = recs.iter().filter(|r| r.point == p).collect();
@@ -151,7 +150,7 @@ impl Evals<'_, '_> {
 
     /// Moves the warm start to a point's solution (solved again, quickly, from the last one).
     fn recentre(&mut self, k: usize) {
-        if self.runner.runs() > 0 {
+        if self.runner.runs() > 0 || self.runner.stopped() {
             return;
         }
         let job = super::Job {
@@ -177,6 +176,7 @@ fn tolerance(r: &Runner) -> f64 {
 pub fn optimise(
     runner: &Runner,
     done: &(dyn Fn(&[Record]) + Sync),
+    known: &BTreeMap<(usize, Option<usize>), Record>,
 ) -> (SearchReport, Vec<PointSummary>, Vec<Record>) {
     let mut ev = Evals {
         runner,
@@ -185,6 +185,7 @@ pub fn optimise(
         cache: HashMap::new(),
         warm: runner.base.clone(),
         done,
+        known,
     };
     let n = runner.inputs.len();
     let u0: Vec<f64> = runner
@@ -244,7 +245,7 @@ pub fn optimise(
         for j in chunks.iter_mut().flatten() {
             j.case = Some(k);
         }
-        let recs = runner.run_chunks(&chunks, Shard::ALL, &BTreeMap::new(), done, &runner.base);
+        let recs = runner.run_chunks(&chunks, Shard::ALL, ev.known, done, &runner.base);
         let mine: Vec<&Record> = recs.iter().collect();
         let mut sm = runner.summarise(first, &x, &mine);
         sm.name = Some(case.name.clone());
@@ -463,6 +464,10 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
     let mut rotations = 0;
     rep.status = loop {
         it += 1;
+        if ev.runner.stopped() {
+            rep.finished = false;
+            break "interrupted".to_string();
+        }
         if ev.points.len() >= max_points {
             rep.finished = false;
             break format!(
