@@ -61,6 +61,86 @@ fn a_loop_whose_material_cannot_leave_is_not_converged() {
 }
 
 #[test]
+fn broyden_on_a_loop_that_keeps_or_multiplies_its_material_says_why_and_stays_bounded() {
+    // Everything the exchanger's hot side gives returns to the mixer: the loop's gain is one.
+    // Broyden's secant sees a residual that does not change with the tears (the feed added on
+    // every pass) and would jump its flows to 1e18 mol/s; its steps are limited to ten times
+    // the larger of the direct step and the feeds, so the flows grow at most linearly.
+    let trapped = format!(
+        "{HEAD}flowsheet trapped {{
+  stream feed = feed(T: 400 K, P: 2 bar, molar_flow: 10 mol/s, mole_frac: {{N2: 0.79, O2: 0.21}})
+  stream water = feed(T: 290 K, P: 2 bar, molar_flow: 10 mol/s, mole_frac: {{N2: 1}})
+  stream mixed, cooled, warm
+  block M = Mixer(feeds: [feed, cooled], product: mixed)
+  block X = HeatExchanger(hot_in: mixed, cold_in: water, hot_out: cooled, cold_out: warm, hot_T_out: 350 K)
+  solver.accelerator = broyden
+}}"
+    );
+    let s = refused(&trapped, "did not converge");
+    let e = s.error.as_ref().unwrap();
+    assert!(
+        e.notes
+            .iter()
+            .any(|n| n.contains("cannot leave it accumulates")),
+        "{:?}",
+        e.notes
+    );
+    let lr = &s.loops[0];
+    // 200 passes from feeds of 20 mol/s: at most 200 steps of 10 x 20 mol/s, and more than
+    // the 10 mol/s per pass of direct substitution.
+    let total: f64 = s.streams[2].flows.iter().sum();
+    assert!(
+        total < 200.0 * 10.0 * 20.0 + 20.0 && total > 2000.0,
+        "the tear carries {total} mol/s after {} passes",
+        lr.iterations
+    );
+    assert!(lr.total_iterations >= lr.iterations);
+    // A unit that doubles its flow inside a loop that returns 80 % of it: each pass returns
+    // 2 x 0.8 = 1.6 times what it is given, and the only fixed point, -16.7 mol/s, is not
+    // physical. The secant step aims at it; the solver falls back to direct substitution
+    // rather than cycling between a clamped point and its image (each pass evaluates the
+    // units), and the diagnosis gives the gain and the block that makes matter.
+    let gain = format!(
+        "{HEAD}unit Doubler {{
+  inlet feed
+  outlet product
+  product.molar_flow = 2 * feed.molar_flow
+}}
+flowsheet gain {{
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 10 mol/s, mole_frac: {{N2: 0.79, O2: 0.21}})
+  stream mixed, doubled, rec, product
+  block M = Mixer(feeds: [feed, rec], product: mixed)
+  block D = Doubler(feed: mixed, product: doubled)
+  block S = Splitter(feed: doubled, a: rec, b: product, fraction_a: 0.8)
+  solver.accelerator = broyden
+}}"
+    );
+    let s = refused(&gain, "did not converge");
+    let e = s.error.as_ref().unwrap();
+    assert!(
+        e.notes
+            .iter()
+            .any(|n| n.contains("a pass returns 1.6 times the change") && n.contains("`mixed`")),
+        "{:?}",
+        e.notes
+    );
+    assert!(
+        e.notes
+            .iter()
+            .any(|n| n.contains("block `D` gives") && n.contains("makes matter")),
+        "{:?}",
+        e.notes
+    );
+    let lr = &s.loops[0];
+    assert!(
+        s.unit_evaluations >= lr.iterations,
+        "{} passes on {} unit evaluations",
+        lr.iterations,
+        s.unit_evaluations
+    );
+}
+
+#[test]
 fn negative_enormous_and_empty_feeds_are_not_converged() {
     let heater = |feed: &str| {
         format!(

@@ -507,6 +507,42 @@ fn an_inert_without_a_purge_is_reported_as_a_growing_stream() {
     assert!(!s.loops[0].converged);
 }
 
+/// A spec whose target lies outside what its range can give is named as such in both modes,
+/// with the range and the residuals at its ends in the units the spec was written in; solved
+/// with the tears, the ends are found with the tears converged, as around them.
+#[test]
+fn an_unreachable_spec_is_named_in_its_own_units_with_or_around_the_tears() {
+    for mode in ["around", "with_tears"] {
+        let text = RECYCLE.replace("RATIO", "0.5").replace(
+            "  block S = ",
+            &format!("  spec product.T == 650 degC by varying H.T_out within [30 degC, 200 degC]\n  solver.specs = {mode}\n  block S = "),
+        );
+        let m = load_text(&text);
+        let s = run(&m, "loop1", &Options::for_flowsheet(&m.flowsheets[0]));
+        assert!(!s.converged, "{mode}");
+        let e = s.error.expect("an error");
+        // The product leaves at the heater's outlet temperature: 30 - 650 and 200 - 650.
+        assert!(
+            e.message.contains(
+                "cannot reach its target by varying `H.T_out` within [30 degC, 200 degC]"
+            ) && e
+                .message
+                .contains("-620 delta_degC at the low end and -450 delta_degC at the high end"),
+            "{mode}: {}",
+            e.message
+        );
+        assert!(e.span.is_some(), "{mode}: the spec is pointed at");
+        assert_eq!(
+            e.notes
+                .iter()
+                .any(|n| n.contains("with the tears converged at each end")),
+            mode == "with_tears",
+            "{mode}: {:?}",
+            e.notes
+        );
+    }
+}
+
 #[test]
 fn a_spec_that_cannot_see_what_it_varies_is_refused_before_solving() {
     let text = RECYCLE.replace("RATIO", "0.5").replace(

@@ -391,8 +391,52 @@ pub struct DesignSpec {
     pub vary: Quantity,
     pub lo: f64,
     pub hi: f64,
+    /// The unit the range was written in, for messages.
+    #[serde(skip)]
+    pub vary_unit: Option<super::DisplayUnit>,
+    /// The unit the target's value was written in (a number on either side), for messages.
+    #[serde(skip)]
+    pub target_unit: Option<super::DisplayUnit>,
     #[serde(skip)]
     pub span: Span,
+}
+
+impl DesignSpec {
+    /// A value of the varied quantity (SI) in the unit its range was written in.
+    pub fn show_vary(&self, si: f64) -> String {
+        shown(si, self.vary_unit.as_ref(), true)
+    }
+
+    /// A difference of the spec's value and target (SI) in the unit the target was written
+    /// in (a difference: an offset unit's offset does not apply).
+    pub fn show_residual(&self, si: f64) -> String {
+        shown(si, self.target_unit.as_ref(), false)
+    }
+}
+
+fn shown(si: f64, u: Option<&super::DisplayUnit>, absolute: bool) -> String {
+    let num = |v: f64| crate::base::fmt::fmt_number(v);
+    match u {
+        Some(u) => {
+            let v = if absolute {
+                (si - u.offset) / u.scale
+            } else {
+                si / u.scale
+            };
+            let unit = if absolute {
+                u.unit.clone()
+            } else {
+                // A difference of degrees Celsius or Fahrenheit is a kelvin-sized step.
+                match u.unit.as_str() {
+                    "degC" => "delta_degC".into(),
+                    "degF" => "delta_degF".into(),
+                    other => other.into(),
+                }
+            };
+            format!("{} {unit}", num(v))
+        }
+        None => num(si),
+    }
 }
 
 /// "set `target` to `value`" evaluated during convergence.

@@ -5,6 +5,22 @@ use super::specs::spec_residuals;
 use super::work::{describe, Work};
 use crate::flowsheet::FlowError;
 
+/// The error of spec `k` whose value minus its target has one sign, `fa` at the low end of
+/// its range and `fb` at the high end (SI), in the units the spec was written in.
+pub(super) fn unreachable(w: &Work, k: usize, fa: f64, fb: f64) -> FlowError {
+    let s = &w.fs.specs[k];
+    FlowError::new(format!(
+        "the spec cannot reach its target by varying `{}` within [{}, {}]: its value minus the target is {} at the low end and {} at the high end",
+        describe(w.fs, &s.vary),
+        s.show_vary(s.lo),
+        s.show_vary(s.hi),
+        s.show_residual(fa),
+        s.show_residual(fb)
+    ))
+    .at(s.span, "this spec")
+    .note("widen the range, or check that the target is reachable")
+}
+
 /// Brent's method on one spec over its bracket.
 pub(super) fn brent(w: &mut Work, x0: f64) -> Result<(), FlowError> {
     brent_one(w, 0, &[x0])
@@ -76,16 +92,7 @@ pub(super) fn brent_one(w: &mut Work, k: usize, at: &[f64]) -> Result<(), FlowEr
                 return Ok(());
             }
             if fa.signum() == fb.signum() {
-                return Err(FlowError::new(format!(
-                    "the spec cannot reach its target by varying `{}` within [{}, {}]: its value minus the target is {:.6e} at the low end and {:.6e} at the high end",
-                    describe(w.fs, &s.vary),
-                    s.lo,
-                    s.hi,
-                    fa,
-                    fb
-                ))
-                .at(s.span, "this spec")
-                .note("widen the range, or check that the target is reachable"));
+                return Err(unreachable(w, k, fa, fb));
             }
             (s.lo, fa, s.hi, fb)
         }

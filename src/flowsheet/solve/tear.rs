@@ -6,6 +6,7 @@ use super::node::Node;
 use super::work::Work;
 use super::Method;
 use crate::base::fmt::fmt_number;
+use crate::flowsheet::StreamState;
 use crate::flowsheet::{graph, FlowError};
 use crate::numerics::fixed_point::{self, Accelerator};
 
@@ -32,6 +33,10 @@ impl Work<'_> {
         let mut prev_g: Option<Vec<f64>> = None;
         // The last tears the units computed themselves (a direct-substitution point).
         let mut last_g: Option<Vec<f64>> = None;
+        // The last two passes (tears in, tears out), for the loop's gain; the restarts of the
+        // accelerator from direct substitution.
+        let mut passes: Vec<(Vec<f64>, Vec<f64>)> = Vec::with_capacity(3);
+        let mut restarts = 0;
         for it in 1..=self.opt.max_iter {
             self.unpack(&comp.tears, &x);
             let mut failed = None;
@@ -80,8 +85,34 @@ impl Work<'_> {
             if g.iter().any(|v| !v.is_finite()) {
                 break;
             }
-            let mut next = accel.step(&x, &g);
+            // Safeguards of an accelerated point: one whose residual is a thousand times the
+            // best so far is left by direct substitution, with the accelerator's history
+            // dropped (its model of the loop was wrong; Broyden is not monotone, and smaller
+            // rises are its normal course); so is a step that would empty a tear the units
+            // fill (the model's fixed point has negative flows: a loop that amplifies).
+            let best = history[..history.len() - 1]
+                .iter()
+                .copied()
+                .fold(f64::INFINITY, f64::min);
+            let grew =
+                !matches!(self.opt.method, Method::Direct) && prev_g.is_some() && r > 1e3 * best;
+            let mut next = if grew {
+                restarts += 1;
+                accel.reset();
+                g.clone()
+            } else {
+                accel.step(&x, &g)
+            };
+            if !grew && self.limit_step(&comp.tears, &mut next, &x, &g) {
+                restarts += 1;
+                accel.reset();
+                next.clone_from(&g);
+            }
             self.clamp(&comp.tears, &mut next, &g);
+            passes.push((x.clone(), g.clone()));
+            if passes.len() > 2 {
+                passes.remove(0);
+            }
             prev_g = Some(g);
             x = next;
         }
@@ -89,7 +120,51 @@ impl Work<'_> {
         lr.converged = false;
         lr.history = history;
         let last = prev_g.unwrap_or_else(|| x.clone());
-        Err(self.divergence(&comp, li, &first, &last))
+        let mut e = self.divergence(&comp, li, &first, &last, &passes);
+        if restarts > 0 {
+            e = e.note(format!(
+                "the accelerator was restarted {restarts} time{} from direct substitution (a step that grew the residual or left the flows it was given)",
+                if restarts == 1 { "" } else { "s" }
+            ));
+        }
+        Err(e)
+    }
+
+    /// Limits an accelerated point `next` (from tears `x` that the units turned into `g`): it
+    /// moves the flows at most ten times as far from `g` as the larger of the direct step and
+    /// the flowsheet's feeds, so that a loop the accelerator misjudges (one that keeps what
+    /// it is given) cannot jump its flows by orders of magnitude in one step. True when the
+    /// point would empty a tear stream that the units fill: the accelerator's fixed point has
+    /// negative flows, and the caller falls back to direct substitution.
+    fn limit_step(&self, tears: &[usize], next: &mut [f64], x: &[f64], g: &[f64]) -> bool {
+        let n = self.m.components.len();
+        let w = n + 3;
+        let fed: f64 = (0..self.streams.len())
+            .filter(|&s| self.feeds[s].is_some())
+            .map(|s| self.streams[s].flows.iter().sum::<f64>())
+            .sum();
+        let (mut direct, mut dev) = (0.0f64, 0.0f64);
+        for (k, &t) in tears.iter().enumerate() {
+            if self.fs.streams[t].energy {
+                continue;
+            }
+            let total = |v: &[f64]| v[k * w..k * w + n].iter().sum::<f64>();
+            if total(g) > 0.0 && total(next) <= 0.0 {
+                return true;
+            }
+            for i in k * w..k * w + n {
+                direct = direct.max((g[i] - x[i]).abs());
+                dev = dev.max((next[i] - g[i]).abs());
+            }
+        }
+        let cap = 10.0 * direct.max(fed);
+        if dev > cap && dev.is_finite() {
+            let s = cap / dev;
+            for (v, gv) in next.iter_mut().zip(g) {
+                *v = gv + s * (*v - gv);
+            }
+        }
+        false
     }
 
     /// The error of a loop that did not converge: its tears, the last residual and the stream
@@ -100,6 +175,7 @@ impl Work<'_> {
         li: usize,
         first: &[f64],
         last: &[f64],
+        passes: &[(Vec<f64>, Vec<f64>)],
     ) -> FlowError {
         let n = self.m.components.len();
         let lr = &self.loops[li];
@@ -163,19 +239,79 @@ impl Work<'_> {
                 .unwrap_or(0);
             let a: f64 = first[k * (n + 3)..k * (n + 3) + n].iter().sum();
             let b: f64 = last[k * (n + 3)..k * (n + 3) + n].iter().sum();
+            let growth = if b > a {
+                format!(
+                    "keeps growing ({} mol/s at the start, {} mol/s after the last pass)",
+                    fmt_number(a),
+                    fmt_number(b)
+                )
+            } else {
+                format!("carries {} mol/s after the last pass", fmt_number(b))
+            };
             e = e.note(format!(
-                "material enters the loop at {} kg/s and leaves it at {} kg/s, most of the difference {} ({} mol/s in, {} mol/s out): stream `{}` keeps growing ({} mol/s at the start, {} mol/s after the last pass); a species that enters the loop and cannot leave it accumulates (add a purge or a reaction that consumes it), and a loop that recycles nearly everything needs more passes (`solver.max_iterations`)",
+                "material enters the loop at {} kg/s and leaves it at {} kg/s, most of the difference {} ({} mol/s in, {} mol/s out): stream `{}` {growth}; a species that enters the loop and cannot leave it accumulates (add a purge or a reaction that consumes it), and a loop that recycles nearly everything needs more passes (`solver.max_iterations`)",
                 fmt_number(m_in),
                 fmt_number(m_out),
                 self.m.components[i].name,
                 fmt_number(enters[i]),
                 fmt_number(leaves[i]),
                 self.fs.streams[comp.tears[k]].name,
-                fmt_number(a),
-                fmt_number(b)
             ));
         }
+        if let Some(note) = self.gain_note(comp, passes) {
+            e = e.note(note);
+        }
+        // A block of the loop that makes or destroys matter in its last evaluation (the
+        // streams themselves mix passes: a tear holds what its producer made from the last
+        // point, its consumer took the point).
+        for &b in &blocks {
+            let Some((ins, _, ev)) = &self.memo[b] else {
+                continue;
+            };
+            let side =
+                |ss: &[StreamState]| -> f64 { ss.iter().map(|s| s.mass_flow_of(self.th)).sum() };
+            let (a, z) = (side(ins), side(&ev.outlets));
+            if (z - a).abs() > 1e-6 * a.abs().max(z.abs()) && (a > 0.0 || z > 0.0) {
+                e = e.note(format!(
+                    "block `{}` gives {} kg/s for the {} kg/s it takes in its last evaluation: it {} matter, which no steady state of a loop can absorb",
+                    self.fs.blocks[b].name,
+                    fmt_number(z),
+                    fmt_number(a),
+                    if z > a { "makes" } else { "destroys" }
+                ));
+                break;
+            }
+        }
         e
+    }
+
+    /// The loop's gain from its last two passes: how much the tear carrying most flow changes
+    /// on a pass for a change in what it was given. Above one the loop amplifies what goes
+    /// round it and has no steady state with positive flows.
+    fn gain_note(
+        &self,
+        comp: &graph::Component,
+        passes: &[(Vec<f64>, Vec<f64>)],
+    ) -> Option<String> {
+        let [(x0, g0), (x1, g1)] = passes else {
+            return None;
+        };
+        let n = self.m.components.len();
+        let total = |v: &[f64], k: usize| v[k * (n + 3)..k * (n + 3) + n].iter().sum::<f64>();
+        let k = (0..comp.tears.len())
+            .filter(|&k| !self.fs.streams[comp.tears[k]].energy)
+            .max_by(|&p, &q| total(g1, p).total_cmp(&total(g1, q)))?;
+        let (dx, dg) = (total(x1, k) - total(x0, k), total(g1, k) - total(g0, k));
+        let gain = dg / dx;
+        (dx.abs() > 0.0 && gain.is_finite() && gain > 1.0 + 1e-3).then(|| {
+            format!(
+                "a pass returns {} times the change it is given in `{}` ({} mol/s more in, {} mol/s more out): the loop amplifies what goes round it, so it has no steady state with positive flows (a block that makes matter, or a split that returns more than the loop gives it)",
+                fmt_number(gain),
+                self.fs.streams[comp.tears[k]].name,
+                fmt_number(dx),
+                fmt_number(dg)
+            )
+        })
     }
 
     /// Converges every component in calculation order.

@@ -1,7 +1,9 @@
 //! The design specs solved with the tears: one Broyden iteration over the tear variables and
 //! the specs' variables together.
 
+use super::brent::unreachable;
 use super::node::Node;
+use super::specs::spec_residuals;
 use super::work::Work;
 use crate::flowsheet::FlowError;
 use crate::numerics::{self, fixed_point::InverseJacobian};
@@ -32,6 +34,30 @@ fn one_pass(
         .map(|s| Ok((w.expr(&s.target)? - w.expr(&s.value)?) / w.spec_scale(s)))
         .collect::<Result<Vec<f64>, FlowError>>()?;
     Ok((g, r))
+}
+
+/// Why specs solved with the tears failed, when one spec cannot reach its target: with the
+/// other specs' variables at `u`, the flowsheet converged around its loops at each end of
+/// the spec's range (as `solver.specs = around` brackets it) gives its value minus its target
+/// the same sign at both ends. `None` when every spec's target lies between its ends, or when
+/// the flowsheet does not converge at an end (nothing is known then).
+fn out_of_reach(w: &mut Work, u: &[f64]) -> Option<FlowError> {
+    let specs = w.fs.specs.clone();
+    for (k, s) in specs.iter().enumerate() {
+        let mut ends = [0.0; 2];
+        for (end, bound) in ends.iter_mut().zip([s.lo, s.hi]) {
+            let mut at = u.to_vec();
+            at[k] = bound;
+            *end = spec_residuals(w, &at).ok()?[k];
+        }
+        let tol = w.spec_tolerance(s);
+        if ends[0].abs() > tol && ends[1].abs() > tol && ends[0].signum() == ends[1].signum() {
+            return Some(unreachable(w, k, ends[0], ends[1]).note(
+                "found with the tears converged at each end of the range, after the specs and the tears solved together failed",
+            ));
+        }
+    }
+    None
 }
 
 /// The specs and every tear in one Broyden iteration on `[g(x, u) - x, r(x, u)]`, the specs'
@@ -165,6 +191,12 @@ pub(super) fn with_tears(w: &mut Work, u0: Vec<f64>) -> Result<(), FlowError> {
         l.history = history.clone();
         l.iterations = history.len();
         l.total_iterations += history.len();
+    }
+    let u = to_u(&v);
+    if let Some(e) = out_of_reach(w, &u) {
+        // The last iterate is the one reported, not the probes'.
+        let _ = one_pass(w, &tears, &x, &u);
+        return Err(e);
     }
     Err(FlowError::new(format!(
         "the design specs and the tears solved together did not converge in {} iterations (last tear residual {:.3e}, largest scaled spec residual {:.3e})",

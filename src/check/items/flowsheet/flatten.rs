@@ -203,6 +203,8 @@ fn copy_specs(
             vary: map.quantity(&s.vary),
             lo: s.lo,
             hi: s.hi,
+            vary_unit: s.vary_unit.clone(),
+            target_unit: s.target_unit.clone(),
             span: s.span,
         });
     }

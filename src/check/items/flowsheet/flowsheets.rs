@@ -700,6 +700,10 @@ fn design_spec(
         vary: q,
         lo: lo_v,
         hi: hi_v,
+        vary_unit: super::studies::display_unit(c, lo)
+            .or_else(|| super::studies::display_unit(c, hi)),
+        target_unit: super::studies::display_unit(c, &ops[1])
+            .or_else(|| super::studies::display_unit(c, &ops[0])),
         span: s.span,
     })
 }

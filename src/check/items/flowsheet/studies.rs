@@ -771,7 +771,7 @@ fn physical(q: &Quantity, absolute: bool) -> Option<Physical> {
 }
 
 /// The unit a number is written in (`20536 kg/h`), to show results in.
-fn display_unit(c: &mut Checker, e: &Expr) -> Option<ir::DisplayUnit> {
+pub(super) fn display_unit(c: &mut Checker, e: &Expr) -> Option<ir::DisplayUnit> {
     let ExprKind::Number { unit: Some(u), .. } = &e.kind else {
         return None;
     };
