@@ -561,3 +561,154 @@ fn fuzz_parse_check_lower_solve_for_a_time_budget() {
         );
     }
 }
+
+/// Replaces the unit after one number of `src` with another unit, of the same dimension or
+/// not (`kg/h` for `t/h`, `degC` for `K`, `bar` for `kPa`, `mol/s` for `K`).
+fn mutate_unit(src: &str, rng: &mut Rng) -> String {
+    const UNITS: [&str; 16] = [
+        "K", "degC", "bar", "kPa", "Pa", "kg/h", "t/h", "kmol/h", "mol/s", "kg/s", "%", "MW",
+        "kW", "m^3", "m", "s",
+    ];
+    let at: Vec<(usize, &str)> = UNITS
+        .iter()
+        .flat_map(|u| {
+            let pat = format!(" {u}");
+            src.match_indices(&pat)
+                .filter(|(i, _)| src[..*i].ends_with(|c: char| c.is_ascii_digit()))
+                .filter(|(i, m)| {
+                    !src[i + m.len()..].starts_with(|c: char| c.is_ascii_alphanumeric() || c == '/' || c == '^')
+                })
+                .map(|(i, _)| (i + 1, *u))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    if at.is_empty() {
+        return src.to_string();
+    }
+    let (i, u) = at[rng.below(at.len())];
+    format!("{}{}{}", &src[..i], UNITS[rng.below(UNITS.len())], &src[i + u.len()..])
+}
+
+/// Counts of the flowsheet fuzz: cases, refused at check, flowsheets converged (each one
+/// accepted by the independent test) and not converged (each with its reason).
+#[derive(Default, Debug)]
+struct FlowsheetsReached {
+    cases: usize,
+    refused: usize,
+    converged: usize,
+    failed: usize,
+}
+
+/// Every shipped flowsheet with one to three of its numbers or units mutated, checked and
+/// solved, for `ARO_FLOWSHEET_FUZZ_SECONDS` (default 30) from seed `ARO_FUZZ_SEED`: every
+/// flowsheet reported converged passes `accepted` (finite, no negative flow, every block
+/// balanced), every one that did not converge says why, nothing panics or hangs. Run it for
+/// half an hour with `ARO_FLOWSHEET_FUZZ_SECONDS=1800 cargo test --release --test robustness
+/// fuzz_flowsheets -- --nocapture`; it prints the counts.
+#[test]
+fn fuzz_flowsheets_numbers_and_units_for_a_time_budget() {
+    use std::sync::{Arc, Mutex};
+    use std::time::{Duration, Instant};
+    let budget: u64 = std::env::var("ARO_FLOWSHEET_FUZZ_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(30);
+    let seed: u64 = std::env::var("ARO_FUZZ_SEED")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0x5EED_F10E);
+    let mut inputs: Vec<(PathBuf, String)> = Vec::new();
+    for dir in ["models", "tests/lower", "tests/models"] {
+        for f in common::aro_files(dir) {
+            let t = std::fs::read_to_string(&f).expect("readable");
+            if t.contains("flowsheet ") {
+                inputs.push((f, t));
+            }
+        }
+    }
+    assert!(inputs.len() >= 4, "{} flowsheet files", inputs.len());
+    let current = Arc::new(Mutex::new((0usize, Instant::now(), String::new())));
+    let done = Arc::new(Mutex::new(None::<Result<FlowsheetsReached, String>>));
+    let (cur, fin) = (current.clone(), done.clone());
+    let deadline = Instant::now() + Duration::from_secs(budget);
+    let worker = std::thread::Builder::new()
+        .stack_size(256 << 20)
+        .spawn(move || {
+            let mut rng = Rng(seed.max(1));
+            let mut reached = FlowsheetsReached::default();
+            let mut k = 0usize;
+            while Instant::now() < deadline {
+                let (path, text) = &inputs[rng.below(inputs.len())];
+                let mut m = text.clone();
+                for _ in 0..1 + rng.below(3) {
+                    m = if rng.below(2) == 0 {
+                        mutate_number(&m, &mut rng)
+                    } else {
+                        mutate_unit(&m, &mut rng)
+                    };
+                }
+                if let Ok(mut c) = cur.lock() {
+                    *c = (k, Instant::now(), m.clone());
+                }
+                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    reached.cases += 1;
+                    let (model, _, errors) = common::check_text(path, &m);
+                    if !errors.is_empty() {
+                        reached.refused += 1;
+                        return;
+                    }
+                    for run in aro::driver::flowsheet::run_flowsheets(&model) {
+                        let Some(sol) = &run.solution else {
+                            reached.failed += 1;
+                            continue;
+                        };
+                        assert_eq!(sol.converged, sol.error.is_none(), "{:?}", sol.error);
+                        if sol.converged {
+                            accepted(&model, &run.name, sol);
+                            reached.converged += 1;
+                        } else {
+                            reached.failed += 1;
+                        }
+                    }
+                }));
+                if r.is_err() {
+                    if let Ok(mut d) = fin.lock() {
+                        *d = Some(Err(format!(
+                            "case {k} (a mutation of {}) failed; input:\n{m}",
+                            path.display()
+                        )));
+                    }
+                    return;
+                }
+                k += 1;
+            }
+            if let Ok(mut d) = fin.lock() {
+                *d = Some(Ok(reached));
+            }
+        })
+        .expect("thread");
+    loop {
+        std::thread::sleep(Duration::from_millis(200));
+        if let Some(r) = done.lock().expect("lock").take() {
+            let _ = worker.join();
+            match r {
+                Ok(r) => {
+                    eprintln!(
+                        "flowsheet fuzz: {} cases in {budget} s from seed {seed}: {} refused at check, {} flowsheets converged and accepted, {} not converged",
+                        r.cases, r.refused, r.converged, r.failed
+                    );
+                    assert!(r.converged > 5 && r.failed > 0, "{r:?}");
+                    return;
+                }
+                Err(msg) => panic!("{msg}"),
+            }
+        }
+        let c = current.lock().expect("lock");
+        assert!(
+            c.1.elapsed() < Duration::from_secs(300),
+            "case {} has run for over five minutes; input:\n{}",
+            c.0,
+            c.2
+        );
+    }
+}

@@ -179,6 +179,10 @@ pub struct Feed {
     pub phase: FeedPhase,
 }
 
+/// A fraction set on a feed that holds no other component to make up the rest.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NoRest;
+
 /// A pure-water feed whose declared phase its temperature and pressure contradict.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PhaseMismatch {
@@ -311,8 +315,9 @@ impl Feed {
         })
     }
 
-    /// Sets a settable attribute (T, P, mass or molar flow), keeping the composition.
-    pub fn set(&mut self, a: &StreamAttr, v: f64, m: &Model) {
+    /// Sets a settable attribute: T, P, mass or molar flow (keeping the composition), or a
+    /// component's mole or mass fraction (the others renormalised, see [`Feed::set_fraction`]).
+    pub fn set(&mut self, a: &StreamAttr, v: f64, m: &Model) -> Result<(), NoRest> {
         match a {
             StreamAttr::T => self.t = v,
             StreamAttr::P => self.p = v,
@@ -328,13 +333,50 @@ impl Feed {
                     Basis::Mass => v * self.molar_mass(m),
                 }
             }
+            StreamAttr::MoleFraction(c) => return self.set_fraction(c.index, v, Basis::Mole, m),
+            StreamAttr::MassFraction(c) => return self.set_fraction(c.index, v, Basis::Mass, m),
             StreamAttr::VaporFraction
             | StreamAttr::EnthalpyFlow
             | StreamAttr::Power
-            | StreamAttr::ComponentFlow(_)
-            | StreamAttr::MoleFraction(_)
-            | StreamAttr::MassFraction(_) => {}
+            | StreamAttr::ComponentFlow(_) => {}
         }
+        Ok(())
+    }
+
+    /// The fractions on `basis`, summing to one (zero for an empty composition).
+    fn fractions_on(&self, basis: Basis, m: &Model) -> Vec<f64> {
+        let raw: Vec<f64> = match (basis, self.fraction_basis) {
+            (Basis::Mole, _) => return self.mole_fractions(m),
+            (Basis::Mass, Basis::Mass) => self.fractions.clone(),
+            (Basis::Mass, Basis::Mole) => self
+                .fractions
+                .iter()
+                .zip(&m.components)
+                .map(|(x, c)| x * c.molar_mass)
+                .collect(),
+        };
+        let s: f64 = raw.iter().sum();
+        raw.iter()
+            .map(|x| if s > 0.0 { x / s } else { 0.0 })
+            .collect()
+    }
+
+    /// Sets component `i`'s fraction on `basis` to `v`; the other components keep their
+    /// proportions among themselves and make up the rest, `1 - v`. The feed's flow stays on
+    /// its own basis (a feed given by mass keeps its mass flow). Refused when no other
+    /// component is present to make up the rest.
+    fn set_fraction(&mut self, i: usize, v: f64, basis: Basis, m: &Model) -> Result<(), NoRest> {
+        let mut f = self.fractions_on(basis, m);
+        let others: f64 = f.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, x)| x).sum();
+        if others <= 0.0 && v < 1.0 {
+            return Err(NoRest);
+        }
+        for (k, x) in f.iter_mut().enumerate() {
+            *x = if k == i { v } else { *x * (1.0 - v) / others };
+        }
+        self.fractions = f;
+        self.fraction_basis = basis;
+        Ok(())
     }
 
     pub fn get(&self, a: &StreamAttr, m: &Model) -> Option<f64> {
@@ -344,12 +386,12 @@ impl Feed {
             StreamAttr::P => Some(self.p),
             StreamAttr::MassFlow => Some(st.mass_flow(m)),
             StreamAttr::MolarFlow => Some(st.total()),
+            StreamAttr::MoleFraction(c) => self.fractions_on(Basis::Mole, m).get(c.index).copied(),
+            StreamAttr::MassFraction(c) => self.fractions_on(Basis::Mass, m).get(c.index).copied(),
             StreamAttr::VaporFraction
             | StreamAttr::EnthalpyFlow
             | StreamAttr::Power
-            | StreamAttr::ComponentFlow(_)
-            | StreamAttr::MoleFraction(_)
-            | StreamAttr::MassFraction(_) => None,
+            | StreamAttr::ComponentFlow(_) => None,
         }
     }
 }

@@ -145,13 +145,13 @@ pub fn solve_with(
         }
         for (spec, rep) in fs.specs.iter().zip(&prev.specs) {
             if rep.vary_value.is_finite() {
-                w.set(&spec.vary, rep.vary_value);
+                w.set(&spec.vary, rep.vary_value)?;
             }
         }
         w.spec_jacobian.clone_from(&prev.spec_jacobian);
     }
     for (q, v) in inputs {
-        w.set(q, *v);
+        w.set(q, *v)?;
     }
     let outcome = solve_specs(&mut w);
     let mut specs = Vec::new();

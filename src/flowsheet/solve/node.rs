@@ -73,7 +73,7 @@ impl Work<'_> {
             .at(c.span, "this calculator")
         })?;
         let target = c.target.clone();
-        self.set(&target, v);
+        self.set(&target, v)?;
         Ok(())
     }
 

@@ -150,7 +150,7 @@ impl Work<'_> {
 /// Every spec's residual `(value - target)` scaled by its tolerance unit.
 pub(super) fn spec_residuals(w: &mut Work, x: &[f64]) -> Result<Vec<f64>, FlowError> {
     for (s, &v) in w.fs.specs.iter().zip(x) {
-        w.set(&s.vary, v);
+        w.set(&s.vary, v)?;
     }
     w.spec_evaluations += 1;
     w.converge_all()?;

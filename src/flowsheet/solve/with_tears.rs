@@ -18,7 +18,7 @@ fn one_pass(
 ) -> Result<(Vec<f64>, Vec<f64>), FlowError> {
     let specs = w.fs.specs.clone();
     for (s, &v) in specs.iter().zip(u) {
-        w.set(&s.vary, v);
+        w.set(&s.vary, v)?;
     }
     w.unpack(tears, x);
     w.spec_evaluations += 1;
@@ -74,7 +74,7 @@ pub(super) fn with_tears(w: &mut Work, u0: Vec<f64>) -> Result<(), FlowError> {
     // Start from the flowsheet converged at the specs' starting values: the tears are then
     // filled and the Jacobian below is the one near the answer.
     for (s, &u) in specs.iter().zip(&to_u(&v)) {
-        w.set(&s.vary, u);
+        w.set(&s.vary, u)?;
     }
     w.converge_all()?;
     let mut x = w.pack(&tears);

@@ -239,11 +239,18 @@ impl<'a> Work<'a> {
     }
 
     /// Sets a settable quantity (a feed attribute or a block parameter).
-    pub(super) fn set(&mut self, q: &Quantity, v: f64) {
+    pub(super) fn set(&mut self, q: &Quantity, v: f64) -> Result<(), FlowError> {
         match q {
             Quantity::Stream { stream, attribute } => {
                 if let Some(f) = &mut self.feeds[stream.index] {
-                    f.set(attribute, v, self.m);
+                    f.set(attribute, v, self.m).map_err(|_| {
+                        FlowError::new(format!(
+                            "`{}` cannot be set to {}: the feed holds no other component to make up the rest",
+                            describe(self.fs, q),
+                            crate::base::fmt::fmt_number(v)
+                        ))
+                        .at(self.fs.streams[stream.index].span, "this feed")
+                    })?;
                     self.streams[stream.index] = f.state(self.m);
                 }
             }
@@ -255,6 +262,7 @@ impl<'a> Work<'a> {
             Quantity::Param { param, .. } => self.param_values.set(*param, v),
             Quantity::Output { .. } => {}
         }
+        Ok(())
     }
 
     pub(super) fn get(&self, q: &Quantity) -> Result<f64, FlowError> {

@@ -496,7 +496,12 @@ pub(super) fn settable(
             if !feed
                 || !matches!(
                     attribute,
-                    StreamAttr::T | StreamAttr::P | StreamAttr::MassFlow | StreamAttr::MolarFlow
+                    StreamAttr::T
+                        | StreamAttr::P
+                        | StreamAttr::MassFlow
+                        | StreamAttr::MolarFlow
+                        | StreamAttr::MoleFraction(_)
+                        | StreamAttr::MassFraction(_)
                 )
             {
                 c.error(Error::new(codes::SET_COMPUTED, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
@@ -526,7 +531,12 @@ pub(super) fn settable(
             if !feeds.iter().any(|f| *f == stream.name)
                 || !matches!(
                     attribute,
-                    StreamAttr::T | StreamAttr::P | StreamAttr::MassFlow | StreamAttr::MolarFlow
+                    StreamAttr::T
+                        | StreamAttr::P
+                        | StreamAttr::MassFlow
+                        | StreamAttr::MolarFlow
+                        | StreamAttr::MoleFraction(_)
+                        | StreamAttr::MassFraction(_)
                 ) =>
         {
             c.error(Error::new(codes::SET_COMPUTED, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
