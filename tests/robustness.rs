@@ -566,8 +566,8 @@ fn fuzz_parse_check_lower_solve_for_a_time_budget() {
 /// not (`kg/h` for `t/h`, `degC` for `K`, `bar` for `kPa`, `mol/s` for `K`).
 fn mutate_unit(src: &str, rng: &mut Rng) -> String {
     const UNITS: [&str; 16] = [
-        "K", "degC", "bar", "kPa", "Pa", "kg/h", "t/h", "kmol/h", "mol/s", "kg/s", "%", "MW",
-        "kW", "m^3", "m", "s",
+        "K", "degC", "bar", "kPa", "Pa", "kg/h", "t/h", "kmol/h", "mol/s", "kg/s", "%", "MW", "kW",
+        "m^3", "m", "s",
     ];
     let at: Vec<(usize, &str)> = UNITS
         .iter()
@@ -576,7 +576,8 @@ fn mutate_unit(src: &str, rng: &mut Rng) -> String {
             src.match_indices(&pat)
                 .filter(|(i, _)| src[..*i].ends_with(|c: char| c.is_ascii_digit()))
                 .filter(|(i, m)| {
-                    !src[i + m.len()..].starts_with(|c: char| c.is_ascii_alphanumeric() || c == '/' || c == '^')
+                    !src[i + m.len()..]
+                        .starts_with(|c: char| c.is_ascii_alphanumeric() || c == '/' || c == '^')
                 })
                 .map(|(i, _)| (i + 1, *u))
                 .collect::<Vec<_>>()
@@ -586,7 +587,12 @@ fn mutate_unit(src: &str, rng: &mut Rng) -> String {
         return src.to_string();
     }
     let (i, u) = at[rng.below(at.len())];
-    format!("{}{}{}", &src[..i], UNITS[rng.below(UNITS.len())], &src[i + u.len()..])
+    format!(
+        "{}{}{}",
+        &src[..i],
+        UNITS[rng.below(UNITS.len())],
+        &src[i + u.len()..]
+    )
 }
 
 /// Counts of the flowsheet fuzz: cases, refused at check, flowsheets converged (each one

@@ -872,3 +872,106 @@ fn a_solve_that_fails_warm_is_retried_from_the_base_point() {
     let (cold, _) = runner.evaluate(&hopeless, None);
     assert_eq!(r.error, cold.error, "the cold start's reason");
 }
+
+/// Feed conditions written over parameters (a model `param` in the flow and in the
+/// composition, a flowsheet `param` in the temperature and the pressure) reach the feed at
+/// every point of a study, as does varying a feed's mole fraction directly (the other
+/// components keep their proportions). Each point is checked against the same flowsheet with
+/// the point's numbers written into the feed.
+#[test]
+fn feed_conditions_written_over_params_reach_every_point() {
+    let text = "
+use stdlib::components
+use stdlib::units
+param F: mol/s = 10 mol/s
+param y = 0.21
+flowsheet f {
+  param Tin: K = 300 K
+  param Pin: bar = 2 bar
+  stream fresh = feed(T: Tin, P: Pin, molar_flow: F, mole_frac: {O2: y, N2: 1 - y})
+  stream hot
+  block H = Heater(feed: fresh, product: hot, T_out: 500 K)
+  duty = H.duty
+  o2 = hot.O2
+  n2 = hot.N2
+  p_out = hot.P
+}
+study by_params on f {
+  vary F from 5 mol/s to 20 mol/s steps 2
+  vary y from 0.1 to 0.5 steps 2
+  vary Tin from 280 K to 320 K steps 2
+  vary Pin from 1 bar to 5 bar steps 2
+  report duty, o2, n2, p_out
+}
+study by_fraction on f {
+  vary fresh.x_O2 from 0.1 to 0.5 steps 2
+  report duty, o2, n2
+}
+";
+    let (m, sources, errors) = common::check_text(Path::new("feeds.aro"), text);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    // The same flowsheet with numbers in the feed: duty, O2 and N2 out.
+    let literal = |f: f64, y: f64, t: f64, p: f64| -> [f64; 3] {
+        let lit = text.split("study by_params").next().unwrap().replace(
+            "feed(T: Tin, P: Pin, molar_flow: F, mole_frac: {O2: y, N2: 1 - y})",
+            &format!(
+                "feed(T: {t} K, P: {p} Pa, molar_flow: {f} mol/s, mole_frac: {{O2: {y}, N2: {}}})",
+                1.0 - y
+            ),
+        );
+        let (lm, _, errs) = common::check_text(Path::new("literal.aro"), &lit);
+        assert!(errs.is_empty(), "{lit}");
+        let fs = &lm.flowsheets[0];
+        let th = aro::flowsheet::thermo::Thermo::new(&lm.components);
+        let s = aro::flowsheet::solve(
+            &lm,
+            fs,
+            &th,
+            &aro::flowsheet::Options::for_flowsheet(fs),
+            None,
+        )
+        .unwrap();
+        assert!(s.converged);
+        let out = |n: &str| s.outputs.iter().find(|o| o.0 == n).unwrap().1;
+        [out("duty"), out("o2"), out("n2")]
+    };
+    let r = run(&m, "by_params");
+    // Base, then two levels of each input with the others at their base values.
+    let base = [10.0, 0.21, 300.0, 2e5];
+    assert_eq!(r.points.len(), 9);
+    let mut duties = Vec::new();
+    for p in &r.points {
+        assert!(p.failed.is_empty(), "{:?}", p.failed);
+        let mut x = base;
+        x.copy_from_slice(&p.x);
+        let want = literal(x[0], x[1], x[2], x[3]);
+        for (k, w) in want.iter().enumerate() {
+            let got = p.report[k].mean;
+            assert!(
+                (got - w).abs() <= 1e-9 * w.abs().max(1.0),
+                "point {:?}: {got} against {w}",
+                p.x
+            );
+        }
+        // O2 out is the feed's, in closed form, and the heater keeps the feed's pressure.
+        assert!((p.report[1].mean - x[0] * x[1]).abs() < 1e-9);
+        assert!((p.report[3].mean - x[3]).abs() < 1e-6, "{:?}", p.x);
+        duties.push(p.report[0].mean);
+    }
+    // Flow, composition and temperature move the duty (an ideal gas's does not depend on
+    // the pressure, which moves the outlet pressure above).
+    for d in &duties[1..7] {
+        assert!((d - duties[0]).abs() > 1e-6 * duties[0], "{duties:?}");
+    }
+    let r = run(&m, "by_fraction");
+    for p in &r.points {
+        let want = literal(10.0, p.x[0], 300.0, 2e5);
+        assert!((p.report[0].mean - want[0]).abs() <= 1e-9 * want[0]);
+        assert!((p.report[1].mean - 10.0 * p.x[0]).abs() < 1e-9);
+        assert!((p.report[2].mean - 10.0 * (1.0 - p.x[0])).abs() < 1e-9);
+    }
+}

@@ -343,6 +343,17 @@ impl Feed {
         Ok(())
     }
 
+    /// Sets the whole composition: component index and fraction on `basis` (the rest zero).
+    pub fn set_composition(&mut self, basis: Basis, fractions: &[(usize, f64)]) {
+        self.fractions.iter_mut().for_each(|x| *x = 0.0);
+        for &(i, x) in fractions {
+            if let Some(f) = self.fractions.get_mut(i) {
+                *f = x;
+            }
+        }
+        self.fraction_basis = basis;
+    }
+
     /// The fractions on `basis`, summing to one (zero for an empty composition).
     fn fractions_on(&self, basis: Basis, m: &Model) -> Vec<f64> {
         let raw: Vec<f64> = match (basis, self.fraction_basis) {
@@ -367,7 +378,12 @@ impl Feed {
     /// component is present to make up the rest.
     fn set_fraction(&mut self, i: usize, v: f64, basis: Basis, m: &Model) -> Result<(), NoRest> {
         let mut f = self.fractions_on(basis, m);
-        let others: f64 = f.iter().enumerate().filter(|(k, _)| *k != i).map(|(_, x)| x).sum();
+        let others: f64 = f
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| *k != i)
+            .map(|(_, x)| x)
+            .sum();
         if others <= 0.0 && v < 1.0 {
             return Err(NoRest);
         }

@@ -122,6 +122,13 @@ pub struct FeedSpec {
     pub fraction_basis: Basis,
     /// The phase the feed declares (`phase: liquid`), `Computed` when it declares none.
     pub phase: FeedPhase,
+    /// The conditions written over `param`s (`molar_flow: F`, `mole_frac: {SO2: y, N2: 1 - y}`),
+    /// as expressions over the flowsheet's quantities: evaluated when the flowsheet starts
+    /// and again whenever a parameter is set (a study's point, a spec, a calculator). A
+    /// composition is listed whole (every fraction, as `x_C` or `w_C`) when any part of it is
+    /// written over a parameter; the values above are then placeholders.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub live: Vec<(StreamAttr, Expr)>,
 }
 
 /// A feed's declared phase.

@@ -171,7 +171,7 @@ impl<'a> Work<'a> {
                 });
             }
         }
-        Ok(Work {
+        let mut w = Work {
             m,
             fs,
             th,
@@ -193,7 +193,91 @@ impl<'a> Work<'a> {
             spec_evaluations: 0,
             unit_seconds: 0.0,
             param_values: ParamValues::new(m, fs),
-        })
+        };
+        w.refresh_feeds()?;
+        Ok(w)
+    }
+
+    /// Evaluates the feed conditions written over parameters (`FeedSpec::live`) at the
+    /// parameters' present values; a value that is not physical (a negative flow or fraction,
+    /// a temperature or pressure at or below zero, fractions that do not sum to one) is an
+    /// error at the feed.
+    pub(super) fn refresh_feeds(&mut self) -> Result<(), FlowError> {
+        for s in 0..self.fs.streams.len() {
+            let Some(spec) = &self.fs.streams[s].feed else {
+                continue;
+            };
+            if spec.live.is_empty() {
+                continue;
+            }
+            let stream = &self.fs.streams[s];
+            let bad = |what: String| {
+                FlowError::new(format!("feed `{}`: {what}", stream.name))
+                    .at(stream.span, "this feed")
+            };
+            let mut comp: Vec<(usize, f64)> = Vec::new();
+            let mut basis = spec.fraction_basis;
+            let mut sets = Vec::new();
+            for (attr, e) in &spec.live {
+                let v = self
+                    .expr(e)
+                    .map_err(|err| bad(format!("`{attr}` cannot be computed: {}", err.message)))?;
+                let ok = v.is_finite()
+                    && match attr {
+                        StreamAttr::T | StreamAttr::P => v > 0.0,
+                        StreamAttr::MassFlow
+                        | StreamAttr::MolarFlow
+                        | StreamAttr::VaporFraction
+                        | StreamAttr::EnthalpyFlow
+                        | StreamAttr::Power
+                        | StreamAttr::ComponentFlow(_)
+                        | StreamAttr::MoleFraction(_)
+                        | StreamAttr::MassFraction(_) => v >= 0.0,
+                    };
+                if !ok {
+                    return Err(bad(format!(
+                        "`{attr}` is {} at the parameters' present values, which is not physical",
+                        crate::base::fmt::fmt_number(v)
+                    )));
+                }
+                match attr {
+                    StreamAttr::MoleFraction(c) => comp.push((c.index, v)),
+                    StreamAttr::MassFraction(c) => {
+                        basis = ir::Basis::Mass;
+                        comp.push((c.index, v));
+                    }
+                    StreamAttr::T
+                    | StreamAttr::P
+                    | StreamAttr::MassFlow
+                    | StreamAttr::MolarFlow
+                    | StreamAttr::VaporFraction
+                    | StreamAttr::EnthalpyFlow
+                    | StreamAttr::Power
+                    | StreamAttr::ComponentFlow(_) => sets.push((attr.clone(), v)),
+                }
+            }
+            let total: f64 = comp.iter().map(|c| c.1).sum();
+            if !comp.is_empty() && (total - 1.0).abs() > 1e-6 {
+                return Err(bad(format!(
+                    "its fractions sum to {} at the parameters' present values, not 1 (write one of them as the balance, `N2: 1 - y - 0.05`)",
+                    crate::base::fmt::fmt_number(total)
+                )));
+            }
+            let Some(f) = &mut self.feeds[s] else {
+                continue;
+            };
+            for (attr, v) in &sets {
+                // T, P and flows are always settable.
+                let _ = f.set(attr, *v, self.m);
+            }
+            if !comp.is_empty() {
+                f.set_composition(basis, &comp);
+            }
+            f.check_phase(self.m)
+                .map_err(|e| FlowError::new(e.to_string()).at(stream.span, "this feed"))?;
+            self.streams[s] = f.state(self.m);
+        }
+        Ok(())
     }
 
     /// The value of a flowsheet quantity.
@@ -259,7 +343,10 @@ impl<'a> Work<'a> {
                 // The checker refuses to set a result.
                 BlockField::Result(_) => {}
             },
-            Quantity::Param { param, .. } => self.param_values.set(*param, v),
+            Quantity::Param { param, .. } => {
+                self.param_values.set(*param, v);
+                self.refresh_feeds()?;
+            }
             Quantity::Output { .. } => {}
         }
         Ok(())

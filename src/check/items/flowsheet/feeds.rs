@@ -1,10 +1,10 @@
 //! Feeds: the conditions of a stream that enters a flowsheet, or the first estimate of one that
 //! a block computes.
 
-use super::names::FlowNames;
+use super::names::{flow_expr, FlowNames};
 use super::{dim, KG_PER_S, MOL_PER_S, PA};
 use crate::check::eval::Scope;
-use crate::check::value::Value;
+use crate::check::value::{Num, Value};
 use crate::check::{Bound as Args, Checker, Signature};
 use crate::error::{codes, Error};
 use crate::ir::{self, Basis, Component, FeedSpec};
@@ -28,39 +28,99 @@ pub(super) fn is_estimate(e: &Expr) -> bool {
 }
 
 /// `feed(T: ..., P: ..., mass_flow: ..., mole_frac: {...})` or `estimate(...)`: the conditions
-/// of a stream in SI, its composition summing to one.
-pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedSpec> {
+/// of a stream in SI, its composition summing to one. A feed's condition written over a
+/// `param` (of the model or of the flowsheet) is kept as an expression (`FeedSpec::live`) that
+/// the flowsheet evaluates whenever a parameter is set; an estimate is a first value only, in
+/// numbers.
+pub(super) fn feed(c: &mut Checker, e: &Expr, names: &mut FlowNames) -> Option<FeedSpec> {
     let (f, args) = feed_call(c, e)?;
+    let estimate = f.name == "estimate";
     let b = c.bind(f, args, FEED, e.span)?;
-    // A `param` would be folded into the feed's number here, and a study that varies it would
-    // see every point equal to the base point: refused, with what to vary instead.
-    for (name, _) in FEED {
-        if let Some(x) = b.get(name).filter(|x| mentions_param(c, x)) {
-            c.error(
-                Error::new(
-                    codes::NOT_CONSTANT,
-                    format!("a feed's `{name}` cannot depend on a `param`: studies set a feed's conditions themselves"),
-                    x.span,
-                )
-                .label("mentions a param")
-                .help("write the value here, and vary the feed's attribute in the study (`vary feed.molar_flow from ... to ...`)"),
-            );
-            return None;
+    if estimate {
+        for (name, _) in FEED {
+            if let Some(x) = b.get(name).filter(|x| mentions_param(c, x, names)) {
+                c.error(
+                    Error::new(
+                        codes::NOT_CONSTANT,
+                        format!("an estimate's `{name}` cannot depend on a `param`: it is only the solver's first value"),
+                        x.span,
+                    )
+                    .label("mentions a param")
+                    .help("write a number here"),
+                );
+                return None;
+            }
         }
     }
-    let t = b
-        .get("T")
-        .and_then(|x| c.scalar_of(x, "the feed temperature", &Dim::base(3), true));
-    let p = b
-        .get("P")
-        .and_then(|x| c.scalar_of(x, "the feed pressure", &dim(PA), false));
+    let mut live: Vec<(ir::StreamAttr, ir::Expr)> = Vec::new();
+    let mut arg = |c: &mut Checker,
+                   names: &mut FlowNames,
+                   x: &Expr,
+                   what: &str,
+                   attr: ir::StreamAttr,
+                   want: &Dim,
+                   absolute: bool|
+     -> Option<f64> {
+        if !mentions_param(c, x, names) {
+            return c.scalar_of(x, what, want, absolute);
+        }
+        let sym = flow_expr(c, x, names)?;
+        let n = Num {
+            m: ir::Matrix::scalar(0.0),
+            dim: sym.ty.dim,
+            absolute: sym.ty.absolute,
+        };
+        let scalar = sym.ty.rows == 1 && sym.ty.cols == 1;
+        (scalar && c.check_dim(what, want, absolute, &n, x.span)).then(|| {
+            live.push((attr, sym.e));
+            f64::NAN
+        })
+    };
+    let t = b.get("T").and_then(|x| {
+        arg(
+            c,
+            names,
+            x,
+            "the feed temperature",
+            ir::StreamAttr::T,
+            &Dim::base(3),
+            true,
+        )
+    });
+    let p = b.get("P").and_then(|x| {
+        arg(
+            c,
+            names,
+            x,
+            "the feed pressure",
+            ir::StreamAttr::P,
+            &dim(PA),
+            false,
+        )
+    });
     let (flow, basis) = match (b.get("mass_flow"), b.get("molar_flow")) {
         (Some(m), None) => (
-            c.scalar_of(m, "`mass_flow`", &dim(KG_PER_S), false),
+            arg(
+                c,
+                names,
+                m,
+                "`mass_flow`",
+                ir::StreamAttr::MassFlow,
+                &dim(KG_PER_S),
+                false,
+            ),
             Basis::Mass,
         ),
         (None, Some(n)) => (
-            c.scalar_of(n, "`molar_flow`", &dim(MOL_PER_S), false),
+            arg(
+                c,
+                names,
+                n,
+                "`molar_flow`",
+                ir::StreamAttr::MolarFlow,
+                &dim(MOL_PER_S),
+                false,
+            ),
             Basis::Mole,
         ),
         _ => {
@@ -99,7 +159,13 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
                 .help("a feed at zero flow is allowed; material leaves by outlets, not negative feeds"),
         );
     }
-    let (fractions, fraction_basis) = composition(c, &b, e.span, names, &mut problems)?;
+    let (fractions, fraction_basis) = match live_composition(c, &b, names)? {
+        Some((fractions, fraction_basis, exprs)) => {
+            live.extend(exprs);
+            (fractions, fraction_basis)
+        }
+        None => composition(c, &b, e.span, names, &mut problems)?,
+    };
     let phase = feed_phase(&b, &mut problems);
     let (t, p, flow) = (t?, p?, flow?);
     c.report_all(problems).map(|()| FeedSpec {
@@ -110,13 +176,78 @@ pub(super) fn feed(c: &mut Checker, e: &Expr, names: &FlowNames) -> Option<FeedS
         basis,
         fractions,
         fraction_basis,
+        live,
     })
 }
 
-/// Whether an expression names a `param` of the model (in a composition, in any fraction).
-fn mentions_param(c: &Checker, e: &Expr) -> bool {
+/// A composition written over a `param` (`mole_frac: {SO2: y, O2: 0.1, N2: 0.9 - y}`): every
+/// fraction as an expression (the components named, each fraction dimensionless), the values
+/// placeholders. `Some(None)` when the composition mentions no param.
+#[allow(clippy::type_complexity)]
+fn live_composition(
+    c: &mut Checker,
+    b: &Args,
+    names: &mut FlowNames,
+) -> Option<Option<(Fractions, Basis, Vec<(ir::StreamAttr, ir::Expr)>)>> {
+    let (frac_e, basis) = match (b.get("mass_frac"), b.get("mole_frac")) {
+        (Some(x), None) => (x, Basis::Mass),
+        (None, Some(x)) => (x, Basis::Mole),
+        _ => return Some(None),
+    };
+    let ExprKind::Record(written) = &frac_e.kind else {
+        return Some(None);
+    };
+    if !written.iter().any(|(_, x)| mentions_param(c, x, names)) {
+        return Some(None);
+    }
+    let mut fractions = Vec::new();
+    let mut exprs = Vec::new();
+    let mut ok = true;
+    for (id, x) in written {
+        let Some(component) = names.component(&id.name) else {
+            c.error(
+                Error::new(
+                    codes::UNKNOWN_COMPONENT,
+                    format!("cannot find component `{}`", id.name),
+                    id.span,
+                )
+                .label("not a declared component"),
+            );
+            ok = false;
+            continue;
+        };
+        let Some(sym) = flow_expr(c, x, names) else {
+            ok = false;
+            continue;
+        };
+        if sym.ty.dim != Dim::NONE || sym.ty.rows != 1 || sym.ty.cols != 1 {
+            c.error(
+                Error::new(
+                    codes::VALUE,
+                    "a fraction must be a dimensionless number in [0, 1]",
+                    x.span,
+                )
+                .label(format!("in {}", sym.ty.dim)),
+            );
+            ok = false;
+            continue;
+        }
+        let attr = match basis {
+            Basis::Mole => ir::StreamAttr::MoleFraction(component),
+            Basis::Mass => ir::StreamAttr::MassFraction(component),
+        };
+        fractions.push((component, f64::NAN));
+        exprs.push((attr, sym.e));
+    }
+    ok.then_some(Some((fractions, basis, exprs)))
+}
+
+/// Whether an expression names a `param` of the model or of the flowsheet (in a composition,
+/// in any fraction).
+fn mentions_param(c: &Checker, e: &Expr, names: &FlowNames) -> bool {
+    let mentions_param = |c: &Checker, e: &Expr| mentions_param(c, e, names);
     match &e.kind {
-        ExprKind::Name(id) => c.is_param(&id.name),
+        ExprKind::Name(id) => c.is_param(&id.name) || names.params.iter().any(|p| p.0 == id.name),
         ExprKind::Unary(_, a) | ExprKind::Transpose(a) => mentions_param(c, a),
         ExprKind::Binary(_, a, b) | ExprKind::Range(a, b) => {
             mentions_param(c, a) || mentions_param(c, b)
