@@ -260,3 +260,23 @@ fn shipped_flowsheets_are_accepted_and_count_their_passes() {
         }
     }
 }
+
+#[test]
+fn a_calculator_that_sets_a_param_moves_the_feeds_written_over_it_before_they_are_used() {
+    // The heater is declared first and reads the feed; the calculator sets the flowsheet's
+    // `F`, over which the feed's flow is written: the calculator runs before the heater.
+    let text = format!(
+        "{HEAD}flowsheet f {{
+  param F: mol/s = 10 mol/s
+  stream fresh = feed(T: 300 K, P: 2 bar, molar_flow: F, mole_frac: {{N2: 0.79, O2: 0.21}})
+  stream hot
+  block H = Heater(feed: fresh, product: hot, T_out: 500 K)
+  calc F = 25 mol/s
+  n = hot.molar_flow
+}}"
+    );
+    let s = solve(&text);
+    assert!(s.converged, "{:?}", s.error);
+    let n = s.outputs.iter().find(|o| o.0 == "n").unwrap().1;
+    assert!((n - 25.0).abs() < 1e-12, "{n}");
+}

@@ -450,6 +450,83 @@ fn fuzz_case(path: &Path, text: &str, reached: &mut Reached) {
 
 use aro::robust::Dualisation;
 
+/// A number from the environment, or `default`.
+fn env_or(name: &str, default: u64) -> u64 {
+    std::env::var(name)
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
+/// Runs fuzz cases for `budget` seconds on a thread with a large stack: `make` draws a case's
+/// input, `run` runs it and counts what it reached in `state`. A case that panics fails the
+/// test with its input, and so does one that runs longer than `limit` (a hang), which this
+/// thread watches for. Returns the counts.
+fn fuzz_for<S: Send + 'static>(
+    budget: u64,
+    limit: std::time::Duration,
+    seed: u64,
+    state: S,
+    mut make: impl FnMut(&mut Rng) -> (PathBuf, String) + Send + 'static,
+    run: impl Fn(&Path, &str, &mut S) + Send + 'static,
+) -> S {
+    use std::sync::{Arc, Mutex};
+    use std::time::{Duration, Instant};
+    // The case being run: (index, when it started, its input); the watchdog reads it.
+    let current = Arc::new(Mutex::new((0usize, Instant::now(), String::new())));
+    let done = Arc::new(Mutex::new(None::<Result<S, String>>));
+    let (cur, fin) = (current.clone(), done.clone());
+    let deadline = Instant::now() + Duration::from_secs(budget);
+    let worker = std::thread::Builder::new()
+        .stack_size(256 << 20)
+        .spawn(move || {
+            let mut rng = Rng(seed.max(1));
+            let mut state = state;
+            let mut k = 0usize;
+            while Instant::now() < deadline {
+                let (path, text) = make(&mut rng);
+                if let Ok(mut c) = cur.lock() {
+                    *c = (k, Instant::now(), text.clone());
+                }
+                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    run(&path, &text, &mut state)
+                }));
+                if r.is_err() {
+                    if let Ok(mut d) = fin.lock() {
+                        *d = Some(Err(format!(
+                            "case {k} (a mutation of {}) failed; input:\n{text}",
+                            path.display()
+                        )));
+                    }
+                    return;
+                }
+                k += 1;
+            }
+            if let Ok(mut d) = fin.lock() {
+                *d = Some(Ok(state));
+            }
+        })
+        .expect("thread");
+    loop {
+        std::thread::sleep(Duration::from_millis(200));
+        if let Some(r) = done.lock().expect("lock").take() {
+            let _ = worker.join();
+            match r {
+                Ok(state) => return state,
+                Err(msg) => panic!("{msg}"),
+            }
+        }
+        let c = current.lock().expect("lock");
+        assert!(
+            c.1.elapsed() < limit,
+            "case {} has run for over {} s; input:\n{}",
+            c.0,
+            limit.as_secs(),
+            c.2
+        );
+    }
+}
+
 /// Mutations of every model, standard-library file and test input, and random bytes, through
 /// parse, check, lower and (small models) solve, for `ARO_FUZZ_SECONDS` (default 40) from seed
 /// `ARO_FUZZ_SEED`: no panic, abort or hang (a case that takes over two minutes fails). Run it
@@ -457,16 +534,8 @@ use aro::robust::Dualisation;
 /// --nocapture`; it prints how many cases reached each stage.
 #[test]
 fn fuzz_parse_check_lower_solve_for_a_time_budget() {
-    use std::sync::{Arc, Mutex};
-    use std::time::{Duration, Instant};
-    let budget: u64 = std::env::var("ARO_FUZZ_SECONDS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(40);
-    let seed: u64 = std::env::var("ARO_FUZZ_SEED")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0x0F0F_5EED);
+    let budget = env_or("ARO_FUZZ_SECONDS", 40);
+    let seed = env_or("ARO_FUZZ_SEED", 0x0F0F_5EED);
     let mut inputs: Vec<(PathBuf, String)> = Vec::new();
     for dir in [
         "models",
@@ -481,85 +550,42 @@ fn fuzz_parse_check_lower_solve_for_a_time_budget() {
             inputs.push((f, t));
         }
     }
-    // The case being run: (index, when it started, its input); the watchdog reads it.
-    let current = Arc::new(Mutex::new((0usize, Instant::now(), String::new())));
-    let done = Arc::new(Mutex::new(None::<Result<Reached, String>>));
-    let (cur, fin) = (current.clone(), done.clone());
-    let deadline = Instant::now() + Duration::from_secs(budget);
-    let worker = std::thread::Builder::new()
-        .stack_size(256 << 20)
-        .spawn(move || {
-            let mut rng = Rng(seed.max(1));
-            let mut reached = Reached::default();
-            let mut k = 0usize;
-            while Instant::now() < deadline {
-                let (path, text) = if rng.below(20) == 0 {
-                    let len = rng.below(600);
-                    let bytes: Vec<u8> = (0..len).map(|_| rng.next() as u8).collect();
-                    (
-                        PathBuf::from("random.aro"),
-                        String::from_utf8_lossy(&bytes).into_owned(),
-                    )
-                } else {
-                    let (p, t) = &inputs[rng.below(inputs.len())];
-                    let m = if rng.below(3) == 0 {
-                        mutate_number(t, &mut rng)
-                    } else {
-                        mutate(t, &mut rng)
-                    };
-                    (p.clone(), m)
-                };
-                if let Ok(mut c) = cur.lock() {
-                    *c = (k, Instant::now(), text.clone());
-                }
-                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    fuzz_case(&path, &text, &mut reached)
-                }));
-                if r.is_err() {
-                    if let Ok(mut d) = fin.lock() {
-                        *d = Some(Err(format!(
-                            "case {k} (a mutation of {}) panicked; input:\n{text}",
-                            path.display()
-                        )));
-                    }
-                    return;
-                }
-                k += 1;
-            }
-            if let Ok(mut d) = fin.lock() {
-                *d = Some(Ok(reached));
-            }
-        })
-        .expect("thread");
-    loop {
-        std::thread::sleep(Duration::from_millis(200));
-        if let Some(r) = done.lock().expect("lock").take() {
-            let _ = worker.join();
-            match r {
-                Ok(reached) => {
-                    eprintln!(
-                        "fuzz: {} cases in {budget} s from seed {seed}: {} checked, {} lowered, {} robust programs solved",
-                        reached.cases, reached.checked, reached.lowered, reached.solved
-                    );
-                    assert!(reached.cases > 500, "only {} cases ran", reached.cases);
-                    assert!(
-                        reached.lowered > 10,
-                        "only {} cases were lowered",
-                        reached.lowered
-                    );
-                    return;
-                }
-                Err(msg) => panic!("{msg}"),
-            }
+    let make = move |rng: &mut Rng| {
+        if rng.below(20) == 0 {
+            let len = rng.below(600);
+            let bytes: Vec<u8> = (0..len).map(|_| rng.next() as u8).collect();
+            (
+                PathBuf::from("random.aro"),
+                String::from_utf8_lossy(&bytes).into_owned(),
+            )
+        } else {
+            let (p, t) = &inputs[rng.below(inputs.len())];
+            let m = if rng.below(3) == 0 {
+                mutate_number(t, rng)
+            } else {
+                mutate(t, rng)
+            };
+            (p.clone(), m)
         }
-        let c = current.lock().expect("lock");
-        assert!(
-            c.1.elapsed() < Duration::from_secs(120),
-            "case {} has run for over two minutes; input:\n{}",
-            c.0,
-            c.2
-        );
-    }
+    };
+    let reached = fuzz_for(
+        budget,
+        std::time::Duration::from_secs(120),
+        seed,
+        Reached::default(),
+        make,
+        fuzz_case,
+    );
+    eprintln!(
+        "fuzz: {} cases in {budget} s from seed {seed}: {} checked, {} lowered, {} robust programs solved",
+        reached.cases, reached.checked, reached.lowered, reached.solved
+    );
+    assert!(reached.cases > 500, "only {} cases ran", reached.cases);
+    assert!(
+        reached.lowered > 10,
+        "only {} cases were lowered",
+        reached.lowered
+    );
 }
 
 /// Replaces the unit after one number of `src` with another unit, of the same dimension or
@@ -608,21 +634,13 @@ struct FlowsheetsReached {
 /// Every shipped flowsheet with one to three of its numbers or units mutated, checked and
 /// solved, for `ARO_FLOWSHEET_FUZZ_SECONDS` (default 30) from seed `ARO_FUZZ_SEED`: every
 /// flowsheet reported converged passes `accepted` (finite, no negative flow, every block
-/// balanced), every one that did not converge says why, nothing panics or hangs. Run it for
-/// half an hour with `ARO_FLOWSHEET_FUZZ_SECONDS=1800 cargo test --release --test robustness
-/// fuzz_flowsheets -- --nocapture`; it prints the counts.
+/// balanced), every one that did not converge says why, nothing panics or hangs (five minutes
+/// a case at most). Run it for half an hour with `ARO_FLOWSHEET_FUZZ_SECONDS=1800 cargo test
+/// --release --test robustness fuzz_flowsheets -- --nocapture`; it prints the counts.
 #[test]
 fn fuzz_flowsheets_numbers_and_units_for_a_time_budget() {
-    use std::sync::{Arc, Mutex};
-    use std::time::{Duration, Instant};
-    let budget: u64 = std::env::var("ARO_FLOWSHEET_FUZZ_SECONDS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(30);
-    let seed: u64 = std::env::var("ARO_FUZZ_SEED")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0x5EED_F10E);
+    let budget = env_or("ARO_FLOWSHEET_FUZZ_SECONDS", 30);
+    let seed = env_or("ARO_FUZZ_SEED", 0x5EED_F10E);
     let mut inputs: Vec<(PathBuf, String)> = Vec::new();
     for dir in ["models", "tests/lower", "tests/models"] {
         for f in common::aro_files(dir) {
@@ -633,88 +651,50 @@ fn fuzz_flowsheets_numbers_and_units_for_a_time_budget() {
         }
     }
     assert!(inputs.len() >= 4, "{} flowsheet files", inputs.len());
-    let current = Arc::new(Mutex::new((0usize, Instant::now(), String::new())));
-    let done = Arc::new(Mutex::new(None::<Result<FlowsheetsReached, String>>));
-    let (cur, fin) = (current.clone(), done.clone());
-    let deadline = Instant::now() + Duration::from_secs(budget);
-    let worker = std::thread::Builder::new()
-        .stack_size(256 << 20)
-        .spawn(move || {
-            let mut rng = Rng(seed.max(1));
-            let mut reached = FlowsheetsReached::default();
-            let mut k = 0usize;
-            while Instant::now() < deadline {
-                let (path, text) = &inputs[rng.below(inputs.len())];
-                let mut m = text.clone();
-                for _ in 0..1 + rng.below(3) {
-                    m = if rng.below(2) == 0 {
-                        mutate_number(&m, &mut rng)
-                    } else {
-                        mutate_unit(&m, &mut rng)
-                    };
-                }
-                if let Ok(mut c) = cur.lock() {
-                    *c = (k, Instant::now(), m.clone());
-                }
-                let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    reached.cases += 1;
-                    let (model, _, errors) = common::check_text(path, &m);
-                    if !errors.is_empty() {
-                        reached.refused += 1;
-                        return;
-                    }
-                    for run in aro::driver::flowsheet::run_flowsheets(&model) {
-                        let Some(sol) = &run.solution else {
-                            reached.failed += 1;
-                            continue;
-                        };
-                        assert_eq!(sol.converged, sol.error.is_none(), "{:?}", sol.error);
-                        if sol.converged {
-                            accepted(&model, &run.name, sol);
-                            reached.converged += 1;
-                        } else {
-                            reached.failed += 1;
-                        }
-                    }
-                }));
-                if r.is_err() {
-                    if let Ok(mut d) = fin.lock() {
-                        *d = Some(Err(format!(
-                            "case {k} (a mutation of {}) failed; input:\n{m}",
-                            path.display()
-                        )));
-                    }
-                    return;
-                }
-                k += 1;
-            }
-            if let Ok(mut d) = fin.lock() {
-                *d = Some(Ok(reached));
-            }
-        })
-        .expect("thread");
-    loop {
-        std::thread::sleep(Duration::from_millis(200));
-        if let Some(r) = done.lock().expect("lock").take() {
-            let _ = worker.join();
-            match r {
-                Ok(r) => {
-                    eprintln!(
-                        "flowsheet fuzz: {} cases in {budget} s from seed {seed}: {} refused at check, {} flowsheets converged and accepted, {} not converged",
-                        r.cases, r.refused, r.converged, r.failed
-                    );
-                    assert!(r.converged > 5 && r.failed > 0, "{r:?}");
-                    return;
-                }
-                Err(msg) => panic!("{msg}"),
+    let make = move |rng: &mut Rng| {
+        let (path, text) = &inputs[rng.below(inputs.len())];
+        let mut m = text.clone();
+        for _ in 0..1 + rng.below(3) {
+            m = if rng.below(2) == 0 {
+                mutate_number(&m, rng)
+            } else {
+                mutate_unit(&m, rng)
+            };
+        }
+        (path.clone(), m)
+    };
+    let run = |path: &Path, text: &str, r: &mut FlowsheetsReached| {
+        r.cases += 1;
+        let (model, _, errors) = common::check_text(path, text);
+        if !errors.is_empty() {
+            r.refused += 1;
+            return;
+        }
+        for run in aro::driver::flowsheet::run_flowsheets(&model) {
+            let Some(sol) = &run.solution else {
+                r.failed += 1;
+                continue;
+            };
+            assert_eq!(sol.converged, sol.error.is_none(), "{:?}", sol.error);
+            if sol.converged {
+                accepted(&model, &run.name, sol);
+                r.converged += 1;
+            } else {
+                r.failed += 1;
             }
         }
-        let c = current.lock().expect("lock");
-        assert!(
-            c.1.elapsed() < Duration::from_secs(300),
-            "case {} has run for over five minutes; input:\n{}",
-            c.0,
-            c.2
-        );
-    }
+    };
+    let r = fuzz_for(
+        budget,
+        std::time::Duration::from_secs(300),
+        seed,
+        FlowsheetsReached::default(),
+        make,
+        run,
+    );
+    eprintln!(
+        "flowsheet fuzz: {} cases in {budget} s from seed {seed}: {} refused at check, {} flowsheets converged and accepted, {} not converged",
+        r.cases, r.refused, r.converged, r.failed
+    );
+    assert!(r.converged > 5 && r.failed > 0, "{r:?}");
 }

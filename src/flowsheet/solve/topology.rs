@@ -144,6 +144,28 @@ pub(super) fn graph_of(fs: &Flowsheet, ports: &[(Vec<usize>, Vec<usize>)]) -> Gr
             }
         }
     }
+    // A feed written over a `param` that a calculator sets: the calculator runs before the
+    // feed's consumer.
+    for (s, st) in fs.streams.iter().enumerate() {
+        let (Some(feed), Some(&b)) = (&st.feed, consumer.get(&s)) else {
+            continue;
+        };
+        let mut qs = Vec::new();
+        for (_, e) in &feed.live {
+            reads(fs, e, &mut qs, 0);
+        }
+        for q in qs {
+            if let Quantity::Param { param, .. } = q {
+                if let Some(&w) = named_writer.get(&param) {
+                    edges.push(Edge {
+                        from: w,
+                        to: b,
+                        stream: None,
+                    });
+                }
+            }
+        }
+    }
     for ((b, _), &k) in &param_writer {
         edges.push(Edge {
             from: k,

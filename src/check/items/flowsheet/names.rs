@@ -493,17 +493,7 @@ pub(super) fn settable(
                     .iter()
                     .any(|f| format!("{}.{f}", sn.name) == stream.name)
             });
-            if !feed
-                || !matches!(
-                    attribute,
-                    StreamAttr::T
-                        | StreamAttr::P
-                        | StreamAttr::MassFlow
-                        | StreamAttr::MolarFlow
-                        | StreamAttr::MoleFraction(_)
-                        | StreamAttr::MassFraction(_)
-                )
-            {
+            if !feed || !feed_settable(attribute) {
                 c.error(Error::new(codes::SET_COMPUTED, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
                 return None;
             }
@@ -528,16 +518,7 @@ pub(super) fn settable(
             }
         }
         Quantity::Stream { stream, attribute }
-            if !feeds.iter().any(|f| *f == stream.name)
-                || !matches!(
-                    attribute,
-                    StreamAttr::T
-                        | StreamAttr::P
-                        | StreamAttr::MassFlow
-                        | StreamAttr::MolarFlow
-                        | StreamAttr::MoleFraction(_)
-                        | StreamAttr::MassFraction(_)
-                ) =>
+            if !feeds.iter().any(|f| *f == stream.name) || !feed_settable(attribute) =>
         {
             c.error(Error::new(codes::SET_COMPUTED, format!("`{stream}.{attribute}` is computed by the flowsheet; only feed conditions and block parameters can be varied or set"), e.span).label("a computed stream value").help("vary the parameter of the block that makes this stream"));
             return None;
@@ -545,6 +526,20 @@ pub(super) fn settable(
         _ => {}
     }
     Some((q, ty.dim, ty.absolute))
+}
+
+/// The attributes of a feed a study, spec or calculator may set: its temperature, pressure,
+/// flow and any component's fraction (the others renormalised).
+fn feed_settable(a: &StreamAttr) -> bool {
+    matches!(
+        a,
+        StreamAttr::T
+            | StreamAttr::P
+            | StreamAttr::MassFlow
+            | StreamAttr::MolarFlow
+            | StreamAttr::MoleFraction(_)
+            | StreamAttr::MassFraction(_)
+    )
 }
 
 pub(super) fn flow_expr(c: &mut Checker, e: &Expr, names: &mut FlowNames) -> Option<Sym> {
