@@ -280,3 +280,68 @@ fn a_calculator_that_sets_a_param_moves_the_feeds_written_over_it_before_they_ar
     let n = s.outputs.iter().find(|o| o.0 == "n").unwrap().1;
     assert!((n - 25.0).abs() < 1e-12, "{n}");
 }
+
+#[test]
+fn a_feed_written_over_a_param_inside_a_flowsheet_used_as_a_block_follows_the_value_it_is_given() {
+    // The section's own feed (its steam) is written over its parameter; the parent gives the
+    // parameter 4 mol/s, and a study of the parent's `S1.F` would move it the same way.
+    let text = format!(
+        "{HEAD}flowsheet section {{
+  inlet feed
+  outlet product
+  param F: mol/s = 1 mol/s
+  stream extra = feed(T: 300 K, P: 1 bar, molar_flow: F, mole_frac: {{N2: 1}})
+  block M = Mixer(feeds: [feed, extra], product: product)
+}}
+flowsheet top {{
+  stream air = feed(T: 300 K, P: 1 bar, molar_flow: 10 mol/s, mole_frac: {{N2: 0.79, O2: 0.21}})
+  stream out
+  block S1 = section(feed: air, product: out, F: 4 mol/s)
+  n = out.molar_flow
+  n2 = out.N2
+}}"
+    );
+    let (m, sources, errors) = common::check_text(Path::new("accept.aro"), &text);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let fs = m.flowsheets.iter().find(|f| f.name == "top").unwrap();
+    let th = Thermo::new(&m.components);
+    let s = flowsheet::solve(&m, fs, &th, &Options::for_flowsheet(fs), None).expect("runs");
+    assert!(s.converged, "{:?}", s.error);
+    let out = |n: &str| s.outputs.iter().find(|o| o.0 == n).unwrap().1;
+    assert!((out("n") - 14.0).abs() < 1e-12, "{}", out("n"));
+    assert!((out("n2") - (7.9 + 4.0)).abs() < 1e-12, "{}", out("n2"));
+}
+
+#[test]
+fn a_fraction_set_to_one_and_back_takes_the_declared_proportions_and_outside_zero_one_is_refused() {
+    let text = format!(
+        "{HEAD}flowsheet f {{
+  stream fresh = feed(T: 300 K, P: 2 bar, molar_flow: 10 mol/s, mole_frac: {{N2: 0.6, O2: 0.3, SO2: 0.1}})
+  stream hot
+  block H = Heater(feed: fresh, product: hot, T_out: 500 K)
+}}"
+    );
+    let (m, _, errors) = common::check_text(Path::new("accept.aro"), &text);
+    assert!(errors.is_empty());
+    let spec = m.flowsheets[0].streams[0].feed.as_ref().unwrap();
+    let id = |n: &str| m.find::<aro::ir::Component>(n).unwrap();
+    let mut f = flowsheet::Feed::new(spec, &m);
+    let x = |f: &flowsheet::Feed, n: &str| {
+        f.get(&aro::ir::StreamAttr::MoleFraction(id(n)), &m)
+            .unwrap()
+    };
+    let o2 = aro::ir::StreamAttr::MoleFraction(id("O2"));
+    f.set(&o2, 1.0, &m).unwrap();
+    f.set(&o2, 1.0, &m).unwrap();
+    assert_eq!(x(&f, "O2"), 1.0);
+    assert!(x(&f, "N2") == 0.0 && x(&f, "SO2") == 0.0);
+    // Back to 0.3: N2 and SO2 in their declared ratio 6 : 1.
+    f.set(&o2, 0.3, &m).unwrap();
+    assert!((x(&f, "N2") - 0.6).abs() < 1e-12 && (x(&f, "SO2") - 0.1).abs() < 1e-12);
+    assert_eq!(f.set(&o2, 1.2, &m), Err(flowsheet::NoRest::OutOfRange));
+    assert_eq!(f.set(&o2, f64::NAN, &m), Err(flowsheet::NoRest::OutOfRange));
+}

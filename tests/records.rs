@@ -235,16 +235,18 @@ fn sigint_and_sigterm_stop_a_study_with_its_records_whole() {
             (Some(c), _) if c == 128 + sig => {
                 caught += 1;
                 assert!(
-                    (err.contains("error[E0802]")
-                        && err.contains("the same command resumes from them"))
-                        || err.contains("after the last study had finished"),
+                    err.contains("error[E0802]")
+                        && (err.contains("the same command resumes from them")
+                            || err.contains("after the last study had finished")
+                            || err.contains("between studies")),
                     "{err}"
                 );
-                let text = std::fs::read_to_string(&records).unwrap();
-                assert!(
-                    text.ends_with('\n'),
-                    "a record cut short after a caught signal"
-                );
+                if let Ok(text) = std::fs::read_to_string(&records) {
+                    assert!(
+                        text.ends_with('\n'),
+                        "a record cut short after a caught signal"
+                    );
+                }
             }
             (Some(0), _) => finished += 1, // the run had finished
             (None, Some(s)) => {

@@ -907,6 +907,11 @@ study by_fraction on f {
   vary fresh.x_O2 from 0.1 to 0.5 steps 2
   report duty, o2, n2
 }
+study fraction_and_flow on f {
+  vary fresh.x_O2 from 0.1 to 0.5 steps 2
+  vary F from 5 mol/s to 20 mol/s steps 2
+  report o2
+}
 ";
     let (m, sources, errors) = common::check_text(Path::new("feeds.aro"), text);
     assert!(
@@ -966,6 +971,18 @@ study by_fraction on f {
     // the pressure, which moves the outlet pressure above).
     for d in &duties[1..7] {
         assert!((d - duties[0]).abs() > 1e-6 * duties[0], "{duties:?}");
+    }
+    // A fraction set directly stays set when a param the composition is written over is set
+    // after it: O2 out is F x_O2 at every point.
+    let r = run(&m, "fraction_and_flow");
+    for p in &r.points {
+        assert!(p.failed.is_empty());
+        assert!(
+            (p.report[0].mean - p.x[0] * p.x[1]).abs() < 1e-9,
+            "{:?}: {}",
+            p.x,
+            p.report[0].mean
+        );
     }
     let r = run(&m, "by_fraction");
     for p in &r.points {

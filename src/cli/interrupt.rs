@@ -19,6 +19,8 @@ pub struct Watch(());
 /// Starts catching SIGINT and SIGTERM (the handlers are installed once per process).
 pub fn watch() -> Watch {
     install();
+    STOP.store(false, Ordering::SeqCst);
+    SIGNAL.store(0, Ordering::SeqCst);
     ARMED.store(true, Ordering::SeqCst);
     Watch(())
 }

@@ -197,8 +197,13 @@ fn run_studies(
     failures: &mut RunFailures,
 ) -> Result<(), Exit> {
     let mut done_studies = Vec::new();
-    // The first SIGINT or SIGTERM stops the study after the solves under way.
+    // The first SIGINT or SIGTERM stops the study after the solves under way; the run then
+    // reports what it has, with the interruption (E0802) among its failures.
     let watch = super::interrupt::watch();
+    let interrupted = |message: String, note: String| {
+        aro::error::Error::new(aro::error::codes::INTERRUPTED, message, Default::default())
+            .note(note)
+    };
     for (k, st) in studies.iter().enumerate() {
         if let Some(sig) = super::interrupt::signalled() {
             // The study the signal arrived in finished anyway; the rest are not begun.
@@ -206,12 +211,12 @@ fn run_studies(
                 .iter()
                 .map(|s| format!("`{}`", s.name))
                 .collect();
-            eprintln!(
-                "error: stopped by {}; not run: {}",
-                super::interrupt::name(sig),
-                rest.join(", ")
-            );
-            return Err(Exit::Interrupted(u8::try_from(sig).unwrap_or(2)));
+            failures.studies.push(interrupted(
+                format!("stopped by {} between studies", super::interrupt::name(sig)),
+                format!("not run: {}; the same command runs them", rest.join(", ")),
+            ));
+            failures.interrupted = Some(u8::try_from(sig).unwrap_or(2));
+            break;
         }
         let records = cx.out.join(driver::study::records_name(st, shard));
         let ro = driver::study::RunOptions {
@@ -232,16 +237,9 @@ fn run_studies(
             }
             Err(e) if driver::study::interrupted(&e) => {
                 let sig = super::interrupt::signalled().unwrap_or(2);
-                if cx.o.json {
-                    cx.o.fail(cx.file, &cx.c.sources, *e, Exit::Usage);
-                } else {
-                    eprint!("{}", diagnostics::render(&cx.c.sources, &[*e], cx.o.color));
-                    eprintln!(
-                        "error: stopped by {}; the studies before it are written",
-                        super::interrupt::name(sig)
-                    );
-                }
-                return Err(Exit::Interrupted(u8::try_from(sig).unwrap_or(2)));
+                failures.studies.push(*e);
+                failures.interrupted = Some(u8::try_from(sig).unwrap_or(2));
+                break;
             }
             Err(e) => failures.studies.push(*e),
         }
@@ -256,12 +254,15 @@ fn run_studies(
             return Err(cx.o.fail(cx.file, &cx.c.sources, *e, Exit::Usage));
         }
     }
-    if let Some(sig) = super::interrupt::signalled() {
-        eprintln!(
-            "error: stopped by {} after the last study had finished; every file is written",
-            super::interrupt::name(sig)
-        );
-        return Err(Exit::Interrupted(u8::try_from(sig).unwrap_or(2)));
+    if let (Some(sig), None) = (super::interrupt::signalled(), failures.interrupted) {
+        failures.studies.push(interrupted(
+            format!(
+                "stopped by {} after the last study had finished",
+                super::interrupt::name(sig)
+            ),
+            "every file is written".into(),
+        ));
+        failures.interrupted = Some(u8::try_from(sig).unwrap_or(2));
     }
     Ok(())
 }
@@ -276,6 +277,12 @@ fn report_run_failures(sources: &SourceMap, color: bool, failures: &RunFailures)
             "error: {} flowsheet{} did not converge; the report above gives the last iterate",
             flows.len(),
             if flows.len() == 1 { "" } else { "s" }
+        );
+    } else if let Some(sig) = failures.interrupted {
+        eprint!("{}", diagnostics::render(sources, studies, color));
+        eprintln!(
+            "error: stopped by {}; the studies that finished before it are written",
+            super::interrupt::name(i32::from(sig))
         );
     } else if !studies.is_empty() {
         eprint!("{}", diagnostics::render(sources, studies, color));

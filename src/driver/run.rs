@@ -188,6 +188,8 @@ pub struct RunFailures {
     pub flowsheets: Vec<Error>,
     /// Studies that failed or met failures.
     pub studies: Vec<Error>,
+    /// The signal that stopped the run's studies (SIGINT 2, SIGTERM 15), if one did.
+    pub interrupted: Option<u8>,
 }
 
 impl RunFailures {
@@ -207,9 +209,12 @@ impl RunFailures {
         self.simulations.is_empty() && self.flowsheets.is_empty() && self.studies.is_empty()
     }
 
-    /// How the run ends: a failure of any stage fails it.
+    /// How the run ends: an interruption ends it with the signal, else a failure of any
+    /// stage fails it.
     pub fn exit(&self) -> Exit {
-        if self.ok() {
+        if let Some(sig) = self.interrupted {
+            Exit::Interrupted(sig)
+        } else if self.ok() {
             Exit::Success
         } else {
             Exit::Failure

@@ -777,8 +777,8 @@ Fix: give a value within the range the message states."#,
         code: "E0503",
         title: "not a constant",
         text: r#"A value that must be known when the model is checked (a size, a bound, a set limit)
-depends on a decision or an uncertain parameter; or a feed's condition mentions a `param`
-(a study that varied it would not move the feed: vary the feed's attribute instead).
+depends on a decision or an uncertain parameter; or an estimate (the solver's first value of a
+stream a block computes) mentions a `param`: write numbers there.
 
 Example:
     problem p {
@@ -1755,8 +1755,9 @@ finished and every finished chunk is in the study's records file; the run exits 
 Example:
     // aro run models/acid.aro, then Ctrl-C during `profit_spread`
 
-Fix: run the same command again: a sweep or a Monte-Carlo study resumes from its records
-file and gives the same result as a run that was never interrupted; a search starts again."#,
+Fix: run the same command again: the study resumes from its records file (a search retraces
+its path through the recorded points) and gives the same files as a run that was never
+interrupted."#,
     },
     Explanation {
         code: "W0403",

@@ -177,11 +177,20 @@ pub struct Feed {
     pub fractions: Vec<f64>,
     pub fraction_basis: Basis,
     pub phase: FeedPhase,
+    /// The composition as declared (on `declared_basis`): the proportions of the other
+    /// components when a set fraction has left none.
+    pub declared: Vec<f64>,
+    pub declared_basis: Basis,
 }
 
-/// A fraction set on a feed that holds no other component to make up the rest.
+/// Why a fraction cannot be set on a feed.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct NoRest;
+pub enum NoRest {
+    /// The feed holds, and declared, no other component to make up the rest.
+    Nothing,
+    /// The value is not a fraction (outside [0, 1], or not a number).
+    OutOfRange,
+}
 
 /// A pure-water feed whose declared phase its temperature and pressure contradict.
 #[derive(Clone, Debug, PartialEq)]
@@ -218,6 +227,8 @@ impl Feed {
             p: spec.pressure,
             flow: spec.flow,
             basis: spec.basis,
+            declared: fractions.clone(),
+            declared_basis: spec.fraction_basis,
             fractions,
             fraction_basis: spec.fraction_basis,
             phase: spec.phase,
@@ -372,23 +383,42 @@ impl Feed {
             .collect()
     }
 
-    /// Sets component `i`'s fraction on `basis` to `v`; the other components keep their
-    /// proportions among themselves and make up the rest, `1 - v`. The feed's flow stays on
-    /// its own basis (a feed given by mass keeps its mass flow). Refused when no other
-    /// component is present to make up the rest.
+    /// Sets component `i`'s fraction on `basis` to `v`, in [0, 1]; the other components keep
+    /// their proportions among themselves and make up the rest, `1 - v`: their present
+    /// proportions, or the feed's declared ones when none is left (after a fraction of one).
+    /// The feed's flow stays on its own basis (a feed given by mass keeps its mass flow).
+    /// Refused for a value outside [0, 1] and when no other component was ever present.
     fn set_fraction(&mut self, i: usize, v: f64, basis: Basis, m: &Model) -> Result<(), NoRest> {
+        if !(0.0..=1.0).contains(&v) {
+            return Err(NoRest::OutOfRange);
+        }
         let mut f = self.fractions_on(basis, m);
-        let others: f64 = f
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| *k != i)
-            .map(|(_, x)| x)
-            .sum();
-        if others <= 0.0 && v < 1.0 {
-            return Err(NoRest);
+        let mut rest: Vec<f64> = f.clone();
+        rest[i] = 0.0;
+        if rest.iter().sum::<f64>() <= 0.0 {
+            let declared = Feed {
+                fractions: self.declared.clone(),
+                fraction_basis: self.declared_basis,
+                ..self.clone()
+            };
+            rest = declared.fractions_on(basis, m);
+            rest[i] = 0.0;
+        }
+        let others: f64 = rest.iter().sum();
+        if others <= 0.0 {
+            if v < 1.0 {
+                return Err(NoRest::Nothing);
+            }
+            rest.iter_mut().for_each(|x| *x = 0.0);
         }
         for (k, x) in f.iter_mut().enumerate() {
-            *x = if k == i { v } else { *x * (1.0 - v) / others };
+            *x = if k == i {
+                v
+            } else if others > 0.0 {
+                rest[k] * (1.0 - v) / others
+            } else {
+                0.0
+            };
         }
         self.fractions = f;
         self.fraction_basis = basis;

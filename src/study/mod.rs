@@ -312,6 +312,11 @@ impl<'a> Runner<'a> {
         self.cut.load(Ordering::Relaxed)
     }
 
+    /// Records that a stop left the study unfinished (a search stopped between its steps).
+    pub fn mark_cut(&self) {
+        self.cut.store(true, Ordering::Relaxed);
+    }
+
     pub fn method(&self) -> StudyMethod {
         self.study.method.unwrap_or(StudyMethod::OneAtATime)
     }

@@ -465,6 +465,7 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
     rep.status = loop {
         it += 1;
         if ev.runner.stopped() {
+            ev.runner.mark_cut();
             rep.finished = false;
             break "interrupted".to_string();
         }

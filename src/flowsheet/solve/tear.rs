@@ -37,6 +37,8 @@ impl Work<'_> {
         // accelerator from direct substitution.
         let mut passes: Vec<(Vec<f64>, Vec<f64>)> = Vec::with_capacity(3);
         let mut restarts = 0;
+        // The passes since the last restart: the residual is compared with their best.
+        let mut since = 0;
         for it in 1..=self.opt.max_iter {
             self.unpack(&comp.tears, &x);
             let mut failed = None;
@@ -90,7 +92,7 @@ impl Work<'_> {
             // dropped (its model of the loop was wrong; Broyden is not monotone, and smaller
             // rises are its normal course); so is a step that would empty a tear the units
             // fill (the model's fixed point has negative flows: a loop that amplifies).
-            let best = history[..history.len() - 1]
+            let best = history[since.min(history.len() - 1)..history.len() - 1]
                 .iter()
                 .copied()
                 .fold(f64::INFINITY, f64::min);
@@ -98,6 +100,7 @@ impl Work<'_> {
                 !matches!(self.opt.method, Method::Direct) && prev_g.is_some() && r > 1e3 * best;
             let mut next = if grew {
                 restarts += 1;
+                since = history.len();
                 accel.reset();
                 g.clone()
             } else {
@@ -105,6 +108,7 @@ impl Work<'_> {
             };
             if !grew && self.limit_step(&comp.tears, &mut next, &x, &g) {
                 restarts += 1;
+                since = history.len();
                 accel.reset();
                 next.clone_from(&g);
             }

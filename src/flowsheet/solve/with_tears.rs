@@ -193,7 +193,11 @@ pub(super) fn with_tears(w: &mut Work, u0: Vec<f64>) -> Result<(), FlowError> {
         l.total_iterations += history.len();
     }
     let u = to_u(&v);
-    if let Some(e) = out_of_reach(w, &u) {
+    // The probes converge the loops; the report is of the failed solve.
+    let loops = w.loops.clone();
+    let unreachable = out_of_reach(w, &u);
+    w.loops = loops;
+    if let Some(e) = unreachable {
         // The last iterate is the one reported, not the probes'.
         let _ = one_pass(w, &tears, &x, &u);
         return Err(e);

@@ -10,7 +10,7 @@ use super::Options;
 use crate::flowsheet::graph;
 use crate::flowsheet::thermo::{Thermo, T_REF};
 use crate::flowsheet::units::{self, Layout, Params};
-use crate::flowsheet::{Feed, FlowError, StreamState};
+use crate::flowsheet::{Feed, FlowError, NoRest, StreamState};
 use crate::ir::{self, BlockField, Flowsheet, Model, Quantity, StreamAttr};
 
 /// The working state of a solve.
@@ -51,6 +51,23 @@ pub(super) struct Work<'a> {
     pub(super) unit_seconds: f64,
     /// Parameter values: the model's and the flowsheet's own.
     pub(super) param_values: ParamValues,
+    /// Per stream, the feed attributes set directly (a study's point, a spec, a calculator;
+    /// bits of [`pin_of`]): a feed written over parameters no longer recomputes them.
+    pub(super) pinned: Vec<u8>,
+}
+
+/// The bit of a feed attribute in [`Work::pinned`]: T, P, the flow, the composition.
+fn pin_of(a: &StreamAttr) -> u8 {
+    match a {
+        StreamAttr::T => 1,
+        StreamAttr::P => 2,
+        StreamAttr::MassFlow | StreamAttr::MolarFlow => 4,
+        StreamAttr::MoleFraction(_) | StreamAttr::MassFraction(_) => 8,
+        StreamAttr::VaporFraction
+        | StreamAttr::EnthalpyFlow
+        | StreamAttr::Power
+        | StreamAttr::ComponentFlow(_) => 0,
+    }
 }
 
 /// How a quantity is named in messages: `stream.attribute`, `block.field` or its name.
@@ -193,6 +210,7 @@ impl<'a> Work<'a> {
             spec_evaluations: 0,
             unit_seconds: 0.0,
             param_values: ParamValues::new(m, fs),
+            pinned: vec![0; fs.streams.len()],
         };
         w.refresh_feeds()?;
         Ok(w)
@@ -218,7 +236,11 @@ impl<'a> Work<'a> {
             let mut comp: Vec<(usize, f64)> = Vec::new();
             let mut basis = spec.fraction_basis;
             let mut sets = Vec::new();
+            let pinned = self.pinned[s];
             for (attr, e) in &spec.live {
+                if pinned & pin_of(attr) != 0 {
+                    continue;
+                }
                 let v = self
                     .expr(e)
                     .map_err(|err| bad(format!("`{attr}` cannot be computed: {}", err.message)))?;
@@ -327,14 +349,22 @@ impl<'a> Work<'a> {
         match q {
             Quantity::Stream { stream, attribute } => {
                 if let Some(f) = &mut self.feeds[stream.index] {
-                    f.set(attribute, v, self.m).map_err(|_| {
+                    f.set(attribute, v, self.m).map_err(|why| {
+                        let reason = match why {
+                            NoRest::Nothing => {
+                                "the feed holds no other component to make up the rest"
+                            }
+                            NoRest::OutOfRange => "a fraction lies in [0, 1]",
+                        };
                         FlowError::new(format!(
-                            "`{}` cannot be set to {}: the feed holds no other component to make up the rest",
+                            "`{}` cannot be set to {}: {reason}",
                             describe(self.fs, q),
                             crate::base::fmt::fmt_number(v)
                         ))
                         .at(self.fs.streams[stream.index].span, "this feed")
                     })?;
+                    // Set directly, the attribute no longer follows what the feed wrote.
+                    self.pinned[stream.index] |= pin_of(attribute);
                     self.streams[stream.index] = f.state(self.m);
                 }
             }

@@ -54,6 +54,16 @@ pub(super) fn flatten(c: &mut Checker, fs: &mut Flowsheet, sub: SubFlowsheet) {
         };
         map.slots.push(i);
     }
+    // Feeds written over parameters: their expressions read the child's slots.
+    for (k, st) in child.streams.iter().enumerate() {
+        let Some(live) = st.feed.as_ref().map(|f| &f.live).filter(|l| !l.is_empty()) else {
+            continue;
+        };
+        let to = map.streams[k].index;
+        if let Some(f) = fs.streams.get_mut(to).and_then(|s| s.feed.as_mut()) {
+            f.live = live.iter().map(|(a, e)| (a.clone(), map.expr(e))).collect();
+        }
+    }
     copy_specs(c, fs, &child, &sub, &map);
     copy_calculators(c, fs, &child, &sub, &map);
     copy_outputs(c, fs, &child, &map);
