@@ -67,22 +67,48 @@ fn check_prefix(path: &Path) {
     }
 }
 
-#[test]
-fn a_study_killed_at_any_moment_resumes_to_the_same_files() {
+/// A test's folder with the model, and the study run once through into `whole`.
+struct Setup {
+    /// `ARO_KILLS`, ten by default.
+    kills: usize,
+    dir: std::path::PathBuf,
+    model: std::path::PathBuf,
+    whole: std::path::PathBuf,
+    /// How long the uninterrupted run took: the interruptions spread over this time.
+    span: f64,
+}
+
+fn setup(tag: &str) -> Setup {
     let kills: usize = std::env::var("ARO_KILLS")
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(10);
-    let dir = std::env::temp_dir().join(format!("aro-records-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("aro-records-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let model = dir.join("mc.aro");
     std::fs::write(&model, MODEL).unwrap();
-    // Uninterrupted, timed: the kills spread over this time.
     let whole = dir.join("whole");
     let started = Instant::now();
     assert!(run(&model, &whole).wait().unwrap().success());
-    let span = started.elapsed().as_secs_f64();
+    Setup {
+        kills,
+        dir,
+        model,
+        whole,
+        span: started.elapsed().as_secs_f64(),
+    }
+}
+
+#[test]
+fn a_study_killed_at_any_moment_resumes_to_the_same_files() {
+    let Setup {
+        kills,
+        dir,
+        model,
+        whole,
+        span,
+    } = setup("kill");
     let killed = dir.join("killed");
     let records = killed.join("mc.records.jsonl");
     let mut state: u64 = 0x9e37_79b9_7f4a_7c15;
@@ -182,19 +208,13 @@ fn records_must_be_regular_files_and_threads_are_capped() {
 #[test]
 fn sigint_and_sigterm_stop_a_study_with_its_records_whole() {
     use std::os::unix::process::ExitStatusExt;
-    let kills: usize = std::env::var("ARO_KILLS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(10);
-    let dir = std::env::temp_dir().join(format!("aro-records-sig-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let model = dir.join("mc.aro");
-    std::fs::write(&model, MODEL).unwrap();
-    let whole = dir.join("whole");
-    let started = Instant::now();
-    assert!(run(&model, &whole).wait().unwrap().success());
-    let span = started.elapsed().as_secs_f64();
+    let Setup {
+        kills,
+        dir,
+        model,
+        whole,
+        span,
+    } = setup("sig");
     let stopped = dir.join("stopped");
     let mut state: u64 = 0x2545_f491_4f6c_dd1d;
     let (mut caught, mut finished, mut ended, mut seen) = (0, 0, 0, 0);
