@@ -540,6 +540,10 @@ fn an_unreachable_spec_is_named_in_its_own_units_with_or_around_the_tears() {
             "{mode}: {:?}",
             e.notes
         );
+        // The probes at the ends converged the loop; the report is of the failed solve.
+        if mode == "with_tears" {
+            assert!(s.loops.iter().all(|l| !l.converged), "{:?}", s.loops);
+        }
     }
 }
 

@@ -299,3 +299,51 @@ fn sigint_and_sigterm_stop_a_study_with_its_records_whole() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// With `--json`, an interrupted run still prints its document: the results it has and the
+/// interruption (E0802) among its diagnostics, with exit 130.
+#[cfg(unix)]
+#[test]
+fn an_interrupted_run_prints_its_json_document() {
+    let Setup {
+        dir, model, span, ..
+    } = setup("json");
+    let mut caught = false;
+    for k in 1..=8 {
+        let out_dir = dir.join(format!("json-{k}"));
+        let child = Command::new(env!("CARGO_BIN_EXE_aro"))
+            .args([
+                "run",
+                &model.to_string_lossy(),
+                "--json",
+                "--threads",
+                "2",
+                "--out",
+            ])
+            .arg(&out_dir)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_secs_f64(span * 0.6));
+        // SAFETY: a signal sent to the child this test started and has not yet waited for.
+        unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+        let out = child.wait_with_output().unwrap();
+        if out.status.code() != Some(130) {
+            continue; // the signal came before the study or after the run
+        }
+        let doc: serde_json::Value = serde_json::from_slice(&out.stdout).expect("a JSON document");
+        let text = doc.to_string();
+        assert!(doc["errors"].to_string().contains("E0802"), "{text}");
+        // The flowsheet the run converged before its study is reported.
+        assert_eq!(doc["ok"], false, "{text}");
+        assert!(
+            doc["results"].as_array().is_some_and(|r| !r.is_empty()),
+            "{text}"
+        );
+        caught = true;
+        break;
+    }
+    assert!(caught, "no signal landed in the study in eight tries");
+    let _ = std::fs::remove_dir_all(&dir);
+}
