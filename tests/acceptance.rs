@@ -345,3 +345,14 @@ fn a_fraction_set_to_one_and_back_takes_the_declared_proportions_and_outside_zer
     assert_eq!(f.set(&o2, 1.2, &m), Err(flowsheet::NoRest::OutOfRange));
     assert_eq!(f.set(&o2, f64::NAN, &m), Err(flowsheet::NoRest::OutOfRange));
 }
+
+#[test]
+fn a_spec_may_vary_a_param_that_feeds_are_written_over() {
+    // tests/models/param_feeds.aro: fresh F and make-up 0.1 F into a loop that purges 20 %;
+    // at steady state the product is 1.1 F, so 120 mol/s needs F = 120 / 1.1.
+    let text = std::fs::read_to_string("tests/models/param_feeds.aro").expect("test model");
+    let s = solve(&text);
+    assert!(s.converged, "{:?}", s.error);
+    let f = s.specs[0].vary_value;
+    assert!((f - 120.0 / 1.1).abs() < 1e-6, "F = {f}");
+}

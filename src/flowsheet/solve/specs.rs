@@ -38,6 +38,16 @@ pub(super) fn check_specs(w: &Work) -> Result<(), FlowError> {
                 c.span.start
             )));
         }
+        // Feeds written over the varied quantity (a `param`).
+        let live_over = |st: usize| -> bool {
+            fs.streams[st].feed.as_ref().is_some_and(|f| {
+                let mut qs = Vec::new();
+                for (_, e) in &f.live {
+                    reads(fs, e, &mut qs, 0);
+                }
+                qs.contains(&s.vary)
+            })
+        };
         // Nodes the varied quantity reaches.
         let start: Vec<usize> = match &s.vary {
             Quantity::Stream { stream, .. } => w
@@ -69,6 +79,13 @@ pub(super) fn check_specs(w: &Work) -> Result<(), FlowError> {
                     qs.contains(&s.vary)
                 })
                 .map(|(k, _)| Node::Calc(k).vertex(fs))
+                .chain(
+                    w.ports
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, (ins, _))| ins.iter().any(|&st| live_over(st)))
+                        .map(|(b, _)| Node::Block(b).vertex(fs)),
+                )
                 .collect(),
             Quantity::Output { .. } => vec![],
         };
@@ -89,6 +106,7 @@ pub(super) fn check_specs(w: &Work) -> Result<(), FlowError> {
         let depends = qs.iter().any(|q| match q {
             Quantity::Stream { stream, .. } => {
                 matches!(&s.vary, Quantity::Stream { stream: v, .. } if v.index == stream.index)
+                    || live_over(stream.index)
                     || all_ports
                         .iter()
                         .enumerate()
