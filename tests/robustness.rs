@@ -395,7 +395,43 @@ fn small(m: &aro::ir::Model) -> bool {
                     <= 100
             })
     });
-    ctl_ok && prob_ok && m.uncertainty_sets.iter().all(|u| u.dim <= 100)
+    // Sums that expand to at most 100,000 terms (the language allows ten million, which takes
+    // minutes to lower: a case for a benchmark, not for a fuzz case).
+    let terms_ok = m.problems.iter().all(|p| {
+        let rows = |c: &aro::ir::Constraint| {
+            c.loops
+                .iter()
+                .map(|l| (l.hi - l.lo + 1).max(1) as u64)
+                .product::<u64>()
+        };
+        p.objective
+            .as_ref()
+            .is_none_or(|o| terms(&o.expr) <= 100_000)
+            && p.constraints
+                .iter()
+                .all(|c| rows(c).saturating_mul(terms(&c.lhs) + terms(&c.rhs)) <= 100_000)
+    });
+    ctl_ok && prob_ok && terms_ok && m.uncertainty_sets.iter().all(|u| u.dim <= 100)
+}
+
+/// How many terms an expression expands to, its sums unrolled (an upper bound).
+fn terms(e: &aro::ir::Expr) -> u64 {
+    use aro::ir::Expr;
+    match e {
+        Expr::Sum { binder, body } => {
+            ((binder.hi - binder.lo + 1).max(1) as u64).saturating_mul(terms(body))
+        }
+        Expr::Neg { arg } => terms(arg),
+        Expr::Pow { base, .. } => terms(base),
+        Expr::Add { lhs, rhs }
+        | Expr::Sub { lhs, rhs }
+        | Expr::Mul { lhs, rhs }
+        | Expr::Div { lhs, rhs }
+        | Expr::ElemMul { lhs, rhs }
+        | Expr::ElemDiv { lhs, rhs } => terms(lhs).saturating_add(terms(rhs)),
+        Expr::Call { args, .. } => args.iter().map(terms).fold(0, u64::saturating_add),
+        _ => 1,
+    }
 }
 
 /// One fuzz case: check; then dump, lower and, for small models, solve and certify every
