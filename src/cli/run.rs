@@ -200,8 +200,9 @@ fn run_studies(
     // The first SIGINT or SIGTERM stops the study after the solves under way; the run then
     // reports what it has, with the interruption (E0802) among its failures.
     let watch = super::interrupt::watch();
-    let interrupted = |message: String, note: String| {
-        aro::error::Error::new(aro::error::codes::INTERRUPTED, message, Default::default())
+    let interrupted = |message: String, at: &aro::ir::Study, label: &str, note: String| {
+        aro::error::Error::new(aro::error::codes::INTERRUPTED, message, at.span)
+            .label(label)
             .note(note)
     };
     for (k, st) in studies.iter().enumerate() {
@@ -213,6 +214,8 @@ fn run_studies(
                 .collect();
             failures.studies.push(interrupted(
                 format!("stopped by {} between studies", super::interrupt::name(sig)),
+                st,
+                "not run",
                 format!("not run: {}; the same command runs them", rest.join(", ")),
             ));
             failures.interrupted = Some(u8::try_from(sig).unwrap_or(2));
@@ -254,12 +257,18 @@ fn run_studies(
             return Err(cx.o.fail(cx.file, &cx.c.sources, *e, Exit::Usage));
         }
     }
-    if let (Some(sig), None) = (super::interrupt::signalled(), failures.interrupted) {
+    if let (Some(sig), None, Some(last)) = (
+        super::interrupt::signalled(),
+        failures.interrupted,
+        studies.last(),
+    ) {
         failures.studies.push(interrupted(
             format!(
                 "stopped by {} after the last study had finished",
                 super::interrupt::name(sig)
             ),
+            last,
+            "finished before the signal",
             "every file is written".into(),
         ));
         failures.interrupted = Some(u8::try_from(sig).unwrap_or(2));
