@@ -23,11 +23,28 @@ pub(super) fn unreachable(w: &Work, k: usize, fa: f64, fb: f64) -> FlowError {
 
 /// Brent's method on one spec over its bracket.
 pub(super) fn brent(w: &mut Work, x0: f64) -> Result<(), FlowError> {
-    brent_one(w, 0, &[x0])
+    brent_one(w, 0, &[x0]).map_err(|u| u.error)
+}
+
+/// Why Brent's method did not meet a spec, and, when the flowsheet solved at both ends of
+/// the range but the target lies outside what they give, the end nearer the target and its
+/// residual.
+pub(super) struct Unmet {
+    pub error: FlowError,
+    pub nearest: Option<(f64, f64)>,
+}
+
+impl From<FlowError> for Unmet {
+    fn from(error: FlowError) -> Unmet {
+        Unmet {
+            error,
+            nearest: None,
+        }
+    }
 }
 
 /// Brent's method on spec `k` over its bracket, the other specs' variables held at `at`.
-pub(super) fn brent_one(w: &mut Work, k: usize, at: &[f64]) -> Result<(), FlowError> {
+pub(super) fn brent_one(w: &mut Work, k: usize, at: &[f64]) -> Result<(), Unmet> {
     let s = w.fs.specs[k].clone();
     let x0 = at[k];
     let f = |w: &mut Work, x: f64| -> Result<f64, FlowError> {
@@ -92,7 +109,15 @@ pub(super) fn brent_one(w: &mut Work, k: usize, at: &[f64]) -> Result<(), FlowEr
                 return Ok(());
             }
             if fa.signum() == fb.signum() {
-                return Err(unreachable(w, k, fa, fb));
+                let nearest = if fa.abs() <= fb.abs() {
+                    (s.lo, fa)
+                } else {
+                    (s.hi, fb)
+                };
+                return Err(Unmet {
+                    error: unreachable(w, k, fa, fb),
+                    nearest: Some(nearest),
+                });
             }
             (s.lo, fa, s.hi, fb)
         }
@@ -163,5 +188,6 @@ pub(super) fn brent_one(w: &mut Work, k: usize, at: &[f64]) -> Result<(), FlowEr
         describe(w.fs, &s.vary),
         w.opt.spec_max_iter
     ))
-    .at(s.span, "this spec"))
+    .at(s.span, "this spec")
+    .into())
 }

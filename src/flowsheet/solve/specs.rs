@@ -221,7 +221,7 @@ pub(super) fn one_by_one(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError>
             .zip(r)
             .all(|(s, ri)| ri.abs() <= w.spec_tolerance(s))
     };
-    let mut last_failed = None;
+    let mut last_gap = None;
     let mut probed = false;
     for _ in 0..w.opt.spec_max_iter {
         let r = spec_residuals(w, &x)?;
@@ -264,21 +264,29 @@ pub(super) fn one_by_one(w: &mut Work, mut x: Vec<f64>) -> Result<(), FlowError>
             continue;
         }
         // A spec that cannot be met while the others are still far from theirs (a production
-        // target before the furnace's feed is right) is tried again on the next sweep.
+        // target before the furnace's feed is right, a bed's inlet before the bed above it
+        // gives the right outlet) is held at the end of its range nearer its target, and tried
+        // again on the next sweep, for as long as the sweeps bring the unmet specs closer.
         let mut failed = None;
+        let mut gap = 0.0;
         for k in 0..specs.len() {
             match brent_one(w, k, &x) {
                 Ok(()) => x[k] = w.get(&specs[k].vary)?,
-                Err(e) => failed = failed.or(Some(e)),
+                Err(u) => {
+                    if let Some((end, r)) = u.nearest {
+                        x[k] = end;
+                        gap += (r / w.spec_scale(&specs[k])).abs();
+                    } else {
+                        gap = f64::INFINITY;
+                    }
+                    failed = failed.or(Some(u.error));
+                }
             }
         }
-        if let Some(e) = failed {
-            if last_failed.is_some() {
-                return Err(e);
-            }
-            last_failed = Some(());
-        } else {
-            last_failed = None;
+        match failed {
+            Some(e) if last_gap.is_some_and(|g: f64| gap >= 0.99 * g) => return Err(e),
+            Some(_) => last_gap = Some(gap),
+            None => last_gap = None,
         }
     }
     // The last sweep may have met every spec.
