@@ -76,20 +76,27 @@ fn op1_meets_the_published_outcomes_and_the_calibration_agrees_with_the_plant() 
         "profit, USD/day",
     );
     within(output(&s, "blower_work"), 0.208e6, 0.05, "blower, W");
-    // Section 4.1.4: about 9,105 kg/h of boiler make-up water.
+    // Section 4.1.4: about 9,105 kg/h of boiler make-up water. The calibrated bed 1 leaves
+    // 40 K cooler than its equilibrium, so E-103 gives less heat to its air and the boilers
+    // more (REPRODUCTION.md): within a tenth.
     let makeup = s.specs[1].vary_value * 3600.0;
-    within(makeup, 9105.0, 0.05, "boiler make-up, kg/h");
+    within(makeup, 9105.0, 0.10, "boiler make-up, kg/h");
     // Constraints (31)-(33) hold.
     assert!(output(&s, "vent_SO2") < 100e-6);
     assert!(output(&s, "cooling_duty") < 4.61e6);
     assert!(output(&s, "blower_work") < 0.261e6);
     // The calculators hold the circuits' strengths: 93 % sales acid.
     within(output(&s, "sales_strength"), 0.93, 1e-6, "sales acid");
-    // Table 5's shape: each bed's outlet cooler than the one before.
+    // Table 5's shape: beds 1-3 each leave cooler than the one before; bed 4, fed 1.4 K under
+    // bed 3's outlet, still converts (the thesis's model: 0.47 x 1.04 against 0.47).
     let beds: Vec<f64> = (1..=4)
         .map(|k| output(&s, &format!("bed{k}_out")))
         .collect();
-    assert!(beds.windows(2).all(|w| w[1] < w[0]), "{beds:?}");
+    assert!(beds[..3].windows(2).all(|w| w[1] < w[0]), "{beds:?}");
+    assert!(
+        output(&s, "bed4_out") > output(&s, "bed4_in") + 10.0,
+        "{beds:?}"
+    );
     // The calibration meets its targets, and the plant carries what it found.
     let c = solve(&m, "calibration");
     let fitted = |name: &str| {
@@ -109,21 +116,46 @@ fn op1_meets_the_published_outcomes_and_the_calibration_agrees_with_the_plant() 
             .value
             .data[0]
     };
-    within(written("quench"), fitted("quench"), 1e-3, "quench share");
-    within(written("HTU"), fitted("HTU"), 1e-3, "scrubber HTU");
+    for name in ["a1", "a2", "a3", "a4", "quench", "HTU"] {
+        within(written(name), fitted(name), 1e-4, name);
+    }
+    assert!(c.specs.iter().all(|r| r.converged), "{:?}", c.specs);
+    // Table 5's bed temperatures read as degrees Celsius over 1,022.9 degC (the model's header).
+    for (name, degc) in [
+        ("bed1_out", 603.51),
+        ("bed2_out", 521.68),
+        ("bed3_out", 480.76),
+        ("bed4_in", 479.33),
+        ("bed4_out", 500.0),
+    ] {
+        let got = output(&s, name) - 273.15;
+        assert!(
+            (got - degc).abs() < 0.05,
+            "{name}: {got} degC against {degc}"
+        );
+    }
     within(output(&s, "vent_SO2"), 37e-6, 1e-3, "stack SO2 at OP1");
-    within(output(&s, "bed4_in"), 723.2, 1e-3, "bed 4 inlet");
 }
 
 #[test]
-fn op2_predicts_the_stack_within_a_tenth_of_the_thesis() {
-    // Section 4.2.2: 29 ppm at OP2, a prediction of the calibration at OP1.
+fn op2_predicts_a_cleaner_stack_and_less_acid() {
+    // Section 4.2.2: 29 ppm at OP2 against 37 at OP1, a prediction of the calibration at OP1.
+    // Bed 1 reaches its equilibrium with OP2's longer contact time and the scrubber takes up
+    // the same share of less SO2, so the stack is cleaner than the thesis's (REPRODUCTION.md):
+    // below OP1's, within 30 % of 29 ppm. The production falls with the air, to 0.80 of OP1's
+    // (the data: 0.84, the thesis's model 0.81).
     let t = text().replace("mass_flow: 23730 kg/h,", "mass_flow: 18290 kg/h,");
     let m = load(&t);
     let s = solve(&m, "acid");
     common::assert_balances(&m, "acid", &s);
-    within(output(&s, "vent_SO2"), 29e-6, 0.10, "stack SO2 at OP2");
-    assert!(output(&s, "h2so4") < 0.8 * 200e3 / DAY);
+    let vent = output(&s, "vent_SO2");
+    assert!(vent < 37e-6, "stack SO2 at OP2: {vent}");
+    within(vent, 29e-6, 0.30, "stack SO2 at OP2");
+    let h2so4 = output(&s, "h2so4") * DAY / 1e3;
+    assert!(
+        (0.78 * 200.0..0.84 * 200.0).contains(&h2so4),
+        "{h2so4} t/day"
+    );
 }
 
 #[test]
@@ -189,10 +221,10 @@ study seeds_a on acid {
   sample price_sulfur ~ normal(mean: 0.065 USD/kg, rsd: 15 %)
   sample price_naoh ~ normal(mean: 0.65 USD/kg, rsd: 15 %)
   sample price_acid ~ normal(mean: 0.16 USD/kg, rsd: 15 %)
-  sample a1 ~ normal(mean: 2, rsd: 15 %)
-  sample a2 ~ normal(mean: 2.2, rsd: 15 %)
-  sample a3 ~ normal(mean: 8, rsd: 15 %)
-  sample a4 ~ normal(mean: 0.16, rsd: 15 %)
+  sample a1 ~ normal(mean: 0.40173, rsd: 15 %)
+  sample a2 ~ normal(mean: 0.72324, rsd: 15 %)
+  sample a3 ~ normal(mean: 0.64101, rsd: 15 %)
+  sample a4 ~ normal(mean: 0.32929, rsd: 15 %)
   report profit, vent_SO2
   runs = 5000
   seed = 1
@@ -222,29 +254,45 @@ study seeds_a on acid {
     }
 }
 
-/// Without quench air (or with a trace of it) bed 4 is fed the product of bed 3, which left
-/// at its equilibrium: the bed is at equilibrium from its inlet and changes nothing, where its
-/// rate, a difference of two terms equal to rounding, once kept the integration from
-/// finishing in a million steps.
+/// A bed fed at its equilibrium changes nothing: with bed 3 active enough to reach its
+/// equilibrium and no quench air (or a trace of it), bed 4 is fed the product of bed 3, whose
+/// rate, a difference of two terms equal to rounding, once kept the integration from finishing
+/// in a million steps.
 #[test]
 fn a_bed_fed_at_equilibrium_changes_nothing() {
     for quench in ["0", "1e-12"] {
-        let changed = text().replacen(
-            "  param quench = 0.04797",
-            &format!("  param quench = {quench}"),
+        // The plant's values, in `acid` (the sub-flowsheets' defaults come first in the file).
+        let fitted =
+            "  // Fitted by `calibration`.\n  param a1 = 0.40173\n  param a2 = 0.72324\n  \
+                      param a3 = 0.64101\n  param a4 = 0.32929\n  param quench = 0.0036373\n";
+        assert_eq!(
+            text().matches(fitted).count(),
             1,
+            "the plant's values as written"
         );
-        assert_ne!(changed, text(), "the plant's quench as written");
+        let changed = text().replace(
+            fitted,
+            &fitted
+                .replace("a3 = 0.64101", "a3 = 50")
+                .replace("quench = 0.0036373", &format!("quench = {quench}")),
+        );
         let m = load(&changed);
         let s = solve(&m, "acid");
         assert!(s.converged, "quench {quench}: {:?}", s.error);
         let fs = m.flowsheets.iter().find(|f| f.name == "acid").unwrap();
-        let bed = fs
-            .blocks
-            .iter()
-            .position(|b| b.name == "gas.R101_4")
-            .expect("bed 4");
-        let conversion = s.results[bed]["conversion"];
+        let result = |name: &str| {
+            let bed = fs
+                .blocks
+                .iter()
+                .position(|b| b.name == name)
+                .expect("a bed");
+            &s.results[bed]
+        };
+        assert!(
+            result("gas.R101_3")["approach"] > 0.999,
+            "bed 3 at equilibrium"
+        );
+        let conversion = result("gas.R101_4")["conversion"];
         assert!(
             conversion.abs() < 1e-6,
             "quench {quench}: bed 4 converts {conversion}"

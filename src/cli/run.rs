@@ -295,11 +295,13 @@ fn report_run_failures(sources: &SourceMap, color: bool, failures: &RunFailures)
         );
     } else if !studies.is_empty() {
         eprint!("{}", diagnostics::render(sources, studies, color));
-        eprintln!(
-            "error: {} stud{} failed or met failures; the reports above say which points",
-            studies.len(),
-            if studies.len() == 1 { "y" } else { "ies" }
-        );
+        let failed = studies.iter().filter(|e| !e.is_warning()).count();
+        if failed > 0 {
+            eprintln!(
+                "error: {failed} stud{} failed or met failures; the reports above say which points",
+                if failed == 1 { "y" } else { "ies" }
+            );
+        }
     }
     report_failures(sources, color, &failures.simulations);
     failures.exit()

@@ -150,18 +150,24 @@ pub fn study_errors(res: &StudyResult, st: &ir::Study, written: Option<&WriteErr
         errors.push(Error::new(codes::OUTPUT, e.to_string(), st.span));
     }
     if !res.failures.is_empty() {
+        let message = format!(
+            "study `{}`: {} of its flowsheet solves failed",
+            res.study,
+            res.failures.len()
+        );
+        // A search that finished rejected the candidates whose solves failed, and its optimum
+        // converged in every sample: the failures are a warning about the candidates. Every
+        // other study's failed solves are missing from what it reports: an error.
+        let searched = res.search.as_ref().is_some_and(|s| s.found && s.finished);
+        let e = if searched {
+            Error::warning(codes::FLOWSHEET, message, st.span)
+                .note("the search counted the candidates they belong to infeasible; its optimum converged")
+        } else {
+            Error::new(codes::FLOWSHEET, message, st.span)
+        };
         errors.push(
-            Error::new(
-                codes::FLOWSHEET,
-                format!(
-                    "study `{}`: {} of its flowsheet solves failed",
-                    res.study,
-                    res.failures.len()
-                ),
-                st.span,
-            )
-            .label("this study")
-            .note("the failed points and samples are listed in its report, with their inputs"),
+            e.label("this study")
+                .note("the failed points and samples are listed in its report, with their inputs"),
         );
     }
     if let Some(sr) = &res.search {
@@ -204,9 +210,11 @@ impl RunFailures {
             .collect()
     }
 
-    /// The run met no failure.
+    /// The run met no failure (a study's warnings are not failures).
     pub fn ok(&self) -> bool {
-        self.simulations.is_empty() && self.flowsheets.is_empty() && self.studies.is_empty()
+        self.simulations.is_empty()
+            && self.flowsheets.is_empty()
+            && self.studies.iter().all(Error::is_warning)
     }
 
     /// How the run ends: an interruption ends it with the signal, else a failure of any
@@ -455,6 +463,24 @@ study b on f {
             s.finished = true;
         }
         assert!(study_errors(&searched, st, None).is_empty());
+        // A finished search rejected the candidates whose solves failed: a warning, which does
+        // not fail the run; an unfinished one's are errors.
+        searched.failures = failed.failures.clone();
+        let warned = study_errors(&searched, st, None);
+        assert_eq!(warned.len(), 1);
+        assert!(warned[0].is_warning(), "{:?}", warned[0]);
+        let run = RunFailures {
+            studies: warned,
+            ..RunFailures::default()
+        };
+        assert!(run.ok());
+        assert_eq!(run.exit(), Exit::Success);
+        if let Some(s) = searched.search.as_mut() {
+            s.finished = false;
+        }
+        let errors = study_errors(&searched, st, None);
+        assert_eq!(errors.len(), 2);
+        assert!(errors.iter().all(|e| !e.is_warning()));
     }
 
     #[test]

@@ -34,17 +34,17 @@ pub(super) struct Unmet {
     pub nearest: Option<(f64, f64)>,
 }
 
-impl From<FlowError> for Unmet {
-    fn from(error: FlowError) -> Unmet {
-        Unmet {
+impl From<FlowError> for Box<Unmet> {
+    fn from(error: FlowError) -> Box<Unmet> {
+        Box::new(Unmet {
             error,
             nearest: None,
-        }
+        })
     }
 }
 
 /// Brent's method on spec `k` over its bracket, the other specs' variables held at `at`.
-pub(super) fn brent_one(w: &mut Work, k: usize, at: &[f64]) -> Result<(), Unmet> {
+pub(super) fn brent_one(w: &mut Work, k: usize, at: &[f64]) -> Result<(), Box<Unmet>> {
     let s = w.fs.specs[k].clone();
     let x0 = at[k];
     let f = |w: &mut Work, x: f64| -> Result<f64, FlowError> {
@@ -114,10 +114,10 @@ pub(super) fn brent_one(w: &mut Work, k: usize, at: &[f64]) -> Result<(), Unmet>
                 } else {
                     (s.hi, fb)
                 };
-                return Err(Unmet {
+                return Err(Box::new(Unmet {
                     error: unreachable(w, k, fa, fb),
                     nearest: Some(nearest),
-                });
+                }));
             }
             (s.lo, fa, s.hi, fb)
         }
