@@ -183,10 +183,9 @@ study box_grid on acid {
         .map(|p| p.report[0].mean)
         .fold(f64::NEG_INFINITY, f64::max);
     assert!(best_grid.is_finite());
-    // COBYLA's optimum beats the grid. Pattern search stops short of it on the cooling
-    // tower's limit, which runs across its coordinate directions (REPRODUCTION.md): within
-    // 1 % of the grid's best, and feasible.
-    for (name, slack) in [("economics_cobyla", 0.0), ("economics", 0.01)] {
+    // Both optima beat the grid (pattern search's model step follows the cooling tower's
+    // limit, which runs across its coordinate directions), and are feasible.
+    for (name, slack) in [("economics_cobyla", 0.0), ("economics", 0.0)] {
         let r = run(&m, name);
         let s = r.search.as_ref().unwrap();
         assert!(s.found && s.finished, "{name}: {}", s.status);

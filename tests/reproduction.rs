@@ -565,6 +565,7 @@ fn economics(run: &Run) -> String {
         ("economics_cobyla", "max profit, COBYLA"),
         ("economics", "max profit, pattern search"),
         ("max_production", "max H2SO4, pattern search"),
+        ("max_production_cobyla", "max H2SO4, COBYLA"),
     ] {
         let st = run.json(name);
         let (k, x) = optimum(&st);
@@ -590,6 +591,68 @@ fn economics(run: &Run) -> String {
     t.push_str(
         "| OBJ2, the thesis | (24,160) | (12.65) | (705 K) | (+2.3 %) | (+4.3 %) | | none |\n",
     );
+    t
+}
+
+/// Each problem by pattern search (the thesis's method) and by COBYLA: their optima, which
+/// must agree to 0.1 % of the objective.
+fn searches(run: &Run) -> String {
+    let mut t = String::from(
+        "| problem | pattern search | solves | COBYLA | solves | pattern search against COBYLA |\n|---|---|---|---|---|---|\n",
+    );
+    for (pattern, cobyla, what, scale, unit) in [
+        (
+            "economics",
+            "economics_cobyla",
+            "max profit, eq. (29)",
+            DAY,
+            "USD/day",
+        ),
+        (
+            "max_production",
+            "max_production_cobyla",
+            "max H2SO4, eq. (35)",
+            DAY / 1e3,
+            "t/day",
+        ),
+        (
+            "expected_profit",
+            "expected_profit_cobyla",
+            "max mean profit, 100 samples",
+            DAY,
+            "USD/day",
+        ),
+    ] {
+        let (p, c) = (run.json(pattern), run.json(cobyla));
+        let (_, _) = (optimum(&p), optimum(&c));
+        let (fp, fc) = (
+            num(&p["search"]["objective"]),
+            num(&c["search"]["objective"]),
+        );
+        assert!(
+            fp >= fc * (1.0 - 1e-3),
+            "`{pattern}` stops more than 0.1 % short of `{cobyla}`: {} against {} {unit}",
+            fp * scale,
+            fc * scale
+        );
+        let shown = |v: f64| {
+            if unit == "t/day" {
+                format!("{:.2} {unit}", v * scale)
+            } else {
+                format!("{} {unit}", grouped(v * scale, 0))
+            }
+        };
+        writeln!(
+            t,
+            "| {what} | {} | {} | {} | {} | {} |",
+            shown(fp),
+            p["search"]["flowsheet_solves"],
+            shown(fc),
+            c["search"]["flowsheet_solves"],
+            format!("{:+.3} %", 100.0 * (fp / fc - 1.0))
+        )
+        .unwrap();
+    }
     t
 }
 
@@ -858,12 +921,13 @@ fn reproduction_chapter_4_tables_are_the_runs() {
     );
     let run = Run { dir: dir.clone() };
     check_written_points(&run);
-    let blocks: [(&str, Table); 9] = [
+    let blocks: [(&str, Table); 10] = [
         ("calibration", calibration),
         ("op1", op1),
         ("table5", table5),
         ("sensitivity", sensitivity),
         ("economics", economics),
+        ("searches", searches),
         ("figures_15_16", figures_15_16),
         ("uncertainty", uncertainty),
         ("beyond", beyond),

@@ -992,3 +992,71 @@ study fraction_and_flow on f {
         assert!((p.report[2].mean - 10.0 * (1.0 - p.x[0])).abs() < 1e-9);
     }
 }
+
+/// Maximise x + 2 y on the disc x^2 + y^2 <= 1: the optimum (1, 2) / sqrt(5), J = sqrt(5), on
+/// a constraint that runs across both coordinate directions, where every coordinate poll
+/// point near the optimum leaves the disc.
+const DISC: &str = "
+use stdlib::components
+use stdlib::units
+
+flowsheet disc {
+  stream a = feed(T: 300 K, P: 2 bar, molar_flow: 0.2 mol/s, mole_frac: {N2: 1})
+  stream b = feed(T: 300 K, P: 2 bar, molar_flow: 0.1 mol/s, mole_frac: {N2: 1})
+  stream m
+  block M = Mixer(feeds: [a, b], product: m)
+  J = a.molar_flow / (1 mol/s) + 2 * b.molar_flow / (1 mol/s)
+  r2 = (a.molar_flow / (1 mol/s))^2 + (b.molar_flow / (1 mol/s))^2
+}
+
+study disc_ps on disc {
+  maximize J
+  vary a.molar_flow within [0.01 mol/s, 1.5 mol/s]
+  vary b.molar_flow within [0.01 mol/s, 1.5 mol/s]
+  r2 <= 1
+  tolerance = 1e-4
+}
+
+study disc_cobyla on disc {
+  maximize J
+  vary a.molar_flow within [0.01 mol/s, 1.5 mol/s]
+  vary b.molar_flow within [0.01 mol/s, 1.5 mol/s]
+  r2 <= 1
+  method = cobyla
+  tolerance = 1e-4
+}
+";
+
+#[test]
+fn pattern_search_follows_a_curved_constraint_to_the_optimum_as_cobyla_does() {
+    let (m, sources, errors) = common::check_text(Path::new("disc.aro"), DISC);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let want = 5f64.sqrt();
+    for name in ["disc_ps", "disc_cobyla"] {
+        let r = run(&m, name);
+        let s = r.search.as_ref().expect("a search");
+        assert!(s.found && s.finished, "{name}: {}", s.status);
+        assert!(
+            s.objective <= want * (1.0 + 1e-9) && s.objective >= want * (1.0 - 1e-4),
+            "{name}: J = {} against {want} ({} points)",
+            s.objective,
+            s.points
+        );
+        let (x, y) = (s.x[0], s.x[1]);
+        assert!(x * x + y * y <= 1.0 + 1e-9, "{name}: outside the disc");
+        assert!(
+            (x - 1.0 / want).abs() < 1e-2 && (y - 2.0 / want).abs() < 1e-2,
+            "{name}: ({x}, {y})"
+        );
+        if name == "disc_ps" {
+            assert!(
+                s.history.iter().any(|h| h.kind == "model"),
+                "the model step moved along the disc"
+            );
+        }
+    }
+}

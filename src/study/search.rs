@@ -3,7 +3,9 @@
 //! - Generalized pattern search (Torczon 1997; Audet & Dennis 2003): a search step that repeats
 //!   the last successful move, then a complete poll of the 2n coordinate directions on the
 //!   current mesh, all poll points solved in parallel; when it fails, a second poll along a
-//!   turned orthonormal basis (OrthoMADS directions), and when that fails the mesh halves. Infeasible
+//!   turned orthonormal basis (OrthoMADS directions), then a step on the linear model of the
+//!   objective and constraints the coordinate poll gives (`model_step`), and when that fails
+//!   the mesh halves. Infeasible
 //!   and unconverged points are rejected (extreme barrier) and counted. The initial mesh is an
 //!   input's sweep step when it has one (`from a to b steps n`), else a quarter of its range.
 //! - COBYLA (Powell 1994), through the `cobyla` crate, for smooth problems: constraints scaled
@@ -24,7 +26,8 @@ use std::collections::{BTreeMap, HashMap};
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Step {
     pub iteration: usize,
-    /// `start`, `search`, `poll` (a move) or `refine` (a failed poll: the mesh halves).
+    /// `start`, `search` (the last move repeated), `poll` (a move), `model` (a step on the
+    /// poll's linear model) or `refine` (a failed poll and model step: the mesh halves).
     pub kind: String,
     pub x: Vec<f64>,
     pub objective: f64,
@@ -422,6 +425,167 @@ fn repeat_move(ev: &mut Evals, u: &[f64], d: &[f64], fk: f64) -> Option<(Vec<f64
     (ev.f(c) < fk).then_some((cand, c))
 }
 
+/// The objective (minimised) and the constraints (`lhs - rhs` over their scale at the
+/// incumbent) of point `q`, when it converged everywhere.
+fn model_values(ev: &Evals, q: usize, scales: &[f64]) -> Option<(f64, Vec<f64>)> {
+    let p = &ev.points[q];
+    if !p.failed.is_empty() || p.converged == 0 || !p.objective.is_finite() {
+        return None;
+    }
+    let sense = match ev.runner.study.objective.as_ref().map(|o| o.0) {
+        Some(Sense::Maximize) => -1.0,
+        _ => 1.0,
+    };
+    let c: Vec<f64> = p
+        .constraints
+        .iter()
+        .zip(scales)
+        .map(|(&m, &s)| m / s)
+        .collect();
+    c.iter()
+        .all(|v| v.is_finite())
+        .then_some((sense * p.objective, c))
+}
+
+/// The slope and the curvature at 0 of the quadratic through `(0, f0)` and the points
+/// `sides` (one or two `(h, f)`): a line when there is one.
+fn quadratic(f0: f64, sides: &[(f64, f64)]) -> (f64, f64) {
+    match sides {
+        [(hp, fp), (hm, fm)] => {
+            let (dp, dm) = ((fp - f0) / hp, (fm - f0) / hm);
+            let half = (dp - dm) / (hp - hm);
+            (dp - half * hp, 2.0 * half)
+        }
+        [(h, f)] => ((f - f0) / h, 0.0),
+        _ => (0.0, 0.0),
+    }
+}
+
+/// Search: a step on the model of the objective and the constraints that the coordinate poll
+/// around the incumbent `k` gives, within the poll's frame. Along each coordinate the poll's
+/// two points and the incumbent fit a quadratic (a line where one side failed), so the model
+/// is `f + g'd + d'Hd / 2` with `H` diagonal (the objective's curvature taken at least 0), and
+/// the same for each constraint, `c_j + a_j'd + d'C_j d / 2 <= 0`, over `|d_i| <= delta
+/// step_i`; COBYLA minimises it (no flowsheet solve), and the step is rounded to an eighth of
+/// the frame, so that steps cannot shrink without the mesh. After a failed poll on a curved
+/// constraint that runs across the coordinate directions this moves along the constraint,
+/// where every poll point leaves the feasible set (as the quadratic-model search of Conn & Le
+/// Digabel 2013 does for MADS). Its candidates are the step and its half, solved in
+/// parallel; the best that improves on the incumbent and its index.
+fn model_step(ev: &mut Evals, m: &Mesh, k: usize) -> Option<(Vec<f64>, usize)> {
+    let n = m.u.len();
+    let scales: Vec<f64> = ev.points[k].scales.iter().map(|s| s.max(1e-300)).collect();
+    let (f0, c0) = model_values(ev, k, &scales)?;
+    let nc = c0.len();
+    // In z = d / r: slopes and curvatures per coordinate, of the objective and of each
+    // constraint.
+    let r: Vec<f64> = (0..n).map(|i| m.delta * m.step[i]).collect();
+    let (mut g, mut h) = (vec![0.0; n], vec![0.0; n]);
+    let (mut a, mut cc) = (vec![vec![0.0; n]; nc], vec![vec![0.0; n]; nc]);
+    for i in 0..n {
+        let mut sides = Vec::new();
+        for sgn in [1.0, -1.0] {
+            let mut p = m.u.to_vec();
+            p[i] = (p[i] + sgn * r[i]).clamp(0.0, 1.0);
+            let dz = (p[i] - m.u[i]) / r[i];
+            if dz == 0.0 {
+                continue;
+            }
+            if let Some(v) = ev
+                .cache
+                .get(&Evals::key(&p))
+                .and_then(|&q| model_values(ev, q, &scales))
+            {
+                sides.push((dz, v));
+            }
+        }
+        if sides.is_empty() {
+            return None;
+        }
+        let of = |pick: &dyn Fn(&(f64, Vec<f64>)) -> f64| -> Vec<(f64, f64)> {
+            sides.iter().map(|(dz, v)| (*dz, pick(v))).collect()
+        };
+        let (gi, hi) = quadratic(f0, &of(&|v| v.0));
+        (g[i], h[i]) = (gi, hi.max(0.0));
+        for j in 0..nc {
+            (a[j][i], cc[j][i]) = quadratic(c0[j], &of(&|v| v.1[j]));
+        }
+    }
+    let bounds: Vec<(f64, f64)> = (0..n)
+        .map(|i| {
+            (
+                (-1.0f64).max(-m.u[i] / r[i]),
+                1.0f64.min((1.0 - m.u[i]) / r[i]),
+            )
+        })
+        .collect();
+    let f_scale = g.iter().chain(&h).map(|v| v.abs()).fold(0.0, f64::max);
+    if f_scale == 0.0 || !f_scale.is_finite() {
+        return None;
+    }
+    let quad = |z: &[f64], g: &[f64], h: &[f64]| -> f64 {
+        (0..z.len())
+            .map(|i| z[i] * (g[i] + 0.5 * h[i] * z[i]))
+            .sum::<f64>()
+    };
+    let obj = |z: &[f64], _: &mut ()| -> f64 { quad(z, &g, &h) / f_scale };
+    let cons: Vec<Constraint> = (0..nc)
+        .map(|j| {
+            let (aj, cj, c) = (&a[j], &cc[j], c0[j]);
+            Box::new(move |z: &[f64], _: &mut ()| -> f64 { -(c + quad(z, aj, cj)) }) as Constraint
+        })
+        .collect();
+    let cons_ref: Vec<&dyn cobyla::Func<()>> =
+        cons.iter().map(|c| c as &dyn cobyla::Func<()>).collect();
+    let tol = cobyla::StopTols {
+        xtol_abs: vec![1e-6; n],
+        ..Default::default()
+    };
+    let z0: Vec<f64> = bounds
+        .iter()
+        .map(|&(lo, hi)| 0.0f64.clamp(lo, hi))
+        .collect();
+    let z = match cobyla::minimize(
+        obj,
+        &z0,
+        &bounds,
+        &cons_ref,
+        (),
+        500 * n,
+        cobyla::RhoBeg::All(0.5),
+        Some(tol),
+    ) {
+        Ok((_, z, _)) | Err((_, z, _)) => z,
+    };
+    drop(cons);
+    // On the mesh of an eighth of the frame, within the bounds.
+    let z: Vec<f64> = z
+        .iter()
+        .zip(&bounds)
+        .map(|(v, &(lo, hi))| ((8.0 * v).round() / 8.0).clamp(lo, hi))
+        .collect();
+    if z.iter().all(|v| v.abs() < 1.0 / 16.0) || quad(&z, &g, &h) >= 0.0 {
+        return None;
+    }
+    let cands: Vec<Vec<f64>> = [1.0, 0.5]
+        .iter()
+        .map(|t| {
+            (0..n)
+                .map(|i| (m.u[i] + t * z[i] * r[i]).clamp(0.0, 1.0))
+                .collect::<Vec<f64>>()
+        })
+        .filter(|p| p.as_slice() != m.u)
+        .collect();
+    if cands.is_empty() {
+        return None;
+    }
+    let idx = ev.eval(&cands);
+    let best = (0..cands.len())
+        .filter(|&j| ev.f(idx[j]) < m.fk)
+        .min_by(|&x, &y| ev.f(idx[x]).total_cmp(&ev.f(idx[y])).then(x.cmp(&y)))?;
+    Some((cands[best].clone(), idx[best]))
+}
+
 /// The constraints active at the optimum `k`: broken at a point of the final poll while the
 /// optimum meets them.
 fn active_constraints(ev: &Evals, k: usize, final_poll: &[usize]) -> Vec<String> {
@@ -451,7 +615,7 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
     let n = u0.len();
     let step = mesh_steps(ev.runner);
     let min_mesh = tolerance(ev.runner);
-    let max_points = 100 + 60 * n;
+    let max_points = 100 + 100 * n;
     let mut rep = empty_report();
     let mut u = u0.to_vec();
     let mut k = ev.eval(std::slice::from_ref(&u))[0];
@@ -510,6 +674,21 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
             }
             None => {
                 last_move = None;
+                let mesh = Mesh {
+                    u: &u,
+                    fk,
+                    delta,
+                    step: &step,
+                };
+                if let Some((cand, c)) = model_step(ev, &mesh, k) {
+                    last_move = Some(cand.iter().zip(&u).map(|(a, b)| a - b).collect());
+                    u = cand;
+                    k = c;
+                    fk = ev.f(c);
+                    ev.recentre(k);
+                    rep.history.push(path_step(ev, it, "model", k, delta));
+                    continue;
+                }
                 delta /= 2.0;
                 rep.history.push(path_step(ev, it, "refine", k, delta));
                 if step.iter().all(|s| delta * s < min_mesh) {

@@ -10,7 +10,7 @@ use super::Options;
 use crate::flowsheet::graph;
 use crate::flowsheet::thermo::{Thermo, T_REF};
 use crate::flowsheet::units::{self, Layout, Params};
-use crate::flowsheet::{Feed, FlowError, NoRest, StreamState};
+use crate::flowsheet::{Feed, FlowError, NoRest, Phase, StreamState};
 use crate::ir::{self, BlockField, Flowsheet, Model, Quantity, StreamAttr};
 
 /// The working state of a solve.
@@ -427,6 +427,16 @@ impl<'a> Work<'a> {
             st.t = c[n];
             st.p = c[n + 1];
             st.vf = c[n + 2];
+            // A tear first estimated as pure water (water or steam by IAPWS-IF97) whose iterate
+            // now holds another species is a liquid or a vapour by its vapour fraction, as the
+            // unit that makes it labels it: IF97 cannot price a solution.
+            if st.phase == Phase::Water && st.total() > 0.0 && !self.th.is_water(&st.flows) {
+                (st.phase, st.vf) = if st.vf < 0.5 {
+                    (Phase::Liquid, 0.0)
+                } else {
+                    (Phase::Vapour, 1.0)
+                };
+            }
         }
     }
 
