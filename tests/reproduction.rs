@@ -624,7 +624,9 @@ fn searches(run: &Run) -> String {
         ),
     ] {
         let (p, c) = (run.json(pattern), run.json(cobyla));
-        let (_, _) = (optimum(&p), optimum(&c));
+        // Both found a point and finished.
+        optimum(&p);
+        optimum(&c);
         let (fp, fc) = (
             num(&p["search"]["objective"]),
             num(&c["search"]["objective"]),
@@ -644,12 +646,12 @@ fn searches(run: &Run) -> String {
         };
         writeln!(
             t,
-            "| {what} | {} | {} | {} | {} | {} |",
+            "| {what} | {} | {} | {} | {} | {:+.3} % |",
             shown(fp),
             p["search"]["flowsheet_solves"],
             shown(fc),
             c["search"]["flowsheet_solves"],
-            format!("{:+.3} %", 100.0 * (fp / fc - 1.0))
+            100.0 * (fp / fc - 1.0)
         )
         .unwrap();
     }

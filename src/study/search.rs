@@ -502,13 +502,12 @@ fn model_step(ev: &mut Evals, m: &Mesh, k: usize) -> Option<(Vec<f64>, usize)> {
         if sides.is_empty() {
             return None;
         }
-        let of = |pick: &dyn Fn(&(f64, Vec<f64>)) -> f64| -> Vec<(f64, f64)> {
-            sides.iter().map(|(dz, v)| (*dz, pick(v))).collect()
-        };
-        let (gi, hi) = quadratic(f0, &of(&|v| v.0));
+        let fs: Vec<(f64, f64)> = sides.iter().map(|(dz, v)| (*dz, v.0)).collect();
+        let (gi, hi) = quadratic(f0, &fs);
         (g[i], h[i]) = (gi, hi.max(0.0));
         for j in 0..nc {
-            (a[j][i], cc[j][i]) = quadratic(c0[j], &of(&|v| v.1[j]));
+            let cs: Vec<(f64, f64)> = sides.iter().map(|(dz, v)| (*dz, v.1[j])).collect();
+            (a[j][i], cc[j][i]) = quadratic(c0[j], &cs);
         }
     }
     let bounds: Vec<(f64, f64)> = (0..n)
