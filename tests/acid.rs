@@ -84,6 +84,12 @@ fn op1_meets_the_published_outcomes_and_the_calibration_agrees_with_the_plant() 
     // Constraints (31)-(33) hold.
     assert!(output(&s, "vent_SO2") < 100e-6);
     assert!(output(&s, "cooling_duty") < 4.61e6);
+    // Section 4.1.5: inside the cooling tower's design maximum of 4.39 MW at OP1.
+    assert!(
+        output(&s, "cooling_duty") < 4.39e6,
+        "E-110: {} W",
+        output(&s, "cooling_duty")
+    );
     assert!(output(&s, "blower_work") < 0.261e6);
     // The calculators hold the circuits' strengths: 93 % sales acid.
     within(output(&s, "sales_strength"), 0.93, 1e-6, "sales acid");

@@ -594,6 +594,47 @@ fn economics(run: &Run) -> String {
     t
 }
 
+/// The thesis's OBJ1 and OBJ2 on this model: their outcomes and constraints (31)-(33).
+fn thesis_optima(run: &Run) -> String {
+    let st = run.json("thesis_optima");
+    let base = 0;
+    let p0 = mean(&st, base, "profit");
+    let h0 = mean(&st, base, "h2so4");
+    let mut t = String::from(
+        "| point (section 4.2.4) | profit, USD/day | H2SO4, t/day | stack SO2 (< 100 ppm) | E-110 (< 4.61 MW) | blower (< 0.261 MW) | at a limit |\n|---|---|---|---|---|---|---|\n",
+    );
+    for (name, thesis) in [("OBJ1", "+3.3 %"), ("OBJ2", "+2.3 %, H2SO4 +4.3 %")] {
+        let k = named(&st, name);
+        let (vent, duty, blower) = (
+            mean(&st, k, "vent_SO2") * 1e6,
+            mean(&st, k, "cooling_duty") / 1e6,
+            mean(&st, k, "blower_work") / 1e6,
+        );
+        // Within 1 % of a limit counts as at it.
+        let mut at = Vec::new();
+        for (what, v, limit) in [
+            ("stack", vent, 100.0),
+            ("E-110", duty, 4.61),
+            ("blower", blower, 0.261),
+        ] {
+            if v > 0.99 * limit {
+                at.push(what);
+            }
+        }
+        writeln!(
+            t,
+            "| {name} (the thesis: {thesis} over OP1, no limit) | {} ({}) | {:.1} ({}) | {vent:.1} ppm | {duty:.3} MW | {blower:.3} MW | {} |",
+            grouped(mean(&st, k, "profit") * DAY, 0),
+            pct(mean(&st, k, "profit") / p0 - 1.0),
+            mean(&st, k, "h2so4") * DAY / 1e3,
+            pct(mean(&st, k, "h2so4") / h0 - 1.0),
+            if at.is_empty() { "none".to_string() } else { at.join(", ") }
+        )
+        .unwrap();
+    }
+    t
+}
+
 /// Each problem by pattern search (the thesis's method) and by COBYLA: their optima, which
 /// must agree to 0.1 % of the objective.
 fn searches(run: &Run) -> String {
@@ -923,13 +964,14 @@ fn reproduction_chapter_4_tables_are_the_runs() {
     );
     let run = Run { dir: dir.clone() };
     check_written_points(&run);
-    let blocks: [(&str, Table); 10] = [
+    let blocks: [(&str, Table); 11] = [
         ("calibration", calibration),
         ("op1", op1),
         ("table5", table5),
         ("sensitivity", sensitivity),
         ("economics", economics),
         ("searches", searches),
+        ("thesis_optima", thesis_optima),
         ("figures_15_16", figures_15_16),
         ("uncertainty", uncertainty),
         ("beyond", beyond),

@@ -3,10 +3,10 @@
 //! - Generalized pattern search (Torczon 1997; Audet & Dennis 2003): a search step that repeats
 //!   the last successful move, then a complete poll of the 2n coordinate directions on the
 //!   current mesh, all poll points solved in parallel; when it fails, a second poll along a
-//!   turned orthonormal basis (OrthoMADS directions), then a step on the linear model of the
-//!   objective and constraints the coordinate poll gives (`model_step`), and when that fails
-//!   the mesh halves. Infeasible
-//!   and unconverged points are rejected (extreme barrier) and counted. The initial mesh is an
+//!   turned orthonormal basis (OrthoMADS directions), then a step on the quadratic model of the
+//!   objective and the constraints the coordinate poll gives (`model_step`), and when that
+//!   fails the mesh halves. Infeasible and unconverged points are rejected (extreme barrier)
+//!   and counted. The initial mesh is an
 //!   input's sweep step when it has one (`from a to b steps n`), else a quarter of its range.
 //! - COBYLA (Powell 1994), through the `cobyla` crate, for smooth problems: constraints scaled
 //!   by their magnitude at the start; an unconverged point is given a large objective and a
@@ -27,7 +27,7 @@ use std::collections::{BTreeMap, HashMap};
 pub struct Step {
     pub iteration: usize,
     /// `start`, `search` (the last move repeated), `poll` (a move), `model` (a step on the
-    /// poll's linear model) or `refine` (a failed poll and model step: the mesh halves).
+    /// poll's quadratic model) or `refine` (a failed poll and model step: the mesh halves).
     pub kind: String,
     pub x: Vec<f64>,
     pub objective: f64,
