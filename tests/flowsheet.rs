@@ -1787,3 +1787,69 @@ fn equilibrium_bed_extent_matches_bisection() {
         );
     }
 }
+
+/// A wet scrubber whose pump-around has no cooler: with its vent saturated with water (Raoult's
+/// law on the liquor's water, IAPWS-IF97's saturation pressure), the loop settles near the
+/// gas's adiabatic saturation temperature (about 303 K for this gas); with no water crossing,
+/// where the gas's heat and the caustic's balance (about 330 K). The caustic brings more water
+/// than the vent takes, so that the pump-around has a steady state.
+#[test]
+fn a_saturated_scrubber_vent_holds_raoults_water_and_cools_its_liquor() {
+    let text = |saturation: &str| {
+        format!(
+            "
+use stdlib::components
+use stdlib::units
+
+flowsheet wet {{
+  stream gas = feed(T: 345 K, P: 104.81 kPa, molar_flow: 100 mol/s,
+                    mole_frac: {{N2: 0.80, O2: 0.19, SO2: 0.0005, H2O: 0.0095}})
+  stream caustic = feed(T: 300 K, P: 104.81 kPa, molar_flow: 20 mol/s,
+                        mass_frac: {{NaOH: 0.1, H2O: 0.9}}, phase: liquid)
+  stream pa = estimate(T: 312 K, P: 104.81 kPa, molar_flow: 500 mol/s, mass_frac: {{H2O: 1}},
+                       phase: liquid)
+  stream m, vent, liquor, bleed
+  block M = Mixer(feeds: [caustic, pa], product: m)
+  block E = Scrubber(gas: gas, caustic: m, vent: vent, liquor: liquor, efficiency: 0.9,
+                     water_saturation: {saturation})
+  block S = Splitter(feed: liquor, a: pa, b: bleed, flow_a: 500 mol/s)
+  y_w = vent.x_H2O
+  x_w = liquor.x_H2O
+}}
+"
+        )
+    };
+    let mut temperatures = Vec::new();
+    for saturation in ["1", "0"] {
+        let m = load_text(&text(saturation));
+        let s = run(&m, "wet", &Options::default());
+        assert!(s.converged, "{saturation}: {:?}", s.error);
+        common::assert_balances(&m, "wet", &s);
+        let fs = m.flowsheets.iter().find(|f| f.name == "wet").unwrap();
+        let stream = |name: &str| {
+            let k = fs.streams.iter().position(|x| x.name == name).unwrap();
+            &s.streams[k]
+        };
+        let vent = stream("vent");
+        if saturation == "1" {
+            let p_sat = aro::flowsheet::steam::p_sat(vent.t).unwrap();
+            let want = output(&s, "x_w") * p_sat / 104_810.0;
+            let y = output(&s, "y_w");
+            assert!(
+                (y - want).abs() < 1e-6 * want,
+                "vent water {y} against Raoult's {want}"
+            );
+        } else {
+            assert!((output(&s, "y_w") - 0.0095).abs() < 1e-4);
+        }
+        temperatures.push(stream("liquor").t);
+    }
+    assert!(
+        temperatures[0] > 300.0 && temperatures[0] < 308.0,
+        "{temperatures:?}"
+    );
+    assert!(
+        temperatures[1] > 325.0 && temperatures[1] < 335.0,
+        "{temperatures:?}"
+    );
+}
