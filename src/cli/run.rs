@@ -108,11 +108,14 @@ pub fn run_cmd(args: &RunArgs, stdlib: &Path, o: &Output) -> Exit {
         }
     }
     if o.json {
+        let (warnings, errors): (Vec<_>, Vec<_>) =
+            failures.all().into_iter().partition(|e| e.is_warning());
         let doc = report::RunDocument::new(
             &args.file,
             driver::summary(&c.model),
             results,
-            diagnostics::to_json(&c.sources, &failures.all()),
+            diagnostics::to_json(&c.sources, &errors),
+            diagnostics::to_json(&c.sources, &warnings),
         );
         if let Err(e) = o.json_out(&doc) {
             return o.fail(&args.file, &c.sources, *e, Exit::Usage);

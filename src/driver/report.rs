@@ -175,18 +175,27 @@ pub struct RunDocument {
     pub file: String,
     pub ok: bool,
     pub results: Vec<RunResult>,
+    pub warnings: Value,
 }
 
 impl RunDocument {
     /// The document of a finished run of `file`: the model's summary ([`super::summary`]), its
-    /// results, and its failures as JSON diagnostics (`ok` when there are none).
-    pub fn new(file: &Path, summary: Value, results: Vec<RunResult>, errors: Value) -> Self {
+    /// results, its failures as JSON diagnostics (`ok` when there are none) and its warnings
+    /// (a finished search's rejected candidates), which are not failures.
+    pub fn new(
+        file: &Path,
+        summary: Value,
+        results: Vec<RunResult>,
+        errors: Value,
+        warnings: Value,
+    ) -> Self {
         RunDocument {
             summary,
             ok: errors.as_array().is_some_and(|a| a.is_empty()),
             errors,
             file: file.display().to_string(),
             results,
+            warnings,
         }
     }
 }
@@ -264,14 +273,20 @@ mod tests {
 
     #[test]
     fn a_run_is_ok_only_without_failures() {
-        let doc = |errors: Value| RunDocument::new(Path::new("m.aro"), json!({}), vec![], errors);
-        let ok = printed(&doc(json!([])));
+        let doc = |errors: Value, warnings: Value| {
+            RunDocument::new(Path::new("m.aro"), json!({}), vec![], errors, warnings)
+        };
+        let ok = printed(&doc(json!([]), json!([])));
         assert_eq!(ok["ok"], json!(true));
         assert_eq!(ok["file"], json!("m.aro"));
         assert_eq!(ok["results"], json!([]));
-        let failed = printed(&doc(json!([{"code": "E0704"}])));
+        let failed = printed(&doc(json!([{"code": "E0704"}]), json!([])));
         assert_eq!(failed["ok"], json!(false));
         assert_eq!(failed["errors"][0]["code"], json!("E0704"));
+        // A warning (a finished search's rejected candidates) leaves the run ok.
+        let warned = printed(&doc(json!([]), json!([{"code": "E0706"}])));
+        assert_eq!(warned["ok"], json!(true));
+        assert_eq!(warned["warnings"][0]["code"], json!("E0706"));
     }
 
     #[test]
@@ -281,6 +296,7 @@ mod tests {
             errors: json!([]),
             file: "m.aro".into(),
             ok: true,
+            warnings: json!([]),
             results: vec![
                 RunResult::Study(json!({"study": "st"})),
                 RunResult::Simulation(SimulationRows {
@@ -300,7 +316,15 @@ mod tests {
             .unwrap_or_default();
         assert_eq!(
             keys,
-            ["constants", "errors", "file", "ok", "results", "systems"]
+            [
+                "constants",
+                "errors",
+                "file",
+                "ok",
+                "results",
+                "systems",
+                "warnings"
+            ]
         );
         // Sorted in the text too, not only in the parsed value.
         assert!(text.find("\"constants\"") < text.find("\"errors\""));
