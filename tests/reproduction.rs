@@ -8,7 +8,8 @@
 //!
 //! It also checks that the operating points the model writes as numbers (the cases of
 //! `profit_spread` and `figures_15_16`) are the optima the searches of the same run find, to
-//! the digits written.
+//! the digits written, and that pattern search reaches COBYLA's optimum to 0.1 % on each
+//! problem the model solves by both.
 
 use serde_json::Value;
 use std::fmt::Write as _;
