@@ -140,11 +140,12 @@ pub fn load_with(
     Ok(checked)
 }
 
-/// Writes a file into `dir`, creating it; reports a failure.
+/// Writes a file into `dir`, creating it, replaced whole (an interruption leaves the old file
+/// or the new one); reports a failure.
 pub fn write_file(dir: &Path, name: &str, text: &str) -> Result<(), Box<aro::error::Error>> {
     let path = dir.join(name);
     std::fs::create_dir_all(dir)
-        .and_then(|_| std::fs::write(&path, text))
+        .and_then(|_| aro::driver::study::replace_file(&path, text))
         .map_err(|e| {
             Box::new(aro::error::Error::new(
                 aro::error::codes::OUTPUT,

@@ -524,7 +524,8 @@ pub fn files(r: &StudyResult) -> Vec<(String, String)> {
     out
 }
 
-/// Writes a study's files into `dir`.
+/// Writes a study's files into `dir`, each replaced whole ([`replace_file`]): a run stopped
+/// while it writes them leaves each file as it was or as it is now, never cut short.
 pub fn write(dir: &Path, r: &StudyResult) -> Result<Vec<PathBuf>, WriteError> {
     std::fs::create_dir_all(dir).map_err(|error| WriteError::CreateDir {
         dir: dir.to_path_buf(),
@@ -533,7 +534,7 @@ pub fn write(dir: &Path, r: &StudyResult) -> Result<Vec<PathBuf>, WriteError> {
     let mut paths = Vec::new();
     for (name, text) in files(r) {
         let p = dir.join(&name);
-        std::fs::write(&p, text).map_err(|error| WriteError::Write {
+        replace_file(&p, &text).map_err(|error| WriteError::Write {
             path: p.clone(),
             error,
         })?;
