@@ -359,4 +359,6 @@ pub mod codes {
     pub const OUTSIDE_BOUNDS: &str = "W0502";
     /// Warning: bounds that leave a decision no freedom (an input with equal bounds).
     pub const NO_AUTHORITY: &str = "W0601";
+    /// Warning: a finished search rejected candidates whose flowsheet solves failed.
+    pub const REJECTED_CANDIDATES: &str = "W0708";
 }

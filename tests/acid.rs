@@ -191,12 +191,12 @@ study box_grid on acid {
     assert!(best_grid.is_finite());
     // Both optima beat the grid (pattern search's model step follows the cooling tower's
     // limit, which runs across its coordinate directions), and are feasible.
-    for (name, slack) in [("economics_cobyla", 0.0), ("economics", 0.0)] {
+    for name in ["economics_cobyla", "economics"] {
         let r = run(&m, name);
         let s = r.search.as_ref().unwrap();
         assert!(s.found && s.finished, "{name}: {}", s.status);
         assert!(
-            s.objective >= best_grid * (1.0 - slack),
+            s.objective >= best_grid,
             "{name}: {} USD/day against the grid's {} USD/day",
             s.objective * DAY,
             best_grid * DAY

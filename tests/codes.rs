@@ -147,8 +147,8 @@ fn example(text: &str) -> Option<String> {
 
 /// Codes outside E07xx that only a command meets, once the model has checked: nothing to run
 /// (`aro simulate` on a model without simulations), a controller the counterpart cannot be
-/// formulated for.
-const RUN_ONLY: &[&str] = &["E0626", "E0627"];
+/// formulated for, a search's rejected candidates.
+const RUN_ONLY: &[&str] = &["E0626", "E0627", "W0708"];
 
 /// Codes no test produces yet, each with why: failures that need a solver to stop, a
 /// certificate to fail or a write to fail, which no shipped or test model provokes on demand.

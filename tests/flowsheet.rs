@@ -1842,6 +1842,15 @@ flowsheet wet {{
         } else {
             assert!((output(&s, "y_w") - 0.0095).abs() < 1e-4);
         }
+        if saturation == "1" {
+            // An adiabatic saturator: vent and liquor leave at one temperature.
+            assert!(
+                (vent.t - stream("liquor").t).abs() < 1e-6,
+                "{} {}",
+                vent.t,
+                stream("liquor").t
+            );
+        }
         temperatures.push(stream("liquor").t);
     }
     assert!(

@@ -5,6 +5,9 @@
 //! the constants below (with the table or section they come from).
 //!
 //! Regenerate the blocks with `UPDATE_REPRODUCTION=1 cargo test --release --test reproduction`.
+//! The tables are those of one build (COBYLA's path, and so the solve counts and last digits
+//! of its optima, moves with the last bits of the thermodynamics): a build for another
+//! platform or by another compiler regenerates them.
 //!
 //! It also checks that the operating points the model writes as numbers (the cases of
 //! `profit_spread` and `figures_15_16`) are the optima the searches of the same run find, to
@@ -285,9 +288,9 @@ fn op1(run: &Run) -> String {
     t
 }
 
-/// One row of Table 5: the name, the report, the data at OP1 and OP2 (normalised), the
-/// thesis's model's errors, and how the data is read (`None`: a temperature over
-/// `SCALE_DEGC`).
+/// One row of Table 5: the name, the report, the data at OP1 and OP2 (normalised) and the
+/// thesis's model's errors; a temperature's data is read over `SCALE_DEGC`, the production's
+/// over `H2SO4_DATA`.
 struct Row {
     what: &'static str,
     report: &'static str,

@@ -1060,3 +1060,40 @@ fn pattern_search_follows_a_curved_constraint_to_the_optimum_as_cobyla_does() {
         }
     }
 }
+
+/// A search that meets candidates its flowsheet cannot solve (a recycle fraction above 1: its
+/// first poll from 0.5 is 0.5 + 0.7) rejects them and finishes at the optimum: a warning (W0708) with the failures listed, not
+/// an error; the same failures in a sweep are an error.
+#[test]
+fn a_finished_search_warns_of_the_candidates_it_rejected() {
+    let text = format!(
+        "{MODEL}
+study rejects on loop1 {{
+  minimize J
+  vary S.fraction_a within [0.2, 3]
+  mixed.molar_flow <= 250 mol/s
+}}
+"
+    );
+    let (m, sources, errors) = common::check_text(Path::new("studies.aro"), &text);
+    assert!(
+        errors.is_empty(),
+        "{}",
+        aro::diagnostics::render(&sources, &errors, false)
+    );
+    let r = run(&m, "rejects");
+    let s = r.search.as_ref().unwrap();
+    assert!(s.found && s.finished, "{}", s.status);
+    assert!((s.x[0] - 0.6).abs() < 2e-3, "r = {}", s.x[0]);
+    assert!(!r.failures.is_empty(), "a candidate above 1 failed");
+    assert!(r.failures.iter().all(|f| f.point < s.points));
+    let st = m.studies.iter().find(|x| x.name == "rejects").unwrap();
+    let found = aro::driver::run::study_errors(&r, st, None);
+    assert_eq!(found.len(), 1, "{found:?}");
+    assert!(found[0].is_warning());
+    assert_eq!(found[0].code, "W0708");
+    let fails = run(&m, "fails");
+    let st = m.studies.iter().find(|x| x.name == "fails").unwrap();
+    let found = aro::driver::run::study_errors(&fails, st, None);
+    assert!(found.iter().any(|e| e.code == "E0706" && !e.is_warning()));
+}

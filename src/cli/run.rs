@@ -298,7 +298,14 @@ fn report_run_failures(sources: &SourceMap, color: bool, failures: &RunFailures)
         );
     } else if !studies.is_empty() {
         eprint!("{}", diagnostics::render(sources, studies, color));
-        let failed = studies.iter().filter(|e| !e.is_warning()).count();
+        // The studies with an error (one study may have several).
+        let mut failing: Vec<(usize, usize)> = studies
+            .iter()
+            .filter(|e| !e.is_warning())
+            .map(|e| (e.span.start, e.span.end))
+            .collect();
+        failing.dedup();
+        let failed = failing.len();
         if failed > 0 {
             eprintln!(
                 "error: {failed} stud{} failed or met failures; the reports above say which points",

@@ -143,7 +143,8 @@ pub fn sweep_notes(failures: &[RunFailure]) -> Vec<String> {
 
 /// What a finished study counts as failed, each an error at the study: its files that could
 /// not be written (`written`), flowsheet solves that failed (its report lists them, with their
-/// inputs), and a search that found no feasible point or did not finish.
+/// inputs; a warning, W0708, when they are a finished search's rejected candidates), and a
+/// search that found no feasible point or did not finish.
 pub fn study_errors(res: &StudyResult, st: &ir::Study, written: Option<&WriteError>) -> Vec<Error> {
     let mut errors = Vec::new();
     if let Some(e) = written {
@@ -156,11 +157,14 @@ pub fn study_errors(res: &StudyResult, st: &ir::Study, written: Option<&WriteErr
             res.failures.len()
         );
         // A search that finished rejected the candidates whose solves failed, and its optimum
-        // converged in every sample: the failures are a warning about the candidates. Every
-        // other study's failed solves are missing from what it reports: an error.
-        let searched = res.search.as_ref().is_some_and(|s| s.found && s.finished);
+        // converged in every sample: failures at candidates only (its cases, evaluated after
+        // it, are not candidates) are a warning. Every other study's failed solves are missing
+        // from what it reports: an error.
+        let searched = res.search.as_ref().is_some_and(|s| {
+            s.found && s.finished && res.failures.iter().all(|f| f.point < s.points)
+        });
         let e = if searched {
-            Error::warning(codes::FLOWSHEET, message, st.span)
+            Error::warning(codes::REJECTED_CANDIDATES, message, st.span)
                 .note("the search counted the candidates they belong to infeasible; its optimum converged")
         } else {
             Error::new(codes::FLOWSHEET, message, st.span)
@@ -446,7 +450,7 @@ study b on f {
             optimum: None,
             x: vec![],
             objective: 0.0,
-            points: 0,
+            points: 2,
             flowsheet_solves: 0,
             infeasible: 0,
             unconverged: 0,
@@ -469,6 +473,12 @@ study b on f {
         let warned = study_errors(&searched, st, None);
         assert_eq!(warned.len(), 1);
         assert!(warned[0].is_warning(), "{:?}", warned[0]);
+        assert_eq!(warned[0].code, codes::REJECTED_CANDIDATES);
+        // A failed case (evaluated after the search, point 2 on) is no candidate: an error.
+        let mut case_failed = searched.clone();
+        case_failed.failures[0].point = 2;
+        let errors = study_errors(&case_failed, st, None);
+        assert!(errors.len() == 1 && !errors[0].is_warning());
         let run = RunFailures {
             studies: warned,
             ..RunFailures::default()

@@ -1811,6 +1811,20 @@ Example:
 
 Fix: widen the bounds, or remove the input."#,
     },
+    Explanation {
+        code: "W0708",
+        title: "search rejected failed candidates",
+        text: r#"Warning: a search finished, but the flowsheet could not be solved at some of the candidate
+points it tried (a unit asked for something it cannot do in some sample, or a solve did not
+converge). The search counted those candidates infeasible; its optimum converged in every
+sample. The study's report lists the failed points and samples with their inputs.
+
+Example:
+    // reported by `aro run` for a study with an objective
+
+Fix: nothing, if the failed candidates are physically impossible operating points; otherwise
+narrow the `vary` bounds or give better first values, so that the search sees every candidate."#,
+    },
 ];
 
 /// The explanation of `code` (such as "E0601" or "W0403"), if there is one.

@@ -685,6 +685,7 @@ fn pattern_search(ev: &mut Evals, u0: &[f64]) -> SearchReport {
                     k = c;
                     fk = ev.f(c);
                     ev.recentre(k);
+                    final_poll.clear();
                     rep.history.push(path_step(ev, it, "model", k, delta));
                     continue;
                 }

@@ -83,21 +83,42 @@ fn evaporate(
         OpError::Failed(format!("the vent's water saturation at {t:.2} K: {}", e.0))
     })?;
     let (v_total, l_total) = (vent.iter().sum::<f64>(), liquor.iter().sum::<f64>());
-    let dry = v_total - vent[w];
-    // y = (V_w + m) / (V + m) = s x_w p_sat / p with x_w = (L_w - m) / (L - m): the leaving
-    // liquor's water changes little with m, so a few substitutions reach rounding. At most
-    // 99 % water in the vent: a liquor at its boiling point would evaporate without bound.
-    let mut moved = 0.0;
-    for _ in 0..50 {
-        let x_w = (liquor[w] - moved) / (l_total - moved);
-        let y = (saturation * x_w * p_sat / p).min(0.99);
-        let next = (y / (1.0 - y) * dry - vent[w]).clamp(-vent[w], liquor[w]);
-        let done = (next - moved).abs() <= 1e-14 * (liquor[w] + vent[w]);
-        moved = next;
-        if done {
-            break;
-        }
+    if v_total <= 0.0 || l_total <= 0.0 {
+        return Ok(());
     }
+    // The vent's water fraction less its target, with `m` moved into the vent: increasing in
+    // `m` (the vent gains water, the liquor's water fraction falls), so bisection on
+    // [-V_w, L_w] finds the root, or the end the clamp holds. At most 99 % water in the vent:
+    // a liquor at its boiling point would otherwise evaporate without bound.
+    let gap = |m: f64| {
+        let rest = l_total - m;
+        let x_w = if rest > 0.0 {
+            ((liquor[w] - m) / rest).max(0.0)
+        } else {
+            0.0
+        };
+        let y = (saturation * x_w * p_sat / p).min(0.99);
+        (vent[w] + m) / (v_total + m) - y
+    };
+    let (mut lo, mut hi) = (-vent[w], liquor[w]);
+    let moved = if gap(hi) <= 0.0 {
+        hi
+    } else if gap(lo) >= 0.0 {
+        lo
+    } else {
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if gap(mid) > 0.0 {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+            if hi - lo <= 1e-15 * (liquor[w] + vent[w]) {
+                break;
+            }
+        }
+        0.5 * (lo + hi)
+    };
     vent[w] += moved;
     liquor[w] -= moved;
     Ok(())
