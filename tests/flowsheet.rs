@@ -1862,3 +1862,95 @@ flowsheet wet {{
         "{temperatures:?}"
     );
 }
+
+/// A scrubber against its liquor's equilibrium, checked with closed forms. A caustic short of
+/// the SO2 leaves a sulfite-bisulfite buffer (Na/S between 1 and 2), over which the SO2 partial
+/// pressure is Johnstone's form `p = M (2S - Na)^2 / (Na - S)`, `M = K2 / (K1 H)` (the
+/// speciation when HSO3- and SO3-- dominate), and the pH Henderson-Hasselbalch's
+/// `pK2 + log10((Na - S) / (2S - Na))`; the vent then carries `1 - efficiency` of the gas's SO2
+/// and `efficiency` of what it would carry at `y*`. A caustic in excess holds no SO2 back: the
+/// vent carries `1 - efficiency` of the gas's SO2.
+/// The constants are typed here from their sources (Sander 2023; Seinfeld and Pandis, Table 7.4).
+#[test]
+fn a_scrubber_against_its_liquor_holds_the_back_pressure_of_johnstones_form() {
+    let text = |naoh_mol_s: f64| {
+        format!(
+            "
+use stdlib::components
+use stdlib::units
+
+flowsheet wet {{
+  stream gas = feed(T: 320 K, P: 104.81 kPa, molar_flow: 100 mol/s,
+                    mole_frac: {{N2: 0.79, O2: 0.15, SO2: 0.01, H2O: 0.05}})
+  stream caustic = feed(T: 300 K, P: 104.81 kPa, molar_flow: {total} mol/s,
+                        mole_frac: {{NaOH: {x_naoh}, H2O: {x_w}}}, phase: liquid)
+  stream pa = estimate(T: 310 K, P: 104.81 kPa, molar_flow: 500 mol/s, mass_frac: {{H2O: 1}},
+                       phase: liquid)
+  stream m, vent, liquor, bleed
+  block M = Mixer(feeds: [caustic, pa], product: m)
+  block E = Scrubber(gas: gas, caustic: m, vent: vent, liquor: liquor, efficiency: 0.9,
+                     water_saturation: 1, equilibrium: 1)
+  block S = Splitter(feed: liquor, a: pa, b: bleed, flow_a: 500 mol/s)
+  solver.max_iterations = 1000
+  y = vent.x_SO2
+  ph = E.pH
+}}
+",
+            total = naoh_mol_s + 40.0,
+            x_naoh = naoh_mol_s / (naoh_mol_s + 40.0),
+            x_w = 40.0 / (naoh_mol_s + 40.0),
+        )
+    };
+    for naoh in [0.97, 3.0] {
+        let m = load_text(&text(naoh));
+        let s = run(&m, "wet", &Options::default());
+        assert!(s.converged, "{naoh}: {:?}", s.error);
+        common::assert_balances(&m, "wet", &s);
+        let fs = m.flowsheets.iter().find(|f| f.name == "wet").unwrap();
+        let stream = |name: &str| {
+            let k = fs.streams.iter().position(|x| x.name == name).unwrap();
+            &s.streams[k]
+        };
+        let c = |name: &str| m.components.iter().position(|x| x.name == name).unwrap();
+        let liquor = stream("liquor");
+        let kg = liquor.flows[c("H2O")] * 0.018015;
+        let na = (liquor.flows[c("NaOH")] + liquor.flows[c("NaHSO3")]) / kg;
+        let sulfur = liquor.flows[c("NaHSO3")] / kg;
+        let t = liquor.t;
+        let at = |k: f64, slope: f64| k * (slope * (1.0 / t - 1.0 / 298.15)).exp();
+        let (henry, k1, k2) = (at(1.3e-5, 2900.0), at(1.3e-2, 1960.0), at(6.6e-8, 1500.0));
+        let y = output(&s, "y");
+        let v_out = stream("vent").total();
+        if naoh < 2.0 {
+            // 0.97 mol/s of NaOH for up to 1 mol/s of SO2: a buffer, mostly bisulfite.
+            assert!(sulfur > 0.5 * na && sulfur < na, "{na} {sulfur}");
+            let p = k2 / (k1 * henry) * (2.0 * sulfur - na).powi(2) / (na - sulfur);
+            let y_star = p / 104_810.0;
+            let want = 0.9 * y_star + 0.1 * 1.0 / v_out;
+            assert!(
+                (y - want).abs() < 2e-3 * want,
+                "vent SO2 {y} against {want} (y* {y_star})"
+            );
+            assert!(
+                0.9 * y_star > 0.05 * y,
+                "the liquor holds SO2 back: {y_star} of {y}"
+            );
+            let ph = -k2.log10() + ((na - sulfur) / (2.0 * sulfur - na)).log10();
+            assert!(
+                (output(&s, "ph") - ph).abs() < 0.01,
+                "{} {ph}",
+                output(&s, "ph")
+            );
+        } else {
+            // Free hydroxide: no back-pressure; the vent's flow differs from the gas's by the
+            // SO2 taken up and the water that evaporates.
+            assert!(na > 2.0 * sulfur, "{na} {sulfur}");
+            let want = 0.1 * 1.0 / v_out;
+            assert!(
+                (y - want).abs() < 1e-9 * want,
+                "vent SO2 {y} against {want}"
+            );
+            assert!(output(&s, "ph") > 12.0, "{}", output(&s, "ph"));
+        }
+    }
+}

@@ -16,6 +16,7 @@ pub mod graph;
 
 pub mod solve;
 pub mod steam;
+pub mod sulfite;
 pub mod thermo;
 pub mod units;
 
