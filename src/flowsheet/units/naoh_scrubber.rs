@@ -223,17 +223,14 @@ fn settle(
     let mut last = None;
     for _ in 0..100 {
         let (v, l, x) = match t_vent {
-            Some(t_v) if saturation > 0.0 => exchange(
-                th,
-                ab,
-                &gas.flows,
-                &caustic.flows,
-                saturation,
-                t_v,
-                t,
-                gas.p,
-                last,
-            )?,
+            Some(t_v) if saturation > 0.0 => {
+                let water = Water {
+                    saturation,
+                    t_vent: t_v,
+                    p: gas.p,
+                };
+                exchange(th, ab, &gas.flows, &caustic.flows, water, t, last)?
+            }
             _ => {
                 let (mut v, mut l) = (gas.flows.clone(), caustic.flows.clone());
                 let x = ab.react(&mut v, &mut l, t)?;
@@ -252,39 +249,27 @@ fn settle(
     )))
 }
 
-/// The reaction and the evaporation, the vent at `t_vent` and the liquor at `t`: the vent's
+/// The reaction and the evaporation, the vent's water by `water`, the liquor at `t`: the vent's
 /// water Raoult's over the leaving vent and liquor, and the SO2 taken up the reaction's over the
-/// liquor's final water. With a fixed
-/// efficiency the SO2 does not depend on the water: reaction, then evaporation. Against the
-/// equilibrium it does, and each trial of the reaction's root moves the water.
+/// liquor's final water. With a fixed efficiency the SO2 does not depend on the water:
+/// reaction, then evaporation. Against the equilibrium it does, and each trial of the
+/// reaction's root moves the water.
 fn exchange(
     th: &Thermo,
     ab: &Absorption,
     vent: &[f64],
     liquor: &[f64],
-    saturation: f64,
-    t_vent: f64,
+    water: Water,
     t: f64,
-    p: f64,
     hint: Option<f64>,
 ) -> Result<(Vec<f64>, Vec<f64>, f64), OpError> {
-    let (mut v, mut l) = (vent.to_vec(), liquor.to_vec());
     if !ab.equilibrium {
+        let (mut v, mut l) = (vent.to_vec(), liquor.to_vec());
         let x = ab.react(&mut v, &mut l, t)?;
-        evaporate(th, &mut v, &mut l, saturation, t_vent, p)?;
+        evaporate(th, &mut v, &mut l, water.saturation, water.t_vent, water.p)?;
         return Ok((v, l, x));
     }
-    ab.at_equilibrium(
-        vent,
-        liquor,
-        t,
-        Some(Water {
-            saturation,
-            t_vent,
-            p,
-        }),
-        hint,
-    )
+    ab.at_equilibrium(vent, liquor, t, Some(water), hint)
 }
 
 /// The root of a falling `r` on `[lo, hi]` (an end, where `r` keeps its sign there), by the
@@ -499,17 +484,12 @@ fn saturate(
     // Each trial starts the reaction's root from the last trial's.
     let last = std::cell::Cell::new(None);
     let at = |t: f64| -> Result<(StreamState, StreamState, f64, f64), OpError> {
-        let (v, l, x) = exchange(
-            th,
-            ab,
-            &gas.flows,
-            &caustic.flows,
+        let water = Water {
             saturation,
-            t,
-            t,
+            t_vent: t,
             p,
-            last.get(),
-        )?;
+        };
+        let (v, l, x) = exchange(th, ab, &gas.flows, &caustic.flows, water, t, last.get())?;
         last.set(Some(x));
         let v = StreamState::gas(v, t, p);
         let phase = th.liquid_phase(&l);
