@@ -285,6 +285,12 @@ fn op1(run: &Run) -> String {
         if vent < 100.0 && blower < 0.261 { "met" } else { "broken" }
     )
     .unwrap();
+    writeln!(
+        t,
+        "| E-24's liquor (the SBS sold): pH | {:.2} | not given (Table 6 varies it) | - |",
+        out("e24_pH")
+    )
+    .unwrap();
     t
 }
 
