@@ -283,7 +283,7 @@ fn root(
     hint: Option<f64>,
     tol: f64,
 ) -> Result<f64, OpError> {
-    let (mut a, mut b, mut ra, mut rb);
+    let (a, b, ra, rb);
     match hint.filter(|h| h.is_finite() && *h > lo && *h < hi) {
         Some(x0) => {
             let r0 = r(x0)?;
@@ -329,6 +329,17 @@ fn root(
     if rb == 0.0 {
         return Ok(b);
     }
+    false_position(r, (a, ra), (b, rb), tol)
+}
+
+/// The Illinois method of false position on a bracket `a < b` of a falling `r` (`ra > 0 >
+/// rb`), to a bracket of `tol`: the last point tried.
+fn false_position(
+    r: &mut impl FnMut(f64) -> Result<f64, OpError>,
+    (mut a, mut ra): (f64, f64),
+    (mut b, mut rb): (f64, f64),
+    tol: f64,
+) -> Result<f64, OpError> {
     let mut side = 0;
     let mut x = 0.5 * (a + b);
     for _ in 0..200 {
@@ -498,7 +509,7 @@ fn saturate(
         Ok((v, l, rest, x))
     };
     let t_boil = steam::t_sat(caustic.p.min(p)).unwrap_or(373.15);
-    let (mut lo, mut hi) = (298.15, (t_boil - 0.01).min(420.0));
+    let (lo, hi) = (298.15, (t_boil - 0.01).min(420.0));
     let r_lo = at(lo)?.2;
     let r_hi = at(hi)?.2;
     if r_lo < 0.0 || r_hi > 0.0 {
@@ -506,40 +517,8 @@ fn saturate(
             "no temperature between {lo:.2} K and {hi:.2} K balances the saturated vent and the liquor (the heat left over is {r_lo:.6e} W and {r_hi:.6e} W)"
         )));
     }
-    // The heat left over falls with the temperature: the Illinois method of false position,
-    // to a step or a bracket of 1e-10 K.
-    let (mut r_a, mut r_b) = (r_lo, r_hi);
-    let mut side = 0;
-    let mut t = lo;
-    for _ in 0..100 {
-        let next = (lo * r_b - hi * r_a) / (r_b - r_a);
-        let next = if next > lo && next < hi {
-            next
-        } else {
-            0.5 * (lo + hi)
-        };
-        let step = (next - t).abs();
-        t = next;
-        let r = at(t)?.2;
-        if r > 0.0 {
-            lo = t;
-            r_a = r;
-            if side == 1 {
-                r_b *= 0.5;
-            }
-            side = 1;
-        } else {
-            hi = t;
-            r_b = r;
-            if side == -1 {
-                r_a *= 0.5;
-            }
-            side = -1;
-        }
-        if hi - lo < 1e-10 || step < 1e-10 || r == 0.0 {
-            break;
-        }
-    }
+    // The heat left over falls with the temperature.
+    let t = false_position(&mut |t| Ok(at(t)?.2), (lo, r_lo), (hi, r_hi), 1e-10)?;
     let (v, l, _, x) = at(t)?;
     // The liquor's temperature is the vent's; what is left of the balance (below the root's
     // width) goes into the liquor's enthalpy.
