@@ -1869,11 +1869,12 @@ flowsheet wet {{
 /// speciation when HSO3- and SO3-- dominate), and the pH Henderson-Hasselbalch's
 /// `pK2 + log10((Na - S) / (2S - Na))`; the vent then carries `1 - efficiency` of the gas's SO2
 /// and `efficiency` of what it would carry at `y*`. A caustic in excess holds no SO2 back: the
-/// vent carries `1 - efficiency` of the gas's SO2.
+/// vent carries `1 - efficiency` of the gas's SO2. Both with water evaporating into the vent
+/// (the liquor at the vent's temperature) and without (the liquor at its energy balance's).
 /// The constants are typed here from their sources (Sander 2023; Seinfeld and Pandis, Table 7.4).
 #[test]
 fn a_scrubber_against_its_liquor_holds_the_back_pressure_of_johnstones_form() {
-    let text = |naoh_mol_s: f64| {
+    let text = |naoh_mol_s: f64, saturation: u8| {
         format!(
             "
 use stdlib::components
@@ -1889,7 +1890,7 @@ flowsheet wet {{
   stream m, vent, liquor, bleed
   block M = Mixer(feeds: [caustic, pa], product: m)
   block E = Scrubber(gas: gas, caustic: m, vent: vent, liquor: liquor, efficiency: 0.9,
-                     water_saturation: 1, equilibrium: 1)
+                     water_saturation: {saturation}, equilibrium: 1)
   block S = Splitter(feed: liquor, a: pa, b: bleed, flow_a: 500 mol/s)
   solver.max_iterations = 1000
   y = vent.x_SO2
@@ -1901,10 +1902,10 @@ flowsheet wet {{
             x_w = 40.0 / (naoh_mol_s + 40.0),
         )
     };
-    for naoh in [0.97, 3.0] {
-        let m = load_text(&text(naoh));
+    for (naoh, saturation) in [(0.97, 1), (0.97, 0), (3.0, 1)] {
+        let m = load_text(&text(naoh, saturation));
         let s = run(&m, "wet", &Options::default());
-        assert!(s.converged, "{naoh}: {:?}", s.error);
+        assert!(s.converged, "{naoh} {saturation}: {:?}", s.error);
         common::assert_balances(&m, "wet", &s);
         let fs = m.flowsheets.iter().find(|f| f.name == "wet").unwrap();
         let stream = |name: &str| {
