@@ -662,3 +662,56 @@ fn a_file_that_declares_nothing_does_not_run() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `aro run --json` end to end: a finished search whose rejected candidates failed (W0708) is a
+/// warning, listed under `warnings`, and the run is ok (exit 0); failed samples of a Monte-Carlo
+/// study are errors (E0706): not ok, exit 1.
+#[test]
+fn run_json_keeps_warnings_apart_from_errors() {
+    let text = "
+use stdlib::components
+use stdlib::units
+
+flowsheet loop1 {
+  stream feed = feed(T: 300 K, P: 2 bar, molar_flow: 100 mol/s, mole_frac: {N2: 0.79, O2: 0.21})
+  stream mixed, hot, rec, product
+  block M = Mixer(feeds: [feed, rec], product: mixed)
+  block H = Heater(feed: mixed, product: hot, T_out: 400 K)
+  block S = Splitter(feed: hot, a: rec, b: product, fraction_a: 0.5)
+  J = mixed.molar_flow / (1 mol/s) + 400 / S.fraction_a + (hot.T - 420 K)^2 / (1 K^2)
+}
+
+study rejects on loop1 {
+  minimize J
+  vary S.fraction_a within [0.2, 3]
+  mixed.molar_flow <= 250 mol/s
+}
+
+study fails on loop1 {
+  sample S.fraction_a ~ uniform(lo: 0.5, hi: 1.2)
+  report product.molar_flow
+  runs = 40
+}
+";
+    let model = temp_model("warnings", text);
+    let dir = model.parent().expect("dir").to_path_buf();
+    let out_dir = dir.join("out");
+    let (path, out) = (
+        model.to_str().expect("path"),
+        out_dir.to_str().expect("path"),
+    );
+    let (code, json, err) = aro(&["run", "--json", "--out", out, "--study", "rejects", path]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).expect("one valid JSON document");
+    assert_eq!(v["ok"], true, "{v}");
+    assert_eq!(v["errors"], serde_json::json!([]), "{v}");
+    let warnings = v["warnings"].as_array().expect("warnings");
+    assert!(warnings.iter().any(|w| w["code"] == "W0708"), "{v}");
+    let (code, json, err) = aro(&["run", "--json", "--out", out, "--study", "fails", path]);
+    assert_eq!(code, 1, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&json).expect("one valid JSON document");
+    assert_eq!(v["ok"], false, "{v}");
+    let errors = v["errors"].as_array().expect("errors");
+    assert!(errors.iter().any(|e| e["code"] == "E0706"), "{v}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
