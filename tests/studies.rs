@@ -116,6 +116,13 @@ study cases on loop1 {
   report J
 }
 
+study far_samples on loop1 {
+  case far { S.fraction_a = 0.95; H.T_out = 500 K }
+  sample feed.molar_flow ~ normal(mean: 100 mol/s, rsd: 1 %)
+  report product.molar_flow
+  runs = 64
+}
+
 study from_case on loop1 {
   case hot { S.fraction_a = 0.3; H.T_out = 450 K }
   start = hot
@@ -1096,4 +1103,31 @@ study rejects on loop1 {{
     let st = m.studies.iter().find(|x| x.name == "fails").unwrap();
     let found = aro::driver::run::study_errors(&fails, st, None);
     assert!(found.iter().any(|e| e.code == "E0706" && !e.is_warning()));
+}
+
+/// Each chunk of samples starts from its point's solution at the nominal values, not from the
+/// base point: at a case far from the base, the first sample of a chunk costs about what the
+/// others do. The results do not depend on it beyond the solver's tolerance.
+#[test]
+fn the_chunks_of_a_far_case_start_from_its_nominal_solution() {
+    let m = model();
+    let r = run(&m, "far_samples");
+    assert!(r.failures.is_empty(), "{:?}", r.failures);
+    let far: Vec<&aro::study::Record> = r.records.iter().filter(|x| x.point == 1).collect();
+    assert_eq!(far.len(), 64);
+    let mut rest: Vec<usize> = far
+        .iter()
+        .filter(|x| x.sample.is_some_and(|s| s % 16 != 0))
+        .map(|x| x.unit_evaluations)
+        .collect();
+    rest.sort_unstable();
+    let worst = *rest.last().unwrap();
+    for x in far.iter().filter(|x| x.sample.is_some_and(|s| s % 16 == 0)) {
+        assert!(
+            x.unit_evaluations <= worst,
+            "sample {:?}: {} unit evaluations, the rest of the chunks at most {worst}",
+            x.sample,
+            x.unit_evaluations
+        );
+    }
 }

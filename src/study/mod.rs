@@ -5,7 +5,8 @@
 //! Every evaluation is one flowsheet solve with some inputs set. Evaluations are grouped in
 //! chunks of consecutive samples (or points) whose composition depends on the study alone; a
 //! chunk runs on one thread, each solve warm-started from the previous converged one (the first
-//! from the base point), so that results are the same whatever the number of threads, and a
+//! from the base point, or from its point's nominal solution for the samples of a sweep's
+//! point), so that results are the same whatever the number of threads, and a
 //! shard (`--shard k/n`) is every n-th chunk. Semantics: ARCHITECTURE.md, "Studies".
 
 #![warn(clippy::wildcard_enum_match_arm)]
@@ -490,23 +491,79 @@ impl<'a> Runner<'a> {
         done: &(dyn Fn(&[Record]) + Sync),
         warm: &Solution,
     ) -> Vec<Record> {
+        self.run_chunks_from(chunks, shard, known, done, &|_| warm)
+    }
+
+    /// The records of a chunk, if every one of its jobs is in `known` with the same inputs.
+    fn known_chunk(
+        jobs: &[Job],
+        known: &BTreeMap<(usize, Option<usize>), Record>,
+    ) -> Option<Vec<Record>> {
+        jobs.iter()
+            .map(|j| {
+                known
+                    .get(&(j.point, j.sample))
+                    .filter(|r| r.inputs.starts_with(&j.x))
+                    .cloned()
+            })
+            .collect()
+    }
+
+    /// For the chunks of samples that will run, each point's solution at its nominal values
+    /// (no sample drawn), from `base`: the start of its chunks' first solves, nearer to them
+    /// than the base point is to a case at the edge of a box. One solve per point, in parallel,
+    /// not counted among the study's solves; a point whose nominal solve fails starts from
+    /// `base` as before.
+    fn nominal_starts(
+        &self,
+        chunks: &[Vec<Job>],
+        shard: Shard,
+        known: &BTreeMap<(usize, Option<usize>), Record>,
+        base: &Solution,
+    ) -> BTreeMap<usize, Solution> {
+        if !self.warm_start {
+            return BTreeMap::new();
+        }
+        let mut points: BTreeMap<usize, Job> = BTreeMap::new();
+        for (c, jobs) in chunks.iter().enumerate() {
+            let Some(j) = jobs.first() else { continue };
+            if j.sample.is_none() || !shard.takes(c) || Self::known_chunk(jobs, known).is_some() {
+                continue;
+            }
+            points.entry(j.point).or_insert_with(|| Job {
+                point: j.point,
+                sample: None,
+                x: j.x.clone(),
+                case: j.case,
+            });
+        }
+        let jobs: Vec<Job> = points.into_values().collect();
+        jobs.par_iter()
+            .filter_map(|j| {
+                let (_, sol) = self.evaluate(j, Some(base));
+                sol.map(|s| (j.point, s))
+            })
+            .collect()
+    }
+
+    /// [`Runner::run_chunks`] with each chunk's first solve started from `warm(point)`.
+    fn run_chunks_from<'w>(
+        &self,
+        chunks: &[Vec<Job>],
+        shard: Shard,
+        known: &BTreeMap<(usize, Option<usize>), Record>,
+        done: &(dyn Fn(&[Record]) + Sync),
+        warm: &(dyn Fn(usize) -> &'w Solution + Sync + 'w),
+    ) -> Vec<Record> {
         let out: Vec<Vec<Record>> = chunks
             .par_iter()
             .enumerate()
             .filter(|(c, _)| shard.takes(*c))
             .map(|(_, jobs)| {
-                if let Some(recs) = jobs
-                    .iter()
-                    .map(|j| {
-                        known
-                            .get(&(j.point, j.sample))
-                            .filter(|r| r.inputs.starts_with(&j.x))
-                            .cloned()
-                    })
-                    .collect::<Option<Vec<Record>>>()
-                {
+                if let Some(recs) = Self::known_chunk(jobs, known) {
                     return recs;
                 }
+                let warm = jobs.first().map_or_else(|| warm(0), |j| warm(j.point));
                 let mut last: Option<Solution> = None;
                 let mut recs = Vec::with_capacity(jobs.len());
                 for j in jobs {
@@ -839,7 +896,9 @@ pub fn run(
     } else {
         let pts = runner.sweep_points();
         let chunks = runner.sweep_chunks(&pts);
-        let records = runner.run_chunks(&chunks, shard, known, done, &runner.base);
+        let starts = runner.nominal_starts(&chunks, shard, known, &runner.base);
+        let warm = |p: usize| starts.get(&p).unwrap_or(&runner.base);
+        let records = runner.run_chunks_from(&chunks, shard, known, done, &warm);
         result.points = summarise_all(runner, &pts, &records);
         result.records = records;
     }
